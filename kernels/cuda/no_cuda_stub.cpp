@@ -1,0 +1,17 @@
+// Linked in CPU-only builds in place of kernels/cuda/*.cu: every CUDA entry point throws
+// "[op] has no CUDA build" so a CUDA tensor fails loudly, never silently.
+#include "kernels/cuda_backend.h"
+
+#include "kernels/check.h"
+
+namespace sb::cuda {
+
+bool available() { return false; }
+int device_count() { return 0; }
+void* device_malloc(size_t) { SB_FAIL("[cuda] this skelblend has no CUDA build (configure with nvcc present)"); }
+void device_free(void*) {}
+void copy(void*, const void*, size_t, CopyKind) { SB_FAIL("[copy] has no CUDA build"); }
+void synchronize() {}
+[[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA build", op); }
+
+}  // namespace sb::cuda

@@ -1,0 +1,40 @@
+// CUDA runtime glue: device memory, copies and synchronisation for the engine's CUDA device tag.
+// Kernel families live beside it (one .cu per family, each next to the name of its CPU reference).
+#include <cuda_runtime.h>
+
+#include "kernels/check.h"
+#include "kernels/cuda_backend.h"
+
+namespace sb::cuda {
+
+static void check(cudaError_t e, const char* what) {
+  if (e != cudaSuccess) SB_FAIL("[cuda] {} failed: {}", what, cudaGetErrorString(e));
+}
+
+bool available() {
+  int n = 0;
+  return cudaGetDeviceCount(&n) == cudaSuccess && n > 0;
+}
+int device_count() {
+  int n = 0;
+  if (cudaGetDeviceCount(&n) != cudaSuccess) return 0;
+  return n;
+}
+void* device_malloc(size_t bytes) {
+  void* p = nullptr;
+  check(cudaMalloc(&p, bytes), "cudaMalloc");
+  return p;
+}
+void device_free(void* p) {
+  if (p) cudaFree(p);
+}
+void copy(void* dst, const void* src, size_t bytes, CopyKind kind) {
+  cudaMemcpyKind k = kind == CopyKind::HostToDevice   ? cudaMemcpyHostToDevice
+                     : kind == CopyKind::DeviceToHost ? cudaMemcpyDeviceToHost
+                                                      : cudaMemcpyDeviceToDevice;
+  check(cudaMemcpy(dst, src, bytes, k), "cudaMemcpy");
+}
+void synchronize() { check(cudaDeviceSynchronize(), "cudaDeviceSynchronize"); }
+[[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA kernel yet", op); }
+
+}  // namespace sb::cuda

@@ -1,0 +1,20 @@
+// The CUDA backend's host-side entry points that do not belong to one kernel family: device memory,
+// copies, synchronisation. Implemented in kernels/cuda/runtime.cu, or by kernels/cuda/no_cuda_stub.cpp
+// (which throws "[op] has no CUDA build") when skelblend is built without nvcc.
+#pragma once
+#include <cstddef>
+
+namespace sb::cuda {
+
+enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
+
+bool available();
+int device_count();
+void* device_malloc(size_t bytes);
+void device_free(void* p);
+void copy(void* dst, const void* src, size_t bytes, CopyKind kind);
+void synchronize();
+// Throws "[op] has no CUDA build" (stub) or "[op] has no CUDA kernel yet" (CUDA build).
+[[noreturn]] void no_cuda_build(const char* op);
+
+}  // namespace sb::cuda

@@ -1,0 +1,25 @@
+// Counter-based random numbers (SPEC §5): Philox4x32-10 keyed by (seed, stream), counter = element index
+// plus a per-draw offset held in a tensor by the trainer (so a captured CUDA graph replays with a new
+// offset and CPU and GPU draw the same numbers).
+//   key   = (lo32(seed) , hi32(seed) ^ stream)
+//   ctr   = (lo32(idx), hi32(idx), 0, 0) with idx = offset + element index
+//   uniform: (r0 >> 8) * 2^-24, in [0, 1)
+//   normal : Box-Muller in double from u1 = ((r0 >> 8) + 1) * 2^-24 (in (0, 1]) and u2 = (r1 >> 8) * 2^-24,
+//            z = sqrt(-2 ln u1) cos(2 pi u2), rounded to T
+// One counter value per element, so element i of a draw does not depend on the tensor's size.
+// Checked by tests/kernels/test_random.cpp against the Random123 known-answer vectors.
+#pragma once
+#include <array>
+#include <cstdint>
+
+namespace sb::kern {
+
+std::array<uint32_t, 4> philox4x32_10(std::array<uint32_t, 4> ctr, std::array<uint32_t, 2> key);
+
+// `offset` points to the draw's counter offset (a one-element int64 tensor's data).
+template <class T>
+void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset);
+template <class T>
+void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset);
+
+}  // namespace sb::kern

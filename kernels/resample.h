@@ -1,0 +1,22 @@
+// 1-D linear resampling along time with align_corners = False (SPEC §4), per ragged segment, and its
+// adjoint. src_j = max(0, (L_in/L_out)(j+0.5) - 0.5) computed in double; i0 = floor(src_j),
+// i1 = min(i0+1, L_in-1), w = src_j - i0; y_j = (1-w) x_i0 + w x_i1.
+// The adjoint is written as a gather (each input frame sums the outputs that read it, in ascending j),
+// never with atomics, so it is deterministic on every backend.
+// Checked by tests/kernels/test_resample_pad.cpp (naive scatter adjoint, <Ax,y> = <x,A^T y>).
+#pragma once
+#include <cstdint>
+
+#include "kernels/segments.h"
+
+namespace sb::kern {
+
+// x segments (C x in.len[k]) -> y segments (C x out.len[k]); in.count == out.count.
+template <class T>
+void resample_linear_forward(int64_t C, const Segments& in, const Segments& out, const T* x, T* y);
+
+// gx = A^T gy (overwrites gx).
+template <class T>
+void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx);
+
+}  // namespace sb::kern

@@ -1,0 +1,66 @@
+// Skeleton convolution kernels (SPEC §3-4, §7): 1-D temporal convolution with reflect padding whose
+// weight is masked by entity neighbourhoods, evaluated block-sparse over the mask.
+//
+// Geometry. Output channel o belongs to output entity o / cout_per, input channel i to input entity
+// i / cin_per. Output entity e reads input entity j (all taps) iff j is in nbr_idx[nbr_ptr[e] ..
+// nbr_ptr[e+1]). A plain dense conv is entities_out = entities_in = 1 with one neighbour.
+// Weights are stored dense, layout (Cout, Cin, ksize) row-major, Cout = entities_out * cout_per,
+// Cin = entities_in * cin_per; entries outside the mask are never read, and the weight-gradient kernels
+// write exact zeros there (so the dense parameter stays exactly masked under Adam).
+// Padding: reflect by (ksize-1)/2 on each side of every segment (x[-1] = x[1], x[L] = x[L-2]); needs
+// L >= (ksize-1)/2 + 1, i.e. L >= 3 for ksize 5. ksize = 1 (FiLM stacks) has no padding.
+// Data layout: ragged segments (segments.h), x segment k is (Cin x L_k) at Cin*start[k], y is
+// (Cout x L_k) at Cout*start[k].
+//
+// Checked by tests/kernels/test_skeleton_conv.cpp against dense naive loops, and by the engine's
+// gradchecks through the skeleton_conv op.
+#pragma once
+#include <cstdint>
+
+#include "kernels/segments.h"
+
+namespace sb::kern {
+
+struct SkelConvGeom {
+  int64_t entities_out = 1, entities_in = 1;
+  int64_t cout_per = 1, cin_per = 1;
+  int64_t ksize = 5;
+  const int32_t* nbr_ptr = nullptr;  // size entities_out + 1
+  const int32_t* nbr_idx = nullptr;  // input entity ids, ascending within each row
+  int64_t cout() const { return entities_out * cout_per; }
+  int64_t cin() const { return entities_in * cin_per; }
+};
+
+// y = act(conv(reflectpad(x), W (.) M) + b). b may be null (no bias). act is leaky_relu with slope
+// `leaky_slope` when apply_act, identity otherwise (the fused epilogue).
+template <class T>
+void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b,
+                           T* y, bool apply_act, T leaky_slope);
+
+// gx = P^T (W^T (*) gy): the data gradient, with the reflect-pad adjoint folded in (overwrites gx).
+template <class T>
+void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx);
+
+// gw[o,i,k] = sum_t gy[o,t] * P(x)[i,t+k] inside the mask, exact 0 outside (overwrites gw);
+// gb[o] = sum_t gy[o,t] when gb is non-null (overwrites gb). Deterministic tile-ordered sums over time.
+template <class T>
+void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw,
+                                   T* gb);
+
+// One layer of the gradient-penalty double backward (SPEC §7 step 3) in one pass:
+//   gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked)
+//   eps_out = phi'(u) (.) (W (*) P(eps_in))             (no bias; skipped when eps_out is null)
+// where phi'(u) = 1 if u > 0 else leaky_slope, read from the layer's saved pre-activation u
+// (u may be null when eps_out is null, i.e. for the last layer).
+template <class T>
+void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
+                                   const T* w, const T* u, T leaky_slope, T* gw, T* eps_out);
+
+// Gradient-penalty seed (SPEC §7 steps 2): for gradients g of shape (C x L_k) per segment,
+//   penalty[k] = (1/L_k) sum_t (||g[:,t]||_2 - 1)^2
+//   seed[:,t]  = coef[k] * (2/L_k) * (||g_t|| - 1) * g_t / ||g_t||   (0 where ||g_t|| = 0)
+// coef is per segment (lambda_gp / K for the critic loss). seed may be null.
+template <class T>
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed);
+
+}  // namespace sb::kern

@@ -1,0 +1,2 @@
+// skelblend CLI entry point (placeholder until tools/cli.cpp lands).
+int main() { return 0; }
