@@ -1,0 +1,66 @@
+// The skelblend CLI's shared pieces: verb registration, a small argument parser, exit codes.
+// Conventions: `skelblend --help`, `skelblend VERB --help`, `--version`; exit 0 on success, 1 on an error,
+// 2 on a usage error; errors go to stderr, the first line naming the input.
+#pragma once
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "kernels/check.h"
+
+namespace sb::cli {
+
+constexpr int kExitOk = 0, kExitError = 1, kExitUsage = 2;
+
+// Thrown for a usage error (unknown flag, missing value, wrong argument count): exit code 2.
+class UsageError : public sb::Error {
+ public:
+  using sb::Error::Error;
+};
+
+struct Verb {
+  std::string name;
+  std::string summary;  // one line for `skelblend --help`
+  std::string help;     // full text for `skelblend VERB --help` (usage line first)
+  std::function<int(const std::vector<std::string>& args)> run;  // args exclude the verb itself
+};
+
+// Each tools/cmd_*.cpp registers its verb with a file-scope `static VerbRegistrar reg{{...}};`.
+struct VerbRegistrar {
+  explicit VerbRegistrar(Verb v);
+};
+const std::map<std::string, Verb>& verbs();
+
+// Declarative flag parser: flags are declared, then parse() fills them; leftovers are positionals.
+// `--name value` and `--name=value` both work; `--` ends flags. Unknown flags are usage errors.
+class Args {
+ public:
+  explicit Args(std::string verb) : verb_(std::move(verb)) {}
+  Args& flag(const std::string& name, bool* out);                        // --name (no value)
+  Args& option(const std::string& name, std::string* out);               // --name VALUE
+  Args& option(const std::string& name, std::optional<std::string>* out);
+  Args& option(const std::string& name, double* out);
+  Args& option(const std::string& name, int64_t* out);
+  Args& repeated(const std::string& name, std::vector<std::string>* out);  // --name V, repeatable
+  Args& short_alias(char c, const std::string& name);                      // -o for --output
+  // Parses; returns the positionals. Throws UsageError on a problem. Sets help_requested on --help/-h.
+  std::vector<std::string> parse(const std::vector<std::string>& argv);
+  bool help_requested = false;
+
+ private:
+  struct Spec {
+    enum Kind { Flag, Str, OptStr, Real, Int, Rep } kind;
+    void* out;
+  };
+  void set(const std::string& name, const Spec& spec, const std::string& value);
+  std::string verb_;
+  std::map<std::string, Spec> specs_;
+  std::map<char, std::string> aliases_;
+};
+
+// Refuses to overwrite an existing file unless force (the product never destroys user files silently).
+void check_can_write(const std::string& path, bool force);
+
+}  // namespace sb::cli
