@@ -1,0 +1,108 @@
+// Size-class caching allocator for CPU (and, through kernels/cuda_backend.h, CUDA) memory.
+// Requests are rounded up to a size class (64-byte multiples below 64 KiB, then quarter powers of two),
+// and each class keeps a free list; blocks are 64-byte aligned. Under SKELBLEND_SANITIZE builds the pool
+// is bypassed when SKELBLEND_NO_POOL=1 so AddressSanitizer sees every use-after-free.
+#include "engine/allocator.h"
+
+#include <cstdlib>
+#include <map>
+#include <mutex>
+#include <new>
+#include <vector>
+
+#include "kernels/check.h"
+#include "kernels/cuda_backend.h"
+
+namespace sb {
+
+namespace {
+
+size_t size_class(size_t bytes) {
+  if (bytes == 0) bytes = 1;
+  if (bytes <= 65536) return (bytes + 63) & ~size_t(63);
+  size_t p = 65536;
+  while (p < bytes) p <<= 1;
+  // quarter steps between p/2 and p keep the waste below 25%
+  size_t q = p / 8;
+  size_t c = p / 2;
+  while (c < bytes) c += q;
+  return c;
+}
+
+struct Pool {
+  std::mutex mu;
+  std::map<size_t, std::vector<void*>> free_lists;
+  AllocatorStats stats;
+  bool bypass = std::getenv("SKELBLEND_NO_POOL") != nullptr;
+};
+
+Pool& pool(Device d) {
+  static Pool cpu, cuda;
+  return d == Device::CPU ? cpu : cuda;
+}
+
+void* system_alloc(Device d, size_t bytes) {
+  if (d == Device::CUDA) return cuda::device_malloc(bytes);
+  void* p = std::aligned_alloc(64, bytes);
+  if (!p) SB_FAIL("[allocator] out of memory allocating {} bytes", bytes);
+  return p;
+}
+void system_free(Device d, void* p) {
+  if (d == Device::CUDA)
+    cuda::device_free(p);
+  else
+    std::free(p);
+}
+
+}  // namespace
+
+void* pool_allocate(Device device, size_t bytes) {
+  Pool& P = pool(device);
+  const size_t cls = size_class(bytes);
+  std::lock_guard<std::mutex> lock(P.mu);
+  P.stats.live_bytes += cls;
+  if (!P.bypass) {
+    auto it = P.free_lists.find(cls);
+    if (it != P.free_lists.end() && !it->second.empty()) {
+      void* p = it->second.back();
+      it->second.pop_back();
+      P.stats.pool_hits++;
+      P.stats.cached_bytes -= cls;
+      return p;
+    }
+  }
+  P.stats.system_allocs++;
+  P.stats.system_bytes += cls;
+  return system_alloc(device, cls);
+}
+
+void pool_release(Device device, void* ptr, size_t bytes) {
+  if (!ptr) return;
+  Pool& P = pool(device);
+  const size_t cls = size_class(bytes);
+  std::lock_guard<std::mutex> lock(P.mu);
+  P.stats.live_bytes -= cls;
+  if (P.bypass) {
+    system_free(device, ptr);
+    return;
+  }
+  P.free_lists[cls].push_back(ptr);
+  P.stats.cached_bytes += cls;
+}
+
+AllocatorStats allocator_stats(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  return P.stats;
+}
+
+void allocator_release_cached(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  for (auto& [cls, list] : P.free_lists)
+    for (void* p : list) system_free(device, p);
+  P.free_lists.clear();
+  P.stats.cached_bytes = 0;
+}
+
+}  // namespace sb

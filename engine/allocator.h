@@ -1,0 +1,26 @@
+// Pooled allocators. Freed blocks go back to a per-size free list and are reused, so after a warm-up
+// step a training step takes nothing new from the system (the counters below prove it in
+// tests/engine/test_allocator.cpp) — the precondition for capturing a step as a CUDA graph later.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+
+#include "engine/dtype.h"
+
+namespace sb {
+
+struct AllocatorStats {
+  uint64_t system_allocs = 0;  // blocks taken from the system (malloc / cudaMalloc)
+  uint64_t system_bytes = 0;   // bytes taken from the system, in total
+  uint64_t pool_hits = 0;      // requests served from the free lists
+  uint64_t live_bytes = 0;     // bytes handed out and not yet returned
+  uint64_t cached_bytes = 0;   // bytes sitting in the free lists
+};
+
+void* pool_allocate(Device device, size_t bytes);
+void pool_release(Device device, void* ptr, size_t bytes);
+AllocatorStats allocator_stats(Device device);
+// Gives every cached block back to the system (tests, or before a long idle phase).
+void allocator_release_cached(Device device);
+
+}  // namespace sb

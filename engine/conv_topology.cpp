@@ -1,0 +1,70 @@
+// Skeleton-conv geometry helpers (engine/conv_topology.h).
+#include "engine/conv_topology.h"
+
+#include <algorithm>
+
+namespace sb {
+
+kern::SkelConvGeom ConvTopology::geom() const {
+  kern::SkelConvGeom g;
+  g.entities_out = entities_out;
+  g.entities_in = entities_in;
+  g.cout_per = cout_per;
+  g.cin_per = cin_per;
+  g.ksize = ksize;
+  g.nbr_ptr = nbr_ptr.data();
+  g.nbr_idx = nbr_idx.data();
+  return g;
+}
+
+Tensor ConvTopology::mask(DType dtype) const {
+  std::vector<double> m(static_cast<size_t>(cout() * cin() * ksize), 0.0);
+  for (int64_t e = 0; e < entities_out; ++e)
+    for (int32_t p = nbr_ptr[e]; p < nbr_ptr[e + 1]; ++p) {
+      const int64_t j = nbr_idx[p];
+      for (int64_t o = e * cout_per; o < (e + 1) * cout_per; ++o)
+        for (int64_t i = j * cin_per; i < (j + 1) * cin_per; ++i)
+          for (int64_t k = 0; k < ksize; ++k) m[(o * cin() + i) * ksize + k] = 1.0;
+    }
+  return from_vector(m, {cout(), cin(), ksize}, dtype);
+}
+
+int64_t ConvTopology::masked_weights() const {
+  return static_cast<int64_t>(nbr_idx.size()) * cout_per * cin_per * ksize;
+}
+
+std::shared_ptr<const ConvTopology> ConvTopology::dense(int64_t cout, int64_t cin, int64_t ksize) {
+  auto t = std::make_shared<ConvTopology>();
+  t->cout_per = cout;
+  t->cin_per = cin;
+  t->ksize = ksize;
+  SB_CHECK(ksize % 2 == 1 && ksize >= 1, "[skeleton_conv] expected an odd kernel size, got {}", ksize);
+  return t;
+}
+
+std::shared_ptr<const ConvTopology> ConvTopology::from_neighbours(const std::vector<std::vector<int>>& neighbours,
+                                                                  int64_t entities_in, int64_t cout_per,
+                                                                  int64_t cin_per, int64_t ksize) {
+  SB_CHECK(ksize % 2 == 1 && ksize >= 1, "[skeleton_conv] expected an odd kernel size, got {}", ksize);
+  auto t = std::make_shared<ConvTopology>();
+  t->entities_out = static_cast<int64_t>(neighbours.size());
+  t->entities_in = entities_in;
+  t->cout_per = cout_per;
+  t->cin_per = cin_per;
+  t->ksize = ksize;
+  t->nbr_ptr.assign(1, 0);
+  t->nbr_idx.clear();
+  for (size_t e = 0; e < neighbours.size(); ++e) {
+    std::vector<int> row = neighbours[e];
+    std::sort(row.begin(), row.end());
+    row.erase(std::unique(row.begin(), row.end()), row.end());
+    for (int j : row) {
+      SB_CHECK(j >= 0 && j < entities_in, "[skeleton_conv] neighbour {} of entity {} outside [0, {})", j, e, entities_in);
+      t->nbr_idx.push_back(j);
+    }
+    t->nbr_ptr.push_back(static_cast<int32_t>(t->nbr_idx.size()));
+  }
+  return t;
+}
+
+}  // namespace sb
