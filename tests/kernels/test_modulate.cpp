@@ -58,7 +58,7 @@ std::vector<T> random_vec(size_t n, unsigned seed, double lo = -1.0, double hi =
 
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
 const char* norm_name(NormKind n) {
