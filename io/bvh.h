@@ -1,0 +1,81 @@
+// The raw BVH file: hierarchy (joints with their own offsets, channel lists and End Sites) and the motion
+// values exactly as stored, plus the reader (strict or lenient) and the writer. Nothing here knows about
+// families, units or features: that is io/clip.h. Checked by tests/io/test_bvh_files.cpp (every shared
+// file, round trips) and tests/io/test_bvh_fuzz.cpp (corrupted copies).
+#pragma once
+#include <Eigen/Dense>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "io/rotations.h"
+
+namespace sb::io {
+
+enum class ChannelType : unsigned char { Xposition, Yposition, Zposition, Xrotation, Yrotation, Zrotation };
+inline bool is_rotation(ChannelType c) { return c >= ChannelType::Xrotation; }
+inline int channel_axis(ChannelType c) { return static_cast<int>(c) % 3; }
+const char* channel_name(ChannelType c);
+
+struct BvhJoint {
+  std::string raw_name;  // as written in the file (namespaces included), used when writing back
+  std::string name;      // namespace stripped up to the last ':' (SPEC §2), used for matching
+  int parent = -1;       // index into BvhSkeleton::joints, lower than the joint's own (depth-first order)
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  std::vector<ChannelType> channels;        // in file order, 0..6 of them, no repeats
+  std::vector<Eigen::Vector3d> end_sites;   // End Site offsets (kept: dropping them tilts hands and feet)
+  int first_channel = 0;                    // column of its first channel in a frame line
+  int line = 0;                             // line of its ROOT/JOINT keyword, for messages
+
+  bool has_position_channels() const;
+  int rotation_channel_count() const;
+  // The joint's Euler order: its rotation channels in file order, missing axes appended (x, y, z).
+  EulerOrder rotation_order() const;
+};
+
+struct BvhSkeleton {
+  std::vector<BvhJoint> joints;  // depth-first file order; joints[0] is the root
+  int num_channels = 0;
+  std::vector<std::vector<int>> children() const;
+  int find(const std::string& stripped_name) const;  // -1 if absent
+};
+
+struct BvhData {
+  std::string path;       // for messages
+  BvhSkeleton skeleton;
+  int frames = 0;         // frames actually held in `values`
+  int header_frames = 0;  // what `Frames:` said
+  double frame_time = 0;
+  std::vector<double> values;  // frames x num_channels, row-major, in file units and degrees
+  std::vector<std::string> warnings;
+
+  const double* frame(int t) const { return values.data() + static_cast<size_t>(t) * skeleton.num_channels; }
+  double* frame(int t) { return values.data() + static_cast<size_t>(t) * skeleton.num_channels; }
+};
+
+struct BvhReadOptions {
+  // strict (bvh_strict = true): `Frames:` must equal the data lines. lenient: use the smaller count, drop
+  // a truncated last line, and warn.
+  bool strict = true;
+};
+
+// Parses BVH text; `path` only names the source in messages. Throws sb::Error "[bvh] PATH:LINE: problem".
+BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadOptions& opt = {});
+BvhData read_bvh(const std::string& path, const BvhReadOptions& opt = {});
+
+// Writes the skeleton with each joint's own channels, orders, offsets and End Sites, and the values with
+// %.6f; Frame Time with 7 significant digits.
+std::string format_bvh(const BvhData& bvh);
+void write_bvh(const std::string& path, const BvhData& bvh);
+
+// Local transform of joint j in frame values f with BVH semantics: rotation = product of its rotation
+// channels in file order; translation = position channels where present (absolute, as every exporter
+// writes them), else its OFFSET.
+Eigen::Matrix3d joint_local_rotation(const BvhJoint& j, const double* f);
+Eigen::Vector3d joint_local_translation(const BvhJoint& j, const double* f);
+
+// World positions of every joint in every frame (frames x joints), file units, BVH semantics (position
+// channels replace offsets on any joint that has them). Used by round-trip checks and the unit rule.
+std::vector<Eigen::Vector3d> bvh_world_positions(const BvhData& bvh);
+
+}  // namespace sb::io

@@ -1,0 +1,75 @@
+// BVH writer: the hierarchy with each joint's own channel list, offsets and End Sites (depth-first, as
+// held), values with %.6f (SPEC §9). Checked by the read -> write -> read round trip of every shared file
+// in tests/io/test_bvh_files.cpp.
+#include <cstdio>
+
+#include "io/bvh.h"
+#include "kernels/check.h"
+
+namespace sb::io {
+
+namespace {
+
+void put_vec(std::string& o, const Eigen::Vector3d& v) {
+  fmt::format_to(std::back_inserter(o), "{:.6f} {:.6f} {:.6f}", v[0], v[1], v[2]);
+}
+
+void write_joint(std::string& o, const BvhSkeleton& sk, const std::vector<std::vector<int>>& ch, int j, int depth) {
+  const BvhJoint& J = sk.joints[j];
+  const std::string ind(depth, '\t');
+  o += ind;
+  o += (J.parent < 0 ? "ROOT " : "JOINT ");
+  o += J.raw_name.empty() ? J.name : J.raw_name;
+  o += '\n' + ind + "{\n" + ind + "\tOFFSET ";
+  put_vec(o, J.offset);
+  o += '\n';
+  o += ind + "\tCHANNELS " + std::to_string(J.channels.size());
+  for (ChannelType c : J.channels) (o += ' ') += channel_name(c);
+  o += '\n';
+  for (int k : ch[j]) write_joint(o, sk, ch, k, depth + 1);
+  for (const auto& e : J.end_sites) {
+    o += ind + "\tEnd Site\n" + ind + "\t{\n" + ind + "\t\tOFFSET ";
+    put_vec(o, e);
+    o += '\n' + ind + "\t}\n";
+  }
+  o += ind + "}\n";
+}
+
+}  // namespace
+
+std::string format_bvh(const BvhData& b) {
+  const auto& sk = b.skeleton;
+  SB_CHECK(!sk.joints.empty(), "[bvh] {}: nothing to write (no joints)", b.path);
+  for (size_t i = 1; i < sk.joints.size(); ++i)
+    SB_CHECK(sk.joints[i].parent >= 0 && sk.joints[i].parent < static_cast<int>(i),
+             "[bvh] {}: joint '{}' is not in depth-first order", b.path, sk.joints[i].name);
+  SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels, "[bvh] {}: {} values for {} frames x {} channels",
+           b.path, b.values.size(), b.frames, sk.num_channels);
+  std::string o;
+  o.reserve(1024 + b.values.size() * 11);
+  o += "HIERARCHY\n";
+  write_joint(o, sk, sk.children(), 0, 0);
+  o += "MOTION\n";
+  fmt::format_to(std::back_inserter(o), "Frames: {}\nFrame Time: {:.7g}\n", b.frames, b.frame_time);
+  const int C = sk.num_channels;
+  for (int t = 0; t < b.frames; ++t) {
+    const double* f = b.frame(t);
+    for (int c = 0; c < C; ++c) {
+      if (c) o += ' ';
+      fmt::format_to(std::back_inserter(o), "{:.6f}", f[c]);
+    }
+    o += '\n';
+  }
+  return o;
+}
+
+void write_bvh(const std::string& path, const BvhData& b) {
+  const std::string text = format_bvh(b);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  SB_CHECK(f != nullptr, "[bvh] {}: cannot open for writing", path);
+  const size_t n = std::fwrite(text.data(), 1, text.size(), f);
+  const bool ok = (n == text.size()) & (std::fclose(f) == 0);
+  SB_CHECK(ok, "[bvh] {}: write failed (disk full?)", path);
+}
+
+}  // namespace sb::io

@@ -1,0 +1,217 @@
+// load_clip: the one path from a BVH file to the model's Clip (SPEC §2, in order: read, trim, collapse a
+// static root, select joints, units, frame rate). Offsets, not position channels, place non-root joints
+// (GANimator's convention), with a warning when the file's translations disagree by > 1% of the bone.
+// Checked by tests/io/test_bvh_files.cpp.
+#include "io/clip.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "io/units.h"
+#include "kernels/check.h"
+
+namespace sb::io {
+
+namespace {
+
+bool channels_constant(const BvhData& b, int j, bool rotations_only, double tol) {
+  const BvhJoint& J = b.skeleton.joints[j];
+  const double* f0 = b.frame(0);
+  for (size_t k = 0; k < J.channels.size(); ++k) {
+    if (rotations_only && !is_rotation(J.channels[k])) continue;
+    const int c = J.first_channel + static_cast<int>(k);
+    for (int t = 1; t < b.frames; ++t)
+      if (std::abs(b.frame(t)[c] - f0[c]) > tol * (rotations_only ? 1.0 : std::max(1.0, std::abs(f0[c])))) return false;
+  }
+  return true;
+}
+
+// Composite constant transform of the collapsed chain: world of the motion root's parent frame.
+struct RootFrame {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+};
+
+RootFrame collapsed_frame(const BvhData& b, const std::vector<int>& collapsed) {
+  RootFrame f;
+  for (int c : collapsed) {
+    const BvhJoint& J = b.skeleton.joints[c];
+    f.p = f.p + f.R * joint_local_translation(J, b.frame(0));
+    f.R = f.R * joint_local_rotation(J, b.frame(0));
+  }
+  return f;
+}
+
+}  // namespace
+
+SourceAnalysis analyse_source(const BvhData& b, const Eigen::Matrix3d& up) {
+  SourceAnalysis a;
+  const auto& js = b.skeleton.joints;
+  const auto kids = b.skeleton.children();
+  int r = 0;
+  // A root whose channels never change and that has exactly one child joint is an extra static root.
+  while (kids[r].size() == 1 && channels_constant(b, r, false, 1e-6)) {
+    a.collapsed.push_back(r);
+    r = kids[r][0];
+  }
+  a.motion_root = r;
+  // Collapsed roots have one child each, so every remaining joint is below r and comes after it.
+  const int n = static_cast<int>(js.size()) - r;
+  JointView& v = a.view;
+  for (int k = 0; k < n; ++k) {
+    v.source.push_back(r + k);
+    v.names.push_back(js[r + k].name);
+    v.parents.push_back(k == 0 ? -1 : js[r + k].parent - r);
+    v.constant_rotation.push_back(channels_constant(b, r + k, true, 1e-4));
+  }
+  // World heights (internal +Y up) with the motion convention: root from its channels, others by OFFSET.
+  const RootFrame rf = collapsed_frame(b, a.collapsed);
+  std::vector<double> hdiff(b.frames);
+  std::vector<std::vector<double>> heights(n, std::vector<double>(b.frames));
+  std::vector<Eigen::Matrix3d> G(n);
+  std::vector<Eigen::Vector3d> P(n);
+  for (int t = 0; t < b.frames; ++t) {
+    const double* f = b.frame(t);
+    G[0] = up * rf.R * joint_local_rotation(js[r], f);
+    P[0] = up * (rf.p + rf.R * joint_local_translation(js[r], f));
+    double lo = P[0].y();
+    for (int k = 1; k < n; ++k) {
+      const int p = v.parents[k];
+      G[k] = G[p] * joint_local_rotation(js[r + k], f);
+      P[k] = P[p] + G[p] * js[r + k].offset;
+      lo = std::min(lo, P[k].y());
+    }
+    for (int k = 0; k < n; ++k) heights[k][t] = P[k].y();
+    hdiff[t] = P[0].y() - lo;
+  }
+  a.h_file_units = median(hdiff);
+  for (int k = 0; k < n; ++k) v.median_height.push_back(median(heights[k]));
+  return a;
+}
+
+Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
+
+Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
+  Clip clip;
+  clip.path = full.path;
+  clip.warnings = full.warnings;
+
+  // 1. Trim by time on the source time line.
+  const FrameRange fr = trim_range(full.frames, full.frame_time, opt.from_s, opt.to_s, full.path);
+  BvhData b;
+  b.path = full.path;
+  b.skeleton = full.skeleton;
+  b.frame_time = full.frame_time;
+  b.frames = fr.last - fr.first + 1;
+  b.header_frames = b.frames;
+  const size_t C = b.skeleton.num_channels;
+  b.values.assign(full.values.begin() + fr.first * C, full.values.begin() + (fr.last + 1) * C);
+
+  // 2. Up axis and static-root collapse.
+  Eigen::Matrix3d up = Eigen::Matrix3d::Identity();
+  SB_CHECK(opt.up_axis == 'y' || opt.up_axis == 'z', "[clip] up axis must be y or z, got '{}'", opt.up_axis);
+  if (opt.up_axis == 'z') up = axis_rotation(0, -3.14159265358979323846 / 2);  // (x, y, z) -> (x, z, -y)
+  SourceAnalysis an = analyse_source(b, up);
+  const auto& js = b.skeleton.joints;
+  for (int c : an.collapsed)
+    clip.warnings.push_back(fmt::format("[skeleton] {}: static root '{}' collapsed; '{}' is the root", b.path, js[c].name,
+                                        js[an.motion_root].name));
+
+  // 3. Family and kept joints.
+  const Selection sel = select_skeleton(an.view, opt.select, b.path);
+
+  // 4. Units.
+  const UnitDecision ud = decide_unit_scale(opt.unit_scale, sel.family, sel.family_scale, an.h_file_units, js[0].offset.y());
+  if (!ud.warning.empty()) clip.warnings.push_back(ud.warning);
+  const double s = ud.scale;
+  clip.unit_scale = s;
+  clip.unit_rule = ud.rule;
+  clip.hip_height_m = an.h_file_units * s;
+
+  // 5. Skeleton of kept joints.
+  Skeleton& sk = clip.skeleton;
+  sk.family = sel.family;
+  sk.contact_threshold = sel.contact_threshold;
+  sk.parents = sel.parents;
+  sk.contacts = sel.contacts;
+  const RootFrame rf = collapsed_frame(b, an.collapsed);
+  const int J = static_cast<int>(sel.kept.size());
+  for (int m = 0; m < J; ++m) {
+    const int src = an.view.source[sel.kept[m]];
+    sk.names.push_back(js[src].name);
+    sk.source_index.push_back(src);
+    sk.orders.push_back(js[src].rotation_order());
+    if (m == 0) sk.offsets.push_back(s * (up * (rf.p + rf.R * js[src].offset)));
+    else sk.offsets.push_back(s * js[src].offset);
+  }
+
+  // Position channels on non-root joints are ignored; say so when they move the joint off its OFFSET.
+  {
+    int moved = 0;
+    std::string first;
+    for (int m = 1; m < J; ++m) {
+      const BvhJoint& jj = js[sk.source_index[m]];
+      if (!jj.has_position_channels()) continue;
+      const double len = jj.offset.norm();
+      double dev = 0;
+      for (int t = 0; t < b.frames; ++t) dev = std::max(dev, (joint_local_translation(jj, b.frame(t)) - jj.offset).norm());
+      if (dev > std::max(0.01 * len, 1e-5)) {
+        if (!moved++) first = fmt::format("'{}' by up to {:.3g} (bone {:.3g})", jj.name, dev, len);
+      }
+    }
+    if (moved)
+      clip.warnings.push_back(fmt::format("[bvh] {}: {} joint(s) have translation channels deviating > 1% of the bone "
+                                          "length from their OFFSET (first: {}); OFFSETs are used",
+                                          b.path, moved, first));
+  }
+
+  // 6. Motion at the source rate.
+  Motion src;
+  src.frame_time = b.frame_time;
+  src.frames = b.frames;
+  src.rotations.resize(static_cast<size_t>(b.frames) * J);
+  src.root_positions.resize(b.frames);
+  const int root = an.motion_root;
+  for (int t = 0; t < b.frames; ++t) {
+    const double* f = b.frame(t);
+    src.rot(t, 0, J) = up * rf.R * joint_local_rotation(js[root], f);
+    src.root_positions[t] = s * (up * (rf.p + rf.R * joint_local_translation(js[root], f)));
+    for (int m = 1; m < J; ++m) src.rot(t, m, J) = joint_local_rotation(js[sk.source_index[m]], f);
+  }
+
+  // 7. What export needs: the full hierarchy and the rest pose of every source joint.
+  SourceRig& rig = clip.rig;
+  rig.bvh = b.skeleton;
+  rig.unit_scale = s;
+  rig.collapsed = an.collapsed;
+  rig.motion_root = root;
+  rig.up = up;
+  const size_t NJ = js.size();
+  rig.rest_first.resize(NJ);
+  rig.rest_mean.resize(NJ);
+  rig.rest_translation.resize(NJ);
+  for (size_t j = 0; j < NJ; ++j) {
+    rig.rest_first[j] = joint_local_rotation(js[j], b.frame(0));
+    rig.rest_translation[j] = joint_local_translation(js[j], b.frame(0));
+    Eigen::Matrix3d acc = Eigen::Matrix3d::Zero();
+    for (int t = 0; t < b.frames; ++t) acc += joint_local_rotation(js[j], b.frame(t));
+    rig.rest_mean[j] = project_to_rotation(acc / b.frames);
+  }
+
+  // 8. Frame rate.
+  const FramePlan plan = plan_frame_rate(b.frames, b.frame_time, opt.fps_mode);
+  clip.motion = apply_frame_plan(src, J, plan);
+  clip.source_frame_time = b.frame_time;
+  clip.source_frames = b.frames;
+  clip.fps_rule = plan.rule;
+  clip.family_notes = sel.notes;
+  return clip;
+}
+
+int Skeleton::index_of(const std::string& n) const {
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] == n) return static_cast<int>(i);
+  return -1;
+}
+
+}  // namespace sb::io

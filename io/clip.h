@@ -1,0 +1,37 @@
+// Loading a BVH file into the model's motion representation (SPEC §2): trim, collapse a static extra root,
+// choose the skeleton family and kept joints, decide units, convert the frame rate. Every option of the
+// SPEC's list that affects loading lives in LoadOptions. Checked by tests/io/test_bvh_files.cpp (per-file
+// family, kept joints, scale and frame count).
+#pragma once
+#include <optional>
+#include <string>
+
+#include "io/bvh.h"
+#include "io/frame_rate.h"
+#include "io/motion.h"
+#include "io/skeleton_family.h"
+
+namespace sb::io {
+
+struct LoadOptions {
+  BvhReadOptions read;                 // strict / lenient
+  SelectOptions select;                // family, joints, contacts, contact threshold, contact order
+  std::string unit_scale = "auto";     // auto | ganimator | <factor>
+  FpsMode fps_mode = FpsMode::automatic;
+  std::optional<double> from_s, to_s;  // trimming by time (seconds of the source clip)
+  char up_axis = 'y';                  // 'y' | 'z' (z-up files are turned to +Y up)
+};
+
+Clip load_clip(const std::string& path, const LoadOptions& opt = {});
+Clip clip_from_bvh(const BvhData& bvh, const LoadOptions& opt = {});
+
+// The joints below the collapsed static roots, with their per-clip statistics (exposed for inspect/tests).
+struct SourceAnalysis {
+  std::vector<int> collapsed;  // static roots collapsed, top first
+  int motion_root = 0;
+  JointView view;
+  double h_file_units = 0;     // median over frames of (root height - lowest joint height)
+};
+SourceAnalysis analyse_source(const BvhData& bvh, const Eigen::Matrix3d& up);
+
+}  // namespace sb::io

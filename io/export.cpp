@@ -1,0 +1,163 @@
+// BVH export of SPEC §9. Full rig: the source hierarchy as read (a collapsed static root comes back as
+// the ROOT, its constant rotation kept and its position chosen so the motion root lands where the model
+// put it); dropped joints at their rest pose. Kept rig: only the model's joints, depth-first with
+// children by model index. Checked by tests/io/test_features.cpp.
+#include "io/export.h"
+
+#include <algorithm>
+
+#include "kernels/check.h"
+
+namespace sb::io {
+
+ExportRig parse_export_rig(const std::string& s) {
+  if (s == "full") return ExportRig::full;
+  if (s == "kept") return ExportRig::kept;
+  SB_FAIL("[export] rig must be full or kept, got '{}'", s);
+}
+DroppedPose parse_dropped_pose(const std::string& s) {
+  if (s == "mean") return DroppedPose::mean;
+  if (s == "first") return DroppedPose::first;
+  if (s == "zero") return DroppedPose::zero;
+  SB_FAIL("[export] dropped pose must be mean, first or zero, got '{}'", s);
+}
+ExportUnits parse_export_units(const std::string& s) {
+  if (s == "source") return ExportUnits::source;
+  if (s == "metres" || s == "meters") return ExportUnits::metres;
+  SB_FAIL("[export] units must be source or metres, got '{}'", s);
+}
+
+namespace {
+
+std::vector<ChannelType> rotation_channels(const EulerOrder& o) {
+  std::vector<ChannelType> c;
+  for (int a : o.axes) c.push_back(static_cast<ChannelType>(3 + a));
+  return c;
+}
+
+void put_rotation(double* f, const Eigen::Matrix3d& R, const EulerOrder& o) {
+  const Eigen::Vector3d e = matrix_to_euler(R, o);
+  f[0] = e[0], f[1] = e[1], f[2] = e[2];
+}
+
+void assign_columns(BvhSkeleton& sk) {
+  int col = 0;
+  for (auto& j : sk.joints) {
+    j.first_channel = col;
+    col += static_cast<int>(j.channels.size());
+  }
+  sk.num_channels = col;
+}
+
+}  // namespace
+
+BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
+                   const std::string& path) {
+  const int J = sk.num_joints();
+  SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J, "[export] {}: motion has no frames or wrong size",
+           path);
+  const double s = rig.unit_scale;
+  const double su = opt.units == ExportUnits::source ? 1.0 / s : 1.0;  // metres -> output units
+  const double fu = opt.units == ExportUnits::source ? 1.0 : s;        // file units -> output units
+  const Eigen::Matrix3d upT = rig.up.transpose();
+  const auto& src = rig.bvh.joints;
+
+  BvhData out;
+  out.path = path;
+  out.frame_time = m.frame_time;
+  out.frames = m.frames;
+  out.header_frames = m.frames;
+  BvhSkeleton& ob = out.skeleton;
+
+  if (opt.rig == ExportRig::kept) {
+    // Depth-first order over the model's joints, children by model index.
+    std::vector<std::vector<int>> kids(J);
+    for (int j = 1; j < J; ++j) kids[sk.parents[j]].push_back(j);
+    std::vector<int> order, stack{0};
+    while (!stack.empty()) {
+      const int j = stack.back();
+      stack.pop_back();
+      order.push_back(j);
+      for (auto it = kids[j].rbegin(); it != kids[j].rend(); ++it) stack.push_back(*it);
+    }
+    std::vector<int> out_of(J);
+    for (int i = 0; i < J; ++i) out_of[order[i]] = i;
+    for (int i = 0; i < J; ++i) {
+      const int j = order[i];
+      const BvhJoint& sj = src[sk.source_index[j]];
+      BvhJoint o;
+      o.raw_name = sj.raw_name;
+      o.name = sj.name;
+      o.parent = j == 0 ? -1 : out_of[sk.parents[j]];
+      o.offset = j == 0 ? Eigen::Vector3d(upT * sk.offsets[0] * su) : Eigen::Vector3d(sk.offsets[j] * su);
+      if (j == 0) o.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
+      for (ChannelType c : rotation_channels(sk.orders[j])) o.channels.push_back(c);
+      for (const auto& e : sj.end_sites) o.end_sites.push_back(e * fu);
+      if (o.end_sites.empty() && kids[j].empty()) o.end_sites.push_back(Eigen::Vector3d::Zero());
+      ob.joints.push_back(std::move(o));
+    }
+    assign_columns(ob);
+    out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
+    for (int t = 0; t < m.frames; ++t) {
+      double* f = out.frame(t);
+      const Eigen::Vector3d p = upT * m.root_positions[t] * su;
+      f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
+      put_rotation(f + 3, upT * m.rot(t, 0, J), sk.orders[0]);
+      for (int i = 1; i < J; ++i) put_rotation(f + ob.joints[i].first_channel, m.rot(t, order[i], J), sk.orders[order[i]]);
+    }
+    return out;
+  }
+
+  // Full source hierarchy.
+  const int N = static_cast<int>(src.size());
+  std::vector<int> model_of(N, -1);
+  for (int j = 0; j < J; ++j) model_of[sk.source_index[j]] = j;
+  SB_CHECK(model_of[rig.motion_root] == 0, "[export] {}: the model's root is not the source rig's motion root", path);
+  for (int i = 0; i < N; ++i) {
+    const BvhJoint& sj = src[i];
+    BvhJoint o;
+    o.raw_name = sj.raw_name;
+    o.name = sj.name;
+    o.parent = sj.parent;
+    const int mj = model_of[i];
+    o.offset = (mj > 0) ? Eigen::Vector3d(sk.offsets[mj] * su) : Eigen::Vector3d(sj.offset * fu);
+    if (i == 0) o.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
+    for (ChannelType c : rotation_channels(sj.rotation_order())) o.channels.push_back(c);
+    for (const auto& e : sj.end_sites) o.end_sites.push_back(e * fu);
+    ob.joints.push_back(std::move(o));
+  }
+  assign_columns(ob);
+  // Constant frame of the collapsed chain (rotation Rc) and the offset path q from the ROOT to the motion root.
+  Eigen::Matrix3d Rc = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d q = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < rig.collapsed.size(); ++k) {
+    const int c = rig.collapsed[k];
+    if (k > 0) q += Rc * src[c].offset;
+    Rc = Rc * rig.rest_first[c];
+  }
+  if (!rig.collapsed.empty()) q += Rc * src[rig.motion_root].offset;
+  std::vector<Eigen::Matrix3d> rest(N, Eigen::Matrix3d::Identity());
+  for (int i = 0; i < N; ++i) {
+    if (opt.dropped_pose == DroppedPose::mean) rest[i] = rig.rest_mean[i];
+    else if (opt.dropped_pose == DroppedPose::first) rest[i] = rig.rest_first[i];
+  }
+  for (int c : rig.collapsed) rest[c] = rig.rest_first[c];  // collapsed roots are constant by definition
+  out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
+  for (int t = 0; t < m.frames; ++t) {
+    double* f = out.frame(t);
+    const Eigen::Vector3d p = upT * m.root_positions[t] * su - q * fu;
+    f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
+    const Eigen::Matrix3d G = upT * m.rot(t, 0, J);
+    for (int i = 0; i < N; ++i) {
+      const int rc = ob.joints[i].first_channel + (i == 0 ? 3 : 0);
+      const EulerOrder o = src[i].rotation_order();
+      const int mj = model_of[i];
+      if (i == rig.motion_root) put_rotation(f + rc, Rc.transpose() * G, o);
+      else if (mj > 0) put_rotation(f + rc, m.rot(t, mj, J), o);
+      else put_rotation(f + rc, rest[i], o);
+    }
+  }
+  return out;
+}
+
+}  // namespace sb::io

@@ -1,0 +1,22 @@
+// Forward kinematics in double (SPEC §2 "FK"): G_root = R_root, G_i = G_p R_i, p_i = p_p + G_p o_i, with
+// o the skeleton's own scaled offsets and the root placed at its trajectory. The differentiable version
+// for the contact loss (engine ops, model layer) must mirror exactly this recursion and joint order.
+// Checked by tests/io/test_fk_contacts.cpp (a hand-built two-bone skeleton).
+#pragma once
+#include <Eigen/Dense>
+#include <vector>
+
+#include "io/motion.h"
+
+namespace sb::io {
+
+struct FkResult {
+  int frames = 0, joints = 0;
+  std::vector<Eigen::Vector3d> positions;  // [t * J + j], metres
+  std::vector<Eigen::Matrix3d> globals;    // [t * J + j]
+  const Eigen::Vector3d& pos(int t, int j) const { return positions[static_cast<size_t>(t) * joints + j]; }
+};
+
+FkResult forward_kinematics(const Skeleton& sk, const Motion& m);
+
+}  // namespace sb::io
