@@ -1,0 +1,40 @@
+// Adam optimizer with parameter groups (lr, betas, eps per group). State (first and second moments,
+// step count) lives in tensors, so it can be checkpointed bit-exactly and updated by a captured graph.
+#pragma once
+#include <vector>
+
+#include "engine/tensor.h"
+#include "kernels/adam.h"
+
+namespace sb {
+
+using AdamOptions = kern::AdamHyper;
+
+class Adam {
+ public:
+  struct Group {
+    std::vector<Tensor> params;
+    std::vector<Tensor> m, v;
+    AdamOptions options;
+  };
+
+  Adam() = default;
+  explicit Adam(std::vector<Tensor> params, AdamOptions options = {});
+  void add_param_group(std::vector<Tensor> params, AdamOptions options = {});
+
+  // One update of every parameter that has a gradient (others are left untouched, moments included).
+  void step();
+  // Clears the parameters' gradients.
+  void zero_grad();
+
+  const std::vector<Group>& groups() const { return groups_; }
+  std::vector<Group>& groups() { return groups_; }
+  // The number of steps taken, a one-element int64 tensor (read it only for logging/checkpoints).
+  const Tensor& step_count() const { return step_; }
+
+ private:
+  std::vector<Group> groups_;
+  Tensor step_ = zeros({1}, DType::I64);
+};
+
+}  // namespace sb

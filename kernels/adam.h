@@ -1,0 +1,18 @@
+// Adam update kernel (PyTorch's formulation, no weight decay):
+//   m = b1 m + (1-b1) g;  v = b2 v + (1-b2) g^2;  t = *step (already incremented)
+//   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
+// The step count is read through a pointer (a tensor's data), never passed by value, so a captured
+// CUDA graph can replay the update. Checked by tests/engine/test_adam.cpp against a hand-computed step.
+#pragma once
+#include <cstdint>
+
+namespace sb::kern {
+
+struct AdamHyper {
+  double lr = 1e-4, beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+};
+
+template <class T>
+void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h);
+
+}  // namespace sb::kern

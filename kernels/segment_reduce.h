@@ -1,0 +1,18 @@
+// Per-channel sums over the frames of ragged segments, and the adjoint broadcast (used for biases'
+// gradients, instance/batch statistics in composites, per-motion means). Deterministic: each output is
+// summed by one thread in frame order. Checked by tests/engine/test_ops_ragged.cpp.
+#pragma once
+#include <cstdint>
+
+#include "kernels/segments.h"
+
+namespace sb::kern {
+
+// per_segment: y (count x C), y[k,c] = sum_t x_k[c,t]; else y (C) summed over all segments too.
+template <class T>
+void segment_channel_sum(int64_t C, const Segments& s, bool per_segment, const T* x, T* y);
+// The adjoint: x_k[c,t] = v[k,c] (per_segment) or v[c].
+template <class T>
+void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, const T* v, T* x);
+
+}  // namespace sb::kern
