@@ -143,6 +143,8 @@ class Cursor {
     if (r.ec == std::errc::result_out_of_range) fail(ln, "{} '{}' is out of range", what, t);
     if (r.ec != std::errc() || r.ptr != e) fail(ln, "{}: expected a number, got '{}'", what, clip(t));
     if (!std::isfinite(v)) fail(ln, "{} '{}' is not finite", what, t);
+    // No unit or angle convention produces such magnitudes; they are corruption, and would overflow FK.
+    if (std::abs(v) > 1e9) fail(ln, "{} '{}' is implausibly large (|value| > 1e9)", what, t);
     return v;
   }
   int line() const { return line_; }

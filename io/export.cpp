@@ -1,6 +1,6 @@
-// BVH export of SPEC §9. Full rig: the source hierarchy as read (a collapsed static root comes back as
-// the ROOT, its constant rotation kept and its position chosen so the motion root lands where the model
-// put it); dropped joints at their rest pose. Kept rig: only the model's joints, depth-first with
+// BVH export of SPEC §9. Full rig: the source hierarchy as read, dropped joints at their rest pose; a
+// collapsed static root comes back static, the motion root below it carrying 6 channels (the one
+// departure from "other joints: 3 rotation channels", needed for the file to read back the same). Kept rig: only the model's joints, depth-first with
 // children by model index. Checked by tests/io/test_features.cpp.
 #include "io/export.h"
 
@@ -127,15 +127,21 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
     ob.joints.push_back(std::move(o));
   }
   assign_columns(ob);
-  // Constant frame of the collapsed chain (rotation Rc) and the offset path q from the ROOT to the motion root.
+  // A collapsed static root stays static: the chain above the motion root keeps its constant channels
+  // and the motion root gets 6 channels (its position in the chain's frame), so the file reads back the
+  // same way and drives the user's rig as the source did.
+  const bool chain = !rig.collapsed.empty();
+  if (chain) {
+    auto& mr = ob.joints[rig.motion_root].channels;
+    mr.insert(mr.begin(), {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition});
+    assign_columns(ob);
+  }
   Eigen::Matrix3d Rc = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d q = Eigen::Vector3d::Zero();
-  for (size_t k = 0; k < rig.collapsed.size(); ++k) {
-    const int c = rig.collapsed[k];
-    if (k > 0) q += Rc * src[c].offset;
+  Eigen::Vector3d pc = Eigen::Vector3d::Zero();
+  for (int c : rig.collapsed) {
+    pc += Rc * rig.rest_translation[c];
     Rc = Rc * rig.rest_first[c];
   }
-  if (!rig.collapsed.empty()) q += Rc * src[rig.motion_root].offset;
   std::vector<Eigen::Matrix3d> rest(N, Eigen::Matrix3d::Identity());
   for (int i = 0; i < N; ++i) {
     if (opt.dropped_pose == DroppedPose::mean) rest[i] = rig.rest_mean[i];
@@ -145,11 +151,17 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
   for (int t = 0; t < m.frames; ++t) {
     double* f = out.frame(t);
-    const Eigen::Vector3d p = upT * m.root_positions[t] * su - q * fu;
-    f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
+    const Eigen::Vector3d pw = upT * m.root_positions[t] * su;  // motion root, output units, file frame
+    const Eigen::Vector3d p0 = chain ? Eigen::Vector3d(rig.rest_translation[0] * fu) : pw;
+    f[0] = p0.x(), f[1] = p0.y(), f[2] = p0.z();
+    if (chain) {
+      const Eigen::Vector3d pl = Rc.transpose() * (pw - pc * fu);
+      double* g = f + ob.joints[rig.motion_root].first_channel;
+      g[0] = pl.x(), g[1] = pl.y(), g[2] = pl.z();
+    }
     const Eigen::Matrix3d G = upT * m.rot(t, 0, J);
     for (int i = 0; i < N; ++i) {
-      const int rc = ob.joints[i].first_channel + (i == 0 ? 3 : 0);
+      const int rc = ob.joints[i].first_channel + ((i == 0 || (chain && i == rig.motion_root)) ? 3 : 0);
       const EulerOrder o = src[i].rotation_order();
       const int mj = model_of[i];
       if (i == rig.motion_root) put_rotation(f + rc, Rc.transpose() * G, o);

@@ -49,13 +49,11 @@ std::vector<int> training_levels(int T, int S, PyramidRate rate) {
 }
 
 static bool try_inference(int T, int S, PyramidRate rate, std::vector<int>* out) {
-  std::vector<int> v = raw_levels(T, rate);
-  if (v.empty() || v.front() < 3) {
-    // floor(T/5) < 3: start from T itself and extend at the coarse end
-    v = {T};
-    if (T < 3) return false;
-  }
+  if (T < 3) return false;
+  std::vector<int> v = raw_levels(T, rate);  // floor(T/5) may be < 3 here: such levels are dropped below
+  if (v.empty()) v = {T};
   if (static_cast<int>(v.size()) > S) v.erase(v.begin(), v.end() - S);
+  while (!v.empty() && v.front() < 3) v.erase(v.begin());
   while (static_cast<int>(v.size()) < S) {
     const int L = (3 * v.front()) / 4;
     if (L < 3) return false;

@@ -1,0 +1,97 @@
+// Rotation conventions (SPEC §2, §9): axis matrices as written, Euler <-> matrix for all six orders
+// (random and gimbal-locked angles), both 6D layouts, slerp.
+#include <catch2/catch.hpp>
+#include <random>
+
+#include "io/rotations.h"
+
+using namespace sb::io;
+
+static const char* kOrders[] = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
+
+TEST_CASE("rotations: axis matrices are SPEC §2's", "[io]") {
+  const double t = 0.3, c = std::cos(t), s = std::sin(t);
+  Eigen::Matrix3d Rx, Ry, Rz;
+  Rx << 1, 0, 0, 0, c, -s, 0, s, c;
+  Ry << c, 0, s, 0, 1, 0, -s, 0, c;
+  Rz << c, -s, 0, s, c, 0, 0, 0, 1;
+  CHECK((axis_rotation(0, t) - Rx).norm() < 1e-15);
+  CHECK((axis_rotation(1, t) - Ry).norm() < 1e-15);
+  CHECK((axis_rotation(2, t) - Rz).norm() < 1e-15);
+  // Channel order is product order: "Zrotation Yrotation Xrotation" means Rz * Ry * Rx.
+  const Eigen::Vector3d deg(10, 20, 30);
+  const double k = 3.14159265358979323846 / 180;
+  CHECK((euler_to_matrix(deg, EulerOrder::parse("ZYX")) - axis_rotation(2, 10 * k) * axis_rotation(1, 20 * k) * axis_rotation(0, 30 * k)).norm() < 1e-14);
+}
+
+TEST_CASE("rotations: Euler -> matrix -> 6D -> matrix -> Euler, all six orders", "[io]") {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> ang(-180, 180), mid(-89.9, 89.9);
+  for (const char* name : kOrders) {
+    const EulerOrder o = EulerOrder::parse(name);
+    CHECK(o.name() == name);
+    for (int i = 0; i < 500; ++i) {
+      const Eigen::Vector3d e(ang(rng), mid(rng), ang(rng));
+      const Eigen::Matrix3d R = euler_to_matrix(e, o);
+      for (Rot6d layout : {Rot6d::rows, Rot6d::columns}) {
+        const Eigen::Matrix3d R2 = sixd_to_matrix(matrix_to_6d(R, layout), layout);
+        REQUIRE((R2 - R).norm() < 1e-12);
+        const Eigen::Vector3d e2 = matrix_to_euler(R2, o);
+        REQUIRE((euler_to_matrix(e2, o) - R).norm() < 1e-9);
+        // away from gimbal lock the angles themselves come back (middle angle within +-90)
+        REQUIRE((e2 - e).norm() < 1e-7);
+      }
+    }
+  }
+}
+
+TEST_CASE("rotations: gimbal lock (middle angle +-90 degrees) still gives the same rotation", "[io]") {
+  for (const char* name : kOrders) {
+    const EulerOrder o = EulerOrder::parse(name);
+    for (double b : {90.0, -90.0})
+      for (double a : {-170.0, -30.0, 0.0, 45.0, 120.0}) {
+        const Eigen::Matrix3d R = euler_to_matrix(Eigen::Vector3d(a, b, 33.0), o);
+        const Eigen::Vector3d e = matrix_to_euler(R, o);
+        CHECK((euler_to_matrix(e, o) - R).norm() < 1e-6);
+      }
+  }
+}
+
+TEST_CASE("rotations: 6D layouts and decoding of non-orthonormal input", "[io]") {
+  const Eigen::Matrix3d R = euler_to_matrix(Eigen::Vector3d(12, -40, 77), EulerOrder::parse("XYZ"));
+  const auto r = matrix_to_6d(R, Rot6d::rows);
+  CHECK(r[0] == R(0, 0));
+  CHECK(r[2] == R(0, 2));
+  CHECK(r[3] == R(1, 0));
+  const auto c = matrix_to_6d(R, Rot6d::columns);
+  CHECK(c[1] == R(0, 1));
+  CHECK(c[2] == R(1, 0));
+  CHECK(c[5] == R(2, 1));
+  // Scaled and perturbed rows decode to a rotation whose first row is the normalised first input row.
+  Eigen::Matrix<double, 6, 1> noisy = 3.0 * r;
+  noisy[4] += 0.2;
+  const Eigen::Matrix3d D = sixd_to_matrix(noisy, Rot6d::rows);
+  CHECK((D * D.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+  CHECK(D.determinant() == Approx(1.0));
+  CHECK((D.row(0) - R.row(0)).norm() < 1e-12);
+  // zero input does not produce NaN (eps 1e-8)
+  const Eigen::Matrix3d Z = sixd_to_matrix(Eigen::Matrix<double, 6, 1>::Zero(), Rot6d::rows);
+  CHECK(Z.allFinite());
+}
+
+TEST_CASE("rotations: slerp end points, midpoint and shortest arc", "[io]") {
+  const Eigen::Matrix3d A = axis_rotation(1, 0.2), B = axis_rotation(1, 1.0);
+  CHECK((slerp_shortest(A, B, 0.0) - A).norm() < 1e-12);
+  CHECK((slerp_shortest(A, B, 1.0) - B).norm() < 1e-12);
+  CHECK((slerp_shortest(A, B, 0.5) - axis_rotation(1, 0.6)).norm() < 1e-12);
+  // 170 deg -> -170 deg about z goes through 180, not through 0
+  const double k = 3.14159265358979323846 / 180;
+  const Eigen::Matrix3d M = slerp_shortest(axis_rotation(2, 170 * k), axis_rotation(2, -170 * k), 0.5);
+  CHECK((M - axis_rotation(2, 180 * k)).norm() < 1e-9);
+  CHECK(rotation_angle_deg(A, B) == Approx(0.8 / k));
+}
+
+TEST_CASE("rotations: unknown Euler order is an error", "[io]") {
+  CHECK_THROWS_WITH(EulerOrder::parse("XXY"), Catch::Contains("unknown Euler order"));
+  CHECK(EulerOrder::parse("zxy").name() == "ZXY");
+}

@@ -1,0 +1,70 @@
+// `skelblend convert IN.bvh -o OUT.bvh`: reads a clip the way training does (family, units, 30 fps,
+// trimming), takes it through the feature representation and back, and writes the BVH the model would
+// export (--rig full|kept, source units). A way to see exactly what the model will learn from a file.
+#include <cstdio>
+
+#include "io/clip.h"
+#include "io/contacts.h"
+#include "io/export.h"
+#include "io/features.h"
+#include "tools/cli.h"
+#include "tools/motion_flags.h"
+
+namespace {
+
+using namespace sb;
+
+int run_convert(const std::vector<std::string>& argv) {
+  cli::Args a("convert");
+  cli::MotionFlags mf;
+  std::string out, rig = "full", dropped = "mean", units = "source";
+  bool force = false;
+  mf.declare(a);
+  a.option("output", &out).short_alias('o', "output").option("rig", &rig).option("dropped-pose", &dropped)
+      .option("units", &units).flag("force", &force);
+  const auto pos = a.parse(argv);
+  if (a.help_requested) {
+    std::printf("%s", cli::verbs().at("convert").help.c_str());
+    return cli::kExitOk;
+  }
+  if (pos.size() != 1) throw cli::UsageError("[convert] expects exactly one input BVH file");
+  if (out.empty()) throw cli::UsageError("[convert] needs -o OUT.bvh");
+  io::ExportOptions eo;
+  try {
+    eo.rig = io::parse_export_rig(rig);
+    eo.dropped_pose = io::parse_dropped_pose(dropped);
+    eo.units = io::parse_export_units(units);
+  } catch (const sb::Error& e) {
+    throw cli::UsageError(e.message());
+  }
+  const io::LoadOptions opt = mf.options();
+  cli::check_can_write(out, force);
+  const io::Clip clip = io::load_clip(pos[0], opt);
+  for (const auto& w : clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  const Eigen::MatrixXd contacts = io::contact_labels(clip.skeleton, clip.motion);
+  const Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, contacts);
+  const io::DecodedMotion d = io::decode_features(clip.skeleton, F, io::begin_position(clip.motion), clip.motion.frame_time);
+  const io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
+  io::write_bvh(out, bvh);
+  std::printf("[convert] %s -> %s: %s, %d kept joints, x%.7g m/unit, %d frames at %.4g fps, rig %s (%zu joints)\n",
+              pos[0].c_str(), out.c_str(), clip.skeleton.family.c_str(), clip.skeleton.num_joints(), clip.unit_scale,
+              bvh.frames, 1.0 / bvh.frame_time, rig.c_str(), bvh.skeleton.joints.size());
+  return cli::kExitOk;
+}
+
+const std::string kHelp = std::string(
+                              "usage: skelblend convert IN.bvh -o OUT.bvh [--fps 30] [--from S --to S] [--family F]\n"
+                              "                         [--joints A,B..] [--rig full|kept] [options]\n\n"
+                              "Loads IN.bvh as training does (family, kept joints, metres, 30 fps, trimming), encodes it\n"
+                              "to features and decodes it back, and writes the BVH the model would export.\n\n"
+                              "  -o, --output OUT.bvh    output file (never overwritten without --force)\n"
+                              "  --rig R                 full (default: the whole source hierarchy, dropped joints at rest)\n"
+                              "                          | kept (only the model's joints)\n"
+                              "  --dropped-pose P        mean (default) | first | zero: rest pose of dropped joints\n"
+                              "  --units U               source (default) | metres\n"
+                              "  --force                 overwrite OUT.bvh\n") +
+                          cli::MotionFlags::help;
+
+static cli::VerbRegistrar reg{{"convert", "convert a BVH the way training reads it (30 fps, family, rig)", kHelp, run_convert}};
+
+}  // namespace
