@@ -17,14 +17,21 @@ namespace {
 thread_local bool g_grad_enabled = true;
 std::atomic<uint64_t> g_sequence{0};
 
+std::atomic<int> g_numerics{-1};  // -1: not yet read from the environment
+
 bool numerics_enabled() {
-  static const bool on = [] {
-    const char* v = std::getenv("SKELBLEND_CHECK_NUMERICS");
-    return v && *v && std::string(v) != "0";
-  }();
-  return on;
+  int v = g_numerics.load(std::memory_order_relaxed);
+  if (v < 0) {
+    const char* e = std::getenv("SKELBLEND_CHECK_NUMERICS");
+    v = (e && *e && std::string(e) != "0") ? 1 : 0;
+    g_numerics.store(v);
+  }
+  return v == 1;
 }
 }  // namespace
+
+void set_check_numerics(bool on) { g_numerics.store(on ? 1 : 0); }
+bool check_numerics_enabled() { return numerics_enabled(); }
 
 bool GradMode::enabled() { return g_grad_enabled; }
 void GradMode::set(bool on) { g_grad_enabled = on; }
@@ -85,6 +92,15 @@ struct Sweep {
   // Gradient buffers of nodes (w.r.t. the node's output) and of leaves.
   std::unordered_map<Node*, Tensor> node_grad;
   std::unordered_map<TensorImpl*, Tensor> leaf_grad;
+  std::vector<TensorImpl*> leaf_order;  // first-touch order, so accumulation order never depends on addresses
+  Tensor& leaf(TensorImpl* l) {
+    auto it = leaf_grad.find(l);
+    if (it == leaf_grad.end()) {
+      leaf_order.push_back(l);
+      it = leaf_grad.emplace(l, Tensor()).first;
+    }
+    return it->second;
+  }
 };
 
 Tensor accumulate(const Tensor& a, const Tensor& b) {
@@ -119,8 +135,8 @@ void run_sweep(const std::vector<Tensor>& outputs, const std::vector<Tensor>& gr
       sw.node_grad[n] = accumulate(sw.node_grad[n], g);
       roots.push_back(n);
     } else if (o.requires_grad()) {
-      TensorImpl* l = o.impl_ptr().get();
-      sw.leaf_grad[l] = accumulate(sw.leaf_grad[l], g);
+      Tensor& buf = sw.leaf(o.impl_ptr().get());
+      buf = accumulate(buf, g);
     }
   }
   // Dependency counts over the reachable graph, and (with targets) which nodes lead to a target.
@@ -185,7 +201,7 @@ void run_sweep(const std::vector<Tensor>& outputs, const std::vector<Tensor>& gr
           Tensor& buf = sw.node_grad[e.node.get()];
           buf = accumulate(buf, grads[i]);
         } else if (auto l = e.leaf.lock()) {
-          Tensor& buf = sw.leaf_grad[l.get()];
+          Tensor& buf = sw.leaf(l.get());
           buf = accumulate(buf, grads[i]);
         }
       }
@@ -229,11 +245,10 @@ std::vector<Tensor> grad(const std::vector<Tensor>& outputs, const std::vector<T
 void backward(const std::vector<Tensor>& outputs, const std::vector<Tensor>& grad_outputs, bool create_graph) {
   Sweep sw;
   run_sweep(outputs, grad_outputs, create_graph, nullptr, nullptr, sw);
-  // Accumulate in a deterministic order (by the sequence of first use is not tracked; sort by address
-  // would not be deterministic across runs, but the sum for each leaf is already fixed — the order of
-  // writes to different leaves does not matter).
   GradModeGuard mode(create_graph);
-  for (auto& [leaf, g] : sw.leaf_grad) {
+  for (TensorImpl* leaf : sw.leaf_order) {
+    const Tensor& g = sw.leaf_grad[leaf];
+    if (!g.defined()) continue;
     Tensor gg = create_graph ? g : g.detach();
     if (leaf->grad) {
       leaf->grad = ops::add(Tensor(leaf->grad), gg).impl_ptr();

@@ -59,6 +59,10 @@ bool needs_grad(const std::vector<Tensor>& inputs);
 // Attaches a node computing `fn` to `out` when recording is on and any input requires grad; also runs
 // the SKELBLEND_CHECK_NUMERICS check. Returns out.
 Tensor record(const char* op, Tensor out, const std::vector<Tensor>& inputs, BackwardFn fn);
+// SKELBLEND_CHECK_NUMERICS=1 turns on a NaN/Inf check of every op's output; this overrides it.
+void set_check_numerics(bool on);
+bool check_numerics_enabled();
+
 // Only the numerics check (for ops that never record, e.g. constants).
 void check_numerics(const char* op, const Tensor& out, const std::vector<Tensor>& inputs);
 

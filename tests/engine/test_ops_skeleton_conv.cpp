@@ -98,3 +98,23 @@ TEST_CASE("skeleton_conv: errors name the op and the problem", "[ops]") {
   CHECK_THROWS_WITH(ops::skeleton_conv(conv_input(t, ok, 1), random_tensor({4, 8, 3}, 2), Tensor(), t, ok),
                     Catch::Contains("[skeleton_conv] expected weight (4, 8, 5)"));
 }
+
+TEST_CASE("skeleton_conv_backward_data and _backward_weight: gradchecks of the adjoint ops", "[gradcheck]") {
+  Topology t = tiny_topology(2, 1);
+  Segs s = make_segments({3, 6});
+  Shape xs{t->cin() * s->total};
+  check_gradients([t, s, xs](auto& v) { return ops::skeleton_conv_backward_data(v[0], v[1], t, s, xs); },
+                  {random_tensor({t->cout() * s->total}, 1), conv_weight(t, 2)});
+  check_gradients([t, s](auto& v) { return ops::skeleton_conv_backward_weight(v[0], v[1], t, s); },
+                  {conv_input(t, s, 3), random_tensor({t->cout() * s->total}, 4)});
+}
+
+TEST_CASE("skeleton_conv: second order of the critic's final dense conv", "[gradgrad]") {
+  Topology head = ConvTopology::dense(1, 4, 5);
+  Segs s = make_segments({3, 5});
+  // The GP's shape: a gradient w.r.t. the input of a leaky conv stack, squared, differentiated again.
+  auto f = [head, s](auto& v) {
+    return ops::square(ops::skeleton_conv(ops::leaky_relu(v[0], 0.2), v[1], v[2], head, s));
+  };
+  check_second_order(f, {conv_input(head, s, 1), conv_weight(head, 2), random_tensor({1}, 3)});
+}
