@@ -1,0 +1,176 @@
+// Engine self-check (engine/selfcheck.h): fused kernels vs composites on a Mixamo-sized skeleton conv,
+// the fused gradient penalty vs autograd of autograd, a finite-difference probe, thread determinism.
+#include "engine/selfcheck.h"
+
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "engine/autograd.h"
+#include "engine/ops.h"
+#include "kernels/parallel.h"
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace sb {
+
+namespace {
+
+Tensor rnd(const Shape& s, uint32_t seed, double scale = 1.0) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> v(static_cast<size_t>(shape_numel(s)));
+  for (auto& x : v) x = u(g) * scale;
+  return from_vector(v, s, DType::F64);
+}
+
+double max_rel(const Tensor& a, const Tensor& b) {
+  auto x = a.to_vector(), y = b.to_vector();
+  double m = 0, scale = 1e-30;
+  for (size_t i = 0; i < x.size(); ++i) {
+    m = std::max(m, std::abs(x[i] - y[i]));
+    scale = std::max(scale, std::abs(y[i]));
+  }
+  return m / scale;
+}
+
+// The SPEC §3 Mixamo neighbourhoods, built from the parents list (distance 2, contacts, root entity).
+Topology mixamo_topology(int64_t cout_per, int64_t cin_per) {
+  const std::vector<int> parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
+  const std::vector<int> contact_joint = {5, 10, 4, 9};
+  const int J = 24, E = 29;
+  std::vector<std::vector<int>> adj(J);
+  for (int j = 1; j < J; ++j) {
+    adj[j].push_back(parents[j]);
+    adj[parents[j]].push_back(j);
+  }
+  std::vector<std::vector<int>> nb(E);
+  for (int x = 0; x < J; ++x) {
+    std::vector<int> dist(J, -1);
+    std::vector<int> q{x};
+    dist[x] = 0;
+    for (size_t h = 0; h < q.size(); ++h)
+      for (int y : adj[q[h]])
+        if (dist[y] < 0) {
+          dist[y] = dist[q[h]] + 1;
+          q.push_back(y);
+        }
+    for (int j = 0; j < J; ++j)
+      if (dist[j] >= 0 && dist[j] <= 2) nb[x].push_back(j);
+  }
+  for (int c = 0; c < 4; ++c) {
+    nb[contact_joint[c]].push_back(J + c);
+    nb[J + c] = nb[contact_joint[c]];
+  }
+  std::vector<int> sr = nb[0];
+  for (int c = 0; c < 4; ++c) sr.push_back(J + c);
+  for (int x : sr) nb[x].push_back(E - 1);
+  sr.push_back(E - 1);
+  nb[E - 1] = sr;
+  return ConvTopology::from_neighbours(nb, E, cout_per, cin_per, 5);
+}
+
+template <class F>
+SelfCheckResult timed(const std::string& name, F&& f) {
+  SelfCheckResult r;
+  r.name = name;
+  auto t0 = std::chrono::steady_clock::now();
+  try {
+    f(r);
+  } catch (const std::exception& e) {
+    r.passed = false;
+    r.detail = e.what();
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace
+
+std::vector<SelfCheckResult> run_selfcheck(const std::function<void(const SelfCheckResult&)>& progress) {
+  std::vector<SelfCheckResult> out;
+  auto add = [&](SelfCheckResult r) {
+    if (progress) progress(r);
+    out.push_back(std::move(r));
+  };
+  Topology t1 = mixamo_topology(5, 6), t2 = mixamo_topology(9, 5);
+  Segs segs = make_segments({15, 20});
+
+  add(timed("skeleton_conv forward+backward, fused = composite (Mixamo 174->145, ragged 15+20)", [&](SelfCheckResult& r) {
+    Tensor x = rnd({t1->cin() * segs->total}, 1).set_requires_grad(true);
+    Tensor w = rnd({t1->cout(), t1->cin(), 5}, 2, 0.1).set_requires_grad(true);
+    Tensor b = rnd({t1->cout()}, 3, 0.1).set_requires_grad(true);
+    Tensor cot = rnd({t1->cout() * segs->total}, 4);
+    Tensor yf = ops::skeleton_conv(x, w, b, t1, segs, 0.2), yc = ops::skeleton_conv_composite(x, w, b, t1, segs, 0.2);
+    auto gf = grad({yf}, {x, w, b}, {cot}), gc = grad({yc}, {x, w, b}, {cot});
+    double e = max_rel(yf, yc);
+    for (int i = 0; i < 3; ++i) e = std::max(e, max_rel(gf[i], gc[i]));
+    r.passed = e < 1e-12;
+    r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-12, float64)", e);
+  }));
+
+  add(timed("gradient penalty, fused double backward = autograd of autograd", [&](SelfCheckResult& r) {
+    Topology head = ConvTopology::dense(1, t2->cout(), 5);
+    std::vector<ops::CriticLayer> layers = {
+        {rnd({t1->cout(), t1->cin(), 5}, 5, 0.2).set_requires_grad(true), rnd({t1->cout()}, 6, 0.1), t1},
+        {rnd({t2->cout(), t2->cin(), 5}, 7, 0.2).set_requires_grad(true), rnd({t2->cout()}, 8, 0.1), t2},
+        {rnd({1, t2->cout(), 5}, 9, 0.2).set_requires_grad(true), rnd({1}, 10, 0.1), head}};
+    Tensor x = rnd({t1->cin() * segs->total}, 11);
+    std::vector<double> coef = {0.5, 0.5};
+    Tensor pf = ops::critic_gradient_penalty(x, layers, 0.2, segs, coef);
+    Tensor pc = ops::critic_gradient_penalty_composite(x, layers, 0.2, segs, coef);
+    std::vector<Tensor> ws = {layers[0].w, layers[1].w, layers[2].w};
+    auto gf = grad({pf}, ws), gc = grad({pc}, ws);
+    double e = max_rel(pf, pc);
+    for (size_t i = 0; i < ws.size(); ++i) e = std::max(e, max_rel(gf[i], gc[i]));
+    r.passed = e < 1e-10;
+    r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-10, float64)", e);
+  }));
+
+  add(timed("skeleton_conv gradient vs central finite differences", [&](SelfCheckResult& r) {
+    Tensor x = rnd({t1->cin() * segs->total}, 12);
+    Tensor w = rnd({t1->cout(), t1->cin(), 5}, 13, 0.1).set_requires_grad(true);
+    Tensor cot = rnd({t1->cout() * segs->total}, 14);
+    Tensor gw = grad({ops::skeleton_conv(x, w, Tensor(), t1, segs, 0.2)}, {w}, {cot})[0];
+    Tensor dir = rnd(w.shape(), 15);
+    auto f = [&](double s) {
+      NoGradGuard ng;
+      Tensor y = ops::skeleton_conv(x, ops::add(w.detach(), ops::mul(dir, s)), Tensor(), t1, segs, 0.2);
+      return ops::sum(ops::mul(y, cot)).item();
+    };
+    const double eps = 1e-6, numeric = (f(eps) - f(-eps)) / (2 * eps);
+    const double analytic = ops::sum(ops::mul(gw, dir)).item();
+    const double e = std::abs(numeric - analytic) / std::max(1e-30, std::abs(numeric));
+    r.passed = e < 1e-6;
+    r.detail = fmt::format("relative error {:.2e} (tolerance 1e-6)", e);
+  }));
+
+  add(timed("thread-count determinism (float32 conv + GP on 1 and all threads)", [&](SelfCheckResult& r) {
+    auto run = [&](int threads) {
+#ifdef _OPENMP
+      const int prev = omp_get_max_threads();
+      omp_set_num_threads(threads);
+#endif
+      Tensor x = rnd({t1->cin() * segs->total}, 16).to(DType::F32);
+      Tensor w = rnd({t1->cout(), t1->cin(), 5}, 17, 0.1).to(DType::F32);
+      w.set_requires_grad(true);
+      Tensor y = ops::skeleton_conv(x, w, Tensor(), t1, segs, 0.2);
+      Tensor g = grad({ops::sum(ops::square(y))}, {w})[0];
+#ifdef _OPENMP
+      omp_set_num_threads(prev);
+#endif
+      return std::make_pair(y, g);
+    };
+    const int n = std::max(2, kern::max_threads());
+    auto a = run(1), b = run(n);
+    auto same = [](const Tensor& p, const Tensor& q) {
+      return std::memcmp(p.contiguous().raw_data(), q.contiguous().raw_data(), p.numel() * dtype_size(p.dtype())) == 0;
+    };
+    r.passed = same(a.first, b.first) && same(a.second, b.second);
+    r.detail = fmt::format("1 vs {} threads: {}", n, r.passed ? "identical bits" : "bits differ");
+  }));
+  return out;
+}
+
+}  // namespace sb
