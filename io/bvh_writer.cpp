@@ -1,6 +1,7 @@
 // BVH writer: the hierarchy with each joint's own channel list, offsets and End Sites (depth-first, as
 // held), values with %.6f (SPEC §9). Checked by the read -> write -> read round trip of every shared file
 // in tests/io/test_bvh_files.cpp.
+#include <algorithm>
 #include <cstdio>
 
 #include "io/bvh.h"
@@ -14,25 +15,45 @@ void put_vec(std::string& o, const Eigen::Vector3d& v) {
   fmt::format_to(std::back_inserter(o), "{:.6f} {:.6f} {:.6f}", v[0], v[1], v[2]);
 }
 
-void write_joint(std::string& o, const BvhSkeleton& sk, const std::vector<std::vector<int>>& ch, int j, int depth) {
-  const BvhJoint& J = sk.joints[j];
-  const std::string ind(depth, '\t');
-  o += ind;
-  o += (J.parent < 0 ? "ROOT " : "JOINT ");
-  o += J.raw_name.empty() ? J.name : J.raw_name;
-  o += '\n' + ind + "{\n" + ind + "\tOFFSET ";
-  put_vec(o, J.offset);
-  o += '\n';
-  o += ind + "\tCHANNELS " + std::to_string(J.channels.size());
-  for (ChannelType c : J.channels) (o += ' ') += channel_name(c);
-  o += '\n';
-  for (int k : ch[j]) write_joint(o, sk, ch, k, depth + 1);
-  for (const auto& e : J.end_sites) {
-    o += ind + "\tEnd Site\n" + ind + "\t{\n" + ind + "\t\tOFFSET ";
-    put_vec(o, e);
-    o += '\n' + ind + "\t}\n";
+// Depth-first without recursion (a pathological deep hierarchy must not overflow the stack).
+void write_hierarchy(std::string& o, const BvhSkeleton& sk) {
+  const auto ch = sk.children();
+  struct Item {
+    int joint;
+    bool close;
+  };
+  std::vector<int> depth(sk.joints.size(), 0);
+  std::vector<Item> stack{{0, false}};
+  while (!stack.empty()) {
+    const Item it = stack.back();
+    stack.pop_back();
+    const BvhJoint& J = sk.joints[it.joint];
+    const int d = depth[it.joint];
+    const std::string ind(std::min(d, 32), '\t');  // capped: indentation carries no meaning
+    if (it.close) {
+      for (const auto& e : J.end_sites) {
+        o += ind + "\tEnd Site\n" + ind + "\t{\n" + ind + "\t\tOFFSET ";
+        put_vec(o, e);
+        o += '\n' + ind + "\t}\n";
+      }
+      o += ind + "}\n";
+      continue;
+    }
+    o += ind;
+    o += (J.parent < 0 ? "ROOT " : "JOINT ");
+    o += J.raw_name.empty() ? J.name : J.raw_name;
+    o += '\n' + ind + "{\n" + ind + "\tOFFSET ";
+    put_vec(o, J.offset);
+    o += '\n';
+    o += ind + "\tCHANNELS " + std::to_string(J.channels.size());
+    for (ChannelType c : J.channels) (o += ' ') += channel_name(c);
+    o += '\n';
+    stack.push_back({it.joint, true});
+    for (auto k = ch[it.joint].rbegin(); k != ch[it.joint].rend(); ++k) {
+      depth[*k] = d + 1;
+      stack.push_back({*k, false});
+    }
   }
-  o += ind + "}\n";
 }
 
 }  // namespace
@@ -48,7 +69,7 @@ std::string format_bvh(const BvhData& b) {
   std::string o;
   o.reserve(1024 + b.values.size() * 11);
   o += "HIERARCHY\n";
-  write_joint(o, sk, sk.children(), 0, 0);
+  write_hierarchy(o, sk);
   o += "MOTION\n";
   fmt::format_to(std::back_inserter(o), "Frames: {}\nFrame Time: {:.7g}\n", b.frames, b.frame_time);
   const int C = sk.num_channels;

@@ -92,11 +92,11 @@ FrameRange trim_range(int N, double ft, std::optional<double> from_s, std::optio
   if (from_s) {
     SB_CHECK(std::isfinite(*from_s) && *from_s >= 0, "[trim] --from must be a non-negative time in seconds, got {}", *from_s);
     SB_CHECK(*from_s <= dur + 1e-9, "[trim] {}: --from {} s is past the end of the clip ({:.3f} s)", path, *from_s, dur);
-    r.first = static_cast<int>(std::ceil(*from_s / ft - 1e-6));
+    r.first = static_cast<int>(std::ceil(*from_s / ft - 0.01));  // 1% of a frame: files round their frame time
   }
   if (to_s) {
     SB_CHECK(std::isfinite(*to_s) && *to_s >= 0, "[trim] --to must be a non-negative time in seconds, got {}", *to_s);
-    r.last = std::min(N - 1, static_cast<int>(std::floor(*to_s / ft + 1e-6)));
+    r.last = std::min(N - 1, static_cast<int>(std::floor(*to_s / ft + 0.01)));
   }
   SB_CHECK(r.first <= r.last, "[trim] {}: --from {} s / --to {} s leave no frame", path, from_s.value_or(0.0),
            to_s.value_or(dur));

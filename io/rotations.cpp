@@ -112,7 +112,7 @@ Eigen::Quaterniond slerp_shortest(const Eigen::Quaterniond& qa, const Eigen::Qua
     d = -d;
   }
   Eigen::Vector4d out;
-  if (d > 0.9995) {  // nearly parallel: normalised lerp avoids dividing by sin(~0)
+  if (d > 1.0 - 1e-10) {  // angle < ~3e-5 rad: normalised lerp (error ~ angle^3) avoids dividing by sin(~0)
     out = (1 - w) * a + w * b;
   } else {
     const double th = std::acos(std::min(1.0, d));

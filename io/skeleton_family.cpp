@@ -238,22 +238,19 @@ std::vector<int> to_model(const std::vector<int>& kept, const std::vector<int>& 
   return out;
 }
 
-// Generic fallback: all joints, minus leaves (repeatedly) whose rotation never changes.
+// Generic fallback: all joints, minus leaves (repeatedly) whose rotation never changes. Children come
+// after their parents, so one pass from the last joint backwards drops whole constant chains (linear time,
+// even for a pathological 100000-deep chain).
 std::vector<int> generic_kept(const JointView& v) {
   const int n = static_cast<int>(v.names.size());
   std::vector<char> in(n, 1);
-  bool changed = true;
-  while (changed) {
-    changed = false;
-    std::vector<int> kids(n, 0);
-    for (int k = 1; k < n; ++k)
-      if (in[k] && v.parents[k] >= 0) ++kids[v.parents[k]];
-    for (int k = n - 1; k >= 1; --k)
-      if (in[k] && kids[k] == 0 && v.constant_rotation[k]) {
-        in[k] = 0;
-        changed = true;
-      }
-  }
+  std::vector<int> kids(n, 0);
+  for (int k = 1; k < n; ++k) ++kids[v.parents[k]];
+  for (int k = n - 1; k >= 1; --k)
+    if (kids[k] == 0 && v.constant_rotation[k]) {
+      in[k] = 0;
+      --kids[v.parents[k]];
+    }
   std::vector<int> kept;
   for (int k = 0; k < n; ++k)
     if (in[k]) kept.push_back(k);
