@@ -1,7 +1,8 @@
 // Size-class caching allocator for CPU (and, through kernels/cuda_backend.h, CUDA) memory.
 // Requests are rounded up to a size class (64-byte multiples below 64 KiB, then quarter powers of two),
-// and each class keeps a free list; blocks are 64-byte aligned. Under SKELBLEND_SANITIZE builds the pool
-// is bypassed when SKELBLEND_NO_POOL=1 so AddressSanitizer sees every use-after-free.
+// and each class keeps a free list; blocks are 64-byte aligned. Under AddressSanitizer, cached blocks are
+// poisoned, so a use after free is still reported although the memory stays in the pool.
+// SKELBLEND_NO_POOL=1 bypasses the pool (every request goes to the system).
 #include "engine/allocator.h"
 
 #include <cstdlib>
@@ -11,6 +12,14 @@
 #include <vector>
 
 #include "kernels/check.h"
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/asan_interface.h>
+#define SB_POISON(p, n) ASAN_POISON_MEMORY_REGION(p, n)
+#define SB_UNPOISON(p, n) ASAN_UNPOISON_MEMORY_REGION(p, n)
+#else
+#define SB_POISON(p, n) ((void)(p), (void)(n))
+#define SB_UNPOISON(p, n) ((void)(p), (void)(n))
+#endif
 #include "kernels/cuda_backend.h"
 
 namespace sb {
@@ -68,6 +77,7 @@ void* pool_allocate(Device device, size_t bytes) {
       it->second.pop_back();
       P.stats.pool_hits++;
       P.stats.cached_bytes -= cls;
+      if (device == Device::CPU) SB_UNPOISON(p, cls);
       return p;
     }
   }
@@ -86,6 +96,7 @@ void pool_release(Device device, void* ptr, size_t bytes) {
     system_free(device, ptr);
     return;
   }
+  if (device == Device::CPU) SB_POISON(ptr, cls);
   P.free_lists[cls].push_back(ptr);
   P.stats.cached_bytes += cls;
 }
@@ -100,7 +111,10 @@ void allocator_release_cached(Device device) {
   Pool& P = pool(device);
   std::lock_guard<std::mutex> lock(P.mu);
   for (auto& [cls, list] : P.free_lists)
-    for (void* p : list) system_free(device, p);
+    for (void* p : list) {
+      if (device == Device::CPU) SB_UNPOISON(p, cls);
+      system_free(device, p);
+    }
   P.free_lists.clear();
   P.stats.cached_bytes = 0;
 }

@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "engine/autograd.h"
 #include "engine/conv_topology.h"
 #include "engine/segments.h"
 #include "engine/tensor.h"

@@ -1,0 +1,59 @@
+// The GAN pyramid (SPEC §5-6): per stage a generator G_s, a critic D_s and, on conditioned stages, the
+// id-map modulation stacks Gamma_s, B_s (SPADE: skeleton convs like G; FiLM: kernel-1 masked linear).
+// stage_forward is one step of the recursion h_s = G_s(x_s + z_s) + x_s, out_s = Mod_s(h_s, m_s).
+// All motions of a batch run as one ragged batch (engine/segments.h).
+// Checked by tests/model/test_gan.cpp and the trainer tests.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "model/layers.h"
+
+namespace sb::model {
+
+struct GanConfig {
+  int64_t entities = 0, channels = 0, map_channels = 0;  // E, C = 6E, C_m
+  int stages = 7;
+  std::vector<std::vector<int>> neighbours;  // SPEC §3 lists over the E entities
+  std::vector<bool> conditioned;             // per stage (size stages)
+  std::string cond_type = "spade";           // spade | film
+  std::string cond_norm = "none";            // none | instance | batch
+  std::string cond_position = "after_residual";  // after_residual | before_block
+  DType dtype = DType::F32;
+};
+
+struct Stage {
+  ConvStack G, D, gamma, beta;  // gamma/beta empty unless conditioned
+  bool conditioned = false;
+  Tensor running_mean, running_var;  // cond_norm = batch: per channel, momentum 0.1
+
+  std::vector<Tensor> generator_parameters() const;  // G, Gamma, B
+  std::vector<Tensor> critic_parameters() const { return D.parameters(); }
+};
+
+class Gan {
+ public:
+  Gan() = default;
+  Gan(GanConfig cfg, uint64_t seed);
+  const GanConfig& config() const { return cfg_; }
+  int stages() const { return static_cast<int>(stages_.size()); }
+  Stage& stage(int s) { return stages_.at(static_cast<size_t>(s)); }
+  const Stage& stage(int s) const { return stages_.at(static_cast<size_t>(s)); }
+
+  // out_s for x_s (ragged, C channels over segs), noise z_s (same shape, or undefined for none) and the
+  // stage's id map m_s (C_m channels over segs; ignored on unconditioned stages). `training` selects
+  // batch statistics (and updates the running ones) for cond_norm = batch.
+  Tensor stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs,
+                       bool training);
+  // D_s(x): one channel per frame.
+  Tensor critic(int s, const Tensor& x, const Segs& segs) const;
+  // Every parameter and buffer with a stable name ("s3.G.l2.w", "s1.gamma.l0.b", "s1.running_mean").
+  std::vector<std::pair<std::string, Tensor>> named_tensors() const;
+
+ private:
+  Tensor modulation(int s, const Tensor& h, const Tensor& map, const Segs& segs, bool training);
+  GanConfig cfg_;
+  std::vector<Stage> stages_;
+};
+
+}  // namespace sb::model

@@ -1,0 +1,33 @@
+// Differentiable decoding of motion features (SPEC §2) with engine ops: 6D rotations -> matrices
+// (rows or columns layout, Gram-Schmidt with eps 1e-8), the root trajectory integrated from its begin
+// position by a cumulative sum, and forward kinematics G_i = G_p R_i, p_i = p_p + G_p o_i — the same
+// recursion and joint order as io/fk.h, so the contact loss and the foot-contact fix see the positions
+// the exporter writes. Checked by tests/model/test_kinematics.cpp (against io's double FK, gradchecks).
+#pragma once
+#include <vector>
+
+#include "engine/ops.h"
+
+namespace sb::model {
+
+struct KinematicSkeleton {
+  std::vector<int> parents;   // kept joints, parents[i] < i
+  std::vector<int> contacts;  // joint index of each contact entity, in contact order
+  Tensor offsets;             // (J, 3) metres, this motion's own offsets
+  int joints() const { return static_cast<int>(parents.size()); }
+};
+
+// (..., 6) -> (..., 3, 3). rows: r = [R00 R01 R02 R10 R11 R12]; columns: [R00 R01 R10 R11 R20 R21].
+Tensor rotation_from_6d(const Tensor& r6, bool rows_layout = true);
+
+// World positions (L, J, 3) of one motion's features (C x L) at its own length.
+Tensor joint_positions(const Tensor& features, const KinematicSkeleton& sk, double begin_x, double begin_z,
+                       bool rows_layout = true);
+
+// Contact loss of one motion (SPEC §7). every_stage form:
+//   (1/(L|F|)) sum_t sum_j v_{j,t} sigmoid(12 (c_{j,t} - 0.5)),  v_{j,0} = 0, v_{j,t} = ||p_{j,t} - p_{j,t-1}||
+// paper form (Eq. 3): (1/(L|F|)) sum_j sum_t ||v_{j,t}||^2 sigmoid(c_{j,t}).
+Tensor contact_loss(const Tensor& features, const KinematicSkeleton& sk, double begin_x, double begin_z,
+                    bool paper_form = false, bool rows_layout = true);
+
+}  // namespace sb::model
