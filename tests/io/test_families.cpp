@@ -8,7 +8,7 @@
 
 using namespace sb::io;
 
-TEST_CASE("families: mixamo24 keeps the listed order and SPEC's parents", "[io]") {
+TEST_CASE("io families: mixamo24 keeps the listed order and SPEC's parents", "[io]") {
   SB_REQUIRE_DATA(dir);
   for (const char* f : {"ganimator/Joe/Salsa-Dancing-6.bvh", "ganimator/Malcolm/Gangnam-Style.bvh",
                         "ganimator-pr17/Walking/walking.bvh"}) {
@@ -25,7 +25,7 @@ TEST_CASE("families: mixamo24 keeps the listed order and SPEC's parents", "[io]"
   }
 }
 
-TEST_CASE("families: contact order blend_code for Mixamo", "[io]") {
+TEST_CASE("io families: contact order blend_code for Mixamo", "[io]") {
   SB_REQUIRE_DATA(dir);
   LoadOptions o;
   o.select.contact_order = ContactOrder::blend_code;
@@ -33,7 +33,7 @@ TEST_CASE("families: contact order blend_code for Mixamo", "[io]") {
   CHECK(c.skeleton.contacts == std::vector<int>{4, 5, 9, 10});  // LeftToeBase, LeftToe_End, RightToeBase, RightToe_End
 }
 
-TEST_CASE("families: CMU variants and their contacts", "[io]") {
+TEST_CASE("io families: CMU variants and their contacts", "[io]") {
   SB_REQUIRE_DATA(dir);
   const Clip x = load_clip(dir + "/ganimator/Xia/normal.bvh");
   CHECK(x.skeleton.family == "cmu31");
@@ -55,7 +55,7 @@ TEST_CASE("families: CMU variants and their contacts", "[io]") {
                     Catch::Contains("family cmu31 does not fit") && Catch::Contains("LeftHandIndex1"));
 }
 
-TEST_CASE("families: crab and elephant contacts, bandai collapse", "[io]") {
+TEST_CASE("io families: crab and elephant contacts, bandai collapse", "[io]") {
   SB_REQUIRE_DATA(dir);
   const Clip crab = load_clip(dir + "/ganimator/Crabnew/Crab-dance-long.bvh");
   CHECK(crab.skeleton.contact_threshold == 0.006);
@@ -75,7 +75,7 @@ TEST_CASE("families: crab and elephant contacts, bandai collapse", "[io]") {
   CHECK(b.motion.root_positions[0].y() == Approx(0.902704));
 }
 
-TEST_CASE("families: explicit joints, contacts and threshold", "[io]") {
+TEST_CASE("io families: explicit joints, contacts and threshold", "[io]") {
   SB_REQUIRE_DATA(dir);
   LoadOptions o;
   o.select.joints = {"Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"};
@@ -94,7 +94,7 @@ TEST_CASE("families: explicit joints, contacts and threshold", "[io]") {
   CHECK_THROWS_WITH(load_clip(dir + "/ganimator/Xia/normal.bvh", o), Catch::Contains("unknown family 'nosuch'"));
 }
 
-TEST_CASE("families: generic fallback on a synthetic rig (constant leaves dropped, contacts by height)", "[io]") {
+TEST_CASE("io families: generic fallback on a synthetic rig (constant leaves dropped, contacts by height)", "[io]") {
   // Root with a moving arm (a1 -> a2 constant -> a3 constant leaf) and two moving legs without foot names.
   const char* text =
       "HIERARCHY\nROOT root\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"

@@ -8,7 +8,7 @@
 
 using namespace sb::io;
 
-TEST_CASE("fk: two-bone skeleton matches hand-computed positions", "[io]") {
+TEST_CASE("io fk: two-bone skeleton matches hand-computed positions", "[io]") {
   Skeleton sk;
   sk.names = {"root", "elbow", "hand"};
   sk.parents = {-1, 0, 1};
@@ -30,7 +30,7 @@ TEST_CASE("fk: two-bone skeleton matches hand-computed positions", "[io]") {
   CHECK((forward_kinematics(sk, m).pos(0, 2) - Eigen::Vector3d(-1.5, 2, 0)).norm() < 1e-12);
 }
 
-TEST_CASE("contacts: labels are speed < threshold, frame 0 is 0", "[io]") {
+TEST_CASE("io contacts: labels are speed < threshold, frame 0 is 0", "[io]") {
   Skeleton sk;
   sk.names = {"root", "foot"};
   sk.parents = {-1, 0};
@@ -63,7 +63,7 @@ int alternations(const Eigen::RowVectorXd& l, const Eigen::RowVectorXd& r) {
 }
 }  // namespace
 
-TEST_CASE("contacts: real walks alternate between the feet with plausible fractions", "[io]") {
+TEST_CASE("io contacts: real walks alternate between the feet with plausible fractions", "[io]") {
   SB_REQUIRE_DATA(dir);
   struct W {
     const char* file;

@@ -7,7 +7,7 @@
 using namespace sb::io;
 using V = std::vector<int>;
 
-TEST_CASE("pyramid: SPEC §5 table", "[io]") {
+TEST_CASE("io pyramid: SPEC §5 table", "[io]") {
   CHECK(pyramid_lengths(75) == V{15, 20, 26, 34, 45, 60, 75});
   CHECK(pyramid_lengths(150) == V{30, 40, 53, 70, 93, 124, 150});
   CHECK(pyramid_lengths(300) == V{60, 80, 106, 141, 188, 250, 300});
@@ -16,7 +16,7 @@ TEST_CASE("pyramid: SPEC §5 table", "[io]") {
   CHECK(pyramid_lengths(900) == V{180, 240, 320, 426, 568, 757, 900});
 }
 
-TEST_CASE("pyramid: 7 levels for T in 75..900 except T = 89 (8)", "[io]") {
+TEST_CASE("io pyramid: 7 levels for T in 75..900 except T = 89 (8)", "[io]") {
   for (int T = 75; T <= 900; ++T) {
     INFO("T = " << T);
     CHECK(pyramid_lengths(T).size() == (T == 89 ? 8u : 7u));
@@ -24,7 +24,7 @@ TEST_CASE("pyramid: 7 levels for T in 75..900 except T = 89 (8)", "[io]") {
   CHECK(pyramid_lengths(89) == V{17, 22, 29, 38, 50, 66, 88, 89});
 }
 
-TEST_CASE("pyramid: short clips give 8-9 levels, S capped by stages, coarsest dropped", "[io]") {
+TEST_CASE("io pyramid: short clips give 8-9 levels, S capped by stages, coarsest dropped", "[io]") {
   CHECK(pyramid_lengths(31) == V{6, 8, 10, 13, 17, 22, 29, 31});
   CHECK(pyramid_lengths(19) == V{3, 4, 5, 6, 8, 10, 13, 17, 19});
   CHECK(pyramid_lengths(15) == V{3, 4, 5, 6, 8, 10, 13, 15});
@@ -45,11 +45,11 @@ TEST_CASE("pyramid: short clips give 8-9 levels, S capped by stages, coarsest dr
   CHECK(training_levels(360, 7) == V{72, 96, 128, 170, 226, 301, 360});
 }
 
-TEST_CASE("pyramid: blend_code rate 1.333", "[io]") {
+TEST_CASE("io pyramid: blend_code rate 1.333", "[io]") {
   CHECK(pyramid_lengths(360, PyramidRate::blend_code) == V{72, 95, 126, 167, 222, 295, 360});
 }
 
-TEST_CASE("pyramid: inference lengths (SPEC §9)", "[io]") {
+TEST_CASE("io pyramid: inference lengths (SPEC §9)", "[io]") {
   CHECK(inference_levels(100, 7) == V{20, 26, 34, 45, 60, 80, 100});
   CHECK(inference_levels(19, 7) == V{5, 6, 8, 10, 13, 17, 19});
   // fewer levels than S: extended at the coarse end by floor(3L/4) while L >= 3
@@ -58,7 +58,7 @@ TEST_CASE("pyramid: inference lengths (SPEC §9)", "[io]") {
   CHECK_THROWS_WITH(inference_levels(10, 7), Catch::Contains("minimum length is 11"));
 }
 
-TEST_CASE("pyramid: linear resampling, align_corners = False", "[io]") {
+TEST_CASE("io pyramid: linear resampling, align_corners = False", "[io]") {
   Eigen::MatrixXd x(2, 4);
   x << 0, 1, 2, 3, 10, 20, 30, 40;
   const Eigen::MatrixXd y = resample_linear(x, 2);

@@ -9,7 +9,7 @@ using namespace sb::io;
 
 static const char* kOrders[] = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
 
-TEST_CASE("rotations: axis matrices are SPEC §2's", "[io]") {
+TEST_CASE("io rotations: axis matrices are SPEC §2's", "[io]") {
   const double t = 0.3, c = std::cos(t), s = std::sin(t);
   Eigen::Matrix3d Rx, Ry, Rz;
   Rx << 1, 0, 0, 0, c, -s, 0, s, c;
@@ -24,7 +24,7 @@ TEST_CASE("rotations: axis matrices are SPEC §2's", "[io]") {
   CHECK((euler_to_matrix(deg, EulerOrder::parse("ZYX")) - axis_rotation(2, 10 * k) * axis_rotation(1, 20 * k) * axis_rotation(0, 30 * k)).norm() < 1e-14);
 }
 
-TEST_CASE("rotations: Euler -> matrix -> 6D -> matrix -> Euler, all six orders", "[io]") {
+TEST_CASE("io rotations: Euler -> matrix -> 6D -> matrix -> Euler, all six orders", "[io]") {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> ang(-180, 180), mid(-89.9, 89.9);
   for (const char* name : kOrders) {
@@ -45,7 +45,7 @@ TEST_CASE("rotations: Euler -> matrix -> 6D -> matrix -> Euler, all six orders",
   }
 }
 
-TEST_CASE("rotations: gimbal lock (middle angle +-90 degrees) still gives the same rotation", "[io]") {
+TEST_CASE("io rotations: gimbal lock (middle angle +-90 degrees) still gives the same rotation", "[io]") {
   for (const char* name : kOrders) {
     const EulerOrder o = EulerOrder::parse(name);
     for (double b : {90.0, -90.0})
@@ -57,7 +57,7 @@ TEST_CASE("rotations: gimbal lock (middle angle +-90 degrees) still gives the sa
   }
 }
 
-TEST_CASE("rotations: 6D layouts and decoding of non-orthonormal input", "[io]") {
+TEST_CASE("io rotations: 6D layouts and decoding of non-orthonormal input", "[io]") {
   const Eigen::Matrix3d R = euler_to_matrix(Eigen::Vector3d(12, -40, 77), EulerOrder::parse("XYZ"));
   const auto r = matrix_to_6d(R, Rot6d::rows);
   CHECK(r[0] == R(0, 0));
@@ -79,7 +79,7 @@ TEST_CASE("rotations: 6D layouts and decoding of non-orthonormal input", "[io]")
   CHECK(Z.allFinite());
 }
 
-TEST_CASE("rotations: slerp end points, midpoint and shortest arc", "[io]") {
+TEST_CASE("io rotations: slerp end points, midpoint and shortest arc", "[io]") {
   const Eigen::Matrix3d A = axis_rotation(1, 0.2), B = axis_rotation(1, 1.0);
   CHECK((slerp_shortest(A, B, 0.0) - A).norm() < 1e-12);
   CHECK((slerp_shortest(A, B, 1.0) - B).norm() < 1e-12);
@@ -91,7 +91,7 @@ TEST_CASE("rotations: slerp end points, midpoint and shortest arc", "[io]") {
   CHECK(rotation_angle_deg(A, B) == Approx(0.8 / k));
 }
 
-TEST_CASE("rotations: unknown Euler order is an error", "[io]") {
+TEST_CASE("io rotations: unknown Euler order is an error", "[io]") {
   CHECK_THROWS_WITH(EulerOrder::parse("XXY"), Catch::Contains("unknown Euler order"));
   CHECK(EulerOrder::parse("zxy").name() == "ZXY");
 }

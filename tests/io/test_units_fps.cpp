@@ -11,7 +11,7 @@
 
 using namespace sb::io;
 
-TEST_CASE("units: height rule thresholds and the plausibility check", "[io]") {
+TEST_CASE("io units: height rule thresholds and the plausibility check", "[io]") {
   CHECK(height_rule_scale(90) == 0.01);
   CHECK(height_rule_scale(20.0001) == 0.01);
   CHECK(height_rule_scale(20) == 0.056444);
@@ -32,7 +32,7 @@ TEST_CASE("units: height rule thresholds and the plausibility check", "[io]") {
   CHECK(median({4, 1, 2, 3}) == 2.5);
 }
 
-TEST_CASE("units: a Mixamo file rescaled to metres stays in metres", "[io]") {
+TEST_CASE("io units: a Mixamo file rescaled to metres stays in metres", "[io]") {
   SB_REQUIRE_DATA(dir);
   BvhData b = read_bvh(dir + "/ganimator-pr17/Walking/walking.bvh");
   const Clip cm = clip_from_bvh(b);
@@ -57,7 +57,7 @@ TEST_CASE("units: a Mixamo file rescaled to metres stays in metres", "[io]") {
   CHECK(clip_from_bvh(b, o).unit_scale == 0.5);
 }
 
-TEST_CASE("fps: plans for 30/60/120/100 fps under auto, ganimator and native", "[io]") {
+TEST_CASE("io fps: plans for 30/60/120/100 fps under auto, ganimator and native", "[io]") {
   // auto: exact strides, ceil(N/n) frames
   FramePlan p = plan_frame_rate(326, 0.008333, FpsMode::automatic);
   CHECK(p.frames() == 82);
@@ -87,7 +87,7 @@ TEST_CASE("fps: plans for 30/60/120/100 fps under auto, ganimator and native", "
   CHECK(p.frame_time == 0.01);
 }
 
-TEST_CASE("fps: interpolation is linear for the root and slerp for rotations", "[io]") {
+TEST_CASE("io fps: interpolation is linear for the root and slerp for rotations", "[io]") {
   Motion m;
   m.frame_time = 0.01;
   m.frames = 4;
@@ -114,7 +114,7 @@ TEST_CASE("fps: interpolation is linear for the root and slerp for rotations", "
   }
 }
 
-TEST_CASE("fps: trimming by time", "[io]") {
+TEST_CASE("io fps: trimming by time", "[io]") {
   SB_REQUIRE_DATA(dir);
   LoadOptions o;
   o.from_s = 0.5;

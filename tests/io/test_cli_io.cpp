@@ -1,0 +1,81 @@
+// The `inspect` and `convert` verbs end to end through the built binary: exit codes (0 ok, 1 error,
+// 2 usage), --lenient, --json, and convert's refusal to overwrite without --force.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "support/data.h"
+
+namespace {
+
+struct Run {
+  int rc;
+  std::string out, err;
+};
+
+Run run(const std::string& args) {
+  char tmpl[] = "/tmp/sb_cli_io_XXXXXX";
+  const int fd = mkstemp(tmpl);
+  REQUIRE(fd >= 0);
+  close(fd);
+  const std::string o = std::string(tmpl) + ".out", e = std::string(tmpl) + ".err";
+  const std::string cmd = std::string(SKELBLEND_BINARY) + " " + args + " >" + o + " 2>" + e;
+  const int st = std::system(cmd.c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  Run r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
+  std::remove(o.c_str());
+  std::remove(e.c_str());
+  std::remove(tmpl);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("io cli: inspect reports, fails on the malformed file, accepts it with --lenient", "[io]") {
+  SB_REQUIRE_DATA(dir);
+  Run r = run("inspect " + dir + "/ganimator/Xia/normal.bvh");
+  CHECK(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("cmu31") && Catch::Contains("LeftToeBase") && Catch::Contains("x0.056444"));
+  r = run("inspect --json " + dir + "/ganimator/Joe/Salsa-Dancing-6.bvh");
+  CHECK(r.rc == 0);
+  CHECK_THAT(r.out, Catch::StartsWith("{\"files\":[{") && Catch::Contains("\"family\":\"mixamo24\"") &&
+                        Catch::Contains("\"output_frames\":648") && Catch::Contains("\"unit_scale\":0.01"));
+  r = run("inspect " + dir + "/_malformed/Boxing_Toes.bvh");
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::StartsWith("[bvh]") && Catch::Contains("Frames: says 3069 but 3070"));
+  r = run("inspect --lenient " + dir + "/_malformed/Boxing_Toes.bvh");
+  CHECK(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("921 frames"));
+  CHECK(run("inspect --no-such-flag x.bvh").rc == 2);
+  CHECK(run("inspect").rc == 2);
+  CHECK(run("inspect /nonexistent/file.bvh").rc == 1);
+}
+
+TEST_CASE("io cli: convert writes a 30 fps BVH and never overwrites without --force", "[io]") {
+  SB_REQUIRE_DATA(dir);
+  char tmpl[] = "/tmp/sb_convert_XXXXXX";
+  REQUIRE(mkdtemp(tmpl) != nullptr);
+  const std::string out = std::string(tmpl) + "/out.bvh";
+  Run r = run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --rig kept --from 0.5 --to 1.5");
+  CHECK(r.rc == 0);
+  r = run("inspect --json " + out);
+  CHECK(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("\"frames\":31") && Catch::Contains("\"family\":\"cmu31\""));
+  r = run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out);
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::Contains("exists; pass --force"));
+  CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --force").rc == 0);
+  CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --force --rig sideways").rc == 2);
+  CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh").rc == 2);
+  std::remove(out.c_str());
+  rmdir(tmpl);
+}
