@@ -155,79 +155,113 @@ const std::vector<Tile>& make_tiles(const Segments& s, int64_t tile) {
   return tiles;
 }
 
-// ---- inner loops -----------------------------------------------------------------------------------
-
-// acc[t] += sum_m w[m * ws] * src[t + m] for t < n (n a multiple of kLanes), taps m ascending: the same
-// rounding as the naive tap loop, with lanes independent so the loop vectorises.
-template <class T>
-inline void accumulate_taps(T* __restrict acc, const T* __restrict src, const T* w, int64_t ws, int64_t ksize,
-                            int64_t n) {
-  if (ksize == 5) {
-    const T w0 = w[0], w1 = w[ws], w2 = w[2 * ws], w3 = w[3 * ws], w4 = w[4 * ws];
-    for (int64_t c = 0; c < n; c += kLanes) {
-      T* __restrict a = acc + c;
-      const T* __restrict x = src + c;
-#pragma omp simd
-      for (int64_t l = 0; l < kLanes; ++l)
-        a[l] = a[l] + w0 * x[l] + w1 * x[l + 1] + w2 * x[l + 2] + w3 * x[l + 3] + w4 * x[l + 4];
-    }
-    return;
-  }
-  for (int64_t m = 0; m < ksize; ++m) {
-    const T wm = w[m * ws];
-    for (int64_t c = 0; c < n; c += kLanes) {
-      T* __restrict a = acc + c;
-      const T* __restrict x = src + c + m;
-#pragma omp simd
-      for (int64_t l = 0; l < kLanes; ++l) a[l] = a[l] + wm * x[l];
-    }
-  }
-}
-
-// ksize = 1, four input channels at once: acc += w0 x0 + w1 x1 + w2 x2 + w3 x3, left to right, which
-// rounds exactly like four single-channel passes but reads and writes acc once.
-template <class T>
-inline void accumulate_4ch(T* __restrict acc, const T* __restrict x0, const T* __restrict x1, const T* __restrict x2,
-                           const T* __restrict x3, T w0, T w1, T w2, T w3, int64_t n) {
-  for (int64_t c = 0; c < n; c += kLanes) {
-#pragma omp simd
-    for (int64_t l = 0; l < kLanes; ++l)
-      acc[c + l] = acc[c + l] + w0 * x0[c + l] + w1 * x1[c + l] + w2 * x2[c + l] + w3 * x3[c + l];
-  }
-}
-
-// Shared state of one conv-like pass: out rows (r) accumulate sum over source channels (c) and taps of
-// coefficient(r, c, m) * src_c[t + m].
+// A padded source buffer of a conv-like pass.
 template <class T>
 struct RowSource {
-  const T* base;      // padded source buffer
-  int64_t C;          // channels of the source buffer
-  int64_t pad;        // its padding per side
+  const T* base;  // padded buffer (make_padded layout)
+  int64_t C;      // its channels
+  int64_t pad;    // its padding per side
 };
 
-// acc (nr rows of stride lda, width n) += contributions of source channel list `chans` (count nc),
-// coefficients at w + r*wr + chans[i]*wc + m*ws, reading source frames from padded index q0.
+// ---- inner loops -----------------------------------------------------------------------------------
+
+// SIMD vectors through GCC/Clang vector extensions, as wide as the compile flags allow (16 bytes on the
+// x86-64 baseline). Only independent lanes are vectorised, so the width never changes a result.
+#if defined(__AVX512F__)
+constexpr int kVecBytes = 64;
+#elif defined(__AVX__)
+constexpr int kVecBytes = 32;
+#else
+constexpr int kVecBytes = 16;
+#endif
+
+template <class T>
+struct Simd {
+  typedef T V __attribute__((vector_size(kVecBytes)));
+  static constexpr int64_t width = kVecBytes / static_cast<int64_t>(sizeof(T));
+  // Vectors per register-blocked row chunk: up to 4, and the chunk divides kLanes.
+  static constexpr int64_t nv = std::min<int64_t>(4, std::max<int64_t>(1, kLanes / width));
+  static constexpr int64_t chunk = nv * width;
+  static V load(const T* p) {
+    V v;
+    std::memcpy(&v, p, sizeof(V));
+    return v;
+  }
+  static void store(T* p, const V& v) { std::memcpy(p, &v, sizeof(V)); }
+};
+
+// The register-blocked core of every conv-like pass. For R rows and one chunk of frames [t, t + chunk):
+//   acc[r][t..] += sum over source channels c (list order), taps m (ascending) of
+//                  w[r*wr + c_off[c] + m*ws] * src[c][t + m .. ]
+// accumulated one product at a time, i.e. exactly the naive order (channel, then tap), whatever R or the
+// vector width. The accumulators stay in registers across the whole channel/tap loop.
+// KS > 0 fixes the tap count at compile time (5 for skeleton convs, 1 for FiLM stacks); KS = 0 reads it.
+template <class T, int R, int KS>
+inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src, const int64_t* c_off, int64_t nc,
+                            const T* w, int64_t wr, int64_t ws, int64_t ksize_rt) {
+  const int64_t ksize = KS > 0 ? KS : ksize_rt;
+  using S = Simd<T>;
+  using V = typename S::V;
+  constexpr int64_t NV = S::nv, W = S::width;
+  V a[R][NV];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r)
+#pragma GCC unroll 4
+    for (int64_t v = 0; v < NV; ++v) a[r][v] = S::load(acc + r * lda + t + v * W);
+  for (int64_t c = 0; c < nc; ++c) {
+    const T* x = src[c] + t;
+    const T* wc = w + c_off[c];
+    for (int64_t m = 0; m < ksize; ++m) {
+      V xv[NV];
+#pragma GCC unroll 4
+      for (int64_t v = 0; v < NV; ++v) xv[v] = S::load(x + m + v * W);
+#pragma GCC unroll 4
+      for (int r = 0; r < R; ++r) {
+        const T wv = wc[r * wr + m * ws];
+#pragma GCC unroll 4
+        for (int64_t v = 0; v < NV; ++v) a[r][v] = a[r][v] + wv * xv[v];
+      }
+    }
+  }
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r)
+#pragma GCC unroll 4
+    for (int64_t v = 0; v < NV; ++v) S::store(acc + r * lda + t + v * W, a[r][v]);
+}
+
+// Row pairs (two accumulator rows share every source load), then a last single row.
+template <class T, int KS>
+void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc,
+               const T* w, int64_t wr, int64_t ws, int64_t ksize) {
+  constexpr int64_t CH = Simd<T>::chunk;
+  int64_t r = 0;
+  for (; r + 2 <= nr; r += 2)
+    for (int64_t t = 0; t < n; t += CH)
+      conv_rows_chunk<T, 2, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  for (; r < nr; ++r)
+    for (int64_t t = 0; t < n; t += CH)
+      conv_rows_chunk<T, 1, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+}
+
+// acc (nr rows of stride lda, n frames, n a multiple of kLanes) += the contributions of the source
+// channels chans[0..nc) of a padded buffer, read from padded frame q0 on; the coefficient of row r,
+// channel chans[i], tap m is w[r*wr + chans[i]*wc + m*ws].
 template <class T>
 void accumulate_block(T* acc, int64_t lda, int64_t nr, int64_t n, const RowSource<T>& src, const Segments& s,
                       int64_t seg, int64_t q0, const int32_t* chans, int64_t nc, const T* w, int64_t wr, int64_t wc,
                       int64_t ws, int64_t ksize) {
-  int64_t i = 0;
-  if (ksize == 1) {
-    for (; i + 4 <= nc; i += 4) {
-      const T* x0 = src.base + padded_row(src.C, s, src.pad, seg, chans[i]) + q0;
-      const T* x1 = src.base + padded_row(src.C, s, src.pad, seg, chans[i + 1]) + q0;
-      const T* x2 = src.base + padded_row(src.C, s, src.pad, seg, chans[i + 2]) + q0;
-      const T* x3 = src.base + padded_row(src.C, s, src.pad, seg, chans[i + 3]) + q0;
-      for (int64_t r = 0; r < nr; ++r) {
-        const T* wp = w + r * wr;
-        accumulate_4ch(acc + r * lda, x0, x1, x2, x3, wp[chans[i] * wc], wp[chans[i + 1] * wc],
-                       wp[chans[i + 2] * wc], wp[chans[i + 3] * wc], n);
-      }
-    }
+  const T** rows = scratch<const T*>(0, static_cast<size_t>(nc + 1));
+  int64_t* c_off = scratch<int64_t>(0, static_cast<size_t>(nc + 1));
+  for (int64_t i = 0; i < nc; ++i) {
+    rows[i] = src.base + padded_row(src.C, s, src.pad, seg, chans[i]) + q0;
+    c_off[i] = chans[i] * wc;
   }
-  for (; i < nc; ++i) {
-    const T* x = src.base + padded_row(src.C, s, src.pad, seg, chans[i]) + q0;
-    for (int64_t r = 0; r < nr; ++r) accumulate_taps(acc + r * lda, x, w + r * wr + chans[i] * wc, ws, ksize, n);
+  if (ksize == 5) {
+    conv_rows<T, 5>(acc, lda, nr, n, rows, c_off, nc, w, wr, ws, ksize);
+  } else if (ksize == 1) {
+    conv_rows<T, 1>(acc, lda, nr, n, rows, c_off, nc, w, wr, ws, ksize);
+  } else {
+    conv_rows<T, 0>(acc, lda, nr, n, rows, c_off, nc, w, wr, ws, ksize);
   }
 }
 
@@ -341,83 +375,129 @@ void backward_data_item(const SkelConvGeom& g, const Segments& s, const RowSourc
 
 // ---- weight gradient ------------------------------------------------------------------------------
 
-// part[m][l] += sum over frames t = l (mod kLanes) of gy[t] * xpad[t + m], for all frames of one segment.
-// Lanes are fixed by the frame index, so the sum order depends only on the segment length.
+// Sums over time use kWLanes fixed lanes: frame t of a segment adds into lane t mod kWLanes, and the lanes
+// are added left to right at the end. The lane count is a constant (not the SIMD width), so the result is
+// the same on every ISA and thread count; only the lanes are vectorised.
+constexpr int64_t kWLanes = 4;
+constexpr int64_t kWeightBlock = 32;  // neighbour channels per weight-gradient work item
+
 template <class T>
-inline void dot_taps(T* __restrict part, const T* __restrict gy, const T* __restrict x, int64_t L, int64_t ksize) {
-  const int64_t full = L / kLanes * kLanes;
-  if (ksize == 5) {
-    T* __restrict p0 = part;
-    T* __restrict p1 = part + kLanes;
-    T* __restrict p2 = part + 2 * kLanes;
-    T* __restrict p3 = part + 3 * kLanes;
-    T* __restrict p4 = part + 4 * kLanes;
-    for (int64_t c = 0; c < full; c += kLanes) {
-      const T* __restrict gg = gy + c;
-      const T* __restrict xx = x + c;
-#pragma omp simd
-      for (int64_t l = 0; l < kLanes; ++l) {
-        const T gv = gg[l];
-        p0[l] = p0[l] + gv * xx[l];
-        p1[l] = p1[l] + gv * xx[l + 1];
-        p2[l] = p2[l] + gv * xx[l + 2];
-        p3[l] = p3[l] + gv * xx[l + 3];
-        p4[l] = p4[l] + gv * xx[l + 4];
+struct Lanes {
+  typedef T V __attribute__((vector_size(kWLanes * sizeof(T))));
+  // By reference: returning a 32-byte vector (double) by value would change the ABI on the SSE baseline.
+  static void load(V& v, const T* p) { std::memcpy(&v, p, sizeof(V)); }
+  static T sum(const V& v) {
+    T a = v[0];
+    for (int64_t l = 1; l < kWLanes; ++l) a += v[l];
+    return a;
+  }
+};
+
+// For R output rows and one source channel: part[r][m] += sum_t gy_r[t] * xpad[t + m] for taps
+// m0 .. m0 + NM over every segment, accumulators in registers.
+template <class T, int R, int NM>
+void weight_taps(const Segments& s, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp, int64_t c, int64_t m0,
+                 typename Lanes<T>::V (*part)[5]) {
+  using LV = Lanes<T>;
+  using V = typename LV::V;
+  V p[R][NM];
+  for (int r = 0; r < R; ++r)
+    for (int m = 0; m < NM; ++m) p[r][m] = part[r][m];
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
+    const T* x = xp.base + padded_row(xp.C, s, xp.pad, k, c) + m0;
+    const T* g[R];
+    for (int r = 0; r < R; ++r) g[r] = gy + Cout * s.start[k] + (o0 + r) * L;
+    for (int64_t t = 0; t < full; t += kWLanes) {
+      V gv[R];
+#pragma GCC unroll 2
+      for (int r = 0; r < R; ++r) LV::load(gv[r], g[r] + t);
+#pragma GCC unroll 5
+      for (int m = 0; m < NM; ++m) {
+        V xv;
+        LV::load(xv, x + t + m);
+#pragma GCC unroll 2
+        for (int r = 0; r < R; ++r) p[r][m] = p[r][m] + gv[r] * xv;
       }
     }
-  } else {
-    for (int64_t m = 0; m < ksize; ++m) {
-      T* __restrict p = part + m * kLanes;
-      for (int64_t c = 0; c < full; c += kLanes) {
-#pragma omp simd
-        for (int64_t l = 0; l < kLanes; ++l) p[l] = p[l] + gy[c + l] * x[c + l + m];
+    for (int64_t l = 0; l < L - full; ++l)  // tail frames keep their lane, t mod kWLanes
+      for (int r = 0; r < R; ++r)
+        for (int m = 0; m < NM; ++m) p[r][m][l] += g[r][full + l] * x[full + l + m];
+  }
+  for (int r = 0; r < R; ++r)
+    for (int m = 0; m < NM; ++m) part[r][m] = p[r][m];
+}
+
+// Taps in groups of up to five (one group for ksize 5 and 1).
+template <class T, int R>
+void weight_channel(const Segments& s, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp, int64_t c,
+                    int64_t ksize, int64_t Cin, bool accumulate, T* gw) {
+  using V = typename Lanes<T>::V;
+  for (int64_t m0 = 0; m0 < ksize; m0 += 5) {
+    V part[R][5];
+    for (int r = 0; r < R; ++r)
+      for (int m = 0; m < 5; ++m) part[r][m] = V{};
+    const int64_t nm = std::min<int64_t>(5, ksize - m0);
+    switch (nm) {
+      case 5: weight_taps<T, R, 5>(s, gy, Cout, o0, xp, c, m0, part); break;
+      case 4: weight_taps<T, R, 4>(s, gy, Cout, o0, xp, c, m0, part); break;
+      case 3: weight_taps<T, R, 3>(s, gy, Cout, o0, xp, c, m0, part); break;
+      case 2: weight_taps<T, R, 2>(s, gy, Cout, o0, xp, c, m0, part); break;
+      default: weight_taps<T, R, 1>(s, gy, Cout, o0, xp, c, m0, part); break;
+    }
+    for (int r = 0; r < R; ++r)
+      for (int64_t m = 0; m < nm; ++m) {
+        T& dst = gw[((o0 + r) * Cin + c) * ksize + m0 + m];
+        const T v = Lanes<T>::sum(part[r][m]);
+        dst = accumulate ? dst + v : v;
+      }
+  }
+}
+
+// One item: output entity e, neighbour channels [c0, c1) of its list. The first block of an entity also
+// writes the exact zeros outside the mask (unless accumulating) and the bias gradient, so every gw/gb
+// entry has exactly one writer.
+template <class T>
+void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* gy, int64_t e,
+                          int64_t c0, int64_t c1, bool accumulate, T* gw, T* gb) {
+  int64_t nc = 0;
+  const int32_t* chans = neighbour_channels(g, e, &nc);
+  const int64_t K = g.ksize, Cin = g.cin(), Cout = g.cout(), oe = e * g.cout_per;
+  c1 = std::min(c1, nc);
+  for (int64_t i = c0; i < c1; ++i) {
+    int64_t r = 0;
+    for (; r + 2 <= g.cout_per; r += 2) weight_channel<T, 2>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
+    for (; r < g.cout_per; ++r) weight_channel<T, 1>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
+  }
+  if (c0 != 0) return;
+  if (!accumulate) {
+    int32_t q = g.nbr_ptr[e];
+    for (int64_t j = 0; j < g.entities_in; ++j) {
+      if (q < g.nbr_ptr[e + 1] && g.nbr_idx[q] == j) {  // a neighbour: written above
+        ++q;
+        continue;
+      }
+      for (int64_t o = oe; o < oe + g.cout_per; ++o) {
+        T* blk = gw + (o * Cin + j * g.cin_per) * K;
+        std::fill(blk, blk + g.cin_per * K, T(0));
       }
     }
   }
-  for (int64_t m = 0; m < ksize; ++m)
-    for (int64_t l = 0; l < L - full; ++l) part[m * kLanes + l] += gy[full + l] * x[full + l + m];
-}
-
-template <class T>
-T sum_lanes(const T* p) {
-  T v = p[0];
-  for (int64_t l = 1; l < kLanes; ++l) v += p[l];
-  return v;
-}
-
-// One item: all weight-gradient entries of output entity e (and its bias entries), summed over every
-// segment and frame in a fixed order. accumulate: gw += (double backward), else gw = with exact zeros
-// written outside the mask.
-template <class T>
-void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* gy, int64_t e,
-                          bool accumulate, T* gw, T* gb) {
-  int64_t nc = 0;
-  const int32_t* chans = neighbour_channels(g, e, &nc);
-  const int64_t K = g.ksize, Cin = g.cin(), Cout = g.cout();
-  T* part = scratch<T>(1, static_cast<size_t>(K * kLanes));
-  for (int64_t r = 0; r < g.cout_per; ++r) {
-    const int64_t o = e * g.cout_per + r;
-    T* grow = gw + o * Cin * K;
-    if (!accumulate) std::fill(grow, grow + Cin * K, T(0));
-    for (int64_t i = 0; i < nc; ++i) {
-      std::fill(part, part + K * kLanes, T(0));
+  if (gb) {
+    using LV = Lanes<T>;
+    for (int64_t o = oe; o < oe + g.cout_per; ++o) {
+      typename LV::V part{};
       for (int64_t k = 0; k < s.count; ++k) {
-        const int64_t L = s.len[k];
-        dot_taps(part, gy + Cout * s.start[k] + o * L, xp.base + padded_row(Cin, s, xp.pad, k, chans[i]), L, K);
-      }
-      T* dst = grow + chans[i] * K;
-      for (int64_t m = 0; m < K; ++m) dst[m] = accumulate ? dst[m] + sum_lanes(part + m * kLanes) : sum_lanes(part + m * kLanes);
-    }
-    if (gb) {
-      std::fill(part, part + kLanes, T(0));
-      for (int64_t k = 0; k < s.count; ++k) {
-        const int64_t L = s.len[k], full = L / kLanes * kLanes;
+        const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
         const T* row = gy + Cout * s.start[k] + o * L;
-        for (int64_t c = 0; c < full; c += kLanes)
-          for (int64_t l = 0; l < kLanes; ++l) part[l] += row[c + l];
+        for (int64_t t = 0; t < full; t += kWLanes) {
+          typename LV::V v;
+          LV::load(v, row + t);
+          part = part + v;
+        }
         for (int64_t l = 0; l < L - full; ++l) part[l] += row[full + l];
       }
-      gb[o] = sum_lanes(part);
+      gb[o] = LV::sum(part);
     }
   }
 }
@@ -425,7 +505,19 @@ void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSou
 template <class T>
 void weight_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* gy, bool accumulate, T* gw,
                  T* gb) {
-  for_each_item(g.entities_out, [&](int64_t e) { backward_weight_item(g, s, xp, gy, e, accumulate, gw, gb); });
+  // Items: (entity, block of kWeightBlock neighbour channels), in entity order.
+  static thread_local std::vector<int64_t> item_tls;
+  std::vector<int64_t>& item = item_tls;  // item[i] = e * stride + block
+  item.clear();
+  const int64_t stride = (g.cin() + kWeightBlock - 1) / kWeightBlock + 1;
+  for (int64_t e = 0; e < g.entities_out; ++e) {
+    const int64_t nc = (g.nbr_ptr[e + 1] - g.nbr_ptr[e]) * g.cin_per;
+    for (int64_t b = 0; b == 0 || b * kWeightBlock < nc; ++b) item.push_back(e * stride + b);
+  }
+  for_each_item(static_cast<int64_t>(item.size()), [&](int64_t it) {
+    const int64_t e = item[it] / stride, b = item[it] % stride;
+    backward_weight_item(g, s, xp, gy, e, b * kWeightBlock, (b + 1) * kWeightBlock, accumulate, gw, gb);
+  });
 }
 
 }  // namespace
