@@ -1,9 +1,10 @@
-// BVH parse speed: median over repetitions of parse_bvh on the file already in memory (the tokenizer and
+// BVH parse speed: median over repetitions of thread CPU time of parse_bvh on the file already in memory (the tokenizer and
 // number parsing alone), read_bvh from disk, and clip_from_bvh (family, units, 30 fps, rest poses) per
 // shared file. Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints a markdown table
 // (numbers recorded in docs/motion-representation.md).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -21,14 +22,30 @@ double median_ms(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+// Median of thread CPU time: on a shared, loaded machine wall time mostly measures the neighbours.
 template <typename F>
 double time_ms(int reps, F&& f) {
   std::vector<double> t;
   for (int i = 0; i < reps; ++i) {
+    const double a = thread_cpu_ms();
+    f();
+    t.push_back(thread_cpu_ms() - a);
+  }
+  return median_ms(t);
+}
+// Median wall time, for comparison.
+template <typename F>
+double wall_ms(int reps, F&& f) {
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
     const auto a = std::chrono::steady_clock::now();
     f();
-    const auto b = std::chrono::steady_clock::now();
-    t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
   }
   return median_ms(t);
 }
@@ -50,8 +67,8 @@ int main(int argc, char** argv) {
                          "ganimator/Xia/normal.bvh",
                          "ganimator-pr17/Walking/walking.bvh",
                          "_malformed/Boxing_Toes.bvh"};
-  std::printf("| file | MB | frames x channels | parse (ms) | MB/s | read_bvh (ms) | load_clip (ms) |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| file | MB | frames x channels | parse CPU ms | MB/s | parse wall ms | read_bvh CPU ms | load_clip CPU ms |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const char* f : files) {
     const std::string path = dir + "/" + f;
     std::ifstream in(path, std::ios::binary);
@@ -66,13 +83,14 @@ int main(int argc, char** argv) {
     ro.strict = std::string(f).rfind("_malformed/", 0) != 0;
     BvhData b = parse_bvh(text, path, ro);
     const double parse = time_ms(reps, [&] { b = parse_bvh(text, path, ro); });
+    const double wall = wall_ms(reps, [&] { b = parse_bvh(text, path, ro); });
     const double read = time_ms(reps, [&] { b = read_bvh(path, ro); });
     LoadOptions lo;
     lo.read = ro;
     const double load = time_ms(std::max(3, reps / 3), [&] { volatile int n = clip_from_bvh(b, lo).motion.frames; (void)n; });
     const double mb = text.size() / 1e6;
-    std::printf("| %s | %.2f | %d x %d | %.2f | %.0f | %.2f | %.2f |\n", f, mb, b.frames, b.skeleton.num_channels, parse,
-                mb / (parse / 1e3), read, load);
+    std::printf("| %s | %.2f | %d x %d | %.2f | %.0f | %.2f | %.2f | %.2f |\n", f, mb, b.frames, b.skeleton.num_channels,
+                parse, mb / (parse / 1e3), wall, read, load);
   }
   return 0;
 }
