@@ -670,10 +670,10 @@ json::Value Options::to_json_value() const {
       case OptionKind::ChoiceOrInt:
         obj.set(s.name, choice_value ? json::Value(v) : json::Value(i64(s.name)));
         break;
-      case OptionKind::Real: obj.set(s.name, json::Value(f64(s.name))); break;
-      case OptionKind::ChoiceOrReal:
-        obj.set(s.name, choice_value ? json::Value(v) : json::Value(f64(s.name)));
-        break;
+      // Numbers are written as their canonical text ("0.0001", not the writer's "1e-04"): parsing that
+      // text gives a number value that keeps it, so the file shows what `skelblend options` shows.
+      case OptionKind::Real: obj.set(s.name, json::parse(v)); break;
+      case OptionKind::ChoiceOrReal: obj.set(s.name, choice_value ? json::Value(v) : json::parse(v)); break;
       case OptionKind::List: {
         json::Value arr = json::Value::array();
         for (const auto& n : name_list(s.name)) arr.push(json::Value(n));
