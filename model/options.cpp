@@ -564,7 +564,8 @@ const std::string& Options::str(const std::string& name) const { return values_[
 bool Options::is(const std::string& name, const std::string& value) const {
   const size_t i = index(name);
   const OptionSpec& s = option_specs()[i];
-  SB_CHECK(is_choice(s, value) || std::find(s.names.begin(), s.names.end(), value) != s.names.end(),
+  SB_CHECK(is_choice(s, value) || std::find(s.names.begin(), s.names.end(), value) != s.names.end() ||
+               (s.kind == OptionKind::Bool && (value == "true" || value == "false")),
            "[options] is({}, '{}'): '{}' is not one of {}", name, value, value, allowed_text(s));
   return values_[i] == value;
 }

@@ -79,6 +79,7 @@ TEST_CASE("options: every SPEC option exists with a valid canonical default", "[
   CHECK(!o.flag("tf32"));
   CHECK(o.name_list("joints").empty());
   CHECK(o.is("gp_path", "fused"));
+  CHECK(o.is("bvh_strict", "true"));
 }
 
 TEST_CASE("options: presets", "[model][options]") {
