@@ -113,8 +113,10 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
   if (opt.up_axis == 'z') up = axis_rotation(0, -3.14159265358979323846 / 2);  // (x, y, z) -> (x, z, -y)
   SourceAnalysis an = analyse_source(b, up);
   const auto& js = b.skeleton.joints;
-  for (int c : an.collapsed)
-    clip.warnings.push_back(fmt::format("[skeleton] {}: static root '{}' collapsed; '{}' is the root", b.path, js[c].name,
+  if (!an.collapsed.empty())
+    clip.warnings.push_back(fmt::format("[skeleton] {}: static root '{}'{} collapsed; '{}' is the root", b.path,
+                                        js[an.collapsed[0]].name,
+                                        an.collapsed.size() > 1 ? fmt::format(" and {} more", an.collapsed.size() - 1) : "",
                                         js[an.motion_root].name));
 
   // 3. Family and kept joints.
