@@ -30,7 +30,6 @@ const char* type_name(Type t) {
 
 Value::Value(double d) : type_(Type::number), num_(d), str_(format_number(d)) {}
 
-Value::Value(int64_t v) : type_(Type::number), num_(static_cast<double>(v)), str_(std::to_string(v)) {}
 
 Value Value::array(Array items) {
   Value v;
@@ -96,6 +95,22 @@ int64_t Value::as_int() const {
     return out;
   }
   return static_cast<int64_t>(num_);
+}
+
+uint64_t Value::as_uint64() const {
+  if (type_ != Type::number) wrong_type(*this, Type::number);
+  uint64_t out = 0;
+  const char* b = str_.data();
+  const char* e = b + str_.size();
+  if (is_integer_text(str_) && str_[0] != '-') {
+    auto r = std::from_chars(b, e, out);
+    SB_CHECK(r.ec == std::errc() && r.ptr == e, "[json] {}: {} does not fit an unsigned 64-bit integer", where(),
+             str_);
+    return out;
+  }
+  SB_CHECK(std::isfinite(num_) && std::floor(num_) == num_ && num_ >= 0 && num_ < 18446744073709551616.0,
+           "[json] {}: expected a non-negative integer, got {}", where(), str_);
+  return static_cast<uint64_t>(num_);
 }
 
 const std::string& Value::as_string() const {

@@ -8,6 +8,7 @@
 #pragma once
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -26,8 +27,10 @@ class Value {
   Value(std::nullptr_t) {}
   Value(bool b) : type_(Type::boolean), bool_(b) {}
   Value(double d);  // non-finite values are an error (JSON has none)
-  Value(int v) : Value(static_cast<int64_t>(v)) {}
-  Value(int64_t v);
+  // Any integer type (int, int64_t, size_t, uint64_t seeds): written exactly, read back exactly by as_int()
+  // or as_uint64() even beyond 2^53 (the double view rounds).
+  template <class T, std::enable_if_t<std::is_integral_v<T> && !std::is_same_v<T, bool>, int> = 0>
+  Value(T v) : type_(Type::number), num_(static_cast<double>(v)), str_(std::to_string(v)) {}
   Value(const char* s) : type_(Type::string), str_(s) {}
   Value(std::string s) : type_(Type::string), str_(std::move(s)) {}
   static Value array(Array items = {});
@@ -46,7 +49,8 @@ class Value {
   // Typed access; the wrong type is an sb::Error naming the expected and actual types and the position.
   bool as_bool() const;
   double as_number() const;
-  int64_t as_int() const;  // is_integer() required
+  int64_t as_int() const;      // is_integer() required
+  uint64_t as_uint64() const;  // a non-negative integer up to 2^64 - 1 (seeds, hashes)
   const std::string& as_string() const;
   const Array& as_array() const;
   const Object& as_object() const;

@@ -53,6 +53,17 @@ TEST_CASE("json: values, nesting and access", "[model]") {
   CHECK(json::parse("9007199254740993").as_int() == 9007199254740993LL);
   CHECK(json::parse("-9223372036854775808").as_int() == INT64_MIN);
   CHECK_FALSE(json::parse("9223372036854775808").is_integer());
+  CHECK(json::parse("18446744073709551615").as_uint64() == UINT64_MAX);
+  CHECK(json::parse("2e3").as_uint64() == 2000);
+  CHECK_THROWS_AS(json::parse("-1").as_uint64(), sb::Error);
+  CHECK_THROWS_AS(json::parse("18446744073709551616").as_uint64(), sb::Error);
+  CHECK_THROWS_AS(json::parse("1.5").as_int(), sb::Error);
+  // Integers of every type build exactly.
+  CHECK(json::dump(json::Value(UINT64_MAX)) == "18446744073709551615");
+  CHECK(json::dump(json::Value(size_t(7))) == "7");
+  CHECK(json::dump(json::Value(-3)) == "-3");
+  CHECK(json::Value(UINT64_MAX).as_uint64() == UINT64_MAX);
+  CHECK(json::dump(json::Value(2.5f)) == "2.5");
 }
 
 TEST_CASE("json: positions of values and wrong-type errors", "[model]") {
