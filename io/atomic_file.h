@@ -14,7 +14,7 @@ namespace sb::io {
 // Replaces (or creates) `path` with exactly `size` bytes from `data`. The bytes first go to a temp file
 // "<path>.tmp.<pid>.<n>" beside the target (same directory, so the rename cannot cross file systems),
 // which is fsync'ed and renamed over the target; on any failure the temp file is removed and the old file
-// (if any) is untouched. `who` is the message tag, e.g. "checkpoint" gives "[checkpoint] PATH: ...".
+// (if any) is untouched. A symbolic link at `path` is replaced by the file, not followed. `who` is the message tag, e.g. "checkpoint" gives "[checkpoint] PATH: ...".
 void write_file_atomic(const std::string& path, const void* data, size_t size, const char* who = "io");
 void write_file_atomic(const std::string& path, const std::string& data, const char* who = "io");
 void write_file_atomic(const std::string& path, const std::vector<uint8_t>& data, const char* who = "io");
