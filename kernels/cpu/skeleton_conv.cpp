@@ -229,12 +229,16 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
     for (int64_t v = 0; v < NV; ++v) S::store(acc + r * lda + t + v * W, a[r][v]);
 }
 
-// Row pairs (two accumulator rows share every source load), then a last single row.
+// Row triples (three accumulator rows share every source load: 12 accumulators, the most that fit the
+// 16 SSE registers), then a pair or a single row for the rest (5 = 3 + 2, 6 = 3 + 3, 9 = 3 + 3 + 3).
 template <class T, int KS>
 void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc,
                const T* w, int64_t wr, int64_t ws, int64_t ksize) {
   constexpr int64_t CH = Simd<T>::chunk;
   int64_t r = 0;
+  for (; r + 3 <= nr; r += 3)
+    for (int64_t t = 0; t < n; t += CH)
+      conv_rows_chunk<T, 3, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
   for (; r + 2 <= nr; r += 2)
     for (int64_t t = 0; t < n; t += CH)
       conv_rows_chunk<T, 2, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);

@@ -303,7 +303,8 @@ void check_double_backward(const Problem& p) {
   const auto eps = float_exact(random_vec(nx, 8));
   const auto delta = float_exact(random_vec(ny, 9));
   const auto w = float_exact(random_vec(static_cast<size_t>(p.cout() * p.cin() * p.ksize), 10));
-  const auto u = float_exact(random_vec(ny, 11));
+  auto u = float_exact(random_vec(ny, 11));
+  for (size_t n = 0; n < u.size(); n += 7) u[n] = 0.0;  // phi'(0) is the slope (u > 0 is the active side)
   // Existing gradient: a masked first-order gradient (masked entries exactly 0).
   auto gw0 = float_exact(random_vec(w.size(), 12));
   const auto M = dense_mask(p);
