@@ -34,11 +34,15 @@ int64_t ragged_channels(const char* op, const Tensor& x, const Segs& s) {
     SB_CHECK(s->uniform() && x.size(0) == s->count() && x.size(2) == s->len[0],
              "[{}] expected shape ({}, C, {}) for a uniform segment table, got {}", op, s->count(), s->len[0],
              x.describe());
+  if (x.dim() == 2)
+    SB_CHECK(s->count() == 1 && x.size(1) == s->len[0], "[{}] expected shape (C, {}) for one segment, got {}", op,
+             s->len[0], x.describe());
   return n / s->total;
 }
 
 Shape ragged_shape(const Tensor& like, const Segs& s, int64_t channels) {
   if (like.dim() == 3 && s->uniform()) return {s->count(), channels, s->len[0]};
+  if (like.dim() == 2 && s->count() == 1) return {channels, s->len[0]};
   return {channels * s->total};
 }
 

@@ -1,7 +1,8 @@
 // Segment tables of ragged batches on the engine side (see kernels/segments.h for the memory layout):
 // K motions of unequal length, or the real/fake/interpolated inputs of the critic, in one tensor.
 // Ragged ops take a contiguous tensor with channels * total elements; a uniform table with a
-// (count, C, L) tensor keeps that 3-d shape, anything else is flat.
+// (count, C, L) tensor keeps that 3-d shape, one segment with a (C, L) tensor keeps its 2-d shape, and
+// anything else is flat.
 #pragma once
 #include <memory>
 #include <vector>

@@ -138,7 +138,11 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
 }
 
 void Trainer::begin_group() {
-  if (state_.group >= static_cast<int>(groups_.size())) return;
+  if (state_.group >= static_cast<int>(groups_.size())) {
+    gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
+    dopt_ = Adam();
+    return;
+  }
   AdamOptions h{opt_.f64("lr"), opt_.f64("beta1"), opt_.f64("beta2"), opt_.f64("adam_eps")};
   std::vector<Tensor> gp, dp;
   for (int s : groups_[state_.group]) {

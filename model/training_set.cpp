@@ -37,6 +37,8 @@ ClipArg parse_clip_arg(const std::string& arg) {
     c.from_s = parse_time(range.substr(0, colon), arg);
     c.to_s = parse_time(range.substr(colon + 1), arg);
     SB_CHECK(*c.to_s > *c.from_s, "[clip] {}: the cut ends before it starts", arg);
+    // The end is exclusive at the output's 30 fps (@60:240 is 180 frames): stop half a frame before it.
+    *c.to_s -= 0.5 / 30.0;
   }
   c.name = std::filesystem::path(c.path).stem().string();
   return c;

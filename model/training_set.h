@@ -14,7 +14,8 @@
 
 namespace sb::model {
 
-// A command-line clip argument: PATH or PATH@A:B with A, B in frames at 30 fps or seconds ("2s").
+// A command-line clip argument: PATH or PATH@A:B with A, B in frames at 30 fps or seconds ("2s"); the
+// cut is [A, B): walk.bvh@60:240 and walk.bvh@2s:8s are both the 180 frames 60..239.
 struct ClipArg {
   std::string path, name;            // name: the file's stem (what maps and messages call it)
   std::optional<double> from_s, to_s;

@@ -1,0 +1,56 @@
+// The model file (docs/checkpoint-format.md "Model entries"): everything generate/blend/reconstruct
+// need (options, each motion's skeleton, source rig, begin position and features, the networks, the
+// per-motion pyramid lengths, amplitudes and z*) plus the training state a resumed run needs to reach
+// the same bytes as an uninterrupted one (iteration, Adam moments, RNG offset, fake pools). Nothing in
+// it varies between identical runs (no time, host or path). Written atomically by io/checkpoint.
+// Checked by tests/model/test_model_file.cpp (round trip, resume = uninterrupted, corrupted files).
+#pragma once
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+#include "io/motion.h"
+#include "model/gan.h"
+#include "model/options.h"
+#include "model/trainer.h"
+
+namespace sb::model {
+
+constexpr int64_t kModelVersion = 1;
+
+struct TrainedMotion {
+  std::string name;
+  io::Skeleton skeleton;
+  io::SourceRig rig;
+  Eigen::Vector2d begin = Eigen::Vector2d::Zero();
+  double frame_time = 1.0 / 30.0;
+  Eigen::MatrixXd features;  // C x T_k, the training motion at the effective rate
+  int frames() const { return static_cast<int>(features.cols()); }
+};
+
+struct Model {
+  Options options;
+  std::vector<TrainedMotion> motions;
+  Gan gan;
+  std::vector<std::vector<int64_t>> lengths;   // [s][k]
+  std::vector<std::vector<double>> amplitude;  // [s][k]
+  std::vector<Tensor> zstar;                   // [k]: (C, L_{k,1})
+  TrainerState state;
+  int64_t iterations_per_group = 0;
+  std::string id;  // the file's CRC-64 in hex: a content id for sidecars
+  int K() const { return static_cast<int>(motions.size()); }
+  int S() const { return gan.stages(); }
+  std::vector<std::string> names() const;
+};
+
+// Writes the trainer's model atomically to `path` (overwrite policy is the caller's).
+void save_model(const std::string& path, Trainer& trainer);
+// Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer).
+Model load_model(const std::string& path);
+// Restores a trainer built from the same clips and options to the state saved in `path` (for --resume);
+// errors if the clips or options differ from those the model was trained with.
+void restore_trainer(Trainer& trainer, const std::string& path);
+// The options stored in a model file (to rebuild the trainer before restore_trainer).
+Options model_options(const std::string& path);
+
+}  // namespace sb::model
