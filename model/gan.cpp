@@ -84,12 +84,12 @@ Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor&
 
 Tensor Gan::critic(int s, const Tensor& x, const Segs& segs) const { return stage(s).D.forward(x, segs); }
 
-std::vector<std::pair<std::string, Tensor>> Gan::named_tensors() const {
-  std::vector<std::pair<std::string, Tensor>> out;
+std::vector<Gan::Named> Gan::named_tensors() const {
+  std::vector<Named> out;
   auto add_stack = [&](const std::string& prefix, const ConvStack& st) {
     for (size_t l = 0; l < st.layers.size(); ++l) {
-      out.emplace_back(fmt::format("{}.l{}.w", prefix, l), st.layers[l].w);
-      out.emplace_back(fmt::format("{}.l{}.b", prefix, l), st.layers[l].b);
+      out.push_back({fmt::format("{}.l{}.w", prefix, l), st.layers[l].w, st.layers[l].topo});
+      out.push_back({fmt::format("{}.l{}.b", prefix, l), st.layers[l].b, nullptr});
     }
   };
   for (int s = 0; s < stages(); ++s) {
@@ -101,8 +101,8 @@ std::vector<std::pair<std::string, Tensor>> Gan::named_tensors() const {
       add_stack(p + ".gamma", st.gamma);
       add_stack(p + ".beta", st.beta);
       if (st.running_mean.defined()) {
-        out.emplace_back(p + ".running_mean", st.running_mean);
-        out.emplace_back(p + ".running_var", st.running_var);
+        out.push_back({p + ".running_mean", st.running_mean, nullptr});
+        out.push_back({p + ".running_var", st.running_var, nullptr});
       }
     }
   }

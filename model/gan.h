@@ -47,8 +47,14 @@ class Gan {
                        bool training);
   // D_s(x): one channel per frame.
   Tensor critic(int s, const Tensor& x, const Segs& segs) const;
-  // Every parameter and buffer with a stable name ("s3.G.l2.w", "s1.gamma.l0.b", "s1.running_mean").
-  std::vector<std::pair<std::string, Tensor>> named_tensors() const;
+  // Every parameter and buffer with a stable name ("s3.G.l2.w", "s1.gamma.l0.b", "s1.running_mean");
+  // weights carry their conv topology (their mask), so files can store only the masked entries.
+  struct Named {
+    std::string name;
+    Tensor tensor;
+    Topology topo;  // set for conv weights
+  };
+  std::vector<Named> named_tensors() const;
 
  private:
   Tensor modulation(int s, const Tensor& h, const Tensor& map, const Segs& segs, bool training);

@@ -1,6 +1,8 @@
 // Model file writer and readers (model/model_file.h) on top of the io/checkpoint container.
 #include "model/model_file.h"
 
+#include <unordered_map>
+
 #include "io/checkpoint.h"
 #include "model/json.h"
 #include "model/topology.h"
@@ -183,6 +185,24 @@ Eigen::MatrixXd tensor_matrix(const Tensor& t) {
   return m;
 }
 
+// Conv weights are stored as their masked entries only (the mask follows from the stored topology):
+// about a fifth of the dense size for skeleton convs.
+Tensor mask_index(const Topology& topo) {
+  std::vector<int64_t> idx;
+  auto m = topo->mask(DType::F64).to_vector();
+  for (size_t i = 0; i < m.size(); ++i)
+    if (m[i] != 0.0) idx.push_back(static_cast<int64_t>(i));
+  return from_indices(idx);
+}
+Tensor pack(const Tensor& w, const Topology& topo) {
+  if (!topo) return w;
+  return ops::index_select(ops::reshape(w.detach().contiguous(), {-1}), 0, mask_index(topo));
+}
+Tensor unpack(const Tensor& packed, const Tensor& like, const Topology& topo) {
+  if (!topo) return packed;
+  return ops::reshape(ops::index_add(packed, 0, mask_index(topo), like.numel()), like.shape());
+}
+
 void check_finite(const Tensor& t, const std::string& name, const std::string& path) {
   if (t.dtype() == DType::I64) return;
   for (double v : t.to_vector()) SB_CHECK(std::isfinite(v), "[model] {}: entry '{}' holds NaN/Inf; the file is damaged", path, name);
@@ -200,13 +220,14 @@ io::Checkpoint read_checked(const std::string& path) {
 
 // Copies stored network tensors into a freshly built Gan, checking names and shapes.
 void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
-  for (auto& [name, t] : gan.named_tensors()) {
-    const std::string key = "net." + name;
+  for (auto& n : gan.named_tensors()) {
+    const std::string key = "net." + n.name;
     Tensor v = ck.tensor(key);
-    SB_CHECK(v.shape() == t.shape() && v.dtype() == t.dtype(), "[model] {}: entry '{}' is {}, expected {}", path, key,
-             v.describe(), t.describe());
+    const Shape want = n.topo ? Shape{n.topo->masked_weights()} : n.tensor.shape();
+    SB_CHECK(v.shape() == want && v.dtype() == n.tensor.dtype(), "[model] {}: entry '{}' is {}, expected {} {}", path,
+             key, v.describe(), dtype_name(n.tensor.dtype()), shape_str(want));
     check_finite(v, key, path);
-    t.copy_(v);
+    n.tensor.copy_(unpack(v, n.tensor, n.topo));
   }
 }
 
@@ -245,7 +266,11 @@ void save_model(const std::string& path, Trainer& tr) {
     ck.put_tensor(p + "lengths", from_vector(len, {pyr.S}, DType::I64));
     ck.put_tensor(p + "amplitudes", from_vector(amp, {pyr.S}, DType::F64));
   }
-  for (auto& [name, t] : tr.gan().named_tensors()) ck.put_tensor("net." + name, t);
+  for (auto& n : tr.gan().named_tensors()) ck.put_tensor("net." + n.name, pack(n.tensor, n.topo));
+  // Adam moments of masked weights are 0 outside the mask too (their gradients are masked).
+  std::unordered_map<const TensorImpl*, Topology> topo_of;
+  for (auto& n : tr.gan().named_tensors())
+    if (n.topo) topo_of[n.tensor.impl_ptr().get()] = n.topo;
   // Training state.
   const TrainerState& st = tr.state();
   ck.put_i64("train.group", st.group);
@@ -258,8 +283,10 @@ void save_model(const std::string& path, Trainer& tr) {
     const size_t n = g.empty() ? 0 : g[0].params.size();
     ck.put_i64(p + ".count", static_cast<int64_t>(n));
     for (size_t i = 0; i < n; ++i) {
-      ck.put_tensor(fmt::format("{}.m{}", p, i), g[0].m[i]);
-      ck.put_tensor(fmt::format("{}.v{}", p, i), g[0].v[i]);
+      auto it = topo_of.find(g[0].params[i].impl_ptr().get());
+      Topology t = it == topo_of.end() ? nullptr : it->second;
+      ck.put_tensor(fmt::format("{}.m{}", p, i), pack(g[0].m[i], t));
+      ck.put_tensor(fmt::format("{}.v{}", p, i), pack(g[0].v[i], t));
     }
   };
   put_adam("train.adam_g", tr.generator_optimizer());
@@ -346,14 +373,24 @@ void restore_trainer(Trainer& tr, const std::string& path) {
   tr.state().finished = ck.i64("train.finished") != 0;
   tr.rng_offset().copy_(ck.tensor("train.rng_offset"));
   tr.begin_group();
+  std::unordered_map<const TensorImpl*, Topology> topo_of;
+  for (auto& n : tr.gan().named_tensors())
+    if (n.topo) topo_of[n.tensor.impl_ptr().get()] = n.topo;
   auto get_adam = [&](const std::string& p, Adam& a) {
     a.step_count().copy_(ck.tensor(p + ".step"));
     auto& g = a.groups();
     const int64_t n = ck.i64(p + ".count");
     SB_CHECK(n == (g.empty() ? 0 : static_cast<int64_t>(g[0].params.size())), "[train] {}: optimizer state '{}' does not match the network", path, p);
     for (int64_t i = 0; i < n; ++i) {
-      g[0].m[i].copy_(ck.tensor(fmt::format("{}.m{}", p, i)));
-      g[0].v[i].copy_(ck.tensor(fmt::format("{}.v{}", p, i)));
+      auto it = topo_of.find(g[0].params[i].impl_ptr().get());
+      Topology t = it == topo_of.end() ? nullptr : it->second;
+      for (const char* which : {"m", "v"}) {
+        Tensor& dst = which[0] == 'm' ? g[0].m[i] : g[0].v[i];
+        Tensor v = ck.tensor(fmt::format("{}.{}{}", p, which, i));
+        SB_CHECK(v.numel() == (t ? t->masked_weights() : dst.numel()), "[train] {}: optimizer entry {}.{}{} has the wrong size",
+                 path, p, which, i);
+        dst.copy_(unpack(v, dst, t));
+      }
     }
   };
   get_adam("train.adam_g", tr.generator_optimizer());
