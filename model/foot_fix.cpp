@@ -1,6 +1,7 @@
 // The foot-contact fix of SPEC §9 (model/foot_fix.h): contact pinning and blending in plain double on
-// io's FK, then the IK as a small float64 autograd graph (one matmul per joint over all frames, one
-// ancestor matmul for the positions) optimised by the engine's Adam. Checked by tests/model/test_foot_fix.cpp.
+// io's FK, then the IK by the engine's Adam on a loss whose gradient is a hand-written adjoint of the
+// Gram-Schmidt decoding and the FK (no graph per step); the same loss built from engine ops is kept as its
+// autograd oracle. Checked by tests/model/test_foot_fix.cpp (the adjoint against autograd, among others).
 #include "model/foot_fix.h"
 
 #include <algorithm>
@@ -121,39 +122,165 @@ std::pair<double, double> contact_slide(const Eigen::MatrixXd& positions, const 
   return {slide, step};
 }
 
-Tensor fk_from_6d(const Tensor& r6, const Tensor& root, const std::vector<int>& parents, const Tensor& offsets) {
+Tensor fk_from_6d(const std::vector<Tensor>& r6, const Tensor& root, const std::vector<int>& parents,
+                  const Tensor& offsets) {
   const int J = static_cast<int>(parents.size());
-  SB_CHECK(r6.dim() == 3 && r6.size(1) == J && r6.size(2) == 6, "[foot_fix] expected 6D rotations (T, {}, 6), got {}", J,
-           r6.describe());
-  const int64_t T = r6.size(0);
-  SB_CHECK(root.shape() == Shape({T, 3}), "[foot_fix] expected root positions ({}, 3), got {}", T, root.describe());
-  SB_CHECK(offsets.shape() == Shape({J, 3}), "[foot_fix] expected offsets ({}, 3), got {}", J, offsets.describe());
   SB_CHECK(J >= 1 && parents[0] < 0, "[foot_fix] joint 0 must be the root");
-  Tensor R = rotation_from_6d(r6, /*rows_layout=*/true);  // (T, J, 3, 3)
+  SB_CHECK(static_cast<int>(r6.size()) == J, "[foot_fix] expected {} per-joint 6D tensors, got {}", J, r6.size());
+  SB_CHECK(root.dim() == 2 && root.size(1) == 3, "[foot_fix] expected root positions (T, 3), got {}", root.describe());
+  const int64_t T = root.size(0);
+  for (int j = 0; j < J; ++j)
+    SB_CHECK(r6[j].shape() == Shape({T, 6}), "[foot_fix] expected joint {}'s 6D rotations ({}, 6), got {}", j, T,
+             r6[j].describe());
+  SB_CHECK(offsets.shape() == Shape({J, 3}), "[foot_fix] expected offsets ({}, 3), got {}", J, offsets.describe());
   std::vector<Tensor> G(J);
-  G[0] = squeeze(slice(R, 1, 0, 1), 1);
+  G[0] = rotation_from_6d(r6[0], /*rows_layout=*/true);  // (T, 3, 3)
   for (int i = 1; i < J; ++i) {
     SB_CHECK(parents[i] >= 0 && parents[i] < i, "[foot_fix] joint {} has parent {}; expected a lower index", i,
              parents[i]);
-    G[i] = matmul(G[parents[i]], squeeze(slice(R, 1, i, i + 1), 1));
+    G[i] = matmul(G[parents[i]], rotation_from_6d(r6[i], true));
   }
-  if (J == 1) return unsqueeze(root, 1);
-  // Bone vectors in the world, w_i = G_p o_i for i >= 1, as one batched matmul: (T, J-1, 3, 3) x (J-1, 3, 1).
-  std::vector<Tensor> gp;
-  gp.reserve(J - 1);
-  for (int i = 1; i < J; ++i) gp.push_back(unsqueeze(G[parents[i]], 1));
-  Tensor o = reshape(slice(offsets, 0, 1, J), {J - 1, 3, 1});
-  Tensor w = squeeze(matmul(concat(gp, 1), o), -1);  // (T, J-1, 3)
-  // p_i = root + sum of w_k over the joints k on the path root -> i: one matmul with the 0/1 ancestor
-  // matrix A (J x (J-1)) instead of J dependent adds.
+  if (J == 1) return unsqueeze(root, 0);
+  // Bone vectors in the world, w_i = G_p o_i (i >= 1), stacked joint-major: (J-1, T, 3).
+  std::vector<Tensor> w;
+  w.reserve(J - 1);
+  for (int i = 1; i < J; ++i)
+    w.push_back(unsqueeze(squeeze(matmul(G[parents[i]], reshape(slice(offsets, 0, i, i + 1), {3, 1})), -1), 0));
+  Tensor W = reshape(concat(w, 0), {J - 1, 3 * T});
+  // p_i = root + the sum of w_k over the joints k on the path root -> i: one (J x J-1) x (J-1 x 3T) product
+  // with the 0/1 ancestor matrix instead of J dependent adds.
   std::vector<double> A(static_cast<size_t>(J) * (J - 1), 0.0);
   for (int i = 1; i < J; ++i)
     for (int k = i; k > 0; k = parents[k]) A[static_cast<size_t>(i) * (J - 1) + (k - 1)] = 1.0;
-  Tensor anc = from_vector(A, {J, J - 1}, r6.dtype());
-  return add(matmul(anc, w), unsqueeze(root, 1));  // (T, J, 3)
+  Tensor anc = from_vector(A, {J, J - 1}, root.dtype());
+  return add(reshape(matmul(anc, W), {J, T, 3}), unsqueeze(root, 0));  // (J, T, 3)
 }
 
 namespace {
+
+using V3 = Eigen::Vector3d;
+using M3 = Eigen::Matrix3d;
+
+// x / max(|x|, eps), as the engine's normalize (and io's decoding) computes it.
+inline V3 normalized(const V3& v, double* n_out) {
+  const double n = std::max(v.norm(), 1e-8);
+  *n_out = n;
+  return v / n;
+}
+// Adjoint of normalized: g (w.r.t. the unit vector) -> gradient w.r.t. v.
+inline V3 normalized_adjoint(const V3& unit, double n, const V3& g) {
+  if (n <= 1e-8) return g / 1e-8;  // the clamped branch: v / eps, linear
+  return (g - unit * unit.dot(g)) / n;
+}
+
+}  // namespace
+
+double ik_loss_and_gradient(const IkProblem& p, const double* r6, const double* d, double* g_r6, double* g_d) {
+  const int T = p.frames, J = static_cast<int>(p.parents.size());
+  SB_CHECK(T >= 1 && J >= 1 && p.parents[0] < 0, "[foot_fix] IK problem: expected frames >= 1 and a root first");
+  SB_CHECK(static_cast<int>(p.offsets.size()) == J && p.r6_init.size() == static_cast<size_t>(T) * J * 6 &&
+               p.targets.size() == static_cast<size_t>(T) * J * 3 && p.quirk.size() == static_cast<size_t>(T) * 3,
+           "[foot_fix] IK problem: sizes do not match {} frames x {} joints", T, J);
+  // Weights of the three means: positions over (T, J, 3), rotations over (T, J, 6), root over (T, 3). The
+  // last term is the reference's quirk, reproduced on purpose (SPEC §9): it compares the DIFFERENCE
+  // parameters d with the initial ABSOLUTE root positions (p.quirk), pulling each d_t towards p_t.
+  const double wp = 1.0 / (3.0 * T * J), wr = 0.1 / (6.0 * T * J), wq = 0.01 / (3.0 * T);
+  double lp = 0, lr = 0, lq = 0;
+  std::vector<M3> R(J), G(J), gG(J);
+  std::vector<V3> P(J), gP(J), X(J), Y(J), Z(J);
+  std::vector<double> na(J), nc(J);
+  std::vector<V3> groot(T);
+  V3 root = V3::Zero();
+  for (int t = 0; t < T; ++t) {
+    root += V3(d[t * 3], d[t * 3 + 1], d[t * 3 + 2]);
+    const double* rt = r6 + static_cast<size_t>(t) * J * 6;
+    // Forward: rows-layout Gram-Schmidt x = a/|a|, z = (x cross b)/|x cross b|, y = z cross x; then FK.
+    for (int j = 0; j < J; ++j) {
+      const V3 a(rt[j * 6], rt[j * 6 + 1], rt[j * 6 + 2]), b(rt[j * 6 + 3], rt[j * 6 + 4], rt[j * 6 + 5]);
+      X[j] = normalized(a, &na[j]);
+      Z[j] = normalized(X[j].cross(b), &nc[j]);
+      Y[j] = Z[j].cross(X[j]);
+      R[j].row(0) = X[j].transpose();
+      R[j].row(1) = Y[j].transpose();
+      R[j].row(2) = Z[j].transpose();
+    }
+    G[0] = R[0];
+    P[0] = root;
+    for (int i = 1; i < J; ++i) {
+      const int q = p.parents[i];
+      G[i] = G[q] * R[i];
+      P[i] = P[q] + G[q] * p.offsets[i];
+    }
+    const double* tg = p.targets.data() + static_cast<size_t>(t) * J * 3;
+    for (int j = 0; j < J; ++j) {
+      const V3 e = P[j] - V3(tg[j * 3], tg[j * 3 + 1], tg[j * 3 + 2]);
+      lp += e.squaredNorm();
+      gP[j] = 2 * wp * e;
+      gG[j].setZero();
+    }
+    // Backward through the FK, children before parents (they have higher indices).
+    double* gt = g_r6 + static_cast<size_t>(t) * J * 6;
+    for (int i = J - 1; i >= 0; --i) {
+      M3 gR;
+      if (i > 0) {
+        const int q = p.parents[i];
+        gP[q] += gP[i];
+        gG[q] += gP[i] * p.offsets[i].transpose() + gG[i] * R[i].transpose();
+        gR = G[q].transpose() * gG[i];
+      } else {
+        gR = gG[0];
+      }
+      // Backward through the decoding: y = z x x, z = n(c), c = x x b, x = n(a).
+      V3 gx = gR.row(0).transpose(), gy = gR.row(1).transpose(), gz = gR.row(2).transpose();
+      gz += X[i].cross(gy);
+      gx += gy.cross(Z[i]);
+      const V3 b(rt[i * 6 + 3], rt[i * 6 + 4], rt[i * 6 + 5]);
+      const V3 gc = normalized_adjoint(Z[i], nc[i], gz);
+      gx += b.cross(gc);
+      const V3 gb = gc.cross(X[i]);
+      const V3 ga = normalized_adjoint(X[i], na[i], gx);
+      const double* r0 = p.r6_init.data() + (static_cast<size_t>(t) * J + i) * 6;
+      for (int k = 0; k < 6; ++k) {
+        const double dr = rt[i * 6 + k] - r0[k];
+        lr += dr * dr;
+        gt[i * 6 + k] = (k < 3 ? ga[k] : gb[k - 3]) + 2 * wr * dr;
+      }
+    }
+    groot[t] = gP[0];
+  }
+  // Root: p_t = sum_{s <= t} d_s, so dL/dd_s = sum_{t >= s} dL/dp_t; plus the quirk term's own gradient.
+  V3 acc = V3::Zero();
+  for (int t = T - 1; t >= 0; --t) {
+    acc += groot[t];
+    for (int k = 0; k < 3; ++k) {
+      const double e = d[t * 3 + k] - p.quirk[t * 3 + k];
+      lq += e * e;
+      g_d[t * 3 + k] = acc[k] + 2 * wq * e;
+    }
+  }
+  return wp * lp + wr * lr + wq * lq;
+}
+
+Tensor ik_loss_autograd(const IkProblem& p, const Tensor& r6, const Tensor& d) {
+  const int T = p.frames, J = static_cast<int>(p.parents.size());
+  SB_CHECK(r6.shape() == Shape({T, J, 6}) && d.shape() == Shape({T, 3}),
+           "[foot_fix] expected r6 ({}, {}, 6) and d ({}, 3), got {} and {}", T, J, T, r6.describe(), d.describe());
+  const DType f64 = r6.dtype();
+  std::vector<Tensor> per_joint(J);
+  for (int j = 0; j < J; ++j) per_joint[j] = squeeze(slice(r6, 1, j, j + 1), 1);
+  std::vector<double> ov;
+  for (const auto& o : p.offsets) ov.insert(ov.end(), {o.x(), o.y(), o.z()});
+  Tensor pos = fk_from_6d(per_joint, cumsum(d, 0), p.parents, from_vector(ov, {J, 3}, f64));  // (J, T, 3)
+  Tensor target = permute(from_vector(p.targets, {T, J, 3}, f64), {1, 0, 2});
+  // The reference's quirk, kept on purpose (SPEC §9): its position regulariser compares the DIFFERENCE
+  // parameters with the initial ABSOLUTE root positions (its copy was taken before the positions were
+  // turned into differences), so it pulls every d_t towards p_t instead of holding the trajectory.
+  return add(add(mean(square(sub(pos, target))), mul(mean(square(sub(r6, from_vector(p.r6_init, {T, J, 6}, f64)))), 0.1)),
+             mul(mean(square(sub(d, from_vector(p.quirk, {T, 3}, f64)))), 0.01));
+}
+
+namespace {
+
 
 std::vector<bool> contact_mask(const Eigen::MatrixXd& contacts, int c) {
   std::vector<bool> m(static_cast<size_t>(contacts.cols()));
@@ -161,9 +288,9 @@ std::vector<bool> contact_mask(const Eigen::MatrixXd& contacts, int c) {
   return m;
 }
 
-// Runs the IK on one thread: its ops touch at most a few ten thousand numbers each, so OpenMP's fork and
-// join cost more than they save (measured 10x slower with 2 threads on a busy 2-core machine). Restores
-// the caller's thread count, also when an exception leaves.
+// Runs Adam's update on one thread: it touches at most a few hundred thousand numbers a step, and
+// OpenMP's fork and join cost more than they save (500 steps at T = 377, J = 24: 3.5 s with 2 threads on
+// a busy 2-core machine, 0.86 s with one). Restores the caller's thread count, also on an exception.
 class SingleThreadGuard {
  public:
   SingleThreadGuard() {
@@ -234,65 +361,62 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
     return res;
   }
 
-  // Step 4: IK. Parameters: 6D rotations (T, J, 6) and root differences d (T, 3), d_0 = p_0,
-  // d_t = p_t - p_{t-1}, so cumsum(d) is the root trajectory. float64 throughout: the sizes are small and
-  // the targets are millimetre-exact.
-  const DType f64 = DType::F64;
-  std::vector<double> r6v(static_cast<size_t>(T) * J * 6), dv(static_cast<size_t>(T) * 3), pv(dv.size()),
-      tv(static_cast<size_t>(T) * J * 3), ov(static_cast<size_t>(J) * 3);
+  // Step 4: IK over the 6D rotations (T, J, 6) and the root differences d (T, 3), d_0 = p_0,
+  // d_t = p_t - p_{t-1}, so that cumsum(d) is the root trajectory; lengths in IK units (opt.unit metres).
+  const double u = opt.unit;
+  IkProblem ik;
+  ik.frames = T;
+  ik.parents = sk.parents;
+  ik.offsets.resize(J);
+  for (int j = 0; j < J; ++j) ik.offsets[j] = j == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(sk.offsets[j] / u);
+  ik.r6_init.resize(static_cast<size_t>(T) * J * 6);
+  ik.targets.resize(static_cast<size_t>(T) * J * 3);
+  ik.quirk.resize(static_cast<size_t>(T) * 3);
+  std::vector<double> dv(static_cast<size_t>(T) * 3);
   for (int t = 0; t < T; ++t) {
     for (int j = 0; j < J; ++j) {
+      const size_t tj = static_cast<size_t>(t) * J + j;
       const Eigen::Matrix<double, 6, 1> r = io::matrix_to_6d(motion.rot(t, j, J), io::Rot6d::rows);
-      for (int k = 0; k < 6; ++k) r6v[(static_cast<size_t>(t) * J + j) * 6 + k] = r[k];
-      for (int k = 0; k < 3; ++k) tv[(static_cast<size_t>(t) * J + j) * 3 + k] = targets[static_cast<size_t>(t) * J + j][k];
+      for (int k = 0; k < 6; ++k) ik.r6_init[tj * 6 + k] = r[k];
+      for (int k = 0; k < 3; ++k) ik.targets[tj * 3 + k] = targets[tj][k] / u;
     }
     for (int k = 0; k < 3; ++k) {
-      pv[t * 3 + k] = motion.root_positions[t][k];
-      dv[t * 3 + k] = motion.root_positions[t][k] - (t > 0 ? motion.root_positions[t - 1][k] : 0.0);
+      ik.quirk[t * 3 + k] = motion.root_positions[t][k] / u;
+      dv[t * 3 + k] = (motion.root_positions[t][k] - (t > 0 ? motion.root_positions[t - 1][k] : 0.0)) / u;
     }
   }
-  for (int j = 0; j < J; ++j)
-    for (int k = 0; k < 3; ++k) ov[j * 3 + k] = j == 0 ? 0.0 : sk.offsets[j][k];
-
-  Tensor r6 = from_vector(r6v, {T, J, 6}, f64);
-  Tensor d = from_vector(dv, {T, 3}, f64);
+  // The parameters live in engine tensors so that the engine's Adam (PyTorch's update, betas 0.9/0.999,
+  // eps 1e-8) steps them; the gradient comes from the hand-written adjoint, written into grad tensors.
+  Tensor r6 = from_vector(ik.r6_init, {T, J, 6}, DType::F64);
+  Tensor d = from_vector(dv, {T, 3}, DType::F64);
   r6.set_requires_grad(true);
   d.set_requires_grad(true);
-  const Tensor r6_init = from_vector(r6v, {T, J, 6}, f64);
-  // The reference's quirk, kept on purpose (SPEC §9): its position regulariser compares the DIFFERENCE
-  // parameters with the initial ABSOLUTE root positions (the parameters were turned into differences
-  // after the copy was taken), so it pulls every d_t towards p_t rather than holding the trajectory.
-  const Tensor quirk_target = from_vector(pv, {T, 3}, f64);
-  const Tensor target = from_vector(tv, {T, J, 3}, f64);
-  const Tensor offsets = from_vector(ov, {J, 3}, f64);
-
+  const Tensor g_r6 = zeros({T, J, 6}, DType::F64), g_d = zeros({T, 3}, DType::F64);
   Adam adam({r6, d}, AdamOptions{opt.lr, 0.9, 0.999, 1e-8});
   const SingleThreadGuard one_thread;
   for (int it = 0; it < opt.iterations; ++it) {
-    adam.zero_grad();
-    Tensor pos = fk_from_6d(r6, cumsum(d, 0), sk.parents, offsets);
-    Tensor loss = add(add(mean(square(sub(pos, target))), mul(mean(square(sub(r6, r6_init))), 0.1)),
-                      mul(mean(square(sub(d, quirk_target))), 0.01));
-    loss.backward();
-    adam.step();
-    const double lv = loss.item();
+    const double lv = ik_loss_and_gradient(ik, r6.data<double>(), d.data<double>(), g_r6.data<double>(),
+                                           g_d.data<double>());
     SB_CHECK(std::isfinite(lv), "[foot_fix] the IK loss became {} at step {}", lv, it);
     if (it == 0) res.report.loss_first = lv;
     res.report.loss_last = lv;
+    r6.set_grad(g_r6);
+    d.set_grad(g_d);
+    adam.step();
   }
   res.report.iterations = opt.iterations;
 
   // Decode: 6D -> rotations by row-wise Gram-Schmidt (SPEC §2), the root by cumsum of the differences.
-  const std::vector<double> r6o = r6.to_vector(), dout = d.to_vector();
+  const double* r6o = r6.data<double>();
+  const double* dout = d.data<double>();
   Eigen::Vector3d acc = Eigen::Vector3d::Zero();
   for (int t = 0; t < T; ++t) {
-    for (int j = 0; j < J; ++j) {
-      Eigen::Matrix<double, 6, 1> r;
-      for (int k = 0; k < 6; ++k) r[k] = r6o[(static_cast<size_t>(t) * J + j) * 6 + k];
-      res.motion.rot(t, j, J) = io::sixd_to_matrix(r, io::Rot6d::rows);
-    }
+    for (int j = 0; j < J; ++j)
+      res.motion.rot(t, j, J) =
+          io::sixd_to_matrix(Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r6o + (static_cast<size_t>(t) * J + j) * 6),
+                             io::Rot6d::rows);
     for (int k = 0; k < 3; ++k) acc[k] += dout[t * 3 + k];
-    res.motion.root_positions[t] = acc;
+    res.motion.root_positions[t] = acc * u;
   }
 
   const io::FkResult fk_after = io::forward_kinematics(sk, res.motion);

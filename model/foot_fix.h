@@ -18,6 +18,12 @@ struct FootFixOptions {
   int iterations = 500;  // Adam steps of the IK (SPEC §9: 500)
   double lr = 1e-3;      // Adam learning rate (betas 0.9 / 0.999, eps 1e-8)
   int window = 5;        // L: frames on each side of a run blended towards its pin
+  // Metres per length unit of the IK's positions. The reference ran on BVH file units (centimetres on the
+  // Mixamo data it was tuned on), and its lr 1e-3 and rotation weight 0.1 assume that scale: in metres
+  // the root's Adam steps are 100x coarser relative to the motion and the rotation prior 10^4x stronger
+  // relative to the positions, which leaves the slides mostly in place (and can even grow them). The
+  // default, centimetres, is the scale the reference's numbers were chosen for; 1.0 runs in metres.
+  double unit = 0.01;
 };
 
 struct ContactFixReport {
@@ -73,9 +79,30 @@ Eigen::MatrixXd contact_targets(const Eigen::MatrixXd& positions, const std::vec
 // The slide measures of ContactFixReport for one joint's positions (T x 3): {slide, step}.
 std::pair<double, double> contact_slide(const Eigen::MatrixXd& positions, const std::vector<bool>& contact);
 
-// Differentiable FK for the IK: 6D rotations (T, J, 6) (rows layout; the root's is global) and root
-// positions (T, 3) -> world positions (T, J, 3), the recursion of io/fk.h (G_i = G_p R_i,
-// p_i = p_p + G_p o_i) vectorised over frames. offsets: (J, 3), the skeleton's (the root's is ignored).
-Tensor fk_from_6d(const Tensor& r6, const Tensor& root, const std::vector<int>& parents, const Tensor& offsets);
+// Differentiable FK for the IK: per-joint 6D rotations r6[j] (T, 6) (rows layout; the root's is global)
+// and root positions (T, 3) -> world positions (J, T, 3), joint-major, by the recursion of io/fk.h
+// (G_i = G_p R_i, p_i = p_p + G_p o_i) vectorised over frames. One tensor per joint, because slicing
+// joints out of one (T, J, 6) tensor would make every slice's backward a full-size scatter (O(J^2 T)).
+// offsets: (J, 3), the skeleton's (the root's is ignored).
+Tensor fk_from_6d(const std::vector<Tensor>& r6, const Tensor& root, const std::vector<int>& parents,
+                  const Tensor& offsets);
+
+// Step 4's problem in IK length units, frame-major: r6_init and the parameters r6 are (T, J, 6) (rows
+// layout), targets (T, J, 3), the root differences d (T, 3) and quirk (T, 3) = the initial ABSOLUTE root
+// positions (see the loss). offsets: the skeleton's, the root's ignored.
+struct IkProblem {
+  int frames = 0;
+  std::vector<int> parents;
+  std::vector<Eigen::Vector3d> offsets;
+  std::vector<double> r6_init, targets, quirk;
+};
+
+// loss = MSE(FK(r6, cumsum d), targets) + 0.1 MSE(r6, r6_init) + 0.01 MSE(d, quirk), and its gradient
+// into g_r6 (T, J, 6) and g_d (T, 3), by a hand-written adjoint of the decoding and the FK: plain double
+// and no graph, because the engine-op version costs ~10 ms a step at T = 1000 (500 steps: seconds).
+double ik_loss_and_gradient(const IkProblem& p, const double* r6, const double* d, double* g_r6, double* g_d);
+
+// The same loss from engine ops (fk_from_6d), differentiable by autograd: the oracle of the adjoint.
+Tensor ik_loss_autograd(const IkProblem& p, const Tensor& r6, const Tensor& d);
 
 }  // namespace sb::model
