@@ -66,7 +66,7 @@ std::vector<BlendWeight> blend_weights(const std::vector<bool>& contact, int win
       }
     // lerp(a, x, y) = (1 - a) x + a y, as the reference blends: left-only (1 - a_l) p_s + a_l p_l.
     // Note u = (s - l + 1)/(L + 1) is at least 2/(L + 1), so even the frame next to a run keeps part of
-    // its own position (SPEC §9 reproduces the reference's offsets exactly).
+    // its own position (the SPEC keeps the reference's "+ 1").
     const double al = b.l >= 0 ? blend_alpha((s - b.l + 1) / (L + 1)) : 0;
     const double ar = b.r >= 0 ? blend_alpha((b.r - s + 1) / (L + 1)) : 0;
     if (b.l >= 0 && b.r >= 0) {
@@ -330,6 +330,8 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   SB_CHECK(opt.iterations >= 0, "[foot_fix] expected iterations >= 0, got {}", opt.iterations);
   SB_CHECK(opt.window >= 0, "[foot_fix] expected a window >= 0, got {}", opt.window);
   SB_CHECK(std::isfinite(opt.lr) && opt.lr > 0, "[foot_fix] expected a learning rate > 0, got {}", opt.lr);
+  SB_CHECK(std::isfinite(opt.unit) && opt.unit > 0, "[foot_fix] expected a length unit > 0, got {}", opt.unit);
+  SB_CHECK(contacts.allFinite(), "[foot_fix] the contact signal holds a non-finite value");
   for (int c = 0; c < nc; ++c)
     SB_CHECK(sk.contacts[c] >= 0 && sk.contacts[c] < J, "[foot_fix] contact {} names joint {} of {}", c, sk.contacts[c], J);
 

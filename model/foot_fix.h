@@ -2,7 +2,8 @@
 // run of each contact joint to its mean position, blend the frames next to the runs towards the pins with
 // alpha(u) = 2u^3 - 3u^2 + 1, then IK by Adam over the 6D rotations and the per-frame root differences so
 // that the FK of all joints meets those targets. Checked by tests/model/test_foot_fix.cpp (the blend
-// weights on a hand-made contact pattern, a synthetic sliding foot, a real clip).
+// weights on a hand-made contact pattern, the IK gradient against autograd, a synthetic sliding foot, a
+// real clip).
 #pragma once
 #include <Eigen/Dense>
 #include <string>
@@ -21,8 +22,9 @@ struct FootFixOptions {
   // Metres per length unit of the IK's positions. The reference ran on BVH file units (centimetres on the
   // Mixamo data it was tuned on), and its lr 1e-3 and rotation weight 0.1 assume that scale: in metres
   // the root's Adam steps are 100x coarser relative to the motion and the rotation prior 10^4x stronger
-  // relative to the positions, which leaves the slides mostly in place (and can even grow them). The
-  // default, centimetres, is the scale the reference's numbers were chosen for; 1.0 runs in metres.
+  // relative to the positions, which leaves the slides mostly in place (and can even grow them: measured
+  // on Xia and Mixamo clips). The default, centimetres, is the scale the reference's numbers were chosen
+  // for; 1.0 runs in metres.
   double unit = 0.01;
 };
 
@@ -41,7 +43,7 @@ struct ContactFixReport {
 struct FootFixReport {
   std::vector<ContactFixReport> contacts;  // in the skeleton's contact order
   int iterations = 0;                      // Adam steps taken (0 when nothing was in contact)
-  double loss_first = 0, loss_last = 0;    // IK loss at the first and the last step
+  double loss_first = 0, loss_last = 0;    // IK loss at the first and the last step (in IK units^2)
 };
 
 struct FootFixResult {
@@ -50,8 +52,9 @@ struct FootFixResult {
 };
 
 // The whole fix. contacts: n_c x T, channel 0 of each contact entity (not thresholded; > 0.5 is contact),
-// row c belonging to joint sk.contacts[c]. A motion with no contact frame at all is returned unchanged
-// (there is nothing to pin, and the IK's regularisers alone would only perturb it).
+// row c belonging to joint sk.contacts[c] (two rows naming one joint: the later row's targets win). A
+// motion with no contact frame at all is returned unchanged (there is nothing to pin, and the IK's
+// regularisers alone would only perturb it).
 FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts,
                                 const FootFixOptions& opt = {});
 

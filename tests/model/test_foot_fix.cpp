@@ -309,6 +309,12 @@ TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
   FootFixOptions bad;
   bad.iterations = -1;
   CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, g.contacts, bad), sb::Error);
+  bad = FootFixOptions{};
+  bad.unit = 0;
+  CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, g.contacts, bad), sb::Error);
+  Eigen::MatrixXd nan_contacts = g.contacts;
+  nan_contacts(1, 7) = std::nan("");
+  CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, nan_contacts), sb::Error);
 }
 
 TEST_CASE("foot_fix: a real clip with a synthetic slide", "[model][slow]") {
