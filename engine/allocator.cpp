@@ -39,6 +39,11 @@ size_t size_class(size_t bytes) {
 }
 
 struct Pool {
+  // At exit the cached CPU blocks go back to the system, so leak checkers see a clean heap. CUDA blocks
+  // are left to the driver: the CUDA runtime may already be torn down by then.
+  explicit Pool(Device d) : device(d) {}
+  ~Pool();
+  Device device;
   std::mutex mu;
   std::map<size_t, std::vector<void*>> free_lists;
   AllocatorStats stats;
@@ -46,7 +51,7 @@ struct Pool {
 };
 
 Pool& pool(Device d) {
-  static Pool cpu, cuda;
+  static Pool cpu(Device::CPU), cuda(Device::CUDA);
   return d == Device::CPU ? cpu : cuda;
 }
 
@@ -61,6 +66,15 @@ void system_free(Device d, void* p) {
     cuda::device_free(p);
   else
     std::free(p);
+}
+
+Pool::~Pool() {
+  if (device != Device::CPU) return;
+  for (auto& [cls, list] : free_lists)
+    for (void* p : list) {
+      SB_UNPOISON(p, cls);
+      std::free(p);
+    }
 }
 
 }  // namespace
