@@ -1,11 +1,21 @@
-// `skelblend inspect FILE.bvh...`: what skelblend makes of each file (skeleton tree, channels and orders,
-// frames and rate, units and scale, family, kept joints, contacts and their ratio, warnings); --json for
-// machines. Exit 0 when every file loads, 1 otherwise (each failure printed as its error message).
+// `skelblend inspect FILE...`: what skelblend makes of each file. A BVH: skeleton tree, channels and
+// orders, frames and rate, units and scale, family, kept joints, contacts and their ratio, warnings. A
+// skelblend model file (recognised by the checkpoint magic, whatever its name): the clips it was trained
+// on, S, the level lengths and noise amplitudes per motion, the options changed from the preset, training
+// progress and the model id. --json for machines. Exit 0 when every file loads, 1 otherwise (each failure
+// printed as its error message). Checked by tests/io/test_cli_io.cpp and tests/tools/test_cli_inference.cpp.
+#include <sys/stat.h>
+
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <string>
 
+#include "io/checkpoint.h"
 #include "io/clip.h"
 #include "io/contacts.h"
+#include "model/json.h"
+#include "model/model_file.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 
@@ -112,6 +122,137 @@ std::string to_json(const Report& r) {
   return o + "]}";
 }
 
+// ---- model files ---------------------------------------------------------------------------------
+
+// A regular file starting with the checkpoint magic: a model (load_model then says whether it is a good one).
+bool is_model_file(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  std::ifstream f(path, std::ios::binary);
+  char head[sizeof io::kCheckpointMagic];
+  return f.read(head, sizeof head) && std::memcmp(head, io::kCheckpointMagic, sizeof head) == 0;
+}
+
+struct Progress {
+  int64_t groups = 0, per_group = 0, done = 0, total = 0;
+};
+
+Progress training_progress(const model::Model& m) {
+  Progress p;
+  const int64_t gs = std::max<int64_t>(1, m.options.i64("group_size"));
+  p.groups = (m.S() + gs - 1) / gs;
+  p.per_group = m.iterations_per_group;
+  p.total = p.groups * p.per_group;
+  p.done = m.state.finished ? p.total : std::min(p.total, m.state.group * p.per_group + m.state.iteration);
+  return p;
+}
+
+std::string conditioned_list(const model::Model& m) {
+  std::string s;
+  for (int i = 0; i < m.S(); ++i)
+    if (m.gan.config().conditioned[i]) (s += s.empty() ? "" : ",") += std::to_string(i + 1);
+  return s.empty() ? "none" : s;
+}
+
+void print_model_text(const std::string& path, const model::Model& m) {
+  std::printf("%s\n", path.c_str());
+  std::printf("  model       skelblend model, id %s\n", m.id.c_str());
+  std::printf("  clips       %d\n", m.K());
+  for (int k = 0; k < m.K(); ++k) {
+    const auto& t = m.motions[k];
+    const auto& sk = t.skeleton;
+    std::string contacts;
+    for (int c = 0; c < sk.num_contacts(); ++c) (contacts += c ? ", " : "") += sk.names[sk.contacts[c]];
+    std::printf("    %d %-16s %5d frames at %.4g fps (%.3f s), %s, %d joints (%zu in the source rig), contacts %s\n", k,
+                t.name.c_str(), t.frames(), 1.0 / t.frame_time, t.frames() * t.frame_time, sk.family.c_str(),
+                sk.num_joints(), t.rig.bvh.joints.size(), contacts.empty() ? "none" : contacts.c_str());
+  }
+  std::printf("  stages      S = %d, conditioned %s (%s, id encoding %s)\n", m.S(), conditioned_list(m).c_str(),
+              m.options.str("cond_type").c_str(), m.options.id_encoding_for(m.K()).c_str());
+  for (int k = 0; k < m.K(); ++k) {
+    std::string lv, amp;
+    for (int s = 0; s < m.S(); ++s) {
+      (lv += s ? " " : "") += std::to_string(m.lengths[s][k]);
+      (amp += s ? " " : "") += fmt::format("{:.4g}", m.amplitude[s][k]);
+    }
+    std::printf("  %-11s %s: levels %s; amplitudes %s\n", k ? "" : "per motion", m.motions[k].name.c_str(), lv.c_str(),
+                amp.c_str());
+  }
+  const auto ov = m.options.overrides();
+  std::string ovs;
+  for (const auto& [k, v] : ov) (ovs += ovs.empty() ? "" : ", ") += k + "=" + v;
+  std::printf("  options     preset %s%s%s\n", m.options.preset_name().c_str(),
+              ov.empty() ? ", no changes" : "; changed: ", ovs.c_str());
+  const Progress p = training_progress(m);
+  if (m.state.finished)
+    std::printf("  training    finished: %lld of %lld iterations (%lld groups x %lld)\n",
+                static_cast<long long>(p.done), static_cast<long long>(p.total), static_cast<long long>(p.groups),
+                static_cast<long long>(p.per_group));
+  else
+    std::printf("  training    in progress: %lld of %lld iterations (group %d of %lld, iteration %lld of %lld); "
+                "skelblend train --resume continues it\n",
+                static_cast<long long>(p.done), static_cast<long long>(p.total), m.state.group + 1,
+                static_cast<long long>(p.groups), static_cast<long long>(m.state.iteration),
+                static_cast<long long>(p.per_group));
+}
+
+std::string model_json(const std::string& path, const model::Model& m) {
+  using model::json::Value;
+  Value o = Value::object();
+  o.set("file", path);
+  o.set("ok", true);
+  o.set("kind", "model");
+  o.set("id", m.id);
+  Value clips = Value::array();
+  for (int k = 0; k < m.K(); ++k) {
+    const auto& t = m.motions[k];
+    const auto& sk = t.skeleton;
+    Value c = Value::object();
+    c.set("name", t.name);
+    c.set("frames", static_cast<int64_t>(t.frames()));
+    c.set("frame_time", t.frame_time);
+    c.set("family", sk.family);
+    c.set("joints", static_cast<int64_t>(sk.num_joints()));
+    c.set("source_joints", static_cast<int64_t>(t.rig.bvh.joints.size()));
+    Value cs = Value::array();
+    for (int j : sk.contacts) cs.push(sk.names[j]);
+    c.set("contacts", cs);
+    Value lv = Value::array(), amp = Value::array();
+    for (int s = 0; s < m.S(); ++s) {
+      lv.push(m.lengths[s][k]);
+      amp.push(std::isfinite(m.amplitude[s][k]) ? Value(m.amplitude[s][k]) : Value());
+    }
+    c.set("levels", lv);
+    c.set("amplitudes", amp);
+    clips.push(c);
+  }
+  o.set("clips", clips);
+  o.set("stages", static_cast<int64_t>(m.S()));
+  Value cond = Value::array();
+  for (int s = 0; s < m.S(); ++s)
+    if (m.gan.config().conditioned[s]) cond.push(static_cast<int64_t>(s + 1));
+  o.set("conditioned_stages", cond);
+  o.set("id_encoding", m.options.id_encoding_for(m.K()));
+  o.set("preset", m.options.preset_name());
+  // Typed like the "options" object below (numbers as numbers), from the same JSON form.
+  const Value all = m.options.to_json_value();
+  Value ov = Value::object();
+  for (const auto& kv : m.options.overrides()) ov.set(kv.first, all.at(kv.first));
+  o.set("overrides", ov);
+  const Progress p = training_progress(m);
+  Value tr = Value::object();
+  tr.set("finished", m.state.finished);
+  tr.set("group", static_cast<int64_t>(m.state.group));
+  tr.set("groups", p.groups);
+  tr.set("iteration", m.state.iteration);
+  tr.set("iterations_per_group", p.per_group);
+  tr.set("iterations_done", p.done);
+  tr.set("iterations_total", p.total);
+  o.set("training", tr);
+  o.set("options", all);
+  return model::json::dump(o);
+}
+
 int run_inspect(const std::vector<std::string>& argv) {
   cli::Args a("inspect");
   cli::MotionFlags mf;
@@ -123,12 +264,18 @@ int run_inspect(const std::vector<std::string>& argv) {
     std::printf("%s", cli::verbs().at("inspect").help.c_str());
     return cli::kExitOk;
   }
-  if (files.empty()) throw cli::UsageError("[inspect] expects at least one BVH file");
+  if (files.empty()) throw cli::UsageError("[inspect] expects at least one BVH or model file");
   const io::LoadOptions opt = mf.options();
   int rc = cli::kExitOk;
   std::string js = "{\"files\":[";
   for (size_t i = 0; i < files.size(); ++i) {
     try {
+      if (is_model_file(files[i])) {
+        const model::Model m = model::load_model(files[i]);
+        if (json) js += (i ? "," : "") + model_json(files[i], m);
+        else print_model_text(files[i], m);
+        continue;
+      }
       const Report r = analyse(files[i], opt);
       if (json) js += (i ? "," : "") + to_json(r);
       else print_text(r);
@@ -143,14 +290,18 @@ int run_inspect(const std::vector<std::string>& argv) {
 }
 
 const std::string kHelp = std::string(
-                              "usage: skelblend inspect FILE.bvh... [--json] [options]\n\n"
-                              "Shows how skelblend reads each file: hierarchy, channels and rotation orders, frames and\n"
+                              "usage: skelblend inspect FILE... [--json] [options]   (FILE: a BVH or a model file)\n\n"
+                              "Shows how skelblend reads each BVH file: hierarchy, channels and rotation orders, frames and\n"
                               "frame rate, unit scale and why, skeleton family and kept joints (*), contact joints and the\n"
-                              "share of frames each is in contact, warnings. Exit 0 if every file loads, 1 otherwise.\n\n"
+                              "share of frames each is in contact, warnings. For a model file: its clips (frames, family,\n"
+                              "joints, contacts), S, level lengths and noise amplitudes per motion, the preset and the\n"
+                              "options changed from it, iterations done, the model id. Exit 0 if every file loads, 1\n"
+                              "otherwise.\n\n"
                               "  --json                  one JSON object {\"files\": [...]} on stdout\n") +
                           cli::MotionFlags::help;
 
-static cli::VerbRegistrar reg{{"inspect", "show skeleton, family, units, frame rate and contacts of BVH files", kHelp,
-                               run_inspect}};
+static cli::VerbRegistrar reg{
+    {"inspect", "show what skelblend reads from BVH files (skeleton, units, contacts) or a model file", kHelp,
+     run_inspect}};
 
 }  // namespace

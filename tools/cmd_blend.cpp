@@ -1,0 +1,67 @@
+// `skelblend blend MODEL --map SPEC [--seed N] -o OUT.bvh`: one motion from an id map (SPEC §6
+// "Inference maps": segments `motion:duration` by index or clip name, frames or seconds, `ramp:r` /
+// `smooth:r` transitions, or a JSON file of segments or per-frame weights; docs/id-map.md), written
+// through tools/output_writer. Map errors are the map parser's, pointing at the offending token (exit 1).
+// Checked by tests/tools/test_cli_inference.cpp.
+#include <cstdio>
+
+#include "tools/cli.h"
+#include "tools/output_writer.h"
+
+namespace {
+
+using namespace sb;
+
+int run_blend(const std::vector<std::string>& argv) {
+  cli::Args a("blend");
+  cli::InferenceFlags f;
+  std::optional<std::string> map_arg;
+  int64_t seed = 0;
+  f.declare(a);
+  a.option("map", &map_arg).option("seed", &seed);
+  const auto pos = a.parse(argv);
+  if (a.help_requested) {
+    std::printf("%s", cli::verbs().at("blend").help.c_str());
+    return cli::kExitOk;
+  }
+  if (pos.size() != 1) throw cli::UsageError("[blend] expects exactly one MODEL file");
+  if (!map_arg) throw cli::UsageError("[blend] needs --map SPEC (e.g. --map 0:60,ramp:15,1:60, or a .json map file)");
+  f.require_output("blend");
+  if (seed < 0) throw cli::UsageError(fmt::format("[blend] --seed must be >= 0, got {}", seed));
+
+  const std::string& model_path = pos[0];
+  const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
+  cli::check_outputs("blend", {out}, model_path, f.force);
+
+  cli::OutputRecord rec;
+  rec.verb = "blend";
+  rec.model_path = model_path;
+  model::Model m = cli::load_for_inference("blend", model_path, f, &rec.inference_overrides);
+  const model::IdMap map = model::read_map_argument(*map_arg, model::map_context(m));
+  rec.map = &map;
+  rec.seed = static_cast<uint64_t>(seed);
+  const model::SampleResult r = model::sample(m, map, *rec.seed);
+  cli::write_outputs(m, r, rec, out);
+  return cli::kExitOk;
+}
+
+const std::string kHelp =
+    std::string(
+        "usage: skelblend blend MODEL --map SPEC -o OUT.bvh [--seed N] [--force] [--no-foot-fix]\n"
+        "                       [--keep-raw] [--set NAME=VALUE]...\n\n"
+        "One motion that plays and blends the trained motions as the id map says, on the full source\n"
+        "rig, foot-fixed. Exit 0 on success, 1 on an error (a bad map names its token), 2 on a usage\n"
+        "error.\n\n"
+        "  --map SPEC              segments MOTION:DURATION separated by commas, MOTION an index or a\n"
+        "                          clip name, DURATION frames (60) or seconds (2s, at 30 fps), with\n"
+        "                          optional transitions ramp:R (linear) or smooth:R (smoothstep) that\n"
+        "                          take R frames of their own: 0:60,ramp:15,1:60 is 135 frames.\n"
+        "                          Or a JSON map (inline, or a .json file) of segments or per-frame\n"
+        "                          weights (docs/id-map.md)\n"
+        "  --seed N                noise seed (default 0); the same seed gives the same bytes\n") +
+    cli::InferenceFlags::help;
+
+static cli::VerbRegistrar reg{
+    {"blend", "blend trained motions along an id map (BVH + sidecar + contacts)", kHelp, run_blend}};
+
+}  // namespace

@@ -1,0 +1,113 @@
+// `skelblend generate MODEL --motion K [--frames N | --seconds S] [--count N] [--seed N] -o OUT.bvh`:
+// new variations of one trained motion (SPEC §1, §9: a constant id map e_k, T_out = T_k by default),
+// written through tools/output_writer (BVH, sidecar, contact CSV). A series of N > 1 outputs is
+// OUT_000.bvh ... with seeds seed, seed+1, ...; every target is checked before the first is computed.
+// Checked by tests/tools/test_cli_inference.cpp.
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
+
+#include "tools/cli.h"
+#include "tools/output_writer.h"
+
+namespace {
+
+using namespace sb;
+
+int run_generate(const std::vector<std::string>& argv) {
+  cli::Args a("generate");
+  cli::InferenceFlags f;
+  std::string motion;
+  std::optional<std::string> frames_arg, seconds_arg;
+  int64_t count = 1, seed = 0;
+  f.declare(a);
+  a.option("motion", &motion)
+      .option("frames", &frames_arg)
+      .option("seconds", &seconds_arg)
+      .option("count", &count)
+      .option("seed", &seed);
+  const auto pos = a.parse(argv);
+  if (a.help_requested) {
+    std::printf("%s", cli::verbs().at("generate").help.c_str());
+    return cli::kExitOk;
+  }
+  if (pos.size() != 1) throw cli::UsageError("[generate] expects exactly one MODEL file");
+  if (motion.empty()) throw cli::UsageError("[generate] needs --motion K (an index or a clip name)");
+  f.require_output("generate");
+  if (frames_arg && seconds_arg) throw cli::UsageError("[generate] give --frames or --seconds, not both");
+  if (count < 1 || count > 100000)
+    throw cli::UsageError(fmt::format("[generate] --count must be 1..100000, got {}", count));
+  if (seed < 0) throw cli::UsageError(fmt::format("[generate] --seed must be >= 0, got {}", seed));
+  // Lengths are bad input, not bad usage (exit 1, like a map's negative duration), but still checked
+  // before the model is read.
+  std::optional<int64_t> frames;
+  const model::MapContext limits;
+  if (frames_arg) {
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(frames_arg->c_str(), &end, 10);
+    if (frames_arg->empty() || *end != '\0' || errno == ERANGE)
+      throw cli::UsageError(fmt::format("[generate] --frames expects an integer, got '{}'", *frames_arg));
+    if (v < 1 || v > limits.max_frames)
+      throw sb::Error(
+          fmt::format("[generate] --frames {}: the length must be 1..{} frames", *frames_arg, limits.max_frames));
+    frames = v;
+  }
+  if (seconds_arg) {
+    char* end = nullptr;
+    const double s = std::strtod(seconds_arg->c_str(), &end);
+    if (seconds_arg->empty() || *end != '\0' || !std::isfinite(s))
+      throw cli::UsageError(fmt::format("[generate] --seconds expects a number, got '{}'", *seconds_arg));
+    // Seconds at the output's 30 fps, rounded like the map grammar's "4s" durations.
+    const double n = std::round(s * limits.fps);
+    if (!(n >= 1) || n > static_cast<double>(limits.max_frames))
+      throw sb::Error(fmt::format("[generate] --seconds {}: the length must be 1..{} frames at {} fps", *seconds_arg,
+                                  limits.max_frames, limits.fps));
+    frames = static_cast<int64_t>(n);
+  }
+
+  const std::string& model_path = pos[0];
+  std::vector<cli::OutputFiles> outs;
+  for (int i = 0; i < count; ++i)
+    outs.push_back(cli::output_files(f.out, f.keep_raw, count > 1 ? i : -1, static_cast<int>(count)));
+  cli::check_outputs("generate", outs, model_path, f.force);
+
+  cli::OutputRecord rec;
+  rec.verb = "generate";
+  rec.model_path = model_path;
+  model::Model m = cli::load_for_inference("generate", model_path, f, &rec.inference_overrides);
+  const int k = cli::resolve_motion("generate", m, model_path, motion);
+  const model::IdMap map = model::constant_map(k, frames ? *frames : m.motions[k].frames(), m.K());
+  rec.map = &map;
+  rec.motion = k;
+  rec.count = static_cast<int>(count);
+  for (int i = 0; i < count; ++i) {
+    rec.index = i;
+    rec.seed = static_cast<uint64_t>(seed) + static_cast<uint64_t>(i);
+    const model::SampleResult r = model::sample(m, map, *rec.seed);
+    cli::write_outputs(m, r, rec, outs[i]);
+  }
+  return cli::kExitOk;
+}
+
+const std::string kHelp =
+    std::string(
+        "usage: skelblend generate MODEL --motion K -o OUT.bvh [--frames N | --seconds S]\n"
+        "                          [--count N] [--seed N] [--force] [--no-foot-fix] [--keep-raw]\n"
+        "                          [--set NAME=VALUE]...\n\n"
+        "New variations of trained motion K (its constant id map, fresh noise), on the full source\n"
+        "rig, foot-fixed. Exit 0 on success, 1 on an error, 2 on a usage error.\n\n"
+        "  --motion K              the motion: its index (0, 1, ...) or its clip name\n"
+        "  --frames N              output length in frames (default: the clip's own length T_k)\n"
+        "  --seconds S             output length in seconds at 30 fps (instead of --frames)\n"
+        "  --count N               N outputs OUT_000.bvh ... OUT_<N-1>.bvh (each with its .json and\n"
+        "                          .contacts.csv), seeds SEED, SEED+1, ...; N = 1 (default) writes OUT.bvh\n"
+        "  --seed N                noise seed (default 0); the same seed gives the same bytes\n") +
+    cli::InferenceFlags::help;
+
+static cli::VerbRegistrar reg{
+    {"generate", "new variations of one trained motion (BVH + sidecar + contacts)", kHelp, run_generate}};
+
+}  // namespace
