@@ -8,4 +8,6 @@ BUILD_DIR=${BUILD_DIR:-build}
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSKELBLEND_BUILD_TESTS=ON ${CMAKE_ARGS:-}
 cmake --build "$BUILD_DIR" -j "$(nproc)"
 cd "$BUILD_DIR"
-OMP_NUM_THREADS=2 ctest --output-on-failure -j "$(nproc)" ${CTEST_ARGS:-}
+# One test at a time: each already runs 2 OpenMP threads, and oversubscribed spinning threads slow
+# OpenMP kernels down by an order of magnitude.
+OMP_NUM_THREADS=2 ctest --output-on-failure ${CTEST_ARGS:-}

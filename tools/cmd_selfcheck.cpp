@@ -1,7 +1,7 @@
-// `skelblend selfcheck`: runs the engine's self-check (engine/selfcheck.h) and prints one line per check.
+// `skelblend selfcheck`: runs the engine's self-check (model/selfcheck.h) and prints one line per check.
 #include <cstdio>
 
-#include "engine/selfcheck.h"
+#include "model/selfcheck.h"
 #include "kernels/cuda_backend.h"
 #include "kernels/parallel.h"
 #include "tools/cli.h"

@@ -36,7 +36,7 @@ TEST_CASE("tensor: factories, dtypes and host access", "[tensor]") {
   CHECK(c.dtype() == DType::F32);
 }
 
-TEST_CASE("tensor: the CUDA tag without a CUDA build throws '[op] has no CUDA build'", "[tensor]") {
+TEST_CASE("tensor: the CUDA tag without a CUDA build throws 'has no CUDA build'", "[tensor]") {
   if (cuda::available()) {
     Tensor x = from_vector({1, 2}, {2}, DType::F64);
     CHECK_THAT(x.to(Device::CUDA).to(Device::CPU).to_vector(), AllClose({1, 2}));

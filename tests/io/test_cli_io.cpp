@@ -8,36 +8,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "support/cli.h"
 #include "support/data.h"
 
 namespace {
-
-struct Run {
-  int rc;
-  std::string out, err;
-};
-
-Run run(const std::string& args) {
-  char tmpl[] = "/tmp/sb_cli_io_XXXXXX";
-  const int fd = mkstemp(tmpl);
-  REQUIRE(fd >= 0);
-  close(fd);
-  const std::string o = std::string(tmpl) + ".out", e = std::string(tmpl) + ".err";
-  const std::string cmd = std::string(SKELBLEND_BINARY) + " " + args + " >" + o + " 2>" + e;
-  const int st = std::system(cmd.c_str());
-  auto slurp = [](const std::string& p) {
-    std::ifstream f(p);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-  };
-  Run r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
-  std::remove(o.c_str());
-  std::remove(e.c_str());
-  std::remove(tmpl);
-  return r;
-}
-
+using Run = sb::test::CliRun;
+Run run(const std::string& args) { return sb::test::run_cli(args); }
 }  // namespace
 
 TEST_CASE("io cli: inspect reports, fails on the malformed file, accepts it with --lenient", "[io]") {

@@ -18,43 +18,15 @@
 
 using namespace sb::kern;
 
+#include "support/kernel_test.h"
+
 namespace {
+using sb::test::random_vec;
+using sb::test::Seg;
+using sb::test::with_threads;
 
-template <class F>
-void with_threads(int n, F&& f) {
-#ifdef _OPENMP
-  const int prev = omp_get_max_threads();
-  omp_set_num_threads(n);
-  f();
-  omp_set_num_threads(prev);
-#else
-  (void)n;
-  f();
-#endif
-}
 
-struct Seg {
-  std::vector<int64_t> len, start;
-  explicit Seg(std::vector<int64_t> l) : len(std::move(l)), start(len.size()) {
-    for (size_t k = 1; k < len.size(); ++k) start[k] = start[k - 1] + len[k - 1];
-  }
-  int64_t count() const { return static_cast<int64_t>(len.size()); }
-  int64_t total() const {
-    int64_t t = 0;
-    for (auto v : len) t += v;
-    return t;
-  }
-  Segments view() const { return {count(), len.data(), start.data(), total()}; }
-};
 
-template <class T>
-std::vector<T> random_vec(size_t n, unsigned seed, double lo = -1.0, double hi = 1.0) {
-  std::mt19937 g(seed);
-  std::uniform_real_distribution<double> d(lo, hi);
-  std::vector<T> v(n);
-  for (auto& x : v) x = static_cast<T>(d(g));
-  return v;
-}
 
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {

@@ -13,21 +13,13 @@
 
 using namespace sb::kern;
 
-namespace {
+#include "support/kernel_test.h"
 
-// Runs f with the OpenMP team size set to n, restoring the previous setting.
-template <class F>
-void with_threads(int n, F&& f) {
-#ifdef _OPENMP
-  const int prev = omp_get_max_threads();
-  omp_set_num_threads(n);
-  f();
-  omp_set_num_threads(prev);
-#else
-  (void)n;
-  f();
-#endif
-}
+namespace {
+using sb::test::random_vec;
+using sb::test::Seg;
+using sb::test::with_threads;
+
 
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
@@ -73,7 +65,7 @@ TEST_CASE("random_normal: follows the documented Box-Muller in double", "[kernel
   }
 }
 
-TEST_CASE("random_uniform: values in [0,1) with plausible moments over 1e5 draws", "[kernels]") {
+TEST_CASE("random_uniform: values in 0 <= u < 1 with plausible moments over 1e5 draws", "[kernels]") {
   const int64_t n = 100000, offset = 0;
   std::vector<float> uf(n);
   std::vector<double> ud(n);

@@ -41,7 +41,7 @@ std::vector<uint8_t> bytes(const std::string& p) { return io::read_file_bytes(p)
 
 }  // namespace
 
-TEST_CASE("model file: same seed, same bytes; resume equals an uninterrupted run", "[model][slow]") {
+TEST_CASE("model file: same seed gives the same bytes, and resume equals an uninterrupted run", "[model][slow]") {
   SB_REQUIRE_DATA(dir);
   Options o = small_options();
   const std::string a = temp_path("a.skb"), b = temp_path("b.skb"), c = temp_path("c.skb");

@@ -84,3 +84,15 @@ TEST_CASE("clip arguments: cuts in frames and seconds, end exclusive", "[model]"
   CHECK_THROWS_WITH(parse_clip_arg("walk.bvh@abc:2"), Catch::Contains("'abc' is not a time"));
   CHECK_THROWS_WITH(parse_clip_arg("walk.bvh@60"), Catch::Contains("PATH@FROM:TO"));
 }
+
+TEST_CASE("trainer: a NaN loss stops training, naming the stages and the iteration", "[model][slow]") {
+  SB_REQUIRE_DATA(dir);
+  Options o = Options::preset("quick");
+  o.set("stages", "2");
+  o.set("critic_steps", "1");
+  auto m = load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:30")}, o, false);
+  m[0].features(3, 5) = std::numeric_limits<double>::quiet_NaN();  // poisoned data: every loss turns NaN
+  Trainer t(m, o);
+  CHECK_THROWS_WITH(t.train({}, {}, {}), Catch::Contains("NaN/Inf at stages 1,2 iteration 1") &&
+                                             Catch::Contains("the last saved model is kept"));
+}

@@ -20,46 +20,17 @@
 #include "model/model_file.h"
 #include "model/trainer.h"
 #include "model/training_set.h"
+#include "support/cli.h"
 #include "support/data.h"
 
 using namespace sb;
 
 namespace {
 
-struct Run {
-  int rc;
-  std::string out, err;
-};
-
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-Run run(const std::string& args) {
-  char tmpl[] = "/tmp/sb_cli_inf_XXXXXX";
-  const int fd = mkstemp(tmpl);
-  REQUIRE(fd >= 0);
-  close(fd);
-  const std::string o = std::string(tmpl) + ".out", e = std::string(tmpl) + ".err";
-  const std::string cmd = std::string(SKELBLEND_BINARY) + " " + args + " >" + o + " 2>" + e;
-  const int st = std::system(cmd.c_str());
-  Run r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
-  std::remove(o.c_str());
-  std::remove(e.c_str());
-  std::remove(tmpl);
-  INFO("skelblend " << args << "\nstdout: " << r.out << "\nstderr: " << r.err);
-  return r;
-}
-
-std::string temp_dir() {
-  char tmpl[] = "/tmp/sb_cli_inf_dir_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  REQUIRE(d != nullptr);
-  return d;
-}
+using Run = sb::test::CliRun;
+using sb::test::slurp;
+using sb::test::temp_dir;
+Run run(const std::string& args) { return sb::test::run_cli(args); }
 
 bool exists(const std::string& p) { return io::path_exists(p); }
 
@@ -118,7 +89,7 @@ const std::string kFast = " --set foot_fix_iters=20";
 
 }  // namespace
 
-TEST_CASE("cli inference: blend writes BVH, sidecar and contacts; reruns are byte-identical", "[tools][slow]") {
+TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are byte-identical", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
   const TinyModel& tm = tiny_model(data);
   const std::string d = temp_dir(), out = d + "/b.bvh";
@@ -276,7 +247,7 @@ TEST_CASE("cli inference: generate series, lengths, reconstruct, inspect MODEL",
   CHECK(f0.at("training").at("iterations_total").as_int() == 4);
 }
 
-TEST_CASE("cli inference: --force protects every target; exit codes and bad-input messages", "[tools][slow]") {
+TEST_CASE("cli inference: --force protects every target, with exit codes and bad-input messages", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
   const TinyModel& tm = tiny_model(data);
   const std::string d = temp_dir(), out = d + "/o.bvh";

@@ -1,4 +1,5 @@
-// The engine's self-check (`skelblend selfcheck`): a few seconds of real computations that prove this
+// The engine's self-check (`skelblend selfcheck`; here in model/ because it builds SPEC §3's Mixamo
+// topology with model/topology.h): a few seconds of real computations that prove this
 // build's kernels agree with their composite oracles and with finite differences, on the machine the
 // user runs it on (OpenMP threads, compiler, CPU). Each check returns a line for the report.
 #pragma once

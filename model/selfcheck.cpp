@@ -1,13 +1,15 @@
-// Engine self-check (engine/selfcheck.h): fused kernels vs composites on a Mixamo-sized skeleton conv,
+// Engine self-check (model/selfcheck.h): fused kernels vs composites on a Mixamo-sized skeleton conv,
 // the fused gradient penalty vs autograd of autograd, a finite-difference probe, thread determinism.
-#include "engine/selfcheck.h"
+#include "model/selfcheck.h"
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "engine/autograd.h"
 #include "engine/ops.h"
+#include "model/topology.h"
 #include "kernels/parallel.h"
 #ifdef _OPENMP
 #include <omp.h>
@@ -35,40 +37,10 @@ double max_rel(const Tensor& a, const Tensor& b) {
   return m / scale;
 }
 
-// The SPEC §3 Mixamo neighbourhoods, built from the parents list (distance 2, contacts, root entity).
+// The SPEC §3 Mixamo neighbourhoods (24 joints, 4 contacts, the root entity: 29 entities).
 Topology mixamo_topology(int64_t cout_per, int64_t cin_per) {
   const std::vector<int> parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
-  const std::vector<int> contact_joint = {5, 10, 4, 9};
-  const int J = 24, E = 29;
-  std::vector<std::vector<int>> adj(J);
-  for (int j = 1; j < J; ++j) {
-    adj[j].push_back(parents[j]);
-    adj[parents[j]].push_back(j);
-  }
-  std::vector<std::vector<int>> nb(E);
-  for (int x = 0; x < J; ++x) {
-    std::vector<int> dist(J, -1);
-    std::vector<int> q{x};
-    dist[x] = 0;
-    for (size_t h = 0; h < q.size(); ++h)
-      for (int y : adj[q[h]])
-        if (dist[y] < 0) {
-          dist[y] = dist[q[h]] + 1;
-          q.push_back(y);
-        }
-    for (int j = 0; j < J; ++j)
-      if (dist[j] >= 0 && dist[j] <= 2) nb[x].push_back(j);
-  }
-  for (int c = 0; c < 4; ++c) {
-    nb[contact_joint[c]].push_back(J + c);
-    nb[J + c] = nb[contact_joint[c]];
-  }
-  std::vector<int> sr = nb[0];
-  for (int c = 0; c < 4; ++c) sr.push_back(J + c);
-  for (int x : sr) nb[x].push_back(E - 1);
-  sr.push_back(E - 1);
-  nb[E - 1] = sr;
-  return ConvTopology::from_neighbours(nb, E, cout_per, cin_per, 5);
+  return model::conv_topology(model::neighbour_lists(parents, {5, 10, 4, 9}), cout_per, cin_per);
 }
 
 template <class F>

@@ -1,0 +1,53 @@
+// Helpers for the kernel-level tests (tests/kernels): thread-count control for determinism checks, a
+// ragged segment table that owns its arrays, random vectors.
+#pragma once
+#include <cstdint>
+#include <random>
+#include <vector>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "kernels/segments.h"
+
+namespace sb::test {
+
+// Runs f with the OpenMP team size set to n, then restores the previous setting.
+template <class F>
+void with_threads(int n, F&& f) {
+#ifdef _OPENMP
+  const int prev = omp_get_max_threads();
+  omp_set_num_threads(n);
+  f();
+  omp_set_num_threads(prev);
+#else
+  (void)n;
+  f();
+#endif
+}
+
+// A ragged table that owns its arrays (kern::Segments only points at them).
+struct Seg {
+  std::vector<int64_t> len, start;
+  explicit Seg(std::vector<int64_t> l) : len(std::move(l)), start(len.size()) {
+    for (size_t k = 1; k < len.size(); ++k) start[k] = start[k - 1] + len[k - 1];
+  }
+  int64_t count() const { return static_cast<int64_t>(len.size()); }
+  int64_t total() const {
+    int64_t t = 0;
+    for (auto v : len) t += v;
+    return t;
+  }
+  kern::Segments view() const { return {count(), len.data(), start.data(), total()}; }
+};
+
+template <class T>
+std::vector<T> random_vec(size_t n, unsigned seed, double lo = -1.0, double hi = 1.0) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> d(lo, hi);
+  std::vector<T> v(n);
+  for (auto& x : v) x = static_cast<T>(d(g));
+  return v;
+}
+
+}  // namespace sb::test
