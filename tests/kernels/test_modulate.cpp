@@ -9,29 +9,19 @@
 #include <random>
 #include <string>
 #include <vector>
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 #include "kernels/check.h"
 #include "kernels/modulate.h"
 
-using namespace sb::kern;
-
 #include "support/kernel_test.h"
+
+using namespace sb::kern;
 
 namespace {
 using sb::test::random_vec;
 using sb::test::Seg;
+using sb::test::same_bits;
 using sb::test::with_threads;
-
-
-
-
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
 
 const char* norm_name(NormKind n) {
   return n == NormKind::None ? "None" : n == NormKind::Instance ? "Instance" : "Batch";

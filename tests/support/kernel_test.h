@@ -2,6 +2,7 @@
 // ragged segment table that owns its arrays, random vectors.
 #pragma once
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <vector>
 #ifdef _OPENMP
@@ -48,6 +49,12 @@ std::vector<T> random_vec(size_t n, unsigned seed, double lo = -1.0, double hi =
   std::vector<T> v(n);
   for (auto& x : v) x = static_cast<T>(d(g));
   return v;
+}
+
+// Bitwise equality of two vectors (determinism checks).
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
 }  // namespace sb::test
