@@ -101,7 +101,7 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options) : opt_(std::m
     subsets_.push_back(all);
   }
   for (auto& sub : subsets_) batches_.push_back(make_batch(sub));
-  pools_.assign(S, {});
+  pools_.assign(batches_.size() * S, {});
   begin_group();
 }
 
@@ -194,7 +194,7 @@ Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstr
   return out;
 }
 
-StepLosses Trainer::critic_step(const Batch& b) {
+StepLosses Trainer::critic_step(const Batch& b, size_t batch_index) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> fakes;
   chain(b, grp.back(), grp.front(), false, false, &fakes);
@@ -208,7 +208,7 @@ StepLosses Trainer::critic_step(const Batch& b) {
     Tensor fake = fakes[i].detach(), fake_d = fake;
     if (ganimator) {
       // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
-      auto& pool = pools_[s];
+      auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
       const int64_t cap = opt_.i64("pool_size");
       if (cap > 0) {
         if (static_cast<int64_t>(pool.size()) < cap) {
@@ -329,9 +329,10 @@ StepLosses Trainer::iterate() {
   SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
   StepLosses total;
   const int64_t critic_steps = opt_.i64("critic_steps");
-  for (const Batch& b : batches_) {
+  for (size_t bi = 0; bi < batches_.size(); ++bi) {
+    const Batch& b = batches_[bi];
     StepLosses c;
-    for (int64_t i = 0; i < critic_steps; ++i) c = critic_step(b);
+    for (int64_t i = 0; i < critic_steps; ++i) c = critic_step(b, bi);
     StepLosses g = generator_step(b), r = reconstruction_step(b);
     total.critic += c.critic;
     total.gp += c.gp;

@@ -74,7 +74,8 @@ class Trainer {
   Adam& generator_optimizer() { return gopt_; }
   Adam& critic_optimizer() { return dopt_; }
   void begin_group();  // fresh Adam states for state().group (also used after loading a checkpoint)
-  // ganimator critic's pools: [stage][entry] fakes of the whole batch.
+  // ganimator critic's pools, one per (batch, stage): [batch_index * S + stage][entry] (a batch's fakes have
+  // that batch's lengths, so batches never share a pool).
   std::vector<std::vector<Tensor>>& fake_pools() { return pools_; }
 
   // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
@@ -85,10 +86,9 @@ class Trainer {
   Tensor draw_noise(const Batch& b, int s);
   Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
                std::vector<Tensor>* outs);
-  StepLosses critic_step(const Batch& b);
+  StepLosses critic_step(const Batch& b, size_t batch_index);
   StepLosses generator_step(const Batch& b);
   StepLosses reconstruction_step(const Batch& b);
-  Tensor per_frame_weights(const Batch& b, int s, double scale) const;
 
   Options opt_;
   std::vector<MotionData> motions_;

@@ -108,3 +108,30 @@ TEST_CASE("model file: truncated, corrupted and foreign files give errors", "[mo
   io::write_file_atomic(p, std::string("HIERARCHY\nROOT Hips\n"));
   CHECK_THROWS_WITH(load_model(p), Catch::Contains(p));
 }
+
+TEST_CASE("model file: the ganimator preset (sequential steps, fake pools) trains and resumes bit-exactly", "[model][slow]") {
+  SB_REQUIRE_DATA(dir);
+  Options o = Options::preset("ganimator");
+  o.set("iterations", "3");
+  o.set("stages", "2");
+  o.set("group_size", "2");
+  o.set("critic_steps", "2");
+  o.set("pool_size", "2");  // fills after one iteration, then swaps
+  const std::string a = temp_path("a.skb"), c = temp_path("c.skb");
+  {
+    Trainer t(clips(dir, o), o);
+    t.train({}, {}, {});
+    save_model(a, t);
+  }
+  {
+    Trainer t(clips(dir, o), o);
+    int n = 0;
+    t.train({}, {}, [&] { return ++n == 2; });
+    save_model(c, t);
+    Trainer r(clips(dir, o), o);
+    restore_trainer(r, c);
+    r.train({}, {}, {});
+    save_model(c, r);
+  }
+  CHECK(bytes(a) == bytes(c));
+}
