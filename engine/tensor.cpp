@@ -99,6 +99,7 @@ std::vector<T> Tensor::to_std() const {
   Tensor c = contiguous();
   if (c.device() != Device::CPU) c = c.to(Device::CPU);
   std::vector<T> out(static_cast<size_t>(c.numel()));
+  if (out.empty()) return out;  // no memcpy with the null data() of an empty vector
   if (c.dtype() == dtype_of<T>::value) {
     std::memcpy(out.data(), c.raw_data(), out.size() * sizeof(T));
   } else if (c.dtype() == DType::F32) {
@@ -148,7 +149,7 @@ void Tensor::copy_(const Tensor& src) const {
     cuda::copy(raw_data(), s.raw_data(), numel() * dtype_size(dtype()), cuda::CopyKind::DeviceToDevice);
     return;
   }
-  std::memmove(raw_data(), s.raw_data(), numel() * dtype_size(dtype()));
+  if (numel() > 0) std::memmove(raw_data(), s.raw_data(), numel() * dtype_size(dtype()));
 }
 
 void Tensor::fill_(double v) const {
@@ -197,7 +198,7 @@ Tensor from_vector(const std::vector<double>& values, const Shape& shape, DType 
     float* p = t.data<float>();
     for (size_t i = 0; i < values.size(); ++i) p[i] = static_cast<float>(values[i]);
   } else if (dtype == DType::F64) {
-    std::memcpy(t.data<double>(), values.data(), values.size() * sizeof(double));
+    if (!values.empty()) std::memcpy(t.data<double>(), values.data(), values.size() * sizeof(double));
   } else {
     int64_t* p = t.data<int64_t>();
     for (size_t i = 0; i < values.size(); ++i) p[i] = static_cast<int64_t>(values[i]);
@@ -210,7 +211,7 @@ Tensor from_indices(const std::vector<int64_t>& values, const Shape& shape) {
   SB_CHECK(static_cast<int64_t>(values.size()) == shape_numel(s), "[from_indices] expected {} values, got {}",
            shape_numel(s), values.size());
   Tensor t = empty(s, DType::I64);
-  std::memcpy(t.data<int64_t>(), values.data(), values.size() * sizeof(int64_t));
+  if (!values.empty()) std::memcpy(t.data<int64_t>(), values.data(), values.size() * sizeof(int64_t));
   return t;
 }
 
