@@ -36,6 +36,8 @@ struct BvhJoint {
 struct BvhSkeleton {
   std::vector<BvhJoint> joints;  // depth-first file order; joints[0] is the root
   int num_channels = 0;
+  // Sets each joint's first_channel (frame-line column) and num_channels from the channel lists.
+  void assign_columns();
   std::vector<std::vector<int>> children() const;
   int find(const std::string& stripped_name) const;  // -1 if absent
 };

@@ -290,15 +290,19 @@ void parse_hierarchy(Cursor& c, BvhSkeleton& sk) {
       c.fail(ln, "unexpected '{}' in the hierarchy", Cursor::clip(t));
     }
   }
-  int col = 0;
-  for (auto& j : sk.joints) {
-    j.first_channel = col;
-    col += static_cast<int>(j.channels.size());
-  }
-  sk.num_channels = col;
+  sk.assign_columns();
 }
 
 }  // namespace
+
+void BvhSkeleton::assign_columns() {
+  int col = 0;
+  for (auto& j : joints) {
+    j.first_channel = col;
+    col += static_cast<int>(j.channels.size());
+  }
+  num_channels = col;
+}
 
 BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadOptions& opt) {
   BvhData out;

@@ -40,15 +40,6 @@ void put_rotation(double* f, const Eigen::Matrix3d& R, const EulerOrder& o) {
   f[0] = e[0], f[1] = e[1], f[2] = e[2];
 }
 
-void assign_columns(BvhSkeleton& sk) {
-  int col = 0;
-  for (auto& j : sk.joints) {
-    j.first_channel = col;
-    col += static_cast<int>(j.channels.size());
-  }
-  sk.num_channels = col;
-}
-
 }  // namespace
 
 BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
@@ -96,7 +87,7 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       if (o.end_sites.empty() && kids[j].empty()) o.end_sites.push_back(Eigen::Vector3d::Zero());
       ob.joints.push_back(std::move(o));
     }
-    assign_columns(ob);
+    ob.assign_columns();
     out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
     for (int t = 0; t < m.frames; ++t) {
       double* f = out.frame(t);
@@ -126,7 +117,7 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
     for (const auto& e : sj.end_sites) o.end_sites.push_back(e * fu);
     ob.joints.push_back(std::move(o));
   }
-  assign_columns(ob);
+  ob.assign_columns();
   // A collapsed static root stays static: the chain above the motion root keeps its constant channels
   // and the motion root gets 6 channels (its position in the chain's frame), so the file reads back the
   // same way and drives the user's rig as the source did.
@@ -134,7 +125,7 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   if (chain) {
     auto& mr = ob.joints[rig.motion_root].channels;
     mr.insert(mr.begin(), {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition});
-    assign_columns(ob);
+    ob.assign_columns();
   }
   Eigen::Matrix3d Rc = Eigen::Matrix3d::Identity();
   Eigen::Vector3d pc = Eigen::Vector3d::Zero();
