@@ -42,7 +42,10 @@ TEST_CASE("tensor: the CUDA tag without a CUDA build throws 'has no CUDA build'"
     CHECK_THAT(x.to(Device::CUDA).to(Device::CPU).to_vector(), AllClose({1, 2}));
     return;
   }
-#ifndef SKELBLEND_HAS_CUDA
+#ifdef SKELBLEND_HAS_CUDA
+  // A CUDA build on a machine without a GPU (CI): the runtime's error, named, not a crash.
+  CHECK_THROWS_WITH(zeros({2}).to(Device::CUDA), Catch::Contains("[cuda]"));
+#else
   CHECK_THROWS_WITH(zeros({2}).to(Device::CUDA), Catch::Contains("no CUDA build"));
 #endif
 }
