@@ -88,12 +88,13 @@ file(GLOB_RECURSE SKELBLEND_CPU_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 if(SKELBLEND_HAS_CUDA)
   file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*.cu)
 else()
-  set(SKELBLEND_CUDA_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/no_cuda_stub.cpp)
+  # One *_stub.cpp per kernel family: each CUDA entry point throws "[op] has no CUDA build".
+  file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*_stub.cpp)
 endif()
 add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS})
 target_include_directories(skelblend_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(skelblend_kernels PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${SKELBLEND_CXX_FLAGS}>
-                                                 $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false>)
+                                                 $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-Wall>)
 target_link_libraries(skelblend_kernels PUBLIC fmt::fmt Eigen3::Eigen Threads::Threads)
 target_compile_definitions(skelblend_kernels PUBLIC EIGEN_DONT_PARALLELIZE)
 if(SKELBLEND_OPENMP)

@@ -1,5 +1,5 @@
 // The CUDA backend's host-side entry points that do not belong to one kernel family: device memory,
-// copies, synchronisation. Implemented in kernels/cuda/runtime.cu, or by kernels/cuda/no_cuda_stub.cpp
+// copies, synchronisation. Implemented in kernels/cuda/runtime.cu, or by kernels/cuda/runtime_stub.cpp
 // (which throws "[op] has no CUDA build") when skelblend is built without nvcc.
 #pragma once
 #include <cstddef>

@@ -27,6 +27,15 @@ struct SkelConvGeom {
   int64_t ksize = 5;
   const int32_t* nbr_ptr = nullptr;  // size entities_out + 1
   const int32_t* nbr_idx = nullptr;  // input entity ids, ascending within each row
+  // The transposed lists: input entity j is read by the output entities rev_idx[rev_ptr[j] .. rev_ptr[j+1])
+  // (ascending), for data gradients written as gathers. Host arrays, always set by the engine.
+  const int32_t* rev_ptr = nullptr;  // size entities_in + 1
+  const int32_t* rev_idx = nullptr;
+  // Device copies of the four arrays for the CUDA kernels; null on the CPU backend.
+  const int32_t* d_nbr_ptr = nullptr;
+  const int32_t* d_nbr_idx = nullptr;
+  const int32_t* d_rev_ptr = nullptr;
+  const int32_t* d_rev_idx = nullptr;
   int64_t cout() const { return entities_out * cout_per; }
   int64_t cin() const { return entities_in * cin_per; }
 };
