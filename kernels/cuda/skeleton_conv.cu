@@ -1,0 +1,677 @@
+// CUDA kernels of the skeleton convolution (kernels/cuda/kernels.h; contract and CPU reference in
+// kernels/skeleton_conv.h, kernels/cpu/skeleton_conv.cpp): forward with fused bias + leaky_relu, data
+// gradient with the reflect-pad adjoint folded in, weight/bias gradient, the gradient-penalty double
+// backward of one layer, and the penalty seed. Checked against the CPU kernels by
+// tests/cuda/test_cuda_skeleton_conv.cpp (tag [cuda]: float64 1e-12, float32 1e-5 relative, exact zeros
+// outside the mask, repeat-bit determinism); timed by bench/.
+//
+// Design. Every kernel body is a __host__ __device__ function of its (block, thread) indices, so the
+// index logic can be run on a host against the CPU kernel; the __global__ wrappers only add shared
+// memory and barriers.
+// - forward: one thread per (output channel o, frame); blockIdx.y = o, so a block stages the masked
+//   weights of row o (neighbours ascending, channels, taps) in shared memory and every read of them is a
+//   broadcast. Each output is accumulated in the CPU's order: bias, neighbours ascending, channels
+//   ascending, taps ascending. The epilogue is identity, leaky_relu, or phi'(u) (double backward).
+// - backward_data: a gather, one thread per (input channel i, frame s); blockIdx.y = i stages the
+//   weights of column i over the output entities that read entity(i) (d_rev_ptr/d_rev_idx, ascending).
+//   gx[i,s] = z(s) + z(-s) (1 <= s <= pad) + z(2L-2-s) (L-1-pad <= s <= L-2), with
+//   z(q) = sum_{o reads entity(i)} sum_m w[o,i,m] gy[o, q+pad-m] on the padded frame grid, i.e. the
+//   padded positions whose reflect source is s (the CPU's order: readers, channels, flipped taps).
+// - backward_weight: one block per masked pair (o, i) (blocks enumerate nbr_idx entries x cout_per x
+//   cin_per), kWThreads threads each summing frames tid, tid + kWThreads, ... of every segment in order,
+//   then a fixed-shape tree in shared memory, for taps in groups of up to 5; extra blocks compute gb.
+//   A second, elementwise kernel writes the exact zeros outside the mask. No atomics: each gw/gb entry
+//   has exactly one writer and a fixed summation order, so a call repeats its bits.
+// - double_backward: the weight kernel in accumulate mode (no zero pass, no gb), then the forward kernel
+//   without bias and with the phi'(u) epilogue for eps_out.
+// - gradient_penalty_seed: one block per segment; a thread per frame (strided) computes the norm over C
+//   channels ascending, writes the seed column, and keeps its (||g_t|| - 1)^2 sum; a fixed tree gives the
+//   segment's penalty.
+// Host-side checks mirror the CPU kernel's check_geometry (host arrays) plus the device copies.
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/check.h"
+#include "kernels/cuda/common.cuh"
+#include "kernels/cuda/kernels.h"
+
+namespace sb::kern::gpu {
+namespace {
+
+#define SC_HD __host__ __device__ inline
+#ifdef __CUDA_ARCH__
+#define SC_UNROLL _Pragma("unroll")
+#else
+#define SC_UNROLL
+#endif
+
+constexpr int kConvThreads = 128;   // frames per block of the forward and data-gradient kernels
+constexpr int kWThreads = 128;      // threads of a weight/bias-gradient block (a power of two)
+constexpr int kGpThreads = 256;     // threads of a penalty block (a power of two)
+constexpr int kTapGroup = 5;        // taps per weight-gradient pass for a generic ksize
+constexpr int64_t kMaxGridX = 65535LL * 16;
+constexpr int64_t kMaxGridY = 65535;
+constexpr size_t kMaxStageBytes = 48 * 1024;  // staged weights above this are read from global memory
+
+// ---- host/device helpers (the same definitions as common.cuh, callable on the host too) ------------
+
+// The segment holding frame f: the last k with start[k] <= f.
+SC_HD int64_t seg_of(const int64_t* start, int64_t count, int64_t f) {
+  int64_t lo = 0, hi = count - 1;
+  while (lo < hi) {
+    const int64_t mid = (lo + hi + 1) / 2;
+    if (start[mid] <= f) lo = mid; else hi = mid - 1;
+  }
+  return lo;
+}
+
+// Reflect index into [0, L): x[-m] = x[m], x[L-1+m] = x[L-1-m].
+SC_HD int64_t reflect(int64_t t, int64_t L) {
+  if (t < 0) return -t;
+  if (t >= L) return 2 * (L - 1) - t;
+  return t;
+}
+
+// The output entity of nbr_idx entry n (0 <= n < nbr_ptr[eo]): the last e with nbr_ptr[e] <= n, which
+// skips entities with empty lists.
+SC_HD int64_t entity_of_entry(const int32_t* nbr_ptr, int64_t eo, int64_t n) {
+  int64_t lo = 0, hi = eo - 1;
+  while (lo < hi) {
+    const int64_t mid = (lo + hi + 1) / 2;
+    if (nbr_ptr[mid] <= n) lo = mid; else hi = mid - 1;
+  }
+  return lo;
+}
+
+// Whether input entity j is in output entity e's (ascending) neighbour list.
+SC_HD bool is_neighbour(const int32_t* nbr_ptr, const int32_t* nbr_idx, int64_t e, int64_t j) {
+  int64_t lo = nbr_ptr[e], hi = static_cast<int64_t>(nbr_ptr[e + 1]) - 1;
+  while (lo <= hi) {
+    const int64_t mid = (lo + hi) / 2;
+    const int64_t v = nbr_idx[mid];
+    if (v == j) return true;
+    if (v < j) lo = mid + 1; else hi = mid - 1;
+  }
+  return false;
+}
+
+// ---- kernel arguments ---------------------------------------------------------------------------------
+
+// The geometry as the kernels read it (device lists).
+struct Geo {
+  int64_t eo, ei, cpo, cpi, K, pad, cout, cin;
+  const int32_t* nbr_ptr;
+  const int32_t* nbr_idx;
+  const int32_t* rev_ptr;
+  const int32_t* rev_idx;
+};
+
+struct Seg {
+  int64_t count, total;
+  const int64_t* len;
+  const int64_t* start;
+};
+
+enum Epi : int { kIdentity = 0, kLeaky = 1, kLeakyDerivative = 2 };
+
+// Forward-like passes (forward, eps_out of the double backward) and the data gradient.
+template <class T>
+struct ConvArgs {
+  Geo g;
+  Seg s;
+  const T* src;    // x (forward) or gy (data gradient)
+  const T* w;
+  const T* b;      // bias or null (forward only)
+  const T* u;      // saved pre-activation (kLeakyDerivative only)
+  T* dst;          // y or gx
+  int epi;
+  T slope;
+  int64_t rows;    // output rows: Cout (forward) or Cin (data gradient)
+  int64_t stage;   // weights staged per row in shared memory (0: read from global memory)
+};
+
+template <class T>
+struct WeightArgs {
+  Geo g;
+  Seg s;
+  const T* x;
+  const T* gy;
+  T* gw;
+  T* gb;           // null: no bias blocks
+  bool accumulate;
+  int64_t npairs;  // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
+  int64_t nblocks; // npairs + (gb ? Cout : 0)
+};
+
+template <class T>
+struct PenaltyArgs {
+  Seg s;
+  int64_t C;
+  const T* g;
+  const T* coef;
+  T* penalty;
+  T* seed;
+};
+
+// ---- forward --------------------------------------------------------------------------------------------
+
+// Stages the masked weights of output row o: sw[(n - n0) * cpi * K + c * K + m] = w[o, j_n * cpi + c, m]
+// for the neighbours n of entity(o), i.e. the forward's read order.
+template <class T>
+SC_HD void fwd_stage(const ConvArgs<T>& a, int64_t o, T* sw, int64_t tid, int64_t nth) {
+  const Geo& g = a.g;
+  const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1], per = g.cpi * g.K;
+  const T* wrow = a.w + o * g.cin * g.K;
+  for (int64_t q = tid; q < (n1 - n0) * per; q += nth) {
+    const int64_t nl = q / per, r = q % per;
+    sw[q] = wrow[static_cast<int64_t>(g.nbr_idx[n0 + nl]) * per + r];
+  }
+}
+
+// Output (o, frame f): acc = bias; acc += w * x over neighbours ascending, channels ascending, taps
+// ascending; then the epilogue. sw: the staged row (fwd_stage) or null to read w directly.
+template <class T, int KS>
+SC_HD void fwd_point(const ConvArgs<T>& a, int64_t o, int64_t f, const T* sw) {
+  const Geo& g = a.g;
+  const int64_t k = seg_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], t = f - st;
+  const int64_t K = KS > 0 ? KS : g.K, per = g.cpi * K;
+  int64_t src[KS > 0 ? KS : 1];  // reflected source frame of each tap
+  if constexpr (KS > 0) {
+SC_UNROLL
+    for (int m = 0; m < KS; ++m) src[m] = reflect(t + m - g.pad, L);
+  }
+  const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1];
+  const T* xs = a.src + g.cin * st;
+  T acc = a.b ? a.b[o] : T(0);
+  for (int64_t n = n0; n < n1; ++n) {
+    const int64_t j = g.nbr_idx[n];
+    const T* wn = sw ? sw + (n - n0) * per : a.w + o * g.cin * K + j * per;
+    for (int64_t c = 0; c < g.cpi; ++c) {
+      const T* xr = xs + (j * g.cpi + c) * L;
+      const T* wc = wn + c * K;
+      if constexpr (KS > 0) {
+SC_UNROLL
+        for (int m = 0; m < KS; ++m) acc = acc + wc[m] * xr[src[m]];
+      } else {
+        for (int64_t m = 0; m < K; ++m) acc = acc + wc[m] * xr[reflect(t + m - g.pad, L)];
+      }
+    }
+  }
+  const int64_t out = g.cout * st + o * L + t;
+  T v = acc;
+  if (a.epi == kLeaky) v = acc > T(0) ? acc : a.slope * acc;
+  else if (a.epi == kLeakyDerivative) v = a.u[out] > T(0) ? acc : a.slope * acc;
+  a.dst[out] = v;
+}
+
+// ---- data gradient ----------------------------------------------------------------------------------
+
+// Stages the weights of input column i over its readers: sw[(rl * cpo + r) * K + m] = w[e_rl * cpo + r, i, m].
+template <class T>
+SC_HD void bwd_stage(const ConvArgs<T>& a, int64_t i, T* sw, int64_t tid, int64_t nth) {
+  const Geo& g = a.g;
+  const int64_t j = i / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1], per = g.cpo * g.K;
+  for (int64_t q = tid; q < (r1 - r0) * per; q += nth) {
+    const int64_t rl = q / per, rem = q % per, r = rem / g.K, m = rem % g.K;
+    const int64_t o = static_cast<int64_t>(g.rev_idx[r0 + rl]) * g.cpo + r;
+    sw[q] = a.w[(o * g.cin + i) * g.K + m];
+  }
+}
+
+// z(q) = sum over readers e (ascending), their channels o (ascending), m ascending of
+// w[o, i, K-1-m] * gy[o, q - pad + m] for 0 <= q - pad + m < L, q a padded position of the segment
+// (rows gyk = gy of the segment).
+template <class T, int KS>
+SC_HD T bwd_z(const ConvArgs<T>& a, int64_t i, const T* gyk, int64_t L, int64_t q, const T* sw) {
+  const Geo& g = a.g;
+  const int64_t K = KS > 0 ? KS : g.K, j = i / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1];
+  const int64_t t0 = q - g.pad;  // frame of tap m = 0
+  const bool inside = t0 >= 0 && t0 + K <= L;
+  const int64_t rstride = sw ? K : g.cin * K;
+  T acc = T(0);
+  for (int64_t rl = r0; rl < r1; ++rl) {
+    const int64_t e = g.rev_idx[rl];
+    const T* we = sw ? sw + (rl - r0) * g.cpo * K : a.w + (e * g.cpo * g.cin + i) * K;
+    for (int64_t r = 0; r < g.cpo; ++r) {
+      const T* wr = we + r * rstride;
+      const T* gr = gyk + (e * g.cpo + r) * L;
+      bool done = false;
+      if constexpr (KS > 0) {
+        if (inside) {
+SC_UNROLL
+          for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * gr[t0 + m];
+          done = true;
+        }
+      }
+      if (!done)
+        for (int64_t m = 0; m < K; ++m)
+          if (t0 + m >= 0 && t0 + m < L) acc = acc + wr[K - 1 - m] * gr[t0 + m];
+    }
+  }
+  return acc;
+}
+
+// gx[i, s] for frame f (segment frame s): the padded positions whose reflect source is s.
+template <class T, int KS>
+SC_HD void bwd_point(const ConvArgs<T>& a, int64_t i, int64_t f, const T* sw) {
+  const Geo& g = a.g;
+  const int64_t k = seg_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], s = f - st;
+  const T* gyk = a.src + g.cout * st;
+  T v = bwd_z<T, KS>(a, i, gyk, L, s, sw);
+  if (s >= 1 && s <= g.pad) v = v + bwd_z<T, KS>(a, i, gyk, L, -s, sw);
+  if (s >= L - 1 - g.pad && s <= L - 2) v = v + bwd_z<T, KS>(a, i, gyk, L, 2 * L - 2 - s, sw);
+  a.dst[g.cin * st + i * L + s] = v;
+}
+
+// ---- weight gradient --------------------------------------------------------------------------------
+
+// Block bid < npairs: the masked pair (o, i) of nbr_idx entry n = bid / (cpo * cpi), then output row
+// r = rem / cpi and input channel c = rem % cpi of rem = bid % (cpo * cpi) (input channels fastest).
+SC_HD void weight_pair(const Geo& g, int64_t bid, int64_t* o, int64_t* i) {
+  const int64_t per = g.cpo * g.cpi, n = bid / per, rem = bid % per;
+  const int64_t e = entity_of_entry(g.nbr_ptr, g.eo, n), j = g.nbr_idx[n];
+  *o = e * g.cpo + rem / g.cpi;
+  *i = j * g.cpi + rem % g.cpi;
+}
+
+// Thread tid's partials of gw[o, i, m0 + mm] (mm < nm <= G): frames tid, tid + nth, ... of every segment
+// in order.
+template <class T, int G>
+SC_HD void weight_partial(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m0, int nm, int64_t tid,
+                          int64_t nth, T* acc) {
+  const Geo& g = a.g;
+SC_UNROLL
+  for (int mm = 0; mm < G; ++mm) acc[mm] = T(0);
+  for (int64_t k = 0; k < a.s.count; ++k) {
+    const int64_t L = a.s.len[k], st = a.s.start[k];
+    const T* gr = a.gy + g.cout * st + o * L;
+    const T* xr = a.x + g.cin * st + i * L;
+    for (int64_t t = tid; t < L; t += nth) {
+      const T gv = gr[t];
+SC_UNROLL
+      for (int mm = 0; mm < G; ++mm)
+        if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect(t + m0 + mm - g.pad, L)];
+    }
+  }
+}
+
+// Thread tid's partial of gb[o].
+template <class T>
+SC_HD T bias_partial(const WeightArgs<T>& a, int64_t o, int64_t tid, int64_t nth) {
+  T acc = T(0);
+  for (int64_t k = 0; k < a.s.count; ++k) {
+    const int64_t L = a.s.len[k];
+    const T* gr = a.gy + a.g.cout * a.s.start[k] + o * L;
+    for (int64_t t = tid; t < L; t += nth) acc = acc + gr[t];
+  }
+  return acc;
+}
+
+// One level of the fixed tree: red[r * nth + tid] += red[r * nth + tid + half] for rows r < nrows.
+template <class T>
+SC_HD void tree_level(T* red, int nrows, int64_t nth, int64_t tid, int64_t half) {
+  if (tid < half)
+    for (int r = 0; r < nrows; ++r) red[r * nth + tid] = red[r * nth + tid] + red[r * nth + tid + half];
+}
+
+template <class T>
+SC_HD void weight_store(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m, T v) {
+  T& dst = a.gw[(o * a.g.cin + i) * a.g.K + m];
+  dst = a.accumulate ? dst + v : v;
+}
+
+// gw element idx: +0 outside the mask (the masked pairs are written by the pair blocks).
+template <class T>
+SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
+  const Geo& g = a.g;
+  const int64_t oi = idx / g.K, o = oi / g.cin, i = oi % g.cin;
+  if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
+}
+
+// ---- gradient penalty -------------------------------------------------------------------------------
+
+// Frame t of segment k: writes the seed column (when requested) and returns (||g_t|| - 1)^2.
+template <class T>
+SC_HD T penalty_point(const PenaltyArgs<T>& a, int64_t k, int64_t t) {
+  const int64_t L = a.s.len[k];
+  const T* gk = a.g + a.C * a.s.start[k] + t;
+  T sq = T(0);
+  for (int64_t c = 0; c < a.C; ++c) sq = sq + gk[c * L] * gk[c * L];
+#ifdef __CUDA_ARCH__
+  const T nrm = sqrt(sq);
+#else
+  const T nrm = std::sqrt(sq);
+#endif
+  if (a.seed) {
+    const T c2 = a.coef[k] * (T(2) / static_cast<T>(L));
+    const T scale = nrm > T(0) ? c2 * (nrm - T(1)) / nrm : T(0);
+    T* out = a.seed + a.C * a.s.start[k] + t;
+    for (int64_t c = 0; c < a.C; ++c) out[c * L] = scale * gk[c * L];
+  }
+  return (nrm - T(1)) * (nrm - T(1));
+}
+
+template <class T>
+SC_HD T penalty_partial(const PenaltyArgs<T>& a, int64_t k, int64_t tid, int64_t nth) {
+  T acc = T(0);
+  for (int64_t t = tid; t < a.s.len[k]; t += nth) acc = acc + penalty_point(a, k, t);
+  return acc;
+}
+
+// ---- __global__ wrappers -----------------------------------------------------------------------------
+
+template <class T, int KS>
+__global__ void fwd_kernel(ConvArgs<T> a) {
+  extern __shared__ __align__(16) unsigned char sc_smem[];
+  T* sw = reinterpret_cast<T*>(sc_smem);
+  for (int64_t o = blockIdx.y; o < a.rows; o += gridDim.y) {
+    if (a.stage) {
+      __syncthreads();  // the previous row's readers are done
+      fwd_stage(a, o, sw, threadIdx.x, blockDim.x);
+      __syncthreads();
+    }
+    for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
+         f += static_cast<int64_t>(gridDim.x) * blockDim.x)
+      fwd_point<T, KS>(a, o, f, a.stage ? sw : nullptr);
+  }
+}
+
+template <class T, int KS>
+__global__ void bwd_kernel(ConvArgs<T> a) {
+  extern __shared__ __align__(16) unsigned char sc_smem[];
+  T* sw = reinterpret_cast<T*>(sc_smem);
+  for (int64_t i = blockIdx.y; i < a.rows; i += gridDim.y) {
+    if (a.stage) {
+      __syncthreads();
+      bwd_stage(a, i, sw, threadIdx.x, blockDim.x);
+      __syncthreads();
+    }
+    for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
+         f += static_cast<int64_t>(gridDim.x) * blockDim.x)
+      bwd_point<T, KS>(a, i, f, a.stage ? sw : nullptr);
+  }
+}
+
+// Blocks of kWThreads threads; G taps per pass (G = ksize for 1, 3, 5; kTapGroup otherwise).
+template <class T, int G>
+__global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
+  __shared__ T red[G * kWThreads];
+  const int64_t tid = threadIdx.x;
+  for (int64_t bid = blockIdx.x; bid < a.nblocks; bid += gridDim.x) {
+    if (bid < a.npairs) {
+      int64_t o = 0, i = 0;
+      weight_pair(a.g, bid, &o, &i);
+      for (int64_t m0 = 0; m0 < a.g.K; m0 += G) {
+        const int nm = static_cast<int>(a.g.K - m0 < G ? a.g.K - m0 : G);
+        T acc[G];
+        weight_partial<T, G>(a, o, i, m0, nm, tid, kWThreads, acc);
+SC_UNROLL
+        for (int mm = 0; mm < G; ++mm) red[mm * kWThreads + tid] = acc[mm];
+        __syncthreads();
+        for (int64_t half = kWThreads / 2; half > 0; half /= 2) {
+          tree_level(red, G, kWThreads, tid, half);
+          __syncthreads();
+        }
+        if (tid < nm) weight_store(a, o, i, m0 + tid, red[tid * kWThreads]);
+        __syncthreads();  // red is reused
+      }
+    } else {
+      const int64_t o = bid - a.npairs;
+      red[tid] = bias_partial(a, o, tid, kWThreads);
+      __syncthreads();
+      for (int64_t half = kWThreads / 2; half > 0; half /= 2) {
+        tree_level(red, 1, kWThreads, tid, half);
+        __syncthreads();
+      }
+      if (tid == 0) a.gb[o] = red[0];
+      __syncthreads();
+    }
+  }
+}
+
+template <class T>
+__global__ void weight_zero_kernel(WeightArgs<T> a, int64_t n) {
+  for (int64_t idx = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; idx < n;
+       idx += static_cast<int64_t>(gridDim.x) * blockDim.x)
+    weight_zero_point(a, idx);
+}
+
+template <class T>
+__global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
+  __shared__ T red[kGpThreads];
+  const int64_t tid = threadIdx.x;
+  for (int64_t k = blockIdx.x; k < a.s.count; k += gridDim.x) {
+    red[tid] = penalty_partial(a, k, tid, kGpThreads);
+    __syncthreads();
+    for (int64_t half = kGpThreads / 2; half > 0; half /= 2) {
+      tree_level(red, 1, kGpThreads, tid, half);
+      __syncthreads();
+    }
+    if (tid == 0 && a.penalty) a.penalty[k] = red[0] / static_cast<T>(a.s.len[k]);
+    __syncthreads();
+  }
+}
+
+// ---- host side: checks, arguments, launches ----------------------------------------------------------
+
+// The CPU kernel's check_geometry on the host arrays, plus the device copies the kernels read.
+void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
+  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
+           g.entities_out, g.entities_in);
+  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
+           g.cout_per, g.cin_per);
+  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
+  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
+  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
+  for (int64_t e = 0; e < g.entities_out; ++e) {
+    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
+    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
+    for (int32_t n = b; n < end; ++n) {
+      const int32_t j = g.nbr_idx[n];
+      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
+               g.entities_in, j, e);
+      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
+               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
+    }
+  }
+  const int32_t nnz = g.nbr_ptr[g.entities_out];
+  SB_CHECK(g.d_nbr_ptr != nullptr && (nnz == 0 || g.d_nbr_idx != nullptr),
+           "[skeleton_conv] expected device copies of the neighbour lists (d_nbr_ptr, d_nbr_idx), got null");
+  if (need_rev) {
+    // The transposed lists: ascending readers per input entity, each a true reader, as many entries as
+    // nbr_idx; together that makes them exactly the transpose.
+    SB_CHECK(g.rev_ptr != nullptr && (nnz == 0 || g.rev_idx != nullptr), "[skeleton_conv] expected the transposed lists rev_ptr/rev_idx, got null");
+    SB_CHECK(g.rev_ptr[0] == 0 && g.rev_ptr[g.entities_in] == nnz,
+             "[skeleton_conv] expected rev_ptr to run from 0 to {} (the neighbour entries), got {} to {}", nnz,
+             g.rev_ptr[0], g.rev_ptr[g.entities_in]);
+    for (int64_t j = 0; j < g.entities_in; ++j) {
+      const int32_t b = g.rev_ptr[j], end = g.rev_ptr[j + 1];
+      SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
+      for (int32_t n = b; n < end; ++n) {
+        const int32_t e = g.rev_idx[n];
+        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
+                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
+                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
+      }
+    }
+    SB_CHECK(g.d_rev_ptr != nullptr && (nnz == 0 || g.d_rev_idx != nullptr),
+             "[skeleton_conv] expected device copies of the transposed lists (d_rev_ptr, d_rev_idx), got null");
+  }
+  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
+  if (s.count == 0) return;
+  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
+  SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
+           "[skeleton_conv] expected device copies of the segment table (d_len, d_start), got null");
+  const int64_t pad = (g.ksize - 1) / 2;
+  int64_t at = 0;
+  for (int64_t k = 0; k < s.count; ++k) {
+    SB_CHECK(s.len[k] >= pad + 1,
+             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
+             "in segment {}",
+             pad + 1, g.ksize, s.len[k], k);
+    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
+    at += s.len[k];
+  }
+  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
+}
+
+Geo device_geo(const SkelConvGeom& g) {
+  return Geo{g.entities_out, g.entities_in, g.cout_per, g.cin_per, g.ksize, (g.ksize - 1) / 2, g.cout(), g.cin(),
+             g.d_nbr_ptr, g.d_nbr_idx, g.d_rev_ptr, g.d_rev_idx};
+}
+
+Seg device_seg(const Segments& s) { return Seg{s.count, s.total, s.d_len, s.d_start}; }
+
+// Elements staged per block row: the longest neighbour (forward) or reader (data gradient) list times its
+// channels and taps; 0 when it would not fit the shared-memory budget (the kernel then reads w directly).
+template <class T>
+int64_t stage_elems(const SkelConvGeom& g, bool forward) {
+  const int32_t* ptr = forward ? g.nbr_ptr : g.rev_ptr;
+  const int64_t rows = forward ? g.entities_out : g.entities_in, per = (forward ? g.cin_per : g.cout_per) * g.ksize;
+  int64_t longest = 0;
+  for (int64_t e = 0; e < rows; ++e) longest = std::max<int64_t>(longest, ptr[e + 1] - ptr[e]);
+  const int64_t n = longest * per;
+  return n > 0 && static_cast<size_t>(n) * sizeof(T) <= kMaxStageBytes ? n : 0;
+}
+
+// Forward-like launch: rows x frames, dispatched on the tap count.
+template <class T>
+void launch_conv(const ConvArgs<T>& a, bool forward) {
+  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
+                  static_cast<unsigned>(std::min<int64_t>(a.rows, kMaxGridY)));
+  const size_t smem = static_cast<size_t>(a.stage) * sizeof(T);
+#define SC_LAUNCH_CONV(KS)                                                         \
+  do {                                                                             \
+    if (forward) fwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);               \
+    else bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);                       \
+  } while (0)
+  switch (a.g.K) {
+    case 1: SC_LAUNCH_CONV(1); break;
+    case 3: SC_LAUNCH_CONV(3); break;
+    case 5: SC_LAUNCH_CONV(5); break;
+    default: SC_LAUNCH_CONV(0); break;
+  }
+#undef SC_LAUNCH_CONV
+  SB_CUDA_LAUNCH("skeleton_conv");
+}
+
+template <class T>
+ConvArgs<T> forward_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, const T* u,
+                         T* y, int epi, T slope) {
+  return ConvArgs<T>{device_geo(g), device_seg(s), x, w, b, u, y, epi, slope, g.cout(), stage_elems<T>(g, true)};
+}
+
+template <class T>
+ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
+  return ConvArgs<T>{device_geo(g), device_seg(s), gy, w, nullptr, nullptr, gx, kIdentity, T(0), g.cin(),
+                     stage_elems<T>(g, false)};
+}
+
+template <class T>
+WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb,
+                          bool accumulate) {
+  const int64_t npairs = static_cast<int64_t>(g.nbr_ptr[g.entities_out]) * g.cout_per * g.cin_per;
+  return WeightArgs<T>{device_geo(g), device_seg(s), x, gy, gw, gb, accumulate, npairs, npairs + (gb ? g.cout() : 0)};
+}
+
+// The pair (and bias) blocks, then, unless accumulating, the zeros outside the mask.
+template <class T>
+void launch_weight(const WeightArgs<T>& a) {
+  if (a.nblocks > 0) {
+    const unsigned grid = static_cast<unsigned>(std::min<int64_t>(a.nblocks, kMaxGridX));
+    switch (a.g.K) {
+      case 1: weight_kernel<T, 1><<<grid, kWThreads>>>(a); break;
+      case 3: weight_kernel<T, 3><<<grid, kWThreads>>>(a); break;
+      case 5: weight_kernel<T, 5><<<grid, kWThreads>>>(a); break;
+      default: weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a); break;
+    }
+    SB_CUDA_LAUNCH("skeleton_conv");
+  }
+  if (!a.accumulate) {
+    const int64_t n = a.g.cout * a.g.cin * a.g.K;
+    weight_zero_kernel<T><<<blocks_for(n), kThreads>>>(a, n);
+    SB_CUDA_LAUNCH("skeleton_conv");
+  }
+}
+
+}  // namespace
+
+// ---- public kernels ------------------------------------------------------------------------------------
+
+template <class T>
+void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y,
+                           bool apply_act, T leaky_slope) {
+  check_geometry(g, s, false);
+  if (s.total == 0) return;
+  SB_CHECK(x && w && y, "[skeleton_conv] forward expected x, w and y, got a null pointer");
+  launch_conv(forward_args<T>(g, s, x, w, b, nullptr, y, apply_act ? kLeaky : kIdentity, leaky_slope), true);
+}
+
+template <class T>
+void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
+  check_geometry(g, s, true);
+  if (s.total == 0) return;
+  SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
+  launch_conv(data_args<T>(g, s, gy, w, gx), false);
+}
+
+template <class T>
+void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb) {
+  check_geometry(g, s, false);
+  SB_CHECK(gw != nullptr, "[skeleton_conv] backward_weight expected gw, got null");
+  SB_CHECK(s.total == 0 || (x && gy), "[skeleton_conv] backward_weight expected x and gy, got a null pointer");
+  // With no frames the pair and bias blocks sum nothing and write zeros, as the CPU kernel does.
+  launch_weight(weight_args<T>(g, s, x, gy, gw, gb, false));
+}
+
+template <class T>
+void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
+                                   const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
+  check_geometry(g, s, false);
+  if (s.total == 0) return;
+  SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
+  SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
+  launch_weight(weight_args<T>(g, s, eps_in, delta, gw, static_cast<T*>(nullptr), true));
+  if (eps_out)
+    launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
+}
+
+template <class T>
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
+  SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
+  SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
+           "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
+  for (int64_t k = 0; k < s.count; ++k)
+    SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
+             s.len[k], k);
+  if (s.count == 0) return;
+  SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
+           "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
+  SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
+  SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
+  if (!penalty && !seed) return;
+  const PenaltyArgs<T> a{device_seg(s), C, g, coef, penalty, seed};
+  penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);
+  SB_CUDA_LAUNCH("skeleton_conv");
+}
+
+#define SB_INSTANTIATE_GPU_SKELETON_CONV(T)                                                                      \
+  template void skeleton_conv_forward<T>(const SkelConvGeom&, const Segments&, const T*, const T*, const T*, T*, \
+                                         bool, T);                                                               \
+  template void skeleton_conv_backward_data<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*);    \
+  template void skeleton_conv_backward_weight<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*,   \
+                                                 T*);                                                            \
+  template void skeleton_conv_double_backward<T>(const SkelConvGeom&, const Segments&, const T*, const T*,       \
+                                                 const T*, const T*, T, T*, T*);                                 \
+  template void gradient_penalty_seed<T>(int64_t, const Segments&, const T*, const T*, T*, T*);
+
+SB_INSTANTIATE_GPU_SKELETON_CONV(float)
+SB_INSTANTIATE_GPU_SKELETON_CONV(double)
+#undef SB_INSTANTIATE_GPU_SKELETON_CONV
+#undef SC_HD
+#undef SC_UNROLL
+
+}  // namespace sb::kern::gpu
