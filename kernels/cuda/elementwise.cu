@@ -1,0 +1,278 @@
+// CUDA twins of the elementwise, copy and conversion kernels (kernels/elementwise.h, CPU reference
+// kernels/cpu/elementwise.cpp), plus fill, add_to_counter and count_nonfinite (kernels/cuda/kernels.h).
+// One thread per output element in grid-stride loops; each element is computed once with the CPU's
+// formula (no fused multiply-add: built with --fmad=false), so only the device's exp/log/tanh/pow may
+// round differently from the host's. count_nonfinite sums integer per-block partials in block order.
+// Checked against the CPU kernels by tests/cuda/test_cuda_elementwise.cpp (tag [cuda]).
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/check.h"
+#include "kernels/cuda/common.cuh"
+#include "kernels/cuda/kernels.h"
+
+namespace sb::kern::gpu {
+
+namespace {
+
+// Device math in the operand's precision (float calls the f-suffixed function, as std:: does on the host).
+__device__ inline float d_abs(float x) { return fabsf(x); }
+__device__ inline double d_abs(double x) { return fabs(x); }
+__device__ inline float d_exp(float x) { return expf(x); }
+__device__ inline double d_exp(double x) { return exp(x); }
+__device__ inline float d_log(float x) { return logf(x); }
+__device__ inline double d_log(double x) { return log(x); }
+__device__ inline float d_sqrt(float x) { return sqrtf(x); }
+__device__ inline double d_sqrt(double x) { return sqrt(x); }
+__device__ inline float d_tanh(float x) { return tanhf(x); }
+__device__ inline double d_tanh(double x) { return tanh(x); }
+__device__ inline float d_pow(float x, float p) { return powf(x, p); }
+__device__ inline double d_pow(double x, double p) { return pow(x, p); }
+__device__ inline bool d_finite(float x) { return isfinite(x); }
+__device__ inline bool d_finite(double x) { return isfinite(x); }
+
+// The CPU's apply_unary, formula for formula.
+template <class T>
+__device__ inline T apply_unary(UnaryOp op, T x, T p) {
+  switch (op) {
+    case UnaryOp::Neg: return -x;
+    case UnaryOp::Abs: return d_abs(x);
+    case UnaryOp::Exp: return d_exp(x);
+    case UnaryOp::Log: return d_log(x);
+    case UnaryOp::Sqrt: return d_sqrt(x);
+    case UnaryOp::Sigmoid: return x >= T(0) ? T(1) / (T(1) + d_exp(-x)) : d_exp(x) / (T(1) + d_exp(x));
+    case UnaryOp::Tanh: return d_tanh(x);
+    case UnaryOp::Square: return x * x;
+    case UnaryOp::LeakyRelu: return x > T(0) ? x : x * p;
+    case UnaryOp::LeakyMask: return x > T(0) ? T(1) : p;
+    case UnaryOp::PowScalar: return p == T(2) ? x * x : d_pow(x, p);
+    case UnaryOp::AddScalar: return x + p;
+    case UnaryOp::MulScalar: return x * p;
+    case UnaryOp::RsubScalar: return p - x;
+    case UnaryOp::ClampMin: return x > p ? x : p;
+    case UnaryOp::StepGt: return x > p ? T(1) : T(0);
+    case UnaryOp::ReciprocalOrZero: return x != T(0) ? T(1) / x : T(0);
+    case UnaryOp::Sign: return x > T(0) ? T(1) : (x < T(0) ? T(-1) : T(0));
+  }
+  return x;
+}
+
+template <class T>
+__device__ inline T apply_binary(BinaryOp op, T a, T b) {
+  switch (op) {
+    case BinaryOp::Add: return a + b;
+    case BinaryOp::Sub: return a - b;
+    case BinaryOp::Mul: return a * b;
+    case BinaryOp::Div: return a / b;
+  }
+  return a;
+}
+
+__device__ inline int64_t first_index() { return static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; }
+__device__ inline int64_t grid_step() { return static_cast<int64_t>(blockDim.x) * gridDim.x; }
+
+int64_t numel_of(int ndim, const int64_t* shape) {
+  int64_t n = 1;
+  for (int d = 0; d < ndim; ++d) n *= shape[d];
+  return n;
+}
+
+template <class T>
+__global__ void unary_kernel(UnaryOp op, int64_t n, const T* x, T* y, T p) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) y[i] = apply_unary(op, x[i], p);
+}
+
+// out[i] (contiguous) = op(a at its strided offset of i, b likewise); pa/pb share the shape.
+template <class T>
+__global__ void binary_kernel(BinaryOp op, int64_t n, StridePack pa, const T* a, StridePack pb, const T* b, T* out) {
+  for (int64_t i = first_index(); i < n; i += grid_step())
+    out[i] = apply_binary(op, a[strided_offset(pa, i)], b[strided_offset(pb, i)]);
+}
+
+template <class T>
+__global__ void where_kernel(int64_t n, StridePack pm, const T* mask, StridePack pa, const T* a, StridePack pb,
+                             const T* b, T* out) {
+  for (int64_t i = first_index(); i < n; i += grid_step())
+    out[i] = mask[strided_offset(pm, i)] != T(0) ? a[strided_offset(pa, i)] : b[strided_offset(pb, i)];
+}
+
+template <class T>
+__global__ void copy_strided_kernel(int64_t n, StridePack ps, const T* src, T* dst) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = src[strided_offset(ps, i)];
+}
+
+// t runs over the source block (outer, n_src, inner): o = t / (n_src inner), r = t % (n_src inner);
+// the destination row of o starts at (o n_dst + dst_off) inner.
+template <class T>
+__global__ void copy_into_axis_kernel(int64_t total, int64_t n_src, int64_t inner, const T* src, int64_t n_dst,
+                                      int64_t dst_off, T* dst) {
+  const int64_t block = n_src * inner;
+  for (int64_t t = first_index(); t < total; t += grid_step()) {
+    const int64_t o = t / block, r = t % block;
+    dst[(o * n_dst + dst_off) * inner + r] = src[t];
+  }
+}
+
+template <class S, class D>
+__global__ void convert_kernel(int64_t n, const S* src, D* dst) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = static_cast<D>(src[i]);
+}
+
+template <class T>
+__global__ void fill_kernel(int64_t n, T* dst, T v) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = v;
+}
+
+__global__ void add_to_counter_kernel(int64_t* offset, int64_t n) {
+  if (blockIdx.x == 0 && threadIdx.x == 0) *offset += n;
+}
+
+// Sums kThreads per-thread values of a block in shared memory (a fixed tree); thread 0 gets the total.
+__device__ inline int64_t block_sum(int64_t v, int64_t* sh) {
+  sh[threadIdx.x] = v;
+  __syncthreads();
+  for (int s = kThreads / 2; s > 0; s >>= 1) {
+    if (static_cast<int>(threadIdx.x) < s) sh[threadIdx.x] += sh[threadIdx.x + s];
+    __syncthreads();
+  }
+  return sh[0];
+}
+
+// Stage 1: partial[block] = the non-finite count of the block's grid-stride share of x.
+template <class T>
+__global__ void count_nonfinite_partial(int64_t n, const T* x, int64_t* partial) {
+  __shared__ int64_t sh[kThreads];
+  int64_t c = 0;
+  for (int64_t i = first_index(); i < n; i += grid_step()) c += d_finite(x[i]) ? 0 : 1;
+  const int64_t total = block_sum(c, sh);
+  if (threadIdx.x == 0) partial[blockIdx.x] = total;
+}
+
+// Stage 2 (one block): *out = the sum of the nb partials.
+__global__ void count_nonfinite_total(int64_t nb, const int64_t* partial, int64_t* out) {
+  __shared__ int64_t sh[kThreads];
+  int64_t c = 0;
+  for (int64_t i = threadIdx.x; i < nb; i += blockDim.x) c += partial[i];
+  const int64_t total = block_sum(c, sh);
+  if (threadIdx.x == 0) *out = total;
+}
+
+// Scratch device memory freed on every path (also when a check throws).
+struct DeviceScratch {
+  void* p = nullptr;
+  ~DeviceScratch() {
+    if (p) cudaFree(p);
+  }
+};
+
+}  // namespace
+
+template <class T>
+void unary(UnaryOp op, int64_t n, const T* x, T* y, double p) {
+  if (n <= 0) return;
+  unary_kernel<T><<<blocks_for(n), kThreads>>>(op, n, x, y, static_cast<T>(p));
+  SB_CUDA_LAUNCH("unary");
+}
+
+template <class T>
+void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b,
+            const int64_t* sb, T* out) {
+  const StridePack pa = make_pack("binary", ndim, shape, sa);
+  const StridePack pb = make_pack("binary", ndim, shape, sb);
+  const int64_t n = numel_of(ndim, shape);
+  if (n <= 0) return;
+  binary_kernel<T><<<blocks_for(n), kThreads>>>(op, n, pa, a, pb, b, out);
+  SB_CUDA_LAUNCH("binary");
+}
+
+template <class T>
+void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa,
+           const T* b, const int64_t* sb, T* out) {
+  const StridePack pm = make_pack("where", ndim, shape, sm);
+  const StridePack pa = make_pack("where", ndim, shape, sa);
+  const StridePack pb = make_pack("where", ndim, shape, sb);
+  const int64_t n = numel_of(ndim, shape);
+  if (n <= 0) return;
+  where_kernel<T><<<blocks_for(n), kThreads>>>(n, pm, mask, pa, a, pb, b, out);
+  SB_CUDA_LAUNCH("where");
+}
+
+template <class T>
+void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst) {
+  const StridePack ps = make_pack("copy_strided", ndim, shape, ss);
+  const int64_t n = numel_of(ndim, shape);
+  if (n <= 0) return;
+  copy_strided_kernel<T><<<blocks_for(n), kThreads>>>(n, ps, src, dst);
+  SB_CUDA_LAUNCH("copy_strided");
+}
+
+template <class T>
+void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off,
+                    T* dst) {
+  SB_CHECK(dst_off >= 0 && dst_off + n_src <= n_dst, "[copy_into_axis] block [{}, {}) outside an axis of {}",
+           dst_off, dst_off + n_src, n_dst);
+  const int64_t total = outer * n_src * inner;
+  if (total <= 0) return;
+  copy_into_axis_kernel<T><<<blocks_for(total), kThreads>>>(total, n_src, inner, src, n_dst, dst_off, dst);
+  SB_CUDA_LAUNCH("copy_into_axis");
+}
+
+template <class S, class D>
+void convert(int64_t n, const S* src, D* dst) {
+  if (n <= 0) return;
+  convert_kernel<S, D><<<blocks_for(n), kThreads>>>(n, src, dst);
+  SB_CUDA_LAUNCH("convert");
+}
+
+template <class T>
+void fill(int64_t n, T* dst, double v) {
+  if (n <= 0) return;
+  fill_kernel<T><<<blocks_for(n), kThreads>>>(n, dst, static_cast<T>(v));
+  SB_CUDA_LAUNCH("fill");
+}
+
+void add_to_counter(int64_t* offset, int64_t n) {
+  add_to_counter_kernel<<<1, 1>>>(offset, n);
+  SB_CUDA_LAUNCH("add_to_counter");
+}
+
+template <class T>
+int64_t count_nonfinite(int64_t n, const T* x) {
+  if (n <= 0) return 0;
+  const unsigned nb = std::min<unsigned>(blocks_for(n), 1024u);
+  DeviceScratch scratch;  // nb partials, then the total
+  SB_CUDA_CHECK("count_nonfinite", cudaMalloc(&scratch.p, (nb + 1) * sizeof(int64_t)));
+  int64_t* partial = static_cast<int64_t*>(scratch.p);
+  count_nonfinite_partial<T><<<nb, kThreads>>>(n, x, partial);
+  SB_CUDA_LAUNCH("count_nonfinite");
+  count_nonfinite_total<<<1, kThreads>>>(nb, partial, partial + nb);
+  SB_CUDA_LAUNCH("count_nonfinite");
+  int64_t bad = 0;
+  SB_CUDA_CHECK("count_nonfinite", cudaMemcpy(&bad, partial + nb, sizeof(int64_t), cudaMemcpyDeviceToHost));
+  return bad;
+}
+
+#define SB_INST(T)                                                                                            \
+  template void unary<T>(UnaryOp, int64_t, const T*, T*, double);                                             \
+  template void binary<T>(BinaryOp, int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, T*); \
+  template void where<T>(int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, const T*,    \
+                         const int64_t*, T*);                                                                 \
+  template int64_t count_nonfinite<T>(int64_t, const T*);
+SB_INST(float)
+SB_INST(double)
+#undef SB_INST
+#define SB_INST_COPY(T)                                                                                \
+  template void copy_strided<T>(int, const int64_t*, const T*, const int64_t*, T*);                    \
+  template void copy_into_axis<T>(int64_t, int64_t, int64_t, const T*, int64_t, int64_t, T*);          \
+  template void fill<T>(int64_t, T*, double);
+SB_INST_COPY(float)
+SB_INST_COPY(double)
+SB_INST_COPY(int64_t)
+#undef SB_INST_COPY
+template void convert<float, double>(int64_t, const float*, double*);
+template void convert<double, float>(int64_t, const double*, float*);
+
+}  // namespace sb::kern::gpu
