@@ -48,10 +48,17 @@ if(SKELBLEND_CUDA STREQUAL "ON" OR SKELBLEND_CUDA STREQUAL "AUTO")
   endif()
   check_language(CUDA)
   if(CMAKE_CUDA_COMPILER)
-    # Hopper (H100/H200) unless the user asks for other architectures; set before enable_language,
-    # which would otherwise pick the compiler's default.
+    # The GPU in this machine when there is one (so the demo runs on whatever card it finds), else Hopper
+    # (H100/H200, the cards the kernels are tuned and measured on); -DCMAKE_CUDA_ARCHITECTURES overrides.
+    # Set before enable_language, which would otherwise pick the compiler's default.
     if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
       set(CMAKE_CUDA_ARCHITECTURES 90)
+      execute_process(COMMAND nvidia-smi --query-gpu=compute_cap --format=csv,noheader
+                      OUTPUT_VARIABLE SKELBLEND_GPU_CC RESULT_VARIABLE SKELBLEND_SMI_RC ERROR_QUIET
+                      OUTPUT_STRIP_TRAILING_WHITESPACE)
+      if(SKELBLEND_SMI_RC EQUAL 0 AND SKELBLEND_GPU_CC MATCHES "^([0-9]+)\\.([0-9]+)")
+        set(CMAKE_CUDA_ARCHITECTURES "${CMAKE_MATCH_1}${CMAKE_MATCH_2}")
+      endif()
     endif()
     enable_language(CUDA)
     set(SKELBLEND_HAS_CUDA ON)
@@ -102,7 +109,7 @@ if(SKELBLEND_OPENMP)
 endif()
 if(SKELBLEND_HAS_CUDA)
   target_compile_definitions(skelblend_kernels PUBLIC SKELBLEND_HAS_CUDA=1)
-  target_link_libraries(skelblend_kernels PUBLIC CUDA::cudart)
+  target_link_libraries(skelblend_kernels PUBLIC CUDA::cudart_static)  # the binary runs wherever the driver is
 endif()
 
 skelblend_library(skelblend_engine engine)

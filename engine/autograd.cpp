@@ -1,6 +1,8 @@
 // The autograd engine: graph recording, numerics checks, and the reverse sweep (engine/autograd.h).
 #include "engine/autograd.h"
 
+#include "kernels/cuda/kernels.h"
+
 #include <atomic>
 #include <cstdlib>
 #include <map>
@@ -50,10 +52,14 @@ bool needs_grad(const std::vector<Tensor>& inputs) {
 }
 
 void check_numerics(const char* op, const Tensor& out, const std::vector<Tensor>& inputs) {
-  if (!numerics_enabled() || !out.defined() || out.dtype() == DType::I64 || out.device() != Device::CPU) return;
+  if (!numerics_enabled() || !out.defined() || out.dtype() == DType::I64) return;
   Tensor c = out.contiguous();
-  const int64_t bad = c.dtype() == DType::F32 ? kern::count_nonfinite(c.numel(), c.data<float>())
-                                              : kern::count_nonfinite(c.numel(), c.data<double>());
+  const bool gpu = c.device() == Device::CUDA;  // the GPU count synchronises: a debugging mode
+  const int64_t bad = c.dtype() == DType::F32
+                          ? (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<float>())
+                                 : kern::count_nonfinite(c.numel(), c.data<float>()))
+                          : (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<double>())
+                                 : kern::count_nonfinite(c.numel(), c.data<double>()));
   if (bad == 0) return;
   std::string ins;
   for (auto& t : inputs) ins += (ins.empty() ? "" : ", ") + (t.defined() ? t.describe() : std::string("-"));

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 
+#include "kernels/cuda_backend.h"
+
 namespace sb {
 
 kern::SkelConvGeom ConvTopology::geom() const {
@@ -14,7 +16,39 @@ kern::SkelConvGeom ConvTopology::geom() const {
   g.ksize = ksize;
   g.nbr_ptr = nbr_ptr.data();
   g.nbr_idx = nbr_idx.data();
+  g.rev_ptr = rev_ptr.data();
+  g.rev_idx = rev_idx.data();
   return g;
+}
+
+kern::SkelConvGeom ConvTopology::geom(Device device) const {
+  kern::SkelConvGeom g = geom();
+  if (device != Device::CUDA) return g;
+  const std::vector<int32_t>* parts[4] = {&nbr_ptr, &nbr_idx, &rev_ptr, &rev_idx};
+  if (!device_copy_) {
+    std::vector<int32_t> host;
+    for (auto* p : parts) host.insert(host.end(), p->begin(), p->end());
+    void* d = cuda::device_malloc(host.size() * sizeof(int32_t));
+    cuda::copy(d, host.data(), host.size() * sizeof(int32_t), cuda::CopyKind::HostToDevice);
+    device_copy_ = std::shared_ptr<void>(d, [](void* q) { cuda::device_free(q); });
+  }
+  const int32_t* base = static_cast<const int32_t*>(device_copy_.get());
+  const int32_t** out[4] = {&g.d_nbr_ptr, &g.d_nbr_idx, &g.d_rev_ptr, &g.d_rev_idx};
+  for (int i = 0; i < 4; ++i) {
+    *out[i] = base;
+    base += parts[i]->size();
+  }
+  return g;
+}
+
+void ConvTopology::build_reverse() {
+  rev_ptr.assign(static_cast<size_t>(entities_in) + 1, 0);
+  for (int32_t q = 0; q < nbr_ptr[entities_out]; ++q) ++rev_ptr[nbr_idx[q] + 1];
+  for (int64_t j = 0; j < entities_in; ++j) rev_ptr[j + 1] += rev_ptr[j];
+  rev_idx.assign(nbr_idx.size(), 0);
+  std::vector<int32_t> fill(rev_ptr.begin(), rev_ptr.end() - 1);
+  for (int64_t e = 0; e < entities_out; ++e)  // ascending e, so each row comes out sorted
+    for (int32_t q = nbr_ptr[e]; q < nbr_ptr[e + 1]; ++q) rev_idx[fill[nbr_idx[q]]++] = static_cast<int32_t>(e);
 }
 
 Tensor ConvTopology::mask(DType dtype) const {
@@ -39,6 +73,7 @@ std::shared_ptr<const ConvTopology> ConvTopology::dense(int64_t cout, int64_t ci
   t->cin_per = cin;
   t->ksize = ksize;
   SB_CHECK(ksize % 2 == 1 && ksize >= 1, "[skeleton_conv] expected an odd kernel size, got {}", ksize);
+  t->build_reverse();
   return t;
 }
 
@@ -64,6 +99,7 @@ std::shared_ptr<const ConvTopology> ConvTopology::from_neighbours(const std::vec
     }
     t->nbr_ptr.push_back(static_cast<int32_t>(t->nbr_idx.size()));
   }
+  t->build_reverse();
   return t;
 }
 

@@ -13,11 +13,16 @@ namespace sb {
 struct ConvTopology {
   int64_t entities_out = 1, entities_in = 1, cout_per = 1, cin_per = 1, ksize = 5;
   std::vector<int32_t> nbr_ptr{0, 1}, nbr_idx{0};
+  std::vector<int32_t> rev_ptr{0, 1}, rev_idx{0};  // the transposed lists (kernels/skeleton_conv.h)
 
   int64_t cout() const { return entities_out * cout_per; }
   int64_t cin() const { return entities_in * cin_per; }
   int64_t pad() const { return (ksize - 1) / 2; }
   kern::SkelConvGeom geom() const;
+  // The geometry for kernels of `device`: on CUDA the lists also have device copies (uploaded once).
+  kern::SkelConvGeom geom(Device device) const;
+  // Fills rev_ptr/rev_idx from nbr_ptr/nbr_idx (the factories call it).
+  void build_reverse();
   // Dense 0/1 mask of shape (cout, cin, ksize): the composite path's W (.) M and the tests' reference.
   Tensor mask(DType dtype) const;
   // Number of weights inside the mask (for FLOP counts).
@@ -28,6 +33,9 @@ struct ConvTopology {
   static std::shared_ptr<const ConvTopology> from_neighbours(const std::vector<std::vector<int>>& neighbours,
                                                              int64_t entities_in, int64_t cout_per, int64_t cin_per,
                                                              int64_t ksize);
+
+ private:
+  mutable std::shared_ptr<void> device_copy_;  // [nbr_ptr | nbr_idx | rev_ptr | rev_idx] on the GPU
 };
 using Topology = std::shared_ptr<const ConvTopology>;
 

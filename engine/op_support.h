@@ -4,6 +4,7 @@
 #include "engine/autograd.h"
 #include "engine/ops.h"
 #include "kernels/cuda_backend.h"
+#include "kernels/cuda/kernels.h"
 
 namespace sb::detail {
 
@@ -15,10 +16,15 @@ decltype(auto) dispatch_float(const char* op, DType d, F&& f) {
   SB_FAIL("[{}] expected a float32 or float64 tensor, got int64", op);
 }
 
-// The CPU backend runs everything today; a CUDA tensor reaches the CUDA kernels (or the stub's error).
+// For code paths that have no CUDA version: a CUDA tensor there is an error naming the op.
 inline void require_cpu(const char* op, const Tensor& t) {
   if (t.defined() && t.device() == Device::CUDA) cuda::no_cuda_build(op);
 }
+
+// The kernel of `name` for `device`: the CPU kernel (kernels/<family>.h) or its CUDA twin of the same
+// signature (kernels/cuda/kernels.h), e.g. SB_KERNEL(x.device(), unary<T>)(op, n, x, y, p).
+#define SB_KERNEL(device, ...) \
+  ((device) == ::sb::Device::CUDA ? &::sb::kern::gpu::__VA_ARGS__ : &::sb::kern::__VA_ARGS__)
 
 inline void check_same(const char* op, const Tensor& a, const Tensor& b) {
   SB_CHECK(a.defined() && b.defined(), "[{}] expected defined tensors", op);

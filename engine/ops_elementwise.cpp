@@ -10,7 +10,6 @@ namespace sb::ops {
 
 using detail::check_same;
 using detail::dispatch_float;
-using detail::require_cpu;
 
 namespace {
 
@@ -36,25 +35,23 @@ Shape broadcast_strides(const Tensor& t, const Shape& shape) {
 
 Tensor binary_kernel(const char* op, kern::BinaryOp k, const Tensor& a, const Tensor& b) {
   check_same(op, a, b);
-  require_cpu(op, a);
   Shape shape = broadcast_shapes(op, a.shape(), b.shape());
   Tensor out = empty(shape, a.dtype(), a.device());
   Shape sa = broadcast_strides(a, shape), sb_ = broadcast_strides(b, shape);
   dispatch_float(op, a.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::binary<T>(k, static_cast<int>(shape.size()), shape.data(), a.data<T>(), sa.data(), b.data<T>(), sb_.data(),
+    SB_KERNEL(a.device(), binary<T>)(k, static_cast<int>(shape.size()), shape.data(), a.data<T>(), sa.data(), b.data<T>(), sb_.data(),
                     out.data<T>());
   });
   return out;
 }
 
 Tensor unary_kernel(const char* op, kern::UnaryOp k, const Tensor& x, double p = 0.0) {
-  require_cpu(op, x);
   Tensor xc = x.contiguous();
   Tensor out = empty(x.shape(), x.dtype(), x.device());
   dispatch_float(op, x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::unary<T>(k, x.numel(), xc.data<T>(), out.data<T>(), p);
+    SB_KERNEL(x.device(), unary<T>)(k, x.numel(), xc.data<T>(), out.data<T>(), p);
   });
   return out;
 }
@@ -190,13 +187,12 @@ Tensor reciprocal_or_zero(const Tensor& x) {
 Tensor where(const Tensor& mask, const Tensor& a, const Tensor& b) {
   check_same("where", a, b);
   check_same("where", mask, a);
-  require_cpu("where", a);
   Shape shape = broadcast_shapes("where", broadcast_shapes("where", mask.shape(), a.shape()), b.shape());
   Tensor out = empty(shape, a.dtype(), a.device());
   Shape sm = broadcast_strides(mask, shape), sa = broadcast_strides(a, shape), sb_ = broadcast_strides(b, shape);
   dispatch_float("where", a.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::where<T>(static_cast<int>(shape.size()), shape.data(), mask.data<T>(), sm.data(), a.data<T>(), sa.data(),
+    SB_KERNEL(a.device(), where<T>)(static_cast<int>(shape.size()), shape.data(), mask.data<T>(), sm.data(), a.data<T>(), sa.data(),
                    b.data<T>(), sb_.data(), out.data<T>());
   });
   Tensor m = mask.detach();

@@ -7,11 +7,9 @@ namespace sb::ops {
 
 using detail::dispatch_float;
 using detail::norm_axis;
-using detail::require_cpu;
 
 Tensor matmul(const Tensor& a, const Tensor& b) {
   detail::check_same("matmul", a, b);
-  require_cpu("matmul", a);
   SB_CHECK(a.dim() >= 2 && b.dim() >= 2, "[matmul] expected tensors of at least 2 dims, got {} and {}", a.describe(),
            b.describe());
   const int64_t m = a.size(-2), k = a.size(-1), n = b.size(-1);
@@ -34,7 +32,7 @@ Tensor matmul(const Tensor& a, const Tensor& b) {
   Tensor out = empty(so, a.dtype(), a.device());
   dispatch_float("matmul", a.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    kern::matmul<T>(shape_numel(batch), m, k, n, ac.data<T>(), bc.data<T>(), out.data<T>());
+    SB_KERNEL(a.device(), matmul<T>)(shape_numel(batch), m, k, n, ac.data<T>(), bc.data<T>(), out.data<T>());
   });
   return record("matmul", out, {a, b}, [a, b](const Tensor& g) -> std::vector<Tensor> {
     Tensor ga = a.requires_grad() ? sum_to(matmul(g, transpose(b, -1, -2)), a.shape()) : Tensor();
@@ -45,7 +43,6 @@ Tensor matmul(const Tensor& a, const Tensor& b) {
 
 Tensor cross(const Tensor& a, const Tensor& b, int64_t axis) {
   detail::check_same("cross", a, b);
-  require_cpu("cross", a);
   SB_CHECK(a.shape() == b.shape(), "[cross] expected equal shapes, got {} and {}", a.describe(), b.describe());
   const int64_t ax = norm_axis("cross", axis, a.dim());
   SB_CHECK(a.size(ax) == 3, "[cross] expected size 3 at axis {}, got {}", ax, a.describe());
@@ -56,7 +53,7 @@ Tensor cross(const Tensor& a, const Tensor& b, int64_t axis) {
   Tensor out = empty(a.shape(), a.dtype(), a.device());
   dispatch_float("cross", a.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    kern::cross3<T>(outer, inner, ac.data<T>(), bc.data<T>(), out.data<T>());
+    SB_KERNEL(a.device(), cross3<T>)(outer, inner, ac.data<T>(), bc.data<T>(), out.data<T>());
   });
   return record("cross", out, {a, b}, [a, b, ax](const Tensor& g) -> std::vector<Tensor> {
     // d<g, a x b>/da = b x g, d/db = g x a

@@ -6,7 +6,6 @@
 namespace sb::ops {
 
 using detail::dispatch_float;
-using detail::require_cpu;
 using kern::NormKind;
 
 namespace {
@@ -32,7 +31,6 @@ Tensor inverse_lengths(const Segs& s, DType dtype) {
 
 Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const Segs& segs,
                 const ModulateOptions& opt) {
-  require_cpu("modulate", h);
   detail::check_same("modulate", h, gamma);
   detail::check_same("modulate", h, beta);
   SB_CHECK(gamma.shape() == h.shape() && beta.shape() == h.shape(), "[modulate] expected gamma and beta like {}, got {} and {}",
@@ -47,11 +45,11 @@ Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const 
   Tensor hc = h.detach().contiguous(), gc = gamma.detach().contiguous(), bc = beta.detach().contiguous();
   Tensor out = empty(h.shape(), h.dtype(), h.device());
   const int64_t nstats = opt.norm == NormKind::Instance ? segs->count() * C : (opt.norm == NormKind::Batch ? C : 0);
-  Tensor mean = d.use_given_stats ? opt.given_mean.detach().contiguous() : (nstats ? empty({nstats}, h.dtype()) : Tensor());
-  Tensor rstd = d.use_given_stats ? opt.given_rstd.detach().contiguous() : (nstats ? empty({nstats}, h.dtype()) : Tensor());
+  Tensor mean = d.use_given_stats ? opt.given_mean.detach().contiguous() : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
+  Tensor rstd = d.use_given_stats ? opt.given_rstd.detach().contiguous() : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
   dispatch_float("modulate", h.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::modulate_forward<T>(d, segs->view(), hc.data<T>(), gc.data<T>(), bc.data<T>(), out.data<T>(),
+    SB_KERNEL(h.device(), modulate_forward<T>)(d, segs->view(h.device()), hc.data<T>(), gc.data<T>(), bc.data<T>(), out.data<T>(),
                               mean.defined() ? mean.data<T>() : nullptr, rstd.defined() ? rstd.data<T>() : nullptr);
   });
   return record("modulate", out, {h, gamma, beta},
@@ -76,11 +74,12 @@ Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const 
                     for (size_t i = 0; i < which.size(); ++i) res[which[i]] = gs[i];
                     return res;
                   }
-                  Tensor gh = empty(h.shape(), h.dtype()), gg = empty(h.shape(), h.dtype()), gb = empty(h.shape(), h.dtype());
+                  Tensor gh = empty(h.shape(), h.dtype(), h.device()), gg = empty(h.shape(), h.dtype(), h.device()),
+                         gb = empty(h.shape(), h.dtype(), h.device());
                   Tensor hc2 = h.detach().contiguous(), gam = gamma.detach().contiguous(), gcont = g.contiguous();
                   dispatch_float("modulate", h.dtype(), [&](auto t) {
                     using T = decltype(t);
-                    kern::modulate_backward<T>(d, segs->view(), hc2.data<T>(), gam.data<T>(), gcont.data<T>(),
+                    SB_KERNEL(h.device(), modulate_backward<T>)(d, segs->view(h.device()), hc2.data<T>(), gam.data<T>(), gcont.data<T>(),
                                                mean.data<T>(), rstd.data<T>(), gh.data<T>(), gg.data<T>(), gb.data<T>());
                   });
                   return {gh, gg, gb};
@@ -99,7 +98,7 @@ Tensor modulate_composite(const Tensor& h, const Tensor& gamma, const Tensor& be
       m = segment_channel_broadcast(reshape(opt.given_mean.detach(), st), segs, per, h.shape());
       r = segment_channel_broadcast(reshape(opt.given_rstd.detach(), st), segs, per, h.shape());
     } else if (opt.norm == NormKind::Instance) {
-      Tensor invL = inverse_lengths(segs, h.dtype());
+      Tensor invL = inverse_lengths(segs, h.dtype()).to(h.device());
       m = segment_channel_broadcast(mul(segment_channel_sum(h, segs, true), invL), segs, true, h.shape());
       Tensor dev = sub(h, m);
       Tensor var = mul(segment_channel_sum(square(dev), segs, true), invL);

@@ -9,7 +9,6 @@
 namespace sb::ops {
 
 using detail::dispatch_float;
-using detail::require_cpu;
 
 Tensor critic_forward(const Tensor& x, const std::vector<CriticLayer>& layers, double slope, const Segs& segs,
                       bool fused) {
@@ -69,7 +68,7 @@ Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<Crit
 Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
                                const Segs& segs, const std::vector<double>& coef) {
   check_critic(x, layers, segs, coef);
-  require_cpu("gradient_penalty", x);
+  const Device dev = x.device();
   const size_t n = layers.size();
   const DType dt = x.dtype();
   // Forward with saved activations a_l (post-activation, whose sign is phi' for slope > 0).
@@ -88,7 +87,7 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   Tensor eps0;
   {
     NoGradGuard ng;
-    delta[n] = ones(acts[n].shape(), dt);
+    delta[n] = ones(acts[n].shape(), dt, dev);
     for (size_t l = n; l >= 1; --l) {
       Tensor eps = skeleton_conv_backward_data(delta[l], layers[l - 1].w.detach(), layers[l - 1].topo, segs,
                                                acts[l - 1].shape());
@@ -100,11 +99,11 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   }
   // Penalty per segment and the seed eps_bar_0 (coefficients folded in).
   const int64_t C0 = layers[0].topo->cin();
-  Tensor coefs = coef_tensor(coef, dt);
-  Tensor pen = empty({segs->count()}, dt), seed = empty(eps0.shape(), dt);
+  Tensor coefs = coef_tensor(coef, dt).to(dev);
+  Tensor pen = empty({segs->count()}, dt, dev), seed = empty(eps0.shape(), dt, dev);
   dispatch_float("gradient_penalty", dt, [&](auto t) {
     using T = decltype(t);
-    kern::gradient_penalty_seed<T>(C0, segs->view(), eps0.data<T>(), coefs.data<T>(), pen.data<T>(), seed.data<T>());
+    SB_KERNEL(dev, gradient_penalty_seed<T>)(C0, segs->view(dev), eps0.data<T>(), coefs.data<T>(), pen.data<T>(), seed.data<T>());
   });
   Tensor out;
   {
@@ -117,7 +116,7 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
     inputs.push_back(L.b);
   }
   return record("gradient_penalty", out, inputs,
-                [x, layers, slope, segs, coef, acts, delta, seed, dt](const Tensor& gout) -> std::vector<Tensor> {
+                [x, layers, slope, segs, coef, acts, delta, seed, dt, dev](const Tensor& gout) -> std::vector<Tensor> {
                   const size_t nl = layers.size();
                   std::vector<Tensor> res(2 * nl);
                   if (GradMode::enabled()) {
@@ -135,13 +134,13 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
                   for (size_t l = 0; l < nl; ++l) {
                     const auto& L = layers[l];
                     const bool last = l + 1 == nl;
-                    Tensor gw = zeros(L.w.shape(), dt);
-                    Tensor next = last ? Tensor() : empty(acts[l + 1].shape(), dt);
+                    Tensor gw = zeros(L.w.shape(), dt, dev);
+                    Tensor next = last ? Tensor() : empty(acts[l + 1].shape(), dt, dev);
                     Tensor wc = L.w.detach().contiguous();
-                    const kern::SkelConvGeom geom = L.topo->geom();
+                    const kern::SkelConvGeom geom = L.topo->geom(dev);
                     dispatch_float("gradient_penalty", dt, [&](auto t) {
                       using T = decltype(t);
-                      kern::skeleton_conv_double_backward<T>(geom, segs->view(), eps_bar.data<T>(), delta[l + 1].data<T>(),
+                      SB_KERNEL(dev, skeleton_conv_double_backward<T>)(geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(),
                                                              wc.data<T>(), last ? nullptr : acts[l + 1].data<T>(),
                                                              static_cast<T>(slope), gw.data<T>(),
                                                              last ? nullptr : next.data<T>());

@@ -8,7 +8,6 @@
 namespace sb::ops {
 
 using detail::dispatch_float;
-using detail::require_cpu;
 
 namespace {
 Segs padded(const Segs& s, int64_t pad) {
@@ -19,14 +18,13 @@ Segs padded(const Segs& s, int64_t pad) {
 }  // namespace
 
 Tensor reflect_pad(const Tensor& x, int64_t pad, const Segs& segs) {
-  require_cpu("reflect_pad", x);
   const int64_t C = ragged_channels("reflect_pad", x, segs);
   Segs ps = padded(segs, pad);
   Tensor xc = x.detach().contiguous();
   Tensor out = empty(ragged_shape(x, ps, C), x.dtype(), x.device());
   dispatch_float("reflect_pad", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::reflect_pad_forward<T>(C, segs->view(), pad, xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), reflect_pad_forward<T>)(C, segs->view(x.device()), pad, xc.data<T>(), out.data<T>());
   });
   return record("reflect_pad", out, {x}, [pad, segs](const Tensor& g) -> std::vector<Tensor> {
     return {reflect_pad_adjoint(g, pad, segs)};
@@ -34,14 +32,13 @@ Tensor reflect_pad(const Tensor& x, int64_t pad, const Segs& segs) {
 }
 
 Tensor reflect_pad_adjoint(const Tensor& g, int64_t pad, const Segs& segs) {
-  require_cpu("reflect_pad_adjoint", g);
   Segs ps = padded(segs, pad);
   const int64_t C = ragged_channels("reflect_pad_adjoint", g, ps);
   Tensor gc = g.detach().contiguous();
   Tensor out = empty(ragged_shape(g, segs, C), g.dtype(), g.device());
   dispatch_float("reflect_pad_adjoint", g.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::reflect_pad_adjoint<T>(C, segs->view(), pad, gc.data<T>(), out.data<T>());
+    SB_KERNEL(g.device(), reflect_pad_adjoint<T>)(C, segs->view(g.device()), pad, gc.data<T>(), out.data<T>());
   });
   return record("reflect_pad_adjoint", out, {g}, [pad, segs](const Tensor& gg) -> std::vector<Tensor> {
     return {reflect_pad(gg, pad, segs)};
@@ -49,7 +46,6 @@ Tensor reflect_pad_adjoint(const Tensor& g, int64_t pad, const Segs& segs) {
 }
 
 Tensor resample_linear(const Tensor& x, const Segs& in, const Segs& out_s) {
-  require_cpu("resample_linear", x);
   SB_CHECK(in->count() == out_s->count(), "[resample_linear] expected {} output segments, got {}", in->count(),
            out_s->count());
   const int64_t C = ragged_channels("resample_linear", x, in);
@@ -57,7 +53,7 @@ Tensor resample_linear(const Tensor& x, const Segs& in, const Segs& out_s) {
   Tensor out = empty(ragged_shape(x, out_s, C), x.dtype(), x.device());
   dispatch_float("resample_linear", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::resample_linear_forward<T>(C, in->view(), out_s->view(), xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), resample_linear_forward<T>)(C, in->view(x.device()), out_s->view(x.device()), xc.data<T>(), out.data<T>());
   });
   return record("resample_linear", out, {x}, [in, out_s](const Tensor& g) -> std::vector<Tensor> {
     return {resample_linear_adjoint(g, in, out_s)};
@@ -65,13 +61,12 @@ Tensor resample_linear(const Tensor& x, const Segs& in, const Segs& out_s) {
 }
 
 Tensor resample_linear_adjoint(const Tensor& g, const Segs& in, const Segs& out_s) {
-  require_cpu("resample_linear_adjoint", g);
   const int64_t C = ragged_channels("resample_linear_adjoint", g, out_s);
   Tensor gc = g.detach().contiguous();
   Tensor out = empty(ragged_shape(g, in, C), g.dtype(), g.device());
   dispatch_float("resample_linear_adjoint", g.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::resample_linear_adjoint<T>(C, in->view(), out_s->view(), gc.data<T>(), out.data<T>());
+    SB_KERNEL(g.device(), resample_linear_adjoint<T>)(C, in->view(g.device()), out_s->view(g.device()), gc.data<T>(), out.data<T>());
   });
   return record("resample_linear_adjoint", out, {g}, [in, out_s](const Tensor& gg) -> std::vector<Tensor> {
     return {resample_linear(gg, in, out_s)};
@@ -79,14 +74,13 @@ Tensor resample_linear_adjoint(const Tensor& g, const Segs& in, const Segs& out_
 }
 
 Tensor segment_channel_sum(const Tensor& x, const Segs& segs, bool per_segment) {
-  require_cpu("segment_channel_sum", x);
   const int64_t C = ragged_channels("segment_channel_sum", x, segs);
   Tensor xc = x.detach().contiguous();
   Shape os = per_segment ? Shape{segs->count(), C} : Shape{C};
   Tensor out = empty(os, x.dtype(), x.device());
   dispatch_float("segment_channel_sum", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::segment_channel_sum<T>(C, segs->view(), per_segment, xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), segment_channel_sum<T>)(C, segs->view(x.device()), per_segment, xc.data<T>(), out.data<T>());
   });
   Shape xs = x.shape();
   return record("segment_channel_sum", out, {x}, [segs, per_segment, xs](const Tensor& g) -> std::vector<Tensor> {
@@ -95,7 +89,6 @@ Tensor segment_channel_sum(const Tensor& x, const Segs& segs, bool per_segment) 
 }
 
 Tensor segment_channel_broadcast(const Tensor& v, const Segs& segs, bool per_segment, const Shape& like_shape) {
-  require_cpu("segment_channel_broadcast", v);
   const int64_t C = per_segment ? v.size(-1) : v.numel();
   SB_CHECK(!per_segment || (v.dim() == 2 && v.size(0) == segs->count()),
            "[segment_channel_broadcast] expected ({}, C), got {}", segs->count(), v.describe());
@@ -105,7 +98,7 @@ Tensor segment_channel_broadcast(const Tensor& v, const Segs& segs, bool per_seg
   Tensor out = empty(like_shape, v.dtype(), v.device());
   dispatch_float("segment_channel_broadcast", v.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::segment_channel_broadcast<T>(C, segs->view(), per_segment, vc.data<T>(), out.data<T>());
+    SB_KERNEL(v.device(), segment_channel_broadcast<T>)(C, segs->view(v.device()), per_segment, vc.data<T>(), out.data<T>());
   });
   return record("segment_channel_broadcast", out, {v}, [segs, per_segment](const Tensor& g) -> std::vector<Tensor> {
     return {segment_channel_sum(g, segs, per_segment)};

@@ -10,7 +10,6 @@ namespace sb::ops {
 
 using detail::dispatch_float;
 using detail::norm_axis;
-using detail::require_cpu;
 
 namespace {
 
@@ -47,13 +46,12 @@ Tensor rows_view(const Tensor& x, const ReducePlan& p) {
 }  // namespace
 
 Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim) {
-  require_cpu("sum", x);
   ReducePlan p = plan_reduce("sum", x, axes, keepdim);
   Tensor xr = rows_view(x, p);
   Tensor out = empty(p.out_shape, x.dtype(), x.device());
   dispatch_float("sum", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::sum_rows<T>(p.rows, p.n, xr.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), sum_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>());
   });
   Shape xs = x.shape(), ks = p.keep_shape;
   return record("sum", out, {x}, [xs, ks](const Tensor& g) -> std::vector<Tensor> {
@@ -79,16 +77,18 @@ Tensor mean(const Tensor& x) {
 }
 
 Tensor max(const Tensor& x, int64_t axis, bool keepdim) {
-  require_cpu("max", x);
   ReducePlan p = plan_reduce("max", x, {axis}, keepdim);
   SB_CHECK(p.n > 0, "[max] expected a non-empty axis, got {}", x.describe());
   Tensor xr = rows_view(x, p);
   Tensor out = empty(p.out_shape, x.dtype(), x.device());
   std::vector<int64_t> arg(static_cast<size_t>(p.rows));
+  Tensor arg_dev = x.device() == Device::CUDA ? empty({p.rows}, DType::I64, Device::CUDA) : Tensor();
   dispatch_float("max", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::max_rows<T>(p.rows, p.n, xr.data<T>(), out.data<T>(), arg.data());
+    SB_KERNEL(x.device(), max_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>(),
+                                       arg_dev.defined() ? arg_dev.data<int64_t>() : arg.data());
   });
+  if (arg_dev.defined()) arg = arg_dev.to_std<int64_t>();  // the one-hot below is built on the host
   // The one-hot of the chosen element in x's layout: a constant for the backward.
   const int64_t ax = norm_axis("max", axis, x.dim());
   Tensor onehot_rows = zeros({p.rows, p.n}, x.dtype());
@@ -106,7 +106,7 @@ Tensor max(const Tensor& x, int64_t axis, bool keepdim) {
     perm.push_back(ax);
     for (size_t i = 0; i < perm.size(); ++i) inv[perm[i]] = static_cast<int64_t>(i);
   }
-  Tensor onehot = permute(reshape(onehot_rows, perm_shape), inv).contiguous();
+  Tensor onehot = permute(reshape(onehot_rows, perm_shape), inv).contiguous().to(x.device());
   Shape xs = x.shape(), ks = p.keep_shape;
   return record("max", out, {x}, [onehot, xs, ks](const Tensor& g) -> std::vector<Tensor> {
     return {mul(expand(reshape(g, ks), xs), onehot)};
@@ -114,13 +114,12 @@ Tensor max(const Tensor& x, int64_t axis, bool keepdim) {
 }
 
 Tensor norm_over(const Tensor& x, int64_t axis, bool keepdim) {
-  require_cpu("norm_over", x);
   ReducePlan p = plan_reduce("norm_over", x, {axis}, keepdim);
   Tensor xr = rows_view(x, p);
   Tensor out = empty(p.out_shape, x.dtype(), x.device());
   dispatch_float("norm_over", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::norm_rows<T>(p.rows, p.n, xr.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), norm_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>());
   });
   Shape xs = x.shape(), ks = p.keep_shape;
   return record("norm_over", out, {x}, [x, axis, xs, ks](const Tensor& g) -> std::vector<Tensor> {

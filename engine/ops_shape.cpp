@@ -3,6 +3,9 @@
 // slice <-> slice_scatter, index_select <-> index_add, cumsum <-> reversed cumsum, expand <-> sum_to.
 #include <numeric>
 
+#include <map>
+#include <tuple>
+
 #include "engine/op_support.h"
 #include "kernels/elementwise.h"
 
@@ -10,7 +13,6 @@ namespace sb::ops {
 
 using detail::dispatch_float;
 using detail::norm_axis;
-using detail::require_cpu;
 
 namespace {
 
@@ -27,12 +29,11 @@ Tensor make_view(const Tensor& x, Shape shape, Shape strides, int64_t offset) {
 
 // Contiguous copy of any strided tensor, no recording.
 Tensor copy_contiguous(const Tensor& x) {
-  require_cpu("contiguous", x);
   Tensor out = empty(x.shape(), x.dtype(), x.device());
   const int nd = static_cast<int>(x.dim());
   auto run = [&](auto t) {
     using T = decltype(t);
-    kern::copy_strided<T>(nd, x.shape().data(), x.data<T>(), x.strides().data(), out.data<T>());
+    SB_KERNEL(x.device(), copy_strided<T>)(nd, x.shape().data(), x.data<T>(), x.strides().data(), out.data<T>());
   };
   if (x.dtype() == DType::I64)
     run(int64_t{});
@@ -59,15 +60,14 @@ Tensor contiguous(const Tensor& x, bool force_copy) {
 
 Tensor cast(const Tensor& x, DType dtype) {
   if (x.dtype() == dtype) return x;
-  require_cpu("cast", x);
   SB_CHECK(x.dtype() != DType::I64 && dtype != DType::I64, "[cast] only float32 <-> float64, got {} -> {}",
            x.describe(), dtype_name(dtype));
   Tensor xc = x.detach().contiguous();
   Tensor out = empty(x.shape(), dtype, x.device());
   if (dtype == DType::F64)
-    kern::convert<float, double>(x.numel(), xc.data<float>(), out.data<double>());
+    SB_KERNEL(x.device(), convert<float, double>)(x.numel(), xc.data<float>(), out.data<double>());
   else
-    kern::convert<double, float>(x.numel(), xc.data<double>(), out.data<float>());
+    SB_KERNEL(x.device(), convert<double, float>)(x.numel(), xc.data<double>(), out.data<float>());
   DType from = x.dtype();
   return record("cast", out, {x}, [from](const Tensor& g) -> std::vector<Tensor> { return {cast(g, from)}; });
 }
@@ -137,9 +137,24 @@ Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end, int64_t 
 
 Tensor slice_scatter(const Tensor& x, const Shape& shape, int64_t axis, int64_t start, int64_t step) {
   const int64_t ax = norm_axis("slice_scatter", axis, x.dim());
-  std::vector<int64_t> idx(static_cast<size_t>(x.size(ax)));
-  for (size_t j = 0; j < idx.size(); ++j) idx[j] = start + static_cast<int64_t>(j) * step;
-  Tensor out = index_add(x, ax, from_indices(idx), shape[ax]);
+  const int64_t n = x.size(ax);
+  auto make_index = [&] {
+    std::vector<int64_t> idx(static_cast<size_t>(n));
+    for (size_t j = 0; j < idx.size(); ++j) idx[j] = start + static_cast<int64_t>(j) * step;
+    return from_indices(idx);
+  };
+  Tensor index;
+  if (x.device() == Device::CUDA) {
+    // Training repeats the same slices every step: keep their device index tensors, so a backward does
+    // not upload (and wait for) the same index again. Host-side state, used from one thread.
+    static std::map<std::tuple<int64_t, int64_t, int64_t>, Tensor> cache;
+    Tensor& c = cache[{start, step, n}];
+    if (!c.defined()) c = make_index().to(Device::CUDA);
+    index = c;
+  } else {
+    index = make_index();
+  }
+  Tensor out = index_add(x, ax, index, shape[ax]);
   SB_CHECK(out.shape() == shape, "[slice_scatter] expected {}, got {}", shape_str(shape), out.describe());
   return out;
 }
@@ -181,7 +196,6 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
   int64_t total = 0;
   for (auto& t : xs) {
     detail::check_same("concat", xs[0], t);
-    require_cpu("concat", t);
     SB_CHECK(t.dim() == xs[0].dim(), "[concat] expected {}-d tensors, got {}", xs[0].dim(), t.describe());
     for (int64_t d = 0; d < t.dim(); ++d)
       SB_CHECK(d == ax || t.size(d) == shape[d], "[concat] expected {} off axis {}, got {}", shape_str(shape), ax,
@@ -197,7 +211,7 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
     Tensor tc = t.detach().contiguous();
     dispatch_float("concat", t.dtype(), [&](auto tag) {
       using T = decltype(tag);
-      kern::copy_into_axis<T>(outer, n, inner, tc.data<T>(), total, off, out.data<T>());
+      SB_KERNEL(out.device(), copy_into_axis<T>)(outer, n, inner, tc.data<T>(), total, off, out.data<T>());
     });
     sizes.push_back(n);
     off += n;
@@ -214,7 +228,6 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
 }
 
 Tensor index_select(const Tensor& x, int64_t axis, const Tensor& index) {
-  require_cpu("index_select", x);
   SB_CHECK(index.dtype() == DType::I64 && index.dim() == 1, "[index_select] expected a 1-d int64 index, got {}",
            index.describe());
   const int64_t ax = norm_axis("index_select", axis, x.dim());
@@ -223,10 +236,10 @@ Tensor index_select(const Tensor& x, int64_t axis, const Tensor& index) {
   Shape shape = x.shape();
   shape[ax] = index.numel();
   Tensor out = empty(shape, x.dtype(), x.device());
-  Tensor xc = x.detach().contiguous(), ic = index.contiguous();
+  Tensor xc = x.detach().contiguous(), ic = index.to(x.device()).contiguous();
   dispatch_float("index_select", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    kern::index_select<T>(outer, n, inner, ic.data<int64_t>(), ic.numel(), xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), index_select<T>)(outer, n, inner, ic.data<int64_t>(), ic.numel(), xc.data<T>(), out.data<T>());
   });
   return record("index_select", out, {x}, [ax, ic, n](const Tensor& g) -> std::vector<Tensor> {
     return {index_add(g, ax, ic, n)};
@@ -234,7 +247,6 @@ Tensor index_select(const Tensor& x, int64_t axis, const Tensor& index) {
 }
 
 Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_out) {
-  require_cpu("index_add", x);
   SB_CHECK(index.dtype() == DType::I64 && index.dim() == 1, "[index_add] expected a 1-d int64 index, got {}",
            index.describe());
   const int64_t ax = norm_axis("index_add", axis, x.dim());
@@ -244,10 +256,10 @@ Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_o
   Shape shape = x.shape();
   shape[ax] = n_out;
   Tensor out = empty(shape, x.dtype(), x.device());
-  Tensor xc = x.detach().contiguous(), ic = index.contiguous();
+  Tensor xc = x.detach().contiguous(), ic = index.to(x.device()).contiguous();
   dispatch_float("index_add", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    kern::index_add<T>(outer, n_out, inner, ic.data<int64_t>(), n, xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), index_add<T>)(outer, n_out, inner, ic.data<int64_t>(), n, xc.data<T>(), out.data<T>());
   });
   return record("index_add", out, {x}, [ax, ic](const Tensor& g) -> std::vector<Tensor> {
     return {index_select(g, ax, ic)};
@@ -255,7 +267,6 @@ Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_o
 }
 
 Tensor cumsum(const Tensor& x, int64_t axis, bool reverse) {
-  require_cpu("cumsum", x);
   const int64_t ax = norm_axis("cumsum", axis, x.dim());
   int64_t outer, n, inner;
   split_axis(x.shape(), ax, outer, n, inner);
@@ -263,7 +274,7 @@ Tensor cumsum(const Tensor& x, int64_t axis, bool reverse) {
   Tensor out = empty(x.shape(), x.dtype(), x.device());
   dispatch_float("cumsum", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    kern::cumsum<T>(outer, n, inner, reverse, xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), cumsum<T>)(outer, n, inner, reverse, xc.data<T>(), out.data<T>());
   });
   return record("cumsum", out, {x}, [ax, reverse](const Tensor& g) -> std::vector<Tensor> {
     return {cumsum(g, ax, !reverse)};

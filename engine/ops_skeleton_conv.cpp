@@ -8,14 +8,12 @@
 namespace sb::ops {
 
 using detail::dispatch_float;
-using detail::require_cpu;
 
 namespace {
 
 void check_conv(const char* op, const Tensor& x, const Tensor& w, const Tensor& b, const Topology& topo,
                 const Segs& segs, int64_t x_channels_expected) {
   SB_CHECK(topo != nullptr, "[{}] expected a topology", op);
-  require_cpu(op, w);
   SB_CHECK(w.dim() == 3 && w.size(0) == topo->cout() && w.size(1) == topo->cin() && w.size(2) == topo->ksize,
            "[{}] expected weight ({}, {}, {}), got {}", op, topo->cout(), topo->cin(), topo->ksize, w.describe());
   if (x.defined()) {
@@ -41,10 +39,10 @@ Tensor skeleton_conv(const Tensor& x, const Tensor& w, const Tensor& b, const To
   Tensor xc = x.detach().contiguous(), wc = w.detach().contiguous();
   Tensor bc = b.defined() ? b.detach().contiguous() : Tensor();
   Tensor out = empty(ragged_shape(x, segs, topo->cout()), x.dtype(), x.device());
-  const kern::SkelConvGeom geom = topo->geom();
+  const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::skeleton_conv_forward<T>(geom, segs->view(), xc.data<T>(), wc.data<T>(), bc.defined() ? bc.data<T>() : nullptr,
+    SB_KERNEL(out.device(), skeleton_conv_forward<T>)(geom, segs->view(out.device()), xc.data<T>(), wc.data<T>(), bc.defined() ? bc.data<T>() : nullptr,
                                    out.data<T>(), leaky_slope.has_value(), static_cast<T>(leaky_slope.value_or(1.0)));
   });
   // leaky_relu's derivative is read from the output's sign (same as the pre-activation's for slope > 0);
@@ -69,10 +67,10 @@ Tensor skeleton_conv_backward_data(const Tensor& gy, const Tensor& w, const Topo
            topo->cin() * segs->total, shape_str(x_shape));
   Tensor gc = gy.detach().contiguous(), wc = w.detach().contiguous();
   Tensor out = empty(x_shape, gy.dtype(), gy.device());
-  const kern::SkelConvGeom geom = topo->geom();
+  const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv_backward_data", gy.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::skeleton_conv_backward_data<T>(geom, segs->view(), gc.data<T>(), wc.data<T>(), out.data<T>());
+    SB_KERNEL(out.device(), skeleton_conv_backward_data<T>)(geom, segs->view(out.device()), gc.data<T>(), wc.data<T>(), out.data<T>());
   });
   return record("skeleton_conv_backward_data", out, {gy, w}, [gy, w, topo, segs](const Tensor& v) -> std::vector<Tensor> {
     Tensor ggy = gy.requires_grad() ? skeleton_conv(v, w, Tensor(), topo, segs) : Tensor();
@@ -84,17 +82,16 @@ Tensor skeleton_conv_backward_data(const Tensor& gy, const Tensor& w, const Topo
 Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs) {
   SB_CHECK(topo != nullptr, "[skeleton_conv_backward_weight] expected a topology");
   detail::check_same("skeleton_conv_backward_weight", x, gy);
-  require_cpu("skeleton_conv_backward_weight", x);
   SB_CHECK(ragged_channels("skeleton_conv_backward_weight", x, segs) == topo->cin() &&
                ragged_channels("skeleton_conv_backward_weight", gy, segs) == topo->cout(),
            "[skeleton_conv_backward_weight] expected {} input and {} output channels, got {} and {}", topo->cin(),
            topo->cout(), x.describe(), gy.describe());
   Tensor xc = x.detach().contiguous(), gc = gy.detach().contiguous();
   Tensor out = empty({topo->cout(), topo->cin(), topo->ksize}, x.dtype(), x.device());
-  const kern::SkelConvGeom geom = topo->geom();
+  const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv_backward_weight", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    kern::skeleton_conv_backward_weight<T>(geom, segs->view(), xc.data<T>(), gc.data<T>(), out.data<T>(), nullptr);
+    SB_KERNEL(out.device(), skeleton_conv_backward_weight<T>)(geom, segs->view(out.device()), xc.data<T>(), gc.data<T>(), out.data<T>(), nullptr);
   });
   return record("skeleton_conv_backward_weight", out, {x, gy}, [x, gy, topo, segs](const Tensor& V) -> std::vector<Tensor> {
     Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gy, V, topo, segs, x.shape()) : Tensor();
@@ -107,7 +104,7 @@ Tensor skeleton_conv_composite(const Tensor& x, const Tensor& w, const Tensor& b
                                const Segs& segs, std::optional<double> leaky_slope) {
   check_conv("skeleton_conv_composite", x, w, b, topo, segs, topo ? topo->cin() : 0);
   const int64_t cin = topo->cin(), cout = topo->cout(), K = topo->ksize, pad = topo->pad();
-  Tensor wm = mul(w, topo->mask(w.dtype()));
+  Tensor wm = mul(w, topo->mask(w.dtype()).to(w.device()));
   Tensor xp = reshape(pad > 0 ? reflect_pad(x, pad, segs) : x, {-1});
   std::vector<Tensor> taps;
   for (int64_t k = 0; k < K; ++k) taps.push_back(squeeze(slice(wm, 2, k, k + 1), 2));  // (cout, cin)

@@ -1,7 +1,26 @@
 // Segment tables (engine/segments.h).
 #include "engine/segments.h"
 
+#include "kernels/cuda_backend.h"
+
 namespace sb {
+
+kern::Segments SegmentTable::view(Device device) const {
+  kern::Segments v = view();
+  if (device == Device::CUDA) {
+    const size_t n = len.size();
+    if (!device_copy_) {
+      std::vector<int64_t> host(len);
+      host.insert(host.end(), start.begin(), start.end());
+      void* p = cuda::device_malloc(2 * n * sizeof(int64_t));
+      cuda::copy(p, host.data(), 2 * n * sizeof(int64_t), cuda::CopyKind::HostToDevice);
+      device_copy_ = std::shared_ptr<void>(p, [](void* q) { cuda::device_free(q); });
+    }
+    v.d_len = static_cast<const int64_t*>(device_copy_.get());
+    v.d_start = v.d_len + n;
+  }
+  return v;
+}
 
 bool SegmentTable::uniform() const {
   for (auto l : len)

@@ -16,9 +16,15 @@ struct SegmentTable {
   std::vector<int64_t> len, start;  // start = prefix sums of len
   int64_t total = 0;
   kern::Segments view() const { return {static_cast<int64_t>(len.size()), len.data(), start.data(), total}; }
+  // The view for kernels of `device`: on CUDA it also points at device copies of len and start, uploaded
+  // once per table on first use and freed with it.
+  kern::Segments view(Device device) const;
   int64_t count() const { return static_cast<int64_t>(len.size()); }
   bool uniform() const;
   bool operator==(const SegmentTable& o) const { return len == o.len; }
+
+ private:
+  mutable std::shared_ptr<void> device_copy_;  // [len | start] on the GPU
 };
 using Segs = std::shared_ptr<const SegmentTable>;
 

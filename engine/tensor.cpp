@@ -1,6 +1,8 @@
 // Tensor storage, views' metadata, factories and host access (engine/tensor.h).
 #include "engine/tensor.h"
 
+#include "kernels/cuda/kernels.h"
+
 #include <cstring>
 
 #include "engine/allocator.h"
@@ -127,11 +129,9 @@ double Tensor::item() const {
 
 Tensor Tensor::to(Device d) const {
   if (d == device()) return *this;
-  Tensor src = contiguous();
   Tensor out = empty(shape(), dtype(), d);
-  const size_t bytes = static_cast<size_t>(numel()) * dtype_size(dtype());
-  cuda::copy(out.raw_data(), src.raw_data(), bytes,
-             d == Device::CUDA ? cuda::CopyKind::HostToDevice : cuda::CopyKind::DeviceToHost);
+  out.copy_(*this);
+  // Not recorded by autograd: a parameter moved to the GPU is a new leaf (set_requires_grad again).
   return out;
 }
 
@@ -141,20 +141,30 @@ Tensor Tensor::clone() const { return ops::contiguous(*this, /*force_copy=*/true
 
 void Tensor::copy_(const Tensor& src) const {
   SB_CHECK(src.shape() == shape(), "[copy_] expected {}, got {}", describe(), src.describe());
-  SB_CHECK(src.dtype() == dtype() && src.device() == device() && is_contiguous(),
-           "[copy_] expected a contiguous destination of the source's dtype and device, got {} <- {}", describe(),
-           src.describe());
+  SB_CHECK(src.dtype() == dtype() && is_contiguous(),
+           "[copy_] expected a contiguous destination of the source's dtype, got {} <- {}", describe(), src.describe());
   Tensor s = src.contiguous();
-  if (device() == Device::CUDA) {
-    cuda::copy(raw_data(), s.raw_data(), numel() * dtype_size(dtype()), cuda::CopyKind::DeviceToDevice);
+  if (device() == Device::CUDA || s.device() == Device::CUDA) {  // any direction, host <-> device included
+    if (numel() == 0) return;
+    const cuda::CopyKind k = s.device() == device()        ? cuda::CopyKind::DeviceToDevice
+                             : device() == Device::CUDA ? cuda::CopyKind::HostToDevice
+                                                        : cuda::CopyKind::DeviceToHost;
+    cuda::copy(raw_data(), s.raw_data(), numel() * dtype_size(dtype()), k);
     return;
   }
   if (numel() > 0) std::memmove(raw_data(), s.raw_data(), numel() * dtype_size(dtype()));
 }
 
 void Tensor::fill_(double v) const {
-  SB_CHECK(is_contiguous() && device() == Device::CPU, "[fill_] expected a contiguous CPU tensor, got {}", describe());
+  SB_CHECK(is_contiguous(), "[fill_] expected a contiguous tensor, got {}", describe());
   const int64_t n = numel();
+  if (device() == Device::CUDA) {
+    if (n == 0) return;
+    if (dtype() == DType::F32) kern::gpu::fill(n, data<float>(), v);
+    else if (dtype() == DType::F64) kern::gpu::fill(n, data<double>(), v);
+    else kern::gpu::fill(n, data<int64_t>(), v);
+    return;
+  }
   if (dtype() == DType::F32) {
     float* p = data<float>();
     for (int64_t i = 0; i < n; ++i) p[i] = static_cast<float>(v);
@@ -180,9 +190,9 @@ Tensor empty(const Shape& shape, DType dtype, Device device) {
 }
 
 Tensor full(const Shape& shape, double value, DType dtype, Device device) {
-  Tensor t = empty(shape, dtype, Device::CPU);
+  Tensor t = empty(shape, dtype, device);
   t.fill_(value);
-  return device == Device::CPU ? t : t.to(device);
+  return t;
 }
 Tensor zeros(const Shape& shape, DType dtype, Device device) { return full(shape, 0.0, dtype, device); }
 Tensor ones(const Shape& shape, DType dtype, Device device) { return full(shape, 1.0, dtype, device); }

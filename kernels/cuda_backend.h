@@ -3,12 +3,15 @@
 // (which throws "[op] has no CUDA build") when skelblend is built without nvcc.
 #pragma once
 #include <cstddef>
+#include <string>
 
 namespace sb::cuda {
 
 enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
 
-bool available();
+bool compiled();      // this build has the CUDA backend
+bool available();     // ... and a usable device is present
+std::string device_name();  // "NVIDIA H100 80GB HBM3 (cuda:0)", or "" without a device
 int device_count();
 void* device_malloc(size_t bytes);
 void device_free(void* p);

@@ -109,4 +109,22 @@ std::vector<Gan::Named> Gan::named_tensors() const {
   return out;
 }
 
+void Gan::to(Device device) {
+  auto move_param = [device](Tensor& t) {
+    if (!t.defined() || t.device() == device) return;
+    const bool rg = t.requires_grad();
+    t = t.detach().to(device);
+    if (rg) t.set_requires_grad(true);
+  };
+  for (auto& st : stages_) {
+    for (ConvStack* cs : {&st.G, &st.D, &st.gamma, &st.beta})
+      for (auto& l : cs->layers) {
+        move_param(l.w);
+        move_param(l.b);
+      }
+    move_param(st.running_mean);
+    move_param(st.running_var);
+  }
+}
+
 }  // namespace sb::model

@@ -55,6 +55,8 @@ class Gan {
     Topology topo;  // set for conv weights
   };
   std::vector<Named> named_tensors() const;
+  // Moves every parameter (as a fresh leaf that requires gradients) and buffer to `device`.
+  void to(Device device);
 
  private:
   Tensor modulation(int s, const Tensor& h, const Tensor& map, const Segs& segs, bool training);

@@ -71,7 +71,7 @@ Tensor contact_loss(const Tensor& f, const KinematicSkeleton& sk, double begin_x
       Tensor w = paper_form ? sigmoid(slice(label, 0, 1, L)) : sigmoid(mul(add(slice(label, 0, 1, L), -0.5), 12.0));
       term = sum(mul(paper_form ? square(v) : v, w));
     } else {
-      term = zeros({}, f.dtype());
+      term = zeros({}, f.dtype(), f.device());
     }
     total = total.defined() ? add(total, term) : term;
   }

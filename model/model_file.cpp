@@ -399,7 +399,7 @@ void restore_trainer(Trainer& tr, const std::string& path) {
   for (size_t s = 0; s < pools.size(); ++s) {
     pools[s].clear();
     const int64_t n = ck.has(fmt::format("train.pool{}.size", s)) ? ck.i64(fmt::format("train.pool{}.size", s)) : 0;
-    for (int64_t j = 0; j < n; ++j) pools[s].push_back(ck.tensor(fmt::format("train.pool{}.{}", s, j)));
+    for (int64_t j = 0; j < n; ++j) pools[s].push_back(ck.tensor(fmt::format("train.pool{}.{}", s, j)).to(tr.device()));
   }
 }
 

@@ -38,7 +38,8 @@ bool StepLosses::finite() const {
          std::isfinite(reconstruction);
 }
 
-Trainer::Trainer(std::vector<MotionData> motions, Options options) : opt_(std::move(options)), motions_(std::move(motions)) {
+Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device)
+    : opt_(std::move(options)), device_(device), motions_(std::move(motions)) {
   const std::string batching = opt_.str("batching");
   apply_common_length(motions_, batching);
   pyr_ = build_pyramid(motions_, opt_);
@@ -62,7 +63,9 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options) : opt_(std::m
   cfg.cond_type = opt_.str("cond_type");
   cfg.cond_norm = opt_.str("cond_norm");
   cfg.cond_position = opt_.str("cond_position");
-  gan_ = Gan(cfg, seed_);
+  gan_ = Gan(cfg, seed_);  // initialised on the CPU (Philox, the same weights on every device), then moved
+  gan_.to(device_);
+  offset_ = offset_.to(device_);
   // Stage groups.
   const int gs = static_cast<int>(opt_.i64("group_size"));
   for (int s = 0; s < S; s += gs) {
@@ -70,7 +73,10 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options) : opt_(std::m
     for (int t = s; t < std::min(S, s + gs); ++t) g.push_back(t);
     groups_.push_back(g);
   }
-  for (auto& m : motions_) kin_.push_back(kinematic_skeleton(m.clip.skeleton));
+  for (auto& m : motions_) {
+    kin_.push_back(kinematic_skeleton(m.clip.skeleton));
+    kin_.back().offsets = kin_.back().offsets.to(device_);
+  }
   // Training maps m_{k,s}: motion k's constant map at the stage's length.
   maps_.assign(S, std::vector<Tensor>(K));
   bool any_cond = false;
@@ -90,7 +96,7 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options) : opt_(std::m
     Tensor z = opt_.str("zstar") == "uniform" ? random_uniform(sh, seed_, kStreamZstar, zoff)
                                               : random_normal(sh, seed_, kStreamZstar, zoff);
     advance_offset(zoff, z.numel());
-    zstar_.push_back(z);
+    zstar_.push_back(z.to(device_));
   }
   // Batching: which motions share an optimizer step.
   if (batching == "sequential_steps") {
@@ -125,14 +131,14 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
       ew.push_back(full({C * L}, 1.0 / (n * static_cast<double>(C * L))));
     }
     b.segs.push_back(make_segments(len));
-    b.real.push_back(flat_concat(real));
-    b.map.push_back(map.empty() ? Tensor() : flat_concat(map));
-    b.amp.push_back(flat_concat(amp));
-    b.frame_w.push_back(flat_concat(fw));
-    b.elem_w.push_back(flat_concat(ew));
+    b.real.push_back(flat_concat(real).to(device_));
+    b.map.push_back(map.empty() ? Tensor() : flat_concat(map).to(device_));
+    b.amp.push_back(flat_concat(amp).to(device_));
+    b.frame_w.push_back(flat_concat(fw).to(device_));
+    b.elem_w.push_back(flat_concat(ew).to(device_));
   }
   std::vector<Tensor> zs;
-  for (int k : motions) zs.push_back(zstar_[k]);
+  for (int k : motions) zs.push_back(zstar_[k]);  // already on device_
   b.zstar = flat_concat(zs);
   return b;
 }
@@ -176,7 +182,7 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
 
 Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
                       std::vector<Tensor>* outs) {
-  Tensor x = zeros({pyr_.C * b.frames(0)});
+  Tensor x = zeros({pyr_.C * b.frames(0)}, DType::F32, device_);
   Tensor out;
   for (int s = 0; s <= last; ++s) {
     const bool frozen = s < first_trained;

@@ -50,7 +50,10 @@ struct Batch {
 
 class Trainer {
  public:
-  Trainer(std::vector<MotionData> motions, Options options);
+  // `device`: where the networks, the data and the optimizer state live (the model file is the same
+  // format either way; results are deterministic per device, and differ between devices by rounding).
+  Trainer(std::vector<MotionData> motions, Options options, Device device = Device::CPU);
+  Device device() const { return device_; }
 
   // Runs until every group is done or stop() returns true (checked after each iteration). `on_iter`
   // is called after each iteration; `on_group_end` after each group (the CLI saves the model there).
@@ -91,6 +94,7 @@ class Trainer {
   StepLosses reconstruction_step(const Batch& b);
 
   Options opt_;
+  Device device_ = Device::CPU;
   std::vector<MotionData> motions_;
   TrainingPyramid pyr_;
   Gan gan_;

@@ -4,7 +4,8 @@
 # each clip, blends them and prints where the model, the blend and its sidecar are.
 #   CMU 01_01 (forward jumps) frames 60-179 at 30 fps  -> motion 0
 #   CMU 01_03 (subject 01, trial 03)  frames 150-269   -> motion 1
-# Timing (docs/performance.md): about 5 minutes of training on 2 CPU cores, plus the build.
+# Timing (docs/performance.md): about 5 minutes of training on 2 CPU cores, plus the build; with a GPU and
+# nvcc present the build includes the CUDA backend and --device auto trains on the GPU (docs/cuda.md).
 # Every run writes into a new folder demo-output/run-N, so nothing earlier is overwritten.
 # Own clips: DEMO_CLIPS="a.bvh@0:120 b.bvh@30:150" bash scripts/demo.sh
 set -euo pipefail

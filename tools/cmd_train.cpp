@@ -90,9 +90,10 @@ int run(const std::vector<std::string>& argv) {
   if (output.empty()) throw cli::UsageError("[train] expected -o MODEL");
   if (device != "auto" && device != "cpu" && device != "cuda")
     throw cli::UsageError(fmt::format("[train] --device must be auto, cpu or cuda, got '{}'", device));
-  if (device == "cuda")
-    SB_FAIL("[train] --device cuda: {}", cuda::available() ? "the CUDA training path is not available in this version; use --device cpu"
-                                                            : "no CUDA device (or no CUDA build) here; use --device cpu");
+  if (device == "cuda" && !cuda::available())
+    SB_FAIL("[train] --device cuda: {}; use --device cpu or auto",
+            cuda::compiled() ? "this machine has no usable CUDA device" : "this skelblend was built without CUDA (no nvcc at build time)");
+  const Device dev = (device == "cuda" || (device == "auto" && cuda::available())) ? Device::CUDA : Device::CPU;
   if (checkpoint_minutes < 0) throw cli::UsageError("[train] --checkpoint-minutes must be >= 0");
 
   std::vector<ClipArg> clip_args;
@@ -115,7 +116,7 @@ int run(const std::vector<std::string>& argv) {
   std::vector<MotionData> motions = load_training_motions(clip_args, opt, mf.lenient);
   for (auto& m : motions)
     for (auto& w : m.clip.warnings) std::fprintf(stderr, "[train] %s: warning: %s\n", m.clip.path.c_str(), w.c_str());
-  Trainer trainer(std::move(motions), opt);
+  Trainer trainer(std::move(motions), opt, dev);
   if (resume) {
     restore_trainer(trainer, output);
     if (trainer.state().finished) {
@@ -131,9 +132,9 @@ int run(const std::vector<std::string>& argv) {
 
   if (!quiet) {
     const auto& p = trainer.pyramid();
-    std::fprintf(stderr, "[train] %d motion(s), %d stages in %zu groups, %lld iterations per group, preset %s, seed %lld\n",
+    std::fprintf(stderr, "[train] %d motion(s), %d stages in %zu groups, %lld iterations per group, preset %s, seed %lld, on %s\n",
                  p.K, p.S, groups.size(), static_cast<long long>(per_group), opt.preset_name().c_str(),
-                 static_cast<long long>(opt.i64("seed")));
+                 static_cast<long long>(opt.i64("seed")), dev == Device::CUDA ? cuda::device_name().c_str() : "the CPU");
     for (int k = 0; k < p.K; ++k) {
       std::vector<int64_t> lv;
       for (int s = 0; s < p.S; ++s) lv.push_back(p.lengths[s][k]);

@@ -11,9 +11,20 @@ static void check(cudaError_t e, const char* what) {
   if (e != cudaSuccess) SB_FAIL("[cuda] {} failed: {}", what, cudaGetErrorString(e));
 }
 
+bool compiled() { return true; }
 bool available() {
-  int n = 0;
-  return cudaGetDeviceCount(&n) == cudaSuccess && n > 0;
+  static const bool ok = [] {
+    int n = 0;
+    return cudaGetDeviceCount(&n) == cudaSuccess && n > 0;
+  }();
+  return ok;
+}
+std::string device_name() {
+  if (!available()) return "";
+  int d = 0;
+  cudaDeviceProp p;
+  if (cudaGetDevice(&d) != cudaSuccess || cudaGetDeviceProperties(&p, d) != cudaSuccess) return "cuda";
+  return std::string(p.name) + " (cuda:" + std::to_string(d) + ")";
 }
 int device_count() {
   int n = 0;

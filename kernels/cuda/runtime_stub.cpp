@@ -6,7 +6,9 @@
 
 namespace sb::cuda {
 
+bool compiled() { return false; }
 bool available() { return false; }
+std::string device_name() { return ""; }
 int device_count() { return 0; }
 void* device_malloc(size_t) { SB_FAIL("[cuda] this skelblend has no CUDA build (configure with nvcc present)"); }
 void device_free(void*) {}
