@@ -1,0 +1,201 @@
+// CUDA twins of the counter-based random draws (kernels/random.h, SPEC §5) and of the Adam update
+// (kernels/adam.h), with increment_step; the CPU kernels (kernels/cpu/random.cpp, kernels/cpu/adam.cpp)
+// are the references.
+// - Philox4x32-10 is re-implemented as a __host__ __device__ function (__umulhi on the device) with the
+//   CPU's key, counter and bit conventions; the counter offset is read from device memory inside the
+//   kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in
+//   double and differs only by the device's log/cos rounding (a few ulp of double) before rounding to T.
+// - Adam reads the step from device memory and follows kernels/cpu/adam.cpp operation for operation in
+//   the same precisions; only pow (bias corrections) comes from the device's libm.
+// One thread per element, grid-stride; no reductions. Checked by tests/cuda/test_cuda_random_adam.cpp.
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/adam.h"
+#include "kernels/check.h"
+#include "kernels/cuda/common.cuh"
+#include "kernels/cuda/kernels.h"
+#include "kernels/random.h"
+
+namespace sb::kern::gpu {
+namespace {
+
+constexpr uint32_t kPhiloxM0 = 0xD2511F53u;
+constexpr uint32_t kPhiloxM1 = 0xCD9E8D57u;
+constexpr uint32_t kPhiloxW0 = 0x9E3779B9u;  // golden ratio
+constexpr uint32_t kPhiloxW1 = 0xBB67AE85u;  // sqrt(3) - 1
+constexpr double kTwoPow24Inv = 1.0 / 16777216.0;
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+
+__host__ __device__ inline uint32_t mulhi32(uint32_t a, uint32_t b) {
+#ifdef __CUDA_ARCH__
+  return __umulhi(a, b);
+#else
+  return static_cast<uint32_t>((static_cast<uint64_t>(a) * static_cast<uint64_t>(b)) >> 32);
+#endif
+}
+
+struct Words4 {
+  uint32_t w[4];
+};
+
+// Random123's Philox4x32-10, as kern::philox4x32_10: per round (c0, c1, c2, c3) ->
+// (hi(M1 c2) ^ c1 ^ k0, lo(M1 c2), hi(M0 c0) ^ c3 ^ k1, lo(M0 c0)), the key bumped between rounds.
+__host__ __device__ inline Words4 philox(Words4 c, uint32_t k0, uint32_t k1) {
+  for (int round = 0; round < 10; ++round) {
+    if (round > 0) {
+      k0 += kPhiloxW0;
+      k1 += kPhiloxW1;
+    }
+    const uint32_t hi0 = mulhi32(kPhiloxM0, c.w[0]), lo0 = kPhiloxM0 * c.w[0];
+    const uint32_t hi1 = mulhi32(kPhiloxM1, c.w[2]), lo1 = kPhiloxM1 * c.w[2];
+    const Words4 n{{hi1 ^ c.w[1] ^ k0, lo1, hi0 ^ c.w[3] ^ k1, lo0}};
+    c = n;
+  }
+  return c;
+}
+
+// key = (lo32(seed), hi32(seed) ^ lo32(stream)); ctr = (lo32(idx), hi32(idx), 0, 0).
+struct Key2 {
+  uint32_t k0, k1;
+};
+inline Key2 make_key(uint64_t seed, uint64_t stream) {
+  return {static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32) ^ static_cast<uint32_t>(stream)};
+}
+__host__ __device__ inline Words4 draw(uint64_t idx, Key2 k) {
+  const Words4 ctr{{static_cast<uint32_t>(idx), static_cast<uint32_t>(idx >> 32), 0u, 0u}};
+  return philox(ctr, k.k0, k.k1);
+}
+
+// Element value of a draw with counter idx (random.h: uniform (r0 >> 8) 2^-24; normal Box-Muller in double).
+template <class T>
+__host__ __device__ inline T uniform_at(uint64_t idx, Key2 k) {
+  const Words4 r = draw(idx, k);
+  return static_cast<T>(static_cast<double>(r.w[0] >> 8) * kTwoPow24Inv);
+}
+template <class T>
+__host__ __device__ inline T normal_at(uint64_t idx, Key2 k) {
+  const Words4 r = draw(idx, k);
+  const double u1 = static_cast<double>((r.w[0] >> 8) + 1u) * kTwoPow24Inv;
+  const double u2 = static_cast<double>(r.w[1] >> 8) * kTwoPow24Inv;
+  const double z = sqrt(-2.0 * log(u1)) * cos(kTwoPi * u2);
+  return static_cast<T>(z);
+}
+
+// Counter arithmetic is modulo 2^64 (the offset is a signed tensor value; its bits are what count).
+template <class T>
+__global__ void uniform_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; i < n;
+       i += static_cast<int64_t>(blockDim.x) * gridDim.x)
+    out[i] = uniform_at<T>(base + static_cast<uint64_t>(i), k);
+}
+template <class T>
+__global__ void normal_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; i < n;
+       i += static_cast<int64_t>(blockDim.x) * gridDim.x)
+    out[i] = normal_at<T>(base + static_cast<uint64_t>(i), k);
+}
+
+// ---- Adam -------------------------------------------------------------------------------------------
+
+__host__ __device__ inline float sqrt_t(float x) { return sqrtf(x); }
+__host__ __device__ inline double sqrt_t(double x) { return sqrt(x); }
+
+// The hyperparameters rounded to T on the host (static_cast<T>, as the CPU); beta1/beta2 also in double
+// for the bias corrections, which need the step and so are computed on the device.
+template <class T>
+struct AdamArgs {
+  double beta1, beta2;
+  T lr, b1, b2, eps;
+};
+
+// One element of kernels/cpu/adam.cpp's loop, same expressions in the same order.
+template <class T>
+__host__ __device__ inline void adam_at(int64_t i, T* p, const T* g, T* m, T* v, T step_size, T bc2_sqrt,
+                                        const AdamArgs<T>& a) {
+  const T gi = g[i];
+  m[i] = a.b1 * m[i] + (T(1) - a.b1) * gi;
+  v[i] = a.b2 * v[i] + (T(1) - a.b2) * gi * gi;
+  const T denom = sqrt_t(v[i]) / bc2_sqrt + a.eps;
+  p[i] = p[i] - step_size * (m[i] / denom);
+}
+
+// The CPU's per-update scalars from the step count: bias corrections in double, rounded to T.
+template <class T>
+struct AdamScalars {
+  T step_size, bc2_sqrt;
+};
+template <class T>
+__host__ __device__ inline AdamScalars<T> adam_scalars(int64_t step, const AdamArgs<T>& a) {
+  const double t = static_cast<double>(step);
+  const T bc1 = static_cast<T>(1.0 - pow(a.beta1, t));
+  const T bc2_sqrt = static_cast<T>(sqrt(1.0 - pow(a.beta2, t)));
+  return {a.lr / bc1, bc2_sqrt};
+}
+
+template <class T>
+__global__ void adam_kernel(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, AdamArgs<T> a) {
+  const AdamScalars<T> sc = adam_scalars(*step, a);  // every thread computes the same values
+  for (int64_t i = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; i < n;
+       i += static_cast<int64_t>(blockDim.x) * gridDim.x)
+    adam_at(i, p, g, m, v, sc.step_size, sc.bc2_sqrt, a);
+}
+
+__global__ void increment_step_kernel(int64_t* step) {
+  if (blockIdx.x == 0 && threadIdx.x == 0) *step += 1;
+}
+
+}  // namespace
+
+template <class T>
+void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  SB_CHECK(n >= 0, "[random_uniform] expected a non-negative element count, got {}", n);
+  if (n == 0) return;
+  SB_CHECK(out != nullptr && offset != nullptr, "[random_uniform] expected output and offset pointers, got null");
+  uniform_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  SB_CUDA_LAUNCH("random_uniform");
+}
+
+template <class T>
+void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  SB_CHECK(n >= 0, "[random_normal] expected a non-negative element count, got {}", n);
+  if (n == 0) return;
+  SB_CHECK(out != nullptr && offset != nullptr, "[random_normal] expected output and offset pointers, got null");
+  normal_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  SB_CUDA_LAUNCH("random_normal");
+}
+
+template <class T>
+void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h) {
+  SB_CHECK(n >= 0, "[adam_update] expected a non-negative element count, got {}", n);
+  if (n == 0) return;
+  SB_CHECK(p != nullptr && g != nullptr && m != nullptr && v != nullptr && step != nullptr,
+           "[adam_update] expected parameter, gradient, moment and step pointers, got null");
+  AdamArgs<T> a;
+  a.beta1 = h.beta1;
+  a.beta2 = h.beta2;
+  a.lr = static_cast<T>(h.lr);
+  a.b1 = static_cast<T>(h.beta1);
+  a.b2 = static_cast<T>(h.beta2);
+  a.eps = static_cast<T>(h.eps);
+  adam_kernel<T><<<blocks_for(n), kThreads>>>(n, p, g, m, v, step, a);
+  SB_CUDA_LAUNCH("adam_update");
+}
+
+void increment_step(int64_t* step) {
+  SB_CHECK(step != nullptr, "[increment_step] expected a step pointer, got null");
+  increment_step_kernel<<<1, 1>>>(step);
+  SB_CUDA_LAUNCH("increment_step");
+}
+
+template void random_uniform<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_uniform<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_normal<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_normal<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void adam_update<float>(int64_t, float*, const float*, float*, float*, const int64_t*, const AdamHyper&);
+template void adam_update<double>(int64_t, double*, const double*, double*, double*, const int64_t*,
+                                  const AdamHyper&);
+
+}  // namespace sb::kern::gpu
