@@ -18,13 +18,16 @@ nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm,clocks.max.sm 
 nproc | sed 's/^/cpu cores: /' | tee -a "$OUT/card.txt"
 
 if has parity; then
+  echo "== skelblend selfcheck =="
+  OMP_NUM_THREADS=2 $C/bin/skelblend selfcheck 2>&1 | tee "$OUT/selfcheck.txt" || status=1
   echo "== parity: skelblend_tests [cuda] =="
-  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 300 $C/bin/skelblend_tests "[cuda]" -d yes 2>&1 | tee "$OUT/parity.log" | tail -40
-  [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 200 $C/bin/skelblend_tests "[cuda]" -d yes > "$OUT/parity.log" 2>&1
+  rc=$?; grep -v " s: " "$OUT/parity.log" | tail -120; echo "parity rc=$rc"; [ $rc -eq 0 ] || status=1
+  sort -rn "$OUT/parity.log" | grep " s: " | head -5
 fi
 if has sanitize; then
   echo "== compute-sanitizer memcheck: fast [cuda] tests =="
-  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 240 compute-sanitizer --tool memcheck --error-exitcode 9 \
+  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 150 compute-sanitizer --tool memcheck --error-exitcode 9 \
     $C/bin/skelblend_tests "[cuda]~[slow]" > "$OUT/sanitizer.log" 2>&1
   rc=$?; tail -5 "$OUT/sanitizer.log"; echo "sanitizer rc=$rc"; [ $rc -eq 0 ] || status=1
 fi
@@ -34,10 +37,10 @@ if has train; then
   for dev in cuda cpu16 cpu2; do
     case $dev in cuda) d=cuda; t=2;; cpu16) d=cpu; t=16;; cpu2) d=cpu; t=2;; esac
     s=$(date +%s.%N)
-    OMP_NUM_THREADS=$t timeout 240 $C/bin/skelblend train "${clips[@]}" -o "/tmp/speed-$dev.skb" --preset quick \
+    OMP_NUM_THREADS=$t timeout 120 $C/bin/skelblend train "${clips[@]}" -o "/tmp/speed-$dev.skb" --preset quick \
       --iters 40 --device $d --force --quiet > "$OUT/train-$dev.log" 2>&1 || { status=1; tail -5 "$OUT/train-$dev.log"; }
     e=$(date +%s.%N)
-    echo "$dev: $(awk "BEGIN{printf \"%.1f\", $e - $s}") s for 7 groups x 40 iterations" | tee -a "$OUT/speed.txt"
+    echo "$dev: $(awk "BEGIN{printf \"%.1f\", $e - $s}") s for 4 groups x 40 iterations" | tee -a "$OUT/speed.txt"
   done
 fi
 if has demo; then

@@ -10,6 +10,7 @@
 #include "engine/autograd.h"
 #include "engine/ops.h"
 #include "model/topology.h"
+#include "kernels/cuda_backend.h"
 #include "kernels/parallel.h"
 #ifdef _OPENMP
 #include <omp.h>
@@ -142,6 +143,29 @@ std::vector<SelfCheckResult> run_selfcheck(const std::function<void(const SelfCh
     r.passed = same(a.first, b.first) && same(a.second, b.second);
     r.detail = fmt::format("1 vs {} threads: {}", n, r.passed ? "identical bits" : "bits differ");
   }));
+  if (cuda::available())
+    add(timed("CUDA = CPU: conv forward/backward and the fused gradient penalty (float64, " + cuda::device_name() + ")",
+              [&](SelfCheckResult& r) {
+      Topology head = ConvTopology::dense(1, t2->cout(), 5);
+      auto run = [&](Device d) {
+        auto leaf = [d](Tensor t) { return t.to(d).set_requires_grad(true); };
+        std::vector<ops::CriticLayer> layers = {{leaf(rnd({t1->cout(), t1->cin(), 5}, 18, 0.2)), rnd({t1->cout()}, 19, 0.1).to(d), t1},
+                                                {leaf(rnd({t2->cout(), t2->cin(), 5}, 20, 0.2)), rnd({t2->cout()}, 21, 0.1).to(d), t2},
+                                                {leaf(rnd({1, t2->cout(), 5}, 22, 0.2)), rnd({1}, 23, 0.1).to(d), head}};
+        Tensor x = leaf(rnd({t1->cin() * segs->total}, 24));
+        Tensor y = ops::critic_forward(x, layers, 0.2, segs);
+        Tensor loss = ops::add(ops::sum(ops::square(y)), ops::critic_gradient_penalty(x.detach(), layers, 0.2, segs, {0.5, 0.5}));
+        std::vector<Tensor> res = grad({loss}, {x, layers[0].w, layers[1].w, layers[2].w});
+        res.push_back(loss);
+        for (auto& t : res) t = t.to(Device::CPU);
+        return res;
+      };
+      auto c = run(Device::CPU), g = run(Device::CUDA);
+      double e = 0;
+      for (size_t i = 0; i < c.size(); ++i) e = std::max(e, max_rel(g[i], c[i]));
+      r.passed = e < 1e-11;
+      r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-11, float64)", e);
+    }));
   return out;
 }
 

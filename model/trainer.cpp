@@ -200,14 +200,13 @@ Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstr
   return out;
 }
 
-StepLosses Trainer::critic_step(const Batch& b, size_t batch_index) {
+void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> fakes;
   chain(b, grp.back(), grp.front(), false, false, &fakes);
   const bool ganimator = opt_.str("critic") == "ganimator";
   const double lgp = opt_.f64("lambda_gp");
   const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
-  StepLosses L;
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
@@ -259,31 +258,29 @@ StepLosses Trainer::critic_step(const Batch& b, size_t batch_index) {
                     : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
     Tensor ls = add(wass, gp);
     loss = loss.defined() ? add(loss, ls) : ls;
-    L.gp += gp.item();
+    if (reported) report(LossField::Gp, gp);
   }
   dopt_.zero_grad();
   loss.backward();
   dopt_.step();
   dopt_.zero_grad();
-  L.critic = loss.item();
-  return L;
+  if (reported) report(LossField::Critic, loss);
 }
 
-StepLosses Trainer::generator_step(const Batch& b) {
+void Trainer::generator_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), false, true, &outs);
   const double ladv = opt_.f64("lambda_adv"), lcon = opt_.f64("lambda_con");
   const bool paper = opt_.str("contact_loss") == "paper";
   const int64_t C = pyr_.C, n = static_cast<int64_t>(b.motions.size());
-  StepLosses L;
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
     Tensor F = outs[i];
     Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
     Tensor ls = mul(adv, ladv);
-    L.adversarial += adv.item();
+    report(LossField::Adversarial, adv);
     const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
     if (with_contact) {
       Tensor con;
@@ -296,7 +293,7 @@ StepLosses Trainer::generator_step(const Batch& b) {
                         1.0 / static_cast<double>(n));
         con = con.defined() ? add(con, ck) : ck;
       }
-      L.contact += con.item();
+      report(LossField::Contact, con);
       ls = add(ls, mul(con, lcon));
     }
     loss = loss.defined() ? add(loss, ls) : ls;
@@ -306,20 +303,18 @@ StepLosses Trainer::generator_step(const Batch& b) {
   for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
   gopt_.step();
   gopt_.zero_grad();
-  return L;
 }
 
-StepLosses Trainer::reconstruction_step(const Batch& b) {
+void Trainer::reconstruction_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), true, true, &outs);
   const double lrec = opt_.f64("lambda_rec");
-  StepLosses L;
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
     Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
-    L.reconstruction += rec.item();
+    report(LossField::Reconstruction, rec);
     Tensor ls = mul(rec, lrec);
     loss = loss.defined() ? add(loss, ls) : ls;
   }
@@ -328,25 +323,40 @@ StepLosses Trainer::reconstruction_step(const Batch& b) {
   for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
   gopt_.step();
   gopt_.zero_grad();
-  return L;
 }
 
 StepLosses Trainer::iterate() {
   SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
-  StepLosses total;
   const int64_t critic_steps = opt_.i64("critic_steps");
+  pending_.clear();
   for (size_t bi = 0; bi < batches_.size(); ++bi) {
     const Batch& b = batches_[bi];
-    StepLosses c;
-    for (int64_t i = 0; i < critic_steps; ++i) c = critic_step(b, bi);
-    StepLosses g = generator_step(b), r = reconstruction_step(b);
-    total.critic += c.critic;
-    total.gp += c.gp;
-    total.adversarial += g.adversarial;
-    total.contact += g.contact;
-    total.reconstruction += r.reconstruction;
+    // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
+    // over the batches.
+    for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
+    generator_step(b);
+    reconstruction_step(b);
   }
   ++state_.iteration;
+  return read_reported();
+}
+
+StepLosses Trainer::read_reported() {
+  StepLosses total;
+  if (pending_.empty()) return total;
+  std::vector<Tensor> flat;
+  for (auto& p : pending_) flat.push_back(reshape(p.second, {1}));
+  const std::vector<double> v = (flat.size() == 1 ? flat[0] : concat(flat, 0)).to_vector();  // one transfer
+  for (size_t i = 0; i < pending_.size(); ++i) {
+    switch (pending_[i].first) {
+      case LossField::Critic: total.critic += v[i]; break;
+      case LossField::Gp: total.gp += v[i]; break;
+      case LossField::Adversarial: total.adversarial += v[i]; break;
+      case LossField::Contact: total.contact += v[i]; break;
+      case LossField::Reconstruction: total.reconstruction += v[i]; break;
+    }
+  }
+  pending_.clear();
   return total;
 }
 

@@ -89,9 +89,14 @@ class Trainer {
   Tensor draw_noise(const Batch& b, int s);
   Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
                std::vector<Tensor>* outs);
-  StepLosses critic_step(const Batch& b, size_t batch_index);
-  StepLosses generator_step(const Batch& b);
-  StepLosses reconstruction_step(const Batch& b);
+  // The steps queue their loss values (scalar tensors) with report(); iterate() reads them all with one
+  // transfer at its end, so a GPU step never waits for the device to drain in mid-iteration.
+  void critic_step(const Batch& b, size_t batch_index, bool reported);
+  void generator_step(const Batch& b);
+  void reconstruction_step(const Batch& b);
+  enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
+  void report(LossField f, const Tensor& value) { pending_.emplace_back(f, value.detach()); }
+  StepLosses read_reported();
 
   Options opt_;
   Device device_ = Device::CPU;
@@ -109,6 +114,7 @@ class Trainer {
   std::vector<std::vector<Tensor>> pools_;
   std::vector<std::vector<int>> subsets_;  // the motion subsets one iteration steps over (batching)
   std::vector<Batch> batches_;             // one per subset
+  std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
 };
 
 }  // namespace sb::model

@@ -40,10 +40,17 @@ void device_free(void* p) {
   if (p) cudaFree(p);
 }
 void copy(void* dst, const void* src, size_t bytes, CopyKind kind) {
-  cudaMemcpyKind k = kind == CopyKind::HostToDevice   ? cudaMemcpyHostToDevice
-                     : kind == CopyKind::DeviceToHost ? cudaMemcpyDeviceToHost
-                                                      : cudaMemcpyDeviceToDevice;
-  check(cudaMemcpy(dst, src, bytes, k), "cudaMemcpy");
+  if (bytes == 0) return;
+  if (kind == CopyKind::DeviceToHost) {
+    // The caller reads dst next: wait for the stream's work and the copy.
+    check(cudaMemcpy(dst, src, bytes, cudaMemcpyDeviceToHost), "cudaMemcpy");
+    return;
+  }
+  // Host-to-device from pageable memory is staged before cudaMemcpyAsync returns (so the caller may free
+  // src at once) without the stream synchronisation a plain cudaMemcpy does first; device-to-device is
+  // ordered on the stream. Either way the host keeps queueing work while the GPU runs.
+  const cudaMemcpyKind k = kind == CopyKind::HostToDevice ? cudaMemcpyHostToDevice : cudaMemcpyDeviceToDevice;
+  check(cudaMemcpyAsync(dst, src, bytes, k, 0), "cudaMemcpyAsync");
 }
 void synchronize() { check(cudaDeviceSynchronize(), "cudaDeviceSynchronize"); }
 [[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA kernel yet", op); }
