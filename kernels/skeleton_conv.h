@@ -40,6 +40,10 @@ struct SkelConvGeom {
   int64_t cin() const { return entities_in * cin_per; }
 };
 
+// Throws "[skeleton_conv] ..." unless g's host lists and s's host table are well formed (ids in range and
+// ascending, odd ksize, segments long enough for the reflect padding). Every kernel calls it.
+void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s);
+
 // y = act(conv(reflectpad(x), W (.) M) + b). b may be null (no bias). act is leaky_relu with slope
 // `leaky_slope` when apply_act, identity otherwise (the fused epilogue).
 template <class T>

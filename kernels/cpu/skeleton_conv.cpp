@@ -29,6 +29,44 @@
 #include "kernels/parallel.h"
 
 namespace sb::kern {
+
+// ---- validation -------------------------------------------------------------------------------------
+
+void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
+  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
+           g.entities_out, g.entities_in);
+  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
+           g.cout_per, g.cin_per);
+  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
+  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
+  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
+  for (int64_t e = 0; e < g.entities_out; ++e) {
+    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
+    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
+    for (int32_t n = b; n < end; ++n) {
+      const int32_t j = g.nbr_idx[n];
+      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
+               g.entities_in, j, e);
+      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
+               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
+    }
+  }
+  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
+  if (s.count == 0) return;
+  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
+  const int64_t pad = (g.ksize - 1) / 2;
+  int64_t at = 0;
+  for (int64_t k = 0; k < s.count; ++k) {
+    SB_CHECK(s.len[k] >= pad + 1,
+             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
+             "in segment {}",
+             pad + 1, g.ksize, s.len[k], k);
+    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
+    at += s.len[k];
+  }
+  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
+}
+
 namespace {
 
 constexpr int64_t kLanes = 16;    // frames per vector chunk; a multiple of every SIMD width in use
@@ -62,43 +100,6 @@ void for_each_item(int64_t n, F&& f) {
   }
 #endif
   for (int64_t i = 0; i < n; ++i) f(i);
-}
-
-// ---- validation -------------------------------------------------------------------------------------
-
-void check_geometry(const SkelConvGeom& g, const Segments& s) {
-  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
-           g.entities_out, g.entities_in);
-  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
-           g.cout_per, g.cin_per);
-  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
-  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
-  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
-  for (int64_t e = 0; e < g.entities_out; ++e) {
-    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
-    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
-    for (int32_t n = b; n < end; ++n) {
-      const int32_t j = g.nbr_idx[n];
-      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
-               g.entities_in, j, e);
-      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
-               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
-    }
-  }
-  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
-  if (s.count == 0) return;
-  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
-  const int64_t pad = (g.ksize - 1) / 2;
-  int64_t at = 0;
-  for (int64_t k = 0; k < s.count; ++k) {
-    SB_CHECK(s.len[k] >= pad + 1,
-             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
-             "in segment {}",
-             pad + 1, g.ksize, s.len[k], k);
-    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
-    at += s.len[k];
-  }
-  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
 }
 
 // ---- padded copies -----------------------------------------------------------------------------------
@@ -531,7 +532,7 @@ void weight_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& x
 template <class T>
 void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y,
                            bool apply_act, T leaky_slope) {
-  check_geometry(g, s);
+  check_skeleton_conv_geometry(g, s);
   if (s.total == 0) return;
   SB_CHECK(x && w && y, "[skeleton_conv] forward expected x, w and y, got a null pointer");
   const int64_t pad = (g.ksize - 1) / 2;
@@ -542,7 +543,7 @@ void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x,
 
 template <class T>
 void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
-  check_geometry(g, s);
+  check_skeleton_conv_geometry(g, s);
   if (s.total == 0) return;
   SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
   const int64_t pad = (g.ksize - 1) / 2;
@@ -561,7 +562,7 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
 
 template <class T>
 void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb) {
-  check_geometry(g, s);
+  check_skeleton_conv_geometry(g, s);
   SB_CHECK(gw != nullptr, "[skeleton_conv] backward_weight expected gw, got null");
   if (s.total == 0) {
     std::fill(gw, gw + g.cout() * g.cin() * g.ksize, T(0));
@@ -577,7 +578,7 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
                                    const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
-  check_geometry(g, s);
+  check_skeleton_conv_geometry(g, s);
   if (s.total == 0) return;
   SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");

@@ -13,63 +13,14 @@
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
 #include "kernels/cuda/kernels.h"
+#include "kernels/elementwise_formulas.h"
 
 namespace sb::kern::gpu {
 
 namespace {
 
-// Device math in the operand's precision (float calls the f-suffixed function, as std:: does on the host).
-__device__ inline float d_abs(float x) { return fabsf(x); }
-__device__ inline double d_abs(double x) { return fabs(x); }
-__device__ inline float d_exp(float x) { return expf(x); }
-__device__ inline double d_exp(double x) { return exp(x); }
-__device__ inline float d_log(float x) { return logf(x); }
-__device__ inline double d_log(double x) { return log(x); }
-__device__ inline float d_sqrt(float x) { return sqrtf(x); }
-__device__ inline double d_sqrt(double x) { return sqrt(x); }
-__device__ inline float d_tanh(float x) { return tanhf(x); }
-__device__ inline double d_tanh(double x) { return tanh(x); }
-__device__ inline float d_pow(float x, float p) { return powf(x, p); }
-__device__ inline double d_pow(double x, double p) { return pow(x, p); }
 __device__ inline bool d_finite(float x) { return isfinite(x); }
 __device__ inline bool d_finite(double x) { return isfinite(x); }
-
-// The CPU's apply_unary, formula for formula.
-template <class T>
-__device__ inline T apply_unary(UnaryOp op, T x, T p) {
-  switch (op) {
-    case UnaryOp::Neg: return -x;
-    case UnaryOp::Abs: return d_abs(x);
-    case UnaryOp::Exp: return d_exp(x);
-    case UnaryOp::Log: return d_log(x);
-    case UnaryOp::Sqrt: return d_sqrt(x);
-    case UnaryOp::Sigmoid: return x >= T(0) ? T(1) / (T(1) + d_exp(-x)) : d_exp(x) / (T(1) + d_exp(x));
-    case UnaryOp::Tanh: return d_tanh(x);
-    case UnaryOp::Square: return x * x;
-    case UnaryOp::LeakyRelu: return x > T(0) ? x : x * p;
-    case UnaryOp::LeakyMask: return x > T(0) ? T(1) : p;
-    case UnaryOp::PowScalar: return p == T(2) ? x * x : d_pow(x, p);
-    case UnaryOp::AddScalar: return x + p;
-    case UnaryOp::MulScalar: return x * p;
-    case UnaryOp::RsubScalar: return p - x;
-    case UnaryOp::ClampMin: return x > p ? x : p;
-    case UnaryOp::StepGt: return x > p ? T(1) : T(0);
-    case UnaryOp::ReciprocalOrZero: return x != T(0) ? T(1) / x : T(0);
-    case UnaryOp::Sign: return x > T(0) ? T(1) : (x < T(0) ? T(-1) : T(0));
-  }
-  return x;
-}
-
-template <class T>
-__device__ inline T apply_binary(BinaryOp op, T a, T b) {
-  switch (op) {
-    case BinaryOp::Add: return a + b;
-    case BinaryOp::Sub: return a - b;
-    case BinaryOp::Mul: return a * b;
-    case BinaryOp::Div: return a / b;
-  }
-  return a;
-}
 
 __device__ inline int64_t first_index() { return static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; }
 __device__ inline int64_t grid_step() { return static_cast<int64_t>(blockDim.x) * gridDim.x; }

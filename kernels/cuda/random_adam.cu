@@ -1,8 +1,8 @@
 // CUDA twins of the counter-based random draws (kernels/random.h, SPEC §5) and of the Adam update
 // (kernels/adam.h), with increment_step; the CPU kernels (kernels/cpu/random.cpp, kernels/cpu/adam.cpp)
 // are the references.
-// - Philox4x32-10 is re-implemented as a __host__ __device__ function (__umulhi on the device) with the
-//   CPU's key, counter and bit conventions; the counter offset is read from device memory inside the
+// - Philox4x32-10 and the draw transforms come from kernels/philox_core.h, shared with the CPU kernels
+//   (__umulhi on the device); the counter offset is read from device memory inside the
 //   kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in
 //   double and differs only by the device's log/cos rounding (a few ulp of double) before rounding to T.
 // - Adam reads the step from device memory and follows kernels/cpu/adam.cpp operation for operation in
@@ -15,72 +15,16 @@
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
 #include "kernels/cuda/kernels.h"
+#include "kernels/philox_core.h"
 #include "kernels/random.h"
 
 namespace sb::kern::gpu {
 namespace {
 
-constexpr uint32_t kPhiloxM0 = 0xD2511F53u;
-constexpr uint32_t kPhiloxM1 = 0xCD9E8D57u;
-constexpr uint32_t kPhiloxW0 = 0x9E3779B9u;  // golden ratio
-constexpr uint32_t kPhiloxW1 = 0xBB67AE85u;  // sqrt(3) - 1
-constexpr double kTwoPow24Inv = 1.0 / 16777216.0;
-constexpr double kTwoPi = 6.283185307179586476925286766559;
-
-__host__ __device__ inline uint32_t mulhi32(uint32_t a, uint32_t b) {
-#ifdef __CUDA_ARCH__
-  return __umulhi(a, b);
-#else
-  return static_cast<uint32_t>((static_cast<uint64_t>(a) * static_cast<uint64_t>(b)) >> 32);
-#endif
-}
-
-struct Words4 {
-  uint32_t w[4];
-};
-
-// Random123's Philox4x32-10, as kern::philox4x32_10: per round (c0, c1, c2, c3) ->
-// (hi(M1 c2) ^ c1 ^ k0, lo(M1 c2), hi(M0 c0) ^ c3 ^ k1, lo(M0 c0)), the key bumped between rounds.
-__host__ __device__ inline Words4 philox(Words4 c, uint32_t k0, uint32_t k1) {
-  for (int round = 0; round < 10; ++round) {
-    if (round > 0) {
-      k0 += kPhiloxW0;
-      k1 += kPhiloxW1;
-    }
-    const uint32_t hi0 = mulhi32(kPhiloxM0, c.w[0]), lo0 = kPhiloxM0 * c.w[0];
-    const uint32_t hi1 = mulhi32(kPhiloxM1, c.w[2]), lo1 = kPhiloxM1 * c.w[2];
-    const Words4 n{{hi1 ^ c.w[1] ^ k0, lo1, hi0 ^ c.w[3] ^ k1, lo0}};
-    c = n;
-  }
-  return c;
-}
-
-// key = (lo32(seed), hi32(seed) ^ lo32(stream)); ctr = (lo32(idx), hi32(idx), 0, 0).
-struct Key2 {
-  uint32_t k0, k1;
-};
-inline Key2 make_key(uint64_t seed, uint64_t stream) {
-  return {static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32) ^ static_cast<uint32_t>(stream)};
-}
-__host__ __device__ inline Words4 draw(uint64_t idx, Key2 k) {
-  const Words4 ctr{{static_cast<uint32_t>(idx), static_cast<uint32_t>(idx >> 32), 0u, 0u}};
-  return philox(ctr, k.k0, k.k1);
-}
-
-// Element value of a draw with counter idx (random.h: uniform (r0 >> 8) 2^-24; normal Box-Muller in double).
-template <class T>
-__host__ __device__ inline T uniform_at(uint64_t idx, Key2 k) {
-  const Words4 r = draw(idx, k);
-  return static_cast<T>(static_cast<double>(r.w[0] >> 8) * kTwoPow24Inv);
-}
-template <class T>
-__host__ __device__ inline T normal_at(uint64_t idx, Key2 k) {
-  const Words4 r = draw(idx, k);
-  const double u1 = static_cast<double>((r.w[0] >> 8) + 1u) * kTwoPow24Inv;
-  const double u2 = static_cast<double>(r.w[1] >> 8) * kTwoPow24Inv;
-  const double z = sqrt(-2.0 * log(u1)) * cos(kTwoPi * u2);
-  return static_cast<T>(z);
-}
+using philox::Key2;
+using philox::make_key;
+using philox::normal_at;
+using philox::uniform_at;
 
 // Counter arithmetic is modulo 2^64 (the offset is a signed tensor value; its bits are what count).
 template <class T>

@@ -27,7 +27,7 @@
 // - gradient_penalty_seed: one block per segment; a thread per frame (strided) computes the norm over C
 //   channels ascending, writes the seed column, and keeps its (||g_t|| - 1)^2 sum; a fixed tree gives the
 //   segment's penalty.
-// Host-side checks mirror the CPU kernel's check_geometry (host arrays) plus the device copies.
+// Host-side checks: the CPU kernels' check_skeleton_conv_geometry (host arrays) plus the device copies.
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -457,26 +457,9 @@ __global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
 
 // ---- host side: checks, arguments, launches ----------------------------------------------------------
 
-// The CPU kernel's check_geometry on the host arrays, plus the device copies the kernels read.
+// The CPU kernel's checks on the host arrays, plus the device copies the kernels read.
 void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
-  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
-           g.entities_out, g.entities_in);
-  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
-           g.cout_per, g.cin_per);
-  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
-  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
-  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
-  for (int64_t e = 0; e < g.entities_out; ++e) {
-    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
-    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
-    for (int32_t n = b; n < end; ++n) {
-      const int32_t j = g.nbr_idx[n];
-      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
-               g.entities_in, j, e);
-      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
-               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
-    }
-  }
+  check_skeleton_conv_geometry(g, s);
   const int32_t nnz = g.nbr_ptr[g.entities_out];
   SB_CHECK(g.d_nbr_ptr != nullptr && (nnz == 0 || g.d_nbr_idx != nullptr),
            "[skeleton_conv] expected device copies of the neighbour lists (d_nbr_ptr, d_nbr_idx), got null");
@@ -500,22 +483,9 @@ void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
     SB_CHECK(g.d_rev_ptr != nullptr && (nnz == 0 || g.d_rev_idx != nullptr),
              "[skeleton_conv] expected device copies of the transposed lists (d_rev_ptr, d_rev_idx), got null");
   }
-  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
-  if (s.count == 0) return;
-  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
-  SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
-           "[skeleton_conv] expected device copies of the segment table (d_len, d_start), got null");
-  const int64_t pad = (g.ksize - 1) / 2;
-  int64_t at = 0;
-  for (int64_t k = 0; k < s.count; ++k) {
-    SB_CHECK(s.len[k] >= pad + 1,
-             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
-             "in segment {}",
-             pad + 1, g.ksize, s.len[k], k);
-    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
-    at += s.len[k];
-  }
-  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
+  if (s.count > 0)
+    SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
+             "[skeleton_conv] expected device copies of the segment table (d_len, d_start), got null");
 }
 
 Geo device_geo(const SkelConvGeom& g) {
