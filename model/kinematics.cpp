@@ -38,20 +38,57 @@ Tensor joint_positions(const Tensor& f, const KinematicSkeleton& sk, double begi
   Tensor px = add(sub(cumsum(dx, 0), slice(dx, 0, 0, 1)), begin_x);
   Tensor pz = add(sub(cumsum(dz, 0), slice(dz, 0, 0, 1)), begin_z);
   Tensor root = concat({unsqueeze(px, 1), unsqueeze(hy, 1), unsqueeze(pz, 1)}, 1);  // (L, 3)
-  std::vector<Tensor> G(J), P(J);
-  G[0] = squeeze(slice(R, 1, 0, 1), 1);  // (L, 3, 3)
-  P[0] = root;
-  for (int i = 1; i < J; ++i) {
-    const int p = sk.parents[i];
-    SB_CHECK(p >= 0 && p < i, "[kinematics] joint {} has parent {}; expected a lower index", i, p);
-    Tensor Ri = squeeze(slice(R, 1, i, i + 1), 1);
-    G[i] = matmul(G[p], Ri);
-    Tensor oi = reshape(slice(sk.offsets, 0, i, i + 1), {3, 1});
-    P[i] = add(P[p], squeeze(matmul(G[p], oi), -1));
+  // Depth 0 is the root; depth d: G = G_parent R, P = P_parent + G_parent o, all joints of a depth at once
+  // (the same products and sums per joint as a joint-by-joint recursion, so the same bits).
+  const FkLevels& lv = sk.levels();
+  Tensor G = slice(R, 1, 0, 1);      // (L, 1, 3, 3)
+  Tensor P = unsqueeze(root, 1);     // (L, 1, 3)
+  std::vector<Tensor> by_depth = {P};
+  for (size_t d = 1; d < lv.joints.size(); ++d) {
+    Tensor Gp = index_select(G, 1, lv.parent_pos[d]);                       // (L, n, 3, 3)
+    Tensor Pp = index_select(P, 1, lv.parent_pos[d]);                       // (L, n, 3)
+    P = add(Pp, squeeze(matmul(Gp, lv.offsets[d]), -1));
+    G = matmul(Gp, index_select(R, 1, lv.joints[d]));
+    by_depth.push_back(P);
   }
-  std::vector<Tensor> cols;
-  for (auto& p : P) cols.push_back(unsqueeze(p, 1));
-  return concat(cols, 1);  // (L, J, 3)
+  Tensor all = by_depth.size() == 1 ? by_depth[0] : concat(by_depth, 1);  // (L, J, 3), depth order
+  return index_select(all, 1, lv.order);                                    // (L, J, 3), joint order
+}
+
+const FkLevels& KinematicSkeleton::levels() const {
+  SB_CHECK(offsets.defined(), "[kinematics] the skeleton has no offsets");
+  if (levels_ && levels_for_.impl_ptr() == offsets.impl_ptr()) return *levels_;
+  const int J = joints();
+  std::vector<int> depth(J, 0), pos(J, 0);
+  std::vector<std::vector<int64_t>> members(1, std::vector<int64_t>{0});
+  for (int i = 1; i < J; ++i) {
+    const int p = parents[i];
+    SB_CHECK(p >= 0 && p < i, "[kinematics] joint {} has parent {}; expected a lower index", i, p);
+    depth[i] = depth[p] + 1;
+    if (static_cast<int>(members.size()) <= depth[i]) members.resize(depth[i] + 1);
+    pos[i] = static_cast<int>(members[depth[i]].size());
+    members[depth[i]].push_back(i);
+  }
+  auto lv = std::make_shared<FkLevels>();
+  const Device dev = offsets.device();
+  std::vector<int64_t> order(J);
+  int64_t at = 0;
+  for (size_t d = 0; d < members.size(); ++d) {
+    std::vector<int64_t> ppos;
+    for (int64_t j : members[d]) {
+      order[j] = at++;
+      ppos.push_back(d == 0 ? 0 : pos[parents[j]]);
+    }
+    Tensor ids = from_indices(members[d]);
+    lv->joints.push_back(ids.to(dev));
+    lv->parent_pos.push_back(from_indices(ppos).to(dev));
+    const int64_t n = static_cast<int64_t>(members[d].size());
+    lv->offsets.push_back(reshape(index_select(offsets.detach(), 0, ids), {n, 3, 1}).contiguous());
+  }
+  lv->order = from_indices(order).to(dev);
+  levels_ = lv;
+  levels_for_ = offsets;
+  return *levels_;
 }
 
 Tensor contact_loss(const Tensor& f, const KinematicSkeleton& sk, double begin_x, double begin_z, bool paper_form,

@@ -4,17 +4,33 @@
 // recursion and joint order as io/fk.h, so the contact loss and the foot-contact fix see the positions
 // the exporter writes. Checked by tests/model/test_kinematics.cpp (against io's double FK, gradchecks).
 #pragma once
+#include <memory>
 #include <vector>
 
 #include "engine/ops.h"
 
 namespace sb::model {
 
+// The joints grouped by depth in the tree, so FK runs one batched step per depth instead of one per joint
+// (a few dozen ops per call instead of a few hundred, which is what a GPU step pays for).
+struct FkLevels {
+  std::vector<Tensor> joints;      // [d], d >= 1: int64 ids of the joints at depth d, ascending
+  std::vector<Tensor> parent_pos;  // [d]: int64 position of each one's parent within depth d-1
+  std::vector<Tensor> offsets;     // [d]: (n_d, 3, 1) their offsets
+  Tensor order;                    // int64 (J): where joint j sits in the depth-ordered concatenation
+};
+
 struct KinematicSkeleton {
   std::vector<int> parents;   // kept joints, parents[i] < i
   std::vector<int> contacts;  // joint index of each contact entity, in contact order
   Tensor offsets;             // (J, 3) metres, this motion's own offsets
   int joints() const { return static_cast<int>(parents.size()); }
+  // The depth groups for offsets' device and dtype (built on first use; rebuilt if offsets move).
+  const FkLevels& levels() const;
+
+ private:
+  mutable std::shared_ptr<FkLevels> levels_;
+  mutable Tensor levels_for_;  // the offsets tensor levels_ was built from (held, so its identity is unique)
 };
 
 // (..., 6) -> (..., 3, 3). rows: r = [R00 R01 R02 R10 R11 R12]; columns: [R00 R01 R10 R11 R20 R21].
