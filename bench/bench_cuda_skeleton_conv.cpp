@@ -118,17 +118,6 @@ struct LayerGeom {
   double masked_weights() const { return static_cast<double>(idx.size()) * cout_per * cin_per * ksize; }
 };
 
-// The transposed lists, as engine/conv_topology.cpp ConvTopology::build_reverse makes them.
-void build_reverse(LayerGeom& L) {
-  L.rptr.assign(static_cast<size_t>(L.ei) + 1, 0);
-  for (int32_t q = 0; q < L.ptr[L.eo]; ++q) ++L.rptr[L.idx[q] + 1];
-  for (int64_t j = 0; j < L.ei; ++j) L.rptr[j + 1] += L.rptr[j];
-  L.ridx.assign(L.idx.size(), 0);
-  std::vector<int32_t> fill(L.rptr.begin(), L.rptr.end() - 1);
-  for (int64_t e = 0; e < L.eo; ++e)  // ascending e, so each row comes out sorted
-    for (int32_t q = L.ptr[e]; q < L.ptr[e + 1]; ++q) L.ridx[fill[L.idx[q]]++] = static_cast<int32_t>(e);
-}
-
 LayerGeom make_layer(const LayerSpec& s, const Topology& topo, int64_t K) {
   LayerGeom L;
   L.name = s.name;
@@ -147,7 +136,12 @@ LayerGeom make_layer(const LayerSpec& s, const Topology& topo, int64_t K) {
     L.ptr = topo.ptr;
     L.idx = topo.idx;
   }
-  build_reverse(L);
+  SkelConvGeom g;
+  g.entities_out = L.eo;
+  g.entities_in = L.ei;
+  g.nbr_ptr = L.ptr.data();
+  g.nbr_idx = L.idx.data();
+  skeleton_conv_reverse_lists(g, &L.rptr, &L.ridx);
   return L;
 }
 

@@ -28,9 +28,7 @@ kern::SkelConvGeom ConvTopology::geom(Device device) const {
   if (!device_copy_) {
     std::vector<int32_t> host;
     for (auto* p : parts) host.insert(host.end(), p->begin(), p->end());
-    void* d = cuda::device_malloc(host.size() * sizeof(int32_t));
-    cuda::copy(d, host.data(), host.size() * sizeof(int32_t), cuda::CopyKind::HostToDevice);
-    device_copy_ = std::shared_ptr<void>(d, [](void* q) { cuda::device_free(q); });
+    device_copy_ = cuda::upload(host.data(), host.size() * sizeof(int32_t));
   }
   const int32_t* base = static_cast<const int32_t*>(device_copy_.get());
   const int32_t** out[4] = {&g.d_nbr_ptr, &g.d_nbr_idx, &g.d_rev_ptr, &g.d_rev_idx};
@@ -42,13 +40,9 @@ kern::SkelConvGeom ConvTopology::geom(Device device) const {
 }
 
 void ConvTopology::build_reverse() {
-  rev_ptr.assign(static_cast<size_t>(entities_in) + 1, 0);
-  for (int32_t q = 0; q < nbr_ptr[entities_out]; ++q) ++rev_ptr[nbr_idx[q] + 1];
-  for (int64_t j = 0; j < entities_in; ++j) rev_ptr[j + 1] += rev_ptr[j];
-  rev_idx.assign(nbr_idx.size(), 0);
-  std::vector<int32_t> fill(rev_ptr.begin(), rev_ptr.end() - 1);
-  for (int64_t e = 0; e < entities_out; ++e)  // ascending e, so each row comes out sorted
-    for (int32_t q = nbr_ptr[e]; q < nbr_ptr[e + 1]; ++q) rev_idx[fill[nbr_idx[q]]++] = static_cast<int32_t>(e);
+  kern::SkelConvGeom g = geom();
+  g.rev_ptr = g.rev_idx = nullptr;
+  kern::skeleton_conv_reverse_lists(g, &rev_ptr, &rev_idx);
 }
 
 Tensor ConvTopology::mask(DType dtype) const {

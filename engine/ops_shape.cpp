@@ -51,6 +51,16 @@ void split_axis(const Shape& s, int64_t axis, int64_t& outer, int64_t& n, int64_
   for (size_t d = axis + 1; d < s.size(); ++d) inner *= s[d];
 }
 
+// The index as the kernels of `device` read it. The CPU kernels check every index; the CUDA kernels
+// cannot report one without a synchronisation, so an index held on the host is checked here before it
+// is uploaded (device-held indices are the engine's own, in range by construction).
+Tensor index_for(const char* op, const Tensor& index, int64_t n, Device device) {
+  if (device == Device::CUDA && index.device() == Device::CPU) {
+    for (int64_t v : index.to_std<int64_t>()) SB_CHECK(v >= 0 && v < n, "[{}] index {} out of range [0, {})", op, v, n);
+  }
+  return index.to(device).contiguous();
+}
+
 }  // namespace
 
 Tensor contiguous(const Tensor& x, bool force_copy) {
@@ -236,7 +246,7 @@ Tensor index_select(const Tensor& x, int64_t axis, const Tensor& index) {
   Shape shape = x.shape();
   shape[ax] = index.numel();
   Tensor out = empty(shape, x.dtype(), x.device());
-  Tensor xc = x.detach().contiguous(), ic = index.to(x.device()).contiguous();
+  Tensor xc = x.detach().contiguous(), ic = index_for("index_select", index, n, x.device());
   dispatch_float("index_select", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
     SB_KERNEL(x.device(), index_select<T>)(outer, n, inner, ic.data<int64_t>(), ic.numel(), xc.data<T>(), out.data<T>());
@@ -256,7 +266,7 @@ Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_o
   Shape shape = x.shape();
   shape[ax] = n_out;
   Tensor out = empty(shape, x.dtype(), x.device());
-  Tensor xc = x.detach().contiguous(), ic = index.to(x.device()).contiguous();
+  Tensor xc = x.detach().contiguous(), ic = index_for("index_add", index, n_out, x.device());
   dispatch_float("index_add", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
     SB_KERNEL(x.device(), index_add<T>)(outer, n_out, inner, ic.data<int64_t>(), n, xc.data<T>(), out.data<T>());

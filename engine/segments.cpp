@@ -12,9 +12,7 @@ kern::Segments SegmentTable::view(Device device) const {
     if (!device_copy_) {
       std::vector<int64_t> host(len);
       host.insert(host.end(), start.begin(), start.end());
-      void* p = cuda::device_malloc(2 * n * sizeof(int64_t));
-      cuda::copy(p, host.data(), 2 * n * sizeof(int64_t), cuda::CopyKind::HostToDevice);
-      device_copy_ = std::shared_ptr<void>(p, [](void* q) { cuda::device_free(q); });
+      device_copy_ = cuda::upload(host.data(), host.size() * sizeof(int64_t));
     }
     v.d_len = static_cast<const int64_t*>(device_copy_.get());
     v.d_start = v.d_len + n;

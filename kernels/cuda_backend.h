@@ -3,6 +3,7 @@
 // (which throws "[op] has no CUDA build") when skelblend is built without nvcc.
 #pragma once
 #include <cstddef>
+#include <memory>
 #include <string>
 
 namespace sb::cuda {
@@ -17,6 +18,8 @@ void* device_malloc(size_t bytes);
 void device_free(void* p);
 void copy(void* dst, const void* src, size_t bytes, CopyKind kind);
 void synchronize();
+// A device copy of `bytes` host bytes, freed when the last owner lets go (tables kept beside host data).
+std::shared_ptr<void> upload(const void* host, size_t bytes);
 // Throws "[op] has no CUDA build" (stub) or "[op] has no CUDA kernel yet" (CUDA build).
 [[noreturn]] void no_cuda_build(const char* op);
 

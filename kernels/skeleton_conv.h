@@ -16,6 +16,7 @@
 // gradchecks through the skeleton_conv op.
 #pragma once
 #include <cstdint>
+#include <vector>
 
 #include "kernels/segments.h"
 
@@ -43,6 +44,11 @@ struct SkelConvGeom {
 // Throws "[skeleton_conv] ..." unless g's host lists and s's host table are well formed (ids in range and
 // ascending, odd ksize, segments long enough for the reflect padding). Every kernel calls it.
 void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s);
+
+// The transposed lists of g's neighbour lists (rev_ptr / rev_idx of SkelConvGeom): for every input entity
+// the output entities that read it, ascending. The engine keeps them with its topology (ConvTopology);
+// the CPU data gradient builds them itself when a geometry comes without them.
+void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* rev_ptr, std::vector<int32_t>* rev_idx);
 
 // y = act(conv(reflectpad(x), W (.) M) + b). b may be null (no bias). act is leaky_relu with slope
 // `leaky_slope` when apply_act, identity otherwise (the fused epilogue).

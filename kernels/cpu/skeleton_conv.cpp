@@ -51,6 +51,24 @@ void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
                "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
     }
   }
+  const int32_t nnz = g.nbr_ptr[g.entities_out];
+  if (g.rev_ptr != nullptr) {
+    // The transposed lists, when given: ascending readers per input entity, each a true reader, as many
+    // entries as nbr_idx; together that makes them exactly the transpose.
+    SB_CHECK(g.rev_ptr[0] == 0 && g.rev_ptr[g.entities_in] == nnz,
+             "[skeleton_conv] expected rev_ptr to run from 0 to {} (the neighbour entries), got {} to {}", nnz,
+             g.rev_ptr[0], g.rev_ptr[g.entities_in]);
+    for (int64_t j = 0; j < g.entities_in; ++j) {
+      const int32_t b = g.rev_ptr[j], end = g.rev_ptr[j + 1];
+      SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
+      for (int32_t n = b; n < end; ++n) {
+        const int32_t e = g.rev_idx[n];
+        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
+                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
+                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
+      }
+    }
+  }
   SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
   if (s.count == 0) return;
   SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
@@ -65,6 +83,16 @@ void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
     at += s.len[k];
   }
   SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
+}
+
+void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* rev_ptr, std::vector<int32_t>* rev_idx) {
+  rev_ptr->assign(static_cast<size_t>(g.entities_in + 1), 0);
+  for (int32_t q = 0; q < g.nbr_ptr[g.entities_out]; ++q) ++(*rev_ptr)[g.nbr_idx[q] + 1];
+  for (int64_t j = 0; j < g.entities_in; ++j) (*rev_ptr)[j + 1] += (*rev_ptr)[j];
+  rev_idx->assign(static_cast<size_t>((*rev_ptr)[g.entities_in]), 0);
+  std::vector<int32_t> fill(rev_ptr->begin(), rev_ptr->end() - 1);
+  for (int64_t e = 0; e < g.entities_out; ++e)  // e ascending, so each reader list comes out ascending
+    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q) (*rev_idx)[fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
 }
 
 namespace {
@@ -326,20 +354,11 @@ void forward_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& 
 // ---- data gradient -----------------------------------------------------------------------------------
 
 // Transposed neighbour lists: the output entities that read input entity j (ascending).
+// The reader lists of a call: the geometry's rev_ptr/rev_idx, or ones built for it.
 struct Readers {
-  std::vector<int32_t> ptr, idx, fill;  // fill: insertion cursors while building
+  const int32_t* ptr = nullptr;
+  const int32_t* idx = nullptr;
 };
-
-void make_readers(const SkelConvGeom& g, Readers* rd) {
-  rd->ptr.assign(static_cast<size_t>(g.entities_in + 1), 0);
-  for (int32_t q = 0; q < g.nbr_ptr[g.entities_out]; ++q) ++rd->ptr[g.nbr_idx[q] + 1];
-  for (int64_t j = 0; j < g.entities_in; ++j) rd->ptr[j + 1] += rd->ptr[j];
-  rd->idx.resize(static_cast<size_t>(rd->ptr[g.entities_in]));
-  rd->fill.assign(rd->ptr.begin(), rd->ptr.end() - 1);
-  for (int64_t e = 0; e < g.entities_out; ++e)  // e ascending, so each reader list comes out ascending
-    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q)
-      rd->idx[rd->fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
-}
 
 // One item: input entity j on one tile [t0, t0 + len) of segment k. With z = W^T (*) gy on the padded
 // frame grid (z[q] = sum_o sum_m w[o,i,m] gy[o, q - m]), gx[s] = z[s + pad] plus the mirrored pad frames
@@ -548,11 +567,14 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
   SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
   const int64_t pad = (g.ksize - 1) / 2;
   const RowSource<T> gp{make_padded(0, g.cout(), s, 2 * pad, g.ksize, gy, false), g.cout(), 2 * pad};
-  static thread_local Readers readers_tls;
-  make_readers(g, &readers_tls);
-  // A lambda names a thread_local directly (no capture), so workers would see their own copy: bind a
-  // reference to the caller's instance first.
-  const Readers& rd = readers_tls;
+  Readers rd{g.rev_ptr, g.rev_idx};
+  if (rd.ptr == nullptr) {
+    // A lambda names a thread_local directly (no capture), so workers would see their own copy: the
+    // caller's lists are bound to rd's plain pointers first.
+    static thread_local std::vector<int32_t> ptr_tls, idx_tls;
+    skeleton_conv_reverse_lists(g, &ptr_tls, &idx_tls);
+    rd = {ptr_tls.data(), idx_tls.data()};
+  }
   const std::vector<Tile>& tiles = make_tiles(s, tile_frames(pad));
   const int64_t E = g.entities_in;
   for_each_item(static_cast<int64_t>(tiles.size()) * E, [&](int64_t it) {

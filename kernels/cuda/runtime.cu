@@ -53,6 +53,11 @@ void copy(void* dst, const void* src, size_t bytes, CopyKind kind) {
   check(cudaMemcpyAsync(dst, src, bytes, k, 0), "cudaMemcpyAsync");
 }
 void synchronize() { check(cudaDeviceSynchronize(), "cudaDeviceSynchronize"); }
+std::shared_ptr<void> upload(const void* host, size_t bytes) {
+  void* d = device_malloc(bytes);
+  copy(d, host, bytes, CopyKind::HostToDevice);
+  return std::shared_ptr<void>(d, [](void* q) { device_free(q); });
+}
 [[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA kernel yet", op); }
 
 }  // namespace sb::cuda

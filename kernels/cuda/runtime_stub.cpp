@@ -14,6 +14,11 @@ void* device_malloc(size_t) { SB_FAIL("[cuda] this skelblend has no CUDA build (
 void device_free(void*) {}
 void copy(void*, const void*, size_t, CopyKind) { SB_FAIL("[copy] has no CUDA build"); }
 void synchronize() {}
+std::shared_ptr<void> upload(const void* host, size_t bytes) {
+  void* d = device_malloc(bytes);
+  copy(d, host, bytes, CopyKind::HostToDevice);
+  return std::shared_ptr<void>(d, [](void* q) { device_free(q); });
+}
 [[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA build", op); }
 
 }  // namespace sb::cuda

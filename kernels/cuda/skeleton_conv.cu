@@ -464,22 +464,7 @@ void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
   SB_CHECK(g.d_nbr_ptr != nullptr && (nnz == 0 || g.d_nbr_idx != nullptr),
            "[skeleton_conv] expected device copies of the neighbour lists (d_nbr_ptr, d_nbr_idx), got null");
   if (need_rev) {
-    // The transposed lists: ascending readers per input entity, each a true reader, as many entries as
-    // nbr_idx; together that makes them exactly the transpose.
     SB_CHECK(g.rev_ptr != nullptr && (nnz == 0 || g.rev_idx != nullptr), "[skeleton_conv] expected the transposed lists rev_ptr/rev_idx, got null");
-    SB_CHECK(g.rev_ptr[0] == 0 && g.rev_ptr[g.entities_in] == nnz,
-             "[skeleton_conv] expected rev_ptr to run from 0 to {} (the neighbour entries), got {} to {}", nnz,
-             g.rev_ptr[0], g.rev_ptr[g.entities_in]);
-    for (int64_t j = 0; j < g.entities_in; ++j) {
-      const int32_t b = g.rev_ptr[j], end = g.rev_ptr[j + 1];
-      SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
-      for (int32_t n = b; n < end; ++n) {
-        const int32_t e = g.rev_idx[n];
-        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
-                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
-                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
-      }
-    }
     SB_CHECK(g.d_rev_ptr != nullptr && (nnz == 0 || g.d_rev_idx != nullptr),
              "[skeleton_conv] expected device copies of the transposed lists (d_rev_ptr, d_rev_idx), got null");
   }

@@ -93,13 +93,9 @@ Topology make_topology(std::string name, int64_t ei, int64_t cpo, int64_t cpi, i
     t.idx.insert(t.idx.end(), row.begin(), row.end());
     t.ptr.push_back(static_cast<int32_t>(t.idx.size()));
   }
-  t.rptr.assign(static_cast<size_t>(ei + 1), 0);
-  for (int32_t j : t.idx) ++t.rptr[j + 1];
-  for (int64_t j = 0; j < ei; ++j) t.rptr[j + 1] += t.rptr[j];
-  t.ridx.assign(t.idx.size(), 0);
-  std::vector<int32_t> fill(t.rptr.begin(), t.rptr.end() - 1);
-  for (int64_t e = 0; e < t.eo; ++e)  // e ascending: every reader list comes out ascending
-    for (int32_t q = t.ptr[e]; q < t.ptr[e + 1]; ++q) t.ridx[fill[t.idx[q]]++] = static_cast<int32_t>(e);
+  kern::SkelConvGeom g = t.host();
+  g.rev_ptr = g.rev_idx = nullptr;
+  kern::skeleton_conv_reverse_lists(g, &t.rptr, &t.ridx);  // checked as the exact transpose by every call
   return t;
 }
 

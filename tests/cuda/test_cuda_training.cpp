@@ -83,6 +83,8 @@ TEST_CASE("cuda engine: index ops, casts, fills and copies between devices", "[c
   Tensor gx = index_select(x.to(Device::CUDA), 0, idx);
   CHECK(gx.device() == Device::CUDA);
   CHECK(gx.to_vector() == index_select(x, 0, idx).to_vector());
+  // A host index out of range fails before the upload (the CUDA kernels could not report it).
+  CHECK_THROWS_WITH(index_select(x.to(Device::CUDA), 0, from_indices({6})), Catch::Contains("out of range"));
   Tensor ad = index_add(gx, 0, idx, 6);
   SB_REQUIRE_PARITY(ad.to_vector(), index_add(index_select(x, 0, idx), 0, idx, 6).to_vector(), 1e-6);
   Tensor c64 = cast(x.to(Device::CUDA), DType::F64);
