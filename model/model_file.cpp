@@ -4,7 +4,10 @@
 #include <unordered_map>
 
 #include "io/checkpoint.h"
+#include "io/pyramid.h"
+#include "model/idmap.h"
 #include "model/json.h"
+#include "model/model_file_checks.h"
 #include "model/topology.h"
 
 namespace sb::model {
@@ -14,18 +17,11 @@ namespace {
 using json::Value;
 
 Value vec3(const Eigen::Vector3d& v) { return Value::array({v.x(), v.y(), v.z()}); }
-Eigen::Vector3d to_vec3(const Value& v) { return {v[0].as_number(), v[1].as_number(), v[2].as_number()}; }
 Value mat3(const Eigen::Matrix3d& m) {
   Value a = Value::array();
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) a.push(m(i, j));
   return a;
-}
-Eigen::Matrix3d to_mat3(const Value& v) {
-  Eigen::Matrix3d m;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) m(i, j) = v[i * 3 + j].as_number();
-  return m;
 }
 template <class T>
 Value ints(const std::vector<T>& xs) {
@@ -33,12 +29,6 @@ Value ints(const std::vector<T>& xs) {
   for (auto x : xs) a.push(static_cast<int64_t>(x));
   return a;
 }
-std::vector<int> to_ints(const Value& v) {
-  std::vector<int> out;
-  for (auto& x : v.as_array()) out.push_back(static_cast<int>(x.as_int()));
-  return out;
-}
-
 Value skeleton_json(const io::Skeleton& sk) {
   Value o = Value::object();
   o.set("family", sk.family);
@@ -54,22 +44,6 @@ Value skeleton_json(const io::Skeleton& sk) {
   o.set("contacts", ints(sk.contacts));
   o.set("contact_threshold", sk.contact_threshold);
   return o;
-}
-
-io::Skeleton skeleton_from(const Value& o) {
-  io::Skeleton sk;
-  sk.family = o.at("family").as_string();
-  for (auto& n : o.at("names").as_array()) sk.names.push_back(n.as_string());
-  sk.parents = to_ints(o.at("parents"));
-  for (auto& v : o.at("offsets").as_array()) sk.offsets.push_back(to_vec3(v));
-  for (auto& e : o.at("orders").as_array()) sk.orders.push_back(io::EulerOrder::parse(e.as_string()));
-  sk.source_index = to_ints(o.at("source_index"));
-  sk.contacts = to_ints(o.at("contacts"));
-  sk.contact_threshold = o.at("contact_threshold").as_number();
-  SB_CHECK(sk.parents.size() == sk.names.size() && sk.offsets.size() == sk.names.size() &&
-               sk.orders.size() == sk.names.size(),
-           "[model] the stored skeleton is inconsistent ({} names, {} parents)", sk.names.size(), sk.parents.size());
-  return sk;
 }
 
 Value rig_json(const io::SourceRig& r) {
@@ -106,34 +80,6 @@ Value rig_json(const io::SourceRig& r) {
   return o;
 }
 
-io::SourceRig rig_from(const Value& o) {
-  io::SourceRig r;
-  for (auto& jo : o.at("joints").as_array()) {
-    io::BvhJoint j;
-    j.raw_name = jo.at("raw_name").as_string();
-    j.name = jo.at("name").as_string();
-    j.parent = static_cast<int>(jo.at("parent").as_int());
-    j.offset = to_vec3(jo.at("offset"));
-    for (auto& c : jo.at("channels").as_array()) {
-      const int64_t v = c.as_int();
-      SB_CHECK(v >= 0 && v < 6, "[model] stored channel type {} is invalid", v);
-      j.channels.push_back(static_cast<io::ChannelType>(v));
-    }
-    for (auto& e : jo.at("end_sites").as_array()) j.end_sites.push_back(to_vec3(e));
-    j.first_channel = static_cast<int>(jo.at("first_channel").as_int());
-    r.bvh.joints.push_back(std::move(j));
-  }
-  r.bvh.num_channels = static_cast<int>(o.at("num_channels").as_int());
-  r.unit_scale = o.at("unit_scale").as_number();
-  r.collapsed = to_ints(o.at("collapsed"));
-  r.motion_root = static_cast<int>(o.at("motion_root").as_int());
-  r.up = to_mat3(o.at("up"));
-  for (auto& m : o.at("rest_first").as_array()) r.rest_first.push_back(to_mat3(m));
-  for (auto& m : o.at("rest_mean").as_array()) r.rest_mean.push_back(to_mat3(m));
-  for (auto& v : o.at("rest_translation").as_array()) r.rest_translation.push_back(to_vec3(v));
-  return r;
-}
-
 Value config_json(const GanConfig& c) {
   Value o = Value::object();
   o.set("entities", c.entities);
@@ -150,24 +96,6 @@ Value config_json(const GanConfig& c) {
   o.set("cond_norm", c.cond_norm);
   o.set("cond_position", c.cond_position);
   return o;
-}
-
-GanConfig config_from(const Value& o) {
-  GanConfig c;
-  c.entities = o.at("entities").as_int();
-  c.channels = o.at("channels").as_int();
-  c.map_channels = o.at("map_channels").as_int();
-  c.stages = static_cast<int>(o.at("stages").as_int());
-  for (auto& row : o.at("neighbours").as_array()) c.neighbours.push_back(to_ints(row));
-  for (auto& b : o.at("conditioned").as_array()) c.conditioned.push_back(b.as_bool());
-  c.cond_type = o.at("cond_type").as_string();
-  c.cond_norm = o.at("cond_norm").as_string();
-  c.cond_position = o.at("cond_position").as_string();
-  SB_CHECK(c.entities > 0 && c.channels == 6 * c.entities && c.stages >= 1 && c.stages <= 64 &&
-               static_cast<int64_t>(c.neighbours.size()) == c.entities &&
-               static_cast<int>(c.conditioned.size()) == c.stages,
-           "[model] the stored network configuration is inconsistent");
-  return c;
 }
 
 Tensor matrix_tensor(const Eigen::MatrixXd& m) {
@@ -208,6 +136,26 @@ void check_finite(const Tensor& t, const std::string& name, const std::string& p
   for (double v : t.to_vector()) SB_CHECK(std::isfinite(v), "[model] {}: entry '{}' holds NaN/Inf; the file is damaged", path, name);
 }
 
+// A stored tensor of the expected dtype and shape, finite unless integer.
+Tensor stored_tensor(const io::Checkpoint& ck, const std::string& name, DType dtype, const Shape& shape,
+                     const std::string& path) {
+  Tensor t = ck.tensor(name);
+  trust::Where{path, name}.check(t.dtype() == dtype && t.shape() == shape, "is {}, expected {} {}", t.describe(),
+                                 dtype_name(dtype), shape_str(shape));
+  check_finite(t, name, path);
+  return t;
+}
+
+json::Value stored_json(const io::Checkpoint& ck, const std::string& name, const std::string& path) {
+  const std::string& text = ck.text(name);
+  return trust::within(trust::Where{path, name}, [&] { return json::parse(text); });
+}
+
+Options stored_options(const io::Checkpoint& ck, const std::string& path) {
+  const std::string& text = ck.text("options");
+  return trust::within(trust::Where{path, "options"}, [&] { return Options::from_json(text, true); });
+}
+
 // The file's contents common to inference and resume.
 io::Checkpoint read_checked(const std::string& path) {
   io::Checkpoint ck = io::Checkpoint::load(path);
@@ -218,7 +166,7 @@ io::Checkpoint read_checked(const std::string& path) {
   return ck;
 }
 
-// Copies stored network tensors into a freshly built Gan, checking names and shapes.
+// Copies stored network tensors into a freshly built Gan, checking names, shapes and values.
 void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
   for (auto& n : gan.named_tensors()) {
     const std::string key = "net." + n.name;
@@ -227,8 +175,54 @@ void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
     SB_CHECK(v.shape() == want && v.dtype() == n.tensor.dtype(), "[model] {}: entry '{}' is {}, expected {} {}", path,
              key, v.describe(), dtype_name(n.tensor.dtype()), shape_str(want));
     check_finite(v, key, path);
+    if (n.name.size() > 12 && n.name.compare(n.name.size() - 12, 12, ".running_var") == 0)
+      for (double x : v.to_vector())
+        trust::Where{path, key}.check(x >= 0, "holds a negative variance {}", x);
     n.tensor.copy_(unpack(v, n.tensor, n.topo));
   }
+}
+
+// Elements of every "net.*" tensor: the stored weights a network configuration must fit in.
+uint64_t stored_network_elements(const io::Checkpoint& ck) {
+  uint64_t n = 0;
+  for (const auto& name : ck.names())
+    if (name.rfind("net.", 0) == 0 && ck.type(name) == io::EntryType::Tensor) {
+      uint64_t e = 1;
+      for (int64_t d : ck.tensor_shape(name)) e *= static_cast<uint64_t>(d);
+      n += e;
+    }
+  return n;
+}
+
+io::PyramidRate rate_of(const Options& o) {
+  return o.str("pyramid") == "blend_code" ? io::PyramidRate::blend_code : io::PyramidRate::ganimator;
+}
+
+int64_t group_count(const Options& o, int S) {
+  const int64_t gs = o.i64("group_size");
+  return (S + gs - 1) / gs;
+}
+
+// One motion's own entries, each checked on its own and against the others of that motion.
+TrainedMotion read_motion(const io::Checkpoint& ck, int64_t k, const std::string& path) {
+  const std::string p = fmt::format("motion{}.", k);
+  TrainedMotion t;
+  t.name = ck.text(p + "name");
+  trust::Where{path, p + "name"}.check(t.name.size() <= 1024, "the clip name is {} bytes long, at most 1024",
+                                       t.name.size());
+  t.rig = trust::read_rig(stored_json(ck, p + "rig", path), {path, p + "rig"});
+  t.skeleton = trust::read_skeleton(stored_json(ck, p + "skeleton", path), t.rig, {path, p + "skeleton"});
+  auto b = stored_tensor(ck, p + "begin", DType::F64, {2}, path).to_vector();
+  t.begin = {b[0], b[1]};
+  t.frame_time = ck.f64(p + "frame_time");
+  trust::check_frame_time(t.frame_time, {path, p + "frame_time"});
+  const Shape& fs = ck.tensor_shape(p + "features");
+  trust::Where wf{path, p + "features"};
+  wf.check(fs.size() == 2 && fs[0] == t.skeleton.num_channels(),
+           "is {}, expected ({}, T): C = 6 (J + n_c + 1) for the stored skeleton", shape_str(fs), t.skeleton.num_channels());
+  wf.check(fs[1] >= 15 && fs[1] <= (int64_t(1) << 30), "holds {} frames; a trained clip has at least 15", fs[1]);
+  t.features = tensor_matrix(stored_tensor(ck, p + "features", DType::F64, fs, path));
+  return t;
 }
 
 }  // namespace
@@ -301,54 +295,64 @@ void save_model(const std::string& path, Trainer& tr) {
 
 Options model_options(const std::string& path) {
   io::Checkpoint ck = read_checked(path);
-  return Options::from_json(ck.text("options"), true);
+  return stored_options(ck, path);
 }
 
+// The order of the checks is docs/checkpoint-format.md "Trust": each step relies only on what the steps
+// before it established, so nothing unchecked is ever used as a size or an index.
 Model load_model(const std::string& path) {
   io::Checkpoint ck = read_checked(path);
   Model m;
-  m.options = Options::from_json(ck.text("options"), true);
-  GanConfig cfg = config_from(json::parse(ck.text("network")));
+  m.options = stored_options(ck, path);
   const int64_t K = ck.i64("motions");
-  SB_CHECK(K >= 1 && K <= 1024, "[model] {}: {} motions stored; the file is damaged", path, K);
-  m.lengths.assign(cfg.stages, std::vector<int64_t>(K));
-  m.amplitude.assign(cfg.stages, std::vector<double>(K));
+  trust::Where{path, "motions"}.check(K >= 1 && K <= 1024, "{} motions stored, expected 1..1024", K);
+  std::vector<int> T;
+  for (int64_t k = 0; k < K; ++k) {
+    m.motions.push_back(read_motion(ck, k, path));
+    T.push_back(m.motions.back().frames());
+  }
+  // Across motions: names usable in maps, one shared skeleton structure (the network is shared).
+  trust::within(trust::Where{path, "motion0.name"}, [&] { check_clip_names(m.names()); });
+  const io::Skeleton& sk0 = m.motions[0].skeleton;
+  for (int64_t k = 1; k < K; ++k) {
+    const io::Skeleton& sk = m.motions[k].skeleton;
+    trust::Where{path, fmt::format("motion{}.skeleton", k)}.check(
+        sk.names == sk0.names && sk.parents == sk0.parents && sk.contacts == sk0.contacts,
+        "its joints, parents or contacts differ from motion 0's (one network serves all motions)");
+  }
+  // The pyramid is recomputed from the stored motions and options and must be the stored one.
+  const int S = trust::within(trust::Where{path, "options"}, [&] {
+    return io::stage_count(T, static_cast<int>(m.options.i64("stages")), rate_of(m.options));
+  });
+  const int64_t C = sk0.num_channels();
+  m.lengths.assign(S, std::vector<int64_t>(K));
+  m.amplitude.assign(S, std::vector<double>(K));
   for (int64_t k = 0; k < K; ++k) {
     const std::string p = fmt::format("motion{}.", k);
-    TrainedMotion t;
-    t.name = ck.text(p + "name");
-    t.skeleton = skeleton_from(json::parse(ck.text(p + "skeleton")));
-    t.rig = rig_from(json::parse(ck.text(p + "rig")));
-    auto b = ck.tensor(p + "begin").to_vector();
-    SB_CHECK(b.size() == 2, "[model] {}: '{}begin' must hold 2 values", path, p);
-    t.begin = {b[0], b[1]};
-    t.frame_time = ck.f64(p + "frame_time");
-    t.features = tensor_matrix(ck.tensor(p + "features"));
-    SB_CHECK(t.features.rows() == cfg.channels, "[model] {}: motion {} has {} feature channels, the network {}", path,
-             k, t.features.rows(), cfg.channels);
-    Tensor z = ck.tensor(p + "zstar");
-    check_finite(z, p + "zstar", path);
-    m.zstar.push_back(z);
-    auto len = ck.tensor(p + "lengths").to_std<int64_t>();
-    auto amp = ck.tensor(p + "amplitudes").to_vector();
-    SB_CHECK(static_cast<int>(len.size()) == cfg.stages && static_cast<int>(amp.size()) == cfg.stages,
-             "[model] {}: motion {} stores {} levels, the network has {} stages", path, k, len.size(), cfg.stages);
-    for (int s = 0; s < cfg.stages; ++s) {
-      SB_CHECK(len[s] >= 3 && len[s] <= 10000000, "[model] {}: motion {} stage {} length {} is invalid", path, k, s + 1,
-               len[s]);
+    const std::vector<int> want = io::training_levels(T[k], S, rate_of(m.options));
+    const auto len = stored_tensor(ck, p + "lengths", DType::I64, {S}, path).to_std<int64_t>();
+    const auto amp = stored_tensor(ck, p + "amplitudes", DType::F64, {S}, path).to_vector();
+    for (int s = 0; s < S; ++s) {
+      trust::Where{path, p + "lengths"}.check(len[s] == want[s], "level {} is {}; the stored {} frames give {}", s + 1,
+                                              len[s], T[k], want[s]);
+      trust::Where{path, p + "amplitudes"}.check(amp[s] >= 0 && amp[s] <= 1e6, "a_{} = {} is outside [0, 1e6]", s + 1,
+                                                 amp[s]);
       m.lengths[s][k] = len[s];
       m.amplitude[s][k] = amp[s];
     }
-    SB_CHECK(z.shape() == Shape({cfg.channels, len[0]}), "[model] {}: z* of motion {} is {}, expected ({}, {})", path, k,
-             z.describe(), cfg.channels, len[0]);
-    m.motions.push_back(std::move(t));
+    m.zstar.push_back(stored_tensor(ck, p + "zstar", DType::F32, {C, len[0]}, path));
   }
+  // The network configuration is what training derives from the skeleton and options.
+  GanConfig cfg = trust::read_network(stored_json(ck, "network", path), {path, "network"});
+  trust::check_network(cfg, sk0, m.options, K, S, stored_network_elements(ck), {path, "network"});
   m.gan = Gan(cfg, static_cast<uint64_t>(m.options.i64("seed")));
   load_weights(ck, m.gan, path);
+  m.iterations_per_group = m.options.i64("iterations");
+  trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"),
+                        group_count(m.options, S), m.iterations_per_group, path);
   m.state.group = static_cast<int>(ck.i64("train.group"));
   m.state.iteration = ck.i64("train.iteration");
   m.state.finished = ck.i64("train.finished") != 0;
-  m.iterations_per_group = m.options.i64("iterations");
   m.id = fmt::format("{:016x}", ck.file_checksum());
   return m;
 }
@@ -356,28 +360,36 @@ Model load_model(const std::string& path) {
 void restore_trainer(Trainer& tr, const std::string& path) {
   NoGradGuard ng;
   io::Checkpoint ck = read_checked(path);
-  Options stored = Options::from_json(ck.text("options"), true);
+  Options stored = stored_options(ck, path);
   SB_CHECK(stored == tr.options(), "[train] {}: the options differ from those the model was trained with; resume with the stored ones", path);
   const int64_t K = ck.i64("motions");
   SB_CHECK(K == static_cast<int64_t>(tr.motions().size()), "[train] {}: the model was trained on {} clips, {} given",
            path, K, tr.motions().size());
   for (int64_t k = 0; k < K; ++k) {
-    Eigen::MatrixXd f = tensor_matrix(ck.tensor(fmt::format("motion{}.features", k)));
+    const std::string name = fmt::format("motion{}.features", k);
     const auto& g = tr.motions()[k].features;
-    SB_CHECK(f.rows() == g.rows() && f.cols() == g.cols() && f == g,
+    const Shape& fs = ck.tensor_shape(name);
+    SB_CHECK(fs == Shape({g.rows(), g.cols()}) && tensor_matrix(ck.tensor(name)) == g,
              "[train] {}: clip {} ('{}') is not the motion the model was trained on", path, k + 1, tr.motions()[k].name);
   }
+  // The trainer built its own network from the clips and options; the stored weights must fit it.
   load_weights(ck, tr.gan(), path);
+  // Progress first: begin_group indexes the group list with it.
+  trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"),
+                        static_cast<int64_t>(tr.groups().size()), tr.iterations_per_group(), path);
   tr.state().group = static_cast<int>(ck.i64("train.group"));
   tr.state().iteration = ck.i64("train.iteration");
   tr.state().finished = ck.i64("train.finished") != 0;
-  tr.rng_offset().copy_(ck.tensor("train.rng_offset"));
+  tr.rng_offset().copy_(stored_tensor(ck, "train.rng_offset", DType::I64, {1}, path));
   tr.begin_group();
   std::unordered_map<const TensorImpl*, Topology> topo_of;
   for (auto& n : tr.gan().named_tensors())
     if (n.topo) topo_of[n.tensor.impl_ptr().get()] = n.topo;
   auto get_adam = [&](const std::string& p, Adam& a) {
-    a.step_count().copy_(ck.tensor(p + ".step"));
+    Tensor step = stored_tensor(ck, p + ".step", DType::I64, {1}, path);
+    trust::Where{path, p + ".step"}.check(step.to_std<int64_t>()[0] >= 0, "a negative step count {}",
+                                          step.to_std<int64_t>()[0]);
+    a.step_count().copy_(step);
     auto& g = a.groups();
     const int64_t n = ck.i64(p + ".count");
     SB_CHECK(n == (g.empty() ? 0 : static_cast<int64_t>(g[0].params.size())), "[train] {}: optimizer state '{}' does not match the network", path, p);
@@ -386,20 +398,35 @@ void restore_trainer(Trainer& tr, const std::string& path) {
       Topology t = it == topo_of.end() ? nullptr : it->second;
       for (const char* which : {"m", "v"}) {
         Tensor& dst = which[0] == 'm' ? g[0].m[i] : g[0].v[i];
-        Tensor v = ck.tensor(fmt::format("{}.{}{}", p, which, i));
-        SB_CHECK(v.numel() == (t ? t->masked_weights() : dst.numel()), "[train] {}: optimizer entry {}.{}{} has the wrong size",
-                 path, p, which, i);
+        const std::string name = fmt::format("{}.{}{}", p, which, i);
+        const Shape want = t ? Shape{t->masked_weights()} : dst.shape();
+        Tensor v = stored_tensor(ck, name, dst.dtype(), want, path);
+        if (which[0] == 'v')
+          for (double x : v.to_vector()) trust::Where{path, name}.check(x >= 0, "holds a negative second moment {}", x);
         dst.copy_(unpack(v, dst, t));
       }
     }
   };
   get_adam("train.adam_g", tr.generator_optimizer());
   get_adam("train.adam_d", tr.critic_optimizer());
+  // Pool p holds fakes of batch p / S at stage p % S: C x (its motions' frames at that stage), flat.
   auto& pools = tr.fake_pools();
+  const auto& pyr = tr.pyramid();
+  const bool per_motion = tr.options().str("batching") == "sequential_steps";
   for (size_t s = 0; s < pools.size(); ++s) {
     pools[s].clear();
-    const int64_t n = ck.has(fmt::format("train.pool{}.size", s)) ? ck.i64(fmt::format("train.pool{}.size", s)) : 0;
-    for (int64_t j = 0; j < n; ++j) pools[s].push_back(ck.tensor(fmt::format("train.pool{}.{}", s, j)).to(tr.device()));
+    const std::string size_name = fmt::format("train.pool{}.size", s);
+    const int64_t n = ck.has(size_name) ? ck.i64(size_name) : 0;
+    const int64_t cap = tr.options().i64("pool_size");
+    trust::Where{path, size_name}.check(n >= 0 && n <= cap, "{} is outside 0..{} (pool_size)", n, cap);
+    const int stage = static_cast<int>(s % static_cast<size_t>(pyr.S));
+    const int batch = static_cast<int>(s / static_cast<size_t>(pyr.S));
+    int64_t frames = 0;
+    for (int k = 0; k < pyr.K; ++k)
+      if (!per_motion || k == batch) frames += pyr.lengths[stage][k];
+    for (int64_t j = 0; j < n; ++j)
+      pools[s].push_back(
+          stored_tensor(ck, fmt::format("train.pool{}.{}", s, j), DType::F32, {pyr.C * frames}, path).to(tr.device()));
   }
 }
 
