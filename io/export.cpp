@@ -5,6 +5,7 @@
 #include "io/export.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "kernels/check.h"
 
@@ -40,6 +41,28 @@ void put_rotation(double* f, const Eigen::Matrix3d& R, const EulerOrder& o) {
   f[0] = e[0], f[1] = e[1], f[2] = e[2];
 }
 
+// What the BVH reader accepts (io/bvh_reader.cpp): a frame time in [1e-4 s, 1 s] and finite numbers of at
+// most 1e9 in magnitude. A motion from a crafted or diverged model could break either; exporting it
+// would write a file that skelblend itself rejects, so it is an error here instead.
+void check_readable(const BvhData& b, const std::string& path) {
+  SB_CHECK(std::isfinite(b.frame_time) && b.frame_time >= 1e-4 && b.frame_time <= 1.0,
+           "[export] {}: frame time {} s is outside [1e-4 s, 1 s]; nothing was written", path, b.frame_time);
+  auto ok = [](double v) { return std::isfinite(v) && std::abs(v) <= 1e9; };
+  for (const auto& j : b.skeleton.joints) {
+    SB_CHECK(ok(j.offset.x()) && ok(j.offset.y()) && ok(j.offset.z()),
+             "[export] {}: joint '{}' has a non-finite or huge offset; nothing was written", path, j.raw_name);
+    for (const auto& e : j.end_sites)
+      SB_CHECK(ok(e.x()) && ok(e.y()) && ok(e.z()),
+               "[export] {}: an End Site of joint '{}' is non-finite or huge; nothing was written", path, j.raw_name);
+  }
+  const int nch = b.skeleton.num_channels;
+  for (size_t i = 0; i < b.values.size(); ++i)
+    SB_CHECK(ok(b.values[i]),
+             "[export] {}: frame {} channel {} is {} (not a finite number within ±1e9): the model's output is unusable; "
+             "nothing was written",
+             path, nch ? i / nch : 0, nch ? i % nch : 0, b.values[i]);
+}
+
 }  // namespace
 
 BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
@@ -47,6 +70,23 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   const int J = sk.num_joints();
   SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J, "[export] {}: motion has no frames or wrong size",
            path);
+  // The indices below come from a model file: load_model checks them, and export refuses them on its own
+  // too, since an index out of range here would write outside a buffer.
+  const int N = static_cast<int>(rig.bvh.joints.size());
+  SB_CHECK(sk.parents.size() == static_cast<size_t>(J) && sk.source_index.size() == static_cast<size_t>(J) &&
+               sk.orders.size() == static_cast<size_t>(J) && sk.offsets.size() == static_cast<size_t>(J),
+           "[export] {}: the skeleton's arrays do not match its {} joints", path, J);
+  for (int j = 0; j < J; ++j) {
+    SB_CHECK(j == 0 ? sk.parents[0] == -1 : sk.parents[j] >= 0 && sk.parents[j] < j,
+             "[export] {}: joint {} has parent {}; parents must be lower indices, the root's -1", path, j, sk.parents[j]);
+    SB_CHECK(sk.source_index[j] >= 0 && sk.source_index[j] < N, "[export] {}: source_index[{}] = {} is outside 0..{}",
+             path, j, sk.source_index[j], N - 1);
+  }
+  SB_CHECK(rig.motion_root >= 0 && rig.motion_root < N && rig.rest_first.size() == static_cast<size_t>(N) &&
+               rig.rest_mean.size() == static_cast<size_t>(N) && rig.rest_translation.size() == static_cast<size_t>(N),
+           "[export] {}: the source rig's motion root or rest poses do not match its {} joints", path, N);
+  for (int c : rig.collapsed)
+    SB_CHECK(c >= 0 && c < N, "[export] {}: collapsed root {} is outside 0..{}", path, c, N - 1);
   const double s = rig.unit_scale;
   const double su = opt.units == ExportUnits::source ? 1.0 / s : 1.0;  // metres -> output units
   const double fu = opt.units == ExportUnits::source ? 1.0 : s;        // file units -> output units
@@ -96,11 +136,11 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       put_rotation(f + 3, upT * m.rot(t, 0, J), sk.orders[0]);
       for (int i = 1; i < J; ++i) put_rotation(f + ob.joints[i].first_channel, m.rot(t, order[i], J), sk.orders[order[i]]);
     }
+    check_readable(out, path);
     return out;
   }
 
   // Full source hierarchy.
-  const int N = static_cast<int>(src.size());
   std::vector<int> model_of(N, -1);
   for (int j = 0; j < J; ++j) model_of[sk.source_index[j]] = j;
   SB_CHECK(model_of[rig.motion_root] == 0, "[export] {}: the model's root is not the source rig's motion root", path);
@@ -160,6 +200,7 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       else put_rotation(f + rc, rest[i], o);
     }
   }
+  check_readable(out, path);
   return out;
 }
 

@@ -325,6 +325,11 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   SB_CHECK(J >= 1, "[foot_fix] the skeleton has no joints");
   SB_CHECK(static_cast<int>(sk.parents.size()) == J && static_cast<int>(sk.offsets.size()) == J,
            "[foot_fix] the skeleton holds {} parents / {} offsets for {} joints", sk.parents.size(), sk.offsets.size(), J);
+  // FK and its adjoint walk the parents: they must be a tree in index order (a model file's skeleton is
+  // checked when loaded; this keeps the IK safe on any skeleton it is handed).
+  for (int j = 0; j < J; ++j)
+    SB_CHECK(j == 0 ? sk.parents[0] == -1 : sk.parents[j] >= 0 && sk.parents[j] < j,
+             "[foot_fix] joint {} has parent {}; parents must be lower indices, the root's -1", j, sk.parents[j]);
   SB_CHECK(contacts.rows() == nc && contacts.cols() == T, "[foot_fix] expected contacts {} x {}, got {} x {}", nc, T,
            contacts.rows(), contacts.cols());
   SB_CHECK(opt.iterations >= 0, "[foot_fix] expected iterations >= 0, got {}", opt.iterations);

@@ -133,7 +133,7 @@ Tensor unpack(const Tensor& packed, const Tensor& like, const Topology& topo) {
 
 void check_finite(const Tensor& t, const std::string& name, const std::string& path) {
   if (t.dtype() == DType::I64) return;
-  for (double v : t.to_vector()) SB_CHECK(std::isfinite(v), "[model] {}: entry '{}' holds NaN/Inf; the file is damaged", path, name);
+  for (double v : t.to_vector()) SB_CHECK(std::isfinite(v), "[model] {}: entry '{}': holds NaN/Inf; the file is damaged", path, name);
 }
 
 // A stored tensor of the expected dtype and shape, finite unless integer.
@@ -312,7 +312,13 @@ Model load_model(const std::string& path) {
     T.push_back(m.motions.back().frames());
   }
   // Across motions: names usable in maps, one shared skeleton structure (the network is shared).
-  trust::within(trust::Where{path, "motion0.name"}, [&] { check_clip_names(m.names()); });
+  for (int64_t k = 0; k < K; ++k) {
+    const trust::Where w{path, fmt::format("motion{}.name", k)};
+    const std::string why = clip_name_problem(m.motions[k].name);
+    w.check(why.empty(), "{}", why);
+    for (int64_t j = 0; j < k; ++j)
+      w.check(m.motions[j].name != m.motions[k].name, "motion {} is also named '{}'", j, m.motions[k].name);
+  }
   const io::Skeleton& sk0 = m.motions[0].skeleton;
   for (int64_t k = 1; k < K; ++k) {
     const io::Skeleton& sk = m.motions[k].skeleton;
