@@ -115,11 +115,20 @@ Eigen::MatrixXd tensor_matrix(const Tensor& t) {
 
 // Conv weights are stored as their masked entries only (the mask follows from the stored topology):
 // about a fifth of the dense size for skeleton convs.
+// The flat indices of the mask's entries in row-major (cout, cin, k) order, straight from the CSR lists
+// (sorted per output entity) rather than by scanning a dense mask: a load unpacks every weight.
 Tensor mask_index(const Topology& topo) {
+  const ConvTopology& t = *topo;
   std::vector<int64_t> idx;
-  auto m = topo->mask(DType::F64).to_vector();
-  for (size_t i = 0; i < m.size(); ++i)
-    if (m[i] != 0.0) idx.push_back(static_cast<int64_t>(i));
+  idx.reserve(static_cast<size_t>(t.masked_weights()));
+  const int64_t cin = t.cin(), k = t.ksize;
+  for (int64_t eo = 0; eo < t.entities_out; ++eo)
+    for (int64_t a = 0; a < t.cout_per; ++a) {
+      const int64_t row = (eo * t.cout_per + a) * cin;
+      for (int32_t p = t.nbr_ptr[eo]; p < t.nbr_ptr[eo + 1]; ++p)
+        for (int64_t b = 0; b < t.cin_per; ++b)
+          for (int64_t q = 0; q < k; ++q) idx.push_back((row + t.nbr_idx[p] * t.cin_per + b) * k + q);
+    }
   return from_indices(idx);
 }
 Tensor pack(const Tensor& w, const Topology& topo) {
