@@ -490,3 +490,25 @@ TEST_CASE("skeleton_conv_forward: rejects short segments and bad geometry", "[ke
   Problem unsorted = make_problem("unsorted", 2, 2, 2, 5, {{1, 0}, {1}}, {5});
   CHECK(message_of(unsorted).rfind("[skeleton_conv] expected ascending neighbour ids", 0) == 0);
 }
+
+TEST_CASE("skeleton_conv weight and data gradients: more than 32 neighbour channels, more than 16 rows", "[kernels]") {
+  // The weight gradient splits an output entity's neighbour channels into work items of 32, the data
+  // gradient an input entity's rows into passes of 16; the shared problems stay below both. Entity 1
+  // reads all 5 inputs (100 channels: items of 32, 32, 32, 4), entity 0 reads 40 (32 + 8), and every input
+  // entity has 20 rows (16 + 4); a segment of 70 frames spans two time tiles.
+  const Problem p = make_problem("wide k5", 5, 3, 20, 5, {{0, 1}, {0, 1, 2, 3, 4}, {4}, {2, 3}}, {5, 70});
+  REQUIRE((p.ptr[2] - p.ptr[1]) * p.cpi > 3 * 32);
+  REQUIRE(p.cpi > 16);
+  for (const char* precision : {"float64", "float32"}) {
+    INFO(precision);
+    if (precision[5] == '6') {
+      check_backward_weight<double>(p);
+      check_backward_data<double>(p);
+      check_double_backward<double>(p);
+    } else {
+      check_backward_weight<float>(p);
+      check_backward_data<float>(p);
+      check_double_backward<float>(p);
+    }
+  }
+}

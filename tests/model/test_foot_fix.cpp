@@ -210,46 +210,88 @@ TEST_CASE("foot_fix: differentiable FK matches io's FK", "[model]") {
                   sb::Error);
 }
 
-TEST_CASE("foot_fix: the IK's hand-written gradient matches autograd", "[model]") {
-  const Leg g = make_leg();
-  const int T = 12, J = g.sk.num_joints();
+namespace {
+
+// An IK problem on the synthetic leg: parameters off the rotation manifold, as they are after a few Adam
+// steps, and targets away from the FK.
+struct IkSetup {
   IkProblem p;
+  std::vector<double> r6, d;
+};
+IkSetup ik_setup(const Leg& g, int T) {
+  const int J = g.sk.num_joints();
+  IkSetup s;
+  IkProblem& p = s.p;
   p.frames = T;
   p.parents = g.sk.parents;
   p.offsets = g.sk.offsets;
   p.offsets[0].setZero();
-  std::vector<double> r6, d;
   for (int t = 0; t < T; ++t) {
     for (int j = 0; j < J; ++j) {
       const auto r = io::matrix_to_6d(g.m.rot(t + 8, j, J));
       for (int k = 0; k < 6; ++k) {
         p.r6_init.push_back(r[k]);
-        // Off the rotation manifold, as the parameters are after a few Adam steps.
-        r6.push_back(r[k] * (1 + 0.2 * std::sin(1.3 * t + 0.7 * j + k)) + 0.05 * std::cos(0.9 * t + k));
+        s.r6.push_back(r[k] * (1 + 0.2 * std::sin(1.3 * t + 0.7 * j + k)) + 0.05 * std::cos(0.9 * t + k));
       }
       for (int k = 0; k < 3; ++k) p.targets.push_back(0.3 * std::sin(0.5 * t + j + k) + (k == 1 ? 0.5 : 0.0));
     }
     for (int k = 0; k < 3; ++k) {
       p.quirk.push_back(g.m.root_positions[t + 8][k]);
-      d.push_back((t == 0 ? g.m.root_positions[8][k] : 0.005 * (k + 1)) + 0.01 * std::sin(t + 2.0 * k));
+      s.d.push_back((t == 0 ? g.m.root_positions[8][k] : 0.005 * (k + 1)) + 0.01 * std::sin(t + 2.0 * k));
     }
   }
-  std::vector<double> g_r6(r6.size()), g_d(d.size());
-  const double loss = ik_loss_and_gradient(p, r6.data(), d.data(), g_r6.data(), g_d.data());
+  return s;
+}
 
-  Tensor tr6 = from_vector(r6, {T, J, 6}, DType::F64), td = from_vector(d, {T, 3}, DType::F64);
+// The hand-written adjoint against autograd through the engine ops, to 1e-10 of the largest gradient:
+// over all entries, and separately over `focus` (entries of r6 that would drown in the others' scale).
+void check_ik_gradient(const IkSetup& s, const std::vector<size_t>& focus = {}) {
+  const int T = s.p.frames, J = static_cast<int>(s.p.parents.size());
+  std::vector<double> g_r6(s.r6.size()), g_d(s.d.size());
+  const double loss = ik_loss_and_gradient(s.p, s.r6.data(), s.d.data(), g_r6.data(), g_d.data());
+  Tensor tr6 = from_vector(s.r6, {T, J, 6}, DType::F64), td = from_vector(s.d, {T, 3}, DType::F64);
   tr6.set_requires_grad(true);
   td.set_requires_grad(true);
-  const Tensor l = ik_loss_autograd(p, tr6, td);
+  const Tensor l = ik_loss_autograd(s.p, tr6, td);
   const std::vector<Tensor> gr = sb::grad({l}, {tr6, td});
   CHECK(loss == Approx(l.item()).epsilon(1e-12));
   const std::vector<double> ar6 = gr[0].to_vector(), ad = gr[1].to_vector();
-  double scale = 0, err = 0;
-  for (size_t i = 0; i < ar6.size(); ++i) scale = std::max(scale, std::abs(ar6[i])), err = std::max(err, std::abs(ar6[i] - g_r6[i]));
-  for (size_t i = 0; i < ad.size(); ++i) scale = std::max(scale, std::abs(ad[i])), err = std::max(err, std::abs(ad[i] - g_d[i]));
-  INFO("largest gradient " << scale << ", largest difference " << err);
-  CHECK(scale > 1e-4);
-  CHECK(err < 1e-10 * scale);
+  auto compare = [](const std::vector<double>& a, const std::vector<double>& b, const std::vector<size_t>& at) {
+    double scale = 0, err = 0;
+    for (size_t i : at) scale = std::max(scale, std::abs(a[i])), err = std::max(err, std::abs(a[i] - b[i]));
+    INFO("largest gradient " << scale << ", largest difference " << err);
+    CHECK(scale > 1e-4);
+    CHECK(err < 1e-10 * scale);
+  };
+  std::vector<size_t> all_r6(ar6.size()), all_d(ad.size());
+  for (size_t i = 0; i < all_r6.size(); ++i) all_r6[i] = i;
+  for (size_t i = 0; i < all_d.size(); ++i) all_d[i] = i;
+  compare(ar6, g_r6, all_r6);
+  compare(ad, g_d, all_d);
+  if (!focus.empty()) compare(ar6, g_r6, focus);
+}
+
+}  // namespace
+
+TEST_CASE("foot_fix: the IK's hand-written gradient matches autograd", "[model]") {
+  check_ik_gradient(ik_setup(make_leg(), 12));
+}
+
+TEST_CASE("foot_fix: the IK gradient where a first 6D column is near zero (the clamped normalize)", "[model]") {
+  // |a| <= 1e-8 takes normalize's clamped branch x = a / 1e-8 (linear, gradient g / 1e-8); a random
+  // parameter never gets there, so the branch is forced on joint 2 in every frame.
+  const Leg g = make_leg();
+  IkSetup s = ik_setup(g, 6);
+  const int J = g.sk.num_joints(), j = 2;
+  REQUIRE(J > j);
+  std::vector<size_t> focus;
+  for (int t = 0; t < s.p.frames; ++t)
+    for (int k = 0; k < 3; ++k) {
+      const size_t i = (static_cast<size_t>(t) * J + j) * 6 + k;
+      s.r6[i] = 1e-9 * (k + 1) * (t % 2 ? 1 : -1);  // |a| = 3.7e-9
+      focus.push_back(i);
+    }
+  check_ik_gradient(s, focus);
 }
 
 TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
