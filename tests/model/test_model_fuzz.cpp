@@ -35,8 +35,11 @@ class Fuzzer {
   const T& pick(const std::vector<T>& v) { return v[pick(v.size())]; }
   bool coin(int one_in) { return pick(static_cast<size_t>(one_in)) == 0; }
 
+  // Wrapping arithmetic: v may itself be an extreme, and signed overflow would be the test's own UB.
+  static int64_t wrap(uint64_t u) { return static_cast<int64_t>(u); }
   int64_t int_value(int64_t v) {
-    const std::vector<int64_t> c{0, -1, 1, v - 1, v + 1, -v, 2 * v + 1, 1000000000, -100000000, 5000,
+    const uint64_t u = static_cast<uint64_t>(v);
+    const std::vector<int64_t> c{0, -1, 1, wrap(u - 1), wrap(u + 1), wrap(0 - u), wrap(2 * u + 1), 1000000000, -100000000, 5000,
                                  int64_t(1) << 31, std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::max()};
     return pick(c);
   }
@@ -49,42 +52,60 @@ class Fuzzer {
   Value json_number(const Value& v) {
     const double d = v.as_number();
     if (v.is_integer() && coin(2)) {
-      const int64_t i = v.as_int();
-      return Value(pick(std::vector<int64_t>{i - 1, i + 1, -i, -1, 0, 1000000000, -100000000, 5000, 99,
+      const uint64_t i = static_cast<uint64_t>(v.as_int());
+      return Value(pick(std::vector<int64_t>{wrap(i - 1), wrap(i + 1), wrap(0 - i), -1, 0, 1000000000, -100000000, 5000, 99,
                                              std::numeric_limits<int64_t>::max()}));
     }
     return Value(pick(std::vector<double>{-d, 2 * d, 1e300, -1e300, 0.5, 1e-300, 9.3e18, d + 0.25}));
   }
 
+  // Integer tensors are edited as integers (a double round trip of an extreme would be an overflowing
+  // conversion: undefined behaviour of the test itself).
+  static Tensor make(const std::vector<double>& v, const Shape& shape, DType dt) {
+    if (dt != DType::I64) return from_vector(v, shape, dt);
+    std::vector<int64_t> w;
+    for (double x : v) w.push_back(std::isfinite(x) && std::abs(x) < 9e18 ? static_cast<int64_t>(x) : -1);
+    return from_indices(w, shape);
+  }
   Tensor tensor_edit(const Tensor& t) {
-    std::vector<double> v = t.to_vector();
+    std::vector<double> v = t.dtype() == DType::I64 ? std::vector<double>() : t.to_vector();
+    std::vector<int64_t> iv = t.dtype() == DType::I64 ? t.to_std<int64_t>() : std::vector<int64_t>();
+    if (t.dtype() == DType::I64)
+      for (int64_t x : iv) v.push_back(static_cast<double>(x));
     const size_t n = v.size();
     switch (pick(6)) {
       case 0:  // one element to an extreme
         if (n) {
           const size_t i = pick(n);
-          v[i] = t.dtype() == DType::I64 ? static_cast<double>(int_value(static_cast<int64_t>(v[i]))) : real_value(v[i]);
-          if (t.dtype() == DType::I64 && !std::isfinite(v[i])) v[i] = -1;
+          if (t.dtype() == DType::I64) {
+            iv[i] = int_value(iv[i]);
+            return from_indices(iv, t.shape());
+          }
+          v[i] = real_value(v[i]);
         }
         break;
       case 1: {  // one element fewer or more (flattened)
         std::vector<double> w = v;
         if (!w.empty() && coin(2)) w.pop_back();
         else w.push_back(w.empty() ? 1.0 : w[0]);
-        return from_vector(w, {static_cast<int64_t>(w.size())}, t.dtype());
+        return make(w, {static_cast<int64_t>(w.size())}, t.dtype());
       }
       case 2:  // another dtype
-        return from_vector(v, t.shape(), t.dtype() == DType::F32 ? DType::F64 : t.dtype() == DType::F64 ? DType::I64 : DType::F32);
+        return make(v, t.shape(), t.dtype() == DType::F32 ? DType::F64 : t.dtype() == DType::F64 ? DType::I64 : DType::F32);
       case 3:  // the same elements in another shape
-        if (t.dim() == 2) return from_vector(v, {t.size(1), t.size(0)}, t.dtype());
-        return from_vector(v, {1, static_cast<int64_t>(n)}, t.dtype());
+        if (t.dim() == 2) return make(v, {t.size(1), t.size(0)}, t.dtype());
+        return make(v, {1, static_cast<int64_t>(n)}, t.dtype());
       case 4:  // empty
-        return from_vector({}, {0}, t.dtype());
+        return make({}, {0}, t.dtype());
       default:  // every element scaled hugely (finite)
-        for (auto& x : v) x = t.dtype() == DType::I64 ? x * 1000003 : x * 1e30;
+        if (t.dtype() == DType::I64) {
+          for (auto& x : iv) x = wrap(static_cast<uint64_t>(x) * 1000003u);
+          return from_indices(iv, t.shape());
+        }
+        for (auto& x : v) x *= 1e30;
         break;
     }
-    return from_vector(v, t.shape(), t.dtype());
+    return make(v, t.shape(), t.dtype());
   }
 
   // Every path in a JSON document (keys, array indices as text).
