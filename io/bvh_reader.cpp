@@ -1,7 +1,8 @@
 // BVH reader: a hand-written tokenizer over the whole file in memory (one read, no iostreams per value)
 // and std::from_chars for the numbers, so a 2.5 MB file parses in a few milliseconds (bench/bench_bvh_parse).
 // Robustness rules (issue 3): every error names file, line and problem; the hierarchy is parsed without
-// recursion (deep nesting cannot overflow the stack); buffers grow with the data actually read and are never
+// recursion (deep nesting cannot overflow the stack) and at most kMaxBvhDepth deep; the file is read through
+// io/input_file (regular files only, at most kMaxBvhBytes; UTF-16 named, a UTF-8 BOM skipped with a warning); buffers grow with the data actually read and are never
 // sized from `Frames:` alone. Checked by tests/io/test_bvh_files.cpp and tests/io/test_bvh_fuzz.cpp.
 #include <algorithm>
 #include <cctype>
@@ -10,6 +11,7 @@
 #include <cstdio>
 
 #include "io/bvh.h"
+#include "io/input_file.h"
 #include "kernels/check.h"
 
 namespace sb::io {
@@ -89,6 +91,9 @@ std::vector<Eigen::Vector3d> bvh_world_positions(const BvhData& b) {
 
 namespace {
 
+// Deepest accepted nesting of joints and End Sites (the deepest real rigs, hands and tails, are ~40).
+constexpr int kMaxBvhDepth = 256;
+
 // Cursor over the file text that knows its line number.
 class Cursor {
  public:
@@ -138,6 +143,7 @@ class Cursor {
     const char* b = t.data();
     const char* e = t.data() + t.size();
     if (b < e && *b == '+') ++b;  // from_chars rejects a leading '+', which some exporters write
+    if (b < e && *b == '-' && b != t.data()) fail(ln, "{}: expected a number, got '{}'", what, clip(t));  // "+-1"
     double v = 0;
     auto r = std::from_chars(b, e, v);
     if (r.ec == std::errc::result_out_of_range) fail(ln, "{} '{}' is out of range", what, t);
@@ -238,6 +244,13 @@ void parse_hierarchy(Cursor& c, BvhSkeleton& sk) {
     bool has_offset;
   };
   std::vector<Open> stack;
+  // Real rigs nest a few dozen levels; the bound keeps a hostile file from making every consumer of the
+  // tree (inspect's indented listing, FK chains) quadratic in its size.
+  auto push = [&](Open o, int ln) {
+    if (stack.size() >= static_cast<size_t>(kMaxBvhDepth))
+      c.fail(ln, "the hierarchy is nested deeper than {} levels", kMaxBvhDepth);
+    stack.push_back(o);
+  };
   auto open_joint = [&](int parent, int ln) {
     BvhJoint j;
     j.raw_name = c.rest_of_line_tokens();
@@ -247,7 +260,7 @@ void parse_hierarchy(Cursor& c, BvhSkeleton& sk) {
     j.line = ln;
     sk.joints.push_back(std::move(j));
     expect_brace(c, "the joint name");
-    stack.push_back({static_cast<int>(sk.joints.size()) - 1, false, false});
+    push({static_cast<int>(sk.joints.size()) - 1, false, false}, ln);
   };
   open_joint(-1, c.line());
   while (!stack.empty()) {
@@ -281,7 +294,7 @@ void parse_hierarchy(Cursor& c, BvhSkeleton& sk) {
       std::string_view s = c.token();
       if (!iequals(s, "Site")) c.fail(l2, "expected 'Site' after 'End', got '{}'", Cursor::clip(s));
       expect_brace(c, "End Site");
-      stack.push_back({top.joint, true, false});
+      push({top.joint, true, false}, ln);
     } else if (iequals(t, "ROOT")) {
       c.fail(ln, "a second ROOT (only one skeleton per file is supported)");
     } else if (iequals(t, "MOTION")) {
@@ -307,6 +320,10 @@ void BvhSkeleton::assign_columns() {
 BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadOptions& opt) {
   BvhData out;
   out.path = path;
+  if (check_text_encoding(text, path, "bvh") == TextStart::utf8_bom) {
+    text.remove_prefix(3);
+    out.warnings.push_back(fmt::format("[bvh] {}: starts with a UTF-8 byte-order mark (skipped)", path));
+  }
   Cursor c(text, path);
   parse_hierarchy(c, out.skeleton);
 
@@ -427,16 +444,7 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
 }
 
 BvhData read_bvh(const std::string& path, const BvhReadOptions& opt) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  SB_CHECK(f != nullptr, "[bvh] {}: cannot open file", path);
-  std::string text;
-  char buf[1 << 16];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-  const bool err = std::ferror(f) != 0;
-  std::fclose(f);
-  SB_CHECK(!err, "[bvh] {}: read error", path);
-  return parse_bvh(text, path, opt);
+  return parse_bvh(read_input_file(path, kMaxBvhBytes, "bvh", "a BVH file"), path, opt);
 }
 
 }  // namespace sb::io

@@ -98,6 +98,13 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
 
   // 1. Trim by time on the source time line.
   const FrameRange fr = trim_range(full.frames, full.frame_time, opt.from_s, opt.to_s, full.path);
+  // An end past the clip is cut to its last frame; say so (a whole frame of slack: the CLI's exclusive
+  // ends sit half a 30 fps frame before the named one).
+  const double dur = (full.frames - 1) * full.frame_time;
+  if (opt.to_s && *opt.to_s > dur + full.frame_time)
+    clip.warnings.push_back(fmt::format("[clip] {}: the cut ends at {:.3f} s, past the clip's end ({} frames, {:.3f} s); "
+                                        "clamped to its last frame",
+                                        full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
   BvhData b;
   b.path = full.path;
   b.skeleton = full.skeleton;

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "io/input_file.h"
 #include "kernels/check.h"
 
 namespace sb::model {
@@ -108,6 +109,9 @@ int resolve_motion(const std::string& m, const MapContext& ctx, const std::strin
           looks_joined ? "; tokens are separated by ','" : "");
 }
 
+// Why the length is bounded, for every length error: a blend is computed whole in memory.
+constexpr const char* kLimitWhy = " (a blend is held in memory whole, ~3 GB per 100000 frames; docs/id-map.md)";
+
 // A duration: frames ("60", "60f") or seconds ("4s", "1.5s", ".5s"); seconds round to the nearest frame,
 // halves up (computed as floor(s·fps + 0.5 + 1e-9), so "0.05s" is 2 frames even though 0.05·30 is a hair
 // above 1.5 in binary). Returns >= 1; zero, negative, malformed and too long are errors.
@@ -128,7 +132,7 @@ int64_t parse_duration(const std::string& text, const MapContext& ctx, const std
   int64_t frames = 0;
   if (!seconds) {
     const std::string digits = ip.substr(std::min(ip.find_first_not_of('0'), ip.size()));
-    SB_CHECK(digits.size() <= 12, "[idmap] {}: length {} exceeds the {}-frame limit", label, d, cap);
+    SB_CHECK(digits.size() <= 12, "[idmap] {}: length {} exceeds the {}-frame limit{}", label, d, cap, kLimitWhy);
     frames = digits.empty() ? 0 : std::stoll(digits);
   } else {
     SB_CHECK(ip.size() <= 12 && fp.size() <= 12, "[idmap] {}: length {} has too many digits", label, d);
@@ -136,12 +140,12 @@ int64_t parse_duration(const std::string& text, const MapContext& ctx, const std
     const std::string n = ip.empty() ? "0" + num : num;  // ".5": from_chars wants a leading digit
     std::from_chars(n.data(), n.data() + n.size(), s);    // the text was validated above
     const double x = std::floor(s * ctx.fps + 0.5 + 1e-9);
-    SB_CHECK(x <= static_cast<double>(cap), "[idmap] {}: length {} exceeds the {}-frame limit", label, d, cap);
+    SB_CHECK(x <= static_cast<double>(cap), "[idmap] {}: length {} exceeds the {}-frame limit{}", label, d, cap, kLimitWhy);
     frames = static_cast<int64_t>(x);
     SB_CHECK(frames > 0 || s <= 0, "[idmap] {}: length {} rounds to 0 frames at {} fps", label, d, ctx.fps);
   }
   SB_CHECK(frames > 0, "[idmap] {}: zero length", label);
-  SB_CHECK(frames <= cap, "[idmap] {}: length {} exceeds the {}-frame limit", label, d, cap);
+  SB_CHECK(frames <= cap, "[idmap] {}: length {} exceeds the {}-frame limit{}", label, d, cap, kLimitWhy);
   return frames;
 }
 
@@ -167,7 +171,7 @@ IdMap build(const std::vector<Item>& items, const MapContext& ctx) {
   int64_t total = 0;
   for (const Item& it : items) {
     total += it.frames;  // each <= max_frames, so this cannot overflow before the check
-    SB_CHECK(total <= ctx.max_frames, "[idmap] {}: the map grows past the {}-frame limit", it.label, ctx.max_frames);
+    SB_CHECK(total <= ctx.max_frames, "[idmap] {}: the map grows past the {}-frame limit{}", it.label, ctx.max_frames, kLimitWhy);
   }
 
   IdMap m;
@@ -380,8 +384,8 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
              json::type_name(weights->type()));
     const auto& rows = weights->as_array();
     SB_CHECK(!rows.empty(), "[idmap] weights{}: empty map", json_where(*weights));
-    SB_CHECK(static_cast<int64_t>(rows.size()) <= ctx.max_frames, "[idmap] weights: {} frames exceed the {}-frame limit",
-             rows.size(), ctx.max_frames);
+    SB_CHECK(static_cast<int64_t>(rows.size()) <= ctx.max_frames, "[idmap] weights: {} frames exceed the {}-frame limit{}",
+             rows.size(), ctx.max_frames, kLimitWhy);
     std::vector<double> w;
     w.reserve(rows.size() * static_cast<size_t>(ctx.motions));
     for (size_t t = 0; t < rows.size(); ++t) {
@@ -440,7 +444,7 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
         SB_CHECK(fr->as_number() > 0, "[idmap] {}: {} length {}", it.label, fr->as_number() < 0 ? "negative" : "zero",
                  fr->number_text());
         SB_CHECK(fr->as_number() <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {} exceeds the {}-frame limit", it.label, fr->number_text(), ctx.max_frames);
+                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, fr->number_text(), ctx.max_frames, kLimitWhy);
         SB_CHECK(fr->is_integer(), "[idmap] {}: \"frames\" must be a whole number, got {}", it.label,
                  fr->number_text());
         it.frames = fr->as_int();
@@ -450,7 +454,7 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
         const double v = sec->as_number();
         SB_CHECK(v > 0, "[idmap] {}: {} length {}s", it.label, v < 0 ? "negative" : "zero", sec->number_text());
         SB_CHECK(v * ctx.fps <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {}s exceeds the {}-frame limit", it.label, sec->number_text(), ctx.max_frames);
+                 "[idmap] {}: length {}s exceeds the {}-frame limit{}", it.label, sec->number_text(), ctx.max_frames, kLimitWhy);
         it.frames = static_cast<int64_t>(std::floor(v * ctx.fps + 0.5 + 1e-9));
         SB_CHECK(it.frames > 0, "[idmap] {}: length {}s rounds to 0 frames at {} fps", it.label, sec->number_text(),
                  ctx.fps);
@@ -469,7 +473,7 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
         SB_CHECK(r.as_number() > 0, "[idmap] {}: {} length {}", it.label, r.as_number() < 0 ? "negative" : "zero",
                  r.number_text());
         SB_CHECK(r.as_number() <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {} exceeds the {}-frame limit", it.label, r.number_text(), ctx.max_frames);
+                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, r.number_text(), ctx.max_frames, kLimitWhy);
         SB_CHECK(r.is_integer(), "[idmap] {}: the transition length must be a whole number of frames, got {}",
                  it.label, r.number_text());
         it.frames = r.as_int();
@@ -495,14 +499,22 @@ IdMap read_map_argument(const std::string& arg, const MapContext& ctx) {
   const std::string t = trim(arg);
   std::error_code ec;
   const bool json_name = t.size() > 5 && lower(t.substr(t.size() - 5)) == ".json";
-  if (json_name || (!t.empty() && t[0] != '{' && std::filesystem::is_regular_file(t, ec))) {
-    std::ifstream in(t, std::ios::binary);
-    SB_CHECK(in.good(), "[idmap] cannot read the map file '{}'", t);
-    std::ostringstream ss;
-    ss << in.rdbuf();
+  // Anything that exists under the name is read as a file, so a FIFO or directory gets the reader's
+  // message ("is a FIFO, not a regular file") instead of being parsed as map text.
+  if (json_name || (!t.empty() && t[0] != '{' && std::filesystem::exists(std::filesystem::symlink_status(t, ec)))) {
+    std::string text;
+    try {
+      text = io::read_input_file(t, io::kMaxJsonMapBytes, "idmap", "a JSON map");
+    } catch (const sb::Error& e) {
+      const std::string tag = "[idmap] ";  // "[idmap] PATH: why" -> "[idmap] cannot read the map file PATH: why"
+      const std::string m = e.message();
+      SB_FAIL("[idmap] cannot read the map file {}", m.compare(0, tag.size(), tag) == 0 ? m.substr(tag.size()) : m);
+    }
+    // JSON has no byte-order mark (RFC 8259 lets a reader ignore one): skip UTF-8's, name UTF-16's.
+    if (io::check_text_encoding(text, t, "idmap") == io::TextStart::utf8_bom) text.erase(0, 3);
     json::Value doc;
     try {
-      doc = json::parse(ss.str());
+      doc = json::parse(text);
     } catch (const sb::Error& e) {
       rethrow_json(e, t);
     }

@@ -40,7 +40,9 @@ struct MapContext {
   int64_t motions = 0;             // K, the trained motions
   std::vector<std::string> names;  // clip names (empty, or K of them)
   int fps = 30;                    // seconds -> frames (the output's 30 fps)
-  int64_t max_frames = 1000000;    // longest accepted map (T_out), ~9 h at 30 fps
+  // Longest accepted map (T_out): 100000 frames, ~55 min at 30 fps. Sampling holds every stage of the
+  // whole output in memory (issue 8: 100000 frames took 3 GB and 21 s), so 10x more would need ~26 GB.
+  int64_t max_frames = 100000;
 };
 
 struct IdMap {

@@ -88,6 +88,11 @@ std::vector<MotionData> load_training_motions(const std::vector<ClipArg>& clips,
     MotionData m;
     m.name = c.name;
     m.clip = io::load_clip(c.path, lo);
+    // The pyramid's own check (io/pyramid) cannot say which clip of several is the short one.
+    SB_CHECK(m.clip.motion.frames >= 15,
+             "[train] {}: {} frame{} at 30 fps is too short to train on (at least 15: the coarsest pyramid level "
+             "floor(T/5) must be >= 3)",
+             c.path, m.clip.motion.frames, m.clip.motion.frames == 1 ? "" : "s");
     m.features = io::encode_features(m.clip.skeleton, m.clip.motion, io::contact_labels(m.clip.skeleton, m.clip.motion),
                                      opt.str("rot6d") == "columns" ? io::Rot6d::columns : io::Rot6d::rows);
     m.begin = io::begin_position(m.clip.motion);

@@ -1,8 +1,6 @@
 // Argument parsing and verb registry for the skelblend CLI (see cli.h).
 #include "tools/cli.h"
 
-#include <sys/stat.h>
-
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -21,6 +19,7 @@ Args& Args::option(const std::string& n, std::string* o) { specs_[n] = {Spec::St
 Args& Args::option(const std::string& n, std::optional<std::string>* o) { specs_[n] = {Spec::OptStr, o}; return *this; }
 Args& Args::option(const std::string& n, double* o) { specs_[n] = {Spec::Real, o}; return *this; }
 Args& Args::option(const std::string& n, int64_t* o) { specs_[n] = {Spec::Int, o}; return *this; }
+Args& Args::option(const std::string& n, uint64_t* o) { specs_[n] = {Spec::UInt, o}; return *this; }
 Args& Args::repeated(const std::string& n, std::vector<std::string>* o) { specs_[n] = {Spec::Rep, o}; return *this; }
 Args& Args::short_alias(char c, const std::string& n) { aliases_[c] = n; return *this; }
 
@@ -48,6 +47,7 @@ void Args::set(const std::string& name, const Spec& spec, const std::string& v) 
       *static_cast<int64_t*>(spec.out) = i;
       break;
     }
+    case Spec::UInt: *static_cast<uint64_t*>(spec.out) = parse_uint64(verb_, name, v); break;
   }
 }
 
@@ -97,10 +97,24 @@ std::vector<std::string> Args::parse(const std::vector<std::string>& argv) {
   return pos;
 }
 
-void check_can_write(const std::string& path, bool force) {
-  struct stat st;
-  if (!force && ::stat(path.c_str(), &st) == 0)
-    throw sb::Error(fmt::format("[output] {} exists; pass --force to overwrite it", path));
+uint64_t parse_uint64(const std::string& verb, const std::string& flag, const std::string& v) {
+  // strtoull would take "-1" as 2^64-1 and skip white space: only plain digits are a uint64.
+  const bool digits = !v.empty() && v.size() <= 20 && v.find_first_not_of("0123456789") == std::string::npos;
+  errno = 0;
+  const unsigned long long u = digits ? std::strtoull(v.c_str(), nullptr, 10) : 0;
+  if (!digits || errno == ERANGE)
+    throw UsageError(fmt::format("[{}] --{} expects an integer 0..18446744073709551615, got '{}'", verb, flag, v));
+  return u;
+}
+
+void as_usage_error(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const UsageError&) {
+    throw;
+  } catch (const sb::Error& e) {
+    throw UsageError(e.message());
+  }
 }
 
 }  // namespace sb::cli

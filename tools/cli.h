@@ -1,6 +1,9 @@
 // The skelblend CLI's shared pieces: verb registration, a small argument parser, exit codes.
 // Conventions: `skelblend --help`, `skelblend VERB --help`, `--version`; exit 0 on success, 1 on an error,
-// 2 on a usage error; errors go to stderr, the first line naming the input.
+// 2 on a usage error (one rule for every verb: a bad flag, a flag value that is not of its type or not
+// allowed, a missing argument), 130 after Ctrl-C; errors go to stderr, the first line naming the input.
+// Output that cannot be written to stdout (a full disk, a closed pipe) is an error (exit 1), checked
+// once by main() after the verb ran.
 #pragma once
 #include <functional>
 #include <map>
@@ -43,6 +46,7 @@ class Args {
   Args& option(const std::string& name, std::optional<std::string>* out);
   Args& option(const std::string& name, double* out);
   Args& option(const std::string& name, int64_t* out);
+  Args& option(const std::string& name, uint64_t* out);                  // digits only, 0..2^64-1
   Args& repeated(const std::string& name, std::vector<std::string>* out);  // --name V, repeatable
   Args& short_alias(char c, const std::string& name);                      // -o for --output
   // Parses; returns the positionals. Throws UsageError on a problem. Sets help_requested on --help/-h.
@@ -51,7 +55,7 @@ class Args {
 
  private:
   struct Spec {
-    enum Kind { Flag, Str, OptStr, Real, Int, Rep } kind;
+    enum Kind { Flag, Str, OptStr, Real, Int, UInt, Rep } kind;
     void* out;
   };
   void set(const std::string& name, const Spec& spec, const std::string& value);
@@ -60,7 +64,11 @@ class Args {
   std::map<char, std::string> aliases_;
 };
 
-// Refuses to overwrite an existing file unless force (the product never destroys user files silently).
-void check_can_write(const std::string& path, bool force);
+// A uint64 flag value: plain digits, 0..2^64-1 ("-1", "+-1", " 5" and 2^64 are usage errors).
+uint64_t parse_uint64(const std::string& verb, const std::string& flag, const std::string& v);
+
+// Runs `fn`, turning an sb::Error it throws into a UsageError with the same message: for flag values
+// checked by the option table (train's --iters, --seed, --set, --preset).
+void as_usage_error(const std::function<void()>& fn);
 
 }  // namespace sb::cli

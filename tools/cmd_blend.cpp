@@ -16,7 +16,7 @@ int run_blend(const std::vector<std::string>& argv) {
   cli::Args a("blend");
   cli::InferenceFlags f;
   std::optional<std::string> map_arg;
-  int64_t seed = 0;
+  uint64_t seed = 0;
   f.declare(a);
   a.option("map", &map_arg).option("seed", &seed);
   const auto pos = a.parse(argv);
@@ -27,7 +27,6 @@ int run_blend(const std::vector<std::string>& argv) {
   if (pos.size() != 1) throw cli::UsageError("[blend] expects exactly one MODEL file");
   if (!map_arg) throw cli::UsageError("[blend] needs --map SPEC (e.g. --map 0:60,ramp:15,1:60, or a .json map file)");
   f.require_output("blend");
-  if (seed < 0) throw cli::UsageError(fmt::format("[blend] --seed must be >= 0, got {}", seed));
 
   const std::string& model_path = pos[0];
   const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
@@ -36,10 +35,11 @@ int run_blend(const std::vector<std::string>& argv) {
   cli::OutputRecord rec;
   rec.verb = "blend";
   rec.model_path = model_path;
+  rec.force = f.force;
   model::Model m = cli::load_for_inference("blend", model_path, f, &rec.inference_overrides);
   const model::IdMap map = model::read_map_argument(*map_arg, model::map_context(m));
   rec.map = &map;
-  rec.seed = static_cast<uint64_t>(seed);
+  rec.seed = seed;
   const model::SampleResult r = model::sample(m, map, *rec.seed);
   cli::write_outputs(m, r, rec, out);
   return cli::kExitOk;
@@ -58,7 +58,8 @@ const std::string kHelp =
         "                          take R frames of their own: 0:60,ramp:15,1:60 is 135 frames.\n"
         "                          Or a JSON map (inline, or a .json file) of segments or per-frame\n"
         "                          weights (docs/id-map.md)\n"
-        "  --seed N                noise seed (default 0); the same seed gives the same bytes\n") +
+        "  --seed N                noise seed, 0..18446744073709551615 (default 0); the same seed gives\n"
+        "                          the same bytes\n") +
     cli::InferenceFlags::help;
 
 static cli::VerbRegistrar reg{

@@ -1,8 +1,12 @@
 // `skelblend convert IN.bvh -o OUT.bvh`: reads a clip the way training does (family, units, 30 fps,
 // trimming), takes it through the feature representation and back, and writes the BVH the model would
 // export (--rig full|kept, source units). A way to see exactly what the model will learn from a file.
+// The output is created through io/atomic_file (never over an existing file without --force, never over
+// the input at all). Checked by tests/io/test_cli_io.cpp.
 #include <cstdio>
 
+#include "io/atomic_file.h"
+#include "io/bvh.h"
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/export.h"
@@ -38,14 +42,16 @@ int run_convert(const std::vector<std::string>& argv) {
     throw cli::UsageError(e.message());
   }
   const io::LoadOptions opt = mf.options();
-  cli::check_can_write(out, force);
+  // Never over its own input, even with --force (the input would be gone if anything failed later).
+  const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
+  io::check_output_path(out, mode, {{pos[0], "input file"}}, "convert");
   const io::Clip clip = io::load_clip(pos[0], opt);
   for (const auto& w : clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   const Eigen::MatrixXd contacts = io::contact_labels(clip.skeleton, clip.motion);
   const Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, contacts);
   const io::DecodedMotion d = io::decode_features(clip.skeleton, F, io::begin_position(clip.motion), clip.motion.frame_time);
   const io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
-  io::write_bvh(out, bvh);
+  io::write_file_atomic(out, io::format_bvh(bvh), "convert", mode);
   std::printf("[convert] %s -> %s: %s, %d kept joints, x%.7g m/unit, %d frames at %.4g fps, rig %s (%zu joints)\n",
               pos[0].c_str(), out.c_str(), clip.skeleton.family.c_str(), clip.skeleton.num_joints(), clip.unit_scale,
               bvh.frames, 1.0 / bvh.frame_time, rig.c_str(), bvh.skeleton.joints.size());

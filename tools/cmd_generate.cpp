@@ -21,7 +21,8 @@ int run_generate(const std::vector<std::string>& argv) {
   cli::InferenceFlags f;
   std::string motion;
   std::optional<std::string> frames_arg, seconds_arg;
-  int64_t count = 1, seed = 0;
+  int64_t count = 1;
+  uint64_t seed = 0;
   f.declare(a);
   a.option("motion", &motion)
       .option("frames", &frames_arg)
@@ -39,7 +40,9 @@ int run_generate(const std::vector<std::string>& argv) {
   if (frames_arg && seconds_arg) throw cli::UsageError("[generate] give --frames or --seconds, not both");
   if (count < 1 || count > 100000)
     throw cli::UsageError(fmt::format("[generate] --count must be 1..100000, got {}", count));
-  if (seed < 0) throw cli::UsageError(fmt::format("[generate] --seed must be >= 0, got {}", seed));
+  if (seed > UINT64_MAX - static_cast<uint64_t>(count - 1))
+    throw cli::UsageError(fmt::format("[generate] --seed {} with --count {}: the seeds {}.. would pass 2^64-1", seed,
+                                      count, seed));
   // Lengths are bad input, not bad usage (exit 1, like a map's negative duration), but still checked
   // before the model is read.
   std::optional<int64_t> frames;
@@ -77,6 +80,7 @@ int run_generate(const std::vector<std::string>& argv) {
   cli::OutputRecord rec;
   rec.verb = "generate";
   rec.model_path = model_path;
+  rec.force = f.force;
   model::Model m = cli::load_for_inference("generate", model_path, f, &rec.inference_overrides);
   const int k = cli::resolve_motion("generate", m, model_path, motion);
   const model::IdMap map = model::constant_map(k, frames ? *frames : m.motions[k].frames(), m.K());
@@ -85,7 +89,7 @@ int run_generate(const std::vector<std::string>& argv) {
   rec.count = static_cast<int>(count);
   for (int i = 0; i < count; ++i) {
     rec.index = i;
-    rec.seed = static_cast<uint64_t>(seed) + static_cast<uint64_t>(i);
+    rec.seed = seed + static_cast<uint64_t>(i);
     const model::SampleResult r = model::sample(m, map, *rec.seed);
     cli::write_outputs(m, r, rec, outs[i]);
   }
@@ -104,7 +108,8 @@ const std::string kHelp =
         "  --seconds S             output length in seconds at 30 fps (instead of --frames)\n"
         "  --count N               N outputs OUT_000.bvh ... OUT_<N-1>.bvh (each with its .json and\n"
         "                          .contacts.csv), seeds SEED, SEED+1, ...; N = 1 (default) writes OUT.bvh\n"
-        "  --seed N                noise seed (default 0); the same seed gives the same bytes\n") +
+        "  --seed N                noise seed, 0..18446744073709551615 (default 0); the same seed gives\n"
+        "                          the same bytes\n") +
     cli::InferenceFlags::help;
 
 static cli::VerbRegistrar reg{

@@ -33,6 +33,7 @@ int run_reconstruct(const std::vector<std::string>& argv) {
   cli::OutputRecord rec;
   rec.verb = "reconstruct";
   rec.model_path = model_path;
+  rec.force = f.force;
   model::Model m = cli::load_for_inference("reconstruct", model_path, f, &rec.inference_overrides);
   const int k = cli::resolve_motion("reconstruct", m, model_path, motion);
   const model::IdMap map = model::constant_map(k, m.motions[k].frames(), m.K());

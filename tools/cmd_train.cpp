@@ -1,9 +1,21 @@
 // `skelblend train`: trains the GAN pyramid on K clips and writes the model file, with a progress bar,
 // a JSON-lines training log beside the model, atomic checkpoints after every stage group and every few
 // minutes, Ctrl-C saving a resumable model, and --resume continuing bit-exactly.
+// Outputs (docs/outputs.md): both MODEL and MODEL.log.jsonl are checked before any training (absent
+// unless --force/--resume, regular files, not an input clip, creatable there), and the model is written
+// once into a temp file at start-up, which proves every stored string and the directory before hours of
+// work; each save is linked into place without replacing a file someone else created meanwhile. A second
+// Ctrl-C while saving only says that the save goes on. Checked by tests/tools/test_cli_train.cpp and
+// tests/tools/test_cli_outputs.cpp.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
+#include <limits>
+#include <optional>
 
 #include "io/atomic_file.h"
 #include "kernels/cuda_backend.h"
@@ -19,7 +31,22 @@ using namespace sb;
 using namespace sb::model;
 
 volatile std::sig_atomic_t g_interrupted = 0;
-void on_sigint(int) { g_interrupted = 1; }
+// The first Ctrl-C asks the loop to stop and save; later ones cannot stop that save (a half-written
+// model is worth nothing), they only say so. write(2) is async-signal-safe.
+void on_sigint(int) {
+  if (g_interrupted) {
+    static const char msg[] = "\n[train] saving the model; Ctrl-C again does not stop the save, please wait\n";
+    [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+  }
+  g_interrupted = 1;
+}
+
+// Device and inode of the file at `p`, if any (to know a model file as the one this run wrote).
+std::optional<std::pair<dev_t, ino_t>> file_id(const std::string& p) {
+  struct stat st {};
+  if (::lstat(p.c_str(), &st) != 0) return std::nullopt;
+  return std::make_pair(st.st_dev, st.st_ino);
+}
 
 const char* kHelp =
     "usage: skelblend train CLIP.bvh[@FROM:TO] ... -o MODEL [options]\n"
@@ -27,21 +54,23 @@ const char* kHelp =
     "Trains one model on K clips of one skeleton (K >= 1; each clip is one motion of the id map).\n"
     "A clip may be cut: walk.bvh@2s:8s or walk.bvh@60:240 (frames at 30 fps, end exclusive).\n"
     "\n"
-    "  -o, --output MODEL   the model file to write (refused if it exists, unless --force or --resume)\n"
+    "  -o, --output MODEL   the model file to write (refused if it or MODEL.log.jsonl exists, unless\n"
+    "                       --force or --resume; never one of the clips)\n"
     "  --preset NAME        paper (default, 15000 iterations per group) | quick (300) | ganimator\n"
     "  --iters N            iterations per stage group (overrides the preset)\n"
-    "  --seed N             seed of every random draw (default 1337)\n"
+    "  --seed N             seed of every random draw, 0..9223372036854775807 (default 1337)\n"
     "  --set NAME=VALUE     any option by its SPEC name (repeatable; see skelblend options)\n"
     "  --device D           auto | cpu | cuda (auto: cuda when this build and machine have it)\n"
     "  --resume             continue the interrupted training stored in MODEL\n"
-    "  --force              overwrite MODEL\n"
+    "  --force              overwrite MODEL and MODEL.log.jsonl\n"
     "  --quiet              no progress output\n"
     "  --checkpoint-minutes M   save MODEL every M minutes too (default 5; 0: only after each group)\n"
     "  motion flags: --lenient --family --joints --contacts --contact-threshold --contact-order --scale\n"
     "                --fps --up-axis (as for inspect)\n"
     "\n"
     "Writes MODEL and MODEL.log.jsonl (one JSON object per logged iteration). Ctrl-C saves MODEL and\n"
-    "exits with code 130; run the same command with --resume to continue.\n";
+    "exits with code 130; run the same command with --resume to continue. Exit 0 on success, 1 on an\n"
+    "error, 2 on a usage error (a bad flag or option value).\n";
 
 // Motion flags become options (the model file records every value used).
 void apply_motion_flags(const cli::MotionFlags& f, Options& o) {
@@ -71,17 +100,26 @@ std::vector<double> group_costs(const Trainer& t) {
 
 int run(const std::vector<std::string>& argv) {
   std::string output, preset = "paper", device = "auto";
-  std::optional<std::string> iters, seed;
+  std::optional<std::string> iters;
+  std::optional<uint64_t> seed;
   std::vector<std::string> sets;
+  std::optional<std::string> seed_arg;
   bool resume = false, force = false, quiet = false;
   double checkpoint_minutes = 5;
   cli::MotionFlags mf;
   cli::Args args("train");
   args.option("output", &output).short_alias('o', "output").option("preset", &preset).option("iters", &iters)
-      .option("seed", &seed).repeated("set", &sets).option("device", &device).flag("resume", &resume)
+      .option("seed", &seed_arg).repeated("set", &sets).option("device", &device).flag("resume", &resume)
       .flag("force", &force).flag("quiet", &quiet).option("checkpoint-minutes", &checkpoint_minutes);
   mf.declare(args);
   std::vector<std::string> clips = args.parse(argv);
+  if (seed_arg) {
+    // The model file stores the seed as a signed 64-bit integer (docs/options.md): 0..2^63-1.
+    seed = cli::parse_uint64("train", "seed", *seed_arg);
+    if (*seed > static_cast<uint64_t>(std::numeric_limits<int64_t>::max()))
+      throw cli::UsageError(fmt::format("[train] --seed {}: a training seed must be 0..{}", *seed_arg,
+                                        std::numeric_limits<int64_t>::max()));
+  }
   if (args.help_requested) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -98,20 +136,37 @@ int run(const std::vector<std::string>& argv) {
 
   std::vector<ClipArg> clip_args;
   for (auto& c : clips) clip_args.push_back(parse_clip_arg(c));
+  // Ctrl-C from here on saves a resumable model (during loading: as soon as training starts). The
+  // handler stays until the process ends: a Ctrl-C during any save, the last one included, must not
+  // kill the process half-way through it.
+  g_interrupted = 0;
+  std::signal(SIGINT, on_sigint);
 
   Options opt;
+  // Every output is checked before anything is loaded or trained. The clips are inputs: never replaced.
+  const std::string log_path = output + ".log.jsonl";
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (const auto& c : clip_args) inputs.push_back({c.path, "input clip"});
+  const io::Replace first_mode = force || resume ? io::Replace::regular : io::Replace::never;
   if (resume) {
     SB_CHECK(io::path_exists(output), "[train] --resume: {} does not exist", output);
     if (!sets.empty() || iters || seed || preset != "paper")
       throw cli::UsageError("[train] --resume continues with the options stored in the model; drop --set/--iters/--seed/--preset");
+  }
+  io::check_output_path(output, first_mode, inputs, "train");
+  inputs.push_back({output, "model file"});
+  io::check_output_path(log_path, first_mode, inputs, "train");
+  if (resume) {
     opt = model_options(output);
   } else {
-    cli::check_can_write(output, force);
-    opt = Options::preset(preset);
-    apply_motion_flags(mf, opt);
-    if (iters) opt.set("iterations", *iters);
-    if (seed) opt.set("seed", *seed);
-    for (auto& s : sets) opt.assign(s);
+    // A value the option table refuses is a usage error, as a bad flag is (exit 2).
+    cli::as_usage_error([&] {
+      opt = Options::preset(preset);
+      apply_motion_flags(mf, opt);
+      if (iters) opt.set("iterations", *iters);
+      if (seed) opt.set("seed", std::to_string(*seed));
+      for (auto& s : sets) opt.assign(s);
+    });
   }
   std::vector<MotionData> motions = load_training_motions(clip_args, opt, mf.lenient);
   for (auto& m : motions)
@@ -123,6 +178,26 @@ int run(const std::vector<std::string>& argv) {
       std::printf("%s is already fully trained\n", output.c_str());
       return 0;
     }
+  }
+  // The model as it stands, written once into a temp file and removed: proves before any training that
+  // the file can be written there (space, permissions, name length) and that every string it stores is
+  // storable (a non-UTF-8 clip or joint name would otherwise fail only at the first save). Its first
+  // bytes identify stale temps of earlier killed runs of this output, which go now.
+  {
+    const std::string probe = io::temp_name(output);
+    std::string header;
+    try {
+      save_model(probe, trainer);
+      const std::vector<uint8_t> b = io::read_file_bytes(probe, "train");
+      header.assign(b.begin(), b.begin() + static_cast<long>(std::min<size_t>(b.size(), 16)));
+    } catch (const sb::Error& e) {
+      ::unlink(probe.c_str());
+      SB_FAIL("[train] {}: the model cannot be written, nothing was trained: {}", output, e.message());
+    }
+    ::unlink(probe.c_str());
+    const int stale = io::remove_stale_temps(output, header);
+    if (stale > 0 && !quiet)
+      std::fprintf(stderr, "[train] removed %d temp file(s) of an earlier, killed run of %s\n", stale, output.c_str());
   }
   const auto groups = trainer.groups();
   const int64_t per_group = trainer.iterations_per_group();
@@ -142,10 +217,15 @@ int run(const std::vector<std::string>& argv) {
                    trainer.motions()[k].frames(), fmt::format("{}", fmt::join(lv, " ")).c_str());
     }
   }
-  // Training log beside the model (appended on resume).
-  const std::string log_path = output + ".log.jsonl";
-  std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
-  SB_CHECK(log.good(), "[train] cannot write the training log {}", log_path);
+  // Training log beside the model (appended on resume). "wx" creates it exclusively: a log that appeared
+  // since the check above is not truncated.
+  std::FILE* log = std::fopen(log_path.c_str(), resume ? "a" : force ? "w" : "wx");
+  SB_CHECK(log != nullptr, "[train] cannot write the training log {}: {}", log_path,
+           errno == EEXIST ? "it exists (pass --force to overwrite it)" : std::strerror(errno));
+  struct LogCloser {
+    std::FILE* f;
+    ~LogCloser() { std::fclose(f); }
+  } log_closer{log};
 
   cli::ProgressBar bar(cli::ProgressBar::detect(quiet));
   auto t0 = std::chrono::steady_clock::now(), last_save = t0;
@@ -155,9 +235,32 @@ int run(const std::vector<std::string>& argv) {
   double cost_done = cost_done_start;
   int64_t its_done = 0;
 
-  g_interrupted = 0;
-  auto prev = std::signal(SIGINT, on_sigint);
-  auto save = [&] { save_model(output, trainer); last_save = std::chrono::steady_clock::now(); };
+  // Saving: into a temp file, then published. Without --force the first save never replaces anything
+  // (link(2): a MODEL created by someone else during training is kept); later saves replace only the file
+  // this run wrote (or, on --resume, the one it resumed), re-checked just before the rename. A save that
+  // cannot take its place keeps the model under MODEL.unsaved.PID instead of losing it.
+  std::optional<std::pair<dev_t, ino_t>> ours;
+  if (resume || force) ours = file_id(output);
+  auto save = [&] {
+    const std::string tmp = io::temp_name(output);
+    save_model(tmp, trainer);
+    const auto now_there = file_id(output);
+    const io::Replace mode =
+        force || (now_there && ours && *now_there == *ours) ? io::Replace::regular : io::Replace::never;
+    try {
+      io::publish(tmp, output, mode, "train");
+    } catch (const sb::Error& e) {
+      const std::string kept = output + ".unsaved." + std::to_string(static_cast<long>(::getpid()));
+      try {
+        io::publish(tmp, kept, io::Replace::never, "train");
+      } catch (const sb::Error&) {
+        SB_FAIL("{}; the model is kept in {}", e.message(), tmp);
+      }
+      SB_FAIL("{}; the model is saved as {} instead", e.message(), kept);
+    }
+    ours = file_id(output);
+    last_save = std::chrono::steady_clock::now();
+  };
   try {
     trainer.train(
         [&](const Progress& p) {
@@ -184,22 +287,23 @@ int run(const std::vector<std::string>& argv) {
           rec.set("adversarial", l.adversarial);
           rec.set("contact", l.contact);
           rec.set("reconstruction", l.reconstruction);
-          log << json::dump(rec) << "\n";
+          std::fputs((json::dump(rec) + "\n").c_str(), log);
           if (checkpoint_minutes > 0 &&
               std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() > 60.0 * checkpoint_minutes)
             save();
         },
         [&] {
-          log.flush();
+          std::fflush(log);
           save();
         },
         [&] { return g_interrupted != 0; });
   } catch (...) {
-    std::signal(SIGINT, prev);
-    log.flush();
+    std::fflush(log);
     throw;
   }
-  std::signal(SIGINT, prev);
+  std::fflush(log);
+  if (std::ferror(log))
+    std::fprintf(stderr, "[train] warning: the training log %s could not be written completely\n", log_path.c_str());
   if (g_interrupted) {
     save();
     bar.finish("interrupted");

@@ -1,6 +1,14 @@
 // skelblend CLI entry point: dispatches to the verbs registered by tools/cmd_*.cpp and maps errors to
-// exit codes (1 error, 2 usage), printing one line on stderr first.
+// exit codes (1 error, 2 usage), printing one line on stderr first. Standard output that could not be
+// written (a full disk, a closed descriptor, a broken pipe) is an error too: a report that silently went
+// nowhere must not exit 0. Checked by tests/tools/test_cli_outputs.cpp.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 
 #include "tools/cli.h"
@@ -16,15 +24,36 @@ static void print_help() {
   std::printf("\n  --version    print the version\n  --help       this text\n");
 }
 
+// Flushes stdout and turns a failed write into exit 1 with a message (unless the verb already failed).
+static int finish(int rc, const std::string& verb) {
+  errno = 0;
+  const bool bad = std::fflush(stdout) != 0 || std::ferror(stdout) != 0;
+  if (bad && rc == kExitOk) {
+    const int e = errno;
+    std::fprintf(stderr, "[%s] cannot write to standard output: %s\n", verb.c_str(),
+                 e ? std::strerror(e) : "write error");
+    return kExitError;
+  }
+  return rc;
+}
+
 int main(int argc, char** argv) {
+  // A closed stdout would make the next file this process opens descriptor 1, and every report line would
+  // land in that file (a model, a BVH). Refuse at once instead.
+  if (::fcntl(STDOUT_FILENO, F_GETFD) < 0 && errno == EBADF) {
+    std::fprintf(stderr, "skelblend: standard output is closed (use >/dev/null to discard it)\n");
+    return kExitError;
+  }
+  // A closed pipe (skelblend inspect x | head -0) is a write error to report, not a silent death.
+  std::signal(SIGPIPE, SIG_IGN);
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
     print_help();
-    return args.empty() ? kExitUsage : kExitOk;
+    return finish(args.empty() ? kExitUsage : kExitOk, "skelblend");
   }
   if (args[0] == "--version") {
     std::printf("skelblend %s\n", SKELBLEND_VERSION);
-    return kExitOk;
+    return finish(kExitOk, "skelblend");
   }
   auto it = verbs().find(args[0]);
   if (it == verbs().end()) {
@@ -33,7 +62,7 @@ int main(int argc, char** argv) {
   }
   std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
-    return it->second.run(rest);
+    return finish(it->second.run(rest), args[0]);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n%s", e.message().c_str(), it->second.help.c_str());
     return kExitUsage;

@@ -1,8 +1,6 @@
 // The shared output path of generate, blend and reconstruct (tools/output_writer.h).
 #include "tools/output_writer.h"
 
-#include <sys/stat.h>
-
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -23,12 +21,6 @@ const char* kInferenceSection = "§9 inference and export";
 std::string base_name(const std::string& p) {
   const auto slash = p.find_last_of('/');
   return slash == std::string::npos ? p : p.substr(slash + 1);
-}
-
-std::string dir_name(const std::string& p) {
-  const auto slash = p.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  return slash == 0 ? "/" : p.substr(0, slash);
 }
 
 bool ends_with_bvh(const std::string& s) {
@@ -114,26 +106,12 @@ OutputFiles output_files(const std::string& out, bool keep_raw, int index, int c
 
 void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outputs, const std::string& model_path,
                    bool force) {
-  struct stat ms {};
-  const bool have_model = ::stat(model_path.c_str(), &ms) == 0;
   std::set<std::string> seen;
   for (const auto& o : outputs)
     for (const auto& p : o.all()) {
       if (!seen.insert(p).second) throw sb::Error(fmt::format("[{}] {} would be written twice", verb, p));
-      struct stat st {};
-      const std::string dir = dir_name(p);
-      if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
-        throw sb::Error(fmt::format("[{}] {}: the directory '{}' does not exist (nothing was written)", verb, p, dir));
-      if (::stat(p.c_str(), &st) != 0) {
-        if (io::path_exists(p) && !force)  // a dangling symbolic link is still something to overwrite
-          throw sb::Error(fmt::format("[{}] {} exists; pass --force to overwrite it (nothing was written)", verb, p));
-        continue;
-      }
-      if (have_model && st.st_dev == ms.st_dev && st.st_ino == ms.st_ino)
-        throw sb::Error(fmt::format("[{}] {} is the model file; choose another output name", verb, p));
-      if (S_ISDIR(st.st_mode)) throw sb::Error(fmt::format("[{}] {} is a directory", verb, p));
-      if (!force)
-        throw sb::Error(fmt::format("[{}] {} exists; pass --force to overwrite it (nothing was written)", verb, p));
+      io::check_output_path(p, force ? io::Replace::regular : io::Replace::never, {{model_path, "model file"}},
+                            verb.c_str());
     }
 }
 
@@ -307,9 +285,16 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
   side.set("options", m.options.to_json_value());
   const std::string side_text = model::json::dump(side, 2) + "\n";
 
-  // Everything is computed: now the writes, each atomic.
+  // Everything is computed: now the writes, as one set: all four files land, or none does (a rerun
+  // then finds no half of an output in its way).
+  io::OutputSet set(verb.c_str(), rec.force ? io::Replace::regular : io::Replace::never);
+  set.stage(files.bvh, bvh_text);
+  set.stage(files.json, side_text);
+  set.stage(files.csv, csv);
+  if (!files.raw.empty()) set.stage(files.raw, raw_text);
+  set.commit();
+
   const double fps = 1.0 / tm.frame_time;
-  io::write_file_atomic(files.bvh, bvh_text, verb.c_str());
   std::string fix_text = "foot fix off";
   if (fix) {
     double before = 0, after = 0;
@@ -322,17 +307,13 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
   }
   std::printf("[%s] wrote %s: %d frames at %.4g fps, %zu joints (rig %s), %s\n", verb.c_str(), files.bvh.c_str(), T,
               fps, bvh.skeleton.joints.size(), m.options.str("export_rig").c_str(), fix_text.c_str());
-  io::write_file_atomic(files.json, side_text, verb.c_str());
   std::string mt = map.from_weights() ? fmt::format("weights over {} frames", map.frames) : map.to_string();
   if (mt.size() > 60) mt = mt.substr(0, 57) + "...";
   std::printf("[%s] wrote %s: sidecar (map %s, seed %s, model %s)\n", verb.c_str(), files.json.c_str(), mt.c_str(),
               rec.seed ? std::to_string(*rec.seed).c_str() : "none (z*)", m.id.c_str());
-  io::write_file_atomic(files.csv, csv, verb.c_str());
   std::printf("[%s] wrote %s: %d contacts x %d frames\n", verb.c_str(), files.csv.c_str(), sk.num_contacts(), T);
-  if (!files.raw.empty()) {
-    io::write_file_atomic(files.raw, raw_text, verb.c_str());
+  if (!files.raw.empty())
     std::printf("[%s] wrote %s: the motion before the foot fix\n", verb.c_str(), files.raw.c_str());
-  }
   std::fflush(stdout);
 }
 

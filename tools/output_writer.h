@@ -39,8 +39,9 @@ struct OutputFiles {
 // index < 0: the files of OUT itself; otherwise OUT_NNN (zero-padded to 3 digits, or more for
 // counts above 1000) for output `index` of a series.
 OutputFiles output_files(const std::string& out, bool keep_raw, int index = -1, int count = 1);
-// Before anything is computed or written: every target must be absent unless force, none may be the
-// model file itself, and no two may coincide. Errors name the first offending file.
+// Before anything is computed or written (io::check_output_path for each): every target must be absent
+// unless force, a regular file (or a link) if present, creatable in its directory, not the model file
+// itself, and no two may coincide. Errors name the first offending file.
 void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outputs, const std::string& model_path,
                    bool force);
 
@@ -62,12 +63,14 @@ struct OutputRecord {
   const model::IdMap* map = nullptr;
   std::optional<uint64_t> seed;                                          // none for reconstruct (z* is fixed)
   std::optional<int> motion;                                             // generate / reconstruct
+  bool force = false;                                                    // --force: existing files may be replaced
   int index = 0, count = 1;                                              // position in a generate --count series
   std::vector<std::pair<std::string, std::string>> inference_overrides;  // options changed on this command
 };
 
-// Decodes r, applies the foot fix (unless foot_fix=off), exports and writes every file of `files`
-// atomically, printing one line per file on stdout.
+// Decodes r, applies the foot fix (unless foot_fix=off), exports and writes the files of `files` as one
+// io::OutputSet (all land or none; without rec.force none replaces a file, even one created meanwhile),
+// then prints one line per file on stdout.
 void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRecord& rec, const OutputFiles& files);
 
 }  // namespace sb::cli

@@ -216,9 +216,18 @@ TEST_CASE("bvh fuzz: pathological inputs", "[io]") {
   const std::string trunc = head + "Frames: 2\nFrame Time: 0.0333333\n0 90 0 0 0 0\n0 90 0";
   CHECK_THROWS_WITH(parse_bvh(trunc, "t.bvh"), Catch::Contains("truncated"));
   CHECK(parse_bvh(trunc, "t.bvh", len).frames == 1);
-  // a 20000-deep chain parses, loads and writes without recursion
+  // a chain at the depth bound (256) parses, loads and writes; one level more is an error naming the
+  // line, and so is an 8 MB file nested 100 000 deep (which once made inspect print 10 GB of indentation)
+  const auto chain = [](int depth) {
+    std::string t = "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
+    for (int i = 1; i < depth; ++i) t += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
+    return t;
+  };
+  CHECK_THROWS_WITH(parse_bvh(chain(257), "d.bvh"),
+                    Catch::StartsWith("[bvh] d.bvh:") && Catch::Contains("nested deeper than 256 levels"));
+  CHECK_THROWS_WITH(parse_bvh(chain(100000), "d.bvh"), Catch::Contains("nested deeper than 256 levels"));
   std::string deep = "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
-  const int depth = 20000;
+  const int depth = 256;
   for (int i = 1; i < depth; ++i) deep += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
   for (int i = 0; i < depth; ++i) deep += "}\n";
   deep += "MOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 0 0 0";
@@ -229,4 +238,7 @@ TEST_CASE("bvh fuzz: pathological inputs", "[io]") {
   CHECK(parse_bvh(format_bvh(d), "deep2.bvh").skeleton.joints.size() == static_cast<size_t>(depth));
   const Clip dc = clip_from_bvh(d);
   CHECK(dc.skeleton.num_joints() == 1);  // one frame: every leaf is constant, dropped up to the root
+  // a sign after a sign is not a number ('+3' is, above)
+  CHECK_THROWS_WITH(parse_bvh(head + "Frames: 1\nFrame Time: 0.0333333\n0 +-90 0 0 0 0\n", "a.bvh"),
+                    Catch::Contains("a.bvh:14") && Catch::Contains("expected a number, got '+-90'"));
 }

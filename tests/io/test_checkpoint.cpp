@@ -322,15 +322,15 @@ TEST_CASE("atomic_file: writes replace through rename and never leave a temp fil
   CHECK(sb::io::read_file_bytes(dir / "empty").empty());
   std::filesystem::remove(dir / "empty");
 
-  // Failures: a missing directory, and a rename that cannot happen (the target is a non-empty
-  // directory). Both throw naming the path; neither leaves a temp file or touches the target.
+  // Failures: a missing directory, and a target that is a directory (never replaced, see
+  // tests/io/test_output_set.cpp). Both throw naming the path; neither leaves a temp file or touches the target.
   CHECK(message_of([&] { sb::io::write_file_atomic(dir / "no/such/dir/f", std::string("x")); })
             .find("[io] " + dir.path + "/no/such/dir/f: cannot create the temp file") == 0);
   const std::string blocker = dir / "blocker";
   std::filesystem::create_directory(blocker);
   sb::io::write_file_atomic(blocker + "/inside", std::string("keep"));
   const std::string msg = message_of([&] { sb::io::write_file_atomic(blocker, std::string("x"), "checkpoint"); });
-  CHECK(msg.find("[checkpoint] " + blocker + ": cannot rename") == 0);
+  CHECK(msg.find("[checkpoint] " + blocker + " is a directory") == 0);
   CHECK(dir.listing() == std::vector<std::string>{"blocker", "out.bin"});
   CHECK(message_of([&] { sb::io::write_file_atomic(dir.path + "/", std::string("x")); }).find("directory") !=
         std::string::npos);
