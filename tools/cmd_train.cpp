@@ -34,11 +34,11 @@ volatile std::sig_atomic_t g_interrupted = 0;
 // The first Ctrl-C asks the loop to stop and save; later ones cannot stop that save (a half-written
 // model is worth nothing), they only say so. write(2) is async-signal-safe.
 void on_sigint(int) {
-  if (g_interrupted) {
+  if (g_interrupted == 1) {  // said once, however often Ctrl-C is pressed
     static const char msg[] = "\n[train] saving the model; Ctrl-C again does not stop the save, please wait\n";
     [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
   }
-  g_interrupted = 1;
+  g_interrupted = g_interrupted == 0 ? 1 : 2;
 }
 
 // Device and inode of the file at `p`, if any (to know a model file as the one this run wrote).
@@ -288,6 +288,7 @@ int run(const std::vector<std::string>& argv) {
           rec.set("contact", l.contact);
           rec.set("reconstruction", l.reconstruction);
           std::fputs((json::dump(rec) + "\n").c_str(), log);
+          std::fflush(log);  // whole lines as they come, for `tail -f` (an iteration costs far more)
           if (checkpoint_minutes > 0 &&
               std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() > 60.0 * checkpoint_minutes)
             save();

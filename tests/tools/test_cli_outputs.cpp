@@ -76,13 +76,20 @@ pid_t spawn_train(const std::vector<std::string>& args, const std::string& err) 
   return pid;
 }
 
-// Waits until `log` has a line (training runs, and the SIGINT handler is long installed).
+// Waits until `log` has a line (training runs, and the SIGINT handler is long installed); kills the
+// child if that never happens, so that no orphan trains on.
 void wait_for_training(const std::string& log, pid_t pid) {
   const auto t0 = std::chrono::steady_clock::now();
   while (slurp(log).find('\n') == std::string::npos) {
     int st = 0;
-    REQUIRE(::waitpid(pid, &st, WNOHANG) == 0);  // still running
-    REQUIRE(std::chrono::steady_clock::now() - t0 < std::chrono::minutes(3));
+    const bool running = ::waitpid(pid, &st, WNOHANG) == 0;
+    const bool late = std::chrono::steady_clock::now() - t0 > std::chrono::minutes(3);
+    if (running && late) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &st, 0);
+    }
+    REQUIRE(running);
+    REQUIRE_FALSE(late);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
 }
@@ -244,7 +251,8 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save; stale temps of kille
   CHECK(rc == 130);
   CHECK_THAT(slurp(err), Catch::Contains("Ctrl-C again does not stop the save") &&
                              Catch::Contains("interrupted: saved"));
-  CHECK(listing(d) == std::vector<std::string>{"m.skb", "m.skb.log.jsonl", "m.skb.tmp." + std::to_string(dead) + ".1"});
+  CHECK(listing(d) ==
+        std::vector<std::string>{"err.txt", "m.skb", "m.skb.log.jsonl", "m.skb.tmp." + std::to_string(dead) + ".1"});
   const auto r = run_cli("inspect " + model);
   CHECK(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("in progress"));
