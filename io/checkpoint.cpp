@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "io/atomic_file.h"
+#include "io/input_file.h"
 
 // Integers are written byte by byte (portable), but tensor payloads are copied as host memory, which is
 // only the file's little-endian order on a little-endian host. Every platform skelblend targets is one.
@@ -456,7 +457,9 @@ Checkpoint Checkpoint::from_bytes(const uint8_t* data, size_t size, const std::s
 void Checkpoint::save(const std::string& path) const { write_file_atomic(path, to_bytes(), "checkpoint"); }
 
 Checkpoint Checkpoint::load(const std::string& path) {
-  return from_bytes(read_file_bytes(path, "checkpoint"), path);
+  // Regular files only, never more than a model file may be (io/input_file.h): a FIFO neither blocks nor
+  // a device fills memory.
+  return from_bytes(read_file_bytes(path, "checkpoint", kMaxModelFileBytes), path);
 }
 
 }  // namespace sb::io
