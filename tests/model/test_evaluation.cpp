@@ -1,0 +1,85 @@
+// One evaluation (model/evaluation.h) on a hand-built skeleton: the parts and switches of a map (a ramp's
+// frames belong to no part), an output equal to its source scores 100 % coverage and zero diversity with
+// its own foot skating, batches of any split give the same report, and bad outputs are refused.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "io/contacts.h"
+#include "io/features.h"
+#include "model/evaluation.h"
+
+using namespace sb;
+using namespace sb::model;
+
+namespace {
+// Root -> leg -> foot (a contact); the root walks along x with a bobbing, turning leg.
+EvalSource walker(const std::string& name, int T, double phase) {
+  EvalSource s;
+  s.name = name;
+  io::Skeleton& sk = s.skeleton;
+  sk.family = "custom";
+  sk.names = {"Hips", "Leg", "Foot"};
+  sk.parents = {-1, 0, 1};
+  sk.offsets = {Eigen::Vector3d::Zero(), Eigen::Vector3d(0, -0.5, 0), Eigen::Vector3d(0, -0.45, 0.1)};
+  sk.orders.assign(3, io::EulerOrder{});
+  sk.source_index = {0, 1, 2};
+  sk.contacts = {2};
+  io::Motion& m = s.motion;
+  m.frames = T;
+  for (int t = 0; t < T; ++t) {
+    for (int j = 0; j < 3; ++j) m.rotations.push_back(io::axis_rotation(0, j == 0 ? 0.0 : 0.5 * std::sin(0.2 * t + phase)));
+    m.root_positions.push_back(Eigen::Vector3d(0.005 * t, 1.0, 0));
+  }
+  s.features = io::encode_features(sk, m, io::contact_labels(sk, m));
+  return s;
+}
+}  // namespace
+
+TEST_CASE("evaluation: parts and switches of a map", "[metrics]") {
+  MapContext ctx;
+  ctx.motions = 2;
+  EvalPlan plan;
+  plan_from_map(plan, parse_map("0:40,ramp:10,1:50,1:5,0:30", ctx));
+  REQUIRE(plan.parts.size() == 3);
+  CHECK((plan.parts[0].source == 0 && plan.parts[0].start == 0 && plan.parts[0].frames == 40));
+  CHECK((plan.parts[1].source == 1 && plan.parts[1].start == 50 && plan.parts[1].frames == 55));
+  CHECK((plan.parts[2].source == 0 && plan.parts[2].start == 105 && plan.parts[2].frames == 30));
+  REQUIRE(plan.switches.size() == 2);
+  CHECK(plan.switches[0].at == 45.0);
+  CHECK(plan.switches[1].at == 105.0);
+}
+
+TEST_CASE("evaluation: an output equal to its source, in any batch split", "[metrics]") {
+  const std::vector<EvalSource> src{walker("a", 80, 0.0), walker("b", 80, 1.0)};
+  EvalPlan plan;
+  plan.skeleton = src[0].skeleton;
+  plan.frames = 80;
+  plan.parts = {{0, 0, 80}};
+  const EvalOutput same{src[0].features, src[0].motion};
+  Evaluator one(plan, src), split(plan, src);
+  one.add({same, same, same});
+  split.add({same});
+  split.add({same, same});
+  const EvalHeader hd;
+  const json::Value r1 = report_json(one.finish(), hd), r2 = report_json(split.finish(), hd);
+  CHECK(json::dump(r1) == json::dump(r2));
+  CHECK(r1.at("coverage_gt2gen").as_number() == 100.0);
+  CHECK(r1.at("coverage_gen2gt").as_number() == 100.0);
+  CHECK(r1.at("global_diversity").as_number() < 1e-6);
+  const json::Value& fs = r1.at("foot_skating");
+  CHECK(fs.at("ratio").as_number() == Approx(1.0));
+  CHECK(r1.at("l2_velocity").at("switches")[0].at("window")[0].as_int() == 24);  // the centre window of 80 frames
+  // Scored against the other clip instead, the same output covers less and costs more.
+  plan.parts = {{1, 0, 80}};
+  Evaluator other(plan, src);
+  other.add({same});
+  const json::Value r3 = report_json(other.finish(), hd);
+  CHECK(r3.at("global_diversity").as_number() > 0.01);
+  EvalOutput bad = same;
+  bad.features(0, 3) = std::nan("");
+  CHECK_THROWS_WITH(one.add({bad}), Catch::Contains("NaN"));
+  bad = same;
+  bad.features.conservativeResize(Eigen::NoChange, 70);
+  CHECK_THROWS_WITH(one.add({bad}), Catch::Contains("output has 70 frames"));
+}

@@ -1,0 +1,237 @@
+// `skelblend eval`: the SPEC §10 metrics (docs/evaluation.md) of a model's raw generator output (no foot
+// fix) — variations of each motion (2·T_k frames against motion k) or, with --map, blends scored part by
+// part against the clip each part plays — or of any BVH against its source clips (`--motion OUT.bvh
+// --against A.bvh B.bvh --map SPEC`, e.g. a crossfade), with the same code. Writes the JSON report, a
+// table on stdout and optionally an SVG plot of per-joint L2 velocity/acceleration with the transition
+// windows shaded. Checked by tests/tools/test_cli_eval.cpp.
+#include <chrono>
+#include <cstdio>
+
+#include "io/atomic_file.h"
+#include "io/contacts.h"
+#include "io/features.h"
+#include "model/evaluation.h"
+#include "model/model_file.h"
+#include "model/sampler.h"
+#include "tools/cli.h"
+#include "tools/motion_flags.h"
+#include "tools/svg_plot.h"
+
+namespace {
+
+using namespace sb;
+
+constexpr size_t kBatch = 32;  // samples scored together (in parallel over samples)
+
+std::string file_name(const std::string& p) {
+  const size_t s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+std::string stem(const std::string& p) {
+  std::string n = file_name(p);
+  const size_t d = n.rfind('.');
+  return d == std::string::npos || d == 0 ? n : n.substr(0, d);
+}
+
+// A loaded BVH as an evaluation source: FK contact labels in its contact blocks.
+model::EvalSource source_from_clip(const io::Clip& c, const std::string& name) {
+  model::EvalSource s;
+  s.name = name;
+  s.skeleton = c.skeleton;
+  s.motion = c.motion;
+  s.features = io::encode_features(c.skeleton, c.motion, io::contact_labels(c.skeleton, c.motion));
+  return s;
+}
+
+void write_plot(const std::string& path, const model::EvalAccum& acc, const std::string& title) {
+  std::vector<cli::PlotShade> shades;
+  for (size_t i = 0; i < acc.plot_windows.size(); ++i) {
+    const auto& sw = acc.plot_switches[i];
+    shades.push_back({static_cast<double>(acc.plot_windows[i].begin), static_cast<double>(acc.plot_windows[i].end),
+                      sw.from < 0 ? std::string("centre window") : fmt::format("switch at frame {:.1f}", sw.at)});
+  }
+  const std::vector<cli::PlotPanel> panels{
+      {"L2 velocity |s(t+1) - s(t)| per joint (mean over samples)", "mm/frame", acc.plot_velocity, 1000.0},
+      {"L2 acceleration per joint (mean over samples)", "mm/frame", acc.plot_acceleration, 1000.0}};
+  io::write_file_atomic(path, cli::svg_plot(title, acc.l2_joint_names, panels, shades, acc.frame_time), "eval");
+  std::printf("[eval] wrote %s\n", path.c_str());
+}
+
+int run_eval(const std::vector<std::string>& argv) {
+  cli::Args a("eval");
+  cli::MotionFlags mf;
+  std::optional<std::string> map_arg, json_out, plot_out, motion, l2_rule, feats;
+  std::vector<std::string> against;
+  int64_t samples = -1, seed = -1;
+  bool force = false;
+  mf.declare(a);
+  a.option("map", &map_arg).option("samples", &samples).option("seed", &seed).option("json", &json_out)
+      .option("plot", &plot_out).option("motion", &motion).repeated("against", &against)
+      .option("l2-joints", &l2_rule).option("eval-feats", &feats).flag("force", &force);
+  const auto pos = a.parse(argv);
+  if (a.help_requested) {
+    std::printf("%s", cli::verbs().at("eval").help.c_str());
+    return cli::kExitOk;
+  }
+  if (!json_out) throw cli::UsageError("[eval] needs --json OUT.json (the report)");
+  if (samples == 0 || samples < -1) throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
+  if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
+  if (feats && *feats != "raw" && *feats != "orthonormalised")
+    throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
+  cli::check_can_write(*json_out, force);
+  if (plot_out) cli::check_can_write(*plot_out, force);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  model::EvalHeader hd;
+  model::EvalAccum acc;
+  std::vector<model::EvalSource> sources;
+  std::string title;
+
+  if (motion) {
+    // ---- any BVH against its sources -----------------------------------------------------------
+    std::vector<std::string> src_paths = against;
+    src_paths.insert(src_paths.end(), pos.begin(), pos.end());
+    if (src_paths.empty()) throw cli::UsageError("[eval] --motion needs its source clips: --against A.bvh [B.bvh ...]");
+    if (samples > 1) throw cli::UsageError("[eval] --samples applies to a MODEL; --motion scores one file");
+    const io::LoadOptions lo = mf.options();
+    const io::Clip out = io::load_clip(*motion, lo);
+    std::vector<std::string> names;
+    for (const auto& p : src_paths) {
+      const io::Clip c = io::load_clip(p, lo);
+      SB_CHECK(c.skeleton.names == out.skeleton.names && c.skeleton.parents == out.skeleton.parents,
+               "[eval] {} has another skeleton than {} ({} {} joints vs {} {}): a motion is scored only against clips "
+               "of its own skeleton",
+               p, *motion, c.skeleton.family, c.skeleton.num_joints(), out.skeleton.family, out.skeleton.num_joints());
+      names.push_back(stem(p));
+      sources.push_back(source_from_clip(c, stem(p)));
+    }
+    model::EvalPlan plan;
+    plan.skeleton = out.skeleton;
+    plan.frame_time = out.motion.frame_time;
+    plan.l2_rule = l2_rule.value_or("blend_code");
+    plan.orthonormalise = feats.value_or("raw") == "orthonormalised";
+    model::MapContext ctx;
+    ctx.motions = static_cast<int64_t>(sources.size());
+    bool distinct = true;
+    for (size_t i = 0; i < names.size(); ++i)
+      for (size_t j = 0; j < i; ++j) distinct = distinct && names[i] != names[j];
+    if (distinct && model::clip_name_problem(names[0]).empty()) ctx.names = names;
+    if (map_arg) {
+      const model::IdMap map = model::read_map_argument(*map_arg, ctx);
+      SB_CHECK(map.frames == out.motion.frames, "[eval] --map covers {} frames, {} has {} (at 30 fps)", map.frames, *motion,
+               out.motion.frames);
+      model::plan_from_map(plan, map);
+      hd.map = map.from_weights() ? std::string("weights") : map.to_string();
+    } else {
+      if (sources.size() != 1)
+        throw cli::UsageError("[eval] --motion against several clips needs --map SPEC (which frames play which clip)");
+      plan.frames = out.motion.frames;
+      plan.parts = {{0, 0, out.motion.frames}};
+    }
+    model::Evaluator ev(plan, sources);
+    model::EvalSource self = source_from_clip(out, stem(*motion));
+    ev.add({model::EvalOutput{self.features, out.motion}});
+    acc = ev.finish();
+    hd.samples = 1;
+    title = file_name(*motion) + " against " + fmt::format("{}", fmt::join(names, ", "));
+  } else {
+    // ---- a model's raw generator output --------------------------------------------------------
+    if (pos.size() != 1) throw cli::UsageError("[eval] expects exactly one MODEL file (or --motion OUT.bvh --against ...)");
+    if (!against.empty()) throw cli::UsageError("[eval] --against needs --motion OUT.bvh");
+    const std::string& model_path = pos[0];
+    model::Model m = model::load_model(model_path);
+    const int64_t n = samples > 0 ? samples : m.options.i64("eval_samples");
+    const uint64_t sd = static_cast<uint64_t>(seed >= 0 ? seed : m.options.i64("eval_seed"));
+    for (int k = 0; k < m.K(); ++k) {
+      const model::TrainedMotion& tm = m.motions[k];
+      model::EvalSource s;
+      s.name = tm.name;
+      s.skeleton = tm.skeleton;
+      s.features = tm.features;
+      s.motion = io::decode_features(tm.skeleton, tm.features, tm.begin, tm.frame_time,
+                                     m.options.str("rot6d") == "columns" ? io::Rot6d::columns : io::Rot6d::rows)
+                     .motion;
+      sources.push_back(std::move(s));
+    }
+    std::vector<model::IdMap> maps;
+    if (map_arg) {
+      maps.push_back(model::read_map_argument(*map_arg, model::map_context(m)));
+      hd.map = maps[0].from_weights() ? std::string("weights") : maps[0].to_string();
+    } else {
+      for (int k = 0; k < m.K(); ++k) maps.push_back(model::constant_map(k, 2 * m.motions[k].frames(), m.K()));
+    }
+    bool first = true;
+    for (const model::IdMap& map : maps) {
+      model::EvalPlan plan;
+      const int k0 = map.dominant(0);
+      model::plan_from_map(plan, map);
+      if (!map_arg) plan.switches.clear();  // variations: the code's centre window
+      const int skel = m.options.str("skeleton_from") == "dominant" ? k0 : static_cast<int>(m.options.i64("skeleton_from"));
+      plan.skeleton = m.motions[skel].skeleton;
+      plan.frame_time = m.motions[skel].frame_time;
+      plan.l2_rule = l2_rule.value_or(m.options.str("l2_joints"));
+      plan.orthonormalise = feats.value_or(m.options.str("eval_feats")) == "orthonormalised";
+      model::Evaluator ev(plan, sources);
+      std::vector<model::EvalOutput> batch;
+      for (int64_t i = 0; i < n; ++i) {
+        const model::SampleResult r = model::sample(m, map, sd + static_cast<uint64_t>(i));
+        model::DecodedOutput d = model::decode_output(m, r);
+        batch.push_back({r.features, std::move(d.decoded.motion)});
+        if (batch.size() == kBatch || i + 1 == n) {
+          ev.add(batch);
+          batch.clear();
+        }
+      }
+      if (first) acc = ev.finish();
+      else acc.merge(ev.finish());
+      first = false;
+    }
+    for (int k = 0; k < m.K(); ++k) {
+      const model::SampleResult r = model::reconstruct(m, k);
+      const Eigen::MatrixXd& M = m.motions[k].features;
+      SB_CHECK(r.features.rows() == M.rows() && r.features.cols() == M.cols(),
+               "[eval] reconstruction of {} has {}x{} values, the motion {}x{}", m.motions[k].name, r.features.rows(),
+               r.features.cols(), M.rows(), M.cols());
+      hd.reconstruction_error.push_back({m.motions[k].name, (r.features - M).array().square().mean() * 1e5});
+    }
+    hd.model = file_name(model_path);
+    hd.preset = m.options.preset_name();
+    hd.samples = n;
+    hd.seed = sd;
+    title = file_name(model_path) + (map_arg ? " blend " + hd.map : std::string(" variations of ") + m.motions[0].name);
+  }
+  hd.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string text = model::json::dump(model::report_json(acc, hd), 2) + "\n";
+  io::write_file_atomic(*json_out, text, "eval");
+  std::printf("%s", model::report_table(acc, hd).c_str());
+  std::printf("[eval] wrote %s\n", json_out->c_str());
+  if (plot_out) write_plot(*plot_out, acc, title);
+  return cli::kExitOk;
+}
+
+const std::string kHelp =
+    std::string(
+        "usage: skelblend eval MODEL [--map SPEC] [--samples N] [--seed N] --json OUT.json [--plot OUT.svg]\n"
+        "       skelblend eval --motion OUT.bvh --against A.bvh [B.bvh ...] [--map SPEC] --json OUT.json\n\n"
+        "The SPEC section 10 metrics (docs/evaluation.md): coverage both ways, global and local diversity,\n"
+        "reconstruction error, L2 velocity/acceleration around each switch, peak jerk, foot skating. A\n"
+        "model is scored on its raw generator output (no foot fix): without --map, N variations of\n"
+        "2*T_k frames of each motion k against motion k; with --map, N blends, each part that plays one clip\n"
+        "against that clip. --motion scores one BVH (e.g. a crossfade) against its sources the same way.\n"
+        "Exit 0 on success, 1 on an error, 2 on a usage error.\n\n"
+        "  --map SPEC              an id map (as for blend); with --motion, indices or clip file stems\n"
+        "  --samples N             generated samples (default: the model's eval_samples, 200)\n"
+        "  --seed N                seed of the first sample, sample i uses N + i (default eval_seed, 0)\n"
+        "  --json OUT.json         the report (keys in docs/evaluation.md)\n"
+        "  --plot OUT.svg          per-joint L2 velocity and acceleration, transition windows shaded\n"
+        "  --l2-joints R           blend_code | anatomical (default: the model's l2_joints)\n"
+        "  --eval-feats F          raw | orthonormalised (default: the model's eval_feats)\n"
+        "  --force                 overwrite existing report or plot files\n"
+        "  --motion OUT.bvh        score this BVH instead of a model; sources after --against\n"
+        "  (with --motion, the clip loading flags:)\n") +
+    cli::MotionFlags::help;
+
+static cli::VerbRegistrar reg{{"eval", "score a model or a BVH with the SPEC section 10 metrics (JSON, table, SVG)",
+                               kHelp, run_eval}};
+
+}  // namespace
