@@ -10,6 +10,7 @@
 #include "io/export.h"
 #include "model/crossfade.h"
 #include "tools/cli.h"
+#include "tools/clip_arg.h"
 #include "tools/motion_flags.h"
 
 namespace {
@@ -47,7 +48,7 @@ int run_crossfade(const std::vector<std::string>& argv) {
   cli::check_can_write(out, force);
 
   const io::LoadOptions lo = mf.options();
-  const io::Clip A = io::load_clip(pos[0], lo), B = io::load_clip(pos[1], lo);
+  const io::Clip A = cli::load_clip_arg(pos[0], lo).clip, B = cli::load_clip_arg(pos[1], lo).clip;
   SB_CHECK(A.skeleton.names == B.skeleton.names && A.skeleton.parents == B.skeleton.parents,
            "[crossfade] {} ({} {} joints) and {} ({} {} joints) have different skeletons: a crossfade needs one skeleton",
            pos[0], A.skeleton.family, A.skeleton.num_joints(), pos[1], B.skeleton.family, B.skeleton.num_joints());
@@ -89,7 +90,8 @@ const std::string kHelp =
         "  --length S              output length (default: to B's last frame)\n"
         "  --map SPEC              take window, shape and length from a two-segment map (0:60,smooth:15,1:60)\n"
         "  --b-start S             B's time at the window start (default: --at)\n"
-        "  -o OUT.bvh              the output, on A's full source rig\n") +
+        "  -o OUT.bvh              the output, on A's full source rig\n"
+        "  (A and B may be cut as for train: CLIP.bvh@FROM:TO)\n") +
     cli::MotionFlags::help;
 
 static cli::VerbRegistrar reg{{"crossfade", "crossfade two clips (the baseline blend, aligned root and heading)", kHelp,

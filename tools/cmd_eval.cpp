@@ -15,6 +15,7 @@
 #include "model/sampler.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
+#include "tools/clip_arg.h"
 #include "tools/svg_plot.h"
 
 namespace {
@@ -26,11 +27,6 @@ constexpr size_t kBatch = 32;  // samples scored together (in parallel over samp
 std::string file_name(const std::string& p) {
   const size_t s = p.find_last_of('/');
   return s == std::string::npos ? p : p.substr(s + 1);
-}
-std::string stem(const std::string& p) {
-  std::string n = file_name(p);
-  const size_t d = n.rfind('.');
-  return d == std::string::npos || d == 0 ? n : n.substr(0, d);
 }
 
 // A loaded BVH as an evaluation source: FK contact labels in its contact blocks.
@@ -94,16 +90,18 @@ int run_eval(const std::vector<std::string>& argv) {
     if (src_paths.empty()) throw cli::UsageError("[eval] --motion needs its source clips: --against A.bvh [B.bvh ...]");
     if (samples > 1) throw cli::UsageError("[eval] --samples applies to a MODEL; --motion scores one file");
     const io::LoadOptions lo = mf.options();
-    const io::Clip out = io::load_clip(*motion, lo);
+    const cli::NamedClip outc = cli::load_clip_arg(*motion, lo);
+    const io::Clip& out = outc.clip;
     std::vector<std::string> names;
     for (const auto& p : src_paths) {
-      const io::Clip c = io::load_clip(p, lo);
+      const cli::NamedClip nc = cli::load_clip_arg(p, lo);
+      const io::Clip& c = nc.clip;
       SB_CHECK(c.skeleton.names == out.skeleton.names && c.skeleton.parents == out.skeleton.parents,
                "[eval] {} has another skeleton than {} ({} {} joints vs {} {}): a motion is scored only against clips "
                "of its own skeleton",
                p, *motion, c.skeleton.family, c.skeleton.num_joints(), out.skeleton.family, out.skeleton.num_joints());
-      names.push_back(stem(p));
-      sources.push_back(source_from_clip(c, stem(p)));
+      names.push_back(nc.name);
+      sources.push_back(source_from_clip(c, nc.name));
     }
     model::EvalPlan plan;
     plan.skeleton = out.skeleton;
@@ -129,7 +127,7 @@ int run_eval(const std::vector<std::string>& argv) {
       plan.parts = {{0, 0, out.motion.frames}};
     }
     model::Evaluator ev(plan, sources);
-    model::EvalSource self = source_from_clip(out, stem(*motion));
+    model::EvalSource self = source_from_clip(out, outc.name);
     ev.add({model::EvalOutput{self.features, out.motion}});
     acc = ev.finish();
     hd.samples = 1;
@@ -228,6 +226,7 @@ const std::string kHelp =
         "  --eval-feats F          raw | orthonormalised (default: the model's eval_feats)\n"
         "  --force                 overwrite existing report or plot files\n"
         "  --motion OUT.bvh        score this BVH instead of a model; sources after --against\n"
+        "                          (clips may be cut as for train: CLIP.bvh@FROM:TO)\n"
         "  (with --motion, the clip loading flags:)\n") +
     cli::MotionFlags::help;
 
