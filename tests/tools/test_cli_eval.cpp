@@ -104,6 +104,15 @@ TEST_CASE("cli crossfade and eval --motion --against", "[tools][slow]") {
   CHECK(s.at("coverage_gt2gen").as_number() == 100.0);
   CHECK(s.at("local_diversity").as_number() < 1e-3);
 
+  // Train's cut syntax and --at/--over/--ramp/--length in seconds: a 60-frame cut of A, B from frame 0.
+  r = run_cli("crossfade " + A + "@0:60 " + B + " --at 1 --over 0.5 --ramp smooth --length 3 --b-start 0 -o " + d +
+              "/cut.bvh");
+  REQUIRE(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("90 frames, window [30, 45) smooth"));
+  r = run_cli("crossfade " + A + "@0:40 " + B + " --at 1 --over 0.5 -o " + d + "/x.bvh");
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::Contains("A has 40 frames"));
+
   // Bad inputs: sources of another skeleton; a crossfade of two skeletons; several sources without a map.
   const std::string bandai = dir + "/bandai-namco-1/dataset-1_run_happy_001.bvh";
   r = run_cli("eval --motion " + d + "/cf.bvh --against " + A + " " + bandai + " --map 0:40,smooth:10,1:40 --json " + d +
