@@ -123,6 +123,11 @@ file(GLOB_RECURSE SKELBLEND_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_D
 add_executable(skelblend ${SKELBLEND_TOOL_SRCS})
 target_compile_options(skelblend PRIVATE ${SKELBLEND_CXX_FLAGS})
 target_link_libraries(skelblend PRIVATE skelblend_model)
+# `skelblend view` reads viewer/ (page, program, npm-installed three.js) at run time (docs/viewer.md).
+target_compile_definitions(skelblend PRIVATE SKELBLEND_VIEWER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/viewer")
+if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/node_modules/three/package.json)
+  message(STATUS "skelblend: viewer's three.js not installed; `skelblend view` needs: npm ci --prefix viewer")
+endif()
 
 if(SKELBLEND_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)

@@ -1,0 +1,81 @@
+// `skelblend view OUT.bvh [A.bvh B.bvh ...] [-o view.html] [--png SHEET.png]`: one self-contained HTML page
+// that plays the motions side by side in the browser, offline (tools/view_page.h, docs/viewer.md); with a
+// blend's sidecar beside OUT.bvh, the id map's timeline and the foot contacts. --png renders a contact sheet
+// through the same page in headless Chromium. Checked by tests/tools/test_view.cpp.
+#include <cstdio>
+
+#include "io/atomic_file.h"
+#include "tools/cli.h"
+#include "tools/view_page.h"
+
+namespace {
+
+using namespace sb;
+
+int parse_count(const std::string& flag, int64_t v, int64_t lo, int64_t hi) {
+  if (v < lo || v > hi) throw cli::UsageError(fmt::format("[view] {} must be in {}..{}, got {}", flag, lo, hi, v));
+  return static_cast<int>(v);
+}
+
+int run_view(const std::vector<std::string>& argv) {
+  cli::Args a("view");
+  std::string out, png;
+  bool force = false;
+  int64_t columns = 4, rows = 2, cell_w = 320, cell_h = 240;
+  a.option("output", &out)
+      .short_alias('o', "output")
+      .option("png", &png)
+      .option("columns", &columns)
+      .option("rows", &rows)
+      .option("cell-width", &cell_w)
+      .option("cell-height", &cell_h)
+      .flag("force", &force);
+  const auto pos = a.parse(argv);
+  if (a.help_requested) {
+    std::printf("%s", cli::verbs().at("view").help.c_str());
+    return cli::kExitOk;
+  }
+  if (pos.empty()) throw cli::UsageError("[view] expects OUT.bvh and optionally more BVH files to show beside it");
+  cli::SheetLayout layout;
+  layout.columns = parse_count("--columns", columns, 1, 16);
+  layout.rows = parse_count("--rows", rows, 1, 16);
+  layout.cell_width = parse_count("--cell-width", cell_w, 64, 1920);
+  layout.cell_height = parse_count("--cell-height", cell_h, 64, 1080);
+  if (out.empty()) out = cli::view_page_path(pos[0]);
+  // Every check before anything is written.
+  cli::check_can_write(out, force);
+  if (!png.empty()) {
+    if (png == out) throw cli::UsageError("[view] --png and -o name the same file");
+    cli::check_can_write(png, force);
+    if (!cli::find_chromium())
+      throw sb::Error("[view] --png needs headless Chromium: install it (apt-get install -y chromium, or "
+                      "scripts/setup.sh) or set SKELBLEND_CHROMIUM");
+  }
+  for (const auto& p : pos)
+    if (p == out || p == png) throw cli::UsageError(fmt::format("[view] {} is an input; choose another output", p));
+  cli::write_view_page("view", pos, out);
+  if (!png.empty()) cli::render_contact_sheet("view", out, layout, png);
+  return cli::kExitOk;
+}
+
+const std::string kHelp =
+    "usage: skelblend view OUT.bvh [A.bvh B.bvh ...] [-o view.html] [--png SHEET.png] [--force]\n\n"
+    "One self-contained HTML page (three.js inlined, no network) that plays the motions side by side:\n"
+    "orbit camera (drag, wheel), ground grid, each motion's bones and joints in its own colour,\n"
+    "play/pause, frame scrubber, speed, loop. When OUT.json (a blend's sidecar) is beside OUT.bvh, a\n"
+    "timeline shows which motion the id map selects at each frame (weights on the ramps) and\n"
+    "OUT.contacts.csv marks the foot contacts on the feet. Open page.html#frame=30 to start paused at a\n"
+    "frame. A malformed BVH gives a page that shows its error. Exit 0 on success, 1 on an error, 2 on a\n"
+    "usage error.\n\n"
+    "  -o, --output FILE       the page (default: OUT's stem + .html)\n"
+    "  --png FILE              also a PNG contact sheet of the page, from headless Chromium\n"
+    "  --columns N, --rows N   the sheet's grid (default 4 x 2; frames at fixed intervals)\n"
+    "  --cell-width PX, --cell-height PX   one cell's size (default 320 x 240)\n"
+    "  --force                 overwrite existing outputs\n\n"
+    "Needs the viewer's three.js modules: npm ci --prefix viewer (scripts/setup.sh runs it);\n"
+    "SKELBLEND_VIEWER_DIR points at another viewer/ folder, SKELBLEND_CHROMIUM at another browser.\n";
+
+static cli::VerbRegistrar reg{{"view", "write a self-contained HTML page that plays BVH motions (and a PNG sheet)",
+                               kHelp, run_view}};
+
+}  // namespace

@@ -1,0 +1,434 @@
+// The viewer page builder and the headless Chromium runner (tools/view_page.h, docs/viewer.md).
+#include "tools/view_page.h"
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fmt/format.h>
+#include <regex>
+
+#include "io/atomic_file.h"
+#include "io/bvh.h"
+#include "kernels/check.h"
+#include "model/idmap.h"
+#include "model/json.h"
+#include "tools/output_writer.h"
+
+namespace sb::cli {
+
+namespace {
+
+using model::json::Value;
+
+bool is_file(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+std::string read_text(const std::string& path, const char* who) {
+  const std::vector<uint8_t> b = io::read_file_bytes(path, who);
+  return std::string(b.begin(), b.end());
+}
+
+std::string base_name(const std::string& p) {
+  const auto slash = p.find_last_of('/');
+  return slash == std::string::npos ? p : p.substr(slash + 1);
+}
+
+std::string stem_of(const std::string& p) {
+  std::string b = base_name(p);
+  const auto dot = b.find_last_of('.');
+  if (dot != std::string::npos && dot > 0) b = b.substr(0, dot);
+  for (char& c : b)
+    if (c == ':' || c == ';') c = '_';
+  return b;
+}
+
+// The three.js modules the page imports, by import-map specifier. three.module.js imports the core
+// through a relative path, which a data: URL cannot resolve: it is rewritten to the bare "three/core".
+struct Module {
+  const char* specifier;
+  const char* file;  // under node_modules/three/
+};
+const Module kModules[] = {
+    {"three", "build/three.module.js"},
+    {"three/core", "build/three.core.js"},
+    {"three/addons/loaders/BVHLoader.js", "examples/jsm/loaders/BVHLoader.js"},
+    {"three/addons/controls/OrbitControls.js", "examples/jsm/controls/OrbitControls.js"},
+};
+
+std::string base64(const std::string& in) {
+  static const char* tab = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8) |
+                       static_cast<unsigned char>(in[i + 2]);
+    for (int s = 18; s >= 0; s -= 6) out += tab[(v >> s) & 63];
+  }
+  if (i < in.size()) {
+    const bool two = i + 1 < in.size();
+    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (two ? static_cast<unsigned char>(in[i + 1]) << 8 : 0);
+    out += tab[(v >> 18) & 63];
+    out += tab[(v >> 12) & 63];
+    out += two ? tab[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
+  return s;
+}
+
+// Replaces the template's one marker `<!--@NAME@-->`; a template without it is not ours.
+void fill(std::string& page, const std::string& name, const std::string& text, const std::string& verb) {
+  const std::string marker = "<!--@" + name + "@-->";
+  const auto p = page.find(marker);
+  SB_CHECK(p != std::string::npos, fmt::format("[{}] the viewer template has no {} marker", verb, marker));
+  page.replace(p, marker.size(), text);
+}
+
+// JSON inside <script>: every '<' (only ever inside strings) becomes \u003c, so no "</script" or "<!--"
+// can end or confuse the element.
+std::string script_safe_json(const Value& v) { return replace_all(model::json::dump(v), "<", "\\u003c"); }
+
+std::string pinned_three_version(const std::string& dir, const std::string& verb) {
+  const std::string pkg = read_text(dir + "/package.json", verb.c_str());
+  std::smatch m;
+  SB_CHECK(std::regex_search(pkg, m, std::regex("\"three\"\\s*:\\s*\"([^\"]+)\"")),
+           fmt::format("[{}] {}/package.json does not pin three", verb, dir));
+  return m[1];
+}
+
+std::string import_map(const std::string& dir, const std::string& verb) {
+  Value imports = Value::object();
+  for (const Module& mod : kModules) {
+    const std::string path = dir + "/node_modules/three/" + mod.file;
+    std::string text = read_text(path, verb.c_str());
+    text = replace_all(text, "from './three.core.js'", "from 'three/core'");
+    for (const char* rel : {"from './", "from \"./", "from '../", "from \"../", "import('./", "import(\"./"})
+      SB_CHECK(text.find(rel) == std::string::npos,
+               fmt::format("[{}] {} imports a relative path ({}...) that the page cannot inline; the viewer is "
+                           "written for three {}: run npm ci --prefix {}",
+                           verb, path, rel, pinned_three_version(dir, verb), dir));
+    imports.set(mod.specifier, "data:text/javascript;base64," + base64(text));
+  }
+  Value map = Value::object();
+  map.set("imports", imports);
+  return model::json::dump(map);
+}
+
+// The sidecar's map resolved to per-frame weights (the page draws them; it does not know the grammar).
+Value blend_data(const std::string& verb, const std::string& path, const std::string& text) {
+  Value side;
+  try {
+    side = model::json::parse(text);
+  } catch (const sb::Error& e) {
+    throw sb::Error(fmt::format("[{}] {}: {}", verb, path, e.message()));
+  }
+  try {
+    const Value& names = side.at("model").at("motions");
+    model::MapContext ctx;
+    ctx.motions = static_cast<int64_t>(names.size());
+    for (size_t k = 0; k < names.size(); ++k) ctx.names.push_back(names[k].as_string());
+    const model::IdMap map = model::map_from_json(side.at("map"), ctx);
+    const int64_t frames = side.at("frames").as_int();
+    SB_CHECK(map.frames == frames,
+             fmt::format("the map has {} frames, the sidecar says frames = {}", map.frames, frames));
+    Value b = Value::object();
+    b.set("frames", frames);
+    b.set("motions", map.motions);
+    Value nv = Value::array();
+    for (const auto& n : ctx.names) nv.push(n);
+    b.set("names", nv);
+    Value w = Value::array();
+    for (double x : map.weights) w.push(std::round(x * 1e4) / 1e4);
+    b.set("weights", w);
+    Value sw = Value::array();
+    for (const auto& s : map.switches) {
+      Value o = Value::object();
+      o.set("at", s.at);
+      o.set("from", static_cast<int64_t>(s.from));
+      o.set("to", static_cast<int64_t>(s.to));
+      o.set("kind", model::transition_name(s.kind));
+      sw.push(o);
+    }
+    b.set("switches", sw);
+    const Value* mt = side.find("map_text");
+    b.set("map_text", mt && mt->is_string() ? *mt : Value());
+    return b;
+  } catch (const sb::Error& e) {
+    throw sb::Error(fmt::format("[{}] {}: not a usable skelblend sidecar: {}", verb, path, e.message()));
+  }
+}
+
+// OUT.contacts.csv: "frame,NAME,..." then one row per frame.
+Value contacts_data(const std::string& verb, const std::string& path, const std::string& text) {
+  std::vector<std::string> lines;
+  for (size_t p = 0; p < text.size();) {
+    size_t e = text.find('\n', p);
+    if (e == std::string::npos) e = text.size();
+    std::string l = text.substr(p, e - p);
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+    lines.push_back(l);
+    p = e + 1;
+  }
+  while (!lines.empty() && lines.back().empty()) lines.pop_back();
+  auto split = [](const std::string& l) {
+    std::vector<std::string> f;
+    size_t p = 0;
+    for (;;) {
+      const auto c = l.find(',', p);
+      f.push_back(l.substr(p, c == std::string::npos ? std::string::npos : c - p));
+      if (c == std::string::npos) return f;
+      p = c + 1;
+    }
+  };
+  SB_CHECK(!lines.empty(), fmt::format("[{}] {}: empty contact CSV", verb, path));
+  const auto head = split(lines[0]);
+  SB_CHECK(head.size() >= 2 && head[0] == "frame",
+           fmt::format("[{}] {}:1: expected the header 'frame,JOINT,...', got '{}'", verb, path, lines[0]));
+  std::vector<Value> cols(head.size() - 1, Value::array());
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const auto f = split(lines[i]);
+    SB_CHECK(f.size() == head.size(), fmt::format("[{}] {}:{}: {} fields, the header has {}", verb, path, i + 1,
+                                                  f.size(), head.size()));
+    SB_CHECK(f[0] == std::to_string(i - 1),
+             fmt::format("[{}] {}:{}: expected frame {}, got '{}'", verb, path, i + 1, i - 1, f[0]));
+    for (size_t c = 1; c < f.size(); ++c) {
+      char* end = nullptr;
+      const double v = std::strtod(f[c].c_str(), &end);
+      SB_CHECK(!f[c].empty() && end && *end == '\0' && std::isfinite(v),
+               fmt::format("[{}] {}:{}: column {} '{}' is not a number", verb, path, i + 1, c + 1, f[c]));
+      cols[c - 1].push(std::round(v * 1e3) / 1e3);
+    }
+  }
+  Value joints = Value::array(), values = Value::array();
+  for (size_t c = 1; c < head.size(); ++c) {
+    joints.push(head[c]);
+    values.push(std::move(cols[c - 1]));
+  }
+  Value d = Value::object();
+  d.set("joints", joints);
+  d.set("values", values);
+  return d;
+}
+
+std::string shell_quote(const std::string& s) { return "'" + replace_all(s, "'", "'\\''") + "'"; }
+
+// file:///abs/path with everything but unreserved characters and '/' percent-encoded.
+std::string file_url(const std::string& path) {
+  const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
+  std::string u = "file://";
+  for (unsigned char c : abs) {
+    if (std::isalnum(c) || c == '/' || c == '-' || c == '_' || c == '.' || c == '~') u += static_cast<char>(c);
+    else u += fmt::format("%{:02X}", c);
+  }
+  return u;
+}
+
+struct BrowserRun {
+  int rc;
+  std::string out;
+};
+
+// One headless Chromium run with networking off and a fresh profile (removed afterwards).
+BrowserRun run_chromium(const std::string& verb, const std::string& exe, const std::string& args) {
+  char tmpl[] = "/tmp/skelblend_chromium_XXXXXX";
+  const char* profile = ::mkdtemp(tmpl);
+  SB_CHECK(profile != nullptr, fmt::format("[{}] cannot create a temporary browser profile", verb));
+  const std::string cmd =
+      "timeout 180 " + shell_quote(exe) +
+      " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic --no-first-run"
+      " --disable-background-networking --disable-component-update --disable-sync --hide-scrollbars"
+      " --user-data-dir=" + shell_quote(profile) + " " + args + " 2>/dev/null";
+  BrowserRun r{-1, ""};
+  if (FILE* p = ::popen(cmd.c_str(), "r")) {
+    char buf[65536];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+    const int st = ::pclose(p);
+    r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(profile, ec);
+  return r;
+}
+
+// An attribute of <body> in --dump-dom output. The serializer escapes '"' and '&' in values (not '<' or
+// '>'), so the value runs to the next quote.
+std::string body_attribute(const std::string& dom, const std::string& name) {
+  const auto body = dom.find("<body");
+  if (body == std::string::npos) return "";
+  const std::string key = " " + name + "=\"";
+  const auto p = dom.find(key, body);
+  const auto tag_end = dom.find('\n', body);  // the body tag is serialized on one line
+  if (p == std::string::npos || (tag_end != std::string::npos && p > tag_end)) return "";
+  const auto q = dom.find('"', p + key.size());
+  if (q == std::string::npos) return "";
+  const std::string v = dom.substr(p + key.size(), q - p - key.size());
+  return replace_all(replace_all(replace_all(v, "&quot;", "\""), "&lt;", "<"), "&amp;", "&");
+}
+
+}  // namespace
+
+std::string viewer_dir(const std::string& verb) {
+  std::string dir;
+  if (const char* env = std::getenv("SKELBLEND_VIEWER_DIR"); env && *env) dir = env;
+#ifdef SKELBLEND_VIEWER_SOURCE_DIR
+  else
+    dir = SKELBLEND_VIEWER_SOURCE_DIR;
+#endif
+  SB_CHECK(!dir.empty() && is_file(dir + "/page.html") && is_file(dir + "/viewer.js"),
+           fmt::format("[{}] the viewer files (page.html, viewer.js) are not in '{}'; set SKELBLEND_VIEWER_DIR to "
+                       "the source tree's viewer/ folder",
+                       verb, dir));
+  const std::string want = pinned_three_version(dir, verb);
+  const std::string pkg = dir + "/node_modules/three/package.json";
+  SB_CHECK(is_file(pkg), fmt::format("[{}] three.js is not installed ({} is missing): run `npm ci --prefix {}` "
+                                     "(scripts/setup.sh does this)",
+                                     verb, pkg, dir));
+  std::smatch m;
+  const std::string have_text = read_text(pkg, verb.c_str());
+  const bool found = std::regex_search(have_text, m, std::regex("\"version\"\\s*:\\s*\"([^\"]+)\""));
+  SB_CHECK(found && m[1] == want, fmt::format("[{}] {}/node_modules holds three {}, package.json pins {}: run `npm "
+                                              "ci --prefix {}`",
+                                              verb, dir, found ? m[1].str() : "(unknown)", want, dir));
+  return dir;
+}
+
+ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths) {
+  SB_CHECK(!bvh_paths.empty(), fmt::format("[{}] no motion to show", verb));
+  ViewSource src;
+  for (const auto& p : bvh_paths) {
+    ViewMotion m{stem_of(p), base_name(p), read_text(p, verb.c_str())};
+    try {
+      (void)io::parse_bvh(m.text, p);
+    } catch (const sb::Error& e) {
+      std::fprintf(stderr, "[%s] note: %s (the page shows this file's error)\n", verb.c_str(), e.message().c_str());
+    }
+    src.motions.push_back(std::move(m));
+  }
+  const OutputFiles f = output_files(bvh_paths[0], false);
+  if (is_file(f.json)) {
+    std::string text = read_text(f.json, verb.c_str());
+    if (text.find("\"skelblend\"") != std::string::npos) {
+      src.sidecar_path = f.json;
+      src.sidecar = std::move(text);
+    } else {
+      std::fprintf(stderr, "[%s] note: %s is not a skelblend sidecar; no timeline\n", verb.c_str(), f.json.c_str());
+    }
+  }
+  if (is_file(f.csv)) {
+    src.contacts_path = f.csv;
+    src.contacts = read_text(f.csv, verb.c_str());
+  }
+  return src;
+}
+
+std::string build_view_page(const std::string& verb, const ViewSource& src, const std::string& dir) {
+  Value data = Value::object();
+  Value motions = Value::array();
+  std::string title = "skelblend view:";
+  for (const auto& m : src.motions) {
+    Value o = Value::object();
+    o.set("name", m.name);
+    o.set("file", m.file);
+    o.set("bvh", m.text);
+    motions.push(o);
+    title += " " + m.name;
+  }
+  data.set("motions", motions);
+  data.set("blend", src.sidecar_path.empty() ? Value() : blend_data(verb, src.sidecar_path, src.sidecar));
+  data.set("contacts", src.contacts_path.empty() ? Value() : contacts_data(verb, src.contacts_path, src.contacts));
+
+  const std::string script = read_text(dir + "/viewer.js", verb.c_str());
+  SB_CHECK(script.find("</script") == std::string::npos,
+           fmt::format("[{}] {}/viewer.js contains '</script', which would end its element", verb, dir));
+  std::string page = read_text(dir + "/page.html", verb.c_str());
+  fill(page, "TITLE", replace_all(replace_all(replace_all(title, "&", "&amp;"), "<", "&lt;"), ">", "&gt;"), verb);
+  fill(page, "STYLE", read_text(dir + "/viewer.css", verb.c_str()), verb);
+  fill(page, "IMPORTMAP", import_map(dir, verb), verb);
+  fill(page, "DATA", script_safe_json(data), verb);
+  fill(page, "SCRIPT", script, verb);
+  return page;
+}
+
+std::string view_page_path(const std::string& bvh_path) {
+  const OutputFiles f = output_files(bvh_path, false);
+  return f.json.substr(0, f.json.size() - 5) + ".html";
+}
+
+void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path) {
+  const std::string dir = viewer_dir(verb);
+  const ViewSource src = read_view_source(verb, bvh_paths);
+  const std::string page = build_view_page(verb, src, dir);
+  io::write_file_atomic(html_path, page, verb.c_str());
+  std::printf("[%s] wrote %s: viewer page, %zu motion(s)%s%s\n", verb.c_str(), html_path.c_str(), src.motions.size(),
+              src.sidecar_path.empty() ? "" : ", id-map timeline", src.contacts_path.empty() ? "" : ", foot contacts");
+  std::fflush(stdout);
+}
+
+std::optional<std::string> find_chromium() {
+  if (const char* env = std::getenv("SKELBLEND_CHROMIUM"); env && *env) {
+    if (::access(env, X_OK) == 0) return std::string(env);
+    return std::nullopt;
+  }
+  const char* path = std::getenv("PATH");
+  const std::string dirs = path ? path : "/usr/bin:/bin";
+  for (const char* name : {"chromium", "chromium-browser", "google-chrome", "google-chrome-stable"}) {
+    for (size_t p = 0; p <= dirs.size();) {
+      size_t e = dirs.find(':', p);
+      if (e == std::string::npos) e = dirs.size();
+      const std::string cand = (e > p ? dirs.substr(p, e - p) : ".") + "/" + name;
+      if (is_file(cand) && ::access(cand.c_str(), X_OK) == 0) return cand;
+      p = e + 1;
+    }
+  }
+  return std::nullopt;
+}
+
+void render_contact_sheet(const std::string& verb, const std::string& html_path, const SheetLayout& l,
+                          const std::string& png_path) {
+  const auto exe = find_chromium();
+  SB_CHECK(exe.has_value(), fmt::format("[{}] --png needs headless Chromium: install it (apt-get install -y chromium, "
+                                        "or scripts/setup.sh) or set SKELBLEND_CHROMIUM",
+                                        verb));
+  const std::string url =
+      file_url(html_path) + fmt::format("#sheet={}x{}&cell={}x{}", l.columns, l.rows, l.cell_width, l.cell_height);
+  // First the DOM: the page's status and the sheet's size; then the screenshot at exactly that size.
+  const std::string budget = " --virtual-time-budget=20000 ";
+  BrowserRun dom = run_chromium(verb, *exe, budget + "--window-size=800,600 --dump-dom " + shell_quote(url));
+  const std::string status = body_attribute(dom.out, "data-status");
+  SB_CHECK(dom.rc == 0 && !status.empty(),
+           fmt::format("[{}] headless Chromium ({}) did not render {} (exit {})", verb, *exe, html_path, dom.rc));
+  SB_CHECK(status == "ready", fmt::format("[{}] the page {} reports {}", verb, html_path, status));
+  std::smatch m;
+  const std::string size = body_attribute(dom.out, "data-sheet");
+  SB_CHECK(std::regex_match(size, m, std::regex("(\\d+)x(\\d+)")),
+           fmt::format("[{}] the page {} gave no sheet size", verb, html_path));
+  // Chromium picks the format from the ending: the temporary name keeps ".png".
+  const std::string tmp = png_path + ".tmp" + std::to_string(::getpid()) + ".png";
+  BrowserRun shot = run_chromium(verb, *exe, budget + fmt::format("--window-size={},{} ", m[1].str(), m[2].str()) +
+                                                 "--screenshot=" + shell_quote(tmp) + " " + shell_quote(url));
+  if (shot.rc != 0 || !is_file(tmp)) {
+    std::remove(tmp.c_str());
+    throw sb::Error(fmt::format("[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe,
+                                html_path, shot.rc));
+  }
+  SB_CHECK(std::rename(tmp.c_str(), png_path.c_str()) == 0,
+           fmt::format("[{}] cannot rename {} to {}", verb, tmp, png_path));
+  std::printf("[%s] wrote %s: contact sheet, %d x %d frames of %dx%d px (%s)\n", verb.c_str(), png_path.c_str(),
+              l.columns, l.rows, l.cell_width, l.cell_height, body_attribute(dom.out, "data-frame").c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace sb::cli
