@@ -30,7 +30,7 @@ int run_blend(const std::vector<std::string>& argv) {
   if (seed < 0) throw cli::UsageError(fmt::format("[blend] --seed must be >= 0, got {}", seed));
 
   const std::string& model_path = pos[0];
-  const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
+  const cli::OutputFiles out = f.files();
   cli::check_outputs("blend", {out}, model_path, f.force);
 
   cli::OutputRecord rec;

@@ -71,7 +71,7 @@ int run_generate(const std::vector<std::string>& argv) {
   const std::string& model_path = pos[0];
   std::vector<cli::OutputFiles> outs;
   for (int i = 0; i < count; ++i)
-    outs.push_back(cli::output_files(f.out, f.keep_raw, count > 1 ? i : -1, static_cast<int>(count)));
+    outs.push_back(f.files(count > 1 ? i : -1, static_cast<int>(count)));
   cli::check_outputs("generate", outs, model_path, f.force);
 
   cli::OutputRecord rec;

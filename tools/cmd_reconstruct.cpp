@@ -27,7 +27,7 @@ int run_reconstruct(const std::vector<std::string>& argv) {
   f.require_output("reconstruct");
 
   const std::string& model_path = pos[0];
-  const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
+  const cli::OutputFiles out = f.files();
   cli::check_outputs("reconstruct", {out}, model_path, f.force);
 
   cli::OutputRecord rec;

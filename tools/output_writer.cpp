@@ -11,6 +11,7 @@
 #include "io/bvh.h"
 #include "model/foot_fix.h"
 #include "model/json.h"
+#include "tools/view_page.h"
 
 namespace sb::cli {
 
@@ -73,6 +74,8 @@ const char* InferenceFlags::help =
     "  --force                 overwrite existing outputs (without it nothing is written if any exists)\n"
     "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off)\n"
     "  --keep-raw              also write OUT.raw.bvh, the motion before the foot fix\n"
+    "  --view                  also write OUT.html, a self-contained page that plays OUT.bvh with the id\n"
+    "                          map's timeline and the foot contacts (skelblend view --help)\n"
     "  --set NAME=VALUE        an inference/export option (repeatable): infer_noise, root_start, export_rig,\n"
     "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_iters,\n"
     "                          foot_fix_lr, foot_fix_window (skelblend options lists their values)\n";
@@ -83,6 +86,7 @@ void InferenceFlags::declare(Args& a) {
       .flag("force", &force)
       .flag("no-foot-fix", &no_foot_fix)
       .flag("keep-raw", &keep_raw)
+      .flag("view", &view)
       .repeated("set", &sets);
 }
 
@@ -90,9 +94,16 @@ void InferenceFlags::require_output(const std::string& verb) const {
   if (out.empty()) throw UsageError(fmt::format("[{}] needs -o OUT.bvh", verb));
 }
 
+OutputFiles InferenceFlags::files(int index, int count) const {
+  OutputFiles f = output_files(out, keep_raw, index, count);
+  if (view) f.view = view_page_path(f.bvh);
+  return f;
+}
+
 std::vector<std::string> OutputFiles::all() const {
   std::vector<std::string> v{bvh, json, csv};
   if (!raw.empty()) v.push_back(raw);
+  if (!view.empty()) v.push_back(view);
   return v;
 }
 
@@ -117,6 +128,8 @@ void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outp
   struct stat ms {};
   const bool have_model = ::stat(model_path.c_str(), &ms) == 0;
   std::set<std::string> seen;
+  for (const auto& o : outputs)
+    if (!o.view.empty()) (void)viewer_dir(verb);  // --view without three.js fails before any work
   for (const auto& o : outputs)
     for (const auto& p : o.all()) {
       if (!seen.insert(p).second) throw sb::Error(fmt::format("[{}] {} would be written twice", verb, p));
@@ -334,6 +347,7 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
     std::printf("[%s] wrote %s: the motion before the foot fix\n", verb.c_str(), files.raw.c_str());
   }
   std::fflush(stdout);
+  if (!files.view.empty()) write_view_page(verb, {files.bvh}, files.view);
 }
 
 }  // namespace sb::cli

@@ -17,16 +17,21 @@
 
 namespace sb::cli {
 
+struct OutputFiles;
+
 // The flags of every inference verb.
 struct InferenceFlags {
   std::string out;                // -o OUT.bvh
   bool force = false;             // overwrite existing outputs
   bool no_foot_fix = false;       // = --set foot_fix=off
   bool keep_raw = false;          // also write OUT.raw.bvh (the unfixed motion)
+  bool view = false;              // also write OUT.html, the browser viewer page (docs/viewer.md)
   std::vector<std::string> sets;  // --set k=v, §9 options only
   void declare(Args& a);
   // Usage error unless -o was given.
   void require_output(const std::string& verb) const;
+  // output_files(out, keep_raw, index, count) plus the viewer page with --view.
+  OutputFiles files(int index = -1, int count = 1) const;
   static const char* help;
 };
 
@@ -34,6 +39,7 @@ struct InferenceFlags {
 // without the .bvh ending keeps its name for the BVH and gets the endings appended for the others).
 struct OutputFiles {
   std::string bvh, json, csv, raw;  // raw is empty without --keep-raw
+  std::string view;                 // OUT.html with --view, else empty
   std::vector<std::string> all() const;
 };
 // index < 0: the files of OUT itself; otherwise OUT_NNN (zero-padded to 3 digits, or more for
@@ -67,7 +73,7 @@ struct OutputRecord {
 };
 
 // Decodes r, applies the foot fix (unless foot_fix=off), exports and writes every file of `files`
-// atomically, printing one line per file on stdout.
+// atomically, printing one line per file on stdout; the viewer page (--view) last, from the written files.
 void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRecord& rec, const OutputFiles& files);
 
 }  // namespace sb::cli

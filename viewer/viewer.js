@@ -6,6 +6,7 @@
 //   <body data-status="loading" | "ready" | "error: MESSAGE">
 //   data-motions="NAME:JOINTS:FRAMES;..."   joints as skelblend counts them (End Sites are not joints)
 //   data-frame="F"  data-pixels="width:W;height:H;background:N;m0:N;m1:N;...;contact:N" of the last render
+//   data-blend="FRAMES:K:SWITCH,..." (with a sidecar)  data-contacts="JOINT,..." (contact joints found)
 //   #frame=F seeks (paused); #sheet=CxR&cell=WxH draws a contact sheet of C*R frames at fixed intervals.
 import * as THREE from 'three';
 import { BVHLoader } from 'three/addons/loaders/BVHLoader.js';
@@ -47,6 +48,7 @@ function checkBvh(name, text) {
   if (t[0] !== 'HIERARCHY') throw err(`expected HIERARCHY, got '${t[0]}'`);
   i++;
   let joints = 0, channels = 0, depth = 0, inEndSite = false, sawRoot = false;
+  const positioned = [];  // per joint in file order: has position channels
   for (;;) {
     t = next();
     const key = t[0];
@@ -56,6 +58,7 @@ function checkBvh(name, text) {
       if (key === 'ROOT' && sawRoot) throw err('a second ROOT');
       sawRoot = true;
       joints++;
+      positioned.push(false);
     } else if (key === 'End') {
       if (depth === 0 || inEndSite) throw err('End Site outside a joint');
       inEndSite = true;
@@ -73,6 +76,8 @@ function checkBvh(name, text) {
       if (!Number.isInteger(n) || n < 0 || n > 6 || t.length !== n + 2) throw err(`bad CHANNELS line`);
       for (let k = 2; k < t.length; k++)
         if (!/^[XYZ](position|rotation)$/.test(t[k])) throw err(`unknown channel '${t[k]}'`);
+      if (inEndSite || joints === 0) throw err('CHANNELS outside a joint');
+      if (t.slice(2).some((c) => c.endsWith('position'))) positioned[joints - 1] = true;
       channels += n;
     } else {
       throw err(`unexpected '${key}' in the hierarchy`);
@@ -102,7 +107,7 @@ function checkBvh(name, text) {
   }
   while (i < lines.length && lines[i].trim() === '') i++;
   if (i < lines.length) throw err(`more frame lines than Frames: ${frames}`);
-  return { joints, frames, frameTime };
+  return { joints, frames, frameTime, positioned };
 }
 
 // three's loader, with its console errors turned into a thrown error.
@@ -151,8 +156,14 @@ class MotionView {
       const n = taken.get(key) ?? 0;
       taken.set(key, n + 1);
       const bone = (byName.get(boneName) ?? [])[n];
+      // BVHLoader's position tracks hold channels + OFFSET for every joint; skelblend (and most
+      // exporters) read a position channel as replacing the offset (io/bvh.h), so on joints that have
+      // position channels the offset comes off again: files with positions on every joint keep their
+      // proportions.
+      const k = this.joints.indexOf(bone);
+      const offset = k >= 0 && info.positioned[k] ? bone.position.clone() : new THREE.Vector3();
       if (bone && track.values.length >= this.frames * (prop === 'quaternion' ? 4 : 3))
-        this.tracks.push({ bone, prop, values: track.values });
+        this.tracks.push({ bone, prop, values: track.values, offset });
     }
     this.group = new THREE.Group();
     this.group.add(this.bones[0]);
@@ -167,7 +178,7 @@ class MotionView {
     const f = Math.max(0, Math.min(this.frames - 1, frame));
     for (const t of this.tracks) {
       if (t.prop === 'quaternion') t.bone.quaternion.fromArray(t.values, 4 * f);
-      else t.bone.position.fromArray(t.values, 3 * f);
+      else t.bone.position.fromArray(t.values, 3 * f).sub(t.offset);
     }
     this.group.updateMatrixWorld(true);
   }
@@ -279,9 +290,10 @@ function drawTimeline(ctx, x0, y0, w, blend, contacts, colorOf, frame, marks) {
 
 // ---- pixel statistics (the tests' view of the canvas) -----------------------------------------------
 
+// '#rrggbb' as the 8-bit sRGB values the canvas holds (THREE.Color would give linear components).
 function rgb(hex) {
-  const c = new THREE.Color(hex);
-  return [Math.round(c.r * 255), Math.round(c.g * 255), Math.round(c.b * 255)];
+  const v = parseInt(hex.slice(1), 16);
+  return [(v >> 16) & 255, (v >> 8) & 255, v & 255];
 }
 
 function pixelStats(data, width, height, colors) {
@@ -335,61 +347,108 @@ function main() {
     return shown >= 0 ? motions[shown].color : PALETTE[(motions.length + k) % PALETTE.length];
   };
 
-  // Bounds over sampled frames, per motion in its own space: the layout and the sizes follow from them.
-  const boxes = motions.map((m) => {
-    const box = new THREE.Box3();
+  // Over sampled frames, per motion in its own space: the pose's extent around the root (for the sizes
+  // and the spacing) and the whole travel (for the grid).
+  const poses = [], travels = [];
+  motions.forEach((m) => {
+    const pose = new THREE.Box3(), travel = new THREE.Box3();
     const step = Math.max(1, Math.floor(m.frames / 24));
     for (let f = 0; f < m.frames; f += step) {
       m.pose(f);
-      for (const p of m.localPoints()) box.expandByPoint(p);
+      const pts = m.localPoints();
+      for (const p of pts) {
+        travel.expandByPoint(p);
+        pose.expandByPoint(new THREE.Vector3(p.x - pts[0].x, p.y, p.z - pts[0].z));
+      }
     }
     m.pose(0);
     m.start = m.localPoints()[0];
-    return box;
+    poses.push(pose);
+    travels.push(travel);
   });
+  // Files come in centimetres, metres or inches: each motion is scaled to unit height (its highest
+  // joint over the sampled frames above its lowest), so they stand side by side at one size.
   const size = new THREE.Vector3();
-  let height = 0, width = 0;
-  for (const b of boxes) {
-    b.getSize(size);
-    height = Math.max(height, size.y);
-    width = Math.max(width, size.x, size.z * 0.5);
-  }
-  if (!(height > 0)) height = 1;
-  const spacing = Math.max(width * 1.2, height * 0.8);
+  let width = 0;
+  const height = 1;
+  motions.forEach((m, i) => {
+    poses[i].getSize(size);
+    const s = size.y > 1e-9 ? 1 / size.y : 1;
+    m.scale = s;
+    m.group.scale.setScalar(s);
+    for (const b of [poses[i], travels[i]]) {
+      b.min.multiplyScalar(s);
+      b.max.multiplyScalar(s);
+    }
+    m.start.multiplyScalar(s);
+    poses[i].getSize(size);
+    width = Math.max(width, size.x, size.z);
+  });
+  // A clip whose pose box is wide (arms out, a lying pose) gets room, but never more than two heights.
+  width = Math.min(width, 2 * height);
+  const spacing = Math.max(width * 1.3, height * 0.8);
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(BACKGROUND);
   scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 2.5));
   const union = new THREE.Box3();
+  let floor = Infinity;
   motions.forEach((m, i) => {
     m.group.position.set((i - (motions.length - 1) / 2) * spacing - m.start.x, 0, -m.start.z);
     scene.add(m.group);
     m.build(scene, height * 0.022, height * 0.011);
-    union.union(boxes[i].clone().translate(m.group.position));
+    union.union(travels[i].clone().translate(m.group.position));
+    floor = Math.min(floor, poses[i].min.y);
   });
   if (contacts && motions.length) motions[0].addContacts(scene, contacts, height * 0.04);
+  if (blend) body.dataset.blend = `${blend.frames}:${blend.motions}:${blend.switches.map((s) => s.at).join(',')}`;
+  if (contacts) body.dataset.contacts = motions[0].contactMeshes.map((c) => c.bone.name).join(',');
   const center = union.getCenter(new THREE.Vector3());
   union.getSize(size);
-  const extent = Math.max(size.x, size.y, size.z, height);
-  const grid = new THREE.GridHelper(extent * 3, 30, 0x5a606b, 0x3a3f48);
-  grid.position.set(center.x, union.min.y, center.z);
+  const extent = Math.ceil(Math.max(size.x, size.z) + 4);
+  const grid = new THREE.GridHelper(extent, extent * 2, 0x5a606b, 0x3a3f48);
+  grid.position.set(center.x, floor, center.z);
   scene.add(grid);
 
   const canvas = document.getElementById('view');
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
   renderer.setPixelRatio(1);
-  const camera = new THREE.PerspectiveCamera(40, 16 / 9, extent * 0.01, extent * 50);
-  // Far enough that the union of every frame fits the width and the height of the view.
+  const camera = new THREE.PerspectiveCamera(40, 16 / 9, 0.01, extent * 10);
+  // The camera follows the motions' mean root position (they travel), framing the row of skeletons.
+  const rowWidth = (motions.length - 1) * spacing + width;
+  const target = new THREE.Vector3();
+  const follow = () => {
+    target.set(0, 0, 0);
+    const p = new THREE.Vector3();
+    for (const m of motions) target.add(p.setFromMatrixPosition(m.bones[0].matrixWorld));
+    target.divideScalar(motions.length);
+    target.y = floor + 0.5 * height;
+    return target;
+  };
   const frameCamera = (aspect) => {
     camera.aspect = aspect;
     camera.updateProjectionMatrix();
     const tanV = Math.tan((20 * Math.PI) / 180);
-    const distance = Math.max(size.x / 2 / (tanV * aspect), size.y / 2 / tanV) * 1.1 + size.z / 2;
-    camera.position.set(center.x + distance * 0.3, center.y + distance * 0.18, center.z + distance);
-    camera.lookAt(center);
+    const distance = Math.max(rowWidth / 2 / (tanV * aspect), height / 2 / tanV) * 1.25 + width / 2;
+    camera.userData.offset = new THREE.Vector3(distance * 0.3, distance * 0.18, distance);
   };
   const frames = Math.max(...motions.map((m) => m.frames));
   const frameTime = motions[0].frameTime;
-  const poseAll = (f) => motions.forEach((m) => { m.pose(f); m.place(f); });
+  let controls = null, posing = false;
+  const poseAll = (f) => {
+    motions.forEach((m) => { m.pose(f); m.place(f); });
+    const t = follow();
+    if (controls) {
+      // Keep the user's orbit: move camera and target together.
+      camera.position.add(t.clone().sub(controls.target));
+      controls.target.copy(t);
+      posing = true;  // the update's change event must not render again
+      controls.update();
+      posing = false;
+    } else {
+      camera.position.copy(t).add(camera.userData.offset);
+      camera.lookAt(t);
+    }
+  };
   const colors = motions.map((m) => m.color);
 
   if (hash.sheet) {
@@ -432,8 +491,9 @@ function main() {
   const H = Math.round(W * 9 / 16);
   renderer.setSize(W, H, false);
   frameCamera(W / H);
-  const controls = new OrbitControls(camera, canvas);
-  controls.target.copy(center);
+  poseAll(hash.frame ?? 0);
+  controls = new OrbitControls(camera, canvas);
+  controls.target.copy(target);
   controls.update();
 
   const legend = document.getElementById('legend');
@@ -478,7 +538,7 @@ function main() {
   scrub.addEventListener('input', () => { playing = false; play.textContent = 'play'; seek(+scrub.value); });
   play.addEventListener('click', () => { playing = !playing; play.textContent = playing ? 'pause' : 'play'; clock = 0; });
   play.textContent = playing ? 'pause' : 'play';
-  controls.addEventListener('change', () => { if (!playing) render(); });
+  controls.addEventListener('change', () => { if (!playing && !posing) render(); });
   window.addEventListener('hashchange', () => {
     const h = parseHash();
     if (h.frame !== null) { playing = false; play.textContent = 'play'; seek(h.frame); }
