@@ -256,7 +256,9 @@ function drawTimeline(ctx, x0, y0, w, blend, contacts, colorOf, frame, marks) {
       const h = blend.weights[t * K + k] * barH;
       if (h <= 0) continue;
       ctx.fillStyle = colorOf(k);
-      ctx.fillRect(xOf(t), y - h, Math.max(1, w / T), h);
+      // Whole-pixel columns: fractional ones would leave antialiased seams between frames.
+      const xa = Math.floor(xOf(t)), xb = Math.max(xa + 1, Math.floor(xOf(t + 1)));
+      ctx.fillRect(xa, y - h, xb - xa, h);
       y -= h;
     }
   }
@@ -276,7 +278,8 @@ function drawTimeline(ctx, x0, y0, w, blend, contacts, colorOf, frame, marks) {
       ctx.fillRect(x0, y, w, rowH);
       ctx.fillStyle = CONTACT_COLOR;
       const v = contacts.values[c];
-      for (let t = 0; t < v.length && t < T; t++) if (v[t] > 0.5) ctx.fillRect(xOf(t), y, Math.max(1, w / T), rowH);
+      for (let t = 0; t < v.length && t < T; t++)
+        if (v[t] > 0.5) ctx.fillRect(Math.floor(xOf(t)), y, Math.max(1, Math.floor(xOf(t + 1)) - Math.floor(xOf(t))), rowH);
     });
   }
   ctx.fillStyle = '#ffffff';

@@ -219,3 +219,47 @@ TEST_CASE("viewer: view says what to run when three.js is missing", "[viewer]") 
                                         Catch::Contains("run `npm ci --prefix " + d + "`"));
   CHECK_FALSE(io::path_exists(d + "/v.html"));
 }
+
+TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the foot contacts", "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string d = temp_dir();
+  // A tiny two-motion model (the verbs' plumbing is under test, not the quality).
+  model::Options o = model::Options::preset("quick");
+  o.set("iterations", "2");
+  o.set("stages", "2");
+  o.set("group_size", "1");
+  o.set("critic_steps", "1");
+  model::Trainer tr(model::load_training_motions({model::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
+                                                  model::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
+                                                 o, false),
+                    o);
+  tr.train({}, {}, {});
+  model::save_model(d + "/m.skb", tr);
+
+  const std::string blend = "blend " + d + "/m.skb --map 0:20,ramp:10,1:20 -o " + d + "/b.bvh --view --set foot_fix_iters=5";
+  auto r = run_cli(blend);
+  REQUIRE(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("wrote " + d + "/b.html: viewer page, 1 motion(s), id-map timeline, foot contacts"));
+  const Page p = open_page(d + "/b.html", "#frame=25");
+  INFO(p.dom.substr(0, 400));
+  REQUIRE(p.attr("data-status") == "ready");
+  CHECK(p.attr("data-motions") == motions_entry("b", d + "/b.bvh"));
+  CHECK(p.attr("data-blend") == "50:2:25");  // 50 frames, K = 2, the ramp's switch point at 20 + 10/2
+  // Every contact column of the CSV is a joint of the exported rig, highlighted on the feet.
+  const std::string csv = slurp(d + "/b.contacts.csv");
+  std::string header = csv.substr(6, csv.find('\n') - 6);
+  CHECK(p.attr("data-contacts") == header);
+  CHECK(p.pixels("m0") > 20);
+
+  // --view is an output like the others: never overwritten without --force (and nothing else is written).
+  std::remove((d + "/b.bvh").c_str());
+  std::remove((d + "/b.json").c_str());
+  std::remove((d + "/b.contacts.csv").c_str());
+  r = run_cli(blend);
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::Contains(d + "/b.html exists; pass --force"));
+  CHECK_FALSE(io::path_exists(d + "/b.bvh"));
+  r = run_cli(blend + " --force");
+  CHECK(r.rc == 0);
+}
