@@ -45,7 +45,10 @@ int run_crossfade(const std::vector<std::string>& argv) {
   if (!map_arg && !at_s) throw cli::UsageError("[crossfade] needs --at S [--over S] or --map SPEC");
   if (ramp != "linear" && ramp != "smooth")
     throw cli::UsageError("[crossfade] --ramp must be linear or smooth, got '" + ramp + "'");
-  cli::check_can_write(out, force);
+  // Never over either input, even with --force.
+  const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
+  io::check_output_path(out, mode, {{model::parse_clip_arg(pos[0]).path, "input clip A"},
+                                    {model::parse_clip_arg(pos[1]).path, "input clip B"}}, "crossfade");
 
   const io::LoadOptions lo = mf.options();
   const io::Clip A = cli::load_clip_arg(pos[0], lo).clip, B = cli::load_clip_arg(pos[1], lo).clip;
@@ -70,7 +73,7 @@ int run_crossfade(const std::vector<std::string>& argv) {
   if (b_start_s) spec.b_start = frames_of("b-start", cli::MotionFlags::number("b-start", *b_start_s), ft);
   const io::Motion m = model::crossfade(A.motion, B.motion, A.skeleton.num_joints(), spec);
   const io::BvhData bvh = io::export_bvh(A.skeleton, A.rig, m, io::ExportOptions{}, out);
-  io::write_file_atomic(out, io::format_bvh(bvh), "crossfade");
+  io::write_file_atomic(out, io::format_bvh(bvh), "crossfade", mode);
   std::printf("[crossfade] wrote %s: %d frames, window [%lld, %lld) %s\n", out.c_str(), m.frames,
               static_cast<long long>(spec.at), static_cast<long long>(spec.at + spec.over),
               model::transition_name(spec.ramp));

@@ -39,7 +39,7 @@ model::EvalSource source_from_clip(const io::Clip& c, const std::string& name) {
   return s;
 }
 
-void write_plot(const std::string& path, const model::EvalAccum& acc, const std::string& title) {
+std::string plot_svg(const model::EvalAccum& acc, const std::string& title) {
   std::vector<cli::PlotShade> shades;
   for (size_t i = 0; i < acc.plot_windows.size(); ++i) {
     const auto& sw = acc.plot_switches[i];
@@ -49,8 +49,7 @@ void write_plot(const std::string& path, const model::EvalAccum& acc, const std:
   const std::vector<cli::PlotPanel> panels{
       {"L2 velocity |s(t+1) - s(t)| per joint (mean over samples)", "mm/frame", acc.plot_velocity, 1000.0},
       {"L2 acceleration per joint (mean over samples)", "mm/frame", acc.plot_acceleration, 1000.0}};
-  io::write_file_atomic(path, cli::svg_plot(title, acc.l2_joint_names, panels, shades, acc.frame_time), "eval");
-  std::printf("[eval] wrote %s\n", path.c_str());
+  return cli::svg_plot(title, acc.l2_joint_names, panels, shades, acc.frame_time);
 }
 
 int run_eval(const std::vector<std::string>& argv) {
@@ -74,8 +73,17 @@ int run_eval(const std::vector<std::string>& argv) {
   if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
   if (feats && *feats != "raw" && *feats != "orthonormalised")
     throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
-  cli::check_can_write(*json_out, force);
-  if (plot_out) cli::check_can_write(*plot_out, force);
+  // Every output checked before any work; the model and the clips are inputs, never replaced.
+  const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (const auto& p : pos) inputs.push_back({model::parse_clip_arg(p).path, "input"});
+  for (const auto& p : against) inputs.push_back({model::parse_clip_arg(p).path, "input clip"});
+  if (motion) inputs.push_back({*motion, "scored motion"});
+  io::check_output_path(*json_out, mode, inputs, "eval");
+  if (plot_out) {
+    if (*plot_out == *json_out) throw cli::UsageError("[eval] --plot and --json name the same file");
+    io::check_output_path(*plot_out, mode, inputs, "eval");
+  }
 
   const auto t0 = std::chrono::steady_clock::now();
   model::EvalHeader hd;
@@ -200,10 +208,13 @@ int run_eval(const std::vector<std::string>& argv) {
   }
   hd.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::string text = model::json::dump(model::report_json(acc, hd), 2) + "\n";
-  io::write_file_atomic(*json_out, text, "eval");
+  io::OutputSet set("eval", mode);  // the report and its plot land together or not at all
+  set.stage(*json_out, text);
+  if (plot_out) set.stage(*plot_out, plot_svg(acc, title));
+  set.commit();
   std::printf("%s", model::report_table(acc, hd).c_str());
   std::printf("[eval] wrote %s\n", json_out->c_str());
-  if (plot_out) write_plot(*plot_out, acc, title);
+  if (plot_out) std::printf("[eval] wrote %s\n", plot_out->c_str());
   return cli::kExitOk;
 }
 

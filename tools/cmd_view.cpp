@@ -43,18 +43,21 @@ int run_view(const std::vector<std::string>& argv) {
   layout.cell_height = parse_count("--cell-height", cell_h, 64, 1080);
   if (out.empty()) out = cli::view_page_path(pos[0]);
   // Every check before anything is written.
-  cli::check_can_write(out, force);
+  const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (const auto& p : pos) inputs.push_back({p, "input motion"});
+  io::check_output_path(out, mode, inputs, "view");
   if (!png.empty()) {
     if (png == out) throw cli::UsageError("[view] --png and -o name the same file");
-    cli::check_can_write(png, force);
+    io::check_output_path(png, mode, inputs, "view");
     if (!cli::find_chromium())
       throw sb::Error("[view] --png needs headless Chromium: install it (apt-get install -y chromium, or "
                       "scripts/setup.sh) or set SKELBLEND_CHROMIUM");
   }
   for (const auto& p : pos)
     if (p == out || p == png) throw cli::UsageError(fmt::format("[view] {} is an input; choose another output", p));
-  cli::write_view_page("view", pos, out);
-  if (!png.empty()) cli::render_contact_sheet("view", out, layout, png);
+  cli::write_view_page("view", pos, out, mode);
+  if (!png.empty()) cli::render_contact_sheet("view", out, layout, png, mode);
   return cli::kExitOk;
 }
 

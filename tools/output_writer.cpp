@@ -305,6 +305,16 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
   set.stage(files.json, side_text);
   set.stage(files.csv, csv);
   if (!files.raw.empty()) set.stage(files.raw, raw_text);
+  if (!files.view.empty()) {
+    // The page is built from the texts being written (not re-read from disk), so it joins the set.
+    ViewSource src;
+    src.motions.push_back(view_motion(files.bvh, bvh_text));
+    src.sidecar_path = files.json;
+    src.sidecar = side_text;
+    src.contacts_path = files.csv;
+    src.contacts = csv;
+    set.stage(files.view, build_view_page(verb, src, viewer_dir(verb)));
+  }
   set.commit();
 
   const double fps = 1.0 / tm.frame_time;
@@ -328,7 +338,10 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
   if (!files.raw.empty())
     std::printf("[%s] wrote %s: the motion before the foot fix\n", verb.c_str(), files.raw.c_str());
   std::fflush(stdout);
-  if (!files.view.empty()) write_view_page(verb, {files.bvh}, files.view);
+  if (!files.view.empty())
+    std::printf("[%s] wrote %s: viewer page with the id-map timeline and foot contacts\n", verb.c_str(),
+                files.view.c_str());
+  std::fflush(stdout);
 }
 
 }  // namespace sb::cli

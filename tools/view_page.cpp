@@ -305,11 +305,13 @@ std::string viewer_dir(const std::string& verb) {
   return dir;
 }
 
+ViewMotion view_motion(const std::string& path, std::string text) { return {stem_of(path), base_name(path), std::move(text)}; }
+
 ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths) {
   SB_CHECK(!bvh_paths.empty(), fmt::format("[{}] no motion to show", verb));
   ViewSource src;
   for (const auto& p : bvh_paths) {
-    ViewMotion m{stem_of(p), base_name(p), read_text(p, verb.c_str())};
+    ViewMotion m = view_motion(p, read_text(p, verb.c_str()));
     try {
       (void)io::parse_bvh(m.text, p);
     } catch (const sb::Error& e) {
@@ -367,11 +369,12 @@ std::string view_page_path(const std::string& bvh_path) {
   return f.json.substr(0, f.json.size() - 5) + ".html";
 }
 
-void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path) {
+void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path,
+                     io::Replace mode) {
   const std::string dir = viewer_dir(verb);
   const ViewSource src = read_view_source(verb, bvh_paths);
   const std::string page = build_view_page(verb, src, dir);
-  io::write_file_atomic(html_path, page, verb.c_str());
+  io::write_file_atomic(html_path, page, verb.c_str(), mode);
   std::printf("[%s] wrote %s: viewer page, %zu motion(s)%s%s\n", verb.c_str(), html_path.c_str(), src.motions.size(),
               src.sidecar_path.empty() ? "" : ", id-map timeline", src.contacts_path.empty() ? "" : ", foot contacts");
   std::fflush(stdout);
@@ -397,7 +400,7 @@ std::optional<std::string> find_chromium() {
 }
 
 void render_contact_sheet(const std::string& verb, const std::string& html_path, const SheetLayout& l,
-                          const std::string& png_path) {
+                          const std::string& png_path, io::Replace mode) {
   const auto exe = find_chromium();
   SB_CHECK(exe.has_value(), fmt::format("[{}] --png needs headless Chromium: install it (apt-get install -y chromium, "
                                         "or scripts/setup.sh) or set SKELBLEND_CHROMIUM",
@@ -424,8 +427,12 @@ void render_contact_sheet(const std::string& verb, const std::string& html_path,
     throw sb::Error(fmt::format("[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe,
                                 html_path, shot.rc));
   }
-  SB_CHECK(std::rename(tmp.c_str(), png_path.c_str()) == 0,
-           fmt::format("[{}] cannot rename {} to {}", verb, tmp, png_path));
+  try {
+    io::publish(tmp, png_path, mode, verb.c_str());  // never over a file unless --force, never over a non-file
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
   std::printf("[%s] wrote %s: contact sheet, %d x %d frames of %dx%d px (%s)\n", verb.c_str(), png_path.c_str(),
               l.columns, l.rows, l.cell_width, l.cell_height, body_attribute(dom.out, "data-frame").c_str());
   std::fflush(stdout);

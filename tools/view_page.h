@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "io/atomic_file.h"
+
 namespace sb::cli {
 
 // The viewer folder: $SKELBLEND_VIEWER_DIR, else the source tree's viewer/ (compiled in). Throws, naming
@@ -20,6 +22,9 @@ struct ViewMotion {
   std::string file;  // the file name, for the page's messages
   std::string text;  // the BVH text as read
 };
+
+// A motion of the page from its path and BVH text (name and file derived from the path).
+ViewMotion view_motion(const std::string& path, std::string text);
 
 struct ViewSource {
   std::vector<ViewMotion> motions;     // the first is the output (a blend's sidecar belongs to it)
@@ -36,7 +41,9 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
 
 // Writes the page for OUT.bvh beside it (the verbs' --view): HTML path = output's stem + ".html".
 std::string view_page_path(const std::string& bvh_path);
-void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path);
+// The page is never written over an existing file unless `mode` allows it (io/atomic_file.h).
+void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path,
+                     io::Replace mode);
 
 // Headless Chromium: $SKELBLEND_CHROMIUM, else chromium / chromium-browser / google-chrome on PATH.
 std::optional<std::string> find_chromium();
@@ -47,6 +54,6 @@ struct SheetLayout {
 // Renders the page's contact sheet (#sheet=CxR&cell=WxH) to `png_path` with headless Chromium (networking
 // off). Throws with the page's own message when the page reports an error.
 void render_contact_sheet(const std::string& verb, const std::string& html_path, const SheetLayout& layout,
-                          const std::string& png_path);
+                          const std::string& png_path, io::Replace mode);
 
 }  // namespace sb::cli
