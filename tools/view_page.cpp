@@ -152,13 +152,11 @@ Value blend_data(const std::string& verb, const std::string& path, const std::st
     Value w = Value::array();
     for (double x : map.weights) w.push(std::round(x * 1e4) / 1e4);
     b.set("weights", w);
+    // The switch points as the map gives them (the sidecar's own list comes from the same map).
     Value sw = Value::array();
-    for (const auto& s : map.switches) {
+    for (double at : map.switch_points()) {
       Value o = Value::object();
-      o.set("at", s.at);
-      o.set("from", static_cast<int64_t>(s.from));
-      o.set("to", static_cast<int64_t>(s.to));
-      o.set("kind", model::transition_name(s.kind));
+      o.set("at", at);
       sw.push(o);
     }
     b.set("switches", sw);

@@ -130,6 +130,9 @@ TEST_CASE("viewer: a page of real clips reports skelblend's joint and frame coun
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("wrote " + d + "/v.html"));
   const std::string html = slurp(d + "/v.html");
+  // The same inputs give the same bytes.
+  REQUIRE(run_cli("view " + a + " " + b + " -o " + d + "/v2.html").rc == 0);
+  CHECK(slurp(d + "/v2.html") == html);
   // Self-contained: the modules are inlined and the page's policy forbids every fetch.
   CHECK_THAT(html, Catch::Contains("default-src 'none'") && Catch::Contains("\"three\":\"data:text/javascript;base64,"));
 
@@ -262,4 +265,31 @@ TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the
   CHECK_FALSE(io::path_exists(d + "/b.bvh"));
   r = run_cli(blend + " --force");
   CHECK(r.rc == 0);
+}
+
+TEST_CASE("viewer: a broken sidecar or contact CSV beside the BVH is an error naming the file and line", "[viewer]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string d = temp_dir();
+  io::write_file_atomic(d + "/x.bvh", slurp(data + "/ganimator/Xia/normal.bvh"));
+  // A sidecar whose map does not fit its own frame count.
+  io::write_file_atomic(d + "/x.json", "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
+                                       " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 31}\n");
+  auto r = run_cli("view " + d + "/x.bvh");
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::Contains("[view] " + d + "/x.json: not a usable skelblend sidecar: the map has 30 frames, "
+                                    "the sidecar says frames = 31"));
+  CHECK_FALSE(io::path_exists(d + "/x.html"));
+  io::write_file_atomic(d + "/x.json", "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
+                                       " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 30}\n");
+  io::write_file_atomic(d + "/x.contacts.csv", "frame,LeftToe,RightToe\n0,0.9,0.1\n1,abc,0.2\n");
+  r = run_cli("view " + d + "/x.bvh");
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Catch::Contains("[view] " + d + "/x.contacts.csv:3: column 2 'abc' is not a number"));
+  io::write_file_atomic(d + "/x.contacts.csv", "frame,LeftToe,RightToe\n0,0.9,0.1\n1,0.8,0.2\n");
+  r = run_cli("view " + d + "/x.bvh");
+  CHECK(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("id-map timeline, foot contacts"));
+  // The resolved weights are in the page: 30 rows of motion 0.
+  CHECK_THAT(slurp(d + "/x.html"), Catch::Contains("\"blend\":{\"frames\":30,\"motions\":2"));
 }
