@@ -339,7 +339,7 @@ void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRe
     std::printf("[%s] wrote %s: the motion before the foot fix\n", verb.c_str(), files.raw.c_str());
   std::fflush(stdout);
   if (!files.view.empty())
-    std::printf("[%s] wrote %s: viewer page with the id-map timeline and foot contacts\n", verb.c_str(),
+    std::printf("[%s] wrote %s: viewer page, 1 motion(s), id-map timeline, foot contacts\n", verb.c_str(),
                 files.view.c_str());
   std::fflush(stdout);
 }
