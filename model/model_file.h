@@ -3,7 +3,9 @@
 // per-motion pyramid lengths, amplitudes and z*) plus the training state a resumed run needs to reach
 // the same bytes as an uninterrupted one (iteration, Adam moments, RNG offset, fake pools). Nothing in
 // it varies between identical runs (no time, host or path). Written atomically by io/checkpoint.
-// Checked by tests/model/test_model_file.cpp (round trip, resume = uninterrupted, corrupted files).
+// A file is trusted for nothing: every field is validated against the others before use
+// (model/model_file_checks.h, docs/checkpoint-format.md "Trust"). Checked by tests/model/test_model_file.cpp
+// (round trip, resume = uninterrupted, corrupted files), test_model_trust.cpp and test_model_fuzz.cpp.
 #pragma once
 #include <Eigen/Dense>
 #include <string>
@@ -45,10 +47,12 @@ struct Model {
 
 // Writes the trainer's model atomically to `path` (overwrite policy is the caller's).
 void save_model(const std::string& path, Trainer& trainer);
-// Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer).
+// Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer) and, for
+// a well-formed file whose entries lie, the entry and field.
 Model load_model(const std::string& path);
 // Restores a trainer built from the same clips and options to the state saved in `path` (for --resume);
-// errors if the clips or options differ from those the model was trained with.
+// errors if the clips or options differ from those the model was trained with, and checks the progress
+// counters, optimizer state and pools before the trainer uses them.
 void restore_trainer(Trainer& trainer, const std::string& path);
 // The options stored in a model file (to rebuild the trainer before restore_trainer).
 Options model_options(const std::string& path);
