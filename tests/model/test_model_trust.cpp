@@ -71,6 +71,11 @@ TEST_CASE("model trust: train.group, iteration and finished are checked before r
     CHECK_THROWS_WITH(model::restore_trainer(tr, p), Contains("[model] " + p + ": entry '" + c.entry + "'"));
     CHECK_THROWS_WITH(model::load_model(p), Contains("[model] " + p + ": entry '" + c.entry + "'"));
   }
+  // Through the CLI, as the issue reproduced it (a segmentation fault before): exit 1, the entry named.
+  const std::string p = edited(with_i64(good(), "train.group", -1), "resume");
+  const CliRun r = run_cli("train " + f.clips[0] + " " + f.clips[1] + " -o " + p + " --resume --quiet");
+  CHECK(r.rc == 1);
+  CHECK_THAT(r.err, Contains("[model] " + p + ": entry 'train.group': -1 is outside 0..1"));
   // The boundary itself is fine (the group is the stored one: its Adam state must match).
   model::restore_trainer(tr, edited(with_i64(good(), "train.iteration", 1), "ok"));
   CHECK(tr.state().iteration == 1);
