@@ -262,9 +262,10 @@ void OutputSet::commit() {
   try {
     for (auto& e : entries_) {
       // A replaced file keeps a second name until the whole set has landed, so a later failure can put
-      // it back. Only regular files get one (a replaced link needs none: its target is untouched).
+      // it back. link(2) does not follow a symbolic link: a replaced link is kept as the link itself.
       struct stat st {};
-      if (mode_ == Replace::regular && ::lstat(e.path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+      if (mode_ == Replace::regular && ::lstat(e.path.c_str(), &st) == 0 &&
+          (S_ISREG(st.st_mode) || S_ISLNK(st.st_mode))) {
         e.backup = temp_name(e.path) + ".old";
         if (::link(e.path.c_str(), e.backup.c_str()) != 0) e.backup.clear();  // no hard links: no undo
       }

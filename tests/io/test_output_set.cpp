@@ -15,34 +15,15 @@
 #include "io/atomic_file.h"
 #include "kernels/check.h"
 #include "support/cli.h"
+#include "support/files.h"
 
 using namespace sb;
 using sb::test::slurp;
+using sb::test::error_of;
+using sb::test::listing;
+using sb::test::put_file;
 
 namespace {
-
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const sb::Error& e) {
-    return e.message();
-  }
-  return "";
-}
-
-std::vector<std::string> listing(const std::string& dir) {
-  std::vector<std::string> v;
-  for (const auto& e : std::filesystem::directory_iterator(dir)) v.push_back(e.path().filename().string());
-  std::sort(v.begin(), v.end());
-  return v;
-}
-
-void put(const std::string& p, const std::string& text) {
-  std::FILE* f = std::fopen(p.c_str(), "wb");
-  REQUIRE(f);
-  std::fputs(text.c_str(), f);
-  std::fclose(f);
-}
 
 // The pid of a process that has exited (and been reaped): no live process has it, for a while.
 long dead_pid() {
@@ -59,14 +40,14 @@ TEST_CASE("output set: a file created after staging is never replaced without --
   const std::string d = sb::test::temp_dir(), out = d + "/o.bvh";
   io::OutputSet set("blend", io::Replace::never);
   set.stage(out, std::string("HIERARCHY new"));
-  put(out, "someone else's");  // appears while the command computes
-  const std::string msg = message_of([&] { set.commit(); });
+  put_file(out, "someone else's");  // appears while the command computes
+  const std::string msg = error_of([&] { set.commit(); });
   CHECK_THAT(msg, Catch::StartsWith("[blend] " + out + " exists (it appeared while this command ran)"));
   CHECK(slurp(out) == "someone else's");
   CHECK(listing(d) == std::vector<std::string>{"o.bvh"});  // and no temp file is left
 
   // The single-file writer in no-replace mode refuses too; in replace mode it replaces.
-  CHECK_THAT(message_of([&] { io::write_file_atomic(out, std::string("x"), "convert", io::Replace::never); }),
+  CHECK_THAT(error_of([&] { io::write_file_atomic(out, std::string("x"), "convert", io::Replace::never); }),
              Catch::Contains("exists"));
   io::write_file_atomic(out, std::string("x"), "convert", io::Replace::regular);
   CHECK(slurp(out) == "x");
@@ -81,26 +62,38 @@ TEST_CASE("output set: all files land or none (a failing member undoes the other
     set.stage(json, std::string("{}"));
     set.stage(csv, std::string("frame"));
     std::filesystem::create_directory(json);  // the sidecar cannot take its place
-    CHECK_THAT(message_of([&] { set.commit(); }), Catch::Contains(json));
+    CHECK_THAT(error_of([&] { set.commit(); }), Catch::Contains(json));
     CHECK(listing(d) == std::vector<std::string>{"o.json"});  // no BVH, no CSV, no temp
   }
   SECTION("replacing files: the old contents come back") {
-    put(bvh, "old bvh");
-    put(json, "old json");
-    put(csv, "old csv");
+    put_file(bvh, "old bvh");
+    put_file(json, "old json");
+    put_file(csv, "old csv");
     io::OutputSet set("blend", io::Replace::regular);
     set.stage(bvh, std::string("new bvh"));
     set.stage(json, std::string("new json"));
     set.stage(csv, std::string("new csv"));
     std::filesystem::remove(csv);
     std::filesystem::create_directory(csv);
-    CHECK_THAT(message_of([&] { set.commit(); }), Catch::Contains("is a directory"));
+    CHECK_THAT(error_of([&] { set.commit(); }), Catch::Contains("is a directory"));
     CHECK(slurp(bvh) == "old bvh");
     CHECK(slurp(json) == "old json");
     CHECK(listing(d) == std::vector<std::string>{"o.bvh", "o.contacts.csv", "o.json"});
   }
+  SECTION("a replaced symbolic link comes back as the link") {
+    put_file(d + "/target", "target");
+    REQUIRE(::symlink("target", bvh.c_str()) == 0);
+    io::OutputSet set("blend", io::Replace::regular);
+    set.stage(bvh, std::string("new bvh"));
+    set.stage(json, std::string("new json"));
+    std::filesystem::create_directory(json);
+    CHECK_THAT(error_of([&] { set.commit(); }), Catch::Contains("is a directory"));
+    CHECK(std::filesystem::is_symlink(bvh));
+    CHECK(slurp(bvh) == "target");
+    CHECK(listing(d) == std::vector<std::string>{"o.bvh", "o.json", "target"});
+  }
   SECTION("success leaves exactly the outputs") {
-    put(bvh, "old");
+    put_file(bvh, "old");
     io::OutputSet set("blend", io::Replace::regular);
     set.stage(bvh, std::string("new bvh"));
     set.stage(json, std::string("new json"));
@@ -119,21 +112,21 @@ TEST_CASE("output set: only regular files and links are replaced, even with --fo
   const std::string d = sb::test::temp_dir();
   const std::string fifo = d + "/pipe.bvh";
   REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
-  CHECK_THAT(message_of([&] { io::write_file_atomic(fifo, std::string("x"), "blend"); }),
+  CHECK_THAT(error_of([&] { io::write_file_atomic(fifo, std::string("x"), "blend"); }),
              Catch::StartsWith("[blend] " + fifo + " is a FIFO; only a regular file can be replaced"));
   struct stat st {};
   REQUIRE(::lstat(fifo.c_str(), &st) == 0);
   CHECK(S_ISFIFO(st.st_mode));
   // A device node (as root, rename would happily replace /dev/full): refused before and at publishing.
-  CHECK_THAT(message_of([] { io::check_output_path("/dev/full", io::Replace::regular, {}, "blend"); }),
+  CHECK_THAT(error_of([] { io::check_output_path("/dev/full", io::Replace::regular, {}, "blend"); }),
              Catch::Contains("is a character device; only a regular file can be replaced"));
-  CHECK_THAT(message_of([&] { io::check_output_path(d, io::Replace::regular, {}, "train"); }),
+  CHECK_THAT(error_of([&] { io::check_output_path(d, io::Replace::regular, {}, "train"); }),
              Catch::Contains("is a directory"));
   // A symbolic link is a name like any other: --force replaces the link, never its target.
   const std::string target = d + "/target", link = d + "/link.bvh";
-  put(target, "target");
+  put_file(target, "target");
   REQUIRE(::symlink(target.c_str(), link.c_str()) == 0);
-  CHECK_THAT(message_of([&] { io::check_output_path(link, io::Replace::never, {}, "blend"); }),
+  CHECK_THAT(error_of([&] { io::check_output_path(link, io::Replace::never, {}, "blend"); }),
              Catch::Contains("exists; pass --force"));
   io::write_file_atomic(link, std::string("new"), "blend", io::Replace::regular);
   CHECK(slurp(target) == "target");
@@ -142,18 +135,18 @@ TEST_CASE("output set: only regular files and links are replaced, even with --fo
 
 TEST_CASE("output set: the pre-flight check of a target", "[io][outputs]") {
   const std::string d = sb::test::temp_dir(), in = d + "/in.bvh";
-  put(in, "HIERARCHY");
+  put_file(in, "HIERARCHY");
   // Never an input, whatever the mode; also not through a link to it.
-  CHECK(message_of([&] { io::check_output_path(in, io::Replace::regular, {{in, "input clip"}}, "train"); }) ==
+  CHECK(error_of([&] { io::check_output_path(in, io::Replace::regular, {{in, "input clip"}}, "train"); }) ==
         "[train] " + in + " is the input clip; choose another output name");
   REQUIRE(::symlink(in.c_str(), (d + "/ln").c_str()) == 0);
-  CHECK_THAT(message_of([&] { io::check_output_path(d + "/ln", io::Replace::regular, {{in, "input clip"}}, "t"); }),
+  CHECK_THAT(error_of([&] { io::check_output_path(d + "/ln", io::Replace::regular, {{in, "input clip"}}, "t"); }),
              Catch::Contains("is the input clip"));
-  CHECK_THAT(message_of([&] { io::check_output_path(d + "/no/x.skb", io::Replace::never, {}, "train"); }),
+  CHECK_THAT(error_of([&] { io::check_output_path(d + "/no/x.skb", io::Replace::never, {}, "train"); }),
              Catch::Contains("does not exist"));
   // A name whose temp file would be too long for the file system: refused before any work.
   const std::string longname = d + "/" + std::string(245, 'm') + ".skb";
-  CHECK_THAT(message_of([&] { io::check_output_path(longname, io::Replace::never, {}, "train"); }),
+  CHECK_THAT(error_of([&] { io::check_output_path(longname, io::Replace::never, {}, "train"); }),
              Catch::Contains("cannot create files there") && Catch::Contains("too long"));
   io::check_output_path(d + "/fine.skb", io::Replace::never, {{in, "input clip"}}, "train");
   CHECK(listing(d) == std::vector<std::string>{"in.bvh", "ln"});  // the probe is gone
@@ -164,19 +157,19 @@ TEST_CASE("output set: stale temps are removed only when provably ours", "[io][o
   const std::string header = "SKELBLEND-MODEL\n";
   const long dead = dead_pid();
   const std::string p = std::to_string(dead);
-  put(out + ".tmp." + p + ".0", header + "half a model");                    // dead, ours: removed
-  put(out + ".tmp." + p + ".1.tmp." + p + ".0", header + "nested");          // a save into a temp
-  put(out + ".tmp." + p + ".2", "not a model at all");                       // wrong header: kept
-  put(out + ".tmp." + std::to_string(::getppid()) + ".0", header + "alive");  // live pid: kept
-  put(out + ".tmp." + p + ".x", header);                                     // not our pattern: kept
-  put(d + "/other.skb.tmp." + p + ".0", header);                             // another output: kept
+  put_file(out + ".tmp." + p + ".0", header + "half a model");                    // dead, ours: removed
+  put_file(out + ".tmp." + p + ".1.tmp." + p + ".0", header + "nested");          // a save into a temp
+  put_file(out + ".tmp." + p + ".2", "not a model at all");                       // wrong header: kept
+  put_file(out + ".tmp." + std::to_string(::getppid()) + ".0", header + "alive");  // live pid: kept
+  put_file(out + ".tmp." + p + ".x", header);                                     // not our pattern: kept
+  put_file(d + "/other.skb.tmp." + p + ".0", header);                             // another output: kept
   CHECK(io::remove_stale_temps(out, header) == 2);
   std::vector<std::string> kept{"m.skb.tmp." + p + ".2", "m.skb.tmp." + p + ".x",
                                 "m.skb.tmp." + std::to_string(::getppid()) + ".0", "other.skb.tmp." + p + ".0"};
   std::sort(kept.begin(), kept.end());
   CHECK(listing(d) == kept);
   // Staging a file cleans its stale temps by the staged data's own first bytes.
-  put(d + "/o.bvh.tmp." + p + ".3", "HIERARCHY\nROOT Hips (killed run)");
+  put_file(d + "/o.bvh.tmp." + p + ".3", "HIERARCHY\nROOT Hips (killed run)");
   io::write_file_atomic(d + "/o.bvh", std::string("HIERARCHY\nROOT Hips {}"), "blend", io::Replace::never);
   CHECK_FALSE(io::path_exists(d + "/o.bvh.tmp." + p + ".3"));
 }

@@ -357,7 +357,7 @@ TEST_CASE("idmap: grammar errors name the offending token", "[model]") {
   CHECK_THAT(map_error("0:60,"), Contains("token 2") && Contains("empty token"));
   CHECK_THAT(map_error("0:60 1:60"), Contains("unknown motion '0:60 1'") && Contains("separated by ','"));
   CHECK_THAT(map_error("0:2000000"), Contains("exceeds the 100000-frame limit"));
-  CHECK_THAT(map_error("0:600000,1:600000"), Contains("token 2") && Contains("grows past"));
+  CHECK_THAT(map_error("0:60000,1:60000"), Contains("token 2") && Contains("grows past"));
   CHECK_THAT(map_error("0:99999999999999999999"), Contains("exceeds"));
   MapContext none;
   CHECK_THAT(map_error("0:10", none), Contains("no motions"));

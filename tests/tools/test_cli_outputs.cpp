@@ -18,11 +18,14 @@
 #include "model/json.h"
 #include "model/training_set.h"
 #include "support/cli.h"
+#include "support/files.h"
 #include "support/data.h"
 
 using namespace sb;
 using sb::test::run_cli;
 using sb::test::slurp;
+using sb::test::listing;
+using sb::test::put_file;
 
 namespace {
 
@@ -41,20 +44,6 @@ const std::string& tiny_model(const std::string& data) {
     return p;
   }();
   return path;
-}
-
-std::vector<std::string> listing(const std::string& dir) {
-  std::vector<std::string> v;
-  for (const auto& e : std::filesystem::directory_iterator(dir)) v.push_back(e.path().filename().string());
-  std::sort(v.begin(), v.end());
-  return v;
-}
-
-void put(const std::string& p, const std::string& text) {
-  std::FILE* f = std::fopen(p.c_str(), "wb");
-  REQUIRE(f);
-  std::fwrite(text.data(), 1, text.size(), f);
-  std::fclose(f);
 }
 
 // `skelblend train ...` as a child process of our own (its pid is what signals go to), stdout to
@@ -102,7 +91,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   SB_REQUIRE_DATA(data);
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb";
   // An existing log is not overwritten without --force, and nothing is written.
-  put(model + ".log.jsonl", "my notes\n");
+  put_file(model + ".log.jsonl", "my notes\n");
   auto r = run_cli("train " + clips(data) + " -o " + model + kTiny);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::StartsWith("[train] " + model + ".log.jsonl exists; pass --force"));
@@ -112,7 +101,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
 
   // Never over an input, even with --force (train and convert).
   const std::string clip = d + "/walk.bvh";
-  put(clip, slurp(data + "/ganimator/Xia/normal.bvh"));
+  put_file(clip, slurp(data + "/ganimator/Xia/normal.bvh"));
   const std::string original = slurp(clip);
   r = run_cli("train " + clip + " -o " + clip + " --force" + kTiny);
   CHECK(r.rc == 1);
@@ -133,7 +122,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("cannot create files there") && Catch::Contains("too long"));
   const std::string bad_name = d + "/n\xff.bvh";
-  put(bad_name, original);
+  put_file(bad_name, original);
   r = run_cli("train '" + bad_name + "@0:30' -o " + model + kTiny);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("the model cannot be written, nothing was trained") &&
@@ -186,8 +175,8 @@ TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exi
   r = run_cli("blend " + m + " --map 0:20 --no-foot-fix --seed 18446744073709551615 -o " + d + "/s.bvh");
   REQUIRE(r.rc == 0);
   CHECK(model::json::parse(slurp(d + "/s.json")).at("seed").number_text() == "18446744073709551615");
-  for (const std::string& bad : {"18446744073709551616", "-1", "+-1", "1e3", " 5"}) {
-    r = run_cli("blend " + m + " --map 0:20 --seed '" + bad + "' -o " + d + "/t.bvh");
+  for (const char* bad : {"18446744073709551616", "-1", "+-1", "1e3", " 5"}) {
+    r = run_cli("blend " + m + " --map 0:20 --seed '" + std::string(bad) + "' -o " + d + "/t.bvh");
     CHECK(r.rc == 2);
     CHECK_THAT(r.err, Catch::StartsWith("[blend] --seed expects an integer 0..18446744073709551615"));
   }
@@ -228,8 +217,8 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save; stale temps of kille
   int st = 0;
   ::waitpid(dead, &st, 0);
   const std::string stale = model + ".tmp." + std::to_string(dead) + ".0";
-  put(stale, std::string(tiny.begin(), tiny.begin() + 100));
-  put(model + ".tmp." + std::to_string(dead) + ".1", "my own file");
+  put_file(stale, std::string(tiny.begin(), tiny.begin() + 100));
+  put_file(model + ".tmp." + std::to_string(dead) + ".1", "my own file");
 
   std::vector<std::string> args;
   for (const std::string a : {"@0:40", "@0:36"})
@@ -265,7 +254,7 @@ TEST_CASE("cli outputs: a model file created during training is never replaced",
                                 "--set", "stages=2", "--quiet"};
   const pid_t pid = spawn_train(args, err);
   wait_for_training(model + ".log.jsonl", pid);
-  put(model, "someone else's file");  // appears while it trains
+  put_file(model, "someone else's file");  // appears while it trains
   ::kill(pid, SIGINT);
   int st = 0;
   REQUIRE(::waitpid(pid, &st, 0) == pid);
