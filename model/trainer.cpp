@@ -177,7 +177,9 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
     n = random_normal({C * F}, seed_, kStreamNoise, offset_);
     advance_offset(offset_, C * F);
   }
-  return mul(n, b.amp[s]);
+  Tensor z = mul(n, b.amp[s]);
+  tap("noise", z);
+  return z;
 }
 
 Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
@@ -242,6 +244,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
       const bool per_step = opt_.str("gp_alpha") == "per_step";
       Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
       advance_offset(offset_, u.numel());
+      tap("alpha", u);
       Tensor un = per_step ? expand(u, {n}) : u;
       alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
                                               b.real[s].shape());
@@ -258,8 +261,10 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
                     : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
     Tensor ls = add(wass, gp);
     loss = loss.defined() ? add(loss, ls) : ls;
+    tap("gp", gp);
     if (reported) report(LossField::Gp, gp);
   }
+  tap("critic_loss", loss);
   dopt_.zero_grad();
   loss.backward();
   dopt_.step();
@@ -281,6 +286,7 @@ void Trainer::generator_step(const Batch& b) {
     Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
     Tensor ls = mul(adv, ladv);
     report(LossField::Adversarial, adv);
+    tap("adversarial", adv);
     const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
     if (with_contact) {
       Tensor con;
@@ -294,10 +300,12 @@ void Trainer::generator_step(const Batch& b) {
         con = con.defined() ? add(con, ck) : ck;
       }
       report(LossField::Contact, con);
+      tap("contact", con);
       ls = add(ls, mul(con, lcon));
     }
     loss = loss.defined() ? add(loss, ls) : ls;
   }
+  tap("generator_loss", loss);
   std::vector<Tensor> params = gopt_.groups()[0].params;
   auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
   for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
@@ -315,6 +323,7 @@ void Trainer::reconstruction_step(const Batch& b) {
     const int s = grp[i];
     Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
     report(LossField::Reconstruction, rec);
+    tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);
     loss = loss.defined() ? add(loss, ls) : ls;
   }

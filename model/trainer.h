@@ -80,9 +80,19 @@ class Trainer {
   // ganimator critic's pools, one per (batch, stage): [batch_index * S + stage][entry] (a batch's fakes have
   // that batch's lengths, so batches never share a pool).
   std::vector<std::vector<Tensor>>& fake_pools() { return pools_; }
+  // The ragged batches one iteration steps over (one per motion subset of the batching mode).
+  const std::vector<Batch>& batches() const { return batches_; }
 
   // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
   std::vector<Tensor> reconstruct();
+
+  // An observer of the values a step draws and computes, in the order it draws them: "noise" (each
+  // stage's z_s, amplitude applied), "alpha" (each penalty's interpolation weights), "critic_loss",
+  // "gp", "adversarial", "contact", "generator_loss", "reconstruction". bench/bench_iteration.cpp
+  // exports them so a peer in another framework can replay the same step; unset (the default), the
+  // steps do nothing extra.
+  using Tap = std::function<void(const char* name, const Tensor& value)>;
+  void set_tap(Tap tap) { tap_ = std::move(tap); }
 
  private:
   Batch make_batch(const std::vector<int>& motions) const;
@@ -115,6 +125,10 @@ class Trainer {
   std::vector<std::vector<int>> subsets_;  // the motion subsets one iteration steps over (batching)
   std::vector<Batch> batches_;             // one per subset
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
+  Tap tap_;
+  void tap(const char* name, const Tensor& v) {
+    if (tap_) tap_(name, v.detach());
+  }
 };
 
 }  // namespace sb::model

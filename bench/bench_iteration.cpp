@@ -1,0 +1,275 @@
+// Whole-iteration benchmark (issue 10): one training iteration of each stage group (critic_steps critic
+// steps with the gradient penalty, 1 generator step, 1 reconstruction step, model/trainer.cpp) on the
+// given clips, timed on the CPU and, in a CUDA build with a device, on the GPU. Every group starts from a
+// fresh Trainer (the seed's initial weights, earlier stages frozen at those weights), runs --warmup
+// iterations, then --iters timed ones (wall clock; iterate() ends with one loss read, so each timed
+// iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
+// the first iteration's losses.
+//
+// --export DIR writes what bench/peer_torch_iteration.py needs to rebuild the same first iteration in
+// PyTorch: meta.json (shapes, options, per-group tap sequences, the first iterations' losses and this
+// bench's timings) and tensors.bin + tensors.txt (a flat little-endian file of named arrays, one line per
+// array: name dtype offset_bytes dim d0 d1 ...): every initial parameter (dense masked storage), each
+// stage's real motion, id map and z*, the skeletons' FK data, and per group the noise, penalty weights and
+// losses the trainer's tap (Trainer::set_tap) saw in that group's first iteration, on the export device.
+//
+// Usage: bench_iteration CLIP[@FROM:TO]... [--preset P] [--set K=V]... [--device cpu|cuda|all]
+//                        [--iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device cpu|cuda]
+// e.g. bench_iteration Salsa-Dancing-6.bvh@0s:12s Walk-In-Circle.bvh@0s:12s --preset paper --export /tmp/it
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kernels/cuda_backend.h"
+#include "model/kinematics.h"
+#include "model/trainer.h"
+
+using namespace sb;
+using namespace sb::model;
+
+namespace {
+
+struct Args {
+  std::vector<std::string> clips, sets;
+  std::string preset = "paper", device = "all", export_dir, export_device;
+  int iters = 5, warmup = 1;
+  std::vector<int> groups;  // empty: all
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr, "bench_iteration: %s\nusage: bench_iteration CLIP... [--preset P] [--set K=V] "
+               "[--device cpu|cuda|all] [--iters N] [--warmup W] [--groups 0,2] [--export DIR] "
+               "[--export-device cpu|cuda]\n", why.c_str());
+  std::exit(2);
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) usage(s + " needs a value");
+      return argv[++i];
+    };
+    if (s == "--preset") a.preset = next();
+    else if (s == "--set") a.sets.push_back(next());
+    else if (s == "--device") a.device = next();
+    else if (s == "--iters") a.iters = std::atoi(next().c_str());
+    else if (s == "--warmup") a.warmup = std::atoi(next().c_str());
+    else if (s == "--export") a.export_dir = next();
+    else if (s == "--export-device") a.export_device = next();
+    else if (s == "--groups") {
+      std::string v = next();
+      size_t p = 0;
+      while (p < v.size()) {
+        size_t q = v.find(',', p);
+        if (q == std::string::npos) q = v.size();
+        a.groups.push_back(std::atoi(v.substr(p, q - p).c_str()));
+        p = q + 1;
+      }
+    } else if (!s.empty() && s[0] == '-') usage("unknown option " + s);
+    else a.clips.push_back(s);
+  }
+  if (a.clips.empty()) usage("expected at least one clip");
+  if (a.iters < 1 || a.warmup < 1) usage("--iters and --warmup must be >= 1 (the first warm-up iteration gives the losses)");
+  if (a.device != "cpu" && a.device != "cuda" && a.device != "all") usage("--device must be cpu, cuda or all");
+  return a;
+}
+
+// The flat tensor file: tensors.bin holds the arrays back to back, tensors.txt one line per array.
+class Exporter {
+ public:
+  explicit Exporter(const std::string& dir) : bin_(dir + "/tensors.bin", std::ios::binary), txt_(dir + "/tensors.txt") {
+    SB_CHECK(bin_ && txt_, "[bench_iteration] cannot write to {} (does the folder exist?)", dir);
+  }
+  void add(const std::string& name, const Tensor& t) {
+    Tensor c = t.detach().to(Device::CPU).contiguous();
+    const char* dt = c.dtype() == DType::F32 ? "f32" : c.dtype() == DType::F64 ? "f64" : "i64";
+    const size_t bytes = static_cast<size_t>(c.numel()) * (c.dtype() == DType::F32 ? 4 : 8);
+    txt_ << name << ' ' << dt << ' ' << offset_ << ' ' << c.dim();
+    for (int64_t d : c.shape()) txt_ << ' ' << d;
+    txt_ << '\n';
+    bin_.write(static_cast<const char*>(c.raw_data()), static_cast<std::streamsize>(bytes));
+    offset_ += bytes;
+  }
+
+ private:
+  std::ofstream bin_, txt_;
+  size_t offset_ = 0;
+};
+
+std::string json_str(const std::string& s) { return "\"" + s + "\""; }
+
+template <class T>
+std::string json_list(const std::vector<T>& v) {
+  std::string r = "[";
+  for (size_t i = 0; i < v.size(); ++i) r += (i ? ", " : "") + fmt::format("{}", v[i]);
+  return r + "]";
+}
+
+std::string losses_json(const StepLosses& l) {
+  return fmt::format("{{\"critic\": {:.9g}, \"gp\": {:.9g}, \"adversarial\": {:.9g}, \"contact\": {:.9g}, "
+                     "\"reconstruction\": {:.9g}}}", l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
+}
+
+struct GroupResult {
+  std::string device;
+  int group = 0;
+  std::vector<int> stages;
+  double ms = 0;
+  StepLosses first;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    std::setvbuf(stdout, nullptr, _IOLBF, 0);
+    const Args a = parse(argc, argv);
+    Options opt = Options::preset(a.preset);
+    for (auto& s : a.sets) opt.assign(s);
+    std::vector<ClipArg> clip_args;
+    for (auto& c : a.clips) clip_args.push_back(parse_clip_arg(c));
+    const std::vector<MotionData> motions = load_training_motions(clip_args, opt, false);
+
+    std::vector<Device> devices;
+    if (a.device != "cuda") devices.push_back(Device::CPU);
+    if (a.device != "cpu") {
+      if (cuda::available()) devices.push_back(Device::CUDA);
+      else if (a.device == "cuda") SB_FAIL("[bench_iteration] --device cuda: no usable CUDA device in this build/machine");
+      else std::printf("(no CUDA device: CPU only)\n");
+    }
+    const Device export_dev = a.export_device.empty() ? devices.back()
+                              : a.export_device == "cuda" ? Device::CUDA : Device::CPU;
+    const char* threads = std::getenv("OMP_NUM_THREADS");
+    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group, OMP_NUM_THREADS=%s\n",
+                motions.size(), a.preset.c_str(), a.warmup, a.iters, threads ? threads : "(unset)");
+    if (devices.back() == Device::CUDA) std::printf("GPU: %s\n", cuda::device_name().c_str());
+
+    std::vector<GroupResult> results;
+    std::map<int, std::vector<std::string>> taps;  // group -> tap names in order (export device)
+    std::unique_ptr<Exporter> ex;
+    if (!a.export_dir.empty()) ex = std::make_unique<Exporter>(a.export_dir);
+    std::string meta_static;
+    for (Device dev : devices) {
+      Trainer probe(motions, opt, dev);
+      const size_t G = probe.groups().size();
+      if (ex && dev == export_dev) {
+        // Everything a group's first iteration reads besides the tap: weights, data, skeletons.
+        for (auto& n : probe.gan().named_tensors()) ex->add(n.name, n.tensor);
+        const TrainingPyramid& p = probe.pyramid();
+        SB_CHECK(probe.batches().size() == 1, "[bench_iteration] --export supports one batch per iteration (batching "
+                 "per_motion, crop_common or loop_common), not {}", opt.str("batching"));
+        const Batch& b = probe.batches()[0];
+        for (int s = 0; s < p.S; ++s) {
+          ex->add(fmt::format("batch.real.s{}", s), b.real[s]);
+          if (b.map[s].defined()) ex->add(fmt::format("batch.map.s{}", s), b.map[s]);
+        }
+        ex->add("batch.zstar", b.zstar);
+        for (size_t k = 0; k < motions.size(); ++k) {
+          KinematicSkeleton ks = kinematic_skeleton(motions[k].clip.skeleton);
+          ex->add(fmt::format("offsets.m{}", k), ks.offsets);
+        }
+        KinematicSkeleton ks0 = kinematic_skeleton(motions[0].clip.skeleton);
+        std::vector<double> begins;
+        for (auto& m : motions) {
+          begins.push_back(m.begin.x());
+          begins.push_back(m.begin.y());
+        }
+        std::vector<std::string> lengths, amp_rows, cond;
+        for (int s = 0; s < p.S; ++s) {
+          std::vector<int64_t> l;
+          std::vector<double> am;
+          for (int k = 0; k < p.K; ++k) {
+            l.push_back(p.lengths[s][k]);
+            am.push_back(p.amplitude[s][k]);
+          }
+          lengths.push_back(json_list(l));
+          amp_rows.push_back(json_list(am));
+          cond.push_back(probe.gan().stage(s).conditioned ? "true" : "false");
+        }
+        std::vector<std::string> grp;
+        for (auto& g : probe.groups()) grp.push_back(json_list(g));
+        std::string opts;
+        for (const char* k : {"lr", "beta1", "beta2", "adam_eps", "lambda_adv", "lambda_rec", "lambda_con", "lambda_gp"})
+          opts += fmt::format("\"{}\": {:.17g}, ", k, opt.f64(k));
+        for (const char* k : {"critic_steps", "pool_size"}) opts += fmt::format("\"{}\": {}, ", k, opt.i64(k));
+        for (const char* k : {"noise", "critic", "gp_alpha", "contact_loss", "rot6d", "cond_type", "cond_norm",
+                              "cond_position", "batching", "zstar"})
+          opts += fmt::format("\"{}\": {}, ", k, json_str(opt.str(k)));
+        meta_static = fmt::format(
+            "  \"K\": {}, \"S\": {}, \"C\": {}, \"leaky\": {},\n  \"lengths\": [{}],\n  \"amplitude\": [{}],\n"
+            "  \"conditioned\": [{}],\n  \"groups\": [{}],\n  \"parents\": {},\n  \"contacts\": {},\n  \"begin\": {},\n"
+            "  \"options\": {{{}\"preset\": {}}},\n  \"export_device\": {},\n",
+            p.K, p.S, p.C, kLeakySlope, fmt::join(lengths, ", "), fmt::join(amp_rows, ", "), fmt::join(cond, ", "),
+            fmt::join(grp, ", "), json_list(ks0.parents), json_list(ks0.contacts), json_list(begins), opts,
+            json_str(a.preset), json_str(device_name(export_dev)));
+      }
+      for (size_t g = 0; g < G; ++g) {
+        if (!a.groups.empty() && std::find(a.groups.begin(), a.groups.end(), static_cast<int>(g)) == a.groups.end())
+          continue;
+        Trainer tr(motions, opt, dev);
+        tr.state().group = static_cast<int>(g);
+        tr.begin_group();
+        const bool exporting = ex && dev == export_dev;
+        int count = 0;
+        if (exporting) {
+          tr.set_tap([&, g](const char* name, const Tensor& v) {
+            ex->add(fmt::format("g{}.{}.{}", g, name, count++), v);
+            taps[static_cast<int>(g)].push_back(name);
+          });
+        }
+        GroupResult r;
+        r.device = device_name(dev);
+        r.group = static_cast<int>(g);
+        const auto grps = tr.groups();  // a copy: range-for over a temporary's element would dangle
+        for (int s : grps[g]) r.stages.push_back(s + 1);
+        r.first = tr.iterate();
+        tr.set_tap(nullptr);
+        for (int w = 1; w < a.warmup; ++w) tr.iterate();
+        if (dev == Device::CUDA) cuda::synchronize();
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int i = 0; i < a.iters; ++i) tr.iterate();
+        if (dev == Device::CUDA) cuda::synchronize();
+        const auto t1 = std::chrono::steady_clock::now();
+        r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / a.iters;
+        std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
+                    "con %.5f rec %.5f\n",
+                    r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
+                    r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
+        std::fflush(stdout);
+        results.push_back(r);
+      }
+    }
+    if (ex) {
+      std::ofstream meta(a.export_dir + "/meta.json");
+      meta << "{\n" << meta_static << "  \"taps\": {";
+      bool first = true;
+      for (auto& [g, names] : taps) {
+        std::vector<std::string> q;
+        for (auto& n : names) q.push_back(json_str(n));
+        meta << (first ? "" : ", ") << json_str(std::to_string(g)) << ": [" << fmt::format("{}", fmt::join(q, ", ")) << "]";
+        first = false;
+      }
+      meta << "},\n  \"results\": [\n";
+      for (size_t i = 0; i < results.size(); ++i) {
+        const auto& r = results[i];
+        meta << fmt::format("    {{\"device\": {}, \"group\": {}, \"stages\": {}, \"ms\": {:.4f}, \"first\": {}}}{}\n",
+                            json_str(r.device), r.group, json_list(r.stages), r.ms, losses_json(r.first),
+                            i + 1 < results.size() ? "," : "");
+      }
+      meta << "  ],\n  \"threads\": " << json_str(threads ? threads : "") << "\n}\n";
+      std::printf("exported to %s (meta.json, tensors.txt, tensors.bin)\n", a.export_dir.c_str());
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 1;
+  }
+}
