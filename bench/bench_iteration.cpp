@@ -9,12 +9,12 @@
 // --export DIR writes what bench/peer_torch_iteration.py needs to rebuild the same first iteration in
 // PyTorch: meta.json (shapes, options, per-group tap sequences, the first iterations' losses and this
 // bench's timings) and tensors.bin + tensors.txt (a flat little-endian file of named arrays, one line per
-// array: name dtype offset_bytes dim d0 d1 ...): every initial parameter (dense masked storage), each
+// array: name dtype offset_bytes dim d0 d1 ...): every initial parameter (dense masked storage) and conv mask, each
 // stage's real motion, id map and z*, the skeletons' FK data, and per group the noise, penalty weights and
 // losses the trainer's tap (Trainer::set_tap) saw in that group's first iteration, on the export device.
 //
 // Usage: bench_iteration CLIP[@FROM:TO]... [--preset P] [--set K=V]... [--device cpu|cuda|all]
-//                        [--iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device cpu|cuda]
+//                        [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device cpu|cuda]
 // e.g. bench_iteration Salsa-Dancing-6.bvh@0s:12s Walk-In-Circle.bvh@0s:12s --preset paper --export /tmp/it
 #include <algorithm>
 #include <chrono>
@@ -38,13 +38,13 @@ namespace {
 struct Args {
   std::vector<std::string> clips, sets;
   std::string preset = "paper", device = "all", export_dir, export_device;
-  int iters = 5, warmup = 1;
+  int iters = 5, warmup = 1, cpu_iters = -1;  // cpu_iters < 0: iters
   std::vector<int> groups;  // empty: all
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr, "bench_iteration: %s\nusage: bench_iteration CLIP... [--preset P] [--set K=V] "
-               "[--device cpu|cuda|all] [--iters N] [--warmup W] [--groups 0,2] [--export DIR] "
+               "[--device cpu|cuda|all] [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] "
                "[--export-device cpu|cuda]\n", why.c_str());
   std::exit(2);
 }
@@ -61,6 +61,7 @@ Args parse(int argc, char** argv) {
     else if (s == "--set") a.sets.push_back(next());
     else if (s == "--device") a.device = next();
     else if (s == "--iters") a.iters = std::atoi(next().c_str());
+    else if (s == "--cpu-iters") a.cpu_iters = std::atoi(next().c_str());
     else if (s == "--warmup") a.warmup = std::atoi(next().c_str());
     else if (s == "--export") a.export_dir = next();
     else if (s == "--export-device") a.export_device = next();
@@ -162,7 +163,10 @@ int main(int argc, char** argv) {
       const size_t G = probe.groups().size();
       if (ex && dev == export_dev) {
         // Everything a group's first iteration reads besides the tap: weights, data, skeletons.
-        for (auto& n : probe.gan().named_tensors()) ex->add(n.name, n.tensor);
+        for (auto& n : probe.gan().named_tensors()) {
+          ex->add(n.name, n.tensor);
+          if (n.topo) ex->add(n.name + ".mask", n.topo->mask(DType::F32));  // the conv's (cout, cin, k) mask
+        }
         const TrainingPyramid& p = probe.pyramid();
         SB_CHECK(probe.batches().size() == 1, "[bench_iteration] --export supports one batch per iteration (batching "
                  "per_motion, crop_common or loop_common), not {}", opt.str("batching"));
@@ -234,11 +238,12 @@ int main(int argc, char** argv) {
         tr.set_tap(nullptr);
         for (int w = 1; w < a.warmup; ++w) tr.iterate();
         if (dev == Device::CUDA) cuda::synchronize();
+        const int iters = dev == Device::CPU && a.cpu_iters > 0 ? a.cpu_iters : a.iters;
         const auto t0 = std::chrono::steady_clock::now();
-        for (int i = 0; i < a.iters; ++i) tr.iterate();
+        for (int i = 0; i < iters; ++i) tr.iterate();
         if (dev == Device::CUDA) cuda::synchronize();
         const auto t1 = std::chrono::steady_clock::now();
-        r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / a.iters;
+        r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / iters;
         std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
                     "con %.5f rec %.5f\n",
                     r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,

@@ -1,28 +1,40 @@
 #!/usr/bin/env bash
-# One GPU session's work in one call (docs/cuda.md records what each call showed): the card, the CUDA
-# parity tests (SKELBLEND_REQUIRE_GPU=1: a skip fails), compute-sanitizer over the fast ones, then
-# training speed CPU vs GPU on the demo clips, a full quick-preset training + blend on the GPU, and the
-# kernel benchmarks with the PyTorch peer. Runs on the device machine from .devcarry/ (bench/cuda_pack.sh).
-# STEPS="parity sanitize train demo bench" selects parts. Logs go to $OUT (or out/).
+# One GPU session's work in one call (docs/cuda.md records what each call showed). Runs on the device
+# machine inside the carry folder that bench/cuda_pack.sh filled (this script is copied there):
+#   cd .devcarry && bash cuda_run.sh
+# Parts, chosen by STEPS (default "parity sanitize train demo bench"):
+#   parity    selfcheck + the [cuda] parity tests (SKELBLEND_REQUIRE_GPU=1: a skip fails)
+#   sanitize  compute-sanitizer memcheck over the fast [cuda] tests
+#   train     training speed CPU vs GPU on the CMU demo clips (quick preset, 40 iterations per group)
+#   demo      a full quick-preset training + blend on the GPU (CMU demo clips)
+#   bench     the kernel benchmarks with the PyTorch peer
+#   iteration whole-iteration bench on Joe's Salsa + Walk-In-Circle (12 s each, 360 frames): skelblend CPU
+#             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
+#   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
+#             iterations per group of its own)
+#   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair
+#   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
+# Logs go to $OUT (or out/).
 set -uo pipefail
-cd "$(dirname "$0")/.."
-OUT=${OUT:-out}
+C=$(cd "$(dirname "$0")" && pwd)
+OUT=${OUT:-$C/out}
 mkdir -p "$OUT"
-C=.devcarry
-export LD_LIBRARY_PATH=$PWD/$C/lib:${LD_LIBRARY_PATH:-}
-export SKELBLEND_DATA=$PWD/$C/data
+export LD_LIBRARY_PATH=$C/lib:${LD_LIBRARY_PATH:-}
+export SKELBLEND_DATA=$C/data
 STEPS=${STEPS:-"parity sanitize train demo bench"}
 has() { [[ " $STEPS " == *" $1 "* ]]; }
 status=0
+secs() { awk "BEGIN{printf \"%.2f\", $2 - $1}"; }
 nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$OUT/card.txt"
 nproc | sed 's/^/cpu cores: /' | tee -a "$OUT/card.txt"
+date -u | tee -a "$OUT/card.txt"
 
 if has parity; then
   echo "== skelblend selfcheck =="
   OMP_NUM_THREADS=2 $C/bin/skelblend selfcheck 2>&1 | tee "$OUT/selfcheck.txt" || status=1
   echo "== parity: skelblend_tests [cuda] =="
-  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 200 $C/bin/skelblend_tests "[cuda]" -d yes > "$OUT/parity.log" 2>&1
-  rc=$?; grep -v " s: " "$OUT/parity.log" | tail -120; echo "parity rc=$rc"; [ $rc -eq 0 ] || status=1
+  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 200 $C/bin/skelblend_tests "${PARITY_TAGS:-[cuda]}" -d yes > "$OUT/parity.log" 2>&1
+  rc=$?; grep -v " s: " "$OUT/parity.log" | tail -60; echo "parity rc=$rc"; [ $rc -eq 0 ] || status=1
   sort -rn "$OUT/parity.log" | grep " s: " | head -5
 fi
 if has sanitize; then
@@ -32,6 +44,7 @@ if has sanitize; then
   rc=$?; tail -5 "$OUT/sanitizer.log"; echo "sanitizer rc=$rc"; [ $rc -eq 0 ] || status=1
 fi
 clips=("$C/clips/01_01.bvh@60:180" "$C/clips/01_03.bvh@150:270")
+joe=("$C/data/ganimator/Joe/Salsa-Dancing-6.bvh@0s:12s" "$C/data/ganimator/Joe/Walk-In-Circle.bvh@0s:12s")
 if has train; then
   echo "== training speed: quick preset, 40 iterations per group, CPU (16 and 2 threads) vs GPU =="
   for dev in cuda cpu16 cpu2; do
@@ -40,7 +53,7 @@ if has train; then
     OMP_NUM_THREADS=$t timeout 120 $C/bin/skelblend train "${clips[@]}" -o "/tmp/speed-$dev.skb" --preset quick \
       --iters 40 --device $d --force --quiet > "$OUT/train-$dev.log" 2>&1 || { status=1; tail -5 "$OUT/train-$dev.log"; }
     e=$(date +%s.%N)
-    echo "$dev: $(awk "BEGIN{printf \"%.1f\", $e - $s}") s for 4 groups x 40 iterations" | tee -a "$OUT/speed.txt"
+    echo "$dev: $(secs $s $e) s for 4 groups x 40 iterations" | tee -a "$OUT/speed.txt"
   done
 fi
 if has demo; then
@@ -49,14 +62,55 @@ if has demo; then
   timeout 400 $C/bin/skelblend train "${clips[@]}" -o /tmp/demo.skb --preset quick --device auto --force 2>&1 \
     | tr '\r' '\n' | grep -v "^$" | tail -4 | tee "$OUT/demo.log"
   e=$(date +%s.%N)
-  echo "demo training: $(awk "BEGIN{printf \"%.1f\", $e - $s}") s" | tee -a "$OUT/speed.txt"
+  echo "demo training: $(secs $s $e) s" | tee -a "$OUT/speed.txt"
   $C/bin/skelblend blend /tmp/demo.skb --map "0:90,smooth:30,1:90" -o "$OUT/demo-blend.bvh" --force 2>&1 | tail -3
   cp /tmp/demo.skb.log.jsonl "$OUT/demo.log.jsonl" 2>/dev/null || true
 fi
 if has bench; then
   echo "== kernel benchmarks =="
   for b in $C/bin/bench_cuda_*; do [ -x "$b" ] && timeout 120 "$b" 2>&1 | tee -a "$OUT/bench.txt"; done
-  for p in $C/peer_*.py; do [ -f "$p" ] && PYTHONUNBUFFERED=1 timeout 120 python3 "$p" 2>&1 | tee -a "$OUT/bench.txt"; done
+  PYTHONUNBUFFERED=1 timeout 120 python3 $C/peer_torch_skeleton_conv.py 2>&1 | tee -a "$OUT/bench.txt"
+fi
+if has iteration; then
+  echo "== whole iteration: skelblend (CPU 2 threads, GPU) with export, then the PyTorch peer =="
+  mkdir -p /tmp/sb-iter
+  OMP_NUM_THREADS=2 timeout ${ITER_TIMEOUT:-240} $C/bin/bench_iteration "${joe[@]}" --preset paper --device all \
+    --iters ${ITER_ITERS:-200} --cpu-iters ${ITER_CPU_ITERS:-1} --warmup 1 --export /tmp/sb-iter 2>&1 | tee "$OUT/iteration.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  cp /tmp/sb-iter/meta.json "$OUT/iteration-meta.json" 2>/dev/null
+  PYTHONUNBUFFERED=1 timeout ${PEER_TIMEOUT:-240} python3 $C/peer_torch_iteration.py /tmp/sb-iter --iters 20 --warmup 3 \
+    --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} 2>&1 | tee "$OUT/peer-iteration.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+fi
+if has paper; then
+  # From the iteration step's GPU rows when it ran (its --iters timed iterations per group), else its own run.
+  if ! grep -q "^cuda .*ms/iteration" "$OUT/iteration.txt" 2>/dev/null; then
+    echo "== paper preset on the GPU: ${PAPER_ITERS:-200} iterations per group =="
+    timeout 300 $C/bin/bench_iteration "${joe[@]}" --preset paper --device cuda --iters ${PAPER_ITERS:-200} --warmup 3 \
+      2>&1 | tee "$OUT/iteration.txt"
+  fi
+  awk '/^cuda .*ms\/iteration/ {for (i=1;i<NF;i++) if ($(i+1)=="ms/iteration") t+=$i} END {printf "paper preset on the GPU, 4 groups x 15000 iterations, extrapolated: %.1f s (%.2f min)\n", t*15, t*15/60}' \
+    "$OUT/iteration.txt" | tee -a "$OUT/speed.txt"
+fi
+if has quick; then
+  echo "== time to first blend: train --preset quick, then blend (Joe pair, GPU) =="
+  s=$(date +%s.%N)
+  timeout 300 $C/bin/skelblend train "${joe[@]}" -o /tmp/quick.skb --preset quick --device cuda --force 2>&1 \
+    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/quick.log"
+  m=$(date +%s.%N)
+  $C/bin/skelblend blend /tmp/quick.skb --map "0:180,smooth:60,1:180" -o "$OUT/quick-blend.bvh" --force 2>&1 | tail -2
+  e=$(date +%s.%N)
+  echo "quick: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+fi
+if has ganimator; then
+  if [ -f "$C/ganimator/train.py" ]; then
+    echo "== public GANimator code: ${GAN_ITERS:-100} iterations per group, Walk-In-Circle, cuda:0 =="
+    (cd $C/ganimator && s=$(date +%s.%N) && PYTHONUNBUFFERED=1 timeout ${GAN_TIMEOUT:-90} python3 train.py --bvh_prefix=./data/Joe \
+      --bvh_name=Walk-In-Circle --save_path=/tmp/ganimator-run --device=cuda:0 --num_iters=${GAN_ITERS:-100} 2>&1 \
+      | tr '\r' '\n' | grep -v "^$" | tail -25; e=$(date +%s.%N); echo "ganimator: $(secs $s $e) s wall") | tee "$OUT/ganimator.txt"
+  else
+    echo "ganimator: not carried (GANIMATOR_SRC unset at pack time)" | tee "$OUT/ganimator.txt"
+  fi
 fi
 echo "== summary =="; cat "$OUT/speed.txt" 2>/dev/null; echo "status=$status"
 exit $status
