@@ -101,7 +101,7 @@ endif()
 add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS})
 target_include_directories(skelblend_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(skelblend_kernels PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${SKELBLEND_CXX_FLAGS}>
-                                                 $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-Wall>)
+                                                 $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-Wall --default-stream per-thread>)
 target_link_libraries(skelblend_kernels PUBLIC fmt::fmt Eigen3::Eigen Threads::Threads)
 target_compile_definitions(skelblend_kernels PUBLIC EIGEN_DONT_PARALLELIZE)
 if(SKELBLEND_OPENMP)

@@ -4,7 +4,9 @@
 // fresh Trainer (the seed's initial weights, earlier stages frozen at those weights), runs --warmup
 // iterations, then --iters timed ones (wall clock; iterate() ends with one loss read, so each timed
 // iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
-// the first iteration's losses.
+// the first iteration's losses. With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
+// iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then also prints the
+// graph's node counts, i.e. the kernel launches one eager iteration makes.
 //
 // --export DIR writes what bench/peer_torch_iteration.py needs to rebuild the same first iteration in
 // PyTorch: meta.json (shapes, options, per-group tap sequences, the first iterations' losses and this
@@ -149,8 +151,10 @@ int main(int argc, char** argv) {
     const Device export_dev = a.export_device.empty() ? devices.back()
                               : a.export_device == "cuda" ? Device::CUDA : Device::CPU;
     const char* threads = std::getenv("OMP_NUM_THREADS");
-    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group, OMP_NUM_THREADS=%s\n",
-                motions.size(), a.preset.c_str(), a.warmup, a.iters, threads ? threads : "(unset)");
+    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group, OMP_NUM_THREADS=%s, "
+                "CUDA graphs %s\n",
+                motions.size(), a.preset.c_str(), a.warmup, a.iters, threads ? threads : "(unset)",
+                cuda_graphs_requested() ? "on" : "off");
     if (devices.back() == Device::CUDA) std::printf("GPU: %s\n", cuda::device_name().c_str());
 
     std::vector<GroupResult> results;
@@ -248,6 +252,10 @@ int main(int argc, char** argv) {
                     "con %.5f rec %.5f\n",
                     r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
                     r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
+        if (const StepGraph* sg = tr.iteration_graph())
+          std::printf("     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "
+                      "(the launches an eager iteration makes)\n",
+                      g, sg->counts().kernels, sg->counts().copies, sg->counts().memsets);
         std::fflush(stdout);
         results.push_back(r);
       }

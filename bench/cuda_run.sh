@@ -13,6 +13,8 @@
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
 #             iterations per group of its own)
 #   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair
+#   graphs    CUDA-graph capture: its [cuda] parity tests, the iteration bench and the quick train+blend
+#             with SKELBLEND_CUDA_GRAPHS=1 (launches per iteration from the captured graph)
 #   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
 # Logs go to $OUT (or out/).
 set -uo pipefail
@@ -101,6 +103,24 @@ if has quick; then
   $C/bin/skelblend blend /tmp/quick.skb --map "0:180,smooth:60,1:180" -o "$OUT/quick-blend.bvh" --force 2>&1 | tail -2
   e=$(date +%s.%N)
   echo "quick: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+fi
+if has graphs; then
+  echo "== CUDA graphs: parity (replayed vs eager, bit for bit), then timings with capture on =="
+  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 200 $C/bin/skelblend_tests "cuda graph*" -d yes 2>&1 | tail -25 | tee "$OUT/graph-parity.log"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  SKELBLEND_CUDA_GRAPHS=1 timeout 200 $C/bin/bench_iteration "${joe[@]}" --preset paper --device cuda \
+    --iters ${ITER_ITERS:-200} --warmup 3 2>&1 | tee "$OUT/iteration-graphs.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  awk '/^cuda .*ms\/iteration/ {for (i=1;i<NF;i++) if ($(i+1)=="ms/iteration") t+=$i} END {printf "paper preset on the GPU with CUDA graphs, extrapolated: %.1f s (%.2f min)\n", t*15, t*15/60}' \
+    "$OUT/iteration-graphs.txt" | tee -a "$OUT/speed.txt"
+  s=$(date +%s.%N)
+  SKELBLEND_CUDA_GRAPHS=1 timeout 300 $C/bin/skelblend train "${joe[@]}" -o /tmp/quick-g.skb --preset quick --device cuda --force 2>&1 \
+    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/quick-graphs.log"
+  m=$(date +%s.%N)
+  $C/bin/skelblend blend /tmp/quick-g.skb --map "0:180,smooth:60,1:180" -o "$OUT/quick-blend-graphs.bvh" --force 2>&1 | tail -2
+  e=$(date +%s.%N)
+  echo "quick with CUDA graphs: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+  [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-g.skb && echo "quick model files eager vs graphs: identical" || echo "quick model files eager vs graphs: DIFFER"; } | tee -a "$OUT/speed.txt"
 fi
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then

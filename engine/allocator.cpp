@@ -2,13 +2,15 @@
 // Requests are rounded up to a size class (64-byte multiples below 64 KiB, then quarter powers of two),
 // and each class keeps a free list; blocks are 64-byte aligned. Under AddressSanitizer, cached blocks are
 // poisoned, so a use after free is still reported although the memory stays in the pool.
-// SKELBLEND_NO_POOL=1 bypasses the pool (every request goes to the system).
+// SKELBLEND_NO_POOL=1 bypasses the pool (every request goes to the system). Private pools (allocator.h)
+// keep their own free lists and an owner table, so a block finds its way back to the pool it came from.
 #include "engine/allocator.h"
 
 #include <cstdlib>
 #include <map>
 #include <mutex>
 #include <new>
+#include <unordered_map>
 #include <vector>
 
 #include "kernels/check.h"
@@ -48,6 +50,13 @@ struct Pool {
   std::map<size_t, std::vector<void*>> free_lists;
   AllocatorStats stats;
   bool bypass = std::getenv("SKELBLEND_NO_POOL") != nullptr;
+  struct Private {
+    std::map<size_t, std::vector<void*>> free_lists;
+    size_t blocks = 0;
+  };
+  std::unordered_map<uint64_t, Private> privates;
+  std::unordered_map<void*, uint64_t> owner;  // block -> private pool (pools destroyed since: not in privates)
+  uint64_t active = 0, next_id = 1;
 };
 
 Pool& pool(Device d) {
@@ -84,6 +93,23 @@ void* pool_allocate(Device device, size_t bytes) {
   const size_t cls = size_class(bytes);
   std::lock_guard<std::mutex> lock(P.mu);
   P.stats.live_bytes += cls;
+  if (P.active) {
+    Pool::Private& pp = P.privates.at(P.active);
+    auto it = pp.free_lists.find(cls);
+    if (it != pp.free_lists.end() && !it->second.empty()) {
+      void* p = it->second.back();
+      it->second.pop_back();
+      P.stats.pool_hits++;
+      if (device == Device::CPU) SB_UNPOISON(p, cls);
+      return p;
+    }
+    P.stats.system_allocs++;
+    P.stats.system_bytes += cls;
+    void* p = system_alloc(device, cls);
+    P.owner[p] = P.active;
+    pp.blocks++;
+    return p;
+  }
   if (!P.bypass) {
     auto it = P.free_lists.find(cls);
     if (it != P.free_lists.end() && !it->second.empty()) {
@@ -106,6 +132,20 @@ void pool_release(Device device, void* ptr, size_t bytes) {
   const size_t cls = size_class(bytes);
   std::lock_guard<std::mutex> lock(P.mu);
   P.stats.live_bytes -= cls;
+  if (!P.owner.empty()) {
+    auto o = P.owner.find(ptr);
+    if (o != P.owner.end()) {
+      auto pp = P.privates.find(o->second);
+      if (pp == P.privates.end()) {  // its pool is gone: back to the system
+        P.owner.erase(o);
+        system_free(device, ptr);
+      } else {
+        if (device == Device::CPU) SB_POISON(ptr, cls);
+        pp->second.free_lists[cls].push_back(ptr);
+      }
+      return;
+    }
+  }
   if (P.bypass) {
     system_free(device, ptr);
     return;
@@ -131,6 +171,49 @@ void allocator_release_cached(Device device) {
     }
   P.free_lists.clear();
   P.stats.cached_bytes = 0;
+}
+
+uint64_t create_private_pool(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  const uint64_t id = P.next_id++;
+  P.privates[id];
+  return id;
+}
+
+void set_active_private_pool(Device device, uint64_t id) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  SB_CHECK(id == 0 || P.privates.count(id), "[allocator] private pool {} does not exist", id);
+  P.active = id;
+}
+
+uint64_t active_private_pool(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  return P.active;
+}
+
+void destroy_private_pool(Device device, uint64_t id) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  auto it = P.privates.find(id);
+  if (it == P.privates.end()) return;
+  if (P.active == id) P.active = 0;
+  for (auto& [cls, list] : it->second.free_lists)
+    for (void* p : list) {
+      if (device == Device::CPU) SB_UNPOISON(p, cls);
+      P.owner.erase(p);
+      system_free(device, p);
+    }
+  P.privates.erase(it);
+}
+
+size_t private_pool_blocks(Device device, uint64_t id) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  auto it = P.privates.find(id);
+  return it == P.privates.end() ? 0 : it->second.blocks;
 }
 
 }  // namespace sb

@@ -23,4 +23,16 @@ AllocatorStats allocator_stats(Device device);
 // Gives every cached block back to the system (tests, or before a long idle phase).
 void allocator_release_cached(Device device);
 
+// Private pools, for captured CUDA graphs (engine/cuda_graph.h): while a private pool is active on a
+// device, that device's allocations come from it (its own free lists, else the system), and a block it
+// handed out goes back to it when freed, whenever that happens — its blocks are never given to ordinary
+// allocations, so a graph that keeps replaying into them owns them for its whole life. Destroying the
+// pool gives its free blocks back to the system; blocks still held are given back when released.
+// SKELBLEND_NO_POOL does not apply to private pools (a block freed during a capture must stay reserved).
+uint64_t create_private_pool(Device device);
+void set_active_private_pool(Device device, uint64_t id);  // 0: none (ordinary allocation)
+uint64_t active_private_pool(Device device);
+void destroy_private_pool(Device device, uint64_t id);
+size_t private_pool_blocks(Device device, uint64_t id);  // blocks it owns (held or free), for tests
+
 }  // namespace sb

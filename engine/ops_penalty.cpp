@@ -43,6 +43,18 @@ Tensor coef_tensor(const std::vector<double>& coef, DType dtype) {
   return from_vector(coef, {static_cast<int64_t>(coef.size())}, dtype);
 }
 
+// The coefficients on `dev`. A training step passes the same few vectors every time: their device copies
+// are kept, so a step uploads nothing after its first run (a captured step must not copy from the host).
+Tensor coef_tensor_on(const std::vector<double>& coef, DType dtype, Device dev) {
+  if (dev == Device::CPU) return coef_tensor(coef, dtype);
+  thread_local std::vector<std::pair<std::pair<std::vector<double>, DType>, Tensor>> cache;
+  for (auto& [key, t] : cache)
+    if (key.second == dtype && key.first == coef) return t;
+  if (cache.size() >= 64) cache.erase(cache.begin());
+  cache.push_back({{coef, dtype}, coef_tensor(coef, dtype).to(dev)});
+  return cache.back().second;
+}
+
 }  // namespace
 
 Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
@@ -99,7 +111,7 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   }
   // Penalty per segment and the seed eps_bar_0 (coefficients folded in).
   const int64_t C0 = layers[0].topo->cin();
-  Tensor coefs = coef_tensor(coef, dt).to(dev);
+  Tensor coefs = coef_tensor_on(coef, dt, dev);
   Tensor pen = empty({segs->count()}, dt, dev), seed = empty(eps0.shape(), dt, dev);
   dispatch_float("gradient_penalty", dt, [&](auto t) {
     using T = decltype(t);

@@ -144,6 +144,8 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
 }
 
 void Trainer::begin_group() {
+  graph_.reset();  // fresh optimizer states (and, after a checkpoint, fresh tensors): capture again
+  graph_group_ = -1;
   if (state_.group >= static_cast<int>(groups_.size())) {
     gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
     dopt_ = Adam();
@@ -334,10 +336,8 @@ void Trainer::reconstruction_step(const Batch& b) {
   gopt_.zero_grad();
 }
 
-StepLosses Trainer::iterate() {
-  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+void Trainer::run_steps() {
   const int64_t critic_steps = opt_.i64("critic_steps");
-  pending_.clear();
   for (size_t bi = 0; bi < batches_.size(); ++bi) {
     const Batch& b = batches_[bi];
     // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
@@ -345,6 +345,47 @@ StepLosses Trainer::iterate() {
     for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
     generator_step(b);
     reconstruction_step(b);
+  }
+}
+
+void Trainer::set_cuda_graphs(bool on) {
+  graphs_ = on;
+  graph_.reset();
+  graph_group_ = -1;
+}
+
+bool Trainer::cuda_graphs() const {
+  return graphs_ && device_ == Device::CUDA && opt_.str("critic") != "ganimator" && !tap_;
+}
+
+StepLosses Trainer::iterate() {
+  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+  if (cuda_graphs()) return iterate_graph();
+  pending_.clear();
+  run_steps();
+  ++state_.iteration;
+  return read_reported();
+}
+
+StepLosses Trainer::iterate_graph() {
+  if (graph_group_ != state_.group) {
+    graph_.reset();
+    graph_group_ = state_.group;
+    graph_warm_ = false;
+  }
+  pending_.clear();
+  if (!graph_warm_) {
+    run_steps();
+    graph_warm_ = true;
+  } else {
+    if (!graph_) {
+      auto g = std::make_unique<StepGraph>();
+      g->capture([this] { run_steps(); });
+      graph_ = std::move(g);
+      graph_pending_ = pending_;  // tensors the graph writes on every replay
+    }
+    graph_->replay();
+    pending_ = graph_pending_;
   }
   ++state_.iteration;
   return read_reported();

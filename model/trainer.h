@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/adam.h"
+#include "engine/cuda_graph.h"
 #include "model/gan.h"
 #include "model/options.h"
 #include "model/training_set.h"
@@ -61,6 +62,15 @@ class Trainer {
              const std::function<bool()>& stop);
   // One iteration of the current group (exposed for tests).
   StepLosses iterate();
+  // CUDA graphs (engine/cuda_graph.h): on a CUDA trainer, each group's first iteration runs eagerly (it
+  // fills the caches a step reads: device tables, constants), the second is captured as one graph and
+  // replayed, and every later one replays it — the same kernels on the same addresses, so the same bits
+  // as eager. Off by default (SKELBLEND_CUDA_GRAPHS=1 turns it on); ignored on the CPU, and for the
+  // ganimator critic, whose fake pool branches on a random draw on the host every step.
+  void set_cuda_graphs(bool on);
+  bool cuda_graphs() const;
+  // The captured iteration's launch counts (kernels, copies, memsets), once the current group has one.
+  const StepGraph* iteration_graph() const { return graph_.get(); }
 
   const Options& options() const { return opt_; }
   const std::vector<MotionData>& motions() const { return motions_; }
@@ -101,6 +111,8 @@ class Trainer {
                std::vector<Tensor>* outs);
   // The steps queue their loss values (scalar tensors) with report(); iterate() reads them all with one
   // transfer at its end, so a GPU step never waits for the device to drain in mid-iteration.
+  void run_steps();  // every batch's critic, generator and reconstruction steps
+  StepLosses iterate_graph();
   void critic_step(const Batch& b, size_t batch_index, bool reported);
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b);
@@ -126,6 +138,11 @@ class Trainer {
   std::vector<Batch> batches_;             // one per subset
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
+  bool graphs_ = cuda_graphs_requested();
+  std::unique_ptr<StepGraph> graph_;    // the current group's captured iteration
+  int graph_group_ = -1;
+  bool graph_warm_ = false;             // the group's eager warm-up iteration has run
+  std::vector<std::pair<LossField, Tensor>> graph_pending_;  // the captured iteration's loss tensors
   void tap(const char* name, const Tensor& v) {
     if (tap_) tap_(name, v.detach());
   }

@@ -1,0 +1,113 @@
+// Captured training steps (engine/cuda_graph.h, Trainer::set_cuda_graphs) against eager ones on the same
+// GPU: the same losses every iteration and the same weights, bit for bit, through group changes; the graph
+// holds the iteration's launches; the private pool keeps its blocks away from ordinary allocations; a
+// host copy inside a capture is refused. Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 fails).
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "engine/allocator.h"
+#include "engine/cuda_graph.h"
+#include "engine/ops.h"
+#include "model/trainer.h"
+#include "support/cuda.h"
+#include "support/data.h"
+#include "support/kernel_test.h"
+
+using namespace sb;
+
+namespace {
+
+model::Options graph_options() {
+  model::Options o = model::Options::preset("quick");
+  o.set("iterations", "4");
+  o.set("stages", "3");
+  o.set("group_size", "2");  // groups [1,2] and [3]: a recapture at the group change, a frozen stage after
+  o.set("critic_steps", "2");
+  return o;
+}
+
+std::vector<model::MotionData> clips(const std::string& dir, const model::Options& o) {
+  return model::load_training_motions({model::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
+                                       model::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
+                                      o, false);
+}
+
+std::vector<double> weights(const model::Trainer& t) {
+  std::vector<double> v;
+  for (auto& n : t.gan().named_tensors()) {
+    auto x = n.tensor.to_vector();
+    v.insert(v.end(), x.begin(), x.end());
+  }
+  return v;
+}
+
+bool same(const model::StepLosses& a, const model::StepLosses& b) {
+  return a.critic == b.critic && a.gp == b.gp && a.adversarial == b.adversarial && a.contact == b.contact &&
+         a.reconstruction == b.reconstruction;
+}
+
+}  // namespace
+
+TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit", "[cuda][slow]") {
+  SB_REQUIRE_CUDA();
+  SB_REQUIRE_DATA(dir);
+  const model::Options o = graph_options();
+  model::Trainer eager(clips(dir, o), o, Device::CUDA), graph(clips(dir, o), o, Device::CUDA);
+  eager.set_cuda_graphs(false);
+  graph.set_cuda_graphs(true);
+  REQUIRE(graph.cuda_graphs());
+  REQUIRE(!eager.cuda_graphs());
+  REQUIRE(graph.groups().size() == 2);
+  std::vector<model::StepLosses> le, lg;
+  std::vector<size_t> kernels;  // the captured graph's kernel count, per replayed iteration
+  eager.train([&](const model::Progress& p) { le.push_back(p.losses); }, {}, {});
+  graph.train(
+      [&](const model::Progress& p) {
+        lg.push_back(p.losses);
+        // Iteration 1 of a group is eager (warm-up), 2 captures and replays, later ones replay.
+        if (p.iteration >= 2) {
+          REQUIRE(graph.iteration_graph() != nullptr);
+          kernels.push_back(graph.iteration_graph()->counts().kernels);
+        } else {
+          CHECK(graph.iteration_graph() == nullptr);
+        }
+      },
+      {}, {});
+  REQUIRE(le.size() == 8);
+  REQUIRE(lg.size() == le.size());
+  for (size_t i = 0; i < le.size(); ++i) {
+    INFO("iteration " << i << ": critic " << le[i].critic << " vs " << lg[i].critic << ", rec " << le[i].reconstruction
+                      << " vs " << lg[i].reconstruction);
+    CHECK(lg[i].finite());
+    CHECK(same(le[i], lg[i]));
+  }
+  CHECK(test::same_bits(weights(eager), weights(graph)));
+  CHECK(eager.rng_offset().to_vector() == graph.rng_offset().to_vector());
+  REQUIRE(kernels.size() == 6);
+  // Two critic steps, a generator and a reconstruction step over two stages: hundreds of launches.
+  CHECK(kernels[0] > 200);
+  WARN("captured iteration, group 1: " << kernels[0] << " kernels; group 2: " << kernels[3] << " kernels");
+  // A different group is a different graph.
+  CHECK(kernels[0] != kernels[3]);
+}
+
+TEST_CASE("cuda graph: a step is captured once, replays without host work, and may not copy to the host", "[cuda]") {
+  SB_REQUIRE_CUDA();
+  Tensor x = full({1000}, 1.0, DType::F32, Device::CUDA);
+  StepGraph g;
+  g.capture([&] { x.copy_(ops::add(ops::mul(x, 2.0), 1.0)); });  // x = 2x + 1, recorded, not run
+  CHECK(x.to_vector()[0] == 1.0);
+  CHECK(g.counts().kernels >= 2);
+  const AllocatorStats before = allocator_stats(Device::CUDA);
+  for (int i = 0; i < 3; ++i) g.replay();
+  const AllocatorStats after = allocator_stats(Device::CUDA);
+  CHECK(after.system_allocs == before.system_allocs);  // replays allocate nothing
+  CHECK(after.pool_hits == before.pool_hits);
+  CHECK(x.to_vector()[999] == 15.0);  // 1 -> 3 -> 7 -> 15
+  StepGraph bad;
+  CHECK_THROWS_WITH(bad.capture([&] { (void)x.to_vector(); }), Catch::Contains("[cuda_graph]"));
+  CHECK(!bad.captured());
+  // Work after a refused capture runs normally.
+  CHECK(ops::add(x, 1.0).to_vector()[0] == 16.0);
+}
