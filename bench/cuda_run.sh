@@ -8,7 +8,7 @@
 #   train     training speed CPU vs GPU on the CMU demo clips (quick preset, 40 iterations per group)
 #   demo      a full quick-preset training + blend on the GPU (CMU demo clips)
 #   bench     the kernel benchmarks with the PyTorch peer
-#   iteration whole-iteration bench on Joe's Salsa + Walk-In-Circle (12 s each, 360 frames): skelblend CPU
+#   iteration (ITER_DEVICE=cuda: GPU only; PEER_MODES picks the peer's parts) whole-iteration bench on Joe's Salsa + Walk-In-Circle (12 s each, 360 frames): skelblend CPU
 #             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
 #             iterations per group of its own)
@@ -76,12 +76,12 @@ fi
 if has iteration; then
   echo "== whole iteration: skelblend (CPU 2 threads, GPU) with export, then the PyTorch peer =="
   mkdir -p /tmp/sb-iter
-  OMP_NUM_THREADS=2 timeout ${ITER_TIMEOUT:-240} $C/bin/bench_iteration "${joe[@]}" --preset paper --device all \
+  OMP_NUM_THREADS=2 timeout ${ITER_TIMEOUT:-240} $C/bin/bench_iteration "${joe[@]}" --preset paper --device ${ITER_DEVICE:-all} \
     --iters ${ITER_ITERS:-200} --cpu-iters ${ITER_CPU_ITERS:-1} --warmup 1 --export /tmp/sb-iter 2>&1 | tee "$OUT/iteration.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
   cp /tmp/sb-iter/meta.json "$OUT/iteration-meta.json" 2>/dev/null
-  PYTHONUNBUFFERED=1 timeout ${PEER_TIMEOUT:-240} python3 $C/peer_torch_iteration.py /tmp/sb-iter --iters 20 --warmup 3 \
-    --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} 2>&1 | tee "$OUT/peer-iteration.txt"
+  PYTHONUNBUFFERED=1 timeout ${PEER_TIMEOUT:-240} python3 $C/peer_torch_iteration.py /tmp/sb-iter --iters ${PEER_ITERS:-20} --warmup 3 \
+    --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} --modes ${PEER_MODES:-check,gpu,graph,cpu} 2>&1 | tee "$OUT/peer-iteration.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
 if has paper; then
