@@ -27,6 +27,23 @@ STEPS=${STEPS:-"parity sanitize train demo bench"}
 has() { [[ " $STEPS " == *" $1 "* ]]; }
 status=0
 secs() { awk "BEGIN{printf \"%.2f\", $2 - $1}"; }
+# The paper preset's GPU time from a bench_iteration log: 15000 x the sum of the groups' ms/iteration.
+extrapolate() {
+  awk -v what="$2" '/^cuda .*ms\/iteration/ {for (i=1;i<NF;i++) if ($(i+1)=="ms/iteration") t+=$i}
+    END {printf "paper preset on the GPU%s, 4 groups x 15000 iterations, extrapolated: %.1f s (%.2f min)\n", what, t*15, t*15/60}' \
+    "$1" | tee -a "$OUT/speed.txt"
+}
+# Time to first blend on the Joe pair: train --preset quick on the GPU, then blend; $1 names the run.
+time_to_blend() {
+  local s m e
+  s=$(date +%s.%N)
+  timeout 300 $C/bin/skelblend train "${joe[@]}" -o "/tmp/$1.skb" --preset quick --device cuda --force 2>&1 \
+    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/$1.log"
+  m=$(date +%s.%N)
+  $C/bin/skelblend blend "/tmp/$1.skb" --map "0:180,smooth:60,1:180" -o "$OUT/$1-blend.bvh" --force 2>&1 | tail -2
+  e=$(date +%s.%N)
+  echo "$1: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+}
 nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$OUT/card.txt"
 nproc | sed 's/^/cpu cores: /' | tee -a "$OUT/card.txt"
 date -u | tee -a "$OUT/card.txt"
@@ -91,18 +108,11 @@ if has paper; then
     timeout 300 $C/bin/bench_iteration "${joe[@]}" --preset paper --device cuda --iters ${PAPER_ITERS:-200} --warmup 3 \
       2>&1 | tee "$OUT/iteration.txt"
   fi
-  awk '/^cuda .*ms\/iteration/ {for (i=1;i<NF;i++) if ($(i+1)=="ms/iteration") t+=$i} END {printf "paper preset on the GPU, 4 groups x 15000 iterations, extrapolated: %.1f s (%.2f min)\n", t*15, t*15/60}' \
-    "$OUT/iteration.txt" | tee -a "$OUT/speed.txt"
+  extrapolate "$OUT/iteration.txt" ""
 fi
 if has quick; then
   echo "== time to first blend: train --preset quick, then blend (Joe pair, GPU) =="
-  s=$(date +%s.%N)
-  timeout 300 $C/bin/skelblend train "${joe[@]}" -o /tmp/quick.skb --preset quick --device cuda --force 2>&1 \
-    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/quick.log"
-  m=$(date +%s.%N)
-  $C/bin/skelblend blend /tmp/quick.skb --map "0:180,smooth:60,1:180" -o "$OUT/quick-blend.bvh" --force 2>&1 | tail -2
-  e=$(date +%s.%N)
-  echo "quick: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+  time_to_blend quick
 fi
 if has graphs; then
   echo "== CUDA graphs: parity (replayed vs eager, bit for bit), then timings with capture on =="
@@ -111,16 +121,9 @@ if has graphs; then
   SKELBLEND_CUDA_GRAPHS=1 timeout 200 $C/bin/bench_iteration "${joe[@]}" --preset paper --device cuda \
     --iters ${ITER_ITERS:-200} --warmup 3 2>&1 | tee "$OUT/iteration-graphs.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
-  awk '/^cuda .*ms\/iteration/ {for (i=1;i<NF;i++) if ($(i+1)=="ms/iteration") t+=$i} END {printf "paper preset on the GPU with CUDA graphs, extrapolated: %.1f s (%.2f min)\n", t*15, t*15/60}' \
-    "$OUT/iteration-graphs.txt" | tee -a "$OUT/speed.txt"
-  s=$(date +%s.%N)
-  SKELBLEND_CUDA_GRAPHS=1 timeout 300 $C/bin/skelblend train "${joe[@]}" -o /tmp/quick-g.skb --preset quick --device cuda --force 2>&1 \
-    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/quick-graphs.log"
-  m=$(date +%s.%N)
-  $C/bin/skelblend blend /tmp/quick-g.skb --map "0:180,smooth:60,1:180" -o "$OUT/quick-blend-graphs.bvh" --force 2>&1 | tail -2
-  e=$(date +%s.%N)
-  echo "quick with CUDA graphs: train $(secs $s $m) s + blend $(secs $m $e) s = $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
-  [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-g.skb && echo "quick model files eager vs graphs: identical" || echo "quick model files eager vs graphs: DIFFER"; } | tee -a "$OUT/speed.txt"
+  extrapolate "$OUT/iteration-graphs.txt" " with CUDA graphs"
+  SKELBLEND_CUDA_GRAPHS=1 time_to_blend quick-graphs
+  [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-graphs.skb && echo "quick model files eager vs graphs: identical" || echo "quick model files eager vs graphs: DIFFER"; } | tee -a "$OUT/speed.txt"
 fi
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then
