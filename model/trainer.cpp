@@ -144,7 +144,10 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
 }
 
 void Trainer::begin_group() {
-  graph_.reset();  // fresh optimizer states (and, after a checkpoint, fresh tensors): capture again
+  // Fresh optimizer states (and, after a checkpoint, fresh tensors): capture again. The old graph's loss
+  // tensors go first, back to its pool, which the graph then gives back whole (outside any capture).
+  graph_pending_.clear();
+  graph_.reset();
   graph_group_ = -1;
   if (state_.group >= static_cast<int>(groups_.size())) {
     gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
@@ -350,6 +353,7 @@ void Trainer::run_steps() {
 
 void Trainer::set_cuda_graphs(bool on) {
   graphs_ = on;
+  graph_pending_.clear();
   graph_.reset();
   graph_group_ = -1;
 }
@@ -369,6 +373,7 @@ StepLosses Trainer::iterate() {
 
 StepLosses Trainer::iterate_graph() {
   if (graph_group_ != state_.group) {
+    graph_pending_.clear();
     graph_.reset();
     graph_group_ = state_.group;
     graph_warm_ = false;
