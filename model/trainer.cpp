@@ -144,6 +144,11 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
 }
 
 void Trainer::begin_group() {
+  // Fresh optimizer states (and, after a checkpoint, fresh tensors): capture again. The old graph's loss
+  // tensors go first, back to its pool, which the graph then gives back whole (outside any capture).
+  graph_pending_.clear();
+  graph_.reset();
+  graph_group_ = -1;
   if (state_.group >= static_cast<int>(groups_.size())) {
     gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
     dopt_ = Adam();
@@ -177,7 +182,9 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
     n = random_normal({C * F}, seed_, kStreamNoise, offset_);
     advance_offset(offset_, C * F);
   }
-  return mul(n, b.amp[s]);
+  Tensor z = mul(n, b.amp[s]);
+  tap("noise", z);
+  return z;
 }
 
 Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
@@ -242,6 +249,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
       const bool per_step = opt_.str("gp_alpha") == "per_step";
       Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
       advance_offset(offset_, u.numel());
+      tap("alpha", u);
       Tensor un = per_step ? expand(u, {n}) : u;
       alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
                                               b.real[s].shape());
@@ -258,8 +266,10 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
                     : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
     Tensor ls = add(wass, gp);
     loss = loss.defined() ? add(loss, ls) : ls;
+    tap("gp", gp);
     if (reported) report(LossField::Gp, gp);
   }
+  tap("critic_loss", loss);
   dopt_.zero_grad();
   loss.backward();
   dopt_.step();
@@ -281,6 +291,7 @@ void Trainer::generator_step(const Batch& b) {
     Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
     Tensor ls = mul(adv, ladv);
     report(LossField::Adversarial, adv);
+    tap("adversarial", adv);
     const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
     if (with_contact) {
       Tensor con;
@@ -294,10 +305,12 @@ void Trainer::generator_step(const Batch& b) {
         con = con.defined() ? add(con, ck) : ck;
       }
       report(LossField::Contact, con);
+      tap("contact", con);
       ls = add(ls, mul(con, lcon));
     }
     loss = loss.defined() ? add(loss, ls) : ls;
   }
+  tap("generator_loss", loss);
   std::vector<Tensor> params = gopt_.groups()[0].params;
   auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
   for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
@@ -315,6 +328,7 @@ void Trainer::reconstruction_step(const Batch& b) {
     const int s = grp[i];
     Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
     report(LossField::Reconstruction, rec);
+    tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);
     loss = loss.defined() ? add(loss, ls) : ls;
   }
@@ -325,10 +339,8 @@ void Trainer::reconstruction_step(const Batch& b) {
   gopt_.zero_grad();
 }
 
-StepLosses Trainer::iterate() {
-  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+void Trainer::run_steps() {
   const int64_t critic_steps = opt_.i64("critic_steps");
-  pending_.clear();
   for (size_t bi = 0; bi < batches_.size(); ++bi) {
     const Batch& b = batches_[bi];
     // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
@@ -336,6 +348,49 @@ StepLosses Trainer::iterate() {
     for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
     generator_step(b);
     reconstruction_step(b);
+  }
+}
+
+void Trainer::set_cuda_graphs(bool on) {
+  graphs_ = on;
+  graph_pending_.clear();
+  graph_.reset();
+  graph_group_ = -1;
+}
+
+bool Trainer::cuda_graphs() const {
+  return graphs_ && device_ == Device::CUDA && opt_.str("critic") != "ganimator" && !tap_;
+}
+
+StepLosses Trainer::iterate() {
+  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+  if (cuda_graphs()) return iterate_graph();
+  pending_.clear();
+  run_steps();
+  ++state_.iteration;
+  return read_reported();
+}
+
+StepLosses Trainer::iterate_graph() {
+  if (graph_group_ != state_.group) {
+    graph_pending_.clear();
+    graph_.reset();
+    graph_group_ = state_.group;
+    graph_warm_ = false;
+  }
+  pending_.clear();
+  if (!graph_warm_) {
+    run_steps();
+    graph_warm_ = true;
+  } else {
+    if (!graph_) {
+      auto g = std::make_unique<StepGraph>();
+      g->capture([this] { run_steps(); });
+      graph_ = std::move(g);
+      graph_pending_ = pending_;  // tensors the graph writes on every replay
+    }
+    graph_->replay();
+    pending_ = graph_pending_;
   }
   ++state_.iteration;
   return read_reported();
