@@ -143,21 +143,9 @@ int run(const std::vector<std::string>& argv) {
   std::signal(SIGINT, on_sigint);
 
   Options opt;
-  // Every output is checked before anything is loaded or trained. The clips are inputs: never replaced.
-  const std::string log_path = output + ".log.jsonl";
-  std::vector<std::pair<std::string, std::string>> inputs;
-  for (const auto& c : clip_args) inputs.push_back({c.path, "input clip"});
-  const io::Replace first_mode = force || resume ? io::Replace::regular : io::Replace::never;
   if (resume) {
-    SB_CHECK(io::path_exists(output), "[train] --resume: {} does not exist", output);
     if (!sets.empty() || iters || seed || preset != "paper")
       throw cli::UsageError("[train] --resume continues with the options stored in the model; drop --set/--iters/--seed/--preset");
-  }
-  io::check_output_path(output, first_mode, inputs, "train");
-  inputs.push_back({output, "model file"});
-  io::check_output_path(log_path, first_mode, inputs, "train");
-  if (resume) {
-    opt = model_options(output);
   } else {
     // A value the option table refuses is a usage error, as a bad flag is (exit 2).
     cli::as_usage_error([&] {
@@ -168,6 +156,16 @@ int run(const std::vector<std::string>& argv) {
       for (auto& s : sets) opt.assign(s);
     });
   }
+  // Every output is checked before anything is loaded or trained. The clips are inputs: never replaced.
+  const std::string log_path = output + ".log.jsonl";
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (const auto& c : clip_args) inputs.push_back({c.path, "input clip"});
+  const io::Replace first_mode = force || resume ? io::Replace::regular : io::Replace::never;
+  if (resume) SB_CHECK(io::path_exists(output), "[train] --resume: {} does not exist", output);
+  io::check_output_path(output, first_mode, inputs, "train");
+  inputs.push_back({output, "model file"});
+  io::check_output_path(log_path, first_mode, inputs, "train");
+  if (resume) opt = model_options(output);
   std::vector<MotionData> motions = load_training_motions(clip_args, opt, mf.lenient);
   for (auto& m : motions)
     for (auto& w : m.clip.warnings) std::fprintf(stderr, "[train] %s: warning: %s\n", m.clip.path.c_str(), w.c_str());

@@ -191,7 +191,7 @@ TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exi
   CHECK_FALSE(io::path_exists(d + "/l.bvh"));
 }
 
-TEST_CASE("cli outputs: a cut past the end warns; a too-short clip among several is named", "[tools]") {
+TEST_CASE("cli outputs: a cut past the end warns, and a too-short clip among several is named", "[tools]") {
   SB_REQUIRE_DATA(data);
   const model::Options o = model::Options::preset("quick");
   const std::string normal = data + "/ganimator/Xia/normal.bvh", proud = data + "/ganimator/Xia/proud.bvh";
@@ -206,7 +206,7 @@ TEST_CASE("cli outputs: a cut past the end warns; a too-short clip among several
                     Catch::StartsWith("[train] " + proud + ": 10 frames at 30 fps is too short to train on"));
 }
 
-TEST_CASE("cli outputs: a second Ctrl-C waits for the save; stale temps of killed runs go", "[tools][slow]") {
+TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of killed runs go", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb", err = d + "/err.txt";
   // The temp file of a killed earlier run of this output (a dead pid, a model file's header), and one
