@@ -13,6 +13,8 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Every static library also goes into the shared libskelblend.so (embedding API, below).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -120,6 +122,7 @@ skelblend_library(skelblend_model model)
 target_link_libraries(skelblend_model PUBLIC skelblend_io skelblend_engine)
 
 file(GLOB_RECURSE SKELBLEND_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
+list(FILTER SKELBLEND_TOOL_SRCS EXCLUDE REGEX "/tools/examples/")  # a standalone project of its own
 add_executable(skelblend ${SKELBLEND_TOOL_SRCS})
 target_compile_options(skelblend PRIVATE ${SKELBLEND_CXX_FLAGS})
 target_link_libraries(skelblend PRIVATE skelblend_model)
@@ -148,4 +151,52 @@ if(SKELBLEND_BUILD_BENCH)
     target_link_libraries(${bname} PRIVATE skelblend_model)
     set_target_properties(${bname} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
   endforeach()
+endif()
+
+# ---- embedding API: libskelblend.so, headers, CMake package, pkg-config (docs/api.md) -------------
+# api/ is the room above model/ (session, output building, the C++ and C entry points); the CLI and the
+# tests link it statically, embedders get the shared library with only sb_* and skelblend:: exported.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+skelblend_library(skelblend_api api)
+target_include_directories(skelblend_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(skelblend_api PUBLIC skelblend_model)
+target_link_libraries(skelblend PRIVATE skelblend_api)
+
+set(SKELBLEND_ABI_VERSION 1)  # = SKELBLEND_ABI_VERSION in include/skelblend/skelblend.h: the .so's SONAME
+file(GLOB SKELBLEND_API_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/*.cpp)
+add_library(skelblend_shared SHARED ${SKELBLEND_API_SRCS})
+target_compile_options(skelblend_shared PRIVATE ${SKELBLEND_CXX_FLAGS})
+target_include_directories(skelblend_shared PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(skelblend_shared PRIVATE skelblend_model)
+set_target_properties(skelblend_shared PROPERTIES
+  OUTPUT_NAME skelblend EXPORT_NAME skelblend VERSION ${PROJECT_VERSION} SOVERSION ${SKELBLEND_ABI_VERSION}
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib
+  LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/skelblend.map)
+target_link_options(skelblend_shared PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/api/skelblend.map
+                                             -Wl,--no-undefined)
+
+install(TARGETS skelblend RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS skelblend_shared EXPORT skelblendTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/skelblend DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT skelblendTargets NAMESPACE skelblend:: FILE skelblendTargets.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/skelblend)
+configure_package_config_file(${CMAKE_CURRENT_SOURCE_DIR}/api/cmake/skelblendConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/skelblendConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/skelblend)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/skelblendConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/skelblendConfig.cmake ${CMAKE_BINARY_DIR}/skelblendConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/skelblend)
+# The prefix relative to the .pc file, so an install with `cmake --install --prefix P` finds itself.
+file(RELATIVE_PATH SKELBLEND_PC_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/api/cmake/skelblend.pc.in ${CMAKE_BINARY_DIR}/skelblend.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/skelblend.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+if(SKELBLEND_BUILD_TESTS)
+  # tests/api: the C and C++ API in-process, and an install + build of tools/examples against the package.
+  target_link_libraries(skelblend_tests PRIVATE skelblend_api)
+  add_dependencies(skelblend_tests skelblend_shared)
+  target_compile_definitions(skelblend_tests PRIVATE SKELBLEND_BUILD_DIR="${CMAKE_BINARY_DIR}"
+                             SKELBLEND_CMAKE="${CMAKE_COMMAND}" SKELBLEND_CMAKE_GENERATOR="${CMAKE_GENERATOR}")
 endif()

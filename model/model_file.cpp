@@ -209,14 +209,15 @@ void check_finite(const Tensor& t, const std::string& name, const std::string& p
 }
 
 // The file's contents common to inference and resume.
-io::Checkpoint read_checked(const std::string& path) {
-  io::Checkpoint ck = io::Checkpoint::load(path);
+io::Checkpoint checked(io::Checkpoint ck, const std::string& path) {
   ck.require_kind("model");
   const int64_t v = ck.i64("model.version");
   SB_CHECK(v >= 1 && v <= kModelVersion, "[model] {}: model version {} is newer than this skelblend reads ({})", path, v,
            kModelVersion);
   return ck;
 }
+
+io::Checkpoint read_checked(const std::string& path) { return checked(io::Checkpoint::load(path), path); }
 
 // Copies stored network tensors into a freshly built Gan, checking names and shapes.
 void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
@@ -304,8 +305,8 @@ Options model_options(const std::string& path) {
   return Options::from_json(ck.text("options"), true);
 }
 
-Model load_model(const std::string& path) {
-  io::Checkpoint ck = read_checked(path);
+namespace {
+Model model_from(const io::Checkpoint& ck, const std::string& path) {
   Model m;
   m.options = Options::from_json(ck.text("options"), true);
   GanConfig cfg = config_from(json::parse(ck.text("network")));
@@ -351,6 +352,13 @@ Model load_model(const std::string& path) {
   m.iterations_per_group = m.options.i64("iterations");
   m.id = fmt::format("{:016x}", ck.file_checksum());
   return m;
+}
+}  // namespace
+
+Model load_model(const std::string& path) { return model_from(read_checked(path), path); }
+
+Model load_model_bytes(const uint8_t* data, size_t size, const std::string& source) {
+  return model_from(checked(io::Checkpoint::from_bytes(data, size, source), source), source);
 }
 
 void restore_trainer(Trainer& tr, const std::string& path) {

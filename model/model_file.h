@@ -47,6 +47,8 @@ struct Model {
 void save_model(const std::string& path, Trainer& trainer);
 // Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer).
 Model load_model(const std::string& path);
+// The same from a file image in memory (the embedding API's open-from-buffer); `source` names it in errors.
+Model load_model_bytes(const uint8_t* data, size_t size, const std::string& source);
 // Restores a trainer built from the same clips and options to the state saved in `path` (for --resume);
 // errors if the clips or options differ from those the model was trained with.
 void restore_trainer(Trainer& trainer, const std::string& path);

@@ -1,0 +1,144 @@
+// Decoding, foot fix, export and the sidecar of one inference output, in memory (api/output.h).
+#include "api/output.h"
+
+#include <cmath>
+
+#include "model/json.h"
+
+namespace sb::api {
+
+namespace {
+
+using model::json::Value;
+
+// Finite numbers as numbers, anything else as null (JSON has no NaN; the report should never hold one,
+// but a sidecar must still be written if it does).
+Value num(double v) { return std::isfinite(v) ? Value(v) : Value(); }
+
+std::string fixed6(double v) {
+  std::string s = fmt::format("{:.6f}", v);
+  if (s == "-0.000000") s = "0.000000";  // a tiny negative generator output is still "no contact"
+  return s;
+}
+
+}  // namespace
+
+std::string base_name(const std::string& p) {
+  const auto slash = p.find_last_of('/');
+  return slash == std::string::npos ? p : p.substr(slash + 1);
+}
+
+BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
+  BuiltOutput b;
+  b.decoded = model::decode_output(m, r);
+  b.final_motion = b.decoded.decoded.motion;
+  // The foot fix works on the decoded motion of the kept joints; export then adds the dropped ones.
+  b.foot_fixed = m.options.flag("foot_fix");
+  if (b.foot_fixed) {
+    model::FootFixOptions fo;
+    fo.iterations = static_cast<int>(m.options.i64("foot_fix_iters"));
+    fo.lr = m.options.f64("foot_fix_lr");
+    fo.window = static_cast<int>(m.options.i64("foot_fix_window"));
+    model::FootFixResult res =
+        model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);
+    b.final_motion = std::move(res.motion);
+    b.report = std::move(res.report);
+  }
+  return b;
+}
+
+io::BvhData output_bvh(const model::Model& m, const BuiltOutput& b, bool raw, const std::string& path) {
+  return model::export_output(m, b.decoded, raw ? b.decoded.decoded.motion : b.final_motion, path);
+}
+
+std::string contacts_csv(const model::Model& m, const BuiltOutput& b) {
+  const io::Skeleton& sk = b.motion_of(m).skeleton;
+  const Eigen::MatrixXd& contacts = b.decoded.decoded.contacts;
+  std::string csv = "frame";
+  for (int c = 0; c < sk.num_contacts(); ++c) csv += "," + sk.names[sk.contacts[c]];
+  csv += "\n";
+  for (int t = 0; t < b.decoded.decoded.motion.frames; ++t) {
+    csv += std::to_string(t);
+    for (int c = 0; c < sk.num_contacts(); ++c) (csv += ",") += fixed6(contacts(c, t));
+    csv += "\n";
+  }
+  return csv;
+}
+
+std::string sidecar_json(const model::Model& m, const model::SampleResult& r, const BuiltOutput& b,
+                         const OutputRecord& rec, const SidecarFiles& files) {
+  // File names only, never directories: the same command elsewhere gives the same bytes.
+  const model::IdMap& map = *rec.map;
+  Value side = Value::object();
+  side.set("skelblend", SKELBLEND_VERSION);
+  side.set("verb", rec.verb);
+  Value model = Value::object();
+  model.set("file", base_name(rec.model_path));
+  model.set("id", m.id);
+  Value names = Value::array();
+  for (const auto& n : m.names()) names.push(n);
+  model.set("motions", names);
+  side.set("model", model);
+  if (rec.motion) side.set("motion", static_cast<int64_t>(*rec.motion));
+  side.set("seed", rec.seed ? Value(*rec.seed) : Value());
+  if (rec.count > 1) {
+    side.set("index", static_cast<int64_t>(rec.index));
+    side.set("count", static_cast<int64_t>(rec.count));
+  }
+  side.set("map_text", map.from_weights() ? Value() : Value(map.to_string()));
+  side.set("map", map.to_json());
+  side.set("frames", static_cast<int64_t>(b.decoded.decoded.motion.frames));
+  side.set("frame_time", b.motion_of(m).frame_time);
+  Value levels = Value::array();
+  for (auto L : r.levels) levels.push(L);
+  side.set("levels", levels);
+  side.set("dominant", static_cast<int64_t>(r.dominant));
+  side.set("skeleton_motion", static_cast<int64_t>(b.decoded.skeleton_motion));
+  Value sp = Value::array(), sw = Value::array();
+  for (double at : map.switch_points()) sp.push(at);
+  for (const auto& s : map.switches) {
+    Value o = Value::object();
+    o.set("at", s.at);
+    o.set("from", static_cast<int64_t>(s.from));
+    o.set("to", static_cast<int64_t>(s.to));
+    o.set("kind", model::transition_name(s.kind));
+    o.set("start", s.start);
+    o.set("frames", s.frames);
+    sw.push(o);
+  }
+  side.set("switch_points", sp);
+  side.set("switches", sw);
+  Value ff = Value::object();
+  ff.set("applied", b.foot_fixed);
+  if (b.foot_fixed) {
+    ff.set("iterations", static_cast<int64_t>(b.report.iterations));
+    ff.set("loss_first", num(b.report.loss_first));
+    ff.set("loss_last", num(b.report.loss_last));
+    Value cs = Value::array();
+    for (const auto& c : b.report.contacts) {
+      Value o = Value::object();
+      o.set("joint", c.name);
+      o.set("runs", static_cast<int64_t>(c.runs));
+      o.set("contact_frames", static_cast<int64_t>(c.contact_frames));
+      o.set("slide_before", num(c.slide_before));
+      o.set("slide_after", num(c.slide_after));
+      o.set("step_before", num(c.step_before));
+      o.set("step_after", num(c.step_after));
+      cs.push(o);
+    }
+    ff.set("contacts", cs);
+  }
+  side.set("foot_fix", ff);
+  Value fl = Value::object();
+  fl.set("bvh", base_name(files.bvh));
+  fl.set("contacts", base_name(files.csv));
+  fl.set("raw", files.raw.empty() ? Value() : Value(base_name(files.raw)));
+  side.set("files", fl);
+  Value ov = Value::object();
+  for (const auto& [k, v] : rec.inference_overrides) ov.set(k, v);
+  side.set("inference_overrides", ov);
+  side.set("options", m.options.to_json_value());
+  return model::json::dump(side, 2) + "\n";
+}
+
+}  // namespace sb::api

@@ -1,0 +1,62 @@
+// The pure half of an inference output (SPEC §9 "Outputs of one command"): decoding a sampled result,
+// the foot fix (unless foot_fix=off), the BVH of the fixed and of the raw motion, the contact CSV and the
+// sidecar JSON, all as values in memory. Nothing here touches the file system: the CLI
+// (tools/output_writer) and the embedding API (api/session, include/skelblend) decide where the texts go,
+// so both produce the same bytes from the same model, map and seed. Nothing built depends on the time,
+// the host or a directory. Checked by tests/api/test_api.cpp (API = CLI bytes) and
+// tests/tools/test_cli_inference.cpp (the files the CLI writes).
+#pragma once
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "io/bvh.h"
+#include "model/foot_fix.h"
+#include "model/idmap.h"
+#include "model/model_file.h"
+#include "model/sampler.h"
+
+namespace sb::api {
+
+// What the sidecar records about how an output came about.
+struct OutputRecord {
+  std::string verb;
+  std::string model_path;  // only its file name goes into the sidecar
+  const model::IdMap* map = nullptr;
+  std::optional<uint64_t> seed;                                          // none for reconstruct (z* is fixed)
+  std::optional<int> motion;                                             // generate / reconstruct
+  int index = 0, count = 1;                                              // position in a generate --count series
+  std::vector<std::pair<std::string, std::string>> inference_overrides;  // options changed on this command
+};
+
+// A sampled result decoded on its skeleton, and foot-fixed when the model's options say so.
+struct BuiltOutput {
+  model::DecodedOutput decoded;  // the raw generator output (rotations, root, contacts)
+  io::Motion final_motion;       // = decoded.decoded.motion unless the foot fix ran
+  bool foot_fixed = false;
+  model::FootFixReport report;
+  const model::TrainedMotion& motion_of(const model::Model& m) const { return m.motions[decoded.skeleton_motion]; }
+};
+BuiltOutput build_output(const model::Model& m, const model::SampleResult& r);
+
+// The BVH of the final (raw = false) or the unfixed (raw = true) motion with the model's export options;
+// `path` only names the output in messages.
+io::BvhData output_bvh(const model::Model& m, const BuiltOutput& b, bool raw, const std::string& path);
+
+// Channel 0 of each contact entity as the generator produced it (before any fix): "frame,NAME,..." rows.
+std::string contacts_csv(const model::Model& m, const BuiltOutput& b);
+
+// The file names the sidecar lists (their base names are recorded; raw empty without --keep-raw).
+struct SidecarFiles {
+  std::string bvh, csv, raw;
+};
+// The sidecar text (2-space indented JSON and a final newline).
+std::string sidecar_json(const model::Model& m, const model::SampleResult& r, const BuiltOutput& b,
+                         const OutputRecord& rec, const SidecarFiles& files);
+
+// The file of a path without its directories.
+std::string base_name(const std::string& p);
+
+}  // namespace sb::api
