@@ -1,7 +1,8 @@
 // `skelblend blend MODEL --map SPEC [--seed N] -o OUT.bvh`: one motion from an id map (SPEC §6
 // "Inference maps": segments `motion:duration` by index or clip name, frames or seconds, `ramp:r` /
-// `smooth:r` transitions, or a JSON file of segments or per-frame weights; docs/id-map.md), written
-// through tools/output_writer. Map errors are the map parser's, pointing at the offending token (exit 1).
+// `smooth:r` transitions, or a JSON file of segments or per-frame weights; docs/id-map.md), computed by
+// the embedding layer (api/session.h) and written through tools/output_writer. Map errors are the map
+// parser's, pointing at the offending token (exit 1).
 // Checked by tests/tools/test_cli_inference.cpp.
 #include <cstdio>
 
@@ -33,15 +34,9 @@ int run_blend(const std::vector<std::string>& argv) {
   const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
   cli::check_outputs("blend", {out}, model_path, f.force);
 
-  cli::OutputRecord rec;
-  rec.verb = "blend";
-  rec.model_path = model_path;
-  model::Model m = cli::load_for_inference("blend", model_path, f, &rec.inference_overrides);
-  const model::IdMap map = model::read_map_argument(*map_arg, model::map_context(m));
-  rec.map = &map;
-  rec.seed = static_cast<uint64_t>(seed);
-  const model::SampleResult r = model::sample(m, map, *rec.seed);
-  cli::write_outputs(m, r, rec, out);
+  const auto om = cli::load_for_inference("blend", model_path, f);
+  const auto inf = api::blend(*om, *map_arg, static_cast<uint64_t>(seed));
+  cli::write_outputs(*om, *inf, out);
   return cli::kExitOk;
 }
 

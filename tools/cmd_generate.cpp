@@ -1,7 +1,8 @@
 // `skelblend generate MODEL --motion K [--frames N | --seconds S] [--count N] [--seed N] -o OUT.bvh`:
 // new variations of one trained motion (SPEC §1, §9: a constant id map e_k, T_out = T_k by default),
-// written through tools/output_writer (BVH, sidecar, contact CSV). A series of N > 1 outputs is
-// OUT_000.bvh ... with seeds seed, seed+1, ...; every target is checked before the first is computed.
+// computed by the embedding layer (api/session.h) and written through tools/output_writer (BVH, sidecar,
+// contact CSV). A series of N > 1 outputs is OUT_000.bvh ... with seeds seed, seed+1, ...; every target
+// is checked before the first is computed.
 // Checked by tests/tools/test_cli_inference.cpp.
 #include <cerrno>
 #include <cmath>
@@ -74,20 +75,11 @@ int run_generate(const std::vector<std::string>& argv) {
     outs.push_back(cli::output_files(f.out, f.keep_raw, count > 1 ? i : -1, static_cast<int>(count)));
   cli::check_outputs("generate", outs, model_path, f.force);
 
-  cli::OutputRecord rec;
-  rec.verb = "generate";
-  rec.model_path = model_path;
-  model::Model m = cli::load_for_inference("generate", model_path, f, &rec.inference_overrides);
-  const int k = cli::resolve_motion("generate", m, model_path, motion);
-  const model::IdMap map = model::constant_map(k, frames ? *frames : m.motions[k].frames(), m.K());
-  rec.map = &map;
-  rec.motion = k;
-  rec.count = static_cast<int>(count);
+  const auto om = cli::load_for_inference("generate", model_path, f);
+  const int k = api::resolve_motion("generate", om->model, model_path, motion);
   for (int i = 0; i < count; ++i) {
-    rec.index = i;
-    rec.seed = static_cast<uint64_t>(seed) + static_cast<uint64_t>(i);
-    const model::SampleResult r = model::sample(m, map, *rec.seed);
-    cli::write_outputs(m, r, rec, outs[i]);
+    const uint64_t s = static_cast<uint64_t>(seed) + static_cast<uint64_t>(i);
+    cli::write_outputs(*om, *api::generate(*om, k, frames ? *frames : 0, s, i, static_cast<int>(count)), outs[i]);
   }
   return cli::kExitOk;
 }

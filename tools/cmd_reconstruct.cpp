@@ -1,6 +1,7 @@
 // `skelblend reconstruct MODEL --motion K -o OUT.bvh`: the z* reconstruction of trained motion K
 // (SPEC §9 "Modes": fixed noise z*_k, map e_k, T_k frames), a check of how well the model learned
-// the clip; written through tools/output_writer like generate and blend (the sidecar's seed is null).
+// the clip; computed by the embedding layer (api/session.h) and written through tools/output_writer
+// like generate and blend (the sidecar's seed is null).
 // Checked by tests/tools/test_cli_inference.cpp.
 #include <cstdio>
 
@@ -30,16 +31,9 @@ int run_reconstruct(const std::vector<std::string>& argv) {
   const cli::OutputFiles out = cli::output_files(f.out, f.keep_raw);
   cli::check_outputs("reconstruct", {out}, model_path, f.force);
 
-  cli::OutputRecord rec;
-  rec.verb = "reconstruct";
-  rec.model_path = model_path;
-  model::Model m = cli::load_for_inference("reconstruct", model_path, f, &rec.inference_overrides);
-  const int k = cli::resolve_motion("reconstruct", m, model_path, motion);
-  const model::IdMap map = model::constant_map(k, m.motions[k].frames(), m.K());
-  rec.map = &map;
-  rec.motion = k;
-  const model::SampleResult r = model::reconstruct(m, k);
-  cli::write_outputs(m, r, rec, out);
+  const auto om = cli::load_for_inference("reconstruct", model_path, f);
+  const int k = api::resolve_motion("reconstruct", om->model, model_path, motion);
+  cli::write_outputs(*om, *api::reconstruct(*om, k), out);
   return cli::kExitOk;
 }
 

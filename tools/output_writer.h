@@ -1,18 +1,17 @@
 // What generate, blend and reconstruct share (SPEC §9 "Outputs of one command"): their common flags, the
-// model loading with inference-only --set overrides, the --motion lookup, the output file names, the
-// all-or-nothing --force check, and the writer that turns one sampled result into OUT.bvh (foot-fixed
-// unless foot_fix=off), OUT.json (the sidecar), OUT.contacts.csv and, with --keep-raw, OUT.raw.bvh.
+// model loading with inference-only --set overrides, the output file names, the all-or-nothing --force
+// check, and the writer that puts one request's outputs (built in memory by api/output.h, the code the
+// embedding API uses) into OUT.bvh (foot-fixed unless foot_fix=off), OUT.json (the sidecar),
+// OUT.contacts.csv and, with --keep-raw, OUT.raw.bvh.
 // Nothing written depends on the time, the host or the directories given, so identical commands give
 // identical bytes. Checked end to end by tests/tools/test_cli_inference.cpp.
 #pragma once
 #include <cstdint>
-#include <optional>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include "model/idmap.h"
-#include "model/model_file.h"
-#include "model/sampler.h"
+#include "api/session.h"
 #include "tools/cli.h"
 
 namespace sb::cli {
@@ -44,30 +43,16 @@ OutputFiles output_files(const std::string& out, bool keep_raw, int index = -1, 
 void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outputs, const std::string& model_path,
                    bool force);
 
-// Loads the model and applies --no-foot-fix and the --set overrides to its options. Only the §9
-// inference and export options may be set: anything else was fixed by training (a usage error naming the
-// option and its section); values are validated as at training time (usage error on a bad one).
-// `changed` receives the options that now differ from the stored ones (for the sidecar).
-model::Model load_for_inference(const std::string& verb, const std::string& model_path, const InferenceFlags& f,
-                                std::vector<std::pair<std::string, std::string>>* changed);
+// Opens the model through the embedding layer (api/session.h) with the --set overrides and --no-foot-fix.
+// Only the §9 inference and export options may be set: anything else was fixed by training (a usage
+// error naming the option and its section); values are validated as at training time (usage error on a
+// bad one). The opened model records the options that now differ from the stored ones (for the sidecar).
+std::shared_ptr<const api::OpenedModel> load_for_inference(const std::string& verb, const std::string& model_path,
+                                                          const InferenceFlags& f);
 
-// --motion K: an index 0..K-1 or a clip name. Error: "[verb] motion 7 is not in MODEL (it has 2: a, b)".
-int resolve_motion(const std::string& verb, const model::Model& m, const std::string& model_path,
-                   const std::string& arg);
-
-// What the sidecar records about how an output came about.
-struct OutputRecord {
-  std::string verb;
-  std::string model_path;  // only its file name goes into the sidecar
-  const model::IdMap* map = nullptr;
-  std::optional<uint64_t> seed;                                          // none for reconstruct (z* is fixed)
-  std::optional<int> motion;                                             // generate / reconstruct
-  int index = 0, count = 1;                                              // position in a generate --count series
-  std::vector<std::pair<std::string, std::string>> inference_overrides;  // options changed on this command
-};
-
-// Decodes r, applies the foot fix (unless foot_fix=off), exports and writes every file of `files`
-// atomically, printing one line per file on stdout.
-void write_outputs(model::Model& m, const model::SampleResult& r, const OutputRecord& rec, const OutputFiles& files);
+// Builds the outputs of one request in memory (api/output.h: BVH of the foot-fixed motion, sidecar,
+// contact CSV, and the raw BVH with --keep-raw) and writes every file of `files` atomically, printing one
+// line per file on stdout.
+void write_outputs(const api::OpenedModel& om, const api::Inference& inf, const OutputFiles& files);
 
 }  // namespace sb::cli
