@@ -200,3 +200,6 @@ if(SKELBLEND_BUILD_TESTS)
   target_compile_definitions(skelblend_tests PRIVATE SKELBLEND_BUILD_DIR="${CMAKE_BINARY_DIR}"
                              SKELBLEND_CMAKE="${CMAKE_COMMAND}" SKELBLEND_CMAKE_GENERATOR="${CMAKE_GENERATOR}")
 endif()
+if(SKELBLEND_BUILD_BENCH)
+  target_link_libraries(bench_api PRIVATE skelblend_api)  # bench/bench_api.cpp: the embedding API's speed
+endif()
