@@ -4,6 +4,7 @@
 // installed skelblend.pc, the library exporting only the API, and the Python ctypes example printing the
 // first frame's root position as the C++ API reads it (when python3 exists).
 #include <catch2/catch.hpp>
+#include <cstdio>
 #include <fstream>
 
 #include "skelblend/skelblend.hpp"
@@ -84,5 +85,7 @@ TEST_CASE("api install: find_package(skelblend), the C example = the CLI, pkg-co
                  model + "' " + map,
              log) == 0);
   const std::vector<double> root = skelblend::Model::open(model).blend(map).root_positions();
-  CHECK(slurp(log) == fmt::format("root {:.6f} {:.6f} {:.6f}\n", root[0], root[1], root[2]));
+  char want[128];
+  std::snprintf(want, sizeof want, "root %.6f %.6f %.6f\n", root[0], root[1], root[2]);
+  CHECK(slurp(log) == want);
 }

@@ -1,11 +1,8 @@
-// The model the API tests share: Xia normal + proud, 2 stages, 2 iterations (as the CLI tests train it),
-// trained once per test process into a temp directory.
+// The model the API tests share: Xia normal + proud, 2 stages, 2 iterations, trained once per test
+// process by the CLI itself (`skelblend train ... --iters 2`, as tests/tools/test_cli_train.cpp does).
 #pragma once
 #include <string>
 
-#include "model/model_file.h"
-#include "model/trainer.h"
-#include "model/training_set.h"
 #include "support/cli.h"
 
 namespace sb::test {
@@ -13,17 +10,10 @@ namespace sb::test {
 inline const std::string& api_tiny_model(const std::string& data) {
   static const std::string path = [&] {
     const std::string p = temp_dir() + "/tiny.skb";
-    model::Options o = model::Options::preset("quick");
-    o.set("iterations", "2");
-    o.set("stages", "2");
-    o.set("group_size", "1");
-    o.set("critic_steps", "1");
-    model::Trainer tr(model::load_training_motions({model::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
-                                                    model::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
-                                                   o, false),
-                      o);
-    tr.train({}, {}, {});
-    model::save_model(p, tr);
+    const CliRun r = run_cli("train " + data + "/ganimator/Xia/normal.bvh@0:40 " + data +
+                             "/ganimator/Xia/proud.bvh@0:36 -o " + p +
+                             " --preset quick --iters 2 --set stages=2 --set group_size=1 --set critic_steps=1 --quiet");
+    REQUIRE(r.rc == 0);
     return p;
   }();
   return path;
