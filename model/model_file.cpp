@@ -165,15 +165,16 @@ Options stored_options(const io::Checkpoint& ck, const std::string& path) {
   return trust::within(trust::Where{path, "options"}, [&] { return Options::from_json(text, true); });
 }
 
-// The file's contents common to inference and resume.
-io::Checkpoint read_checked(const std::string& path) {
-  io::Checkpoint ck = io::Checkpoint::load(path);
+// The file's contents common to inference and resume (from a file, or a file image in memory).
+io::Checkpoint checked(io::Checkpoint ck, const std::string& path) {
   ck.require_kind("model");
   const int64_t v = ck.i64("model.version");
   SB_CHECK(v >= 1 && v <= kModelVersion, "[model] {}: model version {} is newer than this skelblend reads ({})", path, v,
            kModelVersion);
   return ck;
 }
+
+io::Checkpoint read_checked(const std::string& path) { return checked(io::Checkpoint::load(path), path); }
 
 // Copies stored network tensors into a freshly built Gan, checking names, shapes and values.
 void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
@@ -309,8 +310,8 @@ Options model_options(const std::string& path) {
 
 // The order of the checks is docs/checkpoint-format.md "Trust": each step relies only on what the steps
 // before it established, so nothing unchecked is ever used as a size or an index.
-Model load_model(const std::string& path) {
-  io::Checkpoint ck = read_checked(path);
+namespace {
+Model model_from(const io::Checkpoint& ck, const std::string& path) {
   Model m;
   m.options = stored_options(ck, path);
   const int64_t K = ck.i64("motions");
@@ -370,6 +371,13 @@ Model load_model(const std::string& path) {
   m.state.finished = ck.i64("train.finished") != 0;
   m.id = fmt::format("{:016x}", ck.file_checksum());
   return m;
+}
+}  // namespace
+
+Model load_model(const std::string& path) { return model_from(read_checked(path), path); }
+
+Model load_model_bytes(const uint8_t* data, size_t size, const std::string& source) {
+  return model_from(checked(io::Checkpoint::from_bytes(data, size, source), source), source);
 }
 
 void restore_trainer(Trainer& tr, const std::string& path) {
