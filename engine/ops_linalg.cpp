@@ -1,7 +1,7 @@
 // Batched matmul, cross product and normalisation (engine/ops.h). matmul's backward is two matmuls
 // with transposes; cross's is two crosses; normalize is a composite of norm_over, clamp_min and div.
 #include "engine/op_support.h"
-#include "kernels/elementwise.h"
+#include "kernels/index_linalg.h"
 
 namespace sb::ops {
 

@@ -4,6 +4,7 @@
 // one skeleton_conv_double_backward pass per layer. If that backward is itself being recorded, the op
 // differentiates the composite instead, so the gradient of the penalty can be differentiated again.
 #include "engine/op_support.h"
+#include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 
 namespace sb::ops {

@@ -4,7 +4,7 @@
 #include <numeric>
 
 #include "engine/op_support.h"
-#include "kernels/elementwise.h"
+#include "kernels/reduce.h"
 
 namespace sb::ops {
 

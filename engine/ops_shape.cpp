@@ -8,6 +8,8 @@
 
 #include "engine/op_support.h"
 #include "kernels/elementwise.h"
+#include "kernels/index_linalg.h"
+#include "kernels/reduce.h"
 
 namespace sb::ops {
 

@@ -2,7 +2,7 @@
 // x[-m] = x[m], x[L-1+m] = x[L-1-m] for m = 1..pad; needs L >= pad + 1 (L >= 3 for pad 2).
 // Output segment k has L_k + 2 pad frames. The adjoint folds pad gradients back onto their mirrored
 // sources (accumulating), written as a gather per input frame.
-// Checked by tests/kernels/test_resample_pad.cpp.
+// Checked by tests/kernels/test_pad.cpp.
 #pragma once
 #include <cstdint>
 

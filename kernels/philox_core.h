@@ -1,8 +1,8 @@
 // The arithmetic of the counter-based draws (kernels/random.h) as inline functions compiled for the host
 // and, under nvcc, for the device: Random123's Philox4x32-10 rounds, the key and counter layout, and the
-// uniform / Box-Muller transforms. kernels/cpu/random.cpp and kernels/cuda/random_adam.cu both draw
+// uniform / Box-Muller transforms. kernels/cpu/random.cpp and kernels/cuda/random.cu both draw
 // through these, so the two backends cannot drift apart; the Random123 known-answer test
-// (tests/kernels/test_random.cpp) and the GPU parity test (tests/cuda/test_cuda_random_adam.cpp) pin them.
+// (tests/kernels/test_random.cpp) and the GPU parity test (tests/cuda/test_cuda_random.cpp) pin them.
 #pragma once
 #include <cmath>
 #include <cstdint>

@@ -3,7 +3,7 @@
 // i1 = min(i0+1, L_in-1), w = src_j - i0; y_j = (1-w) x_i0 + w x_i1.
 // The adjoint is written as a gather (each input frame sums the outputs that read it, in ascending j),
 // never with atomics, so it is deterministic on every backend.
-// Checked by tests/kernels/test_resample_pad.cpp (naive scatter adjoint, <Ax,y> = <x,A^T y>).
+// Checked by tests/kernels/test_resample.cpp (naive scatter adjoint, <Ax,y> = <x,A^T y>).
 #pragma once
 #include <cstdint>
 

@@ -75,11 +75,4 @@ template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
                                    const T* w, const T* u, T leaky_slope, T* gw, T* eps_out);
 
-// Gradient-penalty seed (SPEC §7 steps 2): for gradients g of shape (C x L_k) per segment,
-//   penalty[k] = (1/L_k) sum_t (||g[:,t]||_2 - 1)^2
-//   seed[:,t]  = coef[k] * (2/L_k) * (||g_t|| - 1) * g_t / ||g_t||   (0 where ||g_t|| = 0)
-// coef is per segment (lambda_gp / K for the critic loss). seed may be null.
-template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed);
-
 }  // namespace sb::kern

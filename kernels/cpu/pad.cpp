@@ -1,7 +1,7 @@
 // Reflect padding along time per ragged segment (SPEC §4) and its adjoint as a gather (contract in
 // kernels/pad.h). Rows (segment k, channel c) are independent; each adjoint output sums at most three
 // padded frames (left mirror, itself, right mirror), so no scatter or atomics are needed.
-// Checked by tests/kernels/test_resample_pad.cpp (naive loops, naive scatter, dot-product identity).
+// Checked by tests/kernels/test_pad.cpp (naive loops, naive scatter, dot-product identity).
 #include "kernels/pad.h"
 
 #include "kernels/check.h"

@@ -1,11 +1,11 @@
-// CPU reduction kernels over the last axis of a (rows x n) matrix (kernels/elementwise.h).
+// CPU reduction kernels over the last axis of a (rows x n) matrix and scans (kernels/reduce.h).
 // Determinism: a row's sum is split into fixed chunks of kChunk elements (a function of n only), each
 // chunk summed left to right, and the partials combined in chunk order; rows are independent work items.
 // So the bits never depend on the thread count. Checked by tests/engine/test_ops_reduce.cpp.
 #include <cmath>
 #include <vector>
 
-#include "kernels/elementwise.h"
+#include "kernels/reduce.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {

@@ -1,7 +1,7 @@
 // Linear resampling along time (align_corners = False, SPEC §4) per ragged segment, and its adjoint
 // written as a gather (contract in kernels/resample.h). One row (segment k, channel c) is a contiguous run
 // of frames; rows are independent, so both directions parallelise over rows with no shared writes.
-// Checked by tests/kernels/test_resample_pad.cpp (naive loops, naive scatter, <Ax,y> = <x,A^T y>).
+// Checked by tests/kernels/test_resample.cpp (naive loops, naive scatter, <Ax,y> = <x,A^T y>).
 #include "kernels/resample.h"
 
 #include <algorithm>

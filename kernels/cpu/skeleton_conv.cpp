@@ -1,8 +1,8 @@
 // CPU kernels of the skeleton convolution (contract in kernels/skeleton_conv.h; SPEC §3-4, §7):
 // forward with fused bias + leaky_relu, data gradient, weight/bias gradient, the gradient-penalty double
-// backward of one layer, and the penalty seed. Checked by tests/kernels/test_skeleton_conv.cpp against
-// dense naive loops (float64 and float32, ragged segments down to L = 3, thread-count determinism) and
-// timed by bench/bench_skeleton_conv.cpp (numbers in docs/performance.md).
+// backward of one layer (the penalty seed is kernels/cpu/gradient_penalty.cpp). Checked by
+// tests/kernels/test_skeleton_conv.cpp against dense naive loops (float64 and float32, ragged segments
+// down to L = 3, thread-count determinism) and timed by bench/bench_skeleton_conv.cpp (numbers in docs/performance.md).
 //
 // Design.
 // - Block-sparse: every loop runs over neighbour blocks (output entity e, input entity j in N(e)) only;
@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "kernels/check.h"
+#include "kernels/cpu/tiles.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {
@@ -97,6 +98,11 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
 
 namespace {
 
+using cpu::for_each_item;
+using cpu::make_tiles;
+using cpu::scratch;
+using cpu::Tile;
+
 constexpr int64_t kLanes = 16;    // frames per vector chunk; a multiple of every SIMD width in use
 constexpr int64_t kTile = 64;     // target frames per time tile (a multiple of kLanes)
 constexpr int64_t kRowBlock = 16; // output rows accumulated together per pass over the inputs
@@ -106,29 +112,6 @@ int64_t round_up(int64_t n, int64_t m) { return (n + m - 1) / m * m; }
 // Frames per tile: at least 2*pad + 2 so the first and last tile of a segment cover every frame whose
 // reflect-adjoint gather needs pad-region values (see backward_data_item).
 int64_t tile_frames(int64_t pad) { return std::max(kTile, round_up(2 * pad + 2, kLanes)); }
-
-// Per-thread scratch, grown on demand and kept, so a steady training loop allocates nothing.
-template <class T>
-T* scratch(int slot, size_t n) {
-  static thread_local std::vector<T> bufs[4];
-  std::vector<T>& b = bufs[slot];
-  if (b.size() < n) b.resize(n);
-  return b.data();
-}
-
-// Items run independently and write disjoint outputs; dynamic scheduling balances uneven entity blocks
-// without affecting any value.
-template <class F>
-void for_each_item(int64_t n, F&& f) {
-#ifdef _OPENMP
-  if (n > 1 && max_threads() > 1) {
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int64_t i = 0; i < n; ++i) f(i);
-    return;
-  }
-#endif
-  for (int64_t i = 0; i < n; ++i) f(i);
-}
 
 // ---- padded copies -----------------------------------------------------------------------------------
 
@@ -160,28 +143,6 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
     }
   }, 64);
   return dst;
-}
-
-// ---- time tiles ---------------------------------------------------------------------------------------
-
-struct Tile {
-  int64_t seg, t0, len;
-};
-
-// Splits every segment into ceil(L / tile) tiles of near-equal length (a function of L only).
-const std::vector<Tile>& make_tiles(const Segments& s, int64_t tile) {
-  static thread_local std::vector<Tile> tiles;
-  tiles.clear();
-  for (int64_t k = 0; k < s.count; ++k) {
-    const int64_t L = s.len[k], nt = (L + tile - 1) / tile, base = L / nt, extra = L % nt;
-    int64_t t0 = 0;
-    for (int64_t i = 0; i < nt; ++i) {
-      const int64_t len = base + (i < extra ? 1 : 0);
-      tiles.push_back({k, t0, len});
-      t0 += len;
-    }
-  }
-  return tiles;
 }
 
 // A padded source buffer of a conv-like pass.
@@ -611,59 +572,6 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   if (eps_out) forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
 }
 
-template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
-  SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
-  SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
-           "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
-  for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
-             s.len[k], k);
-  if (s.count == 0) return;
-  SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
-  SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
-  const std::vector<Tile>& tiles = make_tiles(s, kTile);
-  const int64_t nt = static_cast<int64_t>(tiles.size());
-  T* partial = scratch<T>(2, static_cast<size_t>(nt));
-  for_each_item(nt, [&](int64_t it) {
-    const Tile& tl = tiles[it];
-    const int64_t L = s.len[tl.seg];
-    const T* gs = g + C * s.start[tl.seg] + tl.t0;
-    T* nrm = scratch<T>(3, static_cast<size_t>(kTile));
-    std::fill(nrm, nrm + tl.len, T(0));
-    for (int64_t c = 0; c < C; ++c) {  // channels ascending, as a naive norm would
-      const T* row = gs + c * L;
-#pragma omp simd
-      for (int64_t t = 0; t < tl.len; ++t) nrm[t] = nrm[t] + row[t] * row[t];
-    }
-    T sum = 0;
-    for (int64_t t = 0; t < tl.len; ++t) {
-      nrm[t] = std::sqrt(nrm[t]);
-      sum += (nrm[t] - T(1)) * (nrm[t] - T(1));
-    }
-    partial[it] = sum;
-    if (!seed) return;
-    // Scale per frame, 0 where the norm is 0 (the gradient of ||.|| at 0 is taken as 0).
-    const T c2 = coef[tl.seg] * (T(2) / static_cast<T>(L));
-    for (int64_t t = 0; t < tl.len; ++t) nrm[t] = nrm[t] > T(0) ? c2 * (nrm[t] - T(1)) / nrm[t] : T(0);
-    T* out = seed + C * s.start[tl.seg] + tl.t0;
-    for (int64_t c = 0; c < C; ++c) {
-      const T* row = gs + c * L;
-      T* o = out + c * L;
-#pragma omp simd
-      for (int64_t t = 0; t < tl.len; ++t) o[t] = nrm[t] * row[t];
-    }
-  });
-  if (!penalty) return;
-  // Tile partials in tile order: tiles depend only on the lengths.
-  for (int64_t it = 0; it < nt;) {
-    const int64_t k = tiles[it].seg;
-    T sum = 0;
-    for (; it < nt && tiles[it].seg == k; ++it) sum += partial[it];
-    penalty[k] = sum / static_cast<T>(s.len[k]);
-  }
-}
-
 #define SB_INSTANTIATE_SKELETON_CONV(T)                                                                          \
   template void skeleton_conv_forward<T>(const SkelConvGeom&, const Segments&, const T*, const T*, const T*, T*, \
                                          bool, T);                                                               \
@@ -671,8 +579,7 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
   template void skeleton_conv_backward_weight<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*,   \
                                                  T*);                                                            \
   template void skeleton_conv_double_backward<T>(const SkelConvGeom&, const Segments&, const T*, const T*,       \
-                                                 const T*, const T*, T, T*, T*);                                 \
-  template void gradient_penalty_seed<T>(int64_t, const Segments&, const T*, const T*, T*, T*);
+                                                 const T*, const T*, T, T*, T*);
 
 SB_INSTANTIATE_SKELETON_CONV(float)
 SB_INSTANTIATE_SKELETON_CONV(double)

@@ -1,6 +1,9 @@
-// Shared device-side helpers of the CUDA kernel families (kernels/cuda/*.cu): the launch check, grid
-// sizing, by-value shape/stride packs for strided kernels, segment lookup and reflect indexing that
-// match the CPU kernels' definitions (kernels/segments.h, kernels/pad.h).
+// The one helper header of the CUDA kernel families (every kernels/cuda/<family>.cu includes it): the
+// launch check, grid sizing and the grid-stride loop, by-value shape/stride packs for strided kernels,
+// the device segment table with its host-side check, and the segment lookup and reflect index that match
+// the CPU kernels' definitions (kernels/segments.h, kernels/pad.h). The index helpers are
+// __host__ __device__ so a host program can drive a kernel's index logic. Checked through every family's
+// CPU parity test (tests/cuda/test_cuda_<family>.cpp).
 #pragma once
 #include <cuda_runtime.h>
 
@@ -22,14 +25,19 @@ namespace sb::kern::gpu {
 
 constexpr int kThreads = 256;
 constexpr int kMaxDims = 8;
+constexpr int64_t kMaxGridX = 65535LL * 16;  // blocks along x at most (kernels grid-stride past it)
 
-// Blocks for n independent items at kThreads per block (at least 1; capped, kernels grid-stride).
+// Blocks for n independent items at `threads` per block (at least 1; capped, kernels grid-stride).
 inline unsigned blocks_for(int64_t n, int threads = kThreads) {
   int64_t b = (n + threads - 1) / threads;
   if (b < 1) b = 1;
-  if (b > 65535LL * 16) b = 65535LL * 16;
+  if (b > kMaxGridX) b = kMaxGridX;
   return static_cast<unsigned>(b);
 }
+
+// The grid-stride loop over [0, n): for (int64_t i = first_index(); i < n; i += grid_step()).
+__device__ inline int64_t first_index() { return static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; }
+__device__ inline int64_t grid_step() { return static_cast<int64_t>(blockDim.x) * gridDim.x; }
 
 // Shape and strides of a strided operand, passed by value to the kernel.
 struct StridePack {
@@ -60,18 +68,50 @@ __device__ inline int64_t strided_offset(const StridePack& p, int64_t i) {
   return off;
 }
 
-// The segment holding frame f (0 <= f < total): the last k with d_start[k] <= f (binary search).
-__device__ inline int64_t segment_of(const int64_t* d_start, int64_t count, int64_t f) {
+// ---- ragged segments ----------------------------------------------------------------------------------
+
+// The device segment table, by value (the arrays are Segments::d_start / d_len).
+struct SegArgs {
+  const int64_t* start = nullptr;  // device
+  const int64_t* len = nullptr;    // device
+  int64_t count = 0;
+  int64_t total = 0;
+};
+
+inline SegArgs device_table(const Segments& s) {
+  SegArgs a;
+  a.start = s.d_start;
+  a.len = s.d_len;
+  a.count = s.count;
+  a.total = s.total;
+  return a;
+}
+
+// The host-side checks of a segment table a kernel launch relies on: the host arrays size the launch,
+// the device copies are what the kernels read.
+inline void check_device_table(const char* op, const Segments& s) {
+  SB_CHECK(s.count >= 0, "[{}] expected a non-negative segment count, got {}", op, s.count);
+  SB_CHECK(s.count == 0 || (s.len != nullptr && s.start != nullptr), "[{}] expected host segment arrays, got null",
+           op);
+  SB_CHECK(s.count == 0 || (s.d_len != nullptr && s.d_start != nullptr),
+           "[{}] expected device copies of the segment table (d_len, d_start), got null", op);
+}
+
+// The segment holding frame f: the last k with start[k] + extra * k <= f (binary search). extra = 0 is
+// the plain table (start[k] <= f); extra = 2 pad finds the padded segment of pad.h's layout. With empty
+// segments the last of equal starts is the one holding f.
+__host__ __device__ inline int64_t segment_of(const int64_t* start, int64_t count, int64_t f, int64_t extra = 0) {
   int64_t lo = 0, hi = count - 1;
   while (lo < hi) {
-    const int64_t mid = (lo + hi + 1) / 2;
-    if (d_start[mid] <= f) lo = mid; else hi = mid - 1;
+    const int64_t mid = lo + (hi - lo + 1) / 2;
+    if (start[mid] + extra * mid <= f) lo = mid;
+    else hi = mid - 1;
   }
   return lo;
 }
 
 // Reflect index into [0, L): x[-m] = x[m], x[L-1+m] = x[L-1-m] (valid for |overhang| <= L-1).
-__device__ inline int64_t reflect_index(int64_t t, int64_t L) {
+__host__ __device__ inline int64_t reflect_index(int64_t t, int64_t L) {
   if (t < 0) return -t;
   if (t >= L) return 2 * (L - 1) - t;
   return t;

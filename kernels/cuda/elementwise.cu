@@ -22,9 +22,6 @@ namespace {
 __device__ inline bool d_finite(float x) { return isfinite(x); }
 __device__ inline bool d_finite(double x) { return isfinite(x); }
 
-__device__ inline int64_t first_index() { return static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; }
-__device__ inline int64_t grid_step() { return static_cast<int64_t>(blockDim.x) * gridDim.x; }
-
 int64_t numel_of(int ndim, const int64_t* shape) {
   int64_t n = 1;
   for (int d = 0; d < ndim; ++d) n *= shape[d];

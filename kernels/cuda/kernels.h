@@ -1,6 +1,5 @@
 // The CUDA twins of the CPU kernels: every function here has the signature of the kern:: function of
-// the same name (kernels/elementwise.h, skeleton_conv.h, modulate.h, resample.h, pad.h, random.h,
-// adam.h, segment_reduce.h), so the engine picks one or the other by the tensors' device and passes the
+// the same name (kernels/<family>.h), so the engine picks one or the other by the tensors' device and passes the
 // same arguments (see SB_KERNEL in engine/op_support.h). The CPU kernel is each one's reference.
 //
 // Conventions shared by every family:
@@ -20,7 +19,14 @@
 
 #include "kernels/adam.h"
 #include "kernels/elementwise.h"
+#include "kernels/gradient_penalty.h"
+#include "kernels/index_linalg.h"
 #include "kernels/modulate.h"
+#include "kernels/pad.h"
+#include "kernels/random.h"
+#include "kernels/reduce.h"
+#include "kernels/resample.h"
+#include "kernels/segment_reduce.h"
 #include "kernels/segments.h"
 #include "kernels/skeleton_conv.h"
 
@@ -49,7 +55,7 @@ void add_to_counter(int64_t* offset, int64_t n);
 template <class T>
 int64_t count_nonfinite(int64_t n, const T* x);  // synchronises (returns a host value)
 
-// ---- reductions, indexing, small linear algebra (kernels/cuda/reduce_index.cu) ---------------------
+// ---- reductions and scans (kernels/cuda/reduce.cu); indexing, linear algebra (cuda/index_linalg.cu) --
 template <class T>
 void sum_rows(int64_t rows, int64_t n, const T* x, T* y);
 template <class T>
@@ -78,10 +84,11 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
                                    const T* w, const T* u, T leaky_slope, T* gw, T* eps_out);
+// ---- gradient penalty (kernels/cuda/gradient_penalty.cu) -------------------------------------------
 template <class T>  // coef: device array (count); penalty: device (count); seed: device, may be null
 void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed);
 
-// ---- modulation, resampling, padding, segment sums (kernels/cuda/ragged.cu) ------------------------
+// ---- modulation, resampling, padding, segment sums (cuda/modulate.cu, resample.cu, pad.cu, segment_reduce.cu)
 template <class T>
 void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out,
                       T* mean, T* rstd);
@@ -101,7 +108,7 @@ void segment_channel_sum(int64_t C, const Segments& s, bool per_segment, const T
 template <class T>
 void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, const T* v, T* x);
 
-// ---- random numbers and the optimizer (kernels/cuda/random_adam.cu) --------------------------------
+// ---- random numbers (kernels/cuda/random.cu) and the optimizer (kernels/cuda/adam.cu) --------------
 // Philox with the CPU's counters: a GPU draw equals the CPU draw bit for bit (uniform) or to the
 // rounding of the device's log/sqrt/cos (normal, computed in double then rounded to T).
 template <class T>

@@ -1,7 +1,7 @@
 // CUDA kernels of the skeleton convolution (kernels/cuda/kernels.h; contract and CPU reference in
 // kernels/skeleton_conv.h, kernels/cpu/skeleton_conv.cpp): forward with fused bias + leaky_relu, data
 // gradient with the reflect-pad adjoint folded in, weight/bias gradient, the gradient-penalty double
-// backward of one layer, and the penalty seed. Checked against the CPU kernels by
+// backward of one layer (the penalty seed is kernels/cuda/gradient_penalty.cu). Checked against the CPU kernels by
 // tests/cuda/test_cuda_skeleton_conv.cpp (tag [cuda]: float64 1e-12, float32 1e-5 relative, exact zeros
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
@@ -24,9 +24,6 @@
 //   has exactly one writer and a fixed summation order, so a call repeats its bits.
 // - double_backward: the weight kernel in accumulate mode (no zero pass, no gb), then the forward kernel
 //   without bias and with the phi'(u) epilogue for eps_out.
-// - gradient_penalty_seed: one block per segment; a thread per frame (strided) computes the norm over C
-//   channels ascending, writes the seed column, and keeps its (||g_t|| - 1)^2 sum; a fixed tree gives the
-//   segment's penalty.
 // Host-side checks: the CPU kernels' check_skeleton_conv_geometry (host arrays) plus the device copies.
 #include <cuda_runtime.h>
 
@@ -50,30 +47,11 @@ namespace {
 
 constexpr int kConvThreads = 128;   // frames per block of the forward and data-gradient kernels
 constexpr int kWThreads = 128;      // threads of a weight/bias-gradient block (a power of two)
-constexpr int kGpThreads = 256;     // threads of a penalty block (a power of two)
 constexpr int kTapGroup = 5;        // taps per weight-gradient pass for a generic ksize
-constexpr int64_t kMaxGridX = 65535LL * 16;
 constexpr int64_t kMaxGridY = 65535;
 constexpr size_t kMaxStageBytes = 48 * 1024;  // staged weights above this are read from global memory
 
-// ---- host/device helpers (the same definitions as common.cuh, callable on the host too) ------------
-
-// The segment holding frame f: the last k with start[k] <= f.
-SC_HD int64_t seg_of(const int64_t* start, int64_t count, int64_t f) {
-  int64_t lo = 0, hi = count - 1;
-  while (lo < hi) {
-    const int64_t mid = (lo + hi + 1) / 2;
-    if (start[mid] <= f) lo = mid; else hi = mid - 1;
-  }
-  return lo;
-}
-
-// Reflect index into [0, L): x[-m] = x[m], x[L-1+m] = x[L-1-m].
-SC_HD int64_t reflect(int64_t t, int64_t L) {
-  if (t < 0) return -t;
-  if (t >= L) return 2 * (L - 1) - t;
-  return t;
-}
+// ---- host/device helpers (segment_of and reflect_index are common.cuh's) ---------------------------
 
 // The output entity of nbr_idx entry n (0 <= n < nbr_ptr[eo]): the last e with nbr_ptr[e] <= n, which
 // skips entities with empty lists.
@@ -109,11 +87,8 @@ struct Geo {
   const int32_t* rev_idx;
 };
 
-struct Seg {
-  int64_t count, total;
-  const int64_t* len;
-  const int64_t* start;
-};
+// The device segment table (common.cuh).
+using Seg = SegArgs;
 
 enum Epi : int { kIdentity = 0, kLeaky = 1, kLeakyDerivative = 2 };
 
@@ -146,16 +121,6 @@ struct WeightArgs {
   int64_t nblocks; // npairs + (gb ? Cout : 0)
 };
 
-template <class T>
-struct PenaltyArgs {
-  Seg s;
-  int64_t C;
-  const T* g;
-  const T* coef;
-  T* penalty;
-  T* seed;
-};
-
 // ---- forward --------------------------------------------------------------------------------------------
 
 // Stages the masked weights of output row o: sw[(n - n0) * cpi * K + c * K + m] = w[o, j_n * cpi + c, m]
@@ -176,12 +141,12 @@ SC_HD void fwd_stage(const ConvArgs<T>& a, int64_t o, T* sw, int64_t tid, int64_
 template <class T, int KS>
 SC_HD void fwd_point(const ConvArgs<T>& a, int64_t o, int64_t f, const T* sw) {
   const Geo& g = a.g;
-  const int64_t k = seg_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], t = f - st;
+  const int64_t k = segment_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], t = f - st;
   const int64_t K = KS > 0 ? KS : g.K, per = g.cpi * K;
   int64_t src[KS > 0 ? KS : 1];  // reflected source frame of each tap
   if constexpr (KS > 0) {
 SC_UNROLL
-    for (int m = 0; m < KS; ++m) src[m] = reflect(t + m - g.pad, L);
+    for (int m = 0; m < KS; ++m) src[m] = reflect_index(t + m - g.pad, L);
   }
   const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1];
   const T* xs = a.src + g.cin * st;
@@ -196,7 +161,7 @@ SC_UNROLL
 SC_UNROLL
         for (int m = 0; m < KS; ++m) acc = acc + wc[m] * xr[src[m]];
       } else {
-        for (int64_t m = 0; m < K; ++m) acc = acc + wc[m] * xr[reflect(t + m - g.pad, L)];
+        for (int64_t m = 0; m < K; ++m) acc = acc + wc[m] * xr[reflect_index(t + m - g.pad, L)];
       }
     }
   }
@@ -258,7 +223,7 @@ SC_UNROLL
 template <class T, int KS>
 SC_HD void bwd_point(const ConvArgs<T>& a, int64_t i, int64_t f, const T* sw) {
   const Geo& g = a.g;
-  const int64_t k = seg_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], s = f - st;
+  const int64_t k = segment_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], s = f - st;
   const T* gyk = a.src + g.cout * st;
   T v = bwd_z<T, KS>(a, i, gyk, L, s, sw);
   if (s >= 1 && s <= g.pad) v = v + bwd_z<T, KS>(a, i, gyk, L, -s, sw);
@@ -293,7 +258,7 @@ SC_UNROLL
       const T gv = gr[t];
 SC_UNROLL
       for (int mm = 0; mm < G; ++mm)
-        if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect(t + m0 + mm - g.pad, L)];
+        if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect_index(t + m0 + mm - g.pad, L)];
     }
   }
 }
@@ -329,36 +294,6 @@ SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
   const Geo& g = a.g;
   const int64_t oi = idx / g.K, o = oi / g.cin, i = oi % g.cin;
   if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
-}
-
-// ---- gradient penalty -------------------------------------------------------------------------------
-
-// Frame t of segment k: writes the seed column (when requested) and returns (||g_t|| - 1)^2.
-template <class T>
-SC_HD T penalty_point(const PenaltyArgs<T>& a, int64_t k, int64_t t) {
-  const int64_t L = a.s.len[k];
-  const T* gk = a.g + a.C * a.s.start[k] + t;
-  T sq = T(0);
-  for (int64_t c = 0; c < a.C; ++c) sq = sq + gk[c * L] * gk[c * L];
-#ifdef __CUDA_ARCH__
-  const T nrm = sqrt(sq);
-#else
-  const T nrm = std::sqrt(sq);
-#endif
-  if (a.seed) {
-    const T c2 = a.coef[k] * (T(2) / static_cast<T>(L));
-    const T scale = nrm > T(0) ? c2 * (nrm - T(1)) / nrm : T(0);
-    T* out = a.seed + a.C * a.s.start[k] + t;
-    for (int64_t c = 0; c < a.C; ++c) out[c * L] = scale * gk[c * L];
-  }
-  return (nrm - T(1)) * (nrm - T(1));
-}
-
-template <class T>
-SC_HD T penalty_partial(const PenaltyArgs<T>& a, int64_t k, int64_t tid, int64_t nth) {
-  T acc = T(0);
-  for (int64_t t = tid; t < a.s.len[k]; t += nth) acc = acc + penalty_point(a, k, t);
-  return acc;
 }
 
 // ---- __global__ wrappers -----------------------------------------------------------------------------
@@ -439,22 +374,6 @@ __global__ void weight_zero_kernel(WeightArgs<T> a, int64_t n) {
     weight_zero_point(a, idx);
 }
 
-template <class T>
-__global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
-  __shared__ T red[kGpThreads];
-  const int64_t tid = threadIdx.x;
-  for (int64_t k = blockIdx.x; k < a.s.count; k += gridDim.x) {
-    red[tid] = penalty_partial(a, k, tid, kGpThreads);
-    __syncthreads();
-    for (int64_t half = kGpThreads / 2; half > 0; half /= 2) {
-      tree_level(red, 1, kGpThreads, tid, half);
-      __syncthreads();
-    }
-    if (tid == 0 && a.penalty) a.penalty[k] = red[0] / static_cast<T>(a.s.len[k]);
-    __syncthreads();
-  }
-}
-
 // ---- host side: checks, arguments, launches ----------------------------------------------------------
 
 // The CPU kernel's checks on the host arrays, plus the device copies the kernels read.
@@ -478,7 +397,7 @@ Geo device_geo(const SkelConvGeom& g) {
              g.d_nbr_ptr, g.d_nbr_idx, g.d_rev_ptr, g.d_rev_idx};
 }
 
-Seg device_seg(const Segments& s) { return Seg{s.count, s.total, s.d_len, s.d_start}; }
+Seg device_seg(const Segments& s) { return device_table(s); }
 
 // Elements staged per block row: the longest neighbour (forward) or reader (data gradient) list times its
 // channels and taps; 0 when it would not fit the shared-memory budget (the kernel then reads w directly).
@@ -594,25 +513,6 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
     launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 
-template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
-  SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
-  SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
-           "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
-  for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
-             s.len[k], k);
-  if (s.count == 0) return;
-  SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
-           "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
-  SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
-  SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
-  if (!penalty && !seed) return;
-  const PenaltyArgs<T> a{device_seg(s), C, g, coef, penalty, seed};
-  penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);
-  SB_CUDA_LAUNCH("skeleton_conv");
-}
-
 #define SB_INSTANTIATE_GPU_SKELETON_CONV(T)                                                                      \
   template void skeleton_conv_forward<T>(const SkelConvGeom&, const Segments&, const T*, const T*, const T*, T*, \
                                          bool, T);                                                               \
@@ -620,8 +520,7 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
   template void skeleton_conv_backward_weight<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*,   \
                                                  T*);                                                            \
   template void skeleton_conv_double_backward<T>(const SkelConvGeom&, const Segments&, const T*, const T*,       \
-                                                 const T*, const T*, T, T*, T*);                                 \
-  template void gradient_penalty_seed<T>(int64_t, const Segments&, const T*, const T*, T*, T*);
+                                                 const T*, const T*, T, T*, T*);
 
 SB_INSTANTIATE_GPU_SKELETON_CONV(float)
 SB_INSTANTIATE_GPU_SKELETON_CONV(double)

@@ -1,8 +1,8 @@
 // Parity of the CUDA skeleton convolution (kernels/cuda/skeleton_conv.cu) with its CPU reference
 // (kernels/cpu/skeleton_conv.cpp): forward with and without bias and leaky epilogue, the data gradient,
-// the weight/bias gradient, the double backward and the gradient-penalty seed, on a sparse 7-entity
-// skeleton (irregular lists, an entity reading only itself, one reading nothing, an input entity read by
-// nobody) with ksize 5, 3 and 1, a dense 1x1-entity conv, the critic's one-channel head and a 29-joint
+// the weight/bias gradient and the double backward (the penalty seed: test_cuda_gradient_penalty.cpp),
+// on a sparse 7-entity skeleton (irregular lists, an entity reading only itself, one reading nothing, an
+// input entity read by nobody) with ksize 5, 3 and 1, a dense 1x1-entity conv, the critic's one-channel head and a 29-joint
 // Mixamo-like skeleton; segments ragged {3, 17, 64}, one long {700} (and {1, 4, 9} for ksize 1).
 // Inputs are random and non-zero; GPU outputs start poisoned (NaN) except the accumulated gw of the
 // double backward, which starts from the same random values on both sides. Tolerances (relative error,
@@ -20,6 +20,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/kernels.h"
+#include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 
 #include "support/cuda.h"
@@ -272,31 +273,6 @@ void check_double_backward(const Topology& t, const std::vector<int64_t>& lens) 
 }
 
 template <class T>
-void check_penalty(int64_t C, const std::vector<int64_t>& lens) {
-  const int64_t total = total_of(lens);
-  const size_t n = static_cast<size_t>(C * total);
-  auto g = nonzero<T>(n, 13);
-  for (int64_t c = 0; c < C; ++c) g[static_cast<size_t>(c * lens[0])] = T(0);  // frame 0 of segment 0: norm 0
-  const auto coef = nonzero<T>(lens.size(), 14, 0.5, 2.0);
-  DeviceSegments ds(lens);
-  std::vector<T> ref_pen(lens.size(), T(-1)), ref_seed(n, T(-1));
-  kern::gradient_penalty_seed<T>(C, ds.host_view(), g.data(), coef.data(), ref_pen.data(), ref_seed.data());
-  DeviceBuffer<T> dg(g), dcoef(coef), dpen(lens.size()), dseed(n);
-  dpen.poison();
-  dseed.poison();
-  kern::gpu::gradient_penalty_seed<T>(C, ds.view(), dg.get(), dcoef.get(), dpen.get(), dseed.get());
-  const std::vector<T> pen = dpen.download(), seed = dseed.download();
-  SB_REQUIRE_PARITY(pen, ref_pen, tol<T>());
-  SB_REQUIRE_PARITY(seed, ref_seed, tol<T>());
-  for (int64_t c = 0; c < C; ++c) CHECK(seed[static_cast<size_t>(c * lens[0])] == T(0));
-  // Penalty only (no seed, no coef): the same bits.
-  dpen.poison();
-  kern::gpu::gradient_penalty_seed<T>(C, ds.view(), dg.get(), static_cast<const T*>(nullptr), dpen.get(),
-                                      static_cast<T*>(nullptr));
-  CHECK(same_bits(dpen.download(), pen));
-}
-
-template <class T>
 void for_each_case(void (*check)(const Topology&, const std::vector<int64_t>&)) {
   for (const Topology& t : topologies())
     for (const auto& lens : lengths_for(t)) {
@@ -329,16 +305,6 @@ TEMPLATE_TEST_CASE("cuda skeleton_conv_double_backward: accumulates gw and retur
                    "[cuda]", float, double) {
   SB_REQUIRE_CUDA();
   for_each_case<TestType>(check_double_backward<TestType>);
-}
-
-TEMPLATE_TEST_CASE("cuda gradient_penalty_seed: penalty and seed match the CPU kernel", "[cuda]", float, double) {
-  SB_REQUIRE_CUDA();
-  const std::vector<std::vector<int64_t>> lengths = {{3, 17, 64}, {700}, {1, 130, 5}};
-  for (int64_t C : {int64_t(11), int64_t(261)})
-    for (const auto& lens : lengths) {
-      INFO("C " << C << ", " << lens.size() << " segments, first length " << lens[0]);
-      check_penalty<TestType>(C, lens);
-    }
 }
 
 TEMPLATE_TEST_CASE("cuda skeleton_conv kernels: a repeated call gives identical bits", "[cuda]", float, double) {

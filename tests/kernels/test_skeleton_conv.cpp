@@ -17,6 +17,7 @@
 #endif
 
 #include "kernels/check.h"
+#include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 
 using namespace sb::kern;
@@ -387,45 +388,6 @@ TEST_CASE("skeleton_conv_backward_data: length-3 segments fold both pads onto th
     skeleton_conv_backward_data<double>(p.geom(), p.segs(), gy.data(), w.data(), gx.data());
     INFO("one-hot at frame " << t);
     for (int n = 0; n < 3; ++n) CHECK(gx[n] == ref[n]);
-  }
-}
-
-TEST_CASE("gradient_penalty_seed: penalty and seed match naive per-frame norms", "[kernels]") {
-  const std::vector<std::vector<int64_t>> lengths = {{3, 7, 12}, {1}, {130, 5}};
-  for (const auto& lens : lengths) {
-    Problem p = make_problem("gp", 1, 1, 1, 1, {{0}}, lens);
-    const int64_t C = 11, total = p.total();
-    auto g = float_exact(random_vec(static_cast<size_t>(C * total), 13));
-    for (int64_t c = 0; c < C; ++c) g[c * lens[0] + 0] = 0.0;  // frame 0 of segment 0 has norm 0
-    const auto coef = float_exact(random_vec(lens.size(), 14, 0.5, 2.0));
-    std::vector<double> ref_pen(lens.size(), 0.0), ref_seed(g.size(), 0.0);
-    for (size_t k = 0; k < lens.size(); ++k) {
-      const int64_t L = lens[k];
-      for (int64_t t = 0; t < L; ++t) {
-        double sq = 0;
-        for (int64_t c = 0; c < C; ++c) sq += g[C * p.start[k] + c * L + t] * g[C * p.start[k] + c * L + t];
-        const double nrm = std::sqrt(sq);
-        ref_pen[k] += (nrm - 1) * (nrm - 1) / L;
-        for (int64_t c = 0; c < C; ++c) {
-          const size_t n = static_cast<size_t>(C * p.start[k] + c * L + t);
-          ref_seed[n] = nrm > 0 ? coef[k] * (2.0 / L) * (nrm - 1) * g[n] / nrm : 0.0;
-        }
-      }
-    }
-    auto run = [&](auto tag) {
-      using T = decltype(tag);
-      const auto gt = cast<T>(g), ct = cast<T>(coef);
-      std::vector<T> pen(lens.size(), T(-1)), seed(g.size(), T(-1));
-      gradient_penalty_seed<T>(C, p.segs(), gt.data(), ct.data(), pen.data(), seed.data());
-      CHECK(rel_error(pen, ref_pen) < tolerance<T>());
-      CHECK(rel_error(seed, ref_seed) < tolerance<T>());
-      for (int64_t c = 0; c < C; ++c) CHECK(seed[c * lens[0]] == T(0));
-      std::vector<T> pen2(lens.size(), T(-1));
-      gradient_penalty_seed<T>(C, p.segs(), gt.data(), nullptr, pen2.data(), nullptr);  // penalty only
-      CHECK(same_bits(pen, pen2));
-    };
-    run(double{});
-    run(float{});
   }
 }
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "kernels/cuda_backend.h"
@@ -91,6 +92,31 @@ struct DeviceSegments {
     for (size_t k = 1; k < l.size(); ++k) s[k] = s[k - 1] + l[k - 1];
     return s;
   }
+};
+
+// The parity tolerance of a sum-like kernel (relative, norm-wise): float64 1e-12, float32 1e-5.
+template <class T>
+constexpr double parity_tol() {
+  return std::is_same<T, double>::value ? 1e-12 : 1e-5;
+}
+template <class T>
+const char* type_name() {
+  return std::is_same<T, double>::value ? "float64" : "float32";
+}
+inline int64_t total_of(const std::vector<int64_t>& len) {
+  int64_t t = 0;
+  for (auto v : len) t += v;
+  return t;
+}
+
+// A poisoned device output of n elements (null when n == 0): an element the GPU fails to write fails
+// the parity bound.
+template <class T>
+struct PoisonedOut {
+  DeviceBuffer<T> buf;
+  explicit PoisonedOut(size_t n) : buf(n) { buf.poison(); }
+  T* get() const { return buf.get(); }
+  std::vector<T> host() const { return buf.download(); }
 };
 
 // ||a - b|| / max(||b||, tiny), NaN-propagating (a NaN anywhere gives NaN, which fails every bound).

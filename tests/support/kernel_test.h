@@ -1,6 +1,7 @@
 // Helpers for the kernel-level tests (tests/kernels): thread-count control for determinism checks, a
 // ragged segment table that owns its arrays, random vectors.
 #pragma once
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <random>
@@ -49,6 +50,18 @@ std::vector<T> random_vec(size_t n, unsigned seed, double lo = -1.0, double hi =
   std::vector<T> v(n);
   for (auto& x : v) x = static_cast<T>(d(g));
   return v;
+}
+
+// <a, b> and sum |a_i b_i| (the scale of a dot-product identity's rounding).
+inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+inline double abs_dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += std::abs(a[i] * b[i]);
+  return s;
 }
 
 // Bitwise equality of two vectors (determinism checks).

@@ -1,11 +1,9 @@
-// CUDA parity tests of the Philox draws and the Adam update (kernels/cuda/random_adam.cu) against the CPU
-// kernels (kernels/random.h, kernels/adam.h). Uniform draws must equal the CPU's bit for bit (tolerance 0);
+// CUDA parity tests of the Philox draws (kernels/cuda/random.cu) against the CPU kernels
+// (kernels/random.h). Uniform draws must equal the CPU's bit for bit (tolerance 0);
 // normal draws run the same double Box-Muller with the device's log/cos, so float64 is held to 1e-15
 // (norm-wise relative; each element within 4e-15 relative) and float32 to equality or one ulp per element.
 // The counter offset lives in device memory and is read there (changing it on the device changes the draw).
-// Adam runs 3 steps of increment_step + adam_update on the GPU against *step += 1 + kern::adam_update on the
-// CPU: float64 1e-12, float32 1e-5 (norm-wise relative; only pow differs). Outputs are NaN-poisoned; the
-// same GPU call twice gives identical bits. Tag [cuda]; skipped without a GPU (SB_REQUIRE_CUDA).
+// The same GPU call twice gives identical bits. Tag [cuda]; skipped without a GPU (SB_REQUIRE_CUDA).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -14,7 +12,6 @@
 #include <type_traits>
 #include <vector>
 
-#include "kernels/adam.h"
 #include "kernels/check.h"
 #include "kernels/cuda/kernels.h"
 #include "kernels/random.h"
@@ -28,11 +25,7 @@ namespace {
 using sb::test::DeviceBuffer;
 using sb::test::random_vec;
 using sb::test::same_bits;
-
-template <class T>
-const char* type_name() {
-  return std::is_same<T, double>::value ? "float64" : "float32";
-}
+using sb::test::type_name;
 
 constexpr uint64_t kSeed = 0x0123456789abcdefull, kStream = 7;
 
@@ -102,36 +95,6 @@ void normal_parity(int64_t n, int64_t offset) {
   }
 }
 
-template <class T>
-void adam_parity(int64_t n, unsigned seed) {
-  INFO(type_name<T>() << " adam n " << n);
-  AdamHyper h;
-  h.lr = 1e-3;
-  h.beta1 = 0.9;
-  h.beta2 = 0.999;
-  h.eps = 1e-8;
-  // Non-zero moments (v >= 0) so every term of the update takes part from the first step.
-  std::vector<T> p = random_vec<T>(n, seed), m = random_vec<T>(n, seed + 1, -0.1, 0.1),
-                 v = random_vec<T>(n, seed + 2, 0.0, 0.01);
-  DeviceBuffer<T> dp(p), dm(m), dv(v);
-  DeviceBuffer<int64_t> dstep(std::vector<int64_t>{0});
-  int64_t step = 0;
-  const double tol = std::is_same<T, double>::value ? 1e-12 : 1e-5;
-  for (int s = 1; s <= 3; ++s) {
-    INFO("step " << s);
-    const auto g = random_vec<T>(n, seed + 10 + s, -2.0, 2.0);
-    const DeviceBuffer<T> dg(g);
-    step += 1;
-    adam_update<T>(n, p.data(), g.data(), m.data(), v.data(), &step, h);
-    gpu::increment_step(dstep.get());
-    gpu::adam_update<T>(n, dp.get(), dg.get(), dm.get(), dv.get(), dstep.get(), h);
-    REQUIRE(dstep.download() == std::vector<int64_t>{step});
-    SB_REQUIRE_PARITY(dm.download(), m, tol);
-    SB_REQUIRE_PARITY(dv.download(), v, tol);
-    SB_REQUIRE_PARITY(dp.download(), p, tol);
-  }
-}
-
 }  // namespace
 
 TEST_CASE("cuda random_uniform: equals the CPU bit for bit, float and double, offsets and sizes", "[cuda]") {
@@ -181,37 +144,4 @@ TEST_CASE("cuda random: n = 0 is a no-op and a negative n names the op", "[cuda]
   CHECK_THROWS_WITH(gpu::random_uniform<float>(out.get(), -1, kSeed, kStream, doff.get()),
                     Catch::Contains("[random_uniform]"));
   CHECK_THROWS_WITH(gpu::random_normal<float>(out.get(), 4, kSeed, kStream, nullptr), Catch::Contains("[random_normal]"));
-}
-
-TEST_CASE("cuda adam_update: three steps with increment_step match the CPU, float and double", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  for (int64_t n : {int64_t(1), int64_t(4099), int64_t(1000003)}) {
-    adam_parity<double>(n, 600);
-    adam_parity<float>(n, 700);
-  }
-}
-
-TEST_CASE("cuda adam_update: the same update twice gives identical bits", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  const int64_t n = 70001;
-  const auto p = random_vec<float>(n, 1), g = random_vec<float>(n, 2), m = random_vec<float>(n, 3, -0.1, 0.1),
-             v = random_vec<float>(n, 4, 0.0, 0.01);
-  std::vector<std::vector<float>> results;
-  for (int rep = 0; rep < 2; ++rep) {
-    DeviceBuffer<float> dp(p), dm(m), dv(v);
-    const DeviceBuffer<float> dg(g);
-    const DeviceBuffer<int64_t> dstep(std::vector<int64_t>{5});
-    gpu::adam_update<float>(n, dp.get(), dg.get(), dm.get(), dv.get(), dstep.get(), AdamHyper{});
-    results.push_back(dp.download());
-  }
-  REQUIRE(same_bits(results[0], results[1]));
-}
-
-TEST_CASE("cuda increment_step: adds one on the device", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  DeviceBuffer<int64_t> step(std::vector<int64_t>{41});
-  gpu::increment_step(step.get());
-  REQUIRE(step.download() == std::vector<int64_t>{42});
-  gpu::increment_step(step.get());
-  REQUIRE(step.download() == std::vector<int64_t>{43});
 }

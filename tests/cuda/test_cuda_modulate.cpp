@@ -1,24 +1,18 @@
-// CUDA parity tests of the ragged-segment kernels (kernels/cuda/ragged.cu): modulation forward and
-// backward (every norm, SPADE and FiLM, computed and given statistics, null gradient outputs), linear
-// resampling and its adjoint (up- and down-sampling), reflect padding and its adjoint, per-channel
-// segment sums and their broadcast. Each GPU result (kern::gpu, DeviceSegments::view()) is compared with
-// the CPU kernel (kern::, host pointers, host_view()) on random non-zero inputs, with NaN-poisoned
-// outputs so an element the GPU fails to write fails the bound. Tolerances (relative, norm-wise):
-// float64 1e-12, float32 1e-5; padding and broadcast are copies and must be exact (0). The same GPU
-// call twice must give identical bits. Tag [cuda]; skipped without a GPU (SB_REQUIRE_CUDA).
+// CUDA parity tests of the modulation kernels (kernels/cuda/modulate.cu): forward and backward for
+// every norm, SPADE and FiLM, computed and given statistics, null gradient outputs. Each GPU result
+// (kern::gpu, DeviceSegments::view()) is compared with the CPU kernel (kern::, host pointers,
+// host_view()) on random non-zero inputs, with NaN-poisoned outputs so an element the GPU fails to write
+// fails the bound. Tolerances (relative, norm-wise): float64 1e-12, float32 1e-5. The same GPU call twice
+// must give identical bits. Tag [cuda]; skipped without a GPU (SB_REQUIRE_CUDA).
 #include <catch2/catch.hpp>
 
 #include <cstdint>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "kernels/check.h"
 #include "kernels/cuda/kernels.h"
 #include "kernels/modulate.h"
-#include "kernels/pad.h"
-#include "kernels/resample.h"
-#include "kernels/segment_reduce.h"
 
 #include "support/cuda.h"
 #include "support/kernel_test.h"
@@ -30,30 +24,14 @@ using sb::test::DeviceBuffer;
 using sb::test::DeviceSegments;
 using sb::test::random_vec;
 using sb::test::same_bits;
-
+using sb::test::total_of;
+using sb::test::type_name;
+template <class T>
+using Out = sb::test::PoisonedOut<T>;
 template <class T>
 constexpr double tol() {
-  return std::is_same<T, double>::value ? 1e-12 : 1e-5;
+  return sb::test::parity_tol<T>();
 }
-template <class T>
-const char* type_name() {
-  return std::is_same<T, double>::value ? "float64" : "float32";
-}
-
-int64_t total_of(const std::vector<int64_t>& len) {
-  int64_t t = 0;
-  for (auto v : len) t += v;
-  return t;
-}
-
-// A poisoned device buffer of n elements (null when n == 0).
-template <class T>
-struct Out {
-  DeviceBuffer<T> buf;
-  explicit Out(size_t n) : buf(n) { buf.poison(); }
-  T* get() const { return buf.get(); }
-  std::vector<T> host() const { return buf.download(); }
-};
 
 const char* norm_name(NormKind n) {
   return n == NormKind::None ? "None" : n == NormKind::Instance ? "Instance" : "Batch";
@@ -175,84 +153,6 @@ void modulate_backward_parity(const std::vector<int64_t>& len, int64_t C, unsign
   }
 }
 
-template <class T>
-void resample_parity(const std::vector<int64_t>& in_len, const std::vector<int64_t>& out_len, int64_t C,
-                     unsigned seed) {
-  INFO(type_name<T>() << " resample segments " << in_len.size() << " C " << C);
-  const DeviceSegments in(in_len), out(out_len);
-  const int64_t ni = C * total_of(in_len), no = C * total_of(out_len);
-  const auto x = random_vec<T>(ni, seed), gy = random_vec<T>(no, seed + 1);
-  const DeviceBuffer<T> dx(x), dgy(gy);
-  std::vector<T> y(no), gx(ni);
-  resample_linear_forward<T>(C, in.host_view(), out.host_view(), x.data(), y.data());
-  resample_linear_adjoint<T>(C, in.host_view(), out.host_view(), gy.data(), gx.data());
-  std::vector<T> first_y, first_gx;
-  for (int rep = 0; rep < 2; ++rep) {
-    Out<T> dy(no), dgx(ni);
-    gpu::resample_linear_forward<T>(C, in.view(), out.view(), dx.get(), dy.get());
-    gpu::resample_linear_adjoint<T>(C, in.view(), out.view(), dgy.get(), dgx.get());
-    const auto ry = dy.host(), rgx = dgx.host();
-    SB_REQUIRE_PARITY(ry, y, tol<T>());
-    SB_REQUIRE_PARITY(rgx, gx, tol<T>());
-    if (rep == 0) {
-      first_y = ry;
-      first_gx = rgx;
-    } else {
-      REQUIRE(same_bits(ry, first_y));
-      REQUIRE(same_bits(rgx, first_gx));
-    }
-  }
-}
-
-template <class T>
-void pad_parity(const std::vector<int64_t>& len, int64_t pad, int64_t C, unsigned seed) {
-  INFO(type_name<T>() << " reflect pad " << pad << " segments " << len.size() << " C " << C);
-  const DeviceSegments s(len);
-  const int64_t count = static_cast<int64_t>(len.size());
-  const int64_t ni = C * total_of(len), np = C * (total_of(len) + 2 * pad * count);
-  const auto x = random_vec<T>(ni, seed), gy = random_vec<T>(np, seed + 1);
-  const DeviceBuffer<T> dx(x), dgy(gy);
-  std::vector<T> y(np), gx(ni);
-  reflect_pad_forward<T>(C, s.host_view(), pad, x.data(), y.data());
-  reflect_pad_adjoint<T>(C, s.host_view(), pad, gy.data(), gx.data());
-  Out<T> dy(np), dgx(ni);
-  gpu::reflect_pad_forward<T>(C, s.view(), pad, dx.get(), dy.get());
-  gpu::reflect_pad_adjoint<T>(C, s.view(), pad, dgy.get(), dgx.get());
-  SB_REQUIRE_PARITY(dy.host(), y, 0.0);
-  // The adjoint adds up to three padded frames in the CPU's order: expected exact too, held to the sum bound.
-  SB_REQUIRE_PARITY(dgx.host(), gx, tol<T>());
-}
-
-template <class T>
-void segment_sum_parity(const std::vector<int64_t>& len, int64_t C, unsigned seed) {
-  const DeviceSegments s(len);
-  const int64_t count = static_cast<int64_t>(len.size()), n = C * total_of(len);
-  const auto x = random_vec<T>(n, seed);
-  const DeviceBuffer<T> dx(x);
-  for (bool per_segment : {true, false}) {
-    INFO(type_name<T>() << " segments " << count << " C " << C << (per_segment ? " per segment" : " total"));
-    const int64_t ny = per_segment ? count * C : C;
-    std::vector<T> y(ny);
-    segment_channel_sum<T>(C, s.host_view(), per_segment, x.data(), y.data());
-    std::vector<T> first;
-    for (int rep = 0; rep < 2; ++rep) {
-      Out<T> dy(ny);
-      gpu::segment_channel_sum<T>(C, s.view(), per_segment, dx.get(), dy.get());
-      const auto r = dy.host();
-      SB_REQUIRE_PARITY(r, y, tol<T>());
-      if (rep == 0) first = r;
-      else REQUIRE(same_bits(r, first));
-    }
-    const auto v = random_vec<T>(ny, seed + 7);
-    const DeviceBuffer<T> dv(v);
-    std::vector<T> xb(n);
-    segment_channel_broadcast<T>(C, s.host_view(), per_segment, v.data(), xb.data());
-    Out<T> dxb(n);
-    gpu::segment_channel_broadcast<T>(C, s.view(), per_segment, dv.get(), dxb.get());
-    SB_REQUIRE_PARITY(dxb.host(), xb, 0.0);
-  }
-}
-
 }  // namespace
 
 TEST_CASE("cuda modulate_forward: CPU parity for every norm, SPADE and FiLM, computed and given stats",
@@ -296,54 +196,10 @@ TEST_CASE("cuda modulate_backward: CPU parity for every norm and every subset of
   }
 }
 
-TEST_CASE("cuda resample_linear: forward and adjoint CPU parity, up- and down-sampling, ragged and single",
-          "[cuda]") {
-  SB_REQUIRE_CUDA();
-  const std::vector<int64_t> in{3, 17, 64, 1};
-  unsigned seed = 300;
-  for (const auto& out : std::vector<std::vector<int64_t>>{
-           {6, 34, 128, 5},  // up
-           {2, 8, 31, 1},    // down
-           {7, 9, 64, 1},    // mixed, including an identity segment
-       }) {
-    resample_parity<double>(in, out, 5, seed++);
-    resample_parity<float>(in, out, 5, seed++);
-  }
-  resample_parity<double>({40}, {97}, 3, seed++);
-  resample_parity<float>({40}, {97}, 3, seed++);
-  resample_parity<double>({513}, {40}, 2, seed++);
-  resample_parity<float>({513}, {40}, 2, seed++);
-  resample_parity<double>({1, 2}, {5, 1}, 2, seed++);  // single-frame input and output
-}
-
-TEST_CASE("cuda reflect_pad: forward exact and adjoint CPU parity, pads 0 to 3 and minimum lengths", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  unsigned seed = 400;
-  for (int64_t pad = 0; pad <= 3; ++pad) {
-    // Ragged with segments at the minimum length pad + 1 (a frame mirrored from both sides), and a single one.
-    const std::vector<int64_t> ragged{pad + 1, 17, 64, pad + 2}, single{pad + 1};
-    pad_parity<double>(ragged, pad, 5, seed++);
-    pad_parity<float>(ragged, pad, 5, seed++);
-    pad_parity<double>(single, pad, 3, seed++);
-    pad_parity<float>({300}, pad, 2, seed++);
-  }
-}
-
-TEST_CASE("cuda segment_channel_sum and broadcast: CPU parity per segment and in total", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  unsigned seed = 500;
-  for (const auto& len : std::vector<std::vector<int64_t>>{{3, 17, 64, 1}, {40}, {300, 5, 513}, {4, 0, 6, 0}}) {
-    segment_sum_parity<double>(len, 6, seed++);
-    segment_sum_parity<float>(len, 6, seed++);
-  }
-}
-
-TEST_CASE("cuda ragged kernels: host-side checks name the op", "[cuda]") {
+TEST_CASE("cuda modulate: host-side checks name the op", "[cuda]") {
   SB_REQUIRE_CUDA();
   const DeviceSegments s({3, 2});
-  DeviceBuffer<double> x(2 * 5), y(2 * 13);
-  CHECK_THROWS_WITH(gpu::reflect_pad_forward<double>(2, s.view(), 2, x.get(), y.get()),
-                    Catch::Contains("[reflect_pad]") && Catch::Contains("pad + 1"));
+  DeviceBuffer<double> x(2 * 5);
   ModulateDesc d;
   d.channels = 2;
   d.norm = NormKind::Instance;
@@ -353,7 +209,4 @@ TEST_CASE("cuda ragged kernels: host-side checks name the op", "[cuda]") {
   d.use_given_stats = true;
   CHECK_THROWS_WITH(gpu::modulate_forward<double>(d, s.view(), x.get(), x.get(), x.get(), x.get(), nullptr, nullptr),
                     Catch::Contains("[modulate] expected given mean and rstd"));
-  const DeviceSegments t({3});
-  CHECK_THROWS_WITH(gpu::resample_linear_forward<double>(2, s.view(), t.view(), x.get(), y.get()),
-                    Catch::Contains("[resample_linear]"));
 }

@@ -1,0 +1,64 @@
+// CUDA twins of the counter-based random draws (kernels/random.h, SPEC §5; CPU reference
+// kernels/cpu/random.cpp). Philox4x32-10 and the draw transforms come from kernels/philox_core.h, shared
+// with the CPU kernels (__umulhi on the device); the counter offset is read from device memory inside the
+// kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in double
+// and differs only by the device's log/cos rounding (a few ulp of double) before rounding to T.
+// One thread per element, grid-stride. Checked by tests/cuda/test_cuda_random.cpp.
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/check.h"
+#include "kernels/cuda/common.cuh"
+#include "kernels/cuda/kernels.h"
+#include "kernels/philox_core.h"
+#include "kernels/random.h"
+
+namespace sb::kern::gpu {
+namespace {
+
+using philox::Key2;
+using philox::make_key;
+using philox::normal_at;
+using philox::uniform_at;
+
+// Counter arithmetic is modulo 2^64 (the offset is a signed tensor value; its bits are what count).
+template <class T>
+__global__ void uniform_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = first_index(); i < n; i += grid_step())
+    out[i] = uniform_at<T>(base + static_cast<uint64_t>(i), k);
+}
+template <class T>
+__global__ void normal_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = first_index(); i < n; i += grid_step())
+    out[i] = normal_at<T>(base + static_cast<uint64_t>(i), k);
+}
+
+}  // namespace
+
+
+template <class T>
+void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  SB_CHECK(n >= 0, "[random_uniform] expected a non-negative element count, got {}", n);
+  if (n == 0) return;
+  SB_CHECK(out != nullptr && offset != nullptr, "[random_uniform] expected output and offset pointers, got null");
+  uniform_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  SB_CUDA_LAUNCH("random_uniform");
+}
+
+template <class T>
+void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  SB_CHECK(n >= 0, "[random_normal] expected a non-negative element count, got {}", n);
+  if (n == 0) return;
+  SB_CHECK(out != nullptr && offset != nullptr, "[random_normal] expected output and offset pointers, got null");
+  normal_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  SB_CUDA_LAUNCH("random_normal");
+}
+
+template void random_uniform<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_uniform<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_normal<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
+template void random_normal<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+
+}  // namespace sb::kern::gpu

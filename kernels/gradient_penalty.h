@@ -1,0 +1,20 @@
+// Gradient-penalty seed kernel (SPEC §7 step 2): per-frame norms of the critic's input gradient, the
+// penalty per segment and the seed of the double backward. The layer-by-layer double backward itself is
+// skeleton_conv_double_backward (kernels/skeleton_conv.h). Checked by
+// tests/kernels/test_gradient_penalty.cpp against naive per-frame norms and by the engine's
+// critic_gradient_penalty tests (tests/engine/test_ops_penalty.cpp).
+#pragma once
+#include <cstdint>
+
+#include "kernels/segments.h"
+
+namespace sb::kern {
+
+// Gradient-penalty seed (SPEC §7 steps 2): for gradients g of shape (C x L_k) per segment,
+//   penalty[k] = (1/L_k) sum_t (||g[:,t]||_2 - 1)^2
+//   seed[:,t]  = coef[k] * (2/L_k) * (||g_t|| - 1) * g_t / ||g_t||   (0 where ||g_t|| = 0)
+// coef is per segment (lambda_gp / K for the critic loss). seed may be null.
+template <class T>
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed);
+
+}  // namespace sb::kern
