@@ -95,8 +95,10 @@ file(GLOB_RECURSE SKELBLEND_CPU_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 if(SKELBLEND_HAS_CUDA)
   file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*.cu)
 else()
-  # One *_stub.cpp per kernel family: each CUDA entry point throws "[op] has no CUDA build".
+  # no_cuda.cpp defines every kernel family's CUDA twin (from the family's list) and the *_stub.cpp files
+  # the other CUDA entry points (runtime_stub.cpp: memory, copies), each throwing "[op] has no CUDA build".
   file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*_stub.cpp)
+  list(APPEND SKELBLEND_CUDA_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/no_cuda.cpp)
 endif()
 add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS})
 target_include_directories(skelblend_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

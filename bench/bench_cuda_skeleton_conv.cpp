@@ -1,5 +1,5 @@
 // Benchmark of the CUDA skeleton-convolution kernels (kernels/cuda/skeleton_conv.cu, declared in
-// kernels/cuda/kernels.h) on the SPEC §11 shapes of bench/bench_skeleton_conv.cpp: the 29-entity Mixamo
+// kernels/skeleton_conv.h) on the SPEC §11 shapes of bench/bench_skeleton_conv.cpp: the 29-entity Mixamo
 // topology (Σ|N| = 167), layers 174->145->261->261->174 (6/5/9/9/6 channels per entity) and the critic's
 // plain 261->1 head, kernel 5 with reflect padding, T = 360, batch 2 and batch 8 (segments of T frames).
 // Times forward (bias + leaky 0.2 epilogue), backward_data, backward_weight (+bias) and the GP double
@@ -37,7 +37,6 @@
 #include <vector>
 
 #include "bench/mixamo_topology.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/segments.h"
 #include "kernels/skeleton_conv.h"
 

@@ -1,7 +1,6 @@
 // The autograd engine: graph recording, numerics checks, and the reverse sweep (engine/autograd.h).
 #include "engine/autograd.h"
 
-#include "kernels/cuda/kernels.h"
 
 #include <atomic>
 #include <cstdlib>

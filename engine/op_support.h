@@ -4,7 +4,6 @@
 #include "engine/autograd.h"
 #include "engine/ops.h"
 #include "kernels/cuda_backend.h"
-#include "kernels/cuda/kernels.h"
 
 namespace sb::detail {
 
@@ -21,8 +20,9 @@ inline void require_cpu(const char* op, const Tensor& t) {
   if (t.defined() && t.device() == Device::CUDA) cuda::no_cuda_build(op);
 }
 
-// The kernel of `name` for `device`: the CPU kernel (kernels/<family>.h) or its CUDA twin of the same
-// signature (kernels/cuda/kernels.h), e.g. SB_KERNEL(x.device(), unary<T>)(op, n, x, y, p).
+// The kernel of `name` for `device`: the CPU kernel or its CUDA twin of the same signature, both
+// declared in kernels/<family>.h from the family's list (kernels/kernel_list.h), e.g.
+// SB_KERNEL(x.device(), unary<T>)(op, n, x, y, p).
 #define SB_KERNEL(device, ...) \
   ((device) == ::sb::Device::CUDA ? &::sb::kern::gpu::__VA_ARGS__ : &::sb::kern::__VA_ARGS__)
 

@@ -77,9 +77,9 @@ Tensor cast(const Tensor& x, DType dtype) {
   Tensor xc = x.detach().contiguous();
   Tensor out = empty(x.shape(), dtype, x.device());
   if (dtype == DType::F64)
-    SB_KERNEL(x.device(), convert<float, double>)(x.numel(), xc.data<float>(), out.data<double>());
+    SB_KERNEL(x.device(), convert<float>)(x.numel(), xc.data<float>(), out.data<double>());
   else
-    SB_KERNEL(x.device(), convert<double, float>)(x.numel(), xc.data<double>(), out.data<float>());
+    SB_KERNEL(x.device(), convert<double>)(x.numel(), xc.data<double>(), out.data<float>());
   DType from = x.dtype();
   return record("cast", out, {x}, [from](const Tensor& g) -> std::vector<Tensor> { return {cast(g, from)}; });
 }

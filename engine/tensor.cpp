@@ -1,7 +1,6 @@
 // Tensor storage, views' metadata, factories and host access (engine/tensor.h).
 #include "engine/tensor.h"
 
-#include "kernels/cuda/kernels.h"
 
 #include <cstring>
 

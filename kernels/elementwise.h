@@ -1,9 +1,14 @@
 // Elementwise, copy and conversion CPU kernels used by the engine's basic ops (row reductions and scans
 // are kernels/reduce.h, gathers and small linear algebra kernels/index_linalg.h). They work on raw
-// pointers; the engine makes inputs contiguous (or passes broadcast strides) and owns shapes. Checked through the engine ops' forward tests and finite-difference gradchecks
-// (tests/engine/test_ops_*.cpp).
+// pointers; the engine makes inputs contiguous (or passes broadcast strides) and owns shapes. CPU kernels
+// in kernels/cpu/elementwise.cpp, CUDA twins (gpu::) in kernels/cuda/elementwise.cu. Checked through the
+// engine ops' forward tests and finite-difference gradchecks (tests/engine/test_ops_*.cpp) and on the GPU
+// by tests/cuda/test_cuda_elementwise.cpp.
 #pragma once
 #include <cstdint>
+#include <type_traits>
+
+#include "kernels/kernel_list.h"
 
 namespace sb::kern {
 
@@ -23,34 +28,39 @@ enum class UnaryOp : int {
 
 enum class BinaryOp : int { Add, Sub, Mul, Div };
 
-// y[i] = op(x[i]) over n contiguous elements.
+// The other float precision: the destination type of convert.
 template <class T>
-void unary(UnaryOp op, int64_t n, const T* x, T* y, double p);
+using other_float_t = std::conditional_t<std::is_same<T, float>::value, double, float>;
 
-// out (contiguous, `shape`) = op(a, b) with element strides sa, sb (0 for broadcast dimensions).
-template <class T>
-void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b,
-            const int64_t* sb, T* out);
+// unary: y[i] = op(x[i]) over n contiguous elements.
+// binary: out (contiguous, `shape`) = op(a, b) with element strides sa, sb (0 for broadcast dimensions).
+// where: out = mask ? a : b, all strided like binary (mask is 0/1 in T).
+// copy_strided: dst (contiguous, `shape`) = src read with element strides ss.
+// copy_into_axis: writes a contiguous (outer, n_src, inner) block into a contiguous (outer, n_dst, inner)
+//   tensor at position dst_off along the middle axis (concatenation).
+// convert: dst[i] = src[i] in the other float precision (float <-> double).
+// count_nonfinite: the number of non-finite values among n (for SKELBLEND_CHECK_NUMERICS); the GPU twin
+//   synchronises (it returns a host value).
+// gpu::fill: dst[i] = T(v) (the CPU fills in Tensor::fill_).
+#define SB_ELEMENTWISE_KERNELS(X, T)                                                                                   \
+  X(T, FLOATS, void, unary, "unary", (UnaryOp op, int64_t n, const T* x, T* y, double p))                              \
+  X(T, FLOATS, void, binary, "binary",                                                                                 \
+    (BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,        \
+     T* out))                                                                                                          \
+  X(T, FLOATS, void, where, "where",                                                                                   \
+    (int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,      \
+     const int64_t* sb, T* out))                                                                                       \
+  X(T, ALL, void, copy_strided, "copy_strided",                                                                        \
+    (int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst))                                         \
+  X(T, ALL, void, copy_into_axis, "copy_into_axis",                                                                    \
+    (int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst))               \
+  X(T, FLOATS, void, convert, "convert", (int64_t n, const T* src, other_float_t<T>* dst))                             \
+  X(T, FLOATS, int64_t, count_nonfinite, "count_nonfinite", (int64_t n, const T* x))                                   \
+  X(T, GPU_ALL, void, fill, "fill", (int64_t n, T* dst, double v))
 
-// out = mask ? a : b, all strided like binary (mask is 0/1 in T).
-template <class T>
-void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa,
-           const T* b, const int64_t* sb, T* out);
-
-// dst (contiguous, `shape`) = src read with element strides ss. Works for any trivially copyable T.
-template <class T>
-void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst);
-
-// Writes a contiguous (outer, n_src, inner) block into a contiguous (outer, n_dst, inner) tensor at
-// position dst_off along the middle axis (concatenation).
-template <class T>
-void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst);
-// dst[i] = D(src[i]) (dtype conversion).
-template <class S, class D>
-void convert(int64_t n, const S* src, D* dst);
-
-// Number of non-finite values among n (for SKELBLEND_CHECK_NUMERICS).
-template <class T>
-int64_t count_nonfinite(int64_t n, const T* x);
+SB_DECLARE_CPU_KERNELS(SB_ELEMENTWISE_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_ELEMENTWISE_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

@@ -6,6 +6,7 @@
 #pragma once
 #include <cstdint>
 
+#include "kernels/kernel_list.h"
 #include "kernels/segments.h"
 
 namespace sb::kern {
@@ -14,7 +15,14 @@ namespace sb::kern {
 //   penalty[k] = (1/L_k) sum_t (||g[:,t]||_2 - 1)^2
 //   seed[:,t]  = coef[k] * (2/L_k) * (||g_t|| - 1) * g_t / ||g_t||   (0 where ||g_t|| = 0)
 // coef is per segment (lambda_gp / K for the critic loss). seed may be null.
-template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed);
+// On the GPU coef, penalty and seed are device arrays (seed may be null).
+#define SB_GRADIENT_PENALTY_KERNELS(X, T)                                                                              \
+  X(T, FLOATS, void, gradient_penalty_seed, "skeleton_conv",                                                           \
+    (int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed))
+
+SB_DECLARE_CPU_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

@@ -6,6 +6,7 @@
 #pragma once
 #include <cstdint>
 
+#include "kernels/kernel_list.h"
 #include "kernels/segments.h"
 
 namespace sb::kern {
@@ -20,16 +21,21 @@ struct ModulateDesc {
   double eps = 1e-5;
 };
 
-// Statistics layout: Instance -> (count x C) per segment and channel; Batch -> (C); None -> unused (null).
-// mean/rstd are outputs (saved for backward) unless use_given_stats.
-template <class T>
-void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out,
-                      T* mean, T* rstd);
+// modulate_forward: statistics layout Instance -> (count x C) per segment and channel; Batch -> (C);
+//   None -> unused (null). mean/rstd are outputs (saved for backward) unless use_given_stats.
+// modulate_backward: gradients of out w.r.t. h, gamma, beta given gout and the saved statistics
+//   (overwrites; any output pointer may be null to skip it). With use_given_stats the statistics are
+//   constants.
+#define SB_MODULATE_KERNELS(X, T)                                                                                      \
+  X(T, FLOATS, void, modulate_forward, "modulate",                                                                     \
+    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out, T* mean, T* rstd))   \
+  X(T, FLOATS, void, modulate_backward, "modulate_backward",                                                           \
+    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout, const T* mean,               \
+     const T* rstd, T* gh, T* ggamma, T* gbeta))
 
-// Gradients of out w.r.t. h, gamma, beta given gout and the saved statistics (overwrites; any output
-// pointer may be null to skip it). With use_given_stats the statistics are constants.
-template <class T>
-void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout,
-                       const T* mean, const T* rstd, T* gh, T* ggamma, T* gbeta);
+SB_DECLARE_CPU_KERNELS(SB_MODULATE_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_MODULATE_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

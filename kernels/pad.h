@@ -6,16 +6,23 @@
 #pragma once
 #include <cstdint>
 
+#include "kernels/kernel_list.h"
 #include "kernels/segments.h"
 
 namespace sb::kern {
 
-// x: segments (C x L_k) described by `in`; y: (C x (L_k + 2 pad)) at C*(in.start[k] + 2 pad k).
-template <class T>
-void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y);
+// reflect_pad_forward: x segments (C x L_k) described by `in`; y (C x (L_k + 2 pad)) at
+//   C*(in.start[k] + 2 pad k).
+// reflect_pad_adjoint: gx (C x L_k) = P^T gy (overwrites gx).
+#define SB_PAD_KERNELS(X, T)                                                                                           \
+  X(T, FLOATS, void, reflect_pad_forward, "reflect_pad",                                                               \
+    (int64_t C, const Segments& in, int64_t pad, const T* x, T* y))                                                    \
+  X(T, FLOATS, void, reflect_pad_adjoint, "reflect_pad_adjoint",                                                       \
+    (int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx))
 
-// gx (C x L_k) = P^T gy (overwrites gx).
-template <class T>
-void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx);
+SB_DECLARE_CPU_KERNELS(SB_PAD_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_PAD_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

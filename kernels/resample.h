@@ -7,16 +7,22 @@
 #pragma once
 #include <cstdint>
 
+#include "kernels/kernel_list.h"
 #include "kernels/segments.h"
 
 namespace sb::kern {
 
-// x segments (C x in.len[k]) -> y segments (C x out.len[k]); in.count == out.count.
-template <class T>
-void resample_linear_forward(int64_t C, const Segments& in, const Segments& out, const T* x, T* y);
+// resample_linear_forward: x segments (C x in.len[k]) -> y segments (C x out.len[k]); in.count == out.count.
+// resample_linear_adjoint: gx = A^T gy (overwrites gx).
+#define SB_RESAMPLE_KERNELS(X, T)                                                                                      \
+  X(T, FLOATS, void, resample_linear_forward, "resample_linear",                                                       \
+    (int64_t C, const Segments& in, const Segments& out, const T* x, T* y))                                            \
+  X(T, FLOATS, void, resample_linear_adjoint, "resample_linear_adjoint",                                               \
+    (int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx))
 
-// gx = A^T gy (overwrites gx).
-template <class T>
-void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx);
+SB_DECLARE_CPU_KERNELS(SB_RESAMPLE_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_RESAMPLE_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

@@ -11,7 +11,7 @@ struct Segments {
   const int64_t* len = nullptr;   // frames per segment, host memory on the CPU backend
   const int64_t* start = nullptr; // prefix sums of len (start[0] = 0), same memory as len
   int64_t total = 0;              // sum of len
-  // Device copies of len and start for the CUDA kernels (kernels/cuda/kernels.h), which read the table
+  // Device copies of len and start for the CUDA kernels (kernels/kernel_list.h), which read the table
   // on the device and use the host arrays above only to size their launches. Null on the CPU backend.
   const int64_t* d_len = nullptr;
   const int64_t* d_start = nullptr;

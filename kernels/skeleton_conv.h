@@ -12,12 +12,14 @@
 // Data layout: ragged segments (segments.h), x segment k is (Cin x L_k) at Cin*start[k], y is
 // (Cout x L_k) at Cout*start[k].
 //
-// Checked by tests/kernels/test_skeleton_conv.cpp against dense naive loops, and by the engine's
-// gradchecks through the skeleton_conv op.
+// CPU kernels in kernels/cpu/skeleton_conv.cpp, CUDA twins (gpu::) in kernels/cuda/skeleton_conv.cu.
+// Checked by tests/kernels/test_skeleton_conv.cpp against dense naive loops, by the engine's gradchecks
+// through the skeleton_conv op, and on the GPU by tests/cuda/test_cuda_skeleton_conv.cpp.
 #pragma once
 #include <cstdint>
 #include <vector>
 
+#include "kernels/kernel_list.h"
 #include "kernels/segments.h"
 
 namespace sb::kern {
@@ -50,29 +52,34 @@ void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s);
 // the CPU data gradient builds them itself when a geometry comes without them.
 void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* rev_ptr, std::vector<int32_t>* rev_idx);
 
-// y = act(conv(reflectpad(x), W (.) M) + b). b may be null (no bias). act is leaky_relu with slope
-// `leaky_slope` when apply_act, identity otherwise (the fused epilogue).
-template <class T>
-void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b,
-                           T* y, bool apply_act, T leaky_slope);
+// skeleton_conv_forward: y = act(conv(reflectpad(x), W (.) M) + b). b may be null (no bias). act is
+//   leaky_relu with slope `leaky_slope` when apply_act, identity otherwise (the fused epilogue).
+// skeleton_conv_backward_data: gx = P^T (W^T (*) gy), the data gradient with the reflect-pad adjoint
+//   folded in (overwrites gx).
+// skeleton_conv_backward_weight: gw[o,i,k] = sum_t gy[o,t] * P(x)[i,t+k] inside the mask, exact 0 outside
+//   (overwrites gw); gb[o] = sum_t gy[o,t] when gb is non-null (overwrites gb). Deterministic
+//   tile-ordered sums over time.
+// skeleton_conv_double_backward: one layer of the gradient-penalty double backward (SPEC §7 step 3) in
+//   one pass:
+//     gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked)
+//     eps_out = phi'(u) (.) (W (*) P(eps_in))             (no bias; skipped when eps_out is null)
+//   where phi'(u) = 1 if u > 0 else leaky_slope, read from the layer's saved pre-activation u (u may be
+//   null when eps_out is null, i.e. for the last layer). The penalty seed is kernels/gradient_penalty.h.
+#define SB_SKELETON_CONV_KERNELS(X, T)                                                                                 \
+  X(T, FLOATS, void, skeleton_conv_forward, "skeleton_conv",                                                           \
+    (const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y, bool apply_act,               \
+     T leaky_slope))                                                                                                   \
+  X(T, FLOATS, void, skeleton_conv_backward_data, "skeleton_conv",                                                     \
+    (const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx))                                        \
+  X(T, FLOATS, void, skeleton_conv_backward_weight, "skeleton_conv",                                                   \
+    (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb))                                 \
+  X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                                   \
+    (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* w, const T* u,                \
+     T leaky_slope, T* gw, T* eps_out))
 
-// gx = P^T (W^T (*) gy): the data gradient, with the reflect-pad adjoint folded in (overwrites gx).
-template <class T>
-void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx);
-
-// gw[o,i,k] = sum_t gy[o,t] * P(x)[i,t+k] inside the mask, exact 0 outside (overwrites gw);
-// gb[o] = sum_t gy[o,t] when gb is non-null (overwrites gb). Deterministic tile-ordered sums over time.
-template <class T>
-void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw,
-                                   T* gb);
-
-// One layer of the gradient-penalty double backward (SPEC §7 step 3) in one pass:
-//   gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked)
-//   eps_out = phi'(u) (.) (W (*) P(eps_in))             (no bias; skipped when eps_out is null)
-// where phi'(u) = 1 if u > 0 else leaky_slope, read from the layer's saved pre-activation u
-// (u may be null when eps_out is null, i.e. for the last layer).
-template <class T>
-void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
-                                   const T* w, const T* u, T leaky_slope, T* gw, T* eps_out);
+SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_SKELETON_CONV_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

@@ -28,7 +28,6 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
   });
 }
 
-template void adam_update<float>(int64_t, float*, const float*, float*, float*, const int64_t*, const AdamHyper&);
-template void adam_update<double>(int64_t, double*, const double*, double*, double*, const int64_t*, const AdamHyper&);
+SB_INSTANTIATE_CPU_KERNELS(SB_ADAM_KERNELS)
 
 }  // namespace sb::kern

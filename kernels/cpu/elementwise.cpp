@@ -145,12 +145,10 @@ void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, i
   }, 64);
 }
 
-template <class S, class D>
-void convert(int64_t n, const S* src, D* dst) {
-  for (int64_t i = 0; i < n; ++i) dst[i] = static_cast<D>(src[i]);
+template <class T>
+void convert(int64_t n, const T* src, other_float_t<T>* dst) {
+  for (int64_t i = 0; i < n; ++i) dst[i] = static_cast<other_float_t<T>>(src[i]);
 }
-template void convert<float, double>(int64_t, const float*, double*);
-template void convert<double, float>(int64_t, const double*, float*);
 
 template <class T>
 int64_t count_nonfinite(int64_t n, const T* x) {
@@ -159,19 +157,6 @@ int64_t count_nonfinite(int64_t n, const T* x) {
   return bad;
 }
 
-#define SB_INST(T)                                                                                            \
-  template void unary<T>(UnaryOp, int64_t, const T*, T*, double);                                             \
-  template void binary<T>(BinaryOp, int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, T*); \
-  template void where<T>(int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, const T*,    \
-                         const int64_t*, T*);                                                                 \
-  template int64_t count_nonfinite<T>(int64_t, const T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
-template void copy_strided<float>(int, const int64_t*, const float*, const int64_t*, float*);
-template void copy_strided<double>(int, const int64_t*, const double*, const int64_t*, double*);
-template void copy_into_axis<float>(int64_t, int64_t, int64_t, const float*, int64_t, int64_t, float*);
-template void copy_into_axis<double>(int64_t, int64_t, int64_t, const double*, int64_t, int64_t, double*);
-template void copy_strided<int64_t>(int, const int64_t*, const int64_t*, const int64_t*, int64_t*);
+SB_INSTANTIATE_CPU_KERNELS(SB_ELEMENTWISE_KERNELS)
 
 }  // namespace sb::kern

@@ -75,8 +75,6 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
   }
 }
 
-template void gradient_penalty_seed<float>(int64_t, const Segments&, const float*, const float*, float*, float*);
-template void gradient_penalty_seed<double>(int64_t, const Segments&, const double*, const double*, double*,
-                                            double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
 
 }  // namespace sb::kern

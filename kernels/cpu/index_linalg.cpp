@@ -67,13 +67,6 @@ void matmul(int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T*
   }, 2);
 }
 
-#define SB_INST(T)                                                                                   \
-  template void index_select<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*); \
-  template void index_add<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*);    \
-  template void cross3<T>(int64_t, int64_t, const T*, const T*, T*);                               \
-  template void matmul<T>(int64_t, int64_t, int64_t, int64_t, const T*, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_CPU_KERNELS(SB_INDEX_LINALG_KERNELS)
 
 }  // namespace sb::kern

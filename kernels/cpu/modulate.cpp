@@ -210,13 +210,6 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
       kMinParallel);
 }
 
-template void modulate_forward<float>(const ModulateDesc&, const Segments&, const float*, const float*, const float*,
-                                      float*, float*, float*);
-template void modulate_forward<double>(const ModulateDesc&, const Segments&, const double*, const double*,
-                                       const double*, double*, double*, double*);
-template void modulate_backward<float>(const ModulateDesc&, const Segments&, const float*, const float*, const float*,
-                                       const float*, const float*, float*, float*, float*);
-template void modulate_backward<double>(const ModulateDesc&, const Segments&, const double*, const double*,
-                                        const double*, const double*, const double*, double*, double*, double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_MODULATE_KERNELS)
 
 }  // namespace sb::kern

@@ -65,9 +65,6 @@ void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy
       kMinParallelRows);
 }
 
-template void reflect_pad_forward<float>(int64_t, const Segments&, int64_t, const float*, float*);
-template void reflect_pad_forward<double>(int64_t, const Segments&, int64_t, const double*, double*);
-template void reflect_pad_adjoint<float>(int64_t, const Segments&, int64_t, const float*, float*);
-template void reflect_pad_adjoint<double>(int64_t, const Segments&, int64_t, const double*, double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_PAD_KERNELS)
 
 }  // namespace sb::kern

@@ -46,9 +46,6 @@ void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int6
       n, [&](int64_t i) { out[i] = philox::normal_at<T>(base + static_cast<uint64_t>(i), k); }, kMinParallel);
 }
 
-template void random_uniform<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_uniform<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_normal<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_normal<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+SB_INSTANTIATE_CPU_KERNELS(SB_RANDOM_KERNELS)
 
 }  // namespace sb::kern

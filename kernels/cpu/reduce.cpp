@@ -95,13 +95,6 @@ void cumsum(int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T
   });
 }
 
-#define SB_INST(T)                                                               \
-  template void sum_rows<T>(int64_t, int64_t, const T*, T*);                     \
-  template void norm_rows<T>(int64_t, int64_t, const T*, T*);                    \
-  template void max_rows<T>(int64_t, int64_t, const T*, T*, int64_t*);           \
-  template void cumsum<T>(int64_t, int64_t, int64_t, bool, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_CPU_KERNELS(SB_REDUCE_KERNELS)
 
 }  // namespace sb::kern

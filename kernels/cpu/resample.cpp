@@ -98,9 +98,6 @@ void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out,
       kMinParallelRows);
 }
 
-template void resample_linear_forward<float>(int64_t, const Segments&, const Segments&, const float*, float*);
-template void resample_linear_forward<double>(int64_t, const Segments&, const Segments&, const double*, double*);
-template void resample_linear_adjoint<float>(int64_t, const Segments&, const Segments&, const float*, float*);
-template void resample_linear_adjoint<double>(int64_t, const Segments&, const Segments&, const double*, double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_RESAMPLE_KERNELS)
 
 }  // namespace sb::kern

@@ -40,9 +40,6 @@ void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, c
   }, 8);
 }
 
-template void segment_channel_sum<float>(int64_t, const Segments&, bool, const float*, float*);
-template void segment_channel_sum<double>(int64_t, const Segments&, bool, const double*, double*);
-template void segment_channel_broadcast<float>(int64_t, const Segments&, bool, const float*, float*);
-template void segment_channel_broadcast<double>(int64_t, const Segments&, bool, const double*, double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_SEGMENT_REDUCE_KERNELS)
 
 }  // namespace sb::kern

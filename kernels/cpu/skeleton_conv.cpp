@@ -572,17 +572,6 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   if (eps_out) forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
 }
 
-#define SB_INSTANTIATE_SKELETON_CONV(T)                                                                          \
-  template void skeleton_conv_forward<T>(const SkelConvGeom&, const Segments&, const T*, const T*, const T*, T*, \
-                                         bool, T);                                                               \
-  template void skeleton_conv_backward_data<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*);    \
-  template void skeleton_conv_backward_weight<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*,   \
-                                                 T*);                                                            \
-  template void skeleton_conv_double_backward<T>(const SkelConvGeom&, const Segments&, const T*, const T*,       \
-                                                 const T*, const T*, T, T*, T*);
-
-SB_INSTANTIATE_SKELETON_CONV(float)
-SB_INSTANTIATE_SKELETON_CONV(double)
-#undef SB_INSTANTIATE_SKELETON_CONV
+SB_INSTANTIATE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 
 }  // namespace sb::kern

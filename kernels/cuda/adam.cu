@@ -8,7 +8,6 @@
 #include "kernels/adam.h"
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 
 namespace sb::kern::gpu {
 namespace {
@@ -55,7 +54,8 @@ __global__ void adam_kernel(int64_t n, T* p, const T* g, T* m, T* v, const int64
     adam_at(i, p, g, m, v, sc.step_size, sc.bc2_sqrt, a);
 }
 
-__global__ void increment_step_kernel(int64_t* step) {
+template <class T>
+__global__ void increment_step_kernel(T* step) {
   if (blockIdx.x == 0 && threadIdx.x == 0) *step += 1;
 }
 
@@ -78,14 +78,13 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
   SB_CUDA_LAUNCH("adam_update");
 }
 
-void increment_step(int64_t* step) {
+template <class T>
+void increment_step(T* step) {
   SB_CHECK(step != nullptr, "[increment_step] expected a step pointer, got null");
-  increment_step_kernel<<<1, 1>>>(step);
+  increment_step_kernel<T><<<1, 1>>>(step);
   SB_CUDA_LAUNCH("increment_step");
 }
 
-template void adam_update<float>(int64_t, float*, const float*, float*, float*, const int64_t*, const AdamHyper&);
-template void adam_update<double>(int64_t, double*, const double*, double*, double*, const int64_t*,
-                                  const AdamHyper&);
+SB_INSTANTIATE_GPU_KERNELS(SB_ADAM_KERNELS)
 
 }  // namespace sb::kern::gpu

@@ -1,5 +1,5 @@
 // CUDA twins of the elementwise, copy and conversion kernels (kernels/elementwise.h, CPU reference
-// kernels/cpu/elementwise.cpp), plus fill, add_to_counter and count_nonfinite (kernels/cuda/kernels.h).
+// kernels/cpu/elementwise.cpp), plus fill and count_nonfinite.
 // One thread per output element in grid-stride loops; each element is computed once with the CPU's
 // formula (no fused multiply-add: built with --fmad=false), so only the device's exp/log/tanh/pow may
 // round differently from the host's. count_nonfinite sums integer per-block partials in block order.
@@ -12,7 +12,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
+#include "kernels/elementwise.h"
 #include "kernels/elementwise_formulas.h"
 
 namespace sb::kern::gpu {
@@ -72,10 +72,6 @@ __global__ void convert_kernel(int64_t n, const S* src, D* dst) {
 template <class T>
 __global__ void fill_kernel(int64_t n, T* dst, T v) {
   for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = v;
-}
-
-__global__ void add_to_counter_kernel(int64_t* offset, int64_t n) {
-  if (blockIdx.x == 0 && threadIdx.x == 0) *offset += n;
 }
 
 // Sums kThreads per-thread values of a block in shared memory (a fixed tree); thread 0 gets the total.
@@ -168,10 +164,10 @@ void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, i
   SB_CUDA_LAUNCH("copy_into_axis");
 }
 
-template <class S, class D>
-void convert(int64_t n, const S* src, D* dst) {
+template <class T>
+void convert(int64_t n, const T* src, other_float_t<T>* dst) {
   if (n <= 0) return;
-  convert_kernel<S, D><<<blocks_for(n), kThreads>>>(n, src, dst);
+  convert_kernel<T, other_float_t<T>><<<blocks_for(n), kThreads>>>(n, src, dst);
   SB_CUDA_LAUNCH("convert");
 }
 
@@ -180,11 +176,6 @@ void fill(int64_t n, T* dst, double v) {
   if (n <= 0) return;
   fill_kernel<T><<<blocks_for(n), kThreads>>>(n, dst, static_cast<T>(v));
   SB_CUDA_LAUNCH("fill");
-}
-
-void add_to_counter(int64_t* offset, int64_t n) {
-  add_to_counter_kernel<<<1, 1>>>(offset, n);
-  SB_CUDA_LAUNCH("add_to_counter");
 }
 
 template <class T>
@@ -203,24 +194,6 @@ int64_t count_nonfinite(int64_t n, const T* x) {
   return bad;
 }
 
-#define SB_INST(T)                                                                                            \
-  template void unary<T>(UnaryOp, int64_t, const T*, T*, double);                                             \
-  template void binary<T>(BinaryOp, int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, T*); \
-  template void where<T>(int, const int64_t*, const T*, const int64_t*, const T*, const int64_t*, const T*,    \
-                         const int64_t*, T*);                                                                 \
-  template int64_t count_nonfinite<T>(int64_t, const T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
-#define SB_INST_COPY(T)                                                                                \
-  template void copy_strided<T>(int, const int64_t*, const T*, const int64_t*, T*);                    \
-  template void copy_into_axis<T>(int64_t, int64_t, int64_t, const T*, int64_t, int64_t, T*);          \
-  template void fill<T>(int64_t, T*, double);
-SB_INST_COPY(float)
-SB_INST_COPY(double)
-SB_INST_COPY(int64_t)
-#undef SB_INST_COPY
-template void convert<float, double>(int64_t, const float*, double*);
-template void convert<double, float>(int64_t, const double*, float*);
+SB_INSTANTIATE_GPU_KERNELS(SB_ELEMENTWISE_KERNELS)
 
 }  // namespace sb::kern::gpu

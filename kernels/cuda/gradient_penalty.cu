@@ -11,7 +11,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
+#include "kernels/gradient_penalty.h"
 
 namespace sb::kern::gpu {
 namespace {
@@ -93,8 +93,6 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
   SB_CUDA_LAUNCH("skeleton_conv");
 }
 
-template void gradient_penalty_seed<float>(int64_t, const Segments&, const float*, const float*, float*, float*);
-template void gradient_penalty_seed<double>(int64_t, const Segments&, const double*, const double*, double*,
-                                            double*);
+SB_INSTANTIATE_GPU_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
 
 }  // namespace sb::kern::gpu

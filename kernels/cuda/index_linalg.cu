@@ -11,7 +11,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
+#include "kernels/index_linalg.h"
 
 namespace sb::kern::gpu {
 
@@ -142,13 +142,6 @@ void matmul(int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T*
   SB_CUDA_LAUNCH("matmul");
 }
 
-#define SB_INST(T)                                                                                   \
-  template void index_select<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*); \
-  template void index_add<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*);    \
-  template void cross3<T>(int64_t, int64_t, const T*, const T*, T*);                               \
-  template void matmul<T>(int64_t, int64_t, int64_t, int64_t, const T*, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_GPU_KERNELS(SB_INDEX_LINALG_KERNELS)
 
 }  // namespace sb::kern::gpu

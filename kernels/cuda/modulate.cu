@@ -14,7 +14,6 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 #include "kernels/modulate.h"
 
 namespace sb::kern::gpu {
@@ -277,13 +276,6 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
   SB_CUDA_LAUNCH("modulate_backward");
 }
 
-#define SB_MODULATE_INSTANTIATE(T) \
-  template void modulate_forward<T>(const ModulateDesc&, const Segments&, const T*, const T*, const T*, T*, T*,  \
-                                    T*);                                                                         \
-  template void modulate_backward<T>(const ModulateDesc&, const Segments&, const T*, const T*, const T*,         \
-                                     const T*, const T*, T*, T*, T*);
-SB_MODULATE_INSTANTIATE(float)
-SB_MODULATE_INSTANTIATE(double)
-#undef SB_MODULATE_INSTANTIATE
+SB_INSTANTIATE_GPU_KERNELS(SB_MODULATE_KERNELS)
 
 }  // namespace sb::kern::gpu

@@ -7,7 +7,6 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 #include "kernels/pad.h"
 
 namespace sb::kern::gpu {
@@ -79,11 +78,6 @@ void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy
   SB_CUDA_LAUNCH("reflect_pad_adjoint");
 }
 
-#define SB_PAD_INSTANTIATE(T) \
-  template void reflect_pad_forward<T>(int64_t, const Segments&, int64_t, const T*, T*);  \
-  template void reflect_pad_adjoint<T>(int64_t, const Segments&, int64_t, const T*, T*);
-SB_PAD_INSTANTIATE(float)
-SB_PAD_INSTANTIATE(double)
-#undef SB_PAD_INSTANTIATE
+SB_INSTANTIATE_GPU_KERNELS(SB_PAD_KERNELS)
 
 }  // namespace sb::kern::gpu

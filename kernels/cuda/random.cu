@@ -3,13 +3,13 @@
 // with the CPU kernels (__umulhi on the device); the counter offset is read from device memory inside the
 // kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in double
 // and differs only by the device's log/cos rounding (a few ulp of double) before rounding to T.
-// One thread per element, grid-stride. Checked by tests/cuda/test_cuda_random.cpp.
+// One thread per element, grid-stride; add_to_counter advances a draw offset on the device. Checked by
+// tests/cuda/test_cuda_random.cpp.
 #include <cmath>
 #include <cstdint>
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 #include "kernels/philox_core.h"
 #include "kernels/random.h"
 
@@ -35,8 +35,13 @@ __global__ void normal_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) 
     out[i] = normal_at<T>(base + static_cast<uint64_t>(i), k);
 }
 
-}  // namespace
+// Counters stay on the device: advancing one needs no host read or synchronisation.
+template <class T>
+__global__ void add_to_counter_kernel(T* offset, int64_t n) {
+  if (blockIdx.x == 0 && threadIdx.x == 0) *offset += n;
+}
 
+}  // namespace
 
 template <class T>
 void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
@@ -56,9 +61,12 @@ void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int6
   SB_CUDA_LAUNCH("random_normal");
 }
 
-template void random_uniform<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_uniform<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_normal<float>(float*, int64_t, uint64_t, uint64_t, const int64_t*);
-template void random_normal<double>(double*, int64_t, uint64_t, uint64_t, const int64_t*);
+template <class T>
+void add_to_counter(T* offset, int64_t n) {
+  add_to_counter_kernel<T><<<1, 1>>>(offset, n);
+  SB_CUDA_LAUNCH("add_to_counter");
+}
+
+SB_INSTANTIATE_GPU_KERNELS(SB_RANDOM_KERNELS)
 
 }  // namespace sb::kern::gpu

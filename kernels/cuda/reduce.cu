@@ -14,7 +14,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
+#include "kernels/reduce.h"
 
 namespace sb::kern::gpu {
 
@@ -216,13 +216,6 @@ void cumsum(int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T
   SB_CUDA_LAUNCH("cumsum");
 }
 
-#define SB_INST(T)                                                        \
-  template void sum_rows<T>(int64_t, int64_t, const T*, T*);              \
-  template void norm_rows<T>(int64_t, int64_t, const T*, T*);             \
-  template void max_rows<T>(int64_t, int64_t, const T*, T*, int64_t*);    \
-  template void cumsum<T>(int64_t, int64_t, int64_t, bool, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_GPU_KERNELS(SB_REDUCE_KERNELS)
 
 }  // namespace sb::kern::gpu

@@ -7,7 +7,6 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 #include "kernels/resample.h"
 
 namespace sb::kern::gpu {
@@ -113,11 +112,6 @@ void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out,
   SB_CUDA_LAUNCH("resample_linear_adjoint");
 }
 
-#define SB_RESAMPLE_INSTANTIATE(T) \
-  template void resample_linear_forward<T>(int64_t, const Segments&, const Segments&, const T*, T*);  \
-  template void resample_linear_adjoint<T>(int64_t, const Segments&, const Segments&, const T*, T*);
-SB_RESAMPLE_INSTANTIATE(float)
-SB_RESAMPLE_INSTANTIATE(double)
-#undef SB_RESAMPLE_INSTANTIATE
+SB_INSTANTIATE_GPU_KERNELS(SB_RESAMPLE_KERNELS)
 
 }  // namespace sb::kern::gpu

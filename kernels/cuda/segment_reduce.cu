@@ -7,7 +7,6 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
 #include "kernels/segment_reduce.h"
 
 namespace sb::kern::gpu {
@@ -75,11 +74,6 @@ void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, c
   SB_CUDA_LAUNCH("segment_channel_broadcast");
 }
 
-#define SB_SEGMENT_REDUCE_INSTANTIATE(T) \
-  template void segment_channel_sum<T>(int64_t, const Segments&, bool, const T*, T*);  \
-  template void segment_channel_broadcast<T>(int64_t, const Segments&, bool, const T*, T*);
-SB_SEGMENT_REDUCE_INSTANTIATE(float)
-SB_SEGMENT_REDUCE_INSTANTIATE(double)
-#undef SB_SEGMENT_REDUCE_INSTANTIATE
+SB_INSTANTIATE_GPU_KERNELS(SB_SEGMENT_REDUCE_KERNELS)
 
 }  // namespace sb::kern::gpu

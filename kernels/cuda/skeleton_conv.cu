@@ -1,4 +1,4 @@
-// CUDA kernels of the skeleton convolution (kernels/cuda/kernels.h; contract and CPU reference in
+// CUDA kernels of the skeleton convolution (gpu:: twins declared in kernels/skeleton_conv.h; CPU reference in
 // kernels/skeleton_conv.h, kernels/cpu/skeleton_conv.cpp): forward with fused bias + leaky_relu, data
 // gradient with the reflect-pad adjoint folded in, weight/bias gradient, the gradient-penalty double
 // backward of one layer (the penalty seed is kernels/cuda/gradient_penalty.cu). Checked against the CPU kernels by
@@ -33,7 +33,7 @@
 
 #include "kernels/check.h"
 #include "kernels/cuda/common.cuh"
-#include "kernels/cuda/kernels.h"
+#include "kernels/skeleton_conv.h"
 
 namespace sb::kern::gpu {
 namespace {
@@ -513,18 +513,7 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
     launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 
-#define SB_INSTANTIATE_GPU_SKELETON_CONV(T)                                                                      \
-  template void skeleton_conv_forward<T>(const SkelConvGeom&, const Segments&, const T*, const T*, const T*, T*, \
-                                         bool, T);                                                               \
-  template void skeleton_conv_backward_data<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*);    \
-  template void skeleton_conv_backward_weight<T>(const SkelConvGeom&, const Segments&, const T*, const T*, T*,   \
-                                                 T*);                                                            \
-  template void skeleton_conv_double_backward<T>(const SkelConvGeom&, const Segments&, const T*, const T*,       \
-                                                 const T*, const T*, T, T*, T*);
-
-SB_INSTANTIATE_GPU_SKELETON_CONV(float)
-SB_INSTANTIATE_GPU_SKELETON_CONV(double)
-#undef SB_INSTANTIATE_GPU_SKELETON_CONV
+SB_INSTANTIATE_GPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 #undef SC_HD
 #undef SC_UNROLL
 

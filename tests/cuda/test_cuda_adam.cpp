@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "kernels/adam.h"
-#include "kernels/cuda/kernels.h"
 
 #include "support/cuda.h"
 #include "support/kernel_test.h"

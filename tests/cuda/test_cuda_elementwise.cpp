@@ -1,6 +1,6 @@
 // Parity of the CUDA elementwise, copy and conversion kernels (kernels/cuda/elementwise.cu) with their
 // CPU references (kernels/cpu/elementwise.cpp): every UnaryOp, broadcasting binary ops and where (0-stride
-// and transposed operands), strided copies, copy_into_axis, conversions, fill, add_to_counter and
+// and transposed operands), strided copies, copy_into_axis, conversions, fill and
 // count_nonfinite with planted NaN/Inf. Inputs are random and non-zero, GPU outputs start poisoned (NaN),
 // sizes are ragged (1, 257, 10007). Tolerances (relative error, SB_REQUIRE_PARITY): exact (0) for every op
 // that is a single IEEE operation or a copy; 1e-5 (float32) and 1e-12 (float64) where the device's
@@ -14,7 +14,6 @@
 #include <type_traits>
 #include <vector>
 
-#include "kernels/cuda/kernels.h"
 #include "kernels/elementwise.h"
 
 #include "support/cuda.h"
@@ -279,14 +278,14 @@ TEST_CASE("cuda convert: float to double and double to float match the CPU kerne
     const std::vector<double> d = random_vec<double>(n, 62, -1e3, 1e3);
     std::vector<double> f2d(n);
     std::vector<float> d2f(n);
-    kern::convert<float, double>(n, f.data(), f2d.data());
-    kern::convert<double, float>(n, d.data(), d2f.data());
+    kern::convert<float>(n, f.data(), f2d.data());
+    kern::convert<double>(n, d.data(), d2f.data());
     DeviceBuffer<float> df(f), dd2f(n);
     DeviceBuffer<double> dd(d), df2d(n);
     dd2f.poison();
     df2d.poison();
-    kern::gpu::convert<float, double>(n, df.get(), df2d.get());
-    kern::gpu::convert<double, float>(n, dd.get(), dd2f.get());
+    kern::gpu::convert<float>(n, df.get(), df2d.get());
+    kern::gpu::convert<double>(n, dd.get(), dd2f.get());
     const std::vector<double> g_f2d = df2d.download();
     const std::vector<float> g_d2f = dd2f.download();
     SB_REQUIRE_PARITY(g_f2d, f2d, 0.0);
@@ -311,16 +310,6 @@ TEMPLATE_TEST_CASE("cuda fill: every element gets the value", "[cuda]", float, d
       CHECK(same_bits(gpu, cpu));
     }
   }
-}
-
-TEST_CASE("cuda add_to_counter: adds n to the device counter once per call", "[cuda]") {
-  SB_REQUIRE_CUDA();
-  DeviceBuffer<int64_t> off(std::vector<int64_t>{5});
-  kern::gpu::add_to_counter(off.get(), 7);
-  CHECK(off.download() == std::vector<int64_t>{12});
-  kern::gpu::add_to_counter(off.get(), 1000003);
-  kern::gpu::add_to_counter(off.get(), 0);
-  CHECK(off.download() == std::vector<int64_t>{1000015});
 }
 
 TEMPLATE_TEST_CASE("cuda count_nonfinite: counts planted NaN and Inf like the CPU kernel", "[cuda]", float, double) {

@@ -10,7 +10,6 @@
 #include <cstdint>
 #include <vector>
 
-#include "kernels/cuda/kernels.h"
 #include "kernels/gradient_penalty.h"
 
 #include "support/cuda.h"

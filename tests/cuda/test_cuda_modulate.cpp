@@ -11,7 +11,6 @@
 #include <vector>
 
 #include "kernels/check.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/modulate.h"
 
 #include "support/cuda.h"

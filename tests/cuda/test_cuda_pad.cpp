@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "kernels/check.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/pad.h"
 
 #include "support/cuda.h"

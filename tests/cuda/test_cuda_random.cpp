@@ -2,7 +2,8 @@
 // (kernels/random.h). Uniform draws must equal the CPU's bit for bit (tolerance 0);
 // normal draws run the same double Box-Muller with the device's log/cos, so float64 is held to 1e-15
 // (norm-wise relative; each element within 4e-15 relative) and float32 to equality or one ulp per element.
-// The counter offset lives in device memory and is read there (changing it on the device changes the draw).
+// The counter offset lives in device memory and is read there (changing it on the device changes the draw)
+// and add_to_counter advances it there.
 // The same GPU call twice gives identical bits. Tag [cuda]; skipped without a GPU (SB_REQUIRE_CUDA).
 #include <catch2/catch.hpp>
 
@@ -13,7 +14,6 @@
 #include <vector>
 
 #include "kernels/check.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/random.h"
 
 #include "support/cuda.h"
@@ -144,4 +144,14 @@ TEST_CASE("cuda random: n = 0 is a no-op and a negative n names the op", "[cuda]
   CHECK_THROWS_WITH(gpu::random_uniform<float>(out.get(), -1, kSeed, kStream, doff.get()),
                     Catch::Contains("[random_uniform]"));
   CHECK_THROWS_WITH(gpu::random_normal<float>(out.get(), 4, kSeed, kStream, nullptr), Catch::Contains("[random_normal]"));
+}
+
+TEST_CASE("cuda add_to_counter: adds n to the device counter once per call", "[cuda]") {
+  SB_REQUIRE_CUDA();
+  DeviceBuffer<int64_t> off(std::vector<int64_t>{5});
+  gpu::add_to_counter(off.get(), 7);
+  CHECK(off.download() == std::vector<int64_t>{12});
+  gpu::add_to_counter(off.get(), 1000003);
+  gpu::add_to_counter(off.get(), 0);
+  CHECK(off.download() == std::vector<int64_t>{1000015});
 }

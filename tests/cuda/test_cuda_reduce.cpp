@@ -14,7 +14,6 @@
 #include <utility>
 #include <vector>
 
-#include "kernels/cuda/kernels.h"
 #include "kernels/reduce.h"
 
 #include "support/cuda.h"

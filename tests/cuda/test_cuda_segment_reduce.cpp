@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "kernels/check.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/segment_reduce.h"
 
 #include "support/cuda.h"

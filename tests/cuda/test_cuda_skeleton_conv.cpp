@@ -19,7 +19,6 @@
 #include <vector>
 
 #include "kernels/check.h"
-#include "kernels/cuda/kernels.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 

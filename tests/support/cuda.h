@@ -66,7 +66,7 @@ class DeviceBuffer {
   T* p_;
 };
 
-// A ragged table with device copies of len and start, as the CUDA kernels expect (kernels/cuda/kernels.h).
+// A ragged table with device copies of len and start, as the CUDA kernels expect (kernels/kernel_list.h).
 struct DeviceSegments {
   std::vector<int64_t> len, start;
   DeviceBuffer<int64_t> d_len, d_start;
