@@ -15,6 +15,10 @@ namespace sb::kern {
 //   penalty[k] = (1/L_k) sum_t (||g[:,t]||_2 - 1)^2
 //   seed[:,t]  = coef[k] * (2/L_k) * (||g_t|| - 1) * g_t / ||g_t||   (0 where ||g_t|| = 0)
 // coef is per segment (lambda_gp / K for the critic loss). seed may be null.
+// The host-side checks both backends run first (C >= 1, a well-formed host table of non-empty segments,
+// g and, with a seed, coef given). Defined in kernels/cpu/gradient_penalty.cpp.
+void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, const void* coef, const void* seed);
+
 // On the GPU coef, penalty and seed are device arrays (seed may be null).
 #define SB_GRADIENT_PENALTY_KERNELS(X, T)                                                                              \
   X(T, FLOATS, void, gradient_penalty_seed, "skeleton_conv",                                                           \

@@ -21,6 +21,10 @@ struct ModulateDesc {
   double eps = 1e-5;
 };
 
+// The host-side checks both backends run first (same messages): channels, norm and eps of d, segment
+// lengths >= 1 (host table). Defined in kernels/cpu/modulate.cpp.
+void check_modulate_args(const char* op, const ModulateDesc& d, const Segments& s);
+
 // modulate_forward: statistics layout Instance -> (count x C) per segment and channel; Batch -> (C);
 //   None -> unused (null). mean/rstd are outputs (saved for backward) unless use_given_stats.
 // modulate_backward: gradients of out w.r.t. h, gamma, beta given gout and the saved statistics

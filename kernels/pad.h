@@ -11,6 +11,10 @@
 
 namespace sb::kern {
 
+// The host-side checks both backends run first: C >= 0, pad >= 0, segment lengths >= pad + 1 (host
+// table). Defined in kernels/cpu/pad.cpp.
+void check_reflect_pad_args(const char* op, int64_t C, const Segments& in, int64_t pad);
+
 // reflect_pad_forward: x segments (C x L_k) described by `in`; y (C x (L_k + 2 pad)) at
 //   C*(in.start[k] + 2 pad k).
 // reflect_pad_adjoint: gx (C x L_k) = P^T gy (overwrites gx).

@@ -12,6 +12,10 @@
 
 namespace sb::kern {
 
+// The host-side checks both backends run first: C >= 0, as many output as input segments, lengths >= 1
+// (host tables). Defined in kernels/cpu/resample.cpp.
+void check_resample_args(const char* op, int64_t C, const Segments& in, const Segments& out);
+
 // resample_linear_forward: x segments (C x in.len[k]) -> y segments (C x out.len[k]); in.count == out.count.
 // resample_linear_adjoint: gx = A^T gy (overwrites gx).
 #define SB_RESAMPLE_KERNELS(X, T)                                                                                      \

@@ -22,17 +22,22 @@ using cpu::make_tiles;
 using cpu::scratch;
 using cpu::Tile;
 
-template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
+void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, const void* coef, const void* seed) {
   SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
   SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
            "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
   for (int64_t k = 0; k < s.count; ++k)
     SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
              s.len[k], k);
-  if (s.count == 0) return;
+  if (s.count == 0) return;  // nothing is read
   SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
   SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
+}
+
+template <class T>
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
+  check_gradient_penalty_args(C, s, g, coef, seed);
+  if (s.count == 0) return;
   const std::vector<Tile>& tiles = make_tiles(s, kTile);
   const int64_t nt = static_cast<int64_t>(tiles.size());
   T* partial = scratch<T>(2, static_cast<size_t>(nt));

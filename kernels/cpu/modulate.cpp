@@ -20,14 +20,6 @@ namespace {
 
 constexpr int64_t kMinParallel = 4;
 
-void check_desc(const char* op, const ModulateDesc& d, const Segments& s) {
-  SB_CHECK(d.channels >= 0, "[{}] expected a non-negative channel count, got {}", op, d.channels);
-  SB_CHECK(d.norm == NormKind::None || d.norm == NormKind::Instance || d.norm == NormKind::Batch,
-           "[{}] expected norm None, Instance or Batch, got {}", op, static_cast<int>(d.norm));
-  SB_CHECK(d.eps >= 0.0, "[{}] expected eps >= 0, got {}", op, d.eps);
-  for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[{}] expected segment lengths >= 1, got {} for segment {}", op, s.len[k], k);
-}
 
 template <class T>
 inline T scale_of(bool one_plus, T g) {
@@ -112,10 +104,19 @@ inline T* offset_or_null(T* p, int64_t off) {
 
 }  // namespace
 
+void check_modulate_args(const char* op, const ModulateDesc& d, const Segments& s) {
+  SB_CHECK(d.channels >= 0, "[{}] expected a non-negative channel count, got {}", op, d.channels);
+  SB_CHECK(d.norm == NormKind::None || d.norm == NormKind::Instance || d.norm == NormKind::Batch,
+           "[{}] expected norm None, Instance or Batch, got {}", op, static_cast<int>(d.norm));
+  SB_CHECK(d.eps >= 0.0, "[{}] expected eps >= 0, got {}", op, d.eps);
+  for (int64_t k = 0; k < s.count; ++k)
+    SB_CHECK(s.len[k] >= 1, "[{}] expected segment lengths >= 1, got {} for segment {}", op, s.len[k], k);
+}
+
 template <class T>
 void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out,
                       T* mean, T* rstd) {
-  check_desc("modulate", d, s);
+  check_modulate_args("modulate", d, s);
   const int64_t C = d.channels;
   const bool normed = d.norm != NormKind::None;
   if (normed && d.use_given_stats)
@@ -173,7 +174,7 @@ void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, cons
 template <class T>
 void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout,
                        const T* mean, const T* rstd, T* gh, T* ggamma, T* gbeta) {
-  check_desc("modulate_backward", d, s);
+  check_modulate_args("modulate_backward", d, s);
   const int64_t C = d.channels;
   const bool normed = d.norm != NormKind::None;
   if (normed) SB_CHECK(mean != nullptr && rstd != nullptr, "[modulate_backward] expected saved mean and rstd, got null");

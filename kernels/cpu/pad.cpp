@@ -10,7 +10,11 @@
 namespace sb::kern {
 namespace {
 
-void check_pad(const char* op, int64_t C, const Segments& in, int64_t pad) {
+constexpr int64_t kMinParallelRows = 8;
+
+}  // namespace
+
+void check_reflect_pad_args(const char* op, int64_t C, const Segments& in, int64_t pad) {
   SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
   SB_CHECK(pad >= 0, "[{}] expected a non-negative pad, got {}", op, pad);
   for (int64_t k = 0; k < in.count; ++k) {
@@ -20,13 +24,9 @@ void check_pad(const char* op, int64_t C, const Segments& in, int64_t pad) {
   }
 }
 
-constexpr int64_t kMinParallelRows = 8;
-
-}  // namespace
-
 template <class T>
 void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y) {
-  check_pad("reflect_pad", C, in, pad);
+  check_reflect_pad_args("reflect_pad", C, in, pad);
   parallel_for(
       in.count * C,
       [&](int64_t r) {
@@ -43,7 +43,7 @@ void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x,
 
 template <class T>
 void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx) {
-  check_pad("reflect_pad_adjoint", C, in, pad);
+  check_reflect_pad_args("reflect_pad_adjoint", C, in, pad);
   parallel_for(
       in.count * C,
       [&](int64_t r) {

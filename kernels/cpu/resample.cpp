@@ -29,7 +29,13 @@ inline Tap tap(int64_t j, int64_t L_in, int64_t L_out) {
   return {i0, std::min(i0 + 1, L_in - 1), src - static_cast<double>(i0)};
 }
 
-void check_segments(const char* op, int64_t C, const Segments& in, const Segments& out) {
+
+// Rows below this many are done on one thread (a row is a few hundred frames at most).
+constexpr int64_t kMinParallelRows = 8;
+
+}  // namespace
+
+void check_resample_args(const char* op, int64_t C, const Segments& in, const Segments& out) {
   SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
   SB_CHECK(in.count == out.count, "[{}] expected as many output segments as input segments, got {} and {}", op,
            in.count, out.count);
@@ -39,14 +45,9 @@ void check_segments(const char* op, int64_t C, const Segments& in, const Segment
   }
 }
 
-// Rows below this many are done on one thread (a row is a few hundred frames at most).
-constexpr int64_t kMinParallelRows = 8;
-
-}  // namespace
-
 template <class T>
 void resample_linear_forward(int64_t C, const Segments& in, const Segments& out, const T* x, T* y) {
-  check_segments("resample_linear", C, in, out);
+  check_resample_args("resample_linear", C, in, out);
   parallel_for(
       in.count * C,
       [&](int64_t r) {
@@ -67,7 +68,7 @@ void resample_linear_forward(int64_t C, const Segments& in, const Segments& out,
 
 template <class T>
 void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx) {
-  check_segments("resample_linear_adjoint", C, in, out);
+  check_resample_args("resample_linear_adjoint", C, in, out);
   parallel_for(
       in.count * C,
       [&](int64_t r) {

@@ -76,17 +76,10 @@ __global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
 
 template <class T>
 void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
-  SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
-  SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
-           "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
-  for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
-             s.len[k], k);
+  check_gradient_penalty_args(C, s, g, coef, seed);
   if (s.count == 0) return;
   SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
            "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
-  SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
-  SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
   if (!penalty && !seed) return;
   const PenaltyArgs<T> a{device_table(s), C, g, coef, penalty, seed};
   penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);

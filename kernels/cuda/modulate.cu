@@ -211,15 +211,6 @@ __global__ void modulate_plain_backward_kernel(int64_t n, bool one_plus, const T
   }
 }
 
-void check_modulate(const char* op, const ModulateDesc& d, const Segments& s) {
-  check_device_table(op, s);
-  SB_CHECK(d.channels >= 0, "[{}] expected a non-negative channel count, got {}", op, d.channels);
-  SB_CHECK(d.norm == NormKind::None || d.norm == NormKind::Instance || d.norm == NormKind::Batch,
-           "[{}] expected norm None, Instance or Batch, got {}", op, static_cast<int>(d.norm));
-  SB_CHECK(d.eps >= 0.0, "[{}] expected eps >= 0, got {}", op, d.eps);
-  for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[{}] expected segment lengths >= 1, got {} for segment {}", op, s.len[k], k);
-}
 ModArgs mod_args(const ModulateDesc& d, const Segments& s) {
   ModArgs a;
   a.s = device_table(s);
@@ -237,7 +228,8 @@ ModArgs mod_args(const ModulateDesc& d, const Segments& s) {
 template <class T>
 void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out,
                       T* mean, T* rstd) {
-  check_modulate("modulate", d, s);
+  check_device_table("modulate", s);
+  check_modulate_args("modulate", d, s);
   const bool normed = d.norm != NormKind::None;
   if (normed && d.use_given_stats)
     SB_CHECK(mean != nullptr && rstd != nullptr, "[modulate] expected given mean and rstd, got null");
@@ -257,7 +249,8 @@ void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, cons
 template <class T>
 void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout,
                        const T* mean, const T* rstd, T* gh, T* ggamma, T* gbeta) {
-  check_modulate("modulate_backward", d, s);
+  check_device_table("modulate_backward", s);
+  check_modulate_args("modulate_backward", d, s);
   const bool normed = d.norm != NormKind::None;
   if (normed)
     SB_CHECK(mean != nullptr && rstd != nullptr, "[modulate_backward] expected saved mean and rstd, got null");

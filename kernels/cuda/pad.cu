@@ -49,20 +49,13 @@ __global__ void pad_adjoint_kernel(int64_t n, int64_t C, SegArgs in, int64_t pad
     gx[i] = pad_adjoint_at(i, C, in, pad, gy);
 }
 
-void check_pad(const char* op, int64_t C, const Segments& in, int64_t pad) {
-  check_device_table(op, in);
-  SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
-  SB_CHECK(pad >= 0, "[{}] expected a non-negative pad, got {}", op, pad);
-  for (int64_t k = 0; k < in.count; ++k)
-    SB_CHECK(in.len[k] >= pad + 1, "[{}] expected segment length >= pad + 1 = {}, got {} for segment {}", op,
-             pad + 1, in.len[k], k);
-}
 
 }  // namespace
 
 template <class T>
 void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y) {
-  check_pad("reflect_pad", C, in, pad);
+  check_device_table("reflect_pad", in);
+  check_reflect_pad_args("reflect_pad", C, in, pad);
   const int64_t n = C * (in.total + 2 * pad * in.count);
   if (n == 0) return;
   pad_forward_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), pad, x, y);
@@ -71,7 +64,8 @@ void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x,
 
 template <class T>
 void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx) {
-  check_pad("reflect_pad_adjoint", C, in, pad);
+  check_device_table("reflect_pad_adjoint", in);
+  check_reflect_pad_args("reflect_pad_adjoint", C, in, pad);
   const int64_t n = C * in.total;
   if (n == 0) return;
   pad_adjoint_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), pad, gy, gx);

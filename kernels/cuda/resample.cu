@@ -81,22 +81,14 @@ __global__ void resample_adjoint_kernel(int64_t n, int64_t C, SegArgs in, SegArg
     gx[i] = resample_adjoint_at(i, C, in, out, gy);
 }
 
-void check_resample(const char* op, int64_t C, const Segments& in, const Segments& out) {
-  check_device_table(op, in);
-  check_device_table(op, out);
-  SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
-  SB_CHECK(in.count == out.count, "[{}] expected as many output segments as input segments, got {} and {}", op,
-           in.count, out.count);
-  for (int64_t k = 0; k < in.count; ++k)
-    SB_CHECK(in.len[k] >= 1 && out.len[k] >= 1, "[{}] expected segment lengths >= 1, got {} -> {} for segment {}",
-             op, in.len[k], out.len[k], k);
-}
 
 }  // namespace
 
 template <class T>
 void resample_linear_forward(int64_t C, const Segments& in, const Segments& out, const T* x, T* y) {
-  check_resample("resample_linear", C, in, out);
+  check_device_table("resample_linear", in);
+  check_device_table("resample_linear", out);
+  check_resample_args("resample_linear", C, in, out);
   const int64_t n = C * out.total;
   if (n == 0) return;
   resample_forward_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), device_table(out), x, y);
@@ -105,7 +97,9 @@ void resample_linear_forward(int64_t C, const Segments& in, const Segments& out,
 
 template <class T>
 void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx) {
-  check_resample("resample_linear_adjoint", C, in, out);
+  check_device_table("resample_linear_adjoint", in);
+  check_device_table("resample_linear_adjoint", out);
+  check_resample_args("resample_linear_adjoint", C, in, out);
   const int64_t n = C * in.total;
   if (n == 0) return;
   resample_adjoint_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), device_table(out), gy, gx);
