@@ -27,7 +27,7 @@
 // - Deterministic: no floating-point atomics; every sum has a fixed order, so a run repeats its bits.
 // Parity with the CPU kernels: tests/cuda/test_cuda_<family>.cpp (tag [cuda]; they skip without a GPU).
 // The list machinery itself is checked by the CPU-only link of the suite (every twin defined) and by
-// tests/kernels/test_kernel_list.cpp.
+// tests/kernels/test_no_cuda.cpp.
 #pragma once
 
 // Where an entry exists (CPU side; every entry has a CUDA twin).

@@ -2,7 +2,7 @@
 // id-map modulation stacks Gamma_s, B_s (SPADE: skeleton convs like G; FiLM: kernel-1 masked linear).
 // stage_forward is one step of the recursion h_s = G_s(x_s + z_s) + x_s, out_s = Mod_s(h_s, m_s).
 // All motions of a batch run as one ragged batch (engine/segments.h).
-// Checked by tests/model/test_gan.cpp and the trainer tests.
+// Checked by the trainer and loss tests (tests/model/test_trainer.cpp, test_training_losses.cpp).
 #pragma once
 #include <string>
 #include <vector>

@@ -2,7 +2,7 @@
 // initialisation, and a stack of them (G_s, D_s, Gamma_s, B_s share this shape: LeakyReLU 0.2 between
 // layers, linear output). Parameters are float32 leaves; initial values come from Philox with one stream
 // per parameter, so a seed fixes every weight on every backend.
-// Checked by tests/model/test_layers.cpp (init bounds and masking, forward against the engine op).
+// Checked through the trainer and model-file tests (tests/model/test_trainer.cpp, test_model_file.cpp).
 #pragma once
 #include <optional>
 #include <string>

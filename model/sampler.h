@@ -1,6 +1,6 @@
 // Inference (SPEC §9): one forward pass through the pyramid for an id map (generate: a constant map;
 // blend: a composed map; reconstruct: z* with motion k's map), and the decoding of the result back to a
-// motion on a trained skeleton for export. Checked by tests/model/test_sampler.cpp.
+// motion on a trained skeleton for export. Checked by tests/tools/test_cli_inference.cpp.
 #pragma once
 #include <Eigen/Dense>
 #include <string>

@@ -1,7 +1,7 @@
 // The K training motions as the trainer needs them (SPEC §5, §8): clips loaded with the options' motion
 // settings (cut on the command line as `clip.bvh@2s:8s` or `clip.bvh@60:240`), checked to share one
 // skeleton, their features, begin positions, per-motion pyramid lengths, level data and amplitudes.
-// Checked by tests/model/test_training_set.cpp (Xia normal + proud: own lengths per motion).
+// Checked by tests/model/test_trainer.cpp (Xia normal + proud: own lengths per motion).
 #pragma once
 #include <Eigen/Dense>
 #include <optional>

@@ -1,6 +1,6 @@
 // Helpers for the CUDA parity tests (tests/cuda, tag [cuda]): a skip when there is no GPU (CPU-only
 // builds and GPU-less machines such as CI), device buffers, and the relative error used by the stated
-// tolerances. On the GPU machine scripts/cuda_check.sh sets SKELBLEND_REQUIRE_GPU=1, which turns the
+// tolerances. On the GPU machine bench/cuda_run.sh sets SKELBLEND_REQUIRE_GPU=1, which turns the
 // skip into a failure, so a parity run can never pass by skipping.
 #pragma once
 #include <catch2/catch.hpp>
