@@ -2,9 +2,12 @@
 //   m = b1 m + (1-b1) g;  v = b2 v + (1-b2) g^2;  t = *step (already incremented)
 //   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
 // The step count is read through a pointer (a tensor's data), never passed by value, so a captured
-// CUDA graph can replay the update. Checked by tests/engine/test_adam.cpp against a hand-computed step.
+// CUDA graph can replay the update. Checked by tests/engine/test_training_step.cpp against hand-computed
+// steps and on the GPU by tests/cuda/test_cuda_adam.cpp.
 #pragma once
 #include <cstdint>
+
+#include "kernels/kernel_list.h"
 
 namespace sb::kern {
 
@@ -12,7 +15,16 @@ struct AdamHyper {
   double lr = 1e-4, beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
 };
 
-template <class T>
-void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h);
+// adam_update: one step over n elements, the step count read through `step`.
+// gpu::increment_step: *step += 1 on the device (the CPU increments its step tensor in place).
+#define SB_ADAM_KERNELS(X, T)                                                                                          \
+  X(T, FLOATS, void, adam_update, "adam_update",                                                                       \
+    (int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h))                                \
+  X(T, GPU_INT64, void, increment_step, "increment_step", (T* step))
+
+SB_DECLARE_CPU_KERNELS(SB_ADAM_KERNELS)
+namespace gpu {
+SB_DECLARE_GPU_KERNELS(SB_ADAM_KERNELS)
+}  // namespace gpu
 
 }  // namespace sb::kern

@@ -1,12 +1,12 @@
 // CPU kernels for gathers along an axis, their scatter-add adjoint, the 3-vector cross product and
-// batched GEMM (kernels/elementwise.h). index_add sums each output in ascending source order, so it is
+// batched GEMM (kernels/index_linalg.h). index_add sums each output in ascending source order, so it is
 // deterministic; GEMM uses Eigen single-threaded per batch item (EIGEN_DONT_PARALLELIZE), batches in
 // parallel. Checked by tests/engine/test_ops_shape.cpp and test_ops_linalg.cpp.
 #include <Eigen/Dense>
 #include <cstring>
 
 #include "kernels/check.h"
-#include "kernels/elementwise.h"
+#include "kernels/index_linalg.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {
@@ -67,13 +67,6 @@ void matmul(int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T*
   }, 2);
 }
 
-#define SB_INST(T)                                                                                   \
-  template void index_select<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*); \
-  template void index_add<T>(int64_t, int64_t, int64_t, const int64_t*, int64_t, const T*, T*);    \
-  template void cross3<T>(int64_t, int64_t, const T*, const T*, T*);                               \
-  template void matmul<T>(int64_t, int64_t, int64_t, int64_t, const T*, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_CPU_KERNELS(SB_INDEX_LINALG_KERNELS)
 
 }  // namespace sb::kern

@@ -1,7 +1,7 @@
 // Reflect padding along time per ragged segment (SPEC §4) and its adjoint as a gather (contract in
 // kernels/pad.h). Rows (segment k, channel c) are independent; each adjoint output sums at most three
 // padded frames (left mirror, itself, right mirror), so no scatter or atomics are needed.
-// Checked by tests/kernels/test_resample_pad.cpp (naive loops, naive scatter, dot-product identity).
+// Checked by tests/kernels/test_pad.cpp (naive loops, naive scatter, dot-product identity).
 #include "kernels/pad.h"
 
 #include "kernels/check.h"
@@ -10,7 +10,11 @@
 namespace sb::kern {
 namespace {
 
-void check_pad(const char* op, int64_t C, const Segments& in, int64_t pad) {
+constexpr int64_t kMinParallelRows = 8;
+
+}  // namespace
+
+void check_reflect_pad_args(const char* op, int64_t C, const Segments& in, int64_t pad) {
   SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
   SB_CHECK(pad >= 0, "[{}] expected a non-negative pad, got {}", op, pad);
   for (int64_t k = 0; k < in.count; ++k) {
@@ -20,13 +24,9 @@ void check_pad(const char* op, int64_t C, const Segments& in, int64_t pad) {
   }
 }
 
-constexpr int64_t kMinParallelRows = 8;
-
-}  // namespace
-
 template <class T>
 void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y) {
-  check_pad("reflect_pad", C, in, pad);
+  check_reflect_pad_args("reflect_pad", C, in, pad);
   parallel_for(
       in.count * C,
       [&](int64_t r) {
@@ -43,7 +43,7 @@ void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x,
 
 template <class T>
 void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx) {
-  check_pad("reflect_pad_adjoint", C, in, pad);
+  check_reflect_pad_args("reflect_pad_adjoint", C, in, pad);
   parallel_for(
       in.count * C,
       [&](int64_t r) {
@@ -65,9 +65,6 @@ void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy
       kMinParallelRows);
 }
 
-template void reflect_pad_forward<float>(int64_t, const Segments&, int64_t, const float*, float*);
-template void reflect_pad_forward<double>(int64_t, const Segments&, int64_t, const double*, double*);
-template void reflect_pad_adjoint<float>(int64_t, const Segments&, int64_t, const float*, float*);
-template void reflect_pad_adjoint<double>(int64_t, const Segments&, int64_t, const double*, double*);
+SB_INSTANTIATE_CPU_KERNELS(SB_PAD_KERNELS)
 
 }  // namespace sb::kern

@@ -1,11 +1,11 @@
-// CPU reduction kernels over the last axis of a (rows x n) matrix (kernels/elementwise.h).
+// CPU reduction kernels over the last axis of a (rows x n) matrix and scans (kernels/reduce.h).
 // Determinism: a row's sum is split into fixed chunks of kChunk elements (a function of n only), each
 // chunk summed left to right, and the partials combined in chunk order; rows are independent work items.
 // So the bits never depend on the thread count. Checked by tests/engine/test_ops_reduce.cpp.
 #include <cmath>
 #include <vector>
 
-#include "kernels/elementwise.h"
+#include "kernels/reduce.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {
@@ -95,13 +95,6 @@ void cumsum(int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T
   });
 }
 
-#define SB_INST(T)                                                               \
-  template void sum_rows<T>(int64_t, int64_t, const T*, T*);                     \
-  template void norm_rows<T>(int64_t, int64_t, const T*, T*);                    \
-  template void max_rows<T>(int64_t, int64_t, const T*, T*, int64_t*);           \
-  template void cumsum<T>(int64_t, int64_t, int64_t, bool, const T*, T*);
-SB_INST(float)
-SB_INST(double)
-#undef SB_INST
+SB_INSTANTIATE_CPU_KERNELS(SB_REDUCE_KERNELS)
 
 }  // namespace sb::kern

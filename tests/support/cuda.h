@@ -1,6 +1,6 @@
 // Helpers for the CUDA parity tests (tests/cuda, tag [cuda]): a skip when there is no GPU (CPU-only
 // builds and GPU-less machines such as CI), device buffers, and the relative error used by the stated
-// tolerances. On the GPU machine scripts/cuda_check.sh sets SKELBLEND_REQUIRE_GPU=1, which turns the
+// tolerances. On the GPU machine bench/cuda_run.sh sets SKELBLEND_REQUIRE_GPU=1, which turns the
 // skip into a failure, so a parity run can never pass by skipping.
 #pragma once
 #include <catch2/catch.hpp>
@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "kernels/cuda_backend.h"
@@ -65,7 +66,7 @@ class DeviceBuffer {
   T* p_;
 };
 
-// A ragged table with device copies of len and start, as the CUDA kernels expect (kernels/cuda/kernels.h).
+// A ragged table with device copies of len and start, as the CUDA kernels expect (kernels/kernel_list.h).
 struct DeviceSegments {
   std::vector<int64_t> len, start;
   DeviceBuffer<int64_t> d_len, d_start;
@@ -91,6 +92,31 @@ struct DeviceSegments {
     for (size_t k = 1; k < l.size(); ++k) s[k] = s[k - 1] + l[k - 1];
     return s;
   }
+};
+
+// The parity tolerance of a sum-like kernel (relative, norm-wise): float64 1e-12, float32 1e-5.
+template <class T>
+constexpr double parity_tol() {
+  return std::is_same<T, double>::value ? 1e-12 : 1e-5;
+}
+template <class T>
+const char* type_name() {
+  return std::is_same<T, double>::value ? "float64" : "float32";
+}
+inline int64_t total_of(const std::vector<int64_t>& len) {
+  int64_t t = 0;
+  for (auto v : len) t += v;
+  return t;
+}
+
+// A poisoned device output of n elements (null when n == 0): an element the GPU fails to write fails
+// the parity bound.
+template <class T>
+struct PoisonedOut {
+  DeviceBuffer<T> buf;
+  explicit PoisonedOut(size_t n) : buf(n) { buf.poison(); }
+  T* get() const { return buf.get(); }
+  std::vector<T> host() const { return buf.download(); }
 };
 
 // ||a - b|| / max(||b||, tiny), NaN-propagating (a NaN anywhere gives NaN, which fails every bound).
