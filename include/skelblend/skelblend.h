@@ -7,7 +7,8 @@
  * failed call on the calling thread (thread-local, valid until that thread's next failing call). No C++
  * exception ever leaves a function of this API. A model handle may be used by several threads at once
  * (results equal serial ones); a result handle is immutable. Versioning and ABI: docs/api.md.
- * Checked by tests/api/test_api_c.cpp and tools/examples/ (tests/api/test_api_install.cpp). */
+ * Checked by tests/api/test_api.cpp, tests/api/test_api_errors.cpp and tools/examples/
+ * (tests/api/test_api_install.cpp). */
 #ifndef SKELBLEND_H
 #define SKELBLEND_H
 
