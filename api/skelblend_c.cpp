@@ -86,7 +86,12 @@ sb_model* wrap(skelblend::Model m) {
   return h;
 }
 
-skelblend::Pose pose_of(sb_pose p) { return p == SB_POSE_RAW ? skelblend::Pose::raw : skelblend::Pose::fixed; }
+skelblend::Pose pose_of(sb_pose p) {
+  if (p != SB_POSE_FIXED && p != SB_POSE_RAW)
+    throw skelblend::Error(skelblend::Status::invalid_argument,
+                           "[sb_result] unknown pose " + std::to_string(static_cast<int>(p)));
+  return p == SB_POSE_RAW ? skelblend::Pose::raw : skelblend::Pose::fixed;
+}
 
 void copy_out(const std::vector<double>& v, double* out, size_t capacity, const char* fn) {
   need(out, fn, "out");

@@ -32,9 +32,17 @@ typedef enum sb_status {
   SB_ERR_INTERNAL = 7
 } sb_status;
 
-typedef enum sb_device { SB_DEVICE_CPU = 0, SB_DEVICE_CUDA = 1 } sb_device;
-typedef enum sb_pose { SB_POSE_FIXED = 0, SB_POSE_RAW = 1 } sb_pose;
-typedef enum sb_text { SB_TEXT_BVH = 0, SB_TEXT_RAW_BVH = 1, SB_TEXT_CONTACTS_CSV = 2 } sb_text;
+/* The *_MAX_ENUM values are never valid arguments: they make every int a value of the enum's type in C++
+ * too, so that a caller passing a number the library does not know gets SB_ERR_ARGUMENT instead of
+ * undefined behaviour (an out-of-range value of an enum without a fixed underlying type). */
+typedef enum sb_device { SB_DEVICE_CPU = 0, SB_DEVICE_CUDA = 1, SB_DEVICE_MAX_ENUM = 0x7fffffff } sb_device;
+typedef enum sb_pose { SB_POSE_FIXED = 0, SB_POSE_RAW = 1, SB_POSE_MAX_ENUM = 0x7fffffff } sb_pose;
+typedef enum sb_text {
+  SB_TEXT_BVH = 0,
+  SB_TEXT_RAW_BVH = 1,
+  SB_TEXT_CONTACTS_CSV = 2,
+  SB_TEXT_MAX_ENUM = 0x7fffffff
+} sb_text;
 
 typedef struct sb_model sb_model;
 typedef struct sb_result sb_result;

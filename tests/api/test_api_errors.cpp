@@ -174,6 +174,10 @@ TEST_CASE("api errors: bad settings, maps, motions, weights and output arrays", 
   CHECK(o.status == SB_ERR_ARGUMENT);
   CHECK_THAT(o.message, Catch::Contains("needs room for 1240 doubles, got 10"));  // 10 frames x 31 joints x 4
   CHECK(outcome(sb_result_root_positions(r, SB_POSE_RAW, nullptr, 30)).status == SB_ERR_ARGUMENT);
+  std::vector<double> room(1240);
+  o = outcome(sb_result_quaternions(r, static_cast<sb_pose>(7), room.data(), room.size()));
+  CHECK(o.status == SB_ERR_ARGUMENT);  // an unknown pose is an error, not a silent "fixed"
+  CHECK_THAT(o.message, Catch::Contains("unknown pose 7"));
   char buf[8];
   size_t n = 0;
   o = outcome(sb_result_text(r, SB_TEXT_BVH, buf, sizeof buf, &n));
