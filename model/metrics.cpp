@@ -52,17 +52,48 @@ RowMatrix frame_costs(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return c;
 }
 
+namespace {
+// P's border (row 0 and column 0) is zero; the interior is written row by row, so it needs no zero fill
+// (a memset of a few MiB per pair was a tenth of an evaluation's time).
+void reset_prefix(WindowCosts& wc, int64_t La, int64_t Lb) {
+  if (wc.P.rows() != La + 1 || wc.P.cols() != Lb + 1) wc.P.resize(La + 1, Lb + 1);
+  wc.P.row(0).setZero();
+  for (int64_t i = 1; i <= La; ++i) wc.P(i, 0) = 0;
+}
+// Adds one row of frame costs to the previous prefix row: each diagonal is an independent running sum.
+inline void add_prefix_row(WindowCosts& wc, int64_t i, const double* c, int64_t Lb) {
+  const double* prev = &wc.P(i, 0);
+  double* row = &wc.P(i + 1, 0);
+  for (int64_t k = 0; k < Lb; ++k) row[k + 1] = prev[k] + c[k];
+}
+// The window costs of one pair on the calling thread, without storing the La x Lb cost matrix: the same
+// 64-row block products and cost formula as frame_costs (so the same bits), each block's rows folded
+// into the prefix sums as soon as they exist. `wc` is reused across pairs (no page faults per pair).
+void fill_window_costs_serial(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, WindowCosts& wc) {
+  SB_CHECK(a.rows() == b.rows(), "[eval] feature sizes differ: {} vs {} channels", a.rows(), b.rows());
+  const int64_t La = a.cols(), Lb = b.cols();
+  reset_prefix(wc, La, Lb);
+  Eigen::VectorXd na(La), nb(Lb);
+  for (int64_t i = 0; i < La; ++i) na(i) = a.col(i).squaredNorm();
+  for (int64_t k = 0; k < Lb; ++k) nb(k) = b.col(k).squaredNorm();
+  Eigen::MatrixXd dots;
+  std::vector<double> c(static_cast<size_t>(Lb));
+  for (int64_t i0 = 0; i0 < La; i0 += kCostBlock) {
+    const int64_t n = std::min(kCostBlock, La - i0);
+    dots.noalias() = a.middleCols(i0, n).transpose() * b;
+    for (int64_t i = 0; i < n; ++i) {
+      for (int64_t k = 0; k < Lb; ++k) c[k] = std::sqrt(std::max(0.0, na(i0 + i) + nb(k) - 2.0 * dots(i, k)));
+      add_prefix_row(wc, i0 + i, c.data(), Lb);
+    }
+  }
+}
+}  // namespace
+
 WindowCosts window_costs(const RowMatrix& costs) {
   const int64_t La = costs.rows(), Lb = costs.cols();
   WindowCosts wc;
-  wc.P = RowMatrix::Zero(La + 1, Lb + 1);
-  // Each diagonal is an independent running sum; rows depend on the previous row only.
-  for (int64_t i = 0; i < La; ++i) {
-    const double* prev = &wc.P(i, 0);
-    const double* c = &costs(i, 0);
-    double* row = &wc.P(i + 1, 0);
-    for (int64_t k = 0; k < Lb; ++k) row[k + 1] = prev[k] + c[k];
-  }
+  reset_prefix(wc, La, Lb);
+  for (int64_t i = 0; i < La; ++i) add_prefix_row(wc, i, &costs(i, 0), Lb);
   return wc;
 }
 
@@ -72,23 +103,35 @@ std::vector<double> best_window_costs(const WindowCosts& wc, int64_t w, bool fro
   SB_CHECK(w >= 1, "[eval] window must be >= 1 frame, got {}", w);
   const int64_t n = from_b ? wc.cols() : wc.rows(), m = from_b ? wc.rows() : wc.cols();
   if (n <= w || m < w) return {};
-  std::vector<double> best(static_cast<size_t>(n - w));
+  std::vector<double> best(static_cast<size_t>(n - w), kInf);
   const double inv = 1.0 / static_cast<double>(w);
+  if (from_b) {
+    // B's window [i, i + w) against A's [k, k + w): P(k + w, i + w) - P(k, i). Walked row by row (k outer,
+    // i inner) so every read is contiguous; each thread owns a fixed range of i, and min is exact, so the
+    // result does not depend on the thread count.
+    constexpr int64_t kChunk = 256;
+    const int64_t chunks = (n - w + kChunk - 1) / kChunk;
 #pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < n - w; ++i) {
-    double b = kInf;
-    if (from_b) {  // B's window [i, i + w) against A's [k, k + w): P(k + w, i + w) - P(k, i), down a column
-      const int64_t stride = wc.P.cols();
-      const double* hi = &wc.P(w, i + w);
-      const double* lo = &wc.P(0, i);
-      for (int64_t k = 0; k <= m - w; ++k) b = std::min(b, hi[k * stride] - lo[k * stride]);
-    } else {
+    for (int64_t ch = 0; ch < chunks; ++ch) {
+      const int64_t i0 = ch * kChunk, i1 = std::min(n - w, i0 + kChunk);
+      double* out = best.data();
+      for (int64_t k = 0; k <= m - w; ++k) {
+        const double* hi = &wc.P(k + w, w);
+        const double* lo = &wc.P(k, 0);
+        for (int64_t i = i0; i < i1; ++i) out[i] = std::min(out[i], hi[i] - lo[i]);
+      }
+    }
+  } else {
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n - w; ++i) {
+      double b = kInf;
       const double* hi = &wc.P(i + w, w);
       const double* lo = &wc.P(i, 0);
       for (int64_t k = 0; k <= m - w; ++k) b = std::min(b, hi[k] - lo[k]);
+      best[static_cast<size_t>(i)] = b;
     }
-    best[static_cast<size_t>(i)] = b * inv;
   }
+  for (double& v : best) v *= inv;
   return best;
 }
 
@@ -131,8 +174,8 @@ double global_diversity_total(const WindowCosts& wc, int64_t min_segment) {
   return G[static_cast<size_t>(La)];
 }
 
-PatchScores patch_scores(const Eigen::MatrixXd& gen, const Eigen::MatrixXd& gt) {
-  const WindowCosts wc = window_costs(gen, gt);
+namespace {
+PatchScores scores_of(const WindowCosts& wc) {
   PatchScores r;
   r.gt2gen = count_below(best_window_costs(wc, kCoverageWindow, true), kCoverageThreshold);
   r.gen2gt = count_below(best_window_costs(wc, kCoverageWindow, false), kCoverageThreshold);
@@ -143,6 +186,9 @@ PatchScores patch_scores(const Eigen::MatrixXd& gen, const Eigen::MatrixXd& gt) 
   r.dp_total = global_diversity_total(wc);
   return r;
 }
+}  // namespace
+
+PatchScores patch_scores(const Eigen::MatrixXd& gen, const Eigen::MatrixXd& gt) { return scores_of(window_costs(gen, gt)); }
 
 std::vector<PatchScores> patch_scores_batch(const std::vector<const Eigen::MatrixXd*>& gens,
                                             const std::vector<const Eigen::MatrixXd*>& gts) {
@@ -152,8 +198,15 @@ std::vector<PatchScores> patch_scores_batch(const std::vector<const Eigen::Matri
              gts[i]->rows());
   std::vector<PatchScores> out(gens.size());
   const int64_t n = static_cast<int64_t>(gens.size());
-#pragma omp parallel for schedule(dynamic)
-  for (int64_t i = 0; i < n; ++i) out[static_cast<size_t>(i)] = patch_scores(*gens[i], *gts[i]);
+#pragma omp parallel
+  {
+    WindowCosts wc;  // one prefix buffer per thread, reused for each of its pairs
+#pragma omp for schedule(dynamic)
+    for (int64_t i = 0; i < n; ++i) {
+      fill_window_costs_serial(*gens[i], *gts[i], wc);
+      out[static_cast<size_t>(i)] = scores_of(wc);
+    }
+  }
   return out;
 }
 

@@ -5,6 +5,7 @@
 // skating on a synthetic sliding foot, and the per-family L2 joints on real clips.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -149,6 +150,35 @@ TEST_CASE("metrics: kernels give the same bits for any thread count", "[metrics]
 #else
   WARN("built without OpenMP");
 #endif
+}
+
+TEST_CASE("metrics: the batch path (fused costs, reused buffers) gives the bits of one pair alone", "[metrics]") {
+  // Sizes cross the 64-row cost blocks and differ per pair, so the reused prefix buffer is resized and its
+  // border rewritten; the from-B window scan (row-wise) is checked against the direct definition.
+  const Eigen::MatrixXd gt = ramp_features(24, 97, 0.05, 5);
+  const Eigen::MatrixXd g1 = ramp_features(24, 150, 0.07, 6), g2 = ramp_features(24, 61, 0.03, 7),
+                        g3 = ramp_features(24, 150, 0.05, 8);
+  const std::vector<const Eigen::MatrixXd*> gens = {&g1, &g2, &g3, &g1}, gts = {&gt, &gt, &gt, &gt};
+  const std::vector<PatchScores> batch = patch_scores_batch(gens, gts);
+  REQUIRE(batch.size() == 4);
+  for (size_t i = 0; i < gens.size(); ++i) {
+    const PatchScores one = patch_scores(*gens[i], gt);
+    CHECK(batch[i].gt2gen.hits == one.gt2gen.hits);
+    CHECK(batch[i].gt2gen.windows == one.gt2gen.windows);
+    CHECK(batch[i].gen2gt.hits == one.gen2gt.hits);
+    CHECK(batch[i].local_sum == one.local_sum);
+    CHECK(batch[i].local_windows == one.local_windows);
+    CHECK(batch[i].dp_total == one.dp_total);
+    CHECK(std::isfinite(one.local_sum));
+  }
+  const WindowCosts wc = window_costs(g1, gt);
+  const auto fast = best_window_costs(wc, kCoverageWindow, true);
+  REQUIRE(fast.size() == static_cast<size_t>(wc.cols() - kCoverageWindow));
+  for (int64_t i = 0; i < wc.cols() - kCoverageWindow; ++i) {
+    double b = std::numeric_limits<double>::infinity();
+    for (int64_t k = 0; k <= wc.rows() - kCoverageWindow; ++k) b = std::min(b, wc.gc_rev(i, i + kCoverageWindow, k));
+    CHECK(fast[static_cast<size_t>(i)] == b * (1.0 / static_cast<double>(kCoverageWindow)));
+  }
 }
 
 TEST_CASE("metrics: L2 velocity, acceleration and peak jerk on analytic trajectories", "[metrics]") {
