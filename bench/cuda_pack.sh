@@ -3,7 +3,7 @@
 # Release, tests and benches on) into $BUILD_DIR (default build-cuda), and gathers what the GPU machine
 # needs into $DEST (default .devcarry; ignored by git, never committed): the binaries (stripped), libfmt
 # (the device image has no Debian fmt), BVH clips in the SKELBLEND_DATA layout (the tests' Xia pair, the
-# whole-iteration bench's Joe pair), the Python peers and bench/cuda_run.sh itself, and, when
+# whole-iteration bench's Joe pair, bench/results.sh's pairs), the Python peers and results.sh and bench/cuda_run.sh itself, and, when
 # GANIMATOR_SRC names a checkout of the public GANimator code, its Python files and one Joe clip (to time it
 # on the device; copied to the carry folder only, never into this repository). Then, on the device machine,
 #   cd $DEST && bash cuda_run.sh            (with carry: [$DEST])
@@ -27,7 +27,11 @@ DATA=${SKELBLEND_DATA:-../shared/data/bvh}
 cp "$DATA/ganimator/Xia/normal.bvh" "$DATA/ganimator/Xia/proud.bvh" "$DEST/data/ganimator/Xia/"
 cp "$DATA/ganimator/Joe/Salsa-Dancing-6.bvh" "$DATA/ganimator/Joe/Walk-In-Circle.bvh" "$DEST/data/ganimator/Joe/"
 cp /usr/share/assimp/models/BVH/01_01.bvh /usr/share/assimp/models/BVH/01_03.bvh "$DEST/clips/"
-cp bench/*.py bench/cuda_run.sh "$DEST/"
+# The clips of bench/results.sh's pairs (its `results` step), read from that script's table.
+for f in $(sed -n 's/^  "[a-z_]*|[a-z0-9]*|\([^|]*\)|\([^"]*\)"$/\1 \2/p' bench/results.sh | tr ' ' '\n' | sed 's/@.*//'); do
+  mkdir -p "$DEST/data/$(dirname "$f")" && cp "$DATA/$f" "$DEST/data/$f"
+done
+cp bench/*.py bench/cuda_run.sh bench/results.sh "$DEST/"
 if [ -n "${GANIMATOR_SRC:-}" ]; then
   # A bare git mirror or a work tree: export the Python files and the clip it trains on.
   mkdir -p "$DEST/ganimator"

@@ -15,6 +15,9 @@
 #   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair
 #   graphs    CUDA-graph capture: its [cuda] parity tests, the iteration bench and the quick train+blend
 #             with SKELBLEND_CUDA_GRAPHS=1 (launches per iteration from the captured graph)
+#   results   bench/results.sh's table on the GPU: RES_PRESET (quick) with RES_ITERS (300) iterations per group,
+#             RES_JOBS (8) trainings at once, RES_SAMPLES (50) eval samples, TRAIN_TIMEOUT (240 s) per training;
+#             the table lands in $OUT/results/results.md (docs/results.md takes it)
 #   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
 # Logs go to $OUT (or out/).
 set -uo pipefail
@@ -124,6 +127,16 @@ if has graphs; then
   extrapolate "$OUT/iteration-graphs.txt" " with CUDA graphs"
   SKELBLEND_CUDA_GRAPHS=1 time_to_blend quick-graphs
   [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-graphs.skb && echo "quick model files eager vs graphs: identical" || echo "quick model files eager vs graphs: DIFFER"; } | tee -a "$OUT/speed.txt"
+fi
+if has results; then
+  echo "== results table (bench/results.sh) on the GPU: ${RES_PRESET:-quick}, ${RES_ITERS:-300} iterations per group =="
+  s=$(date +%s.%N)
+  JOBS=${RES_JOBS:-8} SAMPLES=${RES_SAMPLES:-50} TRAIN_TIMEOUT=${TRAIN_TIMEOUT:-240} DATA=$C/data \
+    timeout ${RES_TIMEOUT:-540} bash $C/results.sh $C/bin/skelblend ${RES_PRESET:-quick} ${RES_ITERS:-300} "$OUT/results" 2>&1 | tail -20
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  e=$(date +%s.%N)
+  echo "results table: $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+  rm -f "$OUT"/results/*/*.skb "$OUT"/results/*/*.bvh  # models and motions stay on the device: only reports come back
 fi
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then
