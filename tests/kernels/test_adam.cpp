@@ -1,0 +1,128 @@
+// Kernel-level tests of the Adam update (kernels/adam.h), called directly on raw arrays: a hand-computed
+// first step (|update| = lr for a non-zero gradient), several steps against PyTorch's textbook form
+// written independently (bias-corrected m-hat and v-hat) in float64, the step count read through its
+// pointer, size 0 and 1, sizes that cross the kernel's 2^14-element work items, float and double, and
+// identical bits for 1, 2 and 3 threads.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/adam.h"
+
+#include "support/kernel_test.h"
+
+using namespace sb::kern;
+using namespace sb::test;
+
+namespace {
+
+// One parameter vector with its moments, stepped `steps` times with the gradients g(step, i).
+template <class T>
+struct AdamState {
+  std::vector<T> p, m, v;
+  int64_t step = 0;
+  explicit AdamState(std::vector<T> p0) : p(std::move(p0)), m(p.size(), T(0)), v(p.size(), T(0)) {}
+  void update(const std::vector<T>& g, const AdamHyper& h) {
+    ++step;
+    adam_update<T>(static_cast<int64_t>(p.size()), p.data(), g.data(), m.data(), v.data(), &step, h);
+  }
+};
+
+// PyTorch's documented form: m_hat = m / (1 - b1^t), v_hat = v / (1 - b2^t), p -= lr m_hat / (sqrt(v_hat) + eps).
+// (kernels/adam.h folds the corrections differently; the two agree to rounding.)
+struct NaiveAdam {
+  std::vector<double> p, m, v;
+  int t = 0;
+  void update(const std::vector<double>& g, const AdamHyper& h) {
+    ++t;
+    for (size_t i = 0; i < p.size(); ++i) {
+      m[i] = h.beta1 * m[i] + (1 - h.beta1) * g[i];
+      v[i] = h.beta2 * v[i] + (1 - h.beta2) * g[i] * g[i];
+      const double mh = m[i] / (1 - std::pow(h.beta1, t)), vh = v[i] / (1 - std::pow(h.beta2, t));
+      p[i] -= h.lr * mh / (std::sqrt(vh) + h.eps);
+    }
+  }
+};
+
+}  // namespace
+
+TEST_CASE("adam: the first step moves each parameter by lr against its gradient's sign", "[kernels]") {
+  AdamHyper h;
+  h.lr = 0.1;
+  AdamState<double> s({1.0, 1.0, -2.0, 0.5});
+  s.update({2.0, -0.5, 1e-3, 0.0}, h);
+  // m = (1-b1) g, v = (1-b2) g^2: the corrected ratio is g / (|g| + eps), so the update is lr sign(g)
+  // up to eps / |g|; a zero gradient leaves the parameter exactly where it was.
+  CHECK(s.p[0] == Approx(0.9).epsilon(1e-7));
+  CHECK(s.p[1] == Approx(1.1).epsilon(1e-7));
+  CHECK(s.p[2] == Approx(-2.1).epsilon(1e-6));
+  CHECK(s.p[3] == 0.5);
+  CHECK(s.m[0] == Approx(0.2).epsilon(1e-15));
+  CHECK(s.v[0] == Approx(0.004).epsilon(1e-13));
+}
+
+TEMPLATE_TEST_CASE("adam: ten steps match the textbook form in float64, sizes 1 to across work items", "[kernels]",
+                   float, double) {
+  AdamHyper h;
+  h.lr = 2e-3, h.beta1 = 0.5, h.beta2 = 0.99, h.eps = 1e-8;
+  // In units of lr (one update's size): float32 rounds |p| <= ~1 by 6e-8 a step, ten steps 6e-7 = 3e-4 lr.
+  const double tol = sizeof(TestType) == 8 ? 1e-12 : 5e-4;
+  unsigned seed = 400;
+  for (size_t n : {size_t(1), size_t(7), size_t(2 * 16384 + 3)}) {
+    INFO("n " << n);
+    const auto p0 = random_vec<TestType>(n, seed++);
+    AdamState<TestType> got(p0);
+    NaiveAdam want{std::vector<double>(p0.begin(), p0.end()), std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
+    for (int step = 0; step < 10; ++step) {
+      const auto g = random_vec<TestType>(n, seed++, -3.0, 3.0);
+      got.update(g, h);
+      want.update(std::vector<double>(g.begin(), g.end()), h);
+    }
+    CHECK(got.step == 10);
+    double worst = 0;
+    for (size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(static_cast<double>(got.p[i]) - want.p[i]) / h.lr);
+    CHECK(worst <= tol);
+  }
+}
+
+TEST_CASE("adam: the step count comes through the pointer, and size 0 touches nothing", "[kernels]") {
+  AdamHyper h;
+  h.lr = 0.01;
+  // The same state stepped once as step 1 and once as step 5 must differ (bias correction reads *step).
+  std::vector<double> p1 = {1.0}, m1 = {0.3}, v1 = {0.02}, p5 = p1, m5 = m1, v5 = v1;
+  const std::vector<double> g = {0.7};
+  const int64_t one = 1, five = 5;
+  adam_update<double>(1, p1.data(), g.data(), m1.data(), v1.data(), &one, h);
+  adam_update<double>(1, p5.data(), g.data(), m5.data(), v5.data(), &five, h);
+  CHECK(m1 == m5);
+  CHECK(v1 == v5);
+  const double m = 0.9 * 0.3 + 0.1 * 0.7, v = 0.999 * 0.02 + 0.001 * 0.49;
+  for (int64_t t : {one, five}) {
+    const double want = 1.0 - 0.01 * (m / (1 - std::pow(0.9, t))) / (std::sqrt(v / (1 - std::pow(0.999, t))) + 1e-8);
+    CHECK((t == 1 ? p1[0] : p5[0]) == Approx(want).epsilon(1e-14));
+  }
+  CHECK(p1[0] != p5[0]);
+  std::vector<float> e = {-7.f};
+  adam_update<float>(0, e.data(), e.data(), e.data(), e.data(), &one, h);
+  CHECK(e[0] == -7.f);
+}
+
+TEST_CASE("adam: identical bits for 1, 2 and 3 threads", "[kernels]") {
+  const size_t n = 5 * 16384 + 11;
+  const auto p0 = random_vec<float>(n, 420);
+  AdamHyper h;
+  auto run = [&] {
+    AdamState<float> s(p0);
+    for (unsigned k = 0; k < 3; ++k) s.update(random_vec<float>(n, 421 + k), h);
+    return std::vector<std::vector<float>>{s.p, s.m, s.v};
+  };
+  std::vector<std::vector<float>> one;
+  with_threads(1, [&] { one = run(); });
+  for (int t : {2, 3}) {
+    std::vector<std::vector<float>> got;
+    with_threads(t, [&] { got = run(); });
+    for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
+  }
+}
