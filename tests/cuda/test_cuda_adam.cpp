@@ -10,16 +10,12 @@
 
 #include "kernels/adam.h"
 
-#include "support/cuda.h"
-#include "support/kernel_test.h"
+#include "support/parity.h"
 
 using namespace sb::kern;
+using namespace sb::test::parity;
 
 namespace {
-using sb::test::DeviceBuffer;
-using sb::test::random_vec;
-using sb::test::same_bits;
-using sb::test::type_name;
 
 template <class T>
 void adam_parity(int64_t n, unsigned seed) {

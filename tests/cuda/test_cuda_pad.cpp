@@ -11,24 +11,12 @@
 #include "kernels/check.h"
 #include "kernels/pad.h"
 
-#include "support/cuda.h"
-#include "support/kernel_test.h"
+#include "support/parity.h"
 
 using namespace sb::kern;
+using namespace sb::test::parity;
 
 namespace {
-using sb::test::DeviceBuffer;
-using sb::test::DeviceSegments;
-using sb::test::random_vec;
-using sb::test::same_bits;
-using sb::test::total_of;
-using sb::test::type_name;
-template <class T>
-using Out = sb::test::PoisonedOut<T>;
-template <class T>
-constexpr double tol() {
-  return sb::test::parity_tol<T>();
-}
 
 template <class T>
 void pad_parity(const std::vector<int64_t>& len, int64_t pad, int64_t C, unsigned seed) {

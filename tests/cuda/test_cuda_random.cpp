@@ -16,16 +16,12 @@
 #include "kernels/check.h"
 #include "kernels/random.h"
 
-#include "support/cuda.h"
-#include "support/kernel_test.h"
+#include "support/parity.h"
 
 using namespace sb::kern;
+using namespace sb::test::parity;
 
 namespace {
-using sb::test::DeviceBuffer;
-using sb::test::random_vec;
-using sb::test::same_bits;
-using sb::test::type_name;
 
 constexpr uint64_t kSeed = 0x0123456789abcdefull, kStream = 7;
 
