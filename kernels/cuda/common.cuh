@@ -1,9 +1,9 @@
 // The one helper header of the CUDA kernel families (every kernels/cuda/<family>.cu includes it): the
-// launch check, grid sizing and the grid-stride loop, by-value shape/stride packs for strided kernels,
-// the device segment table with its host-side check, and the segment lookup and reflect index that match
-// the CPU kernels' definitions (kernels/segments.h, kernels/pad.h). The index helpers are
-// __host__ __device__ so a host program can drive a kernel's index logic. Checked through every family's
-// CPU parity test (tests/cuda/test_cuda_<family>.cpp).
+// launch check, grid sizing, the grid-stride loop and the one-thread-per-output map kernel, by-value
+// shape/stride packs for strided kernels, the device segment table with its host-side check, and the
+// segment lookup and reflect index that match the CPU kernels' definitions (kernels/segments.h,
+// kernels/pad.h). The index helpers are __host__ __device__ so a host program can drive a kernel's index
+// logic. Checked through every family's CPU parity test (tests/cuda/test_cuda_<family>.cpp).
 #pragma once
 #include <cuda_runtime.h>
 
@@ -38,6 +38,22 @@ inline unsigned blocks_for(int64_t n, int threads = kThreads) {
 // The grid-stride loop over [0, n): for (int64_t i = first_index(); i < n; i += grid_step()).
 __device__ inline int64_t first_index() { return static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; }
 __device__ inline int64_t grid_step() { return static_cast<int64_t>(blockDim.x) * gridDim.x; }
+
+// The kernel of an op that computes each output element on its own: out[i] = at(i) for i in [0, n),
+// grid-stride. `at` is a small functor holding the op's arguments by value (pad.cu, resample.cu), with a
+// __host__ __device__ operator() so a host program can evaluate the same element.
+template <class T, class At>
+__global__ void map_index_kernel(int64_t n, At at, T* out) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) out[i] = at(i);
+}
+
+// Launches map_index_kernel over n outputs (nothing for n == 0) and checks the launch under op's name.
+template <class T, class At>
+void launch_map_index(const char* op, int64_t n, const At& at, T* out) {
+  if (n == 0) return;
+  map_index_kernel<T, At><<<blocks_for(n), kThreads>>>(n, at, out);
+  SB_CUDA_LAUNCH(op);
+}
 
 // Shape and strides of a strided operand, passed by value to the kernel.
 struct StridePack {

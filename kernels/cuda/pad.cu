@@ -1,6 +1,7 @@
 // CUDA twins of the reflect-padding kernels (kernels/pad.h; CPU reference kernels/cpu/pad.cpp): one thread
-// per output element (grid-stride), finding its segment by binary search; the adjoint gathers in the
-// CPU's order (left mirror, the frame itself, right mirror), so both are bit-identical to the CPU.
+// per output element (launch_map_index of kernels/cuda/common.cuh), finding its segment by binary search;
+// the adjoint gathers in the CPU's order (left mirror, the frame itself, right mirror), so both are
+// bit-identical to the CPU.
 // Checked by tests/cuda/test_cuda_pad.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
@@ -14,41 +15,41 @@ namespace {
 
 // y at flat padded element i: segment k's (C x (L + 2 pad)) block starts at C * (start[k] + 2 pad k).
 template <class T>
-__host__ __device__ T pad_forward_at(int64_t i, int64_t C, const SegArgs& in, int64_t pad, const T* x) {
-  const int64_t k = segment_of(in.start, in.count, i / C, 2 * pad);
-  const int64_t L = in.len[k], Lp = L + 2 * pad;
-  const int64_t local = i - C * (in.start[k] + 2 * pad * k);
-  const int64_t c = local / Lp, t = local % Lp;
-  return x[C * in.start[k] + c * L + reflect_index(t - pad, L)];
-}
+struct PadForwardAt {
+  int64_t C;
+  SegArgs in;
+  int64_t pad;
+  const T* x;
+  __host__ __device__ T operator()(int64_t i) const {
+    const int64_t k = segment_of(in.start, in.count, i / C, 2 * pad);
+    const int64_t L = in.len[k], Lp = L + 2 * pad;
+    const int64_t local = i - C * (in.start[k] + 2 * pad * k);
+    const int64_t c = local / Lp, t = local % Lp;
+    return x[C * in.start[k] + c * L + reflect_index(t - pad, L)];
+  }
+};
 
 // gx at flat input element i: the padded frames that copy x[ii], in ascending padded position (the CPU's
 // order): the left mirror pad - ii, the frame itself, the right mirror pad + 2 (L-1) - ii.
 template <class T>
-__host__ __device__ T pad_adjoint_at(int64_t i, int64_t C, const SegArgs& in, int64_t pad, const T* gy) {
-  const int64_t k = segment_of(in.start, in.count, i / C);
-  const int64_t L = in.len[k], Lp = L + 2 * pad;
-  const int64_t local = i - C * in.start[k];
-  const int64_t c = local / L, ii = local % L;
-  const T* gyr = gy + C * (in.start[k] + 2 * pad * k) + c * Lp;
-  T acc = T(0);
-  if (ii >= 1 && ii <= pad) acc += gyr[pad - ii];
-  acc += gyr[pad + ii];
-  if (ii <= L - 2 && ii >= L - 1 - pad) acc += gyr[pad + 2 * (L - 1) - ii];
-  return acc;
-}
-
-template <class T>
-__global__ void pad_forward_kernel(int64_t n, int64_t C, SegArgs in, int64_t pad, const T* x, T* y) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    y[i] = pad_forward_at(i, C, in, pad, x);
-}
-template <class T>
-__global__ void pad_adjoint_kernel(int64_t n, int64_t C, SegArgs in, int64_t pad, const T* gy, T* gx) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    gx[i] = pad_adjoint_at(i, C, in, pad, gy);
-}
-
+struct PadAdjointAt {
+  int64_t C;
+  SegArgs in;
+  int64_t pad;
+  const T* gy;
+  __host__ __device__ T operator()(int64_t i) const {
+    const int64_t k = segment_of(in.start, in.count, i / C);
+    const int64_t L = in.len[k], Lp = L + 2 * pad;
+    const int64_t local = i - C * in.start[k];
+    const int64_t c = local / L, ii = local % L;
+    const T* gyr = gy + C * (in.start[k] + 2 * pad * k) + c * Lp;
+    T acc = T(0);
+    if (ii >= 1 && ii <= pad) acc += gyr[pad - ii];
+    acc += gyr[pad + ii];
+    if (ii <= L - 2 && ii >= L - 1 - pad) acc += gyr[pad + 2 * (L - 1) - ii];
+    return acc;
+  }
+};
 
 }  // namespace
 
@@ -56,20 +57,14 @@ template <class T>
 void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y) {
   check_device_table("reflect_pad", in);
   check_reflect_pad_args("reflect_pad", C, in, pad);
-  const int64_t n = C * (in.total + 2 * pad * in.count);
-  if (n == 0) return;
-  pad_forward_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), pad, x, y);
-  SB_CUDA_LAUNCH("reflect_pad");
+  launch_map_index("reflect_pad", C * (in.total + 2 * pad * in.count), PadForwardAt<T>{C, device_table(in), pad, x}, y);
 }
 
 template <class T>
 void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx) {
   check_device_table("reflect_pad_adjoint", in);
   check_reflect_pad_args("reflect_pad_adjoint", C, in, pad);
-  const int64_t n = C * in.total;
-  if (n == 0) return;
-  pad_adjoint_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), pad, gy, gx);
-  SB_CUDA_LAUNCH("reflect_pad_adjoint");
+  launch_map_index("reflect_pad_adjoint", C * in.total, PadAdjointAt<T>{C, device_table(in), pad, gy}, gx);
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_PAD_KERNELS)

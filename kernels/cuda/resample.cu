@@ -1,7 +1,8 @@
 // CUDA twins of the linear resampling kernels (kernels/resample.h; CPU reference kernels/cpu/resample.cpp):
-// the forward and its gather adjoint, one thread per output element (grid-stride), finding its segment
-// by binary search. The adjoint gathers in the CPU's order (ascending j), so both are bit-identical to
-// the CPU. No atomics. Checked by tests/cuda/test_cuda_resample.cpp (parity with the CPU).
+// the forward and its gather adjoint, one thread per output element (launch_map_index of
+// kernels/cuda/common.cuh), finding its segment by binary search. The adjoint gathers in the CPU's order
+// (ascending j), so both are bit-identical to the CPU. No atomics. Checked by
+// tests/cuda/test_cuda_resample.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
 
@@ -30,57 +31,55 @@ __host__ __device__ inline Tap tap(int64_t j, int64_t L_in, int64_t L_out) {
 
 // y at flat output element i (C x out.len[k] blocks at C * out.start[k]).
 template <class T>
-__host__ __device__ T resample_forward_at(int64_t i, int64_t C, const SegArgs& in, const SegArgs& out, const T* x) {
-  const int64_t k = segment_of(out.start, out.count, i / C);
-  const int64_t Li = in.len[k], Lo = out.len[k];
-  const int64_t local = i - C * out.start[k];
-  const int64_t c = local / Lo, j = local % Lo;
-  const T* xr = x + C * in.start[k] + c * Li;
-  const Tap t = tap(j, Li, Lo);
-  const T w1 = static_cast<T>(t.w);
-  const T w0 = T(1) - w1;
-  return w0 * xr[t.i0] + w1 * xr[t.i1];
-}
+struct ResampleForwardAt {
+  int64_t C;
+  SegArgs in, out;
+  const T* x;
+  __host__ __device__ T operator()(int64_t i) const {
+    const int64_t k = segment_of(out.start, out.count, i / C);
+    const int64_t Li = in.len[k], Lo = out.len[k];
+    const int64_t local = i - C * out.start[k];
+    const int64_t c = local / Lo, j = local % Lo;
+    const T* xr = x + C * in.start[k] + c * Li;
+    const Tap t = tap(j, Li, Lo);
+    const T w1 = static_cast<T>(t.w);
+    const T w0 = T(1) - w1;
+    return w0 * xr[t.i0] + w1 * xr[t.i1];
+  }
+};
 
 // gx at flat input element i: the outputs j that read frame ii form one range [lo, ...) (i0(j) is
 // non-decreasing); lo is the first j with i0(j) >= ii - 1 (the CPU's sweep pointer), found by bisection.
 // Ascending j, (1-w) term before the w term: the CPU's additions in the CPU's order.
 template <class T>
-__host__ __device__ T resample_adjoint_at(int64_t i, int64_t C, const SegArgs& in, const SegArgs& out, const T* gy) {
-  const int64_t k = segment_of(in.start, in.count, i / C);
-  const int64_t Li = in.len[k], Lo = out.len[k];
-  const int64_t local = i - C * in.start[k];
-  const int64_t c = local / Li, ii = local % Li;
-  const T* gyr = gy + C * out.start[k] + c * Lo;
-  int64_t lo = 0, hi = Lo;  // the answer lies in [lo, hi]
-  while (lo < hi) {
-    const int64_t mid = lo + (hi - lo) / 2;
-    if (tap(mid, Li, Lo).i0 >= ii - 1) hi = mid;
-    else lo = mid + 1;
+struct ResampleAdjointAt {
+  int64_t C;
+  SegArgs in, out;
+  const T* gy;
+  __host__ __device__ T operator()(int64_t i) const {
+    const int64_t k = segment_of(in.start, in.count, i / C);
+    const int64_t Li = in.len[k], Lo = out.len[k];
+    const int64_t local = i - C * in.start[k];
+    const int64_t c = local / Li, ii = local % Li;
+    const T* gyr = gy + C * out.start[k] + c * Lo;
+    int64_t lo = 0, hi = Lo;  // the answer lies in [lo, hi]
+    while (lo < hi) {
+      const int64_t mid = lo + (hi - lo) / 2;
+      if (tap(mid, Li, Lo).i0 >= ii - 1) hi = mid;
+      else lo = mid + 1;
+    }
+    T acc = T(0);
+    for (int64_t j = lo; j < Lo; ++j) {
+      const Tap t = tap(j, Li, Lo);
+      if (t.i0 > ii) break;
+      const T w1 = static_cast<T>(t.w);
+      const T w0 = T(1) - w1;
+      if (t.i0 == ii) acc += w0 * gyr[j];
+      if (t.i1 == ii) acc += w1 * gyr[j];
+    }
+    return acc;
   }
-  T acc = T(0);
-  for (int64_t j = lo; j < Lo; ++j) {
-    const Tap t = tap(j, Li, Lo);
-    if (t.i0 > ii) break;
-    const T w1 = static_cast<T>(t.w);
-    const T w0 = T(1) - w1;
-    if (t.i0 == ii) acc += w0 * gyr[j];
-    if (t.i1 == ii) acc += w1 * gyr[j];
-  }
-  return acc;
-}
-
-template <class T>
-__global__ void resample_forward_kernel(int64_t n, int64_t C, SegArgs in, SegArgs out, const T* x, T* y) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    y[i] = resample_forward_at(i, C, in, out, x);
-}
-template <class T>
-__global__ void resample_adjoint_kernel(int64_t n, int64_t C, SegArgs in, SegArgs out, const T* gy, T* gx) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    gx[i] = resample_adjoint_at(i, C, in, out, gy);
-}
-
+};
 
 }  // namespace
 
@@ -89,10 +88,8 @@ void resample_linear_forward(int64_t C, const Segments& in, const Segments& out,
   check_device_table("resample_linear", in);
   check_device_table("resample_linear", out);
   check_resample_args("resample_linear", C, in, out);
-  const int64_t n = C * out.total;
-  if (n == 0) return;
-  resample_forward_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), device_table(out), x, y);
-  SB_CUDA_LAUNCH("resample_linear");
+  launch_map_index("resample_linear", C * out.total, ResampleForwardAt<T>{C, device_table(in), device_table(out), x},
+                   y);
 }
 
 template <class T>
@@ -100,10 +97,8 @@ void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out,
   check_device_table("resample_linear_adjoint", in);
   check_device_table("resample_linear_adjoint", out);
   check_resample_args("resample_linear_adjoint", C, in, out);
-  const int64_t n = C * in.total;
-  if (n == 0) return;
-  resample_adjoint_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(in), device_table(out), gy, gx);
-  SB_CUDA_LAUNCH("resample_linear_adjoint");
+  launch_map_index("resample_linear_adjoint", C * in.total,
+                   ResampleAdjointAt<T>{C, device_table(in), device_table(out), gy}, gx);
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_RESAMPLE_KERNELS)
