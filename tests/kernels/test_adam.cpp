@@ -118,11 +118,5 @@ TEST_CASE("adam: identical bits for 1, 2 and 3 threads", "[kernels]") {
     for (unsigned k = 0; k < 3; ++k) s.update(random_vec<float>(n, 421 + k), h);
     return std::vector<std::vector<float>>{s.p, s.m, s.v};
   };
-  std::vector<std::vector<float>> one;
-  with_threads(1, [&] { one = run(); });
-  for (int t : {2, 3}) {
-    std::vector<std::vector<float>> got;
-    with_threads(t, [&] { got = run(); });
-    for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
-  }
+  check_same_bits_for_1_2_3_threads(run);
 }

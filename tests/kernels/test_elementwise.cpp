@@ -235,11 +235,5 @@ TEST_CASE("elementwise: unary, binary, where and copy_strided give identical bit
     copy_strided<float>(3, shape.data(), b.data(), sb_.data(), cp.data());
     return std::vector<std::vector<float>>{u, bin, w, cp};
   };
-  std::vector<std::vector<float>> one;
-  with_threads(1, [&] { one = run(); });
-  for (int t : {2, 3}) {
-    std::vector<std::vector<float>> got;
-    with_threads(t, [&] { got = run(); });
-    for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
-  }
+  check_same_bits_for_1_2_3_threads(run);
 }

@@ -196,11 +196,5 @@ TEST_CASE("index_linalg: gathers, scatter-adds, cross3 and matmul give identical
     matmul<float>(3, 40, 50, 30, a.data(), b.data(), mm.data());
     return std::vector<std::vector<float>>{sel, add, cr, mm};
   };
-  std::vector<std::vector<float>> one;
-  with_threads(1, [&] { one = run(); });
-  for (int t : {2, 3}) {
-    std::vector<std::vector<float>> got;
-    with_threads(t, [&] { got = run(); });
-    for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
-  }
+  check_same_bits_for_1_2_3_threads(run);
 }

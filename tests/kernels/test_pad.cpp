@@ -16,16 +16,9 @@
 #include "support/kernel_test.h"
 
 using namespace sb::kern;
-
-using namespace sb::kern;
+using namespace sb::test;
 
 namespace {
-using sb::test::random_vec;
-using sb::test::Seg;
-using sb::test::same_bits;
-using sb::test::with_threads;
-using sb::test::abs_dot;
-using sb::test::dot;
 
 int64_t naive_reflect(int64_t p, int64_t L, int64_t pad) {
   int64_t m = p - pad;

@@ -151,12 +151,6 @@ TEST_CASE("reduce: sums, norms, maxima and scans give identical bits for 1, 2 an
       for (auto a : arg) mx.push_back(static_cast<float>(a));
       return std::vector<std::vector<float>>{s, nr, mx, cs};
     };
-    std::vector<std::vector<float>> one;
-    with_threads(1, [&] { one = run(); });
-    for (int t : {2, 3}) {
-      std::vector<std::vector<float>> got;
-      with_threads(t, [&] { got = run(); });
-      for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
-    }
+    check_same_bits_for_1_2_3_threads(run);
   }
 }

@@ -17,16 +17,9 @@
 #include "support/kernel_test.h"
 
 using namespace sb::kern;
-
-using namespace sb::kern;
+using namespace sb::test;
 
 namespace {
-using sb::test::random_vec;
-using sb::test::Seg;
-using sb::test::same_bits;
-using sb::test::with_threads;
-using sb::test::abs_dot;
-using sb::test::dot;
 
 // ---- naive references, straight from SPEC §4 ----------------------------------------------------------
 

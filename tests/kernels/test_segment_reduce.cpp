@@ -115,11 +115,5 @@ TEST_CASE("segment_reduce: sums and broadcasts give identical bits for 1, 2 and 
     return std::vector<std::vector<float>>{seg_sum(C, s, true, x), seg_sum(C, s, false, x), seg_bcast(C, s, true, v),
                                            seg_bcast(C, s, false, v)};
   };
-  std::vector<std::vector<float>> one;
-  with_threads(1, [&] { one = run(); });
-  for (int t : {2, 3}) {
-    std::vector<std::vector<float>> got;
-    with_threads(t, [&] { got = run(); });
-    for (size_t k = 0; k < one.size(); ++k) CHECK(same_bits(got[k], one[k]));
-  }
+  check_same_bits_for_1_2_3_threads(run);
 }

@@ -1,6 +1,8 @@
 // Helpers for the kernel-level tests (tests/kernels): thread-count control for determinism checks, a
-// ragged segment table that owns its arrays, random vectors.
+// ragged segment table that owns its arrays, random vectors, bitwise comparison.
 #pragma once
+#include <catch2/catch.hpp>
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -68,6 +70,23 @@ inline double abs_dot(const std::vector<double>& a, const std::vector<double>& b
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+// The determinism rule of kernels/parallel.h: run() (returning the kernels' outputs as a list of
+// vectors) gives the same bits with 2 and 3 threads as with 1.
+template <class F>
+void check_same_bits_for_1_2_3_threads(F&& run) {
+  decltype(run()) one;
+  with_threads(1, [&] { one = run(); });
+  for (int t : {2, 3}) {
+    decltype(run()) got;
+    with_threads(t, [&] { got = run(); });
+    REQUIRE(got.size() == one.size());
+    for (size_t k = 0; k < one.size(); ++k) {
+      INFO(t << " threads, output " << k);
+      CHECK(same_bits(got[k], one[k]));
+    }
+  }
 }
 
 }  // namespace sb::test
