@@ -11,11 +11,9 @@
 // Usage: bench_skeleton_conv [--threads N] [--frames T] [--reps R] [--stat median|min|cpu]. Results: docs/performance.md.
 #include <Eigen/Dense>
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 #include <functional>
 #include <random>
 #include <set>
@@ -26,6 +24,7 @@
 #endif
 
 #include "bench/mixamo_topology.h"
+#include "bench/timing.h"
 #include "kernels/skeleton_conv.h"
 
 using namespace sb::kern;
@@ -39,25 +38,10 @@ namespace {
 bool g_use_min = false;  // --stat min: the fastest repetition (for a machine shared with other work)
 bool g_use_cpu = false;  // --stat cpu: min of the calling thread's CPU time (only meaningful with --threads 1)
 
-double now_ms() {
-  if (g_use_cpu) {
-    timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-  }
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_ms() { return g_use_cpu ? sb::bench::thread_cpu_ms() : sb::bench::wall_ms(); }
 
 double median_ms(int reps, const std::function<void()>& f) {
-  f();  // warm-up: scratch buffers grow, caches fill
-  f();
-  std::vector<double> ms;
-  for (int r = 0; r < reps; ++r) {
-    const double t0 = now_ms();
-    f();
-    ms.push_back(now_ms() - t0);
-  }
-  std::sort(ms.begin(), ms.end());
+  const std::vector<double> ms = sb::bench::sorted_times_ms(reps, f, now_ms);
   return g_use_min ? ms.front() : ms[ms.size() / 2];
 }
 

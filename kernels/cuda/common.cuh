@@ -1,9 +1,10 @@
 // The one helper header of the CUDA kernel families (every kernels/cuda/<family>.cu includes it): the
 // launch check, grid sizing, the grid-stride loop and the one-thread-per-output map kernel, by-value
 // shape/stride packs for strided kernels, the device segment table with its host-side check, and the
-// segment lookup and reflect index that match the CPU kernels' definitions (kernels/segments.h,
-// kernels/pad.h). The index helpers are __host__ __device__ so a host program can drive a kernel's index
-// logic. Checked through every family's CPU parity test (tests/cuda/test_cuda_<family>.cpp).
+// segment lookup (segment_of, segment_element) and reflect index that match the CPU kernels'
+// definitions (kernels/segments.h, kernels/pad.h). The index helpers are __host__ __device__ so a host
+// program can drive a kernel's index logic. Checked through every family's CPU parity test
+// (tests/cuda/test_cuda_<family>.cpp).
 #pragma once
 #include <cuda_runtime.h>
 
@@ -124,6 +125,18 @@ __host__ __device__ inline int64_t segment_of(const int64_t* start, int64_t coun
     else hi = mid - 1;
   }
   return lo;
+}
+
+// Where flat element i of a ragged layout lies: segment k, channel c, frame t. Segment k is a
+// (C x (len[k] + extra)) block at C * (start[k] + extra * k): extra = 0 is the plain layout
+// (kernels/segments.h), extra = 2 pad the padded one of kernels/pad.h.
+struct SegElement {
+  int64_t k, c, t;
+};
+__host__ __device__ inline SegElement segment_element(const SegArgs& s, int64_t C, int64_t i, int64_t extra = 0) {
+  const int64_t k = segment_of(s.start, s.count, i / C, extra);
+  const int64_t L = s.len[k] + extra, local = i - C * (s.start[k] + extra * k);
+  return {k, local / L, local % L};
 }
 
 // Reflect index into [0, L): x[-m] = x[m], x[L-1+m] = x[L-1-m] (valid for |overhang| <= L-1).

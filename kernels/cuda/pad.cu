@@ -21,11 +21,9 @@ struct PadForwardAt {
   int64_t pad;
   const T* x;
   __host__ __device__ T operator()(int64_t i) const {
-    const int64_t k = segment_of(in.start, in.count, i / C, 2 * pad);
-    const int64_t L = in.len[k], Lp = L + 2 * pad;
-    const int64_t local = i - C * (in.start[k] + 2 * pad * k);
-    const int64_t c = local / Lp, t = local % Lp;
-    return x[C * in.start[k] + c * L + reflect_index(t - pad, L)];
+    const SegElement e = segment_element(in, C, i, 2 * pad);
+    const int64_t L = in.len[e.k];
+    return x[C * in.start[e.k] + e.c * L + reflect_index(e.t - pad, L)];
   }
 };
 
@@ -38,11 +36,9 @@ struct PadAdjointAt {
   int64_t pad;
   const T* gy;
   __host__ __device__ T operator()(int64_t i) const {
-    const int64_t k = segment_of(in.start, in.count, i / C);
-    const int64_t L = in.len[k], Lp = L + 2 * pad;
-    const int64_t local = i - C * in.start[k];
-    const int64_t c = local / L, ii = local % L;
-    const T* gyr = gy + C * (in.start[k] + 2 * pad * k) + c * Lp;
+    const SegElement e = segment_element(in, C, i);
+    const int64_t L = in.len[e.k], Lp = L + 2 * pad, ii = e.t;
+    const T* gyr = gy + C * (in.start[e.k] + 2 * pad * e.k) + e.c * Lp;
     T acc = T(0);
     if (ii >= 1 && ii <= pad) acc += gyr[pad - ii];
     acc += gyr[pad + ii];

@@ -36,12 +36,10 @@ struct ResampleForwardAt {
   SegArgs in, out;
   const T* x;
   __host__ __device__ T operator()(int64_t i) const {
-    const int64_t k = segment_of(out.start, out.count, i / C);
-    const int64_t Li = in.len[k], Lo = out.len[k];
-    const int64_t local = i - C * out.start[k];
-    const int64_t c = local / Lo, j = local % Lo;
-    const T* xr = x + C * in.start[k] + c * Li;
-    const Tap t = tap(j, Li, Lo);
+    const SegElement e = segment_element(out, C, i);
+    const int64_t Li = in.len[e.k], Lo = out.len[e.k];
+    const T* xr = x + C * in.start[e.k] + e.c * Li;
+    const Tap t = tap(e.t, Li, Lo);
     const T w1 = static_cast<T>(t.w);
     const T w0 = T(1) - w1;
     return w0 * xr[t.i0] + w1 * xr[t.i1];
@@ -57,11 +55,9 @@ struct ResampleAdjointAt {
   SegArgs in, out;
   const T* gy;
   __host__ __device__ T operator()(int64_t i) const {
-    const int64_t k = segment_of(in.start, in.count, i / C);
-    const int64_t Li = in.len[k], Lo = out.len[k];
-    const int64_t local = i - C * in.start[k];
-    const int64_t c = local / Li, ii = local % Li;
-    const T* gyr = gy + C * out.start[k] + c * Lo;
+    const SegElement e = segment_element(in, C, i);
+    const int64_t Li = in.len[e.k], Lo = out.len[e.k], ii = e.t;
+    const T* gyr = gy + C * out.start[e.k] + e.c * Lo;
     int64_t lo = 0, hi = Lo;  // the answer lies in [lo, hi]
     while (lo < hi) {
       const int64_t mid = lo + (hi - lo) / 2;
