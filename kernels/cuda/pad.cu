@@ -13,32 +13,29 @@
 namespace sb::kern::gpu {
 namespace {
 
-// y at flat padded element i: segment k's (C x (L + 2 pad)) block starts at C * (start[k] + 2 pad k).
-template <class T>
-struct PadForwardAt {
+// The element functions of the forward (y at padded element i, reading src = x) and of the adjoint (gx at
+// input element i, reading src = gy); kAdjoint picks the one operator() computes.
+template <class T, bool kAdjoint>
+struct PadAt {
   int64_t C;
   SegArgs in;
   int64_t pad;
-  const T* x;
+  const T* src;
   __host__ __device__ T operator()(int64_t i) const {
+    return kAdjoint ? adjoint(i) : forward(i);
+  }
+  // Segment k's (C x (L + 2 pad)) padded block starts at C * (start[k] + 2 pad k).
+  __host__ __device__ T forward(int64_t i) const {
     const SegElement e = segment_element(in, C, i, 2 * pad);
     const int64_t L = in.len[e.k];
-    return x[C * in.start[e.k] + e.c * L + reflect_index(e.t - pad, L)];
+    return src[C * in.start[e.k] + e.c * L + reflect_index(e.t - pad, L)];
   }
-};
-
-// gx at flat input element i: the padded frames that copy x[ii], in ascending padded position (the CPU's
-// order): the left mirror pad - ii, the frame itself, the right mirror pad + 2 (L-1) - ii.
-template <class T>
-struct PadAdjointAt {
-  int64_t C;
-  SegArgs in;
-  int64_t pad;
-  const T* gy;
-  __host__ __device__ T operator()(int64_t i) const {
+  // The padded frames that copy x[ii], in ascending padded position (the CPU's order): the left mirror
+  // pad - ii, the frame itself, the right mirror pad + 2 (L-1) - ii.
+  __host__ __device__ T adjoint(int64_t i) const {
     const SegElement e = segment_element(in, C, i);
     const int64_t L = in.len[e.k], Lp = L + 2 * pad, ii = e.t;
-    const T* gyr = gy + C * (in.start[e.k] + 2 * pad * e.k) + e.c * Lp;
+    const T* gyr = src + C * (in.start[e.k] + 2 * pad * e.k) + e.c * Lp;
     T acc = T(0);
     if (ii >= 1 && ii <= pad) acc += gyr[pad - ii];
     acc += gyr[pad + ii];
@@ -53,14 +50,14 @@ template <class T>
 void reflect_pad_forward(int64_t C, const Segments& in, int64_t pad, const T* x, T* y) {
   check_device_table("reflect_pad", in);
   check_reflect_pad_args("reflect_pad", C, in, pad);
-  launch_map_index("reflect_pad", C * (in.total + 2 * pad * in.count), PadForwardAt<T>{C, device_table(in), pad, x}, y);
+  launch_map_index("reflect_pad", C * (in.total + 2 * pad * in.count), PadAt<T, false>{C, device_table(in), pad, x}, y);
 }
 
 template <class T>
 void reflect_pad_adjoint(int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx) {
   check_device_table("reflect_pad_adjoint", in);
   check_reflect_pad_args("reflect_pad_adjoint", C, in, pad);
-  launch_map_index("reflect_pad_adjoint", C * in.total, PadAdjointAt<T>{C, device_table(in), pad, gy}, gx);
+  launch_map_index("reflect_pad_adjoint", C * in.total, PadAt<T, true>{C, device_table(in), pad, gy}, gx);
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_PAD_KERNELS)

@@ -29,35 +29,33 @@ __host__ __device__ inline Tap tap(int64_t j, int64_t L_in, int64_t L_out) {
   return {i0, i1, src - static_cast<double>(i0)};
 }
 
-// y at flat output element i (C x out.len[k] blocks at C * out.start[k]).
-template <class T>
-struct ResampleForwardAt {
+// The element functions of the forward (y at output element i, reading src = x) and of the adjoint (gx
+// at input element i, reading src = gy); kAdjoint picks the one operator() computes.
+template <class T, bool kAdjoint>
+struct ResampleAt {
   int64_t C;
   SegArgs in, out;
-  const T* x;
+  const T* src;
   __host__ __device__ T operator()(int64_t i) const {
+    return kAdjoint ? adjoint(i) : forward(i);
+  }
+  // Output segment k is a (C x out.len[k]) block at C * out.start[k].
+  __host__ __device__ T forward(int64_t i) const {
     const SegElement e = segment_element(out, C, i);
     const int64_t Li = in.len[e.k], Lo = out.len[e.k];
-    const T* xr = x + C * in.start[e.k] + e.c * Li;
+    const T* xr = src + C * in.start[e.k] + e.c * Li;
     const Tap t = tap(e.t, Li, Lo);
     const T w1 = static_cast<T>(t.w);
     const T w0 = T(1) - w1;
     return w0 * xr[t.i0] + w1 * xr[t.i1];
   }
-};
-
-// gx at flat input element i: the outputs j that read frame ii form one range [lo, ...) (i0(j) is
-// non-decreasing); lo is the first j with i0(j) >= ii - 1 (the CPU's sweep pointer), found by bisection.
-// Ascending j, (1-w) term before the w term: the CPU's additions in the CPU's order.
-template <class T>
-struct ResampleAdjointAt {
-  int64_t C;
-  SegArgs in, out;
-  const T* gy;
-  __host__ __device__ T operator()(int64_t i) const {
+  // The outputs j that read frame ii form one range [lo, ...) (i0(j) is non-decreasing); lo is the first
+  // j with i0(j) >= ii - 1 (the CPU's sweep pointer), found by bisection. Ascending j, (1-w) term before
+  // the w term: the CPU's additions in the CPU's order.
+  __host__ __device__ T adjoint(int64_t i) const {
     const SegElement e = segment_element(in, C, i);
     const int64_t Li = in.len[e.k], Lo = out.len[e.k], ii = e.t;
-    const T* gyr = gy + C * out.start[e.k] + e.c * Lo;
+    const T* gyr = src + C * out.start[e.k] + e.c * Lo;
     int64_t lo = 0, hi = Lo;  // the answer lies in [lo, hi]
     while (lo < hi) {
       const int64_t mid = lo + (hi - lo) / 2;
@@ -84,7 +82,7 @@ void resample_linear_forward(int64_t C, const Segments& in, const Segments& out,
   check_device_table("resample_linear", in);
   check_device_table("resample_linear", out);
   check_resample_args("resample_linear", C, in, out);
-  launch_map_index("resample_linear", C * out.total, ResampleForwardAt<T>{C, device_table(in), device_table(out), x},
+  launch_map_index("resample_linear", C * out.total, ResampleAt<T, false>{C, device_table(in), device_table(out), x},
                    y);
 }
 
@@ -94,7 +92,7 @@ void resample_linear_adjoint(int64_t C, const Segments& in, const Segments& out,
   check_device_table("resample_linear_adjoint", out);
   check_resample_args("resample_linear_adjoint", C, in, out);
   launch_map_index("resample_linear_adjoint", C * in.total,
-                   ResampleAdjointAt<T>{C, device_table(in), device_table(out), gy}, gx);
+                   ResampleAt<T, true>{C, device_table(in), device_table(out), gy}, gx);
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_RESAMPLE_KERNELS)

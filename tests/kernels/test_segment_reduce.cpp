@@ -61,7 +61,8 @@ TEST_CASE("segment_reduce: hand-built sums over ragged segments of lengths 2, 1 
         std::vector<double>{-1, -1, 9, 9, -1, 9, -1, -1, -1, 9, 9, 9});
 }
 
-TEST_CASE("segment_reduce: an empty segment sums to 0 and receives nothing; no segments at all", "[kernels]") {
+TEST_CASE("segment_reduce: an empty segment sums to 0 and receives nothing, and no segments at all give zeros",
+          "[kernels]") {
   const Seg s({2, 0, 1});
   const std::vector<double> x = {1, 2, 3};  // C = 1
   CHECK(seg_sum(1, s, true, x) == std::vector<double>{3, 0, 3});
