@@ -21,9 +21,7 @@ struct PadAt {
   SegArgs in;
   int64_t pad;
   const T* src;
-  __host__ __device__ T operator()(int64_t i) const {
-    return kAdjoint ? adjoint(i) : forward(i);
-  }
+  __host__ __device__ T operator()(int64_t i) const { return kAdjoint ? adjoint(i) : forward(i); }
   // Segment k's (C x (L + 2 pad)) padded block starts at C * (start[k] + 2 pad k).
   __host__ __device__ T forward(int64_t i) const {
     const SegElement e = segment_element(in, C, i, 2 * pad);

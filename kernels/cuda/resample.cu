@@ -36,9 +36,7 @@ struct ResampleAt {
   int64_t C;
   SegArgs in, out;
   const T* src;
-  __host__ __device__ T operator()(int64_t i) const {
-    return kAdjoint ? adjoint(i) : forward(i);
-  }
+  __host__ __device__ T operator()(int64_t i) const { return kAdjoint ? adjoint(i) : forward(i); }
   // Output segment k is a (C x out.len[k]) block at C * out.start[k].
   __host__ __device__ T forward(int64_t i) const {
     const SegElement e = segment_element(out, C, i);
