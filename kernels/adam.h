@@ -1,9 +1,9 @@
 // Adam update kernel (PyTorch's formulation, no weight decay):
 //   m = b1 m + (1-b1) g;  v = b2 v + (1-b2) g^2;  t = *step (already incremented)
 //   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
-// The step count is read through a pointer (a tensor's data), never passed by value, so a captured
-// CUDA graph can replay the update. Checked by tests/engine/test_training_step.cpp against hand-computed
-// steps and on the GPU by tests/cuda/test_cuda_adam.cpp.
+// The step count is read through a pointer (a tensor's data), never passed by value, so a captured CUDA graph
+// can replay the update. Checked by tests/kernels/test_adam.cpp, tests/engine/test_training_step.cpp against
+// hand-computed steps and on the GPU by tests/cuda/test_cuda_adam.cpp.
 #pragma once
 #include <cstdint>
 

@@ -1,9 +1,10 @@
-// Elementwise, copy and conversion CPU kernels used by the engine's basic ops (row reductions and scans
-// are kernels/reduce.h, gathers and small linear algebra kernels/index_linalg.h). They work on raw
-// pointers; the engine makes inputs contiguous (or passes broadcast strides) and owns shapes. CPU kernels
-// in kernels/cpu/elementwise.cpp, CUDA twins (gpu::) in kernels/cuda/elementwise.cu. Checked through the
-// engine ops' forward tests and finite-difference gradchecks (tests/engine/test_ops_*.cpp) and on the GPU
-// by tests/cuda/test_cuda_elementwise.cpp.
+// Elementwise, copy and conversion CPU kernels used by the engine's basic ops (row reductions and scans are
+// kernels/reduce.h, gathers and small linear algebra kernels/index_linalg.h). They work on raw pointers; the
+// engine makes inputs contiguous (or passes broadcast strides) and owns shapes. CPU kernels in
+// kernels/cpu/elementwise.cpp, CUDA twins (gpu::) in kernels/cuda/elementwise.cu. Checked directly by
+// tests/kernels/test_elementwise.cpp (known answers, naive loops, 1/2/3 threads), through the engine ops'
+// forward tests and finite-difference gradchecks (tests/engine/test_ops_*.cpp) and on the GPU by
+// tests/cuda/test_cuda_elementwise.cpp.
 #pragma once
 #include <cstdint>
 #include <type_traits>

@@ -1,7 +1,8 @@
-// Row reductions and scans (CPU kernels in kernels/cpu/reduce.cpp): sums, maxima and L2 norms over the
-// last axis of a contiguous matrix, cumulative sums along a middle axis. Sums use fixed chunks combined in
-// chunk order, so the result does not depend on the thread count. Checked through the engine's reduction
-// ops (tests/engine/test_ops_reduce.cpp) and on the GPU by tests/cuda/test_cuda_reduce.cpp.
+// Row reductions and scans (CPU kernels in kernels/cpu/reduce.cpp): sums, maxima and L2 norms over the last
+// axis of a contiguous matrix, cumulative sums along a middle axis. Sums use fixed chunks combined in chunk
+// order, so the result does not depend on the thread count. Checked directly by tests/kernels/test_reduce.cpp,
+// through the engine's reduction ops (tests/engine/test_ops_reduce.cpp) and on the GPU by
+// tests/cuda/test_cuda_reduce.cpp.
 #pragma once
 #include <cstdint>
 
