@@ -14,28 +14,57 @@ std::vector<Tensor> Stage::generator_parameters() const {
   return p;
 }
 
+namespace {
+
+// A stack over `topologies` with no storage yet (an inference build: the loader fills w and b).
+ConvStack unallocated(const std::vector<Topology>& topologies) {
+  ConvStack cs;
+  for (const auto& t : topologies) {
+    ConvLayer l;
+    l.topo = t;
+    cs.layers.push_back(std::move(l));
+  }
+  return cs;
+}
+
+}  // namespace
+
 Gan::Gan(GanConfig cfg, uint64_t seed) : cfg_(std::move(cfg)) {
+  InitStreams init;
+  init.seed = seed;
+  build(&init);
+}
+
+Gan Gan::for_inference(GanConfig cfg) {
+  Gan g;
+  g.cfg_ = std::move(cfg);
+  g.critics_ = false;
+  g.build(nullptr);
+  return g;
+}
+
+void Gan::build(InitStreams* init) {
   SB_CHECK(static_cast<int>(cfg_.conditioned.size()) == cfg_.stages, "[model] expected {} conditioning flags, got {}",
            cfg_.stages, cfg_.conditioned.size());
   SB_CHECK(cfg_.cond_type == "spade" || cfg_.cond_type == "film", "[model] cond_type {}: expected spade | film",
            cfg_.cond_type);
-  InitStreams init;
-  init.seed = seed;
   const auto& nb = cfg_.neighbours;
   const int64_t E = cfg_.entities, C = cfg_.channels;
   const auto gt = stack_topologies(nb, generator_widths(E, C));
   const auto dt = stack_topologies(nb, critic_widths(E, C));
   const int64_t mod_k = cfg_.cond_type == "film" ? 1 : 5;
   const auto mt = stack_topologies(nb, modulation_widths(E, cfg_.map_channels, C), mod_k);
+  // Construction order is the Philox stream order (InitStreams): G, D, Gamma, B per stage.
+  auto stack = [&](const std::vector<Topology>& t) { return init ? ConvStack(t, *init, cfg_.dtype) : unallocated(t); };
   for (int s = 0; s < cfg_.stages; ++s) {
     Stage st;
-    st.G = ConvStack(gt, init, cfg_.dtype);
-    st.D = ConvStack(dt, init, cfg_.dtype);
+    st.G = stack(gt);
+    st.D = stack(dt);
     st.conditioned = cfg_.conditioned[s];
     if (st.conditioned) {
-      st.gamma = ConvStack(mt, init, cfg_.dtype);
-      st.beta = ConvStack(mt, init, cfg_.dtype);
-      if (cfg_.cond_norm == "batch") {
+      st.gamma = stack(mt);
+      st.beta = stack(mt);
+      if (cfg_.cond_norm == "batch" && init) {
         st.running_mean = zeros({C}, cfg_.dtype);
         st.running_var = ones({C}, cfg_.dtype);
       }
@@ -82,30 +111,43 @@ Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor&
   return h;
 }
 
-Tensor Gan::critic(int s, const Tensor& x, const Segs& segs) const { return stage(s).D.forward(x, segs); }
+Tensor Gan::critic(int s, const Tensor& x, const Segs& segs) const {
+  SB_CHECK(critics_, "[model] stage {}: this network was built for inference and has no critic", s + 1);
+  return stage(s).D.forward(x, segs);
+}
 
-std::vector<Gan::Named> Gan::named_tensors() const {
-  std::vector<Named> out;
-  auto add_stack = [&](const std::string& prefix, const ConvStack& st) {
+std::vector<Gan::Slot> Gan::slots() {
+  std::vector<Slot> out;
+  auto add_stack = [&](const std::string& prefix, ConvStack& st, bool critic) {
     for (size_t l = 0; l < st.layers.size(); ++l) {
-      out.push_back({fmt::format("{}.l{}.w", prefix, l), st.layers[l].w, st.layers[l].topo});
-      out.push_back({fmt::format("{}.l{}.b", prefix, l), st.layers[l].b, nullptr});
+      ConvLayer& L = st.layers[l];
+      const ConvTopology& t = *L.topo;
+      out.push_back({fmt::format("{}.l{}.w", prefix, l), {t.cout(), t.cin(), t.ksize}, L.topo, &L.w, critic});
+      out.push_back({fmt::format("{}.l{}.b", prefix, l), {t.cout()}, nullptr, &L.b, critic});
     }
   };
   for (int s = 0; s < stages(); ++s) {
-    const Stage& st = stage(s);
+    Stage& st = stage(s);
     const std::string p = fmt::format("s{}", s + 1);
-    add_stack(p + ".G", st.G);
-    add_stack(p + ".D", st.D);
+    add_stack(p + ".G", st.G, false);
+    add_stack(p + ".D", st.D, true);
     if (st.conditioned) {
-      add_stack(p + ".gamma", st.gamma);
-      add_stack(p + ".beta", st.beta);
-      if (st.running_mean.defined()) {
-        out.push_back({p + ".running_mean", st.running_mean, nullptr});
-        out.push_back({p + ".running_var", st.running_var, nullptr});
+      add_stack(p + ".gamma", st.gamma, false);
+      add_stack(p + ".beta", st.beta, false);
+      if (cfg_.cond_norm == "batch") {
+        out.push_back({p + ".running_mean", {cfg_.channels}, nullptr, &st.running_mean, false});
+        out.push_back({p + ".running_var", {cfg_.channels}, nullptr, &st.running_var, false});
       }
     }
   }
+  return out;
+}
+
+std::vector<Gan::Named> Gan::named_tensors() const {
+  std::vector<Named> out;
+  // slots() only hands out pointers; nothing is written through them here.
+  for (const Slot& sl : const_cast<Gan*>(this)->slots())
+    if (sl.tensor->defined()) out.push_back({sl.name, *sl.tensor, sl.topo});
   return out;
 }
 

@@ -2,7 +2,10 @@
 // id-map modulation stacks Gamma_s, B_s (SPADE: skeleton convs like G; FiLM: kernel-1 masked linear).
 // stage_forward is one step of the recursion h_s = G_s(x_s + z_s) + x_s, out_s = Mod_s(h_s, m_s).
 // All motions of a batch run as one ragged batch (engine/segments.h).
-// Checked by the trainer and loss tests (tests/model/test_trainer.cpp, test_training_losses.cpp).
+// A Gan is built for training (every network, initialised from the seed) or for inference (the generator
+// side only, unallocated until the model file's weights are loaded into it: see for_inference).
+// Checked by the trainer and loss tests (tests/model/test_trainer.cpp, test_training_losses.cpp) and, for
+// the inference build, tests/api/test_api_open.cpp.
 #pragma once
 #include <string>
 #include <vector>
@@ -34,7 +37,14 @@ struct Stage {
 class Gan {
  public:
   Gan() = default;
+  // For training: every network, weights initialised from `seed` (SPEC §4, layers.h).
   Gan(GanConfig cfg, uint64_t seed);
+  // For inference (load_model): G_s, Gamma_s, B_s and the running statistics with their topologies but
+  // no storage, for a loader to fill through slots(); the critics keep their topologies only (so the
+  // loader can check the stored critic shapes) and are never allocated. Sampling does not run D_s, and a
+  // random initialisation that the stored weights replace at once was most of an open's time.
+  static Gan for_inference(GanConfig cfg);
+  bool has_critics() const { return critics_; }
   const GanConfig& config() const { return cfg_; }
   int stages() const { return static_cast<int>(stages_.size()); }
   Stage& stage(int s) { return stages_.at(static_cast<size_t>(s)); }
@@ -45,7 +55,7 @@ class Gan {
   // batch statistics (and updates the running ones) for cond_norm = batch.
   Tensor stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs,
                        bool training);
-  // D_s(x): one channel per frame.
+  // D_s(x): one channel per frame. Not in an inference build.
   Tensor critic(int s, const Tensor& x, const Segs& segs) const;
   // Every parameter and buffer with a stable name ("s3.G.l2.w", "s1.gamma.l0.b", "s1.running_mean");
   // weights carry their conv topology (their mask), so files can store only the masked entries.
@@ -54,14 +64,29 @@ class Gan {
     Tensor tensor;
     Topology topo;  // set for conv weights
   };
+  // (Only the allocated ones: an inference build lists no critic.)
   std::vector<Named> named_tensors() const;
+  // Every tensor a model file stores, in named_tensors' order, critics included, with the shape it has
+  // when allocated and where it lives (undefined until loaded in an inference build). `critic`: part of
+  // a D_s, which an inference build never allocates.
+  struct Slot {
+    std::string name;
+    Shape shape;
+    Topology topo;  // set for conv weights (stored as their masked entries)
+    Tensor* tensor;
+    bool critic;
+  };
+  std::vector<Slot> slots();
   // Moves every parameter (as a fresh leaf that requires gradients) and buffer to `device`.
   void to(Device device);
 
  private:
   Tensor modulation(int s, const Tensor& h, const Tensor& map, const Segs& segs, bool training);
+  // Checks cfg and builds the stages' layers over their topologies; allocated = initialise from init.
+  void build(InitStreams* init);
   GanConfig cfg_;
   std::vector<Stage> stages_;
+  bool critics_ = true;
 };
 
 }  // namespace sb::model

@@ -135,9 +135,9 @@ Tensor pack(const Tensor& w, const Topology& topo) {
   if (!topo) return w;
   return ops::index_select(ops::reshape(w.detach().contiguous(), {-1}), 0, mask_index(topo));
 }
-Tensor unpack(const Tensor& packed, const Tensor& like, const Topology& topo) {
+Tensor unpack(const Tensor& packed, const Shape& shape, const Topology& topo) {
   if (!topo) return packed;
-  return ops::reshape(ops::index_add(packed, 0, mask_index(topo), like.numel()), like.shape());
+  return ops::reshape(ops::index_add(packed, 0, mask_index(topo), shape_numel(shape)), shape);
 }
 
 void check_finite(const Tensor& t, const std::string& name, const std::string& path) {
@@ -176,19 +176,35 @@ io::Checkpoint checked(io::Checkpoint ck, const std::string& path) {
 
 io::Checkpoint read_checked(const std::string& path) { return checked(io::Checkpoint::load(path), path); }
 
-// Copies stored network tensors into a freshly built Gan, checking names, shapes and values.
+// Loads the stored network tensors into `gan`, checking names, dtypes, shapes and values. A training
+// build's tensors are overwritten in place (they stay the optimizer's leaves, on its device); an
+// inference build's empty slots take the unpacked tensors as they are. The critics of an inference build
+// are checked by dtype and shape only: nothing reads their values (sampling never runs D_s), and their
+// bytes are covered by the whole-file CRC-64 that Checkpoint verified before anything was parsed.
 void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
-  for (auto& n : gan.named_tensors()) {
-    const std::string key = "net." + n.name;
+  for (const Gan::Slot& sl : gan.slots()) {
+    const std::string key = "net." + sl.name;
+    const Shape want = sl.topo ? Shape{sl.topo->masked_weights()} : sl.shape;
+    const DType dtype = sl.tensor->defined() ? sl.tensor->dtype() : gan.config().dtype;
+    if (sl.critic && !gan.has_critics()) {
+      const Shape& shape = ck.tensor_shape(key);
+      const DType stored = ck.tensor_dtype(key);
+      SB_CHECK(shape == want && stored == dtype, "[model] {}: entry '{}' is {}{}, expected {} {}", path, key,
+               dtype_name(stored), shape_str(shape), dtype_name(dtype), shape_str(want));
+      continue;
+    }
     Tensor v = ck.tensor(key);
-    const Shape want = n.topo ? Shape{n.topo->masked_weights()} : n.tensor.shape();
-    SB_CHECK(v.shape() == want && v.dtype() == n.tensor.dtype(), "[model] {}: entry '{}' is {}, expected {} {}", path,
-             key, v.describe(), dtype_name(n.tensor.dtype()), shape_str(want));
+    SB_CHECK(v.shape() == want && v.dtype() == dtype, "[model] {}: entry '{}' is {}, expected {} {}", path, key,
+             v.describe(), dtype_name(dtype), shape_str(want));
     check_finite(v, key, path);
-    if (n.name.size() > 12 && n.name.compare(n.name.size() - 12, 12, ".running_var") == 0)
+    if (sl.name.size() > 12 && sl.name.compare(sl.name.size() - 12, 12, ".running_var") == 0)
       for (double x : v.to_vector())
         trust::Where{path, key}.check(x >= 0, "holds a negative variance {}", x);
-    n.tensor.copy_(unpack(v, n.tensor, n.topo));
+    Tensor dense = unpack(v, sl.shape, sl.topo);
+    if (sl.tensor->defined())
+      sl.tensor->copy_(dense);
+    else
+      *sl.tensor = dense;
   }
 }
 
@@ -361,7 +377,8 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
   // The network configuration is what training derives from the skeleton and options.
   GanConfig cfg = trust::read_network(stored_json(ck, "network", path), {path, "network"});
   trust::check_network(cfg, sk0, m.options, K, S, stored_network_elements(ck), {path, "network"});
-  m.gan = Gan(cfg, static_cast<uint64_t>(m.options.i64("seed")));
+  // Inference only: no random initialisation for the file to overwrite, and no critics (load_weights).
+  m.gan = Gan::for_inference(cfg);
   load_weights(ck, m.gan, path);
   m.iterations_per_group = m.options.i64("iterations");
   trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"),
@@ -426,7 +443,7 @@ void restore_trainer(Trainer& tr, const std::string& path) {
         Tensor v = stored_tensor(ck, name, dst.dtype(), want, path);
         if (which[0] == 'v')
           for (double x : v.to_vector()) trust::Where{path, name}.check(x >= 0, "holds a negative second moment {}", x);
-        dst.copy_(unpack(v, dst, t));
+        dst.copy_(unpack(v, dst.shape(), t));
       }
     }
   };

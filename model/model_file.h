@@ -48,7 +48,10 @@ struct Model {
 // Writes the trainer's model atomically to `path` (overwrite policy is the caller's).
 void save_model(const std::string& path, Trainer& trainer);
 // Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer) and, for
-// a well-formed file whose entries lie, the entry and field.
+// a well-formed file whose entries lie, the entry and field. The network is an inference build
+// (Gan::for_inference): the generator side gets the stored weights, uninitialised before, and the
+// critics are not built (their entries' dtypes and shapes are still checked, their values only through
+// the whole-file CRC-64). Training and resume use restore_trainer, which loads and checks everything.
 Model load_model(const std::string& path);
 // The same from a file image in memory (the embedding API's open-from-buffer); `source` names it in errors.
 Model load_model_bytes(const uint8_t* data, size_t size, const std::string& source);
