@@ -1,6 +1,7 @@
 // Opening a model and answering inference requests (api/session.h).
 #include "api/session.h"
 
+#include "kernels/cuda_backend.h"
 #include "model/options.h"
 
 namespace sb::api {
@@ -27,9 +28,10 @@ std::string inference_option_names() {
 }
 
 std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::Model m, const std::string& path,
-                                               const std::vector<std::string>& sets) {
+                                               const std::vector<std::string>& sets, Device device) {
   auto om = std::make_shared<OpenedModel>();
   om->path = path;
+  om->device = device;
   const model::Options stored = m.options;
   for (const auto& s : sets) m.options.assign(s);
   if (m.options.str("skeleton_from") != "dominant") {
@@ -40,6 +42,7 @@ std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::M
   const auto a = stored.items(), b = m.options.items();
   for (size_t i = 0; i < a.size(); ++i)
     if (a[i].second != b[i].second) om->overrides.push_back(b[i]);
+  if (device != Device::CPU) model::to_device(m, device);
   om->model = std::move(m);
   return om;
 }
@@ -91,18 +94,30 @@ void check_settings(const std::string& verb, const std::vector<std::string>& set
   }
 }
 
+void check_device(const std::string& verb, Device device) {
+  if (device != Device::CUDA) return;
+  if (!cuda::compiled())
+    throw DeviceError(fmt::format("[{}] device cuda: this skelblend was built without CUDA (no nvcc at build time); "
+                                  "use cpu", verb));
+  if (!cuda::available())
+    throw DeviceError(fmt::format("[{}] device cuda: this machine has no usable CUDA device; use cpu", verb));
+}
+
 std::shared_ptr<const OpenedModel> open_model(const std::string& verb, const std::string& path,
-                                              const std::vector<std::string>& sets) {
-  // The settings are checked before the (slower) model load, so a typo fails at once.
+                                              const std::vector<std::string>& sets, Device device) {
+  // The settings and the device are checked before the (slower) model load, so a typo fails at once.
   check_settings(verb, sets);
-  return finish_open(verb, model::load_model(path), path, sets);
+  check_device(verb, device);
+  return finish_open(verb, model::load_model(path), path, sets, device);
 }
 
 std::shared_ptr<const OpenedModel> open_model_bytes(const std::string& verb, const uint8_t* data, size_t size,
-                                                    const std::string& name, const std::vector<std::string>& sets) {
+                                                    const std::string& name, const std::vector<std::string>& sets,
+                                                    Device device) {
   check_settings(verb, sets);
+  check_device(verb, device);
   SB_CHECK(data != nullptr || size == 0, "[{}] {}: no buffer given", verb, name);
-  return finish_open(verb, model::load_model_bytes(data, size, name), name, sets);
+  return finish_open(verb, model::load_model_bytes(data, size, name), name, sets, device);
 }
 
 int resolve_motion(const std::string& verb, const model::Model& m, const std::string& model_path,

@@ -9,7 +9,9 @@
 // training = false never touches the batch-norm running statistics, noise comes from a counter-based
 // Philox keyed by the request's seed with its own offset tensor, and the pooled allocator is locked. So
 // requests on one OpenedModel from several threads give the bytes of serial requests
-// (tests/api/test_api_threads.cpp).
+// (tests/api/test_api_threads.cpp). On CUDA the model's device data is uploaded and waited for at open,
+// and the sampling of concurrent requests takes turns on the GPU (model/sampler.h says why); decoding,
+// the foot fix and the outputs still run in parallel on the CPU (tests/cuda/test_cuda_api.cpp).
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -31,22 +33,33 @@ class SettingError : public ArgumentError {
  public:
   using ArgumentError::ArgumentError;
 };
+// The device asked for is not in this build or not on this machine (the API's device code).
+class DeviceError : public sb::Error {
+ public:
+  using sb::Error::Error;
+};
 
 // Only the §9 inference and export options may be set on a trained model; values are validated as at
 // training time. Throws SettingError ("[verb] --set NAME=VALUE: why").
 void check_settings(const std::string& verb, const std::vector<std::string>& sets);
 
 struct OpenedModel {
-  model::Model model;
+  model::Model model;  // the generator on `device`, everything else on the host
+  Device device = Device::CPU;
   std::string path;  // the file (or the name given for a buffer): its base name goes into sidecars
   std::vector<std::pair<std::string, std::string>> overrides;  // options that differ from the stored ones
 };
 
-// Loads (file or image), checks and applies `sets` in order, and checks skeleton_from against K.
+// Loads (file or image), checks and applies `sets` in order, checks skeleton_from against K, and moves
+// the generator to `device`. Device::CUDA in a build without CUDA or on a machine without a usable GPU
+// is a DeviceError ("[verb] device cuda: ...").
 std::shared_ptr<const OpenedModel> open_model(const std::string& verb, const std::string& path,
-                                              const std::vector<std::string>& sets);
+                                              const std::vector<std::string>& sets, Device device = Device::CPU);
 std::shared_ptr<const OpenedModel> open_model_bytes(const std::string& verb, const uint8_t* data, size_t size,
-                                                    const std::string& name, const std::vector<std::string>& sets);
+                                                    const std::string& name, const std::vector<std::string>& sets,
+                                                    Device device = Device::CPU);
+// Throws the DeviceError open_model would, before anything is loaded.
+void check_device(const std::string& verb, Device device);
 
 // --motion K: an index 0..K-1 or a clip name. Error: "[verb] motion 7 is not in MODEL (it has 2: a, b)".
 int resolve_motion(const std::string& verb, const model::Model& m, const std::string& model_path,

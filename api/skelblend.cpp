@@ -39,6 +39,8 @@ auto guarded(Status status, F&& f) -> decltype(f()) {
     throw;
   } catch (const sb::api::ArgumentError& e) {
     throw Error(Status::invalid_argument, e.message());
+  } catch (const sb::api::DeviceError& e) {
+    throw Error(Status::device, e.message());
   } catch (const sb::Error& e) {
     throw Error(status, e.message());
   } catch (const std::bad_alloc&) {
@@ -48,13 +50,15 @@ auto guarded(Status status, F&& f) -> decltype(f()) {
   }
 }
 
+sb::Device engine_device(Device d) { return d == Device::cuda ? sb::Device::CUDA : sb::Device::CPU; }
+
+// An unavailable device fails before the file is read (the same message the open would give).
 void check_device(Device d) {
-#if defined(SKELBLEND_HAS_CUDA)
-  if (d == Device::cuda)
-    throw Error(Status::device, "[open] device cuda: GPU inference is not available in this version (use cpu)");
-#else
-  if (d == Device::cuda) throw Error(Status::device, "[open] device cuda: this build has no CUDA backend (use cpu)");
-#endif
+  try {
+    sb::api::check_device("open", engine_device(d));
+  } catch (const sb::api::DeviceError& e) {
+    throw Error(Status::device, e.message());
+  }
 }
 
 const OpenedModel& opened(const std::shared_ptr<const detail::ModelImpl>& impl) {
@@ -107,7 +111,8 @@ Model Model::open(const std::string& path, const OpenOptions& options) {
   const std::vector<uint8_t> bytes = guarded(Status::io, [&] { return sb::io::read_file_bytes(path, "open"); });
   return Model(guarded(Status::bad_model, [&] {
     auto impl = std::make_shared<detail::ModelImpl>();
-    impl->om = sb::api::open_model_bytes("open", bytes.data(), bytes.size(), path, options.settings);
+    impl->om = sb::api::open_model_bytes("open", bytes.data(), bytes.size(), path, options.settings,
+                                         engine_device(options.device));
     return std::shared_ptr<const detail::ModelImpl>(impl);
   }));
 }
@@ -118,12 +123,14 @@ Model Model::open_buffer(const void* data, size_t size, const OpenOptions& optio
   return Model(guarded(Status::bad_model, [&] {
     auto impl = std::make_shared<detail::ModelImpl>();
     impl->om = sb::api::open_model_bytes("open", static_cast<const uint8_t*>(data), size, options.name,
-                                         options.settings);
+                                         options.settings, engine_device(options.device));
     return std::shared_ptr<const detail::ModelImpl>(impl);
   }));
 }
 
 const std::string& Model::id() const { return opened(impl_).model.id; }
+
+Device Model::device() const { return opened(impl_).device == sb::Device::CUDA ? Device::cuda : Device::cpu; }
 
 std::vector<std::string> Model::motions() const { return opened(impl_).model.names(); }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "model/idmap.h"
 #include "skelblend/skelblend.hpp"
 
 struct sb_model {
@@ -142,6 +143,14 @@ sb_status sb_model_open_buffer(const void* data, size_t size, const char* name, 
 
 void sb_model_close(sb_model* model) { delete model; }
 
+sb_status sb_model_device(const sb_model* model, sb_device* out) {
+  return call([&] {
+    need(model, "sb_model_device", "model");
+    need(out, "sb_model_device", "out");
+    *out = model->model.device() == skelblend::Device::cuda ? SB_DEVICE_CUDA : SB_DEVICE_CPU;
+  });
+}
+
 sb_status sb_model_motion_count(const sb_model* model, int* out) {
   return call([&] {
     need(model, "sb_model_motion_count", "model");
@@ -248,9 +257,12 @@ sb_status sb_blend_weights(const sb_model* model, const double* weights, int64_t
   return request(out, "sb_blend_weights", [&] {
     need(model, "sb_blend_weights", "model");
     need(weights, "sb_blend_weights", "weights");
-    if (frames < 1 || frames > 1000000)
+    // The map limit (docs/id-map.md), checked before the caller's frames x motions doubles are read.
+    const int64_t limit = sb::model::MapContext{}.max_frames;
+    if (frames < 1 || frames > limit)
       throw skelblend::Error(skelblend::Status::invalid_argument,
-                             "[sb_blend_weights] frames must be 1..1000000, got " + std::to_string(frames));
+                             "[sb_blend_weights] frames must be 1.." + std::to_string(limit) +
+                                 " (the map length limit), got " + std::to_string(frames));
     const size_t n = static_cast<size_t>(frames) * model->names.size();
     return model->model.blend_weights(std::vector<double>(weights, weights + n), frames, seed);
   });

@@ -2,8 +2,11 @@
 // a 10 s blend (300 frames at 30 fps) from an open model with the foot fix (the default) and without it,
 // through the C++ API (include/skelblend/skelblend.hpp). Wall-clock min / median / max over REPS, since
 // the request runs on OpenMP threads (OMP_NUM_THREADS). The CLI end to end for comparison is timed from
-// outside with farm-bench (the commands are printed at the end).
-// Usage: bench_api MODEL [REPS]   (MODEL: any trained model; docs/performance.md says which one was used)
+// outside with farm-bench (the commands are printed at the end). With --device cuda the generator runs on
+// the GPU (decode and the foot fix stay on the CPU): the blend rows are then the < 10 ms goal's numbers,
+// after warm-up blends (the device pool, the lazily built kernel state), and memory is the GPU pool's.
+// Usage: bench_api MODEL [REPS] [--device cpu|cuda]
+//   (MODEL: any trained model; docs/performance.md says which one was used)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +17,7 @@
 #include <vector>
 
 #include "engine/allocator.h"
+#include "kernels/cuda_backend.h"
 #include "skelblend/skelblend.hpp"
 
 namespace {
@@ -68,28 +72,41 @@ void row(const char* what, const Timing& t) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_api MODEL [REPS]\n");
+  std::vector<std::string> pos;
+  std::string device = "cpu";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--device" && i + 1 < argc) device = argv[++i];
+    else pos.push_back(a);
+  }
+  if (pos.empty() || pos.size() > 2 || (device != "cpu" && device != "cuda")) {
+    std::fprintf(stderr, "usage: bench_api MODEL [REPS] [--device cpu|cuda]\n");
     return 2;
   }
-  const std::string path = argv[1];
-  const int reps = argc > 2 ? std::max(1, std::atoi(argv[2])) : 11;
+  const std::string path = pos[0];
+  const int reps = pos.size() > 1 ? std::max(1, std::atoi(pos[1].c_str())) : 11;
+  skelblend::OpenOptions on;
+  on.device = device == "cuda" ? skelblend::Device::cuda : skelblend::Device::cpu;
+  const sb::Device mem_device = device == "cuda" ? sb::Device::CUDA : sb::Device::CPU;
   try {
-    const skelblend::Model probe = skelblend::Model::open(path);
+    const skelblend::Model probe = skelblend::Model::open(path, on);
     const auto names = probe.motions();
     // 300 frames: motion 0 for 5 s, a 1 s smooth transition, the last motion for 4 s.
     const std::string map = "0:150,smooth:30," + std::to_string(names.size() - 1) + ":120";
     const char* omp = std::getenv("OMP_NUM_THREADS");
-    std::printf("model %s: %zu motions, %d frames in motion 0; OMP_NUM_THREADS=%s; %d reps; map %s\n\n", path.c_str(),
-                names.size(), probe.frames(0), omp ? omp : "(unset)", reps, map.c_str());
+    std::printf("model %s: %zu motions, %d frames in motion 0; OMP_NUM_THREADS=%s; %d reps; map %s; device %s\n\n",
+                path.c_str(), names.size(), probe.frames(0), omp ? omp : "(unset)", reps, map.c_str(),
+                device == "cuda" ? sb::cuda::device_name().c_str() : "cpu");
     std::printf("| measure | wall ms min / median / max | CPU ms min / median / max |\n|---|---|---|\n");
-    row("open the model (file read, checks, network)", time_ms(reps, [&] { skelblend::Model::open(path); }));
+    row("open the model (file read, checks, network)", time_ms(reps, [&] { skelblend::Model::open(path, on); }));
 
-    skelblend::OpenOptions raw;
+    skelblend::OpenOptions raw = on;
     raw.settings = {"foot_fix=off"};
-    const skelblend::Model fixed_model = skelblend::Model::open(path), raw_model = skelblend::Model::open(path, raw);
-    fixed_model.blend(map);  // warm-up: the allocator pool, OpenMP threads
-    raw_model.blend(map);
+    const skelblend::Model fixed_model = skelblend::Model::open(path, on), raw_model = skelblend::Model::open(path, raw);
+    for (int i = 0; i < 3; ++i) {  // warm-up: the allocator pools, OpenMP threads, the GPU's lazy state
+      fixed_model.blend(map);
+      raw_model.blend(map);
+    }
     uint64_t seed = 0;
     row("blend 300 frames, foot fix off (sample + decode)", time_ms(reps, [&] { raw_model.blend(map, seed++); }));
     row("blend 300 frames, foot fix on (the default)", time_ms(reps, [&] { fixed_model.blend(map, seed++); }));
@@ -100,23 +117,27 @@ int main(int argc, char** argv) {
         }));
     row("BVH text of a 300-frame result", time_ms(reps, [&] { (void)r.bvh(); }));
 
-    // Memory: what 8 more open models hold in the engine's allocator (tensors), and the growth of the
-    // resident set (which also counts the allocator's cached blocks and the heap), per model.
+    // Memory: what 8 more open models hold in the engine's allocator (tensors; on cuda the GPU pool's),
+    // and the growth of the resident set (which also counts the allocator's cached blocks and the heap).
     const double before = rss_mib();
-    const double live0 = static_cast<double>(sb::allocator_stats(sb::Device::CPU).live_bytes);
+    const double live0 = static_cast<double>(sb::allocator_stats(mem_device).live_bytes);
+    const double host0 = static_cast<double>(sb::allocator_stats(sb::Device::CPU).live_bytes);
     std::vector<skelblend::Model> many;
-    for (int i = 0; i < 8; ++i) many.push_back(skelblend::Model::open(path));
+    for (int i = 0; i < 8; ++i) many.push_back(skelblend::Model::open(path, on));
     const double after = rss_mib();
-    const double live1 = static_cast<double>(sb::allocator_stats(sb::Device::CPU).live_bytes);
-    std::printf("\nmemory per open model: %.2f MiB of tensors; resident set +%.2f MiB per model (%.1f -> %.1f MiB "
-                "over 8 opens); model file ",
-                (live1 - live0) / 8 / (1024.0 * 1024.0), (after - before) / 8, before, after);
+    const double live1 = static_cast<double>(sb::allocator_stats(mem_device).live_bytes);
+    const double host1 = static_cast<double>(sb::allocator_stats(sb::Device::CPU).live_bytes);
+    std::printf("\nmemory per open model: %.2f MiB of %s tensors (%.2f MiB on the host); resident set +%.2f MiB per "
+                "model (%.1f -> %.1f MiB over 8 opens); model file ",
+                (live1 - live0) / 8 / (1024.0 * 1024.0), device.c_str(), (host1 - host0) / 8 / (1024.0 * 1024.0),
+                (after - before) / 8, before, after);
     std::ifstream f(path, std::ios::binary | std::ios::ate);
     std::printf("%.2f MiB\n", static_cast<double>(f.tellg()) / (1024.0 * 1024.0));
     std::printf("\nCLI end to end, for comparison (whole process: start, model load, blend, writes):\n"
-                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force\n"
-                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --no-foot-fix\n",
-                reps, path.c_str(), map.c_str(), reps, path.c_str(), map.c_str());
+                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --device %s\n"
+                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --no-foot-fix "
+                "--device %s\n",
+                reps, path.c_str(), map.c_str(), device.c_str(), reps, path.c_str(), map.c_str(), device.c_str());
   } catch (const skelblend::Error& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 1;

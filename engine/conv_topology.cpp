@@ -2,6 +2,7 @@
 #include "engine/conv_topology.h"
 
 #include <algorithm>
+#include <mutex>
 
 #include "kernels/cuda_backend.h"
 
@@ -25,12 +26,24 @@ kern::SkelConvGeom ConvTopology::geom(Device device) const {
   kern::SkelConvGeom g = geom();
   if (device != Device::CUDA) return g;
   const std::vector<int32_t>* parts[4] = {&nbr_ptr, &nbr_idx, &rev_ptr, &rev_idx};
-  if (!device_copy_) {
-    std::vector<int32_t> host;
-    for (auto* p : parts) host.insert(host.end(), p->begin(), p->end());
-    device_copy_ = cuda::upload(host.data(), host.size() * sizeof(int32_t));
+  // Several threads may ask at once (concurrent inference requests on one model): the first one uploads
+  // under the lock, the others then read the finished copy. The upload is queued on the uploading
+  // thread's CUDA stream, so it is waited for before it is published: the next reader may be a kernel on
+  // another thread's stream.
+  std::shared_ptr<void> copy = std::atomic_load(&device_copy_);
+  if (!copy) {
+    static std::mutex mu;
+    std::lock_guard<std::mutex> lock(mu);
+    copy = std::atomic_load(&device_copy_);
+    if (!copy) {
+      std::vector<int32_t> host;
+      for (auto* p : parts) host.insert(host.end(), p->begin(), p->end());
+      copy = cuda::upload(host.data(), host.size() * sizeof(int32_t));
+      cuda::synchronize();
+      std::atomic_store(&device_copy_, copy);
+    }
   }
-  const int32_t* base = static_cast<const int32_t*>(device_copy_.get());
+  const int32_t* base = static_cast<const int32_t*>(copy.get());
   const int32_t** out[4] = {&g.d_nbr_ptr, &g.d_nbr_idx, &g.d_rev_ptr, &g.d_rev_idx};
   for (int i = 0; i < 4; ++i) {
     *out[i] = base;

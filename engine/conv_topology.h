@@ -19,7 +19,8 @@ struct ConvTopology {
   int64_t cin() const { return entities_in * cin_per; }
   int64_t pad() const { return (ksize - 1) / 2; }
   kern::SkelConvGeom geom() const;
-  // The geometry for kernels of `device`: on CUDA the lists also have device copies (uploaded once).
+  // The geometry for kernels of `device`: on CUDA the lists also have device copies (uploaded once, on
+  // first use; safe to call from several threads at once).
   kern::SkelConvGeom geom(Device device) const;
   // Fills rev_ptr/rev_idx from nbr_ptr/nbr_idx (the factories call it).
   void build_reverse();
@@ -35,7 +36,8 @@ struct ConvTopology {
                                                              int64_t ksize);
 
  private:
-  mutable std::shared_ptr<void> device_copy_;  // [nbr_ptr | nbr_idx | rev_ptr | rev_idx] on the GPU
+  // [nbr_ptr | nbr_idx | rev_ptr | rev_idx] on the GPU; read and set with std::atomic_load/store.
+  mutable std::shared_ptr<void> device_copy_;
 };
 using Topology = std::shared_ptr<const ConvTopology>;
 

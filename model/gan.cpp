@@ -167,6 +167,7 @@ void Gan::to(Device device) {
     move_param(st.running_mean);
     move_param(st.running_var);
   }
+  device_ = device;
 }
 
 }  // namespace sb::model

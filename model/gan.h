@@ -77,8 +77,9 @@ class Gan {
     bool critic;
   };
   std::vector<Slot> slots();
-  // Moves every parameter (as a fresh leaf that requires gradients) and buffer to `device`.
+  // Moves every parameter (a fresh leaf that requires gradients if it did) and buffer to `device`.
   void to(Device device);
+  Device device() const { return device_; }  // where the networks live (CPU until to())
 
  private:
   Tensor modulation(int s, const Tensor& h, const Tensor& map, const Segs& segs, bool training);
@@ -87,6 +88,7 @@ class Gan {
   GanConfig cfg_;
   std::vector<Stage> stages_;
   bool critics_ = true;
+  Device device_ = Device::CPU;
 };
 
 }  // namespace sb::model

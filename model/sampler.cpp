@@ -1,7 +1,10 @@
 // Inference through the pyramid and decoding for export (model/sampler.h).
 #include "model/sampler.h"
 
+#include <mutex>
+
 #include "io/pyramid.h"
+#include "kernels/cuda_backend.h"
 #include "model/training_set.h"
 
 namespace sb::model {
@@ -10,6 +13,21 @@ using namespace sb::ops;
 
 namespace {
 constexpr uint64_t kStreamInferNoise = 101;
+
+// Requests on CUDA take turns. Each host thread queues its kernels on its own stream (the build's
+// per-thread default stream), and the engine's device pool hands a block that one request frees to the
+// next allocation at once: that reuse is ordered within one stream only, so a request on another thread
+// could write a block before a kernel of this one has read it. Holding the turn from before the first
+// device allocation until the output is on the host (a blocking copy, which drains this thread's stream)
+// and until every device tensor of the request is freed means each block it frees is idle before anyone
+// else can get it. CPU requests do not take a turn.
+std::unique_lock<std::mutex> gpu_turn(Device d) {
+  static std::mutex mu;
+  return d == Device::CUDA ? std::unique_lock<std::mutex>(mu) : std::unique_lock<std::mutex>();
+}
+
+// A host tensor on `d` (the same tensor on the CPU).
+Tensor on(const Tensor& t, Device d) { return t.device() == d ? t : t.to(d); }
 
 io::PyramidRate rate_of(const Options& o) {
   return o.str("pyramid") == "blend_code" ? io::PyramidRate::blend_code : io::PyramidRate::ganimator;
@@ -38,7 +56,7 @@ template <class Later>
 Tensor run_chain(Model& m, const std::vector<int64_t>& levels, const std::vector<Tensor>& maps, const Tensor& z_first,
                  Later&& later) {
   const int64_t C = m.gan.config().channels;
-  Tensor x = zeros({C, levels[0]});
+  Tensor x = zeros({C, levels[0]}, DType::F32, m.gan.device());
   Tensor out;
   for (int s = 0; s < m.S(); ++s) {
     Segs sg = make_segments({levels[s]});
@@ -53,6 +71,15 @@ Eigen::MatrixXd to_matrix(const Tensor& t) { return tensor_features(t); }
 
 }  // namespace
 
+void to_device(Model& m, Device device) {
+  m.gan.to(device);
+  for (Tensor& z : m.zstar) z = on(z, device);
+  if (device != Device::CUDA) return;
+  for (const Gan::Slot& sl : m.gan.slots())
+    if (sl.topo && !sl.critic) (void)sl.topo->geom(Device::CUDA);
+  cuda::synchronize();
+}
+
 MapContext map_context(const Model& m) {
   MapContext c;
   c.motions = m.K();
@@ -63,6 +90,8 @@ MapContext map_context(const Model& m) {
 SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   NoGradGuard ng;
   SB_CHECK(map.motions == m.K(), "[sample] the map is for {} motions, the model has {}", map.motions, m.K());
+  const Device dev = m.gan.device();
+  const auto turn = gpu_turn(dev);  // first: released after every device tensor below is gone
   const Options& o = m.options;
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities, K = m.K();
@@ -76,7 +105,7 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   for (int s = 0; s < S; ++s) any = any || m.gan.config().conditioned[s];
   if (any) {
     EncodedMap em = encode_map(map, parse_id_encoding(o.id_encoding_for(K)), E, C);
-    Tensor full = from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames});
+    Tensor full = on(from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames}), dev);
     if (o.str("idmap_resample") == "cascade") {
       maps[S - 1] = resample_rows(full, r.levels[S - 1]);
       for (int s = S - 2; s >= 0; --s) maps[s] = resample_rows(maps[s + 1], r.levels[s]);
@@ -88,15 +117,15 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   std::vector<double> wt(static_cast<size_t>(K * map.frames));
   for (int64_t t = 0; t < map.frames; ++t)
     for (int64_t k = 0; k < K; ++k) wt[k * map.frames + t] = map.weight(t, k);
-  Tensor W = from_vector(wt, {K, map.frames});
+  Tensor W = on(from_vector(wt, {K, map.frames}), dev);
   auto amplitude = [&](int s) {
     Tensor Ws = resample_rows(W, r.levels[s]);  // (K, L_s)
     std::vector<double> a;
     for (int64_t k = 0; k < K; ++k) a.push_back(m.amplitude[s][k]);
-    Tensor ak = from_vector(a, {K, 1});
+    Tensor ak = on(from_vector(a, {K, 1}), dev);
     return expand(sum(mul(Ws, ak), {0}, true), {C, r.levels[s]});  // (C, L_s)
   };
-  Tensor offset = zeros({1}, DType::I64);
+  Tensor offset = zeros({1}, DType::I64, dev);
   const bool all_stages = o.str("infer_noise") == "all_stages";
   Tensor z1 = mul(noise(o, C, r.levels[0], seed, offset), amplitude(0));
   Tensor out = run_chain(m, r.levels, maps, z1, [&](int s) {
@@ -110,6 +139,8 @@ SampleResult reconstruct(Model& m, int k) {
   NoGradGuard ng;
   SB_CHECK(k >= 0 && k < m.K(), "[reconstruct] motion {} is not in the model (it has {}: {})", k, m.K(),
            fmt::join(m.names(), ", "));
+  const Device dev = m.gan.device();
+  const auto turn = gpu_turn(dev);
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities;
   SampleResult r;
@@ -119,7 +150,7 @@ SampleResult reconstruct(Model& m, int k) {
   for (int s = 0; s < S; ++s)
     if (m.gan.config().conditioned[s]) {
       EncodedMap em = encode_map(constant_map(k, r.levels[s], m.K()), parse_id_encoding(m.options.id_encoding_for(m.K())), E, C);
-      maps[s] = from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames});
+      maps[s] = on(from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames}), dev);
     }
   Tensor out = run_chain(m, r.levels, maps, m.zstar[k], [](int) { return Tensor(); });
   r.features = to_matrix(out);

@@ -42,7 +42,7 @@ int run_blend(const std::vector<std::string>& argv) {
 const std::string kHelp =
     std::string(
         "usage: skelblend blend MODEL --map SPEC -o OUT.bvh [--seed N] [--force] [--no-foot-fix]\n"
-        "                       [--keep-raw] [--set NAME=VALUE]...\n\n"
+        "                       [--keep-raw] [--set NAME=VALUE]... [--device D]\n\n"
         "One motion that plays and blends the trained motions as the id map says, on the full source\n"
         "rig, foot-fixed. Exit 0 on success, 1 on an error (a bad map names its token), 2 on a usage\n"
         "error.\n\n"

@@ -91,7 +91,7 @@ const std::string kHelp =
     std::string(
         "usage: skelblend generate MODEL --motion K -o OUT.bvh [--frames N | --seconds S]\n"
         "                          [--count N] [--seed N] [--force] [--no-foot-fix] [--keep-raw]\n"
-        "                          [--set NAME=VALUE]...\n\n"
+        "                          [--set NAME=VALUE]... [--device D]\n\n"
         "New variations of trained motion K (its constant id map, fresh noise), on the full source\n"
         "rig, foot-fixed. Exit 0 on success, 1 on an error, 2 on a usage error.\n\n"
         "  --motion K              the motion: its index (0, 1, ...) or its clip name\n"

@@ -40,7 +40,7 @@ int run_reconstruct(const std::vector<std::string>& argv) {
 const std::string kHelp =
     std::string(
         "usage: skelblend reconstruct MODEL --motion K -o OUT.bvh [--force] [--no-foot-fix]\n"
-        "                             [--keep-raw] [--set NAME=VALUE]...\n\n"
+        "                             [--keep-raw] [--set NAME=VALUE]... [--device D]\n\n"
         "The model's reconstruction of trained motion K from its fixed noise z* (T_k frames): a\n"
         "quality check, the closer to the clip the better. Exit 0 on success, 1 on an error, 2 on a\n"
         "usage error.\n\n"

@@ -8,6 +8,7 @@
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "kernels/cuda_backend.h"
 #include "tools/view_page.h"
 
 namespace sb::cli {
@@ -39,7 +40,9 @@ const char* InferenceFlags::help =
     "                          map's timeline and the foot contacts (skelblend view --help)\n"
     "  --set NAME=VALUE        an inference/export option (repeatable): infer_noise, root_start, export_rig,\n"
     "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_iters,\n"
-    "                          foot_fix_lr, foot_fix_window (skelblend options lists their values)\n";
+    "                          foot_fix_lr, foot_fix_window (skelblend options lists their values)\n"
+    "  --device D              cpu (default) | cuda | auto (cuda when this build and machine have it): where\n"
+    "                          the generator runs; cuda output differs from cpu by float rounding only\n";
 
 void InferenceFlags::declare(Args& a) {
   a.option("output", &out)
@@ -48,7 +51,8 @@ void InferenceFlags::declare(Args& a) {
       .flag("no-foot-fix", &no_foot_fix)
       .flag("keep-raw", &keep_raw)
       .flag("view", &view)
-      .repeated("set", &sets);
+      .repeated("set", &sets)
+      .option("device", &device);
 }
 
 void InferenceFlags::require_output(const std::string& verb) const {
@@ -101,8 +105,11 @@ std::shared_ptr<const api::OpenedModel> load_for_inference(const std::string& ve
                                                           const InferenceFlags& f) {
   std::vector<std::string> sets = f.sets;
   if (f.no_foot_fix) sets.push_back("foot_fix=off");
+  if (f.device != "auto" && f.device != "cpu" && f.device != "cuda")
+    throw UsageError(fmt::format("[{}] --device must be cpu, cuda or auto, got '{}'", verb, f.device));
+  const Device dev = f.device == "cuda" || (f.device == "auto" && cuda::available()) ? Device::CUDA : Device::CPU;
   try {
-    return api::open_model(verb, model_path, sets);
+    return api::open_model(verb, model_path, sets, dev);
   } catch (const api::SettingError& e) {
     throw UsageError(e.message());
   }

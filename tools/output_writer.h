@@ -26,6 +26,7 @@ struct InferenceFlags {
   bool keep_raw = false;          // also write OUT.raw.bvh (the unfixed motion)
   bool view = false;              // also write OUT.html, the browser viewer page (docs/viewer.md)
   std::vector<std::string> sets;  // --set k=v, §9 options only
+  std::string device = "cpu";     // --device cpu | cuda | auto (the generator's device)
   void declare(Args& a);
   // Usage error unless -o was given.
   void require_output(const std::string& verb) const;
@@ -50,7 +51,8 @@ OutputFiles output_files(const std::string& out, bool keep_raw, int index = -1, 
 void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outputs, const std::string& model_path,
                    bool force);
 
-// Opens the model through the embedding layer (api/session.h) with the --set overrides and --no-foot-fix.
+// Opens the model through the embedding layer (api/session.h) with the --set overrides and --no-foot-fix,
+// on --device (auto: cuda when this build and machine have it; cuda where it cannot run is an error).
 // Only the §9 inference and export options may be set: anything else was fixed by training (a usage
 // error naming the option and its section); values are validated as at training time (usage error on a
 // bad one). The opened model records the options that now differ from the stored ones (for the sidecar).

@@ -59,6 +59,9 @@ sb_status sb_model_open(const char* path, sb_device device, const char* const* s
 sb_status sb_model_open_buffer(const void* data, size_t size, const char* name, sb_device device,
                                const char* const* settings, size_t n_settings, sb_model** out);
 void sb_model_close(sb_model* model); /* NULL is ignored; results keep what they need */
+/* The device given at open. SB_DEVICE_CUDA opens fail with SB_ERR_DEVICE in a build without CUDA or on a
+ * machine without a usable GPU; on CUDA the generator runs on the GPU and results come back to the host. */
+sb_status sb_model_device(const sb_model* model, sb_device* out);
 
 sb_status sb_model_motion_count(const sb_model* model, int* out);
 /* Strings returned by sb_model_* stay valid until sb_model_close. */

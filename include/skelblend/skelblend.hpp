@@ -42,6 +42,9 @@ class Error : public std::runtime_error {
 // "0.1.0": the library's version (the project's).
 std::string version();
 
+// Where a model's generator runs. cuda needs a build with CUDA and a usable GPU (else Status::device);
+// results come back to the host either way. The same seed gives the same bytes on the same device;
+// cpu and cuda results differ by float rounding only.
 enum class Device { cpu, cuda };
 enum class Pose { fixed, raw };  // the foot-fixed motion (= raw when foot_fix=off) or the generator's own
 
@@ -112,6 +115,7 @@ class Model {
   static Model open_buffer(const void* data, size_t size, const OpenOptions& options = {});
 
   const std::string& id() const;  // the file's CRC-64, hex (recorded in sidecars)
+  Device device() const;          // the device it was opened on
   std::vector<std::string> motions() const;
   // An index "0".."K-1" or a clip name; Status::unknown_motion otherwise.
   int find_motion(const std::string& name_or_index) const;

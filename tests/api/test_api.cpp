@@ -55,6 +55,10 @@ TEST_CASE("api: blend, generate and reconstruct give the CLI's bytes", "[api][sl
   const char* settings[] = {"foot_fix=off"};
   sb_model* cm = nullptr;
   REQUIRE(sb_model_open_buffer(bytes.data(), bytes.size(), model.c_str(), SB_DEVICE_CPU, settings, 1, &cm) == SB_OK);
+  sb_device dev = SB_DEVICE_CUDA;
+  REQUIRE(sb_model_device(cm, &dev) == SB_OK);
+  CHECK(dev == SB_DEVICE_CPU);
+  CHECK(m.device() == skelblend::Device::cpu);
   sb_result* cr = nullptr;
   REQUIRE(sb_blend(cm, "1:25,smooth:5,0:10", 0, &cr) == SB_OK);
   size_t n = 0;

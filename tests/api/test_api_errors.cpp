@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "io/atomic_file.h"
+#include "kernels/cuda_backend.h"
 #include "skelblend/skelblend.h"
 #include "skelblend/skelblend.hpp"
 #include "support/data.h"
@@ -63,11 +64,30 @@ TEST_CASE("api errors: null pointers and bad arguments", "[api]") {
   CHECK_THAT(o.message, Catch::Contains("result is NULL"));
   sb_model_close(nullptr);  // ignored
   sb_result_free(nullptr);
-#if !defined(SKELBLEND_HAS_CUDA)
-  o = outcome(sb_model_open("x.skb", SB_DEVICE_CUDA, nullptr, 0, &m));
-  CHECK(o.status == SB_ERR_DEVICE);
-  CHECK_THAT(o.message, Catch::Contains("no CUDA backend"));
-#endif
+  // SB_DEVICE_CUDA where it cannot run: a build without CUDA, or one with CUDA on a machine without a
+  // usable GPU; the message says which, and it comes before the file is looked at (x.skb does not exist).
+  if (!sb::cuda::available()) {
+    const std::string why = sb::cuda::compiled() ? "no usable CUDA device" : "built without CUDA";
+    m = reinterpret_cast<sb_model*>(1);
+    o = outcome(sb_model_open("x.skb", SB_DEVICE_CUDA, nullptr, 0, &m));
+    CHECK(o.status == SB_ERR_DEVICE);
+    CHECK(m == nullptr);
+    CHECK_THAT(o.message, Catch::Contains("[open] device cuda: ") && Catch::Contains(why));
+    const char byte = 0;
+    o = outcome(sb_model_open_buffer(&byte, 1, "b", SB_DEVICE_CUDA, nullptr, 0, &m));
+    CHECK(o.status == SB_ERR_DEVICE);
+    skelblend::OpenOptions oo;
+    oo.device = skelblend::Device::cuda;
+    try {
+      skelblend::Model::open("x.skb", oo);
+      FAIL("opened on cuda without a GPU");
+    } catch (const skelblend::Error& e) {
+      CHECK(e.status() == skelblend::Status::device);
+      CHECK_THAT(e.what(), Catch::Contains(why));
+    }
+  }
+  sb_device dev = SB_DEVICE_CPU;
+  CHECK(outcome(sb_model_device(nullptr, &dev)).status == SB_ERR_ARGUMENT);
   // A failure leaves its message; the version functions work without a model.
   CHECK(std::string(sb_version()) == SKELBLEND_VERSION);
   CHECK(sb_abi_version() == SKELBLEND_ABI_VERSION);
@@ -167,6 +187,19 @@ TEST_CASE("api errors: bad settings, maps, motions, weights and output arrays", 
   CHECK(o.status == SB_ERR_ARGUMENT);
   CHECK_FALSE(o.message.empty());
   CHECK(outcome(sb_blend_weights(m, negative.data(), 0, 0, &r)).status == SB_ERR_ARGUMENT);
+  // Over the map's 100 000-frame limit (docs/id-map.md): refused before the weights are read, so the
+  // 6 doubles given for 100 001 frames are never overrun (the limit was 1 000 000 here before).
+  o = outcome(sb_blend_weights(m, negative.data(), 100001, 0, &r));
+  CHECK(o.status == SB_ERR_ARGUMENT);
+  CHECK(r == nullptr);
+  CHECK_THAT(o.message, Catch::Contains("[sb_blend_weights] frames must be 1..100000") && Catch::Contains("100001"));
+  try {  // the C++ twin: the same limit, before the weights' count is compared
+    skelblend::Model::open(path).blend_weights(negative, 100001);
+    FAIL("a 100001-frame blend was accepted");
+  } catch (const skelblend::Error& e) {
+    CHECK(e.status() == skelblend::Status::invalid_argument);
+    CHECK_THAT(e.what(), Catch::Contains("100001 frames: the length must be 1..100000"));
+  }
 
   REQUIRE(outcome(sb_blend(m, "0:10", 0, &r)).status == SB_OK);
   std::vector<double> small(10);
