@@ -4,13 +4,17 @@
 // shared data needed): the trust tests' tiny model (SPADE on stage 1) and one with batch-normalised FiLM
 // before the block on every stage (the running statistics path), each with stage-1 and all-stage noise.
 //
-// Tolerance: the generator's float32 sums run in another order on the GPU (a relative 1e-6 per conv,
-// growing through the stages), then the 6D-to-rotation step and the root integration: each quaternion
-// component within 1e-3 absolute (unit quaternions), the root trajectory and the contact channel within
-// 1e-3 relative (norm-wise), as rel_error in tests/support/cuda.h. Tag [cuda]: skipped without a GPU
-// (SKELBLEND_REQUIRE_GPU=1 on the GPU machine makes that a failure).
+// Tolerances: the generator's float32 sums run in another order on the GPU (a relative 1e-6 per conv,
+// growing through the stages): its raw output (the features) within 1e-4 relative, norm-wise (rel_error
+// in tests/support/cuda.h). The rotations are the features' 6D pairs orthonormalised, which amplifies an
+// error where a pair is nearly parallel (an untrained network makes a few such): the angle between the
+// CPU and the GPU rotation of each joint and frame is at most 1e-4 rad in the median and 1e-3 rad at the
+// 99th percentile; the root trajectory and the contact channel within 1e-3 relative (norm-wise).
+// Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 on the GPU machine makes that a failure).
+#include <algorithm>
 #include <thread>
 
+#include "api/session.h"
 #include "skelblend/skelblend.h"
 #include "skelblend/skelblend.hpp"
 #include "support/cuda.h"
@@ -38,14 +42,18 @@ const std::string& batch_film_model() {
   return path;
 }
 
-double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
+// The angle (rad) between the rotations of each pair of unit quaternions (w, x, y, z), sorted.
+std::vector<double> rotation_angles(const std::vector<double>& a, const std::vector<double>& b) {
   REQUIRE(a.size() == b.size());
-  double d = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (!std::isfinite(a[i]) || !std::isfinite(b[i])) return std::nan("");
-    d = std::max(d, std::abs(a[i] - b[i]));
+  std::vector<double> out;
+  for (size_t i = 0; i + 3 < a.size(); i += 4) {
+    double dot = 0;
+    for (size_t c = 0; c < 4; ++c) dot += a[i + c] * b[i + c];
+    // |dot|: q and -q are the same rotation; a NaN stays NaN and sorts to no bound.
+    out.push_back(std::isfinite(dot) ? 2.0 * std::acos(std::min(1.0, std::abs(dot))) : 1e9);
   }
-  return d;
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 // The raw generator motion of a GPU result against the CPU one.
@@ -53,13 +61,19 @@ void check_parity(const skelblend::Result& gpu, const skelblend::Result& cpu) {
   REQUIRE(gpu.frames() == cpu.frames());
   REQUIRE(gpu.joints() == cpu.joints());
   CHECK(gpu.skeleton_motion() == cpu.skeleton_motion());
-  const double dq = max_abs_diff(gpu.quaternions(skelblend::Pose::raw), cpu.quaternions(skelblend::Pose::raw));
-  INFO("quaternions: largest component difference " << dq << " (tolerance 1e-3)");
-  CHECK(std::isfinite(dq));
-  CHECK(dq <= 1e-3);
+  const std::vector<double> ang =
+      rotation_angles(gpu.quaternions(skelblend::Pose::raw), cpu.quaternions(skelblend::Pose::raw));
+  REQUIRE(!ang.empty());
+  const double median = ang[ang.size() / 2], p99 = ang[ang.size() * 99 / 100];
+  INFO("rotation angle CPU vs GPU: median " << median << " rad, 99th percentile " << p99 << ", largest "
+                                            << ang.back() << " (tolerances 1e-4, 1e-3)");
+  CHECK(median <= 1e-4);
+  CHECK(p99 <= 1e-3);
   SB_REQUIRE_PARITY(gpu.root_positions(skelblend::Pose::raw), cpu.root_positions(skelblend::Pose::raw), 1e-3);
   if (!cpu.contacts().empty()) SB_REQUIRE_PARITY(gpu.contacts(), cpu.contacts(), 1e-3);
 }
+
+std::vector<double> flat(const Eigen::MatrixXd& m) { return std::vector<double>(m.data(), m.data() + m.size()); }
 
 skelblend::Model open_on(const std::string& path, skelblend::Device d, const std::vector<std::string>& settings) {
   skelblend::OpenOptions o;
@@ -111,6 +125,14 @@ TEST_CASE("cuda api: a CUDA handle gives the CPU handle's motion within float32 
         for (int t = 0; t < 45; ++t) w.insert(w.end(), {1.0 - t / 44.0, t / 44.0});
         check_parity(gpu.blend_weights(w, 45, 2), cpu.blend_weights(w, 45, 2));
       }
+      // The generator's own output, below the public API.
+      const auto om_cpu = api::open_model("test", path, settings, Device::CPU);
+      const auto om_gpu = api::open_model("test", path, settings, Device::CUDA);
+      CHECK(om_gpu->model.gan.device() == Device::CUDA);
+      SB_REQUIRE_PARITY(flat(api::blend(*om_gpu, "0:40,smooth:12,1:30", 9)->sample.features),
+                        flat(api::blend(*om_cpu, "0:40,smooth:12,1:30", 9)->sample.features), 1e-4);
+      SB_REQUIRE_PARITY(flat(api::reconstruct(*om_gpu, 1)->sample.features),
+                        flat(api::reconstruct(*om_cpu, 1)->sample.features), 1e-4);
       // The same request twice on the GPU: the same bytes (the foot-fixed BVH included).
       CHECK(gpu.blend("1:30,ramp:8,0:30", 5).bvh() == gpu.blend("1:30,ramp:8,0:30", 5).bvh());
     }
