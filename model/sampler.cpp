@@ -20,7 +20,7 @@ constexpr uint64_t kStreamInferNoise = 101;
 // could write a block before a kernel of this one has read it. Holding the turn from before the first
 // device allocation until the output is on the host (a blocking copy, which drains this thread's stream)
 // and until every device tensor of the request is freed means each block it frees is idle before anyone
-// else can get it. CPU requests do not take a turn.
+// else can get it. Moving a model to the GPU (to_device) takes a turn as well; CPU requests do not.
 std::unique_lock<std::mutex> gpu_turn(Device d) {
   static std::mutex mu;
   return d == Device::CUDA ? std::unique_lock<std::mutex>(mu) : std::unique_lock<std::mutex>();
@@ -72,6 +72,8 @@ Eigen::MatrixXd to_matrix(const Tensor& t) { return tensor_features(t); }
 }  // namespace
 
 void to_device(Model& m, Device device) {
+  // The upload allocates from the device pool too: it takes a turn like a request (gpu_turn).
+  const auto turn = gpu_turn(device);
   m.gan.to(device);
   for (Tensor& z : m.zstar) z = on(z, device);
   if (device != Device::CUDA) return;
