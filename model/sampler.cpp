@@ -1,6 +1,7 @@
 // Inference through the pyramid and decoding for export (model/sampler.h).
 #include "model/sampler.h"
 
+#include <exception>
 #include <mutex>
 
 #include "io/pyramid.h"
@@ -20,11 +21,31 @@ constexpr uint64_t kStreamInferNoise = 101;
 // could write a block before a kernel of this one has read it. Holding the turn from before the first
 // device allocation until the output is on the host (a blocking copy, which drains this thread's stream)
 // and until every device tensor of the request is freed means each block it frees is idle before anyone
-// else can get it. Moving a model to the GPU (to_device) takes a turn as well; CPU requests do not.
-std::unique_lock<std::mutex> gpu_turn(Device d) {
-  static std::mutex mu;
-  return d == Device::CUDA ? std::unique_lock<std::mutex>(mu) : std::unique_lock<std::mutex>();
-}
+// else can get it. A request that throws midway has not drained its stream: the turn waits for the GPU
+// before it is given up. Moving a model to the GPU (to_device) takes a turn as well; CPU requests do not.
+class GpuTurn {
+ public:
+  explicit GpuTurn(Device d) : lock_(mutex(), std::defer_lock), exceptions_(std::uncaught_exceptions()) {
+    if (d == Device::CUDA) lock_.lock();
+  }
+  ~GpuTurn() {
+    if (!lock_.owns_lock() || std::uncaught_exceptions() <= exceptions_) return;  // a normal return
+    try {
+      cuda::synchronize();
+    } catch (...) {  // the request's own error is the one to report
+    }
+  }
+  GpuTurn(const GpuTurn&) = delete;
+  GpuTurn& operator=(const GpuTurn&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex mu;
+    return mu;
+  }
+  std::unique_lock<std::mutex> lock_;
+  int exceptions_;  // in flight when the turn began: more at its end means this request threw
+};
 
 // A host tensor on `d` (the same tensor on the CPU).
 Tensor on(const Tensor& t, Device d) { return t.device() == d ? t : t.to(d); }
@@ -72,8 +93,8 @@ Eigen::MatrixXd to_matrix(const Tensor& t) { return tensor_features(t); }
 }  // namespace
 
 void to_device(Model& m, Device device) {
-  // The upload allocates from the device pool too: it takes a turn like a request (gpu_turn).
-  const auto turn = gpu_turn(device);
+  // The upload allocates from the device pool too: it takes a turn like a request (GpuTurn).
+  const GpuTurn turn(device);
   m.gan.to(device);
   for (Tensor& z : m.zstar) z = on(z, device);
   if (device != Device::CUDA) return;
@@ -93,7 +114,7 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   NoGradGuard ng;
   SB_CHECK(map.motions == m.K(), "[sample] the map is for {} motions, the model has {}", map.motions, m.K());
   const Device dev = m.gan.device();
-  const auto turn = gpu_turn(dev);  // first: released after every device tensor below is gone
+  const GpuTurn turn(dev);  // first: given up after every device tensor below is gone
   const Options& o = m.options;
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities, K = m.K();
@@ -142,7 +163,7 @@ SampleResult reconstruct(Model& m, int k) {
   SB_CHECK(k >= 0 && k < m.K(), "[reconstruct] motion {} is not in the model (it has {}: {})", k, m.K(),
            fmt::join(m.names(), ", "));
   const Device dev = m.gan.device();
-  const auto turn = gpu_turn(dev);
+  const GpuTurn turn(dev);
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities;
   SampleResult r;

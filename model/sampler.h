@@ -28,7 +28,7 @@ void to_device(Model& m, Device device);
 // The map context of a model (K, clip names) for the map parser.
 MapContext map_context(const Model& m);
 // Generate or blend: T_out = map.frames; noise seeded by `seed` (SPEC §9 infer_noise). On CUDA, calls
-// from several threads take turns for the pyramid (sampler.cpp, gpu_turn, says why).
+// from several threads take turns for the pyramid (sampler.cpp, GpuTurn, says why).
 SampleResult sample(Model& m, const IdMap& map, uint64_t seed);
 // The z* reconstruction of motion k (T_k frames).
 SampleResult reconstruct(Model& m, int k);
