@@ -18,6 +18,8 @@
 #   results   bench/results.sh's table on the GPU: RES_PRESET (quick) with RES_ITERS (300) iterations per group,
 #             RES_JOBS (8) trainings at once, RES_SAMPLES (50) eval samples, TRAIN_TIMEOUT (240 s) per training;
 #             the table lands in $OUT/results/results.md (docs/results.md takes it)
+#   api       the embedding API on the GPU: a paper-preset Xia model (2 iterations), bench_api on the CPU
+#             (2 threads) and with --device cuda on the same machine (the <10 ms blend goal), a CLI blend on cuda
 #   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
 # Logs go to $OUT (or out/).
 set -uo pipefail
@@ -137,6 +139,19 @@ if has results; then
   e=$(date +%s.%N)
   echo "results table: $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
   rm -f "$OUT"/results/*/*.skb "$OUT"/results/*/*.bvh  # models and motions stay on the device: only reports come back
+fi
+if has api; then
+  echo "== embedding API: bench_api CPU (2 threads) vs --device cuda =="
+  xia=$C/data/ganimator/Xia
+  OMP_NUM_THREADS=2 timeout 120 $C/bin/skelblend train $xia/normal.bvh $xia/proud.bvh -o /tmp/api-bench.skb --preset paper \
+    --iters 2 --set critic_steps=1 --force --quiet > "$OUT/api-train.log" 2>&1 || { status=1; tail -5 "$OUT/api-train.log"; }
+  OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_api /tmp/api-bench.skb 9 2>&1 | grep -v farm-bench | tee "$OUT/api-cpu.txt"
+  OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_api /tmp/api-bench.skb 9 --device cuda 2>&1 | grep -v farm-bench | tee "$OUT/api-cuda.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  s=$(date +%s.%N)
+  $C/bin/skelblend blend /tmp/api-bench.skb --map 0:150,smooth:30,1:120 -o "$OUT/api-cuda-blend.bvh" --force --device cuda 2>&1 | tail -2
+  e=$(date +%s.%N)
+  echo "CLI blend --device cuda (300 frames, whole process): $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
 fi
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then
