@@ -3,13 +3,14 @@
 
 #include <cmath>
 
-#include "model/json.h"
+#include "io/json.h"
+#include "model/settings.h"
 
 namespace sb::api {
 
 namespace {
 
-using model::json::Value;
+using io::json::Value;
 
 // Finite numbers as numbers, anything else as null (JSON has no NaN; the report should never hold one,
 // but a sidecar must still be written if it does).
@@ -33,12 +34,13 @@ BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
   b.decoded = model::decode_output(m, r);
   b.final_motion = b.decoded.decoded.motion;
   // The foot fix works on the decoded motion of the kept joints; export then adds the dropped ones.
-  b.foot_fixed = m.options.flag("foot_fix");
+  const model::Settings st(m.options);
+  b.foot_fixed = st.foot_fix;
   if (b.foot_fixed) {
     model::FootFixOptions fo;
-    fo.iterations = static_cast<int>(m.options.i64("foot_fix_iters"));
-    fo.lr = m.options.f64("foot_fix_lr");
-    fo.window = static_cast<int>(m.options.i64("foot_fix_window"));
+    fo.iterations = st.foot_fix_iters;
+    fo.lr = st.foot_fix_lr;
+    fo.window = st.foot_fix_window;
     model::FootFixResult res =
         model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);
     b.final_motion = std::move(res.motion);
@@ -138,7 +140,7 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
   for (const auto& [k, v] : rec.inference_overrides) ov.set(k, v);
   side.set("inference_overrides", ov);
   side.set("options", m.options.to_json_value());
-  return model::json::dump(side, 2) + "\n";
+  return io::json::dump(side, 2) + "\n";
 }
 
 }  // namespace sb::api

@@ -2,6 +2,7 @@
 #include "api/session.h"
 
 #include "model/options.h"
+#include "model/settings.h"
 
 namespace sb::api {
 
@@ -32,8 +33,8 @@ std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::M
   om->path = path;
   const model::Options stored = m.options;
   for (const auto& s : sets) m.options.assign(s);
-  if (m.options.str("skeleton_from") != "dominant") {
-    const int64_t k = m.options.i64("skeleton_from");
+  if (const std::optional<int> from = model::Settings(m.options).skeleton_from) {
+    const int64_t k = *from;
     if (k >= m.K())
       throw ArgumentError(fmt::format("[{}] skeleton_from={}: {} has {} motions (0..{})", verb, k, path, m.K(), m.K() - 1));
   }

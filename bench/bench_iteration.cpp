@@ -31,6 +31,7 @@
 #include "kernels/cuda_backend.h"
 #include "model/kinematics.h"
 #include "model/trainer.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -137,8 +138,8 @@ int main(int argc, char** argv) {
     const Args a = parse(argc, argv);
     Options opt = Options::preset(a.preset);
     for (auto& s : a.sets) opt.assign(s);
-    std::vector<ClipArg> clip_args;
-    for (auto& c : a.clips) clip_args.push_back(parse_clip_arg(c));
+    std::vector<ClipSource> clip_args;
+    for (auto& c : a.clips) clip_args.push_back(sb::cli::parse_clip_arg(c));
     const std::vector<MotionData> motions = load_training_motions(clip_args, opt, false);
 
     std::vector<Device> devices;

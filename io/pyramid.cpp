@@ -72,7 +72,7 @@ std::vector<int> inference_levels(int T_out, int S, PyramidRate rate) {
   SB_FAIL("[pyramid] an output of {} frames cannot fill {} stages; the minimum length is {} frames", T_out, S, minT);
 }
 
-Eigen::MatrixXd resample_linear(const Eigen::MatrixXd& x, int L_out) {
+Eigen::MatrixXd resample_frames_linear(const Eigen::MatrixXd& x, int L_out) {
   const int L_in = static_cast<int>(x.cols());
   SB_CHECK(L_in >= 1 && L_out >= 1, "[resample] lengths must be >= 1 (got {} -> {})", L_in, L_out);
   Eigen::MatrixXd y(x.rows(), L_out);

@@ -19,7 +19,9 @@ std::vector<int> training_levels(int T, int S, PyramidRate rate = PyramidRate::g
 // L <- floor(3L/4) while L >= 3; throws, stating the minimum length, when S levels cannot be reached.
 std::vector<int> inference_levels(int T_out, int S, PyramidRate rate = PyramidRate::ganimator);
 
-// Linear resampling along columns (C x L_in -> C x L_out), SPEC §4, in double.
-Eigen::MatrixXd resample_linear(const Eigen::MatrixXd& x, int L_out);
+// Linear resampling along columns (C x L_in -> C x L_out), SPEC §4, in double: the plain-matrix
+// statement of the rule (tests/io/test_pyramid.cpp). Not the differentiable, ragged engine op
+// ops::resample_linear (engine/ops.h), which training and inference use.
+Eigen::MatrixXd resample_frames_linear(const Eigen::MatrixXd& x, int L_out);
 
 }  // namespace sb::io

@@ -12,7 +12,7 @@ namespace sb::model {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-json::Value num(double v) { return std::isfinite(v) ? json::Value(v) : json::Value(); }
+io::json::Value num(double v) { return std::isfinite(v) ? io::json::Value(v) : io::json::Value(); }
 
 // Channel 0 of each contact block: the labels a feature matrix carries.
 Eigen::MatrixXd contact_rows(const io::Skeleton& sk, const Eigen::MatrixXd& f) {
@@ -268,9 +268,9 @@ Headline headline(const EvalAccum& a) {
 
 }  // namespace
 
-json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
+io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
   const Headline h = headline(a);
-  using json::Value;
+  using io::json::Value;
   auto str_or_null = [](const std::string& s) { return s.empty() ? Value() : Value(s); };
   Value r = Value::object();
   r.set("model", str_or_null(hd.model));

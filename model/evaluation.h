@@ -14,7 +14,7 @@
 #include "io/fk.h"
 #include "io/motion.h"
 #include "model/idmap.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/metrics.h"
 #include "model/motion_metrics.h"
 
@@ -120,7 +120,7 @@ struct EvalHeader {
   double seconds = 0;
 };
 
-json::Value report_json(const EvalAccum& a, const EvalHeader& h);
+io::json::Value report_json(const EvalAccum& a, const EvalHeader& h);
 // A readable table of the headline numbers.
 std::string report_table(const EvalAccum& a, const EvalHeader& h);
 

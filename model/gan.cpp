@@ -17,15 +17,13 @@ std::vector<Tensor> Stage::generator_parameters() const {
 Gan::Gan(GanConfig cfg, uint64_t seed) : cfg_(std::move(cfg)) {
   SB_CHECK(static_cast<int>(cfg_.conditioned.size()) == cfg_.stages, "[model] expected {} conditioning flags, got {}",
            cfg_.stages, cfg_.conditioned.size());
-  SB_CHECK(cfg_.cond_type == "spade" || cfg_.cond_type == "film", "[model] cond_type {}: expected spade | film",
-           cfg_.cond_type);
   InitStreams init;
   init.seed = seed;
   const auto& nb = cfg_.neighbours;
   const int64_t E = cfg_.entities, C = cfg_.channels;
   const auto gt = stack_topologies(nb, generator_widths(E, C));
   const auto dt = stack_topologies(nb, critic_widths(E, C));
-  const int64_t mod_k = cfg_.cond_type == "film" ? 1 : 5;
+  const int64_t mod_k = cfg_.cond_type == Modulation::film ? 1 : 5;
   const auto mt = stack_topologies(nb, modulation_widths(E, cfg_.map_channels, C), mod_k);
   for (int s = 0; s < cfg_.stages; ++s) {
     Stage st;
@@ -35,7 +33,7 @@ Gan::Gan(GanConfig cfg, uint64_t seed) : cfg_(std::move(cfg)) {
     if (st.conditioned) {
       st.gamma = ConvStack(mt, init, cfg_.dtype);
       st.beta = ConvStack(mt, init, cfg_.dtype);
-      if (cfg_.cond_norm == "batch") {
+      if (cfg_.cond_norm == kern::NormKind::Batch) {
         st.running_mean = zeros({C}, cfg_.dtype);
         st.running_var = ones({C}, cfg_.dtype);
       }
@@ -49,10 +47,8 @@ Tensor Gan::modulation(int s, const Tensor& h, const Tensor& map, const Segs& se
   SB_CHECK(map.defined(), "[model] stage {} is conditioned but no id map was given", s + 1);
   Tensor gamma = st.gamma.forward(map, segs), beta = st.beta.forward(map, segs);
   ops::ModulateOptions o;
-  o.one_plus = cfg_.cond_type == "spade";
-  o.norm = cfg_.cond_norm == "instance" ? kern::NormKind::Instance
-           : cfg_.cond_norm == "batch"  ? kern::NormKind::Batch
-                                        : kern::NormKind::None;
+  o.one_plus = cfg_.cond_type == Modulation::spade;
+  o.norm = cfg_.cond_norm;
   if (o.norm == kern::NormKind::Batch) {
     if (training) {
       // Running statistics as PyTorch keeps them: momentum 0.1, unbiased variance.
@@ -75,7 +71,7 @@ Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor&
                           bool training) {
   Stage& st = stage(s);
   Tensor in = z.defined() ? ops::add(x, z) : x;
-  const bool before = st.conditioned && cfg_.cond_position == "before_block";
+  const bool before = st.conditioned && cfg_.cond_position == ModulationPosition::before_block;
   if (before) in = modulation(s, in, map, segs, training);
   Tensor h = ops::add(st.G.forward(in, segs), x);
   if (st.conditioned && !before) h = modulation(s, h, map, segs, training);

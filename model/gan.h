@@ -7,18 +7,22 @@
 #include <string>
 #include <vector>
 
+#include "kernels/modulate.h"
 #include "model/layers.h"
 
 namespace sb::model {
+
+enum class Modulation { spade, film };                         // cond_type
+enum class ModulationPosition { after_residual, before_block };  // cond_position
 
 struct GanConfig {
   int64_t entities = 0, channels = 0, map_channels = 0;  // E, C = 6E, C_m
   int stages = 7;
   std::vector<std::vector<int>> neighbours;  // SPEC §3 lists over the E entities
   std::vector<bool> conditioned;             // per stage (size stages)
-  std::string cond_type = "spade";           // spade | film
-  std::string cond_norm = "none";            // none | instance | batch
-  std::string cond_position = "after_residual";  // after_residual | before_block
+  Modulation cond_type = Modulation::spade;
+  kern::NormKind cond_norm = kern::NormKind::None;
+  ModulationPosition cond_position = ModulationPosition::after_residual;
   DType dtype = DType::F32;
 };
 

@@ -269,7 +269,7 @@ IdMap weights_map(std::vector<double> weights, int64_t frames, int64_t motions,
   return m;
 }
 
-std::string json_where(const json::Value& v) {
+std::string json_where(const io::json::Value& v) {
   return v.line() > 0 ? fmt::format(" ({})", v.where()) : std::string();
 }
 
@@ -310,20 +310,20 @@ std::string IdMap::to_string() const {
   return out;
 }
 
-json::Value IdMap::to_json() const {
-  json::Value root = json::Value::object();
+io::json::Value IdMap::to_json() const {
+  io::json::Value root = io::json::Value::object();
   if (!segments.empty()) {
-    json::Value& arr = root.set("segments", json::Value::array());
+    io::json::Value& arr = root.set("segments", io::json::Value::array());
     for (const MapSegment& s : segments) {
       if (s.transition_frames > 0)
-        arr.push(json::Value::object({{transition_name(s.enter), json::Value(s.transition_frames)}}));
-      arr.push(json::Value::object({{"motion", json::Value(s.motion)}, {"frames", json::Value(s.frames)}}));
+        arr.push(io::json::Value::object({{transition_name(s.enter), io::json::Value(s.transition_frames)}}));
+      arr.push(io::json::Value::object({{"motion", io::json::Value(s.motion)}, {"frames", io::json::Value(s.frames)}}));
     }
   } else {
-    json::Value& arr = root.set("weights", json::Value::array());
+    io::json::Value& arr = root.set("weights", io::json::Value::array());
     for (int64_t t = 0; t < frames; ++t) {
-      json::Value row = json::Value::array();
-      for (int64_t k = 0; k < motions; ++k) row.push(json::Value(weight(t, k)));
+      io::json::Value row = io::json::Value::array();
+      for (int64_t k = 0; k < motions; ++k) row.push(io::json::Value(weight(t, k)));
       arr.push(std::move(row));
     }
   }
@@ -366,22 +366,22 @@ IdMap parse_map(const std::string& text, const MapContext& ctx) {
   return build(items, ctx);
 }
 
-IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
+IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
   check_context(ctx);
   SB_CHECK(doc.is_object(), "[idmap] a JSON map must be an object with \"segments\" or \"weights\"{}",
            json_where(doc));
   for (const auto& m : doc.as_object())
     SB_CHECK(m.first == "segments" || m.first == "weights",
              "[idmap] JSON map{}: unknown key {} (expected \"segments\" or \"weights\")", json_where(m.second),
-             json::quote(m.first));
-  const json::Value* segs = doc.find("segments");
-  const json::Value* weights = doc.find("weights");
+             io::json::quote(m.first));
+  const io::json::Value* segs = doc.find("segments");
+  const io::json::Value* weights = doc.find("weights");
   SB_CHECK(!(segs && weights), "[idmap] JSON map{}: give \"segments\" or \"weights\", not both", json_where(doc));
   SB_CHECK(segs || weights, "[idmap] JSON map{}: needs \"segments\" or \"weights\"", json_where(doc));
 
   if (weights) {
     SB_CHECK(weights->is_array(), "[idmap] weights{}: expected an array of rows, got {}", json_where(*weights),
-             json::type_name(weights->type()));
+             io::json::type_name(weights->type()));
     const auto& rows = weights->as_array();
     SB_CHECK(!rows.empty(), "[idmap] weights{}: empty map", json_where(*weights));
     SB_CHECK(static_cast<int64_t>(rows.size()) <= ctx.max_frames, "[idmap] weights: {} frames exceed the {}-frame limit{}",
@@ -389,15 +389,15 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
     std::vector<double> w;
     w.reserve(rows.size() * static_cast<size_t>(ctx.motions));
     for (size_t t = 0; t < rows.size(); ++t) {
-      const json::Value& row = rows[t];
+      const io::json::Value& row = rows[t];
       const std::string label = fmt::format("weights[{}]{}", t, json_where(row));
       SB_CHECK(row.is_array(), "[idmap] {}: expected an array of {} weights, got {}", label, ctx.motions,
-               json::type_name(row.type()));
+               io::json::type_name(row.type()));
       SB_CHECK(static_cast<int64_t>(row.size()) == ctx.motions, "[idmap] {}: {} weights for K = {} motions", label,
                row.size(), ctx.motions);
       for (size_t k = 0; k < row.size(); ++k) {
         SB_CHECK(row[k].is_number(), "[idmap] {}: weight {} is {}, not a number", label, k,
-                 json::type_name(row[k].type()));
+                 io::json::type_name(row[k].type()));
         w.push_back(row[k].as_number());
       }
     }
@@ -407,40 +407,40 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
   }
 
   SB_CHECK(segs->is_array(), "[idmap] segments{}: expected an array, got {}", json_where(*segs),
-           json::type_name(segs->type()));
+           io::json::type_name(segs->type()));
   std::vector<Item> items;
   for (size_t i = 0; i < segs->size(); ++i) {
-    const json::Value& s = (*segs)[i];
+    const io::json::Value& s = (*segs)[i];
     Item it;
     it.label = fmt::format("segments[{}]{}", i, json_where(s));
-    SB_CHECK(s.is_object(), "[idmap] {}: expected an object, got {}", it.label, json::type_name(s.type()));
-    const json::Value* motion = s.find("motion");
-    const json::Value* ramp = s.find("ramp");
-    const json::Value* smooth = s.find("smooth");
+    SB_CHECK(s.is_object(), "[idmap] {}: expected an object, got {}", it.label, io::json::type_name(s.type()));
+    const io::json::Value* motion = s.find("motion");
+    const io::json::Value* ramp = s.find("ramp");
+    const io::json::Value* smooth = s.find("smooth");
     const int kinds = (motion ? 1 : 0) + (ramp ? 1 : 0) + (smooth ? 1 : 0);
     SB_CHECK(kinds == 1, "[idmap] {}: expected exactly one of \"motion\", \"ramp\", \"smooth\"", it.label);
     if (motion) {
       for (const auto& m : s.as_object())
         SB_CHECK(m.first == "motion" || m.first == "frames" || m.first == "seconds",
                  "[idmap] {}: unknown key {} (a segment has \"motion\" and \"frames\" or \"seconds\")", it.label,
-                 json::quote(m.first));
+                 io::json::quote(m.first));
       if (motion->is_string()) {
         it.motion = resolve_motion(trim(motion->as_string()), ctx, it.label);
       } else {
         SB_CHECK(motion->is_integer(), "[idmap] {}: \"motion\" must be an index or a clip name, got {}", it.label,
-                 motion->is_number() ? motion->number_text() : json::type_name(motion->type()));
+                 motion->is_number() ? motion->number_text() : io::json::type_name(motion->type()));
         const int64_t k = motion->as_int();
         SB_CHECK(k >= 0 && k < ctx.motions, "[idmap] {}: motion {} is not trained (the model has K = {} motion{}: {})",
                  it.label, k, ctx.motions, ctx.motions == 1 ? "" : "s", known_motions(ctx));
         it.motion = static_cast<int>(k);
       }
-      const json::Value* fr = s.find("frames");
-      const json::Value* sec = s.find("seconds");
+      const io::json::Value* fr = s.find("frames");
+      const io::json::Value* sec = s.find("seconds");
       SB_CHECK((fr != nullptr) != (sec != nullptr), "[idmap] {}: give \"frames\" or \"seconds\" (one of them)",
                it.label);
       if (fr) {
         SB_CHECK(fr->is_number(), "[idmap] {}: \"frames\" must be a number, got {}", it.label,
-                 json::type_name(fr->type()));
+                 io::json::type_name(fr->type()));
         SB_CHECK(fr->as_number() > 0, "[idmap] {}: {} length {}", it.label, fr->as_number() < 0 ? "negative" : "zero",
                  fr->number_text());
         SB_CHECK(fr->as_number() <= static_cast<double>(ctx.max_frames),
@@ -450,7 +450,7 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
         it.frames = fr->as_int();
       } else {
         SB_CHECK(sec->is_number(), "[idmap] {}: \"seconds\" must be a number, got {}", it.label,
-                 json::type_name(sec->type()));
+                 io::json::type_name(sec->type()));
         const double v = sec->as_number();
         SB_CHECK(v > 0, "[idmap] {}: {} length {}s", it.label, v < 0 ? "negative" : "zero", sec->number_text());
         SB_CHECK(v * ctx.fps <= static_cast<double>(ctx.max_frames),
@@ -460,7 +460,7 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
                  ctx.fps);
       }
     } else {
-      const json::Value& r = ramp ? *ramp : *smooth;
+      const io::json::Value& r = ramp ? *ramp : *smooth;
       it.transition = true;
       it.kind = ramp ? Transition::ramp : Transition::smooth;
       SB_CHECK(s.size() == 1, "[idmap] {}: a transition object has only its \"{}\" key", it.label,
@@ -486,9 +486,9 @@ IdMap map_from_json(const json::Value& doc, const MapContext& ctx) {
 }
 
 IdMap parse_map_json(const std::string& json_text, const MapContext& ctx) {
-  json::Value doc;
+  io::json::Value doc;
   try {
-    doc = json::parse(json_text);
+    doc = io::json::parse(json_text);
   } catch (const sb::Error& e) {
     rethrow_json(e, "JSON map");
   }
@@ -512,9 +512,9 @@ IdMap read_map_argument(const std::string& arg, const MapContext& ctx) {
     }
     // JSON has no byte-order mark (RFC 8259 lets a reader ignore one): skip UTF-8's, name UTF-16's.
     if (io::check_text_encoding(text, t, "idmap") == io::TextStart::utf8_bom) text.erase(0, 3);
-    json::Value doc;
+    io::json::Value doc;
     try {
-      doc = json::parse(text);
+      doc = io::json::parse(text);
     } catch (const sb::Error& e) {
       rethrow_json(e, t);
     }

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "model/json.h"
+#include "io/json.h"
 
 namespace sb::model {
 
@@ -59,14 +59,14 @@ struct IdMap {
   // Canonical grammar text with indices and frame counts ("0:60,ramp:15,1:60"); segment maps only.
   std::string to_string() const;
   // The JSON file form (segments or weights) that parse_map_json reads back to the same map.
-  json::Value to_json() const;
+  io::json::Value to_json() const;
 };
 
 // The text grammar. Errors: "[idmap] token N 'TEXT' (column C): why".
 IdMap parse_map(const std::string& text, const MapContext& ctx);
 // The JSON forms, from text or from a parsed document. Errors: "[idmap] segments[i] (line L, column C): why".
 IdMap parse_map_json(const std::string& json_text, const MapContext& ctx);
-IdMap map_from_json(const json::Value& doc, const MapContext& ctx);
+IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx);
 // A command-line --map argument: a path ending in .json or naming an existing file is read as a JSON map
 // file; text starting with '{' is JSON; anything else is the grammar.
 IdMap read_map_argument(const std::string& arg, const MapContext& ctx);

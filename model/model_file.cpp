@@ -6,15 +6,16 @@
 #include "io/checkpoint.h"
 #include "io/pyramid.h"
 #include "model/idmap.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/model_file_checks.h"
+#include "model/network_config.h"
 #include "model/topology.h"
 
 namespace sb::model {
 
 namespace {
 
-using json::Value;
+using io::json::Value;
 
 Value vec3(const Eigen::Vector3d& v) { return Value::array({v.x(), v.y(), v.z()}); }
 Value mat3(const Eigen::Matrix3d& m) {
@@ -80,7 +81,9 @@ Value rig_json(const io::SourceRig& r) {
   return o;
 }
 
-Value config_json(const GanConfig& c) {
+// Format 1's "network" entry (written only by save_model(..., 1), which the tests keep to prove such files
+// still load; the modulation settings are the options' text, as format 1 wrote them).
+Value config_json(const GanConfig& c, const Options& opts) {
   Value o = Value::object();
   o.set("entities", c.entities);
   o.set("channels", c.channels);
@@ -92,9 +95,9 @@ Value config_json(const GanConfig& c) {
   Value cond = Value::array();
   for (bool b : c.conditioned) cond.push(b);
   o.set("conditioned", cond);
-  o.set("cond_type", c.cond_type);
-  o.set("cond_norm", c.cond_norm);
-  o.set("cond_position", c.cond_position);
+  o.set("cond_type", opts.str("cond_type"));
+  o.set("cond_norm", opts.str("cond_norm"));
+  o.set("cond_position", opts.str("cond_position"));
   return o;
 }
 
@@ -155,9 +158,9 @@ Tensor stored_tensor(const io::Checkpoint& ck, const std::string& name, DType dt
   return t;
 }
 
-json::Value stored_json(const io::Checkpoint& ck, const std::string& name, const std::string& path) {
+io::json::Value stored_json(const io::Checkpoint& ck, const std::string& name, const std::string& path) {
   const std::string& text = ck.text(name);
-  return trust::within(trust::Where{path, name}, [&] { return json::parse(text); });
+  return trust::within(trust::Where{path, name}, [&] { return io::json::parse(text); });
 }
 
 Options stored_options(const io::Checkpoint& ck, const std::string& path) {
@@ -204,14 +207,7 @@ uint64_t stored_network_elements(const io::Checkpoint& ck) {
   return n;
 }
 
-io::PyramidRate rate_of(const Options& o) {
-  return o.str("pyramid") == "blend_code" ? io::PyramidRate::blend_code : io::PyramidRate::ganimator;
-}
-
-int64_t group_count(const Options& o, int S) {
-  const int64_t gs = o.i64("group_size");
-  return (S + gs - 1) / gs;
-}
+int64_t group_count(const Settings& st, int S) { return (S + st.group_size - 1) / st.group_size; }
 
 // One motion's own entries, each checked on its own and against the others of that motion.
 TrainedMotion read_motion(const io::Checkpoint& ck, int64_t k, const std::string& path) {
@@ -243,12 +239,14 @@ std::vector<std::string> Model::names() const {
   return n;
 }
 
-void save_model(const std::string& path, Trainer& tr) {
+void save_model(const std::string& path, Trainer& tr, int64_t version) {
   NoGradGuard ng;
+  SB_CHECK(version == 1 || version == kModelVersion, "[model] {}: cannot write model format {} (1 or {})", path,
+           version, kModelVersion);
   io::Checkpoint ck("model");
-  ck.put_i64("model.version", kModelVersion);
+  ck.put_i64("model.version", version);
   ck.put_text("options", tr.options().to_json());
-  ck.put_text("network", json::dump(config_json(tr.gan().config())));
+  if (version == 1) ck.put_text("network", io::json::dump(config_json(tr.gan().config(), tr.options())));
   const auto& motions = tr.motions();
   const auto& pyr = tr.pyramid();
   ck.put_i64("motions", static_cast<int64_t>(motions.size()));
@@ -256,8 +254,8 @@ void save_model(const std::string& path, Trainer& tr) {
     const std::string p = fmt::format("motion{}.", k);
     const auto& m = motions[k];
     ck.put_text(p + "name", m.name);
-    ck.put_text(p + "skeleton", json::dump(skeleton_json(m.clip.skeleton)));
-    ck.put_text(p + "rig", json::dump(rig_json(m.clip.rig)));
+    ck.put_text(p + "skeleton", io::json::dump(skeleton_json(m.clip.skeleton)));
+    ck.put_text(p + "rig", io::json::dump(rig_json(m.clip.rig)));
     ck.put_tensor(p + "begin", from_vector({m.begin.x(), m.begin.y()}, {2}, DType::F64));
     ck.put_f64(p + "frame_time", m.clip.motion.frame_time);
     ck.put_tensor(p + "features", matrix_tensor(m.features));
@@ -314,6 +312,7 @@ namespace {
 Model model_from(const io::Checkpoint& ck, const std::string& path) {
   Model m;
   m.options = stored_options(ck, path);
+  const Settings st(m.options);
   const int64_t K = ck.i64("motions");
   trust::Where{path, "motions"}.check(K >= 1 && K <= 1024, "{} motions stored, expected 1..1024", K);
   std::vector<int> T;
@@ -338,14 +337,14 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
   }
   // The pyramid is recomputed from the stored motions and options and must be the stored one.
   const int S = trust::within(trust::Where{path, "options"}, [&] {
-    return io::stage_count(T, static_cast<int>(m.options.i64("stages")), rate_of(m.options));
+    return io::stage_count(T, st.stages, st.pyramid);
   });
   const int64_t C = sk0.num_channels();
   m.lengths.assign(S, std::vector<int64_t>(K));
   m.amplitude.assign(S, std::vector<double>(K));
   for (int64_t k = 0; k < K; ++k) {
     const std::string p = fmt::format("motion{}.", k);
-    const std::vector<int> want = io::training_levels(T[k], S, rate_of(m.options));
+    const std::vector<int> want = io::training_levels(T[k], S, st.pyramid);
     const auto len = stored_tensor(ck, p + "lengths", DType::I64, {S}, path).to_std<int64_t>();
     const auto amp = stored_tensor(ck, p + "amplitudes", DType::F64, {S}, path).to_vector();
     for (int s = 0; s < S; ++s) {
@@ -358,14 +357,19 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
     }
     m.zstar.push_back(stored_tensor(ck, p + "zstar", DType::F32, {C, len[0]}, path));
   }
-  // The network configuration is what training derives from the skeleton and options.
-  GanConfig cfg = trust::read_network(stored_json(ck, "network", path), {path, "network"});
-  trust::check_network(cfg, sk0, m.options, K, S, stored_network_elements(ck), {path, "network"});
-  m.gan = Gan(cfg, static_cast<uint64_t>(m.options.i64("seed")));
+  // The network configuration is what training derives from the skeleton and options (format 2 stores
+  // nothing else; format 1 also stored it, and that copy must be the derived one).
+  const GanConfig cfg =
+      trust::within(trust::Where{path, "options"}, [&] { return network_config(sk0, st, K, S); });
+  if (ck.i64("model.version") == 1)
+    trust::check_stored_network(trust::read_network(stored_json(ck, "network", path), {path, "network"}), cfg, sk0,
+                                m.options, K, {path, "network"});
+  trust::check_network_size(cfg, stored_network_elements(ck), {path, "net.*"});
+  m.gan = Gan(cfg, st.seed);
   load_weights(ck, m.gan, path);
-  m.iterations_per_group = m.options.i64("iterations");
+  m.iterations_per_group = st.iterations;
   trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"),
-                        group_count(m.options, S), m.iterations_per_group, path);
+                        group_count(st, S), m.iterations_per_group, path);
   m.state.group = static_cast<int>(ck.i64("train.group"));
   m.state.iteration = ck.i64("train.iteration");
   m.state.finished = ck.i64("train.finished") != 0;
@@ -435,12 +439,12 @@ void restore_trainer(Trainer& tr, const std::string& path) {
   // Pool p holds fakes of batch p / S at stage p % S: C x (its motions' frames at that stage), flat.
   auto& pools = tr.fake_pools();
   const auto& pyr = tr.pyramid();
-  const bool per_motion = tr.options().str("batching") == "sequential_steps";
+  const bool per_motion = tr.settings().batching == Batching::sequential_steps;
   for (size_t s = 0; s < pools.size(); ++s) {
     pools[s].clear();
     const std::string size_name = fmt::format("train.pool{}.size", s);
     const int64_t n = ck.has(size_name) ? ck.i64(size_name) : 0;
-    const int64_t cap = tr.options().i64("pool_size");
+    const int64_t cap = tr.settings().pool_size;
     trust::Where{path, size_name}.check(n >= 0 && n <= cap, "{} is outside 0..{} (pool_size)", n, cap);
     const int stage = static_cast<int>(s % static_cast<size_t>(pyr.S));
     const int batch = static_cast<int>(s / static_cast<size_t>(pyr.S));

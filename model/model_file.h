@@ -18,7 +18,9 @@
 
 namespace sb::model {
 
-constexpr int64_t kModelVersion = 1;
+// Format 2 (issue 11) derives the network configuration from the skeleton and options instead of storing
+// it; format 1 also stored it as the entry "network". Both load (docs/checkpoint-format.md "Model versions").
+constexpr int64_t kModelVersion = 2;
 
 struct TrainedMotion {
   std::string name;
@@ -45,8 +47,9 @@ struct Model {
   std::vector<std::string> names() const;
 };
 
-// Writes the trainer's model atomically to `path` (overwrite policy is the caller's).
-void save_model(const std::string& path, Trainer& trainer);
+// Writes the trainer's model atomically to `path` (overwrite policy is the caller's). `version` 1 writes
+// the older format (with the "network" entry): kept only so that tests can prove such files still load.
+void save_model(const std::string& path, Trainer& trainer, int64_t version = kModelVersion);
 // Reads a model file for inference; errors name the file (foreign, truncated, corrupted, newer) and, for
 // a well-formed file whose entries lie, the entry and field.
 Model load_model(const std::string& path);

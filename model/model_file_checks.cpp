@@ -11,7 +11,7 @@ namespace sb::model::trust {
 
 namespace {
 
-using json::Value;
+using io::json::Value;
 
 // |x| above this is never a real offset or translation, and the BVH reader rejects it.
 constexpr double kMaxMagnitude = 1e9;
@@ -20,14 +20,14 @@ constexpr double kRotationTolerance = 1e-6;
 
 std::string describe(const Value& v) {
   switch (v.type()) {
-    case json::Type::number: return v.number_text();
-    case json::Type::string: return json::quote(v.as_string().size() > 40 ? v.as_string().substr(0, 40) + "..." : v.as_string());
-    default: return json::type_name(v.type());
+    case io::json::Type::number: return v.number_text();
+    case io::json::Type::string: return io::json::quote(v.as_string().size() > 40 ? v.as_string().substr(0, 40) + "..." : v.as_string());
+    default: return io::json::type_name(v.type());
   }
 }
 
 const Value& member(const Value& o, const std::string& key, const Where& w) {
-  w.check(o.is_object(), "expected a JSON object, got {}", json::type_name(o.type()));
+  w.check(o.is_object(), "expected a JSON object, got {}", io::json::type_name(o.type()));
   const Value* v = o.find(key);
   w.check(v != nullptr, "'{}' is missing", key);
   return *v;
@@ -230,8 +230,9 @@ io::Skeleton read_skeleton(const Value& o, const io::SourceRig& rig, const Where
   return sk;
 }
 
-GanConfig read_network(const Value& o, const Where& w) {
-  GanConfig c;
+StoredNetwork read_network(const Value& o, const Where& w) {
+  StoredNetwork n;
+  GanConfig& c = n.shape;
   c.entities = int_in(member(o, "entities", w), 2, kMaxJoints + kMaxContacts + 1, "entities", w);
   c.channels = int_in(member(o, "channels", w), 6 * c.entities, 6 * c.entities, "channels", w);
   c.map_channels = int_in(member(o, "map_channels", w), 1, int64_t(1) << 20, "map_channels", w);
@@ -250,33 +251,35 @@ GanConfig read_network(const Value& o, const Where& w) {
     w.check(cond[s].is_bool(), "conditioned[{}] must be true or false, got {}", s, describe(cond[s]));
     c.conditioned.push_back(cond[s].as_bool());
   }
-  c.cond_type = text(member(o, "cond_type", w), "cond_type", w, 64);
-  c.cond_norm = text(member(o, "cond_norm", w), "cond_norm", w, 64);
-  c.cond_position = text(member(o, "cond_position", w), "cond_position", w, 64);
-  return c;
+  n.cond_type = text(member(o, "cond_type", w), "cond_type", w, 64);
+  n.cond_norm = text(member(o, "cond_norm", w), "cond_norm", w, 64);
+  n.cond_position = text(member(o, "cond_position", w), "cond_position", w, 64);
+  return n;
 }
 
-void check_network(const GanConfig& cfg, const io::Skeleton& sk, const Options& opt, int64_t K, int S,
-                   uint64_t stored_elements, const Where& w) {
-  w.check(cfg.entities == sk.num_entities(), "entities = {}, but the skeleton has {} joints and {} contacts (E = {})",
-          cfg.entities, sk.num_joints(), sk.num_contacts(), sk.num_entities());
-  w.check(cfg.stages == S, "stages = {}, but the stored motions and options give S = {}", cfg.stages, S);
-  TopologyOptions topt;
-  topt.neighbour_dist = static_cast<int>(opt.i64("neighbour_dist"));
-  topt.enforce_contact = opt.flag("enforce_contact");
-  w.check(cfg.neighbours == neighbour_lists(sk.parents, sk.contacts, topt),
+void check_stored_network(const StoredNetwork& stored, const GanConfig& derived, const io::Skeleton& sk,
+                          const Options& opt, int64_t K, const Where& w) {
+  const GanConfig& cfg = stored.shape;
+  w.check(cfg.entities == derived.entities, "entities = {}, but the skeleton has {} joints and {} contacts (E = {})",
+          cfg.entities, sk.num_joints(), sk.num_contacts(), derived.entities);
+  w.check(cfg.stages == derived.stages, "stages = {}, but the stored motions and options give S = {}", cfg.stages,
+          derived.stages);
+  w.check(cfg.neighbours == derived.neighbours,
           "the neighbour lists are not those of the skeleton with neighbour_dist = {}, enforce_contact = {}",
-          topt.neighbour_dist, topt.enforce_contact);
-  const int64_t mc = within(w, [&] { return map_channels(parse_id_encoding(opt.id_encoding_for(K)), K, cfg.entities, cfg.channels); });
-  w.check(cfg.map_channels == mc, "map_channels = {}, but id_encoding {} for {} motions gives {}", cfg.map_channels,
-          opt.id_encoding_for(K), K, mc);
-  std::vector<bool> cond(S, false);
-  for (int64_t s : within(w, [&] { return opt.conditioned_stages(S); })) cond[s - 1] = true;
-  w.check(cfg.conditioned == cond, "the conditioned stages differ from cond_stages = {}", opt.str("cond_stages"));
-  w.check(cfg.cond_type == opt.str("cond_type") && cfg.cond_norm == opt.str("cond_norm") &&
-              cfg.cond_position == opt.str("cond_position"),
-          "cond_type / cond_norm / cond_position ({} / {} / {}) differ from the options ({} / {} / {})", cfg.cond_type,
-          cfg.cond_norm, cfg.cond_position, opt.str("cond_type"), opt.str("cond_norm"), opt.str("cond_position"));
+          opt.str("neighbour_dist"), opt.str("enforce_contact"));
+  w.check(cfg.map_channels == derived.map_channels, "map_channels = {}, but id_encoding {} for {} motions gives {}",
+          cfg.map_channels, opt.str("id_encoding"), K, derived.map_channels);
+  w.check(cfg.conditioned == derived.conditioned, "the conditioned stages differ from cond_stages = {}",
+          opt.str("cond_stages"));
+  // Format 1 wrote these three as the options' own text, so the text is what must agree.
+  w.check(stored.cond_type == opt.str("cond_type") && stored.cond_norm == opt.str("cond_norm") &&
+              stored.cond_position == opt.str("cond_position"),
+          "cond_type / cond_norm / cond_position ({} / {} / {}) differ from the options ({} / {} / {})",
+          stored.cond_type, stored.cond_norm, stored.cond_position, opt.str("cond_type"), opt.str("cond_norm"),
+          opt.str("cond_position"));
+}
+
+void check_network_size(const GanConfig& cfg, uint64_t stored_elements, const Where& w) {
   // Size: the dense weights the networks are built with, and the masked entries the file must hold.
   int64_t dense = 0, masked = 0;
   auto add = [&](const StackWidths& wd, int64_t k, int64_t times) {
@@ -286,11 +289,12 @@ void check_network(const GanConfig& cfg, const io::Skeleton& sk, const Options& 
     }
   };
   int64_t conditioned = 0;
-  for (bool b : cond) conditioned += b ? 1 : 0;
+  for (bool b : cfg.conditioned) conditioned += b ? 1 : 0;
   within(w, [&] {
-    add(generator_widths(cfg.entities, cfg.channels), 5, S);
-    add(critic_widths(cfg.entities, cfg.channels), 5, S);
-    add(modulation_widths(cfg.entities, cfg.map_channels, cfg.channels), cfg.cond_type == "film" ? 1 : 5, 2 * conditioned);
+    add(generator_widths(cfg.entities, cfg.channels), 5, cfg.stages);
+    add(critic_widths(cfg.entities, cfg.channels), 5, cfg.stages);
+    add(modulation_widths(cfg.entities, cfg.map_channels, cfg.channels), cfg.cond_type == Modulation::film ? 1 : 5,
+        2 * conditioned);
   });
   w.check(dense <= kMaxDenseWeights, "the networks would hold {} dense weights, at most {}", dense, kMaxDenseWeights);
   w.check(static_cast<uint64_t>(masked) <= stored_elements,

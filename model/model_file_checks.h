@@ -11,7 +11,7 @@
 #include "io/motion.h"
 #include "kernels/check.h"
 #include "model/gan.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/options.h"
 
 namespace sb::model::trust {
@@ -47,19 +47,27 @@ auto within(const Where& w, F&& f) -> decltype(f()) {
 }
 
 // The JSON entries, parsed and checked on their own (counts, ranges, finiteness, a tree of parents).
-io::SourceRig read_rig(const json::Value& o, const Where& w);
+io::SourceRig read_rig(const io::json::Value& o, const Where& w);
 // source_index is checked against the rig's joints, names and Euler orders against theirs, each kept
 // parent is an ancestor of its joint in the rig, and the root is the rig's motion root.
-io::Skeleton read_skeleton(const json::Value& o, const io::SourceRig& rig, const Where& w);
-// Shapes only; read_network's caller compares it with what the skeleton and options imply (check_network).
-GanConfig read_network(const json::Value& o, const Where& w);
+io::Skeleton read_skeleton(const io::json::Value& o, const io::SourceRig& rig, const Where& w);
+// Format 1 stored the network configuration as an entry "network" (format 2 derives it: model/network_config.h).
+// Its shapes are parsed and range-checked here; the modulation settings stay the text format 1 wrote.
+struct StoredNetwork {
+  GanConfig shape;
+  std::string cond_type, cond_norm, cond_position;
+};
+StoredNetwork read_network(const io::json::Value& o, const Where& w);
+// A format-1 file's stored configuration must be exactly the one derived from motion 0's skeleton, the
+// options, K and S (neighbour lists, map channels, conditioned stages, modulation settings); a difference
+// is named. `opt` gives the option text for the messages.
+void check_stored_network(const StoredNetwork& stored, const GanConfig& derived, const io::Skeleton& sk,
+                          const Options& opt, int64_t K, const Where& w);
 
-// The network configuration must be exactly what training derives from motion 0's skeleton, the options,
-// K and S (neighbour lists, map channels, conditioned stages, modulation settings), and small enough to
-// build: dense weights within kMaxDenseWeights, masked ones within what the file's "net.*" entries hold
-// (`stored_elements`), so that the allocation stays proportional to the file.
-void check_network(const GanConfig& cfg, const io::Skeleton& sk, const Options& opt, int64_t K, int S,
-                   uint64_t stored_elements, const Where& w);
+// The networks must be small enough to build: dense weights within kMaxDenseWeights, masked ones within
+// what the file's "net.*" entries hold (`stored_elements`), so that the allocation stays proportional to
+// the file.
+void check_network_size(const GanConfig& cfg, uint64_t stored_elements, const Where& w);
 
 // The effective frame time: finite and inside the range the BVH reader accepts ([1e-4 s, 1 s]), so an
 // exported file always reads back.

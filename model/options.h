@@ -1,9 +1,11 @@
 // The options registry: every option SPEC.md names (`name = default | alt…`), its section, default,
 // allowed values and a one-line meaning; the presets of SPEC §8 (paper, quick, ganimator); and Options,
 // the validated, canonical set of values a run uses and records in its model file. Values are kept as
-// canonical strings so that what is printed, stored and compared is exactly what was validated.
-// Checked by tests/model/test_options.cpp; `skelblend options` (tools/cmd_options.cpp) prints the table
-// that docs/options.md reproduces.
+// canonical strings so that what is printed, stored and compared is exactly what was validated; the
+// model reads them parsed once into enums and numbers (model/settings.h). The table and presets are
+// model/options_table.cpp, value text and suggestions model/option_values.cpp, the JSON form
+// model/options_json.cpp. Checked by tests/model/test_options.cpp; `skelblend options`
+// (tools/cmd_options.cpp) prints the table that docs/options.md reproduces.
 #pragma once
 #include <cstdint>
 #include <limits>
@@ -11,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "model/json.h"
+#include "io/json.h"
 
 namespace sb::model {
 
@@ -76,13 +78,6 @@ class Options {
   std::vector<int64_t> int_list(const std::string& name) const;       // ChoiceOrList holding a list
   std::vector<std::string> name_list(const std::string& name) const;  // List (empty when none)
 
-  // Resolved views the trainer needs (SPEC §5, §6).
-  // The conditioned stages (1-based, ascending) for S stages: group1 = the first group_size stages,
-  // all = 1..S, none = {}, a list = itself (an entry > S is an error naming it).
-  std::vector<int64_t> conditioned_stages(int64_t S) const;
-  // id_encoding with auto resolved for K motions: "scalar" for K <= 2, else "onehot".
-  std::string id_encoding_for(int64_t K) const;
-
   // All (name, value) pairs in spec order.
   std::vector<std::pair<std::string, std::string>> items() const;
   // Those that differ from the preset this set started from (what --set changed).
@@ -93,9 +88,9 @@ class Options {
   // from_json accepts exactly that (strings are also accepted for any option); unknown keys are errors
   // naming the key. Keys a file lacks take the recorded preset's value when missing_ok (files written
   // before an option existed), else they are errors. from_json(to_json()) == *this, bit for bit.
-  json::Value to_json_value() const;
+  io::json::Value to_json_value() const;
   std::string to_json(int indent = -1) const;
-  static Options from_json_value(const json::Value& v, bool missing_ok = false);
+  static Options from_json_value(const io::json::Value& v, bool missing_ok = false);
   static Options from_json(const std::string& text, bool missing_ok = false);
 
   std::string preset_name() const { return preset_; }

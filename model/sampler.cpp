@@ -2,6 +2,7 @@
 #include "model/sampler.h"
 
 #include "io/pyramid.h"
+#include "model/settings.h"
 #include "model/training_set.h"
 
 namespace sb::model {
@@ -11,18 +12,14 @@ using namespace sb::ops;
 namespace {
 constexpr uint64_t kStreamInferNoise = 101;
 
-io::PyramidRate rate_of(const Options& o) {
-  return o.str("pyramid") == "blend_code" ? io::PyramidRate::blend_code : io::PyramidRate::ganimator;
-}
-
 // Rows of a (rows, T) tensor resampled to L frames.
 Tensor resample_rows(const Tensor& x, int64_t L) {
   const int64_t T = x.size(1);
   return reshape(resample_linear(x, make_segments({T}), make_segments({L})), {x.size(0), L});
 }
 
-Tensor noise(const Options& o, int64_t C, int64_t L, uint64_t seed, const Tensor& offset) {
-  if (o.str("noise") == "broadcast") {
+Tensor noise(const Settings& o, int64_t C, int64_t L, uint64_t seed, const Tensor& offset) {
+  if (o.noise == TrainingNoise::broadcast) {
     Tensor row = random_normal({1, L}, seed, kStreamInferNoise, offset);
     advance_offset(offset, L);
     return expand(row, {C, L}).contiguous();
@@ -63,11 +60,11 @@ MapContext map_context(const Model& m) {
 SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   NoGradGuard ng;
   SB_CHECK(map.motions == m.K(), "[sample] the map is for {} motions, the model has {}", map.motions, m.K());
-  const Options& o = m.options;
+  const Settings o(m.options);  // parsed once per call: the API may change §9 options after loading
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities, K = m.K();
   SampleResult r;
-  std::vector<int> lv = io::inference_levels(static_cast<int>(map.frames), S, rate_of(o));
+  std::vector<int> lv = io::inference_levels(static_cast<int>(map.frames), S, o.pyramid);
   r.levels.assign(lv.begin(), lv.end());
   r.dominant = map.dominant(0);
   // The id map at every stage (direct from full rate, or cascaded down from the finest level).
@@ -75,9 +72,9 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   bool any = false;
   for (int s = 0; s < S; ++s) any = any || m.gan.config().conditioned[s];
   if (any) {
-    EncodedMap em = encode_map(map, parse_id_encoding(o.id_encoding_for(K)), E, C);
+    EncodedMap em = encode_map(map, o.id_encoding_for(K), E, C);
     Tensor full = from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames});
-    if (o.str("idmap_resample") == "cascade") {
+    if (o.idmap_resample == IdMapResample::cascade) {
       maps[S - 1] = resample_rows(full, r.levels[S - 1]);
       for (int s = S - 2; s >= 0; --s) maps[s] = resample_rows(maps[s + 1], r.levels[s]);
     } else {
@@ -97,7 +94,7 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
     return expand(sum(mul(Ws, ak), {0}, true), {C, r.levels[s]});  // (C, L_s)
   };
   Tensor offset = zeros({1}, DType::I64);
-  const bool all_stages = o.str("infer_noise") == "all_stages";
+  const bool all_stages = o.infer_noise == InferNoise::all_stages;
   Tensor z1 = mul(noise(o, C, r.levels[0], seed, offset), amplitude(0));
   Tensor out = run_chain(m, r.levels, maps, z1, [&](int s) {
     return all_stages ? mul(noise(o, C, r.levels[s], seed, offset), amplitude(s)) : Tensor();
@@ -118,7 +115,7 @@ SampleResult reconstruct(Model& m, int k) {
   std::vector<Tensor> maps(S);
   for (int s = 0; s < S; ++s)
     if (m.gan.config().conditioned[s]) {
-      EncodedMap em = encode_map(constant_map(k, r.levels[s], m.K()), parse_id_encoding(m.options.id_encoding_for(m.K())), E, C);
+      EncodedMap em = encode_map(constant_map(k, r.levels[s], m.K()), Settings(m.options).id_encoding_for(m.K()), E, C);
       maps[s] = from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames});
     }
   Tensor out = run_chain(m, r.levels, maps, m.zstar[k], [](int) { return Tensor(); });
@@ -128,23 +125,23 @@ SampleResult reconstruct(Model& m, int k) {
 
 DecodedOutput decode_output(const Model& m, const SampleResult& r) {
   DecodedOutput d;
-  const std::string from = m.options.str("skeleton_from");
-  d.skeleton_motion = from == "dominant" ? r.dominant : static_cast<int>(m.options.i64("skeleton_from"));
+  const Settings o(m.options);
+  d.skeleton_motion = o.skeleton_from.value_or(r.dominant);
   SB_CHECK(d.skeleton_motion >= 0 && d.skeleton_motion < m.K(), "[export] skeleton_from={} names no trained motion (K = {})",
            d.skeleton_motion, m.K());
   const TrainedMotion& tm = m.motions[d.skeleton_motion];
-  Eigen::Vector2d begin = m.options.str("root_start") == "origin" ? Eigen::Vector2d::Zero() : m.motions[r.dominant].begin;
-  d.decoded = io::decode_features(tm.skeleton, r.features, begin, tm.frame_time,
-                                  m.options.str("rot6d") == "columns" ? io::Rot6d::columns : io::Rot6d::rows);
+  Eigen::Vector2d begin = o.root_start == RootStart::origin ? Eigen::Vector2d::Zero() : m.motions[r.dominant].begin;
+  d.decoded = io::decode_features(tm.skeleton, r.features, begin, tm.frame_time, o.rot6d);
   return d;
 }
 
 io::BvhData export_output(const Model& m, const DecodedOutput& d, const io::Motion& motion, const std::string& path) {
   const TrainedMotion& tm = m.motions[d.skeleton_motion];
+  const Settings o(m.options);
   io::ExportOptions eo;
-  eo.rig = io::parse_export_rig(m.options.str("export_rig"));
-  eo.dropped_pose = io::parse_dropped_pose(m.options.str("dropped_pose"));
-  eo.units = io::parse_export_units(m.options.str("export_units"));
+  eo.rig = o.export_rig;
+  eo.dropped_pose = o.dropped_pose;
+  eo.units = o.export_units;
   return io::export_bvh(tm.skeleton, tm.rig, motion, eo, path);
 }
 

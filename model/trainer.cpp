@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "model/idmap.h"
-#include "model/topology.h"
+#include "model/network_config.h"
 
 namespace sb::model {
 
@@ -14,10 +14,10 @@ namespace {
 constexpr uint64_t kStreamNoise = 1, kStreamAlpha = 2, kStreamZstar = 3, kStreamPool = 4;
 
 // Crops (crop_common) or loops (loop_common) every motion to a common length before the pyramid.
-void apply_common_length(std::vector<MotionData>& m, const std::string& mode) {
-  if (mode != "crop_common" && mode != "loop_common") return;
+void apply_common_length(std::vector<MotionData>& m, Batching mode) {
+  if (mode != Batching::crop_common && mode != Batching::loop_common) return;
   int T = m[0].frames();
-  for (auto& x : m) T = mode == "crop_common" ? std::min(T, x.frames()) : std::max(T, x.frames());
+  for (auto& x : m) T = mode == Batching::crop_common ? std::min(T, x.frames()) : std::max(T, x.frames());
   for (auto& x : m) {
     Eigen::MatrixXd f(x.features.rows(), T);
     for (int t = 0; t < T; ++t) f.col(t) = x.features.col(t % x.frames());
@@ -39,35 +39,20 @@ bool StepLosses::finite() const {
 }
 
 Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device)
-    : opt_(std::move(options)), device_(device), motions_(std::move(motions)) {
-  const std::string batching = opt_.str("batching");
-  apply_common_length(motions_, batching);
-  pyr_ = build_pyramid(motions_, opt_);
-  seed_ = static_cast<uint64_t>(opt_.i64("seed"));
+    : opt_(std::move(options)), set_(opt_), device_(device), motions_(std::move(motions)) {
+  apply_common_length(motions_, set_.batching);
+  pyr_ = build_pyramid(motions_, set_);
+  seed_ = set_.seed;
   const int K = pyr_.K, S = pyr_.S;
   const auto& sk = motions_[0].clip.skeleton;
   const int64_t E = sk.num_entities(), C = sk.num_channels();
-  TopologyOptions topt;
-  topt.neighbour_dist = static_cast<int>(opt_.i64("neighbour_dist"));
-  topt.enforce_contact = opt_.flag("enforce_contact");
-  // Network configuration.
-  GanConfig cfg;
-  cfg.entities = E;
-  cfg.channels = C;
-  cfg.stages = S;
-  cfg.neighbours = neighbour_lists(sk.parents, sk.contacts, topt);
-  const IdEncoding enc = parse_id_encoding(opt_.id_encoding_for(K));
-  cfg.map_channels = map_channels(enc, K, E, C);
-  cfg.conditioned.assign(S, false);
-  for (int64_t s : opt_.conditioned_stages(S)) cfg.conditioned[s - 1] = true;
-  cfg.cond_type = opt_.str("cond_type");
-  cfg.cond_norm = opt_.str("cond_norm");
-  cfg.cond_position = opt_.str("cond_position");
+  const GanConfig cfg = network_config(sk, set_, K, S);
+  const IdEncoding enc = set_.id_encoding_for(K);
   gan_ = Gan(cfg, seed_);  // initialised on the CPU (Philox, the same weights on every device), then moved
   gan_.to(device_);
   offset_ = offset_.to(device_);
   // Stage groups.
-  const int gs = static_cast<int>(opt_.i64("group_size"));
+  const int gs = set_.group_size;
   for (int s = 0; s < S; s += gs) {
     std::vector<int> g;
     for (int t = s; t < std::min(S, s + gs); ++t) g.push_back(t);
@@ -93,13 +78,13 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device
   Tensor zoff = zeros({1}, DType::I64);
   for (int k = 0; k < K; ++k) {
     Shape sh{C, pyr_.lengths[0][k]};
-    Tensor z = opt_.str("zstar") == "uniform" ? random_uniform(sh, seed_, kStreamZstar, zoff)
+    Tensor z = set_.zstar == ZstarDraw::uniform ? random_uniform(sh, seed_, kStreamZstar, zoff)
                                               : random_normal(sh, seed_, kStreamZstar, zoff);
     advance_offset(zoff, z.numel());
     zstar_.push_back(z.to(device_));
   }
   // Batching: which motions share an optimizer step.
-  if (batching == "sequential_steps") {
+  if (set_.batching == Batching::sequential_steps) {
     for (int k = 0; k < K; ++k) subsets_.push_back({k});
   } else {
     std::vector<int> all;
@@ -154,7 +139,7 @@ void Trainer::begin_group() {
     dopt_ = Adam();
     return;
   }
-  AdamOptions h{opt_.f64("lr"), opt_.f64("beta1"), opt_.f64("beta2"), opt_.f64("adam_eps")};
+  AdamOptions h{set_.lr, set_.beta1, set_.beta2, set_.adam_eps};
   std::vector<Tensor> gp, dp;
   for (int s : groups_[state_.group]) {
     for (auto& p : gan_.stage(s).generator_parameters()) gp.push_back(p);
@@ -168,7 +153,7 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
   NoGradGuard ng;
   const int64_t C = pyr_.C, F = b.frames(s);
   Tensor n;
-  if (opt_.str("noise") == "broadcast") {
+  if (set_.noise == TrainingNoise::broadcast) {
     // GANimator's single noise row per motion, shared by every channel.
     Tensor row = random_normal({F}, seed_, kStreamNoise, offset_);
     advance_offset(offset_, F);
@@ -211,8 +196,8 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> fakes;
   chain(b, grp.back(), grp.front(), false, false, &fakes);
-  const bool ganimator = opt_.str("critic") == "ganimator";
-  const double lgp = opt_.f64("lambda_gp");
+  const bool ganimator = set_.critic == CriticLoss::ganimator;
+  const double lgp = set_.lambda_gp;
   const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
@@ -221,7 +206,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
     if (ganimator) {
       // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
       auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
-      const int64_t cap = opt_.i64("pool_size");
+      const int64_t cap = set_.pool_size;
       if (cap > 0) {
         if (static_cast<int64_t>(pool.size()) < cap) {
           pool.push_back(fake);
@@ -246,7 +231,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
     Tensor alpha_field;
     {
       NoGradGuard ng;
-      const bool per_step = opt_.str("gp_alpha") == "per_step";
+      const bool per_step = set_.gp_alpha == GpAlpha::per_step;
       Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
       advance_offset(offset_, u.numel());
       tap("alpha", u);
@@ -261,7 +246,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
     }
     std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
     auto critic = gan_.stage(s).D.as_critic();
-    Tensor gp = opt_.str("gp_path") == "composite"
+    Tensor gp = set_.gp_path == GpPath::composite
                     ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
                     : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
     Tensor ls = add(wass, gp);
@@ -281,8 +266,8 @@ void Trainer::generator_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), false, true, &outs);
-  const double ladv = opt_.f64("lambda_adv"), lcon = opt_.f64("lambda_con");
-  const bool paper = opt_.str("contact_loss") == "paper";
+  const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
+  const bool paper = set_.contact_loss == ContactLoss::paper;
   const int64_t C = pyr_.C, n = static_cast<int64_t>(b.motions.size());
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
@@ -300,7 +285,7 @@ void Trainer::generator_step(const Batch& b) {
         const int64_t Lk = b.segs[s]->len[j], st = b.segs[s]->start[j];
         Tensor Fk = reshape(slice(F, 0, C * st, C * (st + Lk)), {C, Lk});
         Tensor ck = mul(contact_loss(Fk, kin_[k], motions_[k].begin.x(), motions_[k].begin.y(), paper,
-                                     opt_.str("rot6d") != "columns"),
+                                     set_.rot6d != io::Rot6d::columns),
                         1.0 / static_cast<double>(n));
         con = con.defined() ? add(con, ck) : ck;
       }
@@ -322,7 +307,7 @@ void Trainer::reconstruction_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), true, true, &outs);
-  const double lrec = opt_.f64("lambda_rec");
+  const double lrec = set_.lambda_rec;
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
@@ -340,7 +325,7 @@ void Trainer::reconstruction_step(const Batch& b) {
 }
 
 void Trainer::run_steps() {
-  const int64_t critic_steps = opt_.i64("critic_steps");
+  const int64_t critic_steps = set_.critic_steps;
   for (size_t bi = 0; bi < batches_.size(); ++bi) {
     const Batch& b = batches_[bi];
     // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
@@ -359,7 +344,7 @@ void Trainer::set_cuda_graphs(bool on) {
 }
 
 bool Trainer::cuda_graphs() const {
-  return graphs_ && device_ == Device::CUDA && opt_.str("critic") != "ganimator" && !tap_;
+  return graphs_ && device_ == Device::CUDA && set_.critic != CriticLoss::ganimator && !tap_;
 }
 
 StepLosses Trainer::iterate() {

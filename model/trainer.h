@@ -13,6 +13,7 @@
 #include "engine/cuda_graph.h"
 #include "model/gan.h"
 #include "model/options.h"
+#include "model/settings.h"
 #include "model/training_set.h"
 
 namespace sb::model {
@@ -72,7 +73,8 @@ class Trainer {
   // The captured iteration's launch counts (kernels, copies, memsets), once the current group has one.
   const StepGraph* iteration_graph() const { return graph_.get(); }
 
-  const Options& options() const { return opt_; }
+  const Options& options() const { return opt_; }    // as given (text: what the model file records)
+  const Settings& settings() const { return set_; }  // the same, parsed once (what the steps read)
   const std::vector<MotionData>& motions() const { return motions_; }
   const TrainingPyramid& pyramid() const { return pyr_; }
   Gan& gan() { return gan_; }
@@ -82,7 +84,7 @@ class Trainer {
   const Tensor& rng_offset() const { return offset_; }
   const std::vector<Tensor>& zstar() const { return zstar_; }  // [k]: (C, L_{k,1})
   std::vector<std::vector<int>> groups() const { return groups_; }
-  int64_t iterations_per_group() const { return opt_.i64("iterations"); }
+  int64_t iterations_per_group() const { return set_.iterations; }
   // The current group's optimizers (created fresh at a group's start).
   Adam& generator_optimizer() { return gopt_; }
   Adam& critic_optimizer() { return dopt_; }
@@ -121,6 +123,7 @@ class Trainer {
   StepLosses read_reported();
 
   Options opt_;
+  Settings set_;
   Device device_ = Device::CPU;
   std::vector<MotionData> motions_;
   TrainingPyramid pyr_;

@@ -2,7 +2,6 @@
 #include "model/training_set.h"
 
 #include <cmath>
-#include <filesystem>
 
 #include "io/contacts.h"
 #include "io/features.h"
@@ -11,50 +10,17 @@
 
 namespace sb::model {
 
-namespace {
-
-double parse_time(const std::string& tok, const std::string& arg) {
-  SB_CHECK(!tok.empty(), "[clip] {}: expected PATH@FROM:TO with times in frames (at 30 fps) or seconds ('2s')", arg);
-  const bool seconds = tok.back() == 's';
-  const std::string num = seconds ? tok.substr(0, tok.size() - 1) : tok;
-  char* end = nullptr;
-  const double v = std::strtod(num.c_str(), &end);
-  SB_CHECK(!num.empty() && end && *end == '\0' && std::isfinite(v) && v >= 0,
-           "[clip] {}: '{}' is not a time (frames at 30 fps, or seconds like '2s')", arg, tok);
-  return seconds ? v : v / 30.0;
-}
-
-}  // namespace
-
-ClipArg parse_clip_arg(const std::string& arg) {
-  ClipArg c;
-  const auto at = arg.rfind('@');
-  c.path = at == std::string::npos ? arg : arg.substr(0, at);
-  if (at != std::string::npos) {
-    const std::string range = arg.substr(at + 1);
-    const auto colon = range.find(':');
-    SB_CHECK(colon != std::string::npos, "[clip] {}: expected PATH@FROM:TO (e.g. walk.bvh@2s:8s or walk.bvh@60:240)", arg);
-    c.from_s = parse_time(range.substr(0, colon), arg);
-    c.to_s = parse_time(range.substr(colon + 1), arg);
-    SB_CHECK(*c.to_s > *c.from_s, "[clip] {}: the cut ends before it starts", arg);
-    // The end is exclusive at the output's 30 fps (@60:240 is 180 frames): stop half a frame before it.
-    *c.to_s -= 0.5 / 30.0;
-  }
-  c.name = std::filesystem::path(c.path).stem().string();
-  return c;
-}
-
-io::LoadOptions load_options(const Options& opt, bool lenient) {
+io::LoadOptions load_options(const Settings& st, bool lenient) {
   io::LoadOptions lo;
-  lo.read.strict = opt.flag("bvh_strict") && !lenient;
-  lo.select.family = opt.str("skeleton_family");
-  lo.select.joints = opt.name_list("joints");
-  lo.select.contacts = opt.name_list("contacts");
-  if (opt.str("contact_threshold") != "auto") lo.select.contact_threshold = opt.f64("contact_threshold");
-  lo.select.contact_order = opt.str("contact_order") == "blend_code" ? io::ContactOrder::blend_code : io::ContactOrder::ganimator;
-  lo.unit_scale = opt.str("unit_scale");
-  lo.fps_mode = io::parse_fps_mode(opt.str("fps_mode"));
-  lo.up_axis = opt.str("up_axis")[0];
+  lo.read.strict = st.bvh_strict && !lenient;
+  lo.select.family = st.skeleton_family;
+  lo.select.joints = st.joints;
+  lo.select.contacts = st.contacts;
+  if (st.contact_threshold) lo.select.contact_threshold = *st.contact_threshold;
+  lo.select.contact_order = st.contact_order;
+  lo.unit_scale = st.unit_scale;
+  lo.fps_mode = st.fps_mode;
+  lo.up_axis = st.up_axis;
   return lo;
 }
 
@@ -77,12 +43,12 @@ void check_same_skeleton(const std::vector<MotionData>& motions) {
   }
 }
 
-std::vector<MotionData> load_training_motions(const std::vector<ClipArg>& clips, const Options& opt, bool lenient) {
+std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& st, bool lenient) {
   SB_CHECK(!clips.empty(), "[train] expected at least one BVH clip");
   std::vector<MotionData> out;
   std::vector<std::string> names;
   for (const auto& c : clips) {
-    io::LoadOptions lo = load_options(opt, lenient);
+    io::LoadOptions lo = load_options(st, lenient);
     lo.from_s = c.from_s;
     lo.to_s = c.to_s;
     MotionData m;
@@ -94,7 +60,7 @@ std::vector<MotionData> load_training_motions(const std::vector<ClipArg>& clips,
              "floor(T/5) must be >= 3)",
              c.path, m.clip.motion.frames, m.clip.motion.frames == 1 ? "" : "s");
     m.features = io::encode_features(m.clip.skeleton, m.clip.motion, io::contact_labels(m.clip.skeleton, m.clip.motion),
-                                     opt.str("rot6d") == "columns" ? io::Rot6d::columns : io::Rot6d::rows);
+                                     st.rot6d);
     m.begin = io::begin_position(m.clip.motion);
     names.push_back(m.name);
     out.push_back(std::move(m));
@@ -144,14 +110,14 @@ KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype) {
   return k;
 }
 
-TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Options& opt) {
+TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Settings& st) {
   TrainingPyramid p;
   p.K = static_cast<int>(motions.size());
   p.C = motions[0].features.rows();
-  const io::PyramidRate rate = opt.str("pyramid") == "blend_code" ? io::PyramidRate::blend_code : io::PyramidRate::ganimator;
+  const io::PyramidRate rate = st.pyramid;
   std::vector<int> T;
   for (auto& m : motions) T.push_back(m.frames());
-  p.S = io::stage_count(T, static_cast<int>(opt.i64("stages")), rate);
+  p.S = io::stage_count(T, st.stages, rate);
   p.lengths.assign(p.S, std::vector<int64_t>(p.K));
   for (int k = 0; k < p.K; ++k) {
     std::vector<int> lv = io::training_levels(T[k], p.S, rate);

@@ -1,6 +1,6 @@
 // The K training motions as the trainer needs them (SPEC §5, §8): clips loaded with the options' motion
-// settings (cut on the command line as `clip.bvh@2s:8s` or `clip.bvh@60:240`), checked to share one
-// skeleton, their features, begin positions, per-motion pyramid lengths, level data and amplitudes.
+// settings (cut on the command line as `clip.bvh@2s:8s` or `clip.bvh@60:240`: tools/clip_arg.h), checked
+// to share one skeleton, their features, begin positions, per-motion pyramid lengths, level data and amplitudes.
 // Checked by tests/model/test_trainer.cpp (Xia normal + proud: own lengths per motion).
 #pragma once
 #include <Eigen/Dense>
@@ -10,19 +10,18 @@
 
 #include "io/clip.h"
 #include "model/kinematics.h"
-#include "model/options.h"
+#include "model/settings.h"
 
 namespace sb::model {
 
-// A command-line clip argument: PATH or PATH@A:B with A, B in frames at 30 fps or seconds ("2s"); the
-// cut is [A, B): walk.bvh@60:240 and walk.bvh@2s:8s are both the 180 frames 60..239.
-struct ClipArg {
+// One training clip: a BVH file and an optional cut in seconds of the source clip. The command line's
+// syntax for it (walk.bvh@60:240, walk.bvh@2s:8s) is parsed by tools/clip_arg.h.
+struct ClipSource {
   std::string path, name;            // name: the file's stem (what maps and messages call it)
   std::optional<double> from_s, to_s;
 };
-ClipArg parse_clip_arg(const std::string& arg);
 
-io::LoadOptions load_options(const Options& opt, bool lenient);
+io::LoadOptions load_options(const Settings& settings, bool lenient);
 
 struct MotionData {
   std::string name;
@@ -34,7 +33,7 @@ struct MotionData {
 
 // Loads and checks the clips: the same kept joints (names and parents) in every clip, else an error
 // naming both files and the first differing joint; clip names usable in id maps.
-std::vector<MotionData> load_training_motions(const std::vector<ClipArg>& clips, const Options& opt, bool lenient);
+std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& settings, bool lenient);
 // The skeleton check on its own (also used when resuming).
 void check_same_skeleton(const std::vector<MotionData>& motions);
 
@@ -50,7 +49,7 @@ struct TrainingPyramid {
 };
 // SPEC §5: L_{k,s} from pyr(T_k) (S = min(stages, min_k |pyr(T_k)|), longer pyramids drop their coarsest
 // levels), M_{k,s} = resample(M_k, L_{k,s}) directly from full rate, and the amplitudes.
-TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Options& opt);
+TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Settings& settings);
 
 // The kinematic skeleton of motion k for the differentiable FK (its own offsets).
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype = DType::F32);

@@ -13,6 +13,7 @@
 #include "model/evaluation.h"
 #include "model/model_file.h"
 #include "model/sampler.h"
+#include "model/settings.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 #include "tools/clip_arg.h"
@@ -76,8 +77,8 @@ int run_eval(const std::vector<std::string>& argv) {
   // Every output checked before any work; the model and the clips are inputs, never replaced.
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   std::vector<std::pair<std::string, std::string>> inputs;
-  for (const auto& p : pos) inputs.push_back({model::parse_clip_arg(p).path, "input"});
-  for (const auto& p : against) inputs.push_back({model::parse_clip_arg(p).path, "input clip"});
+  for (const auto& p : pos) inputs.push_back({cli::parse_clip_arg(p).path, "input"});
+  for (const auto& p : against) inputs.push_back({cli::parse_clip_arg(p).path, "input clip"});
   if (motion) inputs.push_back({*motion, "scored motion"});
   io::check_output_path(*json_out, mode, inputs, "eval");
   if (plot_out) {
@@ -146,17 +147,16 @@ int run_eval(const std::vector<std::string>& argv) {
     if (!against.empty()) throw cli::UsageError("[eval] --against needs --motion OUT.bvh");
     const std::string& model_path = pos[0];
     model::Model m = model::load_model(model_path);
-    const int64_t n = samples > 0 ? samples : m.options.i64("eval_samples");
-    const uint64_t sd = static_cast<uint64_t>(seed >= 0 ? seed : m.options.i64("eval_seed"));
+    const model::Settings st(m.options);
+    const int64_t n = samples > 0 ? samples : st.eval_samples;
+    const uint64_t sd = seed >= 0 ? static_cast<uint64_t>(seed) : st.eval_seed;
     for (int k = 0; k < m.K(); ++k) {
       const model::TrainedMotion& tm = m.motions[k];
       model::EvalSource s;
       s.name = tm.name;
       s.skeleton = tm.skeleton;
       s.features = tm.features;
-      s.motion = io::decode_features(tm.skeleton, tm.features, tm.begin, tm.frame_time,
-                                     m.options.str("rot6d") == "columns" ? io::Rot6d::columns : io::Rot6d::rows)
-                     .motion;
+      s.motion = io::decode_features(tm.skeleton, tm.features, tm.begin, tm.frame_time, st.rot6d).motion;
       sources.push_back(std::move(s));
     }
     std::vector<model::IdMap> maps;
@@ -172,11 +172,11 @@ int run_eval(const std::vector<std::string>& argv) {
       const int k0 = map.dominant(0);
       model::plan_from_map(plan, map);
       if (!map_arg) plan.switches.clear();  // variations: the code's centre window
-      const int skel = m.options.str("skeleton_from") == "dominant" ? k0 : static_cast<int>(m.options.i64("skeleton_from"));
+      const int skel = st.skeleton_from.value_or(k0);
       plan.skeleton = m.motions[skel].skeleton;
       plan.frame_time = m.motions[skel].frame_time;
-      plan.l2_rule = l2_rule.value_or(m.options.str("l2_joints"));
-      plan.orthonormalise = feats.value_or(m.options.str("eval_feats")) == "orthonormalised";
+      plan.l2_rule = l2_rule.value_or(st.l2_joints);
+      plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_orthonormalised;
       model::Evaluator ev(plan, sources);
       std::vector<model::EvalOutput> batch;
       for (int64_t i = 0; i < n; ++i) {
@@ -207,7 +207,7 @@ int run_eval(const std::vector<std::string>& argv) {
     title = file_name(model_path) + (map_arg ? " blend " + hd.map : std::string(" variations of ") + m.motions[0].name);
   }
   hd.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::string text = model::json::dump(model::report_json(acc, hd), 2) + "\n";
+  const std::string text = io::json::dump(model::report_json(acc, hd), 2) + "\n";
   io::OutputSet set("eval", mode);  // the report and its plot land together or not at all
   set.stage(*json_out, text);
   if (plot_out) set.stage(*plot_out, plot_svg(acc, title));

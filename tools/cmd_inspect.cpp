@@ -14,8 +14,9 @@
 #include "io/checkpoint.h"
 #include "io/clip.h"
 #include "io/contacts.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/model_file.h"
+#include "model/settings.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 
@@ -139,7 +140,7 @@ struct Progress {
 
 Progress training_progress(const model::Model& m) {
   Progress p;
-  const int64_t gs = std::max<int64_t>(1, m.options.i64("group_size"));
+  const int64_t gs = std::max<int64_t>(1, model::Settings(m.options).group_size);
   p.groups = (m.S() + gs - 1) / gs;
   p.per_group = m.iterations_per_group;
   p.total = p.groups * p.per_group;
@@ -168,7 +169,8 @@ void print_model_text(const std::string& path, const model::Model& m) {
                 sk.num_joints(), t.rig.bvh.joints.size(), contacts.empty() ? "none" : contacts.c_str());
   }
   std::printf("  stages      S = %d, conditioned %s (%s, id encoding %s)\n", m.S(), conditioned_list(m).c_str(),
-              m.options.str("cond_type").c_str(), m.options.id_encoding_for(m.K()).c_str());
+              m.options.str("cond_type").c_str(),
+              model::encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
   for (int k = 0; k < m.K(); ++k) {
     std::string lv, amp;
     for (int s = 0; s < m.S(); ++s) {
@@ -197,7 +199,7 @@ void print_model_text(const std::string& path, const model::Model& m) {
 }
 
 std::string model_json(const std::string& path, const model::Model& m) {
-  using model::json::Value;
+  using io::json::Value;
   Value o = Value::object();
   o.set("file", path);
   o.set("ok", true);
@@ -232,7 +234,7 @@ std::string model_json(const std::string& path, const model::Model& m) {
   for (int s = 0; s < m.S(); ++s)
     if (m.gan.config().conditioned[s]) cond.push(static_cast<int64_t>(s + 1));
   o.set("conditioned_stages", cond);
-  o.set("id_encoding", m.options.id_encoding_for(m.K()));
+  o.set("id_encoding", model::encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
   o.set("preset", m.options.preset_name());
   // Typed like the "options" object below (numbers as numbers), from the same JSON form.
   const Value all = m.options.to_json_value();
@@ -250,7 +252,7 @@ std::string model_json(const std::string& path, const model::Model& m) {
   tr.set("iterations_total", p.total);
   o.set("training", tr);
   o.set("options", all);
-  return model::json::dump(o);
+  return io::json::dump(o);
 }
 
 int run_inspect(const std::vector<std::string>& argv) {

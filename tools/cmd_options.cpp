@@ -16,7 +16,7 @@ namespace {
 using sb::model::OptionKind;
 using sb::model::Options;
 using sb::model::OptionSpec;
-namespace json = sb::model::json;
+namespace json = sb::io::json;
 
 const char* kHelp =
     "usage: skelblend options [NAME...] [--preset paper|quick|ganimator] [--set name=value]... [--json | --markdown]\n"

@@ -19,11 +19,12 @@
 
 #include "io/atomic_file.h"
 #include "kernels/cuda_backend.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/model_file.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 #include "tools/progress.h"
+#include "tools/clip_arg.h"
 
 namespace {
 
@@ -134,8 +135,8 @@ int run(const std::vector<std::string>& argv) {
   const Device dev = (device == "cuda" || (device == "auto" && cuda::available())) ? Device::CUDA : Device::CPU;
   if (checkpoint_minutes < 0) throw cli::UsageError("[train] --checkpoint-minutes must be >= 0");
 
-  std::vector<ClipArg> clip_args;
-  for (auto& c : clips) clip_args.push_back(parse_clip_arg(c));
+  std::vector<ClipSource> clip_args;
+  for (auto& c : clips) clip_args.push_back(sb::cli::parse_clip_arg(c));
   // Ctrl-C from here on saves a resumable model (during loading: as soon as training starts). The
   // handler stays until the process ends: a Ctrl-C during any save, the last one included, must not
   // kill the process half-way through it.
@@ -274,9 +275,9 @@ int run(const std::vector<std::string>& argv) {
               static_cast<double>(its_done) / std::max(el, 1e-9), l.critic,
               l.gp, l.adversarial, l.contact, l.reconstruction);
           bar.update(text, cost_done / std::max(total_cost, 1e-9), eta, p.iteration == p.iterations);
-          json::Value rec = json::Value::object();
+          io::json::Value rec = io::json::Value::object();
           rec.set("group", static_cast<int64_t>(p.group + 1));
-          json::Value st = json::Value::array();
+          io::json::Value st = io::json::Value::array();
           for (int s : p.stages) st.push(static_cast<int64_t>(s));
           rec.set("stages", st);
           rec.set("iteration", p.iteration);
@@ -285,7 +286,7 @@ int run(const std::vector<std::string>& argv) {
           rec.set("adversarial", l.adversarial);
           rec.set("contact", l.contact);
           rec.set("reconstruction", l.reconstruction);
-          std::fputs((json::dump(rec) + "\n").c_str(), log);
+          std::fputs((io::json::dump(rec) + "\n").c_str(), log);
           std::fflush(log);  // whole lines as they come, for `tail -f` (an iteration costs far more)
           if (checkpoint_minutes > 0 &&
               std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() > 60.0 * checkpoint_minutes)

@@ -16,14 +16,14 @@
 #include "io/bvh.h"
 #include "kernels/check.h"
 #include "model/idmap.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "tools/output_writer.h"
 
 namespace sb::cli {
 
 namespace {
 
-using model::json::Value;
+using io::json::Value;
 
 bool is_file(const std::string& p) {
   struct stat st {};
@@ -98,7 +98,7 @@ void fill(std::string& page, const std::string& name, const std::string& text, c
 
 // JSON inside <script>: every '<' (only ever inside strings) becomes \u003c, so no "</script" or "<!--"
 // can end or confuse the element.
-std::string script_safe_json(const Value& v) { return replace_all(model::json::dump(v), "<", "\\u003c"); }
+std::string script_safe_json(const Value& v) { return replace_all(io::json::dump(v), "<", "\\u003c"); }
 
 std::string pinned_three_version(const std::string& dir, const std::string& verb) {
   const std::string pkg = read_text(dir + "/package.json", verb.c_str());
@@ -123,14 +123,14 @@ std::string import_map(const std::string& dir, const std::string& verb) {
   }
   Value map = Value::object();
   map.set("imports", imports);
-  return model::json::dump(map);
+  return io::json::dump(map);
 }
 
 // The sidecar's map resolved to per-frame weights (the page draws them; it does not know the grammar).
 Value blend_data(const std::string& verb, const std::string& path, const std::string& text) {
   Value side;
   try {
-    side = model::json::parse(text);
+    side = io::json::parse(text);
   } catch (const sb::Error& e) {
     throw sb::Error(fmt::format("[{}] {}: {}", verb, path, e.message()));
   }

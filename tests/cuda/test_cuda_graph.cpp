@@ -13,6 +13,7 @@
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 
@@ -28,8 +29,8 @@ model::Options graph_options() {
 }
 
 std::vector<model::MotionData> clips(const std::string& dir, const model::Options& o) {
-  return model::load_training_motions({model::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
-                                       model::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
+  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
+                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
                                       o, false);
 }
 

@@ -14,6 +14,7 @@
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::ops;
@@ -149,8 +150,8 @@ model::Options small_options() {
 }
 
 std::vector<model::MotionData> xia(const std::string& dir, const model::Options& o) {
-  return model::load_training_motions({model::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
-                                       model::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
+  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
+                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
                                       o, false);
 }
 

@@ -61,12 +61,12 @@ TEST_CASE("io pyramid: inference lengths (SPEC §9)", "[io]") {
 TEST_CASE("io pyramid: linear resampling, align_corners = False", "[io]") {
   Eigen::MatrixXd x(2, 4);
   x << 0, 1, 2, 3, 10, 20, 30, 40;
-  const Eigen::MatrixXd y = resample_linear(x, 2);
+  const Eigen::MatrixXd y = resample_frames_linear(x, 2);
   CHECK(y(0, 0) == Approx(0.5));
   CHECK(y(0, 1) == Approx(2.5));
   CHECK(y(1, 1) == Approx(35));
-  CHECK((resample_linear(x, 4) - x).norm() == 0.0);
-  const Eigen::MatrixXd up = resample_linear(x, 8);  // src_j = 0.5 (j + 0.5) - 0.5, clamped at 0
+  CHECK((resample_frames_linear(x, 4) - x).norm() == 0.0);
+  const Eigen::MatrixXd up = resample_frames_linear(x, 8);  // src_j = 0.5 (j + 0.5) - 0.5, clamped at 0
   CHECK(up(0, 0) == Approx(0.0));
   CHECK(up(0, 1) == Approx(0.25));
   CHECK(up(0, 7) == Approx(3.0));

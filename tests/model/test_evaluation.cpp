@@ -62,19 +62,19 @@ TEST_CASE("evaluation: an output equal to its source, in any batch split", "[met
   split.add({same});
   split.add({same, same});
   const EvalHeader hd;
-  const json::Value r1 = report_json(one.finish(), hd), r2 = report_json(split.finish(), hd);
-  CHECK(json::dump(r1) == json::dump(r2));
+  const io::json::Value r1 = report_json(one.finish(), hd), r2 = report_json(split.finish(), hd);
+  CHECK(io::json::dump(r1) == io::json::dump(r2));
   CHECK(r1.at("coverage_gt2gen").as_number() == 100.0);
   CHECK(r1.at("coverage_gen2gt").as_number() == 100.0);
   CHECK(r1.at("global_diversity").as_number() < 1e-6);
-  const json::Value& fs = r1.at("foot_skating");
+  const io::json::Value& fs = r1.at("foot_skating");
   CHECK(fs.at("ratio").as_number() == Approx(1.0));
   CHECK(r1.at("l2_velocity").at("switches")[0].at("window")[0].as_int() == 24);  // the centre window of 80 frames
   // Scored against the other clip instead, the same output covers less and costs more.
   plan.parts = {{1, 0, 80}};
   Evaluator other(plan, src);
   other.add({same});
-  const json::Value r3 = report_json(other.finish(), hd);
+  const io::json::Value r3 = report_json(other.finish(), hd);
   CHECK(r3.at("global_diversity").as_number() > 0.01);
   EvalOutput bad = same;
   bad.features(0, 3) = std::nan("");

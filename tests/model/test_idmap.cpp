@@ -263,7 +263,7 @@ TEST_CASE("idmap: JSON segments form", "[model]") {
   CHECK(c.frames == 2 + 15 + 3);
   CHECK(c.segments[1].enter == Transition::smooth);
   // to_json reads back to the same map.
-  const IdMap back = parse_map_json(json::dump(a.to_json(), 2), ctx2());
+  const IdMap back = parse_map_json(sb::io::json::dump(a.to_json(), 2), ctx2());
   CHECK(back.weights == a.weights);
   CHECK(back.to_string() == a.to_string());
 }
@@ -285,7 +285,7 @@ TEST_CASE("idmap: JSON weights form", "[model]") {
   // even lengths, hard switches).
   for (const char* text : {"0:60,ramp:15,1:60", "1:20,smooth:16,0:20,1:5", "0:10,1:10,ramp:4,0:3"}) {
     const IdMap seg = parse_map(text, ctx2());
-    const IdMap w = parse_map_json(json::dump(map_from_weights(seg.weights, seg.frames, 2).to_json()), ctx2());
+    const IdMap w = parse_map_json(sb::io::json::dump(map_from_weights(seg.weights, seg.frames, 2).to_json()), ctx2());
     REQUIRE(w.switches.size() == seg.switches.size());
     for (size_t i = 0; i < w.switches.size(); ++i) {
       CHECK_THAT(w.switches[i].at, WithinAbs(seg.switches[i].at, 1e-9));

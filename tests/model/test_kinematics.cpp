@@ -6,6 +6,7 @@
 #include "model/training_set.h"
 #include "support/data.h"
 #include "support/gradcheck.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -13,7 +14,7 @@ using namespace sb::model;
 TEST_CASE("kinematics: joint_positions equals io's FK on a real clip", "[model][slow]") {
   SB_REQUIRE_DATA(dir);
   Options o = Options::preset("quick");
-  auto m = load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:30")}, o, false);
+  auto m = load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:30")}, o, false);
   const auto& sk = m[0].clip.skeleton;
   KinematicSkeleton ks = kinematic_skeleton(sk, DType::F64);
   Tensor f = features_tensor(m[0].features, DType::F64);

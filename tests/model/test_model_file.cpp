@@ -9,6 +9,7 @@
 #include "model/sampler.h"
 #include "support/data.h"
 #include "support/matchers.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -25,8 +26,8 @@ Options small_options() {
 }
 
 std::vector<MotionData> clips(const std::string& dir, const Options& o) {
-  return load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
-                                parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
+  return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
+                                sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
                                o, false);
 }
 

@@ -17,7 +17,7 @@
 
 using namespace sb;
 using namespace sb::test;
-using model::json::Value;
+using io::json::Value;
 
 namespace {
 
@@ -140,7 +140,7 @@ class Fuzzer {
 
   // One edit of a JSON document; a string marked kBadUtf8 is made invalid UTF-8 at the byte level later.
   std::string json_edit(const std::string& text) {
-    const Value doc = model::json::parse(text);
+    const Value doc = io::json::parse(text);
     std::vector<std::string> cur;
     std::vector<std::vector<std::string>> all;
     paths(doc, cur, all);
@@ -167,7 +167,7 @@ class Fuzzer {
           return other;
       }
     };
-    return model::json::dump(json_edited(doc, p, 0, f));
+    return io::json::dump(json_edited(doc, p, 0, f));
   }
 
   Value string_value(const std::string& s) {
@@ -184,7 +184,7 @@ class Fuzzer {
   std::string text_edit(const std::string& text) {
     bool json = false;
     try {
-      model::json::parse(text);
+      io::json::parse(text);
       json = true;
     } catch (const sb::Error&) {
     }

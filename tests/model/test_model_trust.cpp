@@ -11,12 +11,14 @@
 
 using namespace sb;
 using namespace sb::test;
-using model::json::Value;
+using io::json::Value;
 using Catch::Matchers::Contains;
 
 namespace {
 
 io::Checkpoint good() { return io::Checkpoint::load(tiny_model_file().path); }
+// The same model in format 1, which also stored the network configuration (tests/model/test_model_format.cpp).
+io::Checkpoint good_v1() { return io::Checkpoint::load(tiny_model_file().path_v1); }
 
 // Writes the edited model next to the good one and returns its path.
 std::string edited(const io::Checkpoint& ck, const std::string& name) {
@@ -159,7 +161,7 @@ TEST_CASE("model trust: the source rig's parents, channels and columns", "[model
   refused(with_json(good(), "motion0.rig", {"unit_scale"}, Value(0)), "motion0.rig", "unit_scale = 0 must be > 0");
   // A missing key and a wrong type name the entry too.
   refused(with_text(good(), "motion0.rig",
-                    model::json::dump(json_edited(model::json::parse(good().text("motion0.rig")), {"rest_first"}, 0,
+                    io::json::dump(json_edited(io::json::parse(good().text("motion0.rig")), {"rest_first"}, 0,
                                                   [](const Value&) { return std::nullopt; }))),
           "motion0.rig", "'rest_first' is missing");
   refused(with_json(good(), "motion0.rig", {"joints"}, Value("many")), "motion0.rig", "joints must be an array");
@@ -174,17 +176,18 @@ TEST_CASE("model trust: edited options, network configuration and tensors name t
   refused(with_json(good(), "options", {"iterations"}, Value(-5)), "options", "iterations");
   refused(with_json(good(), "options", {"cond_type"}, Value("spud")), "options", "cond_type");
   refused(with_text(good(), "options", "{\"preset\": "), "options", "line 1");
-  // Valid options that no longer match the network or the motions.
-  refused(with_json(good(), "options", {"neighbour_dist"}, Value(1)), "network", "the neighbour lists are not those");
+  // Valid options that no longer match the network or the motions (format 1's stored network; format 2
+  // derives it, and then the weights no longer fit: tests/model/test_model_format.cpp).
+  refused(with_json(good_v1(), "options", {"neighbour_dist"}, Value(1)), "network", "the neighbour lists are not those");
   refused(with_json(good(), "options", {"stages"}, Value(1)), "motion0.lengths", "expected int64 [1]");
-  refused(with_json(good(), "network", {"entities"}, Value(13)), "network", "channels = 72 is outside 78..78");
-  refused(with_json(good(), "network", {"neighbours", "0", "0"}, Value(99)), "network", "neighbours[0][0] = 99 is outside 0..11");
-  refused(with_json(good(), "network", {"neighbours", "0"}, arr({0})), "network", "the neighbour lists are not those");
-  refused(with_json(good(), "network", {"conditioned", "1"}, Value(true)), "network", "the conditioned stages differ");
-  refused(with_json(good(), "network", {"conditioned"}, arr({true})), "network", "conditioned holds 1 values, expected 2");
-  refused(with_json(good(), "network", {"map_channels"}, Value(7)), "network", "map_channels = 7, but");
-  refused(with_json(good(), "network", {"cond_norm"}, Value("batch")), "network", "differ from the options");
-  refused(with_json(good(), "network", {"stages"}, Value(1000)), "network", "stages = 1000 is outside 1..64");
+  refused(with_json(good_v1(), "network", {"entities"}, Value(13)), "network", "channels = 72 is outside 78..78");
+  refused(with_json(good_v1(), "network", {"neighbours", "0", "0"}, Value(99)), "network", "neighbours[0][0] = 99 is outside 0..11");
+  refused(with_json(good_v1(), "network", {"neighbours", "0"}, arr({0})), "network", "the neighbour lists are not those");
+  refused(with_json(good_v1(), "network", {"conditioned", "1"}, Value(true)), "network", "the conditioned stages differ");
+  refused(with_json(good_v1(), "network", {"conditioned"}, arr({true})), "network", "conditioned holds 1 values, expected 2");
+  refused(with_json(good_v1(), "network", {"map_channels"}, Value(7)), "network", "map_channels = 7, but");
+  refused(with_json(good_v1(), "network", {"cond_norm"}, Value("batch")), "network", "differ from the options");
+  refused(with_json(good_v1(), "network", {"stages"}, Value(1000)), "network", "stages = 1000 is outside 1..64");
   // Stored tensors against the recomputed pyramid and the skeleton.
   refused(with_tensor(good(), "motion0.lengths", from_indices({37, 1000000})), "motion0.lengths", "level 2 is 1000000; the stored 48 frames give 48");
   refused(with_tensor(good(), "motion0.lengths", from_indices({37})), "motion0.lengths", "expected int64 [2]");

@@ -13,6 +13,7 @@
 
 #include "kernels/check.h"
 #include "model/options.h"
+#include "model/settings.h"
 
 using namespace sb::model;
 
@@ -101,7 +102,7 @@ TEST_CASE("options: presets", "[model][options]") {
   CHECK(g.str("gp_alpha") == "per_step");
   CHECK(g.str("cond_stages") == "none");
   CHECK(g.str("batching") == "sequential_steps");
-  CHECK(g.conditioned_stages(7).empty());
+  CHECK(Settings(g).conditioned_stages(7).empty());
 
   CHECK(error_of([] { Options::preset("quik"); }) ==
         "[options] unknown preset 'quik': expected paper | quick | ganimator (did you mean 'quick'?)");
@@ -125,15 +126,15 @@ TEST_CASE("options: set validates and canonicalises", "[model][options]") {
   CHECK(o.str("cond_stages") == "1,3");
   CHECK(o.int_list("cond_stages") == std::vector<int64_t>{1, 3});
   o.assign("cond_stages=2,4,6");
-  CHECK(o.conditioned_stages(7) == std::vector<int64_t>{2, 4, 6});
-  CHECK(error_of([&] { o.conditioned_stages(5); }) ==
+  CHECK(Settings(o).conditioned_stages(7) == std::vector<int64_t>{2, 4, 6});
+  CHECK(error_of([&] { Settings(o).conditioned_stages(5); }) ==
         "[options] cond_stages=2,4,6: stage 6 does not exist (this model has 5 stages)");
   o.set("cond_stages", "all");
-  CHECK(o.conditioned_stages(3) == std::vector<int64_t>{1, 2, 3});
+  CHECK(Settings(o).conditioned_stages(3) == std::vector<int64_t>{1, 2, 3});
   o.set("cond_stages", "group1");
   o.set("group_size", "3");
-  CHECK(o.conditioned_stages(7) == std::vector<int64_t>{1, 2, 3});
-  CHECK(o.conditioned_stages(2) == std::vector<int64_t>{1, 2});
+  CHECK(Settings(o).conditioned_stages(7) == std::vector<int64_t>{1, 2, 3});
+  CHECK(Settings(o).conditioned_stages(2) == std::vector<int64_t>{1, 2});
 
   o.set("unit_scale", "0.01");
   CHECK(o.f64("unit_scale") == 0.01);
@@ -152,10 +153,10 @@ TEST_CASE("options: set validates and canonicalises", "[model][options]") {
   o.assign("seed=42");
   CHECK(o.i64("seed") == 42);
 
-  CHECK(o.id_encoding_for(2) == "scalar");
-  CHECK(o.id_encoding_for(3) == "onehot");
+  CHECK(Settings(o).id_encoding_for(2) == IdEncoding::scalar);
+  CHECK(Settings(o).id_encoding_for(3) == IdEncoding::onehot);
   o.set("id_encoding", "onehot");
-  CHECK(o.id_encoding_for(2) == "onehot");
+  CHECK(Settings(o).id_encoding_for(2) == IdEncoding::onehot);
 }
 
 TEST_CASE("options: precise errors", "[model][options]") {
@@ -228,7 +229,7 @@ TEST_CASE("options: JSON round trip is exact", "[model][options]") {
     CHECK(back.preset_name() == "quick");
   }
   // Typed JSON values where the option has a type.
-  const json::Value v = o.to_json_value();
+  const sb::io::json::Value v = o.to_json_value();
   CHECK(v.at("preset").as_string() == "quick");
   CHECK(v.at("bvh_strict").is_bool());
   CHECK(v.at("iterations").as_int() == 300);

@@ -3,6 +3,7 @@
 #include "model/trainer.h"
 #include "support/data.h"
 #include "support/matchers.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -16,7 +17,7 @@ Options tiny_options(int64_t iterations) {
 }
 
 std::vector<MotionData> xia(const std::string& dir, const Options& o) {
-  return load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh"), parse_clip_arg(dir + "/ganimator/Xia/proud.bvh")}, o, false);
+  return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh"), sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh")}, o, false);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "model/trainer.h"
 #include "support/data.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -23,8 +24,8 @@ Options tap_options() {
 }
 
 std::vector<MotionData> xia_pair(const std::string& dir, const Options& o) {
-  return load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
-                                parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
+  return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
+                                sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
                                o, false);
 }
 

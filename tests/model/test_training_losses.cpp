@@ -6,6 +6,7 @@
 #include "model/trainer.h"
 #include "support/data.h"
 #include "support/gradcheck.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -18,7 +19,7 @@ TEST_CASE("trainer: a tiny stage overfits the reconstruction of a short real cli
   o.set("lambda_adv", "0");
   o.set("lr", "0.002");
   o.set("iterations", "1000");
-  Trainer t(load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:24")}, o, false), o);
+  Trainer t(load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:24")}, o, false), o);
   auto l1 = [&] {
     Tensor r = t.reconstruct()[0];
     return ops::mean(ops::abs(ops::sub(r, t.pyramid().real[0][0]))).item();
@@ -66,23 +67,9 @@ TEST_CASE("trainer: clips whose skeletons differ are refused, naming both files 
   SB_REQUIRE_DATA(dir);
   Options o = Options::preset("quick");
   const std::string a = dir + "/ganimator/Xia/normal.bvh", b = dir + "/bandai-namco-1/dataset-1_walk_normal_001.bvh";
-  CHECK_THROWS_WITH(load_training_motions({parse_clip_arg(a), parse_clip_arg(b)}, o, false),
+  CHECK_THROWS_WITH(load_training_motions({sb::cli::parse_clip_arg(a), sb::cli::parse_clip_arg(b)}, o, false),
                     Catch::Contains("normal.bvh") && Catch::Contains("walk_normal_001.bvh") &&
                         Catch::Contains("different skeletons"));
-}
-
-TEST_CASE("clip arguments: cuts in frames and seconds, end exclusive", "[model]") {
-  ClipArg c = parse_clip_arg("walk.bvh@60:240");
-  CHECK(c.name == "walk");
-  CHECK(std::abs(*c.from_s - 2.0) < 1e-12);
-  CHECK(*c.to_s < 8.0);
-  CHECK(*c.to_s > 8.0 - 1.0 / 30.0);
-  ClipArg s = parse_clip_arg("dir/salsa.bvh@2s:8s");
-  CHECK(s.name == "salsa");
-  CHECK(std::abs(*s.from_s - 2.0) < 1e-12);
-  CHECK_THROWS_WITH(parse_clip_arg("walk.bvh@8:2"), Catch::Contains("ends before it starts"));
-  CHECK_THROWS_WITH(parse_clip_arg("walk.bvh@abc:2"), Catch::Contains("'abc' is not a time"));
-  CHECK_THROWS_WITH(parse_clip_arg("walk.bvh@60"), Catch::Contains("PATH@FROM:TO"));
 }
 
 TEST_CASE("trainer: a NaN loss stops training, naming the stages and the iteration", "[model][slow]") {
@@ -90,7 +77,7 @@ TEST_CASE("trainer: a NaN loss stops training, naming the stages and the iterati
   Options o = Options::preset("quick");
   o.set("stages", "2");
   o.set("critic_steps", "1");
-  auto m = load_training_motions({parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:30")}, o, false);
+  auto m = load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:30")}, o, false);
   m[0].features(3, 5) = std::numeric_limits<double>::quiet_NaN();  // poisoned data: every loss turns NaN
   Trainer t(m, o);
   CHECK_THROWS_WITH(t.train({}, {}, {}), Catch::Contains("NaN/Inf at stages 1,2 iteration 1") &&

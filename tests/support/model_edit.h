@@ -16,12 +16,13 @@
 #include "io/bvh.h"
 #include "io/checkpoint.h"
 #include "model/foot_fix.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/model_file.h"
 #include "model/sampler.h"
 #include "model/trainer.h"
 #include "model/training_set.h"
 #include "support/cli.h"
+#include "tools/clip_arg.h"
 
 namespace sb::test {
 
@@ -75,12 +76,13 @@ inline model::Options tiny_options() {
 
 struct TinyModelFile {
   std::string dir, path;             // path: the model (two synthetic clips)
+  std::string path_v1;               // the same model written in format 1 (with the "network" entry)
   std::vector<std::string> clips;    // the clip files, for a Trainer that --resume would build
 };
 
 inline std::vector<model::MotionData> tiny_motions(const TinyModelFile& f, const model::Options& o) {
-  std::vector<model::ClipArg> a;
-  for (const auto& c : f.clips) a.push_back(model::parse_clip_arg(c));
+  std::vector<model::ClipSource> a;
+  for (const auto& c : f.clips) a.push_back(cli::parse_clip_arg(c));
   return model::load_training_motions(a, o, false);
 }
 
@@ -104,6 +106,8 @@ inline const TinyModelFile& tiny_model_file() {
     for (int c = 0; c < sk.num_contacts(); ++c) v[6 * (sk.num_joints() + c)] += 4.0;
     b.copy_(from_vector(v, b.shape(), b.dtype()));
     model::save_model(t.path, tr);
+    t.path_v1 = t.dir + "/tiny_v1.skb";
+    model::save_model(t.path_v1, tr, 1);
     return t;
   }();
   return m;
@@ -145,10 +149,10 @@ inline io::Checkpoint with_tensor(const io::Checkpoint& ck, const std::string& n
 
 // `v` with the value at `path` (object keys, or array indices as decimal text) replaced by f(old value);
 // f returning nullopt removes it.
-using JsonEdit = std::function<std::optional<model::json::Value>(const model::json::Value&)>;
-inline model::json::Value json_edited(const model::json::Value& v, const std::vector<std::string>& path, size_t at,
+using JsonEdit = std::function<std::optional<io::json::Value>(const io::json::Value&)>;
+inline io::json::Value json_edited(const io::json::Value& v, const std::vector<std::string>& path, size_t at,
                                       const JsonEdit& f) {
-  using model::json::Value;
+  using io::json::Value;
   if (v.is_object()) {
     Value::Object members;
     for (const auto& [k, x] : v.as_object()) {
@@ -184,10 +188,10 @@ inline model::json::Value json_edited(const model::json::Value& v, const std::ve
   return v;
 }
 inline io::Checkpoint with_json(const io::Checkpoint& ck, const std::string& name, const std::vector<std::string>& path,
-                                const model::json::Value& v) {
-  const model::json::Value e =
-      json_edited(model::json::parse(ck.text(name)), path, 0, [&](const model::json::Value&) { return v; });
-  return with_text(ck, name, model::json::dump(e));
+                                const io::json::Value& v) {
+  const io::json::Value e =
+      json_edited(io::json::parse(ck.text(name)), path, 0, [&](const io::json::Value&) { return v; });
+  return with_text(ck, name, io::json::dump(e));
 }
 
 inline void write_model(const std::string& path, const io::Checkpoint& ck) {

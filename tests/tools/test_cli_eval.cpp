@@ -3,12 +3,12 @@
 // the same metrics); a crossfade scored with --motion/--against; bad inputs (a map naming an unknown
 // motion, no --json, sources of another skeleton, crossfade of two skeletons).
 #include "io/atomic_file.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "support/cli.h"
 #include "support/data.h"
 
 using sb::test::run_cli;
-namespace json = sb::model::json;
+namespace json = sb::io::json;
 
 namespace {
 size_t count(const std::string& s, const std::string& what) {

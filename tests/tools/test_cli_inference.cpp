@@ -16,12 +16,13 @@
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/checkpoint.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/model_file.h"
 #include "model/trainer.h"
 #include "model/training_set.h"
 #include "support/cli.h"
 #include "support/data.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 
@@ -65,8 +66,8 @@ const TinyModel& tiny_model(const std::string& data) {
     o.set("stages", "2");
     o.set("group_size", "1");
     o.set("critic_steps", "1");
-    model::Trainer tr(model::load_training_motions({model::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
-                                                    model::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
+    model::Trainer tr(model::load_training_motions({cli::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
+                                                    cli::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
                                                    o, false),
                       o);
     tr.train({}, {}, {});
@@ -106,7 +107,7 @@ TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are
   CHECK(raw.frames == 50);
   CHECK(raw.skeleton.joints.size() == bvh.skeleton.joints.size());
 
-  const model::json::Value side = model::json::parse(slurp(d + "/b.json"));
+  const io::json::Value side = io::json::parse(slurp(d + "/b.json"));
   CHECK(side.at("verb").as_string() == "blend");
   CHECK(side.at("seed").as_uint64() == 3);
   CHECK(side.at("map_text").as_string() == "0:20,ramp:10,1:20");
@@ -137,7 +138,7 @@ TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are
   r = run("blend " + tm.path + " --map " + d + "/map.json -o " + d + "/w.bvh --no-foot-fix");
   REQUIRE(r.rc == 0);
   CHECK(io::read_bvh(d + "/w.bvh").frames == 16);
-  const model::json::Value ws = model::json::parse(slurp(d + "/w.json"));
+  const io::json::Value ws = io::json::parse(slurp(d + "/w.json"));
   CHECK(ws.at("map_text").is_null());
   CHECK(ws.at("map").at("weights").size() == 16);
   CHECK(ws.at("switch_points").size() == 1);
@@ -151,7 +152,7 @@ TEST_CASE("cli inference: the foot fix runs on predicted contacts and is recorde
               "/f.bvh");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("foot-fixed, contact slide"));
-  const auto side = model::json::parse(slurp(d + "/f.json"));
+  const auto side = io::json::parse(slurp(d + "/f.json"));
   const auto& ff = side.at("foot_fix");
   CHECK(ff.at("applied").as_bool());
   CHECK(ff.at("iterations").as_int() == 60);
@@ -194,7 +195,7 @@ TEST_CASE("cli inference: generate series, lengths, reconstruct, inspect MODEL",
   for (int i = 0; i < 2; ++i) {
     const std::string stem = d + "/g_00" + std::to_string(i);
     CHECK(io::read_bvh(stem + ".bvh").frames == 45);
-    const auto side = model::json::parse(slurp(stem + ".json"));
+    const auto side = io::json::parse(slurp(stem + ".json"));
     CHECK(side.at("seed").as_uint64() == 7u + i);
     CHECK(side.at("motion").as_int() == 1);
     CHECK(side.at("map_text").as_string() == "1:45");
@@ -206,8 +207,8 @@ TEST_CASE("cli inference: generate series, lengths, reconstruct, inspect MODEL",
   // Default length T_k, --seconds at 30 fps, the motion by index.
   REQUIRE(run("generate " + tm.path + " --motion 1 -o " + d + "/t.bvh --no-foot-fix").rc == 0);
   CHECK(io::read_bvh(d + "/t.bvh").frames == 36);
-  CHECK_FALSE(model::json::parse(slurp(d + "/t.json")).at("foot_fix").at("applied").as_bool());
-  CHECK(model::json::parse(slurp(d + "/t.json")).at("options").at("foot_fix").as_string() == "off");
+  CHECK_FALSE(io::json::parse(slurp(d + "/t.json")).at("foot_fix").at("applied").as_bool());
+  CHECK(io::json::parse(slurp(d + "/t.json")).at("options").at("foot_fix").as_string() == "off");
   REQUIRE(run("generate " + tm.path + " --motion normal --seconds 1.5 -o " + d + "/s.bvh" + kFast).rc == 0);
   CHECK(io::read_bvh(d + "/s.bvh").frames == 45);
 
@@ -217,7 +218,7 @@ TEST_CASE("cli inference: generate series, lengths, reconstruct, inspect MODEL",
   const io::BvhData rb = io::read_bvh(d + "/r.bvh");
   CHECK(rb.frames == 40);
   CHECK(rb.skeleton.joints.size() == 31);
-  const auto rs = model::json::parse(slurp(d + "/r.json"));
+  const auto rs = io::json::parse(slurp(d + "/r.json"));
   CHECK(rs.at("seed").is_null());
   CHECK(rs.at("verb").as_string() == "reconstruct");
   CHECK(rs.at("options").at("export_rig").as_string() == "kept");
@@ -231,7 +232,7 @@ TEST_CASE("cli inference: generate series, lengths, reconstruct, inspect MODEL",
                         Catch::Contains("cmu31"));
   r = run("inspect --json " + tm.path);
   REQUIRE(r.rc == 0);
-  const auto js = model::json::parse(r.out);
+  const auto js = io::json::parse(r.out);
   const auto& f0 = js.at("files")[0];
   CHECK(f0.at("kind").as_string() == "model");
   CHECK(f0.at("id").as_string() == m.id);

@@ -15,11 +15,12 @@
 #include <thread>
 
 #include "io/atomic_file.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/training_set.h"
 #include "support/cli.h"
 #include "support/files.h"
 #include "support/data.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using sb::test::run_cli;
@@ -174,7 +175,7 @@ TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exi
   // blend and generate take the whole uint64 range, and nothing else.
   r = run_cli("blend " + m + " --map 0:20 --no-foot-fix --seed 18446744073709551615 -o " + d + "/s.bvh");
   REQUIRE(r.rc == 0);
-  CHECK(model::json::parse(slurp(d + "/s.json")).at("seed").number_text() == "18446744073709551615");
+  CHECK(io::json::parse(slurp(d + "/s.json")).at("seed").number_text() == "18446744073709551615");
   for (const char* bad : {"18446744073709551616", "-1", "+-1", "1e3", " 5"}) {
     r = run_cli("blend " + m + " --map 0:20 --seed '" + std::string(bad) + "' -o " + d + "/t.bvh");
     CHECK(r.rc == 2);
@@ -195,14 +196,14 @@ TEST_CASE("cli outputs: a cut past the end warns, and a too-short clip among sev
   SB_REQUIRE_DATA(data);
   const model::Options o = model::Options::preset("quick");
   const std::string normal = data + "/ganimator/Xia/normal.bvh", proud = data + "/ganimator/Xia/proud.bvh";
-  const auto ms = model::load_training_motions({model::parse_clip_arg(normal + "@0:40"),
-                                                model::parse_clip_arg(proud + "@0:99999")}, o, false);
+  const auto ms = model::load_training_motions({cli::parse_clip_arg(normal + "@0:40"),
+                                                cli::parse_clip_arg(proud + "@0:99999")}, o, false);
   CHECK(ms[0].clip.warnings.empty());
   REQUIRE(ms[1].clip.warnings.size() == 1);
   CHECK_THAT(ms[1].clip.warnings[0], Catch::StartsWith("[clip] " + proud + ": the cut ends at") &&
                                          Catch::Contains("past the clip's end") && Catch::Contains("clamped"));
-  CHECK_THROWS_WITH(model::load_training_motions({model::parse_clip_arg(normal + "@0:40"),
-                                                  model::parse_clip_arg(proud + "@0:10")}, o, false),
+  CHECK_THROWS_WITH(model::load_training_motions({cli::parse_clip_arg(normal + "@0:40"),
+                                                  cli::parse_clip_arg(proud + "@0:10")}, o, false),
                     Catch::StartsWith("[train] " + proud + ": 10 frames at 30 fps is too short to train on"));
 }
 

@@ -20,6 +20,7 @@
 #include "model/training_set.h"
 #include "support/cli.h"
 #include "support/data.h"
+#include "tools/clip_arg.h"
 
 using namespace sb;
 using sb::test::run_cli;
@@ -233,8 +234,8 @@ TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the
   o.set("stages", "2");
   o.set("group_size", "1");
   o.set("critic_steps", "1");
-  model::Trainer tr(model::load_training_motions({model::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
-                                                  model::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
+  model::Trainer tr(model::load_training_motions({cli::parse_clip_arg(data + "/ganimator/Xia/normal.bvh@0:40"),
+                                                  cli::parse_clip_arg(data + "/ganimator/Xia/proud.bvh@0:36")},
                                                  o, false),
                     o);
   tr.train({}, {}, {});

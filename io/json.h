@@ -4,7 +4,7 @@
 // UTF-8 with \uXXXX escapes (surrogate pairs joined), nesting at most 256 deep. Every error says
 // "[json] line L, column C: ..." and every parsed value remembers where it started, so callers can point
 // at a bad field. Writing: compact or indented text, object keys in insertion order, numbers in the
-// shortest form that reads back to the same double. Checked by tests/model/test_json.cpp.
+// shortest form that reads back to the same double. Checked by tests/io/test_json.cpp.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-namespace sb::model::json {
+namespace sb::io::json {
 
 enum class Type { null, boolean, number, string, array, object };
 const char* type_name(Type t);
@@ -99,4 +99,4 @@ std::string quote(const std::string& s);
 // The shortest decimal text that reads back to d exactly ("0.1", "1e-07", "3"); non-finite is an error.
 std::string format_number(double d);
 
-}  // namespace sb::model::json
+}  // namespace sb::io::json

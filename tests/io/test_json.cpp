@@ -1,4 +1,4 @@
-// The strict JSON reader and writer (model/json.h): every value kind, escapes and surrogate pairs, the
+// The strict JSON reader and writer (io/json.h): every value kind, escapes and surrogate pairs, the
 // strictness rules with line/column in the error, positions of parsed values, number edge cases, the
 // writer's forms and read-back, and a fuzz test (mutated documents give a value or an sb::Error, never a
 // crash or a hang).
@@ -9,15 +9,15 @@
 #include <string>
 
 #include "kernels/check.h"
-#include "model/json.h"
+#include "io/json.h"
 
-using namespace sb::model;
+using namespace sb;
 
 namespace {
 
 std::string parse_error(const std::string& text) {
   try {
-    json::parse(text);
+    io::json::parse(text);
   } catch (const sb::Error& e) {
     return e.message();
   }
@@ -27,7 +27,7 @@ std::string parse_error(const std::string& text) {
 }  // namespace
 
 TEST_CASE("json: values, nesting and access", "[model]") {
-  const auto v = json::parse(R"( {"a": [1, -2.5, 3e2, true, false, null], "b": {"c": "x"}, "e": {}, "f": []} )");
+  const auto v = io::json::parse(R"( {"a": [1, -2.5, 3e2, true, false, null], "b": {"c": "x"}, "e": {}, "f": []} )");
   REQUIRE(v.is_object());
   CHECK(v.size() == 4);
   const auto& a = v.at("a");
@@ -47,27 +47,27 @@ TEST_CASE("json: values, nesting and access", "[model]") {
   CHECK(v.at("e").size() == 0);
   CHECK(v.at("f").size() == 0);
   CHECK(v.find("zz") == nullptr);
-  CHECK(json::parse("7").as_int() == 7);
-  CHECK(json::parse("\"s\"").as_string() == "s");
+  CHECK(io::json::parse("7").as_int() == 7);
+  CHECK(io::json::parse("\"s\"").as_string() == "s");
   // Exact integers beyond 2^53 read from the text.
-  CHECK(json::parse("9007199254740993").as_int() == 9007199254740993LL);
-  CHECK(json::parse("-9223372036854775808").as_int() == INT64_MIN);
-  CHECK_FALSE(json::parse("9223372036854775808").is_integer());
-  CHECK(json::parse("18446744073709551615").as_uint64() == UINT64_MAX);
-  CHECK(json::parse("2e3").as_uint64() == 2000);
-  CHECK_THROWS_AS(json::parse("-1").as_uint64(), sb::Error);
-  CHECK_THROWS_AS(json::parse("18446744073709551616").as_uint64(), sb::Error);
-  CHECK_THROWS_AS(json::parse("1.5").as_int(), sb::Error);
+  CHECK(io::json::parse("9007199254740993").as_int() == 9007199254740993LL);
+  CHECK(io::json::parse("-9223372036854775808").as_int() == INT64_MIN);
+  CHECK_FALSE(io::json::parse("9223372036854775808").is_integer());
+  CHECK(io::json::parse("18446744073709551615").as_uint64() == UINT64_MAX);
+  CHECK(io::json::parse("2e3").as_uint64() == 2000);
+  CHECK_THROWS_AS(io::json::parse("-1").as_uint64(), sb::Error);
+  CHECK_THROWS_AS(io::json::parse("18446744073709551616").as_uint64(), sb::Error);
+  CHECK_THROWS_AS(io::json::parse("1.5").as_int(), sb::Error);
   // Integers of every type build exactly.
-  CHECK(json::dump(json::Value(UINT64_MAX)) == "18446744073709551615");
-  CHECK(json::dump(json::Value(size_t(7))) == "7");
-  CHECK(json::dump(json::Value(-3)) == "-3");
-  CHECK(json::Value(UINT64_MAX).as_uint64() == UINT64_MAX);
-  CHECK(json::dump(json::Value(2.5f)) == "2.5");
+  CHECK(io::json::dump(io::json::Value(UINT64_MAX)) == "18446744073709551615");
+  CHECK(io::json::dump(io::json::Value(size_t(7))) == "7");
+  CHECK(io::json::dump(io::json::Value(-3)) == "-3");
+  CHECK(io::json::Value(UINT64_MAX).as_uint64() == UINT64_MAX);
+  CHECK(io::json::dump(io::json::Value(2.5f)) == "2.5");
 }
 
 TEST_CASE("json: positions of values and wrong-type errors", "[model]") {
-  const auto v = json::parse("{\n  \"a\": [1,\n        \"two\"]\n}");
+  const auto v = io::json::parse("{\n  \"a\": [1,\n        \"two\"]\n}");
   CHECK(v.line() == 1);
   CHECK(v.column() == 1);
   const auto& two = v.at("a")[1];
@@ -82,16 +82,16 @@ TEST_CASE("json: positions of values and wrong-type errors", "[model]") {
   CHECK_THROWS_AS(v.at("nope"), sb::Error);
   CHECK_THROWS_AS(v.at("a")[5], sb::Error);
   // Columns count characters, not bytes.
-  const auto u = json::parse("[\"\xC3\xA9\xC3\xA9\", 5]");
+  const auto u = io::json::parse("[\"\xC3\xA9\xC3\xA9\", 5]");
   CHECK(u[1].column() == 8);
 }
 
 TEST_CASE("json: strings, escapes and UTF-8", "[model]") {
-  CHECK(json::parse(R"("a\"b\\c\/d\b\f\n\r\t")").as_string() == "a\"b\\c/d\b\f\n\r\t");
-  CHECK(json::parse(R"("\u00e9\u20AC")").as_string() == "\xC3\xA9\xE2\x82\xAC");
-  CHECK(json::parse(R"("\ud83d\ude00")").as_string() == "\xF0\x9F\x98\x80");
-  CHECK(json::parse("\"\xF0\x9F\x98\x80 ok\"").as_string() == "\xF0\x9F\x98\x80 ok");
-  CHECK(json::parse(R"("\u0000")").as_string() == std::string(1, '\0'));
+  CHECK(io::json::parse(R"("a\"b\\c\/d\b\f\n\r\t")").as_string() == "a\"b\\c/d\b\f\n\r\t");
+  CHECK(io::json::parse(R"("\u00e9\u20AC")").as_string() == "\xC3\xA9\xE2\x82\xAC");
+  CHECK(io::json::parse(R"("\ud83d\ude00")").as_string() == "\xF0\x9F\x98\x80");
+  CHECK(io::json::parse("\"\xF0\x9F\x98\x80 ok\"").as_string() == "\xF0\x9F\x98\x80 ok");
+  CHECK(io::json::parse(R"("\u0000")").as_string() == std::string(1, '\0'));
   CHECK_THAT(parse_error(R"("\ude00")"), Catch::Contains("lone low surrogate"));
   CHECK_THAT(parse_error(R"("\ud83d x")"), Catch::Contains("high surrogate"));
   CHECK_THAT(parse_error(R"("\ud83d\u0041")"), Catch::Contains("high surrogate"));
@@ -107,11 +107,11 @@ TEST_CASE("json: strings, escapes and UTF-8", "[model]") {
 }
 
 TEST_CASE("json: numbers", "[model]") {
-  CHECK(json::parse("0").as_number() == 0.0);
-  CHECK(std::signbit(json::parse("-0").as_number()));
-  CHECK(json::parse("1.5E+3").as_number() == 1500.0);
-  CHECK(json::parse("1e-400").as_number() == 0.0);  // underflow reads as zero
-  CHECK(json::parse("0.1").as_number() == 0.1);
+  CHECK(io::json::parse("0").as_number() == 0.0);
+  CHECK(std::signbit(io::json::parse("-0").as_number()));
+  CHECK(io::json::parse("1.5E+3").as_number() == 1500.0);
+  CHECK(io::json::parse("1e-400").as_number() == 0.0);  // underflow reads as zero
+  CHECK(io::json::parse("0.1").as_number() == 0.1);
   CHECK_THAT(parse_error("1e400"), Catch::Contains("out of range"));
   CHECK_THAT(parse_error("-1e309"), Catch::Contains("out of range"));
   CHECK_THAT(parse_error("01"), Catch::Contains("leading zeros"));
@@ -140,37 +140,37 @@ TEST_CASE("json: strictness errors carry line and column", "[model]") {
   CHECK_THAT(parse_error("nulls"), Catch::Contains("unexpected 's'"));
   CHECK_THAT(parse_error("[\n\n   x]"), Catch::Contains("line 3, column 4"));
   CHECK_THAT(parse_error(std::string(300, '[') + std::string(300, ']')), Catch::Contains("nesting deeper"));
-  CHECK_NOTHROW(json::parse(std::string(200, '[') + std::string(200, ']')));
+  CHECK_NOTHROW(io::json::parse(std::string(200, '[') + std::string(200, ']')));
 }
 
 TEST_CASE("json: writer forms and read-back", "[model]") {
-  json::Value v = json::Value::object();
+  io::json::Value v = io::json::Value::object();
   v.set("name", "walk \"fast\"\n");
   v.set("k", 2);
   v.set("x", 0.1);
   v.set("big", int64_t(1) << 60);
   v.set("ok", true);
   v.set("none", nullptr);
-  json::Value& arr = v.set("rows", json::Value::array());
-  arr.push(json::Value::array({json::Value(0.25), json::Value(0.75)}));
-  arr.push(json::Value::array());
+  io::json::Value& arr = v.set("rows", io::json::Value::array());
+  arr.push(io::json::Value::array({io::json::Value(0.25), io::json::Value(0.75)}));
+  arr.push(io::json::Value::array());
   v.set("k", 3);  // replaces, keeps its place
-  CHECK(json::dump(v) ==
+  CHECK(io::json::dump(v) ==
         R"({"name":"walk \"fast\"\n","k":3,"x":0.1,"big":1152921504606846976,"ok":true,"none":null,)"
         R"("rows":[[0.25,0.75],[]]})");
-  const std::string pretty = json::dump(v, 2);
+  const std::string pretty = io::json::dump(v, 2);
   CHECK_THAT(pretty, Catch::Contains("\n  \"rows\": [\n    [0.25, 0.75],\n    []\n  ]\n}"));
-  CHECK(json::parse(pretty) == v);
-  CHECK(json::parse(json::dump(v)) == v);
-  CHECK(json::parse(json::dump(v)).at("big").as_int() == int64_t(1) << 60);
-  CHECK(json::format_number(1e-7) == "1e-07");
-  CHECK(json::format_number(3.0) == "3");
-  CHECK(json::format_number(0.1 + 0.2) == "0.30000000000000004");
-  CHECK_THROWS_AS(json::format_number(NAN), sb::Error);
-  CHECK_THROWS_AS(json::Value(INFINITY), sb::Error);
-  CHECK(json::quote(std::string("a\x01") + "\xC3\xA9") == "\"a\\u0001\xC3\xA9\"");
-  CHECK(json::dump(json::Value::object()) == "{}");
-  CHECK(json::dump(json::Value::object(), 2) == "{}");
+  CHECK(io::json::parse(pretty) == v);
+  CHECK(io::json::parse(io::json::dump(v)) == v);
+  CHECK(io::json::parse(io::json::dump(v)).at("big").as_int() == int64_t(1) << 60);
+  CHECK(io::json::format_number(1e-7) == "1e-07");
+  CHECK(io::json::format_number(3.0) == "3");
+  CHECK(io::json::format_number(0.1 + 0.2) == "0.30000000000000004");
+  CHECK_THROWS_AS(io::json::format_number(NAN), sb::Error);
+  CHECK_THROWS_AS(io::json::Value(INFINITY), sb::Error);
+  CHECK(io::json::quote(std::string("a\x01") + "\xC3\xA9") == "\"a\\u0001\xC3\xA9\"");
+  CHECK(io::json::dump(io::json::Value::object()) == "{}");
+  CHECK(io::json::dump(io::json::Value::object(), 2) == "{}");
 }
 
 TEST_CASE("json: fuzz, mutated documents never crash", "[model]") {
@@ -195,9 +195,9 @@ TEST_CASE("json: fuzz, mutated documents never crash", "[model]") {
       }
     }
     try {
-      const auto v = json::parse(s);
+      const auto v = io::json::parse(s);
       // Whatever parses must write and read back to the same value.
-      CHECK(json::parse(json::dump(v)) == v);
+      CHECK(io::json::parse(io::json::dump(v)) == v);
       ++parsed;
     } catch (const sb::Error& e) {
       CHECK_THAT(e.message(), Catch::StartsWith("[json] line "));

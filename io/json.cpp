@@ -1,9 +1,9 @@
-// The strict JSON reader and the writer (model/json.h). The reader is a recursive-descent parser over
+// The strict JSON reader and the writer (io/json.h). The reader is a recursive-descent parser over
 // bytes with an explicit depth limit (so a hostile "[[[[..." cannot overflow the stack) and line/column
 // tracking (columns count UTF-8 characters, not bytes). Numbers are validated against the JSON grammar
 // first and only then converted with std::from_chars, which is locale-independent, unlike strtod.
-// Checked by tests/model/test_json.cpp (including a fuzz test).
-#include "model/json.h"
+// Checked by tests/io/test_json.cpp (including a fuzz test).
+#include "io/json.h"
 
 #include <charconv>
 #include <cmath>
@@ -12,7 +12,7 @@
 
 #include "kernels/check.h"
 
-namespace sb::model::json {
+namespace sb::io::json {
 
 const char* type_name(Type t) {
   switch (t) {
@@ -600,4 +600,4 @@ std::string dump(const Value& v, int indent) {
   return out;
 }
 
-}  // namespace sb::model::json
+}  // namespace sb::io::json
