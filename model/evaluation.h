@@ -45,7 +45,7 @@ struct EvalPlan {
   double frame_time = 1.0 / 30.0;
   std::vector<EvalPart> parts;
   std::vector<EvalSwitch> switches;  // empty: one centre window
-  std::string l2_rule = "blend_code";
+  L2Joints l2_rule = L2Joints::blend_code;
   bool orthonormalise = false;
 };
 

@@ -61,13 +61,17 @@ double window_mean(const Eigen::MatrixXd& curves, FrameWindow w) {
   return curves.middleCols(b, e - b).mean();
 }
 
-std::vector<int> l2_joints(const io::Skeleton& sk, const std::string& rule) {
+L2Joints parse_l2_joints(const std::string& rule) {
   SB_CHECK(rule == "blend_code" || rule == "anatomical", "[eval] l2_joints must be blend_code or anatomical, got '{}'",
            rule);
+  return rule == "blend_code" ? L2Joints::blend_code : L2Joints::anatomical;
+}
+
+std::vector<int> l2_joints(const io::Skeleton& sk, L2Joints rule) {
   std::vector<int> out{0};
   if (sk.family == "mixamo24") {
     const std::vector<std::string> names =
-        rule == "blend_code"
+        rule == L2Joints::blend_code
             ? std::vector<std::string>{"LeftForeArm", "RightForeArm", "LeftToe_End", "RightToe_End"}
             : std::vector<std::string>{"LeftHand", "RightHand", "LeftToeBase", "RightToeBase"};
     for (const auto& n : names) {

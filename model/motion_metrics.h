@@ -41,7 +41,10 @@ double window_mean(const Eigen::MatrixXd& curves, FrameWindow w);
 // LeftToe_End, RightToe_End; anatomical = Hips, LeftHand, RightHand, LeftToeBase, RightToeBase. Other
 // families: the root, the wrists (the topmost joints of each chain whose name contains "hand"), and the
 // distal foot contacts (contacts with no contact below them).
-std::vector<int> l2_joints(const io::Skeleton& sk, const std::string& rule);
+enum class L2Joints { blend_code, anatomical };  // the option l2_joints and eval's --l2-joints
+// "blend_code" | "anatomical"; anything else is "[eval] l2_joints must be blend_code or anatomical, got '...'".
+L2Joints parse_l2_joints(const std::string& rule);
+std::vector<int> l2_joints(const io::Skeleton& sk, L2Joints rule);
 
 // Third-difference magnitudes |p_{t+3} - 3p_{t+2} + 3p_{t+1} - p_t| (m/frame^3) of every joint, for t in the
 // window (clipped to [0, T - 3)); peak_jerk is their maximum (0 for an empty window).

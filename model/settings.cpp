@@ -100,7 +100,7 @@ Settings::Settings(const Options& o) {
 
   eval_orthonormalised = pick(o, "eval_feats", {"raw", "orthonormalised"}, {false, true});
   coverage_gen2gt = pick(o, "coverage", {"gt2gen", "gen2gt"}, {false, true});
-  l2_joints = o.str("l2_joints");
+  l2_joints = pick(o, "l2_joints", {"blend_code", "anatomical"}, {L2Joints::blend_code, L2Joints::anatomical});
   eval_samples = o.i64("eval_samples");
   eval_seed = static_cast<uint64_t>(o.i64("eval_seed"));
 

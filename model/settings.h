@@ -18,6 +18,7 @@
 #include "io/skeleton_family.h"
 #include "model/gan.h"
 #include "model/idmap.h"
+#include "model/motion_metrics.h"
 #include "model/options.h"
 #include "model/topology.h"
 
@@ -92,7 +93,7 @@ struct Settings {
   // §10 evaluation
   bool eval_orthonormalised = false;  // eval_feats
   bool coverage_gen2gt = false;       // coverage
-  std::string l2_joints;              // the metric's own rule name (blend_code | anatomical)
+  L2Joints l2_joints = L2Joints::blend_code;
   int64_t eval_samples = 200;
   uint64_t eval_seed = 0;
   // §11 compute

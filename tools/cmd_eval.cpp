@@ -115,7 +115,7 @@ int run_eval(const std::vector<std::string>& argv) {
     model::EvalPlan plan;
     plan.skeleton = out.skeleton;
     plan.frame_time = out.motion.frame_time;
-    plan.l2_rule = l2_rule.value_or("blend_code");
+    plan.l2_rule = model::parse_l2_joints(l2_rule.value_or("blend_code"));
     plan.orthonormalise = feats.value_or("raw") == "orthonormalised";
     model::MapContext ctx;
     ctx.motions = static_cast<int64_t>(sources.size());
@@ -175,7 +175,7 @@ int run_eval(const std::vector<std::string>& argv) {
       const int skel = st.skeleton_from.value_or(k0);
       plan.skeleton = m.motions[skel].skeleton;
       plan.frame_time = m.motions[skel].frame_time;
-      plan.l2_rule = l2_rule.value_or(st.l2_joints);
+      plan.l2_rule = l2_rule ? model::parse_l2_joints(*l2_rule) : st.l2_joints;
       plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_orthonormalised;
       model::Evaluator ev(plan, sources);
       std::vector<model::EvalOutput> batch;

@@ -230,10 +230,10 @@ TEST_CASE("metrics: L2 joints per family on real clips", "[metrics][slow]") {
     return n;
   };
   const io::Clip xia = io::load_clip(dir + "/ganimator/Xia/normal.bvh");
-  CHECK(names(xia.skeleton, l2_joints(xia.skeleton, "blend_code")) ==
+  CHECK(names(xia.skeleton, l2_joints(xia.skeleton, L2Joints::blend_code)) ==
         std::vector<std::string>{"Hips", "LeftHand", "RightHand", "LeftToeBase", "RightToeBase"});
   const io::Clip bandai = io::load_clip(dir + "/bandai-namco-1/dataset-1_run_happy_001.bvh");
-  const auto bj = names(bandai.skeleton, l2_joints(bandai.skeleton, "anatomical"));
+  const auto bj = names(bandai.skeleton, l2_joints(bandai.skeleton, L2Joints::anatomical));
   REQUIRE(bj.size() == 5);
   CHECK(bj[3] == "Toes_L");
   CHECK(bj[4] == "Toes_R");
