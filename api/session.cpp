@@ -3,6 +3,7 @@
 
 #include "kernels/cuda_backend.h"
 #include "model/options.h"
+#include "model/settings.h"
 
 namespace sb::api {
 
@@ -34,8 +35,8 @@ std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::M
   om->device = device;
   const model::Options stored = m.options;
   for (const auto& s : sets) m.options.assign(s);
-  if (m.options.str("skeleton_from") != "dominant") {
-    const int64_t k = m.options.i64("skeleton_from");
+  if (const std::optional<int> from = model::Settings(m.options).skeleton_from) {
+    const int64_t k = *from;
     if (k >= m.K())
       throw ArgumentError(fmt::format("[{}] skeleton_from={}: {} has {} motions (0..{})", verb, k, path, m.K(), m.K() - 1));
   }

@@ -14,7 +14,7 @@
 #include "io/fk.h"
 #include "io/motion.h"
 #include "model/idmap.h"
-#include "model/json.h"
+#include "io/json.h"
 #include "model/metrics.h"
 #include "model/motion_metrics.h"
 
@@ -45,7 +45,7 @@ struct EvalPlan {
   double frame_time = 1.0 / 30.0;
   std::vector<EvalPart> parts;
   std::vector<EvalSwitch> switches;  // empty: one centre window
-  std::string l2_rule = "blend_code";
+  L2Joints l2_rule = L2Joints::blend_code;
   bool orthonormalise = false;
 };
 
@@ -120,7 +120,7 @@ struct EvalHeader {
   double seconds = 0;
 };
 
-json::Value report_json(const EvalAccum& a, const EvalHeader& h);
+io::json::Value report_json(const EvalAccum& a, const EvalHeader& h);
 // A readable table of the headline numbers.
 std::string report_table(const EvalAccum& a, const EvalHeader& h);
 

@@ -46,13 +46,11 @@ Gan Gan::for_inference(GanConfig cfg) {
 void Gan::build(InitStreams* init) {
   SB_CHECK(static_cast<int>(cfg_.conditioned.size()) == cfg_.stages, "[model] expected {} conditioning flags, got {}",
            cfg_.stages, cfg_.conditioned.size());
-  SB_CHECK(cfg_.cond_type == "spade" || cfg_.cond_type == "film", "[model] cond_type {}: expected spade | film",
-           cfg_.cond_type);
   const auto& nb = cfg_.neighbours;
   const int64_t E = cfg_.entities, C = cfg_.channels;
   const auto gt = stack_topologies(nb, generator_widths(E, C));
   const auto dt = stack_topologies(nb, critic_widths(E, C));
-  const int64_t mod_k = cfg_.cond_type == "film" ? 1 : 5;
+  const int64_t mod_k = cfg_.cond_type == Modulation::film ? 1 : 5;
   const auto mt = stack_topologies(nb, modulation_widths(E, cfg_.map_channels, C), mod_k);
   // Construction order is the Philox stream order (InitStreams): G, D, Gamma, B per stage.
   auto stack = [&](const std::vector<Topology>& t) { return init ? ConvStack(t, *init, cfg_.dtype) : unallocated(t); };
@@ -64,7 +62,7 @@ void Gan::build(InitStreams* init) {
     if (st.conditioned) {
       st.gamma = stack(mt);
       st.beta = stack(mt);
-      if (cfg_.cond_norm == "batch" && init) {
+      if (cfg_.cond_norm == kern::NormKind::Batch && init) {
         st.running_mean = zeros({C}, cfg_.dtype);
         st.running_var = ones({C}, cfg_.dtype);
       }
@@ -78,10 +76,8 @@ Tensor Gan::modulation(int s, const Tensor& h, const Tensor& map, const Segs& se
   SB_CHECK(map.defined(), "[model] stage {} is conditioned but no id map was given", s + 1);
   Tensor gamma = st.gamma.forward(map, segs), beta = st.beta.forward(map, segs);
   ops::ModulateOptions o;
-  o.one_plus = cfg_.cond_type == "spade";
-  o.norm = cfg_.cond_norm == "instance" ? kern::NormKind::Instance
-           : cfg_.cond_norm == "batch"  ? kern::NormKind::Batch
-                                        : kern::NormKind::None;
+  o.one_plus = cfg_.cond_type == Modulation::spade;
+  o.norm = cfg_.cond_norm;
   if (o.norm == kern::NormKind::Batch) {
     if (training) {
       // Running statistics as PyTorch keeps them: momentum 0.1, unbiased variance.
@@ -104,7 +100,7 @@ Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor&
                           bool training) {
   Stage& st = stage(s);
   Tensor in = z.defined() ? ops::add(x, z) : x;
-  const bool before = st.conditioned && cfg_.cond_position == "before_block";
+  const bool before = st.conditioned && cfg_.cond_position == ModulationPosition::before_block;
   if (before) in = modulation(s, in, map, segs, training);
   Tensor h = ops::add(st.G.forward(in, segs), x);
   if (st.conditioned && !before) h = modulation(s, h, map, segs, training);
@@ -134,7 +130,7 @@ std::vector<Gan::Slot> Gan::slots() {
     if (st.conditioned) {
       add_stack(p + ".gamma", st.gamma, false);
       add_stack(p + ".beta", st.beta, false);
-      if (cfg_.cond_norm == "batch") {
+      if (cfg_.cond_norm == kern::NormKind::Batch) {
         out.push_back({p + ".running_mean", {cfg_.channels}, nullptr, &st.running_mean, false});
         out.push_back({p + ".running_var", {cfg_.channels}, nullptr, &st.running_var, false});
       }
