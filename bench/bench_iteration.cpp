@@ -28,6 +28,9 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
+#include "kernels/cpu/simd.h"
 #include "kernels/cuda_backend.h"
 #include "model/kinematics.h"
 #include "model/trainer.h"
@@ -107,6 +110,13 @@ class Exporter {
   size_t offset_ = 0;
 };
 
+// CPU time of the whole process (all threads), in ms.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 std::string json_str(const std::string& s) { return "\"" + s + "\""; }
 
 template <class T>
@@ -151,10 +161,11 @@ int main(int argc, char** argv) {
     const Device export_dev = a.export_device.empty() ? devices.back()
                               : a.export_device == "cuda" ? Device::CUDA : Device::CPU;
     const char* threads = std::getenv("OMP_NUM_THREADS");
-    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group, OMP_NUM_THREADS=%s, "
-                "CUDA graphs %s\n",
-                motions.size(), a.preset.c_str(), a.warmup, a.iters, threads ? threads : "(unset)",
-                cuda_graphs_requested() ? "on" : "off");
+    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group (%d on the CPU), OMP_NUM_THREADS=%s, "
+                "CUDA graphs %s, CPU SIMD %s (SKELBLEND_SIMD)\n",
+                motions.size(), a.preset.c_str(), a.warmup, a.iters, a.cpu_iters > 0 ? a.cpu_iters : a.iters,
+                threads ? threads : "(unset)",
+                cuda_graphs_requested() ? "on" : "off", kern::cpu::simd_name(kern::cpu::simd_width()));
     if (devices.back() == Device::CUDA) std::printf("GPU: %s\n", cuda::device_name().c_str());
 
     std::vector<GroupResult> results;
@@ -243,15 +254,31 @@ int main(int argc, char** argv) {
         for (int w = 1; w < a.warmup; ++w) tr.iterate();
         if (dev == Device::CUDA) cuda::synchronize();
         const int iters = dev == Device::CPU && a.cpu_iters > 0 ? a.cpu_iters : a.iters;
+        // Mean wall time (the headline), plus the fastest single iteration and the process CPU time per
+        // iteration (both threads summed): on a shared machine those two are the less disturbed measures.
+        double min_ms = 1e300;
+        const double cpu0 = process_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
-        for (int i = 0; i < iters; ++i) tr.iterate();
+        for (int i = 0; i < iters; ++i) {
+          const auto ti = std::chrono::steady_clock::now();
+          tr.iterate();
+          if (dev == Device::CUDA) cuda::synchronize();
+          min_ms = std::min(min_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ti).count());
+        }
         if (dev == Device::CUDA) cuda::synchronize();
         const auto t1 = std::chrono::steady_clock::now();
+        const double cpu_ms = (process_cpu_ms() - cpu0) / iters;
         r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / iters;
         std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
                     "con %.5f rec %.5f\n",
                     r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
                     r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
+        // The exact first losses (hex floats): same seed and backend must give the same bits whatever the
+        // SIMD width (SKELBLEND_SIMD) or the thread count, so two runs' lines can be compared verbatim.
+        std::printf("     group %zu: min %.2f ms/iteration, process CPU %.2f ms/iteration; first losses exact D %a gp %a "
+                    "adv %a con %a rec %a\n",
+                    g, min_ms, cpu_ms, r.first.critic, r.first.gp, r.first.adversarial, r.first.contact,
+                    r.first.reconstruction);
         if (const StepGraph* sg = tr.iteration_graph())
           std::printf("     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "
                       "(the launches an eager iteration makes)\n",

@@ -14,6 +14,10 @@
 // - Inner loops are contiguous over time in chunks of kLanes frames with independent lanes, so they
 //   vectorise at any SIMD width dividing kLanes, and each output value is accumulated in one fixed order
 //   (bias, then neighbours ascending, channels ascending, taps ascending) whatever the width.
+// - SIMD width: this file is compiled once per width (SSE2 baseline, AVX2, AVX-512; kernels/cpu/simd.h),
+//   each into its own namespace; the public kernels (kernels/cpu/skeleton_conv_dispatch.cpp) call the
+//   variant chosen at run time. Wider variants block more rows per pass; the order of every sum is the
+//   same, so all widths give the same bits (tests/kernels/test_simd_widths.cpp).
 // - Determinism: work items are (segment time tile x entity) and write disjoint outputs; every sum over
 //   time (weight and bias gradients, penalty) belongs to one item and runs in a fixed lane/tile order whose
 //   boundaries depend only on the problem size. No reductions or atomics, so 1, 2 or 3 threads agree
@@ -28,73 +32,13 @@
 #include "kernels/check.h"
 #include "kernels/cpu/tiles.h"
 #include "kernels/parallel.h"
+// Last: this file is compiled once per SIMD width (kernels/cpu/simd.h); the public kernels are the
+// dispatchers in kernels/cpu/skeleton_conv_dispatch.cpp.
+#include "kernels/cpu/simd_target.h"
 
-namespace sb::kern {
+namespace sb::kern::SB_ISA_NS {
 
-// ---- validation -------------------------------------------------------------------------------------
-
-void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
-  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
-           g.entities_out, g.entities_in);
-  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
-           g.cout_per, g.cin_per);
-  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
-  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
-  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
-  for (int64_t e = 0; e < g.entities_out; ++e) {
-    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
-    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
-    for (int32_t n = b; n < end; ++n) {
-      const int32_t j = g.nbr_idx[n];
-      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
-               g.entities_in, j, e);
-      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
-               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
-    }
-  }
-  const int32_t nnz = g.nbr_ptr[g.entities_out];
-  if (g.rev_ptr != nullptr) {
-    // The transposed lists, when given: ascending readers per input entity, each a true reader, as many
-    // entries as nbr_idx; together that makes them exactly the transpose.
-    SB_CHECK(g.rev_ptr[0] == 0 && g.rev_ptr[g.entities_in] == nnz,
-             "[skeleton_conv] expected rev_ptr to run from 0 to {} (the neighbour entries), got {} to {}", nnz,
-             g.rev_ptr[0], g.rev_ptr[g.entities_in]);
-    for (int64_t j = 0; j < g.entities_in; ++j) {
-      const int32_t b = g.rev_ptr[j], end = g.rev_ptr[j + 1];
-      SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
-      for (int32_t n = b; n < end; ++n) {
-        const int32_t e = g.rev_idx[n];
-        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
-                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
-                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
-      }
-    }
-  }
-  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
-  if (s.count == 0) return;
-  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
-  const int64_t pad = (g.ksize - 1) / 2;
-  int64_t at = 0;
-  for (int64_t k = 0; k < s.count; ++k) {
-    SB_CHECK(s.len[k] >= pad + 1,
-             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
-             "in segment {}",
-             pad + 1, g.ksize, s.len[k], k);
-    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
-    at += s.len[k];
-  }
-  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
-}
-
-void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* rev_ptr, std::vector<int32_t>* rev_idx) {
-  rev_ptr->assign(static_cast<size_t>(g.entities_in + 1), 0);
-  for (int32_t q = 0; q < g.nbr_ptr[g.entities_out]; ++q) ++(*rev_ptr)[g.nbr_idx[q] + 1];
-  for (int64_t j = 0; j < g.entities_in; ++j) (*rev_ptr)[j + 1] += (*rev_ptr)[j];
-  rev_idx->assign(static_cast<size_t>((*rev_ptr)[g.entities_in]), 0);
-  std::vector<int32_t> fill(rev_ptr->begin(), rev_ptr->end() - 1);
-  for (int64_t e = 0; e < g.entities_out; ++e)  // e ascending, so each reader list comes out ascending
-    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q) (*rev_idx)[fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
-}
+SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 
 namespace {
 
@@ -155,15 +99,10 @@ struct RowSource {
 
 // ---- inner loops -----------------------------------------------------------------------------------
 
-// SIMD vectors through GCC/Clang vector extensions, as wide as the compile flags allow (16 bytes on the
-// x86-64 baseline). Only independent lanes are vectorised, so the width never changes a result.
-#if defined(__AVX512F__)
-constexpr int kVecBytes = 64;
-#elif defined(__AVX__)
-constexpr int kVecBytes = 32;
-#else
-constexpr int kVecBytes = 16;
-#endif
+// SIMD vectors through GCC/Clang vector extensions, as wide as this variant's ISA (16 bytes on the
+// x86-64 baseline, 32 for AVX2, 64 for AVX-512). Only independent lanes are vectorised, so the width
+// never changes a result.
+constexpr int kVecBytes = SB_SIMD_BYTES;
 
 template <class T>
 struct Simd {
@@ -172,6 +111,9 @@ struct Simd {
   // Vectors per register-blocked row chunk: up to 4, and the chunk divides kLanes.
   static constexpr int64_t nv = std::min<int64_t>(4, std::max<int64_t>(1, kLanes / width));
   static constexpr int64_t chunk = nv * width;
+  // Rows accumulated together: as many as keep R * nv accumulators in registers (12 of the 16 SSE/AVX2
+  // registers, 24 of the 32 AVX-512 ones), at most 9 (the widest skeleton layer's rows per entity).
+  static constexpr int max_rows = static_cast<int>(std::min<int64_t>(9, (kVecBytes == 64 ? 24 : 12) / nv));
   static V load(const T* p) {
     V v;
     std::memcpy(&v, p, sizeof(V));
@@ -194,7 +136,7 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
   using V = typename S::V;
   constexpr int64_t NV = S::nv, W = S::width;
   V a[R][NV];
-#pragma GCC unroll 4
+#pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
 #pragma GCC unroll 4
     for (int64_t v = 0; v < NV; ++v) a[r][v] = S::load(acc + r * lda + t + v * W);
@@ -205,7 +147,7 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
       V xv[NV];
 #pragma GCC unroll 4
       for (int64_t v = 0; v < NV; ++v) xv[v] = S::load(x + m + v * W);
-#pragma GCC unroll 4
+#pragma GCC unroll 16
       for (int r = 0; r < R; ++r) {
         const T wv = wc[r * wr + m * ws];
 #pragma GCC unroll 4
@@ -213,28 +155,38 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
       }
     }
   }
-#pragma GCC unroll 4
+#pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
 #pragma GCC unroll 4
     for (int64_t v = 0; v < NV; ++v) S::store(acc + r * lda + t + v * W, a[r][v]);
 }
 
-// Row triples (three accumulator rows share every source load: 12 accumulators, the most that fit the
-// 16 SSE registers), then a pair or a single row for the rest (5 = 3 + 2, 6 = 3 + 3, 9 = 3 + 3 + 3).
+// Rows in blocks of Simd::max_rows (3 on SSE: 5 = 3 + 2, 6 = 3 + 3, 9 = 3 + 3 + 3; 6 on AVX2; 9 on
+// AVX-512, so a whole entity's rows share every source load), then one block of the remaining rows.
+template <class T, int KS, int R>
+void conv_rows_block(T* acc, int64_t lda, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc, const T* w,
+                     int64_t wr, int64_t ws, int64_t ksize) {
+  for (int64_t t = 0; t < n; t += Simd<T>::chunk) conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+}
+
 template <class T, int KS>
 void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc,
                const T* w, int64_t wr, int64_t ws, int64_t ksize) {
-  constexpr int64_t CH = Simd<T>::chunk;
+  constexpr int RM = Simd<T>::max_rows;
+  static_assert(RM >= 1 && RM <= 9, "row blocks of 1 to 9 rows");
   int64_t r = 0;
-  for (; r + 3 <= nr; r += 3)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 3, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
-  for (; r + 2 <= nr; r += 2)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 2, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
-  for (; r < nr; ++r)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 1, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  for (; r + RM <= nr; r += RM) conv_rows_block<T, KS, RM>(acc + r * lda, lda, n, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  T* a = acc + r * lda;
+  const T* wb = w + r * wr;
+  switch (nr - r) {  // the rest, fewer than RM rows (cases at or above RM never run)
+    case 0: break;
+#define SB_CONV_REST(R) \
+  case R: if constexpr (R < RM) conv_rows_block<T, KS, R>(a, lda, n, rows, c_off, nc, wb, wr, ws, ksize); break;
+    SB_CONV_REST(1) SB_CONV_REST(2) SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7)
+    SB_CONV_REST(8)
+#undef SB_CONV_REST
+    default: break;
+  }
 }
 
 // acc (nr rows of stride lda, n frames, n a multiple of kLanes) += the contributions of the source
@@ -574,4 +526,4 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
 
 SB_INSTANTIATE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 
-}  // namespace sb::kern
+}  // namespace sb::kern::SB_ISA_NS
