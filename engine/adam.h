@@ -8,6 +8,8 @@
 
 namespace sb {
 
+struct ConvTopology;
+
 using AdamOptions = kern::AdamHyper;
 
 class Adam {
@@ -15,6 +17,9 @@ class Adam {
   struct Group {
     std::vector<Tensor> params;
     std::vector<Tensor> m, v;
+    // Per parameter: the element runs [begin, end) (flattened pairs) outside which its gradient is always
+    // zero; empty = every element. Set by set_mask.
+    std::vector<std::vector<int64_t>> runs;
     AdamOptions options;
   };
 
@@ -24,6 +29,12 @@ class Adam {
 
   // One update of every parameter that has a gradient (others are left untouched, moments included).
   void step();
+  // Declares `param` (one of this optimizer's parameters; others are ignored) a conv weight of `topo`,
+  // shape (cout, cin, ksize), whose gradient is exactly zero outside the neighbour mask (the skeleton-conv
+  // weight gradients write exact zeros there). The CPU update then visits the masked-in entries only
+  // (~20 % of a skeleton layer): the same bits as the dense update, which leaves masked entries
+  // unchanged (m = v = 0, p - lr*0/eps = p). CUDA parameters keep the dense update.
+  void set_mask(const Tensor& param, const ConvTopology& topo);
   // Clears the parameters' gradients.
   void zero_grad();
 

@@ -3,7 +3,7 @@
 //   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
 // The step count is read through a pointer (a tensor's data), never passed by value, so a captured
 // CUDA graph can replay the update. Checked by tests/engine/test_training_step.cpp against hand-computed
-// steps and on the GPU by tests/cuda/test_cuda_adam.cpp.
+// steps and on the GPU by tests/cuda/test_cuda_adam.cpp; the run form by tests/engine/test_adam_masked.cpp.
 #pragma once
 #include <cstdint>
 
@@ -23,6 +23,14 @@ struct AdamHyper {
   X(T, GPU_INT64, void, increment_step, "increment_step", (T* step))
 
 SB_DECLARE_CPU_KERNELS(SB_ADAM_KERNELS)
+
+// CPU only (outside the family list, which pairs every kernel with a CUDA twin): the same update applied
+// to the elements of `nruns` runs [runs[2r], runs[2r+1]) only, for a parameter whose other entries always
+// have a zero gradient (a masked conv weight, engine/adam.h). Those entries are left untouched, which is
+// exactly what the dense update does to them (m = v = 0 stay 0, p - lr*0 = p), so the bits agree.
+template <class T>
+void adam_update_runs(int64_t nruns, const int64_t* runs, T* p, const T* g, T* m, T* v, const int64_t* step,
+                      const AdamHyper& h);
 namespace gpu {
 SB_DECLARE_GPU_KERNELS(SB_ADAM_KERNELS)
 }  // namespace gpu

@@ -162,6 +162,12 @@ void Trainer::begin_group() {
   }
   gopt_ = Adam(gp, h);
   dopt_ = Adam(dp, h);
+  // Conv weights are stored dense but masked: the CPU update skips the masked entries (same bits).
+  for (const auto& n : gan_.named_tensors())
+    if (n.topo) {
+      gopt_.set_mask(n.tensor, *n.topo);
+      dopt_.set_mask(n.tensor, *n.topo);
+    }
 }
 
 Tensor Trainer::draw_noise(const Batch& b, int s) {
