@@ -124,8 +124,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILE
 endif()
 add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS} ${SKELBLEND_SIMD_OBJECTS})
 target_include_directories(skelblend_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-if(SKELBLEND_SIMD_VARIANTS)
-  target_compile_definitions(skelblend_kernels PRIVATE SKELBLEND_SIMD_VARIANTS=1)
+if(SKELBLEND_SIMD_VARIANTS)  # only the files that name the variants (other files' flags stay as they were)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/cpu/simd.cpp
+                              ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cpu/skeleton_conv_dispatch.cpp
+                              PROPERTIES COMPILE_DEFINITIONS SKELBLEND_SIMD_VARIANTS=1)
 endif()
 target_compile_options(skelblend_kernels PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${SKELBLEND_CXX_FLAGS}>
                                                  $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-Wall --default-stream per-thread>)

@@ -4,7 +4,9 @@
 // fresh Trainer (the seed's initial weights, earlier stages frozen at those weights), runs --warmup
 // iterations, then --iters timed ones (wall clock; iterate() ends with one loss read, so each timed
 // iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
-// the first iteration's losses. With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
+// the first iteration's losses (rounded, then exactly as hex floats), the fastest iteration and the process
+// CPU time per iteration. SKELBLEND_SIMD picks the CPU kernels' SIMD width (kernels/cpu/simd.h);
+// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
 // iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then also prints the
 // graph's node counts, i.e. the kernel launches one eager iteration makes.
 //
@@ -109,6 +111,15 @@ class Exporter {
   std::ofstream bin_, txt_;
   size_t offset_ = 0;
 };
+
+// With SKELBLEND_PERF_CTL=FIFO (perf record --control=fifo:FIFO -D -1 ...), perf samples the timed
+// iterations only, not the setup (model init, data loading), which dominates a short profile otherwise.
+void perf_control(const char* cmd) {
+  static const char* path = std::getenv("SKELBLEND_PERF_CTL");
+  if (!path || !*path) return;
+  std::ofstream f(path);
+  f << cmd << '\n';
+}
 
 // CPU time of the whole process (all threads), in ms.
 double process_cpu_ms() {
@@ -257,6 +268,7 @@ int main(int argc, char** argv) {
         // Mean wall time (the headline), plus the fastest single iteration and the process CPU time per
         // iteration (both threads summed): on a shared machine those two are the less disturbed measures.
         double min_ms = 1e300;
+        perf_control("enable");
         const double cpu0 = process_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
         for (int i = 0; i < iters; ++i) {
@@ -268,6 +280,7 @@ int main(int argc, char** argv) {
         if (dev == Device::CUDA) cuda::synchronize();
         const auto t1 = std::chrono::steady_clock::now();
         const double cpu_ms = (process_cpu_ms() - cpu0) / iters;
+        perf_control("disable");
         r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / iters;
         std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
                     "con %.5f rec %.5f\n",

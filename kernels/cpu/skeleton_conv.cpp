@@ -391,6 +391,101 @@ void weight_channel(const Segments& s, const T* gy, int64_t Cout, int64_t o0, co
   }
 }
 
+// Wider variants: Q = (vector width) / kWLanes rows share one vector, each row keeping its own kWLanes
+// lanes, so a sum still runs per (row, tap, lane) over the same frames in the same order; only more of
+// them advance per instruction. The Q rows' gy are interleaved once per item (pack: per segment, per
+// chunk of kWLanes frames, row q's lanes at q * kWLanes), and each x chunk is repeated Q times.
+template <class T>
+struct RowQuads {
+  static constexpr int64_t Q = std::max<int64_t>(1, kVecBytes / (kWLanes * static_cast<int64_t>(sizeof(T))));
+  typedef T W __attribute__((vector_size(Q * kWLanes * sizeof(T))));
+  static void load(W& v, const T* p) { std::memcpy(&v, p, sizeof(W)); }
+  // [p[0..kWLanes)] x Q, as one shuffle of one load (copies through memory would stall the wide load).
+  static void repeat(W& v, const T* p) {
+    typename Lanes<T>::V a;
+    Lanes<T>::load(a, p);
+    static_assert(kWLanes == 4, "the shuffles below repeat 4 lanes");
+    if constexpr (Q == 2) v = __builtin_shufflevector(a, a, 0, 1, 2, 3, 0, 1, 2, 3);
+    if constexpr (Q == 4) v = __builtin_shufflevector(a, a, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3);
+    static_assert(Q == 1 || Q == 2 || Q == 4, "1, 2 or 4 rows per vector");
+    if constexpr (Q == 1) v = a;
+  }
+};
+
+// The interleaved gy of rows o0 .. o0 + Q - 1 over every segment's full lane chunks.
+template <class T>
+const T* pack_rows(const Segments& s, const T* gy, int64_t Cout, int64_t o0) {
+  constexpr int64_t Q = RowQuads<T>::Q;
+  int64_t n = 0;
+  for (int64_t k = 0; k < s.count; ++k) n += s.len[k] / kWLanes * kWLanes;
+  T* pk = scratch<T>(2, static_cast<size_t>(n * Q));
+  T* d = pk;
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
+    for (int64_t t = 0; t < full; t += kWLanes)
+      for (int64_t q = 0; q < Q; ++q, d += kWLanes)
+        std::memcpy(d, gy + Cout * s.start[k] + (o0 + q) * L + t, kWLanes * sizeof(T));
+  }
+  return pk;
+}
+
+// weight_taps for Q packed rows: part[m] holds row q's lanes at q * kWLanes.
+template <class T, int NM>
+void weight_taps_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp,
+                        int64_t c, int64_t m0, typename RowQuads<T>::W* part) {
+  using RQ = RowQuads<T>;
+  using W = typename RQ::W;
+  constexpr int64_t Q = RQ::Q;
+  W p[NM];
+  for (int m = 0; m < NM; ++m) p[m] = part[m];
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
+    const T* x = xp.base + padded_row(xp.C, s, xp.pad, k, c) + m0;
+    for (int64_t t = 0; t < full; t += kWLanes, pk += Q * kWLanes) {
+      W gv;
+      RQ::load(gv, pk);
+#pragma GCC unroll 5
+      for (int m = 0; m < NM; ++m) {
+        W xv;
+        RQ::repeat(xv, x + t + m);
+        p[m] = p[m] + gv * xv;
+      }
+    }
+    for (int64_t q = 0; q < Q; ++q) {  // tail frames keep their lane, t mod kWLanes
+      const T* g = gy + Cout * s.start[k] + (o0 + q) * L;
+      for (int64_t l = 0; l < L - full; ++l)
+        for (int m = 0; m < NM; ++m) p[m][q * kWLanes + l] += g[full + l] * x[full + l + m];
+    }
+  }
+  for (int m = 0; m < NM; ++m) part[m] = p[m];
+}
+
+template <class T>
+void weight_channel_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp,
+                           int64_t c, int64_t ksize, int64_t Cin, bool accumulate, T* gw) {
+  using W = typename RowQuads<T>::W;
+  constexpr int64_t Q = RowQuads<T>::Q;
+  for (int64_t m0 = 0; m0 < ksize; m0 += 5) {
+    W part[5];
+    for (int m = 0; m < 5; ++m) part[m] = W{};
+    const int64_t nm = std::min<int64_t>(5, ksize - m0);
+    switch (nm) {
+      case 5: weight_taps_packed<T, 5>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 4: weight_taps_packed<T, 4>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 3: weight_taps_packed<T, 3>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 2: weight_taps_packed<T, 2>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      default: weight_taps_packed<T, 1>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+    }
+    for (int64_t q = 0; q < Q; ++q)
+      for (int64_t m = 0; m < nm; ++m) {
+        T& dst = gw[((o0 + q) * Cin + c) * ksize + m0 + m];
+        T v = part[m][q * kWLanes];  // the lanes left to right, as Lanes::sum
+        for (int64_t l = 1; l < kWLanes; ++l) v += part[m][q * kWLanes + l];
+        dst = accumulate ? dst + v : v;
+      }
+  }
+}
+
 // One item: output entity e, neighbour channels [c0, c1) of its list. The first block of an entity also
 // writes the exact zeros outside the mask (unless accumulating) and the bias gradient, so every gw/gb
 // entry has exactly one writer.
@@ -401,8 +496,16 @@ void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSou
   const int32_t* chans = neighbour_channels(g, e, &nc);
   const int64_t K = g.ksize, Cin = g.cin(), Cout = g.cout(), oe = e * g.cout_per;
   c1 = std::min(c1, nc);
+  constexpr int64_t Q = RowQuads<T>::Q;
+  int64_t r0 = 0;  // rows below r0 go Q at a time through the packed path (wider variants only)
+  if constexpr (Q > 1) {
+    for (; r0 + Q <= g.cout_per; r0 += Q) {
+      const T* pk = pack_rows(s, gy, Cout, oe + r0);
+      for (int64_t i = c0; i < c1; ++i) weight_channel_packed<T>(s, pk, gy, Cout, oe + r0, xp, chans[i], K, Cin, accumulate, gw);
+    }
+  }
   for (int64_t i = c0; i < c1; ++i) {
-    int64_t r = 0;
+    int64_t r = r0;
     for (; r + 2 <= g.cout_per; r += 2) weight_channel<T, 2>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
     for (; r < g.cout_per; ++r) weight_channel<T, 1>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
   }
