@@ -32,6 +32,9 @@
 #include "kernels/check.h"
 #include "kernels/cpu/tiles.h"
 #include "kernels/parallel.h"
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>  // the broadcasts of RowQuads::repeat (usable under the variant's target pragma)
+#endif
 // Last: this file is compiled once per SIMD width (kernels/cpu/simd.h); the public kernels are the
 // dispatchers in kernels/cpu/skeleton_conv_dispatch.cpp.
 #include "kernels/cpu/simd_target.h"
@@ -400,15 +403,21 @@ struct RowQuads {
   static constexpr int64_t Q = std::max<int64_t>(1, kVecBytes / (kWLanes * static_cast<int64_t>(sizeof(T))));
   typedef T W __attribute__((vector_size(Q * kWLanes * sizeof(T))));
   static void load(W& v, const T* p) { std::memcpy(&v, p, sizeof(W)); }
-  // [p[0..kWLanes)] x Q, as one shuffle of one load (copies through memory would stall the wide load).
+  // [p[0..kWLanes)] x Q as one broadcasting load (GCC builds a generic shuffle or copies of it through
+  // the stack, which stalls the wide reload and made this path 10x slower).
   static void repeat(W& v, const T* p) {
-    typename Lanes<T>::V a;
-    Lanes<T>::load(a, p);
-    static_assert(kWLanes == 4, "the shuffles below repeat 4 lanes");
-    if constexpr (Q == 2) v = __builtin_shufflevector(a, a, 0, 1, 2, 3, 0, 1, 2, 3);
-    if constexpr (Q == 4) v = __builtin_shufflevector(a, a, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3);
-    static_assert(Q == 1 || Q == 2 || Q == 4, "1, 2 or 4 rows per vector");
-    if constexpr (Q == 1) v = a;
+    static_assert(kWLanes == 4 && Q > 1, "repeats 4 lanes; Q = 1 does not use the packed path");
+#if SB_SIMD_ISA == 2
+    if constexpr (sizeof(T) == 4)
+      v = reinterpret_cast<W>(_mm512_broadcast_f32x4(_mm_loadu_ps(reinterpret_cast<const float*>(p))));
+    else
+      v = reinterpret_cast<W>(_mm512_broadcast_f64x4(_mm256_loadu_pd(reinterpret_cast<const double*>(p))));
+#elif SB_SIMD_ISA == 1
+    static_assert(sizeof(T) == 4, "AVX2 packs float rows only (Q = 1 for double)");
+    v = reinterpret_cast<W>(_mm256_broadcast_ps(reinterpret_cast<const __m128*>(p)));
+#else
+    static_assert(Q == 1, "the baseline has no packed path");
+#endif
   }
 };
 
