@@ -408,10 +408,12 @@ struct RowQuads {
   static void repeat(W& v, const T* p) {
     static_assert(kWLanes == 4 && Q > 1, "repeats 4 lanes; Q = 1 does not use the packed path");
 #if SB_SIMD_ISA == 2
+    // The zero-masking forms with every lane selected: the plain ones start from an undefined register,
+    // which GCC 12 reports as maybe-uninitialised.
     if constexpr (sizeof(T) == 4)
-      v = reinterpret_cast<W>(_mm512_broadcast_f32x4(_mm_loadu_ps(reinterpret_cast<const float*>(p))));
+      v = reinterpret_cast<W>(_mm512_maskz_broadcast_f32x4(0xFFFF, _mm_loadu_ps(reinterpret_cast<const float*>(p))));
     else
-      v = reinterpret_cast<W>(_mm512_broadcast_f64x4(_mm256_loadu_pd(reinterpret_cast<const double*>(p))));
+      v = reinterpret_cast<W>(_mm512_maskz_broadcast_f64x4(0xFF, _mm256_loadu_pd(reinterpret_cast<const double*>(p))));
 #elif SB_SIMD_ISA == 1
     static_assert(sizeof(T) == 4, "AVX2 packs float rows only (Q = 1 for double)");
     v = reinterpret_cast<W>(_mm256_broadcast_ps(reinterpret_cast<const __m128*>(p)));

@@ -76,7 +76,7 @@ TEST_CASE("adam set_mask: the masked update gives the dense update's bits", "[op
   }
 }
 
-TEST_CASE("adam set_mask: entries outside the mask are not visited; wrong shapes are refused", "[ops]") {
+TEST_CASE("adam set_mask: entries outside the mask are not visited, wrong shapes are refused", "[ops]") {
   const Topology topo = skeleton_topology(3, 2, 1);  // entity 0 reads 0, 1; entity 2 reads 1, 2
   const int64_t n = topo->cout() * topo->cin() * topo->ksize;
   Tensor p = from_vector(std::vector<double>(static_cast<size_t>(n), 1.0), {topo->cout(), topo->cin(), 5}, DType::F32)

@@ -140,7 +140,7 @@ TEST_CASE("simd widths: the skeleton-conv kernels give the same bits at every wi
   check_widths_agree<float>(random_geometry(1, 1, 1, 29, 5, 5), seg, 400);
 }
 
-TEST_CASE("simd widths: SKELBLEND_SIMD values and unsupported widths are refused with [simd]", "[kernels][simd]") {
+TEST_CASE("simd widths: unknown SKELBLEND_SIMD values and unsupported widths are refused", "[kernels][simd]") {
   CHECK(cpu::simd_supported(SimdWidth::SSE2));
   CHECK(std::string(cpu::simd_name(SimdWidth::AVX2)) == "avx2");
   CHECK(cpu::simd_width_from_name("sse2") == SimdWidth::SSE2);
