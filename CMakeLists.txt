@@ -102,8 +102,33 @@ else()
   file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*_stub.cpp)
   list(APPEND SKELBLEND_CUDA_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/no_cuda.cpp)
 endif()
-add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS})
+# SIMD width chosen at run time (kernels/cpu/simd.h): the files listed here are compiled twice more, with
+# -DSB_SIMD_ISA=1 (AVX2) and 2 (AVX-512F), each variant in its own namespace (kernels/cpu/simd_target.h
+# switches the ISA by pragma after the includes), beside the baseline build of the same file. x86-64 with
+# GCC only (the pragma and __builtin_cpu_supports); elsewhere the baseline alone is built.
+set(SKELBLEND_SIMD_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cpu/skeleton_conv.cpp)
+set(SKELBLEND_SIMD_OBJECTS)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(SKELBLEND_SIMD_VARIANTS ON)
+  foreach(isa 1 2)
+    add_library(skelblend_kernels_isa${isa} OBJECT ${SKELBLEND_SIMD_SOURCES})
+    target_include_directories(skelblend_kernels_isa${isa} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_options(skelblend_kernels_isa${isa} PRIVATE ${SKELBLEND_CXX_FLAGS})
+    target_compile_definitions(skelblend_kernels_isa${isa} PRIVATE SB_SIMD_ISA=${isa} EIGEN_DONT_PARALLELIZE)
+    target_link_libraries(skelblend_kernels_isa${isa} PRIVATE fmt::fmt Eigen3::Eigen)
+    if(SKELBLEND_OPENMP)
+      target_link_libraries(skelblend_kernels_isa${isa} PRIVATE OpenMP::OpenMP_CXX)
+    endif()
+    list(APPEND SKELBLEND_SIMD_OBJECTS $<TARGET_OBJECTS:skelblend_kernels_isa${isa}>)
+  endforeach()
+endif()
+add_library(skelblend_kernels STATIC ${SKELBLEND_CPU_KERNELS} ${SKELBLEND_CUDA_KERNELS} ${SKELBLEND_SIMD_OBJECTS})
 target_include_directories(skelblend_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+if(SKELBLEND_SIMD_VARIANTS)  # only the files that name the variants (other files' flags stay as they were)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/cpu/simd.cpp
+                              ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cpu/skeleton_conv_dispatch.cpp
+                              PROPERTIES COMPILE_DEFINITIONS SKELBLEND_SIMD_VARIANTS=1)
+endif()
 target_compile_options(skelblend_kernels PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${SKELBLEND_CXX_FLAGS}>
                                                  $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-Wall --default-stream per-thread>)
 target_link_libraries(skelblend_kernels PUBLIC fmt::fmt Eigen3::Eigen Threads::Threads)

@@ -4,7 +4,9 @@
 // fresh Trainer (the seed's initial weights, earlier stages frozen at those weights), runs --warmup
 // iterations, then --iters timed ones (wall clock; iterate() ends with one loss read, so each timed
 // iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
-// the first iteration's losses. With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
+// the first iteration's losses (rounded, then exactly as hex floats), the fastest iteration and the process
+// CPU time per iteration. SKELBLEND_SIMD picks the CPU kernels' SIMD width (kernels/cpu/simd.h);
+// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
 // iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then also prints the
 // graph's node counts, i.e. the kernel launches one eager iteration makes.
 //
@@ -28,6 +30,9 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
+#include "kernels/cpu/simd.h"
 #include "kernels/cuda_backend.h"
 #include "model/kinematics.h"
 #include "model/trainer.h"
@@ -108,6 +113,22 @@ class Exporter {
   size_t offset_ = 0;
 };
 
+// With SKELBLEND_PERF_CTL=FIFO (perf record --control=fifo:FIFO -D -1 ...), perf samples the timed
+// iterations only, not the setup (model init, data loading), which dominates a short profile otherwise.
+void perf_control(const char* cmd) {
+  static const char* path = std::getenv("SKELBLEND_PERF_CTL");
+  if (!path || !*path) return;
+  std::ofstream f(path);
+  f << cmd << '\n';
+}
+
+// CPU time of the whole process (all threads), in ms.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 std::string json_str(const std::string& s) { return "\"" + s + "\""; }
 
 template <class T>
@@ -152,10 +173,11 @@ int main(int argc, char** argv) {
     const Device export_dev = a.export_device.empty() ? devices.back()
                               : a.export_device == "cuda" ? Device::CUDA : Device::CPU;
     const char* threads = std::getenv("OMP_NUM_THREADS");
-    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group, OMP_NUM_THREADS=%s, "
-                "CUDA graphs %s\n",
-                motions.size(), a.preset.c_str(), a.warmup, a.iters, threads ? threads : "(unset)",
-                cuda_graphs_requested() ? "on" : "off");
+    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group (%d on the CPU), OMP_NUM_THREADS=%s, "
+                "CUDA graphs %s, CPU SIMD %s (SKELBLEND_SIMD)\n",
+                motions.size(), a.preset.c_str(), a.warmup, a.iters, a.cpu_iters > 0 ? a.cpu_iters : a.iters,
+                threads ? threads : "(unset)",
+                cuda_graphs_requested() ? "on" : "off", kern::cpu::simd_name(kern::cpu::simd_width()));
     if (devices.back() == Device::CUDA) std::printf("GPU: %s\n", cuda::device_name().c_str());
 
     std::vector<GroupResult> results;
@@ -244,15 +266,33 @@ int main(int argc, char** argv) {
         for (int w = 1; w < a.warmup; ++w) tr.iterate();
         if (dev == Device::CUDA) cuda::synchronize();
         const int iters = dev == Device::CPU && a.cpu_iters > 0 ? a.cpu_iters : a.iters;
+        // Mean wall time (the headline), plus the fastest single iteration and the process CPU time per
+        // iteration (both threads summed): on a shared machine those two are the less disturbed measures.
+        double min_ms = 1e300;
+        perf_control("enable");
+        const double cpu0 = process_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
-        for (int i = 0; i < iters; ++i) tr.iterate();
+        for (int i = 0; i < iters; ++i) {
+          const auto ti = std::chrono::steady_clock::now();
+          tr.iterate();
+          if (dev == Device::CUDA) cuda::synchronize();
+          min_ms = std::min(min_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ti).count());
+        }
         if (dev == Device::CUDA) cuda::synchronize();
         const auto t1 = std::chrono::steady_clock::now();
+        const double cpu_ms = (process_cpu_ms() - cpu0) / iters;
+        perf_control("disable");
         r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / iters;
         std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
                     "con %.5f rec %.5f\n",
                     r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
                     r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
+        // The exact first losses (hex floats): same seed and backend must give the same bits whatever the
+        // SIMD width (SKELBLEND_SIMD) or the thread count, so two runs' lines can be compared verbatim.
+        std::printf("     group %zu: min %.2f ms/iteration, process CPU %.2f ms/iteration; first losses exact D %a gp %a "
+                    "adv %a con %a rec %a\n",
+                    g, min_ms, cpu_ms, r.first.critic, r.first.gp, r.first.adversarial, r.first.contact,
+                    r.first.reconstruction);
         if (const StepGraph* sg = tr.iteration_graph())
           std::printf("     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "
                       "(the launches an eager iteration makes)\n",

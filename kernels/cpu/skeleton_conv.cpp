@@ -14,6 +14,10 @@
 // - Inner loops are contiguous over time in chunks of kLanes frames with independent lanes, so they
 //   vectorise at any SIMD width dividing kLanes, and each output value is accumulated in one fixed order
 //   (bias, then neighbours ascending, channels ascending, taps ascending) whatever the width.
+// - SIMD width: this file is compiled once per width (SSE2 baseline, AVX2, AVX-512; kernels/cpu/simd.h),
+//   each into its own namespace; the public kernels (kernels/cpu/skeleton_conv_dispatch.cpp) call the
+//   variant chosen at run time. Wider variants block more rows per pass; the order of every sum is the
+//   same, so all widths give the same bits (tests/kernels/test_simd_widths.cpp).
 // - Determinism: work items are (segment time tile x entity) and write disjoint outputs; every sum over
 //   time (weight and bias gradients, penalty) belongs to one item and runs in a fixed lane/tile order whose
 //   boundaries depend only on the problem size. No reductions or atomics, so 1, 2 or 3 threads agree
@@ -28,73 +32,16 @@
 #include "kernels/check.h"
 #include "kernels/cpu/tiles.h"
 #include "kernels/parallel.h"
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>  // the broadcasts of RowQuads::repeat (usable under the variant's target pragma)
+#endif
+// Last: this file is compiled once per SIMD width (kernels/cpu/simd.h); the public kernels are the
+// dispatchers in kernels/cpu/skeleton_conv_dispatch.cpp.
+#include "kernels/cpu/simd_target.h"
 
-namespace sb::kern {
+namespace sb::kern::SB_ISA_NS {
 
-// ---- validation -------------------------------------------------------------------------------------
-
-void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
-  SB_CHECK(g.entities_out >= 1 && g.entities_in >= 1, "[skeleton_conv] expected at least one entity, got {} out, {} in",
-           g.entities_out, g.entities_in);
-  SB_CHECK(g.cout_per >= 1 && g.cin_per >= 1, "[skeleton_conv] expected channels per entity >= 1, got {} out, {} in",
-           g.cout_per, g.cin_per);
-  SB_CHECK(g.ksize >= 1 && g.ksize % 2 == 1, "[skeleton_conv] expected an odd ksize >= 1, got {}", g.ksize);
-  SB_CHECK(g.nbr_ptr != nullptr && g.nbr_idx != nullptr, "[skeleton_conv] expected neighbour lists, got null");
-  SB_CHECK(g.nbr_ptr[0] == 0, "[skeleton_conv] expected nbr_ptr[0] = 0, got {}", g.nbr_ptr[0]);
-  for (int64_t e = 0; e < g.entities_out; ++e) {
-    const int32_t b = g.nbr_ptr[e], end = g.nbr_ptr[e + 1];
-    SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing nbr_ptr, got {} then {} at entity {}", b, end, e);
-    for (int32_t n = b; n < end; ++n) {
-      const int32_t j = g.nbr_idx[n];
-      SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
-               g.entities_in, j, e);
-      SB_CHECK(n == b || j > g.nbr_idx[n - 1],
-               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
-    }
-  }
-  const int32_t nnz = g.nbr_ptr[g.entities_out];
-  if (g.rev_ptr != nullptr) {
-    // The transposed lists, when given: ascending readers per input entity, each a true reader, as many
-    // entries as nbr_idx; together that makes them exactly the transpose.
-    SB_CHECK(g.rev_ptr[0] == 0 && g.rev_ptr[g.entities_in] == nnz,
-             "[skeleton_conv] expected rev_ptr to run from 0 to {} (the neighbour entries), got {} to {}", nnz,
-             g.rev_ptr[0], g.rev_ptr[g.entities_in]);
-    for (int64_t j = 0; j < g.entities_in; ++j) {
-      const int32_t b = g.rev_ptr[j], end = g.rev_ptr[j + 1];
-      SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
-      for (int32_t n = b; n < end; ++n) {
-        const int32_t e = g.rev_idx[n];
-        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
-                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
-                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
-      }
-    }
-  }
-  SB_CHECK(s.count >= 0, "[skeleton_conv] expected a segment count >= 0, got {}", s.count);
-  if (s.count == 0) return;
-  SB_CHECK(s.len != nullptr && s.start != nullptr, "[skeleton_conv] expected segment lengths and starts, got null");
-  const int64_t pad = (g.ksize - 1) / 2;
-  int64_t at = 0;
-  for (int64_t k = 0; k < s.count; ++k) {
-    SB_CHECK(s.len[k] >= pad + 1,
-             "[skeleton_conv] expected segments of at least {} frames for ksize {} (reflect padding), got {} frames "
-             "in segment {}",
-             pad + 1, g.ksize, s.len[k], k);
-    SB_CHECK(s.start[k] == at, "[skeleton_conv] expected segment {} to start at {}, got {}", k, at, s.start[k]);
-    at += s.len[k];
-  }
-  SB_CHECK(s.total == at, "[skeleton_conv] expected segments.total = {} (sum of lengths), got {}", at, s.total);
-}
-
-void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* rev_ptr, std::vector<int32_t>* rev_idx) {
-  rev_ptr->assign(static_cast<size_t>(g.entities_in + 1), 0);
-  for (int32_t q = 0; q < g.nbr_ptr[g.entities_out]; ++q) ++(*rev_ptr)[g.nbr_idx[q] + 1];
-  for (int64_t j = 0; j < g.entities_in; ++j) (*rev_ptr)[j + 1] += (*rev_ptr)[j];
-  rev_idx->assign(static_cast<size_t>((*rev_ptr)[g.entities_in]), 0);
-  std::vector<int32_t> fill(rev_ptr->begin(), rev_ptr->end() - 1);
-  for (int64_t e = 0; e < g.entities_out; ++e)  // e ascending, so each reader list comes out ascending
-    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q) (*rev_idx)[fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
-}
+SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 
 namespace {
 
@@ -155,15 +102,10 @@ struct RowSource {
 
 // ---- inner loops -----------------------------------------------------------------------------------
 
-// SIMD vectors through GCC/Clang vector extensions, as wide as the compile flags allow (16 bytes on the
-// x86-64 baseline). Only independent lanes are vectorised, so the width never changes a result.
-#if defined(__AVX512F__)
-constexpr int kVecBytes = 64;
-#elif defined(__AVX__)
-constexpr int kVecBytes = 32;
-#else
-constexpr int kVecBytes = 16;
-#endif
+// SIMD vectors through GCC/Clang vector extensions, as wide as this variant's ISA (16 bytes on the
+// x86-64 baseline, 32 for AVX2, 64 for AVX-512). Only independent lanes are vectorised, so the width
+// never changes a result.
+constexpr int kVecBytes = SB_SIMD_BYTES;
 
 template <class T>
 struct Simd {
@@ -172,6 +114,9 @@ struct Simd {
   // Vectors per register-blocked row chunk: up to 4, and the chunk divides kLanes.
   static constexpr int64_t nv = std::min<int64_t>(4, std::max<int64_t>(1, kLanes / width));
   static constexpr int64_t chunk = nv * width;
+  // Rows accumulated together: as many as keep R * nv accumulators in registers (12 of the 16 SSE/AVX2
+  // registers, 24 of the 32 AVX-512 ones), at most 9 (the widest skeleton layer's rows per entity).
+  static constexpr int max_rows = static_cast<int>(std::min<int64_t>(9, (kVecBytes == 64 ? 24 : 12) / nv));
   static V load(const T* p) {
     V v;
     std::memcpy(&v, p, sizeof(V));
@@ -194,7 +139,7 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
   using V = typename S::V;
   constexpr int64_t NV = S::nv, W = S::width;
   V a[R][NV];
-#pragma GCC unroll 4
+#pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
 #pragma GCC unroll 4
     for (int64_t v = 0; v < NV; ++v) a[r][v] = S::load(acc + r * lda + t + v * W);
@@ -205,7 +150,7 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
       V xv[NV];
 #pragma GCC unroll 4
       for (int64_t v = 0; v < NV; ++v) xv[v] = S::load(x + m + v * W);
-#pragma GCC unroll 4
+#pragma GCC unroll 16
       for (int r = 0; r < R; ++r) {
         const T wv = wc[r * wr + m * ws];
 #pragma GCC unroll 4
@@ -213,28 +158,38 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
       }
     }
   }
-#pragma GCC unroll 4
+#pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
 #pragma GCC unroll 4
     for (int64_t v = 0; v < NV; ++v) S::store(acc + r * lda + t + v * W, a[r][v]);
 }
 
-// Row triples (three accumulator rows share every source load: 12 accumulators, the most that fit the
-// 16 SSE registers), then a pair or a single row for the rest (5 = 3 + 2, 6 = 3 + 3, 9 = 3 + 3 + 3).
+// Rows in blocks of Simd::max_rows (3 on SSE: 5 = 3 + 2, 6 = 3 + 3, 9 = 3 + 3 + 3; 6 on AVX2; 9 on
+// AVX-512, so a whole entity's rows share every source load), then one block of the remaining rows.
+template <class T, int KS, int R>
+void conv_rows_block(T* acc, int64_t lda, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc, const T* w,
+                     int64_t wr, int64_t ws, int64_t ksize) {
+  for (int64_t t = 0; t < n; t += Simd<T>::chunk) conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+}
+
 template <class T, int KS>
 void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc,
                const T* w, int64_t wr, int64_t ws, int64_t ksize) {
-  constexpr int64_t CH = Simd<T>::chunk;
+  constexpr int RM = Simd<T>::max_rows;
+  static_assert(RM >= 1 && RM <= 9, "row blocks of 1 to 9 rows");
   int64_t r = 0;
-  for (; r + 3 <= nr; r += 3)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 3, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
-  for (; r + 2 <= nr; r += 2)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 2, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
-  for (; r < nr; ++r)
-    for (int64_t t = 0; t < n; t += CH)
-      conv_rows_chunk<T, 1, KS>(acc + r * lda, lda, t, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  for (; r + RM <= nr; r += RM) conv_rows_block<T, KS, RM>(acc + r * lda, lda, n, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  T* a = acc + r * lda;
+  const T* wb = w + r * wr;
+  switch (nr - r) {  // the rest, fewer than RM rows (cases at or above RM never run)
+    case 0: break;
+#define SB_CONV_REST(R) \
+  case R: if constexpr (R < RM) conv_rows_block<T, KS, R>(a, lda, n, rows, c_off, nc, wb, wr, ws, ksize); break;
+    SB_CONV_REST(1) SB_CONV_REST(2) SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7)
+    SB_CONV_REST(8)
+#undef SB_CONV_REST
+    default: break;
+  }
 }
 
 // acc (nr rows of stride lda, n frames, n a multiple of kLanes) += the contributions of the source
@@ -439,6 +394,109 @@ void weight_channel(const Segments& s, const T* gy, int64_t Cout, int64_t o0, co
   }
 }
 
+// Wider variants: Q = (vector width) / kWLanes rows share one vector, each row keeping its own kWLanes
+// lanes, so a sum still runs per (row, tap, lane) over the same frames in the same order; only more of
+// them advance per instruction. The Q rows' gy are interleaved once per item (pack: per segment, per
+// chunk of kWLanes frames, row q's lanes at q * kWLanes), and each x chunk is repeated Q times.
+template <class T>
+struct RowQuads {
+  static constexpr int64_t Q = std::max<int64_t>(1, kVecBytes / (kWLanes * static_cast<int64_t>(sizeof(T))));
+  typedef T W __attribute__((vector_size(Q * kWLanes * sizeof(T))));
+  static void load(W& v, const T* p) { std::memcpy(&v, p, sizeof(W)); }
+  // [p[0..kWLanes)] x Q as one broadcasting load (GCC builds a generic shuffle or copies of it through
+  // the stack, which stalls the wide reload and made this path 10x slower).
+  static void repeat(W& v, const T* p) {
+    static_assert(kWLanes == 4 && Q > 1, "repeats 4 lanes; Q = 1 does not use the packed path");
+#if SB_SIMD_ISA == 2
+    // The zero-masking forms with every lane selected: the plain ones start from an undefined register,
+    // which GCC 12 reports as maybe-uninitialised.
+    if constexpr (sizeof(T) == 4)
+      v = reinterpret_cast<W>(_mm512_maskz_broadcast_f32x4(0xFFFF, _mm_loadu_ps(reinterpret_cast<const float*>(p))));
+    else
+      v = reinterpret_cast<W>(_mm512_maskz_broadcast_f64x4(0xFF, _mm256_loadu_pd(reinterpret_cast<const double*>(p))));
+#elif SB_SIMD_ISA == 1
+    static_assert(sizeof(T) == 4, "AVX2 packs float rows only (Q = 1 for double)");
+    v = reinterpret_cast<W>(_mm256_broadcast_ps(reinterpret_cast<const __m128*>(p)));
+#else
+    static_assert(Q == 1, "the baseline has no packed path");
+#endif
+  }
+};
+
+// The interleaved gy of rows o0 .. o0 + Q - 1 over every segment's full lane chunks.
+template <class T>
+const T* pack_rows(const Segments& s, const T* gy, int64_t Cout, int64_t o0) {
+  constexpr int64_t Q = RowQuads<T>::Q;
+  int64_t n = 0;
+  for (int64_t k = 0; k < s.count; ++k) n += s.len[k] / kWLanes * kWLanes;
+  T* pk = scratch<T>(2, static_cast<size_t>(n * Q));
+  T* d = pk;
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
+    for (int64_t t = 0; t < full; t += kWLanes)
+      for (int64_t q = 0; q < Q; ++q, d += kWLanes)
+        std::memcpy(d, gy + Cout * s.start[k] + (o0 + q) * L + t, kWLanes * sizeof(T));
+  }
+  return pk;
+}
+
+// weight_taps for Q packed rows: part[m] holds row q's lanes at q * kWLanes.
+template <class T, int NM>
+void weight_taps_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp,
+                        int64_t c, int64_t m0, typename RowQuads<T>::W* part) {
+  using RQ = RowQuads<T>;
+  using W = typename RQ::W;
+  constexpr int64_t Q = RQ::Q;
+  W p[NM];
+  for (int m = 0; m < NM; ++m) p[m] = part[m];
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k], full = L / kWLanes * kWLanes;
+    const T* x = xp.base + padded_row(xp.C, s, xp.pad, k, c) + m0;
+    for (int64_t t = 0; t < full; t += kWLanes, pk += Q * kWLanes) {
+      W gv;
+      RQ::load(gv, pk);
+#pragma GCC unroll 5
+      for (int m = 0; m < NM; ++m) {
+        W xv;
+        RQ::repeat(xv, x + t + m);
+        p[m] = p[m] + gv * xv;
+      }
+    }
+    for (int64_t q = 0; q < Q; ++q) {  // tail frames keep their lane, t mod kWLanes
+      const T* g = gy + Cout * s.start[k] + (o0 + q) * L;
+      for (int64_t l = 0; l < L - full; ++l)
+        for (int m = 0; m < NM; ++m) p[m][q * kWLanes + l] += g[full + l] * x[full + l + m];
+    }
+  }
+  for (int m = 0; m < NM; ++m) part[m] = p[m];
+}
+
+template <class T>
+void weight_channel_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp,
+                           int64_t c, int64_t ksize, int64_t Cin, bool accumulate, T* gw) {
+  using W = typename RowQuads<T>::W;
+  constexpr int64_t Q = RowQuads<T>::Q;
+  for (int64_t m0 = 0; m0 < ksize; m0 += 5) {
+    W part[5];
+    for (int m = 0; m < 5; ++m) part[m] = W{};
+    const int64_t nm = std::min<int64_t>(5, ksize - m0);
+    switch (nm) {
+      case 5: weight_taps_packed<T, 5>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 4: weight_taps_packed<T, 4>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 3: weight_taps_packed<T, 3>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 2: weight_taps_packed<T, 2>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      default: weight_taps_packed<T, 1>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+    }
+    for (int64_t q = 0; q < Q; ++q)
+      for (int64_t m = 0; m < nm; ++m) {
+        T& dst = gw[((o0 + q) * Cin + c) * ksize + m0 + m];
+        T v = part[m][q * kWLanes];  // the lanes left to right, as Lanes::sum
+        for (int64_t l = 1; l < kWLanes; ++l) v += part[m][q * kWLanes + l];
+        dst = accumulate ? dst + v : v;
+      }
+  }
+}
+
 // One item: output entity e, neighbour channels [c0, c1) of its list. The first block of an entity also
 // writes the exact zeros outside the mask (unless accumulating) and the bias gradient, so every gw/gb
 // entry has exactly one writer.
@@ -449,8 +507,16 @@ void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSou
   const int32_t* chans = neighbour_channels(g, e, &nc);
   const int64_t K = g.ksize, Cin = g.cin(), Cout = g.cout(), oe = e * g.cout_per;
   c1 = std::min(c1, nc);
+  constexpr int64_t Q = RowQuads<T>::Q;
+  int64_t r0 = 0;  // rows below r0 go Q at a time through the packed path (wider variants only)
+  if constexpr (Q > 1) {
+    for (; r0 + Q <= g.cout_per; r0 += Q) {
+      const T* pk = pack_rows(s, gy, Cout, oe + r0);
+      for (int64_t i = c0; i < c1; ++i) weight_channel_packed<T>(s, pk, gy, Cout, oe + r0, xp, chans[i], K, Cin, accumulate, gw);
+    }
+  }
   for (int64_t i = c0; i < c1; ++i) {
-    int64_t r = 0;
+    int64_t r = r0;
     for (; r + 2 <= g.cout_per; r += 2) weight_channel<T, 2>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
     for (; r < g.cout_per; ++r) weight_channel<T, 1>(s, gy, Cout, oe + r, xp, chans[i], K, Cin, accumulate, gw);
   }
@@ -574,4 +640,4 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
 
 SB_INSTANTIATE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 
-}  // namespace sb::kern
+}  // namespace sb::kern::SB_ISA_NS
