@@ -60,14 +60,7 @@ struct Topology {
   int64_t nw() const { return cout() * cin() * ksize; }
   // Host lists only, for the CPU kernel.
   kern::SkelConvGeom host() const {
-    kern::SkelConvGeom g;
-    g.entities_out = eo;
-    g.entities_in = ei;
-    g.cout_per = cpo;
-    g.cin_per = cpi;
-    g.ksize = ksize;
-    g.nbr_ptr = ptr.data();
-    g.nbr_idx = idx.data();
+    kern::SkelConvGeom g = sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx);
     g.rev_ptr = rptr.data();
     g.rev_idx = ridx.data();
     return g;

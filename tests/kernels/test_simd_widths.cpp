@@ -48,15 +48,7 @@ struct Geometry {
   int64_t eo, ei, cpo, cpi, ksize;
   std::vector<int32_t> ptr{0}, idx;
   SkelConvGeom geom() const {
-    SkelConvGeom g;
-    g.entities_out = eo;
-    g.entities_in = ei;
-    g.cout_per = cpo;
-    g.cin_per = cpi;
-    g.ksize = ksize;
-    g.nbr_ptr = ptr.data();
-    g.nbr_idx = idx.data();
-    return g;
+    return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx);
   }
 };
 

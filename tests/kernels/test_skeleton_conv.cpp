@@ -19,6 +19,7 @@
 #include "kernels/check.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
+#include "support/kernel_test.h"
 
 using namespace sb::kern;
 
@@ -40,15 +41,7 @@ struct Problem {
     return t;
   }
   SkelConvGeom geom() const {
-    SkelConvGeom g;
-    g.entities_out = eo;
-    g.entities_in = ei;
-    g.cout_per = cpo;
-    g.cin_per = cpi;
-    g.ksize = ksize;
-    g.nbr_ptr = ptr.data();
-    g.nbr_idx = idx.data();
-    return g;
+    return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx);
   }
   Segments segs() const {
     Segments s;

@@ -13,6 +13,7 @@
 #endif
 
 #include "kernels/segments.h"
+#include "kernels/skeleton_conv.h"
 
 namespace sb::test {
 
@@ -28,6 +29,21 @@ void with_threads(int n, F&& f) {
   (void)n;
   f();
 #endif
+}
+
+// A skeleton-conv geometry over host neighbour lists (ptr/idx must outlive it); the reverse lists, where a
+// kernel needs them, are set by the caller.
+inline kern::SkelConvGeom conv_geometry(int64_t eo, int64_t ei, int64_t cpo, int64_t cpi, int64_t ksize,
+                                        const std::vector<int32_t>& ptr, const std::vector<int32_t>& idx) {
+  kern::SkelConvGeom g;
+  g.entities_out = eo;
+  g.entities_in = ei;
+  g.cout_per = cpo;
+  g.cin_per = cpi;
+  g.ksize = ksize;
+  g.nbr_ptr = ptr.data();
+  g.nbr_idx = idx.data();
+  return g;
 }
 
 // A ragged table that owns its arrays (kern::Segments only points at them).
