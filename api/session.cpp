@@ -38,7 +38,8 @@ std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::M
   if (const std::optional<int> from = model::Settings(m.options).skeleton_from) {
     const int64_t k = *from;
     if (k >= m.K())
-      throw ArgumentError(fmt::format("[{}] skeleton_from={}: {} has {} motions (0..{})", verb, k, path, m.K(), m.K() - 1));
+      throw ArgumentError(
+          fmt::format("[{}] skeleton_from={}: {} has {} motions (0..{})", verb, k, path, m.K(), m.K() - 1));
   }
   const auto a = stored.items(), b = m.options.items();
   for (size_t i = 0; i < a.size(); ++i)
@@ -98,8 +99,10 @@ void check_settings(const std::string& verb, const std::vector<std::string>& set
 void check_device(const std::string& verb, Device device) {
   if (device != Device::CUDA) return;
   if (!cuda::compiled())
-    throw DeviceError(fmt::format("[{}] device cuda: this skelblend was built without CUDA (no nvcc at build time); "
-                                  "use cpu", verb));
+    throw DeviceError(
+        fmt::format("[{}] device cuda: this skelblend was built without CUDA (no nvcc at build time); "
+                    "use cpu",
+                    verb));
   if (!cuda::available())
     throw DeviceError(fmt::format("[{}] device cuda: this machine has no usable CUDA device; use cpu", verb));
 }

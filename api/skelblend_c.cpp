@@ -13,7 +13,7 @@
 
 struct sb_model {
   skelblend::Model model;
-  std::vector<std::string> names;          // motion names (sb_model_motion_name points into them)
+  std::vector<std::string> names;              // motion names (sb_model_motion_name points into them)
   std::vector<skelblend::Skeleton> skeletons;  // per motion, built at open so reads need no lock
 };
 
@@ -53,9 +53,9 @@ void need(const void* p, const char* fn, const char* what) {
 
 void need_motion(const sb_model* m, int k, const char* fn) {
   if (k < 0 || k >= static_cast<int>(m->names.size()))
-    throw skelblend::Error(skelblend::Status::unknown_motion,
-                           std::string("[") + fn + "] motion " + std::to_string(k) + " is not in the model (it has " +
-                               std::to_string(m->names.size()) + ")");
+    throw skelblend::Error(skelblend::Status::unknown_motion, std::string("[") + fn + "] motion " + std::to_string(k) +
+                                                                  " is not in the model (it has " +
+                                                                  std::to_string(m->names.size()) + ")");
 }
 
 std::vector<std::string> settings_of(const char* const* settings, size_t n, const char* fn) {
@@ -98,8 +98,8 @@ void copy_out(const std::vector<double>& v, double* out, size_t capacity, const 
   need(out, fn, "out");
   if (capacity < v.size())
     throw skelblend::Error(skelblend::Status::invalid_argument, std::string("[") + fn + "] needs room for " +
-                                                                   std::to_string(v.size()) + " doubles, got " +
-                                                                   std::to_string(capacity));
+                                                                    std::to_string(v.size()) + " doubles, got " +
+                                                                    std::to_string(capacity));
   std::memcpy(out, v.data(), v.size() * sizeof(double));
 }
 
@@ -136,8 +136,8 @@ sb_status sb_model_open_buffer(const void* data, size_t size, const char* name, 
     need(out, "sb_model_open_buffer", "out");
     *out = nullptr;
     need(data, "sb_model_open_buffer", "data");
-    *out = wrap(skelblend::Model::open_buffer(
-        data, size, options_of(device, settings, n_settings, name, "sb_model_open_buffer")));
+    *out = wrap(skelblend::Model::open_buffer(data, size,
+                                              options_of(device, settings, n_settings, name, "sb_model_open_buffer")));
   });
 }
 
@@ -202,16 +202,16 @@ sb_status sb_model_joint_count(const sb_model* model, int motion, int* out) {
   });
 }
 
-sb_status sb_model_joint(const sb_model* model, int motion, int joint, const char** name, int* parent,
-                         double offset[3], const char** channel_order) {
+sb_status sb_model_joint(const sb_model* model, int motion, int joint, const char** name, int* parent, double offset[3],
+                         const char** channel_order) {
   return call([&] {
     need(model, "sb_model_joint", "model");
     need_motion(model, motion, "sb_model_joint");
     const auto& joints = model->skeletons[motion].joints;
     if (joint < 0 || joint >= static_cast<int>(joints.size()))
-      throw skelblend::Error(skelblend::Status::invalid_argument,
-                             "[sb_model_joint] joint " + std::to_string(joint) + " is not in the skeleton (it has " +
-                                 std::to_string(joints.size()) + ")");
+      throw skelblend::Error(skelblend::Status::invalid_argument, "[sb_model_joint] joint " + std::to_string(joint) +
+                                                                      " is not in the skeleton (it has " +
+                                                                      std::to_string(joints.size()) + ")");
     const skelblend::Joint& j = joints[joint];
     // Each output is optional: pass NULL for what is not needed.
     if (name) *name = j.name.c_str();
@@ -334,9 +334,15 @@ sb_status sb_result_text(const sb_result* r, sb_text which, char* buf, size_t ca
     need(size, "sb_result_text", "size");
     std::string t;
     switch (which) {
-      case SB_TEXT_BVH: t = r->result.bvh(skelblend::Pose::fixed); break;
-      case SB_TEXT_RAW_BVH: t = r->result.bvh(skelblend::Pose::raw); break;
-      case SB_TEXT_CONTACTS_CSV: t = r->result.contacts_csv(); break;
+      case SB_TEXT_BVH:
+        t = r->result.bvh(skelblend::Pose::fixed);
+        break;
+      case SB_TEXT_RAW_BVH:
+        t = r->result.bvh(skelblend::Pose::raw);
+        break;
+      case SB_TEXT_CONTACTS_CSV:
+        t = r->result.contacts_csv();
+        break;
       default:
         throw skelblend::Error(skelblend::Status::invalid_argument,
                                "[sb_result_text] unknown text " + std::to_string(static_cast<int>(which)));
@@ -345,8 +351,8 @@ sb_status sb_result_text(const sb_result* r, sb_text which, char* buf, size_t ca
     if (!buf) return;
     if (capacity <= t.size())
       throw skelblend::Error(skelblend::Status::invalid_argument, "[sb_result_text] needs room for " +
-                                                                     std::to_string(t.size() + 1) + " bytes, got " +
-                                                                     std::to_string(capacity));
+                                                                      std::to_string(t.size() + 1) + " bytes, got " +
+                                                                      std::to_string(capacity));
     std::memcpy(buf, t.c_str(), t.size() + 1);
   });
 }
@@ -367,8 +373,8 @@ sb_status sb_result_write_contacts(const sb_result* r, const char* path) {
   });
 }
 
-sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const char* bvh_file,
-                                  const char* contacts_file, const char* raw_file) {
+sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const char* bvh_file, const char* contacts_file,
+                                  const char* raw_file) {
   return call([&] {
     need(r, "sb_result_write_sidecar", "result");
     need(path, "sb_result_write_sidecar", "path");

@@ -76,8 +76,10 @@ int main(int argc, char** argv) {
   std::string device = "cpu";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--device" && i + 1 < argc) device = argv[++i];
-    else pos.push_back(a);
+    if (a == "--device" && i + 1 < argc)
+      device = argv[++i];
+    else
+      pos.push_back(a);
   }
   if (pos.empty() || pos.size() > 2 || (device != "cpu" && device != "cuda")) {
     std::fprintf(stderr, "usage: bench_api MODEL [REPS] [--device cpu|cuda]\n");
@@ -102,7 +104,8 @@ int main(int argc, char** argv) {
 
     skelblend::OpenOptions raw = on;
     raw.settings = {"foot_fix=off"};
-    const skelblend::Model fixed_model = skelblend::Model::open(path, on), raw_model = skelblend::Model::open(path, raw);
+    const skelblend::Model fixed_model = skelblend::Model::open(path, on),
+                           raw_model = skelblend::Model::open(path, raw);
     for (int i = 0; i < 3; ++i) {  // warm-up: the allocator pools, OpenMP threads, the GPU's lazy state
       fixed_model.blend(map);
       raw_model.blend(map);
@@ -127,17 +130,19 @@ int main(int argc, char** argv) {
     const double after = rss_mib();
     const double live1 = static_cast<double>(sb::allocator_stats(mem_device).live_bytes);
     const double host1 = static_cast<double>(sb::allocator_stats(sb::Device::CPU).live_bytes);
-    std::printf("\nmemory per open model: %.2f MiB of %s tensors (%.2f MiB on the host); resident set +%.2f MiB per "
-                "model (%.1f -> %.1f MiB over 8 opens); model file ",
-                (live1 - live0) / 8 / (1024.0 * 1024.0), device.c_str(), (host1 - host0) / 8 / (1024.0 * 1024.0),
-                (after - before) / 8, before, after);
+    std::printf(
+        "\nmemory per open model: %.2f MiB of %s tensors (%.2f MiB on the host); resident set +%.2f MiB per "
+        "model (%.1f -> %.1f MiB over 8 opens); model file ",
+        (live1 - live0) / 8 / (1024.0 * 1024.0), device.c_str(), (host1 - host0) / 8 / (1024.0 * 1024.0),
+        (after - before) / 8, before, after);
     std::ifstream f(path, std::ios::binary | std::ios::ate);
     std::printf("%.2f MiB\n", static_cast<double>(f.tellg()) / (1024.0 * 1024.0));
-    std::printf("\nCLI end to end, for comparison (whole process: start, model load, blend, writes):\n"
-                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --device %s\n"
-                "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --no-foot-fix "
-                "--device %s\n",
-                reps, path.c_str(), map.c_str(), device.c_str(), reps, path.c_str(), map.c_str(), device.c_str());
+    std::printf(
+        "\nCLI end to end, for comparison (whole process: start, model load, blend, writes):\n"
+        "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --device %s\n"
+        "  farm-bench -n %d -- skelblend blend %s --map %s -o /tmp/bench_api_cli.bvh --force --no-foot-fix "
+        "--device %s\n",
+        reps, path.c_str(), map.c_str(), device.c_str(), reps, path.c_str(), map.c_str(), device.c_str());
   } catch (const skelblend::Error& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 1;

@@ -1,12 +1,12 @@
-// BVH parse speed: median over repetitions of thread CPU time of parse_bvh on the file already in memory (the tokenizer and
-// number parsing alone), read_bvh from disk, and clip_from_bvh (family, units, 30 fps, rest poses) per
-// shared file. Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints a markdown table
-// (numbers recorded in docs/motion-representation.md).
+// BVH parse speed: median over repetitions of thread CPU time of parse_bvh on the file already in memory (the tokenizer
+// and number parsing alone), read_bvh from disk, and clip_from_bvh (family, units, 30 fps, rest poses) per shared file.
+// Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints a markdown table (numbers recorded in
+// docs/motion-representation.md).
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -58,16 +58,13 @@ int main(int argc, char** argv) {
     dir = env ? env : "../shared/data/bvh";
   }
   const int reps = argc > 2 ? std::atoi(argv[2]) : 21;
-  const char* files[] = {"ganimator/Joe/Salsa-Dancing-6.bvh",
-                         "bandai-namco-1/dataset-1_dance-short_normal_001.bvh",
-                         "cmu-cgspeed-assimp/BVH/01_01.bvh",
-                         "ganimator/Malcolm/Gangnam-Style.bvh",
-                         "bvh11/resources/131_01.bvh",
-                         "ganimator/Crabnew/Crab-dance-long.bvh",
-                         "ganimator/Xia/normal.bvh",
-                         "ganimator-pr17/Walking/walking.bvh",
+  const char* files[] = {"ganimator/Joe/Salsa-Dancing-6.bvh", "bandai-namco-1/dataset-1_dance-short_normal_001.bvh",
+                         "cmu-cgspeed-assimp/BVH/01_01.bvh",  "ganimator/Malcolm/Gangnam-Style.bvh",
+                         "bvh11/resources/131_01.bvh",        "ganimator/Crabnew/Crab-dance-long.bvh",
+                         "ganimator/Xia/normal.bvh",          "ganimator-pr17/Walking/walking.bvh",
                          "_malformed/Boxing_Toes.bvh"};
-  std::printf("| file | MB | frames x channels | parse CPU ms | MB/s | parse wall ms | read_bvh CPU ms | load_clip CPU ms |\n");
+  std::printf(
+      "| file | MB | frames x channels | parse CPU ms | MB/s | parse wall ms | read_bvh CPU ms | load_clip CPU ms |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const char* f : files) {
     const std::string path = dir + "/" + f;
@@ -87,10 +84,13 @@ int main(int argc, char** argv) {
     const double read = time_ms(reps, [&] { b = read_bvh(path, ro); });
     LoadOptions lo;
     lo.read = ro;
-    const double load = time_ms(std::max(3, reps / 3), [&] { volatile int n = clip_from_bvh(b, lo).motion.frames; (void)n; });
+    const double load = time_ms(std::max(3, reps / 3), [&] {
+      volatile int n = clip_from_bvh(b, lo).motion.frames;
+      (void)n;
+    });
     const double mb = text.size() / 1e6;
-    std::printf("| %s | %.2f | %d x %d | %.2f | %.0f | %.2f | %.2f | %.2f |\n", f, mb, b.frames, b.skeleton.num_channels,
-                parse, mb / (parse / 1e3), wall, read, load);
+    std::printf("| %s | %.2f | %d x %d | %.2f | %.0f | %.2f | %.2f | %.2f |\n", f, mb, b.frames,
+                b.skeleton.num_channels, parse, mb / (parse / 1e3), wall, read, load);
   }
   return 0;
 }

@@ -50,13 +50,13 @@ namespace {
 
 [[noreturn]] void cuda_fail(cudaError_t e, const char* call, const char* file, int line) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "CUDA error %s (%s) in %s at %s:%d", cudaGetErrorName(e), cudaGetErrorString(e),
-                call, file, line);
+  std::snprintf(buf, sizeof buf, "CUDA error %s (%s) in %s at %s:%d", cudaGetErrorName(e), cudaGetErrorString(e), call,
+                file, line);
   throw std::runtime_error(buf);
 }
-#define BENCH_CUDA(call)                                                \
-  do {                                                                  \
-    cudaError_t bench_err_ = (call);                                    \
+#define BENCH_CUDA(call)                                                             \
+  do {                                                                               \
+    cudaError_t bench_err_ = (call);                                                 \
     if (bench_err_ != cudaSuccess) cuda_fail(bench_err_, #call, __FILE__, __LINE__); \
   } while (0)
 
@@ -343,7 +343,9 @@ void bench_layer(const LayerGeom& L, int64_t B, const Options& o, std::vector<Ro
         case 0:
           call = [&] { gpu::skeleton_conv_forward<float>(g, s, x.get(), w.get(), bias.get(), y.get(), true, kSlope); };
           break;
-        case 1: call = [&] { gpu::skeleton_conv_backward_data<float>(g, s, gy.get(), w.get(), gx.get()); }; break;
+        case 1:
+          call = [&] { gpu::skeleton_conv_backward_data<float>(g, s, gy.get(), w.get(), gx.get()); };
+          break;
         case 2:
           call = [&] { gpu::skeleton_conv_backward_weight<float>(g, s, x.get(), gy.get(), gw.get(), gb.get()); };
           break;
@@ -405,14 +407,16 @@ std::string json_str(const std::string& s) {
 }
 
 void json_num(FILE* f, double v) {
-  if (std::isfinite(v)) std::fprintf(f, "%.6g", v);
-  else std::fputs("null", f);
+  if (std::isfinite(v))
+    std::fprintf(f, "%.6g", v);
+  else
+    std::fputs("null", f);
 }
 
 // Writes the geometry (and, when rows is non-null, this bench's results) to path. Returns false on an
 // I/O failure (reported, not fatal: the timings still print).
-bool write_json(const std::string& path, const Topology& topo, const std::vector<LayerGeom>& layers,
-                const Options& o, const std::string& device, const std::vector<Row>* rows) {
+bool write_json(const std::string& path, const Topology& topo, const std::vector<LayerGeom>& layers, const Options& o,
+                const std::string& device, const std::vector<Row>* rows) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) {
     std::fprintf(stderr, "bench_cuda_skeleton_conv: cannot write %s: %s\n", path.c_str(), std::strerror(errno));
@@ -430,8 +434,11 @@ bool write_json(const std::string& path, const Topology& topo, const std::vector
   std::fprintf(f, "],\n  \"ksize\": %lld,\n  \"padding\": \"reflect\",\n  \"leaky_slope\": %.6g,\n",
                static_cast<long long>(layers.front().ksize), static_cast<double>(kSlope));
   std::fprintf(f, "  \"frames\": %lld,\n  \"batches\": [", static_cast<long long>(o.T));
-  for (size_t i = 0; i < o.batches.size(); ++i) std::fprintf(f, "%s%lld", i ? ", " : "", static_cast<long long>(o.batches[i]));
-  std::fprintf(f, "],\n  \"layout\": \"x (batch, Cin, frames) row-major; w (Cout, Cin, ksize); channel c of entity e is e*per + c\",\n");
+  for (size_t i = 0; i < o.batches.size(); ++i)
+    std::fprintf(f, "%s%lld", i ? ", " : "", static_cast<long long>(o.batches[i]));
+  std::fprintf(f,
+               "],\n  \"layout\": \"x (batch, Cin, frames) row-major; w (Cout, Cin, ksize); channel c of entity e is "
+               "e*per + c\",\n");
   std::fprintf(f, "  \"layers\": [\n");
   for (size_t l = 0; l < layers.size(); ++l) {
     const LayerGeom& L = layers[l];
@@ -492,11 +499,16 @@ int run(int argc, char** argv) {
     if (k == "-h" || k == "--help") return usage();
     if (a + 1 >= argc) return usage();
     const std::string v = argv[++a];
-    if (k == "--reps") o.reps = std::atoi(v.c_str());
-    else if (k == "--warmup") o.warmup = std::atoi(v.c_str());
-    else if (k == "--frames") o.T = std::atoll(v.c_str());
-    else if (k == "--budget-ms") o.budget_ms = std::atof(v.c_str());
-    else if (k == "--geometry") o.geometry = v;
+    if (k == "--reps")
+      o.reps = std::atoi(v.c_str());
+    else if (k == "--warmup")
+      o.warmup = std::atoi(v.c_str());
+    else if (k == "--frames")
+      o.T = std::atoll(v.c_str());
+    else if (k == "--budget-ms")
+      o.budget_ms = std::atof(v.c_str());
+    else if (k == "--geometry")
+      o.geometry = v;
     else if (k == "--batches") {
       o.batches.clear();
       size_t p = 0;
@@ -517,7 +529,8 @@ int run(int argc, char** argv) {
   const Topology topo = mixamo_topology();
   const int64_t sum_n = topo.ptr.back();
   if (topo.entities != 29 || sum_n != 167) {
-    std::fprintf(stderr, "bench_cuda_skeleton_conv: expected 29 entities and sum |N| = 167 (SPEC §3), got %lld and %lld\n",
+    std::fprintf(stderr,
+                 "bench_cuda_skeleton_conv: expected 29 entities and sum |N| = 167 (SPEC §3), got %lld and %lld\n",
                  static_cast<long long>(topo.entities), static_cast<long long>(sum_n));
     return 1;
   }
@@ -556,16 +569,19 @@ int run(int argc, char** argv) {
   std::printf("## skelblend CUDA skeleton_conv kernels (bench_cuda_skeleton_conv)\n\n");
   std::printf("device: %s; CUDA runtime %d.%d, driver %d.%d\n", devname, rt / 1000, (rt % 1000) / 10, drv / 1000,
               (drv % 1000) / 10);
-  std::printf("Mixamo topology: %lld entities, sum |N| = %lld (%.1f%% of %lld); ksize %lld, reflect padding; T = %lld; batches",
-              static_cast<long long>(topo.entities), static_cast<long long>(sum_n),
-              100.0 * sum_n / (topo.entities * topo.entities), static_cast<long long>(topo.entities * topo.entities),
-              static_cast<long long>(K), static_cast<long long>(o.T));
+  std::printf(
+      "Mixamo topology: %lld entities, sum |N| = %lld (%.1f%% of %lld); ksize %lld, reflect padding; T = %lld; batches",
+      static_cast<long long>(topo.entities), static_cast<long long>(sum_n),
+      100.0 * sum_n / (topo.entities * topo.entities), static_cast<long long>(topo.entities * topo.entities),
+      static_cast<long long>(K), static_cast<long long>(o.T));
   for (int64_t B : o.batches) std::printf(" %lld", static_cast<long long>(B));
   std::printf(" (segments of T frames)\n");
-  std::printf("float32; cudaEvent pair per call on the default stream, %d warm-up calls, median (and min) of up to %d calls"
-              " (fewer when a call is slow: %.0f ms of timed calls at most)\n",
-              o.warmup, o.reps, o.budget_ms);
-  std::printf("GFLOP/s are masked-effective: 2 x masked weights x frames x batch / time (double_backward counts two convs)\n");
+  std::printf(
+      "float32; cudaEvent pair per call on the default stream, %d warm-up calls, median (and min) of up to %d calls"
+      " (fewer when a call is slow: %.0f ms of timed calls at most)\n",
+      o.warmup, o.reps, o.budget_ms);
+  std::printf(
+      "GFLOP/s are masked-effective: 2 x masked weights x frames x batch / time (double_backward counts two convs)\n");
   std::printf("rel err: max|gpu - cpu| / max|cpu| against the CPU kernel on the same inputs (MISMATCH above %.0e)\n\n",
               kParityTol);
 
@@ -618,7 +634,8 @@ int run(int argc, char** argv) {
     }
     if (complete && tot_time[0] > 0 && tot_time[1] > 0 && tot_time[2] > 0) {
       // A training mix of forward : backward-data : backward-weight = 1 : 1 : 1 by FLOPs, as in docs/performance.md.
-      const double mix = 3.0 / (tot_time[0] / tot_flop[0] + tot_time[1] / tot_flop[1] + tot_time[2] / tot_flop[2]) / 1e6;
+      const double mix =
+          3.0 / (tot_time[0] / tot_flop[0] + tot_time[1] / tot_flop[1] + tot_time[2] / tot_flop[2]) / 1e6;
       char line[256];
       std::snprintf(line, sizeof line,
                     "batch %lld: mix fwd:bwd-data:bwd-weight = 1:1:1 -> %.1f GFLOP/s masked; quick preset (19 TFLOP "

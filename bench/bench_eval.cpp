@@ -3,13 +3,13 @@
 // with both coverages, local diversity and the global DP on each. Synthetic smooth features (the cost
 // does not depend on the values). Prints wall time per part and in total. Usage:
 // bench_eval [SAMPLES] [GT_FRAMES] [CHANNELS]; numbers in docs/performance.md "Evaluation".
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <vector>
-#include <algorithm>
 
 #include "model/metrics.h"
 
@@ -72,10 +72,11 @@ int main(int argc, char** argv) {
   double f = now();
   checksum += global_diversity_total(wc);
   double g = now();
-  std::printf("| motions x samples | frames (gen x GT) | channels | threads | scoring | total (with synthesis) |"
-              " one pair: costs / prefix / one window scan / DP |\n|---|---|---|---|---|---|---|\n");
-  std::printf("| 2 x %d | %d x %d | %d | %d | %.2f s | %.2f s | %.1f / %.1f / %.1f / %.1f ms |\n", samples, 2 * T, T,
-              d, threads, t_score, total, 1e3 * (b - a), 1e3 * (e - b), 1e3 * (f - e), 1e3 * (g - f));
+  std::printf(
+      "| motions x samples | frames (gen x GT) | channels | threads | scoring | total (with synthesis) |"
+      " one pair: costs / prefix / one window scan / DP |\n|---|---|---|---|---|---|---|\n");
+  std::printf("| 2 x %d | %d x %d | %d | %d | %.2f s | %.2f s | %.1f / %.1f / %.1f / %.1f ms |\n", samples, 2 * T, T, d,
+              threads, t_score, total, 1e3 * (b - a), 1e3 * (e - b), 1e3 * (f - e), 1e3 * (g - f));
   std::fprintf(stderr, "checksum %.6f\n", checksum);
   return 0;
 }

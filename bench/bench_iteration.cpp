@@ -6,9 +6,9 @@
 // iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
 // the first iteration's losses (rounded, then exactly as hex floats), the fastest iteration and the process
 // CPU time per iteration. SKELBLEND_SIMD picks the CPU kernels' SIMD width (kernels/cpu/simd.h);
-// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). With SKELBLEND_CUDA_GRAPHS=1 the GPU trainer replays each group's
-// iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then also prints the
-// graph's node counts, i.e. the kernel launches one eager iteration makes.
+// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). With SKELBLEND_CUDA_GRAPHS=1 the GPU
+// trainer replays each group's iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then
+// also prints the graph's node counts, i.e. the kernel launches one eager iteration makes.
 //
 // --export DIR writes what bench/peer_torch_iteration.py needs to rebuild the same first iteration in
 // PyTorch: meta.json (shapes, options, per-group tap sequences, the first iterations' losses and this
@@ -18,7 +18,8 @@
 // losses the trainer's tap (Trainer::set_tap) saw in that group's first iteration, on the export device.
 //
 // Usage: bench_iteration CLIP[@FROM:TO]... [--preset P] [--set K=V]... [--device cpu|cuda|all]
-//                        [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device cpu|cuda]
+//                        [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device
+//                        cpu|cuda]
 // e.g. bench_iteration Salsa-Dancing-6.bvh@0s:12s Walk-In-Circle.bvh@0s:12s --preset paper --export /tmp/it
 #include <algorithm>
 #include <chrono>
@@ -47,13 +48,15 @@ struct Args {
   std::vector<std::string> clips, sets;
   std::string preset = "paper", device = "all", export_dir, export_device;
   int iters = 5, warmup = 1, cpu_iters = -1;  // cpu_iters < 0: iters
-  std::vector<int> groups;  // empty: all
+  std::vector<int> groups;                    // empty: all
 };
 
 [[noreturn]] void usage(const std::string& why) {
-  std::fprintf(stderr, "bench_iteration: %s\nusage: bench_iteration CLIP... [--preset P] [--set K=V] "
+  std::fprintf(stderr,
+               "bench_iteration: %s\nusage: bench_iteration CLIP... [--preset P] [--set K=V] "
                "[--device cpu|cuda|all] [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] "
-               "[--export-device cpu|cuda]\n", why.c_str());
+               "[--export-device cpu|cuda]\n",
+               why.c_str());
   std::exit(2);
 }
 
@@ -65,14 +68,22 @@ Args parse(int argc, char** argv) {
       if (i + 1 >= argc) usage(s + " needs a value");
       return argv[++i];
     };
-    if (s == "--preset") a.preset = next();
-    else if (s == "--set") a.sets.push_back(next());
-    else if (s == "--device") a.device = next();
-    else if (s == "--iters") a.iters = std::atoi(next().c_str());
-    else if (s == "--cpu-iters") a.cpu_iters = std::atoi(next().c_str());
-    else if (s == "--warmup") a.warmup = std::atoi(next().c_str());
-    else if (s == "--export") a.export_dir = next();
-    else if (s == "--export-device") a.export_device = next();
+    if (s == "--preset")
+      a.preset = next();
+    else if (s == "--set")
+      a.sets.push_back(next());
+    else if (s == "--device")
+      a.device = next();
+    else if (s == "--iters")
+      a.iters = std::atoi(next().c_str());
+    else if (s == "--cpu-iters")
+      a.cpu_iters = std::atoi(next().c_str());
+    else if (s == "--warmup")
+      a.warmup = std::atoi(next().c_str());
+    else if (s == "--export")
+      a.export_dir = next();
+    else if (s == "--export-device")
+      a.export_device = next();
     else if (s == "--groups") {
       std::string v = next();
       size_t p = 0;
@@ -82,11 +93,14 @@ Args parse(int argc, char** argv) {
         a.groups.push_back(std::atoi(v.substr(p, q - p).c_str()));
         p = q + 1;
       }
-    } else if (!s.empty() && s[0] == '-') usage("unknown option " + s);
-    else a.clips.push_back(s);
+    } else if (!s.empty() && s[0] == '-')
+      usage("unknown option " + s);
+    else
+      a.clips.push_back(s);
   }
   if (a.clips.empty()) usage("expected at least one clip");
-  if (a.iters < 1 || a.warmup < 1) usage("--iters and --warmup must be >= 1 (the first warm-up iteration gives the losses)");
+  if (a.iters < 1 || a.warmup < 1)
+    usage("--iters and --warmup must be >= 1 (the first warm-up iteration gives the losses)");
   if (a.device != "cpu" && a.device != "cuda" && a.device != "all") usage("--device must be cpu, cuda or all");
   return a;
 }
@@ -139,8 +153,10 @@ std::string json_list(const std::vector<T>& v) {
 }
 
 std::string losses_json(const StepLosses& l) {
-  return fmt::format("{{\"critic\": {:.9g}, \"gp\": {:.9g}, \"adversarial\": {:.9g}, \"contact\": {:.9g}, "
-                     "\"reconstruction\": {:.9g}}}", l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
+  return fmt::format(
+      "{{\"critic\": {:.9g}, \"gp\": {:.9g}, \"adversarial\": {:.9g}, \"contact\": {:.9g}, "
+      "\"reconstruction\": {:.9g}}}",
+      l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
 }
 
 struct GroupResult {
@@ -166,18 +182,24 @@ int main(int argc, char** argv) {
     std::vector<Device> devices;
     if (a.device != "cuda") devices.push_back(Device::CPU);
     if (a.device != "cpu") {
-      if (cuda::available()) devices.push_back(Device::CUDA);
-      else if (a.device == "cuda") SB_FAIL("[bench_iteration] --device cuda: no usable CUDA device in this build/machine");
-      else std::printf("(no CUDA device: CPU only)\n");
+      if (cuda::available())
+        devices.push_back(Device::CUDA);
+      else if (a.device == "cuda")
+        SB_FAIL("[bench_iteration] --device cuda: no usable CUDA device in this build/machine");
+      else
+        std::printf("(no CUDA device: CPU only)\n");
     }
-    const Device export_dev = a.export_device.empty() ? devices.back()
-                              : a.export_device == "cuda" ? Device::CUDA : Device::CPU;
+    const Device export_dev = a.export_device.empty()     ? devices.back()
+                              : a.export_device == "cuda" ? Device::CUDA
+                                                          : Device::CPU;
     const char* threads = std::getenv("OMP_NUM_THREADS");
-    std::printf("bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group (%d on the CPU), OMP_NUM_THREADS=%s, "
-                "CUDA graphs %s, CPU SIMD %s (SKELBLEND_SIMD)\n",
-                motions.size(), a.preset.c_str(), a.warmup, a.iters, a.cpu_iters > 0 ? a.cpu_iters : a.iters,
-                threads ? threads : "(unset)",
-                cuda_graphs_requested() ? "on" : "off", kern::cpu::simd_name(kern::cpu::simd_width()));
+    std::printf(
+        "bench_iteration: %zu clip(s), preset %s, %d warm-up + %d timed iterations per group (%d on the CPU), "
+        "OMP_NUM_THREADS=%s, "
+        "CUDA graphs %s, CPU SIMD %s (SKELBLEND_SIMD)\n",
+        motions.size(), a.preset.c_str(), a.warmup, a.iters, a.cpu_iters > 0 ? a.cpu_iters : a.iters,
+        threads ? threads : "(unset)", cuda_graphs_requested() ? "on" : "off",
+        kern::cpu::simd_name(kern::cpu::simd_width()));
     if (devices.back() == Device::CUDA) std::printf("GPU: %s\n", cuda::device_name().c_str());
 
     std::vector<GroupResult> results;
@@ -195,8 +217,10 @@ int main(int argc, char** argv) {
           if (n.topo) ex->add(n.name + ".mask", n.topo->mask(DType::F32));  // the conv's (cout, cin, k) mask
         }
         const TrainingPyramid& p = probe.pyramid();
-        SB_CHECK(probe.batches().size() == 1, "[bench_iteration] --export supports one batch per iteration (batching "
-                 "per_motion, crop_common or loop_common), not {}", opt.str("batching"));
+        SB_CHECK(probe.batches().size() == 1,
+                 "[bench_iteration] --export supports one batch per iteration (batching "
+                 "per_motion, crop_common or loop_common), not {}",
+                 opt.str("batching"));
         const Batch& b = probe.batches()[0];
         for (int s = 0; s < p.S; ++s) {
           ex->add(fmt::format("batch.real.s{}", s), b.real[s]);
@@ -228,7 +252,8 @@ int main(int argc, char** argv) {
         std::vector<std::string> grp;
         for (auto& g : probe.groups()) grp.push_back(json_list(g));
         std::string opts;
-        for (const char* k : {"lr", "beta1", "beta2", "adam_eps", "lambda_adv", "lambda_rec", "lambda_con", "lambda_gp"})
+        for (const char* k :
+             {"lr", "beta1", "beta2", "adam_eps", "lambda_adv", "lambda_rec", "lambda_con", "lambda_gp"})
           opts += fmt::format("\"{}\": {:.17g}, ", k, opt.f64(k));
         for (const char* k : {"critic_steps", "pool_size"}) opts += fmt::format("\"{}\": {}, ", k, opt.i64(k));
         for (const char* k : {"noise", "critic", "gp_alpha", "contact_loss", "rot6d", "cond_type", "cond_norm",
@@ -276,27 +301,31 @@ int main(int argc, char** argv) {
           const auto ti = std::chrono::steady_clock::now();
           tr.iterate();
           if (dev == Device::CUDA) cuda::synchronize();
-          min_ms = std::min(min_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ti).count());
+          min_ms = std::min(min_ms,
+                            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ti).count());
         }
         if (dev == Device::CUDA) cuda::synchronize();
         const auto t1 = std::chrono::steady_clock::now();
         const double cpu_ms = (process_cpu_ms() - cpu0) / iters;
         perf_control("disable");
         r.ms = std::chrono::duration<double, std::milli>(t1 - t0).count() / iters;
-        std::printf("%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
-                    "con %.5f rec %.5f\n",
-                    r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
-                    r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
+        std::printf(
+            "%-4s group %zu (stages %s): %9.2f ms/iteration  %7.2f it/s   first losses D %.5f gp %.5f adv %.5f "
+            "con %.5f rec %.5f\n",
+            r.device.c_str(), g, fmt::format("{}", fmt::join(r.stages, ",")).c_str(), r.ms, 1000.0 / r.ms,
+            r.first.critic, r.first.gp, r.first.adversarial, r.first.contact, r.first.reconstruction);
         // The exact first losses (hex floats): same seed and backend must give the same bits whatever the
         // SIMD width (SKELBLEND_SIMD) or the thread count, so two runs' lines can be compared verbatim.
-        std::printf("     group %zu: min %.2f ms/iteration, process CPU %.2f ms/iteration; first losses exact D %a gp %a "
-                    "adv %a con %a rec %a\n",
-                    g, min_ms, cpu_ms, r.first.critic, r.first.gp, r.first.adversarial, r.first.contact,
-                    r.first.reconstruction);
+        std::printf(
+            "     group %zu: min %.2f ms/iteration, process CPU %.2f ms/iteration; first losses exact D %a gp %a "
+            "adv %a con %a rec %a\n",
+            g, min_ms, cpu_ms, r.first.critic, r.first.gp, r.first.adversarial, r.first.contact,
+            r.first.reconstruction);
         if (const StepGraph* sg = tr.iteration_graph())
-          std::printf("     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "
-                      "(the launches an eager iteration makes)\n",
-                      g, sg->counts().kernels, sg->counts().copies, sg->counts().memsets);
+          std::printf(
+              "     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "
+              "(the launches an eager iteration makes)\n",
+              g, sg->counts().kernels, sg->counts().copies, sg->counts().memsets);
         std::fflush(stdout);
         results.push_back(r);
       }
@@ -308,7 +337,8 @@ int main(int argc, char** argv) {
       for (auto& [g, names] : taps) {
         std::vector<std::string> q;
         for (auto& n : names) q.push_back(json_str(n));
-        meta << (first ? "" : ", ") << json_str(std::to_string(g)) << ": [" << fmt::format("{}", fmt::join(q, ", ")) << "]";
+        meta << (first ? "" : ", ") << json_str(std::to_string(g)) << ": [" << fmt::format("{}", fmt::join(q, ", "))
+             << "]";
         first = false;
       }
       meta << "},\n  \"results\": [\n";

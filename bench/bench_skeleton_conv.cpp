@@ -8,7 +8,8 @@
 // GFLOP/s are masked-effective: 2 x masked weights x frames x batch per conv (the double backward does two)
 // divided by the time, for every peer, so a column compares how fast the same layer result arrives;
 // the dense peers' own raw rate is printed in parentheses. Median of --reps repetitions.
-// Usage: bench_skeleton_conv [--threads N] [--frames T] [--reps R] [--stat median|min|cpu]. Results: docs/performance.md.
+// Usage: bench_skeleton_conv [--threads N] [--frames T] [--reps R] [--stat median|min|cpu]. Results:
+// docs/performance.md.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cstdio>
@@ -185,12 +186,16 @@ std::vector<Row> bench_layer(const Layer& ly, const Topology& topo, int64_t T, i
 
   auto sparse_and_dense = [&](const SkelConvGeom& g, int which) -> std::function<void()> {
     switch (which) {
-      case 0: return [&, g] { skeleton_conv_forward<float>(g, s, x.data(), w.data(), bias.data(), y.data(), true, 0.2f); };
-      case 1: return [&, g] { skeleton_conv_backward_data<float>(g, s, gy.data(), w.data(), gx.data()); };
-      case 2: return [&, g] { skeleton_conv_backward_weight<float>(g, s, x.data(), gy.data(), gw.data(), gb.data()); };
+      case 0:
+        return [&, g] { skeleton_conv_forward<float>(g, s, x.data(), w.data(), bias.data(), y.data(), true, 0.2f); };
+      case 1:
+        return [&, g] { skeleton_conv_backward_data<float>(g, s, gy.data(), w.data(), gx.data()); };
+      case 2:
+        return [&, g] { skeleton_conv_backward_weight<float>(g, s, x.data(), gy.data(), gw.data(), gb.data()); };
       default:
         return [&, g] {
-          skeleton_conv_double_backward<float>(g, s, x.data(), gy.data(), w.data(), u.data(), 0.2f, gw.data(), eps.data());
+          skeleton_conv_double_backward<float>(g, s, x.data(), gy.data(), w.data(), u.data(), 0.2f, gw.data(),
+                                               eps.data());
         };
     }
   };
@@ -243,30 +248,37 @@ int main(int argc, char** argv) {
   int64_t T = 360, B = 2;
   for (int a = 1; a + 1 < argc; a += 2) {
     const std::string k = argv[a];
-    if (k == "--threads") threads = std::atoi(argv[a + 1]);
-    else if (k == "--frames") T = std::atoll(argv[a + 1]);
-    else if (k == "--reps") reps = std::atoi(argv[a + 1]);
+    if (k == "--threads")
+      threads = std::atoi(argv[a + 1]);
+    else if (k == "--frames")
+      T = std::atoll(argv[a + 1]);
+    else if (k == "--reps")
+      reps = std::atoi(argv[a + 1]);
     else if (k == "--stat") {
       g_use_min = std::string(argv[a + 1]) != "median";
       g_use_cpu = std::string(argv[a + 1]) == "cpu";
-    }
-    else {
-      std::fprintf(stderr, "usage: bench_skeleton_conv [--threads N] [--frames T] [--reps R] [--stat median|min|cpu]\n");
+    } else {
+      std::fprintf(stderr,
+                   "usage: bench_skeleton_conv [--threads N] [--frames T] [--reps R] [--stat median|min|cpu]\n");
       return 2;
     }
   }
   const Topology topo = mixamo_topology();
   const int64_t sum_n = topo.ptr.back();
-  std::printf("Mixamo topology: %lld entities, sum |N| = %lld (%.1f%% of %lld)\n", static_cast<long long>(topo.entities),
-              static_cast<long long>(sum_n), 100.0 * sum_n / (topo.entities * topo.entities),
-              static_cast<long long>(topo.entities * topo.entities));
+  std::printf("Mixamo topology: %lld entities, sum |N| = %lld (%.1f%% of %lld)\n",
+              static_cast<long long>(topo.entities), static_cast<long long>(sum_n),
+              100.0 * sum_n / (topo.entities * topo.entities), static_cast<long long>(topo.entities * topo.entities));
   if (topo.entities != 29 || sum_n != 167) {
     std::fprintf(stderr, "bench_skeleton_conv: expected 29 entities and sum |N| = 167 (SPEC §3)\n");
     return 1;
   }
   std::printf("T = %lld, batch %lld, %d threads (Eigen: 1 thread, and %lld threads over the batch), %s of %d\n",
               static_cast<long long>(T), static_cast<long long>(B), threads,
-              static_cast<long long>(std::min<int64_t>(threads, B)), g_use_cpu ? "min thread-CPU time" : g_use_min ? "min" : "median", reps);
+              static_cast<long long>(std::min<int64_t>(threads, B)),
+              g_use_cpu   ? "min thread-CPU time"
+              : g_use_min ? "min"
+                          : "median",
+              reps);
   std::printf("GFLOP/s are masked-effective (2 x masked weights x frames x batch / time); (raw dense rate)\n\n");
 
   const std::vector<Layer> layers = {
@@ -278,9 +290,10 @@ int main(int argc, char** argv) {
     auto rows = bench_layer(ly, topo, T, B, reps, threads);
     all.insert(all.end(), rows.begin(), rows.end());
   }
-  std::printf("| layer | kernel | MFLOP masked | skeleton_conv ms | GFLOP/s | dense ref ms | GFLOP/s (raw) | Eigen 1T ms |"
-              " GFLOP/s (raw) | Eigen batch-%dT ms | GFLOP/s (raw) |\n",
-              static_cast<int>(std::min<int64_t>(threads, B)));
+  std::printf(
+      "| layer | kernel | MFLOP masked | skeleton_conv ms | GFLOP/s | dense ref ms | GFLOP/s (raw) | Eigen 1T ms |"
+      " GFLOP/s (raw) | Eigen batch-%dT ms | GFLOP/s (raw) |\n",
+      static_cast<int>(std::min<int64_t>(threads, B)));
   std::printf("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Row& r : all)
     std::printf("| %s | %s | %.1f | %.3f | %.1f | %.3f | %.1f (%.1f) | %.3f | %.1f (%.1f) | %.3f | %.1f (%.1f) |\n",
@@ -289,7 +302,9 @@ int main(int argc, char** argv) {
                 gflops(r.flop_masked, r.ms_eigen1), gflops(r.flop_dense, r.ms_eigen1), r.ms_eigen2,
                 gflops(r.flop_masked, r.ms_eigen2), gflops(r.flop_dense, r.ms_eigen2));
   // Aggregates per kernel over the G trunk (first four layers) + head.
-  std::printf("\n| kernel (all 5 layers) | skeleton_conv GFLOP/s | dense ref | Eigen 1T | Eigen batch |\n|---|---:|---:|---:|---:|\n");
+  std::printf(
+      "\n| kernel (all 5 layers) | skeleton_conv GFLOP/s | dense ref | Eigen 1T | Eigen batch "
+      "|\n|---|---:|---:|---:|---:|\n");
   double tot_time[4] = {0, 0, 0, 0}, tot_flop[4] = {0, 0, 0, 0};
   const char* names[4] = {"forward", "backward_data", "backward_weight", "double_backward"};
   for (int k = 0; k < 4; ++k) {
@@ -304,11 +319,14 @@ int main(int argc, char** argv) {
       }
     tot_time[k] = ts;
     tot_flop[k] = f;
-    std::printf("| %s | %.1f | %.1f | %.1f | %.1f |\n", names[k], gflops(f, ts), gflops(f, td), gflops(f, t1), gflops(f, t2));
+    std::printf("| %s | %.1f | %.1f | %.1f | %.1f |\n", names[k], gflops(f, ts), gflops(f, td), gflops(f, t1),
+                gflops(f, t2));
   }
   // A training mix of forward : backward-data : backward-weight = 1 : 1 : 1 by FLOPs.
   const double mix = 3.0 / (tot_time[0] / tot_flop[0] + tot_time[1] / tot_flop[1] + tot_time[2] / tot_flop[2]) / 1e6;
-  std::printf("\nmix fwd:bwd-data:bwd-weight = 1:1:1 -> %.1f GFLOP/s masked; quick preset (19 TFLOP masked) ~ %.1f min of conv time\n",
-              mix, 19e12 / (mix * 1e9) / 60.0);
+  std::printf(
+      "\nmix fwd:bwd-data:bwd-weight = 1:1:1 -> %.1f GFLOP/s masked; quick preset (19 TFLOP masked) ~ %.1f min of conv "
+      "time\n",
+      mix, 19e12 / (mix * 1e9) / 60.0);
   return 0;
 }

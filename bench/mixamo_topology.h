@@ -15,7 +15,8 @@ struct Topology {
 };
 
 inline Topology mixamo_topology() {
-  const std::vector<int> parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
+  const std::vector<int> parents = {-1, 0,  1,  2,  3,  4,  0,  6,  7,  8,  9,  0,
+                                    11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
   const std::vector<int> contact_joints = {5, 10, 4, 9};  // LeftToe_End, RightToe_End, LeftToeBase, RightToeBase
   // The lists the network itself uses (model/topology.h owns the SPEC §3 rule), as CSR.
   const std::vector<std::vector<int>> N = model::neighbour_lists(parents, contact_joints);

@@ -11,7 +11,8 @@ Adam::Adam(std::vector<Tensor> params, AdamOptions options) { add_param_group(st
 void Adam::add_param_group(std::vector<Tensor> params, AdamOptions options) {
   Group g;
   g.options = options;
-  if (!params.empty() && params[0].defined() && params[0].device() != step_.device()) step_ = step_.to(params[0].device());
+  if (!params.empty() && params[0].defined() && params[0].device() != step_.device())
+    step_ = step_.to(params[0].device());
   for (auto& p : params) {
     SB_CHECK(p.defined() && p.is_leaf() && p.requires_grad() && p.is_contiguous(),
              "[adam] expected contiguous leaf parameters that require gradients, got {}", p.describe());
@@ -45,8 +46,9 @@ void Adam::step() {
           kern::adam_update_runs<T>(static_cast<int64_t>(runs.size() / 2), runs.data(), p.data<T>(), gc.data<T>(),
                                     grp.m[i].data<T>(), grp.v[i].data<T>(), step_.data<int64_t>(), grp.options);
         else
-          SB_KERNEL(p.device(), adam_update<T>)(p.numel(), p.data<T>(), gc.data<T>(), grp.m[i].data<T>(),
-                                                grp.v[i].data<T>(), step_.data<int64_t>(), grp.options);
+          SB_KERNEL(p.device(), adam_update<T>)
+          (p.numel(), p.data<T>(), gc.data<T>(), grp.m[i].data<T>(), grp.v[i].data<T>(), step_.data<int64_t>(),
+           grp.options);
       });
     }
   }

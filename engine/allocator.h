@@ -1,6 +1,7 @@
 // Pooled allocators. Freed blocks go back to a per-size free list and are reused, so after a warm-up
 // step a training step takes nothing new from the system (the counters below prove it in
-// tests/engine/test_tensor.cpp and test_training_step.cpp) — the precondition for capturing a step as a CUDA graph later.
+// tests/engine/test_tensor.cpp and test_training_step.cpp) — the precondition for capturing a step as a CUDA graph
+// later.
 #pragma once
 #include <cstddef>
 #include <cstdint>

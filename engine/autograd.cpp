@@ -1,7 +1,6 @@
 // The autograd engine: graph recording, numerics checks, and the reverse sweep (engine/autograd.h).
 #include "engine/autograd.h"
 
-
 #include <atomic>
 #include <cstdlib>
 #include <map>
@@ -54,11 +53,10 @@ void check_numerics(const char* op, const Tensor& out, const std::vector<Tensor>
   if (!numerics_enabled() || !out.defined() || out.dtype() == DType::I64) return;
   Tensor c = out.contiguous();
   const bool gpu = c.device() == Device::CUDA;  // the GPU count synchronises: a debugging mode
-  const int64_t bad = c.dtype() == DType::F32
-                          ? (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<float>())
-                                 : kern::count_nonfinite(c.numel(), c.data<float>()))
-                          : (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<double>())
-                                 : kern::count_nonfinite(c.numel(), c.data<double>()));
+  const int64_t bad = c.dtype() == DType::F32 ? (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<float>())
+                                                     : kern::count_nonfinite(c.numel(), c.data<float>()))
+                                              : (gpu ? kern::gpu::count_nonfinite(c.numel(), c.data<double>())
+                                                     : kern::count_nonfinite(c.numel(), c.data<double>()));
   if (bad == 0) return;
   std::string ins;
   for (auto& t : inputs) ins += (ins.empty() ? "" : ", ") + (t.defined() ? t.describe() : std::string("-"));
@@ -192,8 +190,8 @@ void run_sweep(const std::vector<Tensor>& outputs, const std::vector<Tensor>& gr
     std::vector<Tensor> grads;
     if (run) {
       grads = n->backward(g);
-      SB_CHECK(grads.size() == n->next.size(), "[autograd] backward of {} returned {} gradients for {} inputs",
-               n->name, grads.size(), n->next.size());
+      SB_CHECK(grads.size() == n->next.size(), "[autograd] backward of {} returned {} gradients for {} inputs", n->name,
+               grads.size(), n->next.size());
     }
     // Targets keep their buffers; other buffers are freed as soon as they have been consumed.
     if (!target_nodes || !target_nodes->count(n)) sw.node_grad.erase(n);

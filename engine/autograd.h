@@ -27,7 +27,7 @@ struct Node {
   uint64_t sequence = 0;
   std::vector<Edge> next;  // one per input (an empty edge where the input needs no gradient)
   std::vector<Shape> input_shapes;
-  BackwardFn backward;     // returns one gradient per input (undefined = zero / not needed)
+  BackwardFn backward;  // returns one gradient per input (undefined = zero / not needed)
 };
 
 // Gradient recording switch (thread-local), on by default.

@@ -101,7 +101,8 @@ std::shared_ptr<const ConvTopology> ConvTopology::from_neighbours(const std::vec
     std::sort(row.begin(), row.end());
     row.erase(std::unique(row.begin(), row.end()), row.end());
     for (int j : row) {
-      SB_CHECK(j >= 0 && j < entities_in, "[skeleton_conv] neighbour {} of entity {} outside [0, {})", j, e, entities_in);
+      SB_CHECK(j >= 0 && j < entities_in, "[skeleton_conv] neighbour {} of entity {} outside [0, {})", j, e,
+               entities_in);
       t->nbr_idx.push_back(j);
     }
     t->nbr_ptr.push_back(static_cast<int32_t>(t->nbr_idx.size()));

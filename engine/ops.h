@@ -72,8 +72,8 @@ Tensor contiguous(const Tensor& x, bool force_copy = false);
 Tensor cast(const Tensor& x, DType dtype);
 
 // ---- linear algebra and geometry -------------------------------------------------------------------
-Tensor matmul(const Tensor& a, const Tensor& b);  // (..., m, k) x (..., k, n), batch dims broadcast
-Tensor cross(const Tensor& a, const Tensor& b, int64_t axis);  // axis of size 3
+Tensor matmul(const Tensor& a, const Tensor& b);                     // (..., m, k) x (..., k, n), batch dims broadcast
+Tensor cross(const Tensor& a, const Tensor& b, int64_t axis);        // axis of size 3
 Tensor normalize(const Tensor& x, int64_t axis, double eps = 1e-8);  // x / max(||x||, eps)
 
 // ---- ragged time-series ops (segments.h) ---------------------------------------------------------
@@ -89,8 +89,10 @@ Tensor segment_channel_broadcast(const Tensor& v, const Segs& segs, bool per_seg
 // ---- random numbers (Philox, kernels/random.h) ----------------------------------------------------
 // `offset` is a one-element int64 tensor: the draw's counter offset. The caller advances it
 // (advance_offset) so a replayed step can draw fresh numbers without host reads of device data.
-Tensor random_normal(const Shape& shape, uint64_t seed, uint64_t stream, const Tensor& offset, DType dtype = DType::F32);
-Tensor random_uniform(const Shape& shape, uint64_t seed, uint64_t stream, const Tensor& offset, DType dtype = DType::F32);
+Tensor random_normal(const Shape& shape, uint64_t seed, uint64_t stream, const Tensor& offset,
+                     DType dtype = DType::F32);
+Tensor random_uniform(const Shape& shape, uint64_t seed, uint64_t stream, const Tensor& offset,
+                      DType dtype = DType::F32);
 void advance_offset(const Tensor& offset, int64_t n);
 
 // ---- fused skeleton convolution (SPEC §4) ----------------------------------------------------------
@@ -131,8 +133,8 @@ struct CriticLayer {
   Tensor w, b;
   Topology topo;
 };
-Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
-                               const Segs& segs, const std::vector<double>& coef);
+Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& layers, double slope, const Segs& segs,
+                               const std::vector<double>& coef);
 // The same quantity by autograd of autograd through the composite ops: the oracle.
 Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
                                          const Segs& segs, const std::vector<double>& coef);

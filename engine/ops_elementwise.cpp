@@ -40,8 +40,8 @@ Tensor binary_kernel(const char* op, kern::BinaryOp k, const Tensor& a, const Te
   Shape sa = broadcast_strides(a, shape), sb_ = broadcast_strides(b, shape);
   dispatch_float(op, a.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(a.device(), binary<T>)(k, static_cast<int>(shape.size()), shape.data(), a.data<T>(), sa.data(), b.data<T>(), sb_.data(),
-                    out.data<T>());
+    SB_KERNEL(a.device(), binary<T>)
+    (k, static_cast<int>(shape.size()), shape.data(), a.data<T>(), sa.data(), b.data<T>(), sb_.data(), out.data<T>());
   });
   return out;
 }
@@ -129,9 +129,7 @@ Tensor log(const Tensor& x) {
 
 Tensor sqrt(const Tensor& x) {
   Tensor out = unary_kernel("sqrt", kern::UnaryOp::Sqrt, x);
-  return record("sqrt", out, {x}, [x](const Tensor& g) -> std::vector<Tensor> {
-    return {div(mul(g, 0.5), sqrt(x))};
-  });
+  return record("sqrt", out, {x}, [x](const Tensor& g) -> std::vector<Tensor> { return {div(mul(g, 0.5), sqrt(x))}; });
 }
 
 Tensor square(const Tensor& x) {
@@ -165,23 +163,20 @@ Tensor tanh(const Tensor& x) {
 
 Tensor leaky_relu(const Tensor& x, double slope) {
   Tensor out = unary_kernel("leaky_relu", kern::UnaryOp::LeakyRelu, x, slope);
-  return record("leaky_relu", out, {x}, [x, slope](const Tensor& g) -> std::vector<Tensor> {
-    return {mul(g, leaky_mask(x, slope))};
-  });
+  return record("leaky_relu", out, {x},
+                [x, slope](const Tensor& g) -> std::vector<Tensor> { return {mul(g, leaky_mask(x, slope))}; });
 }
 
 Tensor clamp_min(const Tensor& x, double lo) {
   Tensor out = unary_kernel("clamp_min", kern::UnaryOp::ClampMin, x, lo);
-  return record("clamp_min", out, {x}, [x, lo](const Tensor& g) -> std::vector<Tensor> {
-    return {mul(g, step_gt(x, lo))};
-  });
+  return record("clamp_min", out, {x},
+                [x, lo](const Tensor& g) -> std::vector<Tensor> { return {mul(g, step_gt(x, lo))}; });
 }
 
 Tensor reciprocal_or_zero(const Tensor& x) {
   Tensor out = unary_kernel("reciprocal_or_zero", kern::UnaryOp::ReciprocalOrZero, x);
-  return record("reciprocal_or_zero", out, {x}, [x](const Tensor& g) -> std::vector<Tensor> {
-    return {neg(mul(g, square(reciprocal_or_zero(x))))};
-  });
+  return record("reciprocal_or_zero", out, {x},
+                [x](const Tensor& g) -> std::vector<Tensor> { return {neg(mul(g, square(reciprocal_or_zero(x))))}; });
 }
 
 Tensor where(const Tensor& mask, const Tensor& a, const Tensor& b) {
@@ -192,8 +187,9 @@ Tensor where(const Tensor& mask, const Tensor& a, const Tensor& b) {
   Shape sm = broadcast_strides(mask, shape), sa = broadcast_strides(a, shape), sb_ = broadcast_strides(b, shape);
   dispatch_float("where", a.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(a.device(), where<T>)(static_cast<int>(shape.size()), shape.data(), mask.data<T>(), sm.data(), a.data<T>(), sa.data(),
-                   b.data<T>(), sb_.data(), out.data<T>());
+    SB_KERNEL(a.device(), where<T>)
+    (static_cast<int>(shape.size()), shape.data(), mask.data<T>(), sm.data(), a.data<T>(), sa.data(), b.data<T>(),
+     sb_.data(), out.data<T>());
   });
   Tensor m = mask.detach();
   return record("where", out, {Tensor(), a, b}, [m, a, b](const Tensor& g) -> std::vector<Tensor> {
@@ -208,7 +204,9 @@ Tensor step_gt(const Tensor& x, double threshold) {
   Tensor out = unary_kernel("step_gt", kern::UnaryOp::StepGt, x, threshold);
   return out;
 }
-Tensor leaky_mask(const Tensor& x, double slope) { return unary_kernel("leaky_mask", kern::UnaryOp::LeakyMask, x, slope); }
+Tensor leaky_mask(const Tensor& x, double slope) {
+  return unary_kernel("leaky_mask", kern::UnaryOp::LeakyMask, x, slope);
+}
 Tensor sign(const Tensor& x) { return unary_kernel("sign", kern::UnaryOp::Sign, x); }
 
 }  // namespace sb::ops

@@ -63,8 +63,6 @@ Tensor cross(const Tensor& a, const Tensor& b, int64_t axis) {
   });
 }
 
-Tensor normalize(const Tensor& x, int64_t axis, double eps) {
-  return div(x, clamp_min(norm_over(x, axis, true), eps));
-}
+Tensor normalize(const Tensor& x, int64_t axis, double eps) { return div(x, clamp_min(norm_over(x, axis, true), eps)); }
 
 }  // namespace sb::ops

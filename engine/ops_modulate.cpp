@@ -33,8 +33,9 @@ Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const 
                 const ModulateOptions& opt) {
   detail::check_same("modulate", h, gamma);
   detail::check_same("modulate", h, beta);
-  SB_CHECK(gamma.shape() == h.shape() && beta.shape() == h.shape(), "[modulate] expected gamma and beta like {}, got {} and {}",
-           h.describe(), gamma.describe(), beta.describe());
+  SB_CHECK(gamma.shape() == h.shape() && beta.shape() == h.shape(),
+           "[modulate] expected gamma and beta like {}, got {} and {}", h.describe(), gamma.describe(),
+           beta.describe());
   const int64_t C = ragged_channels("modulate", h, segs);
   kern::ModulateDesc d = desc_of(opt, C);
   if (d.use_given_stats)
@@ -45,12 +46,15 @@ Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const 
   Tensor hc = h.detach().contiguous(), gc = gamma.detach().contiguous(), bc = beta.detach().contiguous();
   Tensor out = empty(h.shape(), h.dtype(), h.device());
   const int64_t nstats = opt.norm == NormKind::Instance ? segs->count() * C : (opt.norm == NormKind::Batch ? C : 0);
-  Tensor mean = d.use_given_stats ? opt.given_mean.detach().contiguous() : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
-  Tensor rstd = d.use_given_stats ? opt.given_rstd.detach().contiguous() : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
+  Tensor mean = d.use_given_stats ? opt.given_mean.detach().contiguous()
+                                  : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
+  Tensor rstd = d.use_given_stats ? opt.given_rstd.detach().contiguous()
+                                  : (nstats ? empty({nstats}, h.dtype(), h.device()) : Tensor());
   dispatch_float("modulate", h.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(h.device(), modulate_forward<T>)(d, segs->view(h.device()), hc.data<T>(), gc.data<T>(), bc.data<T>(), out.data<T>(),
-                              mean.defined() ? mean.data<T>() : nullptr, rstd.defined() ? rstd.data<T>() : nullptr);
+    SB_KERNEL(h.device(), modulate_forward<T>)
+    (d, segs->view(h.device()), hc.data<T>(), gc.data<T>(), bc.data<T>(), out.data<T>(),
+     mean.defined() ? mean.data<T>() : nullptr, rstd.defined() ? rstd.data<T>() : nullptr);
   });
   return record("modulate", out, {h, gamma, beta},
                 [h, gamma, beta, segs, opt, d, mean, rstd](const Tensor& g) -> std::vector<Tensor> {
@@ -79,8 +83,9 @@ Tensor modulate(const Tensor& h, const Tensor& gamma, const Tensor& beta, const 
                   Tensor hc2 = h.detach().contiguous(), gam = gamma.detach().contiguous(), gcont = g.contiguous();
                   dispatch_float("modulate", h.dtype(), [&](auto t) {
                     using T = decltype(t);
-                    SB_KERNEL(h.device(), modulate_backward<T>)(d, segs->view(h.device()), hc2.data<T>(), gam.data<T>(), gcont.data<T>(),
-                                               mean.data<T>(), rstd.data<T>(), gh.data<T>(), gg.data<T>(), gb.data<T>());
+                    SB_KERNEL(h.device(), modulate_backward<T>)
+                    (d, segs->view(h.device()), hc2.data<T>(), gam.data<T>(), gcont.data<T>(), mean.data<T>(),
+                     rstd.data<T>(), gh.data<T>(), gg.data<T>(), gb.data<T>());
                   });
                   return {gh, gg, gb};
                 });

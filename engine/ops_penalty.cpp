@@ -78,8 +78,8 @@ Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<Crit
   return total;
 }
 
-Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
-                               const Segs& segs, const std::vector<double>& coef) {
+Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& layers, double slope, const Segs& segs,
+                               const std::vector<double>& coef) {
   check_critic(x, layers, segs, coef);
   const Device dev = x.device();
   const size_t n = layers.size();
@@ -91,8 +91,9 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
     acts[0] = x.detach().contiguous();
     for (size_t l = 0; l < n; ++l) {
       const bool last = l + 1 == n;
-      acts[l + 1] = skeleton_conv(acts[l], layers[l].w.detach(), layers[l].b.defined() ? layers[l].b.detach() : Tensor(),
-                                  layers[l].topo, segs, last ? std::nullopt : std::optional<double>(slope));
+      acts[l + 1] =
+          skeleton_conv(acts[l], layers[l].w.detach(), layers[l].b.defined() ? layers[l].b.detach() : Tensor(),
+                        layers[l].topo, segs, last ? std::nullopt : std::optional<double>(slope));
     }
   }
   // Backward for g: delta_n = 1; eps_{l-1} = P^T(W_l^T * delta_l); delta_{l-1} = phi'(u_{l-1}) eps_{l-1}.
@@ -116,7 +117,8 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   Tensor pen = empty({segs->count()}, dt, dev), seed = empty(eps0.shape(), dt, dev);
   dispatch_float("gradient_penalty", dt, [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(dev, gradient_penalty_seed<T>)(C0, segs->view(dev), eps0.data<T>(), coefs.data<T>(), pen.data<T>(), seed.data<T>());
+    SB_KERNEL(dev, gradient_penalty_seed<T>)
+    (C0, segs->view(dev), eps0.data<T>(), coefs.data<T>(), pen.data<T>(), seed.data<T>());
   });
   Tensor out;
   {
@@ -153,10 +155,10 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
                     const kern::SkelConvGeom geom = L.topo->geom(dev);
                     dispatch_float("gradient_penalty", dt, [&](auto t) {
                       using T = decltype(t);
-                      SB_KERNEL(dev, skeleton_conv_double_backward<T>)(geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(),
-                                                             wc.data<T>(), last ? nullptr : acts[l + 1].data<T>(),
-                                                             static_cast<T>(slope), gw.data<T>(),
-                                                             last ? nullptr : next.data<T>());
+                      SB_KERNEL(dev, skeleton_conv_double_backward<T>)
+                      (geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(), wc.data<T>(),
+                       last ? nullptr : acts[l + 1].data<T>(), static_cast<T>(slope), gw.data<T>(),
+                       last ? nullptr : next.data<T>());
                     });
                     // The upstream gradient is a scalar tensor: scale without reading it on the host.
                     res[2 * l] = L.w.requires_grad() ? mul(gw, gout) : Tensor();

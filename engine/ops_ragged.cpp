@@ -26,9 +26,8 @@ Tensor reflect_pad(const Tensor& x, int64_t pad, const Segs& segs) {
     using T = decltype(t);
     SB_KERNEL(x.device(), reflect_pad_forward<T>)(C, segs->view(x.device()), pad, xc.data<T>(), out.data<T>());
   });
-  return record("reflect_pad", out, {x}, [pad, segs](const Tensor& g) -> std::vector<Tensor> {
-    return {reflect_pad_adjoint(g, pad, segs)};
-  });
+  return record("reflect_pad", out, {x},
+                [pad, segs](const Tensor& g) -> std::vector<Tensor> { return {reflect_pad_adjoint(g, pad, segs)}; });
 }
 
 Tensor reflect_pad_adjoint(const Tensor& g, int64_t pad, const Segs& segs) {
@@ -40,9 +39,8 @@ Tensor reflect_pad_adjoint(const Tensor& g, int64_t pad, const Segs& segs) {
     using T = decltype(t);
     SB_KERNEL(g.device(), reflect_pad_adjoint<T>)(C, segs->view(g.device()), pad, gc.data<T>(), out.data<T>());
   });
-  return record("reflect_pad_adjoint", out, {g}, [pad, segs](const Tensor& gg) -> std::vector<Tensor> {
-    return {reflect_pad(gg, pad, segs)};
-  });
+  return record("reflect_pad_adjoint", out, {g},
+                [pad, segs](const Tensor& gg) -> std::vector<Tensor> { return {reflect_pad(gg, pad, segs)}; });
 }
 
 Tensor resample_linear(const Tensor& x, const Segs& in, const Segs& out_s) {
@@ -53,7 +51,8 @@ Tensor resample_linear(const Tensor& x, const Segs& in, const Segs& out_s) {
   Tensor out = empty(ragged_shape(x, out_s, C), x.dtype(), x.device());
   dispatch_float("resample_linear", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(x.device(), resample_linear_forward<T>)(C, in->view(x.device()), out_s->view(x.device()), xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), resample_linear_forward<T>)
+    (C, in->view(x.device()), out_s->view(x.device()), xc.data<T>(), out.data<T>());
   });
   return record("resample_linear", out, {x}, [in, out_s](const Tensor& g) -> std::vector<Tensor> {
     return {resample_linear_adjoint(g, in, out_s)};
@@ -66,11 +65,11 @@ Tensor resample_linear_adjoint(const Tensor& g, const Segs& in, const Segs& out_
   Tensor out = empty(ragged_shape(g, in, C), g.dtype(), g.device());
   dispatch_float("resample_linear_adjoint", g.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(g.device(), resample_linear_adjoint<T>)(C, in->view(g.device()), out_s->view(g.device()), gc.data<T>(), out.data<T>());
+    SB_KERNEL(g.device(), resample_linear_adjoint<T>)
+    (C, in->view(g.device()), out_s->view(g.device()), gc.data<T>(), out.data<T>());
   });
-  return record("resample_linear_adjoint", out, {g}, [in, out_s](const Tensor& gg) -> std::vector<Tensor> {
-    return {resample_linear(gg, in, out_s)};
-  });
+  return record("resample_linear_adjoint", out, {g},
+                [in, out_s](const Tensor& gg) -> std::vector<Tensor> { return {resample_linear(gg, in, out_s)}; });
 }
 
 Tensor segment_channel_sum(const Tensor& x, const Segs& segs, bool per_segment) {
@@ -98,7 +97,8 @@ Tensor segment_channel_broadcast(const Tensor& v, const Segs& segs, bool per_seg
   Tensor out = empty(like_shape, v.dtype(), v.device());
   dispatch_float("segment_channel_broadcast", v.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(v.device(), segment_channel_broadcast<T>)(C, segs->view(v.device()), per_segment, vc.data<T>(), out.data<T>());
+    SB_KERNEL(v.device(), segment_channel_broadcast<T>)
+    (C, segs->view(v.device()), per_segment, vc.data<T>(), out.data<T>());
   });
   return record("segment_channel_broadcast", out, {v}, [segs, per_segment](const Tensor& g) -> std::vector<Tensor> {
     return {segment_channel_sum(g, segs, per_segment)};

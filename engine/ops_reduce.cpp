@@ -54,9 +54,8 @@ Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim) {
     SB_KERNEL(x.device(), sum_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>());
   });
   Shape xs = x.shape(), ks = p.keep_shape;
-  return record("sum", out, {x}, [xs, ks](const Tensor& g) -> std::vector<Tensor> {
-    return {expand(reshape(g, ks), xs)};
-  });
+  return record("sum", out, {x},
+                [xs, ks](const Tensor& g) -> std::vector<Tensor> { return {expand(reshape(g, ks), xs)}; });
 }
 
 Tensor sum(const Tensor& x) {
@@ -85,8 +84,8 @@ Tensor max(const Tensor& x, int64_t axis, bool keepdim) {
   Tensor arg_dev = x.device() == Device::CUDA ? empty({p.rows}, DType::I64, Device::CUDA) : Tensor();
   dispatch_float("max", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(x.device(), max_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>(),
-                                       arg_dev.defined() ? arg_dev.data<int64_t>() : arg.data());
+    SB_KERNEL(x.device(), max_rows<T>)
+    (p.rows, p.n, xr.data<T>(), out.data<T>(), arg_dev.defined() ? arg_dev.data<int64_t>() : arg.data());
   });
   if (arg_dev.defined()) arg = arg_dev.to_std<int64_t>();  // the one-hot below is built on the host
   // The one-hot of the chosen element in x's layout: a constant for the backward.

@@ -66,7 +66,8 @@ Tensor index_for(const char* op, const Tensor& index, int64_t n, Device device) 
 }  // namespace
 
 Tensor contiguous(const Tensor& x, bool force_copy) {
-  Tensor out = (x.is_contiguous() && !force_copy) ? make_view(x, x.shape(), x.strides(), x.offset()) : copy_contiguous(x);
+  Tensor out =
+      (x.is_contiguous() && !force_copy) ? make_view(x, x.shape(), x.strides(), x.offset()) : copy_contiguous(x);
   return record("contiguous", out, {x}, [](const Tensor& g) -> std::vector<Tensor> { return {g}; });
 }
 
@@ -96,7 +97,8 @@ Tensor reshape(const Tensor& x, const Shape& shape_in) {
     }
   }
   if (infer >= 0) {
-    SB_CHECK(known > 0 && x.numel() % known == 0, "[reshape] cannot reshape {} to {}", x.describe(), shape_str(shape_in));
+    SB_CHECK(known > 0 && x.numel() % known == 0, "[reshape] cannot reshape {} to {}", x.describe(),
+             shape_str(shape_in));
     shape[infer] = x.numel() / known;
   }
   SB_CHECK(shape_numel(shape) == x.numel(), "[reshape] expected {} elements for {}, got {}", shape_numel(shape),
@@ -251,11 +253,11 @@ Tensor index_select(const Tensor& x, int64_t axis, const Tensor& index) {
   Tensor xc = x.detach().contiguous(), ic = index_for("index_select", index, n, x.device());
   dispatch_float("index_select", x.dtype(), [&](auto tag) {
     using T = decltype(tag);
-    SB_KERNEL(x.device(), index_select<T>)(outer, n, inner, ic.data<int64_t>(), ic.numel(), xc.data<T>(), out.data<T>());
+    SB_KERNEL(x.device(), index_select<T>)
+    (outer, n, inner, ic.data<int64_t>(), ic.numel(), xc.data<T>(), out.data<T>());
   });
-  return record("index_select", out, {x}, [ax, ic, n](const Tensor& g) -> std::vector<Tensor> {
-    return {index_add(g, ax, ic, n)};
-  });
+  return record("index_select", out, {x},
+                [ax, ic, n](const Tensor& g) -> std::vector<Tensor> { return {index_add(g, ax, ic, n)}; });
 }
 
 Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_out) {
@@ -273,9 +275,8 @@ Tensor index_add(const Tensor& x, int64_t axis, const Tensor& index, int64_t n_o
     using T = decltype(tag);
     SB_KERNEL(x.device(), index_add<T>)(outer, n_out, inner, ic.data<int64_t>(), n, xc.data<T>(), out.data<T>());
   });
-  return record("index_add", out, {x}, [ax, ic](const Tensor& g) -> std::vector<Tensor> {
-    return {index_select(g, ax, ic)};
-  });
+  return record("index_add", out, {x},
+                [ax, ic](const Tensor& g) -> std::vector<Tensor> { return {index_select(g, ax, ic)}; });
 }
 
 Tensor cumsum(const Tensor& x, int64_t axis, bool reverse) {
@@ -288,9 +289,8 @@ Tensor cumsum(const Tensor& x, int64_t axis, bool reverse) {
     using T = decltype(tag);
     SB_KERNEL(x.device(), cumsum<T>)(outer, n, inner, reverse, xc.data<T>(), out.data<T>());
   });
-  return record("cumsum", out, {x}, [ax, reverse](const Tensor& g) -> std::vector<Tensor> {
-    return {cumsum(g, ax, !reverse)};
-  });
+  return record("cumsum", out, {x},
+                [ax, reverse](const Tensor& g) -> std::vector<Tensor> { return {cumsum(g, ax, !reverse)}; });
 }
 
 }  // namespace sb::ops

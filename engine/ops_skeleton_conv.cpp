@@ -42,8 +42,9 @@ Tensor skeleton_conv(const Tensor& x, const Tensor& w, const Tensor& b, const To
   const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(out.device(), skeleton_conv_forward<T>)(geom, segs->view(out.device()), xc.data<T>(), wc.data<T>(), bc.defined() ? bc.data<T>() : nullptr,
-                                   out.data<T>(), leaky_slope.has_value(), static_cast<T>(leaky_slope.value_or(1.0)));
+    SB_KERNEL(out.device(), skeleton_conv_forward<T>)
+    (geom, segs->view(out.device()), xc.data<T>(), wc.data<T>(), bc.defined() ? bc.data<T>() : nullptr, out.data<T>(),
+     leaky_slope.has_value(), static_cast<T>(leaky_slope.value_or(1.0)));
   });
   // leaky_relu's derivative is read from the output's sign (same as the pre-activation's for slope > 0);
   // it is piecewise constant, so a detached copy is exact for every order.
@@ -63,20 +64,23 @@ Tensor skeleton_conv(const Tensor& x, const Tensor& w, const Tensor& b, const To
 Tensor skeleton_conv_backward_data(const Tensor& gy, const Tensor& w, const Topology& topo, const Segs& segs,
                                    const Shape& x_shape) {
   check_conv("skeleton_conv_backward_data", gy, w, Tensor(), topo, segs, topo ? topo->cout() : 0);
-  SB_CHECK(shape_numel(x_shape) == topo->cin() * segs->total, "[skeleton_conv_backward_data] expected {} input elements, got {}",
-           topo->cin() * segs->total, shape_str(x_shape));
+  SB_CHECK(shape_numel(x_shape) == topo->cin() * segs->total,
+           "[skeleton_conv_backward_data] expected {} input elements, got {}", topo->cin() * segs->total,
+           shape_str(x_shape));
   Tensor gc = gy.detach().contiguous(), wc = w.detach().contiguous();
   Tensor out = empty(x_shape, gy.dtype(), gy.device());
   const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv_backward_data", gy.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(out.device(), skeleton_conv_backward_data<T>)(geom, segs->view(out.device()), gc.data<T>(), wc.data<T>(), out.data<T>());
+    SB_KERNEL(out.device(), skeleton_conv_backward_data<T>)
+    (geom, segs->view(out.device()), gc.data<T>(), wc.data<T>(), out.data<T>());
   });
-  return record("skeleton_conv_backward_data", out, {gy, w}, [gy, w, topo, segs](const Tensor& v) -> std::vector<Tensor> {
-    Tensor ggy = gy.requires_grad() ? skeleton_conv(v, w, Tensor(), topo, segs) : Tensor();
-    Tensor gw = w.requires_grad() ? skeleton_conv_backward_weight(v, gy, topo, segs) : Tensor();
-    return {ggy, gw};
-  });
+  return record("skeleton_conv_backward_data", out, {gy, w},
+                [gy, w, topo, segs](const Tensor& v) -> std::vector<Tensor> {
+                  Tensor ggy = gy.requires_grad() ? skeleton_conv(v, w, Tensor(), topo, segs) : Tensor();
+                  Tensor gw = w.requires_grad() ? skeleton_conv_backward_weight(v, gy, topo, segs) : Tensor();
+                  return {ggy, gw};
+                });
 }
 
 Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs) {
@@ -91,13 +95,15 @@ Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const To
   const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv_backward_weight", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(out.device(), skeleton_conv_backward_weight<T>)(geom, segs->view(out.device()), xc.data<T>(), gc.data<T>(), out.data<T>(), nullptr);
+    SB_KERNEL(out.device(), skeleton_conv_backward_weight<T>)
+    (geom, segs->view(out.device()), xc.data<T>(), gc.data<T>(), out.data<T>(), nullptr);
   });
-  return record("skeleton_conv_backward_weight", out, {x, gy}, [x, gy, topo, segs](const Tensor& V) -> std::vector<Tensor> {
-    Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gy, V, topo, segs, x.shape()) : Tensor();
-    Tensor ggy = gy.requires_grad() ? skeleton_conv(x, V, Tensor(), topo, segs) : Tensor();
-    return {gx, ggy};
-  });
+  return record("skeleton_conv_backward_weight", out, {x, gy},
+                [x, gy, topo, segs](const Tensor& V) -> std::vector<Tensor> {
+                  Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gy, V, topo, segs, x.shape()) : Tensor();
+                  Tensor ggy = gy.requires_grad() ? skeleton_conv(x, V, Tensor(), topo, segs) : Tensor();
+                  return {gx, ggy};
+                });
 }
 
 Tensor skeleton_conv_composite(const Tensor& x, const Tensor& w, const Tensor& b, const Topology& topo,

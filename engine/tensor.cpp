@@ -1,7 +1,6 @@
 // Tensor storage, views' metadata, factories and host access (engine/tensor.h).
 #include "engine/tensor.h"
 
-
 #include <cstring>
 
 #include "engine/allocator.h"
@@ -145,7 +144,7 @@ void Tensor::copy_(const Tensor& src) const {
   Tensor s = src.contiguous();
   if (device() == Device::CUDA || s.device() == Device::CUDA) {  // any direction, host <-> device included
     if (numel() == 0) return;
-    const cuda::CopyKind k = s.device() == device()        ? cuda::CopyKind::DeviceToDevice
+    const cuda::CopyKind k = s.device() == device()     ? cuda::CopyKind::DeviceToDevice
                              : device() == Device::CUDA ? cuda::CopyKind::HostToDevice
                                                         : cuda::CopyKind::DeviceToHost;
     cuda::copy(raw_data(), s.raw_data(), numel() * dtype_size(dtype()), k);
@@ -159,9 +158,12 @@ void Tensor::fill_(double v) const {
   const int64_t n = numel();
   if (device() == Device::CUDA) {
     if (n == 0) return;
-    if (dtype() == DType::F32) kern::gpu::fill(n, data<float>(), v);
-    else if (dtype() == DType::F64) kern::gpu::fill(n, data<double>(), v);
-    else kern::gpu::fill(n, data<int64_t>(), v);
+    if (dtype() == DType::F32)
+      kern::gpu::fill(n, data<float>(), v);
+    else if (dtype() == DType::F64)
+      kern::gpu::fill(n, data<double>(), v);
+    else
+      kern::gpu::fill(n, data<int64_t>(), v);
     return;
   }
   if (dtype() == DType::F32) {

@@ -51,7 +51,8 @@ void fsync_dir(const std::string& path) {
 
 // The same file (device and inode) or not; false when either is missing.
 bool same_file(const std::string& a, const std::string& b) {
-  struct stat sa {}, sb {};
+  struct stat sa {
+  }, sb{};
   return ::lstat(a.c_str(), &sa) == 0 && ::lstat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev &&
          sa.st_ino == sb.st_ino;
 }
@@ -59,9 +60,9 @@ bool same_file(const std::string& a, const std::string& b) {
 // Also through symbolic links: an output that is a link to the input would not destroy it, but is
 // surely not what was meant.
 bool same_file_followed(const std::string& a, const std::string& b) {
-  struct stat sa {}, sb {};
-  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev &&
-         sa.st_ino == sb.st_ino;
+  struct stat sa {
+  }, sb{};
+  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
 // rename(2) that never replaces: renameat2(RENAME_NOREPLACE), where the kernel and file system have it.
@@ -148,8 +149,8 @@ bool publish(const std::string& temp, const std::string& path, Replace mode, con
       SB_CHECK(no_links, "[{}] {}: cannot create it: {}", who, path, os_error(e));
       if (rename_noreplace(temp.c_str(), path.c_str()) != 0) {
         const int e2 = errno;
-        SB_CHECK(e2 != EEXIST, "[{}] {} exists (it appeared while this command ran); pass --force to overwrite it",
-                 who, path);
+        SB_CHECK(e2 != EEXIST, "[{}] {} exists (it appeared while this command ran); pass --force to overwrite it", who,
+                 path);
         SB_FAIL("[{}] {}: cannot create it (no hard links, no RENAME_NOREPLACE): {}", who, path, os_error(e2));
       }
     }
@@ -171,11 +172,10 @@ void check_output_path(const std::string& path, Replace mode,
            "[{}] {}: the directory '{}' does not exist (nothing was written)", who, path, dir);
   if (::lstat(path.c_str(), &st) == 0) {
     for (const auto& [in, role] : inputs)
-      SB_CHECK(!same_file(in, path) && !same_file_followed(in, path),
-               "[{}] {} is the {}; choose another output name", who, path, role);
+      SB_CHECK(!same_file(in, path) && !same_file_followed(in, path), "[{}] {} is the {}; choose another output name",
+               who, path, role);
     const std::string what = not_replaceable(st);
-    SB_CHECK(what.empty(), "[{}] {} is {}; only a regular file can be replaced (nothing was written)", who, path,
-             what);
+    SB_CHECK(what.empty(), "[{}] {} is {}; only a regular file can be replaced (nothing was written)", who, path, what);
     SB_CHECK(mode != Replace::never, "[{}] {} exists; pass --force to overwrite it (nothing was written)", who, path);
   }
   // The probe: a name as long as a real temp name, created and removed, proves the directory takes files.
@@ -247,8 +247,10 @@ void OutputSet::adopt(const std::string& path, const std::string& temp) {
 void OutputSet::rollback() {
   for (auto it = entries_.rbegin(); it != entries_.rend(); ++it) {
     if (!it->backup.empty()) {
-      if (it->published) ::rename(it->backup.c_str(), it->path.c_str());  // the old contents come back
-      else ::unlink(it->backup.c_str());
+      if (it->published)
+        ::rename(it->backup.c_str(), it->path.c_str());  // the old contents come back
+      else
+        ::unlink(it->backup.c_str());
     } else if (it->published) {
       ::unlink(it->path.c_str());  // a file this set created
     }

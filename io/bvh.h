@@ -22,10 +22,10 @@ struct BvhJoint {
   std::string name;      // namespace stripped up to the last ':' (SPEC §2), used for matching
   int parent = -1;       // index into BvhSkeleton::joints, lower than the joint's own (depth-first order)
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-  std::vector<ChannelType> channels;        // in file order, 0..6 of them, no repeats
-  std::vector<Eigen::Vector3d> end_sites;   // End Site offsets (kept: dropping them tilts hands and feet)
-  int first_channel = 0;                    // column of its first channel in a frame line
-  int line = 0;                             // line of its ROOT/JOINT keyword, for messages
+  std::vector<ChannelType> channels;       // in file order, 0..6 of them, no repeats
+  std::vector<Eigen::Vector3d> end_sites;  // End Site offsets (kept: dropping them tilts hands and feet)
+  int first_channel = 0;                   // column of its first channel in a frame line
+  int line = 0;                            // line of its ROOT/JOINT keyword, for messages
 
   bool has_position_channels() const;
   int rotation_channel_count() const;
@@ -43,7 +43,7 @@ struct BvhSkeleton {
 };
 
 struct BvhData {
-  std::string path;       // for messages
+  std::string path;  // for messages
   BvhSkeleton skeleton;
   int frames = 0;         // frames actually held in `values`
   int header_frames = 0;  // what `Frames:` said

@@ -2,8 +2,9 @@
 // and std::from_chars for the numbers, so a 2.5 MB file parses in a few milliseconds (bench/bench_bvh_parse).
 // Robustness rules (issue 3): every error names file, line and problem; the hierarchy is parsed without
 // recursion (deep nesting cannot overflow the stack) and at most kMaxBvhDepth deep; the file is read through
-// io/input_file (regular files only, at most kMaxBvhBytes; UTF-16 named, a UTF-8 BOM skipped with a warning); buffers grow with the data actually read and are never
-// sized from `Frames:` alone. Checked by tests/io/test_bvh_files.cpp and tests/io/test_bvh_fuzz.cpp.
+// io/input_file (regular files only, at most kMaxBvhBytes; UTF-16 named, a UTF-8 BOM skipped with a warning); buffers
+// grow with the data actually read and are never sized from `Frames:` alone. Checked by tests/io/test_bvh_files.cpp and
+// tests/io/test_bvh_fuzz.cpp.
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -103,8 +104,10 @@ class Cursor {
   void skip_space() {
     while (i_ < s_.size()) {
       const char c = s_[i_];
-      if (c == '\n') ++line_;
-      else if (c != ' ' && c != '\t' && c != '\r' && c != '\f' && c != '\v') break;
+      if (c == '\n')
+        ++line_;
+      else if (c != ' ' && c != '\t' && c != '\r' && c != '\f' && c != '\v')
+        break;
       ++i_;
     }
   }
@@ -161,7 +164,8 @@ class Cursor {
 
   template <typename... A>
   [[noreturn]] void fail(int ln, const char* fmt_str, A&&... a) const {
-    throw sb::Error(fmt::format("[bvh] {}:{}: {}", path_, ln, fmt::format(fmt::runtime(fmt_str), std::forward<A>(a)...)));
+    throw sb::Error(
+        fmt::format("[bvh] {}:{}: {}", path_, ln, fmt::format(fmt::runtime(fmt_str), std::forward<A>(a)...)));
   }
   static std::string clip(std::string_view t) {
     return t.size() > 40 ? std::string(t.substr(0, 40)) + "..." : std::string(t);
@@ -203,7 +207,8 @@ void parse_channel_list(Cursor& c, BvhJoint& j) {
       c.fail(lk, "unknown channel '{}' in CHANNELS of '{}' (CHANNELS {} lists {} names?)", Cursor::clip(t), j.raw_name,
              static_cast<int>(n), k);
     }
-    if (seen & (1 << type)) c.fail(lk, "channel '{}' repeated in joint '{}'", channel_name(static_cast<ChannelType>(type)), j.raw_name);
+    if (seen & (1 << type))
+      c.fail(lk, "channel '{}' repeated in joint '{}'", channel_name(static_cast<ChannelType>(type)), j.raw_name);
     seen |= 1 << type;
     j.channels.push_back(static_cast<ChannelType>(type));
   }
@@ -277,8 +282,10 @@ void parse_hierarchy(Cursor& c, BvhSkeleton& sk) {
     } else if (iequals(t, "OFFSET")) {
       if (top.has_offset) c.fail(ln, "second OFFSET in one block");
       const Eigen::Vector3d o = parse_offset(c);
-      if (top.end_site) sk.joints[top.joint].end_sites.push_back(o);
-      else sk.joints[top.joint].offset = o;
+      if (top.end_site)
+        sk.joints[top.joint].end_sites.push_back(o);
+      else
+        sk.joints[top.joint].offset = o;
       top.has_offset = true;
     } else if (iequals(t, "CHANNELS")) {
       if (top.end_site) c.fail(ln, "CHANNELS inside an End Site");
@@ -346,7 +353,8 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
     }
     frames_line = (c.skip_space(), c.line());
     const double n = c.number("frame count");
-    if (n != std::floor(n) || n < 0 || n > 2e9) c.fail(frames_line, "frame count must be a non-negative integer, got {}", n);
+    if (n != std::floor(n) || n < 0 || n > 2e9)
+      c.fail(frames_line, "frame count must be a non-negative integer, got {}", n);
     out.header_frames = static_cast<int>(n);
   }
   {
@@ -354,7 +362,8 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
     std::string_view t = c.token();
     const int l2 = (c.skip_space(), c.line());
     std::string_view t2 = c.token();
-    if (!iequals(t, "Frame")) c.fail(ln, "expected 'Frame Time:', got '{}'", t.empty() ? "end of file" : Cursor::clip(t));
+    if (!iequals(t, "Frame"))
+      c.fail(ln, "expected 'Frame Time:', got '{}'", t.empty() ? "end of file" : Cursor::clip(t));
     if (iequals(t2, "Time")) {
       const int l3 = (c.skip_space(), c.line());
       if (c.token() != ":") c.fail(l3, "expected ':' after 'Frame Time'");
@@ -402,7 +411,9 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
         continue;
       }
       size_t e = i;
-      while (e < s.size() && s[e] != ' ' && s[e] != '\t' && s[e] != '\r' && s[e] != '\n' && s[e] != '\f' && s[e] != '\v') ++e;
+      while (e < s.size() && s[e] != ' ' && s[e] != '\t' && s[e] != '\r' && s[e] != '\n' && s[e] != '\f' &&
+             s[e] != '\v')
+        ++e;
       std::string_view tok = s.substr(i, e - i);
       const double v = c.parse_number(tok, line, "motion value");
       ++count;
@@ -425,8 +436,7 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
     ++data_lines;
   }
   if (truncated_last) {
-    if (opt.strict)
-      c.fail(truncated_line, "expected {} values, got {} (truncated file?)", C, truncated_count);
+    if (opt.strict) c.fail(truncated_line, "expected {} values, got {} (truncated file?)", C, truncated_count);
     out.warnings.push_back(fmt::format("[bvh] {}:{}: last line has {} of {} values (truncated file?); dropped", path,
                                        truncated_line, truncated_count, C));
   }
@@ -435,7 +445,8 @@ BvhData parse_bvh(std::string_view text, const std::string& path, const BvhReadO
       c.fail(frames_line, "Frames: says {} but {} data lines follow (use --lenient to load the smaller count)",
              out.header_frames, data_lines);
     out.warnings.push_back(fmt::format("[bvh] {}:{}: Frames: says {} but {} data lines follow; using {}", path,
-                                       frames_line, out.header_frames, data_lines, std::min(data_lines, out.header_frames)));
+                                       frames_line, out.header_frames, data_lines,
+                                       std::min(data_lines, out.header_frames)));
   }
   out.frames = std::min(data_lines, out.header_frames);
   out.values.resize(static_cast<size_t>(out.frames) * C);

@@ -64,8 +64,8 @@ std::string format_bvh(const BvhData& b) {
   for (size_t i = 1; i < sk.joints.size(); ++i)
     SB_CHECK(sk.joints[i].parent >= 0 && sk.joints[i].parent < static_cast<int>(i),
              "[bvh] {}: joint '{}' is not in depth-first order", b.path, sk.joints[i].name);
-  SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels, "[bvh] {}: {} values for {} frames x {} channels",
-           b.path, b.values.size(), b.frames, sk.num_channels);
+  SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels,
+           "[bvh] {}: {} values for {} frames x {} channels", b.path, b.values.size(), b.frames, sk.num_channels);
   std::string o;
   o.reserve(1024 + b.values.size() * 11);
   o += "HIERARCHY\n";

@@ -18,8 +18,8 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "checkpoint tensor payl
 namespace sb::io {
 namespace {
 
-constexpr size_t kFixedHeader = 24;       // magic, version, kind length, file size
-constexpr size_t kMinEntry = 1 + 4 + 1 + 8;  // tag, name length, 1-byte name, payload length
+constexpr size_t kFixedHeader = 24;                    // magic, version, kind length, file size
+constexpr size_t kMinEntry = 1 + 4 + 1 + 8;            // tag, name length, 1-byte name, payload length
 constexpr size_t kMinFile = kFixedHeader + 1 + 8 + 8;  // + 1-byte kind, entry count, checksum
 constexpr uint32_t kMaxKind = 64;
 constexpr uint32_t kMaxName = 1024;
@@ -80,8 +80,8 @@ struct Reader {
   std::string ctx;  // "entry 3 ('name')": which part of the file is being read
 
   void need(uint64_t n, const char* what) const {
-    SB_CHECK(uint64_t(end - pos) >= n, "[checkpoint] {}: truncated at byte {}: expected {} ({} bytes) at byte {}{}{}", src,
-             end, what, n, pos, ctx.empty() ? "" : " in ", ctx);
+    SB_CHECK(uint64_t(end - pos) >= n, "[checkpoint] {}: truncated at byte {}: expected {} ({} bytes) at byte {}{}{}",
+             src, end, what, n, pos, ctx.empty() ? "" : " in ", ctx);
   }
   uint8_t u8(const char* what) {
     need(1, what);
@@ -166,10 +166,14 @@ std::string where(const std::string& source) { return source.empty() ? "" : sour
 
 const char* entry_type_name(EntryType t) {
   switch (t) {
-    case EntryType::Tensor: return "tensor";
-    case EntryType::Text: return "text";
-    case EntryType::I64: return "int64";
-    case EntryType::F64: return "double";
+    case EntryType::Tensor:
+      return "tensor";
+    case EntryType::Text:
+      return "text";
+    case EntryType::I64:
+      return "int64";
+    case EntryType::F64:
+      return "double";
   }
   return "unknown";
 }
@@ -366,8 +370,7 @@ Checkpoint Checkpoint::from_bytes(const uint8_t* data, size_t size, const std::s
            size - declared, declared);
   // 4. Checksum over everything before it.
   const size_t body = size - 8;
-  SB_CHECK(crc64(data, body) == get_u64(data + body), "[checkpoint] {}: checksum mismatch: the file is corrupted",
-           src);
+  SB_CHECK(crc64(data, body) == get_u64(data + body), "[checkpoint] {}: checksum mismatch: the file is corrupted", src);
 
   // 5. Structure. Only a writer bug or a deliberately crafted file gets past the checksum with a bad
   // structure, but the parse is bounds-checked regardless: no length is trusted before it is compared
@@ -434,12 +437,16 @@ Checkpoint Checkpoint::from_bytes(const uint8_t* data, size_t size, const std::s
     // The payload length is checked against what remains before a byte is allocated for it.
     const uint8_t* pp = r.take(len, "the payload");
     switch (e.type) {
-      case EntryType::Tensor: e.bytes.assign(pp, pp + len); break;
+      case EntryType::Tensor:
+        e.bytes.assign(pp, pp + len);
+        break;
       case EntryType::Text:
         e.text.assign(reinterpret_cast<const char*>(pp), static_cast<size_t>(len));
         SB_CHECK(valid_utf8(e.text), "[checkpoint] {}: entry '{}': text is not valid UTF-8", src, e.name);
         break;
-      case EntryType::I64: e.i64 = static_cast<int64_t>(get_u64(pp)); break;
+      case EntryType::I64:
+        e.i64 = static_cast<int64_t>(get_u64(pp));
+        break;
       case EntryType::F64: {
         const uint64_t bits = get_u64(pp);
         std::memcpy(&e.f64, &bits, 8);

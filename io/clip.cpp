@@ -102,9 +102,10 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
   // ends sit half a 30 fps frame before the named one).
   const double dur = (full.frames - 1) * full.frame_time;
   if (opt.to_s && *opt.to_s > dur + full.frame_time)
-    clip.warnings.push_back(fmt::format("[clip] {}: the cut ends at {:.3f} s, past the clip's end ({} frames, {:.3f} s); "
-                                        "clamped to its last frame",
-                                        full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
+    clip.warnings.push_back(
+        fmt::format("[clip] {}: the cut ends at {:.3f} s, past the clip's end ({} frames, {:.3f} s); "
+                    "clamped to its last frame",
+                    full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
   BvhData b;
   b.path = full.path;
   b.skeleton = full.skeleton;
@@ -121,16 +122,16 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
   SourceAnalysis an = analyse_source(b, up);
   const auto& js = b.skeleton.joints;
   if (!an.collapsed.empty())
-    clip.warnings.push_back(fmt::format("[skeleton] {}: static root '{}'{} collapsed; '{}' is the root", b.path,
-                                        js[an.collapsed[0]].name,
-                                        an.collapsed.size() > 1 ? fmt::format(" and {} more", an.collapsed.size() - 1) : "",
-                                        js[an.motion_root].name));
+    clip.warnings.push_back(fmt::format(
+        "[skeleton] {}: static root '{}'{} collapsed; '{}' is the root", b.path, js[an.collapsed[0]].name,
+        an.collapsed.size() > 1 ? fmt::format(" and {} more", an.collapsed.size() - 1) : "", js[an.motion_root].name));
 
   // 3. Family and kept joints.
   const Selection sel = select_skeleton(an.view, opt.select, b.path);
 
   // 4. Units.
-  const UnitDecision ud = decide_unit_scale(opt.unit_scale, sel.family, sel.family_scale, an.h_file_units, js[0].offset.y());
+  const UnitDecision ud =
+      decide_unit_scale(opt.unit_scale, sel.family, sel.family_scale, an.h_file_units, js[0].offset.y());
   if (!ud.warning.empty()) clip.warnings.push_back(ud.warning);
   const double s = ud.scale;
   clip.unit_scale = s;
@@ -150,8 +151,10 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
     sk.names.push_back(js[src].name);
     sk.source_index.push_back(src);
     sk.orders.push_back(js[src].rotation_order());
-    if (m == 0) sk.offsets.push_back(s * (up * (rf.p + rf.R * js[src].offset)));
-    else sk.offsets.push_back(s * js[src].offset);
+    if (m == 0)
+      sk.offsets.push_back(s * (up * (rf.p + rf.R * js[src].offset)));
+    else
+      sk.offsets.push_back(s * js[src].offset);
   }
 
   // Position channels on non-root joints are ignored; say so when they move the joint off its OFFSET.
@@ -163,15 +166,17 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
       if (!jj.has_position_channels()) continue;
       const double len = jj.offset.norm();
       double dev = 0;
-      for (int t = 0; t < b.frames; ++t) dev = std::max(dev, (joint_local_translation(jj, b.frame(t)) - jj.offset).norm());
+      for (int t = 0; t < b.frames; ++t)
+        dev = std::max(dev, (joint_local_translation(jj, b.frame(t)) - jj.offset).norm());
       if (dev > std::max(0.01 * len, 1e-5)) {
         if (!moved++) first = fmt::format("'{}' by up to {:.3g} (bone {:.3g})", jj.name, dev, len);
       }
     }
     if (moved)
-      clip.warnings.push_back(fmt::format("[bvh] {}: {} joint(s) have translation channels deviating > 1% of the bone "
-                                          "length from their OFFSET (first: {}); OFFSETs are used",
-                                          b.path, moved, first));
+      clip.warnings.push_back(
+          fmt::format("[bvh] {}: {} joint(s) have translation channels deviating > 1% of the bone "
+                      "length from their OFFSET (first: {}); OFFSETs are used",
+                      b.path, moved, first));
   }
 
   // 6. Motion at the source rate.

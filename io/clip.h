@@ -14,9 +14,9 @@
 namespace sb::io {
 
 struct LoadOptions {
-  BvhReadOptions read;                 // strict / lenient
-  SelectOptions select;                // family, joints, contacts, contact threshold, contact order
-  std::string unit_scale = "auto";     // auto | ganimator | <factor>
+  BvhReadOptions read;              // strict / lenient
+  SelectOptions select;             // family, joints, contacts, contact threshold, contact order
+  std::string unit_scale = "auto";  // auto | ganimator | <factor>
   FpsMode fps_mode = FpsMode::automatic;
   std::optional<double> from_s, to_s;  // trimming by time (seconds of the source clip)
   char up_axis = 'y';                  // 'y' | 'z' (z-up files are turned to +Y up)
@@ -30,7 +30,7 @@ struct SourceAnalysis {
   std::vector<int> collapsed;  // static roots collapsed, top first
   int motion_root = 0;
   JointView view;
-  double h_file_units = 0;     // median over frames of (root height - lowest joint height)
+  double h_file_units = 0;  // median over frames of (root height - lowest joint height)
 };
 SourceAnalysis analyse_source(const BvhData& bvh, const Eigen::Matrix3d& up);
 

@@ -1,7 +1,7 @@
 // BVH export of SPEC §9. Full rig: the source hierarchy as read, dropped joints at their rest pose; a
 // collapsed static root comes back static, the motion root below it carrying 6 channels (the one
-// departure from "other joints: 3 rotation channels", needed for the file to read back the same). Kept rig: only the model's joints, depth-first with
-// children by model index. Checked by tests/io/test_features.cpp.
+// departure from "other joints: 3 rotation channels", needed for the file to read back the same). Kept rig: only the
+// model's joints, depth-first with children by model index. Checked by tests/io/test_features.cpp.
 #include "io/export.h"
 
 #include <algorithm>
@@ -57,10 +57,11 @@ void check_readable(const BvhData& b, const std::string& path) {
   }
   const int nch = b.skeleton.num_channels;
   for (size_t i = 0; i < b.values.size(); ++i)
-    SB_CHECK(ok(b.values[i]),
-             "[export] {}: frame {} channel {} is {} (not a finite number within ±1e9): the model's output is unusable; "
-             "nothing was written",
-             path, nch ? i / nch : 0, nch ? i % nch : 0, b.values[i]);
+    SB_CHECK(
+        ok(b.values[i]),
+        "[export] {}: frame {} channel {} is {} (not a finite number within ±1e9): the model's output is unusable; "
+        "nothing was written",
+        path, nch ? i / nch : 0, nch ? i % nch : 0, b.values[i]);
 }
 
 }  // namespace
@@ -68,8 +69,8 @@ void check_readable(const BvhData& b, const std::string& path) {
 BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
                    const std::string& path) {
   const int J = sk.num_joints();
-  SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J, "[export] {}: motion has no frames or wrong size",
-           path);
+  SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J,
+           "[export] {}: motion has no frames or wrong size", path);
   // The indices below come from a model file: load_model checks them, and export refuses them on its own
   // too, since an index out of range here would write outside a buffer.
   const int N = static_cast<int>(rig.bvh.joints.size());
@@ -78,7 +79,8 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
            "[export] {}: the skeleton's arrays do not match its {} joints", path, J);
   for (int j = 0; j < J; ++j) {
     SB_CHECK(j == 0 ? sk.parents[0] == -1 : sk.parents[j] >= 0 && sk.parents[j] < j,
-             "[export] {}: joint {} has parent {}; parents must be lower indices, the root's -1", path, j, sk.parents[j]);
+             "[export] {}: joint {} has parent {}; parents must be lower indices, the root's -1", path, j,
+             sk.parents[j]);
     SB_CHECK(sk.source_index[j] >= 0 && sk.source_index[j] < N, "[export] {}: source_index[{}] = {} is outside 0..{}",
              path, j, sk.source_index[j], N - 1);
   }
@@ -134,7 +136,8 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       const Eigen::Vector3d p = upT * m.root_positions[t] * su;
       f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
       put_rotation(f + 3, upT * m.rot(t, 0, J), sk.orders[0]);
-      for (int i = 1; i < J; ++i) put_rotation(f + ob.joints[i].first_channel, m.rot(t, order[i], J), sk.orders[order[i]]);
+      for (int i = 1; i < J; ++i)
+        put_rotation(f + ob.joints[i].first_channel, m.rot(t, order[i], J), sk.orders[order[i]]);
     }
     check_readable(out, path);
     return out;
@@ -175,8 +178,10 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   }
   std::vector<Eigen::Matrix3d> rest(N, Eigen::Matrix3d::Identity());
   for (int i = 0; i < N; ++i) {
-    if (opt.dropped_pose == DroppedPose::mean) rest[i] = rig.rest_mean[i];
-    else if (opt.dropped_pose == DroppedPose::first) rest[i] = rig.rest_first[i];
+    if (opt.dropped_pose == DroppedPose::mean)
+      rest[i] = rig.rest_mean[i];
+    else if (opt.dropped_pose == DroppedPose::first)
+      rest[i] = rig.rest_first[i];
   }
   for (int c : rig.collapsed) rest[c] = rig.rest_first[c];  // collapsed roots are constant by definition
   out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
@@ -195,9 +200,12 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       const int rc = ob.joints[i].first_channel + ((i == 0 || (chain && i == rig.motion_root)) ? 3 : 0);
       const EulerOrder o = src[i].rotation_order();
       const int mj = model_of[i];
-      if (i == rig.motion_root) put_rotation(f + rc, Rc.transpose() * G, o);
-      else if (mj > 0) put_rotation(f + rc, m.rot(t, mj, J), o);
-      else put_rotation(f + rc, rest[i], o);
+      if (i == rig.motion_root)
+        put_rotation(f + rc, Rc.transpose() * G, o);
+      else if (mj > 0)
+        put_rotation(f + rc, m.rot(t, mj, J), o);
+      else
+        put_rotation(f + rc, rest[i], o);
     }
   }
   check_readable(out, path);

@@ -8,8 +8,8 @@ namespace sb::io {
 
 Eigen::MatrixXd encode_features(const Skeleton& sk, const Motion& m, const Eigen::MatrixXd& contacts, Rot6d layout) {
   const int J = sk.num_joints(), nc = sk.num_contacts(), T = m.frames;
-  SB_CHECK(contacts.rows() == nc && contacts.cols() == T, "[features] contacts are {}x{}, expected {}x{}", contacts.rows(),
-           contacts.cols(), nc, T);
+  SB_CHECK(contacts.rows() == nc && contacts.cols() == T, "[features] contacts are {}x{}, expected {}x{}",
+           contacts.rows(), contacts.cols(), nc, T);
   Eigen::MatrixXd F = Eigen::MatrixXd::Zero(sk.num_channels(), T);
   for (int t = 0; t < T; ++t) {
     for (int j = 0; j < J; ++j) F.block<6, 1>(6 * j, t) = matrix_to_6d(m.rot(t, j, J), layout);
@@ -35,8 +35,8 @@ Eigen::Vector2d begin_position(const Motion& m) {
   return {m.root_positions[0].x(), m.root_positions[0].z()};
 }
 
-DecodedMotion decode_features(const Skeleton& sk, const Eigen::MatrixXd& F, const Eigen::Vector2d& begin, double frame_time,
-                              Rot6d layout) {
+DecodedMotion decode_features(const Skeleton& sk, const Eigen::MatrixXd& F, const Eigen::Vector2d& begin,
+                              double frame_time, Rot6d layout) {
   const int J = sk.num_joints(), nc = sk.num_contacts(), T = static_cast<int>(F.cols());
   SB_CHECK(F.rows() == sk.num_channels(), "[features] {} channels, the skeleton needs C = 6 x {} = {}", F.rows(),
            sk.num_entities(), sk.num_channels());

@@ -8,7 +8,8 @@ namespace sb::io {
 
 FkResult forward_kinematics(const Skeleton& sk, const Motion& m) {
   const int J = sk.num_joints();
-  SB_CHECK(m.rotations.size() == static_cast<size_t>(m.frames) * J && m.root_positions.size() == static_cast<size_t>(m.frames),
+  SB_CHECK(m.rotations.size() == static_cast<size_t>(m.frames) * J &&
+               m.root_positions.size() == static_cast<size_t>(m.frames),
            "[fk] motion holds {} rotations / {} root positions for {} frames x {} joints", m.rotations.size(),
            m.root_positions.size(), m.frames, J);
   FkResult r;

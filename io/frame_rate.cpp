@@ -86,12 +86,15 @@ Motion apply_frame_plan(const Motion& s, int J, const FramePlan& p) {
   return o;
 }
 
-FrameRange trim_range(int N, double ft, std::optional<double> from_s, std::optional<double> to_s, const std::string& path) {
+FrameRange trim_range(int N, double ft, std::optional<double> from_s, std::optional<double> to_s,
+                      const std::string& path) {
   FrameRange r{0, N - 1};
   const double dur = (N - 1) * ft;
   if (from_s) {
-    SB_CHECK(std::isfinite(*from_s) && *from_s >= 0, "[trim] --from must be a non-negative time in seconds, got {}", *from_s);
-    SB_CHECK(*from_s <= dur + 1e-9, "[trim] {}: --from {} s is past the end of the clip ({:.3f} s)", path, *from_s, dur);
+    SB_CHECK(std::isfinite(*from_s) && *from_s >= 0, "[trim] --from must be a non-negative time in seconds, got {}",
+             *from_s);
+    SB_CHECK(*from_s <= dur + 1e-9, "[trim] {}: --from {} s is past the end of the clip ({:.3f} s)", path, *from_s,
+             dur);
     r.first = static_cast<int>(std::ceil(*from_s / ft - 0.01));  // 1% of a frame: files round their frame time
   }
   if (to_s) {

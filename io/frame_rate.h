@@ -14,10 +14,10 @@ enum class FpsMode { automatic, ganimator, native };
 FpsMode parse_fps_mode(const std::string& s);  // "auto" | "ganimator" | "native"
 
 struct FramePlan {
-  std::vector<int> i0, i1;   // source frames per output frame
-  std::vector<double> w;     // weight of i1 (0 for exact strides)
-  double frame_time = 0;     // effective frame time of the output
-  std::string rule;          // for inspect
+  std::vector<int> i0, i1;  // source frames per output frame
+  std::vector<double> w;    // weight of i1 (0 for exact strides)
+  double frame_time = 0;    // effective frame time of the output
+  std::string rule;         // for inspect
   int frames() const { return static_cast<int>(i0.size()); }
 };
 

@@ -76,9 +76,7 @@ std::string read_input_file(const std::string& path, uint64_t max_bytes, const c
 
 TextStart check_text_encoding(std::string_view t, const std::string& path, const char* who) {
   auto starts = [&](std::string_view p) { return t.substr(0, p.size()) == p; };
-  auto fail = [&](const char* kind) {
-    SB_FAIL("[{}] {}: is {} text; save it as UTF-8 or ASCII", who, path, kind);
-  };
+  auto fail = [&](const char* kind) { SB_FAIL("[{}] {}: is {} text; save it as UTF-8 or ASCII", who, path, kind); };
   using namespace std::string_view_literals;
   if (starts("\xFF\xFE\0\0"sv)) fail("UTF-32 (little-endian)");
   if (starts("\0\0\xFE\xFF"sv)) fail("UTF-32 (big-endian)");

@@ -16,12 +16,18 @@ namespace sb::io::json {
 
 const char* type_name(Type t) {
   switch (t) {
-    case Type::null: return "null";
-    case Type::boolean: return "a boolean";
-    case Type::number: return "a number";
-    case Type::string: return "a string";
-    case Type::array: return "an array";
-    case Type::object: return "an object";
+    case Type::null:
+      return "null";
+    case Type::boolean:
+      return "a boolean";
+    case Type::number:
+      return "a number";
+    case Type::string:
+      return "a string";
+    case Type::array:
+      return "an array";
+    case Type::object:
+      return "an object";
   }
   return "?";
 }
@@ -29,7 +35,6 @@ const char* type_name(Type t) {
 // ---- Value -------------------------------------------------------------------------------------------
 
 Value::Value(double d) : type_(Type::number), num_(d), str_(format_number(d)) {}
-
 
 Value Value::array(Array items) {
   Value v;
@@ -104,8 +109,7 @@ uint64_t Value::as_uint64() const {
   const char* e = b + str_.size();
   if (is_integer_text(str_) && str_[0] != '-') {
     auto r = std::from_chars(b, e, out);
-    SB_CHECK(r.ec == std::errc() && r.ptr == e, "[json] {}: {} does not fit an unsigned 64-bit integer", where(),
-             str_);
+    SB_CHECK(r.ec == std::errc() && r.ptr == e, "[json] {}: {} does not fit an unsigned 64-bit integer", where(), str_);
     return out;
   }
   SB_CHECK(std::isfinite(num_) && std::floor(num_) == num_ && num_ >= 0 && num_ < 18446744073709551616.0,
@@ -174,11 +178,16 @@ Value& Value::set(const std::string& key, Value v) {
 bool Value::operator==(const Value& o) const {
   if (type_ != o.type_) return false;
   switch (type_) {
-    case Type::null: return true;
-    case Type::boolean: return bool_ == o.bool_;
-    case Type::number: return num_ == o.num_;
-    case Type::string: return str_ == o.str_;
-    case Type::array: return arr_ == o.arr_;
+    case Type::null:
+      return true;
+    case Type::boolean:
+      return bool_ == o.bool_;
+    case Type::number:
+      return num_ == o.num_;
+    case Type::string:
+      return str_ == o.str_;
+    case Type::array:
+      return arr_ == o.arr_;
     case Type::object:
       if (obj_.size() != o.obj_.size()) return false;
       for (const auto& m : obj_) {
@@ -247,8 +256,12 @@ class Parser {
     const int line = line_, col = col_;
     Value v;
     switch (peek()) {
-      case '{': v = object(depth); break;
-      case '[': v = array(depth); break;
+      case '{':
+        v = object(depth);
+        break;
+      case '[':
+        v = array(depth);
+        break;
       case '"':
         v.type_ = Type::string;
         v.str_ = string();
@@ -261,7 +274,9 @@ class Parser {
         expect_word("false");
         v = Value(false);
         break;
-      case 'n': expect_word("null"); break;
+      case 'n':
+        expect_word("null");
+        break;
       default:
         if (peek() == '-' || (peek() >= '0' && peek() <= '9')) {
           v = number();
@@ -340,10 +355,14 @@ class Parser {
     for (int i = 0; i < 4; ++i) {
       const int c = peek();
       unsigned d;
-      if (c >= '0' && c <= '9') d = c - '0';
-      else if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
-      else if (c >= 'A' && c <= 'F') d = c - 'A' + 10;
-      else fail("expected 4 hex digits after \\u");
+      if (c >= '0' && c <= '9')
+        d = c - '0';
+      else if (c >= 'a' && c <= 'f')
+        d = c - 'a' + 10;
+      else if (c >= 'A' && c <= 'F')
+        d = c - 'A' + 10;
+      else
+        fail("expected 4 hex digits after \\u");
       u = u * 16 + d;
       advance();
     }
@@ -373,10 +392,14 @@ class Parser {
     const unsigned char b0 = static_cast<unsigned char>(s_[pos_]);
     int n;
     unsigned cp, min;
-    if (b0 >= 0xC2 && b0 <= 0xDF) n = 1, cp = b0 & 0x1F, min = 0x80;
-    else if (b0 >= 0xE0 && b0 <= 0xEF) n = 2, cp = b0 & 0x0F, min = 0x800;
-    else if (b0 >= 0xF0 && b0 <= 0xF4) n = 3, cp = b0 & 0x07, min = 0x10000;
-    else fail("invalid UTF-8 byte 0x{:02x} in a string", b0);
+    if (b0 >= 0xC2 && b0 <= 0xDF)
+      n = 1, cp = b0 & 0x1F, min = 0x80;
+    else if (b0 >= 0xE0 && b0 <= 0xEF)
+      n = 2, cp = b0 & 0x0F, min = 0x800;
+    else if (b0 >= 0xF0 && b0 <= 0xF4)
+      n = 3, cp = b0 & 0x07, min = 0x10000;
+    else
+      fail("invalid UTF-8 byte 0x{:02x} in a string", b0);
     if (pos_ + n >= s_.size()) fail("truncated UTF-8 character in a string");
     for (int i = 1; i <= n; ++i) {
       const unsigned char b = static_cast<unsigned char>(s_[pos_ + i]);
@@ -413,14 +436,30 @@ class Parser {
       advance();  // backslash
       const int e = peek();
       switch (e) {
-        case '"': out += '"'; break;
-        case '\\': out += '\\'; break;
-        case '/': out += '/'; break;
-        case 'b': out += '\b'; break;
-        case 'f': out += '\f'; break;
-        case 'n': out += '\n'; break;
-        case 'r': out += '\r'; break;
-        case 't': out += '\t'; break;
+        case '"':
+          out += '"';
+          break;
+        case '\\':
+          out += '\\';
+          break;
+        case '/':
+          out += '/';
+          break;
+        case 'b':
+          out += '\b';
+          break;
+        case 'f':
+          out += '\f';
+          break;
+        case 'n':
+          out += '\n';
+          break;
+        case 'r':
+          out += '\r';
+          break;
+        case 't':
+          out += '\t';
+          break;
         case 'u': {
           advance();
           unsigned cp = hex4();
@@ -437,7 +476,8 @@ class Parser {
           put_utf8(out, cp);
           continue;  // hex4 already advanced
         }
-        default: fail("invalid escape: backslash followed by {}", describe_here());
+        default:
+          fail("invalid escape: backslash followed by {}", describe_here());
       }
       advance();
     }
@@ -522,16 +562,32 @@ std::string quote(const std::string& s) {
   out += '"';
   for (unsigned char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\f': out += "\\f"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
-        if (c < 0x20) out += fmt::format("\\u{:04x}", c);
-        else out += static_cast<char>(c);
+        if (c < 0x20)
+          out += fmt::format("\\u{:04x}", c);
+        else
+          out += static_cast<char>(c);
     }
   }
   out += '"';
@@ -546,10 +602,18 @@ void write(std::string& out, const Value& v, int indent, int level) {
     out.append(static_cast<size_t>(indent) * lvl, ' ');
   };
   switch (v.type()) {
-    case Type::null: out += "null"; return;
-    case Type::boolean: out += v.as_bool() ? "true" : "false"; return;
-    case Type::number: out += v.number_text(); return;
-    case Type::string: out += quote(v.as_string()); return;
+    case Type::null:
+      out += "null";
+      return;
+    case Type::boolean:
+      out += v.as_bool() ? "true" : "false";
+      return;
+    case Type::number:
+      out += v.number_text();
+      return;
+    case Type::string:
+      out += quote(v.as_string());
+      return;
     case Type::array: {
       const auto& a = v.as_array();
       if (a.empty()) {

@@ -64,7 +64,7 @@ class Value {
   const Value& at(const std::string& key) const;
 
   // Building.
-  Value& push(Value v);                       // array append; returns the new element
+  Value& push(Value v);                         // array append; returns the new element
   Value& set(const std::string& key, Value v);  // object: replace or append
 
   // Source position (1-based) of the value's first character; 0 for values built in code.

@@ -24,8 +24,8 @@ struct Skeleton {
   int num_joints() const { return static_cast<int>(names.size()); }
   int num_contacts() const { return static_cast<int>(contacts.size()); }
   int num_entities() const { return num_joints() + num_contacts() + 1; }  // E = J + n_c + 1
-  int num_channels() const { return 6 * num_entities(); }                   // C = 6E
-  int index_of(const std::string& name) const;                              // -1 if absent
+  int num_channels() const { return 6 * num_entities(); }                 // C = 6E
+  int index_of(const std::string& name) const;                            // -1 if absent
 };
 
 // Frames at the effective rate; rotations[t * J + j] is joint j's local rotation (global for the root).
@@ -41,10 +41,10 @@ struct Motion {
 
 // The user's source hierarchy, for `export_rig = full` and for exporting in source units.
 struct SourceRig {
-  BvhSkeleton bvh;                       // the full parsed hierarchy (raw names, file units, End Sites)
-  double unit_scale = 1.0;               // metres per file unit
-  std::vector<int> collapsed;            // static roots collapsed above the motion root, top first
-  int motion_root = 0;                   // index (in bvh.joints) of the joint that became the root
+  BvhSkeleton bvh;                                   // the full parsed hierarchy (raw names, file units, End Sites)
+  double unit_scale = 1.0;                           // metres per file unit
+  std::vector<int> collapsed;                        // static roots collapsed above the motion root, top first
+  int motion_root = 0;                               // index (in bvh.joints) of the joint that became the root
   Eigen::Matrix3d up = Eigen::Matrix3d::Identity();  // file frame -> internal +Y-up frame (up_axis)
   // Per source joint: local rotation of the first frame, the chordal mean over the clip (projected to a
   // rotation), and, for collapsed static roots, their constant translation (file units).
@@ -59,11 +59,11 @@ struct Clip {
   Motion motion;
   SourceRig rig;
   double unit_scale = 1.0;
-  std::string unit_rule;       // how the scale was decided ("family mixamo24", "generic height rule", ...)
-  double hip_height_m = 0;     // median over frames of root height - lowest joint height, metres
+  std::string unit_rule;    // how the scale was decided ("family mixamo24", "generic height rule", ...)
+  double hip_height_m = 0;  // median over frames of root height - lowest joint height, metres
   double source_frame_time = 0;
-  int source_frames = 0;       // after trimming, before frame-rate conversion
-  std::string fps_rule;        // how the frame rate was converted
+  int source_frames = 0;                  // after trimming, before frame-rate conversion
+  std::string fps_rule;                   // how the frame rate was converted
   std::vector<std::string> family_notes;  // why this family (each template's verdict)
   std::vector<std::string> warnings;
 };

@@ -12,7 +12,8 @@ namespace sb::io {
 
 namespace {
 long long next_level(long long L, PyramidRate rate) {
-  long long n = rate == PyramidRate::ganimator ? (4 * L) / 3 : static_cast<long long>(std::floor(static_cast<double>(L) * 1.333));
+  long long n =
+      rate == PyramidRate::ganimator ? (4 * L) / 3 : static_cast<long long>(std::floor(static_cast<double>(L) * 1.333));
   if (n == L) ++n;
   return n;
 }
@@ -31,7 +32,8 @@ std::vector<int> raw_levels(int T, PyramidRate rate) {
 }  // namespace
 
 std::vector<int> pyramid_lengths(int T, PyramidRate rate) {
-  SB_CHECK(T >= 15, "[pyramid] a clip of {} frames is too short: the coarsest level floor(T/5) must be >= 3 (T >= 15)", T);
+  SB_CHECK(T >= 15, "[pyramid] a clip of {} frames is too short: the coarsest level floor(T/5) must be >= 3 (T >= 15)",
+           T);
   return raw_levels(T, rate);
 }
 

@@ -39,9 +39,15 @@ Eigen::Matrix3d axis_rotation(int axis, double t) {
   const double c = std::cos(t), s = std::sin(t);
   Eigen::Matrix3d R;
   switch (axis) {
-    case 0: R << 1, 0, 0, 0, c, -s, 0, s, c; break;
-    case 1: R << c, 0, s, 0, 1, 0, -s, 0, c; break;
-    default: R << c, -s, 0, s, c, 0, 0, 0, 1; break;
+    case 0:
+      R << 1, 0, 0, 0, c, -s, 0, s, c;
+      break;
+    case 1:
+      R << c, 0, s, 0, 1, 0, -s, 0, c;
+      break;
+    default:
+      R << c, -s, 0, s, c, 0, 0, 0, 1;
+      break;
   }
   return R;
 }

@@ -12,7 +12,7 @@ namespace sb::io {
 // joint lists its rotation channels. {2, 1, 0} is "ZYX" (CMU files).
 struct EulerOrder {
   std::array<int, 3> axes{0, 1, 2};
-  std::string name() const;                  // "XYZ", "ZYX", ...
+  std::string name() const;                       // "XYZ", "ZYX", ...
   static EulerOrder parse(const std::string& s);  // case-insensitive "xyz"...; throws sb::Error otherwise
   bool operator==(const EulerOrder& o) const { return axes == o.axes; }
   bool operator!=(const EulerOrder& o) const { return axes != o.axes; }

@@ -65,7 +65,7 @@ const std::vector<FamilyInfo>& families() {
     // cmu25: cmu31 without the six joints below the hands (finger bases, index tips, thumbs).
     FamilyInfo c25 = c31;
     c25.name = "cmu25";
-    const std::vector<std::string> hand_leaves = {"LeftFingerBase", "LeftHandIndex1", "LThumb",
+    const std::vector<std::string> hand_leaves = {"LeftFingerBase",  "LeftHandIndex1",  "LThumb",
                                                   "RightFingerBase", "RightHandIndex1", "RThumb"};
     c25.joints.erase(std::remove_if(c25.joints.begin(), c25.joints.end(),
                                     [&](const std::string& n) {
@@ -124,11 +124,11 @@ namespace {
 
 // A candidate kept set under a template; `missing` lists what did not resolve.
 struct Attempt {
-  std::vector<int> kept;     // view indices, model order
-  std::vector<int> contacts; // view indices
+  std::vector<int> kept;      // view indices, model order
+  std::vector<int> contacts;  // view indices
   int exact = 0;
   std::vector<std::string> missing;
-  std::string why_not;       // non-empty when incomplete or not ancestor-closed
+  std::string why_not;  // non-empty when incomplete or not ancestor-closed
 };
 
 // Rule (4): every kept joint but the root has its view parent kept; the view root is kept.
@@ -179,8 +179,10 @@ Attempt try_family(const JointView& v, const FamilyInfo& f, ContactOrder order) 
           a.contacts.push_back(k);
     }
     a.exact = n;
-    if (n != want) a.why_not = fmt::format("{} joints, not {}", n, want);
-    else if (a.contacts.size() != 6) a.why_not = fmt::format("{} contact joints found, not 6", a.contacts.size());
+    if (n != want)
+      a.why_not = fmt::format("{} joints, not {}", n, want);
+    else if (a.contacts.size() != 6)
+      a.why_not = fmt::format("{} contact joints found, not 6", a.contacts.size());
     return a;
   }
   std::vector<char> used(n, 0);
@@ -296,7 +298,9 @@ Selection select_skeleton(const JointView& v, const SelectOptions& opt, const st
     s.notes.push_back("generic family requested");
   } else if (opt.family != "auto") {
     const FamilyInfo* f = find_family(opt.family);
-    SB_CHECK(f, "[skeleton] unknown family '{}' (expected auto, generic, mixamo24, cmu31, cmu25, bandai21, elephant40 or crab56)",
+    SB_CHECK(f,
+             "[skeleton] unknown family '{}' (expected auto, generic, mixamo24, cmu31, cmu25, bandai21, elephant40 or "
+             "crab56)",
              opt.family);
     Attempt a = try_family(v, *f, opt.contact_order);
     SB_CHECK(a.why_not.empty(), "[skeleton] {}: family {} does not fit this skeleton: {}{}", path, f->name, a.why_not,
@@ -348,15 +352,16 @@ Selection select_skeleton(const JointView& v, const SelectOptions& opt, const st
     }
   }
   if (opt.contact_threshold) {
-    SB_CHECK(*opt.contact_threshold > 0, "[skeleton] --contact-threshold must be positive, got {}", *opt.contact_threshold);
+    SB_CHECK(*opt.contact_threshold > 0, "[skeleton] --contact-threshold must be positive, got {}",
+             *opt.contact_threshold);
     s.contact_threshold = *opt.contact_threshold;
   }
   s.kept = kept;
   s.parents = model_parents(v, kept);
   s.contacts = to_model(kept, contacts);
   for (size_t m = 1; m < kept.size(); ++m)
-    SB_CHECK(s.parents[m] >= 0 && s.parents[m] < static_cast<int>(m), "[skeleton] {}: joint '{}' comes before its parent",
-             path, v.names[kept[m]]);
+    SB_CHECK(s.parents[m] >= 0 && s.parents[m] < static_cast<int>(m),
+             "[skeleton] {}: joint '{}' comes before its parent", path, v.names[kept[m]]);
   return s;
 }
 

@@ -17,28 +17,28 @@ struct FamilyInfo {
   std::vector<std::string> joints;    // template names in model order (empty: "all joints", elephant/crab)
   std::vector<std::string> contacts;  // template contact names (ganimator order); empty: rule by name
   double contact_threshold = 0.018;
-  double scale = 1.0;                 // metres per file unit
-  bool keep_file_order = true;        // false only for mixamo24 (its listed order is the model order)
+  double scale = 1.0;           // metres per file unit
+  bool keep_file_order = true;  // false only for mixamo24 (its listed order is the model order)
 };
 const std::vector<FamilyInfo>& families();
 const FamilyInfo* find_family(const std::string& name);  // nullptr if unknown
 
 // The joints a selection works on: the file's joints below any collapsed static root, in depth-first order.
 struct JointView {
-  std::vector<int> source;               // indices into the BvhSkeleton
-  std::vector<std::string> names;        // stripped names
-  std::vector<int> parents;              // within the view, -1 for the root
-  std::vector<bool> constant_rotation;   // rotation channels constant within 1e-4 degrees over the clip
-  std::vector<double> median_height;     // median world height over frames, file units (generic contacts)
+  std::vector<int> source;              // indices into the BvhSkeleton
+  std::vector<std::string> names;       // stripped names
+  std::vector<int> parents;             // within the view, -1 for the root
+  std::vector<bool> constant_rotation;  // rotation channels constant within 1e-4 degrees over the clip
+  std::vector<double> median_height;    // median world height over frames, file units (generic contacts)
 };
 
 struct Selection {
   std::string family;
-  std::vector<int> kept;       // view indices, model order
-  std::vector<int> parents;    // model indices
-  std::vector<int> contacts;   // model indices
+  std::vector<int> kept;      // view indices, model order
+  std::vector<int> parents;   // model indices
+  std::vector<int> contacts;  // model indices
   double contact_threshold = 0.018;
-  double family_scale = 0;     // 0 for generic/custom: the height rule decides
+  double family_scale = 0;  // 0 for generic/custom: the height rule decides
   int exact_matches = 0;
   std::vector<std::string> notes;  // why this family (for inspect)
 };

@@ -58,8 +58,9 @@ UnitDecision decide_unit_scale(const std::string& unit_scale, const std::string&
     }
     d.scale = generic;
     d.rule = fmt::format("generic height rule (h = {:.4g} file units)", h);
-    d.warning = fmt::format("[units] family {} scale x{} gives a hip height of {:.3g} m, outside 0.3-3 m; using the height rule: x{}",
-                            family, family_scale, hip, generic);
+    d.warning = fmt::format(
+        "[units] family {} scale x{} gives a hip height of {:.3g} m, outside 0.3-3 m; using the height rule: x{}",
+        family, family_scale, hip, generic);
     return d;
   }
   d.scale = generic;

@@ -18,10 +18,10 @@ struct AdamHyper {
 
 // adam_update: one step over n elements, the step count read through `step`.
 // gpu::increment_step: *step += 1 on the device (the CPU increments its step tensor in place).
-#define SB_ADAM_KERNELS(X, T)                                                                                          \
-  X(T, FLOATS, void, adam_update, "adam_update",                                                                       \
-    (int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h))                                \
-  X(T, GPU_INT64, void, increment_step, "increment_step", (T* step))
+#define SB_ADAM_KERNELS(X, T)                                                            \
+  X(T, FLOATS, void, adam_update, "adam_update",                                         \
+    (int64_t n, T * p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h)) \
+  X(T, GPU_INT64, void, increment_step, "increment_step", (T * step))
 
 SB_DECLARE_CPU_KERNELS(SB_ADAM_KERNELS)
 

@@ -7,8 +7,8 @@
 #include "kernels/error.h"
 
 // SB_CHECK(cond, "[op] expected {}, got {}", a, b): throws sb::Error carrying file and line.
-#define SB_CHECK(cond, ...)                                                     \
-  do {                                                                          \
+#define SB_CHECK(cond, ...)                                                         \
+  do {                                                                              \
     if (!(cond)) ::sb::throw_error(__FILE__, __LINE__, ::fmt::format(__VA_ARGS__)); \
   } while (0)
 #define SB_FAIL(...) ::sb::throw_error(__FILE__, __LINE__, ::fmt::format(__VA_ARGS__))

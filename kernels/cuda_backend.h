@@ -10,8 +10,8 @@ namespace sb::cuda {
 
 enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
 
-bool compiled();      // this build has the CUDA backend
-bool available();     // ... and a usable device is present
+bool compiled();            // this build has the CUDA backend
+bool available();           // ... and a usable device is present
 std::string device_name();  // "NVIDIA H100 80GB HBM3 (cuda:0)", or "" without a device
 int device_count();
 void* device_malloc(size_t bytes);

@@ -14,17 +14,24 @@
 namespace sb::kern {
 
 enum class UnaryOp : int {
-  Neg, Abs, Exp, Log, Sqrt, Sigmoid, Tanh, Square,
-  LeakyRelu,        // p = slope
-  LeakyMask,        // 1 if x > 0 else p (the derivative of leaky_relu, piecewise constant)
-  PowScalar,        // x^p
-  AddScalar,        // x + p
-  MulScalar,        // x * p
-  RsubScalar,       // p - x
-  ClampMin,         // max(x, p)
-  StepGt,           // 1 if x > p else 0
-  ReciprocalOrZero, // 1/x if x != 0 else 0 (norm gradients are 0 at 0)
-  Sign,             // -1, 0, 1
+  Neg,
+  Abs,
+  Exp,
+  Log,
+  Sqrt,
+  Sigmoid,
+  Tanh,
+  Square,
+  LeakyRelu,         // p = slope
+  LeakyMask,         // 1 if x > 0 else p (the derivative of leaky_relu, piecewise constant)
+  PowScalar,         // x^p
+  AddScalar,         // x + p
+  MulScalar,         // x * p
+  RsubScalar,        // p - x
+  ClampMin,          // max(x, p)
+  StepGt,            // 1 if x > p else 0
+  ReciprocalOrZero,  // 1/x if x != 0 else 0 (norm gradients are 0 at 0)
+  Sign,              // -1, 0, 1
 };
 
 enum class BinaryOp : int { Add, Sub, Mul, Div };
@@ -43,21 +50,21 @@ using other_float_t = std::conditional_t<std::is_same<T, float>::value, double, 
 // count_nonfinite: the number of non-finite values among n (for SKELBLEND_CHECK_NUMERICS); the GPU twin
 //   synchronises (it returns a host value).
 // gpu::fill: dst[i] = T(v) (the CPU fills in Tensor::fill_).
-#define SB_ELEMENTWISE_KERNELS(X, T)                                                                                   \
-  X(T, FLOATS, void, unary, "unary", (UnaryOp op, int64_t n, const T* x, T* y, double p))                              \
-  X(T, FLOATS, void, binary, "binary",                                                                                 \
-    (BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,        \
-     T* out))                                                                                                          \
-  X(T, FLOATS, void, where, "where",                                                                                   \
-    (int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,      \
-     const int64_t* sb, T* out))                                                                                       \
-  X(T, ALL, void, copy_strided, "copy_strided",                                                                        \
-    (int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst))                                         \
-  X(T, ALL, void, copy_into_axis, "copy_into_axis",                                                                    \
-    (int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst))               \
-  X(T, FLOATS, void, convert, "convert", (int64_t n, const T* src, other_float_t<T>* dst))                             \
-  X(T, FLOATS, int64_t, count_nonfinite, "count_nonfinite", (int64_t n, const T* x))                                   \
-  X(T, GPU_ALL, void, fill, "fill", (int64_t n, T* dst, double v))
+#define SB_ELEMENTWISE_KERNELS(X, T)                                                                              \
+  X(T, FLOATS, void, unary, "unary", (UnaryOp op, int64_t n, const T* x, T* y, double p))                         \
+  X(T, FLOATS, void, binary, "binary",                                                                            \
+    (BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,   \
+     T* out))                                                                                                     \
+  X(T, FLOATS, void, where, "where",                                                                              \
+    (int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b, \
+     const int64_t* sb, T* out))                                                                                  \
+  X(T, ALL, void, copy_strided, "copy_strided",                                                                   \
+    (int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst))                                    \
+  X(T, ALL, void, copy_into_axis, "copy_into_axis",                                                               \
+    (int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst))          \
+  X(T, FLOATS, void, convert, "convert", (int64_t n, const T* src, other_float_t<T>* dst))                        \
+  X(T, FLOATS, int64_t, count_nonfinite, "count_nonfinite", (int64_t n, const T* x))                              \
+  X(T, GPU_ALL, void, fill, "fill", (int64_t n, T * dst, double v))
 
 SB_DECLARE_CPU_KERNELS(SB_ELEMENTWISE_KERNELS)
 namespace gpu {

@@ -20,8 +20,8 @@ namespace sb::kern {
 void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, const void* coef, const void* seed);
 
 // On the GPU coef, penalty and seed are device arrays (seed may be null).
-#define SB_GRADIENT_PENALTY_KERNELS(X, T)                                                                              \
-  X(T, FLOATS, void, gradient_penalty_seed, "skeleton_conv",                                                           \
+#define SB_GRADIENT_PENALTY_KERNELS(X, T)                    \
+  X(T, FLOATS, void, gradient_penalty_seed, "skeleton_conv", \
     (int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed))
 
 SB_DECLARE_CPU_KERNELS(SB_GRADIENT_PENALTY_KERNELS)

@@ -15,14 +15,13 @@ namespace sb::kern {
 //   (deterministic).
 // cross3: c = a x b along a middle axis of size 3: layout (outer, 3, inner).
 // matmul: batched row-major GEMM, c[i] = a[i] (m x k) * b[i] (k x n), batch contiguous.
-#define SB_INDEX_LINALG_KERNELS(X, T)                                                                                  \
-  X(T, FLOATS, void, index_select, "index_select",                                                                     \
-    (int64_t outer, int64_t n_in, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y))                 \
-  X(T, FLOATS, void, index_add, "index_add",                                                                           \
-    (int64_t outer, int64_t n_out, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y))                \
-  X(T, FLOATS, void, cross3, "cross3", (int64_t outer, int64_t inner, const T* a, const T* b, T* c))                   \
-  X(T, FLOATS, void, matmul, "matmul",                                                                                 \
-    (int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T* b, T* c))
+#define SB_INDEX_LINALG_KERNELS(X, T)                                                                   \
+  X(T, FLOATS, void, index_select, "index_select",                                                      \
+    (int64_t outer, int64_t n_in, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y))  \
+  X(T, FLOATS, void, index_add, "index_add",                                                            \
+    (int64_t outer, int64_t n_out, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y)) \
+  X(T, FLOATS, void, cross3, "cross3", (int64_t outer, int64_t inner, const T* a, const T* b, T* c))    \
+  X(T, FLOATS, void, matmul, "matmul", (int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T* b, T* c))
 
 SB_DECLARE_CPU_KERNELS(SB_INDEX_LINALG_KERNELS)
 namespace gpu {

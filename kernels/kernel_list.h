@@ -52,7 +52,9 @@
 // One entry, for the drivers below.
 #define SB_KERNEL_DECLARE_CPU(T, types, ret, name, op, params) \
   SB_KERNEL_ON_CPU_##types(template <class T> ret name params;)
-#define SB_KERNEL_DECLARE_GPU(T, types, ret, name, op, params) template <class T> ret name params;
+#define SB_KERNEL_DECLARE_GPU(T, types, ret, name, op, params) \
+  template <class T>                                           \
+  ret name params;
 #define SB_KERNEL_INSTANTIATE_CPU(T, types, ret, name, op, params) \
   SB_KERNEL_ON_CPU_##types(SB_KERNEL_TYPE_##types##_##T(template ret name params;))
 #define SB_KERNEL_INSTANTIATE_GPU(T, types, ret, name, op, params) \
@@ -67,8 +69,10 @@
 #define SB_DECLARE_CPU_KERNELS(LIST) LIST(SB_KERNEL_DECLARE_CPU, T)
 #define SB_DECLARE_GPU_KERNELS(LIST) LIST(SB_KERNEL_DECLARE_GPU, T)
 #define SB_INSTANTIATE_CPU_KERNELS(LIST) \
-  LIST(SB_KERNEL_INSTANTIATE_CPU, float) LIST(SB_KERNEL_INSTANTIATE_CPU, double) LIST(SB_KERNEL_INSTANTIATE_CPU, int64_t)
+  LIST(SB_KERNEL_INSTANTIATE_CPU, float) \
+  LIST(SB_KERNEL_INSTANTIATE_CPU, double) LIST(SB_KERNEL_INSTANTIATE_CPU, int64_t)
 #define SB_INSTANTIATE_GPU_KERNELS(LIST) \
-  LIST(SB_KERNEL_INSTANTIATE_GPU, float) LIST(SB_KERNEL_INSTANTIATE_GPU, double) LIST(SB_KERNEL_INSTANTIATE_GPU, int64_t)
+  LIST(SB_KERNEL_INSTANTIATE_GPU, float) \
+  LIST(SB_KERNEL_INSTANTIATE_GPU, double) LIST(SB_KERNEL_INSTANTIATE_GPU, int64_t)
 // In namespace sb::kern::gpu of a CPU-only build (needs kernels/cuda_backend.h).
 #define SB_DEFINE_NO_CUDA_KERNELS(LIST) LIST(SB_KERNEL_DEFINE_NO_CUDA, T) SB_INSTANTIATE_GPU_KERNELS(LIST)

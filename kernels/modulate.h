@@ -16,8 +16,8 @@ enum class NormKind : int { None = 0, Instance = 1, Batch = 2 };
 struct ModulateDesc {
   int64_t channels = 0;
   NormKind norm = NormKind::None;
-  bool one_plus = true;         // SPADE: h(1+gamma)+beta; FiLM: h*gamma+beta
-  bool use_given_stats = false; // batch norm at inference: mean/rstd are read, not computed
+  bool one_plus = true;          // SPADE: h(1+gamma)+beta; FiLM: h*gamma+beta
+  bool use_given_stats = false;  // batch norm at inference: mean/rstd are read, not computed
   double eps = 1e-5;
 };
 
@@ -30,11 +30,11 @@ void check_modulate_args(const char* op, const ModulateDesc& d, const Segments& 
 // modulate_backward: gradients of out w.r.t. h, gamma, beta given gout and the saved statistics
 //   (overwrites; any output pointer may be null to skip it). With use_given_stats the statistics are
 //   constants.
-#define SB_MODULATE_KERNELS(X, T)                                                                                      \
-  X(T, FLOATS, void, modulate_forward, "modulate",                                                                     \
-    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out, T* mean, T* rstd))   \
-  X(T, FLOATS, void, modulate_backward, "modulate_backward",                                                           \
-    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout, const T* mean,               \
+#define SB_MODULATE_KERNELS(X, T)                                                                                    \
+  X(T, FLOATS, void, modulate_forward, "modulate",                                                                   \
+    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* beta, T* out, T* mean, T* rstd)) \
+  X(T, FLOATS, void, modulate_backward, "modulate_backward",                                                         \
+    (const ModulateDesc& d, const Segments& s, const T* h, const T* gamma, const T* gout, const T* mean,             \
      const T* rstd, T* gh, T* ggamma, T* gbeta))
 
 SB_DECLARE_CPU_KERNELS(SB_MODULATE_KERNELS)

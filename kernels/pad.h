@@ -18,10 +18,10 @@ void check_reflect_pad_args(const char* op, int64_t C, const Segments& in, int64
 // reflect_pad_forward: x segments (C x L_k) described by `in`; y (C x (L_k + 2 pad)) at
 //   C*(in.start[k] + 2 pad k).
 // reflect_pad_adjoint: gx (C x L_k) = P^T gy (overwrites gx).
-#define SB_PAD_KERNELS(X, T)                                                                                           \
-  X(T, FLOATS, void, reflect_pad_forward, "reflect_pad",                                                               \
-    (int64_t C, const Segments& in, int64_t pad, const T* x, T* y))                                                    \
-  X(T, FLOATS, void, reflect_pad_adjoint, "reflect_pad_adjoint",                                                       \
+#define SB_PAD_KERNELS(X, T)                                        \
+  X(T, FLOATS, void, reflect_pad_forward, "reflect_pad",            \
+    (int64_t C, const Segments& in, int64_t pad, const T* x, T* y)) \
+  X(T, FLOATS, void, reflect_pad_adjoint, "reflect_pad_adjoint",    \
     (int64_t C, const Segments& in, int64_t pad, const T* gy, T* gx))
 
 SB_DECLARE_CPU_KERNELS(SB_PAD_KERNELS)

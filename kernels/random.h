@@ -22,12 +22,12 @@ std::array<uint32_t, 4> philox4x32_10(std::array<uint32_t, 4> ctr, std::array<ui
 //   tensor's data). The GPU draws use the CPU's counters: equal bit for bit (uniform) or to the rounding
 //   of the device's log/sqrt/cos (normal, computed in double then rounded to T).
 // gpu::add_to_counter: *offset += n on the device (the CPU adds in ops::advance_offset).
-#define SB_RANDOM_KERNELS(X, T)                                                                                        \
-  X(T, FLOATS, void, random_uniform, "random_uniform",                                                                 \
-    (T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset))                                        \
-  X(T, FLOATS, void, random_normal, "random_normal",                                                                   \
-    (T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset))                                        \
-  X(T, GPU_INT64, void, add_to_counter, "add_to_counter", (T* offset, int64_t n))
+#define SB_RANDOM_KERNELS(X, T)                                                  \
+  X(T, FLOATS, void, random_uniform, "random_uniform",                           \
+    (T * out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset)) \
+  X(T, FLOATS, void, random_normal, "random_normal",                             \
+    (T * out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset)) \
+  X(T, GPU_INT64, void, add_to_counter, "add_to_counter", (T * offset, int64_t n))
 
 SB_DECLARE_CPU_KERNELS(SB_RANDOM_KERNELS)
 namespace gpu {

@@ -18,10 +18,10 @@ void check_resample_args(const char* op, int64_t C, const Segments& in, const Se
 
 // resample_linear_forward: x segments (C x in.len[k]) -> y segments (C x out.len[k]); in.count == out.count.
 // resample_linear_adjoint: gx = A^T gy (overwrites gx).
-#define SB_RESAMPLE_KERNELS(X, T)                                                                                      \
-  X(T, FLOATS, void, resample_linear_forward, "resample_linear",                                                       \
-    (int64_t C, const Segments& in, const Segments& out, const T* x, T* y))                                            \
-  X(T, FLOATS, void, resample_linear_adjoint, "resample_linear_adjoint",                                               \
+#define SB_RESAMPLE_KERNELS(X, T)                                           \
+  X(T, FLOATS, void, resample_linear_forward, "resample_linear",            \
+    (int64_t C, const Segments& in, const Segments& out, const T* x, T* y)) \
+  X(T, FLOATS, void, resample_linear_adjoint, "resample_linear_adjoint",    \
     (int64_t C, const Segments& in, const Segments& out, const T* gy, T* gx))
 
 SB_DECLARE_CPU_KERNELS(SB_RESAMPLE_KERNELS)

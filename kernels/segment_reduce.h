@@ -13,10 +13,10 @@ namespace sb::kern {
 // segment_channel_sum: per_segment: y (count x C), y[k,c] = sum_t x_k[c,t]; else y (C) summed over all
 //   segments too.
 // segment_channel_broadcast: the adjoint, x_k[c,t] = v[k,c] (per_segment) or v[c].
-#define SB_SEGMENT_REDUCE_KERNELS(X, T)                                                                                \
-  X(T, FLOATS, void, segment_channel_sum, "segment_channel_sum",                                                       \
-    (int64_t C, const Segments& s, bool per_segment, const T* x, T* y))                                                \
-  X(T, FLOATS, void, segment_channel_broadcast, "segment_channel_broadcast",                                           \
+#define SB_SEGMENT_REDUCE_KERNELS(X, T)                                      \
+  X(T, FLOATS, void, segment_channel_sum, "segment_channel_sum",             \
+    (int64_t C, const Segments& s, bool per_segment, const T* x, T* y))      \
+  X(T, FLOATS, void, segment_channel_broadcast, "segment_channel_broadcast", \
     (int64_t C, const Segments& s, bool per_segment, const T* v, T* x))
 
 SB_DECLARE_CPU_KERNELS(SB_SEGMENT_REDUCE_KERNELS)

@@ -7,10 +7,10 @@
 namespace sb::kern {
 
 struct Segments {
-  int64_t count = 0;              // number of segments (motions, or real/fake/interpolated inputs)
-  const int64_t* len = nullptr;   // frames per segment, host memory on the CPU backend
-  const int64_t* start = nullptr; // prefix sums of len (start[0] = 0), same memory as len
-  int64_t total = 0;              // sum of len
+  int64_t count = 0;               // number of segments (motions, or real/fake/interpolated inputs)
+  const int64_t* len = nullptr;    // frames per segment, host memory on the CPU backend
+  const int64_t* start = nullptr;  // prefix sums of len (start[0] = 0), same memory as len
+  int64_t total = 0;               // sum of len
   // Device copies of len and start for the CUDA kernels (kernels/kernel_list.h), which read the table
   // on the device and use the host arrays above only to size their launches. Null on the CPU backend.
   const int64_t* d_len = nullptr;

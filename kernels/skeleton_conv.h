@@ -74,8 +74,8 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
   X(T, FLOATS, void, skeleton_conv_backward_weight, "skeleton_conv",                                                   \
     (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb))                                 \
   X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                                   \
-    (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* w, const T* u,                \
-     T leaky_slope, T* gw, T* eps_out))
+    (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* w, const T* u, T leaky_slope, \
+     T* gw, T* eps_out))
 
 SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 namespace gpu {

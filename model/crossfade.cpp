@@ -37,16 +37,16 @@ double heading(const Eigen::Matrix3d& R) {
 
 io::Motion crossfade(const io::Motion& a, const io::Motion& b, int joints, const CrossfadeSpec& spec) {
   const int64_t s = spec.at, r = spec.over, T = spec.frames, b0 = spec.b_start < 0 ? s : spec.b_start;
-  SB_CHECK(T >= 1 && s >= 0 && r >= 0 && s + r <= T, "[crossfade] window [{}, {}) does not fit an output of {} frames", s,
-           s + r, T);
+  SB_CHECK(T >= 1 && s >= 0 && r >= 0 && s + r <= T, "[crossfade] window [{}, {}) does not fit an output of {} frames",
+           s, s + r, T);
   SB_CHECK(static_cast<int64_t>(a.rotations.size()) == static_cast<int64_t>(a.frames) * joints &&
                static_cast<int64_t>(b.rotations.size()) == static_cast<int64_t>(b.frames) * joints,
            "[crossfade] the clips do not have {} joints", joints);
   SB_CHECK(a.frames > s && a.frames >= s + r, "[crossfade] A has {} frames; a window [{}, {}) needs {}", a.frames, s,
            s + r, std::max(s + 1, s + r));
   SB_CHECK(b0 >= 0 && b.frames >= b0 + (T - s),
-           "[crossfade] B has {} frames; starting at B frame {} for the {} output frames from {} needs {}", b.frames, b0,
-           T - s, s, b0 + (T - s));
+           "[crossfade] B has {} frames; starting at B frame {} for the {} output frames from {} needs {}", b.frames,
+           b0, T - s, s, b0 + (T - s));
   SB_CHECK(std::abs(a.frame_time - b.frame_time) < 1e-9, "[crossfade] frame times differ: {} vs {} s", a.frame_time,
            b.frame_time);
   // B aligned to A at the window start: heading about +Y and ground position.
@@ -88,16 +88,20 @@ io::Motion crossfade(const io::Motion& a, const io::Motion& b, int joints, const
     const int64_t tau = b0 + (t - s);  // B's frame (used where w > 0, so tau >= b0)
     for (int j = 0; j < joints; ++j) {
       Eigen::Matrix3d R;
-      if (w <= 0) R = a.rot(static_cast<int>(t), j, joints);
-      else if (w >= 1) R = b_rot(tau, j);
-      else R = io::slerp_shortest(a.rot(static_cast<int>(t), j, joints), b_rot(tau, j), w);
+      if (w <= 0)
+        R = a.rot(static_cast<int>(t), j, joints);
+      else if (w >= 1)
+        R = b_rot(tau, j);
+      else
+        R = io::slerp_shortest(a.rot(static_cast<int>(t), j, joints), b_rot(tau, j), w);
       out.rot(static_cast<int>(t), j, joints) = R;
     }
     if (w <= 0) {
       x = a.root_positions[t];  // A as it is before the window
     } else {
       const Eigen::Vector3d v = w >= 1 ? vel_b(tau) : Eigen::Vector3d((1 - w) * vel_a(t) + w * vel_b(tau));
-      const double y = w >= 1 ? b.root_positions[tau].y() : (1 - w) * a.root_positions[t].y() + w * b.root_positions[tau].y();
+      const double y =
+          w >= 1 ? b.root_positions[tau].y() : (1 - w) * a.root_positions[t].y() + w * b.root_positions[tau].y();
       x = t == 0 ? b_pos(tau) : Eigen::Vector3d(x + v);
       x.y() = y;
     }

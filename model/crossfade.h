@@ -14,10 +14,10 @@
 namespace sb::model {
 
 struct CrossfadeSpec {
-  int64_t at = 0, over = 0;               // window start and width (frames); over = 0: a hard switch at `at`
-  Transition ramp = Transition::ramp;     // ramp (linear) or smooth; hard when over = 0
-  int64_t frames = 0;                     // output length
-  int64_t b_start = -1;                   // B's frame at the window start (-1: `at`, the output's clock)
+  int64_t at = 0, over = 0;            // window start and width (frames); over = 0: a hard switch at `at`
+  Transition ramp = Transition::ramp;  // ramp (linear) or smooth; hard when over = 0
+  int64_t frames = 0;                  // output length
+  int64_t b_start = -1;                // B's frame at the window start (-1: `at`, the output's clock)
 };
 
 // The spec of a two-segment map A -> B: `at` and `over` from its one transition (s, r; a hard switch at b

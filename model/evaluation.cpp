@@ -1,8 +1,8 @@
 // One SPEC §10 evaluation: parts, windows, pooling and the report (model/evaluation.h).
 #include "model/evaluation.h"
 
-#include <cmath>
 #include <fmt/format.h>
+#include <cmath>
 #include <limits>
 
 #include "kernels/check.h"
@@ -50,7 +50,8 @@ void plan_from_map(EvalPlan& plan, const IdMap& map) {
   for (const MapSwitch& s : map.switches) plan.switches.push_back({s.at, s.from, s.to});
 }
 
-Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources) : plan_(std::move(plan)), sources_(sources) {
+Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
+    : plan_(std::move(plan)), sources_(sources) {
   SB_CHECK(plan_.frames >= 4, "[eval] outputs of {} frames are too short to evaluate (need >= 4)", plan_.frames);
   SB_CHECK(!plan_.parts.empty(), "[eval] no output frame plays a single clip: nothing to score against a source");
   const int J = plan_.skeleton.num_joints();
@@ -63,8 +64,8 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources) : pl
   for (const EvalPart& p : plan_.parts) {
     SB_CHECK(p.source >= 0 && p.source < static_cast<int>(sources_.size()), "[eval] part names source {}, there are {}",
              p.source, sources_.size());
-    SB_CHECK(p.start >= 0 && p.frames > 0 && p.start + p.frames <= plan_.frames, "[eval] part [{}, {}) is outside {} frames",
-             p.start, p.start + p.frames, plan_.frames);
+    SB_CHECK(p.start >= 0 && p.frames > 0 && p.start + p.frames <= plan_.frames,
+             "[eval] part [{}, {}) is outside {} frames", p.start, p.start + p.frames, plan_.frames);
     involved[p.source] = true;
     EvalAccum::Part ap;
     ap.source = sources_[p.source].name;
@@ -86,7 +87,9 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources) : pl
   for (const EvalSwitch& s : sws) {
     EvalAccum::Window w;
     w.sw = s;
-    auto name = [&](int i) { return i >= 0 && i < static_cast<int>(sources_.size()) ? sources_[i].name : std::string(); };
+    auto name = [&](int i) {
+      return i >= 0 && i < static_cast<int>(sources_.size()) ? sources_[i].name : std::string();
+    };
     w.from = name(s.from);
     w.to = name(s.to);
     if (s.from < 0) w.from = w.to = sources_[plan_.parts[0].source].name;  // the motion whose centre it is
@@ -124,8 +127,9 @@ void Evaluator::add(const std::vector<EvalOutput>& outs) {
     SB_CHECK(out.features.cols() == plan_.frames && out.motion.frames == plan_.frames,
              "[eval] output has {} frames ({} decoded), the evaluation expects {}", out.features.cols(),
              out.motion.frames, plan_.frames);
-    SB_CHECK(out.features.rows() == plan_.skeleton.num_channels(), "[eval] output has {} channels, the skeleton needs {}",
-             out.features.rows(), plan_.skeleton.num_channels());
+    SB_CHECK(out.features.rows() == plan_.skeleton.num_channels(),
+             "[eval] output has {} channels, the skeleton needs {}", out.features.rows(),
+             plan_.skeleton.num_channels());
     SB_CHECK(out.features.allFinite(), "[eval] output features contain NaN or infinity");
   }
   // The patch metrics of every (output, part) pair, in parallel over pairs.
@@ -379,8 +383,10 @@ std::string report_table(const EvalAccum& a, const EvalHeader& hd) {
   row("local diversity", cell(h.local));
   for (const auto& [name, v] : hd.reconstruction_error) row("reconstruction x1e5 " + name, cell(v));
   for (const auto& w : a.windows) {
-    const std::string where = w.sw.from < 0 ? "centre of " + w.from : fmt::format("{}->{} at {:.1f}", w.from, w.to, w.sw.at);
-    row("L2 vel / acc (" + where + ")", cell(w.velocity_value * 1e3) + " / " + cell(w.acceleration_value * 1e3) + " mm/frame");
+    const std::string where =
+        w.sw.from < 0 ? "centre of " + w.from : fmt::format("{}->{} at {:.1f}", w.from, w.to, w.sw.at);
+    row("L2 vel / acc (" + where + ")",
+        cell(w.velocity_value * 1e3) + " / " + cell(w.acceleration_value * 1e3) + " mm/frame");
   }
   row("L2 vel / acc (mean)", cell(h.vel * 1e3) + " / " + cell(h.acc * 1e3) + " mm/frame");
   row("peak jerk / source p99", cell(h.jerk * 1e3) + " / " + cell(h.jerk_p99 * 1e3) + " mm/frame^3");

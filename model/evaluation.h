@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "io/fk.h"
+#include "io/json.h"
 #include "io/motion.h"
 #include "model/idmap.h"
-#include "io/json.h"
 #include "model/metrics.h"
 #include "model/motion_metrics.h"
 
@@ -35,7 +35,7 @@ struct EvalPart {
 };
 
 struct EvalSwitch {
-  double at = 0;  // b
+  double at = 0;           // b
   int from = -1, to = -1;  // source indices (-1: the centre window of a motion without a switch)
 };
 
@@ -67,7 +67,7 @@ struct EvalAccum {
     WindowCount gt2gen, gen2gt;
     double local_sum = 0;
     int64_t local_windows = 0;
-    double dp_sum = 0;   // sum over samples of G(L)
+    double dp_sum = 0;  // sum over samples of G(L)
     int64_t dp_frames = 0, dp_infeasible = 0;
   };
   struct Window {

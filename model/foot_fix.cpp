@@ -275,12 +275,12 @@ Tensor ik_loss_autograd(const IkProblem& p, const Tensor& r6, const Tensor& d) {
   // The reference's quirk, kept on purpose (SPEC §9): its position regulariser compares the DIFFERENCE
   // parameters with the initial ABSOLUTE root positions (its copy was taken before the positions were
   // turned into differences), so it pulls every d_t towards p_t instead of holding the trajectory.
-  return add(add(mean(square(sub(pos, target))), mul(mean(square(sub(r6, from_vector(p.r6_init, {T, J, 6}, f64)))), 0.1)),
-             mul(mean(square(sub(d, from_vector(p.quirk, {T, 3}, f64)))), 0.01));
+  return add(
+      add(mean(square(sub(pos, target))), mul(mean(square(sub(r6, from_vector(p.r6_init, {T, J, 6}, f64)))), 0.1)),
+      mul(mean(square(sub(d, from_vector(p.quirk, {T, 3}, f64)))), 0.01));
 }
 
 namespace {
-
 
 std::vector<bool> contact_mask(const Eigen::MatrixXd& contacts, int c) {
   std::vector<bool> m(static_cast<size_t>(contacts.cols()));
@@ -324,7 +324,8 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   const int J = sk.num_joints(), nc = sk.num_contacts(), T = motion.frames;
   SB_CHECK(J >= 1, "[foot_fix] the skeleton has no joints");
   SB_CHECK(static_cast<int>(sk.parents.size()) == J && static_cast<int>(sk.offsets.size()) == J,
-           "[foot_fix] the skeleton holds {} parents / {} offsets for {} joints", sk.parents.size(), sk.offsets.size(), J);
+           "[foot_fix] the skeleton holds {} parents / {} offsets for {} joints", sk.parents.size(), sk.offsets.size(),
+           J);
   // FK and its adjoint walk the parents: they must be a tree in index order (a model file's skeleton is
   // checked when loaded; this keeps the IK safe on any skeleton it is handed).
   for (int j = 0; j < J; ++j)
@@ -338,7 +339,8 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   SB_CHECK(std::isfinite(opt.unit) && opt.unit > 0, "[foot_fix] expected a length unit > 0, got {}", opt.unit);
   SB_CHECK(contacts.allFinite(), "[foot_fix] the contact signal holds a non-finite value");
   for (int c = 0; c < nc; ++c)
-    SB_CHECK(sk.contacts[c] >= 0 && sk.contacts[c] < J, "[foot_fix] contact {} names joint {} of {}", c, sk.contacts[c], J);
+    SB_CHECK(sk.contacts[c] >= 0 && sk.contacts[c] < J, "[foot_fix] contact {} names joint {} of {}", c, sk.contacts[c],
+             J);
 
   FootFixResult res;
   res.motion = motion;
@@ -402,8 +404,8 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   Adam adam({r6, d}, AdamOptions{opt.lr, 0.9, 0.999, 1e-8});
   const SingleThreadGuard one_thread;
   for (int it = 0; it < opt.iterations; ++it) {
-    const double lv = ik_loss_and_gradient(ik, r6.data<double>(), d.data<double>(), g_r6.data<double>(),
-                                           g_d.data<double>());
+    const double lv =
+        ik_loss_and_gradient(ik, r6.data<double>(), d.data<double>(), g_r6.data<double>(), g_d.data<double>());
     SB_CHECK(std::isfinite(lv), "[foot_fix] the IK loss became {} at step {}", lv, it);
     if (it == 0) res.report.loss_first = lv;
     res.report.loss_last = lv;
@@ -419,9 +421,8 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
   Eigen::Vector3d acc = Eigen::Vector3d::Zero();
   for (int t = 0; t < T; ++t) {
     for (int j = 0; j < J; ++j)
-      res.motion.rot(t, j, J) =
-          io::sixd_to_matrix(Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r6o + (static_cast<size_t>(t) * J + j) * 6),
-                             io::Rot6d::rows);
+      res.motion.rot(t, j, J) = io::sixd_to_matrix(
+          Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r6o + (static_cast<size_t>(t) * J + j) * 6), io::Rot6d::rows);
     for (int k = 0; k < 3; ++k) acc[k] += dout[t * 3 + k];
     res.motion.root_positions[t] = acc * u;
   }

@@ -29,10 +29,10 @@ struct FootFixOptions {
 };
 
 struct ContactFixReport {
-  int joint = -1;           // kept-joint index of the contact
-  std::string name;         // its name
-  int runs = 0;             // maximal contact runs pinned
-  int contact_frames = 0;   // frames with contact > 0.5
+  int joint = -1;          // kept-joint index of the contact
+  std::string name;        // its name
+  int runs = 0;            // maximal contact runs pinned
+  int contact_frames = 0;  // frames with contact > 0.5
   // Slide: the largest distance, over the runs, of the foot from its own mean position within the run
   // (metres) — 0 for a foot that stands still, whatever the spot; before = input, after = fixed motion.
   double slide_before = 0, slide_after = 0;

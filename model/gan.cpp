@@ -96,8 +96,7 @@ Tensor Gan::modulation(int s, const Tensor& h, const Tensor& map, const Segs& se
   return ops::modulate(h, gamma, beta, segs, o);
 }
 
-Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs,
-                          bool training) {
+Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs, bool training) {
   Stage& st = stage(s);
   Tensor in = z.defined() ? ops::add(x, z) : x;
   const bool before = st.conditioned && cfg_.cond_position == ModulationPosition::before_block;

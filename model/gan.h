@@ -15,7 +15,7 @@
 
 namespace sb::model {
 
-enum class Modulation { spade, film };                         // cond_type
+enum class Modulation { spade, film };                           // cond_type
 enum class ModulationPosition { after_residual, before_block };  // cond_position
 
 struct GanConfig {
@@ -57,8 +57,7 @@ class Gan {
   // out_s for x_s (ragged, C channels over segs), noise z_s (same shape, or undefined for none) and the
   // stage's id map m_s (C_m channels over segs; ignored on unconditioned stages). `training` selects
   // batch statistics (and updates the running ones) for cond_norm = batch.
-  Tensor stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs,
-                       bool training);
+  Tensor stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs, bool training);
   // D_s(x): one channel per frame. Not in an inference build.
   Tensor critic(int s, const Tensor& x, const Segs& segs) const;
   // Every parameter and buffer with a stable name ("s3.G.l2.w", "s1.gamma.l0.b", "s1.running_mean");

@@ -9,8 +9,8 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "io/input_file.h"
@@ -20,19 +20,26 @@ namespace sb::model {
 
 const char* transition_name(Transition t) {
   switch (t) {
-    case Transition::hard: return "hard";
-    case Transition::ramp: return "ramp";
-    case Transition::smooth: return "smooth";
-    case Transition::soft: return "soft";
+    case Transition::hard:
+      return "hard";
+    case Transition::ramp:
+      return "ramp";
+    case Transition::smooth:
+      return "smooth";
+    case Transition::soft:
+      return "soft";
   }
   return "?";
 }
 
 double transition_curve(Transition t, double u) {
   switch (t) {
-    case Transition::ramp: return u;
-    case Transition::smooth: return u * u * (3.0 - 2.0 * u);
-    default: return u < 0.5 ? 0.0 : 1.0;
+    case Transition::ramp:
+      return u;
+    case Transition::smooth:
+      return u * u * (3.0 - 2.0 * u);
+    default:
+      return u < 0.5 ? 0.0 : 1.0;
   }
 }
 
@@ -83,8 +90,8 @@ std::string known_motions(const MapContext& ctx) {
 // Motion by index (digits only) or by clip name: exact first, then case-insensitive if that is unique.
 int resolve_motion(const std::string& m, const MapContext& ctx, const std::string& label) {
   SB_CHECK(!m.empty(), "[idmap] {}: missing motion before ':'", label);
-  const std::string known = fmt::format("the model has K = {} motion{}: {}", ctx.motions, ctx.motions == 1 ? "" : "s",
-                                        known_motions(ctx));
+  const std::string known =
+      fmt::format("the model has K = {} motion{}: {}", ctx.motions, ctx.motions == 1 ? "" : "s", known_motions(ctx));
   const bool signed_int = (m[0] == '-' || m[0] == '+') && all_digits(m.substr(1));
   SB_CHECK(!signed_int, "[idmap] {}: motion index must be a non-negative integer, got {} ({})", label, m, known);
   if (all_digits(m)) {
@@ -96,8 +103,8 @@ int resolve_motion(const std::string& m, const MapContext& ctx, const std::strin
   int found = -1, found_ci = -1, n_ci = 0;
   for (size_t k = 0; k < ctx.names.size() && static_cast<int64_t>(k) < ctx.motions; ++k) {
     if (ctx.names[k] == m) {
-      SB_CHECK(found < 0, "[idmap] {}: motion name '{}' is ambiguous: clips {} and {} share it; use the index",
-               label, m, found, k);
+      SB_CHECK(found < 0, "[idmap] {}: motion name '{}' is ambiguous: clips {} and {} share it; use the index", label,
+               m, found, k);
       found = static_cast<int>(k);
     }
     if (lower(ctx.names[k]) == lower(m)) found_ci = static_cast<int>(k), ++n_ci;
@@ -121,8 +128,10 @@ int64_t parse_duration(const std::string& text, const MapContext& ctx, const std
   SB_CHECK(d[0] != '-', "[idmap] {}: negative length {}", label, d);
   std::string num = d;
   bool seconds = false;
-  if (num.back() == 's' || num.back() == 'S') seconds = true, num.pop_back();
-  else if (num.back() == 'f' || num.back() == 'F') num.pop_back();
+  if (num.back() == 's' || num.back() == 'S')
+    seconds = true, num.pop_back();
+  else if (num.back() == 'f' || num.back() == 'F')
+    num.pop_back();
   const size_t dot = num.find('.');
   const std::string ip = num.substr(0, dot), fp = dot == std::string::npos ? "" : num.substr(dot + 1);
   const bool ok = (all_digits(ip) || (ip.empty() && dot != std::string::npos)) &&
@@ -138,9 +147,10 @@ int64_t parse_duration(const std::string& text, const MapContext& ctx, const std
     SB_CHECK(ip.size() <= 12 && fp.size() <= 12, "[idmap] {}: length {} has too many digits", label, d);
     double s = 0;
     const std::string n = ip.empty() ? "0" + num : num;  // ".5": from_chars wants a leading digit
-    std::from_chars(n.data(), n.data() + n.size(), s);    // the text was validated above
+    std::from_chars(n.data(), n.data() + n.size(), s);   // the text was validated above
     const double x = std::floor(s * ctx.fps + 0.5 + 1e-9);
-    SB_CHECK(x <= static_cast<double>(cap), "[idmap] {}: length {} exceeds the {}-frame limit{}", label, d, cap, kLimitWhy);
+    SB_CHECK(x <= static_cast<double>(cap), "[idmap] {}: length {} exceeds the {}-frame limit{}", label, d, cap,
+             kLimitWhy);
     frames = static_cast<int64_t>(x);
     SB_CHECK(frames > 0 || s <= 0, "[idmap] {}: length {} rounds to 0 frames at {} fps", label, d, ctx.fps);
   }
@@ -171,7 +181,8 @@ IdMap build(const std::vector<Item>& items, const MapContext& ctx) {
   int64_t total = 0;
   for (const Item& it : items) {
     total += it.frames;  // each <= max_frames, so this cannot overflow before the check
-    SB_CHECK(total <= ctx.max_frames, "[idmap] {}: the map grows past the {}-frame limit{}", it.label, ctx.max_frames, kLimitWhy);
+    SB_CHECK(total <= ctx.max_frames, "[idmap] {}: the map grows past the {}-frame limit{}", it.label, ctx.max_frames,
+             kLimitWhy);
   }
 
   IdMap m;
@@ -204,8 +215,8 @@ IdMap build(const std::vector<Item>& items, const MapContext& ctx) {
         m.weights[static_cast<size_t>(f * K + prev_motion)] += 1.0 - w_in;
       }
       if (prev_motion != it.motion)
-        m.switches.push_back({static_cast<double>(s) + 0.5 * static_cast<double>(r), prev_motion, it.motion, s, r,
-                              pending->kind});
+        m.switches.push_back(
+            {static_cast<double>(s) + 0.5 * static_cast<double>(r), prev_motion, it.motion, s, r, pending->kind});
       pending = nullptr;
     } else if (prev_motion >= 0 && prev_motion != it.motion) {
       m.switches.push_back({static_cast<double>(t), prev_motion, it.motion, t, 0, Transition::hard});
@@ -227,8 +238,8 @@ void find_soft_switches(IdMap& m) {
     if (a == b) continue;
     const double d0 = m.weight(t - 1, b) - m.weight(t - 1, a), d1 = m.weight(t, b) - m.weight(t, a);
     const double denom = d1 - d0;
-    const double x = denom > 0 ? static_cast<double>(t - 1) + std::clamp(-d0 / denom, 0.0, 1.0)
-                               : static_cast<double>(t) - 0.5;
+    const double x =
+        denom > 0 ? static_cast<double>(t - 1) + std::clamp(-d0 / denom, 0.0, 1.0) : static_cast<double>(t) - 0.5;
     MapSwitch s;
     s.at = x + 0.5;
     s.from = a;
@@ -245,8 +256,8 @@ IdMap weights_map(std::vector<double> weights, int64_t frames, int64_t motions,
                   const std::function<std::string(int64_t)>& row_label) {
   SB_CHECK(motions >= 1, "[idmap] weights need K >= 1 motions, got {}", motions);
   SB_CHECK(frames >= 1, "[idmap] empty map (no weight rows)");
-  SB_CHECK(static_cast<int64_t>(weights.size()) == frames * motions,
-           "[idmap] {} weights for {} frames x {} motions", weights.size(), frames, motions);
+  SB_CHECK(static_cast<int64_t>(weights.size()) == frames * motions, "[idmap] {} weights for {} frames x {} motions",
+           weights.size(), frames, motions);
   IdMap m;
   m.motions = motions;
   m.frames = frames;
@@ -368,8 +379,7 @@ IdMap parse_map(const std::string& text, const MapContext& ctx) {
 
 IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
   check_context(ctx);
-  SB_CHECK(doc.is_object(), "[idmap] a JSON map must be an object with \"segments\" or \"weights\"{}",
-           json_where(doc));
+  SB_CHECK(doc.is_object(), "[idmap] a JSON map must be an object with \"segments\" or \"weights\"{}", json_where(doc));
   for (const auto& m : doc.as_object())
     SB_CHECK(m.first == "segments" || m.first == "weights",
              "[idmap] JSON map{}: unknown key {} (expected \"segments\" or \"weights\")", json_where(m.second),
@@ -384,8 +394,8 @@ IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
              io::json::type_name(weights->type()));
     const auto& rows = weights->as_array();
     SB_CHECK(!rows.empty(), "[idmap] weights{}: empty map", json_where(*weights));
-    SB_CHECK(static_cast<int64_t>(rows.size()) <= ctx.max_frames, "[idmap] weights: {} frames exceed the {}-frame limit{}",
-             rows.size(), ctx.max_frames, kLimitWhy);
+    SB_CHECK(static_cast<int64_t>(rows.size()) <= ctx.max_frames,
+             "[idmap] weights: {} frames exceed the {}-frame limit{}", rows.size(), ctx.max_frames, kLimitWhy);
     std::vector<double> w;
     w.reserve(rows.size() * static_cast<size_t>(ctx.motions));
     for (size_t t = 0; t < rows.size(); ++t) {
@@ -444,7 +454,8 @@ IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
         SB_CHECK(fr->as_number() > 0, "[idmap] {}: {} length {}", it.label, fr->as_number() < 0 ? "negative" : "zero",
                  fr->number_text());
         SB_CHECK(fr->as_number() <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, fr->number_text(), ctx.max_frames, kLimitWhy);
+                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, fr->number_text(), ctx.max_frames,
+                 kLimitWhy);
         SB_CHECK(fr->is_integer(), "[idmap] {}: \"frames\" must be a whole number, got {}", it.label,
                  fr->number_text());
         it.frames = fr->as_int();
@@ -454,7 +465,8 @@ IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
         const double v = sec->as_number();
         SB_CHECK(v > 0, "[idmap] {}: {} length {}s", it.label, v < 0 ? "negative" : "zero", sec->number_text());
         SB_CHECK(v * ctx.fps <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {}s exceeds the {}-frame limit{}", it.label, sec->number_text(), ctx.max_frames, kLimitWhy);
+                 "[idmap] {}: length {}s exceeds the {}-frame limit{}", it.label, sec->number_text(), ctx.max_frames,
+                 kLimitWhy);
         it.frames = static_cast<int64_t>(std::floor(v * ctx.fps + 0.5 + 1e-9));
         SB_CHECK(it.frames > 0, "[idmap] {}: length {}s rounds to 0 frames at {} fps", it.label, sec->number_text(),
                  ctx.fps);
@@ -473,9 +485,10 @@ IdMap map_from_json(const io::json::Value& doc, const MapContext& ctx) {
         SB_CHECK(r.as_number() > 0, "[idmap] {}: {} length {}", it.label, r.as_number() < 0 ? "negative" : "zero",
                  r.number_text());
         SB_CHECK(r.as_number() <= static_cast<double>(ctx.max_frames),
-                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, r.number_text(), ctx.max_frames, kLimitWhy);
-        SB_CHECK(r.is_integer(), "[idmap] {}: the transition length must be a whole number of frames, got {}",
-                 it.label, r.number_text());
+                 "[idmap] {}: length {} exceeds the {}-frame limit{}", it.label, r.number_text(), ctx.max_frames,
+                 kLimitWhy);
+        SB_CHECK(r.is_integer(), "[idmap] {}: the transition length must be a whole number of frames, got {}", it.label,
+                 r.number_text());
         it.frames = r.as_int();
       }
     }
@@ -575,9 +588,12 @@ IdEncoding parse_id_encoding(const std::string& s) {
 
 const char* id_encoding_name(IdEncoding e) {
   switch (e) {
-    case IdEncoding::automatic: return "auto";
-    case IdEncoding::scalar: return "scalar";
-    case IdEncoding::onehot: return "onehot";
+    case IdEncoding::automatic:
+      return "auto";
+    case IdEncoding::scalar:
+      return "scalar";
+    case IdEncoding::onehot:
+      return "onehot";
   }
   return "?";
 }
@@ -594,10 +610,8 @@ int64_t map_channels(IdEncoding e, int64_t motions, int64_t entities, int64_t fe
 }
 
 EncodedMap encode_map(const IdMap& map, IdEncoding encoding, int64_t entities, int64_t feature_channels) {
-  SB_CHECK(map.motions >= 1 && map.frames >= 1 &&
-               static_cast<int64_t>(map.weights.size()) == map.motions * map.frames,
-           "[idmap] malformed map: {} weights for {} frames x {} motions", map.weights.size(), map.frames,
-           map.motions);
+  SB_CHECK(map.motions >= 1 && map.frames >= 1 && static_cast<int64_t>(map.weights.size()) == map.motions * map.frames,
+           "[idmap] malformed map: {} weights for {} frames x {} motions", map.weights.size(), map.frames, map.motions);
   SB_CHECK(entities >= 1 && feature_channels >= 1, "[idmap] need entities >= 1 and channels >= 1, got {} and {}",
            entities, feature_channels);
   EncodedMap out;

@@ -20,9 +20,9 @@ double transition_curve(Transition t, double u);
 
 struct MapSegment {
   int motion = 0;
-  int64_t start = 0, frames = 0;               // the segment's own frames [start, start + frames)
-  Transition enter = Transition::hard;         // how it is entered (hard for the first segment)
-  int64_t transition_frames = 0;               // r of the ramp/smooth token before it (frames before start)
+  int64_t start = 0, frames = 0;        // the segment's own frames [start, start + frames)
+  Transition enter = Transition::hard;  // how it is entered (hard for the first segment)
+  int64_t transition_frames = 0;        // r of the ramp/smooth token before it (frames before start)
 };
 
 // A place where the motion changes. b ("at") is s + r/2 for a transition over [s, s + r), or the first

@@ -41,18 +41,18 @@ Tensor joint_positions(const Tensor& f, const KinematicSkeleton& sk, double begi
   // Depth 0 is the root; depth d: G = G_parent R, P = P_parent + G_parent o, all joints of a depth at once
   // (the same products and sums per joint as a joint-by-joint recursion, so the same bits).
   const FkLevels& lv = sk.levels();
-  Tensor G = slice(R, 1, 0, 1);      // (L, 1, 3, 3)
-  Tensor P = unsqueeze(root, 1);     // (L, 1, 3)
+  Tensor G = slice(R, 1, 0, 1);   // (L, 1, 3, 3)
+  Tensor P = unsqueeze(root, 1);  // (L, 1, 3)
   std::vector<Tensor> by_depth = {P};
   for (size_t d = 1; d < lv.joints.size(); ++d) {
-    Tensor Gp = index_select(G, 1, lv.parent_pos[d]);                       // (L, n, 3, 3)
-    Tensor Pp = index_select(P, 1, lv.parent_pos[d]);                       // (L, n, 3)
+    Tensor Gp = index_select(G, 1, lv.parent_pos[d]);  // (L, n, 3, 3)
+    Tensor Pp = index_select(P, 1, lv.parent_pos[d]);  // (L, n, 3)
     P = add(Pp, squeeze(matmul(Gp, lv.offsets[d]), -1));
     G = matmul(Gp, index_select(R, 1, lv.joints[d]));
     by_depth.push_back(P);
   }
   Tensor all = by_depth.size() == 1 ? by_depth[0] : concat(by_depth, 1);  // (L, J, 3), depth order
-  return index_select(all, 1, lv.order);                                    // (L, J, 3), joint order
+  return index_select(all, 1, lv.order);                                  // (L, J, 3), joint order
 }
 
 const FkLevels& KinematicSkeleton::levels() const {
@@ -100,11 +100,11 @@ Tensor contact_loss(const Tensor& f, const KinematicSkeleton& sk, double begin_x
   Tensor total;
   for (int c = 0; c < nc; ++c) {
     Tensor pj = squeeze(slice(pos, 1, sk.contacts[c], sk.contacts[c] + 1), 1);  // (L, 3)
-    Tensor label = squeeze(slice(f, 0, 6 * (J + c), 6 * (J + c) + 1), 0);        // (L)
+    Tensor label = squeeze(slice(f, 0, 6 * (J + c), 6 * (J + c) + 1), 0);       // (L)
     Tensor term;
     if (L > 1) {
       Tensor step = sub(slice(pj, 0, 1, L), slice(pj, 0, 0, L - 1));  // (L-1, 3)
-      Tensor v = norm_over(step, 1);                                    // v_{j,t} for t >= 1; v_{j,0} = 0
+      Tensor v = norm_over(step, 1);                                  // v_{j,t} for t >= 1; v_{j,0} = 0
       Tensor w = paper_form ? sigmoid(slice(label, 0, 1, L)) : sigmoid(mul(add(slice(label, 0, 1, L), -0.5), 12.0));
       term = sum(mul(paper_form ? square(v) : v, w));
     } else {

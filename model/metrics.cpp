@@ -8,7 +8,6 @@
 #include "io/rotations.h"
 #include "kernels/check.h"
 
-
 namespace sb::model {
 
 namespace {
@@ -46,8 +45,7 @@ RowMatrix frame_costs(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     const int64_t i0 = blk * kCostBlock, n = std::min(kCostBlock, La - i0);
     Eigen::MatrixXd dots = a.middleCols(i0, n).transpose() * b;
     for (int64_t i = 0; i < n; ++i)
-      for (int64_t k = 0; k < Lb; ++k)
-        c(i0 + i, k) = std::sqrt(std::max(0.0, na(i0 + i) + nb(k) - 2.0 * dots(i, k)));
+      for (int64_t k = 0; k < Lb; ++k) c(i0 + i, k) = std::sqrt(std::max(0.0, na(i0 + i) + nb(k) - 2.0 * dots(i, k)));
   }
   return c;
 }
@@ -188,7 +186,9 @@ PatchScores scores_of(const WindowCosts& wc) {
 }
 }  // namespace
 
-PatchScores patch_scores(const Eigen::MatrixXd& gen, const Eigen::MatrixXd& gt) { return scores_of(window_costs(gen, gt)); }
+PatchScores patch_scores(const Eigen::MatrixXd& gen, const Eigen::MatrixXd& gt) {
+  return scores_of(window_costs(gen, gt));
+}
 
 std::vector<PatchScores> patch_scores_batch(const std::vector<const Eigen::MatrixXd*>& gens,
                                             const std::vector<const Eigen::MatrixXd*>& gts) {

@@ -4,8 +4,8 @@
 // local diversity (window 15). Each kernel is O(La·Lb); the cost and window kernels are threaded with
 // OpenMP over independent rows, the DP (sequential in its frames) is not, and patch_scores_batch runs
 // whole (generated, GT) pairs in parallel. Every result is written to its own slot and combined in index
-// order (min is exact), so the numbers do not depend on the thread count. Checked by tests/model/test_metrics.cpp (self-coverage, shifted copies, the DP against
-// brute force on a toy cost matrix); speed in bench/bench_eval.cpp.
+// order (min is exact), so the numbers do not depend on the thread count. Checked by tests/model/test_metrics.cpp
+// (self-coverage, shifted copies, the DP against brute force on a toy cost matrix); speed in bench/bench_eval.cpp.
 #pragma once
 #include <Eigen/Dense>
 #include <cstdint>

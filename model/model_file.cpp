@@ -4,9 +4,9 @@
 #include <unordered_map>
 
 #include "io/checkpoint.h"
+#include "io/json.h"
 #include "io/pyramid.h"
 #include "model/idmap.h"
-#include "io/json.h"
 #include "model/model_file_checks.h"
 #include "model/network_config.h"
 #include "model/topology.h"
@@ -145,7 +145,8 @@ Tensor unpack(const Tensor& packed, const Shape& shape, const Topology& topo) {
 
 void check_finite(const Tensor& t, const std::string& name, const std::string& path) {
   if (t.dtype() == DType::I64) return;
-  for (double v : t.to_vector()) SB_CHECK(std::isfinite(v), "[model] {}: entry '{}': holds NaN/Inf; the file is damaged", path, name);
+  for (double v : t.to_vector())
+    SB_CHECK(std::isfinite(v), "[model] {}: entry '{}': holds NaN/Inf; the file is damaged", path, name);
 }
 
 // A stored tensor of the expected dtype and shape, finite unless integer.
@@ -172,8 +173,8 @@ Options stored_options(const io::Checkpoint& ck, const std::string& path) {
 io::Checkpoint checked(io::Checkpoint ck, const std::string& path) {
   ck.require_kind("model");
   const int64_t v = ck.i64("model.version");
-  SB_CHECK(v >= 1 && v <= kModelVersion, "[model] {}: model version {} is newer than this skelblend reads ({})", path, v,
-           kModelVersion);
+  SB_CHECK(v >= 1 && v <= kModelVersion, "[model] {}: model version {} is newer than this skelblend reads ({})", path,
+           v, kModelVersion);
   return ck;
 }
 
@@ -201,8 +202,7 @@ void load_weights(const io::Checkpoint& ck, Gan& gan, const std::string& path) {
              v.describe(), dtype_name(dtype), shape_str(want));
     check_finite(v, key, path);
     if (sl.name.size() > 12 && sl.name.compare(sl.name.size() - 12, 12, ".running_var") == 0)
-      for (double x : v.to_vector())
-        trust::Where{path, key}.check(x >= 0, "holds a negative variance {}", x);
+      for (double x : v.to_vector()) trust::Where{path, key}.check(x >= 0, "holds a negative variance {}", x);
     Tensor dense = unpack(v, sl.shape, sl.topo);
     if (sl.tensor->defined())
       sl.tensor->copy_(dense);
@@ -241,7 +241,8 @@ TrainedMotion read_motion(const io::Checkpoint& ck, int64_t k, const std::string
   const Shape& fs = ck.tensor_shape(p + "features");
   trust::Where wf{path, p + "features"};
   wf.check(fs.size() == 2 && fs[0] == t.skeleton.num_channels(),
-           "is {}, expected ({}, T): C = 6 (J + n_c + 1) for the stored skeleton", shape_str(fs), t.skeleton.num_channels());
+           "is {}, expected ({}, T): C = 6 (J + n_c + 1) for the stored skeleton", shape_str(fs),
+           t.skeleton.num_channels());
   wf.check(fs[1] >= 15 && fs[1] <= (int64_t(1) << 30), "holds {} frames; a trained clip has at least 15", fs[1]);
   t.features = tensor_matrix(stored_tensor(ck, p + "features", DType::F64, fs, path));
   return t;
@@ -352,9 +353,7 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
         "its joints, parents or contacts differ from motion 0's (one network serves all motions)");
   }
   // The pyramid is recomputed from the stored motions and options and must be the stored one.
-  const int S = trust::within(trust::Where{path, "options"}, [&] {
-    return io::stage_count(T, st.stages, st.pyramid);
-  });
+  const int S = trust::within(trust::Where{path, "options"}, [&] { return io::stage_count(T, st.stages, st.pyramid); });
   const int64_t C = sk0.num_channels();
   m.lengths.assign(S, std::vector<int64_t>(K));
   m.amplitude.assign(S, std::vector<double>(K));
@@ -375,8 +374,7 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
   }
   // The network configuration is what training derives from the skeleton and options (format 2 stores
   // nothing else; format 1 also stored it, and that copy must be the derived one).
-  const GanConfig cfg =
-      trust::within(trust::Where{path, "options"}, [&] { return network_config(sk0, st, K, S); });
+  const GanConfig cfg = trust::within(trust::Where{path, "options"}, [&] { return network_config(sk0, st, K, S); });
   if (ck.i64("model.version") == 1)
     trust::check_stored_network(trust::read_network(stored_json(ck, "network", path), {path, "network"}), cfg, sk0,
                                 m.options, K, {path, "network"});
@@ -385,8 +383,8 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
   m.gan = Gan::for_inference(cfg);
   load_weights(ck, m.gan, path);
   m.iterations_per_group = st.iterations;
-  trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"),
-                        group_count(st, S), m.iterations_per_group, path);
+  trust::check_progress(ck.i64("train.group"), ck.i64("train.iteration"), ck.i64("train.finished"), group_count(st, S),
+                        m.iterations_per_group, path);
   m.state.group = static_cast<int>(ck.i64("train.group"));
   m.state.iteration = ck.i64("train.iteration");
   m.state.finished = ck.i64("train.finished") != 0;
@@ -405,7 +403,8 @@ void restore_trainer(Trainer& tr, const std::string& path) {
   NoGradGuard ng;
   io::Checkpoint ck = read_checked(path);
   Options stored = stored_options(ck, path);
-  SB_CHECK(stored == tr.options(), "[train] {}: the options differ from those the model was trained with; resume with the stored ones", path);
+  SB_CHECK(stored == tr.options(),
+           "[train] {}: the options differ from those the model was trained with; resume with the stored ones", path);
   const int64_t K = ck.i64("motions");
   SB_CHECK(K == static_cast<int64_t>(tr.motions().size()), "[train] {}: the model was trained on {} clips, {} given",
            path, K, tr.motions().size());
@@ -414,7 +413,8 @@ void restore_trainer(Trainer& tr, const std::string& path) {
     const auto& g = tr.motions()[k].features;
     const Shape& fs = ck.tensor_shape(name);
     SB_CHECK(fs == Shape({g.rows(), g.cols()}) && tensor_matrix(ck.tensor(name)) == g,
-             "[train] {}: clip {} ('{}') is not the motion the model was trained on", path, k + 1, tr.motions()[k].name);
+             "[train] {}: clip {} ('{}') is not the motion the model was trained on", path, k + 1,
+             tr.motions()[k].name);
   }
   // The trainer built its own network from the clips and options; the stored weights must fit it.
   load_weights(ck, tr.gan(), path);
@@ -436,7 +436,8 @@ void restore_trainer(Trainer& tr, const std::string& path) {
     a.step_count().copy_(step);
     auto& g = a.groups();
     const int64_t n = ck.i64(p + ".count");
-    SB_CHECK(n == (g.empty() ? 0 : static_cast<int64_t>(g[0].params.size())), "[train] {}: optimizer state '{}' does not match the network", path, p);
+    SB_CHECK(n == (g.empty() ? 0 : static_cast<int64_t>(g[0].params.size())),
+             "[train] {}: optimizer state '{}' does not match the network", path, p);
     for (int64_t i = 0; i < n; ++i) {
       auto it = topo_of.find(g[0].params[i].impl_ptr().get());
       Topology t = it == topo_of.end() ? nullptr : it->second;

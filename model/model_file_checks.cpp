@@ -20,9 +20,12 @@ constexpr double kRotationTolerance = 1e-6;
 
 std::string describe(const Value& v) {
   switch (v.type()) {
-    case io::json::Type::number: return v.number_text();
-    case io::json::Type::string: return io::json::quote(v.as_string().size() > 40 ? v.as_string().substr(0, 40) + "..." : v.as_string());
-    default: return io::json::type_name(v.type());
+    case io::json::Type::number:
+      return v.number_text();
+    case io::json::Type::string:
+      return io::json::quote(v.as_string().size() > 40 ? v.as_string().substr(0, 40) + "..." : v.as_string());
+    default:
+      return io::json::type_name(v.type());
   }
 }
 
@@ -87,7 +90,8 @@ std::vector<int> parents_of(const Value::Array& a, const std::string& field, con
   for (size_t i = 0; i < a.size(); ++i) {
     const std::string f = fmt::format("{}[{}]", field, i);
     if (i == 0) {
-      w.check(a[0].is_integer() && a[0].as_int() == -1, "{} = {}: joint 0 must be the root (parent -1)", f, describe(a[0]));
+      w.check(a[0].is_integer() && a[0].as_int() == -1, "{} = {}: joint 0 must be the root (parent -1)", f,
+              describe(a[0]));
       p.push_back(-1);
     } else {
       p.push_back(static_cast<int>(int_in(a[i], 0, static_cast<int64_t>(i) - 1, f, w)));
@@ -139,7 +143,8 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
             j.raw_name);
     const Value& pv = member(jo, "parent", w);
     if (i == 0) {
-      w.check(pv.is_integer() && pv.as_int() == -1, "{}.parent = {}: joint 0 must be the root (parent -1)", f, describe(pv));
+      w.check(pv.is_integer() && pv.as_int() == -1, "{}.parent = {}: joint 0 must be the root (parent -1)", f,
+              describe(pv));
       j.parent = -1;
     } else {
       j.parent = static_cast<int>(int_in(pv, 0, static_cast<int64_t>(i) - 1, f + ".parent", w));
@@ -168,8 +173,8 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
   // Collapsed static roots are the chain 0, 1, ..., r - 1 above the motion root r (io/clip.cpp).
   const auto& col = array(member(o, "collapsed", w), "collapsed", w, static_cast<size_t>(N) - 1);
   for (size_t c = 0; c < col.size(); ++c)
-    r.collapsed.push_back(static_cast<int>(int_in(col[c], static_cast<int64_t>(c), static_cast<int64_t>(c),
-                                                  fmt::format("collapsed[{}]", c), w)));
+    r.collapsed.push_back(static_cast<int>(
+        int_in(col[c], static_cast<int64_t>(c), static_cast<int64_t>(c), fmt::format("collapsed[{}]", c), w)));
   const int64_t nc = static_cast<int64_t>(col.size());
   r.motion_root = static_cast<int>(int_in(member(o, "motion_root", w), nc, nc, "motion_root", w));
   r.up = rotation(member(o, "up", w), "up", w);
@@ -196,7 +201,8 @@ io::Skeleton read_skeleton(const Value& o, const io::SourceRig& rig, const Where
   for (size_t j = 0; j < J; ++j) sk.offsets.push_back(vec3(off[j], fmt::format("offsets[{}]", j), w));
   const auto& ord = array_of(member(o, "orders", w), "orders", w, J);
   for (size_t j = 0; j < J; ++j)
-    sk.orders.push_back(within(w, [&] { return io::EulerOrder::parse(text(ord[j], fmt::format("orders[{}]", j), w, 3)); }));
+    sk.orders.push_back(
+        within(w, [&] { return io::EulerOrder::parse(text(ord[j], fmt::format("orders[{}]", j), w, 3)); }));
   const int N = static_cast<int>(rig.bvh.joints.size());
   const auto& src = array_of(member(o, "source_index", w), "source_index", w, J);
   std::vector<int> model_of(N, -1);
@@ -224,7 +230,8 @@ io::Skeleton read_skeleton(const Value& o, const io::SourceRig& rig, const Where
   }
   const auto& con = array(member(o, "contacts", w), "contacts", w, kMaxContacts);
   for (size_t c = 0; c < con.size(); ++c)
-    sk.contacts.push_back(static_cast<int>(int_in(con[c], 0, static_cast<int64_t>(J) - 1, fmt::format("contacts[{}]", c), w)));
+    sk.contacts.push_back(
+        static_cast<int>(int_in(con[c], 0, static_cast<int64_t>(J) - 1, fmt::format("contacts[{}]", c), w)));
   sk.contact_threshold = finite(member(o, "contact_threshold", w), "contact_threshold", w);
   w.check(sk.contact_threshold >= 0, "contact_threshold = {} must be >= 0", sk.contact_threshold);
   return sk;
@@ -302,8 +309,8 @@ void check_network_size(const GanConfig& cfg, uint64_t stored_elements, const Wh
 }
 
 void check_frame_time(double ft, const Where& w) {
-  w.check(std::isfinite(ft) && ft >= 1e-4 && ft <= 1.0, "frame time {} s is outside [1e-4 s, 1 s] (what a BVH file may say)",
-          ft);
+  w.check(std::isfinite(ft) && ft >= 1e-4 && ft <= 1.0,
+          "frame time {} s is outside [1e-4 s, 1 s] (what a BVH file may say)", ft);
 }
 
 void check_progress(int64_t group, int64_t iteration, int64_t finished, int64_t groups, int64_t iterations,
@@ -311,8 +318,8 @@ void check_progress(int64_t group, int64_t iteration, int64_t finished, int64_t 
   Where w{path, "train.finished"};
   w.check(finished == 0 || finished == 1, "{} must be 0 or 1", finished);
   if (finished == 1) {
-    Where{path, "train.group"}.check(group == groups, "{} must be {} (the group count) once training is finished", group,
-                                     groups);
+    Where{path, "train.group"}.check(group == groups, "{} must be {} (the group count) once training is finished",
+                                     group, groups);
     Where{path, "train.iteration"}.check(iteration == 0, "{} must be 0 once training is finished", iteration);
   } else {
     Where{path, "train.group"}.check(group >= 0 && group < groups, "{} is outside 0..{}", group, groups - 1);

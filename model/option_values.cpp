@@ -122,7 +122,6 @@ bool in_range(const OptionSpec& s, double v) {
   return true;
 }
 
-
 size_t edit_distance(const std::string& a, const std::string& b) {
   // Optimal-string-alignment distance: a swapped pair of letters ("cnod") counts as one edit.
   const size_t n = a.size(), m = b.size();
@@ -133,7 +132,8 @@ size_t edit_distance(const std::string& a, const std::string& b) {
     for (size_t j = 1; j <= m; ++j) {
       size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
       d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
     }
   return d[n][m];
 }
@@ -216,13 +216,20 @@ std::string option_text::canonical(const OptionSpec& s, const std::string& raw) 
 
 std::string allowed_text(const OptionSpec& s) {
   switch (s.kind) {
-    case OptionKind::Choice: return join(s.choices, " | ");
-    case OptionKind::Bool: return "true | false";
-    case OptionKind::Int: return bound_text("an integer", s);
-    case OptionKind::Real: return bound_text("a number", s);
-    case OptionKind::List: return "comma-separated names, or empty";
-    case OptionKind::ChoiceOrReal: return join(s.choices, " | ") + " | " + bound_text("a number", s);
-    case OptionKind::ChoiceOrInt: return join(s.choices, " | ") + " | " + bound_text("an integer", s);
+    case OptionKind::Choice:
+      return join(s.choices, " | ");
+    case OptionKind::Bool:
+      return "true | false";
+    case OptionKind::Int:
+      return bound_text("an integer", s);
+    case OptionKind::Real:
+      return bound_text("a number", s);
+    case OptionKind::List:
+      return "comma-separated names, or empty";
+    case OptionKind::ChoiceOrReal:
+      return join(s.choices, " | ") + " | " + bound_text("a number", s);
+    case OptionKind::ChoiceOrInt:
+      return join(s.choices, " | ") + " | " + bound_text("an integer", s);
     case OptionKind::ChoiceOrList:
       return join(s.choices, " | ") + " | " + bound_text("comma-separated stage numbers", s);
     case OptionKind::ChoiceOrName: {

@@ -59,7 +59,7 @@ std::string nearest_name(const std::string& word, const std::vector<std::string>
 
 class Options {
  public:
-  Options();  // every default (= preset paper)
+  Options();                                       // every default (= preset paper)
   static Options preset(const std::string& name);  // paper | quick | ganimator; unknown -> error listing them
 
   // Validates and canonicalises ("1e-4" -> "0.0001", "[1, 3]" -> "1,3"); errors name option and value.
@@ -72,9 +72,9 @@ class Options {
   // str(name) == value, where value must be one of the option's choices (a typo in code is an error).
   bool is(const std::string& name, const std::string& value) const;
   // Typed reads; asking for the wrong type (or a numeric read of a choice value) is an error.
-  int64_t i64(const std::string& name) const;     // Int, ChoiceOrInt holding a number
-  double f64(const std::string& name) const;      // Real, Int, ChoiceOrReal holding a number
-  bool flag(const std::string& name) const;       // Bool, or a Choice of on | off
+  int64_t i64(const std::string& name) const;                         // Int, ChoiceOrInt holding a number
+  double f64(const std::string& name) const;                          // Real, Int, ChoiceOrReal holding a number
+  bool flag(const std::string& name) const;                           // Bool, or a Choice of on | off
   std::vector<int64_t> int_list(const std::string& name) const;       // ChoiceOrList holding a list
   std::vector<std::string> name_list(const std::string& name) const;  // List (empty when none)
 

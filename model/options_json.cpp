@@ -19,15 +19,23 @@ io::json::Value Options::to_json_value() const {
     const std::string& v = values_[i];
     const bool choice_value = is_choice(s, v);
     switch (s.kind) {
-      case OptionKind::Bool: obj.set(s.name, io::json::Value(v == "true")); break;
-      case OptionKind::Int: obj.set(s.name, io::json::Value(i64(s.name))); break;
+      case OptionKind::Bool:
+        obj.set(s.name, io::json::Value(v == "true"));
+        break;
+      case OptionKind::Int:
+        obj.set(s.name, io::json::Value(i64(s.name)));
+        break;
       case OptionKind::ChoiceOrInt:
         obj.set(s.name, choice_value ? io::json::Value(v) : io::json::Value(i64(s.name)));
         break;
       // Numbers are written as their canonical text ("0.0001", not the writer's "1e-04"): parsing that
       // text gives a number value that keeps it, so the file shows what `skelblend options` shows.
-      case OptionKind::Real: obj.set(s.name, io::json::parse(v)); break;
-      case OptionKind::ChoiceOrReal: obj.set(s.name, choice_value ? io::json::Value(v) : io::json::parse(v)); break;
+      case OptionKind::Real:
+        obj.set(s.name, io::json::parse(v));
+        break;
+      case OptionKind::ChoiceOrReal:
+        obj.set(s.name, choice_value ? io::json::Value(v) : io::json::parse(v));
+        break;
       case OptionKind::List: {
         io::json::Value arr = io::json::Value::array();
         for (const auto& n : name_list(s.name)) arr.push(io::json::Value(n));
@@ -45,7 +53,9 @@ io::json::Value Options::to_json_value() const {
         break;
       }
       case OptionKind::Choice:
-      case OptionKind::ChoiceOrName: obj.set(s.name, io::json::Value(v)); break;
+      case OptionKind::ChoiceOrName:
+        obj.set(s.name, io::json::Value(v));
+        break;
     }
   }
   return obj;
@@ -54,7 +64,8 @@ io::json::Value Options::to_json_value() const {
 std::string Options::to_json(int indent) const { return io::json::dump(to_json_value(), indent); }
 
 Options Options::from_json_value(const io::json::Value& v, bool missing_ok) {
-  SB_CHECK(v.is_object(), "[options] {}: options must be a JSON object, got {}", v.where(), io::json::type_name(v.type()));
+  SB_CHECK(v.is_object(), "[options] {}: options must be a JSON object, got {}", v.where(),
+           io::json::type_name(v.type()));
   std::string preset_name = "paper";
   if (const io::json::Value* p = v.find("preset")) {
     SB_CHECK(p->is_string(), "[options] {}: 'preset' must be a string", p->where());
@@ -82,7 +93,9 @@ Options Options::from_json_value(const io::json::Value& v, bool missing_ok) {
     std::string text;
     bool ok = true;
     switch (val.type()) {
-      case io::json::Type::string: text = val.as_string(); break;
+      case io::json::Type::string:
+        text = val.as_string();
+        break;
       case io::json::Type::boolean:
         ok = s.kind == OptionKind::Bool;
         text = val.as_bool() ? "true" : "false";
@@ -108,7 +121,8 @@ Options Options::from_json_value(const io::json::Value& v, bool missing_ok) {
         text = join(parts, ",");
         break;
       }
-      default: ok = false;
+      default:
+        ok = false;
     }
     SB_CHECK(ok, "[options] {}: {} is {} in the JSON; expected {}", val.where(), key, io::json::type_name(val.type()),
              allowed_text(s));

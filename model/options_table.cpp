@@ -115,8 +115,9 @@ std::vector<OptionSpec> build_specs() {
     s.min_open = true;
     v.push_back(s);
   }
-  v.push_back(choice("fps_mode", s2, {"auto", "ganimator", "native"},
-                     "to 30 fps: every n-th frame or resampled (auto), halved while faster than ~60 fps (ganimator), kept (native)"));
+  v.push_back(choice(
+      "fps_mode", s2, {"auto", "ganimator", "native"},
+      "to 30 fps: every n-th frame or resampled (auto), halved while faster than ~60 fps (ganimator), kept (native)"));
   v.push_back(choice("rot6d", s2, {"rows", "columns"},
                      "6D rotation layout: first two rows (GANimator) or first two columns (the blending code)"));
 
@@ -131,8 +132,10 @@ std::vector<OptionSpec> build_specs() {
                      "level lengths: rate 4/3 with GANimator's rounding, or the blending code's rate 1.333"));
   v.push_back(choice("noise", s5, {"per_channel", "broadcast"},
                      "training noise: one draw per channel and frame, or one row shared by all channels"));
-  v.push_back(choice("zstar", s5, {"normal", "uniform"}, "reconstruction noise z*: N(0,1), or U[0,1) as the blending code"));
-  v.push_back(integer("group_size", s5, 2, 1, 20, "stages trained together per group (7 stages: [1,2] [3,4] [5,6] [7])"));
+  v.push_back(
+      choice("zstar", s5, {"normal", "uniform"}, "reconstruction noise z*: N(0,1), or U[0,1) as the blending code"));
+  v.push_back(
+      integer("group_size", s5, 2, 1, 20, "stages trained together per group (7 stages: [1,2] [3,4] [5,6] [7])"));
 
   // §6
   v.push_back(choice("idmap_resample", s6, {"direct", "cascade"},
@@ -174,7 +177,8 @@ std::vector<OptionSpec> build_specs() {
                      "K motions: own lengths in one step, cropped to the shortest, looped to the longest, "
                      "or one step each"));
   v.push_back(integer("iterations", s8, 15000, 0, 1e9, "iterations per stage group (--iters)"));
-  v.push_back(integer("critic_steps", s8, 5, 1, 1000, "critic steps per iteration (then 1 generator, 1 reconstruction)"));
+  v.push_back(
+      integer("critic_steps", s8, 5, 1, 1000, "critic steps per iteration (then 1 generator, 1 reconstruction)"));
   v.push_back(real("lr", s8, 1e-4, 0, 1, true, false, "Adam learning rate (G and D)"));
   v.push_back(real("beta1", s8, 0.9, 0, 1, false, true, "Adam beta1"));
   v.push_back(real("beta2", s8, 0.999, 0, 1, false, true, "Adam beta2"));

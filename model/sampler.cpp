@@ -111,7 +111,7 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   NoGradGuard ng;
   SB_CHECK(map.motions == m.K(), "[sample] the map is for {} motions, the model has {}", map.motions, m.K());
   const Device dev = m.gan.device();
-  const GpuTurn turn(dev);  // first: given up after every device tensor below is gone
+  const GpuTurn turn(dev);      // first: given up after every device tensor below is gone
   const Settings o(m.options);  // parsed once per call: the API may change §9 options after loading
   const int S = m.S();
   const int64_t C = m.gan.config().channels, E = m.gan.config().entities, K = m.K();
@@ -181,8 +181,8 @@ DecodedOutput decode_output(const Model& m, const SampleResult& r) {
   DecodedOutput d;
   const Settings o(m.options);
   d.skeleton_motion = o.skeleton_from.value_or(r.dominant);
-  SB_CHECK(d.skeleton_motion >= 0 && d.skeleton_motion < m.K(), "[export] skeleton_from={} names no trained motion (K = {})",
-           d.skeleton_motion, m.K());
+  SB_CHECK(d.skeleton_motion >= 0 && d.skeleton_motion < m.K(),
+           "[export] skeleton_from={} names no trained motion (K = {})", d.skeleton_motion, m.K());
   const TrainedMotion& tm = m.motions[d.skeleton_motion];
   Eigen::Vector2d begin = o.root_start == RootStart::origin ? Eigen::Vector2d::Zero() : m.motions[r.dominant].begin;
   d.decoded = io::decode_features(tm.skeleton, r.features, begin, tm.frame_time, o.rot6d);

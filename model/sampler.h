@@ -17,7 +17,7 @@ namespace sb::model {
 struct SampleResult {
   Eigen::MatrixXd features;  // C x T_out, the raw generator output at 30 fps
   std::vector<int64_t> levels;
-  int dominant = 0;          // motion weighted most at frame 0 (root start, skeleton)
+  int dominant = 0;  // motion weighted most at frame 0 (root start, skeleton)
 };
 
 // Moves an inference model's generator and z* to `device`, uploads the device copies of its conv

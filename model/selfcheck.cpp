@@ -9,9 +9,9 @@
 
 #include "engine/autograd.h"
 #include "engine/ops.h"
-#include "model/topology.h"
 #include "kernels/cuda_backend.h"
 #include "kernels/parallel.h"
+#include "model/topology.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -40,7 +40,8 @@ double max_rel(const Tensor& a, const Tensor& b) {
 
 // The SPEC §3 Mixamo neighbourhoods (24 joints, 4 contacts, the root entity: 29 entities).
 Topology mixamo_topology(int64_t cout_per, int64_t cin_per) {
-  const std::vector<int> parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
+  const std::vector<int> parents = {-1, 0,  1,  2,  3,  4,  0,  6,  7,  8,  9,  0,
+                                    11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
   return model::conv_topology(model::neighbour_lists(parents, {5, 10, 4, 9}), cout_per, cin_per);
 }
 
@@ -70,18 +71,20 @@ std::vector<SelfCheckResult> run_selfcheck(const std::function<void(const SelfCh
   Topology t1 = mixamo_topology(5, 6), t2 = mixamo_topology(9, 5);
   Segs segs = make_segments({15, 20});
 
-  add(timed("skeleton_conv forward+backward, fused = composite (Mixamo 174->145, ragged 15+20)", [&](SelfCheckResult& r) {
-    Tensor x = rnd({t1->cin() * segs->total}, 1).set_requires_grad(true);
-    Tensor w = rnd({t1->cout(), t1->cin(), 5}, 2, 0.1).set_requires_grad(true);
-    Tensor b = rnd({t1->cout()}, 3, 0.1).set_requires_grad(true);
-    Tensor cot = rnd({t1->cout() * segs->total}, 4);
-    Tensor yf = ops::skeleton_conv(x, w, b, t1, segs, 0.2), yc = ops::skeleton_conv_composite(x, w, b, t1, segs, 0.2);
-    auto gf = grad({yf}, {x, w, b}, {cot}), gc = grad({yc}, {x, w, b}, {cot});
-    double e = max_rel(yf, yc);
-    for (int i = 0; i < 3; ++i) e = std::max(e, max_rel(gf[i], gc[i]));
-    r.passed = e < 1e-12;
-    r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-12, float64)", e);
-  }));
+  add(timed("skeleton_conv forward+backward, fused = composite (Mixamo 174->145, ragged 15+20)",
+            [&](SelfCheckResult& r) {
+              Tensor x = rnd({t1->cin() * segs->total}, 1).set_requires_grad(true);
+              Tensor w = rnd({t1->cout(), t1->cin(), 5}, 2, 0.1).set_requires_grad(true);
+              Tensor b = rnd({t1->cout()}, 3, 0.1).set_requires_grad(true);
+              Tensor cot = rnd({t1->cout() * segs->total}, 4);
+              Tensor yf = ops::skeleton_conv(x, w, b, t1, segs, 0.2),
+                     yc = ops::skeleton_conv_composite(x, w, b, t1, segs, 0.2);
+              auto gf = grad({yf}, {x, w, b}, {cot}), gc = grad({yc}, {x, w, b}, {cot});
+              double e = max_rel(yf, yc);
+              for (int i = 0; i < 3; ++i) e = std::max(e, max_rel(gf[i], gc[i]));
+              r.passed = e < 1e-12;
+              r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-12, float64)", e);
+            }));
 
   add(timed("gradient penalty, fused double backward = autograd of autograd", [&](SelfCheckResult& r) {
     Topology head = ConvTopology::dense(1, t2->cout(), 5);
@@ -146,26 +149,28 @@ std::vector<SelfCheckResult> run_selfcheck(const std::function<void(const SelfCh
   if (cuda::available())
     add(timed("CUDA = CPU: conv forward/backward and the fused gradient penalty (float64, " + cuda::device_name() + ")",
               [&](SelfCheckResult& r) {
-      Topology head = ConvTopology::dense(1, t2->cout(), 5);
-      auto run = [&](Device d) {
-        auto leaf = [d](Tensor t) { return t.to(d).set_requires_grad(true); };
-        std::vector<ops::CriticLayer> layers = {{leaf(rnd({t1->cout(), t1->cin(), 5}, 18, 0.2)), rnd({t1->cout()}, 19, 0.1).to(d), t1},
-                                                {leaf(rnd({t2->cout(), t2->cin(), 5}, 20, 0.2)), rnd({t2->cout()}, 21, 0.1).to(d), t2},
-                                                {leaf(rnd({1, t2->cout(), 5}, 22, 0.2)), rnd({1}, 23, 0.1).to(d), head}};
-        Tensor x = leaf(rnd({t1->cin() * segs->total}, 24));
-        Tensor y = ops::critic_forward(x, layers, 0.2, segs);
-        Tensor loss = ops::add(ops::sum(ops::square(y)), ops::critic_gradient_penalty(x.detach(), layers, 0.2, segs, {0.5, 0.5}));
-        std::vector<Tensor> res = grad({loss}, {x, layers[0].w, layers[1].w, layers[2].w});
-        res.push_back(loss);
-        for (auto& t : res) t = t.to(Device::CPU);
-        return res;
-      };
-      auto c = run(Device::CPU), g = run(Device::CUDA);
-      double e = 0;
-      for (size_t i = 0; i < c.size(); ++i) e = std::max(e, max_rel(g[i], c[i]));
-      r.passed = e < 1e-11;
-      r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-11, float64)", e);
-    }));
+                Topology head = ConvTopology::dense(1, t2->cout(), 5);
+                auto run = [&](Device d) {
+                  auto leaf = [d](Tensor t) { return t.to(d).set_requires_grad(true); };
+                  std::vector<ops::CriticLayer> layers = {
+                      {leaf(rnd({t1->cout(), t1->cin(), 5}, 18, 0.2)), rnd({t1->cout()}, 19, 0.1).to(d), t1},
+                      {leaf(rnd({t2->cout(), t2->cin(), 5}, 20, 0.2)), rnd({t2->cout()}, 21, 0.1).to(d), t2},
+                      {leaf(rnd({1, t2->cout(), 5}, 22, 0.2)), rnd({1}, 23, 0.1).to(d), head}};
+                  Tensor x = leaf(rnd({t1->cin() * segs->total}, 24));
+                  Tensor y = ops::critic_forward(x, layers, 0.2, segs);
+                  Tensor loss = ops::add(ops::sum(ops::square(y)),
+                                         ops::critic_gradient_penalty(x.detach(), layers, 0.2, segs, {0.5, 0.5}));
+                  std::vector<Tensor> res = grad({loss}, {x, layers[0].w, layers[1].w, layers[2].w});
+                  res.push_back(loss);
+                  for (auto& t : res) t = t.to(Device::CPU);
+                  return res;
+                };
+                auto c = run(Device::CPU), g = run(Device::CUDA);
+                double e = 0;
+                for (size_t i = 0; i < c.size(); ++i) e = std::max(e, max_rel(g[i], c[i]));
+                r.passed = e < 1e-11;
+                r.detail = fmt::format("max relative difference {:.2e} (tolerance 1e-11, float64)", e);
+              }));
   return out;
 }
 

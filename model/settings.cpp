@@ -55,9 +55,12 @@ Settings::Settings(const Options& o) {
   id_encoding = parse_id_encoding(o.str("id_encoding"));
   cond_type = pick(o, "cond_type", {"spade", "film"}, {Modulation::spade, Modulation::film});
   const std::string& cs = o.str("cond_stages");
-  if (cs == "group1") cond_stages = CondStages::group1;
-  else if (cs == "all") cond_stages = CondStages::all;
-  else if (cs == "none") cond_stages = CondStages::none;
+  if (cs == "group1")
+    cond_stages = CondStages::group1;
+  else if (cs == "all")
+    cond_stages = CondStages::all;
+  else if (cs == "none")
+    cond_stages = CondStages::none;
   else {
     cond_stages = CondStages::list;
     cond_stage_list = o.int_list("cond_stages");
@@ -111,14 +114,16 @@ std::vector<int64_t> Settings::conditioned_stages(int64_t S) const {
   SB_CHECK(S >= 1, "[options] conditioned_stages needs S >= 1, got {}", S);
   std::vector<int64_t> out;
   switch (cond_stages) {
-    case CondStages::none: return out;
+    case CondStages::none:
+      return out;
     case CondStages::all:
     case CondStages::group1: {
       const int64_t last = cond_stages == CondStages::all ? S : std::min<int64_t>(S, group_size);
       for (int64_t s = 1; s <= last; ++s) out.push_back(s);
       return out;
     }
-    case CondStages::list: break;
+    case CondStages::list:
+      break;
   }
   for (int64_t s : cond_stage_list)
     SB_CHECK(s <= S, "[options] cond_stages={}: stage {} does not exist (this model has {} stages)",
@@ -133,9 +138,12 @@ IdEncoding Settings::id_encoding_for(int64_t K) const {
 
 const char* encoding_name(IdEncoding e) {
   switch (e) {
-    case IdEncoding::automatic: return "auto";
-    case IdEncoding::scalar: return "scalar";
-    case IdEncoding::onehot: return "onehot";
+    case IdEncoding::automatic:
+      return "auto";
+    case IdEncoding::scalar:
+      return "scalar";
+    case IdEncoding::onehot:
+      return "onehot";
   }
   return "?";
 }

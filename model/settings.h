@@ -24,17 +24,17 @@
 
 namespace sb::model {
 
-enum class TrainingNoise { per_channel, broadcast };       // noise
-enum class ZstarDraw { normal, uniform };                  // zstar
-enum class IdMapResample { direct, cascade };              // idmap_resample
-enum class CondStages { group1, all, none, list };         // cond_stages
-enum class GpAlpha { per_element, per_step };              // gp_alpha
-enum class CriticLoss { blend_code, ganimator };           // critic
-enum class ContactLoss { every_stage, paper };             // contact_loss
-enum class GpPath { fused, composite };                    // gp_path
+enum class TrainingNoise { per_channel, broadcast };                             // noise
+enum class ZstarDraw { normal, uniform };                                        // zstar
+enum class IdMapResample { direct, cascade };                                    // idmap_resample
+enum class CondStages { group1, all, none, list };                               // cond_stages
+enum class GpAlpha { per_element, per_step };                                    // gp_alpha
+enum class CriticLoss { blend_code, ganimator };                                 // critic
+enum class ContactLoss { every_stage, paper };                                   // contact_loss
+enum class GpPath { fused, composite };                                          // gp_path
 enum class Batching { per_motion, crop_common, loop_common, sequential_steps };  // batching
-enum class InferNoise { stage1, all_stages };              // infer_noise
-enum class RootStart { dominant, origin };                 // root_start
+enum class InferNoise { stage1, all_stages };                                    // infer_noise
+enum class RootStart { dominant, origin };                                       // root_start
 
 struct Settings {
   Settings() : Settings(Options()) {}

@@ -122,11 +122,10 @@ SkeletonTopology build_topology(const std::vector<int>& parents, const std::vect
 Topology conv_topology(const std::vector<std::vector<int>>& neighbours, int64_t cout_per, int64_t cin_per,
                        int64_t ksize) {
   SB_CHECK(!neighbours.empty(), "[topology] no entities");
-  SB_CHECK(cout_per >= 1 && cin_per >= 1, "[topology] channels per entity must be >= 1, got {} out, {} in",
-           cout_per, cin_per);
+  SB_CHECK(cout_per >= 1 && cin_per >= 1, "[topology] channels per entity must be >= 1, got {} out, {} in", cout_per,
+           cin_per);
   // Skeleton convs map the same entities to themselves, so entities_in = entities_out.
-  return ConvTopology::from_neighbours(neighbours, static_cast<int64_t>(neighbours.size()), cout_per, cin_per,
-                                       ksize);
+  return ConvTopology::from_neighbours(neighbours, static_cast<int64_t>(neighbours.size()), cout_per, cin_per, ksize);
 }
 
 int64_t round_up_to_entities(int64_t width, int64_t entities) {
@@ -148,9 +147,7 @@ StackWidths stack_widths(int64_t entities, int64_t c_in, int64_t c_out, const st
   return w;
 }
 
-StackWidths generator_widths(int64_t entities, int64_t channels) {
-  return stack_widths(entities, channels, channels);
-}
+StackWidths generator_widths(int64_t entities, int64_t channels) { return stack_widths(entities, channels, channels); }
 
 StackWidths critic_widths(int64_t entities, int64_t channels) {
   // The trunk is G's without its last layer: C -> h1 -> h2 -> h3, then the plain head h3 -> 1.

@@ -79,7 +79,7 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device
   for (int k = 0; k < K; ++k) {
     Shape sh{C, pyr_.lengths[0][k]};
     Tensor z = set_.zstar == ZstarDraw::uniform ? random_uniform(sh, seed_, kStreamZstar, zoff)
-                                              : random_normal(sh, seed_, kStreamZstar, zoff);
+                                                : random_normal(sh, seed_, kStreamZstar, zoff);
     advance_offset(zoff, z.numel());
     zstar_.push_back(z.to(device_));
   }
@@ -395,11 +395,21 @@ StepLosses Trainer::read_reported() {
   const std::vector<double> v = (flat.size() == 1 ? flat[0] : concat(flat, 0)).to_vector();  // one transfer
   for (size_t i = 0; i < pending_.size(); ++i) {
     switch (pending_[i].first) {
-      case LossField::Critic: total.critic += v[i]; break;
-      case LossField::Gp: total.gp += v[i]; break;
-      case LossField::Adversarial: total.adversarial += v[i]; break;
-      case LossField::Contact: total.contact += v[i]; break;
-      case LossField::Reconstruction: total.reconstruction += v[i]; break;
+      case LossField::Critic:
+        total.critic += v[i];
+        break;
+      case LossField::Gp:
+        total.gp += v[i];
+        break;
+      case LossField::Adversarial:
+        total.adversarial += v[i];
+        break;
+      case LossField::Contact:
+        total.contact += v[i];
+        break;
+      case LossField::Reconstruction:
+        total.reconstruction += v[i];
+        break;
     }
   }
   pending_.clear();
@@ -415,9 +425,10 @@ void Trainer::train(const std::function<void(const Progress&)>& on_iter, const s
       std::vector<int> stages;
       for (int s : groups_[state_.group]) stages.push_back(s + 1);
       if (!l.finite())
-        SB_FAIL("[train] a loss became NaN/Inf at stages {} iteration {} (critic {}, gp {}, adversarial {}, contact {}, "
-                "reconstruction {}); the last saved model is kept",
-                fmt::join(stages, ","), state_.iteration, l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
+        SB_FAIL(
+            "[train] a loss became NaN/Inf at stages {} iteration {} (critic {}, gp {}, adversarial {}, contact {}, "
+            "reconstruction {}); the last saved model is kept",
+            fmt::join(stages, ","), state_.iteration, l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
       if (on_iter) on_iter({state_.group, static_cast<int>(groups_.size()), state_.iteration, iters, stages, l});
       if (stop && stop()) return;
     }

@@ -24,9 +24,9 @@ struct StepLosses {
 };
 
 struct Progress {
-  int group = 0, groups = 0;          // 0-based group index, group count
+  int group = 0, groups = 0;              // 0-based group index, group count
   int64_t iteration = 0, iterations = 0;  // within the group (done, total)
-  std::vector<int> stages;            // 1-based stages of the group
+  std::vector<int> stages;                // 1-based stages of the group
   StepLosses losses;
 };
 
@@ -40,13 +40,13 @@ struct TrainerState {
 // A subset of the motions as one ragged batch, at every stage (flat ragged tensors, segments.h).
 struct Batch {
   std::vector<int> motions;
-  std::vector<Segs> segs;      // [s]
-  std::vector<Tensor> real;    // [s]: M_s, C channels
-  std::vector<Tensor> map;     // [s]: training id map, C_m channels (undefined when nothing is conditioned)
-  std::vector<Tensor> amp;     // [s]: a_{k,s} at every element of motion k
-  std::vector<Tensor> frame_w; // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
-  std::vector<Tensor> elem_w;  // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
-  Tensor zstar;                // stage 1, C channels
+  std::vector<Segs> segs;       // [s]
+  std::vector<Tensor> real;     // [s]: M_s, C channels
+  std::vector<Tensor> map;      // [s]: training id map, C_m channels (undefined when nothing is conditioned)
+  std::vector<Tensor> amp;      // [s]: a_{k,s} at every element of motion k
+  std::vector<Tensor> frame_w;  // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
+  std::vector<Tensor> elem_w;   // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  Tensor zstar;                 // stage 1, C channels
   int64_t frames(int s) const { return segs[s]->total; }
 };
 
@@ -137,14 +137,14 @@ class Trainer {
   TrainerState state_;
   Adam gopt_, dopt_;
   std::vector<std::vector<Tensor>> pools_;
-  std::vector<std::vector<int>> subsets_;  // the motion subsets one iteration steps over (batching)
-  std::vector<Batch> batches_;             // one per subset
+  std::vector<std::vector<int>> subsets_;              // the motion subsets one iteration steps over (batching)
+  std::vector<Batch> batches_;                         // one per subset
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
   bool graphs_ = cuda_graphs_requested();
-  std::unique_ptr<StepGraph> graph_;    // the current group's captured iteration
+  std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
   int graph_group_ = -1;
-  bool graph_warm_ = false;             // the group's eager warm-up iteration has run
+  bool graph_warm_ = false;                                  // the group's eager warm-up iteration has run
   std::vector<std::pair<LossField, Tensor>> graph_pending_;  // the captured iteration's loss tensors
   void tap(const char* name, const Tensor& v) {
     if (tap_) tap_(name, v.detach());

@@ -17,7 +17,7 @@ namespace sb::model {
 // One training clip: a BVH file and an optional cut in seconds of the source clip. The command line's
 // syntax for it (walk.bvh@60:240, walk.bvh@2s:8s) is parsed by tools/clip_arg.h.
 struct ClipSource {
-  std::string path, name;            // name: the file's stem (what maps and messages call it)
+  std::string path, name;  // name: the file's stem (what maps and messages call it)
   std::optional<double> from_s, to_s;
 };
 
@@ -33,7 +33,8 @@ struct MotionData {
 
 // Loads and checks the clips: the same kept joints (names and parents) in every clip, else an error
 // naming both files and the first differing joint; clip names usable in id maps.
-std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& settings, bool lenient);
+std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& settings,
+                                              bool lenient);
 // The skeleton check on its own (also used when resuming).
 void check_same_skeleton(const std::vector<MotionData>& motions);
 

@@ -2,6 +2,7 @@
 // (kernels/..., engine/..., tests/..., docs/..., bench/... with a file extension) must exist. Scans the
 // source tree (SKELBLEND_SOURCE_DIR) without build folders; a path written after "shared/" lives outside the
 // repository (the shared data and SPEC) and is skipped, as are patterns with wildcards or placeholders.
+// Also: C and C++ lines keep to the 120 columns of .clang-format.
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -61,4 +62,24 @@ TEST_CASE("repository paths named in comments and docs exist", "[meta]") {
     }
   }
   CHECK(checked > 50);  // the scan found the references it is meant to check
+}
+
+TEST_CASE("C and C++ sources keep to the 120 columns of .clang-format", "[meta]") {
+  // The tree is formatted with clang-format (.clang-format); this is the part of it a build can check
+  // without clang-format installed. Counted in bytes, so a non-ASCII character counts more than once.
+  int files_read = 0;
+  for (const fs::path& f : files({".h", ".hpp", ".c", ".cpp", ".cu", ".cuh"})) {
+    std::ifstream in(f);
+    std::string line;
+    int no = 0;
+    ++files_read;
+    while (std::getline(in, line)) {
+      ++no;
+      if (line.size() > 120) {
+        INFO(fs::relative(f, kRoot).string() << ":" << no << " is " << line.size() << " columns");
+        CHECK(line.size() <= 120);
+      }
+    }
+  }
+  CHECK(files_read > 100);
 }

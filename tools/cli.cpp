@@ -14,21 +14,53 @@ static std::map<std::string, Verb>& registry() {
 VerbRegistrar::VerbRegistrar(Verb v) { registry()[v.name] = std::move(v); }
 const std::map<std::string, Verb>& verbs() { return registry(); }
 
-Args& Args::flag(const std::string& n, bool* o) { specs_[n] = {Spec::Flag, o}; return *this; }
-Args& Args::option(const std::string& n, std::string* o) { specs_[n] = {Spec::Str, o}; return *this; }
-Args& Args::option(const std::string& n, std::optional<std::string>* o) { specs_[n] = {Spec::OptStr, o}; return *this; }
-Args& Args::option(const std::string& n, double* o) { specs_[n] = {Spec::Real, o}; return *this; }
-Args& Args::option(const std::string& n, int64_t* o) { specs_[n] = {Spec::Int, o}; return *this; }
-Args& Args::option(const std::string& n, uint64_t* o) { specs_[n] = {Spec::UInt, o}; return *this; }
-Args& Args::repeated(const std::string& n, std::vector<std::string>* o) { specs_[n] = {Spec::Rep, o}; return *this; }
-Args& Args::short_alias(char c, const std::string& n) { aliases_[c] = n; return *this; }
+Args& Args::flag(const std::string& n, bool* o) {
+  specs_[n] = {Spec::Flag, o};
+  return *this;
+}
+Args& Args::option(const std::string& n, std::string* o) {
+  specs_[n] = {Spec::Str, o};
+  return *this;
+}
+Args& Args::option(const std::string& n, std::optional<std::string>* o) {
+  specs_[n] = {Spec::OptStr, o};
+  return *this;
+}
+Args& Args::option(const std::string& n, double* o) {
+  specs_[n] = {Spec::Real, o};
+  return *this;
+}
+Args& Args::option(const std::string& n, int64_t* o) {
+  specs_[n] = {Spec::Int, o};
+  return *this;
+}
+Args& Args::option(const std::string& n, uint64_t* o) {
+  specs_[n] = {Spec::UInt, o};
+  return *this;
+}
+Args& Args::repeated(const std::string& n, std::vector<std::string>* o) {
+  specs_[n] = {Spec::Rep, o};
+  return *this;
+}
+Args& Args::short_alias(char c, const std::string& n) {
+  aliases_[c] = n;
+  return *this;
+}
 
 void Args::set(const std::string& name, const Spec& spec, const std::string& v) {
   switch (spec.kind) {
-    case Spec::Flag: *static_cast<bool*>(spec.out) = true; break;
-    case Spec::Str: *static_cast<std::string*>(spec.out) = v; break;
-    case Spec::OptStr: *static_cast<std::optional<std::string>*>(spec.out) = v; break;
-    case Spec::Rep: static_cast<std::vector<std::string>*>(spec.out)->push_back(v); break;
+    case Spec::Flag:
+      *static_cast<bool*>(spec.out) = true;
+      break;
+    case Spec::Str:
+      *static_cast<std::string*>(spec.out) = v;
+      break;
+    case Spec::OptStr:
+      *static_cast<std::optional<std::string>*>(spec.out) = v;
+      break;
+    case Spec::Rep:
+      static_cast<std::vector<std::string>*>(spec.out)->push_back(v);
+      break;
     case Spec::Real: {
       char* end = nullptr;
       errno = 0;
@@ -47,7 +79,9 @@ void Args::set(const std::string& name, const Spec& spec, const std::string& v) 
       *static_cast<int64_t*>(spec.out) = i;
       break;
     }
-    case Spec::UInt: *static_cast<uint64_t*>(spec.out) = parse_uint64(verb_, name, v); break;
+    case Spec::UInt:
+      *static_cast<uint64_t*>(spec.out) = parse_uint64(verb_, name, v);
+      break;
   }
 }
 
@@ -82,7 +116,8 @@ std::vector<std::string> Args::parse(const std::vector<std::string>& argv) {
       continue;
     }
     auto it = specs_.find(name);
-    if (it == specs_.end()) throw UsageError(fmt::format("[{}] unknown option '--{}' (see skelblend {} --help)", verb_, name, verb_));
+    if (it == specs_.end())
+      throw UsageError(fmt::format("[{}] unknown option '--{}' (see skelblend {} --help)", verb_, name, verb_));
     if (it->second.kind == Spec::Flag) {
       if (has_value) throw UsageError(fmt::format("[{}] --{} takes no value", verb_, name));
       set(name, it->second, "");

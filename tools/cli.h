@@ -41,12 +41,12 @@ const std::map<std::string, Verb>& verbs();
 class Args {
  public:
   explicit Args(std::string verb) : verb_(std::move(verb)) {}
-  Args& flag(const std::string& name, bool* out);                        // --name (no value)
-  Args& option(const std::string& name, std::string* out);               // --name VALUE
+  Args& flag(const std::string& name, bool* out);           // --name (no value)
+  Args& option(const std::string& name, std::string* out);  // --name VALUE
   Args& option(const std::string& name, std::optional<std::string>* out);
   Args& option(const std::string& name, double* out);
   Args& option(const std::string& name, int64_t* out);
-  Args& option(const std::string& name, uint64_t* out);                  // digits only, 0..2^64-1
+  Args& option(const std::string& name, uint64_t* out);                    // digits only, 0..2^64-1
   Args& repeated(const std::string& name, std::vector<std::string>* out);  // --name V, repeatable
   Args& short_alias(char c, const std::string& name);                      // -o for --output
   // Parses; returns the positionals. Throws UsageError on a problem. Sets help_requested on --help/-h.

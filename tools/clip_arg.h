@@ -37,7 +37,8 @@ inline model::ClipSource parse_clip_arg(const std::string& arg) {
   if (at != std::string::npos) {
     const std::string range = arg.substr(at + 1);
     const auto colon = range.find(':');
-    SB_CHECK(colon != std::string::npos, "[clip] {}: expected PATH@FROM:TO (e.g. walk.bvh@2s:8s or walk.bvh@60:240)", arg);
+    SB_CHECK(colon != std::string::npos, "[clip] {}: expected PATH@FROM:TO (e.g. walk.bvh@2s:8s or walk.bvh@60:240)",
+             arg);
     c.from_s = clip_arg_detail::parse_time(range.substr(0, colon), arg);
     c.to_s = clip_arg_detail::parse_time(range.substr(colon + 1), arg);
     SB_CHECK(*c.to_s > *c.from_s, "[clip] {}: the cut ends before it starts", arg);

@@ -24,8 +24,12 @@ int run_convert(const std::vector<std::string>& argv) {
   std::string out, rig = "full", dropped = "mean", units = "source";
   bool force = false;
   mf.declare(a);
-  a.option("output", &out).short_alias('o', "output").option("rig", &rig).option("dropped-pose", &dropped)
-      .option("units", &units).flag("force", &force);
+  a.option("output", &out)
+      .short_alias('o', "output")
+      .option("rig", &rig)
+      .option("dropped-pose", &dropped)
+      .option("units", &units)
+      .flag("force", &force);
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("convert").help.c_str());
@@ -49,7 +53,8 @@ int run_convert(const std::vector<std::string>& argv) {
   for (const auto& w : clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   const Eigen::MatrixXd contacts = io::contact_labels(clip.skeleton, clip.motion);
   const Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, contacts);
-  const io::DecodedMotion d = io::decode_features(clip.skeleton, F, io::begin_position(clip.motion), clip.motion.frame_time);
+  const io::DecodedMotion d =
+      io::decode_features(clip.skeleton, F, io::begin_position(clip.motion), clip.motion.frame_time);
   const io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
   io::write_file_atomic(out, io::format_bvh(bvh), "convert", mode);
   std::printf("[convert] %s -> %s: %s, %d kept joints, x%.7g m/unit, %d frames at %.4g fps, rig %s (%zu joints)\n",
@@ -58,19 +63,21 @@ int run_convert(const std::vector<std::string>& argv) {
   return cli::kExitOk;
 }
 
-const std::string kHelp = std::string(
-                              "usage: skelblend convert IN.bvh -o OUT.bvh [--fps 30] [--from S --to S] [--family F]\n"
-                              "                         [--joints A,B..] [--rig full|kept] [options]\n\n"
-                              "Loads IN.bvh as training does (family, kept joints, metres, 30 fps, trimming), encodes it\n"
-                              "to features and decodes it back, and writes the BVH the model would export.\n\n"
-                              "  -o, --output OUT.bvh    output file (never overwritten without --force)\n"
-                              "  --rig R                 full (default: the whole source hierarchy, dropped joints at rest)\n"
-                              "                          | kept (only the model's joints)\n"
-                              "  --dropped-pose P        mean (default) | first | zero: rest pose of dropped joints\n"
-                              "  --units U               source (default) | metres\n"
-                              "  --force                 overwrite OUT.bvh\n") +
-                          cli::MotionFlags::help;
+const std::string kHelp =
+    std::string(
+        "usage: skelblend convert IN.bvh -o OUT.bvh [--fps 30] [--from S --to S] [--family F]\n"
+        "                         [--joints A,B..] [--rig full|kept] [options]\n\n"
+        "Loads IN.bvh as training does (family, kept joints, metres, 30 fps, trimming), encodes it\n"
+        "to features and decodes it back, and writes the BVH the model would export.\n\n"
+        "  -o, --output OUT.bvh    output file (never overwritten without --force)\n"
+        "  --rig R                 full (default: the whole source hierarchy, dropped joints at rest)\n"
+        "                          | kept (only the model's joints)\n"
+        "  --dropped-pose P        mean (default) | first | zero: rest pose of dropped joints\n"
+        "  --units U               source (default) | metres\n"
+        "  --force                 overwrite OUT.bvh\n") +
+    cli::MotionFlags::help;
 
-static cli::VerbRegistrar reg{{"convert", "convert a BVH the way training reads it (30 fps, family, rig)", kHelp, run_convert}};
+static cli::VerbRegistrar reg{
+    {"convert", "convert a BVH the way training reads it (30 fps, family, rig)", kHelp, run_convert}};
 
 }  // namespace

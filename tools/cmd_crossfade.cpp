@@ -30,8 +30,14 @@ int run_crossfade(const std::vector<std::string>& argv) {
   std::optional<std::string> map_arg, at_s, over_s, b_start_s, length_s;
   bool force = false;
   mf.declare(a);
-  a.option("at", &at_s).option("over", &over_s).option("map", &map_arg).option("ramp", &ramp)
-      .option("b-start", &b_start_s).option("length", &length_s).option("output", &out).short_alias('o', "output")
+  a.option("at", &at_s)
+      .option("over", &over_s)
+      .option("map", &map_arg)
+      .option("ramp", &ramp)
+      .option("b-start", &b_start_s)
+      .option("length", &length_s)
+      .option("output", &out)
+      .short_alias('o', "output")
       .flag("force", &force);
   const auto pos = a.parse(argv);
   if (a.help_requested) {
@@ -47,14 +53,17 @@ int run_crossfade(const std::vector<std::string>& argv) {
     throw cli::UsageError("[crossfade] --ramp must be linear or smooth, got '" + ramp + "'");
   // Never over either input, even with --force.
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
-  io::check_output_path(out, mode, {{cli::parse_clip_arg(pos[0]).path, "input clip A"},
-                                    {cli::parse_clip_arg(pos[1]).path, "input clip B"}}, "crossfade");
+  io::check_output_path(
+      out, mode,
+      {{cli::parse_clip_arg(pos[0]).path, "input clip A"}, {cli::parse_clip_arg(pos[1]).path, "input clip B"}},
+      "crossfade");
 
   const io::LoadOptions lo = mf.options();
   const io::Clip A = cli::load_clip_arg(pos[0], lo).clip, B = cli::load_clip_arg(pos[1], lo).clip;
-  SB_CHECK(A.skeleton.names == B.skeleton.names && A.skeleton.parents == B.skeleton.parents,
-           "[crossfade] {} ({} {} joints) and {} ({} {} joints) have different skeletons: a crossfade needs one skeleton",
-           pos[0], A.skeleton.family, A.skeleton.num_joints(), pos[1], B.skeleton.family, B.skeleton.num_joints());
+  SB_CHECK(
+      A.skeleton.names == B.skeleton.names && A.skeleton.parents == B.skeleton.parents,
+      "[crossfade] {} ({} {} joints) and {} ({} {} joints) have different skeletons: a crossfade needs one skeleton",
+      pos[0], A.skeleton.family, A.skeleton.num_joints(), pos[1], B.skeleton.family, B.skeleton.num_joints());
   const double ft = A.motion.frame_time;
   model::CrossfadeSpec spec;
   if (map_arg) {
@@ -64,7 +73,9 @@ int run_crossfade(const std::vector<std::string>& argv) {
   } else {
     spec.at = frames_of("at", cli::MotionFlags::number("at", *at_s), ft);
     spec.over = over_s ? frames_of("over", cli::MotionFlags::number("over", *over_s), ft) : 0;
-    spec.ramp = spec.over == 0 ? model::Transition::hard : ramp == "smooth" ? model::Transition::smooth : model::Transition::ramp;
+    spec.ramp = spec.over == 0     ? model::Transition::hard
+                : ramp == "smooth" ? model::Transition::smooth
+                                   : model::Transition::ramp;
     spec.frames = length_s ? frames_of("length", cli::MotionFlags::number("length", *length_s), ft)
                            : spec.at + (B.motion.frames - spec.at);  // B to its end on the shared clock
   }
@@ -97,7 +108,7 @@ const std::string kHelp =
         "  (A and B may be cut as for train: CLIP.bvh@FROM:TO)\n") +
     cli::MotionFlags::help;
 
-static cli::VerbRegistrar reg{{"crossfade", "crossfade two clips (the baseline blend, aligned root and heading)", kHelp,
-                               run_crossfade}};
+static cli::VerbRegistrar reg{
+    {"crossfade", "crossfade two clips (the baseline blend, aligned root and heading)", kHelp, run_crossfade}};
 
 }  // namespace

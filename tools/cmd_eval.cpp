@@ -15,8 +15,8 @@
 #include "model/sampler.h"
 #include "model/settings.h"
 #include "tools/cli.h"
-#include "tools/motion_flags.h"
 #include "tools/clip_arg.h"
+#include "tools/motion_flags.h"
 #include "tools/svg_plot.h"
 
 namespace {
@@ -61,16 +61,24 @@ int run_eval(const std::vector<std::string>& argv) {
   int64_t samples = -1, seed = -1;
   bool force = false;
   mf.declare(a);
-  a.option("map", &map_arg).option("samples", &samples).option("seed", &seed).option("json", &json_out)
-      .option("plot", &plot_out).option("motion", &motion).repeated("against", &against)
-      .option("l2-joints", &l2_rule).option("eval-feats", &feats).flag("force", &force);
+  a.option("map", &map_arg)
+      .option("samples", &samples)
+      .option("seed", &seed)
+      .option("json", &json_out)
+      .option("plot", &plot_out)
+      .option("motion", &motion)
+      .repeated("against", &against)
+      .option("l2-joints", &l2_rule)
+      .option("eval-feats", &feats)
+      .flag("force", &force);
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("eval").help.c_str());
     return cli::kExitOk;
   }
   if (!json_out) throw cli::UsageError("[eval] needs --json OUT.json (the report)");
-  if (samples == 0 || samples < -1) throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
+  if (samples == 0 || samples < -1)
+    throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
   if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
   if (feats && *feats != "raw" && *feats != "orthonormalised")
     throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
@@ -125,8 +133,8 @@ int run_eval(const std::vector<std::string>& argv) {
     if (distinct && model::clip_name_problem(names[0]).empty()) ctx.names = names;
     if (map_arg) {
       const model::IdMap map = model::read_map_argument(*map_arg, ctx);
-      SB_CHECK(map.frames == out.motion.frames, "[eval] --map covers {} frames, {} has {} (at 30 fps)", map.frames, *motion,
-               out.motion.frames);
+      SB_CHECK(map.frames == out.motion.frames, "[eval] --map covers {} frames, {} has {} (at 30 fps)", map.frames,
+               *motion, out.motion.frames);
       model::plan_from_map(plan, map);
       hd.map = map.from_weights() ? std::string("weights") : map.to_string();
     } else {
@@ -143,7 +151,8 @@ int run_eval(const std::vector<std::string>& argv) {
     title = file_name(*motion) + " against " + fmt::format("{}", fmt::join(names, ", "));
   } else {
     // ---- a model's raw generator output --------------------------------------------------------
-    if (pos.size() != 1) throw cli::UsageError("[eval] expects exactly one MODEL file (or --motion OUT.bvh --against ...)");
+    if (pos.size() != 1)
+      throw cli::UsageError("[eval] expects exactly one MODEL file (or --motion OUT.bvh --against ...)");
     if (!against.empty()) throw cli::UsageError("[eval] --against needs --motion OUT.bvh");
     const std::string& model_path = pos[0];
     model::Model m = model::load_model(model_path);
@@ -188,8 +197,10 @@ int run_eval(const std::vector<std::string>& argv) {
           batch.clear();
         }
       }
-      if (first) acc = ev.finish();
-      else acc.merge(ev.finish());
+      if (first)
+        acc = ev.finish();
+      else
+        acc.merge(ev.finish());
       first = false;
     }
     for (int k = 0; k < m.K(); ++k) {
@@ -241,7 +252,7 @@ const std::string kHelp =
         "  (with --motion, the clip loading flags:)\n") +
     cli::MotionFlags::help;
 
-static cli::VerbRegistrar reg{{"eval", "score a model or a BVH with the SPEC section 10 metrics (JSON, table, SVG)",
-                               kHelp, run_eval}};
+static cli::VerbRegistrar reg{
+    {"eval", "score a model or a BVH with the SPEC section 10 metrics (JSON, table, SVG)", kHelp, run_eval}};
 
 }  // namespace

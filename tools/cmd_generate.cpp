@@ -42,8 +42,8 @@ int run_generate(const std::vector<std::string>& argv) {
   if (count < 1 || count > 100000)
     throw cli::UsageError(fmt::format("[generate] --count must be 1..100000, got {}", count));
   if (seed > UINT64_MAX - static_cast<uint64_t>(count - 1))
-    throw cli::UsageError(fmt::format("[generate] --seed {} with --count {}: the seeds {}.. would pass 2^64-1", seed,
-                                      count, seed));
+    throw cli::UsageError(
+        fmt::format("[generate] --seed {} with --count {}: the seeds {}.. would pass 2^64-1", seed, count, seed));
   // Lengths are bad input, not bad usage (exit 1, like a map's negative duration), but still checked
   // before the model is read.
   std::optional<int64_t> frames;
@@ -74,15 +74,15 @@ int run_generate(const std::vector<std::string>& argv) {
 
   const std::string& model_path = pos[0];
   std::vector<cli::OutputFiles> outs;
-  for (int i = 0; i < count; ++i)
-    outs.push_back(f.files(count > 1 ? i : -1, static_cast<int>(count)));
+  for (int i = 0; i < count; ++i) outs.push_back(f.files(count > 1 ? i : -1, static_cast<int>(count)));
   cli::check_outputs("generate", outs, model_path, f.force);
 
   const auto om = cli::load_for_inference("generate", model_path, f);
   const int k = api::resolve_motion("generate", om->model, model_path, motion);
   for (int i = 0; i < count; ++i) {
     const uint64_t s = static_cast<uint64_t>(seed) + static_cast<uint64_t>(i);
-    cli::write_outputs(*om, *api::generate(*om, k, frames ? *frames : 0, s, i, static_cast<int>(count)), outs[i], f.force);
+    cli::write_outputs(*om, *api::generate(*om, k, frames ? *frames : 0, s, i, static_cast<int>(count)), outs[i],
+                       f.force);
   }
   return cli::kExitOk;
 }

@@ -27,12 +27,18 @@ using namespace sb;
 std::string json_str(const std::string& s) {
   std::string o = "\"";
   for (unsigned char c : s) {
-    if (c == '"') o += "\\\"";
-    else if (c == '\\') o += "\\\\";
-    else if (c == '\n') o += "\\n";
-    else if (c == '\t') o += "\\t";
-    else if (c < 0x20) o += fmt::format("\\u{:04x}", c);
-    else o += static_cast<char>(c);
+    if (c == '"')
+      o += "\\\"";
+    else if (c == '\\')
+      o += "\\\\";
+    else if (c == '\n')
+      o += "\\n";
+    else if (c == '\t')
+      o += "\\t";
+    else if (c < 0x20)
+      o += fmt::format("\\u{:04x}", c);
+    else
+      o += static_cast<char>(c);
   }
   return o + "\"";
 }
@@ -81,12 +87,14 @@ void print_text(const Report& r) {
   std::printf("  kept        %d joints (* above)\n", sk.num_joints());
   std::printf("  units       x%.7g metres per file unit: %s; hip height %.3f m\n", c.unit_scale, c.unit_rule.c_str(),
               c.hip_height_m);
-  std::printf("  frame rate  %s: %d frames at %.4g fps\n", c.fps_rule.c_str(), c.motion.frames, 1.0 / c.motion.frame_time);
+  std::printf("  frame rate  %s: %d frames at %.4g fps\n", c.fps_rule.c_str(), c.motion.frames,
+              1.0 / c.motion.frame_time);
   std::printf("  contacts    threshold %.4g m/frame\n", sk.contact_threshold);
   for (int k = 0; k < sk.num_contacts(); ++k)
     std::printf("                %-24s %5.1f%% of frames\n", sk.names[sk.contacts[k]].c_str(),
                 100.0 * r.contacts.row(k).mean());
-  std::printf("  features    E = %d entities, C = %d channels, T = %d\n", sk.num_entities(), sk.num_channels(), c.motion.frames);
+  std::printf("  features    E = %d entities, C = %d channels, T = %d\n", sk.num_entities(), sk.num_channels(),
+              c.motion.frames);
   for (const auto& w : c.warnings) std::printf("  warning     %s\n", w.c_str());
 }
 
@@ -110,10 +118,10 @@ std::string to_json(const Report& r) {
   for (int k = 0; k < sk.num_joints(); ++k) o += (k ? "," : "") + json_str(sk.names[k]);
   o += "],\"parents\":[";
   for (int k = 0; k < sk.num_joints(); ++k) o += (k ? "," : "") + std::to_string(sk.parents[k]);
-  o += fmt::format("],\"unit_scale\":{},\"unit_rule\":{},\"hip_height_m\":{}", json_num(c.unit_scale), json_str(c.unit_rule),
-                   json_num(c.hip_height_m));
-  o += fmt::format(",\"fps_rule\":{},\"output_frames\":{},\"output_frame_time\":{}", json_str(c.fps_rule), c.motion.frames,
-                   json_num(c.motion.frame_time));
+  o += fmt::format("],\"unit_scale\":{},\"unit_rule\":{},\"hip_height_m\":{}", json_num(c.unit_scale),
+                   json_str(c.unit_rule), json_num(c.hip_height_m));
+  o += fmt::format(",\"fps_rule\":{},\"output_frames\":{},\"output_frame_time\":{}", json_str(c.fps_rule),
+                   c.motion.frames, json_num(c.motion.frame_time));
   o += fmt::format(",\"contact_threshold\":{},\"contacts\":[", json_num(sk.contact_threshold));
   for (int k = 0; k < sk.num_contacts(); ++k)
     o += (k ? "," : "") + fmt::format("{{\"joint\":{},\"ratio\":{}}}", json_str(sk.names[sk.contacts[k]]),
@@ -191,11 +199,12 @@ void print_model_text(const std::string& path, const model::Model& m) {
                 static_cast<long long>(p.done), static_cast<long long>(p.total), static_cast<long long>(p.groups),
                 static_cast<long long>(p.per_group));
   else
-    std::printf("  training    in progress: %lld of %lld iterations (group %d of %lld, iteration %lld of %lld); "
-                "skelblend train --resume continues it\n",
-                static_cast<long long>(p.done), static_cast<long long>(p.total), m.state.group + 1,
-                static_cast<long long>(p.groups), static_cast<long long>(m.state.iteration),
-                static_cast<long long>(p.per_group));
+    std::printf(
+        "  training    in progress: %lld of %lld iterations (group %d of %lld, iteration %lld of %lld); "
+        "skelblend train --resume continues it\n",
+        static_cast<long long>(p.done), static_cast<long long>(p.total), m.state.group + 1,
+        static_cast<long long>(p.groups), static_cast<long long>(m.state.iteration),
+        static_cast<long long>(p.per_group));
 }
 
 std::string model_json(const std::string& path, const model::Model& m) {
@@ -274,16 +283,22 @@ int run_inspect(const std::vector<std::string>& argv) {
     try {
       if (is_model_file(files[i])) {
         const model::Model m = model::load_model(files[i]);
-        if (json) js += (i ? "," : "") + model_json(files[i], m);
-        else print_model_text(files[i], m);
+        if (json)
+          js += (i ? "," : "") + model_json(files[i], m);
+        else
+          print_model_text(files[i], m);
         continue;
       }
       const Report r = analyse(files[i], opt);
-      if (json) js += (i ? "," : "") + to_json(r);
-      else print_text(r);
+      if (json)
+        js += (i ? "," : "") + to_json(r);
+      else
+        print_text(r);
     } catch (const sb::Error& e) {
       std::fprintf(stderr, "%s\n", e.message().c_str());
-      if (json) js += (i ? "," : "") + fmt::format("{{\"file\":{},\"ok\":false,\"error\":{}}}", json_str(files[i]), json_str(e.message()));
+      if (json)
+        js += (i ? "," : "") +
+              fmt::format("{{\"file\":{},\"ok\":false,\"error\":{}}}", json_str(files[i]), json_str(e.message()));
       rc = cli::kExitError;
     }
   }
@@ -291,19 +306,20 @@ int run_inspect(const std::vector<std::string>& argv) {
   return rc;
 }
 
-const std::string kHelp = std::string(
-                              "usage: skelblend inspect FILE... [--json] [options]   (FILE: a BVH or a model file)\n\n"
-                              "Shows how skelblend reads each BVH file: hierarchy, channels and rotation orders, frames and\n"
-                              "frame rate, unit scale and why, skeleton family and kept joints (*), contact joints and the\n"
-                              "share of frames each is in contact, warnings. For a model file: its clips (frames, family,\n"
-                              "joints, contacts), S, level lengths and noise amplitudes per motion, the preset and the\n"
-                              "options changed from it, iterations done, the model id. Exit 0 if every file loads, 1\n"
-                              "otherwise.\n\n"
-                              "  --json                  one JSON object {\"files\": [...]} on stdout\n") +
-                          cli::MotionFlags::help;
+const std::string kHelp =
+    std::string(
+        "usage: skelblend inspect FILE... [--json] [options]   (FILE: a BVH or a model file)\n\n"
+        "Shows how skelblend reads each BVH file: hierarchy, channels and rotation orders, frames and\n"
+        "frame rate, unit scale and why, skeleton family and kept joints (*), contact joints and the\n"
+        "share of frames each is in contact, warnings. For a model file: its clips (frames, family,\n"
+        "joints, contacts), S, level lengths and noise amplitudes per motion, the preset and the\n"
+        "options changed from it, iterations done, the model id. Exit 0 if every file loads, 1\n"
+        "otherwise.\n\n"
+        "  --json                  one JSON object {\"files\": [...]} on stdout\n") +
+    cli::MotionFlags::help;
 
-static cli::VerbRegistrar reg{
-    {"inspect", "show what skelblend reads from BVH files (skeleton, units, contacts) or a model file", kHelp,
-     run_inspect}};
+static cli::VerbRegistrar reg{{"inspect",
+                               "show what skelblend reads from BVH files (skeleton, units, contacts) or a model file",
+                               kHelp, run_inspect}};
 
 }  // namespace

@@ -43,15 +43,24 @@ std::string preset_summary(const std::string& p) {
 
 const char* kind_name(OptionKind k) {
   switch (k) {
-    case OptionKind::Choice: return "choice";
-    case OptionKind::Int: return "int";
-    case OptionKind::Real: return "real";
-    case OptionKind::Bool: return "bool";
-    case OptionKind::List: return "list";
-    case OptionKind::ChoiceOrReal: return "choice_or_real";
-    case OptionKind::ChoiceOrInt: return "choice_or_int";
-    case OptionKind::ChoiceOrList: return "choice_or_list";
-    case OptionKind::ChoiceOrName: return "choice_or_name";
+    case OptionKind::Choice:
+      return "choice";
+    case OptionKind::Int:
+      return "int";
+    case OptionKind::Real:
+      return "real";
+    case OptionKind::Bool:
+      return "bool";
+    case OptionKind::List:
+      return "list";
+    case OptionKind::ChoiceOrReal:
+      return "choice_or_real";
+    case OptionKind::ChoiceOrInt:
+      return "choice_or_int";
+    case OptionKind::ChoiceOrList:
+      return "choice_or_list";
+    case OptionKind::ChoiceOrName:
+      return "choice_or_name";
   }
   return "?";
 }
@@ -120,8 +129,10 @@ void print_json(const Options& o, const std::vector<const OptionSpec*>& specs) {
 std::string md_escape(const std::string& s) {
   std::string r;
   for (char c : s) {
-    if (c == '|') r += "\\|";
-    else r += c;
+    if (c == '|')
+      r += "\\|";
+    else
+      r += c;
   }
   return r;
 }
@@ -171,13 +182,16 @@ int run(const std::vector<std::string>& argv) {
   const bool all = specs.empty();
   if (all)
     for (const auto& s : sb::model::option_specs()) specs.push_back(&s);
-  if (as_json) print_json(o, specs);
-  else if (as_md) print_markdown(specs);
-  else print_text(o, specs, all);
+  if (as_json)
+    print_json(o, specs);
+  else if (as_md)
+    print_markdown(specs);
+  else
+    print_text(o, specs, all);
   return 0;
 }
 
-sb::cli::VerbRegistrar reg{{"options", "list every option (SPEC names) with defaults, allowed values, presets", kHelp,
-                            run}};
+sb::cli::VerbRegistrar reg{
+    {"options", "list every option (SPEC names) with defaults, allowed values, presets", kHelp, run}};
 
 }  // namespace

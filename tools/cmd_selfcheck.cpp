@@ -1,9 +1,9 @@
 // `skelblend selfcheck`: runs the engine's self-check (model/selfcheck.h) and prints one line per check.
 #include <cstdio>
 
-#include "model/selfcheck.h"
 #include "kernels/cuda_backend.h"
 #include "kernels/parallel.h"
+#include "model/selfcheck.h"
 #include "tools/cli.h"
 
 namespace {
@@ -31,7 +31,7 @@ int run(const std::vector<std::string>& argv) {
   return 0;
 }
 
-sb::cli::VerbRegistrar reg{{"selfcheck", "check this build's kernels against their oracles",
-                            "usage: skelblend selfcheck\n", run}};
+sb::cli::VerbRegistrar reg{
+    {"selfcheck", "check this build's kernels against their oracles", "usage: skelblend selfcheck\n", run}};
 
 }  // namespace

@@ -18,13 +18,13 @@
 #include <optional>
 
 #include "io/atomic_file.h"
-#include "kernels/cuda_backend.h"
 #include "io/json.h"
+#include "kernels/cuda_backend.h"
 #include "model/model_file.h"
 #include "tools/cli.h"
+#include "tools/clip_arg.h"
 #include "tools/motion_flags.h"
 #include "tools/progress.h"
-#include "tools/clip_arg.h"
 
 namespace {
 
@@ -109,9 +109,17 @@ int run(const std::vector<std::string>& argv) {
   double checkpoint_minutes = 5;
   cli::MotionFlags mf;
   cli::Args args("train");
-  args.option("output", &output).short_alias('o', "output").option("preset", &preset).option("iters", &iters)
-      .option("seed", &seed_arg).repeated("set", &sets).option("device", &device).flag("resume", &resume)
-      .flag("force", &force).flag("quiet", &quiet).option("checkpoint-minutes", &checkpoint_minutes);
+  args.option("output", &output)
+      .short_alias('o', "output")
+      .option("preset", &preset)
+      .option("iters", &iters)
+      .option("seed", &seed_arg)
+      .repeated("set", &sets)
+      .option("device", &device)
+      .flag("resume", &resume)
+      .flag("force", &force)
+      .flag("quiet", &quiet)
+      .option("checkpoint-minutes", &checkpoint_minutes);
   mf.declare(args);
   std::vector<std::string> clips = args.parse(argv);
   if (seed_arg) {
@@ -131,7 +139,8 @@ int run(const std::vector<std::string>& argv) {
     throw cli::UsageError(fmt::format("[train] --device must be auto, cpu or cuda, got '{}'", device));
   if (device == "cuda" && !cuda::available())
     SB_FAIL("[train] --device cuda: {}; use --device cpu or auto",
-            cuda::compiled() ? "this machine has no usable CUDA device" : "this skelblend was built without CUDA (no nvcc at build time)");
+            cuda::compiled() ? "this machine has no usable CUDA device"
+                             : "this skelblend was built without CUDA (no nvcc at build time)");
   const Device dev = (device == "cuda" || (device == "auto" && cuda::available())) ? Device::CUDA : Device::CPU;
   if (checkpoint_minutes < 0) throw cli::UsageError("[train] --checkpoint-minutes must be >= 0");
 
@@ -146,7 +155,8 @@ int run(const std::vector<std::string>& argv) {
   Options opt;
   if (resume) {
     if (!sets.empty() || iters || seed || preset != "paper")
-      throw cli::UsageError("[train] --resume continues with the options stored in the model; drop --set/--iters/--seed/--preset");
+      throw cli::UsageError(
+          "[train] --resume continues with the options stored in the model; drop --set/--iters/--seed/--preset");
   } else {
     // A value the option table refuses is a usage error, as a bad flag is (exit 2).
     cli::as_usage_error([&] {
@@ -206,9 +216,11 @@ int run(const std::vector<std::string>& argv) {
 
   if (!quiet) {
     const auto& p = trainer.pyramid();
-    std::fprintf(stderr, "[train] %d motion(s), %d stages in %zu groups, %lld iterations per group, preset %s, seed %lld, on %s\n",
-                 p.K, p.S, groups.size(), static_cast<long long>(per_group), opt.preset_name().c_str(),
-                 static_cast<long long>(opt.i64("seed")), dev == Device::CUDA ? cuda::device_name().c_str() : "the CPU");
+    std::fprintf(
+        stderr,
+        "[train] %d motion(s), %d stages in %zu groups, %lld iterations per group, preset %s, seed %lld, on %s\n", p.K,
+        p.S, groups.size(), static_cast<long long>(per_group), opt.preset_name().c_str(),
+        static_cast<long long>(opt.i64("seed")), dev == Device::CUDA ? cuda::device_name().c_str() : "the CPU");
     for (int k = 0; k < p.K; ++k) {
       std::vector<int64_t> lv;
       for (int s = 0; s < p.S; ++s) lv.push_back(p.lengths[s][k]);
@@ -230,7 +242,8 @@ int run(const std::vector<std::string>& argv) {
   auto t0 = std::chrono::steady_clock::now(), last_save = t0;
   double cost_done_start = 0;
   for (int g = 0; g < trainer.state().group; ++g) cost_done_start += cost[g] * static_cast<double>(per_group);
-  cost_done_start += cost[std::min<size_t>(trainer.state().group, cost.size() - 1)] * static_cast<double>(trainer.state().iteration);
+  cost_done_start +=
+      cost[std::min<size_t>(trainer.state().group, cost.size() - 1)] * static_cast<double>(trainer.state().iteration);
   double cost_done = cost_done_start;
   int64_t its_done = 0;
 
@@ -269,11 +282,11 @@ int run(const std::vector<std::string>& argv) {
           const double rate = (cost_done - cost_done_start) / std::max(el, 1e-9);
           const double eta = rate > 0 ? (total_cost - cost_done) / rate : -1;
           const auto& l = p.losses;
-          std::string text = fmt::format(
-              "group {}/{} [{}] it {}/{} {:.2f} it/s | D {:.4f} gp {:.4f} adv {:.4f} con {:.4f} rec {:.4f}", p.group + 1,
-              p.groups, fmt::join(p.stages, ","), p.iteration, p.iterations,
-              static_cast<double>(its_done) / std::max(el, 1e-9), l.critic,
-              l.gp, l.adversarial, l.contact, l.reconstruction);
+          std::string text =
+              fmt::format("group {}/{} [{}] it {}/{} {:.2f} it/s | D {:.4f} gp {:.4f} adv {:.4f} con {:.4f} rec {:.4f}",
+                          p.group + 1, p.groups, fmt::join(p.stages, ","), p.iteration, p.iterations,
+                          static_cast<double>(its_done) / std::max(el, 1e-9), l.critic, l.gp, l.adversarial, l.contact,
+                          l.reconstruction);
           bar.update(text, cost_done / std::max(total_cost, 1e-9), eta, p.iteration == p.iterations);
           io::json::Value rec = io::json::Value::object();
           rec.set("group", static_cast<int64_t>(p.group + 1));
@@ -289,7 +302,8 @@ int run(const std::vector<std::string>& argv) {
           std::fputs((io::json::dump(rec) + "\n").c_str(), log);
           std::fflush(log);  // whole lines as they come, for `tail -f` (an iteration costs far more)
           if (checkpoint_minutes > 0 &&
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() > 60.0 * checkpoint_minutes)
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() >
+                  60.0 * checkpoint_minutes)
             save();
         },
         [&] {
@@ -307,8 +321,10 @@ int run(const std::vector<std::string>& argv) {
   if (g_interrupted) {
     save();
     bar.finish("interrupted");
-    std::fprintf(stderr, "[train] interrupted: saved %s at group %d iteration %lld; continue with the same command and --resume\n",
-                 output.c_str(), trainer.state().group + 1, static_cast<long long>(trainer.state().iteration));
+    std::fprintf(
+        stderr,
+        "[train] interrupted: saved %s at group %d iteration %lld; continue with the same command and --resume\n",
+        output.c_str(), trainer.state().group + 1, static_cast<long long>(trainer.state().iteration));
     return 130;
   }
   save();

@@ -51,8 +51,9 @@ int run_view(const std::vector<std::string>& argv) {
     if (png == out) throw cli::UsageError("[view] --png and -o name the same file");
     io::check_output_path(png, mode, inputs, "view");
     if (!cli::find_chromium())
-      throw sb::Error("[view] --png needs headless Chromium: install it (apt-get install -y chromium, or "
-                      "scripts/setup.sh) or set SKELBLEND_CHROMIUM");
+      throw sb::Error(
+          "[view] --png needs headless Chromium: install it (apt-get install -y chromium, or "
+          "scripts/setup.sh) or set SKELBLEND_CHROMIUM");
   }
   for (const auto& p : pos)
     if (p == out || p == png) throw cli::UsageError(fmt::format("[view] {} is an input; choose another output", p));
@@ -78,7 +79,7 @@ const std::string kHelp =
     "Needs the viewer's three.js modules: npm ci --prefix viewer (scripts/setup.sh runs it);\n"
     "SKELBLEND_VIEWER_DIR points at another viewer/ folder, SKELBLEND_CHROMIUM at another browser.\n";
 
-static cli::VerbRegistrar reg{{"view", "write a self-contained HTML page that plays BVH motions (and a PNG sheet)",
-                               kHelp, run_view}};
+static cli::VerbRegistrar reg{
+    {"view", "write a self-contained HTML page that plays BVH motions (and a PNG sheet)", kHelp, run_view}};
 
 }  // namespace

@@ -60,9 +60,12 @@ struct MotionFlags {
     o.select.contacts = split(contacts);
     if (contact_threshold) o.select.contact_threshold = number("contact-threshold", *contact_threshold);
     if (contact_order) {
-      if (*contact_order == "ganimator") o.select.contact_order = io::ContactOrder::ganimator;
-      else if (*contact_order == "blend_code") o.select.contact_order = io::ContactOrder::blend_code;
-      else throw UsageError("[motion] --contact-order must be ganimator or blend_code, got '" + *contact_order + "'");
+      if (*contact_order == "ganimator")
+        o.select.contact_order = io::ContactOrder::ganimator;
+      else if (*contact_order == "blend_code")
+        o.select.contact_order = io::ContactOrder::blend_code;
+      else
+        throw UsageError("[motion] --contact-order must be ganimator or blend_code, got '" + *contact_order + "'");
     }
     if (scale) o.unit_scale = *scale;
     if (fps) {
@@ -73,7 +76,8 @@ struct MotionFlags {
     if (from) o.from_s = number("from", *from);
     if (to) o.to_s = number("to", *to);
     if (up_axis) {
-      if (*up_axis != "y" && *up_axis != "z") throw UsageError("[motion] --up-axis must be y or z, got '" + *up_axis + "'");
+      if (*up_axis != "y" && *up_axis != "z")
+        throw UsageError("[motion] --up-axis must be y or z, got '" + *up_axis + "'");
       o.up_axis = (*up_axis)[0];
     }
     return o;

@@ -102,7 +102,7 @@ void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outp
 }
 
 std::shared_ptr<const api::OpenedModel> load_for_inference(const std::string& verb, const std::string& model_path,
-                                                          const InferenceFlags& f) {
+                                                           const InferenceFlags& f) {
   std::vector<std::string> sets = f.sets;
   if (f.no_foot_fix) sets.push_back("foot_fix=off");
   if (f.device != "auto" && f.device != "cpu" && f.device != "cuda")

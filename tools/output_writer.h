@@ -57,7 +57,7 @@ void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outp
 // error naming the option and its section); values are validated as at training time (usage error on a
 // bad one). The opened model records the options that now differ from the stored ones (for the sidecar).
 std::shared_ptr<const api::OpenedModel> load_for_inference(const std::string& verb, const std::string& model_path,
-                                                          const InferenceFlags& f);
+                                                           const InferenceFlags& f);
 
 // Builds the outputs of one request in memory (api/output.h: BVH of the foot-fixed motion, sidecar,
 // contact CSV, the raw BVH with --keep-raw, the viewer page with --view) and writes the files of `files`

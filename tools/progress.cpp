@@ -28,8 +28,8 @@ void ProgressBar::update(const std::string& text, double fraction, double eta_s,
   const std::string eta = eta_s >= 0 ? format_duration(eta_s) : "?";
   if (mode_ == Mode::Terminal) {
     const int width = 20, filled = static_cast<int>(std::lround(std::clamp(fraction, 0.0, 1.0) * width));
-    std::string line = fmt::format("[{}{}] {:5.1f}% {} ETA {}", std::string(filled, '#'), std::string(width - filled, '.'),
-                                   100.0 * fraction, text, eta);
+    std::string line = fmt::format("[{}{}] {:5.1f}% {} ETA {}", std::string(filled, '#'),
+                                   std::string(width - filled, '.'), 100.0 * fraction, text, eta);
     std::string pad = line.size() < last_len_ ? std::string(last_len_ - line.size(), ' ') : "";
     std::fprintf(stderr, "\r%s%s", line.c_str(), pad.c_str());
     std::fflush(stderr);

@@ -1,9 +1,9 @@
 // Per-joint curves as a self-contained SVG (tools/svg_plot.h).
 #include "tools/svg_plot.h"
 
+#include <fmt/format.h>
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 
 namespace sb::cli {
 
@@ -17,11 +17,20 @@ std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -69,24 +78,27 @@ std::string svg_plot(const std::string& title, const std::vector<std::string>& s
     for (const PlotShade& sh : shades) {
       const double b = std::clamp(sh.begin, 0.0, x_hi), e = std::clamp(sh.end, 0.0, x_hi);
       if (e <= b) continue;
-      s += fmt::format("<rect x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"#bbbbbb\" "
-                       "fill-opacity=\"0.35\"><title>{}</title></rect>\n",
-                       X(b), y0, X(e) - X(b), kPanelH, esc(sh.label));
+      s += fmt::format(
+          "<rect x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"#bbbbbb\" "
+          "fill-opacity=\"0.35\"><title>{}</title></rect>\n",
+          X(b), y0, X(e) - X(b), kPanelH, esc(sh.label));
     }
     // Axes, grid and ticks.
     s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n", kLeft, y0,
                      plot_w, kPanelH);
     for (double v = 0; v <= y_hi + 1e-12 * y_hi; v += ystep) {
-      s += fmt::format("<line x1=\"{0}\" x2=\"{1}\" y1=\"{2:.2f}\" y2=\"{2:.2f}\" stroke=\"#e0e0e0\"/>\n"
-                       "<text x=\"{3}\" y=\"{4:.2f}\" text-anchor=\"end\">{5}</text>\n",
-                       kLeft, kLeft + plot_w, Y(v), kLeft - 6, Y(v) + 4, tick_text(v, ystep));
+      s += fmt::format(
+          "<line x1=\"{0}\" x2=\"{1}\" y1=\"{2:.2f}\" y2=\"{2:.2f}\" stroke=\"#e0e0e0\"/>\n"
+          "<text x=\"{3}\" y=\"{4:.2f}\" text-anchor=\"end\">{5}</text>\n",
+          kLeft, kLeft + plot_w, Y(v), kLeft - 6, Y(v) + 4, tick_text(v, ystep));
     }
     const double secs = x_hi * frame_time, xstep = nice_step(secs, 8);
     for (double t = 0; t <= secs + 1e-9; t += xstep) {
       const double fx = X(t / frame_time);
-      s += fmt::format("<line x1=\"{0:.2f}\" x2=\"{0:.2f}\" y1=\"{1}\" y2=\"{2}\" stroke=\"black\"/>\n"
-                       "<text x=\"{0:.2f}\" y=\"{3}\" text-anchor=\"middle\">{4}</text>\n",
-                       fx, y0 + kPanelH, y0 + kPanelH + 5, y0 + kPanelH + 18, tick_text(t, xstep));
+      s += fmt::format(
+          "<line x1=\"{0:.2f}\" x2=\"{0:.2f}\" y1=\"{1}\" y2=\"{2}\" stroke=\"black\"/>\n"
+          "<text x=\"{0:.2f}\" y=\"{3}\" text-anchor=\"middle\">{4}</text>\n",
+          fx, y0 + kPanelH, y0 + kPanelH + 5, y0 + kPanelH + 18, tick_text(t, xstep));
     }
     s += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">time (s)</text>\n", kLeft + plot_w / 2,
                      y0 + kPanelH + 36);
@@ -99,23 +111,26 @@ std::string svg_plot(const std::string& title, const std::vector<std::string>& s
         if (std::isfinite(v)) pts += fmt::format("{:.2f},{:.2f} ", X(static_cast<double>(c)), Y(v));
       }
       const std::string name = r < static_cast<Eigen::Index>(series.size()) ? series[r] : fmt::format("series {}", r);
-      s += fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.4\" points=\"{}\"><title>{}</title>"
-                       "</polyline>\n",
-                       kColours[r % 10], pts, esc(name));
+      s += fmt::format(
+          "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.4\" points=\"{}\"><title>{}</title>"
+          "</polyline>\n",
+          kColours[r % 10], pts, esc(name));
     }
     s += "</g>\n";
   }
   // Legend: one swatch per series, then the shading.
   const double lx = kLeft + plot_w + 20;
   for (size_t r = 0; r < series.size(); ++r)
-    s += fmt::format("<line x1=\"{0}\" x2=\"{1}\" y1=\"{2}\" y2=\"{2}\" stroke=\"{3}\" stroke-width=\"3\"/>"
-                     "<text x=\"{4}\" y=\"{5}\">{6}</text>\n",
-                     lx, lx + 22, kTop + 10 + 20 * r, kColours[r % 10], lx + 28, kTop + 14 + 20 * r, esc(series[r]));
+    s += fmt::format(
+        "<line x1=\"{0}\" x2=\"{1}\" y1=\"{2}\" y2=\"{2}\" stroke=\"{3}\" stroke-width=\"3\"/>"
+        "<text x=\"{4}\" y=\"{5}\">{6}</text>\n",
+        lx, lx + 22, kTop + 10 + 20 * r, kColours[r % 10], lx + 28, kTop + 14 + 20 * r, esc(series[r]));
   if (!shades.empty()) {
     const double ly = kTop + 10 + 20 * series.size() + 6;
-    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"22\" height=\"12\" fill=\"#bbbbbb\" fill-opacity=\"0.6\"/>"
-                     "<text x=\"{}\" y=\"{}\">transition window</text>\n",
-                     lx, ly, lx + 28, ly + 10);
+    s += fmt::format(
+        "<rect x=\"{}\" y=\"{}\" width=\"22\" height=\"12\" fill=\"#bbbbbb\" fill-opacity=\"0.6\"/>"
+        "<text x=\"{}\" y=\"{}\">transition window</text>\n",
+        lx, ly, lx + 28, ly + 10);
   }
   s += "</svg>\n";
   return s;

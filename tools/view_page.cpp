@@ -5,18 +5,18 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fmt/format.h>
 #include <regex>
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "io/json.h"
 #include "kernels/check.h"
 #include "model/idmap.h"
-#include "io/json.h"
 #include "tools/output_writer.h"
 
 namespace sb::cli {
@@ -74,7 +74,8 @@ std::string base64(const std::string& in) {
   }
   if (i < in.size()) {
     const bool two = i + 1 < in.size();
-    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (two ? static_cast<unsigned char>(in[i + 1]) << 8 : 0);
+    const unsigned v =
+        (static_cast<unsigned char>(in[i]) << 16) | (two ? static_cast<unsigned char>(in[i + 1]) << 8 : 0);
     out += tab[(v >> 18) & 63];
     out += tab[(v >> 12) & 63];
     out += two ? tab[(v >> 6) & 63] : '=';
@@ -197,8 +198,8 @@ Value contacts_data(const std::string& verb, const std::string& path, const std:
   std::vector<Value> cols(head.size() - 1, Value::array());
   for (size_t i = 1; i < lines.size(); ++i) {
     const auto f = split(lines[i]);
-    SB_CHECK(f.size() == head.size(), fmt::format("[{}] {}:{}: {} fields, the header has {}", verb, path, i + 1,
-                                                  f.size(), head.size()));
+    SB_CHECK(f.size() == head.size(),
+             fmt::format("[{}] {}:{}: {} fields, the header has {}", verb, path, i + 1, f.size(), head.size()));
     SB_CHECK(f[0] == std::to_string(i - 1),
              fmt::format("[{}] {}:{}: expected frame {}, got '{}'", verb, path, i + 1, i - 1, f[0]));
     for (size_t c = 1; c < f.size(); ++c) {
@@ -227,8 +228,10 @@ std::string file_url(const std::string& path) {
   const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
   std::string u = "file://";
   for (unsigned char c : abs) {
-    if (std::isalnum(c) || c == '/' || c == '-' || c == '_' || c == '.' || c == '~') u += static_cast<char>(c);
-    else u += fmt::format("%{:02X}", c);
+    if (std::isalnum(c) || c == '/' || c == '-' || c == '_' || c == '.' || c == '~')
+      u += static_cast<char>(c);
+    else
+      u += fmt::format("%{:02X}", c);
   }
   return u;
 }
@@ -247,7 +250,8 @@ BrowserRun run_chromium(const std::string& verb, const std::string& exe, const s
       "timeout 180 " + shell_quote(exe) +
       " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic --no-first-run"
       " --disable-background-networking --disable-component-update --disable-sync --hide-scrollbars"
-      " --user-data-dir=" + shell_quote(profile) + " " + args + " 2>/dev/null";
+      " --user-data-dir=" +
+      shell_quote(profile) + " " + args + " 2>/dev/null";
   BrowserRun r{-1, ""};
   if (FILE* p = ::popen(cmd.c_str(), "r")) {
     char buf[65536];
@@ -303,7 +307,9 @@ std::string viewer_dir(const std::string& verb) {
   return dir;
 }
 
-ViewMotion view_motion(const std::string& path, std::string text) { return {stem_of(path), base_name(path), std::move(text)}; }
+ViewMotion view_motion(const std::string& path, std::string text) {
+  return {stem_of(path), base_name(path), std::move(text)};
+}
 
 ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths) {
   SB_CHECK(!bvh_paths.empty(), fmt::format("[{}] no motion to show", verb));
@@ -418,12 +424,13 @@ void render_contact_sheet(const std::string& verb, const std::string& html_path,
            fmt::format("[{}] the page {} gave no sheet size", verb, html_path));
   // Chromium picks the format from the ending: the temporary name keeps ".png".
   const std::string tmp = png_path + ".tmp" + std::to_string(::getpid()) + ".png";
-  BrowserRun shot = run_chromium(verb, *exe, budget + fmt::format("--window-size={},{} ", m[1].str(), m[2].str()) +
-                                                 "--screenshot=" + shell_quote(tmp) + " " + shell_quote(url));
+  BrowserRun shot = run_chromium(verb, *exe,
+                                 budget + fmt::format("--window-size={},{} ", m[1].str(), m[2].str()) +
+                                     "--screenshot=" + shell_quote(tmp) + " " + shell_quote(url));
   if (shot.rc != 0 || !is_file(tmp)) {
     std::remove(tmp.c_str());
-    throw sb::Error(fmt::format("[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe,
-                                html_path, shot.rc));
+    throw sb::Error(
+        fmt::format("[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe, html_path, shot.rc));
   }
   try {
     io::publish(tmp, png_path, mode, verb.c_str());  // never over a file unless --force, never over a non-file

@@ -27,9 +27,9 @@ struct ViewMotion {
 ViewMotion view_motion(const std::string& path, std::string text);
 
 struct ViewSource {
-  std::vector<ViewMotion> motions;     // the first is the output (a blend's sidecar belongs to it)
-  std::string sidecar_path, sidecar;   // OUT.json next to the first motion, when it is a skelblend sidecar
-  std::string contacts_path, contacts; // OUT.contacts.csv next to it, when present
+  std::vector<ViewMotion> motions;      // the first is the output (a blend's sidecar belongs to it)
+  std::string sidecar_path, sidecar;    // OUT.json next to the first motion, when it is a skelblend sidecar
+  std::string contacts_path, contacts;  // OUT.contacts.csv next to it, when present
 };
 
 // Reads the motions and finds the first one's sidecar and contact CSV (SPEC §9 file names). A motion that

@@ -47,8 +47,8 @@ typedef enum sb_text {
 typedef struct sb_model sb_model;
 typedef struct sb_result sb_result;
 
-const char* sb_version(void);   /* "0.1.0" */
-int sb_abi_version(void);       /* SKELBLEND_ABI_VERSION of the library */
+const char* sb_version(void);    /* "0.1.0" */
+int sb_abi_version(void);        /* SKELBLEND_ABI_VERSION of the library */
 const char* sb_last_error(void); /* "" when no call on this thread has failed */
 
 /* ---- models -------------------------------------------------------------------------------------- */
@@ -72,8 +72,8 @@ sb_status sb_model_frame_time(const sb_model* model, int motion, double* out);
 /* The kept skeleton of a motion: joints in model order (parent < index, -1 for the root), offsets in
  * metres (3 doubles), source channel orders ("ZYX"), contact joints. */
 sb_status sb_model_joint_count(const sb_model* model, int motion, int* out);
-sb_status sb_model_joint(const sb_model* model, int motion, int joint, const char** name, int* parent,
-                         double offset[3], const char** channel_order);
+sb_status sb_model_joint(const sb_model* model, int motion, int joint, const char** name, int* parent, double offset[3],
+                         const char** channel_order);
 sb_status sb_model_contact_count(const sb_model* model, int motion, int* out);
 sb_status sb_model_contact_joint(const sb_model* model, int motion, int contact, int* joint);
 
@@ -108,8 +108,8 @@ sb_status sb_result_text(const sb_result* r, sb_text which, char* buf, size_t ca
 /* Atomic writes that replace existing files. The sidecar lists the given file names (raw may be NULL). */
 sb_status sb_result_write_bvh(const sb_result* r, sb_pose pose, const char* path);
 sb_status sb_result_write_contacts(const sb_result* r, const char* path);
-sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const char* bvh_file,
-                                  const char* contacts_file, const char* raw_file);
+sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const char* bvh_file, const char* contacts_file,
+                                  const char* raw_file);
 
 #ifdef __cplusplus
 }

@@ -50,9 +50,9 @@ enum class Pose { fixed, raw };  // the foot-fixed motion (= raw when foot_fix=o
 
 struct Joint {
   std::string name;
-  int parent = -1;                         // a lower index; -1 for the root
-  std::array<double, 3> offset{0, 0, 0};   // metres (the root's: its rest position)
-  std::string channel_order;               // the source rotation order, "ZYX", ...
+  int parent = -1;                        // a lower index; -1 for the root
+  std::array<double, 3> offset{0, 0, 0};  // metres (the root's: its rest position)
+  std::string channel_order;              // the source rotation order, "ZYX", ...
 };
 
 // A motion's kept skeleton: the joints the model carries, in model order, and its contact joints.
@@ -79,7 +79,7 @@ class Result {
  public:
   int frames() const;
   int joints() const;
-  double frame_time() const;  // seconds per frame of the output
+  double frame_time() const;    // seconds per frame of the output
   int skeleton_motion() const;  // the trained motion whose skeleton and rig the output uses
   const Skeleton& skeleton() const;
   bool foot_fixed() const;  // whether the model's foot_fix setting applied the fix

@@ -47,7 +47,8 @@ constexpr int64_t kGrain = 1 << 14;  // elements per parallel chunk
 template <class T>
 void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h) {
   const AdamCoef<T> c(step, h);
-  parallel_for((n + kGrain - 1) / kGrain, [&](int64_t k) { adam_range(k * kGrain, std::min(n, (k + 1) * kGrain), p, g, m, v, c); });
+  parallel_for((n + kGrain - 1) / kGrain,
+               [&](int64_t k) { adam_range(k * kGrain, std::min(n, (k + 1) * kGrain), p, g, m, v, c); });
 }
 
 template <class T>

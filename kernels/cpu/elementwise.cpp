@@ -71,8 +71,8 @@ void unary(UnaryOp op, int64_t n, const T* x, T* y, double p) {
 }
 
 template <class T>
-void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b,
-            const int64_t* sb, T* out) {
+void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,
+            T* out) {
   SB_CHECK(ndim <= 16, "[binary] at most 16 dimensions, got {}", ndim);
   const int64_t n = numel_of(ndim, shape);
   const int64_t* strides[2] = {sa, sb};
@@ -98,8 +98,8 @@ void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64
 }
 
 template <class T>
-void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa,
-           const T* b, const int64_t* sb, T* out) {
+void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,
+           const int64_t* sb, T* out) {
   const int64_t n = numel_of(ndim, shape);
   const int64_t* strides[3] = {sm, sa, sb};
   const int64_t chunks = (n + kGrain - 1) / kGrain;
@@ -140,9 +140,12 @@ void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* s
 
 template <class T>
 void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst) {
-  parallel_for(outer, [&](int64_t o) {
-    std::memcpy(dst + (o * n_dst + dst_off) * inner, src + o * n_src * inner, sizeof(T) * n_src * inner);
-  }, 64);
+  parallel_for(
+      outer,
+      [&](int64_t o) {
+        std::memcpy(dst + (o * n_dst + dst_off) * inner, src + o * n_src * inner, sizeof(T) * n_src * inner);
+      },
+      64);
 }
 
 template <class T>

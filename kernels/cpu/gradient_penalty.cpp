@@ -27,8 +27,9 @@ void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, co
   SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
            "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
   for (int64_t k = 0; k < s.count; ++k)
-    SB_CHECK(s.len[k] >= 1, "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}",
-             s.len[k], k);
+    SB_CHECK(s.len[k] >= 1,
+             "[skeleton_conv] gradient_penalty_seed expected non-empty segments, got {} frames in segment {}", s.len[k],
+             k);
   if (s.count == 0) return;  // nothing is read
   SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
   SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");

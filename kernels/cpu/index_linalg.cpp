@@ -55,16 +55,19 @@ void cross3(int64_t outer, int64_t inner, const T* a, const T* b, T* c) {
 template <class T>
 void matmul(int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T* b, T* c) {
   using Mat = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  parallel_for(batch, [&](int64_t i) {
-    Eigen::Map<const Mat> A(a + i * m * k, m, k);
-    Eigen::Map<const Mat> B(b + i * k * n, k, n);
-    Eigen::Map<Mat> C(c + i * m * n, m, n);
-    if (k == 0) {
-      C.setZero();
-    } else {
-      C.noalias() = A * B;
-    }
-  }, 2);
+  parallel_for(
+      batch,
+      [&](int64_t i) {
+        Eigen::Map<const Mat> A(a + i * m * k, m, k);
+        Eigen::Map<const Mat> B(b + i * k * n, k, n);
+        Eigen::Map<Mat> C(c + i * m * n, m, n);
+        if (k == 0) {
+          C.setZero();
+        } else {
+          C.noalias() = A * B;
+        }
+      },
+      2);
 }
 
 SB_INSTANTIATE_CPU_KERNELS(SB_INDEX_LINALG_KERNELS)

@@ -20,7 +20,6 @@ namespace {
 
 constexpr int64_t kMinParallel = 4;
 
-
 template <class T>
 inline T scale_of(bool one_plus, T g) {
   return one_plus ? T(1) + g : g;
@@ -177,7 +176,8 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
   check_modulate_args("modulate_backward", d, s);
   const int64_t C = d.channels;
   const bool normed = d.norm != NormKind::None;
-  if (normed) SB_CHECK(mean != nullptr && rstd != nullptr, "[modulate_backward] expected saved mean and rstd, got null");
+  if (normed)
+    SB_CHECK(mean != nullptr && rstd != nullptr, "[modulate_backward] expected saved mean and rstd, got null");
   auto row_off = [&](int64_t k, int64_t c) { return C * s.start[k] + c * s.len[k]; };
 
   if (d.norm == NormKind::Batch) {
@@ -188,8 +188,8 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
           auto rows = [&](auto&& f) {
             for (int64_t k = 0; k < s.count; ++k) {
               const int64_t o = row_off(k, c);
-              f(h + o, gamma + o, gout + o, offset_or_null(gh, o), offset_or_null(ggamma, o),
-                offset_or_null(gbeta, o), s.len[k]);
+              f(h + o, gamma + o, gout + o, offset_or_null(gh, o), offset_or_null(ggamma, o), offset_or_null(gbeta, o),
+                s.len[k]);
             }
           };
           backward_group<T>(d, rows, s.total, true, mean[c], rstd[c], gh != nullptr);

@@ -19,8 +19,8 @@ void check_reflect_pad_args(const char* op, int64_t C, const Segments& in, int64
   SB_CHECK(pad >= 0, "[{}] expected a non-negative pad, got {}", op, pad);
   for (int64_t k = 0; k < in.count; ++k) {
     // A mirror of depth pad needs pad frames beyond the edge frame itself.
-    SB_CHECK(in.len[k] >= pad + 1, "[{}] expected segment length >= pad + 1 = {}, got {} for segment {}", op,
-             pad + 1, in.len[k], k);
+    SB_CHECK(in.len[k] >= pad + 1, "[{}] expected segment length >= pad + 1 = {}, got {} for segment {}", op, pad + 1,
+             in.len[k], k);
   }
 }
 

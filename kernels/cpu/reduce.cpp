@@ -5,8 +5,8 @@
 #include <cmath>
 #include <vector>
 
-#include "kernels/reduce.h"
 #include "kernels/parallel.h"
+#include "kernels/reduce.h"
 
 namespace sb::kern {
 

@@ -29,7 +29,6 @@ inline Tap tap(int64_t j, int64_t L_in, int64_t L_out) {
   return {i0, std::min(i0 + 1, L_in - 1), src - static_cast<double>(i0)};
 }
 
-
 // Rows below this many are done on one thread (a row is a few hundred frames at most).
 constexpr int64_t kMinParallelRows = 8;
 
@@ -40,8 +39,8 @@ void check_resample_args(const char* op, int64_t C, const Segments& in, const Se
   SB_CHECK(in.count == out.count, "[{}] expected as many output segments as input segments, got {} and {}", op,
            in.count, out.count);
   for (int64_t k = 0; k < in.count; ++k) {
-    SB_CHECK(in.len[k] >= 1 && out.len[k] >= 1,
-             "[{}] expected segment lengths >= 1, got {} -> {} for segment {}", op, in.len[k], out.len[k], k);
+    SB_CHECK(in.len[k] >= 1 && out.len[k] >= 1, "[{}] expected segment lengths >= 1, got {} -> {} for segment {}", op,
+             in.len[k], out.len[k], k);
   }
 }
 

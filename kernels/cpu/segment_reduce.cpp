@@ -12,13 +12,16 @@ namespace sb::kern {
 template <class T>
 void segment_channel_sum(int64_t C, const Segments& s, bool per_segment, const T* x, T* y) {
   std::vector<T> rows(static_cast<size_t>(s.count * C));
-  parallel_for(s.count * C, [&](int64_t r) {
-    const int64_t k = r / C, c = r % C, L = s.len[k];
-    const T* p = x + C * s.start[k] + c * L;
-    T acc = T(0);
-    for (int64_t t = 0; t < L; ++t) acc += p[t];
-    rows[r] = acc;
-  }, 8);
+  parallel_for(
+      s.count * C,
+      [&](int64_t r) {
+        const int64_t k = r / C, c = r % C, L = s.len[k];
+        const T* p = x + C * s.start[k] + c * L;
+        T acc = T(0);
+        for (int64_t t = 0; t < L; ++t) acc += p[t];
+        rows[r] = acc;
+      },
+      8);
   if (per_segment) {
     for (int64_t r = 0; r < s.count * C; ++r) y[r] = rows[r];
     return;
@@ -32,12 +35,15 @@ void segment_channel_sum(int64_t C, const Segments& s, bool per_segment, const T
 
 template <class T>
 void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, const T* v, T* x) {
-  parallel_for(s.count * C, [&](int64_t r) {
-    const int64_t k = r / C, c = r % C, L = s.len[k];
-    T* p = x + C * s.start[k] + c * L;
-    const T val = per_segment ? v[r] : v[c];
-    for (int64_t t = 0; t < L; ++t) p[t] = val;
-  }, 8);
+  parallel_for(
+      s.count * C,
+      [&](int64_t r) {
+        const int64_t k = r / C, c = r % C, L = s.len[k];
+        T* p = x + C * s.start[k] + c * L;
+        const T val = per_segment ? v[r] : v[c];
+        for (int64_t t = 0; t < L; ++t) p[t] = val;
+      },
+      8);
 }
 
 SB_INSTANTIATE_CPU_KERNELS(SB_SEGMENT_REDUCE_KERNELS)

@@ -34,9 +34,12 @@ SimdWidth choose() {
 
 const char* simd_name(SimdWidth w) {
   switch (w) {
-    case SimdWidth::AVX512: return "avx512";
-    case SimdWidth::AVX2: return "avx2";
-    default: return "sse2";
+    case SimdWidth::AVX512:
+      return "avx512";
+    case SimdWidth::AVX2:
+      return "avx2";
+    default:
+      return "sse2";
   }
 }
 

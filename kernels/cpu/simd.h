@@ -30,11 +30,14 @@ void set_simd_width(SimdWidth w);
 // Inside a public kernel: returns the call of the variant of the width in use, e.g.
 //   SB_SIMD_DISPATCH(skeleton_conv_forward<T>(g, s, x, w, b, y, apply_act, leaky_slope));
 #if defined(SKELBLEND_SIMD_VARIANTS)
-#define SB_SIMD_DISPATCH(call)                                        \
-  switch (::sb::kern::cpu::simd_width()) {                            \
-    case ::sb::kern::cpu::SimdWidth::AVX512: return isa_avx512::call; \
-    case ::sb::kern::cpu::SimdWidth::AVX2: return isa_avx2::call;     \
-    default: return isa_sse2::call;                                   \
+#define SB_SIMD_DISPATCH(call)               \
+  switch (::sb::kern::cpu::simd_width()) {   \
+    case ::sb::kern::cpu::SimdWidth::AVX512: \
+      return isa_avx512::call;               \
+    case ::sb::kern::cpu::SimdWidth::AVX2:   \
+      return isa_avx2::call;                 \
+    default:                                 \
+      return isa_sse2::call;                 \
   }
 #else
 #define SB_SIMD_DISPATCH(call) return isa_sse2::call

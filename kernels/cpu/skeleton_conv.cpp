@@ -50,9 +50,9 @@ using cpu::make_tiles;
 using cpu::scratch;
 using cpu::Tile;
 
-constexpr int64_t kLanes = 16;    // frames per vector chunk; a multiple of every SIMD width in use
-constexpr int64_t kTile = 64;     // target frames per time tile (a multiple of kLanes)
-constexpr int64_t kRowBlock = 16; // output rows accumulated together per pass over the inputs
+constexpr int64_t kLanes = 16;     // frames per vector chunk; a multiple of every SIMD width in use
+constexpr int64_t kTile = 64;      // target frames per time tile (a multiple of kLanes)
+constexpr int64_t kRowBlock = 16;  // output rows accumulated together per pass over the inputs
 
 int64_t round_up(int64_t n, int64_t m) { return (n + m - 1) / m * m; }
 
@@ -79,16 +79,19 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
   const int64_t n = padded_size(C, s, pad);
   T* dst = scratch<T>(slot, static_cast<size_t>(n + slack(ksize)));
   std::fill(dst + n, dst + n + slack(ksize), T(0));
-  parallel_for(s.count * C, [&](int64_t kc) {
-    const int64_t k = kc / C, c = kc % C, L = s.len[k];
-    const T* x = src + C * s.start[k] + c * L;
-    T* d = dst + padded_row(C, s, pad, k, c);
-    std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
-    for (int64_t m = 1; m <= pad; ++m) {
-      d[pad - m] = reflect ? x[m] : T(0);
-      d[pad + L - 1 + m] = reflect ? x[L - 1 - m] : T(0);
-    }
-  }, 64);
+  parallel_for(
+      s.count * C,
+      [&](int64_t kc) {
+        const int64_t k = kc / C, c = kc % C, L = s.len[k];
+        const T* x = src + C * s.start[k] + c * L;
+        T* d = dst + padded_row(C, s, pad, k, c);
+        std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
+        for (int64_t m = 1; m <= pad; ++m) {
+          d[pad - m] = reflect ? x[m] : T(0);
+          d[pad + L - 1 + m] = reflect ? x[L - 1 - m] : T(0);
+        }
+      },
+      64);
   return dst;
 }
 
@@ -169,7 +172,8 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
 template <class T, int KS, int R>
 void conv_rows_block(T* acc, int64_t lda, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc, const T* w,
                      int64_t wr, int64_t ws, int64_t ksize) {
-  for (int64_t t = 0; t < n; t += Simd<T>::chunk) conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+  for (int64_t t = 0; t < n; t += Simd<T>::chunk)
+    conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
 }
 
 template <class T, int KS>
@@ -178,17 +182,21 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
   constexpr int RM = Simd<T>::max_rows;
   static_assert(RM >= 1 && RM <= 9, "row blocks of 1 to 9 rows");
   int64_t r = 0;
-  for (; r + RM <= nr; r += RM) conv_rows_block<T, KS, RM>(acc + r * lda, lda, n, rows, c_off, nc, w + r * wr, wr, ws, ksize);
+  for (; r + RM <= nr; r += RM)
+    conv_rows_block<T, KS, RM>(acc + r * lda, lda, n, rows, c_off, nc, w + r * wr, wr, ws, ksize);
   T* a = acc + r * lda;
   const T* wb = w + r * wr;
   switch (nr - r) {  // the rest, fewer than RM rows (cases at or above RM never run)
-    case 0: break;
-#define SB_CONV_REST(R) \
-  case R: if constexpr (R < RM) conv_rows_block<T, KS, R>(a, lda, n, rows, c_off, nc, wb, wr, ws, ksize); break;
-    SB_CONV_REST(1) SB_CONV_REST(2) SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7)
-    SB_CONV_REST(8)
+    case 0:
+      break;
+#define SB_CONV_REST(R)                                                                             \
+  case R:                                                                                           \
+    if constexpr (R < RM) conv_rows_block<T, KS, R>(a, lda, n, rows, c_off, nc, wb, wr, ws, ksize); \
+    break;
+      SB_CONV_REST(1)
+      SB_CONV_REST(2) SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
 #undef SB_CONV_REST
-    default: break;
+          default : break;
   }
 }
 
@@ -258,13 +266,12 @@ void forward_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& 
 }
 
 template <class T>
-void forward_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* w, const T* b,
-                  Epilogue ep, const T* u, T slope, T* y) {
+void forward_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* w, const T* b, Epilogue ep,
+                  const T* u, T slope, T* y) {
   const std::vector<Tile>& tiles = make_tiles(s, tile_frames(xp.pad));
   const int64_t E = g.entities_out;
-  for_each_item(static_cast<int64_t>(tiles.size()) * E, [&](int64_t it) {
-    forward_item(g, s, xp, w, b, tiles[it / E], it % E, ep, u, slope, y);
-  });
+  for_each_item(static_cast<int64_t>(tiles.size()) * E,
+                [&](int64_t it) { forward_item(g, s, xp, w, b, tiles[it / E], it % E, ep, u, slope, y); });
 }
 
 // ---- data gradient -----------------------------------------------------------------------------------
@@ -282,8 +289,8 @@ struct Readers {
 // [lo, hi): the tile's own frames, extended to the segment's pad region at its first and last tile; the
 // tile length >= pad + 1 guarantees no other tile needs pad-region values.
 template <class T>
-void backward_data_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& gp, const Readers& rd,
-                        const T* w, const Tile& tl, int64_t j, T* gx) {
+void backward_data_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& gp, const Readers& rd, const T* w,
+                        const Tile& tl, int64_t j, T* gx) {
   const int64_t K = g.ksize, pad = (K - 1) / 2, L = s.len[tl.seg], Cin = g.cin(), cpo = g.cout_per;
   const int64_t lo = tl.t0 == 0 ? 0 : tl.t0 + pad;
   const int64_t hi = tl.t0 + tl.len == L ? L + 2 * pad : tl.t0 + tl.len + pad;
@@ -336,8 +343,8 @@ struct Lanes {
 // For R output rows and one source channel: part[r][m] += sum_t gy_r[t] * xpad[t + m] for taps
 // m0 .. m0 + NM over every segment, accumulators in registers.
 template <class T, int R, int NM>
-void weight_taps(const Segments& s, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp, int64_t c, int64_t m0,
-                 typename Lanes<T>::V (*part)[5]) {
+void weight_taps(const Segments& s, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp, int64_t c,
+                 int64_t m0, typename Lanes<T>::V (*part)[5]) {
   using LV = Lanes<T>;
   using V = typename LV::V;
   V p[R][NM];
@@ -379,11 +386,21 @@ void weight_channel(const Segments& s, const T* gy, int64_t Cout, int64_t o0, co
       for (int m = 0; m < 5; ++m) part[r][m] = V{};
     const int64_t nm = std::min<int64_t>(5, ksize - m0);
     switch (nm) {
-      case 5: weight_taps<T, R, 5>(s, gy, Cout, o0, xp, c, m0, part); break;
-      case 4: weight_taps<T, R, 4>(s, gy, Cout, o0, xp, c, m0, part); break;
-      case 3: weight_taps<T, R, 3>(s, gy, Cout, o0, xp, c, m0, part); break;
-      case 2: weight_taps<T, R, 2>(s, gy, Cout, o0, xp, c, m0, part); break;
-      default: weight_taps<T, R, 1>(s, gy, Cout, o0, xp, c, m0, part); break;
+      case 5:
+        weight_taps<T, R, 5>(s, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 4:
+        weight_taps<T, R, 4>(s, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 3:
+        weight_taps<T, R, 3>(s, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 2:
+        weight_taps<T, R, 2>(s, gy, Cout, o0, xp, c, m0, part);
+        break;
+      default:
+        weight_taps<T, R, 1>(s, gy, Cout, o0, xp, c, m0, part);
+        break;
     }
     for (int r = 0; r < R; ++r)
       for (int64_t m = 0; m < nm; ++m) {
@@ -472,8 +489,8 @@ void weight_taps_packed(const Segments& s, const T* pk, const T* gy, int64_t Cou
 }
 
 template <class T>
-void weight_channel_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0, const RowSource<T>& xp,
-                           int64_t c, int64_t ksize, int64_t Cin, bool accumulate, T* gw) {
+void weight_channel_packed(const Segments& s, const T* pk, const T* gy, int64_t Cout, int64_t o0,
+                           const RowSource<T>& xp, int64_t c, int64_t ksize, int64_t Cin, bool accumulate, T* gw) {
   using W = typename RowQuads<T>::W;
   constexpr int64_t Q = RowQuads<T>::Q;
   for (int64_t m0 = 0; m0 < ksize; m0 += 5) {
@@ -481,11 +498,21 @@ void weight_channel_packed(const Segments& s, const T* pk, const T* gy, int64_t 
     for (int m = 0; m < 5; ++m) part[m] = W{};
     const int64_t nm = std::min<int64_t>(5, ksize - m0);
     switch (nm) {
-      case 5: weight_taps_packed<T, 5>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
-      case 4: weight_taps_packed<T, 4>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
-      case 3: weight_taps_packed<T, 3>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
-      case 2: weight_taps_packed<T, 2>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
-      default: weight_taps_packed<T, 1>(s, pk, gy, Cout, o0, xp, c, m0, part); break;
+      case 5:
+        weight_taps_packed<T, 5>(s, pk, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 4:
+        weight_taps_packed<T, 4>(s, pk, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 3:
+        weight_taps_packed<T, 3>(s, pk, gy, Cout, o0, xp, c, m0, part);
+        break;
+      case 2:
+        weight_taps_packed<T, 2>(s, pk, gy, Cout, o0, xp, c, m0, part);
+        break;
+      default:
+        weight_taps_packed<T, 1>(s, pk, gy, Cout, o0, xp, c, m0, part);
+        break;
     }
     for (int64_t q = 0; q < Q; ++q)
       for (int64_t m = 0; m < nm; ++m) {
@@ -512,7 +539,8 @@ void backward_weight_item(const SkelConvGeom& g, const Segments& s, const RowSou
   if constexpr (Q > 1) {
     for (; r0 + Q <= g.cout_per; r0 += Q) {
       const T* pk = pack_rows(s, gy, Cout, oe + r0);
-      for (int64_t i = c0; i < c1; ++i) weight_channel_packed<T>(s, pk, gy, Cout, oe + r0, xp, chans[i], K, Cin, accumulate, gw);
+      for (int64_t i = c0; i < c1; ++i)
+        weight_channel_packed<T>(s, pk, gy, Cout, oe + r0, xp, chans[i], K, Cin, accumulate, gw);
     }
   }
   for (int64_t i = c0; i < c1; ++i) {
@@ -604,9 +632,8 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
   }
   const std::vector<Tile>& tiles = make_tiles(s, tile_frames(pad));
   const int64_t E = g.entities_in;
-  for_each_item(static_cast<int64_t>(tiles.size()) * E, [&](int64_t it) {
-    backward_data_item(g, s, gp, rd, w, tiles[it / E], it % E, gx);
-  });
+  for_each_item(static_cast<int64_t>(tiles.size()) * E,
+                [&](int64_t it) { backward_data_item(g, s, gp, rd, w, tiles[it / E], it % E, gx); });
 }
 
 template <class T>
@@ -635,7 +662,8 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   // One padded copy of eps_in serves both the weight-gradient and the eps_out convolution.
   const RowSource<T> ep{make_padded(0, g.cin(), s, pad, g.ksize, eps_in, true), g.cin(), pad};
   weight_pass(g, s, ep, delta, true, gw, static_cast<T*>(nullptr));
-  if (eps_out) forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
+  if (eps_out)
+    forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
 }
 
 SB_INSTANTIATE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)

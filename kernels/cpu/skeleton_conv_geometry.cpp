@@ -28,7 +28,8 @@ void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
       SB_CHECK(j >= 0 && j < g.entities_in, "[skeleton_conv] expected neighbour ids in [0, {}), got {} for entity {}",
                g.entities_in, j, e);
       SB_CHECK(n == b || j > g.nbr_idx[n - 1],
-               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1], e);
+               "[skeleton_conv] expected ascending neighbour ids, got {} after {} for entity {}", j, g.nbr_idx[n - 1],
+               e);
     }
   }
   const int32_t nnz = g.nbr_ptr[g.entities_out];
@@ -43,9 +44,10 @@ void check_skeleton_conv_geometry(const SkelConvGeom& g, const Segments& s) {
       SB_CHECK(end >= b, "[skeleton_conv] expected non-decreasing rev_ptr, got {} then {} at entity {}", b, end, j);
       for (int32_t n = b; n < end; ++n) {
         const int32_t e = g.rev_idx[n];
-        SB_CHECK(e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
-                     std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
-                 "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
+        SB_CHECK(
+            e >= 0 && e < g.entities_out && (n == b || e > g.rev_idx[n - 1]) &&
+                std::binary_search(g.nbr_idx + g.nbr_ptr[e], g.nbr_idx + g.nbr_ptr[e + 1], static_cast<int32_t>(j)),
+            "[skeleton_conv] expected rev_idx to be the transpose of nbr_idx, got reader {} for input entity {}", e, j);
       }
     }
   }
@@ -72,7 +74,8 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
   rev_idx->assign(static_cast<size_t>((*rev_ptr)[g.entities_in]), 0);
   std::vector<int32_t> fill(rev_ptr->begin(), rev_ptr->end() - 1);
   for (int64_t e = 0; e < g.entities_out; ++e)  // e ascending, so each reader list comes out ascending
-    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q) (*rev_idx)[fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
+    for (int32_t q = g.nbr_ptr[e]; q < g.nbr_ptr[e + 1]; ++q)
+      (*rev_idx)[fill[g.nbr_idx[q]]++] = static_cast<int32_t>(e);
 }
 
 }  // namespace sb::kern

@@ -50,8 +50,7 @@ __host__ __device__ inline AdamScalars<T> adam_scalars(int64_t step, const AdamA
 template <class T>
 __global__ void adam_kernel(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, AdamArgs<T> a) {
   const AdamScalars<T> sc = adam_scalars(*step, a);  // every thread computes the same values
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    adam_at(i, p, g, m, v, sc.step_size, sc.bc2_sqrt, a);
+  for (int64_t i = first_index(); i < n; i += grid_step()) adam_at(i, p, g, m, v, sc.step_size, sc.bc2_sqrt, a);
 }
 
 template <class T>

@@ -14,9 +14,9 @@
 #include "kernels/segments.h"
 
 // Throws sb::Error "[op] CUDA error: ..." with file and line when a CUDA call fails.
-#define SB_CUDA_CHECK(op, call)                                                                  \
-  do {                                                                                           \
-    cudaError_t sb_err_ = (call);                                                                \
+#define SB_CUDA_CHECK(op, call)                                                                              \
+  do {                                                                                                       \
+    cudaError_t sb_err_ = (call);                                                                            \
     if (sb_err_ != cudaSuccess) SB_FAIL("[{}] CUDA error: {} ({})", op, cudaGetErrorString(sb_err_), #call); \
   } while (0)
 // After a <<<...>>> launch: a bad configuration or an earlier asynchronous fault surfaces here.
@@ -108,8 +108,7 @@ inline SegArgs device_table(const Segments& s) {
 // the device copies are what the kernels read.
 inline void check_device_table(const char* op, const Segments& s) {
   SB_CHECK(s.count >= 0, "[{}] expected a non-negative segment count, got {}", op, s.count);
-  SB_CHECK(s.count == 0 || (s.len != nullptr && s.start != nullptr), "[{}] expected host segment arrays, got null",
-           op);
+  SB_CHECK(s.count == 0 || (s.len != nullptr && s.start != nullptr), "[{}] expected host segment arrays, got null", op);
   SB_CHECK(s.count == 0 || (s.d_len != nullptr && s.d_start != nullptr),
            "[{}] expected device copies of the segment table (d_len, d_start), got null", op);
 }
@@ -121,8 +120,10 @@ __host__ __device__ inline int64_t segment_of(const int64_t* start, int64_t coun
   int64_t lo = 0, hi = count - 1;
   while (lo < hi) {
     const int64_t mid = lo + (hi - lo + 1) / 2;
-    if (start[mid] + extra * mid <= f) lo = mid;
-    else hi = mid - 1;
+    if (start[mid] + extra * mid <= f)
+      lo = mid;
+    else
+      hi = mid - 1;
   }
   return lo;
 }

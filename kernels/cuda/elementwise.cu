@@ -122,8 +122,8 @@ void unary(UnaryOp op, int64_t n, const T* x, T* y, double p) {
 }
 
 template <class T>
-void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b,
-            const int64_t* sb, T* out) {
+void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,
+            T* out) {
   const StridePack pa = make_pack("binary", ndim, shape, sa);
   const StridePack pb = make_pack("binary", ndim, shape, sb);
   const int64_t n = numel_of(ndim, shape);
@@ -133,8 +133,8 @@ void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64
 }
 
 template <class T>
-void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa,
-           const T* b, const int64_t* sb, T* out) {
+void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,
+           const int64_t* sb, T* out) {
   const StridePack pm = make_pack("where", ndim, shape, sm);
   const StridePack pa = make_pack("where", ndim, shape, sa);
   const StridePack pb = make_pack("where", ndim, shape, sb);
@@ -154,10 +154,9 @@ void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* s
 }
 
 template <class T>
-void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off,
-                    T* dst) {
-  SB_CHECK(dst_off >= 0 && dst_off + n_src <= n_dst, "[copy_into_axis] block [{}, {}) outside an axis of {}",
-           dst_off, dst_off + n_src, n_dst);
+void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, int64_t n_dst, int64_t dst_off, T* dst) {
+  SB_CHECK(dst_off >= 0 && dst_off + n_src <= n_dst, "[copy_into_axis] block [{}, {}) outside an axis of {}", dst_off,
+           dst_off + n_src, n_dst);
   const int64_t total = outer * n_src * inner;
   if (total <= 0) return;
   copy_into_axis_kernel<T><<<blocks_for(total), kThreads>>>(total, n_src, inner, src, n_dst, dst_off, dst);

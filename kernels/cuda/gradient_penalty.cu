@@ -78,8 +78,9 @@ template <class T>
 void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
   check_gradient_penalty_args(C, s, g, coef, seed);
   if (s.count == 0) return;
-  SB_CHECK(s.d_len != nullptr && s.d_start != nullptr,
-           "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
+  SB_CHECK(
+      s.d_len != nullptr && s.d_start != nullptr,
+      "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
   if (!penalty && !seed) return;
   const PenaltyArgs<T> a{device_table(s), C, g, coef, penalty, seed};
   penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);

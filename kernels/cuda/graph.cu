@@ -30,10 +30,14 @@ void* graph_end_capture(GraphCounts* counts) {
     for (auto nd : nodes) {
       cudaGraphNodeType t;
       check(cudaGraphNodeGetType(nd, &t), "cudaGraphNodeGetType");
-      if (t == cudaGraphNodeTypeKernel) counts->kernels++;
-      else if (t == cudaGraphNodeTypeMemcpy) counts->copies++;
-      else if (t == cudaGraphNodeTypeMemset) counts->memsets++;
-      else counts->other++;
+      if (t == cudaGraphNodeTypeKernel)
+        counts->kernels++;
+      else if (t == cudaGraphNodeTypeMemcpy)
+        counts->copies++;
+      else if (t == cudaGraphNodeTypeMemset)
+        counts->memsets++;
+      else
+        counts->other++;
     }
   }
   cudaGraphExec_t exec = nullptr;

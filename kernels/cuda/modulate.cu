@@ -177,8 +177,8 @@ __global__ void __launch_bounds__(kGroupThreads)
 
 template <class T>
 __global__ void __launch_bounds__(kGroupThreads)
-    modulate_backward_groups_kernel(ModArgs a, const T* h, const T* gamma, const T* gout, const T* mean,
-                                    const T* rstd, T* gh, T* ggamma, T* gbeta) {
+    modulate_backward_groups_kernel(ModArgs a, const T* h, const T* gamma, const T* gout, const T* mean, const T* rstd,
+                                    T* gh, T* ggamma, T* gbeta) {
   __shared__ double sh[kGroupThreads];
   const int tid = static_cast<int>(threadIdx.x);
   const bool need_sums = !a.given && gh != nullptr;
@@ -197,8 +197,7 @@ __global__ void __launch_bounds__(kGroupThreads)
 // Without a norm the modulation is elementwise (gamma and beta are laid out like h).
 template <class T>
 __global__ void modulate_plain_kernel(int64_t n, bool one_plus, const T* h, const T* gamma, const T* beta, T* out) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    out[i] = h[i] * scale_of(one_plus, gamma[i]) + beta[i];
+  for (int64_t i = first_index(); i < n; i += grid_step()) out[i] = h[i] * scale_of(one_plus, gamma[i]) + beta[i];
 }
 template <class T>
 __global__ void modulate_plain_backward_kernel(int64_t n, bool one_plus, const T* h, const T* gamma, const T* gout,
@@ -264,8 +263,8 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
   }
   const ModArgs a = mod_args(d, s);
   if (a.groups == 0) return;
-  modulate_backward_groups_kernel<T><<<blocks_for(a.groups, 1), kGroupThreads>>>(a, h, gamma, gout, mean, rstd, gh,
-                                                                                 ggamma, gbeta);
+  modulate_backward_groups_kernel<T>
+      <<<blocks_for(a.groups, 1), kGroupThreads>>>(a, h, gamma, gout, mean, rstd, gh, ggamma, gbeta);
   SB_CUDA_LAUNCH("modulate_backward");
 }
 

@@ -25,14 +25,12 @@ using philox::uniform_at;
 template <class T>
 __global__ void uniform_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
   const uint64_t base = static_cast<uint64_t>(*offset);
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    out[i] = uniform_at<T>(base + static_cast<uint64_t>(i), k);
+  for (int64_t i = first_index(); i < n; i += grid_step()) out[i] = uniform_at<T>(base + static_cast<uint64_t>(i), k);
 }
 template <class T>
 __global__ void normal_kernel(T* out, int64_t n, Key2 k, const int64_t* offset) {
   const uint64_t base = static_cast<uint64_t>(*offset);
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    out[i] = normal_at<T>(base + static_cast<uint64_t>(i), k);
+  for (int64_t i = first_index(); i < n; i += grid_step()) out[i] = normal_at<T>(base + static_cast<uint64_t>(i), k);
 }
 
 // Counters stay on the device: advancing one needs no host read or synchronisation.

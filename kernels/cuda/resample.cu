@@ -57,8 +57,10 @@ struct ResampleAt {
     int64_t lo = 0, hi = Lo;  // the answer lies in [lo, hi]
     while (lo < hi) {
       const int64_t mid = lo + (hi - lo) / 2;
-      if (tap(mid, Li, Lo).i0 >= ii - 1) hi = mid;
-      else lo = mid + 1;
+      if (tap(mid, Li, Lo).i0 >= ii - 1)
+        hi = mid;
+      else
+        lo = mid + 1;
     }
     T acc = T(0);
     for (int64_t j = lo; j < Lo; ++j) {

@@ -3,8 +3,8 @@
 #include <cuda_runtime.h>
 
 #include "kernels/check.h"
-#include "kernels/cuda_backend.h"
 #include "kernels/cuda/graph.h"
+#include "kernels/cuda_backend.h"
 
 namespace sb::cuda {
 
@@ -42,7 +42,8 @@ void device_free(void* p) {
 }
 void copy(void* dst, const void* src, size_t bytes, CopyKind kind) {
   if (bytes == 0) return;
-  if (kind != CopyKind::DeviceToDevice && graph_capturing()) SB_FAIL("[cuda_graph] a host<->device copy inside a captured step (its host side would be stale at replay)");
+  if (kind != CopyKind::DeviceToDevice && graph_capturing())
+    SB_FAIL("[cuda_graph] a host<->device copy inside a captured step (its host side would be stale at replay)");
   if (kind == CopyKind::DeviceToHost) {
     // The caller reads dst next: wait for the stream's work and the copy.
     check(cudaMemcpy(dst, src, bytes, cudaMemcpyDeviceToHost), "cudaMemcpy");

@@ -38,13 +38,11 @@ __host__ __device__ T broadcast_at(int64_t i, int64_t C, const SegArgs& s, bool 
 
 template <class T>
 __global__ void segment_sum_kernel(int64_t n, int64_t C, SegArgs s, bool per_segment, const T* x, T* y) {
-  for (int64_t r = first_index(); r < n; r += grid_step())
-    y[r] = segment_sum_at(r, C, s, per_segment, x);
+  for (int64_t r = first_index(); r < n; r += grid_step()) y[r] = segment_sum_at(r, C, s, per_segment, x);
 }
 template <class T>
 __global__ void broadcast_kernel(int64_t n, int64_t C, SegArgs s, bool per_segment, const T* v, T* x) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    x[i] = broadcast_at(i, C, s, per_segment, v);
+  for (int64_t i = first_index(); i < n; i += grid_step()) x[i] = broadcast_at(i, C, s, per_segment, v);
 }
 
 void check_reduce(const char* op, int64_t C, const Segments& s) {

@@ -45,9 +45,9 @@ namespace {
 #define SC_UNROLL
 #endif
 
-constexpr int kConvThreads = 128;   // frames per block of the forward and data-gradient kernels
-constexpr int kWThreads = 128;      // threads of a weight/bias-gradient block (a power of two)
-constexpr int kTapGroup = 5;        // taps per weight-gradient pass for a generic ksize
+constexpr int kConvThreads = 128;  // frames per block of the forward and data-gradient kernels
+constexpr int kWThreads = 128;     // threads of a weight/bias-gradient block (a power of two)
+constexpr int kTapGroup = 5;       // taps per weight-gradient pass for a generic ksize
 constexpr int64_t kMaxGridY = 65535;
 constexpr size_t kMaxStageBytes = 48 * 1024;  // staged weights above this are read from global memory
 
@@ -59,7 +59,10 @@ SC_HD int64_t entity_of_entry(const int32_t* nbr_ptr, int64_t eo, int64_t n) {
   int64_t lo = 0, hi = eo - 1;
   while (lo < hi) {
     const int64_t mid = (lo + hi + 1) / 2;
-    if (nbr_ptr[mid] <= n) lo = mid; else hi = mid - 1;
+    if (nbr_ptr[mid] <= n)
+      lo = mid;
+    else
+      hi = mid - 1;
   }
   return lo;
 }
@@ -71,7 +74,10 @@ SC_HD bool is_neighbour(const int32_t* nbr_ptr, const int32_t* nbr_idx, int64_t 
     const int64_t mid = (lo + hi) / 2;
     const int64_t v = nbr_idx[mid];
     if (v == j) return true;
-    if (v < j) lo = mid + 1; else hi = mid - 1;
+    if (v < j)
+      lo = mid + 1;
+    else
+      hi = mid - 1;
   }
   return false;
 }
@@ -97,15 +103,15 @@ template <class T>
 struct ConvArgs {
   Geo g;
   Seg s;
-  const T* src;    // x (forward) or gy (data gradient)
+  const T* src;  // x (forward) or gy (data gradient)
   const T* w;
-  const T* b;      // bias or null (forward only)
-  const T* u;      // saved pre-activation (kLeakyDerivative only)
-  T* dst;          // y or gx
+  const T* b;  // bias or null (forward only)
+  const T* u;  // saved pre-activation (kLeakyDerivative only)
+  T* dst;      // y or gx
   int epi;
   T slope;
-  int64_t rows;    // output rows: Cout (forward) or Cin (data gradient)
-  int64_t stage;   // weights staged per row in shared memory (0: read from global memory)
+  int64_t rows;   // output rows: Cout (forward) or Cin (data gradient)
+  int64_t stage;  // weights staged per row in shared memory (0: read from global memory)
 };
 
 template <class T>
@@ -115,10 +121,10 @@ struct WeightArgs {
   const T* x;
   const T* gy;
   T* gw;
-  T* gb;           // null: no bias blocks
+  T* gb;  // null: no bias blocks
   bool accumulate;
-  int64_t npairs;  // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
-  int64_t nblocks; // npairs + (gb ? Cout : 0)
+  int64_t npairs;   // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
+  int64_t nblocks;  // npairs + (gb ? Cout : 0)
 };
 
 // ---- forward --------------------------------------------------------------------------------------------
@@ -145,7 +151,7 @@ SC_HD void fwd_point(const ConvArgs<T>& a, int64_t o, int64_t f, const T* sw) {
   const int64_t K = KS > 0 ? KS : g.K, per = g.cpi * K;
   int64_t src[KS > 0 ? KS : 1];  // reflected source frame of each tap
   if constexpr (KS > 0) {
-SC_UNROLL
+    SC_UNROLL
     for (int m = 0; m < KS; ++m) src[m] = reflect_index(t + m - g.pad, L);
   }
   const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1];
@@ -158,7 +164,7 @@ SC_UNROLL
       const T* xr = xs + (j * g.cpi + c) * L;
       const T* wc = wn + c * K;
       if constexpr (KS > 0) {
-SC_UNROLL
+        SC_UNROLL
         for (int m = 0; m < KS; ++m) acc = acc + wc[m] * xr[src[m]];
       } else {
         for (int64_t m = 0; m < K; ++m) acc = acc + wc[m] * xr[reflect_index(t + m - g.pad, L)];
@@ -167,8 +173,10 @@ SC_UNROLL
   }
   const int64_t out = g.cout * st + o * L + t;
   T v = acc;
-  if (a.epi == kLeaky) v = acc > T(0) ? acc : a.slope * acc;
-  else if (a.epi == kLeakyDerivative) v = a.u[out] > T(0) ? acc : a.slope * acc;
+  if (a.epi == kLeaky)
+    v = acc > T(0) ? acc : a.slope * acc;
+  else if (a.epi == kLeakyDerivative)
+    v = a.u[out] > T(0) ? acc : a.slope * acc;
   a.dst[out] = v;
 }
 
@@ -206,7 +214,7 @@ SC_HD T bwd_z(const ConvArgs<T>& a, int64_t i, const T* gyk, int64_t L, int64_t 
       bool done = false;
       if constexpr (KS > 0) {
         if (inside) {
-SC_UNROLL
+          SC_UNROLL
           for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * gr[t0 + m];
           done = true;
         }
@@ -245,10 +253,10 @@ SC_HD void weight_pair(const Geo& g, int64_t bid, int64_t* o, int64_t* i) {
 // Thread tid's partials of gw[o, i, m0 + mm] (mm < nm <= G): frames tid, tid + nth, ... of every segment
 // in order.
 template <class T, int G>
-SC_HD void weight_partial(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m0, int nm, int64_t tid,
-                          int64_t nth, T* acc) {
+SC_HD void weight_partial(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m0, int nm, int64_t tid, int64_t nth,
+                          T* acc) {
   const Geo& g = a.g;
-SC_UNROLL
+  SC_UNROLL
   for (int mm = 0; mm < G; ++mm) acc[mm] = T(0);
   for (int64_t k = 0; k < a.s.count; ++k) {
     const int64_t L = a.s.len[k], st = a.s.start[k];
@@ -256,7 +264,7 @@ SC_UNROLL
     const T* xr = a.x + g.cin * st + i * L;
     for (int64_t t = tid; t < L; t += nth) {
       const T gv = gr[t];
-SC_UNROLL
+      SC_UNROLL
       for (int mm = 0; mm < G; ++mm)
         if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect_index(t + m0 + mm - g.pad, L)];
     }
@@ -343,7 +351,7 @@ __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
         const int nm = static_cast<int>(a.g.K - m0 < G ? a.g.K - m0 : G);
         T acc[G];
         weight_partial<T, G>(a, o, i, m0, nm, tid, kWThreads, acc);
-SC_UNROLL
+        SC_UNROLL
         for (int mm = 0; mm < G; ++mm) red[mm * kWThreads + tid] = acc[mm];
         __syncthreads();
         for (int64_t half = kWThreads / 2; half > 0; half /= 2) {
@@ -383,7 +391,8 @@ void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
   SB_CHECK(g.d_nbr_ptr != nullptr && (nnz == 0 || g.d_nbr_idx != nullptr),
            "[skeleton_conv] expected device copies of the neighbour lists (d_nbr_ptr, d_nbr_idx), got null");
   if (need_rev) {
-    SB_CHECK(g.rev_ptr != nullptr && (nnz == 0 || g.rev_idx != nullptr), "[skeleton_conv] expected the transposed lists rev_ptr/rev_idx, got null");
+    SB_CHECK(g.rev_ptr != nullptr && (nnz == 0 || g.rev_idx != nullptr),
+             "[skeleton_conv] expected the transposed lists rev_ptr/rev_idx, got null");
     SB_CHECK(g.d_rev_ptr != nullptr && (nnz == 0 || g.d_rev_idx != nullptr),
              "[skeleton_conv] expected device copies of the transposed lists (d_rev_ptr, d_rev_idx), got null");
   }
@@ -393,8 +402,8 @@ void check_geometry(const SkelConvGeom& g, const Segments& s, bool need_rev) {
 }
 
 Geo device_geo(const SkelConvGeom& g) {
-  return Geo{g.entities_out, g.entities_in, g.cout_per, g.cin_per, g.ksize, (g.ksize - 1) / 2, g.cout(), g.cin(),
-             g.d_nbr_ptr, g.d_nbr_idx, g.d_rev_ptr, g.d_rev_idx};
+  return Geo{g.entities_out, g.entities_in, g.cout_per,  g.cin_per,   g.ksize,     (g.ksize - 1) / 2,
+             g.cout(),       g.cin(),       g.d_nbr_ptr, g.d_nbr_idx, g.d_rev_ptr, g.d_rev_idx};
 }
 
 Seg device_seg(const Segments& s) { return device_table(s); }
@@ -417,31 +426,41 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows, kMaxGridY)));
   const size_t smem = static_cast<size_t>(a.stage) * sizeof(T);
-#define SC_LAUNCH_CONV(KS)                                                         \
-  do {                                                                             \
-    if (forward) fwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);               \
-    else bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);                       \
+#define SC_LAUNCH_CONV(KS)                                \
+  do {                                                    \
+    if (forward)                                          \
+      fwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a); \
+    else                                                  \
+      bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a); \
   } while (0)
   switch (a.g.K) {
-    case 1: SC_LAUNCH_CONV(1); break;
-    case 3: SC_LAUNCH_CONV(3); break;
-    case 5: SC_LAUNCH_CONV(5); break;
-    default: SC_LAUNCH_CONV(0); break;
+    case 1:
+      SC_LAUNCH_CONV(1);
+      break;
+    case 3:
+      SC_LAUNCH_CONV(3);
+      break;
+    case 5:
+      SC_LAUNCH_CONV(5);
+      break;
+    default:
+      SC_LAUNCH_CONV(0);
+      break;
   }
 #undef SC_LAUNCH_CONV
   SB_CUDA_LAUNCH("skeleton_conv");
 }
 
 template <class T>
-ConvArgs<T> forward_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, const T* u,
-                         T* y, int epi, T slope) {
+ConvArgs<T> forward_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, const T* u, T* y,
+                         int epi, T slope) {
   return ConvArgs<T>{device_geo(g), device_seg(s), x, w, b, u, y, epi, slope, g.cout(), stage_elems<T>(g, true)};
 }
 
 template <class T>
 ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
-  return ConvArgs<T>{device_geo(g), device_seg(s), gy, w, nullptr, nullptr, gx, kIdentity, T(0), g.cin(),
-                     stage_elems<T>(g, false)};
+  return ConvArgs<T>{device_geo(g), device_seg(s),           gy, w, nullptr, nullptr, gx, kIdentity, T(0),
+                     g.cin(),       stage_elems<T>(g, false)};
 }
 
 template <class T>
@@ -457,10 +476,18 @@ void launch_weight(const WeightArgs<T>& a) {
   if (a.nblocks > 0) {
     const unsigned grid = static_cast<unsigned>(std::min<int64_t>(a.nblocks, kMaxGridX));
     switch (a.g.K) {
-      case 1: weight_kernel<T, 1><<<grid, kWThreads>>>(a); break;
-      case 3: weight_kernel<T, 3><<<grid, kWThreads>>>(a); break;
-      case 5: weight_kernel<T, 5><<<grid, kWThreads>>>(a); break;
-      default: weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a); break;
+      case 1:
+        weight_kernel<T, 1><<<grid, kWThreads>>>(a);
+        break;
+      case 3:
+        weight_kernel<T, 3><<<grid, kWThreads>>>(a);
+        break;
+      case 5:
+        weight_kernel<T, 5><<<grid, kWThreads>>>(a);
+        break;
+      default:
+        weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a);
+        break;
     }
     SB_CUDA_LAUNCH("skeleton_conv");
   }
@@ -509,8 +536,7 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
   launch_weight(weight_args<T>(g, s, eps_in, delta, gw, static_cast<T*>(nullptr), true));
-  if (eps_out)
-    launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
+  if (eps_out) launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_SKELETON_CONV_KERNELS)

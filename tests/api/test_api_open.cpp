@@ -4,8 +4,8 @@
 // bit for bit. The critics' entries are still checked for presence, dtype and shape (their values only
 // through the whole-file CRC-64), while a resume checks their values too. On the synthetic tiny model of
 // the trust tests (no shared data needed).
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <map>
 
 #include "support/model_edit.h"

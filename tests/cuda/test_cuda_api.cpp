@@ -65,8 +65,8 @@ void check_parity(const skelblend::Result& gpu, const skelblend::Result& cpu) {
       rotation_angles(gpu.quaternions(skelblend::Pose::raw), cpu.quaternions(skelblend::Pose::raw));
   REQUIRE(!ang.empty());
   const double median = ang[ang.size() / 2], p99 = ang[ang.size() * 99 / 100];
-  INFO("rotation angle CPU vs GPU: median " << median << " rad, 99th percentile " << p99 << ", largest "
-                                            << ang.back() << " (tolerances 1e-4, 1e-3)");
+  INFO("rotation angle CPU vs GPU: median " << median << " rad, 99th percentile " << p99 << ", largest " << ang.back()
+                                            << " (tolerances 1e-4, 1e-3)");
   CHECK(median <= 1e-4);
   CHECK(p99 <= 1e-3);
   SB_REQUIRE_PARITY(gpu.root_positions(skelblend::Pose::raw), cpu.root_positions(skelblend::Pose::raw), 1e-3);

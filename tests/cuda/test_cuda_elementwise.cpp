@@ -222,8 +222,10 @@ void check_copy_strided(const std::vector<int64_t>& shape, const std::vector<int
 
 template <class T>
 std::vector<T> random_of(size_t n, unsigned seed) {
-  if constexpr (std::is_same<T, int64_t>::value) return random_ints(n, seed);
-  else return random_vec<T>(n, seed);
+  if constexpr (std::is_same<T, int64_t>::value)
+    return random_ints(n, seed);
+  else
+    return random_vec<T>(n, seed);
 }
 
 }  // namespace
@@ -241,8 +243,8 @@ TEMPLATE_TEST_CASE("cuda copy_strided: transposed, broadcast and ragged reads", 
   check_copy_strided<T>({1}, {1}, random_of<T>(1, 45));
 }
 
-TEMPLATE_TEST_CASE("cuda copy_into_axis: a block lands at its offset and nothing else changes", "[cuda]", float,
-                   double, int64_t) {
+TEMPLATE_TEST_CASE("cuda copy_into_axis: a block lands at its offset and nothing else changes", "[cuda]", float, double,
+                   int64_t) {
   SB_REQUIRE_CUDA();
   using T = TestType;
   struct Case {

@@ -72,8 +72,8 @@ TEMPLATE_TEST_CASE("cuda index_add: repeated indices sum like the CPU kernel", "
   using T = TestType;
   // Many sources per output (40 into 11), outputs no index reaches (zeros), one output receiving
   // everything, and a ragged long axis.
-  for (const IndexCase& c : {IndexCase{3, 11, 7, 40}, IndexCase{2, 20, 1, 3}, IndexCase{1, 1, 5, 300},
-                             IndexCase{1, 257, 3, 10007}}) {
+  for (const IndexCase& c :
+       {IndexCase{3, 11, 7, 40}, IndexCase{2, 20, 1, 3}, IndexCase{1, 1, 5, 300}, IndexCase{1, 257, 3, 10007}}) {
     INFO("outer " << c.outer << ", n_out " << c.n << ", inner " << c.inner << ", n_idx " << c.n_idx);
     const std::vector<int64_t> idx = random_indices(c.n_idx, c.n, 601);
     const std::vector<T> x = random_vec<T>(c.outer * c.n_idx * c.inner, 602);
@@ -92,8 +92,7 @@ TEMPLATE_TEST_CASE("cuda index_add: repeated indices sum like the CPU kernel", "
   }
 }
 
-TEMPLATE_TEST_CASE("cuda cross3: cross products along the middle axis match the CPU kernel", "[cuda]", float,
-                   double) {
+TEMPLATE_TEST_CASE("cuda cross3: cross products along the middle axis match the CPU kernel", "[cuda]", float, double) {
   SB_REQUIRE_CUDA();
   using T = TestType;
   const std::vector<std::pair<int64_t, int64_t>> shapes = {{1, 1}, {5, 257}, {10007, 1}};  // (outer, inner)
@@ -116,8 +115,8 @@ TEMPLATE_TEST_CASE("cuda matmul: batched GEMM off the tile sizes matches the CPU
   struct Case {
     int64_t batch, m, k, n;
   };
-  for (const Case& c : {Case{1, 1, 1, 1}, Case{3, 17, 33, 9}, Case{1, 33, 70, 50}, Case{2, 40, 300, 20},
-                        Case{2, 3, 0, 4}}) {
+  for (const Case& c :
+       {Case{1, 1, 1, 1}, Case{3, 17, 33, 9}, Case{1, 33, 70, 50}, Case{2, 40, 300, 20}, Case{2, 3, 0, 4}}) {
     INFO("batch " << c.batch << ", m " << c.m << ", k " << c.k << ", n " << c.n);
     const std::vector<T> a = random_vec<T>(c.batch * c.m * c.k, 801), b = random_vec<T>(c.batch * c.k * c.n, 802);
     const int64_t total = c.batch * c.m * c.n;

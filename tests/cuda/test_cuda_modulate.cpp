@@ -61,7 +61,8 @@ void modulate_forward_parity(const std::vector<int64_t>& len, int64_t C, unsigne
     const int64_t ns = stats_size(d, count);
     const auto gm = random_vec<T>(ns, seed + 3), gr = random_vec<T>(ns, seed + 4, 0.5, 2.0);
     // CPU reference.
-    std::vector<T> out(n), mean = d.use_given_stats ? gm : std::vector<T>(ns), rstd = d.use_given_stats ? gr : std::vector<T>(ns);
+    std::vector<T> out(n), mean = d.use_given_stats ? gm : std::vector<T>(ns),
+                           rstd = d.use_given_stats ? gr : std::vector<T>(ns);
     modulate_forward<T>(d, ds.host_view(), h.data(), g.data(), b.data(), out.data(), ns ? mean.data() : nullptr,
                         ns ? rstd.data() : nullptr);
     // GPU, twice (determinism).
@@ -126,8 +127,10 @@ void modulate_backward_parity(const std::vector<int64_t>& len, int64_t C, unsign
         if (want_h) {
           const auto r = dgh.host();
           SB_REQUIRE_PARITY(r, gh, tol<T>());
-          if (rep == 0) first_h = r;
-          else REQUIRE(same_bits(r, first_h));
+          if (rep == 0)
+            first_h = r;
+          else
+            REQUIRE(same_bits(r, first_h));
         }
         if (want_g) SB_REQUIRE_PARITY(dgg.host(), gg, tol<T>());
         if (want_b) SB_REQUIRE_PARITY(dgb.host(), gb, tol<T>());
@@ -142,8 +145,7 @@ void modulate_backward_parity(const std::vector<int64_t>& len, int64_t C, unsign
 
 }  // namespace
 
-TEST_CASE("cuda modulate_forward: CPU parity for every norm, SPADE and FiLM, computed and given stats",
-          "[cuda]") {
+TEST_CASE("cuda modulate_forward: CPU parity for every norm, SPADE and FiLM, computed and given stats", "[cuda]") {
   SB_REQUIRE_CUDA();
   unsigned seed = 100;
   for (const auto& len : kTables) {
@@ -173,8 +175,7 @@ TEST_CASE("cuda modulate_forward: computed statistics may go unsaved (null mean 
   }
 }
 
-TEST_CASE("cuda modulate_backward: CPU parity for every norm and every subset of null gradient outputs",
-          "[cuda]") {
+TEST_CASE("cuda modulate_backward: CPU parity for every norm and every subset of null gradient outputs", "[cuda]") {
   SB_REQUIRE_CUDA();
   unsigned seed = 200;
   for (const auto& len : kTables) {
@@ -191,8 +192,9 @@ TEST_CASE("cuda modulate: host-side checks name the op", "[cuda]") {
   d.channels = 2;
   d.norm = NormKind::Instance;
   // A table without its device copies is refused before any launch.
-  CHECK_THROWS_WITH(gpu::modulate_forward<double>(d, s.host_view(), x.get(), x.get(), x.get(), x.get(), nullptr, nullptr),
-                    Catch::Contains("[modulate]") && Catch::Contains("d_len"));
+  CHECK_THROWS_WITH(
+      gpu::modulate_forward<double>(d, s.host_view(), x.get(), x.get(), x.get(), x.get(), nullptr, nullptr),
+      Catch::Contains("[modulate]") && Catch::Contains("d_len"));
   d.use_given_stats = true;
   CHECK_THROWS_WITH(gpu::modulate_forward<double>(d, s.view(), x.get(), x.get(), x.get(), x.get(), nullptr, nullptr),
                     Catch::Contains("[modulate] expected given mean and rstd"));

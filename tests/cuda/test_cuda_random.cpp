@@ -139,7 +139,8 @@ TEST_CASE("cuda random: n = 0 is a no-op and a negative n names the op", "[cuda]
   DeviceBuffer<float> out(4);
   CHECK_THROWS_WITH(gpu::random_uniform<float>(out.get(), -1, kSeed, kStream, doff.get()),
                     Catch::Contains("[random_uniform]"));
-  CHECK_THROWS_WITH(gpu::random_normal<float>(out.get(), 4, kSeed, kStream, nullptr), Catch::Contains("[random_normal]"));
+  CHECK_THROWS_WITH(gpu::random_normal<float>(out.get(), 4, kSeed, kStream, nullptr),
+                    Catch::Contains("[random_normal]"));
 }
 
 TEST_CASE("cuda add_to_counter: adds n to the device counter once per call", "[cuda]") {

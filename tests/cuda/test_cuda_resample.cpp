@@ -49,8 +49,7 @@ void resample_parity(const std::vector<int64_t>& in_len, const std::vector<int64
 
 }  // namespace
 
-TEST_CASE("cuda resample_linear: forward and adjoint CPU parity, up- and down-sampling, ragged and single",
-          "[cuda]") {
+TEST_CASE("cuda resample_linear: forward and adjoint CPU parity, up- and down-sampling, ragged and single", "[cuda]") {
   SB_REQUIRE_CUDA();
   const std::vector<int64_t> in{3, 17, 64, 1};
   unsigned seed = 300;

@@ -35,8 +35,10 @@ void segment_sum_parity(const std::vector<int64_t>& len, int64_t C, unsigned see
       gpu::segment_channel_sum<T>(C, s.view(), per_segment, dx.get(), dy.get());
       const auto r = dy.host();
       SB_REQUIRE_PARITY(r, y, tol<T>());
-      if (rep == 0) first = r;
-      else REQUIRE(same_bits(r, first));
+      if (rep == 0)
+        first = r;
+      else
+        REQUIRE(same_bits(r, first));
     }
     const auto v = random_vec<T>(ny, seed + 7);
     const DeviceBuffer<T> dv(v);

@@ -2,13 +2,12 @@
 // (kernels/cpu/skeleton_conv.cpp): forward with and without bias and leaky epilogue, the data gradient,
 // the weight/bias gradient and the double backward (the penalty seed: test_cuda_gradient_penalty.cpp),
 // on a sparse 7-entity skeleton (irregular lists, an entity reading only itself, one reading nothing, an
-// input entity read by nobody) with ksize 5, 3 and 1, a dense 1x1-entity conv, the critic's one-channel head and a 29-joint
-// Mixamo-like skeleton; segments ragged {3, 17, 64}, one long {700} (and {1, 4, 9} for ksize 1).
-// Inputs are random and non-zero; GPU outputs start poisoned (NaN) except the accumulated gw of the
-// double backward, which starts from the same random values on both sides. Tolerances (relative error,
-// SB_REQUIRE_PARITY): 1e-12 float64, 1e-5 float32. Also: gw exactly +0 outside the mask, a repeated call
-// gives identical bits, and the host-side checks. Tag [cuda]: skipped without a GPU, a failure under
-// SKELBLEND_REQUIRE_GPU=1.
+// input entity read by nobody) with ksize 5, 3 and 1, a dense 1x1-entity conv, the critic's one-channel head and a
+// 29-joint Mixamo-like skeleton; segments ragged {3, 17, 64}, one long {700} (and {1, 4, 9} for ksize 1). Inputs are
+// random and non-zero; GPU outputs start poisoned (NaN) except the accumulated gw of the double backward, which starts
+// from the same random values on both sides. Tolerances (relative error, SB_REQUIRE_PARITY): 1e-12 float64, 1e-5
+// float32. Also: gw exactly +0 outside the mask, a repeated call gives identical bits, and the host-side checks. Tag
+// [cuda]: skipped without a GPU, a failure under SKELBLEND_REQUIRE_GPU=1.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -68,7 +67,8 @@ struct Topology {
   // Whether weight (o, i, *) is inside the mask.
   bool in_mask(int64_t o, int64_t i) const {
     const int64_t e = o / cpo, j = i / cpi;
-    return std::find(idx.begin() + ptr[e], idx.begin() + ptr[e + 1], static_cast<int32_t>(j)) != idx.begin() + ptr[e + 1];
+    return std::find(idx.begin() + ptr[e], idx.begin() + ptr[e + 1], static_cast<int32_t>(j)) !=
+           idx.begin() + ptr[e + 1];
   }
 };
 
@@ -111,8 +111,8 @@ const std::vector<std::vector<int32_t>> kSparse7 = {{0, 1, 3}, {1}, {0, 2, 5, 6}
 // A 29-joint Mixamo-like tree; a joint's neighbourhood is itself, its parent and grandparent, its
 // children and grandchildren (3 to 7 entries).
 std::vector<std::vector<int32_t>> mixamo29() {
-  const std::vector<int> parent = {-1, 0,  1,  2,  3,  4, 5,  4,  7,  8,  9,  10, 4,  12, 13,
-                                   14, 15, 0,  17, 18, 19, 20, 0, 22, 23, 24, 25, 5,  27};
+  const std::vector<int> parent = {-1, 0,  1, 2,  3,  4,  5,  4, 7,  8,  9,  10, 4, 12, 13,
+                                   14, 15, 0, 17, 18, 19, 20, 0, 22, 23, 24, 25, 5, 27};
   std::vector<std::vector<int32_t>> nbrs(parent.size());
   for (int e = 0; e < static_cast<int>(parent.size()); ++e) {
     std::vector<int32_t> row = {e};
@@ -182,7 +182,8 @@ template <class T>
 void check_forward(const Topology& t, const std::vector<int64_t>& lens) {
   const int64_t total = total_of(lens);
   const size_t nx = static_cast<size_t>(t.cin() * total), ny = static_cast<size_t>(t.cout() * total);
-  const auto x = nonzero<T>(nx, 1), w = nonzero<T>(static_cast<size_t>(t.nw()), 2), b = nonzero<T>(static_cast<size_t>(t.cout()), 3);
+  const auto x = nonzero<T>(nx, 1), w = nonzero<T>(static_cast<size_t>(t.nw()), 2),
+             b = nonzero<T>(static_cast<size_t>(t.cout()), 3);
   DeviceGeom dg(t);
   DeviceSegments ds(lens);
   DeviceBuffer<T> dx(x), dw(w), db(b), dy(ny);
@@ -233,7 +234,8 @@ void check_backward_weight(const Topology& t, const std::vector<int64_t>& lens) 
   CHECK(masked_entries_zero(t, gw));
   // Without gb the weight part is the same bits.
   dgw.poison();
-  kern::gpu::skeleton_conv_backward_weight<T>(dg.g, ds.view(), dx.get(), dgy.get(), dgw.get(), static_cast<T*>(nullptr));
+  kern::gpu::skeleton_conv_backward_weight<T>(dg.g, ds.view(), dx.get(), dgy.get(), dgw.get(),
+                                              static_cast<T*>(nullptr));
   CHECK(same_bits(dgw.download(), gw));
 }
 
@@ -243,13 +245,13 @@ void check_double_backward(const Topology& t, const std::vector<int64_t>& lens) 
   const size_t nx = static_cast<size_t>(t.cin() * total), ny = static_cast<size_t>(t.cout() * total);
   const auto eps = nonzero<T>(nx, 8), delta = nonzero<T>(ny, 9), w = nonzero<T>(static_cast<size_t>(t.nw()), 10);
   auto u = nonzero<T>(ny, 11);
-  for (size_t n = 0; n < u.size(); n += 7) u[n] = T(0);  // phi'(0) is the slope (u > 0 is the active side)
+  for (size_t n = 0; n < u.size(); n += 7) u[n] = T(0);          // phi'(0) is the slope (u > 0 is the active side)
   const auto gw0 = nonzero<T>(static_cast<size_t>(t.nw()), 12);  // accumulated into: the same start on both sides
   DeviceGeom dg(t);
   DeviceSegments ds(lens);
   std::vector<T> ref_gw = gw0, ref_eps(ny, T(77));
-  kern::skeleton_conv_double_backward<T>(t.host(), ds.host_view(), eps.data(), delta.data(), w.data(), u.data(), T(kSlope),
-                                         ref_gw.data(), ref_eps.data());
+  kern::skeleton_conv_double_backward<T>(t.host(), ds.host_view(), eps.data(), delta.data(), w.data(), u.data(),
+                                         T(kSlope), ref_gw.data(), ref_eps.data());
   DeviceBuffer<T> deps(eps), ddelta(delta), dw(w), du(u), dgw(gw0), deps_out(ny);
   deps_out.poison();
   kern::gpu::skeleton_conv_double_backward<T>(dg.g, ds.view(), deps.get(), ddelta.get(), dw.get(), du.get(), T(kSlope),
@@ -287,14 +289,14 @@ TEMPLATE_TEST_CASE("cuda skeleton_conv_backward_data: the reflect-adjoint gather
   for_each_case<TestType>(check_backward_data<TestType>);
 }
 
-TEMPLATE_TEST_CASE("cuda skeleton_conv_backward_weight: matches the CPU kernel, exact zeros outside the mask",
-                   "[cuda]", float, double) {
+TEMPLATE_TEST_CASE("cuda skeleton_conv_backward_weight: matches the CPU kernel, exact zeros outside the mask", "[cuda]",
+                   float, double) {
   SB_REQUIRE_CUDA();
   for_each_case<TestType>(check_backward_weight<TestType>);
 }
 
-TEMPLATE_TEST_CASE("cuda skeleton_conv_double_backward: accumulates gw and returns phi prime times the conv",
-                   "[cuda]", float, double) {
+TEMPLATE_TEST_CASE("cuda skeleton_conv_double_backward: accumulates gw and returns phi prime times the conv", "[cuda]",
+                   float, double) {
   SB_REQUIRE_CUDA();
   for_each_case<TestType>(check_double_backward<TestType>);
 }
@@ -316,17 +318,17 @@ TEMPLATE_TEST_CASE("cuda skeleton_conv kernels: a repeated call gives identical 
     std::vector<T> y, gx, gw, gb, gw2, eps, pen, seed;
   };
   auto run_all = [&]() {
-    DeviceBuffer<T> y(ny), gx(nx), gw(static_cast<size_t>(t.nw())), gb(static_cast<size_t>(t.cout())), gw2(gw0), eps(ny),
-        pen(lens.size()), seed(ny);
+    DeviceBuffer<T> y(ny), gx(nx), gw(static_cast<size_t>(t.nw())), gb(static_cast<size_t>(t.cout())), gw2(gw0),
+        eps(ny), pen(lens.size()), seed(ny);
     for (auto* d : {&y, &gx, &gw, &gb, &eps, &pen, &seed}) d->poison();
     kern::gpu::skeleton_conv_forward<T>(dg.g, ds.view(), x.get(), w.get(), b.get(), y.get(), true, T(kSlope));
     kern::gpu::skeleton_conv_backward_data<T>(dg.g, ds.view(), gy.get(), w.get(), gx.get());
     kern::gpu::skeleton_conv_backward_weight<T>(dg.g, ds.view(), x.get(), gy.get(), gw.get(), gb.get());
-    kern::gpu::skeleton_conv_double_backward<T>(dg.g, ds.view(), x.get(), gy.get(), w.get(), u.get(), T(kSlope), gw2.get(),
-                                                eps.get());
+    kern::gpu::skeleton_conv_double_backward<T>(dg.g, ds.view(), x.get(), gy.get(), w.get(), u.get(), T(kSlope),
+                                                gw2.get(), eps.get());
     kern::gpu::gradient_penalty_seed<T>(t.cout(), ds.view(), gy.get(), coef.get(), pen.get(), seed.get());
-    return Out{y.download(), gx.download(), gw.download(), gb.download(), gw2.download(), eps.download(), pen.download(),
-               seed.download()};
+    return Out{y.download(),   gx.download(),  gw.download(),  gb.download(),
+               gw2.download(), eps.download(), pen.download(), seed.download()};
   };
   const Out first = run_all(), second = run_all();
   CHECK(same_bits(first.y, second.y));
@@ -338,7 +340,8 @@ TEMPLATE_TEST_CASE("cuda skeleton_conv kernels: a repeated call gives identical 
   CHECK(same_bits(first.pen, second.pen));
   CHECK(same_bits(first.seed, second.seed));
   // Nothing was left unwritten (a NaN poison would survive into the output).
-  for (const std::vector<T>* v : {&first.y, &first.gx, &first.gw, &first.gb, &first.gw2, &first.eps, &first.pen, &first.seed})
+  for (const std::vector<T>* v :
+       {&first.y, &first.gx, &first.gw, &first.gb, &first.gw2, &first.eps, &first.pen, &first.seed})
     CHECK(std::all_of(v->begin(), v->end(), [](T a) { return std::isfinite(static_cast<double>(a)); }));
 }
 
@@ -353,8 +356,10 @@ TEST_CASE("cuda skeleton_conv: host-side checks reject missing device lists, a b
       y(static_cast<size_t>(t.cout() * total));
   auto message_of = [&](const kern::SkelConvGeom& g, const kern::Segments& s, bool data) {
     try {
-      if (data) kern::gpu::skeleton_conv_backward_data<double>(g, s, y.get(), w.get(), x.get());
-      else kern::gpu::skeleton_conv_forward<double>(g, s, x.get(), w.get(), nullptr, y.get(), false, 0.2);
+      if (data)
+        kern::gpu::skeleton_conv_backward_data<double>(g, s, y.get(), w.get(), x.get());
+      else
+        kern::gpu::skeleton_conv_forward<double>(g, s, x.get(), w.get(), nullptr, y.get(), false, 0.2);
     } catch (const sb::Error& e) {
       return e.message();
     }
@@ -364,16 +369,23 @@ TEST_CASE("cuda skeleton_conv: host-side checks reject missing device lists, a b
   CHECK(message_of(dg.g, ds.view(), true) == "no error");
   kern::SkelConvGeom no_dev = dg.g;
   no_dev.d_nbr_ptr = nullptr;
-  CHECK(message_of(no_dev, ds.view(), false).rfind("[skeleton_conv] expected device copies of the neighbour lists", 0) == 0);
+  CHECK(
+      message_of(no_dev, ds.view(), false).rfind("[skeleton_conv] expected device copies of the neighbour lists", 0) ==
+      0);
   kern::SkelConvGeom no_rev = dg.g;
   no_rev.d_rev_idx = nullptr;
-  CHECK(message_of(no_rev, ds.view(), true).rfind("[skeleton_conv] expected device copies of the transposed lists", 0) == 0);
+  CHECK(
+      message_of(no_rev, ds.view(), true).rfind("[skeleton_conv] expected device copies of the transposed lists", 0) ==
+      0);
   std::vector<int32_t> bad_ridx = t.ridx;
   std::swap(bad_ridx[0], bad_ridx[1]);  // input entity 0's readers out of order
   kern::SkelConvGeom bad_rev = dg.g;
   bad_rev.rev_idx = bad_ridx.data();
-  CHECK(message_of(bad_rev, ds.view(), true).rfind("[skeleton_conv] expected rev_idx to be the transpose of nbr_idx", 0) == 0);
-  CHECK(message_of(dg.g, ds.host_view(), false).rfind("[skeleton_conv] expected device copies of the segment table", 0) == 0);
+  CHECK(message_of(bad_rev, ds.view(), true)
+            .rfind("[skeleton_conv] expected rev_idx to be the transpose of nbr_idx", 0) == 0);
+  CHECK(
+      message_of(dg.g, ds.host_view(), false).rfind("[skeleton_conv] expected device copies of the segment table", 0) ==
+      0);
   DeviceSegments short_segs({3, 2});
   const std::string short_msg = message_of(dg.g, short_segs.view(), false);
   CHECK(short_msg.rfind("[skeleton_conv] expected segments of at least 3 frames", 0) == 0);

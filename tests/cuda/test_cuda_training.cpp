@@ -57,11 +57,11 @@ TEST_CASE("cuda engine: a composite expression and its gradients match the CPU",
     Tensor a0 = rand_tensor({3, 4, 5}, 1, dt), b0 = rand_tensor({4, 1}, 2, dt), m0 = rand_tensor({5, 2}, 3, dt);
     auto run = [&](Device d) {
       Tensor a = leaf_on(a0, d), b = leaf_on(b0, d), m = leaf_on(m0, d);
-      Tensor h = leaky_relu(add(mul(a, b), 0.3), 0.2);                        // broadcast (4,1) over (3,4,5)
-      Tensor p = permute(h, {0, 2, 1});                                       // (3,5,4): a strided view
-      Tensor q = matmul(transpose(p, 1, 2), m);                               // (3,4,2)
-      Tensor r = concat({exp(mul(q, 0.5)), tanh(slice(h, 2, 1, 4))}, 2);      // (3,4,5)
-      Tensor n = norm_over(r, 1);                                             // (3,5)
+      Tensor h = leaky_relu(add(mul(a, b), 0.3), 0.2);                    // broadcast (4,1) over (3,4,5)
+      Tensor p = permute(h, {0, 2, 1});                                   // (3,5,4): a strided view
+      Tensor q = matmul(transpose(p, 1, 2), m);                           // (3,4,2)
+      Tensor r = concat({exp(mul(q, 0.5)), tanh(slice(h, 2, 1, 4))}, 2);  // (3,4,5)
+      Tensor n = norm_over(r, 1);                                         // (3,5)
       Tensor s = add(sum(mul(n, n)), mean(sigmoid(cumsum(r, 2))));
       Tensor mx = sum(max(r, 2));
       Tensor loss = add(s, mx);
@@ -119,8 +119,8 @@ TEST_CASE("cuda engine: skeleton conv, modulation and the fused gradient penalty
       Tensor x = leaf_on(x0, d), gam = leaf_on(gam0, d), bet = leaf_on(bet0, d);
       ModulateOptions mo;
       mo.norm = kern::NormKind::Instance;
-      Tensor h = modulate(skeleton_conv(skeleton_conv(x, L[0].w, L[0].b, t1, segs, 0.2), L[1].w, L[1].b, t2, segs),
-                          gam, bet, segs, mo);
+      Tensor h = modulate(skeleton_conv(skeleton_conv(x, L[0].w, L[0].b, t1, segs, 0.2), L[1].w, L[1].b, t2, segs), gam,
+                          bet, segs, mo);
       Tensor y = sum(mul(h, h));
       std::vector<double> coef = {1.0, 2.0, 0.5};
       Tensor gp = critic_gradient_penalty(x.detach(), L, 0.2, segs, coef);
@@ -170,7 +170,8 @@ TEST_CASE("cuda trainer: training on the GPU follows the CPU and repeats bit for
   SB_REQUIRE_CUDA();
   SB_REQUIRE_DATA(dir);
   model::Options o = small_options();
-  model::Trainer cpu(xia(dir, o), o, Device::CPU), gpu(xia(dir, o), o, Device::CUDA), gpu2(xia(dir, o), o, Device::CUDA);
+  model::Trainer cpu(xia(dir, o), o, Device::CPU), gpu(xia(dir, o), o, Device::CUDA),
+      gpu2(xia(dir, o), o, Device::CUDA);
   CHECK(all_weights(cpu) == all_weights(gpu));  // the same initial weights (Philox on the CPU, then moved)
   for (int i = 0; i < 2; ++i) {
     model::StepLosses a = cpu.iterate(), b = gpu.iterate(), b2 = gpu2.iterate();

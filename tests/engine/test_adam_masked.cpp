@@ -41,7 +41,8 @@ bool masked_equals_dense(const ConvTopology& topo, DType dt, int threads) {
   const Tensor mask = topo.mask(dt);
   auto masked_random = [&](unsigned seed) {
     NoGradGuard ng;
-    Tensor r = from_vector(test::random_vec<double>(static_cast<size_t>(n), seed), {topo.cout(), topo.cin(), topo.ksize}, dt);
+    Tensor r =
+        from_vector(test::random_vec<double>(static_cast<size_t>(n), seed), {topo.cout(), topo.cin(), topo.ksize}, dt);
     return ops::mul(r, mask);  // exact zeros outside the mask, like the initial weights and the weight gradients
   };
   Tensor pd = masked_random(1).set_requires_grad(true), pm = pd.clone().detach().set_requires_grad(true);

@@ -42,7 +42,9 @@ TEST_CASE("scalar ops: add, mul, rsub", "[gradcheck][gradgrad]") {
   check_second_order([](auto& x) { return ops::mul(ops::square(ops::add(x[0], 0.5)), -3.0); }, {R({5}, 2)});
 }
 
-TEST_CASE("neg", "[gradcheck]") { check_gradients([](auto& x) { return ops::neg(x[0]); }, {R({3, 2}, 1)}); }
+TEST_CASE("neg", "[gradcheck]") {
+  check_gradients([](auto& x) { return ops::neg(x[0]); }, {R({3, 2}, 1)});
+}
 
 TEST_CASE("abs", "[gradcheck]") {
   CHECK_THAT(ops::abs(from_vector({-1.5, 2}, {2}, DType::F64)).to_vector(), AllClose({1.5, 2}));

@@ -10,13 +10,15 @@ using kern::NormKind;
 TEST_CASE("modulate: fused equals composite for every norm and form", "[ops]") {
   Segs s = make_segments({3, 7, 5});
   const int64_t C = 4;
-  Tensor h = random_tensor({C * s->total}, 1), g = random_tensor({C * s->total}, 2), b = random_tensor({C * s->total}, 3);
+  Tensor h = random_tensor({C * s->total}, 1), g = random_tensor({C * s->total}, 2),
+         b = random_tensor({C * s->total}, 3);
   for (auto norm : {NormKind::None, NormKind::Instance, NormKind::Batch})
     for (bool one_plus : {true, false}) {
       ops::ModulateOptions o;
       o.norm = norm;
       o.one_plus = one_plus;
-      CHECK_THAT(ops::modulate(h, g, b, s, o).to_vector(), AllClose(ops::modulate_composite(h, g, b, s, o), 1e-12, 1e-12));
+      CHECK_THAT(ops::modulate(h, g, b, s, o).to_vector(),
+                 AllClose(ops::modulate_composite(h, g, b, s, o), 1e-12, 1e-12));
     }
 }
 
@@ -26,14 +28,16 @@ TEST_CASE("modulate: gradcheck for every norm", "[gradcheck]") {
   for (auto norm : {NormKind::None, NormKind::Instance, NormKind::Batch}) {
     ops::ModulateOptions o;
     o.norm = norm;
-    check_gradients([s, o](auto& v) { return ops::modulate(v[0], v[1], v[2], s, o); },
-                    {random_tensor({C * s->total}, 1), random_tensor({C * s->total}, 2), random_tensor({C * s->total}, 3)});
+    check_gradients(
+        [s, o](auto& v) { return ops::modulate(v[0], v[1], v[2], s, o); },
+        {random_tensor({C * s->total}, 1), random_tensor({C * s->total}, 2), random_tensor({C * s->total}, 3)});
   }
   ops::ModulateOptions film;
   film.one_plus = false;
   film.norm = NormKind::Instance;
-  check_gradients([s, film](auto& v) { return ops::modulate(v[0], v[1], v[2], s, film); },
-                  {random_tensor({C * s->total}, 4), random_tensor({C * s->total}, 5), random_tensor({C * s->total}, 6)});
+  check_gradients(
+      [s, film](auto& v) { return ops::modulate(v[0], v[1], v[2], s, film); },
+      {random_tensor({C * s->total}, 4), random_tensor({C * s->total}, 5), random_tensor({C * s->total}, 6)});
 }
 
 TEST_CASE("modulate: second order via the composite fallback", "[gradgrad]") {
@@ -55,6 +59,5 @@ TEST_CASE("modulate: batch norm with given (running) statistics", "[gradcheck]")
   infer.given_rstd = r;
   Tensor g = random_tensor({C * s->total}, 2), b = random_tensor({C * s->total}, 3);
   CHECK_THAT(ops::modulate(h, g, b, s, infer).to_vector(), AllClose(ops::modulate(h, g, b, s, train), 1e-10, 1e-12));
-  check_gradients([s, infer](auto& v) { return ops::modulate(v[0], v[1], v[2], s, infer); },
-                  {h, g, b});
+  check_gradients([s, infer](auto& v) { return ops::modulate(v[0], v[1], v[2], s, infer); }, {h, g, b});
 }

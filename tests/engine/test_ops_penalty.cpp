@@ -71,20 +71,24 @@ TEST_CASE("WGAN-GP: penalty gradients w.r.t. the critic weights match finite dif
   std::vector<double> coef = {0.5, 0.5};
   std::vector<Tensor> ws;
   for (auto& l : base) ws.push_back(l.w);
-  check_gradients([base, x, s, coef](const std::vector<Tensor>& w) {
-    return ops::critic_gradient_penalty(x, with_weights(base, w), 0.2, s, coef);
-  }, ws, {1e-6, 1e-5, 1e-8, 3});
+  check_gradients(
+      [base, x, s, coef](const std::vector<Tensor>& w) {
+        return ops::critic_gradient_penalty(x, with_weights(base, w), 0.2, s, coef);
+      },
+      ws, {1e-6, 1e-5, 1e-8, 3});
   // The full critic loss: -mean D(real) + mean D(fake) + GP, through fused and composite paths.
   Tensor real = random_tensor({8 * s->total}, 7), fake = random_tensor({8 * s->total}, 8);
   for (bool fused : {true, false}) {
-    check_gradients([base, x, real, fake, s, coef, fused](const std::vector<Tensor>& w) {
-      auto layers = with_weights(base, w);
-      Tensor adv = ops::sub(ops::mean(ops::critic_forward(fake, layers, 0.2, s, fused)),
-                            ops::mean(ops::critic_forward(real, layers, 0.2, s, fused)));
-      Tensor gp = fused ? ops::critic_gradient_penalty(x, layers, 0.2, s, coef)
-                        : ops::critic_gradient_penalty_composite(x, layers, 0.2, s, coef);
-      return ops::add(adv, gp);
-    }, ws, {1e-6, 1e-5, 1e-8, 2});
+    check_gradients(
+        [base, x, real, fake, s, coef, fused](const std::vector<Tensor>& w) {
+          auto layers = with_weights(base, w);
+          Tensor adv = ops::sub(ops::mean(ops::critic_forward(fake, layers, 0.2, s, fused)),
+                                ops::mean(ops::critic_forward(real, layers, 0.2, s, fused)));
+          Tensor gp = fused ? ops::critic_gradient_penalty(x, layers, 0.2, s, coef)
+                            : ops::critic_gradient_penalty_composite(x, layers, 0.2, s, coef);
+          return ops::add(adv, gp);
+        },
+        ws, {1e-6, 1e-5, 1e-8, 2});
   }
 }
 
@@ -94,7 +98,9 @@ TEST_CASE("gradient_penalty: third order through the composite fallback", "[grad
   Tensor x = random_tensor({8 * 4}, 10);
   std::vector<Tensor> ws;
   for (auto& l : base) ws.push_back(l.w);
-  check_second_order([base, x, s](const std::vector<Tensor>& w) {
-    return ops::critic_gradient_penalty(x, with_weights(base, w), 0.2, s, {1.0});
-  }, ws, {1e-6, 1e-4, 1e-7, 2});
+  check_second_order(
+      [base, x, s](const std::vector<Tensor>& w) {
+        return ops::critic_gradient_penalty(x, with_weights(base, w), 0.2, s, {1.0});
+      },
+      ws, {1e-6, 1e-4, 1e-7, 2});
 }

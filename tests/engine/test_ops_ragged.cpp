@@ -14,9 +14,11 @@ TEST_CASE("reflect_pad: ragged segments, lengths 3, 4 and 7", "[gradcheck][gradg
   CHECK(y.numel() == C * (s->total + 12));
   // Segment 0, channel 0: x = [a, b, c] -> [c, b, a, b, c, b, a].
   auto xv = x.to_vector(), yv = y.to_vector();
-  CHECK_THAT(std::vector<double>(yv.begin(), yv.begin() + 7), AllClose({xv[2], xv[1], xv[0], xv[1], xv[2], xv[1], xv[0]}));
+  CHECK_THAT(std::vector<double>(yv.begin(), yv.begin() + 7),
+             AllClose({xv[2], xv[1], xv[0], xv[1], xv[2], xv[1], xv[0]}));
   check_gradients([s](auto& v) { return ops::reflect_pad(v[0], 2, s); }, {x});
-  check_second_order([s](auto& v) { return ops::square(ops::reflect_pad(v[0], 2, s)); }, {random_tensor({C * s->total}, 2)});
+  check_second_order([s](auto& v) { return ops::square(ops::reflect_pad(v[0], 2, s)); },
+                     {random_tensor({C * s->total}, 2)});
   Segs u = uniform_segments(2, 5);
   Tensor x3 = random_tensor({2, 3, 5}, 3);
   CHECK(ops::reflect_pad(x3, 2, u).shape() == Shape{2, 3, 9});
@@ -48,7 +50,8 @@ TEST_CASE("segment_channel_sum and broadcast", "[gradcheck]") {
   CHECK_THAT(ops::segment_channel_sum(x, s, true).to_vector(), AllClose({6, 15, 30, 70}));
   CHECK_THAT(ops::segment_channel_sum(x, s, false).to_vector(), AllClose({36, 85}));
   check_gradients([s](auto& v) { return ops::segment_channel_sum(v[0], s, true); }, {random_tensor({10}, 1)});
-  check_gradients([s](auto& v) { return ops::segment_channel_broadcast(v[0], s, false, {10}); }, {random_tensor({2}, 2)});
+  check_gradients([s](auto& v) { return ops::segment_channel_broadcast(v[0], s, false, {10}); },
+                  {random_tensor({2}, 2)});
 }
 
 TEST_CASE("random_normal and random_uniform: counter offsets and dtypes", "[ops]") {
@@ -63,5 +66,6 @@ TEST_CASE("random_normal and random_uniform: counter offsets and dtypes", "[ops]
   CHECK(same_bits(a, d64.to(DType::F32)));
   Tensor u = ops::random_uniform({5000}, 7, 0, from_indices({0}));
   for (double v : u.to_vector()) REQUIRE((v >= 0.0 && v < 1.0));
-  CHECK_THROWS_WITH(ops::random_normal({2}, 1, 0, zeros({1})), Catch::Contains("[random_normal] expected a one-element int64"));
+  CHECK_THROWS_WITH(ops::random_normal({2}, 1, 0, zeros({1})),
+                    Catch::Contains("[random_normal] expected a one-element int64"));
 }

@@ -32,7 +32,11 @@ TEST_CASE("slice", "[gradcheck]") {
 }
 
 TEST_CASE("expand", "[gradcheck]") {
-  check_gradients([](auto& x) { return ops::mul(ops::expand(x[0], {4, 3, 2}), x[1]); }, {R({3, 1}, 1), R({4, 3, 2}, 2)});
+  check_gradients(
+      [](auto& x) {
+        return ops::mul(ops::expand(x[0], {4, 3, 2}), x[1]);
+      },
+      {R({3, 1}, 1), R({4, 3, 2}, 2)});
 }
 
 TEST_CASE("concat", "[gradcheck]") {

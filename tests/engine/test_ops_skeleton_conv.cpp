@@ -14,7 +14,9 @@ Topology tiny_topology(int64_t cout_per, int64_t cin_per, int64_t k = 5) {
   return ConvTopology::from_neighbours({{0, 1, 3}, {0, 1, 2, 3}, {1, 2, 3}, {0, 1, 2, 3}}, 4, cout_per, cin_per, k);
 }
 
-Tensor conv_input(const Topology& t, const Segs& s, uint32_t seed) { return random_tensor({t->cin() * s->total}, seed); }
+Tensor conv_input(const Topology& t, const Segs& s, uint32_t seed) {
+  return random_tensor({t->cin() * s->total}, seed);
+}
 Tensor conv_weight(const Topology& t, uint32_t seed) { return random_tensor({t->cout(), t->cin(), t->ksize}, seed); }
 
 }  // namespace

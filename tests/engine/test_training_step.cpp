@@ -49,9 +49,14 @@ struct MiniGan {
   Adam gopt, dopt;
 
   static Tensor param(const Topology& t, uint32_t seed) {
-    return (random_tensor({t->cout(), t->cin(), t->ksize}, seed, 0.05, 0.5) * 0.5).detach().clone().set_requires_grad(true);
+    return (random_tensor({t->cout(), t->cin(), t->ksize}, seed, 0.05, 0.5) * 0.5)
+        .detach()
+        .clone()
+        .set_requires_grad(true);
   }
-  static Tensor bias(int64_t n, uint32_t seed) { return (random_tensor({n}, seed) * 0.1).detach().clone().set_requires_grad(true); }
+  static Tensor bias(int64_t n, uint32_t seed) {
+    return (random_tensor({n}, seed) * 0.1).detach().clone().set_requires_grad(true);
+  }
 
   MiniGan() {
     gp = {param(g1, 1), bias(g1->cout(), 2), param(g2, 3), bias(g2->cout(), 4)};

@@ -170,7 +170,8 @@ TEST_CASE("bvh files: features -> motion -> BVH (kept and full rigs) reproduce t
       eo.rig = rig;
       const BvhData out = parse_bvh(format_bvh(export_bvh(sk, c.rig, d.motion, eo)), "exported.bvh");
       CHECK(out.frames == T);
-      CHECK(out.skeleton.joints.size() == (rig == ExportRig::kept ? static_cast<size_t>(J) : src.skeleton.joints.size()));
+      CHECK(out.skeleton.joints.size() ==
+            (rig == ExportRig::kept ? static_cast<size_t>(J) : src.skeleton.joints.size()));
       const auto P = bvh_world_positions(out);
       const size_t NJ = out.skeleton.joints.size();
       double worst = 0;

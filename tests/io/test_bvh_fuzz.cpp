@@ -83,17 +83,21 @@ std::string mutate(const std::string& s, int kind, Rng& r) {
       return join(l);
     }
     case 3:  // header frame count changed
-      return replace_after(s, "Frames:", pick({"0", "1", "2", "99999999", "2147483647", "-3", "1.5", "abc", "1e12", "",
-                                               "17", "100000", "3"}));
+      return replace_after(
+          s, "Frames:",
+          pick({"0", "1", "2", "99999999", "2147483647", "-3", "1.5", "abc", "1e12", "", "17", "100000", "3"}));
     case 4:  // frame time changed
-      return replace_after(s, "Frame Time:", pick({"0", "-0.0333", "nan", "inf", "1e-5", "0.0001", "0.9999", "1", "2",
-                                                   "0.01", "abc", "1e400", ".0083333", "0.029", ""}));
+      return replace_after(s, "Frame Time:",
+                           pick({"0", "-0.0333", "nan", "inf", "1e-5", "0.0001", "0.9999", "1", "2", "0.01", "abc",
+                                 "1e400", ".0083333", "0.029", ""}));
     case 5: {  // lines duplicated or garbage inserted
       auto l = split_lines(s);
       const size_t at = r.below(l.size());
-      if (r.below(2)) l.insert(l.begin() + at, l[r.below(l.size())]);
-      else l.insert(l.begin() + at, pick({"}\n", "{\n", "JOINT x\n", "CHANNELS 99999999\n", "1 2 3\n", "\n", "End Site\n",
-                                          "MOTION\n", "OFFSET 1e308 1e308 1e308\n"}));
+      if (r.below(2))
+        l.insert(l.begin() + at, l[r.below(l.size())]);
+      else
+        l.insert(l.begin() + at, pick({"}\n", "{\n", "JOINT x\n", "CHANNELS 99999999\n", "1 2 3\n", "\n", "End Site\n",
+                                       "MOTION\n", "OFFSET 1e308 1e308 1e308\n"}));
       return join(l);
     }
     default: {  // a number in the hierarchy replaced
@@ -175,13 +179,14 @@ TEST_CASE("bvh fuzz: corrupted copies of real files give an error or a valid fin
 
 TEST_CASE("bvh fuzz: pathological inputs", "[io]") {
   const std::string head =
-      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation "
+      "Xrotation\n"
       " End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\n";
   std::string err;
   // a huge header count with one data line: strict error naming both counts, lenient loads 1 frame
   const std::string huge = head + "Frames: 99999999\nFrame Time: 0.0333333\n0 90 0 0 0 0\n";
-  CHECK_THROWS_WITH(parse_bvh(huge, "huge.bvh"), Catch::Contains("huge.bvh:12") && Catch::Contains("99999999") &&
-                                                       Catch::Contains("1 data lines"));
+  CHECK_THROWS_WITH(parse_bvh(huge, "huge.bvh"),
+                    Catch::Contains("huge.bvh:12") && Catch::Contains("99999999") && Catch::Contains("1 data lines"));
   BvhReadOptions len;
   len.strict = false;
   const BvhData b = parse_bvh(huge, "huge.bvh", len);
@@ -194,16 +199,20 @@ TEST_CASE("bvh fuzz: pathological inputs", "[io]") {
                     Catch::Contains("expected a number, got 'x'"));
   CHECK_THROWS_WITH(parse_bvh(head + "Frames: 2\nFrame Time: 0.0333333\n0 90 0 0 0 0\n0 90 0 0 0\n", "a.bvh"),
                     Catch::Contains("a.bvh:15") && Catch::Contains("expected 6 values, got 5"));
-  CHECK_THROWS_WITH(parse_bvh(head + "Frames: 1\nFrame Time: 0\n0 90 0 0 0 0\n", "a.bvh"), Catch::Contains("outside [1e-4 s, 1 s]"));
-  CHECK_THROWS_WITH(parse_bvh(head + "Frames: 1\nFrame Time: inf\n0 90 0 0 0 0\n", "a.bvh"), Catch::Contains("not finite"));
+  CHECK_THROWS_WITH(parse_bvh(head + "Frames: 1\nFrame Time: 0\n0 90 0 0 0 0\n", "a.bvh"),
+                    Catch::Contains("outside [1e-4 s, 1 s]"));
+  CHECK_THROWS_WITH(parse_bvh(head + "Frames: 1\nFrame Time: inf\n0 90 0 0 0 0\n", "a.bvh"),
+                    Catch::Contains("not finite"));
   CHECK_THROWS_WITH(parse_bvh(head, "a.bvh"), Catch::Contains("expected 'Frames:'"));
   CHECK_THROWS_WITH(parse_bvh(head.substr(0, head.find("MOTION")), "a.bvh"), Catch::Contains("missing MOTION"));
   CHECK_THROWS_WITH(parse_bvh("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 7 Xposition\n}\n", "a.bvh"),
                     Catch::Contains("a.bvh:5") && Catch::Contains("CHANNELS count must be 0..6"));
   // CRLF, tabs, leading-dot numbers, exponents and '+' signs all parse
   const BvhData ok = parse_bvh(
-      "HIERARCHY\r\nROOT Hips\r\n{\r\n\tOFFSET\t0 0 0\r\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation "
-      "Xrotation\r\n\tEnd Site\r\n\t{\r\n\t\tOFFSET 0 1 0\r\n\t}\r\n}\r\nMOTION\r\nFrames:\t2\r\nFrame Time:\t.0083333\r\n"
+      "HIERARCHY\r\nROOT Hips\r\n{\r\n\tOFFSET\t0 0 0\r\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation "
+      "Yrotation "
+      "Xrotation\r\n\tEnd Site\r\n\t{\r\n\t\tOFFSET 0 1 0\r\n\t}\r\n}\r\nMOTION\r\nFrames:\t2\r\nFrame "
+      "Time:\t.0083333\r\n"
       ".5 1e2 -2.5E-1 +3 0 0\r\n-.5 90 0 0 0 0\r\n\r\n",
       "crlf.bvh");
   CHECK(ok.frames == 2);
@@ -219,16 +228,20 @@ TEST_CASE("bvh fuzz: pathological inputs", "[io]") {
   // a chain at the depth bound (256) parses, loads and writes; one level more is an error naming the
   // line, and so is an 8 MB file nested 100 000 deep (which once made inspect print 10 GB of indentation)
   const auto chain = [](int depth) {
-    std::string t = "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
-    for (int i = 1; i < depth; ++i) t += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
+    std::string t =
+        "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
+    for (int i = 1; i < depth; ++i)
+      t += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
     return t;
   };
   CHECK_THROWS_WITH(parse_bvh(chain(257), "d.bvh"),
                     Catch::StartsWith("[bvh] d.bvh:") && Catch::Contains("nested deeper than 256 levels"));
   CHECK_THROWS_WITH(parse_bvh(chain(100000), "d.bvh"), Catch::Contains("nested deeper than 256 levels"));
-  std::string deep = "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
+  std::string deep =
+      "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
   const int depth = 256;
-  for (int i = 1; i < depth; ++i) deep += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
+  for (int i = 1; i < depth; ++i)
+    deep += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\n";
   for (int i = 0; i < depth; ++i) deep += "}\n";
   deep += "MOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 0 0 0";
   for (int i = 1; i < depth; ++i) deep += " 0 0 0";

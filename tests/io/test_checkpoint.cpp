@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -69,9 +69,12 @@ std::vector<uint8_t> bits_of(const sb::Tensor& t) {
 
 std::vector<uint8_t> tensor_bits(const sb::Tensor& t) {
   switch (t.dtype()) {
-    case sb::DType::F32: return bits_of<float>(t);
-    case sb::DType::F64: return bits_of<double>(t);
-    default: return bits_of<int64_t>(t);
+    case sb::DType::F32:
+      return bits_of<float>(t);
+    case sb::DType::F64:
+      return bits_of<double>(t);
+    default:
+      return bits_of<int64_t>(t);
   }
 }
 
@@ -163,8 +166,8 @@ TEST_CASE("checkpoint: every entry type and dtype round-trips bit for bit", "[io
   Checkpoint c("model");
   c.put_tensor("f32", awkward_f32());
   c.put_tensor("f64", awkward_f64());
-  c.put_tensor("i64", sb::from_indices({std::numeric_limits<int64_t>::min(), -1, 0, std::numeric_limits<int64_t>::max()},
-                                       {2, 2}));
+  c.put_tensor("i64", sb::from_indices(
+                          {std::numeric_limits<int64_t>::min(), -1, 0, std::numeric_limits<int64_t>::max()}, {2, 2}));
   c.put_tensor("0d", sb::scalar_tensor(-2.5, sb::DType::F64));
   c.put_tensor("empty1", sb::empty({0}, sb::DType::F32));
   c.put_tensor("empty3", sb::empty({3, 0, 2}, sb::DType::I64));
@@ -303,7 +306,8 @@ TEST_CASE("atomic_file: writes replace through rename and never leave a temp fil
 
   // Replacing: a reader that opened the old file keeps the old, complete bytes (a new inode took the
   // name), which an in-place rewrite could not give.
-  struct stat before {}, after {};
+  struct stat before {
+  }, after{};
   REQUIRE(::stat(path.c_str(), &before) == 0);
   const int fd = ::open(path.c_str(), O_RDONLY);
   REQUIRE(fd >= 0);
@@ -324,8 +328,9 @@ TEST_CASE("atomic_file: writes replace through rename and never leave a temp fil
 
   // Failures: a missing directory, and a target that is a directory (never replaced, see
   // tests/io/test_output_set.cpp). Both throw naming the path; neither leaves a temp file or touches the target.
-  CHECK(message_of([&] { sb::io::write_file_atomic(dir / "no/such/dir/f", std::string("x")); })
-            .find("[io] " + dir.path + "/no/such/dir/f: cannot create the temp file") == 0);
+  CHECK(message_of([&] {
+          sb::io::write_file_atomic(dir / "no/such/dir/f", std::string("x"));
+        }).find("[io] " + dir.path + "/no/such/dir/f: cannot create the temp file") == 0);
   const std::string blocker = dir / "blocker";
   std::filesystem::create_directory(blocker);
   sb::io::write_file_atomic(blocker + "/inside", std::string("keep"));
@@ -373,7 +378,8 @@ TEST_CASE("checkpoint: foreign, newer and corrupted files are named errors", "[i
   // Foreign: a BVH file, a file sharing only part of the magic, a file of zeros.
   const std::string bvh = "HIERARCHY\nROOT Hips\n{\n";
   CHECK(load_error({bvh.begin(), bvh.end()}) == pre + "not a skelblend model file (bad magic)");
-  CHECK(load_error({'S', 'K', 'B', 'L', 'E', 'N', 'D', 'X', 1, 0, 0, 0}) == pre + "not a skelblend model file (bad magic)");
+  CHECK(load_error({'S', 'K', 'B', 'L', 'E', 'N', 'D', 'X', 1, 0, 0, 0}) ==
+        pre + "not a skelblend model file (bad magic)");
   CHECK(load_error({'S', 'K', 'X'}) == pre + "not a skelblend model file (bad magic)");
   CHECK(load_error(std::vector<uint8_t>(100, 0)) == pre + "not a skelblend model file (bad magic)");
 
@@ -399,13 +405,15 @@ TEST_CASE("checkpoint: foreign, newer and corrupted files are named errors", "[i
   // Appended bytes and a declared size that cannot be.
   std::vector<uint8_t> longer = good;
   longer.push_back(0);
-  CHECK(load_error(longer) == pre + fmt::format("1 unexpected bytes after the end of the checkpoint at byte {}", good.size()));
+  CHECK(load_error(longer) ==
+        pre + fmt::format("1 unexpected bytes after the end of the checkpoint at byte {}", good.size()));
   std::vector<uint8_t> tiny = good;
   put_le64(tiny, 16, 3);
   CHECK(load_error(tiny) == pre + "the header declares an impossible file size 3");
   std::vector<uint8_t> huge = good;
   put_le64(huge, 16, ~uint64_t(0));
-  CHECK(load_error(huge) == pre + fmt::format("truncated at byte {}: expected 18446744073709551615 bytes", good.size()));
+  CHECK(load_error(huge) ==
+        pre + fmt::format("truncated at byte {}: expected 18446744073709551615 bytes", good.size()));
   CHECK(load_error({}) == pre + "truncated at byte 0: expected the 8-byte magic");
 }
 
@@ -476,7 +484,8 @@ TEST_CASE("checkpoint: broken structure behind a valid checksum is still an erro
   std::vector<uint8_t> stray = good;
   stray.insert(stray.end() - 8, {0, 0, 0});
   reseal(stray);
-  CHECK(message_of([&] { Checkpoint::from_bytes(stray, "x.skb"); }) == "[checkpoint] x.skb: 3 stray bytes after the last entry");
+  CHECK(message_of([&] { Checkpoint::from_bytes(stray, "x.skb"); }) ==
+        "[checkpoint] x.skb: 3 stray bytes after the last entry");
   // Text payloads are checked as UTF-8 on the way in, too.
   Checkpoint text;
   text.put_text("t", "ab");
@@ -517,7 +526,7 @@ TEST_CASE("checkpoint: fuzz — randomly damaged files throw sb::Error", "[io][c
         break;
       }
       default: {  // an extreme value over an 8-byte window (length fields)
-        static const uint64_t extremes[] = {~uint64_t(0), uint64_t(1) << 63, uint64_t(1) << 32, 0xffffffffull, 0,
+        static const uint64_t extremes[] = {~uint64_t(0),     uint64_t(1) << 63, uint64_t(1) << 32, 0xffffffffull, 0,
                                             uint64_t(1) << 40};
         const size_t at = below(b.size() - 8);
         const uint64_t v = extremes[below(6)];

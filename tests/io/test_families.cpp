@@ -66,8 +66,8 @@ TEST_CASE("io families: crab and elephant contacts, bandai collapse", "[io]") {
   const Clip el = load_clip(dir + "/ganimator/Elephant/idle1.bvh");
   std::vector<std::string> names;
   for (int k : el.skeleton.contacts) names.push_back(el.skeleton.names[k]);
-  CHECK(names == std::vector<std::string>{"Bip01_R_Foot", "Bip01_R_Toe0", "Bip01_L_Foot", "Bip01_L_Toe0", "Bip01_R_Hand",
-                                          "Bip01_L_Hand"});
+  CHECK(names == std::vector<std::string>{"Bip01_R_Foot", "Bip01_R_Toe0", "Bip01_L_Foot", "Bip01_L_Toe0",
+                                          "Bip01_R_Hand", "Bip01_L_Hand"});
   const Clip b = load_clip(dir + "/bandai-namco-1/dataset-1_walk_normal_001.bvh");
   CHECK(b.skeleton.names[0] == "Hips");
   CHECK(b.rig.collapsed == std::vector<int>{0});
@@ -97,13 +97,16 @@ TEST_CASE("io families: explicit joints, contacts and threshold", "[io]") {
 TEST_CASE("io families: generic fallback on a synthetic rig (constant leaves dropped, contacts by height)", "[io]") {
   // Root with a moving arm (a1 -> a2 constant -> a3 constant leaf) and two moving legs without foot names.
   const char* text =
-      "HIERARCHY\nROOT root\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      "HIERARCHY\nROOT root\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+      "Yrotation\n"
       " JOINT a1\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
       "  JOINT a2\n  {\n   OFFSET 0 5 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n"
       "   JOINT a3\n   {\n    OFFSET 0 5 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n"
       "    End Site\n    {\n     OFFSET 0 1 0\n    }\n   }\n  }\n }\n"
-      " JOINT l1\n {\n  OFFSET 2 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n"
-      " JOINT r1\n {\n  OFFSET -2 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n"
+      " JOINT l1\n {\n  OFFSET 2 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 "
+      "0\n  }\n }\n"
+      " JOINT r1\n {\n  OFFSET -2 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 "
+      "0\n  }\n }\n"
       "}\nMOTION\nFrames: 3\nFrame Time: .0333333\n"
       "0 85 0 0 0 0  1 0 0  5 5 5  7 7 7  0 0 1  0 0 -1\n"
       "1 85 0 0 0 0  2 0 0  5 5 5  7 7 7  0 0 2  0 0 -2\n"

@@ -67,7 +67,8 @@ TEST_CASE("io features: export in metres and dropped poses", "[io]") {
     const double* v = f.frame(0) + f.skeleton.joints[k].first_channel;
     if (dp == DroppedPose::zero) CHECK(Eigen::Vector3d(v[0], v[1], v[2]).norm() < 1e-9);
     if (dp == DroppedPose::first) {
-      const Eigen::Matrix3d R = euler_to_matrix(Eigen::Vector3d(v[0], v[1], v[2]), f.skeleton.joints[k].rotation_order());
+      const Eigen::Matrix3d R =
+          euler_to_matrix(Eigen::Vector3d(v[0], v[1], v[2]), f.skeleton.joints[k].rotation_order());
       CHECK(rotation_angle_deg(R, c.rig.rest_first[k]) < 1e-6);
     }
     CHECK(f.skeleton.joints[k].raw_name == "mixamorig7:LeftHandIndex2");  // namespaces come back
@@ -77,8 +78,10 @@ TEST_CASE("io features: export in metres and dropped poses", "[io]") {
 TEST_CASE("io features: a z-up file is turned to +Y up and exported back z-up", "[io]") {
   // root 90 above the floor along z, one leg hanging along -z
   const char* text =
-      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation\n"
-      " JOINT LeftFoot\n {\n  OFFSET 0 0 -90\n  CHANNELS 3 Xrotation Yrotation Zrotation\n  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n"
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation "
+      "Zrotation\n"
+      " JOINT LeftFoot\n {\n  OFFSET 0 0 -90\n  CHANNELS 3 Xrotation Yrotation Zrotation\n  End Site\n  {\n   OFFSET 0 "
+      "5 0\n  }\n }\n"
       "}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n0 0 90 0 0 0 10 0 0\n1 0 90 0 0 0 20 0 0\n";
   const BvhData b = parse_bvh(text, "zup.bvh");
   LoadOptions o;

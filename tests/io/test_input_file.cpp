@@ -8,14 +8,14 @@
 #include <functional>
 
 #include "io/atomic_file.h"
-#include "kernels/check.h"
 #include "io/bvh.h"
 #include "io/checkpoint.h"
 #include "io/input_file.h"
+#include "kernels/check.h"
 #include "model/idmap.h"
 #include "support/cli.h"
-#include "support/files.h"
 #include "support/data.h"
+#include "support/files.h"
 
 using namespace sb;
 using sb::test::error_of;

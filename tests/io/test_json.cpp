@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
-#include "kernels/check.h"
 #include "io/json.h"
+#include "kernels/check.h"
 
 using namespace sb;
 
@@ -188,10 +188,18 @@ TEST_CASE("json: fuzz, mutated documents never crash", "[model]") {
       const size_t pos = s.empty() ? 0 : rng() % s.size();
       const char c = alphabet[rng() % alphabet.size()];
       switch (rng() % 4) {
-        case 0: if (!s.empty()) s[pos] = c; break;
-        case 1: s.insert(s.begin() + static_cast<long>(pos), c); break;
-        case 2: if (!s.empty()) s.erase(pos, 1 + rng() % 4); break;
-        default: s = s.substr(0, pos); break;  // truncation
+        case 0:
+          if (!s.empty()) s[pos] = c;
+          break;
+        case 1:
+          s.insert(s.begin() + static_cast<long>(pos), c);
+          break;
+        case 2:
+          if (!s.empty()) s.erase(pos, 1 + rng() % 4);
+          break;
+        default:
+          s = s.substr(0, pos);
+          break;  // truncation
       }
     }
     try {

@@ -7,9 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
-#include <algorithm>
 #include <functional>
 
 #include "io/atomic_file.h"
@@ -18,10 +18,10 @@
 #include "support/files.h"
 
 using namespace sb;
-using sb::test::slurp;
 using sb::test::error_of;
 using sb::test::listing;
 using sb::test::put_file;
+using sb::test::slurp;
 
 namespace {
 
@@ -103,7 +103,10 @@ TEST_CASE("output set: all files land or none (a failing member undoes the other
     CHECK(listing(d) == std::vector<std::string>{"o.bvh", "o.json"});
   }
   SECTION("a set never committed leaves nothing") {
-    { io::OutputSet set("blend", io::Replace::never); set.stage(bvh, std::string("x")); }
+    {
+      io::OutputSet set("blend", io::Replace::never);
+      set.stage(bvh, std::string("x"));
+    }
     CHECK(listing(d).empty());
   }
 }
@@ -137,10 +140,13 @@ TEST_CASE("output set: the pre-flight check of a target", "[io][outputs]") {
   const std::string d = sb::test::temp_dir(), in = d + "/in.bvh";
   put_file(in, "HIERARCHY");
   // Never an input, whatever the mode; also not through a link to it.
-  CHECK(error_of([&] { io::check_output_path(in, io::Replace::regular, {{in, "input clip"}}, "train"); }) ==
-        "[train] " + in + " is the input clip; choose another output name");
+  CHECK(error_of([&] {
+          io::check_output_path(in, io::Replace::regular, {{in, "input clip"}}, "train");
+        }) == "[train] " + in + " is the input clip; choose another output name");
   REQUIRE(::symlink(in.c_str(), (d + "/ln").c_str()) == 0);
-  CHECK_THAT(error_of([&] { io::check_output_path(d + "/ln", io::Replace::regular, {{in, "input clip"}}, "t"); }),
+  CHECK_THAT(error_of([&] {
+               io::check_output_path(d + "/ln", io::Replace::regular, {{in, "input clip"}}, "t");
+             }),
              Catch::Contains("is the input clip"));
   CHECK_THAT(error_of([&] { io::check_output_path(d + "/no/x.skb", io::Replace::never, {}, "train"); }),
              Catch::Contains("does not exist"));
@@ -157,12 +163,12 @@ TEST_CASE("output set: stale temps are removed only when provably ours", "[io][o
   const std::string header = "SKELBLEND-MODEL\n";
   const long dead = dead_pid();
   const std::string p = std::to_string(dead);
-  put_file(out + ".tmp." + p + ".0", header + "half a model");                    // dead, ours: removed
-  put_file(out + ".tmp." + p + ".1.tmp." + p + ".0", header + "nested");          // a save into a temp
-  put_file(out + ".tmp." + p + ".2", "not a model at all");                       // wrong header: kept
+  put_file(out + ".tmp." + p + ".0", header + "half a model");                     // dead, ours: removed
+  put_file(out + ".tmp." + p + ".1.tmp." + p + ".0", header + "nested");           // a save into a temp
+  put_file(out + ".tmp." + p + ".2", "not a model at all");                        // wrong header: kept
   put_file(out + ".tmp." + std::to_string(::getppid()) + ".0", header + "alive");  // live pid: kept
-  put_file(out + ".tmp." + p + ".x", header);                                     // not our pattern: kept
-  put_file(d + "/other.skb.tmp." + p + ".0", header);                             // another output: kept
+  put_file(out + ".tmp." + p + ".x", header);                                      // not our pattern: kept
+  put_file(d + "/other.skb.tmp." + p + ".0", header);                              // another output: kept
   CHECK(io::remove_stale_temps(out, header) == 2);
   std::vector<std::string> kept{"m.skb.tmp." + p + ".2", "m.skb.tmp." + p + ".x",
                                 "m.skb.tmp." + std::to_string(::getppid()) + ".0", "other.skb.tmp." + p + ".0"};

@@ -33,8 +33,10 @@ TEST_CASE("io pyramid: short clips give 8-9 levels, S capped by stages, coarsest
   for (int T = 15; T < 75; ++T) {
     INFO("T = " << T);
     const size_t n = pyramid_lengths(T).size();
-    if (T <= 34) CHECK((n == 8 || n == 9));
-    else CHECK((n >= 7 && n <= 8));
+    if (T <= 34)
+      CHECK((n == 8 || n == 9));
+    else
+      CHECK((n >= 7 && n <= 8));
   }
   CHECK(pyramid_lengths(35) == V{7, 9, 12, 16, 21, 28, 35});
   CHECK_THROWS_WITH(pyramid_lengths(14), Catch::Contains(">= 3"));

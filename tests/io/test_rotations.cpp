@@ -21,7 +21,9 @@ TEST_CASE("io rotations: axis matrices are SPEC §2's", "[io]") {
   // Channel order is product order: "Zrotation Yrotation Xrotation" means Rz * Ry * Rx.
   const Eigen::Vector3d deg(10, 20, 30);
   const double k = 3.14159265358979323846 / 180;
-  CHECK((euler_to_matrix(deg, EulerOrder::parse("ZYX")) - axis_rotation(2, 10 * k) * axis_rotation(1, 20 * k) * axis_rotation(0, 30 * k)).norm() < 1e-14);
+  CHECK((euler_to_matrix(deg, EulerOrder::parse("ZYX")) -
+         axis_rotation(2, 10 * k) * axis_rotation(1, 20 * k) * axis_rotation(0, 30 * k))
+            .norm() < 1e-14);
 }
 
 TEST_CASE("io rotations: Euler -> matrix -> 6D -> matrix -> Euler, all six orders", "[io]") {

@@ -96,7 +96,7 @@ TEST_CASE("io fps: interpolation is linear for the root and slerp for rotations"
     m.root_positions.push_back(Eigen::Vector3d(t, 2 * t, 0));
   }
   const Motion o = apply_frame_plan(m, 1, plan_frame_rate(4, 0.01, FpsMode::automatic));
-  REQUIRE(o.frames == 1);  // floor(3 * 0.01 * 30) = 0 -> only t = 0
+  REQUIRE(o.frames == 1);                                             // floor(3 * 0.01 * 30) = 0 -> only t = 0
   const FramePlan p = plan_frame_rate(31, 0.01, FpsMode::automatic);  // 0.3 s -> m = 0..9
   CHECK(p.frames() == 10);
   Motion big;

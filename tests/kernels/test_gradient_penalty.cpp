@@ -102,7 +102,8 @@ TEST_CASE("gradient_penalty_seed: bit-identical for 1, 2 and 3 threads", "[kerne
   const auto coef = random_vec<float>(static_cast<size_t>(s.count()), 32, 0.5, 2.0);
   auto run = [&](int threads) {
     std::vector<float> pen(static_cast<size_t>(s.count())), seed(g.size());
-    with_threads(threads, [&] { gradient_penalty_seed<float>(C, s.view(), g.data(), coef.data(), pen.data(), seed.data()); });
+    with_threads(threads,
+                 [&] { gradient_penalty_seed<float>(C, s.view(), g.data(), coef.data(), pen.data(), seed.data()); });
     pen.insert(pen.end(), seed.begin(), seed.end());
     return pen;
   };

@@ -19,8 +19,8 @@ using namespace sb::kern;
 
 namespace {
 using sb::test::random_vec;
-using sb::test::Seg;
 using sb::test::same_bits;
+using sb::test::Seg;
 using sb::test::with_threads;
 
 const char* norm_name(NormKind n) {
@@ -150,8 +150,7 @@ TEST_CASE("modulate_forward: matches the naive loop and its statistics, ragged s
   }
 }
 
-TEST_CASE("modulate_forward: instance norm normalises each segment and channel, batch norm each channel",
-          "[kernels]") {
+TEST_CASE("modulate_forward: instance norm normalises each segment and channel, batch norm each channel", "[kernels]") {
   const Seg s({4, 6, 9});
   const int64_t C = 3, n = C * s.total();
   const auto h = random_vec<double>(n, 11, -5.0, 9.0);
@@ -248,7 +247,8 @@ TEST_CASE("modulate_backward: random-direction check at a larger ragged shape, a
     const double e = 1e-6;
     auto along = [&](double sgn) {
       std::vector<double> hp(n), gp(n), bp(n);
-      for (int64_t i = 0; i < n; ++i) hp[i] = h[i] + sgn * e * vh[i], gp[i] = g[i] + sgn * e * vg[i], bp[i] = b[i] + sgn * e * vb[i];
+      for (int64_t i = 0; i < n; ++i)
+        hp[i] = h[i] + sgn * e * vh[i], gp[i] = g[i] + sgn * e * vg[i], bp[i] = b[i] + sgn * e * vb[i];
       const auto f = run_forward(d, s, hp, gp, bp, gm, gr).out;
       double l = 0;
       for (int64_t i = 0; i < n; ++i) l += go[i] * f[i];
@@ -270,8 +270,7 @@ TEST_CASE("modulate_backward: random-direction check at a larger ragged shape, a
   }
 }
 
-TEST_CASE("modulate: given statistics equal to the computed ones reproduce the training forward and gh",
-          "[kernels]") {
+TEST_CASE("modulate: given statistics equal to the computed ones reproduce the training forward and gh", "[kernels]") {
   // use_given_stats treats mean/rstd as constants: same forward, but gh loses the statistics' terms.
   const Seg s({5, 6});
   const int64_t C = 6, n = C * s.total();

@@ -44,7 +44,8 @@ std::vector<T> naive_pad_scatter(int64_t C, const Seg& in, int64_t pad, const st
   for (size_t k = 0; k < in.len.size(); ++k) {
     const int64_t L = in.len[k], Lp = L + 2 * pad, ystart = C * (in.start[k] + 2 * pad * int64_t(k));
     for (int64_t c = 0; c < C; ++c)
-      for (int64_t p = 0; p < Lp; ++p) gx[C * in.start[k] + c * L + naive_reflect(p, L, pad)] += gy[ystart + c * Lp + p];
+      for (int64_t p = 0; p < Lp; ++p)
+        gx[C * in.start[k] + c * L + naive_reflect(p, L, pad)] += gy[ystart + c * Lp + p];
   }
   return gx;
 }
@@ -82,9 +83,9 @@ TEST_CASE("reflect_pad: forward and adjoint match naive loops, lengths 3, 4, odd
     std::vector<int64_t> len;
     int64_t pad;
   };
-  const std::vector<Case> cases = {{{3}, 2},         {{4}, 2},     {{5}, 2},   {{7}, 2},    {{9}, 3},
-                                   {{2}, 1},         {{1}, 0},     {{6}, 0},   {{4}, 3},    {{3, 4, 5, 8, 3}, 2},
-                                   {{11, 3, 7}, 1},  {{5, 9}, 4}};
+  const std::vector<Case> cases = {{{3}, 2},        {{4}, 2},   {{5}, 2}, {{7}, 2}, {{9}, 3},
+                                   {{2}, 1},        {{1}, 0},   {{6}, 0}, {{4}, 3}, {{3, 4, 5, 8, 3}, 2},
+                                   {{11, 3, 7}, 1}, {{5, 9}, 4}};
   unsigned seed = 300;
   for (const auto& cs : cases) {
     const Seg in(cs.len);

@@ -14,8 +14,8 @@ using namespace sb::kern;
 
 namespace {
 using sb::test::random_vec;
-using sb::test::Seg;
 using sb::test::same_bits;
+using sb::test::Seg;
 using sb::test::with_threads;
 
 }  // namespace
@@ -93,9 +93,9 @@ TEST_CASE("random_normal: plausible mean, variance and tails over 1e5 draws", "[
     beyond2 += std::abs(v) > 2.0;
   }
   const double mean = sum / n, var = sum2 / n - mean * mean, kurt = sum4 / n;
-  CHECK(std::abs(mean) < 0.02);          // se 3.2e-3
-  CHECK(std::abs(var - 1.0) < 0.03);     // se 4.5e-3
-  CHECK(std::abs(kurt - 3.0) < 0.2);     // se ~0.025
+  CHECK(std::abs(mean) < 0.02);                           // se 3.2e-3
+  CHECK(std::abs(var - 1.0) < 0.03);                      // se 4.5e-3
+  CHECK(std::abs(kurt - 3.0) < 0.2);                      // se ~0.025
   CHECK(std::abs(double(beyond2) / n - 0.0455) < 0.005);  // P(|z| > 2) = 4.55%
 }
 

@@ -47,9 +47,7 @@ std::vector<SimdWidth> supported_widths() {
 struct Geometry {
   int64_t eo, ei, cpo, cpi, ksize;
   std::vector<int32_t> ptr{0}, idx;
-  SkelConvGeom geom() const {
-    return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx);
-  }
+  SkelConvGeom geom() const { return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx); }
 };
 
 Geometry random_geometry(int64_t eo, int64_t ei, int64_t cpo, int64_t cpi, int64_t ksize, unsigned seed) {
@@ -78,7 +76,8 @@ template <class T>
 Outputs<T> run_all(const Geometry& geo, const test::Seg& seg, unsigned seed) {
   const SkelConvGeom g = geo.geom();
   const Segments s = seg.view();
-  const size_t Cin = static_cast<size_t>(g.cin()), Cout = static_cast<size_t>(g.cout()), L = static_cast<size_t>(s.total);
+  const size_t Cin = static_cast<size_t>(g.cin()), Cout = static_cast<size_t>(g.cout()),
+               L = static_cast<size_t>(s.total);
   const size_t K = static_cast<size_t>(g.ksize);
   const auto x = test::random_vec<T>(Cin * L, seed), w = test::random_vec<T>(Cout * Cin * K, seed + 1),
              b = test::random_vec<T>(Cout, seed + 2), gy = test::random_vec<T>(Cout * L, seed + 3),
@@ -95,7 +94,8 @@ Outputs<T> run_all(const Geometry& geo, const test::Seg& seg, unsigned seed) {
   skeleton_conv_forward<T>(g, s, x.data(), w.data(), nullptr, o.y_lin.data(), false, T(0.2));
   skeleton_conv_backward_data<T>(g, s, gy.data(), w.data(), o.gx.data());
   skeleton_conv_backward_weight<T>(g, s, x.data(), gy.data(), o.gw.data(), o.gb.data());
-  skeleton_conv_double_backward<T>(g, s, x.data(), gy.data(), w.data(), u.data(), T(0.2), o.gw2.data(), o.eps_out.data());
+  skeleton_conv_double_backward<T>(g, s, x.data(), gy.data(), w.data(), u.data(), T(0.2), o.gw2.data(),
+                                   o.eps_out.data());
   return o;
 }
 
@@ -110,7 +110,8 @@ void check_widths_agree(const Geometry& geo, const test::Seg& seg, unsigned seed
     for (int threads : {1, 2, 3}) {
       Outputs<T> got;
       test::with_threads(threads, [&] { got = run_all<T>(geo, seg, seed); });
-      INFO("width " << cpu::simd_name(w) << ", " << threads << " thread(s), cout_per " << geo.cpo << ", ksize " << geo.ksize);
+      INFO("width " << cpu::simd_name(w) << ", " << threads << " thread(s), cout_per " << geo.cpo << ", ksize "
+                    << geo.ksize);
       CHECK(got == ref);
     }
   }
@@ -118,7 +119,8 @@ void check_widths_agree(const Geometry& geo, const test::Seg& seg, unsigned seed
 
 }  // namespace
 
-TEST_CASE("simd widths: the skeleton-conv kernels give the same bits at every width and thread count", "[kernels][simd]") {
+TEST_CASE("simd widths: the skeleton-conv kernels give the same bits at every width and thread count",
+          "[kernels][simd]") {
   // Ragged segments: two tiles and a tail, one short tile, the shortest segment ksize 5 allows.
   const test::Seg seg({137, 61, 3});
   // Rows per entity 1..9 and 19 (two row blocks of 16 then a remainder) cover every remainder of the

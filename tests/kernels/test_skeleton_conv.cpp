@@ -40,9 +40,7 @@ struct Problem {
     for (int64_t l : len) t += l;
     return t;
   }
-  SkelConvGeom geom() const {
-    return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx);
-  }
+  SkelConvGeom geom() const { return sb::test::conv_geometry(eo, ei, cpo, cpi, ksize, ptr, idx); }
   Segments segs() const {
     Segments s;
     s.count = static_cast<int64_t>(len.size());
@@ -165,7 +163,8 @@ std::vector<double> conv_naive(const Problem& p, const std::vector<double>& x, c
 double leaky(double v, double slope) { return v > 0 ? v : slope * v; }
 
 // gx = P^T (W^T gy): scatter into the padded grid, then fold the pad frames onto their mirrored sources.
-std::vector<double> conv_data_grad_naive(const Problem& p, const std::vector<double>& gy, const std::vector<double>& w) {
+std::vector<double> conv_data_grad_naive(const Problem& p, const std::vector<double>& gy,
+                                         const std::vector<double>& w) {
   const auto M = dense_mask(p);
   const int64_t K = p.ksize, P = p.pad(), Ci = p.cin(), Co = p.cout();
   std::vector<double> gx(static_cast<size_t>(Ci * p.total()), 0.0);
@@ -198,7 +197,8 @@ void conv_weight_grad_naive(const Problem& p, const std::vector<double>& x, cons
         const double g = gy[Co * p.start[k] + o * L + t];
         (*gb)[o] += g;
         for (int64_t i = 0; i < Ci; ++i)
-          for (int64_t m = 0; m < K; ++m) (*gw)[(o * Ci + i) * K + m] += M[o * Ci + i] * g * xp[k][i * (L + 2 * P) + t + m];
+          for (int64_t m = 0; m < K; ++m)
+            (*gw)[(o * Ci + i) * K + m] += M[o * Ci + i] * g * xp[k][i * (L + 2 * P) + t + m];
       }
   }
 }
@@ -389,15 +389,21 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
   Problem p = make_problem("det", 5, 6, 5, 5, {{0, 1}, {0, 1, 2, 4}, {1, 2, 3}, {2, 3}, {0, 4}, {0, 1, 2, 3, 4}},
                            {3, 70, 131, 64});
   const size_t nx = static_cast<size_t>(p.cin() * p.total()), ny = static_cast<size_t>(p.cout() * p.total());
-  const auto x = cast<float>(random_vec(nx, 20)), w = cast<float>(random_vec(static_cast<size_t>(p.cout() * p.cin() * 5), 21));
+  const auto x = cast<float>(random_vec(nx, 20)),
+             w = cast<float>(random_vec(static_cast<size_t>(p.cout() * p.cin() * 5), 21));
   const auto b = cast<float>(random_vec(static_cast<size_t>(p.cout()), 22)), gy = cast<float>(random_vec(ny, 23));
   const auto u = cast<float>(random_vec(ny, 24)), coef = cast<float>(random_vec(p.len.size(), 25));
   struct Out {
     std::vector<float> y, gx, gw, gb, gw2, eps, pen, seed;
   };
   auto run_all = [&]() {
-    Out o{std::vector<float>(ny), std::vector<float>(nx), std::vector<float>(w.size()), std::vector<float>(b.size()),
-          std::vector<float>(w.size(), 0.5f), std::vector<float>(ny), std::vector<float>(p.len.size()),
+    Out o{std::vector<float>(ny),
+          std::vector<float>(nx),
+          std::vector<float>(w.size()),
+          std::vector<float>(b.size()),
+          std::vector<float>(w.size(), 0.5f),
+          std::vector<float>(ny),
+          std::vector<float>(p.len.size()),
           std::vector<float>(ny)};
     skeleton_conv_forward<float>(p.geom(), p.segs(), x.data(), w.data(), b.data(), o.y.data(), true, 0.2f);
     skeleton_conv_backward_data<float>(p.geom(), p.segs(), gy.data(), w.data(), o.gx.data());
@@ -425,8 +431,8 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
 
 TEST_CASE("skeleton_conv_forward: rejects short segments and bad geometry", "[kernels]") {
   Problem p = make_problem("short", 2, 2, 2, 5, {{0, 1}, {1}}, {3, 2});
-  std::vector<double> x(static_cast<size_t>(p.cin() * p.total()), 1.0), w(static_cast<size_t>(p.cout() * p.cin() * 5), 1.0),
-      y(static_cast<size_t>(p.cout() * p.total()));
+  std::vector<double> x(static_cast<size_t>(p.cin() * p.total()), 1.0),
+      w(static_cast<size_t>(p.cout() * p.cin() * 5), 1.0), y(static_cast<size_t>(p.cout() * p.total()));
   auto message_of = [&](const Problem& q) {
     try {
       skeleton_conv_forward<double>(q.geom(), q.segs(), x.data(), w.data(), nullptr, y.data(), false, 0.2);

@@ -28,7 +28,8 @@ EvalSource walker(const std::string& name, int T, double phase) {
   io::Motion& m = s.motion;
   m.frames = T;
   for (int t = 0; t < T; ++t) {
-    for (int j = 0; j < 3; ++j) m.rotations.push_back(io::axis_rotation(0, j == 0 ? 0.0 : 0.5 * std::sin(0.2 * t + phase)));
+    for (int j = 0; j < 3; ++j)
+      m.rotations.push_back(io::axis_rotation(0, j == 0 ? 0.0 : 0.5 * std::sin(0.2 * t + phase)));
     m.root_positions.push_back(Eigen::Vector3d(0.005 * t, 1.0, 0));
   }
   s.features = io::encode_features(sk, m, io::contact_labels(sk, m));

@@ -194,8 +194,8 @@ TEST_CASE("foot_fix: differentiable FK matches io's FK", "[model]") {
     for (int k = 0; k < 3; ++k) offv.push_back(g.sk.offsets[j][k]);
   std::vector<Tensor> r6;
   for (int j = 0; j < J; ++j) r6.push_back(from_vector(r6v[j], {T, 6}, DType::F64));
-  const Tensor pos = fk_from_6d(r6, from_vector(rootv, {T, 3}, DType::F64), g.sk.parents,
-                                from_vector(offv, {J, 3}, DType::F64));
+  const Tensor pos =
+      fk_from_6d(r6, from_vector(rootv, {T, 3}, DType::F64), g.sk.parents, from_vector(offv, {J, 3}, DType::F64));
   REQUIRE(pos.shape() == Shape({J, T, 3}));
   const std::vector<double> pv = pos.to_vector();
   const io::FkResult fk = io::forward_kinematics(g.sk, g.m);
@@ -205,9 +205,9 @@ TEST_CASE("foot_fix: differentiable FK matches io's FK", "[model]") {
       for (int k = 0; k < 3; ++k) err = std::max(err, std::abs(pv[(j * T + t) * 3 + k] - fk.pos(t, j)[k]));
   CHECK(err < 1e-12);
   r6.pop_back();
-  CHECK_THROWS_AS(fk_from_6d(r6, from_vector(rootv, {T, 3}, DType::F64), g.sk.parents,
-                             from_vector(offv, {J, 3}, DType::F64)),
-                  sb::Error);
+  CHECK_THROWS_AS(
+      fk_from_6d(r6, from_vector(rootv, {T, 3}, DType::F64), g.sk.parents, from_vector(offv, {J, 3}, DType::F64)),
+      sb::Error);
 }
 
 namespace {
@@ -308,8 +308,8 @@ TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
     // 15 steps of 5 mm, the mean in the middle: 3.75 cm either way (the root's yaw adds a little).
     CHECK(rc.slide_before == Approx(0.0375).epsilon(0.1));
     CHECK(rc.step_before == Approx(0.005).epsilon(0.1));
-    INFO(rc.name << ": slide " << rc.slide_before << " -> " << rc.slide_after << " m, step " << rc.step_before
-                 << " -> " << rc.step_after);
+    INFO(rc.name << ": slide " << rc.slide_before << " -> " << rc.slide_after << " m, step " << rc.step_before << " -> "
+                 << rc.step_after);
     CHECK(rc.slide_after * 10 <= rc.slide_before);
     CHECK(rc.step_after * 10 <= rc.step_before);
   }
@@ -383,8 +383,8 @@ TEST_CASE("foot_fix: a real clip with a synthetic slide", "[model][slow]") {
   for (const auto& rc : res.report.contacts) {
     before += rc.slide_before;
     after += rc.slide_after;
-    INFO(rc.name << ": " << rc.runs << " runs, " << rc.contact_frames << " frames, slide " << rc.slide_before
-                 << " -> " << rc.slide_after << " m");
+    INFO(rc.name << ": " << rc.runs << " runs, " << rc.contact_frames << " frames, slide " << rc.slide_before << " -> "
+                 << rc.slide_after << " m");
     CHECK(std::isfinite(rc.slide_after));
     CHECK(rc.slide_after <= rc.slide_before + 1e-9);
     pinned += rc.runs;

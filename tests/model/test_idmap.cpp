@@ -119,9 +119,9 @@ TEST_CASE("idmap: smoothstep transitions", "[model]") {
   check_valid(m, ctx2());
   REQUIRE(m.frames == 100);
   // Incoming motion 0 gets f(u) = 3u^2 - 2u^3, u = (t - 60 + 0.5) / 10.
-  CHECK_THAT(m.weight(60, 0), WithinAbs(0.00725, 1e-15));   // u = 0.05
-  CHECK_THAT(m.weight(62, 0), WithinAbs(0.15625, 1e-15));   // u = 0.25
-  CHECK_THAT(m.weight(67, 0), WithinAbs(0.84375, 1e-15));   // u = 0.75
+  CHECK_THAT(m.weight(60, 0), WithinAbs(0.00725, 1e-15));  // u = 0.05
+  CHECK_THAT(m.weight(62, 0), WithinAbs(0.15625, 1e-15));  // u = 0.25
+  CHECK_THAT(m.weight(67, 0), WithinAbs(0.84375, 1e-15));  // u = 0.75
   CHECK_THAT(m.weight(67, 1), WithinAbs(0.15625, 1e-15));
   REQUIRE(m.switch_points() == std::vector<double>{65.0});
   CHECK(m.switches[0].kind == Transition::smooth);
@@ -329,8 +329,8 @@ TEST_CASE("idmap: map arguments from files and inline JSON", "[model]") {
 }
 
 TEST_CASE("idmap: grammar errors name the offending token", "[model]") {
-  CHECK_THAT(map_error("0:60,2:30"), Contains("[idmap] token 2 '2:30' (column 6): motion 2 is not trained") &&
-                                         Contains("0 'walk', 1 'run'"));
+  CHECK_THAT(map_error("0:60,2:30"),
+             Contains("[idmap] token 2 '2:30' (column 6): motion 2 is not trained") && Contains("0 'walk', 1 'run'"));
   CHECK_THAT(map_error("walk:30,jog:10"),
              Contains("token 2 'jog:10'") && Contains("unknown motion 'jog'") && Contains("0 'walk', 1 'run'"));
   CHECK_THAT(map_error("0:60,ramp:-5,1:60"), Contains("[idmap] token 2 'ramp:-5' (column 6): negative length -5"));
@@ -383,21 +383,27 @@ TEST_CASE("idmap: JSON errors name the offending field", "[model]") {
   CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": "3"}]})"), Contains("must be a number"));
   CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "seconds": 0.001}]})"), Contains("rounds to 0 frames"));
   CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "seconds": 1e300}]})"), Contains("exceeds"));
-  CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3, "speed": 2}]})"), Contains("unknown key \"speed\""));
+  CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3, "speed": 2}]})"),
+             Contains("unknown key \"speed\""));
   CHECK_THAT(json_error(R"({"segments": [{"ramp": 3}, {"motion": 0, "frames": 3}]})"),
              Contains("segments[0]") && Contains("cannot start"));
-  CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 3}, {"smooth": 2}, {"motion": 1, "frames": 3}]})"),
-             Contains("segments[2]") && Contains("two transitions in a row"));
+  CHECK_THAT(
+      json_error(
+          R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 3}, {"smooth": 2}, {"motion": 1, "frames": 3}]})"),
+      Contains("segments[2]") && Contains("two transitions in a row"));
   CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": -2}, {"motion": 1, "frames": 3}]})"),
              Contains("segments[1]") && Contains("negative length"));
-  CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 2, "smooth": 2}, {"motion": 1, "frames": 3}]})"),
-             Contains("exactly one of"));
-  CHECK_THAT(json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 2, "x": 1}, {"motion": 1, "frames": 3}]})"),
-             Contains("only its \"ramp\" key"));
+  CHECK_THAT(
+      json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 2, "smooth": 2}, {"motion": 1, "frames": 3}]})"),
+      Contains("exactly one of"));
+  CHECK_THAT(
+      json_error(R"({"segments": [{"motion": 0, "frames": 3}, {"ramp": 2, "x": 1}, {"motion": 1, "frames": 3}]})"),
+      Contains("only its \"ramp\" key"));
   CHECK_THAT(json_error(R"({"segments": [7]})"), Contains("expected an object"));
   CHECK_THAT(json_error("{\"weights\": [[1, 0],\n  [0.5, -0.5]]}"),
              Contains("[idmap] weights[1] (line 2, column 3): negative weight -0.5 for motion 1"));
-  CHECK_THAT(json_error(R"({"weights": [[1, 0], [0, 0]]})"), Contains("weights[1]") && Contains("all weights are zero"));
+  CHECK_THAT(json_error(R"({"weights": [[1, 0], [0, 0]]})"),
+             Contains("weights[1]") && Contains("all weights are zero"));
   CHECK_THAT(json_error(R"({"weights": [[1, 0, 0]]})"), Contains("weights[0]") && Contains("3 weights for K = 2"));
   CHECK_THAT(json_error(R"({"weights": [[1, null]]})"), Contains("not a number"));
   CHECK_THAT(json_error(R"({"weights": [1, 0]})"), Contains("weights[0]") && Contains("expected an array"));
@@ -434,8 +440,8 @@ TEST_CASE("idmap: fuzz, random and mutated maps never crash or give NaN", "[mode
   c.max_frames = 5000;  // keeps every accepted map small, so the test stays fast
   // Random maps are built from plausible and broken parts, so that both outcomes are common.
   const std::vector<std::string> motions = {"0", "1", "2", "walk", "run", "jump", "Jump", "3", "-1", "x", "", "01"};
-  const std::vector<std::string> lengths = {"1",  "15",    "60", "0",   "-5",  "1.5s", "0.5s", ".5s",  "2s",
-                                            "0.01s", "abc", "7f", "4999", "1e3", "",    "5.",   "\xC3\xA9"};
+  const std::vector<std::string> lengths = {"1",     "15",  "60", "0",    "-5",  "1.5s", "0.5s", ".5s",     "2s",
+                                            "0.01s", "abc", "7f", "4999", "1e3", "",     "5.",   "\xC3\xA9"};
   const std::vector<std::string> seps = {",", ",", ",", ", ", ",,", " "};
   const std::vector<std::string> valid = {"0:60,ramp:15,1:60", "walk:1s,smooth:0.5s,jump:2s,2:10,ramp:3,run:.5s",
                                           "2:5,ramp:1,2:5"};
@@ -461,10 +467,18 @@ TEST_CASE("idmap: fuzz, random and mutated maps never crash or give NaN", "[mode
       const size_t pos = s.empty() ? 0 : rng() % s.size();
       const char ch = alphabet[rng() % alphabet.size()];
       switch (rng() % 4) {
-        case 0: if (!s.empty()) s[pos] = ch; break;
-        case 1: s.insert(s.begin() + static_cast<long>(pos), ch); break;
-        case 2: if (!s.empty()) s.erase(pos, 1 + rng() % 3); break;
-        default: s = s.substr(0, pos); break;
+        case 0:
+          if (!s.empty()) s[pos] = ch;
+          break;
+        case 1:
+          s.insert(s.begin() + static_cast<long>(pos), ch);
+          break;
+        case 2:
+          if (!s.empty()) s.erase(pos, 1 + rng() % 3);
+          break;
+        default:
+          s = s.substr(0, pos);
+          break;
       }
     }
     return s;

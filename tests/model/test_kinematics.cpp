@@ -48,5 +48,6 @@ TEST_CASE("kinematics: gradchecks of FK and the contact loss (both forms)", "[gr
   Tensor f = test::random_tensor({30, 6}, 3);
   test::check_gradients([&](auto& v) { return joint_positions(v[0], ks, 0.2, -0.1); }, {f}, {1e-6, 1e-5, 1e-8, 4});
   for (bool paper : {false, true})
-    test::check_gradients([&](auto& v) { return contact_loss(v[0], ks, 0.2, -0.1, paper); }, {f}, {1e-6, 1e-5, 1e-8, 4});
+    test::check_gradients([&](auto& v) { return contact_loss(v[0], ks, 0.2, -0.1, paper); }, {f},
+                          {1e-6, 1e-5, 1e-8, 4});
 }

@@ -112,7 +112,8 @@ TEST_CASE("metrics: a shifted sub-clip covers only the GT windows it contains", 
 TEST_CASE("metrics: the diagonal DP equals the brute-force recursion", "[metrics]") {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0, 3);
-  for (auto [La, Lb, seg] : std::vector<std::tuple<int, int, int>>{{9, 7, 3}, {12, 5, 2}, {6, 10, 3}, {7, 4, 3}, {5, 9, 6}}) {
+  for (auto [La, Lb, seg] :
+       std::vector<std::tuple<int, int, int>>{{9, 7, 3}, {12, 5, 2}, {6, 10, 3}, {7, 4, 3}, {5, 9, 6}}) {
     RowMatrix c(La, Lb);
     for (int i = 0; i < La; ++i)
       for (int k = 0; k < Lb; ++k) c(i, k) = u(rng);

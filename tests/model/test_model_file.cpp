@@ -110,7 +110,8 @@ TEST_CASE("model file: truncated, corrupted and foreign files give errors", "[mo
   CHECK_THROWS_WITH(load_model(p), Catch::Contains(p));
 }
 
-TEST_CASE("model file: the ganimator preset (sequential steps, fake pools) trains and resumes bit-exactly", "[model][slow]") {
+TEST_CASE("model file: the ganimator preset (sequential steps, fake pools) trains and resumes bit-exactly",
+          "[model][slow]") {
   SB_REQUIRE_DATA(dir);
   Options o = Options::preset("ganimator");
   o.set("iterations", "3");

@@ -19,9 +19,12 @@ bool same_entry(const io::Checkpoint& a, const io::Checkpoint& b, const std::str
       const Tensor x = a.tensor(n), y = b.tensor(n);
       return x.dtype() == y.dtype() && x.shape() == y.shape() && x.to_vector() == y.to_vector();
     }
-    case io::EntryType::Text: return a.text(n) == b.text(n);
-    case io::EntryType::I64: return a.i64(n) == b.i64(n);
-    case io::EntryType::F64: return a.f64(n) == b.f64(n);
+    case io::EntryType::Text:
+      return a.text(n) == b.text(n);
+    case io::EntryType::I64:
+      return a.i64(n) == b.i64(n);
+    case io::EntryType::F64:
+      return a.f64(n) == b.f64(n);
   }
   return false;
 }
@@ -74,8 +77,8 @@ TEST_CASE("model format: format 2 drops only the network entry, and format 1 sti
 
 TEST_CASE("model format: a format-2 file whose options no longer fit its weights is refused", "[model][format]") {
   const std::string p = tiny_model_file().dir + "/nd1.skb";
-  write_model(p, with_json(io::Checkpoint::load(tiny_model_file().path), "options", {"neighbour_dist"},
-                           io::json::Value(1)));
+  write_model(
+      p, with_json(io::Checkpoint::load(tiny_model_file().path), "options", {"neighbour_dist"}, io::json::Value(1)));
   CHECK_THROWS_WITH(model::load_model(p), Catch::Contains("[model] " + p + ": entry 'net."));
 }
 

@@ -32,20 +32,44 @@ class Fuzzer {
 
   size_t pick(size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(gen_); }
   template <class T>
-  const T& pick(const std::vector<T>& v) { return v[pick(v.size())]; }
+  const T& pick(const std::vector<T>& v) {
+    return v[pick(v.size())];
+  }
   bool coin(int one_in) { return pick(static_cast<size_t>(one_in)) == 0; }
 
   // Wrapping arithmetic: v may itself be an extreme, and signed overflow would be the test's own UB.
   static int64_t wrap(uint64_t u) { return static_cast<int64_t>(u); }
   int64_t int_value(int64_t v) {
     const uint64_t u = static_cast<uint64_t>(v);
-    const std::vector<int64_t> c{0, -1, 1, wrap(u - 1), wrap(u + 1), wrap(0 - u), wrap(2 * u + 1), 1000000000, -100000000, 5000,
-                                 int64_t(1) << 31, std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::max()};
+    const std::vector<int64_t> c{0,
+                                 -1,
+                                 1,
+                                 wrap(u - 1),
+                                 wrap(u + 1),
+                                 wrap(0 - u),
+                                 wrap(2 * u + 1),
+                                 1000000000,
+                                 -100000000,
+                                 5000,
+                                 int64_t(1) << 31,
+                                 std::numeric_limits<int64_t>::min(),
+                                 std::numeric_limits<int64_t>::max()};
     return pick(c);
   }
   double real_value(double v) {
-    const std::vector<double> c{std::nan(""), std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
-                                0.0, -v, 2 * v, v * (1 + 1e-15), 1e300, -1e300, 1e-300, 1e-5, 1e9, -1.0};
+    const std::vector<double> c{std::nan(""),
+                                std::numeric_limits<double>::infinity(),
+                                -std::numeric_limits<double>::infinity(),
+                                0.0,
+                                -v,
+                                2 * v,
+                                v * (1 + 1e-15),
+                                1e300,
+                                -1e300,
+                                1e-300,
+                                1e-5,
+                                1e9,
+                                -1.0};
     return pick(c);
   }
   // Finite JSON numbers only (JSON has no NaN).
@@ -53,8 +77,8 @@ class Fuzzer {
     const double d = v.as_number();
     if (v.is_integer() && coin(2)) {
       const uint64_t i = static_cast<uint64_t>(v.as_int());
-      return Value(pick(std::vector<int64_t>{wrap(i - 1), wrap(i + 1), wrap(0 - i), -1, 0, 1000000000, -100000000, 5000, 99,
-                                             std::numeric_limits<int64_t>::max()}));
+      return Value(pick(std::vector<int64_t>{wrap(i - 1), wrap(i + 1), wrap(0 - i), -1, 0, 1000000000, -100000000, 5000,
+                                             99, std::numeric_limits<int64_t>::max()}));
     }
     return Value(pick(std::vector<double>{-d, 2 * d, 1e300, -1e300, 0.5, 1e-300, 9.3e18, d + 0.25}));
   }
@@ -86,12 +110,17 @@ class Fuzzer {
         break;
       case 1: {  // one element fewer or more (flattened)
         std::vector<double> w = v;
-        if (!w.empty() && coin(2)) w.pop_back();
-        else w.push_back(w.empty() ? 1.0 : w[0]);
+        if (!w.empty() && coin(2))
+          w.pop_back();
+        else
+          w.push_back(w.empty() ? 1.0 : w[0]);
         return make(w, {static_cast<int64_t>(w.size())}, t.dtype());
       }
       case 2:  // another dtype
-        return make(v, t.shape(), t.dtype() == DType::F32 ? DType::F64 : t.dtype() == DType::F64 ? DType::I64 : DType::F32);
+        return make(v, t.shape(),
+                    t.dtype() == DType::F32   ? DType::F64
+                    : t.dtype() == DType::F64 ? DType::I64
+                                              : DType::F32);
       case 3:  // the same elements in another shape
         if (t.dim() == 2) return make(v, {t.size(1), t.size(0)}, t.dtype());
         return make(v, {1, static_cast<int64_t>(n)}, t.dtype());
@@ -131,8 +160,10 @@ class Fuzzer {
   static const Value* at(const Value& v, const std::vector<std::string>& p) {
     const Value* x = &v;
     for (const auto& k : p) {
-      if (x->is_object()) x = x->find(k);
-      else if (x->is_array()) x = &(*x)[std::stoul(k)];
+      if (x->is_object())
+        x = x->find(k);
+      else if (x->is_array())
+        x = &(*x)[std::stoul(k)];
       if (!x) return nullptr;
     }
     return x;
@@ -149,14 +180,19 @@ class Fuzzer {
     const Value other = *at(doc, pick(all));  // a value from elsewhere, for swaps
     const JsonEdit f = [&](const Value& v) -> std::optional<Value> {
       switch (pick(7)) {
-        case 0: return std::nullopt;  // removed
-        case 1: return other;         // swapped in from elsewhere
-        case 2: return pick(std::vector<Value>{Value(), Value(true), Value::array(), Value::object(), Value("x"), Value(0)});
+        case 0:
+          return std::nullopt;  // removed
+        case 1:
+          return other;  // swapped in from elsewhere
+        case 2:
+          return pick(std::vector<Value>{Value(), Value(true), Value::array(), Value::object(), Value("x"), Value(0)});
         case 3:  // arrays: longer or shorter
           if (v.is_array()) {
             Value::Array a = v.as_array();
-            if (!a.empty() && coin(2)) a.pop_back();
-            else a.push_back(a.empty() ? Value(0) : a[pick(a.size())]);
+            if (!a.empty() && coin(2))
+              a.pop_back();
+            else
+              a.push_back(a.empty() ? Value(0) : a[pick(a.size())]);
             return Value::array(a);
           }
           [[fallthrough]];
@@ -172,13 +208,20 @@ class Fuzzer {
 
   Value string_value(const std::string& s) {
     switch (pick(7)) {
-      case 0: return Value("");
-      case 1: return Value(std::string(100000, 'x'));
-      case 2: return Value("ramp");
-      case 3: return Value(s + "\n{");
-      case 4: return Value(std::string(kBadUtf8));
-      case 5: return Value("0");
-      default: return Value(s + "," + s);
+      case 0:
+        return Value("");
+      case 1:
+        return Value(std::string(100000, 'x'));
+      case 2:
+        return Value("ramp");
+      case 3:
+        return Value(s + "\n{");
+      case 4:
+        return Value(std::string(kBadUtf8));
+      case 5:
+        return Value("0");
+      default:
+        return Value(s + "," + s);
     }
   }
   std::string text_edit(const std::string& text) {
@@ -186,8 +229,7 @@ class Fuzzer {
     try {
       io::json::parse(text);
       json = true;
-    } catch (const sb::Error&) {
-    }
+    } catch (const sb::Error&) {}
     if (json && !coin(10)) return json_edit(text);
     return string_value(text).as_string();
   }

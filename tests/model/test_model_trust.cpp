@@ -11,8 +11,8 @@
 
 using namespace sb;
 using namespace sb::test;
-using io::json::Value;
 using Catch::Matchers::Contains;
+using io::json::Value;
 
 namespace {
 
@@ -38,7 +38,8 @@ Value arr(std::initializer_list<Value> v) { return Value::array(v); }
 
 }  // namespace
 
-TEST_CASE("model trust: the tiny model loads, and generate / blend / reconstruct write readable BVH", "[model][trust]") {
+TEST_CASE("model trust: the tiny model loads, and generate / blend / reconstruct write readable BVH",
+          "[model][trust]") {
   model::Model m = model::load_model(tiny_model_file().path);
   REQUIRE(m.K() == 2);
   CHECK(m.motions[0].skeleton.num_joints() == 9);
@@ -48,7 +49,8 @@ TEST_CASE("model trust: the tiny model loads, and generate / blend / reconstruct
 }
 
 TEST_CASE("model trust: the example message of issue 8", "[model][trust]") {
-  const std::string p = edited(with_json(good(), "motion1.skeleton", {"source_index", "3"}, Value(int64_t(1000000000))), "m");
+  const std::string p =
+      edited(with_json(good(), "motion1.skeleton", {"source_index", "3"}, Value(int64_t(1000000000))), "m");
   CHECK_THROWS_WITH(model::load_model(p),
                     "[model] " + p + ": entry 'motion1.skeleton': source_index[3] = 1000000000 is outside 0..10");
 }
@@ -154,15 +156,16 @@ TEST_CASE("model trust: the source rig's parents, channels and columns", "[model
   refused(with_json(good(), "motion0.rig", {"joints", "2", "offset", "1"}, Value(1e300)), "motion0.rig",
           "joints[2].offset[1] = 1e+300 is not a finite number");
   refused(with_json(good(), "motion0.rig", {"collapsed"}, arr({})), "motion0.rig", "motion_root = 1 is outside 0..0");
-  refused(with_json(good(), "motion0.rig", {"motion_root"}, Value(5)), "motion0.rig", "motion_root = 5 is outside 1..1");
+  refused(with_json(good(), "motion0.rig", {"motion_root"}, Value(5)), "motion0.rig",
+          "motion_root = 5 is outside 1..1");
   refused(with_json(good(), "motion0.rig", {"up", "0"}, Value(2.0)), "motion0.rig", "up is not a rotation matrix");
-  refused(with_json(good(), "motion0.rig", {"rest_mean", "3"}, arr({1, 0, 0})),
-          "motion0.rig", "rest_mean[3] holds 3 values, expected 9");
+  refused(with_json(good(), "motion0.rig", {"rest_mean", "3"}, arr({1, 0, 0})), "motion0.rig",
+          "rest_mean[3] holds 3 values, expected 9");
   refused(with_json(good(), "motion0.rig", {"unit_scale"}, Value(0)), "motion0.rig", "unit_scale = 0 must be > 0");
   // A missing key and a wrong type name the entry too.
   refused(with_text(good(), "motion0.rig",
                     io::json::dump(json_edited(io::json::parse(good().text("motion0.rig")), {"rest_first"}, 0,
-                                                  [](const Value&) { return std::nullopt; }))),
+                                               [](const Value&) { return std::nullopt; }))),
           "motion0.rig", "'rest_first' is missing");
   refused(with_json(good(), "motion0.rig", {"joints"}, Value("many")), "motion0.rig", "joints must be an array");
 }
@@ -178,30 +181,38 @@ TEST_CASE("model trust: edited options, network configuration and tensors name t
   refused(with_text(good(), "options", "{\"preset\": "), "options", "line 1");
   // Valid options that no longer match the network or the motions (format 1's stored network; format 2
   // derives it, and then the weights no longer fit: tests/model/test_model_format.cpp).
-  refused(with_json(good_v1(), "options", {"neighbour_dist"}, Value(1)), "network", "the neighbour lists are not those");
+  refused(with_json(good_v1(), "options", {"neighbour_dist"}, Value(1)), "network",
+          "the neighbour lists are not those");
   refused(with_json(good(), "options", {"stages"}, Value(1)), "motion0.lengths", "expected int64 [1]");
   refused(with_json(good_v1(), "network", {"entities"}, Value(13)), "network", "channels = 72 is outside 78..78");
-  refused(with_json(good_v1(), "network", {"neighbours", "0", "0"}, Value(99)), "network", "neighbours[0][0] = 99 is outside 0..11");
-  refused(with_json(good_v1(), "network", {"neighbours", "0"}, arr({0})), "network", "the neighbour lists are not those");
-  refused(with_json(good_v1(), "network", {"conditioned", "1"}, Value(true)), "network", "the conditioned stages differ");
-  refused(with_json(good_v1(), "network", {"conditioned"}, arr({true})), "network", "conditioned holds 1 values, expected 2");
+  refused(with_json(good_v1(), "network", {"neighbours", "0", "0"}, Value(99)), "network",
+          "neighbours[0][0] = 99 is outside 0..11");
+  refused(with_json(good_v1(), "network", {"neighbours", "0"}, arr({0})), "network",
+          "the neighbour lists are not those");
+  refused(with_json(good_v1(), "network", {"conditioned", "1"}, Value(true)), "network",
+          "the conditioned stages differ");
+  refused(with_json(good_v1(), "network", {"conditioned"}, arr({true})), "network",
+          "conditioned holds 1 values, expected 2");
   refused(with_json(good_v1(), "network", {"map_channels"}, Value(7)), "network", "map_channels = 7, but");
   refused(with_json(good_v1(), "network", {"cond_norm"}, Value("batch")), "network", "differ from the options");
   refused(with_json(good_v1(), "network", {"stages"}, Value(1000)), "network", "stages = 1000 is outside 1..64");
   // Stored tensors against the recomputed pyramid and the skeleton.
-  refused(with_tensor(good(), "motion0.lengths", from_indices({37, 1000000})), "motion0.lengths", "level 2 is 1000000; the stored 48 frames give 48");
+  refused(with_tensor(good(), "motion0.lengths", from_indices({37, 1000000})), "motion0.lengths",
+          "level 2 is 1000000; the stored 48 frames give 48");
   refused(with_tensor(good(), "motion0.lengths", from_indices({37})), "motion0.lengths", "expected int64 [2]");
   refused(with_tensor(good(), "motion1.amplitudes", from_vector({-1, 0.5}, {2}, DType::F64)), "motion1.amplitudes",
           "a_1 = -1 is outside");
   refused(with_tensor(good(), "motion0.zstar", zeros({72, 3})), "motion0.zstar", "expected float32 [72, 37]");
   refused(with_tensor(good(), "motion0.features", zeros({72, 10}, DType::F64)), "motion0.features", "holds 10 frames");
   refused(with_tensor(good(), "motion0.features", zeros({6, 48}, DType::F64)), "motion0.features", "expected (72, T)");
-  refused(with_tensor(good(), "motion0.begin", from_vector({std::nan(""), 0}, {2}, DType::F64)), "motion0.begin", "NaN");
+  refused(with_tensor(good(), "motion0.begin", from_vector({std::nan(""), 0}, {2}, DType::F64)), "motion0.begin",
+          "NaN");
   refused(with_text(good(), "motion1.name", "walk"), "motion1.name", "motion 0 is also named 'walk'");
   refused(with_text(good(), "motion1.name", "ramp"), "motion1.name", "reserved word");
 }
 
-TEST_CASE("model trust: export and the foot fix refuse bad indices and unreadable values themselves", "[model][trust]") {
+TEST_CASE("model trust: export and the foot fix refuse bad indices and unreadable values themselves",
+          "[model][trust]") {
   model::Model m = model::load_model(tiny_model_file().path);
   const model::SampleResult r = model::reconstruct(m, 0);
   const model::DecodedOutput d = model::decode_output(m, r);
@@ -211,7 +222,8 @@ TEST_CASE("model trust: export and the foot fix refuse bad indices and unreadabl
   CHECK_NOTHROW(io::export_bvh(sk, rig, mo, {}, "o.bvh"));
   io::Skeleton bad = sk;
   bad.source_index[3] = 1000000000;
-  CHECK_THROWS_WITH(io::export_bvh(bad, rig, mo, {}, "o.bvh"), Contains("[export] o.bvh: source_index[3] = 1000000000"));
+  CHECK_THROWS_WITH(io::export_bvh(bad, rig, mo, {}, "o.bvh"),
+                    Contains("[export] o.bvh: source_index[3] = 1000000000"));
   bad = sk;
   bad.parents[3] = 3;
   CHECK_THROWS_WITH(io::export_bvh(bad, rig, mo, {}, "o.bvh"), Contains("joint 3 has parent 3"));
@@ -221,7 +233,8 @@ TEST_CASE("model trust: export and the foot fix refuse bad indices and unreadabl
   // A motion that diverged (huge root travel, NaN rotations) is not written as a file the reader rejects.
   io::Motion far = mo;
   far.root_positions[2].x() = 1e12;
-  CHECK_THROWS_WITH(io::export_bvh(sk, rig, far, {}, "o.bvh"), Contains("[export] o.bvh: frame 2") && Contains("nothing was written"));
+  CHECK_THROWS_WITH(io::export_bvh(sk, rig, far, {}, "o.bvh"),
+                    Contains("[export] o.bvh: frame 2") && Contains("nothing was written"));
   io::Motion nan = mo;
   nan.rotations[5].setConstant(std::nan(""));
   CHECK_THROWS_WITH(io::export_bvh(sk, rig, nan, {}, "o.bvh"), Contains("not a finite number"));

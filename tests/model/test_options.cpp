@@ -7,8 +7,8 @@
 
 #include <fstream>
 #include <functional>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "kernels/check.h"
@@ -32,15 +32,34 @@ std::string error_of(const std::function<void()>& f) {
 
 TEST_CASE("options: every SPEC option exists with a valid canonical default", "[model][options]") {
   // The names SPEC.md writes as `name = default | alt…` or states as a tunable default, by section.
-  const std::vector<std::string> spec_names = {
-      "bvh_strict", "up_axis", "skeleton_family", "joints", "contacts", "contact_threshold", "contact_order",
-      "unit_scale", "fps_mode", "rot6d", "neighbour_dist", "enforce_contact", "stages", "pyramid", "noise", "zstar",
-      "group_size", "idmap_resample", "id_encoding", "cond_type", "cond_stages", "cond_norm", "cond_position",
-      "gp_alpha", "critic", "pool_size", "contact_loss", "lambda_adv", "lambda_rec", "lambda_con", "lambda_gp",
-      "gp_path", "batching", "iterations", "critic_steps", "lr", "beta1", "beta2", "adam_eps", "seed",
-      "infer_noise", "root_start", "export_rig", "dropped_pose", "skeleton_from", "export_units", "foot_fix",
-      "foot_fix_iters", "foot_fix_lr", "foot_fix_window", "eval_feats", "coverage", "l2_joints", "eval_samples",
-      "eval_seed", "tf32"};
+  const std::vector<std::string> spec_names = {"bvh_strict",      "up_axis",
+                                               "skeleton_family", "joints",
+                                               "contacts",        "contact_threshold",
+                                               "contact_order",   "unit_scale",
+                                               "fps_mode",        "rot6d",
+                                               "neighbour_dist",  "enforce_contact",
+                                               "stages",          "pyramid",
+                                               "noise",           "zstar",
+                                               "group_size",      "idmap_resample",
+                                               "id_encoding",     "cond_type",
+                                               "cond_stages",     "cond_norm",
+                                               "cond_position",   "gp_alpha",
+                                               "critic",          "pool_size",
+                                               "contact_loss",    "lambda_adv",
+                                               "lambda_rec",      "lambda_con",
+                                               "lambda_gp",       "gp_path",
+                                               "batching",        "iterations",
+                                               "critic_steps",    "lr",
+                                               "beta1",           "beta2",
+                                               "adam_eps",        "seed",
+                                               "infer_noise",     "root_start",
+                                               "export_rig",      "dropped_pose",
+                                               "skeleton_from",   "export_units",
+                                               "foot_fix",        "foot_fix_iters",
+                                               "foot_fix_lr",     "foot_fix_window",
+                                               "eval_feats",      "coverage",
+                                               "l2_joints",       "eval_samples",
+                                               "eval_seed",       "tf32"};
   std::set<std::string> names;
   for (const auto& s : option_specs()) {
     INFO(s.name);
@@ -264,15 +283,18 @@ TEST_CASE("options: JSON from a file is strict", "[model][options]") {
   // Bad values and types point at the value.
   CHECK(error_of([] { Options::from_json(R"({"preset": "paper", "stages": 0})", true); }) ==
         "[options] line 1, column 31: stages=0: expected an integer in [1, 20]");
-  CHECK(error_of([] { Options::from_json(R"({"preset": "paper", "cond_type": true})", true); })
-            .find("cond_type is a boolean in the JSON; expected spade | film") != std::string::npos);
-  CHECK(error_of([] { Options::from_json(R"({"preset": "paper", "stages": 2.5})", true); })
-            .find("stages=2.5: expected an integer") != std::string::npos);
+  CHECK(error_of([] {
+          Options::from_json(R"({"preset": "paper", "cond_type": true})", true);
+        }).find("cond_type is a boolean in the JSON; expected spade | film") != std::string::npos);
+  CHECK(error_of([] {
+          Options::from_json(R"({"preset": "paper", "stages": 2.5})", true);
+        }).find("stages=2.5: expected an integer") != std::string::npos);
   CHECK(error_of([] { Options::from_json(R"({"preset": "fast"})", true); }).find("unknown preset 'fast'") !=
         std::string::npos);
   CHECK(error_of([] { Options::from_json("[1, 2]"); }).find("must be a JSON object") != std::string::npos);
-  CHECK(error_of([] { Options::from_json(R"({"preset": "paper", "cond_stages": []})", true); })
-            .find("cond_stages is an array in the JSON") != std::string::npos);
+  CHECK(error_of([] {
+          Options::from_json(R"({"preset": "paper", "cond_stages": []})", true);
+        }).find("cond_stages is an array in the JSON") != std::string::npos);
 }
 
 TEST_CASE("options: nearest_name", "[model][options]") {

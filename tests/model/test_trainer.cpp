@@ -17,7 +17,9 @@ Options tiny_options(int64_t iterations) {
 }
 
 std::vector<MotionData> xia(const std::string& dir, const Options& o) {
-  return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh"), sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh")}, o, false);
+  return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh"),
+                                sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh")},
+                               o, false);
 }
 
 }  // namespace

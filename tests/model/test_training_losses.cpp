@@ -31,7 +31,8 @@ TEST_CASE("trainer: a tiny stage overfits the reconstruction of a short real cli
   CHECK(after * 10 < before);
 }
 
-TEST_CASE("critic loss: adversarial + gradient penalty of a tiny float64 stage match finite differences", "[model][gradcheck]") {
+TEST_CASE("critic loss: adversarial + gradient penalty of a tiny float64 stage match finite differences",
+          "[model][gradcheck]") {
   // A 3-joint chain with one contact: E = 5 entities, C = 30.
   GanConfig cfg;
   cfg.entities = 5;
@@ -48,18 +49,21 @@ TEST_CASE("critic loss: adversarial + gradient penalty of a tiny float64 stage m
   auto base = gan.stage(0).D.as_critic();
   std::vector<Tensor> ws;
   for (auto& l : base) ws.push_back(l.w);
-  Tensor fw = from_vector({1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 8.0, 1 / 8.0, 1 / 8.0, 1 / 8.0},
-                          {10}, DType::F64);
+  Tensor fw =
+      from_vector({1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 12.0, 1 / 8.0, 1 / 8.0, 1 / 8.0, 1 / 8.0},
+                  {10}, DType::F64);
   for (bool fused : {true, false}) {
-    test::check_gradients([&](const std::vector<Tensor>& w) {
-      auto layers = base;
-      for (size_t i = 0; i < layers.size(); ++i) layers[i].w = w[i];
-      Tensor d_real = ops::sum(ops::mul(ops::critic_forward(real, layers, kLeakySlope, segs), fw));
-      Tensor d_fake = ops::sum(ops::mul(ops::critic_forward(fake, layers, kLeakySlope, segs), fw));
-      Tensor gp = fused ? ops::critic_gradient_penalty(xt, layers, kLeakySlope, segs, {0.5, 0.5})
-                        : ops::critic_gradient_penalty_composite(xt, layers, kLeakySlope, segs, {0.5, 0.5});
-      return ops::add(ops::sub(d_fake, d_real), gp);
-    }, ws, {1e-6, 1e-5, 1e-8, 3});
+    test::check_gradients(
+        [&](const std::vector<Tensor>& w) {
+          auto layers = base;
+          for (size_t i = 0; i < layers.size(); ++i) layers[i].w = w[i];
+          Tensor d_real = ops::sum(ops::mul(ops::critic_forward(real, layers, kLeakySlope, segs), fw));
+          Tensor d_fake = ops::sum(ops::mul(ops::critic_forward(fake, layers, kLeakySlope, segs), fw));
+          Tensor gp = fused ? ops::critic_gradient_penalty(xt, layers, kLeakySlope, segs, {0.5, 0.5})
+                            : ops::critic_gradient_penalty_composite(xt, layers, kLeakySlope, segs, {0.5, 0.5});
+          return ops::add(ops::sub(d_fake, d_real), gp);
+        },
+        ws, {1e-6, 1e-5, 1e-8, 3});
   }
 }
 

@@ -22,13 +22,13 @@ inline bool gpu_required() {
 }
 
 // In a [cuda] test: returns from the test (with a warning) when no GPU is usable.
-#define SB_REQUIRE_CUDA()                                                                               \
-  do {                                                                                                  \
-    if (!::sb::cuda::available()) {                                                                     \
-      if (::sb::test::gpu_required()) FAIL("SKELBLEND_REQUIRE_GPU=1 but no CUDA device is usable");      \
-      WARN("skipped: no CUDA device (a CPU-only build or a machine without a GPU)");                    \
-      return;                                                                                           \
-    }                                                                                                   \
+#define SB_REQUIRE_CUDA()                                                                           \
+  do {                                                                                              \
+    if (!::sb::cuda::available()) {                                                                 \
+      if (::sb::test::gpu_required()) FAIL("SKELBLEND_REQUIRE_GPU=1 but no CUDA device is usable"); \
+      WARN("skipped: no CUDA device (a CPU-only build or a machine without a GPU)");                \
+      return;                                                                                       \
+    }                                                                                               \
   } while (0)
 
 // A device array of n T's, filled from / read back into host vectors.
@@ -59,8 +59,10 @@ class DeviceBuffer {
 
  private:
   static T poison_value() {
-    if constexpr (std::is_floating_point<T>::value) return std::nan("");
-    else return static_cast<T>(-7777777);
+    if constexpr (std::is_floating_point<T>::value)
+      return std::nan("");
+    else
+      return static_cast<T>(-7777777);
   }
   size_t n_;
   T* p_;
@@ -134,12 +136,12 @@ double rel_error(const std::vector<A>& a, const std::vector<B>& b) {
 }
 
 // Requires rel_error(gpu, cpu) <= tol (and finite), printing the error either way.
-#define SB_REQUIRE_PARITY(gpu, cpu, tol)                                   \
-  do {                                                                     \
+#define SB_REQUIRE_PARITY(gpu, cpu, tol)                                  \
+  do {                                                                    \
     const double sb_rel_ = ::sb::test::rel_error((gpu), (cpu));           \
     INFO("relative error " << sb_rel_ << " (tolerance " << (tol) << ")"); \
-    REQUIRE(std::isfinite(sb_rel_));                                       \
-    REQUIRE(sb_rel_ <= (tol));                                             \
+    REQUIRE(std::isfinite(sb_rel_));                                      \
+    REQUIRE(sb_rel_ <= (tol));                                            \
   } while (0)
 
 }  // namespace sb::test

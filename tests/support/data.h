@@ -50,11 +50,11 @@ inline std::optional<std::string> data_dir() {
 
 // In a Catch2 TEST_CASE: binds `var` to the data directory, or skips the test (WARN + return) with the
 // reason; under CI=true it FAILs instead (issue 2: CI must not skip data tests silently).
-#define SB_REQUIRE_DATA(var)                                                       \
-  const auto var##_found = ::sb::test::data_dir();                                 \
-  if (!var##_found) {                                                              \
+#define SB_REQUIRE_DATA(var)                                                            \
+  const auto var##_found = ::sb::test::data_dir();                                      \
+  if (!var##_found) {                                                                   \
     if (::sb::test::in_ci()) FAIL("CI=true but " << ::sb::test::data_missing_reason()); \
-    WARN("skipped: " << ::sb::test::data_missing_reason());                        \
-    return;                                                                        \
-  }                                                                                \
+    WARN("skipped: " << ::sb::test::data_missing_reason());                             \
+    return;                                                                             \
+  }                                                                                     \
   const std::string var = *var##_found

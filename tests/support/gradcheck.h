@@ -27,7 +27,8 @@ struct GradcheckOptions {
 };
 
 // A random float64 tensor with entries of magnitude in [lo, hi] and random sign (away from 0 and kinks).
-inline Tensor random_tensor(const Shape& shape, uint32_t seed, double lo = 0.2, double hi = 1.0, bool positive = false) {
+inline Tensor random_tensor(const Shape& shape, uint32_t seed, double lo = 0.2, double hi = 1.0,
+                            bool positive = false) {
   std::mt19937 gen(seed);
   std::uniform_real_distribution<double> mag(lo, hi);
   std::bernoulli_distribution sgn(0.5);
@@ -111,7 +112,8 @@ inline void check_second_order(const Fn& f, const std::vector<Tensor>& inputs_in
   }
   Tensor v = random_tensor(probe.shape(), opt.seed + 11, 0.5, 1.5);
   std::vector<Tensor> ws;
-  for (size_t i = 0; i < inputs_in.size(); ++i) ws.push_back(random_tensor(inputs_in[i].shape(), opt.seed + 13 + i, 0.5, 1.5));
+  for (size_t i = 0; i < inputs_in.size(); ++i)
+    ws.push_back(random_tensor(inputs_in[i].shape(), opt.seed + 13 + i, 0.5, 1.5));
   Fn first_order = [f, v, ws](const std::vector<Tensor>& xs) -> Tensor {
     // The inputs may be plain constants (numeric probes): give them gradients here.
     std::vector<Tensor> leaves;

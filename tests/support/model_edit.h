@@ -15,8 +15,8 @@
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/checkpoint.h"
-#include "model/foot_fix.h"
 #include "io/json.h"
+#include "model/foot_fix.h"
 #include "model/model_file.h"
 #include "model/sampler.h"
 #include "model/trainer.h"
@@ -30,7 +30,8 @@ namespace sb::test {
 // generic family), two legs with feet (the contacts): 11 source joints, 9 kept, 2 contacts, E = 12.
 inline std::string synthetic_bvh(int frames, double phase) {
   std::string s =
-      "HIERARCHY\nROOT Reference\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      "HIERARCHY\nROOT Reference\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+      "Yrotation\n"
       " JOINT Hips\n {\n  OFFSET 0 90 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
       "  JOINT Spine\n  {\n   OFFSET 0 10 0\n   CHANNELS 3 Zrotation Xrotation Yrotation\n"
       "   JOINT Head\n   {\n    OFFSET 0 30 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n"
@@ -48,7 +49,8 @@ inline std::string synthetic_bvh(int frames, double phase) {
   s += fmt::format(" }}\n}}\nMOTION\nFrames: {}\nFrame Time: 0.0333333\n", frames);
   for (int t = 0; t < frames; ++t) {
     const double a = 0.2 * t + phase;
-    std::vector<double> v{0, 0, 0, 0, 0, 0, 2.0 * t, 90 + 2 * std::sin(a), 0, 3 * std::sin(a), 2 * std::cos(a), 5 * std::sin(0.5 * a)};
+    std::vector<double> v{
+        0, 0, 0, 0, 0, 0, 2.0 * t, 90 + 2 * std::sin(a), 0, 3 * std::sin(a), 2 * std::cos(a), 5 * std::sin(0.5 * a)};
     for (int j = 0; j < 2; ++j) v.insert(v.end(), {4 * std::sin(a + j), 3 * std::cos(a + j), 2 * std::sin(a - j)});
     v.insert(v.end(), {0, 0, 0});  // HeadTip: constant
     for (int leg = 0; leg < 2; ++leg) {
@@ -75,9 +77,9 @@ inline model::Options tiny_options() {
 }
 
 struct TinyModelFile {
-  std::string dir, path;             // path: the model (two synthetic clips)
-  std::string path_v1;               // the same model written in format 1 (with the "network" entry)
-  std::vector<std::string> clips;    // the clip files, for a Trainer that --resume would build
+  std::string dir, path;           // path: the model (two synthetic clips)
+  std::string path_v1;             // the same model written in format 1 (with the "network" entry)
+  std::vector<std::string> clips;  // the clip files, for a Trainer that --resume would build
 };
 
 inline std::vector<model::MotionData> tiny_motions(const TinyModelFile& f, const model::Options& o) {
@@ -126,10 +128,18 @@ inline io::Checkpoint with_entry(const io::Checkpoint& ck, const std::string& na
       continue;
     }
     switch (ck.type(n)) {
-      case io::EntryType::Tensor: out.put_tensor(n, ck.tensor(n)); break;
-      case io::EntryType::Text: out.put_text(n, ck.text(n)); break;
-      case io::EntryType::I64: out.put_i64(n, ck.i64(n)); break;
-      case io::EntryType::F64: out.put_f64(n, ck.f64(n)); break;
+      case io::EntryType::Tensor:
+        out.put_tensor(n, ck.tensor(n));
+        break;
+      case io::EntryType::Text:
+        out.put_text(n, ck.text(n));
+        break;
+      case io::EntryType::I64:
+        out.put_i64(n, ck.i64(n));
+        break;
+      case io::EntryType::F64:
+        out.put_f64(n, ck.f64(n));
+        break;
     }
   }
   return out;
@@ -151,7 +161,7 @@ inline io::Checkpoint with_tensor(const io::Checkpoint& ck, const std::string& n
 // f returning nullopt removes it.
 using JsonEdit = std::function<std::optional<io::json::Value>(const io::json::Value&)>;
 inline io::json::Value json_edited(const io::json::Value& v, const std::vector<std::string>& path, size_t at,
-                                      const JsonEdit& f) {
+                                   const JsonEdit& f) {
   using io::json::Value;
   if (v.is_object()) {
     Value::Object members;
@@ -214,7 +224,8 @@ inline void write_and_reread(model::Model& m, const model::SampleResult& r, cons
     fo.iterations = static_cast<int>(m.options.i64("foot_fix_iters"));
     fo.lr = m.options.f64("foot_fix_lr");
     fo.window = static_cast<int>(m.options.i64("foot_fix_window"));
-    motion = model::fix_foot_contacts(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, d.decoded.contacts, fo).motion;
+    motion = model::fix_foot_contacts(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, d.decoded.contacts, fo)
+                 .motion;
   }
   const std::string text = io::format_bvh(model::export_output(m, d, motion, out));
   const io::BvhData back = io::parse_bvh(text, out);

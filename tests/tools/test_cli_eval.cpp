@@ -22,15 +22,16 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   SB_REQUIRE_DATA(dir);
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb";
   const std::string clips = dir + "/ganimator/Xia/normal.bvh@0:40 " + dir + "/ganimator/Xia/proud.bvh@0:36";
-  auto r = run_cli("train " + clips + " -o " + model + " --preset quick --iters 2 --set stages=3 --set critic_steps=1 --quiet");
+  auto r = run_cli("train " + clips + " -o " + model +
+                   " --preset quick --iters 2 --set stages=3 --set critic_steps=1 --quiet");
   REQUIRE(r.rc == 0);
   r = run_cli("eval " + model + " --samples 3 --json " + d + "/v.json --plot " + d + "/v.svg");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("coverage gt2gen") && Catch::Contains("reconstruction x1e5 normal"));
   const json::Value v = json::parse(sb::test::slurp(d + "/v.json"));
   for (const char* k : {"coverage_gt2gen", "coverage_gen2gt", "global_diversity", "local_diversity",
-                        "reconstruction_error", "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "samples",
-                        "seed", "map", "preset", "model", "seconds"})
+                        "reconstruction_error", "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating",
+                        "samples", "seed", "map", "preset", "model", "seconds"})
     CHECK(v.find(k) != nullptr);
   CHECK(v.at("samples").as_int() == 3);
   CHECK(v.at("map").is_null());
@@ -38,7 +39,7 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   CHECK(v.at("reconstruction_error").at("proud").as_number() >= 0);
   CHECK(v.at("l2_velocity").at("switches").size() == 2);  // one centre window per motion
   CHECK(v.at("parts").size() == 2);
-  CHECK(v.at("parts")[0].at("frames").as_int() == 80);    // 2·T_k frames
+  CHECK(v.at("parts")[0].at("frames").as_int() == 80);  // 2·T_k frames
   CHECK(v.at("peak_jerk").at("source_p99").as_number() > 0);
   CHECK(v.at("foot_skating").at("joints").size() == 2);
   const std::string svg = sb::test::slurp(d + "/v.svg");
@@ -84,8 +85,8 @@ TEST_CASE("cli crossfade and eval --motion --against", "[tools][slow]") {
   auto r = run_cli("crossfade " + A + " " + B + " --map 0:40,smooth:10,1:40 --b-start 0 -o " + d + "/cf.bvh");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("90 frames") && Catch::Contains("smooth"));
-  r = run_cli("eval --motion " + d + "/cf.bvh --against " + A + " " + B + " --map normal:40,smooth:10,proud:40 --json " + d +
-              "/cf.json --plot " + d + "/cf.svg");
+  r = run_cli("eval --motion " + d + "/cf.bvh --against " + A + " " + B +
+              " --map normal:40,smooth:10,proud:40 --json " + d + "/cf.json --plot " + d + "/cf.svg");
   REQUIRE(r.rc == 0);
   const json::Value v = json::parse(sb::test::slurp(d + "/cf.json"));
   CHECK(v.at("samples").as_int() == 1);
@@ -115,8 +116,8 @@ TEST_CASE("cli crossfade and eval --motion --against", "[tools][slow]") {
 
   // Bad inputs: sources of another skeleton; a crossfade of two skeletons; several sources without a map.
   const std::string bandai = dir + "/bandai-namco-1/dataset-1_run_happy_001.bvh";
-  r = run_cli("eval --motion " + d + "/cf.bvh --against " + A + " " + bandai + " --map 0:40,smooth:10,1:40 --json " + d +
-              "/x.json");
+  r = run_cli("eval --motion " + d + "/cf.bvh --against " + A + " " + bandai + " --map 0:40,smooth:10,1:40 --json " +
+              d + "/x.json");
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("another skeleton") && Catch::Contains("dataset-1_run_happy_001.bvh"));
   r = run_cli("crossfade " + A + " " + bandai + " --at 1 --over 0.5 -o " + d + "/x.bvh");

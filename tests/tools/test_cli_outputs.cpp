@@ -18,15 +18,15 @@
 #include "io/json.h"
 #include "model/training_set.h"
 #include "support/cli.h"
-#include "support/files.h"
 #include "support/data.h"
+#include "support/files.h"
 #include "tools/clip_arg.h"
 
 using namespace sb;
-using sb::test::run_cli;
-using sb::test::slurp;
 using sb::test::listing;
 using sb::test::put_file;
+using sb::test::run_cli;
+using sb::test::slurp;
 
 namespace {
 
@@ -126,8 +126,8 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   put_file(bad_name, original);
   r = run_cli("train '" + bad_name + "@0:30' -o " + model + kTiny);
   CHECK(r.rc == 1);
-  CHECK_THAT(r.err, Catch::Contains("the model cannot be written, nothing was trained") &&
-                        Catch::Contains("valid UTF-8"));
+  CHECK_THAT(r.err,
+             Catch::Contains("the model cannot be written, nothing was trained") && Catch::Contains("valid UTF-8"));
   CHECK(listing(d) == std::vector<std::string>{"dir.skb", "n\xff.bvh", "walk.bvh"});
 
   // Special files as inputs: at once, named.
@@ -170,7 +170,8 @@ TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exi
   CHECK(run_cli("train " + clips(data) + o + " --seed -1").rc == 2);
   r = run_cli("train " + clips(data) + o + " --seed 9223372036854775808");
   CHECK(r.rc == 2);
-  CHECK_THAT(r.err, Catch::StartsWith("[train] --seed 9223372036854775808: a training seed must be 0..9223372036854775807"));
+  CHECK_THAT(r.err,
+             Catch::StartsWith("[train] --seed 9223372036854775808: a training seed must be 0..9223372036854775807"));
   CHECK_FALSE(io::path_exists(d + "/u.skb"));
   // blend and generate take the whole uint64 range, and nothing else.
   r = run_cli("blend " + m + " --map 0:20 --no-foot-fix --seed 18446744073709551615 -o " + d + "/s.bvh");
@@ -196,14 +197,14 @@ TEST_CASE("cli outputs: a cut past the end warns, and a too-short clip among sev
   SB_REQUIRE_DATA(data);
   const model::Options o = model::Options::preset("quick");
   const std::string normal = data + "/ganimator/Xia/normal.bvh", proud = data + "/ganimator/Xia/proud.bvh";
-  const auto ms = model::load_training_motions({cli::parse_clip_arg(normal + "@0:40"),
-                                                cli::parse_clip_arg(proud + "@0:99999")}, o, false);
+  const auto ms = model::load_training_motions(
+      {cli::parse_clip_arg(normal + "@0:40"), cli::parse_clip_arg(proud + "@0:99999")}, o, false);
   CHECK(ms[0].clip.warnings.empty());
   REQUIRE(ms[1].clip.warnings.size() == 1);
   CHECK_THAT(ms[1].clip.warnings[0], Catch::StartsWith("[clip] " + proud + ": the cut ends at") &&
                                          Catch::Contains("past the clip's end") && Catch::Contains("clamped"));
-  CHECK_THROWS_WITH(model::load_training_motions({cli::parse_clip_arg(normal + "@0:40"),
-                                                  cli::parse_clip_arg(proud + "@0:10")}, o, false),
+  CHECK_THROWS_WITH(model::load_training_motions(
+                        {cli::parse_clip_arg(normal + "@0:40"), cli::parse_clip_arg(proud + "@0:10")}, o, false),
                     Catch::StartsWith("[train] " + proud + ": 10 frames at 30 fps is too short to train on"));
 }
 
@@ -224,7 +225,8 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of k
   std::vector<std::string> args;
   for (const std::string a : {"@0:40", "@0:36"})
     args.push_back(data + "/ganimator/Xia/" + (a == "@0:40" ? "normal" : "proud") + ".bvh" + a);
-  for (const std::string a : {"-o", model.c_str(), "--iters", "100000", "--set", "stages=2", "--quiet"}) args.push_back(a);
+  for (const std::string a : {"-o", model.c_str(), "--iters", "100000", "--set", "stages=2", "--quiet"})
+    args.push_back(a);
   const pid_t pid = spawn_train(args, err);
   wait_for_training(model + ".log.jsonl", pid);
   // Ctrl-C, then Ctrl-C again and again while it saves, until it exits.
@@ -239,8 +241,8 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of k
   }
   INFO(slurp(err));
   CHECK(rc == 130);
-  CHECK_THAT(slurp(err), Catch::Contains("Ctrl-C again does not stop the save") &&
-                             Catch::Contains("interrupted: saved"));
+  CHECK_THAT(slurp(err),
+             Catch::Contains("Ctrl-C again does not stop the save") && Catch::Contains("interrupted: saved"));
   CHECK(listing(d) ==
         std::vector<std::string>{"err.txt", "m.skb", "m.skb.log.jsonl", "m.skb.tmp." + std::to_string(dead) + ".1"});
   const auto r = run_cli("inspect " + model);
@@ -251,8 +253,8 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of k
 TEST_CASE("cli outputs: a model file created during training is never replaced", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb", err = d + "/err.txt";
-  std::vector<std::string> args{data + "/ganimator/Xia/normal.bvh@0:40", "-o", model, "--iters", "100000",
-                                "--set", "stages=2", "--quiet"};
+  std::vector<std::string> args{
+      data + "/ganimator/Xia/normal.bvh@0:40", "-o", model, "--iters", "100000", "--set", "stages=2", "--quiet"};
   const pid_t pid = spawn_train(args, err);
   wait_for_training(model + ".log.jsonl", pid);
   put_file(model, "someone else's file");  // appears while it trains

@@ -40,8 +40,8 @@ TEST_CASE("cli train: usage and input errors", "[tools][slow]") {
   r = run_cli("train " + dir + "/ganimator/Xia/normal.bvh -o " + d + "/m.skb --set cond_typ=film");
   CHECK(r.rc == 2);  // a bad option value is a usage error, as in every verb
   CHECK_THAT(r.err, Catch::Contains("did you mean 'cond_type'"));
-  r = run_cli("train " + dir + "/ganimator/Xia/normal.bvh " + dir + "/bandai-namco-1/dataset-1_run_happy_001.bvh -o " + d +
-              "/m.skb --iters 1");
+  r = run_cli("train " + dir + "/ganimator/Xia/normal.bvh " + dir + "/bandai-namco-1/dataset-1_run_happy_001.bvh -o " +
+              d + "/m.skb --iters 1");
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("different skeletons") || Catch::Contains("keeps"));
   r = run_cli("train " + d + "/missing.bvh -o " + d + "/m.skb");

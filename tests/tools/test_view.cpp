@@ -46,14 +46,14 @@ std::string viewer_missing_reason() {
   return "";
 }
 
-#define SB_REQUIRE_VIEWER()                                                          \
-  do {                                                                               \
-    const std::string why = viewer_missing_reason();                                 \
-    if (!why.empty()) {                                                              \
+#define SB_REQUIRE_VIEWER()                                                              \
+  do {                                                                                   \
+    const std::string why = viewer_missing_reason();                                     \
+    if (!why.empty()) {                                                                  \
       if (::sb::test::in_ci()) FAIL("CI=true but the viewer cannot be tested: " << why); \
-      WARN("skipped: " << why);                                                      \
-      return;                                                                        \
-    }                                                                                \
+      WARN("skipped: " << why);                                                          \
+      return;                                                                            \
+    }                                                                                    \
   } while (0)
 
 struct Page {
@@ -83,8 +83,8 @@ Page open_page(const std::string& html, const std::string& hash, const std::stri
   std::string cmd = "timeout 240 " + find_chromium() +
                     " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic"
                     " --no-first-run --disable-background-networking --disable-component-update --disable-sync"
-                    " --hide-scrollbars --user-data-dir=" + profile +
-                    " --window-size=1000,800 --virtual-time-budget=10000 --dump-dom";
+                    " --hide-scrollbars --user-data-dir=" +
+                    profile + " --window-size=1000,800 --virtual-time-budget=10000 --dump-dom";
   if (!png.empty()) cmd += " --screenshot=" + png;
   cmd += " 'file://" + html + hash + "' >" + out + " 2>/dev/null";
   const int rc = std::system(cmd.c_str());
@@ -125,8 +125,8 @@ TEST_CASE("viewer: a page of real clips reports skelblend's joint and frame coun
   SB_REQUIRE_DATA(data);
   SB_REQUIRE_VIEWER();
   const std::string d = temp_dir();
-  const std::string a = data + "/ganimator/Xia/normal.bvh";                         // CMU 31 joints, End Sites
-  const std::string b = data + "/ganimator/Joe/Walk-In-Circle.bvh";                 // Mixamo 65 joints, ':' names
+  const std::string a = data + "/ganimator/Xia/normal.bvh";          // CMU 31 joints, End Sites
+  const std::string b = data + "/ganimator/Joe/Walk-In-Circle.bvh";  // Mixamo 65 joints, ':' names
   const auto r = run_cli("view " + a + " " + b + " -o " + d + "/v.html");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("wrote " + d + "/v.html"));
@@ -135,13 +135,13 @@ TEST_CASE("viewer: a page of real clips reports skelblend's joint and frame coun
   REQUIRE(run_cli("view " + a + " " + b + " -o " + d + "/v2.html").rc == 0);
   CHECK(slurp(d + "/v2.html") == html);
   // Self-contained: the modules are inlined and the page's policy forbids every fetch.
-  CHECK_THAT(html, Catch::Contains("default-src 'none'") && Catch::Contains("\"three\":\"data:text/javascript;base64,"));
+  CHECK_THAT(html,
+             Catch::Contains("default-src 'none'") && Catch::Contains("\"three\":\"data:text/javascript;base64,"));
 
   const Page p = open_page(d + "/v.html", "#frame=30", d + "/shot.png");
   INFO(p.dom.substr(0, 400));
   REQUIRE(p.attr("data-status") == "ready");
-  CHECK(p.attr("data-motions") ==
-        motions_entry("normal", a) + ";" + motions_entry("Walk-In-Circle", b));
+  CHECK(p.attr("data-motions") == motions_entry("normal", a) + ";" + motions_entry("Walk-In-Circle", b));
   CHECK(p.attr("data-frame") == "30");
   CHECK(p.attr("data-blend").empty());  // no sidecar beside normal.bvh
   // Not blank: mostly background, and both skeletons' colours are on the canvas.
@@ -192,7 +192,8 @@ TEST_CASE("viewer: view --png writes the contact sheet the page draws", "[viewer
   SB_REQUIRE_VIEWER();
   const std::string d = temp_dir();
   const std::string a = data + "/ganimator/Xia/normal.bvh";
-  auto r = run_cli("view " + a + " -o " + d + "/s.html --png " + d + "/s.png --columns 3 --rows 2 --cell-width 200 "
+  auto r = run_cli("view " + a + " -o " + d + "/s.html --png " + d +
+                   "/s.png --columns 3 --rows 2 --cell-width 200 "
                    "--cell-height 150");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("contact sheet, 3 x 2 frames") && Catch::Contains("(0,72,144,215,287,359)"));
@@ -219,8 +220,8 @@ TEST_CASE("viewer: view says what to run when three.js is missing", "[viewer]") 
                           "/ganimator/Xia/normal.bvh -o " + d + "/v.html 2>" + d + "/err.txt";
   const int st = std::system(cmd.c_str());
   CHECK(WEXITSTATUS(st) == 1);
-  CHECK_THAT(slurp(d + "/err.txt"), Catch::Contains("three.js is not installed") &&
-                                        Catch::Contains("run `npm ci --prefix " + d + "`"));
+  CHECK_THAT(slurp(d + "/err.txt"),
+             Catch::Contains("three.js is not installed") && Catch::Contains("run `npm ci --prefix " + d + "`"));
   CHECK_FALSE(io::path_exists(d + "/v.html"));
 }
 
@@ -241,10 +242,12 @@ TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the
   tr.train({}, {}, {});
   model::save_model(d + "/m.skb", tr);
 
-  const std::string blend = "blend " + d + "/m.skb --map 0:20,ramp:10,1:20 -o " + d + "/b.bvh --view --set foot_fix_iters=5";
+  const std::string blend =
+      "blend " + d + "/m.skb --map 0:20,ramp:10,1:20 -o " + d + "/b.bvh --view --set foot_fix_iters=5";
   auto r = run_cli(blend);
   REQUIRE(r.rc == 0);
-  CHECK_THAT(r.out, Catch::Contains("wrote " + d + "/b.html: viewer page, 1 motion(s), id-map timeline, foot contacts"));
+  CHECK_THAT(r.out,
+             Catch::Contains("wrote " + d + "/b.html: viewer page, 1 motion(s), id-map timeline, foot contacts"));
   const Page p = open_page(d + "/b.html", "#frame=25");
   INFO(p.dom.substr(0, 400));
   REQUIRE(p.attr("data-status") == "ready");
@@ -274,15 +277,18 @@ TEST_CASE("viewer: a broken sidecar or contact CSV beside the BVH is an error na
   const std::string d = temp_dir();
   io::write_file_atomic(d + "/x.bvh", slurp(data + "/ganimator/Xia/normal.bvh"));
   // A sidecar whose map does not fit its own frame count.
-  io::write_file_atomic(d + "/x.json", "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
-                                       " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 31}\n");
+  io::write_file_atomic(d + "/x.json",
+                        "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
+                        " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 31}\n");
   auto r = run_cli("view " + d + "/x.bvh");
   CHECK(r.rc == 1);
-  CHECK_THAT(r.err, Catch::Contains("[view] " + d + "/x.json: not a usable skelblend sidecar: the map has 30 frames, "
+  CHECK_THAT(r.err, Catch::Contains("[view] " + d +
+                                    "/x.json: not a usable skelblend sidecar: the map has 30 frames, "
                                     "the sidecar says frames = 31"));
   CHECK_FALSE(io::path_exists(d + "/x.html"));
-  io::write_file_atomic(d + "/x.json", "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
-                                       " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 30}\n");
+  io::write_file_atomic(d + "/x.json",
+                        "{\"skelblend\": \"0.1.0\", \"model\": {\"motions\": [\"a\", \"b\"]},\n"
+                        " \"map\": {\"segments\": [{\"motion\": 0, \"frames\": 30}]}, \"frames\": 30}\n");
   io::write_file_atomic(d + "/x.contacts.csv", "frame,LeftToe,RightToe\n0,0.9,0.1\n1,abc,0.2\n");
   r = run_cli("view " + d + "/x.bvh");
   CHECK(r.rc == 1);
