@@ -136,16 +136,4 @@ IdEncoding Settings::id_encoding_for(int64_t K) const {
   return K <= 2 ? IdEncoding::scalar : IdEncoding::onehot;
 }
 
-const char* encoding_name(IdEncoding e) {
-  switch (e) {
-    case IdEncoding::automatic:
-      return "auto";
-    case IdEncoding::scalar:
-      return "scalar";
-    case IdEncoding::onehot:
-      return "onehot";
-  }
-  return "?";
-}
-
 }  // namespace sb::model

@@ -106,7 +106,4 @@ struct Settings {
   IdEncoding id_encoding_for(int64_t K) const;
 };
 
-// Text of an enum value, as the option table spells it (for messages).
-const char* encoding_name(IdEncoding e);
-
 }  // namespace sb::model

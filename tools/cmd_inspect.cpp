@@ -178,7 +178,7 @@ void print_model_text(const std::string& path, const model::Model& m) {
   }
   std::printf("  stages      S = %d, conditioned %s (%s, id encoding %s)\n", m.S(), conditioned_list(m).c_str(),
               m.options.str("cond_type").c_str(),
-              model::encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
+              model::id_encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
   for (int k = 0; k < m.K(); ++k) {
     std::string lv, amp;
     for (int s = 0; s < m.S(); ++s) {
@@ -243,7 +243,7 @@ std::string model_json(const std::string& path, const model::Model& m) {
   for (int s = 0; s < m.S(); ++s)
     if (m.gan.config().conditioned[s]) cond.push(static_cast<int64_t>(s + 1));
   o.set("conditioned_stages", cond);
-  o.set("id_encoding", model::encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
+  o.set("id_encoding", model::id_encoding_name(model::Settings(m.options).id_encoding_for(m.K())));
   o.set("preset", m.options.preset_name());
   // Typed like the "options" object below (numbers as numbers), from the same JSON form.
   const Value all = m.options.to_json_value();

@@ -90,6 +90,6 @@ TEST_CASE("settings: conditioned stages and id encoding are resolved", "[model][
   CHECK(Settings(o).conditioned_stages(3) == std::vector<int64_t>{1, 3});
   CHECK_THROWS_WITH(Settings(o).conditioned_stages(2),
                     Catch::Contains("[options] cond_stages=1,3: stage 3 does not exist (this model has 2 stages)"));
-  CHECK(encoding_name(Settings(o).id_encoding_for(2)) == std::string("scalar"));
-  CHECK(encoding_name(Settings(o).id_encoding_for(3)) == std::string("onehot"));
+  CHECK(id_encoding_name(Settings(o).id_encoding_for(2)) == std::string("scalar"));
+  CHECK(id_encoding_name(Settings(o).id_encoding_for(3)) == std::string("onehot"));
 }
