@@ -20,7 +20,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 # IEEE semantics are part of the contract (NaN checks, bitwise determinism): no -ffast-math, no -Ofast,
 # and no floating-point contraction, so the same expression rounds the same way in every translation unit.
-set(SKELBLEND_CXX_FLAGS -Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
+# -fno-math-errno: nothing reads errno, and without it sqrt cannot be vectorised (it changes no result).
+set(SKELBLEND_CXX_FLAGS -Wall -Wextra -Wno-unused-parameter -ffp-contract=off -fno-math-errno)
 set(CMAKE_CXX_FLAGS_RELEASE "-O2")
 
 # The CLI binary lands at build/skelblend.

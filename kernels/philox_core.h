@@ -68,14 +68,40 @@ SB_HOST_DEVICE inline T uniform_at(uint64_t idx, Key2 k) {
   return static_cast<T>(static_cast<double>(r.w[0] >> 8) * kTwoPow24Inv);
 }
 
-// Box-Muller in double, rounded once to T: u1 in (0, 1] keeps the log finite.
+// Normals come four to a Philox block, as Box-Muller gives two per pair of uniforms: global index j reads
+// block j >> 2 (the counter), lanes 0 and 1 are r cos(theta) and r sin(theta) of the pair (w0, w1), lanes 2
+// and 3 those of (w2, w3), with r = sqrt(-2 ln u1), u1 = ((wa >> 8) + 1) 2^-24 in (0, 1] (the log stays
+// finite), theta = 2 pi u2, u2 = (wb >> 8) 2^-24. In double, rounded once to T. One log and one Philox call
+// per two and four normals respectively: drawing the training noise is a fifth of a CPU iteration at the
+// largest stage, mostly log and cos.
+constexpr uint64_t kNormalBlockMask = (uint64_t(1) << 62) - 1;  // block indices of a 64-bit counter space
+
+SB_HOST_DEVICE inline double box_muller_radius(uint32_t wa) {
+  return std::sqrt(-2.0 * std::log(static_cast<double>((wa >> 8) + 1u) * kTwoPow24Inv));
+}
+SB_HOST_DEVICE inline double box_muller_angle(uint32_t wb) {
+  return kTwoPi * (static_cast<double>(wb >> 8) * kTwoPow24Inv);
+}
+
+// Normal number idx (one element; the GPU kernels draw this way).
 template <class T>
 SB_HOST_DEVICE inline T normal_at(uint64_t idx, Key2 k) {
-  const Words4 r = draw(idx, k);
-  const double u1 = static_cast<double>((r.w[0] >> 8) + 1u) * kTwoPow24Inv;
-  const double u2 = static_cast<double>(r.w[1] >> 8) * kTwoPow24Inv;
-  const double z = std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
-  return static_cast<T>(z);
+  const Words4 r = draw(idx >> 2, k);
+  const unsigned lane = static_cast<unsigned>(idx & 3u), p = 2u * (lane >> 1);
+  const double rad = box_muller_radius(r.w[p]), theta = box_muller_angle(r.w[p + 1]);
+  return static_cast<T>((lane & 1u) ? rad * std::sin(theta) : rad * std::cos(theta));
+}
+
+// The four normals of block blk (indices 4 blk .. 4 blk + 3) from one Philox call and two logs: the same
+// expressions as normal_at, lane by lane (the CPU kernel draws whole blocks).
+template <class T>
+SB_HOST_DEVICE inline void normal_block(uint64_t blk, Key2 k, T out[4]) {
+  const Words4 r = draw(blk, k);
+  for (unsigned p = 0; p < 4; p += 2) {
+    const double rad = box_muller_radius(r.w[p]), theta = box_muller_angle(r.w[p + 1]);
+    out[p] = static_cast<T>(rad * std::cos(theta));
+    out[p + 1] = static_cast<T>(rad * std::sin(theta));
+  }
 }
 
 }  // namespace sb::kern::philox

@@ -4,9 +4,11 @@
 //   key   = (lo32(seed) , hi32(seed) ^ stream)
 //   ctr   = (lo32(idx), hi32(idx), 0, 0) with idx = offset + element index
 //   uniform: (r0 >> 8) * 2^-24, in [0, 1)
-//   normal : Box-Muller in double from u1 = ((r0 >> 8) + 1) * 2^-24 (in (0, 1]) and u2 = (r1 >> 8) * 2^-24,
-//            z = sqrt(-2 ln u1) cos(2 pi u2), rounded to T
-// One counter value per element, so element i of a draw does not depend on the tensor's size.
+//   normal : four per Philox block: index idx reads ctr(idx >> 2); lanes (0, 1) use the words (r0, r1),
+//            lanes (2, 3) the words (r2, r3): u1 = ((ra >> 8) + 1) * 2^-24 (in (0, 1]), u2 = (rb >> 8) * 2^-24,
+//            z = sqrt(-2 ln u1) cos(2 pi u2) for the even lane, sqrt(-2 ln u1) sin(2 pi u2) for the odd one,
+//            in double, rounded to T (kernels/philox_core.h)
+// Element i of a draw depends only on idx = offset + i, never on the tensor's size.
 // Checked by tests/kernels/test_random.cpp against the Random123 known-answer vectors.
 #pragma once
 #include <array>

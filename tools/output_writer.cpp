@@ -1,8 +1,6 @@
 // The shared output path of generate, blend and reconstruct (tools/output_writer.h).
 #include "tools/output_writer.h"
 
-#include <sys/stat.h>
-
 #include <cstdio>
 #include <set>
 
@@ -14,12 +12,6 @@
 namespace sb::cli {
 
 namespace {
-
-std::string dir_name(const std::string& p) {
-  const auto slash = p.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  return slash == 0 ? "/" : p.substr(0, slash);
-}
 
 bool ends_with_bvh(const std::string& s) {
   if (s.size() < 4) return false;

@@ -31,6 +31,9 @@ struct AdamCoef {
 // Elements [b, e): the one update formula of both kernels.
 template <class T>
 inline void adam_range(int64_t b, int64_t e, T* p, const T* g, T* m, T* v, const AdamCoef<T>& c) {
+  // The four arrays never overlap (distinct tensors), so the loop is vectorised; sqrt and division are
+  // correctly rounded in every lane, so the bits equal the scalar loop's.
+#pragma omp simd
   for (int64_t i = b; i < e; ++i) {
     const T gi = g[i];
     m[i] = c.b1 * m[i] + (T(1) - c.b1) * gi;

@@ -1,5 +1,5 @@
 // Philox4x32-10 and the uniform/normal draws built on it (contract and bit layout in kernels/random.h,
-// SPEC §5). Each element owns one counter value (offset + index), so a draw is embarrassingly parallel and
+// SPEC §5). Each element owns one counter index (offset + index), so a draw is embarrassingly parallel and
 // its bits depend neither on the thread count nor on the tensor size.
 // Checked by tests/kernels/test_random.cpp (Random123 known answers, statistics, offsets, threads).
 #include "kernels/random.h"
@@ -42,8 +42,21 @@ void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int6
   SB_CHECK(out != nullptr && offset != nullptr, "[random_normal] expected output and offset pointers, got null");
   const philox::Key2 k = philox::make_key(seed, stream);
   const uint64_t base = static_cast<uint64_t>(*offset);
+  // Whole blocks of four normals (philox_core.h), the first and last one possibly shared with the draws
+  // before and after; element i is lane (base + i) & 3 of block (base + i) >> 2, counted modulo 2^64.
+  const int64_t nblocks = static_cast<int64_t>(((base & 3u) + static_cast<uint64_t>(n) + 3u) >> 2);
   parallel_for(
-      n, [&](int64_t i) { out[i] = philox::normal_at<T>(base + static_cast<uint64_t>(i), k); }, kMinParallel);
+      nblocks,
+      [&](int64_t bi) {
+        const uint64_t blk = ((base >> 2) + static_cast<uint64_t>(bi)) & philox::kNormalBlockMask;
+        T v[4];
+        philox::normal_block<T>(blk, k, v);
+        for (uint64_t lane = 0; lane < 4; ++lane) {
+          const uint64_t i = ((blk << 2) | lane) - base;  // element index, modulo 2^64
+          if (i < static_cast<uint64_t>(n)) out[i] = v[lane];
+        }
+      },
+      kMinParallel / 4);
 }
 
 SB_INSTANTIATE_CPU_KERNELS(SB_RANDOM_KERNELS)

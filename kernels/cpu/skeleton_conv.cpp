@@ -194,7 +194,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
     if constexpr (R < RM) conv_rows_block<T, KS, R>(a, lda, n, rows, c_off, nc, wb, wr, ws, ksize); \
     break;
       SB_CONV_REST(1)
-      SB_CONV_REST(2) SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(2)
+      SB_CONV_REST(3) SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
@@ -246,19 +247,28 @@ void forward_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& 
   T* acc = scratch<T>(1, static_cast<size_t>(kRowBlock * n));
   for (int64_t r0 = 0; r0 < g.cout_per; r0 += kRowBlock) {
     const int64_t nr = std::min(kRowBlock, g.cout_per - r0), o0 = e * g.cout_per + r0;
-    for (int64_t r = 0; r < nr; ++r) std::fill(acc + r * n, acc + (r + 1) * n, b ? b[o0 + r] : T(0));
+    for (int64_t r = 0; r < nr; ++r) {
+      const T bias = b ? b[o0 + r] : T(0);
+      T* ar = acc + r * n;
+#pragma omp simd
+      for (int64_t t = 0; t < n; ++t) ar[t] = bias;
+    }
     // padded index t0 + m reads x[t0 + m - pad]: tap m of output frame t0.
     accumulate_block(acc, n, nr, n, xp, s, tl.seg, tl.t0, chans, nc, w + o0 * Cin * K, Cin * K, K, 1, K);
     for (int64_t r = 0; r < nr; ++r) {
       const int64_t off = Cout * s.start[tl.seg] + (o0 + r) * L + tl.t0;
       const T* a = acc + r * n;
       T* out = y + off;
+      // The epilogues are vectorised (omp simd: out never overlaps the scratch rows); each element is the
+      // same select of the same product as in scalar code.
       if (ep == Epilogue::Identity) {
         std::memcpy(out, a, static_cast<size_t>(tl.len) * sizeof(T));
       } else if (ep == Epilogue::Leaky) {
+#pragma omp simd
         for (int64_t t = 0; t < tl.len; ++t) out[t] = a[t] > T(0) ? a[t] : slope * a[t];
       } else {
         const T* uu = u + off;
+#pragma omp simd
         for (int64_t t = 0; t < tl.len; ++t) out[t] = uu[t] > T(0) ? a[t] : slope * a[t];
       }
     }
@@ -310,12 +320,14 @@ void backward_data_item(const SkelConvGeom& g, const Segments& s, const RowSourc
     for (int64_t r = 0; r < nr; ++r) {
       const T* z = acc + r * n - lo;  // z[q] for q in [lo, hi)
       T* out = gx + Cin * s.start[tl.seg] + (i0 + r) * L;
-      for (int64_t t = tl.t0; t < tl.t0 + tl.len; ++t) {
-        T v = z[t + pad];
-        if (t >= 1 && t <= pad) v += z[pad - t];
-        if (t >= L - 1 - pad && t <= L - 2) v += z[2 * L - 2 - t + pad];
-        out[t] = v;
-      }
+      // out[t] = z[t + pad], then the mirrored pad frames added in the scalar order (the left one first),
+      // so the bulk copy is vectorised and only the few edge frames take a second pass.
+      const int64_t t_end = tl.t0 + tl.len;
+#pragma omp simd
+      for (int64_t t = tl.t0; t < t_end; ++t) out[t] = z[t + pad];
+      for (int64_t t = std::max<int64_t>(tl.t0, 1); t < std::min<int64_t>(t_end, pad + 1); ++t) out[t] += z[pad - t];
+      for (int64_t t = std::max<int64_t>(tl.t0, L - 1 - pad); t < std::min<int64_t>(t_end, L - 1); ++t)
+        out[t] += z[2 * L - 2 - t + pad];
     }
   }
 }

@@ -29,7 +29,7 @@ template <class F>
 void for_each_item(int64_t n, F&& f) {
 #ifdef _OPENMP
   if (n > 1 && max_threads() > 1) {
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(static)
     for (int64_t i = 0; i < n; ++i) f(i);
     return;
   }

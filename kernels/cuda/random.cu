@@ -2,9 +2,9 @@
 // kernels/cpu/random.cpp). Philox4x32-10 and the draw transforms come from kernels/philox_core.h, shared
 // with the CPU kernels (__umulhi on the device); the counter offset is read from device memory inside the
 // kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in double
-// and differs only by the device's log/cos rounding (a few ulp of double) before rounding to T.
-// One thread per element, grid-stride; add_to_counter advances a draw offset on the device. Checked by
-// tests/cuda/test_cuda_random.cpp.
+// and differs only by the device's log/sin/cos rounding (a few ulp of double) before rounding to T.
+// One thread per element (normal_at: its block's pair, one lane), grid-stride; add_to_counter advances a
+// draw offset on the device. Checked by tests/cuda/test_cuda_random.cpp.
 #include <cmath>
 #include <cstdint>
 

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <vector>
 
+#include "kernels/philox_core.h"
 #include "kernels/random.h"
 
 #include "support/kernel_test.h"
@@ -44,16 +45,24 @@ TEST_CASE("random_uniform: follows the documented counter, key and 24-bit transf
 
 TEST_CASE("random_normal: follows the documented Box-Muller in double", "[kernels]") {
   const uint64_t seed = 42, stream = 3;
-  const int64_t offset = (int64_t(1) << 33) + 5, n = 129;  // crosses into the counter's high word
-  std::vector<double> z(n);
-  random_normal(z.data(), n, seed, stream, &offset);
   const std::array<uint32_t, 2> key{42u, 3u};
-  for (int64_t i = 0; i < n; ++i) {
-    const uint64_t idx = static_cast<uint64_t>(offset + i);
-    const auto r = philox4x32_10({static_cast<uint32_t>(idx), static_cast<uint32_t>(idx >> 32), 0, 0}, key);
-    const double u1 = std::ldexp(static_cast<double>((r[0] >> 8) + 1u), -24);
-    const double u2 = std::ldexp(static_cast<double>(r[1] >> 8), -24);
-    REQUIRE(z[i] == std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586476925286766559 * u2));
+  // Block counters past 2^32 (the counter's high word), and a draw that wraps around 2^64.
+  for (const int64_t offset : {(int64_t(1) << 35) + 5, int64_t(-3)}) {
+    const int64_t n = 129;
+    std::vector<double> z(n);
+    random_normal(z.data(), n, seed, stream, &offset);
+    for (int64_t i = 0; i < n; ++i) {
+      // Four normals per counter value: block idx >> 2, Box-Muller pair (r0, r1) for lanes 0-1, (r2, r3) for 2-3.
+      const uint64_t idx = static_cast<uint64_t>(offset + i), blk = idx >> 2;
+      const auto r = philox4x32_10({static_cast<uint32_t>(blk), static_cast<uint32_t>(blk >> 32), 0, 0}, key);
+      const unsigned lane = static_cast<unsigned>(idx & 3), p = 2 * (lane >> 1);
+      const double u1 = std::ldexp(static_cast<double>((r[p] >> 8) + 1u), -24);
+      const double u2 = std::ldexp(static_cast<double>(r[p + 1] >> 8), -24);
+      const double rad = std::sqrt(-2.0 * std::log(u1)), theta = 6.283185307179586476925286766559 * u2;
+      REQUIRE(z[i] == (lane & 1 ? rad * std::sin(theta) : rad * std::cos(theta)));
+      // The one-element form the GPU kernel draws with gives the same value as the CPU's whole blocks.
+      REQUIRE(z[i] == philox::normal_at<double>(idx, philox::make_key(seed, stream)));
+    }
   }
 }
 
