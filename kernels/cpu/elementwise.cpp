@@ -199,6 +199,7 @@ void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64
 template <class T>
 void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,
            const int64_t* sb, T* out) {
+  SB_CHECK(ndim <= 16, "[where] at most 16 dimensions, got {}", ndim);
   const int64_t n = numel_of(ndim, shape);
   if (n == 0) return;
   const int64_t* given[3] = {sm, sa, sb};
@@ -220,6 +221,7 @@ void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, con
 
 template <class T>
 void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst) {
+  SB_CHECK(ndim <= 16, "[copy_strided] at most 16 dimensions, got {}", ndim);
   const int64_t n = numel_of(ndim, shape);
   if (n == 0) return;
   const int64_t* given[1] = {ss};

@@ -65,6 +65,12 @@ std::vector<StridedCase> strided_cases() {
       {{4, 7001}, {7001, 1}, {1, 0}},              // 28004 elements: the 2^14 cut is mid-row
       {{5, 3, 1111}, {3333, 1111, 1}, {1, 0, 5}},  // odd sizes, a strided row in b
       {{2, 16385}, {1, 2}, {16385, 1}},            // column-major a, rows longer than a work item
+      // Axes the kernels merge before walking (kernels/cpu/elementwise.cpp, Coalesced):
+      {{2, 3, 4}, {12, 4, 1}, {12, 4, 1}},                    // both contiguous: one run
+      {{2, 3, 4}, {12, 4, 1}, {3, 1, 0}},                     // b (2, 3, 1): the outer two axes merge
+      {{3, 5}, {1, 0}, {5, 1}},                               // a broadcast along the row, b contiguous
+      {{2, 1, 3, 1, 4}, {12, 12, 4, 4, 1}, {0, 0, 1, 1, 0}},  // size-1 axes between mergeable ones
+      {{3, 2, 5000}, {10000, 5000, 1}, {0, 0, 1}},            // merged rows cross the 2^14 cut
   };
 }
 
@@ -165,6 +171,17 @@ TEMPLATE_TEST_CASE("elementwise: where and copy_strided match naive index loops"
     for (int64_t i = 0; i < n; ++i) want[i] = a[offset_of(i, c.shape, c.sa)];
     CHECK(same_bits(dst, want));
   }
+}
+
+TEST_CASE("elementwise: more than 16 dimensions is an error, not an overrun", "[kernels]") {
+  const std::vector<int64_t> shape(17, 1), st(17, 0);
+  float a = 1, b = 2, out = 0;
+  CHECK_THROWS_WITH(binary<float>(BinaryOp::Add, 17, shape.data(), &a, st.data(), &b, st.data(), &out),
+                    Catch::Contains("[binary] at most 16 dimensions"));
+  CHECK_THROWS_WITH(where<float>(17, shape.data(), &a, st.data(), &a, st.data(), &b, st.data(), &out),
+                    Catch::Contains("[where] at most 16 dimensions"));
+  CHECK_THROWS_WITH(copy_strided<float>(17, shape.data(), &a, st.data(), &out),
+                    Catch::Contains("[copy_strided] at most 16 dimensions"));
 }
 
 TEST_CASE("elementwise: copy_strided on int64 transposes a (2, 3) matrix and copies contiguous data", "[kernels]") {
