@@ -5,8 +5,8 @@
 # keeps the ratios meaningful when a shared VM's speed drifts during the call (docs/performance.md).
 #   bench/iteration_ab.sh [-n ROUNDS] [-g GROUPS] OLD/bench_iteration NEW/bench_iteration ...
 set -euo pipefail
-ROUNDS=3 GROUPS=0,1,2,3
-while getopts "n:g:" o; do case $o in n) ROUNDS=$OPTARG ;; g) GROUPS=$OPTARG ;; *) exit 2 ;; esac; done
+ROUNDS=3 WHICH=0,1,2,3  # (not GROUPS: bash reserves that name)
+while getopts "n:g:" o; do case $o in n) ROUNDS=$OPTARG ;; g) WHICH=$OPTARG ;; *) exit 2 ;; esac; done
 shift $((OPTIND - 1))
 [ $# -ge 1 ] || { echo "usage: $0 [-n ROUNDS] [-g GROUPS] BENCH_ITERATION..." >&2; exit 2; }
 DATA=${SKELBLEND_DATA:-$(dirname "$0")/../../shared/data/bvh}
@@ -19,7 +19,7 @@ for _ in $(seq "$ROUNDS"); do
   for b in "$@"; do
     i=$((i + 1))
     OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} "$b" "$J/Salsa-Dancing-6.bvh@0s:12s" "$J/Walk-In-Circle.bvh@0s:12s" \
-      --preset paper --device cpu --cpu-iters 3 --warmup 1 --groups "$GROUPS" 2>&1 |
+      --preset paper --device cpu --cpu-iters 3 --warmup 1 --groups "$WHICH" 2>&1 |
       awk -v b="$i" '/^cpu  group/ {print b, $3, $6}' >> "$LOG"
   done
 done

@@ -44,7 +44,9 @@ ROWS=(
   "all_stages|--preset $PRESET --set cond_stages=all"
   "skelblend|--preset $PRESET"
 )
-THREADS=$(( $(nproc) / JOBS )); [ "$THREADS" -ge 1 ] || THREADS=1
+# nproc honours OMP_NUM_THREADS, so the machine's cores are counted without it (and before it is set below).
+CORES=$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)
+THREADS=$(( CORES / JOBS )); [ "$THREADS" -ge 1 ] || THREADS=1
 export OMP_NUM_THREADS=$THREADS
 
 throttle() { while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done; }
@@ -55,7 +57,7 @@ echo "$ITERS" >"$OUTDIR/iters"
 cat >"$OUTDIR/run.txt" <<INFO
 command: bench/results.sh $(basename "$SB") $PRESET $ITERS   (JOBS=$JOBS SAMPLES=$SAMPLES MAP=$MAP)
 date: $(date -u +%Y-%m-%dT%H:%M:%SZ)
-host: $(nproc) cores; GPU: $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | head -1 || echo none)
+host: $CORES cores, $THREADS threads per job; GPU: $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | head -1 || echo none)
 INFO
 
 train_one() {  # pair row args...

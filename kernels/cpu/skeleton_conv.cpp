@@ -46,7 +46,7 @@ SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 namespace {
 
 using cpu::for_each_item;
-using cpu::make_tiles;
+using cpu::make_aligned_tiles;
 using cpu::scratch;
 using cpu::Tile;
 
@@ -56,9 +56,13 @@ constexpr int64_t kRowBlock = 16;  // output rows accumulated together per pass 
 
 int64_t round_up(int64_t n, int64_t m) { return (n + m - 1) / m * m; }
 
-// Frames per tile: at least 2*pad + 2 so the first and last tile of a segment cover every frame whose
-// reflect-adjoint gather needs pad-region values (see backward_data_item).
-int64_t tile_frames(int64_t pad) { return std::max(kTile, round_up(2 * pad + 2, kLanes)); }
+// The time tiles of a segment: kTile frames each (whole SIMD chunks), the last one at least 2*pad + 2
+// frames, so the first and last tile of a segment cover every frame whose reflect-adjoint gather needs
+// pad-region values (see backward_data_item). Which frames share a tile changes no value: every output
+// frame is the same sum over channels and taps whichever tile computes it.
+const std::vector<Tile>& conv_tiles(const Segments& s, int64_t pad) {
+  return make_aligned_tiles(s, std::max(kTile, round_up(2 * pad + 2, kLanes)), 2 * pad + 2);
+}
 
 // ---- padded copies -----------------------------------------------------------------------------------
 
@@ -278,7 +282,7 @@ void forward_item(const SkelConvGeom& g, const Segments& s, const RowSource<T>& 
 template <class T>
 void forward_pass(const SkelConvGeom& g, const Segments& s, const RowSource<T>& xp, const T* w, const T* b, Epilogue ep,
                   const T* u, T slope, T* y) {
-  const std::vector<Tile>& tiles = make_tiles(s, tile_frames(xp.pad));
+  const std::vector<Tile>& tiles = conv_tiles(s, xp.pad);
   const int64_t E = g.entities_out;
   for_each_item(static_cast<int64_t>(tiles.size()) * E,
                 [&](int64_t it) { forward_item(g, s, xp, w, b, tiles[it / E], it % E, ep, u, slope, y); });
@@ -642,7 +646,7 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
     skeleton_conv_reverse_lists(g, &ptr_tls, &idx_tls);
     rd = {ptr_tls.data(), idx_tls.data()};
   }
-  const std::vector<Tile>& tiles = make_tiles(s, tile_frames(pad));
+  const std::vector<Tile>& tiles = conv_tiles(s, pad);
   const int64_t E = g.entities_in;
   for_each_item(static_cast<int64_t>(tiles.size()) * E,
                 [&](int64_t it) { backward_data_item(g, s, gp, rd, w, tiles[it / E], it % E, gx); });

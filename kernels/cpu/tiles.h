@@ -57,4 +57,23 @@ inline const std::vector<Tile>& make_tiles(const Segments& s, int64_t tile) {
   return tiles;
 }
 
+// Splits every segment into tiles of exactly `tile` frames from its start (tile a multiple of the SIMD chunk),
+// the last tile taking the rest; a rest shorter than `min_last` frames joins the tile before it (a
+// function of L only). The conv kernels compute whole chunks, so equal-length tiles of a length that is no
+// multiple of the chunk would waste frames: 72 frames as 36 + 36 compute 48 + 48, as 64 + 8 compute 64 + 16.
+inline const std::vector<Tile>& make_aligned_tiles(const Segments& s, int64_t tile, int64_t min_last) {
+  static thread_local std::vector<Tile> tiles;
+  tiles.clear();
+  for (int64_t k = 0; k < s.count; ++k) {
+    const int64_t L = s.len[k];
+    int64_t t0 = 0;
+    while (L - t0 - tile >= min_last) {  // a full tile, and enough left for a tile of its own after it
+      tiles.push_back({k, t0, tile});
+      t0 += tile;
+    }
+    if (L > t0) tiles.push_back({k, t0, L - t0});  // the last: the rest, at most tile + min_last - 1 frames
+  }
+  return tiles;
+}
+
 }  // namespace sb::kern::cpu

@@ -74,6 +74,10 @@ std::vector<Problem> problems() {
       make_problem("chain3 k5 ragged", 3, 2, 3, 5, {{0, 1}, {0, 1, 2}, {1, 2}}, {3, 7, 12}),
       // 4 entities, asymmetric lists (entity 1 reads only itself), odd lengths, one multi-tile segment.
       make_problem("star4 k5 odd", 4, 5, 6, 5, {{0, 3}, {1}, {0, 1, 2, 3}, {2}}, {5, 3, 131}),
+      // time tiles at their boundaries: 64 + 6 (the shortest last tile of its own for ksize 5), 64 + 64 + 6,
+      // 69 (a rest of 5 frames joins the first tile) and 129 (a rest of 1 joins the second: as a tile of its
+      // own, the gather of frames 126-127 would read past the second tile's computed frames).
+      make_problem("chain3 k5 tiles", 3, 2, 3, 5, {{0, 1}, {0, 1, 2}, {1, 2}}, {70, 134, 69, 129}),
       // an output entity reading nothing, an input entity read by nobody, and > 16 rows per entity.
       make_problem("fan k5 wide", 4, 18, 2, 5, {{0, 2}, {}, {1}, {0, 1, 2}}, {9, 4}),
       // generic tap count (ksize 3).
