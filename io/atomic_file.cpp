@@ -19,6 +19,7 @@
 #include <set>
 
 #include "io/input_file.h"
+#include "io/run_journal.h"
 #include "kernels/check.h"
 
 namespace sb::io {
@@ -80,16 +81,30 @@ std::string write_temp(const std::string& path, const void* data, size_t size, c
   SB_CHECK(!path.empty(), "[{}] cannot write a file with an empty path", who);
   SB_CHECK(path.back() != '/', "[{}] {}: is a directory path, expected a file path", who, path);
   const std::string tmp = temp_name(path);
-  // O_EXCL: never write into a file someone else created under this name. 0666 & umask, like any new file.
-  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  SB_CHECK(fd >= 0, "[{}] {}: cannot create the temp file {}: {}", who, path, tmp, os_error(errno));
+  int fd = -1;
+  {
+    // Tracked from before it exists, under the run's lock: a signal's cleanup (io/run_journal.h) either
+    // comes first (and this thread never gets the lock back) or finds the name.
+    std::lock_guard<std::recursive_mutex> lock(run_mutex());
+    track_temp(tmp);
+    // O_EXCL: never write into a file someone else created under this name. 0666 & umask, like any new file.
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+      const int e = errno;
+      untrack_temp(tmp);
+      SB_FAIL("[{}] {}: cannot create the temp file {}: {}", who, path, tmp, os_error(e));
+    }
+  }
   struct Guard {
     const std::string& tmp;
     int& fd;
     bool armed = true;
     ~Guard() {
       if (fd >= 0) ::close(fd);
-      if (armed) ::unlink(tmp.c_str());
+      if (armed) {
+        ::unlink(tmp.c_str());
+        untrack_temp(tmp);
+      }
     }
   } guard{tmp, fd};
   const char* p = static_cast<const char*>(data);
@@ -129,6 +144,8 @@ std::string temp_name(const std::string& path) {
 }
 
 bool publish(const std::string& temp, const std::string& path, Replace mode, const char* who) {
+  std::lock_guard<std::recursive_mutex> lock(run_mutex());
+  check_not_input(path, who);  // with or without --force, by name or through a link
   struct stat st {};
   const bool existed = ::lstat(path.c_str(), &st) == 0;
   if (existed) {
@@ -158,6 +175,7 @@ bool publish(const std::string& temp, const std::string& path, Replace mode, con
     SB_CHECK(::rename(temp.c_str(), path.c_str()) == 0, "[{}] {}: cannot rename {} over it: {}", who, path, temp,
              os_error(errno));
   }
+  untrack_temp(temp);
   fsync_dir(path);
   return existed;
 }
@@ -174,6 +192,7 @@ void check_output_path(const std::string& path, Replace mode,
     for (const auto& [in, role] : inputs)
       SB_CHECK(!same_file(in, path) && !same_file_followed(in, path), "[{}] {} is the {}; choose another output name",
                who, path, role);
+    check_not_input(path, who);
     const std::string what = not_replaceable(st);
     SB_CHECK(what.empty(), "[{}] {} is {}; only a regular file can be replaced (nothing was written)", who, path, what);
     SB_CHECK(mode != Replace::never, "[{}] {} exists; pass --force to overwrite it (nothing was written)", who, path);
@@ -183,11 +202,16 @@ void check_output_path(const std::string& path, Replace mode,
   static std::set<std::pair<std::string, size_t>> probed;
   if (!probed.insert({dir, path.size()}).second) return;
   const std::string probe = temp_name(path);
+  std::lock_guard<std::recursive_mutex> lock(run_mutex());
+  track_temp(probe);
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  SB_CHECK(fd >= 0, "[{}] {}: cannot create files there ({}: {}; nothing was written)", who, path, probe,
-           os_error(errno));
-  ::close(fd);
-  ::unlink(probe.c_str());
+  const int e = errno;
+  if (fd >= 0) {
+    ::close(fd);
+    ::unlink(probe.c_str());
+  }
+  untrack_temp(probe);
+  SB_CHECK(fd >= 0, "[{}] {}: cannot create files there ({}: {}; nothing was written)", who, path, probe, os_error(e));
 }
 
 int remove_stale_temps(const std::string& path, const std::string& header) {
@@ -229,7 +253,10 @@ int remove_stale_temps(const std::string& path, const std::string& header) {
 OutputSet::~OutputSet() {
   if (committed_) return;
   for (const auto& e : entries_)
-    if (!e.published) ::unlink(e.temp.c_str());
+    if (!e.published) {
+      ::unlink(e.temp.c_str());
+      untrack_temp(e.temp);
+    }
 }
 
 void OutputSet::stage(const std::string& path, const void* data, size_t size) {
@@ -241,6 +268,7 @@ void OutputSet::stage(const std::string& path, const void* data, size_t size) {
 
 void OutputSet::adopt(const std::string& path, const std::string& temp) {
   SB_CHECK(!committed_, "[{}] {}: the output set was already committed", who_, path);
+  track_temp(temp);
   entries_.push_back({path, temp, "", false, false});
 }
 
@@ -251,17 +279,25 @@ void OutputSet::rollback() {
         ::rename(it->backup.c_str(), it->path.c_str());  // the old contents come back
       else
         ::unlink(it->backup.c_str());
-    } else if (it->published) {
+      untrack_temp(it->backup);
+    } else if (it->published && !it->replaced) {
       ::unlink(it->path.c_str());  // a file this set created
     }
-    if (!it->published) ::unlink(it->temp.c_str());
+    if (!it->published) {
+      ::unlink(it->temp.c_str());
+      untrack_temp(it->temp);
+    }
     it->published = false;
   }
 }
 
 void OutputSet::commit() {
   SB_CHECK(!committed_, "[{}] the output set was already committed", who_);
+  // Under the run's lock: a signal's cleanup sees the set before or after, and rolls back what it published.
+  std::lock_guard<std::recursive_mutex> lock(run_mutex());
   try {
+    // No member may land over a file this run reads: checked for all before the first lands.
+    for (const auto& e : entries_) check_not_input(e.path, who_.c_str());
     for (auto& e : entries_) {
       // A replaced file keeps a second name until the whole set has landed, so a later failure can put
       // it back. link(2) does not follow a symbolic link: a replaced link is kept as the link itself.
@@ -269,7 +305,11 @@ void OutputSet::commit() {
       if (mode_ == Replace::regular && ::lstat(e.path.c_str(), &st) == 0 &&
           (S_ISREG(st.st_mode) || S_ISLNK(st.st_mode))) {
         e.backup = temp_name(e.path) + ".old";
-        if (::link(e.path.c_str(), e.backup.c_str()) != 0) e.backup.clear();  // no hard links: no undo
+        track_temp(e.backup);
+        if (::link(e.path.c_str(), e.backup.c_str()) != 0) {  // no hard links: no undo
+          untrack_temp(e.backup);
+          e.backup.clear();
+        }
       }
       e.replaced = publish(e.temp, e.path, mode_, who_.c_str());
       e.published = true;
@@ -279,8 +319,17 @@ void OutputSet::commit() {
     committed_ = true;
     throw;
   }
-  for (auto& e : entries_)
-    if (!e.backup.empty()) ::unlink(e.backup.c_str());
+  // In a run (the CLI) the journal keeps the backups until the run ends: a later failure of the same run undoes
+  // this set too (docs/outputs.md: a command that fails leaves nothing of its outputs).
+  const bool journaled = run_journaled();
+  for (auto& e : entries_) {
+    if (journaled) {
+      journal_published(e.path, e.replaced, e.backup);
+    } else if (!e.backup.empty()) {
+      ::unlink(e.backup.c_str());
+      untrack_temp(e.backup);
+    }
+  }
   committed_ = true;
 }
 

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "io/run_journal.h"
 #include "kernels/check.h"
 
 namespace sb::io {
@@ -51,6 +52,8 @@ std::string read_input_file(const std::string& path, uint64_t max_bytes, const c
   } closer{fd};
   SB_CHECK(::fstat(fd, &st) == 0, "[{}] {}: cannot stat: {}", who, path, std::strerror(errno));
   check_regular(st, path, who);
+  // What this run reads is never written over by it (io/run_journal.h): the very file opened.
+  note_input_fd(fd, path, std::string(what) == "file" ? std::string() : std::string(what));
   const uint64_t size = static_cast<uint64_t>(st.st_size);
   SB_CHECK(size <= max_bytes, "[{}] {}: is {}, more than {} may have ({})", who, path, size_text(size), what,
            size_text(max_bytes));

@@ -6,6 +6,7 @@
 // Checked by tests/tools/test_cli_inference.cpp.
 #include <cstdio>
 
+#include "io/run_journal.h"
 #include "tools/cli.h"
 #include "tools/output_writer.h"
 
@@ -31,6 +32,7 @@ int run_blend(const std::vector<std::string>& argv) {
 
   const std::string& model_path = pos[0];
   const cli::OutputFiles out = f.files();
+  io::note_input(*map_arg, "the map file");  // when it names a file: never written over (io/run_journal.h)
   cli::check_outputs("blend", {out}, model_path, f.force);
 
   const auto om = cli::load_for_inference("blend", model_path, f);

@@ -53,10 +53,11 @@ int run_crossfade(const std::vector<std::string>& argv) {
     throw cli::UsageError("[crossfade] --ramp must be linear or smooth, got '" + ramp + "'");
   // Never over either input, even with --force.
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
-  io::check_output_path(
-      out, mode,
-      {{cli::parse_clip_arg(pos[0]).path, "input clip A"}, {cli::parse_clip_arg(pos[1]).path, "input clip B"}},
-      "crossfade");
+  io::check_output_path(out, mode,
+                        {{cli::parse_clip_arg(pos[0]).path, "input clip A"},
+                         {cli::parse_clip_arg(pos[1]).path, "input clip B"},
+                         {map_arg.value_or(""), "map file"}},
+                        "crossfade");
 
   const io::LoadOptions lo = mf.options();
   const io::Clip A = cli::load_clip_arg(pos[0], lo).clip, B = cli::load_clip_arg(pos[1], lo).clip;

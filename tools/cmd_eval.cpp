@@ -88,6 +88,7 @@ int run_eval(const std::vector<std::string>& argv) {
   for (const auto& p : pos) inputs.push_back({cli::parse_clip_arg(p).path, "input"});
   for (const auto& p : against) inputs.push_back({cli::parse_clip_arg(p).path, "input clip"});
   if (motion) inputs.push_back({*motion, "scored motion"});
+  if (map_arg) inputs.push_back({*map_arg, "map file"});
   io::check_output_path(*json_out, mode, inputs, "eval");
   if (plot_out) {
     if (*plot_out == *json_out) throw cli::UsageError("[eval] --plot and --json name the same file");

@@ -11,7 +11,9 @@
 #include <cstring>
 #include <exception>
 
+#include "io/run_journal.h"
 #include "tools/cli.h"
+#include "tools/signals.h"
 
 using namespace sb::cli;
 
@@ -61,16 +63,25 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   std::vector<std::string> rest(args.begin() + 1, args.end());
+  // Before any other thread exists: SIGINT/SIGTERM/SIGHUP go to one thread of ours (tools/signals.h). From
+  // here on the run notes its inputs and journals its outputs (io/run_journal.h): a verb that fails, or whose
+  // report cannot be written to stdout, leaves none of its outputs behind.
+  start_signal_thread(args[0]);
+  sb::io::begin_run();
+  int rc = kExitError;
   try {
-    return finish(it->second.run(rest), args[0]);
+    rc = finish(it->second.run(rest), args[0]);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n%s", e.message().c_str(), it->second.help.c_str());
-    return kExitUsage;
+    rc = kExitUsage;
   } catch (const sb::Error& e) {
     std::fprintf(stderr, "%s\n", e.message().c_str());
-    return kExitError;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "[%s] %s\n", args[0].c_str(), e.what());
-    return kExitError;
   }
+  const sb::io::Abandoned a = sb::io::end_run(rc == kExitOk);
+  if (a.outputs > 0)
+    std::fprintf(stderr, "[%s] removed the %d output file(s) this run had written (it failed)\n", args[0].c_str(),
+                 a.outputs);
+  return rc;
 }

@@ -6,6 +6,7 @@
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "io/run_journal.h"
 #include "kernels/cuda_backend.h"
 #include "tools/view_page.h"
 
@@ -83,6 +84,7 @@ OutputFiles output_files(const std::string& out, bool keep_raw, int index, int c
 void check_outputs(const std::string& verb, const std::vector<OutputFiles>& outputs, const std::string& model_path,
                    bool force) {
   std::set<std::string> seen;
+  io::note_input(model_path, "the model file");
   for (const auto& o : outputs)
     if (!o.view.empty()) (void)viewer_dir(verb);  // --view without three.js fails before any work
   for (const auto& o : outputs)
