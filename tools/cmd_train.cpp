@@ -4,14 +4,14 @@
 // Outputs (docs/outputs.md): both MODEL and MODEL.log.jsonl are checked before any training (absent
 // unless --force/--resume, regular files, not an input clip, creatable there), and the model is written
 // once into a temp file at start-up, which proves every stored string and the directory before hours of
-// work; each save is linked into place without replacing a file someone else created meanwhile. A second
-// Ctrl-C while saving only says that the save goes on. Checked by tests/tools/test_cli_train.cpp and
-// tests/tools/test_cli_outputs.cpp.
+// work; each save is linked into place without replacing a file someone else created meanwhile. Ctrl-C,
+// SIGTERM and SIGHUP save a resumable model; a second signal while saving only says that the save goes on.
+// The log is never written through a link (io/log_file.h). Checked by tests/tools/test_cli_train.cpp,
+// tests/tools/test_cli_outputs.cpp and tests/tools/test_cli_signals.cpp.
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -19,28 +19,20 @@
 
 #include "io/atomic_file.h"
 #include "io/json.h"
+#include "io/log_file.h"
+#include "io/run_journal.h"
 #include "kernels/cuda_backend.h"
 #include "model/model_file.h"
 #include "tools/cli.h"
 #include "tools/clip_arg.h"
 #include "tools/motion_flags.h"
 #include "tools/progress.h"
+#include "tools/signals.h"
 
 namespace {
 
 using namespace sb;
 using namespace sb::model;
-
-volatile std::sig_atomic_t g_interrupted = 0;
-// The first Ctrl-C asks the loop to stop and save; later ones cannot stop that save (a half-written
-// model is worth nothing), they only say so. write(2) is async-signal-safe.
-void on_sigint(int) {
-  if (g_interrupted == 1) {  // said once, however often Ctrl-C is pressed
-    static const char msg[] = "\n[train] saving the model; Ctrl-C again does not stop the save, please wait\n";
-    [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
-  }
-  g_interrupted = g_interrupted == 0 ? 1 : 2;
-}
 
 // Device and inode of the file at `p`, if any (to know a model file as the one this run wrote).
 std::optional<std::pair<dev_t, ino_t>> file_id(const std::string& p) {
@@ -69,9 +61,10 @@ const char* kHelp =
     "  motion flags: --lenient --family --joints --contacts --contact-threshold --contact-order --scale\n"
     "                --fps --up-axis (as for inspect)\n"
     "\n"
-    "Writes MODEL and MODEL.log.jsonl (one JSON object per logged iteration). Ctrl-C saves MODEL and\n"
-    "exits with code 130; run the same command with --resume to continue. Exit 0 on success, 1 on an\n"
-    "error, 2 on a usage error (a bad flag or option value).\n";
+    "Writes MODEL and MODEL.log.jsonl (one JSON object per logged iteration). Ctrl-C, SIGTERM or SIGHUP\n"
+    "stops after the current iteration, saves MODEL and exits with 128 + the signal's number (130 for\n"
+    "Ctrl-C, 143 for SIGTERM, 129 for SIGHUP); run the same command with --resume to continue. Exit 0 on\n"
+    "success, 1 on an error, 2 on a usage error (a bad flag or option value).\n";
 
 // Motion flags become options (the model file records every value used).
 void apply_motion_flags(const cli::MotionFlags& f, Options& o) {
@@ -146,11 +139,14 @@ int run(const std::vector<std::string>& argv) {
 
   std::vector<ClipSource> clip_args;
   for (auto& c : clips) clip_args.push_back(sb::cli::parse_clip_arg(c));
-  // Ctrl-C from here on saves a resumable model (during loading: as soon as training starts). The
-  // handler stays until the process ends: a Ctrl-C during any save, the last one included, must not
-  // kill the process half-way through it.
-  g_interrupted = 0;
-  std::signal(SIGINT, on_sigint);
+  // Ctrl-C, SIGTERM and SIGHUP from here on save a resumable model (during loading: as soon as training
+  // starts), and the exit code is 128 + the first one's number. Later signals cannot stop that save (a
+  // half-written model is worth nothing), they only say so (tools/signals.h). Checkpoints are kept whatever
+  // happens later: trained work is never undone with the run (io/run_journal.h).
+  const cli::StopOnSignal stop(
+      "stopping after the current iteration to save a resumable model",
+      "\n[train] saving the model; Ctrl-C again does not stop the save (nor SIGTERM or SIGHUP), please wait\n");
+  io::stop_journal();
 
   Options opt;
   if (resume) {
@@ -176,6 +172,7 @@ int run(const std::vector<std::string>& argv) {
   io::check_output_path(output, first_mode, inputs, "train");
   inputs.push_back({output, "model file"});
   io::check_output_path(log_path, first_mode, inputs, "train");
+  if (resume) io::check_log_appendable(log_path, "train");
   if (resume) opt = model_options(output);
   std::vector<MotionData> motions = load_training_motions(clip_args, opt, mf.lenient);
   for (auto& m : motions)
@@ -183,6 +180,7 @@ int run(const std::vector<std::string>& argv) {
   Trainer trainer(std::move(motions), opt, dev);
   if (resume) {
     restore_trainer(trainer, output);
+    io::forget_input(output);  // the one input this run replaces: the model it resumes, by its checkpoints
     if (trainer.state().finished) {
       std::printf("%s is already fully trained\n", output.c_str());
       return 0;
@@ -228,15 +226,22 @@ int run(const std::vector<std::string>& argv) {
                    trainer.motions()[k].frames(), fmt::format("{}", fmt::join(lv, " ")).c_str());
     }
   }
-  // Training log beside the model (appended on resume). "wx" creates it exclusively: a log that appeared
-  // since the check above is not truncated.
-  std::FILE* log = std::fopen(log_path.c_str(), resume ? "a" : force ? "w" : "wx");
-  SB_CHECK(log != nullptr, "[train] cannot write the training log {}: {}", log_path,
-           errno == EEXIST ? "it exists (pass --force to overwrite it)" : std::strerror(errno));
+  // Training log beside the model (appended on resume), never written through a link (io/log_file.h). A log
+  // this run created goes again if the run fails before its first save: it would only block the rerun.
+  std::FILE* log = io::open_log_file(log_path,
+                                     resume  ? io::LogOpen::append
+                                     : force ? io::LogOpen::replace
+                                             : io::LogOpen::create,
+                                     "train");
   struct LogCloser {
     std::FILE* f;
-    ~LogCloser() { std::fclose(f); }
-  } log_closer{log};
+    std::string path;
+    std::optional<std::pair<dev_t, ino_t>> remove;  // the log this run created, while no model is saved
+    ~LogCloser() {
+      std::fclose(f);
+      if (remove && file_id(path) == remove) ::unlink(path.c_str());
+    }
+  } log_closer{log, log_path, resume ? std::nullopt : file_id(log_path)};
 
   cli::ProgressBar bar(cli::ProgressBar::detect(quiet));
   auto t0 = std::chrono::steady_clock::now(), last_save = t0;
@@ -256,6 +261,7 @@ int run(const std::vector<std::string>& argv) {
   auto save = [&] {
     const std::string tmp = io::temp_name(output);
     save_model(tmp, trainer);
+    log_closer.remove.reset();  // a model of this run exists from here on (as MODEL, or kept beside it)
     const auto now_there = file_id(output);
     const io::Replace mode =
         force || (now_there && ours && *now_there == *ours) ? io::Replace::regular : io::Replace::never;
@@ -310,7 +316,7 @@ int run(const std::vector<std::string>& argv) {
           std::fflush(log);
           save();
         },
-        [&] { return g_interrupted != 0; });
+        [&] { return stop.requested(); });
   } catch (...) {
     std::fflush(log);
     throw;
@@ -318,14 +324,14 @@ int run(const std::vector<std::string>& argv) {
   std::fflush(log);
   if (std::ferror(log))
     std::fprintf(stderr, "[train] warning: the training log %s could not be written completely\n", log_path.c_str());
-  if (g_interrupted) {
+  if (stop.requested()) {
     save();
     bar.finish("interrupted");
     std::fprintf(
         stderr,
         "[train] interrupted: saved %s at group %d iteration %lld; continue with the same command and --resume\n",
         output.c_str(), trainer.state().group + 1, static_cast<long long>(trainer.state().iteration));
-    return 130;
+    return cli::exit_code_for_signal(stop.signal());
   }
   save();
   bar.finish("trained");
