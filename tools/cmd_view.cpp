@@ -3,9 +3,12 @@
 // blend's sidecar beside OUT.bvh, the id map's timeline and the foot contacts. --png renders a contact sheet
 // through the same page in headless Chromium. Checked by tests/tools/test_view.cpp.
 #include <cstdio>
+#include <optional>
 
 #include "io/atomic_file.h"
+#include "io/run_journal.h"
 #include "tools/cli.h"
+#include "tools/output_writer.h"
 #include "tools/view_page.h"
 
 namespace {
@@ -42,10 +45,15 @@ int run_view(const std::vector<std::string>& argv) {
   layout.cell_width = parse_count("--cell-width", cell_w, 64, 1920);
   layout.cell_height = parse_count("--cell-height", cell_h, 64, 1080);
   if (out.empty()) out = cli::view_page_path(pos[0]);
-  // Every check before anything is written.
+  // Every check before anything is written. What view reads (the motions, the first one's sidecar and contact
+  // CSV) is never written over, even with --force (io/run_journal.h).
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   std::vector<std::pair<std::string, std::string>> inputs;
   for (const auto& p : pos) inputs.push_back({p, "input motion"});
+  const cli::OutputFiles beside = cli::output_files(pos[0], false);
+  inputs.push_back({beside.json, "sidecar of " + pos[0]});
+  inputs.push_back({beside.csv, "contact CSV of " + pos[0]});
+  for (const auto& [p, role] : inputs) io::note_input(p, role);
   io::check_output_path(out, mode, inputs, "view");
   if (!png.empty()) {
     if (png == out) throw cli::UsageError("[view] --png and -o name the same file");
@@ -57,8 +65,19 @@ int run_view(const std::vector<std::string>& argv) {
   }
   for (const auto& p : pos)
     if (p == out || p == png) throw cli::UsageError(fmt::format("[view] {} is an input; choose another output", p));
-  cli::write_view_page("view", pos, out, mode);
-  if (!png.empty()) cli::render_contact_sheet("view", out, layout, png, mode);
+  // The page and its sheet are one output set: both land or neither (a page whose sheet failed is not left).
+  const cli::ViewPage page = cli::make_view_page("view", pos);
+  std::optional<cli::ContactSheet> sheet;
+  if (!png.empty()) sheet = cli::render_contact_sheet("view", page.html, out, layout);
+  io::OutputSet set("view", mode);
+  set.stage(out, page.html);
+  if (sheet) set.stage(png, sheet->png);
+  set.commit();
+  std::printf("[view] wrote %s: viewer page, %zu motion(s)%s%s\n", out.c_str(), page.motions,
+              page.timeline ? ", id-map timeline" : "", page.contacts ? ", foot contacts" : "");
+  if (sheet)
+    std::printf("[view] wrote %s: contact sheet, %d x %d frames of %dx%d px (%s)\n", png.c_str(), layout.columns,
+                layout.rows, layout.cell_width, layout.cell_height, sheet->frames.c_str());
   return cli::kExitOk;
 }
 
@@ -72,7 +91,9 @@ const std::string kHelp =
     "frame. A malformed BVH gives a page that shows its error. Exit 0 on success, 1 on an error, 2 on a\n"
     "usage error.\n\n"
     "  -o, --output FILE       the page (default: OUT's stem + .html)\n"
-    "  --png FILE              also a PNG contact sheet of the page, from headless Chromium\n"
+    "  --png FILE              also a PNG contact sheet of the page, from headless Chromium (page and\n"
+    "                          sheet are written together or not at all; the browser may take 30 s +\n"
+    "                          10 s per MiB of the page, SKELBLEND_CHROMIUM_TIMEOUT=S sets another limit)\n"
     "  --columns N, --rows N   the sheet's grid (default 4 x 2; frames at fixed intervals)\n"
     "  --cell-width PX, --cell-height PX   one cell's size (default 320 x 240)\n"
     "  --force                 overwrite existing outputs\n\n"

@@ -1,23 +1,30 @@
 // The viewer page builder and the headless Chromium runner (tools/view_page.h, docs/viewer.md).
 #include "tools/view_page.h"
 
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <regex>
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/json.h"
+#include "io/run_journal.h"
 #include "kernels/check.h"
 #include "model/idmap.h"
 #include "tools/output_writer.h"
+#include "tools/signals.h"
 
 namespace sb::cli {
 
@@ -93,7 +100,7 @@ std::string replace_all(std::string s, const std::string& from, const std::strin
 void fill(std::string& page, const std::string& name, const std::string& text, const std::string& verb) {
   const std::string marker = "<!--@" + name + "@-->";
   const auto p = page.find(marker);
-  SB_CHECK(p != std::string::npos, fmt::format("[{}] the viewer template has no {} marker", verb, marker));
+  SB_CHECK(p != std::string::npos, "[{}] the viewer template has no {} marker", verb, marker);
   page.replace(p, marker.size(), text);
 }
 
@@ -105,7 +112,7 @@ std::string pinned_three_version(const std::string& dir, const std::string& verb
   const std::string pkg = read_text(dir + "/package.json", verb.c_str());
   std::smatch m;
   SB_CHECK(std::regex_search(pkg, m, std::regex("\"three\"\\s*:\\s*\"([^\"]+)\"")),
-           fmt::format("[{}] {}/package.json does not pin three", verb, dir));
+           "[{}] {}/package.json does not pin three", verb, dir);
   return m[1];
 }
 
@@ -117,9 +124,9 @@ std::string import_map(const std::string& dir, const std::string& verb) {
     text = replace_all(text, "from './three.core.js'", "from 'three/core'");
     for (const char* rel : {"from './", "from \"./", "from '../", "from \"../", "import('./", "import(\"./"})
       SB_CHECK(text.find(rel) == std::string::npos,
-               fmt::format("[{}] {} imports a relative path ({}...) that the page cannot inline; the viewer is "
-                           "written for three {}: run npm ci --prefix {}",
-                           verb, path, rel, pinned_three_version(dir, verb), dir));
+               "[{}] {} imports a relative path ({}...) that the page cannot inline; the viewer is "
+               "written for three {}: run npm ci --prefix {}",
+               verb, path, rel, pinned_three_version(dir, verb), dir);
     imports.set(mod.specifier, "data:text/javascript;base64," + base64(text));
   }
   Value map = Value::object();
@@ -142,8 +149,7 @@ Value blend_data(const std::string& verb, const std::string& path, const std::st
     for (size_t k = 0; k < names.size(); ++k) ctx.names.push_back(names[k].as_string());
     const model::IdMap map = model::map_from_json(side.at("map"), ctx);
     const int64_t frames = side.at("frames").as_int();
-    SB_CHECK(map.frames == frames,
-             fmt::format("the map has {} frames, the sidecar says frames = {}", map.frames, frames));
+    SB_CHECK(map.frames == frames, "the map has {} frames, the sidecar says frames = {}", map.frames, frames);
     Value b = Value::object();
     b.set("frames", frames);
     b.set("motions", map.motions);
@@ -191,22 +197,21 @@ Value contacts_data(const std::string& verb, const std::string& path, const std:
       p = c + 1;
     }
   };
-  SB_CHECK(!lines.empty(), fmt::format("[{}] {}: empty contact CSV", verb, path));
+  SB_CHECK(!lines.empty(), "[{}] {}: empty contact CSV", verb, path);
   const auto head = split(lines[0]);
-  SB_CHECK(head.size() >= 2 && head[0] == "frame",
-           fmt::format("[{}] {}:1: expected the header 'frame,JOINT,...', got '{}'", verb, path, lines[0]));
+  SB_CHECK(head.size() >= 2 && head[0] == "frame", "[{}] {}:1: expected the header 'frame,JOINT,...', got '{}'", verb,
+           path, lines[0]);
   std::vector<Value> cols(head.size() - 1, Value::array());
   for (size_t i = 1; i < lines.size(); ++i) {
     const auto f = split(lines[i]);
-    SB_CHECK(f.size() == head.size(),
-             fmt::format("[{}] {}:{}: {} fields, the header has {}", verb, path, i + 1, f.size(), head.size()));
-    SB_CHECK(f[0] == std::to_string(i - 1),
-             fmt::format("[{}] {}:{}: expected frame {}, got '{}'", verb, path, i + 1, i - 1, f[0]));
+    SB_CHECK(f.size() == head.size(), "[{}] {}:{}: {} fields, the header has {}", verb, path, i + 1, f.size(),
+             head.size());
+    SB_CHECK(f[0] == std::to_string(i - 1), "[{}] {}:{}: expected frame {}, got '{}'", verb, path, i + 1, i - 1, f[0]);
     for (size_t c = 1; c < f.size(); ++c) {
       char* end = nullptr;
       const double v = std::strtod(f[c].c_str(), &end);
-      SB_CHECK(!f[c].empty() && end && *end == '\0' && std::isfinite(v),
-               fmt::format("[{}] {}:{}: column {} '{}' is not a number", verb, path, i + 1, c + 1, f[c]));
+      SB_CHECK(!f[c].empty() && end && *end == '\0' && std::isfinite(v), "[{}] {}:{}: column {} '{}' is not a number",
+               verb, path, i + 1, c + 1, f[c]);
       cols[c - 1].push(std::round(v * 1e3) / 1e3);
     }
   }
@@ -220,8 +225,6 @@ Value contacts_data(const std::string& verb, const std::string& path, const std:
   d.set("values", values);
   return d;
 }
-
-std::string shell_quote(const std::string& s) { return "'" + replace_all(s, "'", "'\\''") + "'"; }
 
 // file:///abs/path with everything but unreserved characters and '/' percent-encoded.
 std::string file_url(const std::string& path) {
@@ -237,31 +240,96 @@ std::string file_url(const std::string& path) {
 }
 
 struct BrowserRun {
-  int rc;
+  int rc = -1;  // the exit status, -1 when it died of a signal or was stopped
   std::string out;
+  bool timed_out = false;
 };
 
-// One headless Chromium run with networking off and a fresh profile (removed afterwards).
-BrowserRun run_chromium(const std::string& verb, const std::string& exe, const std::string& args) {
-  char tmpl[] = "/tmp/skelblend_chromium_XXXXXX";
-  const char* profile = ::mkdtemp(tmpl);
-  SB_CHECK(profile != nullptr, fmt::format("[{}] cannot create a temporary browser profile", verb));
-  const std::string cmd =
-      "timeout 180 " + shell_quote(exe) +
-      " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic --no-first-run"
-      " --disable-background-networking --disable-component-update --disable-sync --hide-scrollbars"
-      " --user-data-dir=" +
-      shell_quote(profile) + " " + args + " 2>/dev/null";
-  BrowserRun r{-1, ""};
-  if (FILE* p = ::popen(cmd.c_str(), "r")) {
-    char buf[65536];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-    const int st = ::pclose(p);
-    r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+// One headless Chromium run with networking off and the profile `profile`: in a process group of its own
+// (its helper processes too), tracked by the run (io/run_journal.h) so that a signal to skelblend kills the
+// whole group; the group is killed when the browser exits (no helper outlives it) and after `limit_s` seconds.
+BrowserRun run_chromium(const std::string& verb, const std::string& exe, const std::string& profile,
+                        const std::vector<std::string>& args, double limit_s) {
+  std::vector<std::string> argv{exe,
+                                "--headless",
+                                "--no-sandbox",
+                                "--disable-gpu",
+                                "--enable-unsafe-swiftshader",
+                                "--disable-quic",
+                                "--no-first-run",
+                                "--disable-background-networking",
+                                "--disable-component-update",
+                                "--disable-sync",
+                                "--hide-scrollbars",
+                                "--user-data-dir=" + profile};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  int pipefd[2];
+  SB_CHECK(::pipe2(pipefd, O_CLOEXEC) == 0, "[{}] cannot start headless Chromium: pipe: {}", verb,
+           std::strerror(errno));
+  const int null = ::open("/dev/null", O_RDWR | O_CLOEXEC);
+  pid_t pid = -1;
+  {
+    // Forked and tracked under the run's lock: a signal's cleanup either comes first or finds the group.
+    std::lock_guard<std::recursive_mutex> lock(io::run_mutex());
+    pid = ::fork();
+    if (pid == 0) {  // only async-signal-safe calls until exec
+      ::setpgid(0, 0);
+      reset_signals_in_child();
+      ::dup2(null, 0);
+      ::dup2(pipefd[1], 1);
+      ::dup2(null, 2);
+      ::execv(cargv[0], cargv.data());
+      ::_exit(127);
+    }
+    if (pid > 0) {
+      ::setpgid(pid, pid);  // also here, whichever of the two runs first
+      io::track_process_group(pid);
+    }
   }
-  std::error_code ec;
-  std::filesystem::remove_all(profile, ec);
+  const int fork_errno = errno;
+  ::close(pipefd[1]);
+  if (null >= 0) ::close(null);
+  if (pid < 0) {
+    ::close(pipefd[0]);
+    SB_FAIL("[{}] cannot start headless Chromium ({}): fork: {}", verb, exe, std::strerror(fork_errno));
+  }
+  BrowserRun r;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  bool exited = false, eof = false;
+  int status = 0;
+  while (!(exited && eof)) {
+    pollfd pfd{pipefd[0], POLLIN, 0};
+    if (!eof && ::poll(&pfd, 1, 50) > 0) {
+      char buf[65536];
+      const ssize_t n = ::read(pipefd[0], buf, sizeof buf);
+      if (n > 0) r.out.append(buf, static_cast<size_t>(n));
+      if (n == 0 || (n < 0 && errno != EINTR && errno != EAGAIN)) eof = true;
+    } else if (eof) {
+      ::usleep(20000);
+    }
+    if (!exited) {
+      // Exited but not reaped yet (WNOWAIT): its group id cannot be anybody else's while its helpers are killed.
+      siginfo_t info{};
+      if (::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == pid) {
+        ::kill(-pid, SIGKILL);
+        ::waitpid(pid, &status, 0);
+        exited = true;
+      }
+    }
+    if (!(exited && eof) && std::chrono::steady_clock::now() > deadline) {
+      ::kill(-pid, SIGKILL);
+      if (!exited) ::waitpid(pid, &status, 0);
+      exited = true;
+      r.timed_out = true;
+      break;
+    }
+  }
+  io::untrack_process_group(pid);
+  ::close(pipefd[0]);
+  r.rc = !r.timed_out && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
 
@@ -290,20 +358,22 @@ std::string viewer_dir(const std::string& verb) {
     dir = SKELBLEND_VIEWER_SOURCE_DIR;
 #endif
   SB_CHECK(!dir.empty() && is_file(dir + "/page.html") && is_file(dir + "/viewer.js"),
-           fmt::format("[{}] the viewer files (page.html, viewer.js) are not in '{}'; set SKELBLEND_VIEWER_DIR to "
-                       "the source tree's viewer/ folder",
-                       verb, dir));
+           "[{}] the viewer files (page.html, viewer.js) are not in '{}'; set SKELBLEND_VIEWER_DIR to "
+           "the source tree's viewer/ folder",
+           verb, dir);
   const std::string want = pinned_three_version(dir, verb);
   const std::string pkg = dir + "/node_modules/three/package.json";
-  SB_CHECK(is_file(pkg), fmt::format("[{}] three.js is not installed ({} is missing): run `npm ci --prefix {}` "
-                                     "(scripts/setup.sh does this)",
-                                     verb, pkg, dir));
+  SB_CHECK(is_file(pkg),
+           "[{}] three.js is not installed ({} is missing): run `npm ci --prefix {}` "
+           "(scripts/setup.sh does this)",
+           verb, pkg, dir);
   std::smatch m;
   const std::string have_text = read_text(pkg, verb.c_str());
   const bool found = std::regex_search(have_text, m, std::regex("\"version\"\\s*:\\s*\"([^\"]+)\""));
-  SB_CHECK(found && m[1] == want, fmt::format("[{}] {}/node_modules holds three {}, package.json pins {}: run `npm "
-                                              "ci --prefix {}`",
-                                              verb, dir, found ? m[1].str() : "(unknown)", want, dir));
+  SB_CHECK(found && m[1] == want,
+           "[{}] {}/node_modules holds three {}, package.json pins {}: run `npm "
+           "ci --prefix {}`",
+           verb, dir, found ? m[1].str() : "(unknown)", want, dir);
   return dir;
 }
 
@@ -312,7 +382,7 @@ ViewMotion view_motion(const std::string& path, std::string text) {
 }
 
 ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths) {
-  SB_CHECK(!bvh_paths.empty(), fmt::format("[{}] no motion to show", verb));
+  SB_CHECK(!bvh_paths.empty(), "[{}] no motion to show", verb);
   ViewSource src;
   for (const auto& p : bvh_paths) {
     ViewMotion m = view_motion(p, read_text(p, verb.c_str()));
@@ -358,7 +428,7 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
 
   const std::string script = read_text(dir + "/viewer.js", verb.c_str());
   SB_CHECK(script.find("</script") == std::string::npos,
-           fmt::format("[{}] {}/viewer.js contains '</script', which would end its element", verb, dir));
+           "[{}] {}/viewer.js contains '</script', which would end its element", verb, dir);
   std::string page = read_text(dir + "/page.html", verb.c_str());
   fill(page, "TITLE", replace_all(replace_all(replace_all(title, "&", "&amp;"), "<", "&lt;"), ">", "&gt;"), verb);
   fill(page, "STYLE", read_text(dir + "/viewer.css", verb.c_str()), verb);
@@ -373,15 +443,10 @@ std::string view_page_path(const std::string& bvh_path) {
   return f.json.substr(0, f.json.size() - 5) + ".html";
 }
 
-void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path,
-                     io::Replace mode) {
+ViewPage make_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths) {
   const std::string dir = viewer_dir(verb);
   const ViewSource src = read_view_source(verb, bvh_paths);
-  const std::string page = build_view_page(verb, src, dir);
-  io::write_file_atomic(html_path, page, verb.c_str(), mode);
-  std::printf("[%s] wrote %s: viewer page, %zu motion(s)%s%s\n", verb.c_str(), html_path.c_str(), src.motions.size(),
-              src.sidecar_path.empty() ? "" : ", id-map timeline", src.contacts_path.empty() ? "" : ", foot contacts");
-  std::fflush(stdout);
+  return {build_view_page(verb, src, dir), src.motions.size(), !src.sidecar_path.empty(), !src.contacts_path.empty()};
 }
 
 std::optional<std::string> find_chromium() {
@@ -403,44 +468,73 @@ std::optional<std::string> find_chromium() {
   return std::nullopt;
 }
 
-void render_contact_sheet(const std::string& verb, const std::string& html_path, const SheetLayout& l,
-                          const std::string& png_path, io::Replace mode) {
+double chromium_time_limit(size_t page_bytes) {
+  if (const char* env = std::getenv("SKELBLEND_CHROMIUM_TIMEOUT"); env && *env) {
+    char* end = nullptr;
+    const double v = std::strtod(env, &end);
+    if (end && *end == '\0' && std::isfinite(v) && v > 0) return v;
+  }
+  return 30.0 + 10.0 * static_cast<double>(page_bytes) / (1024.0 * 1024.0);
+}
+
+ContactSheet render_contact_sheet(const std::string& verb, const std::string& html, const std::string& page_name,
+                                  const SheetLayout& l) {
   const auto exe = find_chromium();
-  SB_CHECK(exe.has_value(), fmt::format("[{}] --png needs headless Chromium: install it (apt-get install -y chromium, "
-                                        "or scripts/setup.sh) or set SKELBLEND_CHROMIUM",
-                                        verb));
+  SB_CHECK(exe.has_value(),
+           "[{}] --png needs headless Chromium: install it (apt-get install -y chromium, or scripts/setup.sh) or set "
+           "SKELBLEND_CHROMIUM",
+           verb);
+  // A private directory (tracked by the run: removed on every exit path, a signal's included) holds the
+  // browser's profile, a copy of the page and the screenshot; the outputs themselves are written by the caller.
+  char tmpl[] = "/tmp/skelblend_chromium_XXXXXX";
+  std::string work;
+  {
+    std::lock_guard<std::recursive_mutex> lock(io::run_mutex());
+    const char* d = ::mkdtemp(tmpl);
+    SB_CHECK(d != nullptr, "[{}] cannot create a temporary browser directory: {}", verb, std::strerror(errno));
+    work = d;
+    io::track_temp_dir(work);
+  }
+  struct Remove {
+    std::string dir;
+    ~Remove() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+      io::untrack_temp(dir);
+    }
+  } remove{work};
+  const std::string page = work + "/page.html", shot = work + "/sheet.png";  // Chromium picks PNG by the ending
+  io::write_file_atomic(page, html, verb.c_str(), io::Replace::never);
+  const double limit = chromium_time_limit(html.size());
+  auto timed_out = [&](const char* what) {
+    return fmt::format(
+        "[{}] headless Chromium ({}) did not finish {} {} within {:.0f} s (the limit for a page of {:.1f} MiB: 30 s + "
+        "10 s per MiB, or SKELBLEND_CHROMIUM_TIMEOUT); it was stopped and nothing was written",
+        verb, *exe, what, page_name, limit, static_cast<double>(html.size()) / (1024.0 * 1024.0));
+  };
   const std::string url =
-      file_url(html_path) + fmt::format("#sheet={}x{}&cell={}x{}", l.columns, l.rows, l.cell_width, l.cell_height);
+      file_url(page) + fmt::format("#sheet={}x{}&cell={}x{}", l.columns, l.rows, l.cell_width, l.cell_height);
   // First the DOM: the page's status and the sheet's size; then the screenshot at exactly that size.
-  const std::string budget = " --virtual-time-budget=20000 ";
-  BrowserRun dom = run_chromium(verb, *exe, budget + "--window-size=800,600 --dump-dom " + shell_quote(url));
+  const std::string budget = "--virtual-time-budget=20000";
+  BrowserRun dom =
+      run_chromium(verb, *exe, work + "/profile", {budget, "--window-size=800,600", "--dump-dom", url}, limit);
+  if (dom.timed_out) throw sb::Error(timed_out("rendering"));
   const std::string status = body_attribute(dom.out, "data-status");
-  SB_CHECK(dom.rc == 0 && !status.empty(),
-           fmt::format("[{}] headless Chromium ({}) did not render {} (exit {})", verb, *exe, html_path, dom.rc));
-  SB_CHECK(status == "ready", fmt::format("[{}] the page {} reports {}", verb, html_path, status));
+  SB_CHECK(dom.rc == 0 && !status.empty(), "[{}] headless Chromium ({}) did not render {} (exit {})", verb, *exe,
+           page_name, dom.rc);
+  SB_CHECK(status == "ready", "[{}] the page {} reports {}", verb, page_name, status);
   std::smatch m;
   const std::string size = body_attribute(dom.out, "data-sheet");
-  SB_CHECK(std::regex_match(size, m, std::regex("(\\d+)x(\\d+)")),
-           fmt::format("[{}] the page {} gave no sheet size", verb, html_path));
-  // Chromium picks the format from the ending: the temporary name keeps ".png".
-  const std::string tmp = png_path + ".tmp" + std::to_string(::getpid()) + ".png";
-  BrowserRun shot = run_chromium(verb, *exe,
-                                 budget + fmt::format("--window-size={},{} ", m[1].str(), m[2].str()) +
-                                     "--screenshot=" + shell_quote(tmp) + " " + shell_quote(url));
-  if (shot.rc != 0 || !is_file(tmp)) {
-    std::remove(tmp.c_str());
-    throw sb::Error(
-        fmt::format("[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe, html_path, shot.rc));
-  }
-  try {
-    io::publish(tmp, png_path, mode, verb.c_str());  // never over a file unless --force, never over a non-file
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  std::printf("[%s] wrote %s: contact sheet, %d x %d frames of %dx%d px (%s)\n", verb.c_str(), png_path.c_str(),
-              l.columns, l.rows, l.cell_width, l.cell_height, body_attribute(dom.out, "data-frame").c_str());
-  std::fflush(stdout);
+  SB_CHECK(std::regex_match(size, m, std::regex("(\\d+)x(\\d+)")), "[{}] the page {} gave no sheet size", verb,
+           page_name);
+  BrowserRun run = run_chromium(
+      verb, *exe, work + "/profile",
+      {budget, fmt::format("--window-size={},{}", m[1].str(), m[2].str()), "--screenshot=" + shot, url}, limit);
+  if (run.timed_out) throw sb::Error(timed_out("the screenshot of"));
+  SB_CHECK(run.rc == 0 && is_file(shot), "[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe,
+           page_name, run.rc);
+  const std::vector<uint8_t> png = io::read_file_bytes(shot, verb.c_str());
+  return {std::string(png.begin(), png.end()), body_attribute(dom.out, "data-frame")};
 }
 
 }  // namespace sb::cli

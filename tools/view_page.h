@@ -39,11 +39,16 @@ ViewSource read_view_source(const std::string& verb, const std::vector<std::stri
 // The complete HTML page. Errors (a broken sidecar or CSV) name the file and line.
 std::string build_view_page(const std::string& verb, const ViewSource& src, const std::string& viewer_dir);
 
-// Writes the page for OUT.bvh beside it (the verbs' --view): HTML path = output's stem + ".html".
+// The page's file name for OUT.bvh (the verbs' --view): the output's stem + ".html".
 std::string view_page_path(const std::string& bvh_path);
-// The page is never written over an existing file unless `mode` allows it (io/atomic_file.h).
-void write_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths, const std::string& html_path,
-                     io::Replace mode);
+
+// The page of `skelblend view` for these files (read_view_source + build_view_page) and what it shows.
+struct ViewPage {
+  std::string html;
+  size_t motions = 0;
+  bool timeline = false, contacts = false;
+};
+ViewPage make_view_page(const std::string& verb, const std::vector<std::string>& bvh_paths);
 
 // Headless Chromium: $SKELBLEND_CHROMIUM, else chromium / chromium-browser / google-chrome on PATH.
 std::optional<std::string> find_chromium();
@@ -51,9 +56,20 @@ std::optional<std::string> find_chromium();
 struct SheetLayout {
   int columns = 4, rows = 2, cell_width = 320, cell_height = 240;
 };
-// Renders the page's contact sheet (#sheet=CxR&cell=WxH) to `png_path` with headless Chromium (networking
-// off). Throws with the page's own message when the page reports an error.
-void render_contact_sheet(const std::string& verb, const std::string& html_path, const SheetLayout& layout,
-                          const std::string& png_path, io::Replace mode);
+// How long one headless Chromium run on a page of `page_bytes` may take (docs/viewer.md): 30 s + 10 s per
+// MiB of the page; SKELBLEND_CHROMIUM_TIMEOUT (seconds) replaces the formula.
+double chromium_time_limit(size_t page_bytes);
+
+struct ContactSheet {
+  std::string png;     // the PNG file's bytes
+  std::string frames;  // the frames drawn, comma-separated (the page's data-frame)
+};
+// Renders the contact sheet (#sheet=CxR&cell=WxH) of the page `html` with headless Chromium (networking off;
+// the page, profile and screenshot in a private temp directory, removed afterwards). The browser runs in a
+// process group of its own that is killed when it exits, when it takes longer than chromium_time_limit, and
+// when skelblend gets a signal. Throws with the page's own message when the page reports an error; writes no
+// output (the caller stages page and PNG as one io::OutputSet). `page_name` is for the messages.
+ContactSheet render_contact_sheet(const std::string& verb, const std::string& html, const std::string& page_name,
+                                  const SheetLayout& layout);
 
 }  // namespace sb::cli

@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 #include <cstdint>
 #include <cstdlib>
+#include <filesystem>
 #include <regex>
 #include <string>
 
@@ -208,6 +209,7 @@ TEST_CASE("viewer: view --png writes the contact sheet the page draws", "[viewer
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("reports error: Boxing_Toes.bvh: line 3199"));
   CHECK_FALSE(io::path_exists(d + "/m.png"));
+  CHECK_FALSE(io::path_exists(d + "/m.html"));  // page and sheet land together or not at all
 }
 
 TEST_CASE("viewer: view says what to run when three.js is missing", "[viewer]") {
@@ -299,4 +301,22 @@ TEST_CASE("viewer: a broken sidecar or contact CSV beside the BVH is an error na
   CHECK_THAT(r.out, Catch::Contains("id-map timeline, foot contacts"));
   // The resolved weights are in the page: 30 rows of motion 0.
   CHECK_THAT(slurp(d + "/x.html"), Catch::Contains("\"blend\":{\"frames\":30,\"motions\":2"));
+}
+
+TEST_CASE("viewer: braces in a file name or a CSV header reach the error message unchanged", "[viewer]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  // The messages are formatted once: '{' and '}' of a path or of the file's text are never a format.
+  const std::string d = temp_dir() + "/a{}b{";
+  REQUIRE(std::filesystem::create_directory(d));
+  io::write_file_atomic(d + "/x.bvh", slurp(data + "/ganimator/Xia/normal.bvh"));
+  io::write_file_atomic(d + "/x.contacts.csv", "oops{,LeftToe\n0,1\n");
+  auto r = run_cli("view '" + d + "/x.bvh'");
+  CHECK(r.rc == 1);
+  CHECK(r.err == "[view] " + d + "/x.contacts.csv:1: expected the header 'frame,JOINT,...', got 'oops{,LeftToe'\n");
+  io::write_file_atomic(d + "/x.contacts.csv", "frame,Left}Toe\n0,{}\n");
+  r = run_cli("view '" + d + "/x.bvh'");
+  CHECK(r.rc == 1);
+  CHECK(r.err == "[view] " + d + "/x.contacts.csv:2: column 2 '{}' is not a number\n");
+  CHECK_FALSE(io::path_exists(d + "/x.html"));
 }
