@@ -37,12 +37,8 @@ BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
   const model::Settings st(m.options);
   b.foot_fixed = st.foot_fix;
   if (b.foot_fixed) {
-    model::FootFixOptions fo;
-    fo.iterations = st.foot_fix_iters;
-    fo.lr = st.foot_fix_lr;
-    fo.window = st.foot_fix_window;
-    model::FootFixResult res =
-        model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);
+    model::FootFixResult res = model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion,
+                                                        b.decoded.decoded.contacts, st.foot_fix_with);
     b.final_motion = std::move(res.motion);
     b.report = std::move(res.report);
   }
@@ -113,15 +109,28 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
   Value ff = Value::object();
   ff.set("applied", b.foot_fixed);
   if (b.foot_fixed) {
-    ff.set("iterations", static_cast<int64_t>(b.report.iterations));
-    ff.set("loss_first", num(b.report.loss_first));
-    ff.set("loss_last", num(b.report.loss_last));
+    ff.set("method", b.report.method);
+    if (b.report.method == "ganimator") {
+      ff.set("iterations", static_cast<int64_t>(b.report.iterations));
+      ff.set("loss_first", num(b.report.loss_first));
+      ff.set("loss_last", num(b.report.loss_last));
+    } else {
+      ff.set("changed_frames", static_cast<int64_t>(b.report.changed_frames));
+      ff.set("residual_max", num(b.report.residual_max));
+      ff.set("jerk_added_max", num(b.report.jerk_added_max));
+      ff.set("pose_change_max", num(b.report.pose_change_max));
+    }
     Value cs = Value::array();
     for (const auto& c : b.report.contacts) {
       Value o = Value::object();
       o.set("joint", c.name);
       o.set("runs", static_cast<int64_t>(c.runs));
       o.set("contact_frames", static_cast<int64_t>(c.contact_frames));
+      o.set("pinned_frames", static_cast<int64_t>(c.pinned_frames));
+      if (b.report.method == "robust") {
+        o.set("dropped_runs", static_cast<int64_t>(c.dropped_runs));
+        o.set("reverted_runs", static_cast<int64_t>(c.reverted_runs));
+      }
       o.set("slide_before", num(c.slide_before));
       o.set("slide_after", num(c.slide_after));
       o.set("step_before", num(c.step_before));

@@ -59,6 +59,7 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
     SB_CHECK(s.skeleton.num_joints() == J && s.skeleton.names == plan_.skeleton.names,
              "[eval] source '{}' has another skeleton than the output", s.name);
     gt_.push_back(eval_features(s.features, s.skeleton.num_joints(), plan_.orthonormalise));
+    poses_.push_back(pose_frames(io::forward_kinematics(s.skeleton, s.motion), body_height(s.skeleton)));
   }
   std::vector<bool> involved(sources_.size(), false);
   for (const EvalPart& p : plan_.parts) {
@@ -164,6 +165,40 @@ void Evaluator::add(const std::vector<EvalOutput>& outs) {
         ap.dp_infeasible += 1;
       }
     }
+  // Nearest poses of every (output, part) pair against every source, in parallel over pairs (each pair's
+  // search then runs on one thread), summed afterwards in pair order.
+  const double height = body_height(plan_.skeleton);
+  std::vector<Eigen::MatrixXd> out_poses(outs.size());
+  for (size_t o = 0; o < outs.size(); ++o)
+    out_poses[o] = pose_frames(io::forward_kinematics(plan_.skeleton, outs[o].motion), height);
+  const size_t P = plan_.parts.size(), S = sources_.size();
+  std::vector<NearestPoses> near(outs.size() * P * S);
+#pragma omp parallel for schedule(static)
+  for (int64_t q = 0; q < static_cast<int64_t>(near.size()); ++q) {
+    const size_t o = static_cast<size_t>(q) / (P * S), i = (static_cast<size_t>(q) / S) % P,
+                 k = static_cast<size_t>(q) % S;
+    const EvalPart& p = plan_.parts[i];
+    near[q] = nearest_poses(out_poses[o].middleCols(p.start, p.frames), poses_[k]);
+  }
+  for (size_t o = 0; o < outs.size(); ++o)
+    for (size_t i = 0; i < P; ++i) {
+      EvalAccum::Part& ap = acc_.parts[i];
+      const int own = plan_.parts[i].source;
+      const NearestPoses& mine = near[(o * P + i) * S + own];
+      for (int64_t t = 0; t < plan_.parts[i].frames; ++t) {
+        ap.pose_own_sum += mine.a_to_b[t];
+        double other = std::numeric_limits<double>::infinity();
+        for (size_t k = 0; k < S; ++k)
+          if (static_cast<int>(k) != own) other = std::min(other, near[(o * P + i) * S + k].a_to_b[t]);
+        if (std::isfinite(other)) {
+          ap.pose_other_sum += other;
+          ++ap.pose_other_frames;
+        }
+      }
+      ap.pose_frames += plan_.parts[i].frames;
+      for (double d : mine.b_to_a) ap.pose_coverage.hits += d < kPoseCoverageThreshold;
+      ap.pose_coverage.windows += static_cast<int64_t>(mine.b_to_a.size());
+    }
   // Kinematics per output, summed in output order.
   for (const EvalOutput& out : outs) {
     const io::FkResult fk = io::forward_kinematics(plan_.skeleton, out.motion);
@@ -225,7 +260,7 @@ namespace {
 
 struct Headline {
   double gt2gen = kNaN, gen2gt = kNaN, global = kNaN, local = kNaN, vel = kNaN, acc = kNaN, jerk = kNaN,
-         jerk_p99 = kNaN, skate_out = kNaN, skate_src = kNaN;
+         jerk_p99 = kNaN, skate_out = kNaN, skate_src = kNaN, pose_own = kNaN, pose_other = kNaN, pose_cov = kNaN;
 };
 
 Headline headline(const EvalAccum& a) {
@@ -245,6 +280,20 @@ Headline headline(const EvalAccum& a) {
   }
   h.gt2gen = g2g.percent();
   h.gen2gt = gen.percent();
+  double po = 0, pt = 0;
+  int64_t pf = 0, ptf = 0;
+  WindowCount pc;
+  for (const auto& p : a.parts) {
+    po += p.pose_own_sum;
+    pf += p.pose_frames;
+    pt += p.pose_other_sum;
+    ptf += p.pose_other_frames;
+    pc.hits += p.pose_coverage.hits;
+    pc.windows += p.pose_coverage.windows;
+  }
+  h.pose_own = pf > 0 ? po / static_cast<double>(pf) : kNaN;
+  h.pose_other = ptf > 0 ? pt / static_cast<double>(ptf) : kNaN;
+  h.pose_cov = pc.percent();
   h.local = lw > 0 ? ls / static_cast<double>(lw) : kNaN;
   h.global = df > 0 ? ds / static_cast<double>(df) : kNaN;
   double vs = 0, as = 0, js = 0;
@@ -286,6 +335,14 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
   r.set("coverage_gen2gt", num(h.gen2gt));
   r.set("global_diversity", num(h.global));
   r.set("local_diversity", num(h.local));
+  {
+    Value o = Value::object();
+    o.set("own", num(h.pose_own));
+    o.set("other", num(h.pose_other));
+    o.set("coverage", num(h.pose_cov));
+    o.set("threshold", kPoseCoverageThreshold);
+    r.set("pose_distance", o);
+  }
   if (hd.reconstruction_error.empty()) {
     r.set("reconstruction_error", Value());
   } else {
@@ -362,6 +419,10 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
     e.set("coverage_gen2gt", num(p.gen2gt.percent()));
     e.set("global_diversity", num(p.dp_frames > 0 ? p.dp_sum / static_cast<double>(p.dp_frames) : kNaN));
     e.set("local_diversity", num(p.local_windows > 0 ? p.local_sum / static_cast<double>(p.local_windows) : kNaN));
+    e.set("pose_own", num(p.pose_frames > 0 ? p.pose_own_sum / static_cast<double>(p.pose_frames) : kNaN));
+    e.set("pose_other",
+          num(p.pose_other_frames > 0 ? p.pose_other_sum / static_cast<double>(p.pose_other_frames) : kNaN));
+    e.set("pose_coverage", num(p.pose_coverage.percent()));
     parts.push(e);
   }
   r.set("parts", parts);
@@ -381,6 +442,9 @@ std::string report_table(const EvalAccum& a, const EvalHeader& hd) {
   row("coverage gen2gt (%)", cell(h.gen2gt, 1));
   row("global diversity", cell(h.global));
   row("local diversity", cell(h.local));
+  row("pose distance own / other", cell(h.pose_own) + " / " + cell(h.pose_other) + " body heights");
+  row("pose coverage (%)",
+      cell(h.pose_cov, 1) + fmt::format(" (clip frames within {} body heights)", kPoseCoverageThreshold));
   for (const auto& [name, v] : hd.reconstruction_error) row("reconstruction x1e5 " + name, cell(v));
   for (const auto& w : a.windows) {
     const std::string where =

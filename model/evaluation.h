@@ -17,6 +17,7 @@
 #include "model/idmap.h"
 #include "model/metrics.h"
 #include "model/motion_metrics.h"
+#include "model/pose_distance.h"
 
 namespace sb::model {
 
@@ -69,6 +70,12 @@ struct EvalAccum {
     int64_t local_windows = 0;
     double dp_sum = 0;  // sum over samples of G(L)
     int64_t dp_frames = 0, dp_infeasible = 0;
+    // Nearest-pose distances (model/pose_distance.h, body heights) summed over the part's frames and
+    // samples: to the clip the part plays, and to the nearest of the other clips (none: not counted);
+    // pose coverage: the part's clip frames with a part frame within kPoseCoverageThreshold.
+    double pose_own_sum = 0, pose_other_sum = 0;
+    int64_t pose_frames = 0, pose_other_frames = 0;
+    WindowCount pose_coverage;
   };
   struct Window {
     EvalSwitch sw;
@@ -105,7 +112,8 @@ class Evaluator {
  private:
   EvalPlan plan_;
   const std::vector<EvalSource>& sources_;
-  std::vector<Eigen::MatrixXd> gt_;  // eval features per source
+  std::vector<Eigen::MatrixXd> gt_;     // eval features per source
+  std::vector<Eigen::MatrixXd> poses_;  // pose frames per source (model/pose_distance.h)
   std::vector<int> l2_;
   EvalAccum acc_;
   Eigen::MatrixXd vel_sum_, acc_sum_;  // summed curves over samples

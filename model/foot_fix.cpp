@@ -1,7 +1,7 @@
-// The foot-contact fix of SPEC §9 (model/foot_fix.h): contact pinning and blending in plain double on
-// io's FK, then the IK by the engine's Adam on a loss whose gradient is a hand-written adjoint of the
-// Gram-Schmidt decoding and the FK (no graph per step); the same loss built from engine ops is kept as its
-// autograd oracle. Checked by tests/model/test_foot_fix.cpp (the adjoint against autograd, among others).
+// The foot-contact fix's entry point and GANimator's method, SPEC §9 (model/foot_fix.h): contact pinning and blending
+// in plain double on io's FK, then the IK by the engine's Adam on a loss whose gradient is a hand-written adjoint of
+// the Gram-Schmidt decoding and the FK (no graph per step); the same loss built from engine ops is kept as its autograd
+// oracle. Checked by tests/model/test_foot_fix.cpp (the adjoint against autograd, among others).
 #include "model/foot_fix.h"
 
 #include <algorithm>
@@ -319,31 +319,42 @@ Eigen::MatrixXd joint_track(const io::FkResult& fk, int j) {
 
 }  // namespace
 
-FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts,
-                                const FootFixOptions& opt) {
+void check_foot_fix_input(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts) {
   const int J = sk.num_joints(), nc = sk.num_contacts(), T = motion.frames;
   SB_CHECK(J >= 1, "[foot_fix] the skeleton has no joints");
   SB_CHECK(static_cast<int>(sk.parents.size()) == J && static_cast<int>(sk.offsets.size()) == J,
            "[foot_fix] the skeleton holds {} parents / {} offsets for {} joints", sk.parents.size(), sk.offsets.size(),
            J);
-  // FK and its adjoint walk the parents: they must be a tree in index order (a model file's skeleton is
-  // checked when loaded; this keeps the IK safe on any skeleton it is handed).
   for (int j = 0; j < J; ++j)
     SB_CHECK(j == 0 ? sk.parents[0] == -1 : sk.parents[j] >= 0 && sk.parents[j] < j,
              "[foot_fix] joint {} has parent {}; parents must be lower indices, the root's -1", j, sk.parents[j]);
   SB_CHECK(contacts.rows() == nc && contacts.cols() == T, "[foot_fix] expected contacts {} x {}, got {} x {}", nc, T,
            contacts.rows(), contacts.cols());
-  SB_CHECK(opt.iterations >= 0, "[foot_fix] expected iterations >= 0, got {}", opt.iterations);
-  SB_CHECK(opt.window >= 0, "[foot_fix] expected a window >= 0, got {}", opt.window);
-  SB_CHECK(std::isfinite(opt.lr) && opt.lr > 0, "[foot_fix] expected a learning rate > 0, got {}", opt.lr);
-  SB_CHECK(std::isfinite(opt.unit) && opt.unit > 0, "[foot_fix] expected a length unit > 0, got {}", opt.unit);
   SB_CHECK(contacts.allFinite(), "[foot_fix] the contact signal holds a non-finite value");
   for (int c = 0; c < nc; ++c)
     SB_CHECK(sk.contacts[c] >= 0 && sk.contacts[c] < J, "[foot_fix] contact {} names joint {} of {}", c, sk.contacts[c],
              J);
+}
+
+FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts,
+                                const FootFixOptions& opt) {
+  check_foot_fix_input(sk, motion, contacts);
+  return opt.method == FootFixMethod::robust ? fix_foot_contacts_robust(sk, motion, contacts, opt)
+                                             : fix_foot_contacts_ganimator(sk, motion, contacts, opt);
+}
+
+FootFixResult fix_foot_contacts_ganimator(const io::Skeleton& sk, const io::Motion& motion,
+                                          const Eigen::MatrixXd& contacts, const FootFixOptions& opt) {
+  check_foot_fix_input(sk, motion, contacts);
+  const int J = sk.num_joints(), nc = sk.num_contacts(), T = motion.frames;
+  SB_CHECK(opt.iterations >= 0, "[foot_fix] expected iterations >= 0, got {}", opt.iterations);
+  SB_CHECK(opt.window >= 0, "[foot_fix] expected a window >= 0, got {}", opt.window);
+  SB_CHECK(std::isfinite(opt.lr) && opt.lr > 0, "[foot_fix] expected a learning rate > 0, got {}", opt.lr);
+  SB_CHECK(std::isfinite(opt.unit) && opt.unit > 0, "[foot_fix] expected a length unit > 0, got {}", opt.unit);
 
   FootFixResult res;
   res.motion = motion;
+  res.report.method = "ganimator";
   const io::FkResult fk = io::forward_kinematics(sk, motion);  // also checks the motion's sizes
 
   // Steps 1-2 per contact; targets = FK of all joints with the contact joints replaced.
@@ -359,6 +370,7 @@ FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion
     rc.name = j < static_cast<int>(sk.names.size()) ? sk.names[j] : std::string();
     rc.runs = static_cast<int>(contact_runs(masks[c]).size());
     rc.contact_frames = static_cast<int>(std::count(masks[c].begin(), masks[c].end(), true));
+    rc.pinned_frames = rc.contact_frames;
     any_contact += rc.contact_frames;
     const Eigen::MatrixXd track = joint_track(fk, j);
     std::tie(rc.slide_before, rc.step_before) = contact_slide(track, masks[c]);

@@ -1,9 +1,18 @@
-// The foot-contact fix of SPEC §9 (GANimator's method) applied to an exported motion: pin each contact
-// run of each contact joint to its mean position, blend the frames next to the runs towards the pins with
-// alpha(u) = 2u^3 - 3u^2 + 1, then IK by Adam over the 6D rotations and the per-frame root differences so
-// that the FK of all joints meets those targets. Checked by tests/model/test_foot_fix.cpp (the blend
-// weights on a hand-made contact pattern, the IK gradient against autograd, a synthetic sliding foot, a
-// real clip).
+// The foot-contact fix applied to an exported motion, two methods (`foot_fix = robust | ganimator`):
+// - robust (the default, model/foot_fix_robust.cpp): pins only contacts the kinematics agree with (the
+//   generator's label AND a slow foot, with hysteresis; short runs dropped), moves each pinned foot by a
+//   displacement that eases in and out with a continuous velocity over a window sized to the displacement,
+//   keeps every target within the leg's reach, solves a damped least-squares IK on the leg chains only
+//   (root and the rest of the body unchanged), and leaves raw every pinned run whose neighbourhood ends up
+//   with more jerk or a further pose than the raw motion's beyond a stated margin, so it cannot add a pop.
+// - ganimator (SPEC §9, GANimator's method, for reproduction): pin each contact run of each contact joint
+//   to its mean position, blend the frames next to the runs towards the pins with alpha(u) = 2u^3 - 3u^2 +
+//   1, then IK by Adam over the 6D rotations and the per-frame root differences so that the FK of all
+//   joints meets those targets.
+// Checked by tests/model/test_foot_fix.cpp (GANimator's method: the blend weights on a hand-made contact
+// pattern, the IK gradient against autograd, a synthetic sliding foot, a real clip) and
+// tests/model/test_foot_fix_robust.cpp (contact gating, the eased displacement, leg chains, the IK, the
+// final check on a mislabelled contact, real clips).
 #pragma once
 #include <Eigen/Dense>
 #include <string>
@@ -15,7 +24,33 @@
 
 namespace sb::model {
 
+enum class FootFixMethod { robust, ganimator };
+
 struct FootFixOptions {
+  FootFixMethod method = FootFixMethod::robust;
+
+  // ---- robust (lengths in metres, speeds in metres per frame at the motion's rate)
+  // A frame labelled in contact is pinnable only while the foot moves slower than gate x the skeleton's
+  // contact threshold (the speed below which the training labels say contact); a pinned run starts and
+  // ends at frames slower than enter x threshold (hysteresis) and lasts min_run frames. A foot that drifts
+  // more than max_drift x threshold from where its run began is re-planted there (a new run).
+  double gate = 1.0, enter = 0.5, max_drift = 2.0;
+  int min_run = 3;
+  // The displacement that moves a foot onto its pin eases in before the run and out after it over a window
+  // sized so that it adds at most about ease_speed x threshold of foot speed and ease_jerk x threshold
+  // (per frame^2) of jerk, within [min_window, max_window]; a re-planted foot glides as long between pins.
+  double ease_speed = 0.5, ease_jerk = 0.1;
+  int min_window = 4, max_window = 30;
+  // Targets stay within reach x the chain's straight length from the top of the leg chain.
+  double reach = 0.98;
+  // The final check, per pinned run over its eased neighbourhood: the run is dropped (its stretch left raw)
+  // when the fixed leg's peak jerk there exceeds both (1 + jerk_rel) x the raw leg's there + jerk_abs
+  // (m/frame^3) and the raw leg's own 99th percentile over the whole motion (the fix may smooth a foot
+  // into a stop, but never beyond the jerk the motion already has), or when the mean pose distance to the
+  // raw frames exceeds pose_margin body heights.
+  double jerk_rel = 0.1, jerk_abs = 0.001, pose_margin = 0.01;
+
+  // ---- ganimator
   int iterations = 500;  // Adam steps of the IK (SPEC §9: 500)
   double lr = 1e-3;      // Adam learning rate (betas 0.9 / 0.999, eps 1e-8)
   int window = 5;        // L: frames on each side of a run blended towards its pin
@@ -31,19 +66,27 @@ struct FootFixOptions {
 struct ContactFixReport {
   int joint = -1;          // kept-joint index of the contact
   std::string name;        // its name
-  int runs = 0;            // maximal contact runs pinned
-  int contact_frames = 0;  // frames with contact > 0.5
-  // Slide: the largest distance, over the runs, of the foot from its own mean position within the run
-  // (metres) — 0 for a foot that stands still, whatever the spot; before = input, after = fixed motion.
+  int runs = 0;            // contact runs pinned (robust: after the gate and the final check)
+  int contact_frames = 0;  // frames labelled in contact (> 0.5)
+  int pinned_frames = 0;   // frames pinned (ganimator: = contact_frames)
+  int dropped_runs = 0;    // robust: labelled runs not pinned (too fast, too short)
+  int reverted_runs = 0;   // robust: pinned runs the final check left raw
+  // Slide: the largest distance, over the pinned runs, of the foot from its own mean position within the
+  // run (metres) — 0 for a foot that stands still, whatever the spot; before = input, after = fixed motion.
   double slide_before = 0, slide_after = 0;
-  // The largest frame-to-frame step of the foot between two contact frames of one run (metres / frame).
+  // The largest frame-to-frame step of the foot between two frames of one pinned run (metres / frame).
   double step_before = 0, step_after = 0;
 };
 
 struct FootFixReport {
+  std::string method;                      // "robust" | "ganimator"
   std::vector<ContactFixReport> contacts;  // in the skeleton's contact order
-  int iterations = 0;                      // Adam steps taken (0 when nothing was in contact)
-  double loss_first = 0, loss_last = 0;    // IK loss at the first and the last step (in IK units^2)
+  int iterations = 0;                      // ganimator: Adam steps taken (0 when nothing was in contact)
+  double loss_first = 0, loss_last = 0;    // ganimator: IK loss at the first and the last step (IK units^2)
+  // robust: the frames whose pose changed, the largest target error left by the IK (metres; 0 when all
+  // reached) and the checks' largest peak-jerk increase (m/frame^3) and pose change (body heights) kept.
+  int changed_frames = 0;
+  double residual_max = 0, jerk_added_max = 0, pose_change_max = 0;
 };
 
 struct FootFixResult {
@@ -51,14 +94,50 @@ struct FootFixResult {
   FootFixReport report;
 };
 
-// The whole fix. contacts: n_c x T, channel 0 of each contact entity (not thresholded; > 0.5 is contact),
-// row c belonging to joint sk.contacts[c] (two rows naming one joint: the later row's targets win). A
-// motion with no contact frame at all is returned unchanged (there is nothing to pin, and the IK's
-// regularisers alone would only perturb it).
+// The whole fix, by opt.method. contacts: n_c x T, channel 0 of each contact entity (not thresholded;
+// > 0.5 is contact), row c belonging to joint sk.contacts[c] (two rows naming one joint: the later row's
+// targets win). A motion with no contact frame at all is returned unchanged (there is nothing to pin, and
+// the IK's regularisers alone would only perturb it).
 FootFixResult fix_foot_contacts(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts,
                                 const FootFixOptions& opt = {});
+// Checks shared by both methods: a tree in index order (FK and its adjoint walk the parents; a model
+// file's skeleton is checked when loaded, this keeps the fix safe on any skeleton it is handed), contact
+// rows that name joints, and a finite contact signal of the motion's length.
+void check_foot_fix_input(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts);
+FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion& motion,
+                                       const Eigen::MatrixXd& contacts, const FootFixOptions& opt);
+FootFixResult fix_foot_contacts_ganimator(const io::Skeleton& sk, const io::Motion& motion,
+                                          const Eigen::MatrixXd& contacts, const FootFixOptions& opt);
 
-// ---- the pieces, exposed for tests ------------------------------------------------------------------
+// ---- the robust method's pieces, exposed for tests (model/foot_fix_robust.cpp) ------------------------
+
+// The frames of one contact that the robust fix pins: labels > 0.5 and speed |p_t - p_{t-1}| < gate x
+// threshold (speed[0] = speed[1]), runs trimmed to start and end at frames slower than enter x threshold,
+// cut where the foot leaves max_drift x threshold around the run's first frame (the next run starts
+// min_window frames later), runs shorter than min_run dropped. positions: T x 3, the contact joint's.
+// dropped counts the labelled runs left without any pinned frame.
+std::vector<bool> pinnable_frames(const std::vector<bool>& labelled, const Eigen::MatrixXd& positions, double threshold,
+                                  const FootFixOptions& opt, int* dropped = nullptr);
+
+// Frames an ease of `distance` metres needs (see FootFixOptions::ease_speed, ease_jerk).
+int ease_frames(double distance, double threshold, const FootFixOptions& opt);
+
+// The displacement field of one coordinate: value[t] where fixed[t], elsewhere the minimiser of the sum
+// of squared third differences over the whole sequence (a discrete quintic spline: continuous in velocity
+// and acceleration at the fixed frames, so the ease adds as little jerk as it can). Frames to be held at
+// zero are passed as fixed with value 0.
+std::vector<double> smooth_fill(const std::vector<double>& value, const std::vector<bool>& fixed);
+
+// The leg chains: each contact's nearest ancestors, at most three (hip, knee, ankle), stopping before the
+// root and before any joint with two or more children; contacts whose chains share a joint are one leg.
+struct LegChain {
+  std::vector<int> contacts;  // contact rows (indices into sk.contacts)
+  std::vector<int> joints;    // the joints the IK may turn, ascending
+  int top = -1;               // the highest of them: its position is never moved by the leg's IK
+};
+std::vector<LegChain> leg_chains(const io::Skeleton& sk);
+
+// ---- GANimator's method's pieces, exposed for tests ------------------------------------------------
 
 // alpha(u) = 2u^3 - 3u^2 + 1 (1 at u = 0, 0 at u = 1, flat at both ends).
 double blend_alpha(double u);

@@ -203,10 +203,17 @@ std::vector<OptionSpec> build_specs() {
     v.push_back(s);
   }
   v.push_back(choice("export_units", s9, {"source", "metres"}, "BVH units: the source file's, or metres"));
-  v.push_back(choice("foot_fix", s9, {"on", "off"}, "GANimator's foot-contact fix (IK) on the exported BVH"));
-  v.push_back(integer("foot_fix_iters", s9, 500, 0, 1000000, "foot-fix IK Adam steps"));
-  v.push_back(real("foot_fix_lr", s9, 1e-3, 0, 1, true, false, "foot-fix IK Adam learning rate"));
-  v.push_back(integer("foot_fix_window", s9, 5, 0, 1000, "frames blended towards a pinned contact on each side (L)"));
+  v.push_back(choice("foot_fix", s9, {"robust", "ganimator", "off", "on"},
+                     "foot-contact fix on the exported BVH: robust (leg-only IK, never adds jerk), GANimator's "
+                     "method, none; on = robust"));
+  v.push_back(real("foot_fix_gate", s9, 1, 0, 100, true, false,
+                   "robust: a labelled contact is pinned only while the foot moves slower than this x threshold"));
+  v.push_back(integer("foot_fix_min_run", s9, 3, 1, 1000, "robust: shortest contact run pinned (frames)"));
+  v.push_back(integer("foot_fix_max_window", s9, 30, 4, 1000, "robust: longest ease into or out of a pin (frames)"));
+  v.push_back(integer("foot_fix_iters", s9, 500, 0, 1000000, "ganimator: foot-fix IK Adam steps"));
+  v.push_back(real("foot_fix_lr", s9, 1e-3, 0, 1, true, false, "ganimator: foot-fix IK Adam learning rate"));
+  v.push_back(integer("foot_fix_window", s9, 5, 0, 1000,
+                      "ganimator: frames blended towards a pinned contact on each side (L)"));
 
   // §10
   v.push_back(choice("eval_feats", s10, {"raw", "orthonormalised"},

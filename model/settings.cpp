@@ -96,10 +96,17 @@ Settings::Settings(const Options& o) {
   dropped_pose = io::parse_dropped_pose(o.str("dropped_pose"));
   if (o.str("skeleton_from") != "dominant") skeleton_from = static_cast<int>(o.i64("skeleton_from"));
   export_units = io::parse_export_units(o.str("export_units"));
-  foot_fix = o.flag("foot_fix");
-  foot_fix_iters = static_cast<int>(o.i64("foot_fix_iters"));
-  foot_fix_lr = o.f64("foot_fix_lr");
-  foot_fix_window = static_cast<int>(o.i64("foot_fix_window"));
+  // "on" is the value older model files and scripts carry: the default method.
+  foot_fix = o.str("foot_fix") != "off";
+  foot_fix_with.method =
+      pick(o, "foot_fix", {"robust", "on", "ganimator", "off"},
+           {FootFixMethod::robust, FootFixMethod::robust, FootFixMethod::ganimator, FootFixMethod::robust});
+  foot_fix_with.gate = o.f64("foot_fix_gate");
+  foot_fix_with.min_run = static_cast<int>(o.i64("foot_fix_min_run"));
+  foot_fix_with.max_window = static_cast<int>(o.i64("foot_fix_max_window"));
+  foot_fix_with.iterations = static_cast<int>(o.i64("foot_fix_iters"));
+  foot_fix_with.lr = o.f64("foot_fix_lr");
+  foot_fix_with.window = static_cast<int>(o.i64("foot_fix_window"));
 
   eval_orthonormalised = pick(o, "eval_feats", {"raw", "orthonormalised"}, {false, true});
   coverage_gen2gt = pick(o, "coverage", {"gt2gen", "gen2gt"}, {false, true});

@@ -16,6 +16,7 @@
 #include "io/pyramid.h"
 #include "io/rotations.h"
 #include "io/skeleton_family.h"
+#include "model/foot_fix.h"
 #include "model/gan.h"
 #include "model/idmap.h"
 #include "model/motion_metrics.h"
@@ -87,9 +88,8 @@ struct Settings {
   io::DroppedPose dropped_pose = io::DroppedPose::mean;
   std::optional<int> skeleton_from;  // none: the motion dominant at frame 0
   io::ExportUnits export_units = io::ExportUnits::source;
-  bool foot_fix = true;
-  int foot_fix_iters = 500, foot_fix_window = 5;
-  double foot_fix_lr = 1e-3;
+  bool foot_fix = true;          // foot_fix != off
+  FootFixOptions foot_fix_with;  // foot_fix's method and the foot_fix_* numbers
   // §10 evaluation
   bool eval_orthonormalised = false;  // eval_feats
   bool coverage_gen2gt = false;       // coverage

@@ -1,12 +1,15 @@
-// `skelblend eval`: the SPEC §10 metrics (docs/evaluation.md) of a model's raw generator output (no foot
-// fix) — variations of each motion (2·T_k frames against motion k) or, with --map, blends scored part by
-// part against the clip each part plays — or of any BVH against its source clips (`--motion OUT.bvh
+// `skelblend eval`: the SPEC §10 metrics (docs/evaluation.md) of a model's output, raw (the generator's)
+// and delivered (foot-fixed as `blend` writes it), side by side — variations of each motion (2·T_k frames against
+// motion k) or, with --map, blends scored part by part against the clip each part plays — or of any BVH against its
+// source clips (`--motion OUT.bvh
 // --against A.bvh B.bvh --map SPEC`, e.g. a crossfade), with the same code. Writes the JSON report, a
 // table on stdout and optionally an SVG plot of per-joint L2 velocity/acceleration with the transition
 // windows shaded. Checked by tests/tools/test_cli_eval.cpp.
 #include <chrono>
 #include <cstdio>
+#include <exception>
 
+#include "api/output.h"
 #include "io/atomic_file.h"
 #include "io/contacts.h"
 #include "io/features.h"
@@ -40,6 +43,19 @@ model::EvalSource source_from_clip(const io::Clip& c, const std::string& name) {
   return s;
 }
 
+// The generator's features with the 6D of every (frame, joint) whose rotation the foot fix changed
+// re-encoded from the fixed rotation, so the patch metrics of raw and delivered differ only where the fix
+// did something (re-encoding every frame would also orthonormalise the generator's raw 6D).
+Eigen::MatrixXd delivered_features(const Eigen::MatrixXd& raw, const io::Motion& before, const io::Motion& after,
+                                   int joints, io::Rot6d layout) {
+  Eigen::MatrixXd f = raw;
+  for (int t = 0; t < after.frames; ++t)
+    for (int j = 0; j < joints; ++j)
+      if (after.rot(t, j, joints) != before.rot(t, j, joints))
+        f.block<6, 1>(6 * j, t) = io::matrix_to_6d(after.rot(t, j, joints), layout);
+  return f;
+}
+
 std::string plot_svg(const model::EvalAccum& acc, const std::string& title) {
   std::vector<cli::PlotShade> shades;
   for (size_t i = 0; i < acc.plot_windows.size(); ++i) {
@@ -56,7 +72,7 @@ std::string plot_svg(const model::EvalAccum& acc, const std::string& title) {
 int run_eval(const std::vector<std::string>& argv) {
   cli::Args a("eval");
   cli::MotionFlags mf;
-  std::optional<std::string> map_arg, json_out, plot_out, motion, l2_rule, feats;
+  std::optional<std::string> map_arg, json_out, plot_out, motion, l2_rule, feats, foot_fix;
   std::vector<std::string> against;
   int64_t samples = -1, seed = -1;
   bool force = false;
@@ -70,6 +86,7 @@ int run_eval(const std::vector<std::string>& argv) {
       .repeated("against", &against)
       .option("l2-joints", &l2_rule)
       .option("eval-feats", &feats)
+      .option("foot-fix", &foot_fix)
       .flag("force", &force);
   const auto pos = a.parse(argv);
   if (a.help_requested) {
@@ -80,6 +97,8 @@ int run_eval(const std::vector<std::string>& argv) {
   if (samples == 0 || samples < -1)
     throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
   if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
+  if (foot_fix && *foot_fix != "robust" && *foot_fix != "ganimator" && *foot_fix != "off")
+    throw cli::UsageError("[eval] --foot-fix must be robust, ganimator or off, got '" + *foot_fix + "'");
   if (feats && *feats != "raw" && *feats != "orthonormalised")
     throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
   // Every output checked before any work; the model and the clips are inputs, never replaced.
@@ -97,7 +116,8 @@ int run_eval(const std::vector<std::string>& argv) {
 
   const auto t0 = std::chrono::steady_clock::now();
   model::EvalHeader hd;
-  model::EvalAccum acc;
+  model::EvalAccum acc, acc_fixed;
+  bool delivered = false;  // a delivered (foot-fixed) report beside the raw one
   std::vector<model::EvalSource> sources;
   std::string title;
 
@@ -157,7 +177,9 @@ int run_eval(const std::vector<std::string>& argv) {
     if (!against.empty()) throw cli::UsageError("[eval] --against needs --motion OUT.bvh");
     const std::string& model_path = pos[0];
     model::Model m = model::load_model(model_path);
+    if (foot_fix) m.options.set("foot_fix", *foot_fix);
     const model::Settings st(m.options);
+    delivered = st.foot_fix;
     const int64_t n = samples > 0 ? samples : st.eval_samples;
     const uint64_t sd = seed >= 0 ? static_cast<uint64_t>(seed) : st.eval_seed;
     for (int k = 0; k < m.K(); ++k) {
@@ -187,21 +209,44 @@ int run_eval(const std::vector<std::string>& argv) {
       plan.frame_time = m.motions[skel].frame_time;
       plan.l2_rule = l2_rule ? model::parse_l2_joints(*l2_rule) : st.l2_joints;
       plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_orthonormalised;
-      model::Evaluator ev(plan, sources);
-      std::vector<model::EvalOutput> batch;
+      model::Evaluator ev(plan, sources), ev_fixed(plan, sources);
+      std::vector<model::SampleResult> batch;
+      auto score = [&] {
+        std::vector<model::EvalOutput> raw(batch.size()), fixed(delivered ? batch.size() : 0);
+        // The foot fix of each sample as `blend` applies it; the robust method keeps no shared state, so
+        // the samples are fixed in parallel (GANimator's Adam IK sets the thread count itself: serial).
+        const bool parallel = st.foot_fix_with.method == model::FootFixMethod::robust;
+        std::vector<std::exception_ptr> failed(batch.size());
+#pragma omp parallel for schedule(static) if (parallel)
+        for (int64_t i = 0; i < static_cast<int64_t>(batch.size()); ++i) try {
+            api::BuiltOutput b = delivered ? api::build_output(m, batch[i]) : api::BuiltOutput{};
+            if (!delivered) b.decoded = model::decode_output(m, batch[i]);
+            const io::Motion& before = b.decoded.decoded.motion;
+            if (delivered)
+              fixed[i] = {delivered_features(batch[i].features, before, b.final_motion,
+                                             b.motion_of(m).skeleton.num_joints(), st.rot6d),
+                          b.final_motion};
+            raw[i] = {batch[i].features, before};
+          } catch (...) {
+            failed[i] = std::current_exception();  // rethrown below, outside the parallel region
+          }
+        for (const auto& e : failed)
+          if (e) std::rethrow_exception(e);
+        ev.add(raw);
+        if (delivered) ev_fixed.add(fixed);
+        batch.clear();
+      };
       for (int64_t i = 0; i < n; ++i) {
-        const model::SampleResult r = model::sample(m, map, sd + static_cast<uint64_t>(i));
-        model::DecodedOutput d = model::decode_output(m, r);
-        batch.push_back({r.features, std::move(d.decoded.motion)});
-        if (batch.size() == kBatch || i + 1 == n) {
-          ev.add(batch);
-          batch.clear();
-        }
+        batch.push_back(model::sample(m, map, sd + static_cast<uint64_t>(i)));
+        if (batch.size() == kBatch || i + 1 == n) score();
       }
-      if (first)
+      if (first) {
         acc = ev.finish();
-      else
+        if (delivered) acc_fixed = ev_fixed.finish();
+      } else {
         acc.merge(ev.finish());
+        if (delivered) acc_fixed.merge(ev_fixed.finish());
+      }
       first = false;
     }
     for (int k = 0; k < m.K(); ++k) {
@@ -219,12 +264,31 @@ int run_eval(const std::vector<std::string>& argv) {
     title = file_name(model_path) + (map_arg ? " blend " + hd.map : std::string(" variations of ") + m.motions[0].name);
   }
   hd.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::string text = io::json::dump(model::report_json(acc, hd), 2) + "\n";
+  io::json::Value report = model::report_json(acc, hd);
+  if (delivered) {
+    // The same keys for the delivered output (no header fields), and which fix made it.
+    io::json::Value d = model::report_json(acc_fixed, hd);
+    io::json::Value o = io::json::Value::object();
+    o.set("foot_fix",
+          foot_fix.value_or(std::string()).empty() ? io::json::Value("model's") : io::json::Value(*foot_fix));
+    for (const char* k : {"coverage_gt2gen", "coverage_gen2gt", "global_diversity", "local_diversity", "pose_distance",
+                          "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
+      o.set(k, d.at(k));
+    report.set("delivered", o);
+  } else {
+    report.set("delivered", io::json::Value());
+  }
+  const std::string text = io::json::dump(report, 2) + "\n";
   io::OutputSet set("eval", mode);  // the report and its plot land together or not at all
   set.stage(*json_out, text);
   if (plot_out) set.stage(*plot_out, plot_svg(acc, title));
   set.commit();
-  std::printf("%s", model::report_table(acc, hd).c_str());
+  if (delivered) {
+    std::printf("raw generator output:\n%s", model::report_table(acc, hd).c_str());
+    std::printf("delivered (foot-fixed, as blend writes it):\n%s", model::report_table(acc_fixed, hd).c_str());
+  } else {
+    std::printf("%s", model::report_table(acc, hd).c_str());
+  }
   std::printf("[eval] wrote %s\n", json_out->c_str());
   if (plot_out) std::printf("[eval] wrote %s\n", plot_out->c_str());
   return cli::kExitOk;
@@ -235,10 +299,12 @@ const std::string kHelp =
         "usage: skelblend eval MODEL [--map SPEC] [--samples N] [--seed N] --json OUT.json [--plot OUT.svg]\n"
         "       skelblend eval --motion OUT.bvh --against A.bvh [B.bvh ...] [--map SPEC] --json OUT.json\n\n"
         "The SPEC section 10 metrics (docs/evaluation.md): coverage both ways, global and local diversity,\n"
-        "reconstruction error, L2 velocity/acceleration around each switch, peak jerk, foot skating. A\n"
-        "model is scored on its raw generator output (no foot fix): without --map, N variations of\n"
-        "2*T_k frames of each motion k against motion k; with --map, N blends, each part that plays one clip\n"
-        "against that clip. --motion scores one BVH (e.g. a crossfade) against its sources the same way.\n"
+        "reconstruction error, L2 velocity/acceleration around each switch, peak jerk, foot skating, and the\n"
+        "nearest-pose distance in body heights with pose coverage. A model is scored twice, on its raw\n"
+        "generator output and on the delivered output (foot-fixed as blend writes it; key \"delivered\"):\n"
+        "without --map, N variations of 2*T_k frames of each motion k against motion k; with --map, N\n"
+        "blends, each part that plays one clip against that clip. --motion scores one BVH (e.g. a crossfade\n"
+        "or a blend's OUT.bvh) against its sources the same way.\n"
         "Exit 0 on success, 1 on an error, 2 on a usage error.\n\n"
         "  --map SPEC              an id map (as for blend); with --motion, indices or clip file stems\n"
         "  --samples N             generated samples (default: the model's eval_samples, 200)\n"
@@ -247,6 +313,8 @@ const std::string kHelp =
         "  --plot OUT.svg          per-joint L2 velocity and acceleration, transition windows shaded\n"
         "  --l2-joints R           blend_code | anatomical (default: the model's l2_joints)\n"
         "  --eval-feats F          raw | orthonormalised (default: the model's eval_feats)\n"
+        "  --foot-fix M            robust | ganimator | off: the fix of the delivered output (default: the\n"
+        "                          model's foot_fix; off scores the raw output only)\n"
         "  --force                 overwrite existing report or plot files\n"
         "  --motion OUT.bvh        score this BVH instead of a model; sources after --against\n"
         "                          (clips may be cut as for train: CLIP.bvh@FROM:TO)\n"

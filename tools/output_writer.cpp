@@ -27,13 +27,15 @@ const char* InferenceFlags::help =
     "  -o, --output OUT.bvh    the output; also writes OUT.json (sidecar: map, seed, model id, options, switch\n"
     "                          points, foot-fix report) and OUT.contacts.csv (frame, one column per contact)\n"
     "  --force                 overwrite existing outputs (without it nothing is written if any exists)\n"
-    "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off)\n"
+    "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off; foot_fix=ganimator is\n"
+    "                          GANimator's method, the default robust one never adds jerk: docs/foot-fix.md)\n"
     "  --keep-raw              also write OUT.raw.bvh, the motion before the foot fix\n"
     "  --view                  also write OUT.html, a self-contained page that plays OUT.bvh with the id\n"
     "                          map's timeline and the foot contacts (skelblend view --help)\n"
     "  --set NAME=VALUE        an inference/export option (repeatable): infer_noise, root_start, export_rig,\n"
-    "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_iters,\n"
-    "                          foot_fix_lr, foot_fix_window (skelblend options lists their values)\n"
+    "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_gate,\n"
+    "                          foot_fix_min_run, foot_fix_max_window, foot_fix_iters, foot_fix_lr,\n"
+    "                          foot_fix_window (skelblend options lists their values)\n"
     "  --device D              cpu (default) | cuda | auto (cuda when this build and machine have it): where\n"
     "                          the generator runs; cuda output differs from cpu by float rounding only\n";
 

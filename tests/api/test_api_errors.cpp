@@ -142,7 +142,7 @@ TEST_CASE("api errors: bad settings, maps, motions, weights and output arrays", 
   const char* bad_value[] = {"foot_fix=maybe"};
   o = outcome(sb_model_open(path.c_str(), SB_DEVICE_CPU, bad_value, 1, &m));
   CHECK(o.status == SB_ERR_ARGUMENT);
-  CHECK_THAT(o.message, Catch::Contains("foot_fix=maybe") && Catch::Contains("on | off"));
+  CHECK_THAT(o.message, Catch::Contains("foot_fix=maybe") && Catch::Contains("robust | ganimator | off"));
   const char* no_eq[] = {"foot_fix"};
   CHECK(outcome(sb_model_open(path.c_str(), SB_DEVICE_CPU, no_eq, 1, &m)).status == SB_ERR_ARGUMENT);
   const char* skel[] = {"skeleton_from=5"};

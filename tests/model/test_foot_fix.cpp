@@ -1,5 +1,5 @@
-// The foot-contact fix (model/foot_fix.h, SPEC §9): the step-2 blend weights on a hand-made contact
-// pattern (left-only, right-only, both, none) written out from the SPEC's formulas; the engine-op FK
+// GANimator's foot-contact fix (model/foot_fix.h, SPEC §9, `foot_fix = ganimator`): the step-2 blend weights on a
+// hand-made contact pattern (left-only, right-only, both, none) written out from the SPEC's formulas; the engine-op FK
 // against io's FK; the IK's hand-written gradient against autograd through the engine ops; a synthetic
 // leg whose foot slides during labelled contact (the slide must drop >= 10x, frames far from contacts
 // must barely move); a real clip with a synthetic slide ([slow]).
@@ -76,6 +76,13 @@ Leg make_leg() {
   // Soft labels as the generator emits them: > 0.5 is contact.
   for (int t = 0; t < T; ++t) g.contacts(0, t) = g.contacts(1, t) = g.in_contact[t] ? 0.9 : 0.1;
   return g;
+}
+
+// GANimator's method (the robust one, the default, is tests/model/test_foot_fix_robust.cpp).
+FootFixOptions ganimator() {
+  FootFixOptions o;
+  o.method = FootFixMethod::ganimator;
+  return o;
 }
 
 double max_orthonormality_error(const io::Motion& m) {
@@ -297,7 +304,7 @@ TEST_CASE("foot_fix: the IK gradient where a first 6D column is near zero (the c
 TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
   const Leg g = make_leg();
   const int T = g.m.frames, J = g.sk.num_joints();
-  const FootFixResult res = fix_foot_contacts(g.sk, g.m, g.contacts);
+  const FootFixResult res = fix_foot_contacts(g.sk, g.m, g.contacts, ganimator());
 
   REQUIRE(res.report.contacts.size() == 2);
   CHECK(res.report.iterations == 500);
@@ -335,7 +342,7 @@ TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
 
   // In metres (unit = 1) the same loss weights and learning rate hold the motion much more stiffly: the
   // slide still drops, but far less (see FootFixOptions::unit).
-  FootFixOptions metres;
+  FootFixOptions metres = ganimator();
   metres.unit = 1.0;
   const FootFixResult res_m = fix_foot_contacts(g.sk, g.m, g.contacts, metres);
   for (size_t c = 0; c < 2; ++c) {
@@ -344,14 +351,14 @@ TEST_CASE("foot_fix: a sliding synthetic foot gets pinned", "[model]") {
   }
 
   // Unchanged inputs when nothing is in contact, and bad input.
-  const FootFixResult none = fix_foot_contacts(g.sk, g.m, Eigen::MatrixXd::Zero(2, T));
+  const FootFixResult none = fix_foot_contacts(g.sk, g.m, Eigen::MatrixXd::Zero(2, T), ganimator());
   CHECK(none.report.iterations == 0);
   CHECK(none.motion.rotations == g.m.rotations);
   CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, Eigen::MatrixXd::Zero(2, T - 1)), sb::Error);
-  FootFixOptions bad;
+  FootFixOptions bad = ganimator();
   bad.iterations = -1;
   CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, g.contacts, bad), sb::Error);
-  bad = FootFixOptions{};
+  bad = ganimator();
   bad.unit = 0;
   CHECK_THROWS_AS(fix_foot_contacts(g.sk, g.m, g.contacts, bad), sb::Error);
   Eigen::MatrixXd nan_contacts = g.contacts;
@@ -369,7 +376,7 @@ TEST_CASE("foot_fix: a real clip with a synthetic slide", "[model][slow]") {
   io::Motion m = clip.motion;
   for (int t = 0; t < m.frames; ++t) m.root_positions[t].x() += 0.004 * t;
 
-  const FootFixOptions opt;  // the defaults: 500 steps
+  const FootFixOptions opt = ganimator();  // the defaults: 500 steps
   const auto t0 = std::chrono::steady_clock::now();
   const FootFixResult res = fix_foot_contacts(sk, m, labels, opt);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -19,6 +19,7 @@
 #include "model/foot_fix.h"
 #include "model/model_file.h"
 #include "model/sampler.h"
+#include "model/settings.h"
 #include "model/trainer.h"
 #include "model/training_set.h"
 #include "support/cli.h"
@@ -219,14 +220,11 @@ inline void write_model(const std::string& path, const io::Checkpoint& ck) {
 inline void write_and_reread(model::Model& m, const model::SampleResult& r, const std::string& out) {
   const model::DecodedOutput d = model::decode_output(m, r);
   io::Motion motion = d.decoded.motion;
-  if (m.options.flag("foot_fix")) {
-    model::FootFixOptions fo;
-    fo.iterations = static_cast<int>(m.options.i64("foot_fix_iters"));
-    fo.lr = m.options.f64("foot_fix_lr");
-    fo.window = static_cast<int>(m.options.i64("foot_fix_window"));
-    motion = model::fix_foot_contacts(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, d.decoded.contacts, fo)
+  const model::Settings st(m.options);
+  if (st.foot_fix)
+    motion = model::fix_foot_contacts(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, d.decoded.contacts,
+                                      st.foot_fix_with)
                  .motion;
-  }
   const std::string text = io::format_bvh(model::export_output(m, d, motion, out));
   const io::BvhData back = io::parse_bvh(text, out);
   CHECK(back.frames == static_cast<int>(r.features.cols()));

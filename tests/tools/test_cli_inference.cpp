@@ -294,7 +294,7 @@ TEST_CASE("cli inference: --force protects every target, with exit codes and bad
                         Catch::Contains("infer_noise"));
   r = run("blend " + tm.path + " --map 0:20 --set foot_fix=maybe" + o2);
   CHECK(r.rc == 2);
-  CHECK_THAT(r.err, Catch::StartsWith("[blend] --set foot_fix=maybe:") && Catch::Contains("on | off"));
+  CHECK_THAT(r.err, Catch::StartsWith("[blend] --set foot_fix=maybe:") && Catch::Contains("robust | ganimator | off"));
   CHECK(run("blend " + tm.path + " --map 0:20 --set no_such_option=1" + o2).rc == 2);
   CHECK_FALSE(exists(d + "/u.bvh"));
 
