@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "io/limits.h"
 #include "io/units.h"
 #include "kernels/check.h"
 
@@ -89,9 +90,12 @@ SourceAnalysis analyse_source(const BvhData& b, const Eigen::Matrix3d& up) {
   return a;
 }
 
-Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
+namespace {
 
-Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
+// clip_from_bvh on `full`; with `owned` (== &full) the frames are trimmed in place instead of copied, and
+// the source values are released as soon as the motion is built (load_clip: no second copy of the file's
+// numbers is ever held).
+Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
   Clip clip;
   clip.path = full.path;
   clip.warnings = full.warnings;
@@ -106,14 +110,20 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
         fmt::format("[clip] {}: the cut ends at {:.3f} s, past the clip's end ({} frames, {:.3f} s); "
                     "clamped to its last frame",
                     full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
+  const size_t C = full.skeleton.num_channels;
   BvhData b;
-  b.path = full.path;
-  b.skeleton = full.skeleton;
-  b.frame_time = full.frame_time;
+  if (owned) {
+    b = std::move(*owned);  // `full` is gone from here on
+    b.values.erase(b.values.begin() + static_cast<long>((fr.last + 1) * C), b.values.end());
+    b.values.erase(b.values.begin(), b.values.begin() + static_cast<long>(fr.first * C));
+  } else {
+    b.path = full.path;
+    b.skeleton = full.skeleton;
+    b.frame_time = full.frame_time;
+    b.values.assign(full.values.begin() + fr.first * C, full.values.begin() + (fr.last + 1) * C);
+  }
   b.frames = fr.last - fr.first + 1;
   b.header_frames = b.frames;
-  const size_t C = b.skeleton.num_channels;
-  b.values.assign(full.values.begin() + fr.first * C, full.values.begin() + (fr.last + 1) * C);
 
   // 2. Up axis and static-root collapse.
   Eigen::Matrix3d up = Eigen::Matrix3d::Identity();
@@ -155,6 +165,11 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
       sk.offsets.push_back(s * (up * (rf.p + rf.R * js[src].offset)));
     else
       sk.offsets.push_back(s * js[src].offset);
+    // The model stores offsets in metres within the shared bound (io/limits.h): refused here, not at load.
+    const double mag = sk.offsets.back().cwiseAbs().maxCoeff();
+    SB_CHECK(std::isfinite(mag) && mag <= limits::kMaxMagnitude,
+             "[clip] {}:{}: joint '{}': its OFFSET is {:g} m after scaling by x{:g}, more than {:g} m", b.path,
+             js[src].line, limits::printable(js[src].raw_name), mag, s, limits::kMaxMagnitude);
   }
 
   // Position channels on non-root joints are ignored; say so when they move the joint off its OFFSET.
@@ -212,15 +227,33 @@ Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
     rig.rest_mean[j] = project_to_rotation(acc / b.frames);
   }
 
-  // 8. Frame rate.
-  const FramePlan plan = plan_frame_rate(b.frames, b.frame_time, opt.fps_mode);
-  clip.motion = apply_frame_plan(src, J, plan);
-  clip.source_frame_time = b.frame_time;
-  clip.source_frames = b.frames;
+  // 8. Frame rate (an identity plan, e.g. a 30 fps file, keeps the source motion instead of a copy).
+  const int source_frames = b.frames;
+  const double source_frame_time = b.frame_time;
+  if (owned) std::vector<double>().swap(b.values);
+  const FramePlan plan = plan_frame_rate(source_frames, source_frame_time, opt.fps_mode);
+  bool identity = plan.frames() == src.frames;
+  for (int m = 0; identity && m < plan.frames(); ++m) identity = plan.i0[m] == m && plan.w[m] == 0.0;
+  if (identity) {
+    clip.motion = std::move(src);
+    clip.motion.frame_time = plan.frame_time;
+  } else {
+    clip.motion = apply_frame_plan(src, J, plan);
+  }
+  clip.source_frame_time = source_frame_time;
+  clip.source_frames = source_frames;
   clip.fps_rule = plan.rule;
   clip.family_notes = sel.notes;
   return clip;
 }
+
+}  // namespace
+
+Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
+
+Clip clip_from_bvh(BvhData&& b, const LoadOptions& opt) { return clip_from(b, &b, opt); }
+
+Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) { return clip_from(full, nullptr, opt); }
 
 int Skeleton::index_of(const std::string& n) const {
   for (size_t i = 0; i < names.size(); ++i)

@@ -24,6 +24,9 @@ struct LoadOptions {
 
 Clip load_clip(const std::string& path, const LoadOptions& opt = {});
 Clip clip_from_bvh(const BvhData& bvh, const LoadOptions& opt = {});
+// The same, consuming `bvh` (its frames are trimmed in place and released once the motion is built: no
+// second copy of the numbers; load_clip reads this way).
+Clip clip_from_bvh(BvhData&& bvh, const LoadOptions& opt = {});
 
 // The joints below the collapsed static roots, with their per-clip statistics (exposed for inspect/tests).
 struct SourceAnalysis {

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -39,38 +40,48 @@ std::string describe_file_type(mode_t mode) {
   return "not a regular file";
 }
 
-std::string read_input_file(const std::string& path, uint64_t max_bytes, const char* who, const char* what) {
+InputFile::InputFile(const std::string& path, uint64_t max_bytes, const char* who, const char* what)
+    : path_(path), who_(who), what_(what), max_(max_bytes) {
   struct stat st {};
   SB_CHECK(::stat(path.c_str(), &st) == 0, "[{}] {}: cannot open: {}", who, path, std::strerror(errno));
   check_regular(st, path, who);
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
-  SB_CHECK(fd >= 0, "[{}] {}: cannot open: {}", who, path, std::strerror(errno));
-  struct Closer {
-    int fd;
-    ~Closer() { ::close(fd); }
-  } closer{fd};
-  SB_CHECK(::fstat(fd, &st) == 0, "[{}] {}: cannot stat: {}", who, path, std::strerror(errno));
-  check_regular(st, path, who);
-  const uint64_t size = static_cast<uint64_t>(st.st_size);
-  SB_CHECK(size <= max_bytes, "[{}] {}: is {}, more than {} may have ({})", who, path, size_text(size), what,
-           size_text(max_bytes));
-  // Sized from the file's real size, never from its contents; a file that grows meanwhile is cut at the
-  // bound (read one byte more to notice it).
-  std::string out(static_cast<size_t>(size), '\0');
-  size_t got = 0;
-  while (true) {
-    if (got == out.size()) {
-      if (out.size() > max_bytes) break;
-      out.resize(std::min<uint64_t>(max_bytes + 1, out.size() + (out.size() >> 1) + 4096));
-    }
-    const ssize_t n = ::read(fd, out.data() + got, out.size() - got);
-    if (n < 0 && errno == EINTR) continue;
-    SB_CHECK(n >= 0, "[{}] {}: read failed after {} bytes: {}", who, path, got, std::strerror(errno));
-    if (n == 0) break;  // the end (or the file shrank while we read: the parser sees what is there)
-    got += static_cast<size_t>(n);
+  fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  SB_CHECK(fd_ >= 0, "[{}] {}: cannot open: {}", who, path, std::strerror(errno));
+  try {
+    SB_CHECK(::fstat(fd_, &st) == 0, "[{}] {}: cannot stat: {}", who, path, std::strerror(errno));
+    check_regular(st, path, who);
+    size_ = static_cast<uint64_t>(st.st_size);
+    SB_CHECK(size_ <= max_bytes, "[{}] {}: is {}, more than {} may have ({})", who, path, size_text(size_), what,
+             size_text(max_bytes));
+  } catch (...) {
+    ::close(fd_);
+    throw;
   }
-  SB_CHECK(got <= max_bytes, "[{}] {}: grew past {} while being read ({})", who, path, what, size_text(max_bytes));
-  out.resize(got);
+}
+
+InputFile::~InputFile() { ::close(fd_); }
+
+size_t InputFile::read_some(std::string& out, size_t n) {
+  const size_t old = out.size();
+  out.resize(old + n);
+  ssize_t r;
+  do r = ::read(fd_, out.data() + old, n);
+  while (r < 0 && errno == EINTR);
+  const int err = errno;
+  out.resize(old + static_cast<size_t>(std::max<ssize_t>(r, 0)));
+  SB_CHECK(r >= 0, "[{}] {}: read failed after {} bytes: {}", who_, path_, got_, std::strerror(err));
+  got_ += static_cast<uint64_t>(r);
+  SB_CHECK(got_ <= max_, "[{}] {}: grew past {} while being read ({})", who_, path_, what_, size_text(max_));
+  return static_cast<size_t>(r);
+}
+
+std::string read_input_file(const std::string& path, uint64_t max_bytes, const char* who, const char* what) {
+  InputFile f(path, max_bytes, who, what);
+  // Sized from the file's real size, never from its contents; a file that grows meanwhile is read on to
+  // the bound (and refused past it). One byte more than the size is asked for to see the end.
+  std::string out;
+  out.reserve(static_cast<size_t>(f.size()) + 1);
+  while (f.read_some(out, out.capacity() > out.size() ? out.capacity() - out.size() : size_t{1} << 16) > 0) {}
   return out;
 }
 

@@ -24,6 +24,26 @@ constexpr uint64_t kMaxJsonMapBytes = uint64_t{256} << 20;
 // "a FIFO", "a directory", "a character device", ... for st_mode.
 std::string describe_file_type(mode_t mode);
 
+// A regular file opened with read_input_file's checks (type, size bound), read in pieces: the BVH reader
+// streams its frames through one of these instead of holding the file's text.
+class InputFile {
+ public:
+  InputFile(const std::string& path, uint64_t max_bytes, const char* who, const char* what);
+  ~InputFile();
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
+  uint64_t size() const { return size_; }  // at opening
+  // Appends up to `n` bytes to `out`; returns how many (0 at the end). Throws once more than max_bytes
+  // have been read (a file that grows while it is read).
+  size_t read_some(std::string& out, size_t n);
+
+ private:
+  std::string path_;
+  const char *who_, *what_;
+  uint64_t max_, size_ = 0, got_ = 0;
+  int fd_ = -1;
+};
+
 // Reads the whole regular file at `path`, at most `max_bytes` of it (a larger file is an error naming its
 // size, the bound and `what`, e.g. "a BVH file"). Errors: "[who] PATH: cannot open: REASON", "[who]
 // PATH: is a directory, not a regular file", "[who] PATH: is 3 GiB, more than a BVH file may have (1 GiB)".

@@ -59,8 +59,14 @@ struct Report {
 
 Report analyse(const std::string& path, const io::LoadOptions& opt) {
   Report r;
-  r.bvh = io::read_bvh(path, opt.read);
-  r.clip = io::clip_from_bvh(r.bvh, opt);
+  io::BvhData b = io::read_bvh(path, opt.read);
+  // The report needs the hierarchy and the counts, not the numbers: the clip consumes those.
+  r.bvh.path = b.path;
+  r.bvh.skeleton = b.skeleton;
+  r.bvh.frames = b.frames;
+  r.bvh.header_frames = b.header_frames;
+  r.bvh.frame_time = b.frame_time;
+  r.clip = io::clip_from_bvh(std::move(b), opt);
   r.contacts = io::contact_labels(r.clip.skeleton, r.clip.motion);
   return r;
 }
