@@ -230,8 +230,9 @@ TrainedMotion read_motion(const io::Checkpoint& ck, int64_t k, const std::string
   const std::string p = fmt::format("motion{}.", k);
   TrainedMotion t;
   t.name = ck.text(p + "name");
-  trust::Where{path, p + "name"}.check(t.name.size() <= 1024, "the clip name is {} bytes long, at most 1024",
-                                       t.name.size());
+  trust::Where{path, p + "name"}.check(t.name.size() <= io::limits::kMaxClipNameBytes,
+                                       "the clip name is {} bytes long, at most {}", t.name.size(),
+                                       io::limits::kMaxClipNameBytes);
   t.rig = trust::read_rig(stored_json(ck, p + "rig", path), {path, p + "rig"});
   t.skeleton = trust::read_skeleton(stored_json(ck, p + "skeleton", path), t.rig, {path, p + "skeleton"});
   auto b = stored_tensor(ck, p + "begin", DType::F64, {2}, path).to_vector();
@@ -331,7 +332,8 @@ Model model_from(const io::Checkpoint& ck, const std::string& path) {
   m.options = stored_options(ck, path);
   const Settings st(m.options);
   const int64_t K = ck.i64("motions");
-  trust::Where{path, "motions"}.check(K >= 1 && K <= 1024, "{} motions stored, expected 1..1024", K);
+  trust::Where{path, "motions"}.check(K >= 1 && K <= trust::kMaxMotions, "{} motions stored, expected 1..{}", K,
+                                      trust::kMaxMotions);
   std::vector<int> T;
   for (int64_t k = 0; k < K; ++k) {
     m.motions.push_back(read_motion(ck, k, path));

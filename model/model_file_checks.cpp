@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "io/skeleton_family.h"
 #include "model/idmap.h"
 #include "model/topology.h"
 
@@ -13,8 +14,8 @@ namespace {
 
 using io::json::Value;
 
-// |x| above this is never a real offset or translation, and the BVH reader rejects it.
-constexpr double kMaxMagnitude = 1e9;
+// |x| above this is never a real offset or translation, and the BVH reader and clip loader reject it.
+constexpr double kMaxMagnitude = io::limits::kMaxMagnitude;
 // Orthonormality tolerance for stored rotation matrices (they are written with shortest round-trip text).
 constexpr double kRotationTolerance = 1e-6;
 
@@ -26,6 +27,18 @@ std::string describe(const Value& v) {
       return io::json::quote(v.as_string().size() > 40 ? v.as_string().substr(0, 40) + "..." : v.as_string());
     default:
       return io::json::type_name(v.type());
+  }
+}
+
+// An object holds only the keys its writer writes: an unknown one is a file this reader does not understand.
+void only_keys(const Value& o, std::initializer_list<const char*> keys, const std::string& field, const Where& w) {
+  w.check(o.is_object(), "{}expected a JSON object, got {}", field.empty() ? "" : field + ": ",
+          io::json::type_name(o.type()));
+  for (const auto& m : o.as_object()) {
+    bool known = false;
+    for (const char* k : keys) known = known || m.first == k;
+    w.check(known, "{}unknown key '{}' (expected {})", field.empty() ? "" : field + ": ",
+            io::limits::printable(m.first), fmt::join(keys, ", "));
   }
 }
 
@@ -62,7 +75,8 @@ double finite(const Value& v, const std::string& field, const Where& w, double m
   return x;
 }
 
-const std::string& text(const Value& v, const std::string& field, const Where& w, size_t max_bytes = 1024) {
+const std::string& text(const Value& v, const std::string& field, const Where& w,
+                        size_t max_bytes = io::limits::kMaxJointNameBytes) {
   w.check(v.is_string(), "{} must be a string, got {}", field, describe(v));
   w.check(v.as_string().size() <= max_bytes, "{} is {} bytes long, at most {}", field, v.as_string().size(), max_bytes);
   return v.as_string();
@@ -100,14 +114,11 @@ std::vector<int> parents_of(const Value::Array& a, const std::string& field, con
   return p;
 }
 
-// A joint name the BVH writer can write and the reader reads back unchanged: the reader takes the rest
-// of the line, joined by single spaces, up to a '{'.
+// A joint name the BVH writer can write and the reader reads back unchanged (io/limits.h, the rule the
+// BVH reader applies): the reader takes the rest of the line, joined by single spaces, up to a '{'.
 void check_bvh_name(const std::string& n, const std::string& field, const Where& w) {
-  w.check(!n.empty(), "{} is empty", field);
-  w.check(n.front() != ' ' && n.back() != ' ' && n.find("  ") == std::string::npos,
-          "{} '{}' has leading, trailing or doubled spaces", field, n);
-  for (unsigned char c : n)
-    w.check(c >= 0x20 && c != 0x7F && c != '{', "{} '{}' holds a control character or '{{'", field, n);
+  const std::string why = io::limits::joint_name_problem(n);
+  w.check(why.empty(), "{} '{}' {}", field, io::limits::printable(n), why);
 }
 
 std::string strip_namespace(const std::string& n) {
@@ -129,12 +140,18 @@ void Where::fail(const std::string& problem) const {
 
 io::SourceRig read_rig(const Value& o, const Where& w) {
   io::SourceRig r;
+  only_keys(o,
+            {"joints", "num_channels", "unit_scale", "collapsed", "motion_root", "up", "rest_first", "rest_mean",
+             "rest_translation"},
+            "", w);
   const auto& joints = array(member(o, "joints", w), "joints", w, kMaxSourceJoints);
   w.check(!joints.empty(), "the rig has no joints");
   int column = 0;
+  std::vector<int> depth;  // joints above each, itself included (the BVH reader's nesting bound)
   for (size_t i = 0; i < joints.size(); ++i) {
     const Value& jo = joints[i];
     const std::string f = fmt::format("joints[{}]", i);
+    only_keys(jo, {"raw_name", "name", "parent", "offset", "channels", "end_sites", "first_channel"}, f, w);
     io::BvhJoint j;
     j.raw_name = text(member(jo, "raw_name", w), f + ".raw_name", w);
     check_bvh_name(j.raw_name, f + ".raw_name", w);
@@ -149,6 +166,9 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
     } else {
       j.parent = static_cast<int>(int_in(pv, 0, static_cast<int64_t>(i) - 1, f + ".parent", w));
     }
+    depth.push_back(j.parent < 0 ? 1 : depth[j.parent] + 1);
+    w.check(depth.back() <= io::limits::kMaxDepth, "{} is nested {} joints deep, at most {}", f, depth.back(),
+            io::limits::kMaxDepth);
     j.offset = vec3(member(jo, "offset", w), f + ".offset", w);
     int seen = 0;
     const auto& ch = array(member(jo, "channels", w), f + ".channels", w, 6);
@@ -158,7 +178,7 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
       seen |= 1 << v;
       j.channels.push_back(static_cast<io::ChannelType>(v));
     }
-    const auto& es = array(member(jo, "end_sites", w), f + ".end_sites", w, 1024);
+    const auto& es = array(member(jo, "end_sites", w), f + ".end_sites", w, io::limits::kMaxEndSites);
     for (size_t e = 0; e < es.size(); ++e) j.end_sites.push_back(vec3(es[e], fmt::format("{}.end_sites[{}]", f, e), w));
     // The columns follow from the channel lists (BvhSkeleton::assign_columns): a stored one that differs
     // would make export write outside a frame line.
@@ -191,7 +211,13 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
 
 io::Skeleton read_skeleton(const Value& o, const io::SourceRig& rig, const Where& w) {
   io::Skeleton sk;
+  only_keys(o, {"family", "names", "parents", "offsets", "orders", "source_index", "contacts", "contact_threshold"}, "",
+            w);
   sk.family = text(member(o, "family", w), "family", w, 256);
+  // What the clip loader writes: a family of SPEC §2, "generic" or "custom" (an explicit joint list).
+  w.check(sk.family == "generic" || sk.family == "custom" || io::find_family(sk.family) != nullptr,
+          "family '{}' is not a skeleton family (generic, custom or one of io/skeleton_family.h's)",
+          io::limits::printable(sk.family));
   const auto& names = array(member(o, "names", w), "names", w, kMaxJoints);
   const size_t J = names.size();
   w.check(J >= 1, "the skeleton has no joints");

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "io/json.h"
+#include "io/limits.h"
 #include "io/motion.h"
 #include "kernels/check.h"
 #include "model/gan.h"
@@ -16,12 +17,14 @@
 
 namespace sb::model::trust {
 
-// Bounds on counts that size allocations not stored in the file itself. Real skeletons keep tens of
-// joints; the paper's network is about 10^8 bytes of dense weights.
-inline constexpr int kMaxJoints = 1024;                        // kept joints J
-inline constexpr int kMaxSourceJoints = 1 << 16;               // joints of a source rig
-inline constexpr int kMaxContacts = 64;                        // n_c
-inline constexpr int kMaxStages = 64;                          // S
+// Bounds on counts that size allocations not stored in the file itself: the limits the BVH reader and
+// the training set apply too (io/limits.h), so that what trains loads. The paper's network is about 10^8
+// bytes of dense weights.
+inline constexpr int kMaxJoints = io::limits::kMaxKeptJoints;          // kept joints J
+inline constexpr int kMaxSourceJoints = io::limits::kMaxSourceJoints;  // joints of a source rig
+inline constexpr int kMaxContacts = io::limits::kMaxContacts;          // n_c
+inline constexpr int kMaxMotions = io::limits::kMaxMotions;            // K
+inline constexpr int kMaxStages = 64;                                  // S
 inline constexpr int64_t kMaxDenseWeights = int64_t(1) << 28;  // floats the networks may hold (1 GiB)
 
 // One entry of one file, for messages.

@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 
+#include "io/limits.h"
 #include "io/skeleton_family.h"
 #include "kernels/check.h"
 #include "model/option_values.h"
@@ -113,6 +114,7 @@ std::vector<OptionSpec> build_specs() {
     s.kind = OptionKind::ChoiceOrReal;
     s.min = 0;
     s.min_open = true;
+    s.max = io::limits::kMaxMagnitude;  // the model file's bound on any scale or offset
     v.push_back(s);
   }
   v.push_back(choice(

@@ -5,6 +5,7 @@
 
 #include "io/contacts.h"
 #include "io/features.h"
+#include "io/limits.h"
 #include "io/pyramid.h"
 #include "model/idmap.h"
 
@@ -45,6 +46,10 @@ void check_same_skeleton(const std::vector<MotionData>& motions) {
 
 std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& st, bool lenient) {
   SB_CHECK(!clips.empty(), "[train] expected at least one BVH clip");
+  // A model holds at most kMaxMotions clips (its file's reader refuses more): said before any clip is read.
+  SB_CHECK(clips.size() <= static_cast<size_t>(io::limits::kMaxMotions),
+           "[train] {} clips given; a model holds at most {} (nothing was loaded or trained)", clips.size(),
+           io::limits::kMaxMotions);
   std::vector<MotionData> out;
   std::vector<std::string> names;
   for (const auto& c : clips) {
@@ -54,6 +59,15 @@ std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& cli
     MotionData m;
     m.name = c.name;
     m.clip = io::load_clip(c.path, lo);
+    // What a model file can hold (io/limits.h; its reader checks the same bounds).
+    SB_CHECK(m.clip.skeleton.num_joints() <= io::limits::kMaxKeptJoints,
+             "[train] {}: keeps {} joints; a model holds at most {} (choose fewer with --joints)", c.path,
+             m.clip.skeleton.num_joints(), io::limits::kMaxKeptJoints);
+    SB_CHECK(m.clip.skeleton.num_contacts() <= io::limits::kMaxContacts,
+             "[train] {}: has {} contact joints; a model holds at most {}", c.path, m.clip.skeleton.num_contacts(),
+             io::limits::kMaxContacts);
+    SB_CHECK(m.name.size() <= io::limits::kMaxClipNameBytes, "[train] {}: the clip name is {} bytes, at most {}",
+             c.path, m.name.size(), io::limits::kMaxClipNameBytes);
     // The pyramid's own check (io/pyramid) cannot say which clip of several is the short one.
     SB_CHECK(m.clip.motion.frames >= 15,
              "[train] {}: {} frame{} at 30 fps is too short to train on (at least 15: the coarsest pyramid level "

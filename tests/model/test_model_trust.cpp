@@ -152,7 +152,7 @@ TEST_CASE("model trust: the source rig's parents, channels and columns", "[model
   refused(with_json(good(), "motion0.rig", {"joints", "2", "channels", "1"}, Value(5)), "motion0.rig",
           "joints[2].channels repeats Zrotation");
   refused(with_json(good(), "motion0.rig", {"joints", "2", "raw_name"}, Value("Spine\n{")), "motion0.rig",
-          "holds a control character");
+          "holds the control character 0x0a");
   refused(with_json(good(), "motion0.rig", {"joints", "2", "offset", "1"}, Value(1e300)), "motion0.rig",
           "joints[2].offset[1] = 1e+300 is not a finite number");
   refused(with_json(good(), "motion0.rig", {"collapsed"}, arr({})), "motion0.rig", "motion_root = 1 is outside 0..0");
@@ -241,4 +241,33 @@ TEST_CASE("model trust: export and the foot fix refuse bad indices and unreadabl
   io::Motion slow = mo;
   slow.frame_time = 0;
   CHECK_THROWS_WITH(io::export_bvh(sk, rig, slow, {}, "o.bvh"), Contains("frame time 0 s is outside"));
+}
+
+TEST_CASE("model trust: the skeleton and rig hold only their writer's keys and a known family", "[model][trust]") {
+  const auto with_key = [](const std::string& entry, const std::string& key) {
+    Value v = io::json::parse(good().text(entry));
+    Value::Object members = v.as_object();
+    members.emplace_back(key, Value(1));
+    return with_text(good(), entry, io::json::dump(Value::object(members)));
+  };
+  refused(with_key("motion0.skeleton", "colour"), "motion0.skeleton",
+          "unknown key 'colour' (expected family, names, parents, offsets, orders, source_index, contacts, "
+          "contact_threshold)");
+  refused(with_key("motion1.rig", "extra"), "motion1.rig", "unknown key 'extra'");
+  refused(with_json(good(), "motion0.rig", {"joints", "2"},
+                    [] {
+                      Value j = io::json::parse(good().text("motion0.rig")).at("joints")[2];
+                      Value::Object m = j.as_object();
+                      m.emplace_back("weight", Value(2));
+                      return Value::object(m);
+                    }()),
+          "motion0.rig", "joints[2]: unknown key 'weight'");
+  refused(with_json(good(), "motion0.skeleton", {"family"}, Value("bogus")), "motion0.skeleton",
+          "family 'bogus' is not a skeleton family");
+  // A name holding a NUL is shown escaped: the message goes on past it.
+  refused(with_json(good(), "motion0.rig", {"joints", "2", "raw_name"}, Value(std::string("Spi\0ne", 6))),
+          "motion0.rig", "joints[2].raw_name 'Spi\\0ne' holds the control character NUL at byte 3");
+  // The writer's own keys and families load (the good model is generic; every family name is known).
+  CHECK_NOTHROW(model::load_model(tiny_model_file().path));
+  CHECK_NOTHROW(model::load_model(tiny_model_file().path_v1));
 }

@@ -200,7 +200,7 @@ TEST_CASE("options: precise errors", "[model][options]") {
   CHECK(error_of([&] { o.set("seed", "-1"); }) == "[options] seed=-1: expected an integer >= 0");
   CHECK(error_of([&] { o.set("bvh_strict", "yes"); }) == "[options] bvh_strict=yes: expected true | false");
   CHECK(error_of([&] { o.set("unit_scale", "-2"); }) ==
-        "[options] unit_scale=-2: expected auto | ganimator | a number > 0");
+        "[options] unit_scale=-2: expected auto | ganimator | a number in (0, 1000000000]");
   CHECK(error_of([&] { o.set("skeleton_family", "mixamo"); }) ==
         "[options] skeleton_family=mixamo: expected auto | generic | mixamo24 | cmu31 | cmu25 | bandai21 | "
         "elephant40 | crab56 (did you mean 'mixamo24'?)");
