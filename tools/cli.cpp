@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "io/limits.h"
+#include "model/options.h"
+
 namespace sb::cli {
 
 static std::map<std::string, Verb>& registry() {
@@ -46,8 +49,88 @@ Args& Args::short_alias(char c, const std::string& n) {
   aliases_[c] = n;
   return *this;
 }
+Args& Args::check(const std::string& n, Check c) {
+  auto it = specs_.find(n);
+  SB_CHECK(it != specs_.end() && it->second.kind != Spec::Flag, "[{}] check() on the undeclared option --{}", verb_, n);
+  it->second.checks.push_back(std::move(c));
+  return *this;
+}
 
-void Args::set(const std::string& name, const Spec& spec, const std::string& v) {
+Check integer_in(int64_t lo, int64_t hi) {
+  return [lo, hi](const std::string& v) -> std::string {
+    char* end = nullptr;
+    errno = 0;
+    const long long i = std::strtoll(v.c_str(), &end, 10);
+    const bool digits = !v.empty() && v.find_first_not_of("-0123456789") == std::string::npos;
+    if (!digits || *end != '\0' || errno == ERANGE || i < lo || i > hi)
+      return fmt::format("must be an integer {}..{}", lo, hi);
+    return "";
+  };
+}
+
+Check number_in(double lo, double hi) {
+  return [lo, hi](const std::string& v) -> std::string {
+    char* end = nullptr;
+    errno = 0;
+    const double d = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(d) || d < lo || d > hi)
+      return fmt::format("must be a number in [{}, {}]", lo, hi);
+    return "";
+  };
+}
+
+Check one_of(std::vector<std::string> choices) {
+  return [choices = std::move(choices)](const std::string& v) -> std::string {
+    for (const auto& c : choices)
+      if (v == c) return "";
+    return fmt::format("must be {}", fmt::join(choices, " | "));
+  };
+}
+
+namespace {
+// The option table's message without its "[options] " tag (the flag is the context now).
+std::string untagged(const std::string& m) {
+  const auto close = m.find("] ");
+  return !m.empty() && m[0] == '[' && close != std::string::npos ? m.substr(close + 2) : m;
+}
+}  // namespace
+
+Check option_value(const std::string& option) {
+  return [option](const std::string& v) -> std::string {
+    try {
+      model::Options o;
+      o.set(option, v);
+      return "";
+    } catch (const sb::Error& e) {
+      return untagged(e.message());
+    }
+  };
+}
+
+Check option_assignment() {
+  return [](const std::string& v) -> std::string {
+    try {
+      model::Options o;
+      o.assign(v);
+      return "";
+    } catch (const sb::Error& e) {
+      return untagged(e.message());
+    }
+  };
+}
+
+void Args::set(const std::string& name, Spec& spec, const std::string& v) {
+  if (spec.kind != Spec::Flag) {
+    if (spec.kind != Spec::Rep && spec.seen)
+      throw UsageError(fmt::format("[{}] --{} is given twice (it takes one value)", verb_, name));
+    spec.seen = true;
+    if (v.empty()) throw UsageError(fmt::format("[{}] --{} needs a value, got an empty one", verb_, name));
+    for (const Check& c : spec.checks) {
+      const std::string why = c(v);
+      if (!why.empty())
+        throw UsageError(fmt::format("[{}] --{} {}: {}", verb_, name, io::limits::printable(v, 64), why));
+    }
+  }
   switch (spec.kind) {
     case Spec::Flag:
       *static_cast<bool*>(spec.out) = true;

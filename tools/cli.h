@@ -36,8 +36,20 @@ struct VerbRegistrar {
 };
 const std::map<std::string, Verb>& verbs();
 
+// A check of one flag's value (its text): "" if good, else what is wrong ("must be 1..100000"). A value
+// that fails is a usage error naming the flag: "[generate] --count 0: must be 1..100000".
+using Check = std::function<std::string(const std::string& value)>;
+Check integer_in(int64_t lo, int64_t hi);        // an integer (plain digits, optional '-') in lo..hi
+Check number_in(double lo, double hi);           // a finite number in [lo, hi]
+Check one_of(std::vector<std::string> choices);  // exactly one of these words
+Check option_value(const std::string& option);   // a value the option table takes for `option`
+Check option_assignment();                       // NAME=VALUE with a known option and a value it takes
+
 // Declarative flag parser: flags are declared, then parse() fills them; leftovers are positionals.
-// `--name value` and `--name=value` both work; `--` ends flags. Unknown flags are usage errors.
+// `--name value` and `--name=value` both work; `--` ends flags. One rule for every verb, all usage errors
+// (exit 2), found before any file is read: an unknown flag, a missing or empty value, a value not of the
+// flag's type or refused by its check(), a value given to a flag that takes none, and a single-valued
+// flag given twice (`--map a --map b`, `-o x -o y`; only repeated() flags repeat).
 class Args {
  public:
   explicit Args(std::string verb) : verb_(std::move(verb)) {}
@@ -49,6 +61,7 @@ class Args {
   Args& option(const std::string& name, uint64_t* out);                    // digits only, 0..2^64-1
   Args& repeated(const std::string& name, std::vector<std::string>* out);  // --name V, repeatable
   Args& short_alias(char c, const std::string& name);                      // -o for --output
+  Args& check(const std::string& name, Check c);                           // a declared flag's value check
   // Parses; returns the positionals. Throws UsageError on a problem. Sets help_requested on --help/-h.
   std::vector<std::string> parse(const std::vector<std::string>& argv);
   bool help_requested = false;
@@ -57,8 +70,10 @@ class Args {
   struct Spec {
     enum Kind { Flag, Str, OptStr, Real, Int, UInt, Rep } kind;
     void* out;
+    std::vector<Check> checks;
+    bool seen = false;
   };
-  void set(const std::string& name, const Spec& spec, const std::string& value);
+  void set(const std::string& name, Spec& spec, const std::string& value);
   std::string verb_;
   std::map<std::string, Spec> specs_;
   std::map<char, std::string> aliases_;

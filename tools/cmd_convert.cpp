@@ -29,7 +29,10 @@ int run_convert(const std::vector<std::string>& argv) {
       .option("rig", &rig)
       .option("dropped-pose", &dropped)
       .option("units", &units)
-      .flag("force", &force);
+      .flag("force", &force)
+      .check("rig", cli::option_value("export_rig"))
+      .check("dropped-pose", cli::option_value("dropped_pose"))
+      .check("units", cli::option_value("export_units"));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("convert").help.c_str());

@@ -38,7 +38,9 @@ int run_crossfade(const std::vector<std::string>& argv) {
       .option("length", &length_s)
       .option("output", &out)
       .short_alias('o', "output")
-      .flag("force", &force);
+      .flag("force", &force)
+      .check("ramp", cli::one_of({"linear", "smooth"}));
+  for (const char* t : {"at", "over", "b-start", "length"}) a.check(t, cli::number_in(0, 1e9));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("crossfade").help.c_str());

@@ -70,18 +70,17 @@ int run_eval(const std::vector<std::string>& argv) {
       .repeated("against", &against)
       .option("l2-joints", &l2_rule)
       .option("eval-feats", &feats)
-      .flag("force", &force);
+      .flag("force", &force)
+      .check("samples", cli::integer_in(1, INT64_MAX))
+      .check("seed", cli::integer_in(0, INT64_MAX))
+      .check("l2-joints", cli::option_value("l2_joints"))
+      .check("eval-feats", cli::one_of({"raw", "orthonormalised"}));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("eval").help.c_str());
     return cli::kExitOk;
   }
   if (!json_out) throw cli::UsageError("[eval] needs --json OUT.json (the report)");
-  if (samples == 0 || samples < -1)
-    throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
-  if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
-  if (feats && *feats != "raw" && *feats != "orthonormalised")
-    throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
   // Every output checked before any work; the model and the clips are inputs, never replaced.
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   std::vector<std::pair<std::string, std::string>> inputs;

@@ -24,12 +24,16 @@ int run_generate(const std::vector<std::string>& argv) {
   std::optional<std::string> frames_arg, seconds_arg;
   int64_t count = 1;
   uint64_t seed = 0;
+  const model::MapContext limits;
   f.declare(a);
   a.option("motion", &motion)
       .option("frames", &frames_arg)
       .option("seconds", &seconds_arg)
       .option("count", &count)
-      .option("seed", &seed);
+      .option("seed", &seed)
+      .check("frames", cli::integer_in(1, limits.max_frames))
+      .check("seconds", cli::number_in(0.5 / limits.fps, (static_cast<double>(limits.max_frames) + 0.49) / limits.fps))
+      .check("count", cli::integer_in(1, 100000));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("generate").help.c_str());
@@ -39,38 +43,14 @@ int run_generate(const std::vector<std::string>& argv) {
   if (motion.empty()) throw cli::UsageError("[generate] needs --motion K (an index or a clip name)");
   f.require_output("generate");
   if (frames_arg && seconds_arg) throw cli::UsageError("[generate] give --frames or --seconds, not both");
-  if (count < 1 || count > 100000)
-    throw cli::UsageError(fmt::format("[generate] --count must be 1..100000, got {}", count));
   if (seed > UINT64_MAX - static_cast<uint64_t>(count - 1))
     throw cli::UsageError(
         fmt::format("[generate] --seed {} with --count {}: the seeds {}.. would pass 2^64-1", seed, count, seed));
-  // Lengths are bad input, not bad usage (exit 1, like a map's negative duration), but still checked
-  // before the model is read.
+  // The lengths were checked by the parser (1..max_frames frames; a bad one is a usage error).
   std::optional<int64_t> frames;
-  const model::MapContext limits;
-  if (frames_arg) {
-    char* end = nullptr;
-    errno = 0;
-    const long long v = std::strtoll(frames_arg->c_str(), &end, 10);
-    if (frames_arg->empty() || *end != '\0' || errno == ERANGE)
-      throw cli::UsageError(fmt::format("[generate] --frames expects an integer, got '{}'", *frames_arg));
-    if (v < 1 || v > limits.max_frames)
-      throw sb::Error(
-          fmt::format("[generate] --frames {}: the length must be 1..{} frames", *frames_arg, limits.max_frames));
-    frames = v;
-  }
-  if (seconds_arg) {
-    char* end = nullptr;
-    const double s = std::strtod(seconds_arg->c_str(), &end);
-    if (seconds_arg->empty() || *end != '\0' || !std::isfinite(s))
-      throw cli::UsageError(fmt::format("[generate] --seconds expects a number, got '{}'", *seconds_arg));
-    // Seconds at the output's 30 fps, rounded like the map grammar's "4s" durations.
-    const double n = std::round(s * limits.fps);
-    if (!(n >= 1) || n > static_cast<double>(limits.max_frames))
-      throw sb::Error(fmt::format("[generate] --seconds {}: the length must be 1..{} frames at {} fps", *seconds_arg,
-                                  limits.max_frames, limits.fps));
-    frames = static_cast<int64_t>(n);
-  }
+  if (frames_arg) frames = std::strtoll(frames_arg->c_str(), nullptr, 10);
+  // Seconds at the output's 30 fps, rounded like the map grammar's "4s" durations.
+  if (seconds_arg) frames = static_cast<int64_t>(std::round(std::strtod(seconds_arg->c_str(), nullptr) * limits.fps));
 
   const std::string& model_path = pos[0];
   std::vector<cli::OutputFiles> outs;

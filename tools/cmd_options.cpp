@@ -158,6 +158,7 @@ int run(const std::vector<std::string>& argv) {
   std::vector<std::string> sets;
   bool as_json = false, as_md = false;
   args.option("preset", &preset).repeated("set", &sets).flag("json", &as_json).flag("markdown", &as_md);
+  args.check("preset", sb::cli::one_of(sb::model::preset_names())).check("set", sb::cli::option_assignment());
   const std::vector<std::string> names = args.parse(argv);
   if (args.help_requested) {
     std::printf("%s", kHelp);

@@ -21,6 +21,7 @@
 #include "io/json.h"
 #include "kernels/cuda_backend.h"
 #include "model/model_file.h"
+#include "model/training_memory.h"
 #include "tools/cli.h"
 #include "tools/clip_arg.h"
 #include "tools/motion_flags.h"
@@ -119,7 +120,12 @@ int run(const std::vector<std::string>& argv) {
       .flag("resume", &resume)
       .flag("force", &force)
       .flag("quiet", &quiet)
-      .option("checkpoint-minutes", &checkpoint_minutes);
+      .option("checkpoint-minutes", &checkpoint_minutes)
+      .check("preset", cli::one_of(preset_names()))
+      .check("iters", cli::option_value("iterations"))
+      .check("set", cli::option_assignment())
+      .check("device", cli::one_of({"auto", "cpu", "cuda"}))
+      .check("checkpoint-minutes", cli::number_in(0, 1e9));
   mf.declare(args);
   std::vector<std::string> clips = args.parse(argv);
   if (seed_arg) {
@@ -180,6 +186,24 @@ int run(const std::vector<std::string>& argv) {
   std::vector<MotionData> motions = load_training_motions(clip_args, opt, mf.lenient);
   for (auto& m : motions)
     for (auto& w : m.clip.warnings) std::fprintf(stderr, "[train] %s: warning: %s\n", m.clip.path.c_str(), w.c_str());
+  // The memory the run will need, against what this process may still use: refused now rather than in
+  // the allocator hours later (on the CPU; a GPU run keeps its activations in device memory).
+  {
+    const MemoryEstimate need = estimate_training_memory(motions, Settings(opt));
+    std::string bound;
+    const uint64_t avail = available_memory(&bound);
+    const auto mib = [](uint64_t b) { return static_cast<unsigned long long>((b + (1 << 20) - 1) >> 20); };
+    if (!quiet)
+      std::fprintf(stderr,
+                   "[train] memory: about %llu MiB needed (estimate: %llu weights, %llu activations, %llu data), %llu "
+                   "MiB available\n",
+                   mib(need.total()), mib(need.weights), mib(need.activations), mib(need.data), mib(avail));
+    SB_CHECK(dev == Device::CUDA || need.total() <= avail,
+             "[train] {}: this run needs about {} MiB ({} MiB of weights and optimizer state, {} MiB of activations, "
+             "{} MiB of training data) but {} MiB are available ({}); nothing was trained: train fewer or shorter "
+             "clips, or fewer stages",
+             output, mib(need.total()), mib(need.weights), mib(need.activations), mib(need.data), mib(avail), bound);
+  }
   Trainer trainer(std::move(motions), opt, dev);
   if (resume) {
     restore_trainer(trainer, output);
@@ -195,13 +219,22 @@ int run(const std::vector<std::string>& argv) {
   {
     const std::string probe = io::temp_name(output);
     std::string header;
+    std::vector<uint8_t> b;
     try {
       save_model(probe, trainer);
-      const std::vector<uint8_t> b = io::read_file_bytes(probe, "train");
+      b = io::read_file_bytes(probe, "train");
       header.assign(b.begin(), b.begin() + static_cast<long>(std::min<size_t>(b.size(), 16)));
     } catch (const sb::Error& e) {
       ::unlink(probe.c_str());
       SB_FAIL("[train] {}: the model cannot be written, nothing was trained: {}", output, e.message());
+    }
+    ::unlink(probe.c_str());
+    // The reader's rules on the model about to be trained (every verb loads it through them): a model that
+    // would not load is refused now, not after hours of training.
+    try {
+      (void)load_model_bytes(b.data(), b.size(), output);
+    } catch (const sb::Error& e) {
+      SB_FAIL("[train] {}: the model would not load, nothing was trained: {}", output, e.message());
     }
     ::unlink(probe.c_str());
     const int stale = io::remove_stale_temps(output, header);

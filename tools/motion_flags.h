@@ -32,6 +32,15 @@ struct MotionFlags {
         .option("from", &from)
         .option("to", &to)
         .option("up-axis", &up_axis);
+    // Each value checked as the option table checks train's (one rule, one message, before any file is read).
+    a.check("family", option_value("skeleton_family"))
+        .check("contact-threshold", option_value("contact_threshold"))
+        .check("contact-order", option_value("contact_order"))
+        .check("scale", option_value("unit_scale"))
+        .check("fps", one_of({"30", "auto", "ganimator", "native"}))
+        .check("from", number_in(0, 1e9))
+        .check("to", number_in(0, 1e9))
+        .check("up-axis", option_value("up_axis"));
   }
 
   static std::vector<std::string> split(const std::vector<std::string>& in) {
@@ -58,7 +67,8 @@ struct MotionFlags {
     o.select.family = family;
     o.select.joints = split(joints);
     o.select.contacts = split(contacts);
-    if (contact_threshold) o.select.contact_threshold = number("contact-threshold", *contact_threshold);
+    if (contact_threshold && *contact_threshold != "auto")
+      o.select.contact_threshold = number("contact-threshold", *contact_threshold);
     if (contact_order) {
       if (*contact_order == "ganimator")
         o.select.contact_order = io::ContactOrder::ganimator;
