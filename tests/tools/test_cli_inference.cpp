@@ -317,8 +317,9 @@ TEST_CASE("cli inference: --force protects every target, with exit codes and bad
   r = run("blend " + tm.path + " --map 0:20,,1:5" + o2);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::StartsWith("[idmap] token"));
+  // A bad flag value is a usage error like any other (tests/tools/test_cli_usage.cpp).
   r = run("generate " + tm.path + " --motion 0 --frames -5" + o2);
-  CHECK(r.rc == 1);
+  CHECK(r.rc == 2);
   CHECK_THAT(r.err, Catch::Contains("--frames -5"));
   CHECK(run("generate " + tm.path + " --motion 0 --set skeleton_from=5" + o2).rc == 1);
   CHECK_FALSE(exists(d + "/u.bvh"));
