@@ -5,6 +5,7 @@
 // --against A.bvh B.bvh --map SPEC`, e.g. a crossfade), with the same code. Writes the JSON report, a
 // table on stdout and optionally an SVG plot of per-joint L2 velocity/acceleration with the transition
 // windows shaded. Checked by tests/tools/test_cli_eval.cpp.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -26,7 +27,19 @@ namespace {
 
 using namespace sb;
 
-constexpr size_t kBatch = 32;  // samples scored together (in parallel over samples)
+constexpr size_t kBatch = 32;  // samples scored together (in parallel over samples), at most
+// Memory and time: every (sample, part) pair holds a prefix-sum table of (part frames + 1) x (clip frames
+// + 1) doubles while it is scored, so the batch shrinks for long outputs to keep those tables of one batch
+// within kTableBytes; the samples themselves are bounded like the eval_samples option.
+constexpr double kTableBytes = 512.0 * 1024 * 1024;
+constexpr int64_t kMaxSamples = 1000000;
+
+size_t batch_size(int64_t frames, const std::vector<model::EvalSource>& sources) {
+  int64_t longest = 1;
+  for (const auto& s : sources) longest = std::max<int64_t>(longest, s.motion.frames);
+  const double per_sample = 8.0 * static_cast<double>(frames + 1) * static_cast<double>(longest + 1);
+  return static_cast<size_t>(std::clamp(kTableBytes / per_sample, 1.0, static_cast<double>(kBatch)));
+}
 
 std::string file_name(const std::string& p) {
   const size_t s = p.find_last_of('/');
@@ -87,20 +100,18 @@ int run_eval(const std::vector<std::string>& argv) {
       .option("l2-joints", &l2_rule)
       .option("eval-feats", &feats)
       .option("foot-fix", &foot_fix)
-      .flag("force", &force);
+      .flag("force", &force)
+      .check("samples", cli::integer_in(1, kMaxSamples))
+      .check("seed", cli::integer_in(0, INT64_MAX))
+      .check("l2-joints", cli::option_value("l2_joints"))
+      .check("eval-feats", cli::one_of({"raw", "orthonormalised"}))
+      .check("foot-fix", cli::one_of({"robust", "ganimator", "off"}));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
     std::printf("%s", cli::verbs().at("eval").help.c_str());
     return cli::kExitOk;
   }
   if (!json_out) throw cli::UsageError("[eval] needs --json OUT.json (the report)");
-  if (samples == 0 || samples < -1)
-    throw cli::UsageError(fmt::format("[eval] --samples must be >= 1, got {}", samples));
-  if (seed < -1) throw cli::UsageError(fmt::format("[eval] --seed must be >= 0, got {}", seed));
-  if (foot_fix && *foot_fix != "robust" && *foot_fix != "ganimator" && *foot_fix != "off")
-    throw cli::UsageError("[eval] --foot-fix must be robust, ganimator or off, got '" + *foot_fix + "'");
-  if (feats && *feats != "raw" && *feats != "orthonormalised")
-    throw cli::UsageError("[eval] --eval-feats must be raw or orthonormalised, got '" + *feats + "'");
   // Every output checked before any work; the model and the clips are inputs, never replaced.
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   std::vector<std::pair<std::string, std::string>> inputs;
@@ -238,7 +249,7 @@ int run_eval(const std::vector<std::string>& argv) {
       };
       for (int64_t i = 0; i < n; ++i) {
         batch.push_back(model::sample(m, map, sd + static_cast<uint64_t>(i)));
-        if (batch.size() == kBatch || i + 1 == n) score();
+        if (batch.size() == batch_size(map.frames, sources) || i + 1 == n) score();
       }
       if (first) {
         acc = ev.finish();
@@ -307,7 +318,9 @@ const std::string kHelp =
         "or a blend's OUT.bvh) against its sources the same way.\n"
         "Exit 0 on success, 1 on an error, 2 on a usage error.\n\n"
         "  --map SPEC              an id map (as for blend); with --motion, indices or clip file stems\n"
-        "  --samples N             generated samples (default: the model's eval_samples, 200)\n"
+        "  --samples N             generated samples, 1..1000000 (default: the model's eval_samples, 200);\n"
+        "                          time grows with samples x output frames x clip frames, memory stays\n"
+        "                          within about 512 MB of patch tables (fewer samples at once when long)\n"
         "  --seed N                seed of the first sample, sample i uses N + i (default eval_seed, 0)\n"
         "  --json OUT.json         the report (keys in docs/evaluation.md)\n"
         "  --plot OUT.svg          per-joint L2 velocity and acceleration, transition windows shaded\n"
