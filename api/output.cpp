@@ -3,7 +3,10 @@
 
 #include <cmath>
 
+#include "io/features.h"
+#include "io/fk.h"
 #include "io/json.h"
+#include "model/motion_metrics.h"
 #include "model/settings.h"
 
 namespace sb::api {
@@ -29,6 +32,18 @@ std::string base_name(const std::string& p) {
   return slash == std::string::npos ? p : p.substr(slash + 1);
 }
 
+double training_jerk_p99(const model::Model& m) {
+  const model::Settings st(m.options);
+  std::vector<double> all;
+  for (const model::TrainedMotion& tm : m.motions) {
+    const io::Motion mo = io::decode_features(tm.skeleton, tm.features, tm.begin, tm.frame_time, st.rot6d).motion;
+    const std::vector<double> j = model::jerk_values(io::forward_kinematics(tm.skeleton, mo), {0, mo.frames});
+    all.insert(all.end(), j.begin(), j.end());
+  }
+  const double q = model::quantile(all, 0.99);
+  return std::isfinite(q) ? q : 0.0;
+}
+
 BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
   BuiltOutput b;
   b.decoded = model::decode_output(m, r);
@@ -37,8 +52,10 @@ BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
   const model::Settings st(m.options);
   b.foot_fixed = st.foot_fix;
   if (b.foot_fixed) {
-    model::FootFixResult res = model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion,
-                                                        b.decoded.decoded.contacts, st.foot_fix_with);
+    model::FootFixOptions fo = st.foot_fix_with;
+    fo.jerk_floor = 0.5 * training_jerk_p99(m);
+    model::FootFixResult res =
+        model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);
     b.final_motion = std::move(res.motion);
     b.report = std::move(res.report);
   }

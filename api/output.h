@@ -40,6 +40,9 @@ struct BuiltOutput {
   const model::TrainedMotion& motion_of(const model::Model& m) const { return m.motions[decoded.skeleton_motion]; }
 };
 BuiltOutput build_output(const model::Model& m, const model::SampleResult& r);
+// The 99th percentile of |third difference| (m/frame^3) over every frame and joint of the model's training
+// clips (eval's source_p99 of a blend of all of them): half of it is the jerk the foot fix always allows.
+double training_jerk_p99(const model::Model& m);
 
 // The BVH of the final (raw = false) or the unfixed (raw = true) motion with the model's export options;
 // `path` only names the output in messages.

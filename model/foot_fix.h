@@ -49,6 +49,10 @@ struct FootFixOptions {
   // into a stop, but never beyond the jerk the motion already has), or when the mean pose distance to the
   // raw frames exceeds pose_margin body heights.
   double jerk_rel = 0.1, jerk_abs = 0.001, pose_margin = 0.01;
+  // A jerk the check always allows (m/frame^3): half the training clips' own 99th percentile when the fix
+  // runs on a model's output (api/output.cpp), so a pin may stop a foot as sharply as the clips' own feet
+  // stop, never more; 0 for a motion with no clips to compare with.
+  double jerk_floor = 0;
 
   // ---- ganimator
   int iterations = 500;  // Adam steps of the IK (SPEC §9: 500)

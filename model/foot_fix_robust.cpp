@@ -303,8 +303,9 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
            "[foot_fix] expected 1 <= min_window <= max_window, got {} and {}", opt.min_window, opt.max_window);
   SB_CHECK(std::isfinite(opt.reach) && opt.reach > 0 && opt.reach <= 1, "[foot_fix] expected a reach in (0, 1], got {}",
            opt.reach);
-  SB_CHECK(opt.jerk_rel >= 0 && opt.jerk_abs >= 0 && opt.pose_margin >= 0 && std::isfinite(opt.jerk_rel) &&
-               std::isfinite(opt.jerk_abs) && std::isfinite(opt.pose_margin),
+  SB_CHECK(opt.jerk_rel >= 0 && opt.jerk_abs >= 0 && opt.pose_margin >= 0 && opt.jerk_floor >= 0 &&
+               std::isfinite(opt.jerk_rel) && std::isfinite(opt.jerk_abs) && std::isfinite(opt.pose_margin) &&
+               std::isfinite(opt.jerk_floor),
            "[foot_fix] expected finite margins >= 0");
   const int J = sk.num_joints(), nc = sk.num_contacts(), T = motion.frames;
   const double thr = sk.contact_threshold;
@@ -450,7 +451,7 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
           pose += s / J / height;
         }
         pose /= (w1 - w0 + 1);
-        const double allowed = std::max(jr * (1 + opt.jerk_rel) + opt.jerk_abs, leg_p99[leg_of[c]]);
+        const double allowed = std::max({jr * (1 + opt.jerk_rel) + opt.jerk_abs, leg_p99[leg_of[c]], opt.jerk_floor});
         if (jf > allowed || pose > opt.pose_margin) {
           for (int t = runs[r].first; t <= runs[r].second; ++t) pinned[c][t] = false;
           ++reverted[c];

@@ -11,6 +11,7 @@
 #include <exception>
 
 #include "api/output.h"
+#include "api/session.h"
 #include "io/atomic_file.h"
 #include "io/contacts.h"
 #include "io/features.h"
@@ -86,7 +87,7 @@ int run_eval(const std::vector<std::string>& argv) {
   cli::Args a("eval");
   cli::MotionFlags mf;
   std::optional<std::string> map_arg, json_out, plot_out, motion, l2_rule, feats, foot_fix;
-  std::vector<std::string> against;
+  std::vector<std::string> against, sets;
   int64_t samples = -1, seed = -1;
   bool force = false;
   mf.declare(a);
@@ -100,6 +101,7 @@ int run_eval(const std::vector<std::string>& argv) {
       .option("l2-joints", &l2_rule)
       .option("eval-feats", &feats)
       .option("foot-fix", &foot_fix)
+      .repeated("set", &sets)
       .flag("force", &force)
       .check("samples", cli::integer_in(1, kMaxSamples))
       .check("seed", cli::integer_in(0, INT64_MAX))
@@ -129,6 +131,7 @@ int run_eval(const std::vector<std::string>& argv) {
   model::EvalHeader hd;
   model::EvalAccum acc, acc_fixed;
   bool delivered = false;  // a delivered (foot-fixed) report beside the raw one
+  std::string fix_method;  // its method
   std::vector<model::EvalSource> sources;
   std::string title;
 
@@ -138,6 +141,8 @@ int run_eval(const std::vector<std::string>& argv) {
     src_paths.insert(src_paths.end(), pos.begin(), pos.end());
     if (src_paths.empty()) throw cli::UsageError("[eval] --motion needs its source clips: --against A.bvh [B.bvh ...]");
     if (samples > 1) throw cli::UsageError("[eval] --samples applies to a MODEL; --motion scores one file");
+    if (!sets.empty() || foot_fix)
+      throw cli::UsageError("[eval] --set and --foot-fix apply to a MODEL; --motion scores the file as it is");
     const io::LoadOptions lo = mf.options();
     const cli::NamedClip outc = cli::load_clip_arg(*motion, lo);
     const io::Clip& out = outc.clip;
@@ -187,10 +192,18 @@ int run_eval(const std::vector<std::string>& argv) {
       throw cli::UsageError("[eval] expects exactly one MODEL file (or --motion OUT.bvh --against ...)");
     if (!against.empty()) throw cli::UsageError("[eval] --against needs --motion OUT.bvh");
     const std::string& model_path = pos[0];
-    model::Model m = model::load_model(model_path);
-    if (foot_fix) m.options.set("foot_fix", *foot_fix);
+    // Loaded as blend loads it, with the same inference and export settings (--set, then --foot-fix).
+    if (foot_fix) sets.push_back("foot_fix=" + *foot_fix);
+    std::shared_ptr<const api::OpenedModel> om;
+    try {
+      om = api::open_model("eval", model_path, sets, Device::CPU);
+    } catch (const api::SettingError& e) {
+      throw cli::UsageError(e.message());
+    }
+    model::Model m = om->model;
     const model::Settings st(m.options);
     delivered = st.foot_fix;
+    fix_method = st.foot_fix_with.method == model::FootFixMethod::robust ? "robust" : "ganimator";
     const int64_t n = samples > 0 ? samples : st.eval_samples;
     const uint64_t sd = seed >= 0 ? static_cast<uint64_t>(seed) : st.eval_seed;
     for (int k = 0; k < m.K(); ++k) {
@@ -280,8 +293,7 @@ int run_eval(const std::vector<std::string>& argv) {
     // The same keys for the delivered output (no header fields), and which fix made it.
     io::json::Value d = model::report_json(acc_fixed, hd);
     io::json::Value o = io::json::Value::object();
-    o.set("foot_fix",
-          foot_fix.value_or(std::string()).empty() ? io::json::Value("model's") : io::json::Value(*foot_fix));
+    o.set("foot_fix", fix_method);
     for (const char* k : {"coverage_gt2gen", "coverage_gen2gt", "global_diversity", "local_diversity", "pose_distance",
                           "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
       o.set(k, d.at(k));
@@ -328,6 +340,7 @@ const std::string kHelp =
         "  --eval-feats F          raw | orthonormalised (default: the model's eval_feats)\n"
         "  --foot-fix M            robust | ganimator | off: the fix of the delivered output (default: the\n"
         "                          model's foot_fix; off scores the raw output only)\n"
+        "  --set NAME=VALUE        an inference/export option, as for blend (repeatable; foot_fix_gate, ...)\n"
         "  --force                 overwrite existing report or plot files\n"
         "  --motion OUT.bvh        score this BVH instead of a model; sources after --against\n"
         "                          (clips may be cut as for train: CLIP.bvh@FROM:TO)\n"

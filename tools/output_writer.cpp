@@ -155,8 +155,15 @@ void write_outputs(const api::OpenedModel& om, const api::Inference& inf, const 
       before = std::max(before, c.slide_before);
       after = std::max(after, c.slide_after);
     }
-    fix_text = report.iterations == 0 ? "foot fix: no contact frames"
-                                      : fmt::format("foot-fixed, contact slide {:.4f} -> {:.4f} m", before, after);
+    int runs = 0, reverted = 0;
+    for (const auto& c : report.contacts) runs += c.runs, reverted += c.reverted_runs;
+    if (report.method == "robust")
+      fix_text = runs == 0 ? fmt::format("foot fix: nothing pinned ({} runs left raw by the check)", reverted)
+                           : fmt::format("foot-fixed (robust, {} runs, {} left raw), contact slide {:.4f} -> {:.4f} m",
+                                         runs, reverted, before, after);
+    else
+      fix_text = report.iterations == 0 ? "foot fix: no contact frames"
+                                        : fmt::format("foot-fixed, contact slide {:.4f} -> {:.4f} m", before, after);
   }
   std::printf("[%s] wrote %s: %d frames at %.4g fps, %zu joints (rig %s), %s\n", verb.c_str(), files.bvh.c_str(), T,
               fps, bvh.skeleton.joints.size(), m.options.str("export_rig").c_str(), fix_text.c_str());

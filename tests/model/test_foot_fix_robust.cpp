@@ -243,7 +243,7 @@ TEST_CASE("foot_fix robust: leg chains of the families' leg shapes", "[model]") 
   CHECK(leg_chains(s).empty());
 }
 
-TEST_CASE("foot_fix robust: a sliding walk is pinned; root and upper body untouched", "[model]") {
+TEST_CASE("foot_fix robust: a sliding walk is pinned, root and upper body untouched", "[model]") {
   const Walker w = make_walker();
   const int T = w.m.frames, J = w.sk.num_joints();
   // The walker's stance legs sweep at a fixed knee bend, so a still foot needs up to 1.4 % more reach at

@@ -64,6 +64,43 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   json::Value b2 = json::parse(sb::test::slurp(d + "/b2.json"));
   CHECK(json::dump(b2.at("parts")) == json::dump(b.at("parts")));
   CHECK(json::dump(b2.at("l2_acceleration")) == json::dump(b.at("l2_acceleration")));
+  CHECK(json::dump(b2.at("delivered")) == json::dump(b.at("delivered")));
+
+  // The delivered output (foot-fixed as blend writes it) is scored beside the raw one, with the same keys;
+  // the pose distances are in body heights, own and other per part, and pose coverage in percent.
+  const json::Value& dv = b.at("delivered");
+  REQUIRE(dv.is_object());
+  for (const char* k :
+       {"foot_fix", "coverage_gt2gen", "pose_distance", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
+    CHECK(dv.find(k) != nullptr);
+  for (const json::Value* rep : {&b, &dv}) {
+    const json::Value& pd = rep->at("pose_distance");
+    CHECK(pd.at("own").as_number() >= 0);
+    CHECK(pd.at("own").as_number() < 1);
+    CHECK(pd.at("coverage").as_number() >= 0);
+    CHECK(pd.at("coverage").as_number() <= 100);
+    CHECK(pd.at("threshold").as_number() == 0.05);
+    CHECK(rep->at("parts")[0].at("pose_other").as_number() >= 0);
+  }
+  CHECK_THAT(r.out, Catch::Contains("delivered (foot-fixed") && Catch::Contains("pose distance own / other"));
+  // With the fix off there is nothing to deliver but the raw output: "delivered" is null, the rest equal.
+  r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 2 --seed 5 --foot-fix off --json " + d +
+              "/b3.json");
+  REQUIRE(r.rc == 0);
+  const json::Value b3 = json::parse(sb::test::slurp(d + "/b3.json"));
+  CHECK(b3.at("delivered").is_null());
+  CHECK(json::dump(b3.at("parts")) == json::dump(b.at("parts")));
+  // --set reaches the fix as it reaches blend's; a name that is not an inference option is a usage error.
+  r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 1 --set foot_fix=ganimator --set " +
+              "foot_fix_iters=5 --json " + d + "/b4.json");
+  REQUIRE(r.rc == 0);
+  r = run_cli("eval " + model + " --samples 1 --set lr=3 --json " + d + "/b5.json");
+  CHECK(r.rc == 2);
+  // Samples are bounded like the eval_samples option (10^6), before any work.
+  r = run_cli("eval " + model + " --samples 1000001 --json " + d + "/b6.json");
+  CHECK(r.rc == 2);
+  CHECK_THAT(r.err, Catch::Contains("--samples"));
+  CHECK_FALSE(sb::io::path_exists(d + "/b6.json"));
 
   // Bad inputs.
   r = run_cli("eval " + model + " --map normal:30,walk:30 --json " + d + "/x.json");

@@ -148,13 +148,15 @@ TEST_CASE("cli inference: the foot fix runs on predicted contacts and is recorde
   SB_REQUIRE_DATA(data);
   const TinyModel& tm = tiny_model(data);
   const std::string d = temp_dir();
-  Run r = run("generate " + tm.contact_path + " --motion 0 --frames 30 --keep-raw --set foot_fix_iters=60 -o " + d +
-              "/f.bvh");
+  // GANimator's method pins every labelled frame (the tiny model predicts contact everywhere).
+  Run r = run("generate " + tm.contact_path +
+              " --motion 0 --frames 30 --keep-raw --set foot_fix=ganimator --set foot_fix_iters=60 -o " + d + "/f.bvh");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("foot-fixed, contact slide"));
   const auto side = io::json::parse(slurp(d + "/f.json"));
   const auto& ff = side.at("foot_fix");
   CHECK(ff.at("applied").as_bool());
+  CHECK(ff.at("method").as_string() == "ganimator");
   CHECK(ff.at("iterations").as_int() == 60);
   CHECK(ff.at("loss_last").as_number() < ff.at("loss_first").as_number());
   REQUIRE(ff.at("contacts").size() == 2);
@@ -163,6 +165,22 @@ TEST_CASE("cli inference: the foot fix runs on predicted contacts and is recorde
     CHECK(cr.at("contact_frames").as_int() == 30);
     CHECK(cr.at("runs").as_int() == 1);
     CHECK(cr.at("slide_after").as_number() <= cr.at("slide_before").as_number());
+  }
+  // The default, robust method records what it pinned, dropped and left raw, and its checks' margins.
+  Run rr = run("generate " + tm.contact_path + " --motion 0 --frames 30 -o " + d + "/g.bvh");
+  REQUIRE(rr.rc == 0);
+  CHECK_THAT(rr.out, Catch::Contains("foot-fixed (robust") || Catch::Contains("foot fix: nothing pinned"));
+  const io::json::Value gside = io::json::parse(slurp(d + "/g.json"));
+  const auto& fr = gside.at("foot_fix");
+  CHECK(fr.at("method").as_string() == "robust");
+  for (const char* k : {"changed_frames", "residual_max", "jerk_added_max", "pose_change_max"})
+    CHECK(fr.find(k) != nullptr);
+  for (size_t c = 0; c < fr.at("contacts").size(); ++c) {
+    const auto& cr = fr.at("contacts")[c];
+    CHECK(cr.at("contact_frames").as_int() == 30);
+    CHECK(cr.at("pinned_frames").as_int() <= 30);
+    CHECK(cr.find("dropped_runs") != nullptr);
+    CHECK(cr.find("reverted_runs") != nullptr);
   }
   // The CSV holds the predicted contacts (> 0.5 everywhere here); the fixed and raw BVH differ.
   const std::string csv = slurp(d + "/f.contacts.csv");

@@ -73,6 +73,8 @@ std::map<std::string, VerbCase> table(const std::string& d) {
                      {"against", ""},
                      {"l2-joints", "bogus"},
                      {"eval-feats", "bogus"},
+                     {"foot-fix", "bogus"},
+                     {"set", "nosuch=1"},
                      {"force", "=1"}},
                     kMotionFlags)};
   t["crossfade"] = {a + " " + b,
