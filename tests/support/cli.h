@@ -50,4 +50,22 @@ inline CliRun run_cli(const std::string& args) {
   return r;
 }
 
+// The smallest real training the CLI tests use: two short Xia cuts, one iteration of two stages.
+inline const std::string kTinyTrain = " --preset quick --iters 1 --set stages=2 --set critic_steps=1 --quiet";
+
+inline std::string tiny_xia_clips(const std::string& data) {
+  return data + "/ganimator/Xia/normal.bvh@0:40 " + data + "/ganimator/Xia/proud.bvh@0:36";
+}
+
+// A model trained that way, once per test process.
+inline const std::string& tiny_xia_model(const std::string& data) {
+  static const std::string path = [&] {
+    const std::string p = temp_dir() + "/tiny.skb";
+    const auto r = run_cli("train " + tiny_xia_clips(data) + " -o " + p + kTinyTrain);
+    REQUIRE(r.rc == 0);
+    return p;
+  }();
+  return path;
+}
+
 }  // namespace sb::test

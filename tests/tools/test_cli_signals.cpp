@@ -31,22 +31,9 @@ using sb::test::slurp;
 
 namespace {
 
-const std::string kTiny = " --preset quick --iters 1 --set stages=2 --set critic_steps=1 --quiet";
-
-std::string clips(const std::string& data) {
-  return data + "/ganimator/Xia/normal.bvh@0:40 " + data + "/ganimator/Xia/proud.bvh@0:36";
-}
-
-// A tiny trained model, once per process.
-const std::string& tiny_model(const std::string& data) {
-  static const std::string path = [&] {
-    const std::string p = sb::test::temp_dir() + "/tiny.skb";
-    const auto r = run_cli("train " + clips(data) + " -o " + p + kTiny);
-    REQUIRE(r.rc == 0);
-    return p;
-  }();
-  return path;
-}
+const std::string& kTiny = sb::test::kTinyTrain;
+std::string clips(const std::string& data) { return sb::test::tiny_xia_clips(data); }
+const std::string& tiny_model(const std::string& data) { return sb::test::tiny_xia_model(data); }
 
 // `skelblend ARGS...` as a child of ours, stdout to `out` (or /dev/null), stderr to `err`, with extra
 // environment variables NAME=VALUE.
