@@ -3,7 +3,7 @@
 # count, a model trained with the quick preset's settings and that many iterations per group, scored by
 # `skelblend eval` on one blend map, raw and delivered (the default robust foot fix, as blend writes it),
 # then delivered with GANimator's fix (`--foot-fix ganimator`) for comparison; plus the crossfade of the
-# same map. The table is written by bench/quality_table.py.
+# same map. The table and a plot (OUTDIR/quality.svg) are written by bench/quality_table.py.
 #
 #   bench/quality_length.sh SKELBLEND OUTDIR ITERS...      e.g. build/skelblend q-out 300 1000 2500
 #
@@ -69,5 +69,5 @@ for entry in "${ALL_PAIRS[@]}"; do
 done
 wait
 echo "finished: $(date -u +%Y-%m-%dT%H:%M:%SZ)" >>"$OUTDIR/run.txt"
-python3 "$HERE/quality_table.py" "$OUTDIR" >"$OUTDIR/quality.md"
-echo "[quality] wrote $OUTDIR/quality.md"
+python3 "$HERE/quality_table.py" "$OUTDIR" "$OUTDIR/quality.svg" >"$OUTDIR/quality.md"
+echo "[quality] wrote $OUTDIR/quality.md and quality.svg"
