@@ -2,6 +2,9 @@
 // tests/io/test_fk_contacts.cpp.
 #include "io/contacts.h"
 
+#include <utility>
+#include <vector>
+
 namespace sb::io {
 
 Eigen::MatrixXd contact_labels(const Skeleton& sk, const FkResult& fk) {
@@ -16,7 +19,22 @@ Eigen::MatrixXd contact_labels(const Skeleton& sk, const FkResult& fk) {
 }
 
 Eigen::MatrixXd contact_labels(const Skeleton& sk, const Motion& m) {
-  return contact_labels(sk, forward_kinematics(sk, m));
+  // Frame by frame, two frames of FK at a time: a long clip's labels need no whole-motion FK (96 bytes per
+  // joint and frame, the largest allocation `inspect` and `convert` made). Same arithmetic, same labels.
+  const int J = sk.num_joints(), nc = sk.num_contacts();
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(nc, m.frames);
+  std::vector<Eigen::Matrix3d> G(J);
+  std::vector<Eigen::Vector3d> P(J), prev(J);
+  for (int t = 0; t < m.frames; ++t) {
+    forward_kinematics_frame(sk, m, t, G.data(), P.data());
+    if (t > 0)
+      for (int c = 0; c < nc; ++c) {
+        const int j = sk.contacts[c];
+        L(c, t) = (P[j] - prev[j]).norm() < sk.contact_threshold ? 1.0 : 0.0;
+      }
+    std::swap(P, prev);
+  }
+  return L;
 }
 
 }  // namespace sb::io

@@ -19,4 +19,9 @@ struct FkResult {
 
 FkResult forward_kinematics(const Skeleton& sk, const Motion& m);
 
+// One frame of it into caller-owned arrays of J globals and positions (the same arithmetic, so the same
+// bits): for passes that need a frame or two at a time, not the whole motion's 96 bytes per joint and frame.
+void forward_kinematics_frame(const Skeleton& sk, const Motion& m, int t, Eigen::Matrix3d* globals,
+                              Eigen::Vector3d* positions);
+
 }  // namespace sb::io

@@ -52,13 +52,18 @@ int run_convert(const std::vector<std::string>& argv) {
   // Never over its own input, even with --force (the input would be gone if anything failed later).
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   io::check_output_path(out, mode, {{pos[0], "input file"}}, "convert");
-  const io::Clip clip = io::load_clip(pos[0], opt);
+  io::Clip clip = io::load_clip(pos[0], opt);
   for (const auto& w : clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-  const Eigen::MatrixXd contacts = io::contact_labels(clip.skeleton, clip.motion);
-  const Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, contacts);
-  const io::DecodedMotion d =
-      io::decode_features(clip.skeleton, F, io::begin_position(clip.motion), clip.motion.frame_time);
-  const io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
+  // Each stage's input is released as soon as the next holds its data, so at most two whole-motion copies
+  // are alive at once (clip + features, features + decoded, decoded + BVH values, BVH values + text).
+  const Eigen::Vector2d begin = io::begin_position(clip.motion);
+  const double frame_time = clip.motion.frame_time;
+  Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, io::contact_labels(clip.skeleton, clip.motion));
+  clip.motion = io::Motion{};
+  io::DecodedMotion d = io::decode_features(clip.skeleton, F, begin, frame_time);
+  F = Eigen::MatrixXd();
+  io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
+  d = io::DecodedMotion{};
   io::write_file_atomic(out, io::format_bvh(bvh), "convert", mode);
   std::printf("[convert] %s -> %s: %s, %d kept joints, x%.7g m/unit, %d frames at %.4g fps, rig %s (%zu joints)\n",
               pos[0].c_str(), out.c_str(), clip.skeleton.family.c_str(), clip.skeleton.num_joints(), clip.unit_scale,

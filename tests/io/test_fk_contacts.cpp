@@ -77,6 +77,8 @@ TEST_CASE("io contacts: real walks alternate between the feet with plausible fra
     INFO(w.file);
     const Clip c = load_clip(dir + "/" + w.file);
     const Eigen::MatrixXd L = contact_labels(c.skeleton, c.motion);
+    // The frame-by-frame labels equal those of the whole-motion FK, bit for bit.
+    CHECK(L == contact_labels(c.skeleton, forward_kinematics(c.skeleton, c.motion)));
     const double fl = L.row(w.left).mean(), fr = L.row(w.right).mean();
     CHECK(fl > 0.3);
     CHECK(fl < 0.75);
