@@ -349,7 +349,8 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
   std::vector<double> chain_length(nc, 0);
   for (int c = 0; c < nc; ++c)
     if (leg_of[c] >= 0)
-      for (int a = sk.contacts[c]; a != legs[leg_of[c]].top; a = sk.parents[a]) chain_length[c] += sk.offsets[a].norm();
+      for (int a = sk.contacts[c]; a > 0 && a != legs[leg_of[c]].top; a = sk.parents[a])
+        chain_length[c] += sk.offsets[a].norm();
 
   // The rotations as they are; a fixed copy is rebuilt from them on every round.
   std::vector<int> reverted(nc, 0);
