@@ -69,6 +69,11 @@ TEST_CASE("cli limits: more clips than a model holds are refused before any is r
 }
 
 TEST_CASE("cli limits: a run that needs more memory than the process may use is refused up front", "[tools][limits]") {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer reserves terabytes of shadow address space at start-up, which no ulimit -v admits.
+  WARN("skipped under AddressSanitizer: an address-space limit stops the sanitized binary before main()");
+  return;
+#endif
   const std::string d = sb::test::temp_dir(), clip = d + "/clip.bvh";
   sb::test::put_file(clip, sb::test::synthetic_bvh(3000, 0));
   // 300 MB of address space: enough to start and load the clip, not for the paper preset on 3000 frames.
