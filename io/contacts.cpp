@@ -22,11 +22,13 @@ Eigen::MatrixXd contact_labels(const Skeleton& sk, const Motion& m) {
   // Frame by frame, two frames of FK at a time: a long clip's labels need no whole-motion FK (96 bytes per
   // joint and frame, the largest allocation `inspect` and `convert` made). Same arithmetic, same labels.
   const int J = sk.num_joints(), nc = sk.num_contacts();
+  check_fk_sizes(sk, m);
   Eigen::MatrixXd L = Eigen::MatrixXd::Zero(nc, m.frames);
   std::vector<Eigen::Matrix3d> G(J);
   std::vector<Eigen::Vector3d> P(J), prev(J);
   for (int t = 0; t < m.frames; ++t) {
-    forward_kinematics_frame(sk, m, t, G.data(), P.data());
+    forward_kinematics_frame(sk, m.rotations.data() + static_cast<size_t>(t) * J, m.root_positions[t], G.data(),
+                             P.data());
     if (t > 0)
       for (int c = 0; c < nc; ++c) {
         const int j = sk.contacts[c];

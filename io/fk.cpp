@@ -6,9 +6,19 @@
 
 namespace sb::io {
 
-namespace {
+void forward_kinematics_frame(const Skeleton& sk, const Eigen::Matrix3d* rot, const Eigen::Vector3d& root,
+                              Eigen::Matrix3d* G, Eigen::Vector3d* P) {
+  const int J = sk.num_joints();
+  G[0] = rot[0];
+  P[0] = root;
+  for (int j = 1; j < J; ++j) {
+    const int p = sk.parents[j];
+    G[j] = G[p] * rot[j];
+    P[j] = P[p] + G[p] * sk.offsets[j];
+  }
+}
 
-void check_sizes(const Skeleton& sk, const Motion& m) {
+void check_fk_sizes(const Skeleton& sk, const Motion& m) {
   const int J = sk.num_joints();
   SB_CHECK(m.rotations.size() == static_cast<size_t>(m.frames) * J &&
                m.root_positions.size() == static_cast<size_t>(m.frames),
@@ -16,22 +26,8 @@ void check_sizes(const Skeleton& sk, const Motion& m) {
            m.root_positions.size(), m.frames, J);
 }
 
-void frame_into(const Skeleton& sk, const Motion& m, int t, Eigen::Matrix3d* G, Eigen::Vector3d* P) {
-  const int J = sk.num_joints();
-  const size_t b = static_cast<size_t>(t) * J;
-  G[0] = m.rotations[b];
-  P[0] = m.root_positions[t];
-  for (int j = 1; j < J; ++j) {
-    const int p = sk.parents[j];
-    G[j] = G[p] * m.rotations[b + j];
-    P[j] = P[p] + G[p] * sk.offsets[j];
-  }
-}
-
-}  // namespace
-
 FkResult forward_kinematics(const Skeleton& sk, const Motion& m) {
-  check_sizes(sk, m);
+  check_fk_sizes(sk, m);
   const int J = sk.num_joints();
   FkResult r;
   r.frames = m.frames;
@@ -40,16 +36,16 @@ FkResult forward_kinematics(const Skeleton& sk, const Motion& m) {
   r.globals.resize(static_cast<size_t>(m.frames) * J);
   for (int t = 0; t < m.frames; ++t) {
     const size_t b = static_cast<size_t>(t) * J;
-    frame_into(sk, m, t, r.globals.data() + b, r.positions.data() + b);
+    forward_kinematics_frame(sk, m.rotations.data() + b, m.root_positions[t], r.globals.data() + b,
+                             r.positions.data() + b);
   }
   return r;
 }
 
-void forward_kinematics_frame(const Skeleton& sk, const Motion& m, int t, Eigen::Matrix3d* globals,
-                              Eigen::Vector3d* positions) {
-  check_sizes(sk, m);
-  SB_CHECK(t >= 0 && t < m.frames, "[fk] frame {} of {}", t, m.frames);
-  frame_into(sk, m, t, globals, positions);
+Eigen::MatrixXd joint_track(const FkResult& fk, int j) {
+  Eigen::MatrixXd p(fk.frames, 3);
+  for (int t = 0; t < fk.frames; ++t) p.row(t) = fk.pos(t, j).transpose();
+  return p;
 }
 
 }  // namespace sb::io

@@ -18,10 +18,16 @@ struct FkResult {
 };
 
 FkResult forward_kinematics(const Skeleton& sk, const Motion& m);
+// The check it makes: J rotations and one root position per frame.
+void check_fk_sizes(const Skeleton& sk, const Motion& m);
 
 // One frame of it into caller-owned arrays of J globals and positions (the same arithmetic, so the same
-// bits): for passes that need a frame or two at a time, not the whole motion's 96 bytes per joint and frame.
-void forward_kinematics_frame(const Skeleton& sk, const Motion& m, int t, Eigen::Matrix3d* globals,
-                              Eigen::Vector3d* positions);
+// bits): for passes that need a frame or two at a time, not the whole motion's 96 bytes per joint and frame,
+// and for the foot fix's IK, which turns a frame's J local rotations `rot` in place.
+void forward_kinematics_frame(const Skeleton& sk, const Eigen::Matrix3d* rot, const Eigen::Vector3d& root,
+                              Eigen::Matrix3d* globals, Eigen::Vector3d* positions);
+
+// Joint j's world positions over all frames (T x 3).
+Eigen::MatrixXd joint_track(const FkResult& fk, int j);
 
 }  // namespace sb::io

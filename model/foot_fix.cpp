@@ -311,12 +311,6 @@ class SingleThreadGuard {
   int prev_ = 1;
 };
 
-Eigen::MatrixXd joint_track(const io::FkResult& fk, int j) {
-  Eigen::MatrixXd p(fk.frames, 3);
-  for (int t = 0; t < fk.frames; ++t) p.row(t) = fk.pos(t, j).transpose();
-  return p;
-}
-
 }  // namespace
 
 void check_foot_fix_input(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& contacts) {
@@ -372,7 +366,7 @@ FootFixResult fix_foot_contacts_ganimator(const io::Skeleton& sk, const io::Moti
     rc.contact_frames = static_cast<int>(std::count(masks[c].begin(), masks[c].end(), true));
     rc.pinned_frames = rc.contact_frames;
     any_contact += rc.contact_frames;
-    const Eigen::MatrixXd track = joint_track(fk, j);
+    const Eigen::MatrixXd track = io::joint_track(fk, j);
     std::tie(rc.slide_before, rc.step_before) = contact_slide(track, masks[c]);
     const Eigen::MatrixXd fixed = contact_targets(track, masks[c], opt.window);
     for (int t = 0; t < T; ++t) targets[static_cast<size_t>(t) * J + j] = fixed.row(t).transpose();
@@ -442,7 +436,7 @@ FootFixResult fix_foot_contacts_ganimator(const io::Skeleton& sk, const io::Moti
   const io::FkResult fk_after = io::forward_kinematics(sk, res.motion);
   for (int c = 0; c < nc; ++c)
     std::tie(res.report.contacts[c].slide_after, res.report.contacts[c].step_after) =
-        contact_slide(joint_track(fk_after, sk.contacts[c]), masks[c]);
+        contact_slide(io::joint_track(fk_after, sk.contacts[c]), masks[c]);
   return res;
 }
 

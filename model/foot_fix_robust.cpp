@@ -19,6 +19,7 @@
 #include "io/fk.h"
 #include "kernels/check.h"
 #include "model/foot_fix.h"
+#include "model/motion_metrics.h"
 #include "model/pose_distance.h"
 
 namespace sb::model {
@@ -38,9 +39,6 @@ V3 rotation_vector(const M3& R) {
   const Eigen::AngleAxisd aa(R);
   return aa.angle() * aa.axis();
 }
-
-// Runs [first, last] of true entries.
-std::vector<std::pair<int, int>> runs_of(const std::vector<bool>& m) { return contact_runs(m); }
 
 }  // namespace
 
@@ -71,7 +69,7 @@ std::vector<bool> pinnable_frames(const std::vector<bool>& labelled, const Eigen
     for (int t = first; t <= last; ++t) out[t] = true;
     return true;
   };
-  for (const auto& [a, b] : runs_of(labelled)) {
+  for (const auto& [a, b] : contact_runs(labelled)) {
     bool any = false;
     // Inside one labelled run: the sub-runs that stay below the gate, trimmed to their slow frames.
     for (int s = a; s <= b;) {
@@ -185,18 +183,6 @@ std::vector<LegChain> leg_chains(const io::Skeleton& sk) {
 
 namespace {
 
-// Per-frame FK in place: globals and positions of every joint from local rotations and the root.
-void frame_fk(const io::Skeleton& sk, const M3* rot, const V3& root, M3* G, V3* P) {
-  const int J = sk.num_joints();
-  G[0] = rot[0];
-  P[0] = root;
-  for (int j = 1; j < J; ++j) {
-    const int q = sk.parents[j];
-    G[j] = G[q] * rot[j];
-    P[j] = P[q] + G[q] * sk.offsets[j];
-  }
-}
-
 bool descends(const io::Skeleton& sk, int j, int ancestor) {
   for (int a = j; a >= 0; a = sk.parents[a])
     if (a == ancestor) return true;
@@ -226,7 +212,7 @@ double solve_leg_frame(const io::Skeleton& sk, const LegChain& g, const M3* raw,
   Eigen::VectorXd res(3 * m), reg(3 * n);
   double err = 0;
   for (int it = 0; it < 20; ++it) {
-    frame_fk(sk, rot, root, G.data(), P.data());
+    io::forward_kinematics_frame(sk, rot, root, G.data(), P.data());
     err = 0;
     for (int i = 0; i < m; ++i) {
       const int cj = sk.contacts[g.contacts[i]];
@@ -256,35 +242,12 @@ double solve_leg_frame(const io::Skeleton& sk, const LegChain& g, const M3* raw,
       rot[g.joints[f]] = rot[g.joints[f]] * rotation_from_vector(scale * step.segment<3>(3 * f));
     if (biggest * scale < 1e-10) break;
   }
-  frame_fk(sk, rot, root, G.data(), P.data());
+  io::forward_kinematics_frame(sk, rot, root, G.data(), P.data());
   // The error that counts is that of the pinned and easing contacts (weight above the floor).
   err = 0;
   for (int i = 0; i < m; ++i)
     if (weights[i] > 0.5) err = std::max(err, (targets[i] - P[sk.contacts[g.contacts[i]]]).norm());
   return err;
-}
-
-// Peak |third difference| over frames [t0, t1] (third differences p_{t..t+3}, clipped) of the given joints.
-double peak_jerk_of(const io::FkResult& fk, const std::vector<int>& joints, int t0, int t1) {
-  double peak = 0;
-  t0 = std::max(t0, 0);
-  t1 = std::min(t1, fk.frames - 4);
-  for (int t = t0; t <= t1; ++t)
-    for (int j : joints)
-      peak = std::max(peak, (fk.pos(t + 3, j) - 3 * fk.pos(t + 2, j) + 3 * fk.pos(t + 1, j) - fk.pos(t, j)).norm());
-  return peak;
-}
-
-// The q-quantile (nearest rank) of |third difference| over every frame of the given joints.
-double jerk_quantile(const io::FkResult& fk, const std::vector<int>& joints, double q) {
-  std::vector<double> v;
-  for (int t = 0; t + 3 < fk.frames; ++t)
-    for (int j : joints)
-      v.push_back((fk.pos(t + 3, j) - 3 * fk.pos(t + 2, j) + 3 * fk.pos(t + 1, j) - fk.pos(t, j)).norm());
-  if (v.empty()) return 0.0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - (q > 0 ? 1 : 0));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
 }
 
 }  // namespace
@@ -316,11 +279,6 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
   res.report.method = "robust";
   res.report.contacts.resize(nc);
   const io::FkResult fk = io::forward_kinematics(sk, motion);  // also checks the motion's sizes
-  auto track = [&](const io::FkResult& f, int j) {
-    Eigen::MatrixXd p(T, 3);
-    for (int t = 0; t < T; ++t) p.row(t) = f.pos(t, j).transpose();
-    return p;
-  };
 
   // 1. Pinnable frames per contact, and the runs the fix will try.
   std::vector<std::vector<bool>> pinned(nc);
@@ -332,7 +290,7 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
     std::vector<bool> labelled(T);
     for (int t = 0; t < T; ++t) labelled[t] = contacts(c, t) > 0.5;
     rc.contact_frames = static_cast<int>(std::count(labelled.begin(), labelled.end(), true));
-    pinned[c] = pinnable_frames(labelled, track(fk, j), thr, opt, &rc.dropped_runs);
+    pinned[c] = pinnable_frames(labelled, io::joint_track(fk, j), thr, opt, &rc.dropped_runs);
   }
   const std::vector<LegChain> legs = leg_chains(sk);
   std::vector<int> leg_of(nc, -1);
@@ -371,7 +329,7 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
       delta[c].assign(T, V3::Zero());
       envelope[c].assign(T, 0.0);
       windows[c].clear();
-      const auto runs = runs_of(pinned[c]);
+      const auto runs = contact_runs(pinned[c]);
       if (runs.empty()) continue;
       std::vector<bool> fixed(T, true), free(T, false);
       std::vector<V3> value(T, V3::Zero());
@@ -434,17 +392,21 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
     // 5. The final check per pinned run, over its eased window on the leg's moved joints.
     const io::FkResult fixed_fk = io::forward_kinematics(sk, res.motion);
     if (round == 0)
-      for (size_t g = 0; g < legs.size(); ++g) leg_p99[g] = jerk_quantile(fk, moved[g], 0.99);
+      for (size_t g = 0; g < legs.size(); ++g) {
+        const double q = quantile(jerk_values(fk, {0, T}, moved[g]), 0.99);
+        leg_p99[g] = std::isfinite(q) ? q : 0.0;  // NaN: a motion too short for a third difference
+      }
     bool dropped_any = false;
     res.report.jerk_added_max = 0;
     res.report.pose_change_max = 0;
     for (int c = 0; c < nc; ++c) {
       if (leg_of[c] < 0) continue;
-      const auto runs = runs_of(pinned[c]);
+      const auto runs = contact_runs(pinned[c]);
       for (size_t r = 0; r < runs.size(); ++r) {
         const auto [w0, w1] = windows[c][r];
         const std::vector<int>& mv = moved[leg_of[c]];
-        const double jr = peak_jerk_of(fk, mv, w0 - 3, w1), jf = peak_jerk_of(fixed_fk, mv, w0 - 3, w1);
+        const FrameWindow near{w0 - 3, w1 + 1};  // every third difference that touches the window
+        const double jr = peak_jerk(fk, near, mv), jf = peak_jerk(fixed_fk, near, mv);
         double pose = 0;
         for (int t = w0; t <= w1; ++t) {
           double s = 0;
@@ -471,11 +433,11 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
   const io::FkResult after = io::forward_kinematics(sk, res.motion);
   for (int c = 0; c < nc; ++c) {
     ContactFixReport& rc = res.report.contacts[c];
-    rc.runs = static_cast<int>(runs_of(pinned[c]).size());
+    rc.runs = static_cast<int>(contact_runs(pinned[c]).size());
     rc.pinned_frames = static_cast<int>(std::count(pinned[c].begin(), pinned[c].end(), true));
     rc.reverted_runs = reverted[c];
-    std::tie(rc.slide_before, rc.step_before) = contact_slide(track(fk, rc.joint), pinned[c]);
-    std::tie(rc.slide_after, rc.step_after) = contact_slide(track(after, rc.joint), pinned[c]);
+    std::tie(rc.slide_before, rc.step_before) = contact_slide(io::joint_track(fk, rc.joint), pinned[c]);
+    std::tie(rc.slide_after, rc.step_after) = contact_slide(io::joint_track(after, rc.joint), pinned[c]);
   }
   for (int t = 0; t < T; ++t)
     for (int j = 0; j < J; ++j)

@@ -98,15 +98,27 @@ std::vector<int> l2_joints(const io::Skeleton& sk, L2Joints rule) {
   return out;
 }
 
-std::vector<double> jerk_values(const io::FkResult& fk, FrameWindow w) {
+std::vector<double> jerk_values(const io::FkResult& fk, FrameWindow w, const std::vector<int>& joints) {
   const int64_t b = std::max<int64_t>(0, w.begin), e = std::min<int64_t>(fk.frames - 3, w.end);
   std::vector<double> v;
   for (int64_t t = b; t < e; ++t)
-    for (int j = 0; j < fk.joints; ++j) {
+    for (int j : joints) {
       const int tt = static_cast<int>(t);
       v.push_back((fk.pos(tt + 3, j) - 3.0 * fk.pos(tt + 2, j) + 3.0 * fk.pos(tt + 1, j) - fk.pos(tt, j)).norm());
     }
   return v;
+}
+
+std::vector<double> jerk_values(const io::FkResult& fk, FrameWindow w) {
+  std::vector<int> all(fk.joints);
+  for (int j = 0; j < fk.joints; ++j) all[j] = j;
+  return jerk_values(fk, w, all);
+}
+
+double peak_jerk(const io::FkResult& fk, FrameWindow w, const std::vector<int>& joints) {
+  double m = 0;
+  for (double v : jerk_values(fk, w, joints)) m = std::max(m, v);
+  return m;
 }
 
 double peak_jerk(const io::FkResult& fk, FrameWindow w) {

@@ -50,6 +50,9 @@ std::vector<int> l2_joints(const io::Skeleton& sk, L2Joints rule);
 // window (clipped to [0, T - 3)); peak_jerk is their maximum (0 for an empty window).
 std::vector<double> jerk_values(const io::FkResult& fk, FrameWindow w);
 double peak_jerk(const io::FkResult& fk, FrameWindow w);
+// The same over the listed joints only (the foot fix's check on the joints a leg moves).
+std::vector<double> jerk_values(const io::FkResult& fk, FrameWindow w, const std::vector<int>& joints);
+double peak_jerk(const io::FkResult& fk, FrameWindow w, const std::vector<int>& joints);
 // The q-quantile (nearest rank on the sorted values) of v; NaN when empty.
 double quantile(std::vector<double> v, double q);
 

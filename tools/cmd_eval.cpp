@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <optional>
 
 #include "api/output.h"
 #include "api/session.h"
@@ -233,7 +234,9 @@ int run_eval(const std::vector<std::string>& argv) {
       plan.frame_time = m.motions[skel].frame_time;
       plan.l2_rule = l2_rule ? model::parse_l2_joints(*l2_rule) : st.l2_joints;
       plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_orthonormalised;
-      model::Evaluator ev(plan, sources), ev_fixed(plan, sources);
+      model::Evaluator ev(plan, sources);
+      std::optional<model::Evaluator> ev_fixed;
+      if (delivered) ev_fixed.emplace(plan, sources);
       std::vector<model::SampleResult> batch;
       auto score = [&] {
         std::vector<model::EvalOutput> raw(batch.size()), fixed(delivered ? batch.size() : 0);
@@ -257,7 +260,7 @@ int run_eval(const std::vector<std::string>& argv) {
         for (const auto& e : failed)
           if (e) std::rethrow_exception(e);
         ev.add(raw);
-        if (delivered) ev_fixed.add(fixed);
+        if (delivered) ev_fixed->add(fixed);
         batch.clear();
       };
       for (int64_t i = 0; i < n; ++i) {
@@ -266,10 +269,10 @@ int run_eval(const std::vector<std::string>& argv) {
       }
       if (first) {
         acc = ev.finish();
-        if (delivered) acc_fixed = ev_fixed.finish();
+        if (delivered) acc_fixed = ev_fixed->finish();
       } else {
         acc.merge(ev.finish());
-        if (delivered) acc_fixed.merge(ev_fixed.finish());
+        if (delivered) acc_fixed.merge(ev_fixed->finish());
       }
       first = false;
     }

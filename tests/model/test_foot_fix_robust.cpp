@@ -92,11 +92,7 @@ Walker make_walker(int T = 120) {
 }
 
 double max_jerk_of(const io::FkResult& fk, const std::vector<int>& joints) {
-  double v = 0;
-  for (int t = 0; t + 3 < fk.frames; ++t)
-    for (int j : joints)
-      v = std::max(v, (fk.pos(t + 3, j) - 3 * fk.pos(t + 2, j) + 3 * fk.pos(t + 1, j) - fk.pos(t, j)).norm());
-  return v;
+  return peak_jerk(fk, {0, fk.frames}, joints);
 }
 
 }  // namespace

@@ -23,16 +23,15 @@
 #include "tools/clip_arg.h"
 
 using namespace sb;
+using sb::test::kTinyTrain;
 using sb::test::listing;
 using sb::test::put_file;
 using sb::test::run_cli;
 using sb::test::slurp;
+using sb::test::tiny_xia_clips;
+using sb::test::tiny_xia_model;
 
 namespace {
-
-const std::string& kTiny = sb::test::kTinyTrain;
-std::string clips(const std::string& data) { return sb::test::tiny_xia_clips(data); }
-const std::string& tiny_model(const std::string& data) { return sb::test::tiny_xia_model(data); }
 
 // `skelblend train ...` as a child process of our own (its pid is what signals go to), stdout to
 // /dev/null and stderr to `err`.
@@ -80,7 +79,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb";
   // An existing log is not overwritten without --force, and nothing is written.
   put_file(model + ".log.jsonl", "my notes\n");
-  auto r = run_cli("train " + clips(data) + " -o " + model + kTiny);
+  auto r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::StartsWith("[train] " + model + ".log.jsonl exists; pass --force"));
   CHECK(slurp(model + ".log.jsonl") == "my notes\n");
@@ -91,7 +90,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   const std::string clip = d + "/walk.bvh";
   put_file(clip, slurp(data + "/ganimator/Xia/normal.bvh"));
   const std::string original = slurp(clip);
-  r = run_cli("train " + clip + " -o " + clip + " --force" + kTiny);
+  r = run_cli("train " + clip + " -o " + clip + " --force" + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK(r.err == "[train] " + clip + " is the input clip; choose another output name\n");
   r = run_cli("convert " + clip + " -o " + clip + " --force");
@@ -102,16 +101,16 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   // -o DIR, a name too long for its temp file, a clip name that is not UTF-8: refused before training
   // (no log is ever started).
   std::filesystem::create_directory(d + "/dir.skb");
-  r = run_cli("train " + clips(data) + " -o " + d + "/dir.skb --force" + kTiny);
+  r = run_cli("train " + tiny_xia_clips(data) + " -o " + d + "/dir.skb --force" + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("dir.skb is a directory"));
   const std::string longname = d + "/" + std::string(240, 'm') + ".skb";
-  r = run_cli("train " + clips(data) + " -o " + longname + kTiny);
+  r = run_cli("train " + tiny_xia_clips(data) + " -o " + longname + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("cannot create files there") && Catch::Contains("too long"));
   const std::string bad_name = d + "/n\xff.bvh";
   put_file(bad_name, original);
-  r = run_cli("train '" + bad_name + "@0:30' -o " + model + kTiny);
+  r = run_cli("train '" + bad_name + "@0:30' -o " + model + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err,
              Catch::Contains("the model cannot be written, nothing was trained") && Catch::Contains("valid UTF-8"));
@@ -120,7 +119,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
   // Special files as inputs: at once, named.
   const std::string fifo = d + "/f.bvh";
   REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
-  r = run_cli("train " + fifo + " -o " + model + kTiny);
+  r = run_cli("train " + fifo + " -o " + model + kTinyTrain);
   CHECK(r.rc == 1);
   CHECK(r.err == "[bvh] " + fifo + ": is a FIFO, not a regular file\n");
   r = run_cli("inspect " + d);
@@ -130,7 +129,7 @@ TEST_CASE("cli outputs: train checks every output, its inputs and its strings be
 
 TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exit codes", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
-  const std::string& m = tiny_model(data);
+  const std::string& m = tiny_xia_model(data);
   const std::string d = sb::test::temp_dir();
   // Never over a device, even with --force (as root, a rename would replace the node).
   auto r = run_cli("blend " + m + " --map 0:20 --force --no-foot-fix -o /dev/full");
@@ -151,11 +150,11 @@ TEST_CASE("cli outputs: non-regular targets, stdout errors, flag numbers and exi
 
   // Usage errors are 2 in every verb, bad option values of train included.
   const std::string o = " -o " + d + "/u.skb";
-  CHECK(run_cli("train " + clips(data) + o + " --iters abc").rc == 2);
-  CHECK(run_cli("train " + clips(data) + o + " --preset nope").rc == 2);
-  CHECK(run_cli("train " + clips(data) + o + " --set lr=+-1").rc == 2);
-  CHECK(run_cli("train " + clips(data) + o + " --seed -1").rc == 2);
-  r = run_cli("train " + clips(data) + o + " --seed 9223372036854775808");
+  CHECK(run_cli("train " + tiny_xia_clips(data) + o + " --iters abc").rc == 2);
+  CHECK(run_cli("train " + tiny_xia_clips(data) + o + " --preset nope").rc == 2);
+  CHECK(run_cli("train " + tiny_xia_clips(data) + o + " --set lr=+-1").rc == 2);
+  CHECK(run_cli("train " + tiny_xia_clips(data) + o + " --seed -1").rc == 2);
+  r = run_cli("train " + tiny_xia_clips(data) + o + " --seed 9223372036854775808");
   CHECK(r.rc == 2);
   CHECK_THAT(r.err,
              Catch::StartsWith("[train] --seed 9223372036854775808: a training seed must be 0..9223372036854775807"));
@@ -200,7 +199,7 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of k
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb", err = d + "/err.txt";
   // The temp file of a killed earlier run of this output (a dead pid, a model file's header), and one
   // that is not ours (kept).
-  const std::vector<uint8_t> tiny = io::read_file_bytes(tiny_model(data));
+  const std::vector<uint8_t> tiny = io::read_file_bytes(tiny_xia_model(data));
   pid_t dead = ::fork();
   if (dead == 0) ::_exit(0);
   int st = 0;

@@ -24,16 +24,15 @@
 #include "support/files.h"
 
 using namespace sb;
+using sb::test::kTinyTrain;
 using sb::test::listing;
 using sb::test::put_file;
 using sb::test::run_cli;
 using sb::test::slurp;
+using sb::test::tiny_xia_clips;
+using sb::test::tiny_xia_model;
 
 namespace {
-
-const std::string& kTiny = sb::test::kTinyTrain;
-std::string clips(const std::string& data) { return sb::test::tiny_xia_clips(data); }
-const std::string& tiny_model(const std::string& data) { return sb::test::tiny_xia_model(data); }
 
 // `skelblend ARGS...` as a child of ours, stdout to `out` (or /dev/null), stderr to `err`, with extra
 // environment variables NAME=VALUE.
@@ -134,7 +133,7 @@ TEST_CASE("cli signals: the training log is never written through a link", "[too
   put_file(victim, "precious model");
   REQUIRE(::symlink(victim.c_str(), log.c_str()) == 0);
   // --force replaces the link, never its target.
-  auto r = run_cli("train " + clips(data) + " -o " + model + " --force" + kTiny);
+  auto r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + " --force" + kTinyTrain);
   REQUIRE(r.rc == 0);
   CHECK(slurp(victim) == "precious model");
   CHECK_FALSE(is_symlink(log));
@@ -142,7 +141,7 @@ TEST_CASE("cli signals: the training log is never written through a link", "[too
   // --resume refuses a log that is a link (before any work), and leaves the link's target alone.
   std::remove(log.c_str());
   REQUIRE(::symlink(victim.c_str(), log.c_str()) == 0);
-  r = run_cli("train " + clips(data) + " -o " + model + " --resume --quiet");
+  r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + " --resume --quiet");
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::StartsWith("[train] " + log +
                                       " is a symbolic link; --resume appends to the log and "
@@ -152,17 +151,17 @@ TEST_CASE("cli signals: the training log is never written through a link", "[too
   // A hard link shares the target's data: refused for --resume, replaced by --force.
   std::remove(log.c_str());
   REQUIRE(::link(victim.c_str(), log.c_str()) == 0);
-  r = run_cli("train " + clips(data) + " -o " + model + " --resume --quiet");
+  r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + " --resume --quiet");
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains("has 2 hard links; --resume does not append"));
-  r = run_cli("train " + clips(data) + " -o " + model + " --force" + kTiny);
+  r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + " --force" + kTinyTrain);
   REQUIRE(r.rc == 0);
   CHECK(slurp(victim) == "precious model");
 }
 
 TEST_CASE("cli signals: no verb writes over a file it reads, with or without --force", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
-  const std::string& m = tiny_model(data);
+  const std::string& m = tiny_xia_model(data);
   const std::string d = sb::test::temp_dir(), map = d + "/s3.json",
                     map_text =
                         "{\"segments\": [{\"motion\": 0, "
@@ -260,7 +259,7 @@ TEST_CASE("cli signals: Ctrl-C, then SIGTERM and SIGHUP during the save, leave t
 TEST_CASE("cli signals: a signal to blend or convert while temp files exist leaves no file of the run",
           "[tools][slow]") {
   SB_REQUIRE_DATA(data);
-  const std::string& m = tiny_model(data);
+  const std::string& m = tiny_xia_model(data);
   struct Case {
     std::vector<std::string> args;  // the output is d + "/o.bvh"
     int sig;
@@ -313,7 +312,7 @@ TEST_CASE("cli signals: a signal to blend or convert while temp files exist leav
 TEST_CASE("cli signals: a run that fails leaves none of its outputs (stdout full, a file appearing mid-series)",
           "[tools][slow]") {
   SB_REQUIRE_DATA(data);
-  const std::string& m = tiny_model(data);
+  const std::string& m = tiny_xia_model(data);
   const std::string d = sb::test::temp_dir(), err = sb::test::temp_dir() + "/err.txt";
   // The report cannot be written: exit 1 and the three outputs are gone again.
   const std::string cmd = std::string(SKELBLEND_BINARY) + " blend " + m + " --map 0:20 --no-foot-fix -o " + d +
