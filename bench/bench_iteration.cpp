@@ -10,6 +10,12 @@
 // trainer replays each group's iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then
 // also prints the graph's node counts, i.e. the kernel launches one eager iteration makes.
 //
+// --profile (GPU): after each group's timed iterations, --iters more run with the kernel profile on
+// (kernels/cuda/profile.h: an event per launch, so these run a little slower and are not the headline) and
+// the group's kernels and milliseconds per iteration are printed by training phase (the trainer's
+// ProfilePhase names: critic.fakes/forward/gradient_penalty/backward/adam, generator.forward/losses/
+// backward/adam, reconstruction.forward/backward/adam), by kernel family, and the heaviest ops.
+//
 // --export DIR writes what bench/peer_torch_iteration.py needs to rebuild the same first iteration in
 // PyTorch: meta.json (shapes, options, per-group tap sequences, the first iterations' losses and this
 // bench's timings) and tensors.bin + tensors.txt (a flat little-endian file of named arrays, one line per
@@ -19,7 +25,7 @@
 //
 // Usage: bench_iteration CLIP[@FROM:TO]... [--preset P] [--set K=V]... [--device cpu|cuda|all]
 //                        [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] [--export-device
-//                        cpu|cuda]
+//                        cpu|cuda] [--profile]
 // e.g. bench_iteration Salsa-Dancing-6.bvh@0s:12s Walk-In-Circle.bvh@0s:12s --preset paper --export /tmp/it
 #include <algorithm>
 #include <chrono>
@@ -34,6 +40,7 @@
 #include <time.h>
 
 #include "kernels/cpu/simd.h"
+#include "kernels/cuda/profile.h"
 #include "kernels/cuda_backend.h"
 #include "model/kinematics.h"
 #include "model/trainer.h"
@@ -48,14 +55,56 @@ struct Args {
   std::vector<std::string> clips, sets;
   std::string preset = "paper", device = "all", export_dir, export_device;
   int iters = 5, warmup = 1, cpu_iters = -1;  // cpu_iters < 0: iters
-  std::vector<int> groups;                    // empty: all
+  bool profile = false;
+  std::vector<int> groups;  // empty: all
 };
+
+// The group's kernel profile over `iters` more iterations (see --profile above), per iteration.
+void print_profile(Trainer& tr, size_t g, int iters, double timed_ms) {
+  namespace prof = cuda::profile;
+  prof::start();
+  for (int i = 0; i < iters; ++i) tr.iterate();
+  prof::stop();
+  const std::vector<prof::Row> rows = prof::collect();
+  struct Sum {
+    int64_t kernels = 0;
+    double ms = 0;
+  };
+  auto table = [&](const char* title, auto key) {
+    std::vector<std::pair<std::string, Sum>> t;
+    for (const prof::Row& r : rows) {
+      const std::string k = key(r);
+      auto it = std::find_if(t.begin(), t.end(), [&](const auto& e) { return e.first == k; });
+      if (it == t.end()) it = t.insert(t.end(), {k, Sum{}});
+      it->second.kernels += r.kernels;
+      it->second.ms += r.ms;
+    }
+    std::stable_sort(t.begin(), t.end(), [](const auto& x, const auto& y) { return x.second.ms > y.second.ms; });
+    std::printf("     group %zu profile by %s: %-40s %9s %9s %8s\n", g, title, "", "kernels", "ms", "us/kern");
+    for (size_t i = 0; i < t.size() && i < 25; ++i)
+      std::printf("     group %zu profile by %s: %-40s %9.1f %9.3f %8.2f\n", g, title, t[i].first.c_str(),
+                  static_cast<double>(t[i].second.kernels) / iters, t[i].second.ms / iters,
+                  1000.0 * t[i].second.ms / static_cast<double>(std::max<int64_t>(1, t[i].second.kernels)));
+  };
+  Sum all;
+  for (const prof::Row& r : rows) {
+    all.kernels += r.kernels;
+    all.ms += r.ms;
+  }
+  std::printf(
+      "     group %zu profile: %.1f kernels and %.3f ms of GPU time per iteration over %d profiled iterations "
+      "(the timed loop: %.3f ms per iteration)\n",
+      g, static_cast<double>(all.kernels) / iters, all.ms / iters, iters, timed_ms);
+  table("phase", [](const prof::Row& r) { return r.phase; });
+  table("family", [](const prof::Row& r) { return r.family; });
+  table("op", [](const prof::Row& r) { return r.phase + " " + r.family + "/" + r.op; });
+}
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "bench_iteration: %s\nusage: bench_iteration CLIP... [--preset P] [--set K=V] "
                "[--device cpu|cuda|all] [--iters N] [--cpu-iters N] [--warmup W] [--groups 0,2] [--export DIR] "
-               "[--export-device cpu|cuda]\n",
+               "[--export-device cpu|cuda] [--profile]\n",
                why.c_str());
   std::exit(2);
 }
@@ -78,6 +127,8 @@ Args parse(int argc, char** argv) {
       a.iters = std::atoi(next().c_str());
     else if (s == "--cpu-iters")
       a.cpu_iters = std::atoi(next().c_str());
+    else if (s == "--profile")
+      a.profile = true;
     else if (s == "--warmup")
       a.warmup = std::atoi(next().c_str());
     else if (s == "--export")
@@ -321,6 +372,7 @@ int main(int argc, char** argv) {
             "adv %a con %a rec %a\n",
             g, min_ms, cpu_ms, r.first.critic, r.first.gp, r.first.adversarial, r.first.contact,
             r.first.reconstruction);
+        if (a.profile && dev == Device::CUDA) print_profile(tr, g, iters, r.ms);
         if (const StepGraph* sg = tr.iteration_graph())
           std::printf(
               "     group %zu captured as one CUDA graph: %zu kernels, %zu copies, %zu memsets per iteration "

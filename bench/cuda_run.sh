@@ -10,6 +10,8 @@
 #   bench     the kernel benchmarks with the PyTorch peer
 #   iteration (ITER_DEVICE=cuda: GPU only; PEER_MODES picks the peer's parts) whole-iteration bench on Joe's Salsa + Walk-In-Circle (12 s each, 360 frames): skelblend CPU
 #             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
+#   profile   the kernel profile (bench_iteration --profile, GPU, paper preset, Joe pair, PROFILE_ITERS=20):
+#             kernels and GPU milliseconds per iteration by training phase, kernel family and op
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
 #             iterations per group of its own)
 #   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair
@@ -104,6 +106,12 @@ if has iteration; then
   cp /tmp/sb-iter/meta.json "$OUT/iteration-meta.json" 2>/dev/null
   PYTHONUNBUFFERED=1 timeout ${PEER_TIMEOUT:-240} python3 $C/peer_torch_iteration.py /tmp/sb-iter --iters ${PEER_ITERS:-20} --warmup 3 \
     --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} --modes ${PEER_MODES:-check,gpu,graph,cpu} 2>&1 | tee "$OUT/peer-iteration.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+fi
+if has profile; then
+  echo "== kernel profile: bench_iteration --profile, paper preset, Joe pair, GPU =="
+  OMP_NUM_THREADS=2 timeout ${PROFILE_TIMEOUT:-300} $C/bin/bench_iteration "${joe[@]}" --preset paper --device cuda \
+    --iters ${PROFILE_ITERS:-20} --warmup 2 --profile 2>&1 | tee "$OUT/profile.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
 if has paper; then

@@ -34,7 +34,7 @@ struct FootFixOptions {
   // contact threshold (the speed below which the training labels say contact); a pinned run starts and
   // ends at frames slower than enter x threshold (hysteresis) and lasts min_run frames. A foot that drifts
   // more than max_drift x threshold from where its run began is re-planted there (a new run).
-  double gate = 1.0, enter = 0.5, max_drift = 2.0;
+  double gate = 2.0, enter = 1.0, max_drift = 8.0;
   int min_run = 3;
   // The displacement that moves a foot onto its pin eases in before the run and out after it over a window
   // sized so that it adds at most about ease_speed x threshold of foot speed and ease_jerk x threshold

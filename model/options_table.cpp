@@ -208,8 +208,12 @@ std::vector<OptionSpec> build_specs() {
   v.push_back(choice("foot_fix", s9, {"robust", "ganimator", "off", "on"},
                      "foot-contact fix on the exported BVH: robust (leg-only IK, never adds jerk), GANimator's "
                      "method, none; on = robust"));
-  v.push_back(real("foot_fix_gate", s9, 1, 0, 100, true, false,
+  v.push_back(real("foot_fix_gate", s9, 2, 0, 100, true, false,
                    "robust: a labelled contact is pinned only while the foot moves slower than this x threshold"));
+  v.push_back(real("foot_fix_enter", s9, 1, 0, 100, true, false,
+                   "robust: a pinned run starts and ends where the foot moves slower than this x threshold"));
+  v.push_back(real("foot_fix_max_drift", s9, 8, 0, 1000, true, false,
+                   "robust: a pinned foot is re-planted once its raw position drifts this x threshold from the pin"));
   v.push_back(integer("foot_fix_min_run", s9, 3, 1, 1000, "robust: shortest contact run pinned (frames)"));
   v.push_back(integer("foot_fix_max_window", s9, 30, 4, 1000, "robust: longest ease into or out of a pin (frames)"));
   v.push_back(integer("foot_fix_iters", s9, 500, 0, 1000000, "ganimator: foot-fix IK Adam steps"));

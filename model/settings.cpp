@@ -102,6 +102,8 @@ Settings::Settings(const Options& o) {
       pick(o, "foot_fix", {"robust", "on", "ganimator", "off"},
            {FootFixMethod::robust, FootFixMethod::robust, FootFixMethod::ganimator, FootFixMethod::robust});
   foot_fix_with.gate = o.f64("foot_fix_gate");
+  foot_fix_with.enter = o.f64("foot_fix_enter");
+  foot_fix_with.max_drift = o.f64("foot_fix_max_drift");
   foot_fix_with.min_run = static_cast<int>(o.i64("foot_fix_min_run"));
   foot_fix_with.max_window = static_cast<int>(o.i64("foot_fix_max_window"));
   foot_fix_with.iterations = static_cast<int>(o.i64("foot_fix_iters"));

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "kernels/cuda/profile.h"
 #include "model/idmap.h"
 #include "model/network_config.h"
 
@@ -200,8 +201,13 @@ Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstr
 
 void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
   const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
   std::vector<Tensor> fakes;
-  chain(b, grp.back(), grp.front(), false, false, &fakes);
+  {
+    ProfilePhase ph("critic.fakes");
+    chain(b, grp.back(), grp.front(), false, false, &fakes);
+  }
+  ProfilePhase ph("critic.forward");
   const bool ganimator = set_.critic == CriticLoss::ganimator;
   const double lgp = set_.lambda_gp;
   const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
@@ -252,9 +258,13 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
     }
     std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
     auto critic = gan_.stage(s).D.as_critic();
-    Tensor gp = set_.gp_path == GpPath::composite
-                    ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
-                    : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
+    Tensor gp;
+    {
+      ProfilePhase gph("critic.gradient_penalty");
+      gp = set_.gp_path == GpPath::composite
+               ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
+               : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
+    }
     Tensor ls = add(wass, gp);
     loss = loss.defined() ? add(loss, ls) : ls;
     tap("gp", gp);
@@ -262,7 +272,11 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
   }
   tap("critic_loss", loss);
   dopt_.zero_grad();
-  loss.backward();
+  {
+    ProfilePhase bph("critic.backward");
+    loss.backward();
+  }
+  ProfilePhase aph("critic.adam");
   dopt_.step();
   dopt_.zero_grad();
   if (reported) report(LossField::Critic, loss);
@@ -270,8 +284,13 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
 
 void Trainer::generator_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;
   std::vector<Tensor> outs;
-  chain(b, grp.back(), grp.front(), false, true, &outs);
+  {
+    ProfilePhase ph("generator.forward");
+    chain(b, grp.back(), grp.front(), false, true, &outs);
+  }
+  ProfilePhase ph("generator.losses");
   const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
   const bool paper = set_.contact_loss == ContactLoss::paper;
   const int64_t C = pyr_.C, n = static_cast<int64_t>(b.motions.size());
@@ -303,14 +322,20 @@ void Trainer::generator_step(const Batch& b) {
   }
   tap("generator_loss", loss);
   std::vector<Tensor> params = gopt_.groups()[0].params;
-  auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
-  for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  {
+    ProfilePhase bph("generator.backward");
+    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  }
+  ProfilePhase aph("generator.adam");
   gopt_.step();
   gopt_.zero_grad();
 }
 
 void Trainer::reconstruction_step(const Batch& b) {
   const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;
+  ProfilePhase ph("reconstruction.forward");
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), true, true, &outs);
   const double lrec = set_.lambda_rec;
@@ -324,8 +349,12 @@ void Trainer::reconstruction_step(const Batch& b) {
     loss = loss.defined() ? add(loss, ls) : ls;
   }
   std::vector<Tensor> params = gopt_.groups()[0].params;
-  auto grads = grad({loss}, params, {}, false, true);
-  for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  {
+    ProfilePhase bph("reconstruction.backward");
+    auto grads = grad({loss}, params, {}, false, true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  }
+  ProfilePhase aph("reconstruction.adam");
   gopt_.step();
   gopt_.zero_grad();
 }

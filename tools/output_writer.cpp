@@ -34,8 +34,8 @@ const char* InferenceFlags::help =
     "                          map's timeline and the foot contacts (skelblend view --help)\n"
     "  --set NAME=VALUE        an inference/export option (repeatable): infer_noise, root_start, export_rig,\n"
     "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_gate,\n"
-    "                          foot_fix_min_run, foot_fix_max_window, foot_fix_iters, foot_fix_lr,\n"
-    "                          foot_fix_window (skelblend options lists their values)\n"
+    "                          foot_fix_enter, foot_fix_max_drift, foot_fix_min_run, foot_fix_max_window,\n"
+    "                          foot_fix_iters, foot_fix_lr, foot_fix_window (skelblend options lists them)\n"
     "  --device D              cpu (default) | cuda | auto (cuda when this build and machine have it): where\n"
     "                          the generator runs; cuda output differs from cpu by float rounding only\n";
 

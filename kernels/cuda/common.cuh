@@ -11,6 +11,7 @@
 #include <cstdint>
 
 #include "kernels/check.h"
+#include "kernels/cuda/profile.h"
 #include "kernels/segments.h"
 
 // Throws sb::Error "[op] CUDA error: ..." with file and line when a CUDA call fails.
@@ -19,8 +20,13 @@
     cudaError_t sb_err_ = (call);                                                                            \
     if (sb_err_ != cudaSuccess) SB_FAIL("[{}] CUDA error: {} ({})", op, cudaGetErrorString(sb_err_), #call); \
   } while (0)
-// After a <<<...>>> launch: a bad configuration or an earlier asynchronous fault surfaces here.
-#define SB_CUDA_LAUNCH(op) SB_CUDA_CHECK(op, cudaGetLastError())
+// After a <<<...>>> launch: a bad configuration or an earlier asynchronous fault surfaces here; while the
+// kernel profile is on (kernels/cuda/profile.h), the launch is also timed.
+#define SB_CUDA_LAUNCH(op)                                                      \
+  do {                                                                          \
+    SB_CUDA_CHECK(op, cudaGetLastError());                                      \
+    if (::sb::cuda::profile::g_on) ::sb::cuda::profile::on_launch(__FILE__, op); \
+  } while (0)
 
 namespace sb::kern::gpu {
 

@@ -99,7 +99,11 @@ double max_jerk_of(const io::FkResult& fk, const std::vector<int>& joints) {
 
 TEST_CASE("foot_fix robust: pinnable frames need the label and a slow foot", "[model]") {
   const double thr = 0.018;
-  FootFixOptions opt;  // gate 1, enter 0.5, min_run 3, drift 2 x threshold
+  FootFixOptions opt;  // the mechanism at stated settings (the defaults are gate 2, enter 1, drift 8)
+  opt.gate = 1;
+  opt.enter = 0.5;
+  opt.min_run = 3;
+  opt.max_drift = 2;
   // Labelled 2..12; the foot is slow (2 mm) on 4..10, fast (30 mm) on 2..3 and 11..12.
   std::vector<double> sp(16, 0.03);
   for (int t = 4; t <= 10; ++t) sp[t] = 0.002;
@@ -136,6 +140,7 @@ TEST_CASE("foot_fix robust: pinnable frames need the label and a slow foot", "[m
 TEST_CASE("foot_fix robust: a drifting foot is re-planted, with a glide between pins", "[model]") {
   const double thr = 0.018;
   FootFixOptions opt;
+  opt.max_drift = 2;
   // 100 labelled frames drifting 5 mm/frame: 36 mm of drift budget lasts 8 frames per pin.
   const std::vector<double> sp(100, 0.005);
   const std::vector<bool> lab(100, true);
@@ -265,8 +270,13 @@ TEST_CASE("foot_fix robust: a sliding walk is pinned, root and upper body untouc
   }
   CHECK(res.report.changed_frames > 0);
   // Ankle and toe are pinned to their own runs' means; where one is pinned and the other eases (the heel
-  // lifting first), their targets can disagree with the foot's length by millimetres.
-  CHECK(res.report.residual_max < 5e-3);
+  // lifting first), their targets can disagree with the foot's length: by millimetres when a pin may
+  // drift 2 x threshold (36 mm), by up to a centimetre at the default 8 x threshold, whose longer pins
+  // remove more of the slide.
+  CHECK(res.report.residual_max < 1.2e-2);
+  FootFixOptions short_pins = full;
+  short_pins.max_drift = 2;
+  CHECK(fix_foot_contacts(w.sk, w.m, w.labels, short_pins).report.residual_max < 5e-3);
   // The root, the spine and the head are the raw motion's, bit for bit; so are joints of frames the fix
   // did not touch.
   CHECK(res.motion.root_positions == w.m.root_positions);

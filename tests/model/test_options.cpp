@@ -80,6 +80,8 @@ TEST_CASE("options: every SPEC option exists with a valid canonical default", "[
                                                "export_units",
                                                "foot_fix",
                                                "foot_fix_gate",
+                                               "foot_fix_enter",
+                                               "foot_fix_max_drift",
                                                "foot_fix_min_run",
                                                "foot_fix_max_window",
                                                "foot_fix_iters",
