@@ -347,6 +347,81 @@ void write_file_atomic(const std::string& path, const std::vector<uint8_t>& data
   write_file_atomic(path, data.data(), data.size(), who, mode);
 }
 
+OutputStream::OutputStream(std::string path, const char* who, Replace mode)
+    : path_(std::move(path)), who_(who), mode_(mode) {}
+
+OutputStream::~OutputStream() {
+  if (!committed_) discard();
+}
+
+void OutputStream::discard() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  if (!temp_.empty()) {
+    ::unlink(temp_.c_str());
+    untrack_temp(temp_);
+    temp_.clear();
+  }
+}
+
+void OutputStream::write(const void* data, size_t size) {
+  const char* who = who_.c_str();
+  SB_CHECK(!committed_, "[{}] {}: the output was already committed", who, path_);
+  if (temp_.empty()) {
+    SB_CHECK(!path_.empty(), "[{}] cannot write a file with an empty path", who);
+    SB_CHECK(path_.back() != '/', "[{}] {}: is a directory path, expected a file path", who, path_);
+    remove_stale_temps(path_, std::string(static_cast<const char*>(data), std::min<size_t>(size, 16)));
+    const std::string tmp = temp_name(path_);
+    // Tracked from before it exists, under the run's lock (as write_temp does).
+    std::lock_guard<std::recursive_mutex> lock(run_mutex());
+    track_temp(tmp);
+    fd_ = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd_ < 0) {
+      const int e = errno;
+      untrack_temp(tmp);
+      SB_FAIL("[{}] {}: cannot create the temp file {}: {}", who, path_, tmp, os_error(e));
+    }
+    temp_ = tmp;
+  }
+  const char* p = static_cast<const char*>(data);
+  size_t left = size;
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = n < 0 ? os_error(errno) : std::string("no progress");
+      discard();
+      SB_FAIL("[{}] {}: write failed after {} bytes: {}", who, path_, written_, why);
+    }
+    p += n;
+    written_ += static_cast<uint64_t>(n);
+    left -= static_cast<size_t>(n);
+  }
+}
+
+void OutputStream::commit() {
+  const char* who = who_.c_str();
+  if (temp_.empty()) write("", 0);
+  // The data must be on disk before the name makes it visible (see write_temp).
+  if (::fsync(fd_) != 0) {
+    const std::string why = os_error(errno);
+    discard();
+    SB_FAIL("[{}] {}: fsync failed: {}", who, path_, why);
+  }
+  const int f = fd_;
+  fd_ = -1;
+  if (::close(f) != 0) {
+    const std::string why = os_error(errno);
+    discard();
+    SB_FAIL("[{}] {}: close failed: {}", who, path_, why);
+  }
+  OutputSet set(who, mode_);
+  set.adopt(path_, temp_);
+  temp_.clear();  // the set owns it now: removed by the set if publishing fails
+  committed_ = true;
+  set.commit();
+}
+
 std::vector<uint8_t> read_file_bytes(const std::string& path, const char* who, uint64_t max_bytes) {
   const std::string s = read_input_file(path, max_bytes, who, "file");
   return std::vector<uint8_t>(s.begin(), s.end());

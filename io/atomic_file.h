@@ -78,6 +78,29 @@ class OutputSet {
   bool committed_ = false;
 };
 
+// One file written in pieces (a long BVH text, without the whole of it in memory), with the guarantees of
+// write_file_atomic: the pieces go to a temp file beside `path` (created at the first write, after stale
+// temps of `path` whose first bytes equal this file's are removed), and commit() fsyncs it and publishes
+// it through an OutputSet under `mode`. Destroyed without commit(), it removes its temp file.
+class OutputStream {
+ public:
+  OutputStream(std::string path, const char* who, Replace mode);
+  ~OutputStream();
+  OutputStream(const OutputStream&) = delete;
+  OutputStream& operator=(const OutputStream&) = delete;
+  void write(const void* data, size_t size);
+  void write(const std::string& data) { write(data.data(), data.size()); }
+  void commit();
+
+ private:
+  void discard();
+  std::string path_, who_, temp_;
+  Replace mode_;
+  int fd_ = -1;
+  uint64_t written_ = 0;
+  bool committed_ = false;
+};
+
 // One file through an OutputSet: replaces (or creates) `path` under `mode`.
 void write_file_atomic(const std::string& path, const void* data, size_t size, const char* who = "io",
                        Replace mode = Replace::regular);

@@ -68,6 +68,10 @@ BvhData read_bvh(const std::string& path, const BvhReadOptions& opt = {});
 // Writes the skeleton with each joint's own channels, orders, offsets and End Sites, and the values with
 // %.6f; Frame Time with 7 significant digits.
 std::string format_bvh(const BvhData& bvh);
+// The two parts of it, for writing a long motion in pieces: the text up to and including "Frame Time:"
+// (b.values unused), and the lines of `frames` frames of `channels` values appended to `o`.
+std::string format_bvh_header(const BvhData& b);
+void format_bvh_frames(std::string& o, const double* values, int frames, int channels);
 void write_bvh(const std::string& path, const BvhData& bvh);
 
 // Local transform of joint j in frame values f with BVH semantics: rotation = product of its rotation

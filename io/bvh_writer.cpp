@@ -58,29 +58,37 @@ void write_hierarchy(std::string& o, const BvhSkeleton& sk) {
 
 }  // namespace
 
-std::string format_bvh(const BvhData& b) {
+std::string format_bvh_header(const BvhData& b) {
   const auto& sk = b.skeleton;
   SB_CHECK(!sk.joints.empty(), "[bvh] {}: nothing to write (no joints)", b.path);
   for (size_t i = 1; i < sk.joints.size(); ++i)
     SB_CHECK(sk.joints[i].parent >= 0 && sk.joints[i].parent < static_cast<int>(i),
              "[bvh] {}: joint '{}' is not in depth-first order", b.path, sk.joints[i].name);
-  SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels,
-           "[bvh] {}: {} values for {} frames x {} channels", b.path, b.values.size(), b.frames, sk.num_channels);
-  std::string o;
-  o.reserve(1024 + b.values.size() * 11);
-  o += "HIERARCHY\n";
+  std::string o = "HIERARCHY\n";
   write_hierarchy(o, sk);
   o += "MOTION\n";
   fmt::format_to(std::back_inserter(o), "Frames: {}\nFrame Time: {:.7g}\n", b.frames, b.frame_time);
-  const int C = sk.num_channels;
-  for (int t = 0; t < b.frames; ++t) {
-    const double* f = b.frame(t);
-    for (int c = 0; c < C; ++c) {
+  return o;
+}
+
+void format_bvh_frames(std::string& o, const double* values, int frames, int channels) {
+  for (int t = 0; t < frames; ++t) {
+    const double* f = values + static_cast<size_t>(t) * channels;
+    for (int c = 0; c < channels; ++c) {
       if (c) o += ' ';
       fmt::format_to(std::back_inserter(o), "{:.6f}", f[c]);
     }
     o += '\n';
   }
+}
+
+std::string format_bvh(const BvhData& b) {
+  const auto& sk = b.skeleton;
+  std::string o = format_bvh_header(b);
+  SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels,
+           "[bvh] {}: {} values for {} frames x {} channels", b.path, b.values.size(), b.frames, sk.num_channels);
+  o.reserve(o.size() + b.values.size() * 11);
+  format_bvh_frames(o, b.values.data(), b.frames, sk.num_channels);
   return o;
 }
 

@@ -90,13 +90,17 @@ SourceAnalysis analyse_source(const BvhData& b, const Eigen::Matrix3d& up) {
   return a;
 }
 
-namespace {
+namespace {}  // namespace
 
-// clip_from_bvh on `full`; with `owned` (== &full) the frames are trimmed in place instead of copied, and
-// the source values are released as soon as the motion is built (load_clip: no second copy of the file's
-// numbers is ever held).
-Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
-  Clip clip;
+// stream_clip on `full`; with `owned` (== &full) the frames are trimmed in place instead of copied (no
+// second copy of the file's numbers is ever held).
+struct StreamedClipBuilder {
+  static StreamedClip build(const BvhData& full, BvhData* owned, const LoadOptions& opt);
+};
+
+StreamedClip StreamedClipBuilder::build(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
+  StreamedClip out;
+  Clip& clip = out.clip;
   clip.path = full.path;
   clip.warnings = full.warnings;
 
@@ -111,7 +115,7 @@ Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
                     "clamped to its last frame",
                     full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
   const size_t C = full.skeleton.num_channels;
-  BvhData b;
+  BvhData& b = out.source_;
   if (owned) {
     b = std::move(*owned);  // `full` is gone from here on
     b.values.erase(b.values.begin() + static_cast<long>((fr.last + 1) * C), b.values.end());
@@ -194,19 +198,13 @@ Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
                       b.path, moved, first));
   }
 
-  // 6. Motion at the source rate.
-  Motion src;
-  src.frame_time = b.frame_time;
-  src.frames = b.frames;
-  src.rotations.resize(static_cast<size_t>(b.frames) * J);
-  src.root_positions.resize(b.frames);
+  // 6. How a source frame becomes the motion's (StreamedClip::source_frame).
   const int root = an.motion_root;
-  for (int t = 0; t < b.frames; ++t) {
-    const double* f = b.frame(t);
-    src.rot(t, 0, J) = up * rf.R * joint_local_rotation(js[root], f);
-    src.root_positions[t] = s * (up * (rf.p + rf.R * joint_local_translation(js[root], f)));
-    for (int m = 1; m < J; ++m) src.rot(t, m, J) = joint_local_rotation(js[sk.source_index[m]], f);
-  }
+  out.up_ = up;
+  out.root_rotation_ = rf.R;
+  out.root_translation_ = rf.p;
+  out.scale_ = s;
+  out.root_ = root;
 
   // 7. What export needs: the full hierarchy and the rest pose of every source joint.
   SourceRig& rig = clip.rig;
@@ -227,33 +225,83 @@ Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
     rig.rest_mean[j] = project_to_rotation(acc / b.frames);
   }
 
-  // 8. Frame rate (an identity plan, e.g. a 30 fps file, keeps the source motion instead of a copy).
-  const int source_frames = b.frames;
-  const double source_frame_time = b.frame_time;
-  if (owned) std::vector<double>().swap(b.values);
-  const FramePlan plan = plan_frame_rate(source_frames, source_frame_time, opt.fps_mode);
-  bool identity = plan.frames() == src.frames;
-  for (int m = 0; identity && m < plan.frames(); ++m) identity = plan.i0[m] == m && plan.w[m] == 0.0;
-  if (identity) {
-    clip.motion = std::move(src);
-    clip.motion.frame_time = plan.frame_time;
-  } else {
-    clip.motion = apply_frame_plan(src, J, plan);
-  }
-  clip.source_frame_time = source_frame_time;
-  clip.source_frames = source_frames;
-  clip.fps_rule = plan.rule;
+  // 8. Frame rate.
+  out.plan_ = plan_frame_rate(b.frames, b.frame_time, opt.fps_mode);
+  clip.motion.frame_time = out.plan_.frame_time;
+  clip.source_frame_time = b.frame_time;
+  clip.source_frames = b.frames;
+  clip.fps_rule = out.plan_.rule;
   clip.family_notes = sel.notes;
-  return clip;
+  return out;
+}
+
+void StreamedClip::source_frame(int t, Eigen::Matrix3d* rot, Eigen::Vector3d* root) const {
+  const auto& js = source_.skeleton.joints;
+  const Skeleton& sk = clip.skeleton;
+  const double* f = source_.frame(t);
+  rot[0] = up_ * root_rotation_ * joint_local_rotation(js[root_], f);
+  *root = scale_ * (up_ * (root_translation_ + root_rotation_ * joint_local_translation(js[root_], f)));
+  for (int m = 1; m < sk.num_joints(); ++m) rot[m] = joint_local_rotation(js[sk.source_index[m]], f);
+}
+
+Motion StreamedClip::motion(int first, int count) const {
+  SB_CHECK(first >= 0 && count >= 0 && first + count <= frames(), "[clip] frames {}..{} of a {}-frame motion", first,
+           first + count, frames());
+  SB_CHECK(!released_, "[clip] {}: the source frames were released", clip.path);
+  const int J = clip.skeleton.num_joints();
+  Motion o;
+  o.frame_time = plan_.frame_time;
+  o.frames = count;
+  o.rotations.resize(static_cast<size_t>(count) * J);
+  o.root_positions.resize(count);
+  // An interpolated frame blends two source frames as apply_frame_plan does (the same arithmetic).
+  std::vector<Eigen::Matrix3d> ra(J), rb(J);
+  Eigen::Vector3d pa, pb;
+  for (int i = 0; i < count; ++i) {
+    const int m = first + i, a = plan_.i0[m], b = plan_.i1[m];
+    const double w = plan_.w[m];
+    if (w == 0.0) {
+      source_frame(a, &o.rot(i, 0, J), &o.root_positions[i]);
+    } else {
+      source_frame(a, ra.data(), &pa);
+      source_frame(b, rb.data(), &pb);
+      for (int j = 0; j < J; ++j) o.rot(i, j, J) = slerp_shortest(ra[j], rb[j], w);
+      o.root_positions[i] = (1 - w) * pa + w * pb;
+    }
+  }
+  return o;
+}
+
+void StreamedClip::release() {
+  std::vector<double>().swap(source_.values);
+  released_ = true;
+}
+
+StreamedClip stream_clip(const std::string& path, const LoadOptions& opt) {
+  return stream_clip(read_bvh(path, opt.read), opt);
+}
+
+StreamedClip stream_clip(BvhData&& b, const LoadOptions& opt) { return StreamedClipBuilder::build(b, &b, opt); }
+
+namespace {
+
+Clip whole(StreamedClip&& sc) {
+  Motion m = sc.motion(0, sc.frames());
+  sc.release();
+  Clip c = std::move(sc.clip);
+  c.motion = std::move(m);
+  return c;
 }
 
 }  // namespace
 
 Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
 
-Clip clip_from_bvh(BvhData&& b, const LoadOptions& opt) { return clip_from(b, &b, opt); }
+Clip clip_from_bvh(BvhData&& b, const LoadOptions& opt) { return whole(StreamedClipBuilder::build(b, &b, opt)); }
 
-Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) { return clip_from(full, nullptr, opt); }
+Clip clip_from_bvh(const BvhData& full, const LoadOptions& opt) {
+  return whole(StreamedClipBuilder::build(full, nullptr, opt));
+}
 
 int Skeleton::index_of(const std::string& n) const {
   for (size_t i = 0; i < names.size(); ++i)

@@ -23,6 +23,35 @@ struct LoadOptions {
 };
 
 Clip load_clip(const std::string& path, const LoadOptions& opt = {});
+
+// A clip whose motion is made on demand, a block of frames at a time, from the trimmed source frames it
+// keeps (the file's numbers, held once): for passes over a long file that need a few frames at a time
+// (inspect's contact ratios, convert), where the whole motion as 3x3 matrices would take three times the
+// file's numbers again. load_clip is built on it: motion(0, frames()) is its motion, bit for bit.
+class StreamedClip {
+ public:
+  Clip clip;  // all but the motion's frames: clip.motion is empty (frames() and frame_time() tell its size)
+  int frames() const { return plan_.frames(); }  // at the effective rate
+  double frame_time() const { return plan_.frame_time; }
+  // Frames [first, first + count) of the motion at the effective rate.
+  Motion motion(int first, int count) const;
+  // The source frames (gone after release(): motion() then throws).
+  void release();
+
+ private:
+  friend struct StreamedClipBuilder;  // io/clip.cpp
+  void source_frame(int t, Eigen::Matrix3d* rot, Eigen::Vector3d* root) const;
+  BvhData source_;  // trimmed, in file units and degrees
+  FramePlan plan_;
+  Eigen::Matrix3d up_ = Eigen::Matrix3d::Identity(), root_rotation_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();
+  double scale_ = 1;
+  int root_ = 0;
+  bool released_ = false;
+};
+StreamedClip stream_clip(const std::string& path, const LoadOptions& opt = {});
+// Consuming `bvh` (its frames are trimmed in place: no second copy of the numbers).
+StreamedClip stream_clip(BvhData&& bvh, const LoadOptions& opt = {});
 Clip clip_from_bvh(const BvhData& bvh, const LoadOptions& opt = {});
 // The same, consuming `bvh` (its frames are trimmed in place and released once the motion is built: no
 // second copy of the numbers; load_clip reads this way).

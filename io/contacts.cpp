@@ -2,6 +2,7 @@
 // tests/io/test_fk_contacts.cpp.
 #include "io/contacts.h"
 
+#include <algorithm>
 #include <utility>
 #include <vector>
 
@@ -35,6 +36,19 @@ Eigen::MatrixXd contact_labels(const Skeleton& sk, const Motion& m) {
         L(c, t) = (P[j] - prev[j]).norm() < sk.contact_threshold ? 1.0 : 0.0;
       }
     std::swap(P, prev);
+  }
+  return L;
+}
+
+Eigen::MatrixXd contact_labels(const StreamedClip& c, int block) {
+  const Skeleton& sk = c.clip.skeleton;
+  const int T = c.frames();
+  block = std::max(block, 1);
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(sk.num_contacts(), T);
+  for (int t0 = 0; t0 < T; t0 += block) {
+    const int n = std::min(block, T - t0), ext = t0 > 0 ? 1 : 0;
+    const Eigen::MatrixXd b = contact_labels(sk, c.motion(t0 - ext, n + ext));
+    L.middleCols(t0, n) = b.rightCols(n);
   }
   return L;
 }

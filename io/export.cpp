@@ -44,10 +44,12 @@ void put_rotation(double* f, const Eigen::Matrix3d& R, const EulerOrder& o) {
 // What the BVH reader accepts (io/bvh_reader.cpp): a frame time in [1e-4 s, 1 s] and finite numbers of at
 // most 1e9 in magnitude. A motion from a crafted or diverged model could break either; exporting it
 // would write a file that skelblend itself rejects, so it is an error here instead.
-void check_readable(const BvhData& b, const std::string& path) {
+bool readable(double v) { return std::isfinite(v) && std::abs(v) <= 1e9; }
+
+void check_readable_header(const BvhData& b, const std::string& path) {
   SB_CHECK(std::isfinite(b.frame_time) && b.frame_time >= 1e-4 && b.frame_time <= 1.0,
            "[export] {}: frame time {} s is outside [1e-4 s, 1 s]; nothing was written", path, b.frame_time);
-  auto ok = [](double v) { return std::isfinite(v) && std::abs(v) <= 1e9; };
+  const auto ok = readable;
   for (const auto& j : b.skeleton.joints) {
     SB_CHECK(ok(j.offset.x()) && ok(j.offset.y()) && ok(j.offset.z()),
              "[export] {}: joint '{}' has a non-finite or huge offset; nothing was written", path, j.raw_name);
@@ -55,22 +57,25 @@ void check_readable(const BvhData& b, const std::string& path) {
       SB_CHECK(ok(e.x()) && ok(e.y()) && ok(e.z()),
                "[export] {}: an End Site of joint '{}' is non-finite or huge; nothing was written", path, j.raw_name);
   }
-  const int nch = b.skeleton.num_channels;
-  for (size_t i = 0; i < b.values.size(); ++i)
+}
+
+// `n` values of frames from `first` on (frame-major, `nch` per frame).
+void check_readable_values(const double* v, size_t n, int nch, int64_t first, const std::string& path) {
+  const size_t base = static_cast<size_t>(first) * static_cast<size_t>(nch);
+  for (size_t i = 0; i < n; ++i)
     SB_CHECK(
-        ok(b.values[i]),
+        readable(v[i]),
         "[export] {}: frame {} channel {} is {} (not a finite number within ±1e9): the model's output is unusable; "
         "nothing was written",
-        path, nch ? i / nch : 0, nch ? i % nch : 0, b.values[i]);
+        path, nch ? (base + i) / nch : 0, nch ? (base + i) % nch : 0, v[i]);
 }
 
 }  // namespace
 
-BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
-                   const std::string& path) {
+BvhExporter::BvhExporter(const Skeleton& sk, const SourceRig& rig, const ExportOptions& opt, double frame_time,
+                         int frames, const std::string& path)
+    : sk_(sk), rig_(rig), opt_(opt), path_(path) {
   const int J = sk.num_joints();
-  SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J,
-           "[export] {}: motion has no frames or wrong size", path);
   // The indices below come from a model file: load_model checks them, and export refuses them on its own
   // too, since an index out of range here would write outside a buffer.
   const int N = static_cast<int>(rig.bvh.joints.size());
@@ -90,23 +95,26 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   for (int c : rig.collapsed)
     SB_CHECK(c >= 0 && c < N, "[export] {}: collapsed root {} is outside 0..{}", path, c, N - 1);
   const double s = rig.unit_scale;
-  const double su = opt.units == ExportUnits::source ? 1.0 / s : 1.0;  // metres -> output units
-  const double fu = opt.units == ExportUnits::source ? 1.0 : s;        // file units -> output units
-  const Eigen::Matrix3d upT = rig.up.transpose();
+  su_ = opt.units == ExportUnits::source ? 1.0 / s : 1.0;  // metres -> output units
+  fu_ = opt.units == ExportUnits::source ? 1.0 : s;        // file units -> output units
+  upT_ = rig.up.transpose();
+  const double su = su_, fu = fu_;
+  const Eigen::Matrix3d upT = upT_;
   const auto& src = rig.bvh.joints;
 
-  BvhData out;
+  BvhData& out = header_;
   out.path = path;
-  out.frame_time = m.frame_time;
-  out.frames = m.frames;
-  out.header_frames = m.frames;
+  out.frame_time = frame_time;
+  out.frames = frames;
+  out.header_frames = frames;
   BvhSkeleton& ob = out.skeleton;
 
   if (opt.rig == ExportRig::kept) {
     // Depth-first order over the model's joints, children by model index.
     std::vector<std::vector<int>> kids(J);
     for (int j = 1; j < J; ++j) kids[sk.parents[j]].push_back(j);
-    std::vector<int> order, stack{0};
+    std::vector<int>& order = order_;
+    std::vector<int> stack{0};
     while (!stack.empty()) {
       const int j = stack.back();
       stack.pop_back();
@@ -130,30 +138,21 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
       ob.joints.push_back(std::move(o));
     }
     ob.assign_columns();
-    out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
-    for (int t = 0; t < m.frames; ++t) {
-      double* f = out.frame(t);
-      const Eigen::Vector3d p = upT * m.root_positions[t] * su;
-      f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
-      put_rotation(f + 3, upT * m.rot(t, 0, J), sk.orders[0]);
-      for (int i = 1; i < J; ++i)
-        put_rotation(f + ob.joints[i].first_channel, m.rot(t, order[i], J), sk.orders[order[i]]);
-    }
-    check_readable(out, path);
-    return out;
+    check_readable_header(out, path);
+    return;
   }
 
   // Full source hierarchy.
-  std::vector<int> model_of(N, -1);
-  for (int j = 0; j < J; ++j) model_of[sk.source_index[j]] = j;
-  SB_CHECK(model_of[rig.motion_root] == 0, "[export] {}: the model's root is not the source rig's motion root", path);
+  model_of_.assign(N, -1);
+  for (int j = 0; j < J; ++j) model_of_[sk.source_index[j]] = j;
+  SB_CHECK(model_of_[rig.motion_root] == 0, "[export] {}: the model's root is not the source rig's motion root", path);
   for (int i = 0; i < N; ++i) {
     const BvhJoint& sj = src[i];
     BvhJoint o;
     o.raw_name = sj.raw_name;
     o.name = sj.name;
     o.parent = sj.parent;
-    const int mj = model_of[i];
+    const int mj = model_of_[i];
     o.offset = (mj > 0) ? Eigen::Vector3d(sk.offsets[mj] * su) : Eigen::Vector3d(sj.offset * fu);
     if (i == 0) o.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
     for (ChannelType c : rotation_channels(sj.rotation_order())) o.channels.push_back(c);
@@ -164,51 +163,89 @@ BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, co
   // A collapsed static root stays static: the chain above the motion root keeps its constant channels
   // and the motion root gets 6 channels (its position in the chain's frame), so the file reads back the
   // same way and drives the user's rig as the source did.
-  const bool chain = !rig.collapsed.empty();
-  if (chain) {
+  chain_ = !rig.collapsed.empty();
+  if (chain_) {
     auto& mr = ob.joints[rig.motion_root].channels;
     mr.insert(mr.begin(), {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition});
     ob.assign_columns();
   }
-  Eigen::Matrix3d Rc = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d pc = Eigen::Vector3d::Zero();
   for (int c : rig.collapsed) {
-    pc += Rc * rig.rest_translation[c];
-    Rc = Rc * rig.rest_first[c];
+    pc_ += Rc_ * rig.rest_translation[c];
+    Rc_ = Rc_ * rig.rest_first[c];
   }
-  std::vector<Eigen::Matrix3d> rest(N, Eigen::Matrix3d::Identity());
+  rest_.assign(N, Eigen::Matrix3d::Identity());
   for (int i = 0; i < N; ++i) {
     if (opt.dropped_pose == DroppedPose::mean)
-      rest[i] = rig.rest_mean[i];
+      rest_[i] = rig.rest_mean[i];
     else if (opt.dropped_pose == DroppedPose::first)
-      rest[i] = rig.rest_first[i];
+      rest_[i] = rig.rest_first[i];
   }
-  for (int c : rig.collapsed) rest[c] = rig.rest_first[c];  // collapsed roots are constant by definition
-  out.values.resize(static_cast<size_t>(m.frames) * ob.num_channels);
-  for (int t = 0; t < m.frames; ++t) {
-    double* f = out.frame(t);
-    const Eigen::Vector3d pw = upT * m.root_positions[t] * su;  // motion root, output units, file frame
-    const Eigen::Vector3d p0 = chain ? Eigen::Vector3d(rig.rest_translation[0] * fu) : pw;
-    f[0] = p0.x(), f[1] = p0.y(), f[2] = p0.z();
-    if (chain) {
-      const Eigen::Vector3d pl = Rc.transpose() * (pw - pc * fu);
-      double* g = f + ob.joints[rig.motion_root].first_channel;
-      g[0] = pl.x(), g[1] = pl.y(), g[2] = pl.z();
+  for (int c : rig.collapsed) rest_[c] = rig.rest_first[c];  // collapsed roots are constant by definition
+  check_readable_header(out, path);
+}
+
+void BvhExporter::frames(const Motion& m, int from, int count, int64_t first, double* values) const {
+  const Skeleton& sk = sk_;
+  const SourceRig& rig = rig_;
+  const int J = sk.num_joints();
+  SB_CHECK(
+      from >= 0 && count >= 0 && from + count <= m.frames && m.rotations.size() == static_cast<size_t>(m.frames) * J,
+      "[export] {}: motion has no frames or wrong size", path_);
+  const BvhSkeleton& ob = header_.skeleton;
+  const size_t nch = static_cast<size_t>(ob.num_channels);
+  const double su = su_, fu = fu_;
+  const Eigen::Matrix3d upT = upT_;
+  if (opt_.rig == ExportRig::kept) {
+    for (int i0 = 0; i0 < count; ++i0) {
+      const int t = from + i0;
+      double* f = values + static_cast<size_t>(i0) * nch;
+      const Eigen::Vector3d p = upT * m.root_positions[t] * su;
+      f[0] = p.x(), f[1] = p.y(), f[2] = p.z();
+      put_rotation(f + 3, upT * m.rot(t, 0, J), sk.orders[0]);
+      for (int i = 1; i < J; ++i)
+        put_rotation(f + ob.joints[i].first_channel, m.rot(t, order_[i], J), sk.orders[order_[i]]);
     }
-    const Eigen::Matrix3d G = upT * m.rot(t, 0, J);
-    for (int i = 0; i < N; ++i) {
-      const int rc = ob.joints[i].first_channel + ((i == 0 || (chain && i == rig.motion_root)) ? 3 : 0);
-      const EulerOrder o = src[i].rotation_order();
-      const int mj = model_of[i];
-      if (i == rig.motion_root)
-        put_rotation(f + rc, Rc.transpose() * G, o);
-      else if (mj > 0)
-        put_rotation(f + rc, m.rot(t, mj, J), o);
-      else
-        put_rotation(f + rc, rest[i], o);
+  } else {
+    const auto& src = rig.bvh.joints;
+    const int N = static_cast<int>(src.size());
+    const bool chain = chain_;
+    for (int i0 = 0; i0 < count; ++i0) {
+      const int t = from + i0;
+      double* f = values + static_cast<size_t>(i0) * nch;
+      const Eigen::Vector3d pw = upT * m.root_positions[t] * su;  // motion root, output units, file frame
+      const Eigen::Vector3d p0 = chain ? Eigen::Vector3d(rig.rest_translation[0] * fu) : pw;
+      f[0] = p0.x(), f[1] = p0.y(), f[2] = p0.z();
+      if (chain) {
+        const Eigen::Vector3d pl = Rc_.transpose() * (pw - pc_ * fu);
+        double* g = f + ob.joints[rig.motion_root].first_channel;
+        g[0] = pl.x(), g[1] = pl.y(), g[2] = pl.z();
+      }
+      const Eigen::Matrix3d G = upT * m.rot(t, 0, J);
+      for (int i = 0; i < N; ++i) {
+        const int rc = ob.joints[i].first_channel + ((i == 0 || (chain && i == rig.motion_root)) ? 3 : 0);
+        const EulerOrder o = src[i].rotation_order();
+        const int mj = model_of_[i];
+        if (i == rig.motion_root)
+          put_rotation(f + rc, Rc_.transpose() * G, o);
+        else if (mj > 0)
+          put_rotation(f + rc, m.rot(t, mj, J), o);
+        else
+          put_rotation(f + rc, rest_[i], o);
+      }
     }
   }
-  check_readable(out, path);
+  check_readable_values(values, static_cast<size_t>(count) * nch, static_cast<int>(nch), first, path_);
+}
+
+BvhData export_bvh(const Skeleton& sk, const SourceRig& rig, const Motion& m, const ExportOptions& opt,
+                   const std::string& path) {
+  const int J = sk.num_joints();
+  SB_CHECK(m.frames >= 1 && m.rotations.size() == static_cast<size_t>(m.frames) * J,
+           "[export] {}: motion has no frames or wrong size", path);
+  const BvhExporter ex(sk, rig, opt, m.frame_time, m.frames, path);
+  BvhData out = ex.header();
+  out.values.resize(static_cast<size_t>(m.frames) * out.skeleton.num_channels);
+  ex.frames(m, 0, m.frames, 0, out.values.data());
   return out;
 }
 

@@ -8,9 +8,8 @@
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/clip.h"
-#include "io/contacts.h"
+#include "io/convert.h"
 #include "io/export.h"
-#include "io/features.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 
@@ -52,22 +51,17 @@ int run_convert(const std::vector<std::string>& argv) {
   // Never over its own input, even with --force (the input would be gone if anything failed later).
   const io::Replace mode = force ? io::Replace::regular : io::Replace::never;
   io::check_output_path(out, mode, {{pos[0], "input file"}}, "convert");
-  io::Clip clip = io::load_clip(pos[0], opt);
-  for (const auto& w : clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-  // Each stage's input is released as soon as the next holds its data, so at most two whole-motion copies
-  // are alive at once (clip + features, features + decoded, decoded + BVH values, BVH values + text).
-  const Eigen::Vector2d begin = io::begin_position(clip.motion);
-  const double frame_time = clip.motion.frame_time;
-  Eigen::MatrixXd F = io::encode_features(clip.skeleton, clip.motion, io::contact_labels(clip.skeleton, clip.motion));
-  clip.motion = io::Motion{};
-  io::DecodedMotion d = io::decode_features(clip.skeleton, F, begin, frame_time);
-  F = Eigen::MatrixXd();
-  io::BvhData bvh = io::export_bvh(clip.skeleton, clip.rig, d.motion, eo, out);
-  d = io::DecodedMotion{};
-  io::write_file_atomic(out, io::format_bvh(bvh), "convert", mode);
+  const io::StreamedClip clip = io::stream_clip(pos[0], opt);
+  for (const auto& w : clip.clip.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  // A block of frames at a time from the clip's source frames to the file (io/convert.h): beside those
+  // frames, only a block's motion, features and text are held, never a whole-motion copy.
+  io::OutputStream file(out, "convert", mode);
+  const io::BvhData bvh = io::convert_streamed(clip, eo, out, [&](const std::string& text) { file.write(text); });
+  file.commit();
+  const io::Clip& c = clip.clip;
   std::printf("[convert] %s -> %s: %s, %d kept joints, x%.7g m/unit, %d frames at %.4g fps, rig %s (%zu joints)\n",
-              pos[0].c_str(), out.c_str(), clip.skeleton.family.c_str(), clip.skeleton.num_joints(), clip.unit_scale,
-              bvh.frames, 1.0 / bvh.frame_time, rig.c_str(), bvh.skeleton.joints.size());
+              pos[0].c_str(), out.c_str(), c.skeleton.family.c_str(), c.skeleton.num_joints(), c.unit_scale, bvh.frames,
+              1.0 / bvh.frame_time, rig.c_str(), bvh.skeleton.joints.size());
   return cli::kExitOk;
 }
 

@@ -53,7 +53,9 @@ std::string channel_list(const io::BvhJoint& j) {
 
 struct Report {
   io::BvhData bvh;
-  io::Clip clip;
+  io::Clip clip;  // its motion is not made: frames and frame_time below say its size
+  int frames = 0;
+  double frame_time = 0;
   Eigen::MatrixXd contacts;
 };
 
@@ -66,8 +68,14 @@ Report analyse(const std::string& path, const io::LoadOptions& opt) {
   r.bvh.frames = b.frames;
   r.bvh.header_frames = b.header_frames;
   r.bvh.frame_time = b.frame_time;
-  r.clip = io::clip_from_bvh(std::move(b), opt);
-  r.contacts = io::contact_labels(r.clip.skeleton, r.clip.motion);
+  // The contact ratios are all that needs the motion: made a block of frames at a time from the clip's
+  // source frames (io/clip.h), never the whole motion at once.
+  io::StreamedClip sc = io::stream_clip(std::move(b), opt);
+  r.contacts = io::contact_labels(sc);
+  r.frames = sc.frames();
+  r.frame_time = sc.frame_time();
+  sc.release();
+  r.clip = std::move(sc.clip);
   return r;
 }
 
@@ -93,14 +101,13 @@ void print_text(const Report& r) {
   std::printf("  kept        %d joints (* above)\n", sk.num_joints());
   std::printf("  units       x%.7g metres per file unit: %s; hip height %.3f m\n", c.unit_scale, c.unit_rule.c_str(),
               c.hip_height_m);
-  std::printf("  frame rate  %s: %d frames at %.4g fps\n", c.fps_rule.c_str(), c.motion.frames,
-              1.0 / c.motion.frame_time);
+  std::printf("  frame rate  %s: %d frames at %.4g fps\n", c.fps_rule.c_str(), r.frames, 1.0 / r.frame_time);
   std::printf("  contacts    threshold %.4g m/frame\n", sk.contact_threshold);
   for (int k = 0; k < sk.num_contacts(); ++k)
     std::printf("                %-24s %5.1f%% of frames\n", sk.names[sk.contacts[k]].c_str(),
                 100.0 * r.contacts.row(k).mean());
   std::printf("  features    E = %d entities, C = %d channels, T = %d\n", sk.num_entities(), sk.num_channels(),
-              c.motion.frames);
+              r.frames);
   for (const auto& w : c.warnings) std::printf("  warning     %s\n", w.c_str());
 }
 
@@ -126,8 +133,8 @@ std::string to_json(const Report& r) {
   for (int k = 0; k < sk.num_joints(); ++k) o += (k ? "," : "") + std::to_string(sk.parents[k]);
   o += fmt::format("],\"unit_scale\":{},\"unit_rule\":{},\"hip_height_m\":{}", json_num(c.unit_scale),
                    json_str(c.unit_rule), json_num(c.hip_height_m));
-  o += fmt::format(",\"fps_rule\":{},\"output_frames\":{},\"output_frame_time\":{}", json_str(c.fps_rule),
-                   c.motion.frames, json_num(c.motion.frame_time));
+  o += fmt::format(",\"fps_rule\":{},\"output_frames\":{},\"output_frame_time\":{}", json_str(c.fps_rule), r.frames,
+                   json_num(r.frame_time));
   o += fmt::format(",\"contact_threshold\":{},\"contacts\":[", json_num(sk.contact_threshold));
   for (int k = 0; k < sk.num_contacts(); ++k)
     o += (k ? "," : "") + fmt::format("{{\"joint\":{},\"ratio\":{}}}", json_str(sk.names[sk.contacts[k]]),
