@@ -1,17 +1,18 @@
-// The run-level guarantees of docs/outputs.md end to end through the built binary: the training log is never
-// written through a link; no verb writes over a file it reads (the map, the sidecar, a hard or symbolic link to
-// an input), with or without --force; SIGTERM and SIGHUP stop train like Ctrl-C (saved, resumable, exit 128 +
-// signo), and a second signal during the save neither breaks it nor leaves temp files; a signal to the other
-// verbs removes their temp files and partial outputs; a failed run (stdout on /dev/full, a foreign file that
-// appears between two outputs of a series) leaves none of its outputs; `view --png` runs the browser in a
-// process group that dies with skelblend, within a time limit, and writes page and sheet together or neither.
-// Signals go to child processes of the test; SIGSTOP holds a child at the moment under test.
+// The run-level guarantees of docs/outputs.md end to end through the built binary: the training log is never written
+// through a link; no verb writes over a file it reads (the map, the sidecar, a hard or symbolic link to an input), with
+// or without --force; SIGTERM and SIGHUP stop train like Ctrl-C (saved, resumable, exit 128 + signo), and a second
+// signal during the save neither breaks it nor leaves temp files; a signal to the other verbs removes their temp files
+// and partial outputs; a failed run (stdout on /dev/full, a foreign file that appears between two outputs of a series)
+// leaves none of its outputs, and a train that fails before its first save removes the log it created; `view --png`
+// runs the browser in a process group that dies with skelblend, within a time limit, and writes page and sheet together
+// or neither. Signals go to child processes of the test; SIGSTOP holds a child at the moment under test.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
@@ -254,6 +255,36 @@ TEST_CASE("cli signals: Ctrl-C, then SIGTERM and SIGHUP during the save, leave t
   const auto r = run_cli("inspect " + model);
   CHECK(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("in progress"));
+}
+
+TEST_CASE("cli signals: a train that fails before its first save removes the log it created, so the rerun runs",
+          "[tools][slow]") {
+  SB_REQUIRE_DATA(data);
+  const std::string d = sb::test::temp_dir(), model = d + "/m.skb", log = model + ".log.jsonl", err = d + "/err.txt";
+  const pid_t pid = spawn(train_args(data, model), err);
+  wait_until(pid, [&] { return slurp(log).find('\n') != std::string::npos; });
+  // Every temp name the first save can take ("<model>.tmp.<pid>.<n>", io/atomic_file.h) is a directory
+  // now, so that save fails: the run ends with an error before any model of it exists.
+  std::vector<std::string> blockers;
+  for (int n = 0; n < 64; ++n) {
+    blockers.push_back("m.skb.tmp." + std::to_string(pid) + "." + std::to_string(n));
+    REQUIRE(::mkdir((d + "/" + blockers.back()).c_str(), 0755) == 0);
+  }
+  ::kill(pid, SIGINT);
+  const int rc = wait_exit(pid);
+  INFO(slurp(err));
+  CHECK(rc == 1);
+  CHECK_THAT(slurp(err), !Catch::Contains("interrupted: saved") && Catch::Contains(model + ".tmp."));
+  // The log it created is gone with the failed run; nothing else of it is left.
+  std::vector<std::string> left{"err.txt"};
+  left.insert(left.end(), blockers.begin(), blockers.end());
+  std::sort(left.begin(), left.end());
+  CHECK(listing(d) == left);
+  for (const auto& b : blockers) ::rmdir((d + "/" + b).c_str());
+  // The same output again, without --force: not blocked by a stale log.
+  const auto r = run_cli("train " + tiny_xia_clips(data) + " -o " + model + kTinyTrain);
+  CHECK(r.rc == 0);
+  CHECK(listing(d) == std::vector<std::string>{"err.txt", "m.skb", "m.skb.log.jsonl"});
 }
 
 TEST_CASE("cli signals: a signal to blend or convert while temp files exist leaves no file of the run",
