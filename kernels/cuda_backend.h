@@ -14,6 +14,9 @@ bool compiled();            // this build has the CUDA backend
 bool available();           // ... and a usable device is present
 std::string device_name();  // "NVIDIA H100 80GB HBM3 (cuda:0)", or "" without a device
 int device_count();
+// Free and total memory of the current device in bytes (cudaMemGetInfo: what this process may still
+// allocate there, the CUDA context already counted). The stub throws "[cuda] ... has no CUDA build".
+void memory_info(size_t* free_bytes, size_t* total_bytes);
 void* device_malloc(size_t bytes);
 void device_free(void* p);
 void copy(void* dst, const void* src, size_t bytes, CopyKind kind);

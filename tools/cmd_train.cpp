@@ -184,7 +184,8 @@ int run(const std::vector<std::string>& argv) {
   for (auto& m : motions)
     for (auto& w : m.clip.warnings) std::fprintf(stderr, "[train] %s: warning: %s\n", m.clip.path.c_str(), w.c_str());
   // The memory the run will need, against what this process may still use: refused now rather than in
-  // the allocator hours later (on the CPU; a GPU run keeps its activations in device memory).
+  // the allocator hours later (on the CPU; a GPU run keeps its activations in device memory, checked
+  // against the card's free memory below).
   {
     const MemoryEstimate need = estimate_training_memory(motions, Settings(opt));
     std::string bound;
@@ -200,6 +201,19 @@ int run(const std::vector<std::string>& argv) {
              "{} MiB of training data) but {} MiB are available ({}); nothing was trained: train fewer or shorter "
              "clips, or fewer stages",
              output, mib(need.total()), mib(need.weights), mib(need.activations), mib(need.data), mib(avail), bound);
+    if (dev == Device::CUDA) {
+      const GpuMemoryEstimate gpu = estimate_gpu_training_memory(training_shape(motions, Settings(opt)));
+      size_t free_bytes = 0, total_bytes = 0;
+      cuda::memory_info(&free_bytes, &total_bytes);
+      if (!quiet)
+        std::fprintf(
+            stderr,
+            "[train] GPU memory: about %llu MiB needed (estimate: %llu weights and Adam state, %llu gradients, "
+            "%llu activations, %llu data, %llu caching), %llu of %llu MiB free on %s\n",
+            mib(gpu.total()), mib(gpu.weights), mib(gpu.gradients), mib(gpu.activations), mib(gpu.data),
+            mib(gpu.caching), mib(free_bytes), mib(total_bytes), cuda::device_name().c_str());
+      check_gpu_memory(gpu, free_bytes, cuda::device_name(), output);
+    }
   }
   Trainer trainer(std::move(motions), opt, dev);
   if (resume) {

@@ -10,6 +10,9 @@ bool compiled() { return false; }
 bool available() { return false; }
 std::string device_name() { return ""; }
 int device_count() { return 0; }
+void memory_info(size_t*, size_t*) {
+  SB_FAIL("[cuda] memory_info: this skelblend has no CUDA build (configure with nvcc present)");
+}
 void* device_malloc(size_t) { SB_FAIL("[cuda] this skelblend has no CUDA build (configure with nvcc present)"); }
 void device_free(void*) {}
 void copy(void*, const void*, size_t, CopyKind) { SB_FAIL("[copy] has no CUDA build"); }
