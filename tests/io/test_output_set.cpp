@@ -1,7 +1,7 @@
 // io/atomic_file's guarantees about outputs (docs/outputs.md): no replacing without permission, also of
 // a file created between staging and publishing; all of an output set or none of it; nothing but regular
 // files (and links) replaced; stale temp files of dead runs removed only when provably ours; the
-// pre-flight check of a target.
+// pre-flight check of a target; an output stream's pieces published whole or not at all.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -178,4 +178,42 @@ TEST_CASE("output set: stale temps are removed only when provably ours", "[io][o
   put_file(d + "/o.bvh.tmp." + p + ".3", "HIERARCHY\nROOT Hips (killed run)");
   io::write_file_atomic(d + "/o.bvh", std::string("HIERARCHY\nROOT Hips {}"), "blend", io::Replace::never);
   CHECK_FALSE(io::path_exists(d + "/o.bvh.tmp." + p + ".3"));
+}
+
+TEST_CASE("output stream: written in pieces, published whole on commit, nothing left without it", "[io][outputs]") {
+  const std::string d = sb::test::temp_dir(), out = d + "/o.bvh";
+  {
+    io::OutputStream s(out, "convert", io::Replace::never);
+    s.write("HIERARCHY\nROOT Hips\n");
+    CHECK_FALSE(io::path_exists(out));  // only a temp file so far
+    CHECK(listing(d).size() == 1);
+    s.write(std::string(3 << 20, 'x'));
+    s.commit();
+  }
+  CHECK(slurp(out) == "HIERARCHY\nROOT Hips\n" + std::string(3 << 20, 'x'));
+  CHECK(listing(d) == std::vector<std::string>{"o.bvh"});
+  // Not committed (an error mid-way): its temp file goes, the existing file stays.
+  {
+    io::OutputStream s(out, "convert", io::Replace::regular);
+    s.write("HIERARCHY\npartial");
+  }
+  CHECK(listing(d) == std::vector<std::string>{"o.bvh"});
+  CHECK(slurp(out).size() == 20 + (3u << 20));
+  // Without --force an existing file is refused at commit, and the temp file goes too.
+  {
+    io::OutputStream s(out, "convert", io::Replace::never);
+    s.write("HIERARCHY\nother\n");
+    CHECK_THAT(error_of([&] { s.commit(); }), Catch::Contains(out) && Catch::StartsWith("[convert]"));
+  }
+  CHECK(listing(d) == std::vector<std::string>{"o.bvh"});
+  // With it, the file is replaced; a stale temp of a dead run with this output's first bytes goes first.
+  const std::string stale = out + ".tmp." + std::to_string(dead_pid()) + ".0";
+  put_file(stale, "HIERARCHY\nROOT Hips\nold");
+  {
+    io::OutputStream s(out, "convert", io::Replace::regular);
+    s.write("HIERARCHY\nROOT Hips\nnew\n");
+    s.commit();
+  }
+  CHECK(slurp(out) == "HIERARCHY\nROOT Hips\nnew\n");
+  CHECK(listing(d) == std::vector<std::string>{"o.bvh"});
 }
