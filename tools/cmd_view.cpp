@@ -4,6 +4,7 @@
 // through the same page in headless Chromium. Checked by tests/tools/test_view.cpp.
 #include <cstdio>
 #include <optional>
+#include <tuple>
 
 #include "io/atomic_file.h"
 #include "io/run_journal.h"
@@ -22,9 +23,9 @@ int parse_count(const std::string& flag, int64_t v, int64_t lo, int64_t hi) {
 
 int run_view(const std::vector<std::string>& argv) {
   cli::Args a("view");
-  std::string out, png;
+  std::string out, png, png_size;
   bool force = false;
-  int64_t columns = 4, rows = 2, cell_w = 320, cell_h = 240;
+  int64_t columns = 4, rows = 2, cell_w = -1, cell_h = -1;  // -1: not given (320 x 240, or from --png-size)
   a.option("output", &out)
       .short_alias('o', "output")
       .option("png", &png)
@@ -32,6 +33,7 @@ int run_view(const std::vector<std::string>& argv) {
       .option("rows", &rows)
       .option("cell-width", &cell_w)
       .option("cell-height", &cell_h)
+      .option("png-size", &png_size)
       .flag("force", &force);
   const auto pos = a.parse(argv);
   if (a.help_requested) {
@@ -42,8 +44,16 @@ int run_view(const std::vector<std::string>& argv) {
   cli::SheetLayout layout;
   layout.columns = parse_count("--columns", columns, 1, 16);
   layout.rows = parse_count("--rows", rows, 1, 16);
-  layout.cell_width = parse_count("--cell-width", cell_w, 64, 1920);
-  layout.cell_height = parse_count("--cell-height", cell_h, 64, 1080);
+  if (cell_w >= 0 || cell_w < -1) layout.cell_width = parse_count("--cell-width", cell_w, 64, 1920);
+  if (cell_h >= 0 || cell_h < -1) layout.cell_height = parse_count("--cell-height", cell_h, 64, 1080);
+  if (!png_size.empty()) {
+    if (png.empty()) throw cli::UsageError("[view] --png-size sets the size of the --png sheet; pass --png FILE too");
+    if (cell_w != -1 || cell_h != -1)
+      throw cli::UsageError(
+          "[view] --png-size sets the whole sheet's size; it cannot be combined with --cell-width or "
+          "--cell-height");
+    std::tie(layout.width, layout.height) = cli::parse_png_size(png_size);
+  }
   if (out.empty()) out = cli::view_page_path(pos[0]);
   // Every check before anything is written. What view reads (the motions, the first one's sidecar and contact
   // CSV) is never written over, even with --force (io/run_journal.h).
@@ -53,6 +63,7 @@ int run_view(const std::vector<std::string>& argv) {
   const cli::OutputFiles beside = cli::output_files(pos[0], false);
   inputs.push_back({beside.json, "sidecar of " + pos[0]});
   inputs.push_back({beside.csv, "contact CSV of " + pos[0]});
+  inputs.push_back({cli::output_files(pos[0], true).raw, "raw output of " + pos[0]});
   for (const auto& [p, role] : inputs) io::note_input(p, role);
   io::check_output_path(out, mode, inputs, "view");
   if (!png.empty()) {
@@ -76,8 +87,9 @@ int run_view(const std::vector<std::string>& argv) {
   std::printf("[view] wrote %s: viewer page, %zu motion(s)%s%s\n", out.c_str(), page.motions,
               page.timeline ? ", id-map timeline" : "", page.contacts ? ", foot contacts" : "");
   if (sheet)
-    std::printf("[view] wrote %s: contact sheet, %d x %d frames of %dx%d px (%s)\n", png.c_str(), layout.columns,
-                layout.rows, layout.cell_width, layout.cell_height, sheet->frames.c_str());
+    std::printf("[view] wrote %s: contact sheet of %s px, %d x %d frames of %s px (%s)%s\n", png.c_str(),
+                sheet->size.c_str(), layout.columns, layout.rows, sheet->cell.c_str(), sheet->frames.c_str(),
+                sheet->feet.empty() ? "" : (", feet at contact frames " + sheet->feet).c_str());
   return cli::kExitOk;
 }
 
@@ -96,6 +108,8 @@ const std::string kHelp =
     "                          10 s per MiB of the page, SKELBLEND_CHROMIUM_TIMEOUT=S sets another limit)\n"
     "  --columns N, --rows N   the sheet's grid (default 4 x 2; frames at fixed intervals)\n"
     "  --cell-width PX, --cell-height PX   one cell's size (default 320 x 240)\n"
+    "  --png-size WxH          the whole sheet's size instead (e.g. 1600x900; width 320..8192, height\n"
+    "                          240..8192): the cells, the feet's close-ups and the plots fill it\n"
     "  --force                 overwrite existing outputs\n\n"
     "Needs the viewer's three.js modules: npm ci --prefix viewer (scripts/setup.sh runs it);\n"
     "SKELBLEND_VIEWER_DIR points at another viewer/ folder, SKELBLEND_CHROMIUM at another browser.\n";

@@ -19,10 +19,15 @@
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "io/clip.h"
+#include "io/contacts.h"
+#include "io/fk.h"
 #include "io/json.h"
 #include "io/run_journal.h"
 #include "kernels/check.h"
 #include "model/idmap.h"
+#include "model/motion_metrics.h"
+#include "tools/cli.h"
 #include "tools/output_writer.h"
 #include "tools/signals.h"
 
@@ -226,6 +231,54 @@ Value contacts_data(const std::string& verb, const std::string& path, const std:
   return d;
 }
 
+// Display values: 1e-7 m is far below anything a plot shows (the marks come from the exact values).
+Value rounded(const std::vector<double>& v) {
+  Value a = Value::array();
+  for (double x : v) a.push(std::isfinite(x) ? std::round(x * 1e7) / 1e7 : 0.0);
+  return a;
+}
+
+Value int_list(const std::vector<int>& v) {
+  Value a = Value::array();
+  for (int x : v) a.push(static_cast<int64_t>(x));
+  return a;
+}
+
+Value quality_json(const MotionQuality& q) {
+  Value o = Value::object();
+  o.set("frame_time", q.frame_time);
+  o.set("frames", static_cast<int64_t>(q.frames));
+  o.set("velocity", rounded(q.velocity));
+  o.set("acceleration", rounded(q.acceleration));
+  o.set("jerk", rounded(q.jerk));
+  o.set("jerk_marks", int_list(q.jerk_marks));
+  Value feet = Value::array();
+  for (const auto& f : q.feet) {
+    Value fo = Value::object();
+    fo.set("joint", f.joint);
+    fo.set("slide_marks", int_list(f.slide_marks));
+    feet.push(fo);
+  }
+  o.set("feet", feet);
+  return o;
+}
+
+// The contact CSV's columns as labels of the clip's contacts, when every contact has its column and the
+// rows are the clip's frames; otherwise none (FK labels are used).
+std::optional<Eigen::MatrixXd> csv_labels(const io::Clip& clip, const Value& contacts) {
+  const io::Skeleton& sk = clip.skeleton;
+  Eigen::MatrixXd l(sk.num_contacts(), clip.motion.frames);
+  for (int c = 0; c < sk.num_contacts(); ++c) {
+    const std::string& name = sk.names[sk.contacts[c]];
+    const Value* col = nullptr;
+    for (size_t k = 0; k < contacts.at("joints").size(); ++k)
+      if (contacts.at("joints")[k].as_string() == name) col = &contacts.at("values")[k];
+    if (!col || static_cast<int>(col->size()) != clip.motion.frames) return std::nullopt;
+    for (int t = 0; t < clip.motion.frames; ++t) l(c, t) = (*col)[static_cast<size_t>(t)].as_number();
+  }
+  return l;
+}
+
 // file:///abs/path with everything but unreserved characters and '/' percent-encoded.
 std::string file_url(const std::string& path) {
   const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
@@ -407,6 +460,8 @@ ViewSource read_view_source(const std::string& verb, const std::vector<std::stri
     src.contacts_path = f.csv;
     src.contacts = read_text(f.csv, verb.c_str());
   }
+  const std::string raw = output_files(bvh_paths[0], true).raw;
+  if (!src.sidecar_path.empty() && is_file(raw)) src.raw = view_motion(raw, read_text(raw, verb.c_str()));
   return src;
 }
 
@@ -414,17 +469,79 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
   Value data = Value::object();
   Value motions = Value::array();
   std::string title = "skelblend view:";
-  for (const auto& m : src.motions) {
+  data.set("blend", src.sidecar_path.empty() ? Value() : blend_data(verb, src.sidecar_path, src.sidecar));
+  data.set("contacts", src.contacts_path.empty() ? Value() : contacts_data(verb, src.contacts_path, src.contacts));
+  // Every motion as skelblend loads it (none where its reader or loader rejects it: the page shows why).
+  std::vector<const ViewMotion*> shown;
+  for (const auto& m : src.motions) shown.push_back(&m);
+  if (src.raw) shown.push_back(&*src.raw);
+  std::vector<std::optional<io::Clip>> clips;
+  std::vector<int> statics;
+  for (const ViewMotion* m : shown) {
+    try {
+      io::BvhData b = io::parse_bvh(m->text, m->file);
+      statics.push_back(static_cast<int>(io::analyse_source(b, Eigen::Matrix3d::Identity()).collapsed.size()));
+      clips.emplace_back(io::clip_from_bvh(std::move(b)));
+    } catch (const sb::Error&) {
+      if (statics.size() < clips.size() + 1) statics.push_back(0);
+      clips.emplace_back(std::nullopt);
+    }
+  }
+  // The quality curves beside a blend's sidecar: the sources are the other motions given with the
+  // output's skeleton; the contact CSV labels the output (and its raw version), FK labels the rest.
+  const bool quality = !src.sidecar_path.empty();
+  double p99 = std::nan("");
+  Value qsources = Value::array();
+  if (quality && clips[0]) {
+    std::vector<const io::Clip*> srcs;
+    for (size_t i = 1; i < src.motions.size(); ++i)
+      if (clips[i] && clips[i]->skeleton.names == clips[0]->skeleton.names &&
+          clips[i]->skeleton.parents == clips[0]->skeleton.parents) {
+        srcs.push_back(&*clips[i]);
+        qsources.push(src.motions[i].name);
+      }
+    if (!srcs.empty()) p99 = source_jerk_p99(srcs);
+  }
+  for (size_t i = 0; i < shown.size(); ++i) {
+    const ViewMotion& m = *shown[i];
     Value o = Value::object();
     o.set("name", m.name);
     o.set("file", m.file);
     o.set("bvh", m.text);
+    o.set("static_roots", static_cast<int64_t>(statics[i]));
+    o.set("raw", src.raw && i + 1 == shown.size());
+    const bool output = i == 0 || (src.raw && i + 1 == shown.size());
+    std::optional<MotionQuality> q;
+    if (clips[i] && (quality || i == 0)) {
+      std::optional<Eigen::MatrixXd> labels;
+      if (output && !data.at("contacts").is_null()) labels = csv_labels(*clips[i], data.at("contacts"));
+      q = motion_quality(*clips[i], p99, labels ? &*labels : nullptr);
+    }
+    o.set("quality", q && quality ? quality_json(*q) : Value());
+    // The frames where a foot contact starts (for the sheet's close-ups of the feet), at the clip's rate.
+    Value feet = Value::array();
+    if (q)
+      for (const auto& f : q->feet) {
+        Value fo = Value::object();
+        fo.set("joint", f.joint);
+        fo.set("starts", int_list(f.contact_starts));
+        feet.push(fo);
+      }
+    o.set("feet", feet);
+    o.set("clip_frame_time", q ? Value(q->frame_time) : Value());
     motions.push(o);
     title += " " + m.name;
   }
   data.set("motions", motions);
-  data.set("blend", src.sidecar_path.empty() ? Value() : blend_data(verb, src.sidecar_path, src.sidecar));
-  data.set("contacts", src.contacts_path.empty() ? Value() : contacts_data(verb, src.contacts_path, src.contacts));
+  if (quality) {
+    Value qo = Value::object();
+    qo.set("jerk_p99", std::isfinite(p99) ? Value(p99) : Value());
+    qo.set("sources", qsources);
+    qo.set("slide_speed", clips[0] ? Value(slide_speed(*clips[0])) : Value());
+    data.set("quality", qo);
+  } else {
+    data.set("quality", Value());
+  }
 
   const std::string script = read_text(dir + "/viewer.js", verb.c_str());
   SB_CHECK(script.find("</script") == std::string::npos,
@@ -436,6 +553,67 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
   fill(page, "DATA", script_safe_json(data), verb);
   fill(page, "SCRIPT", script, verb);
   return page;
+}
+
+double slide_speed(const io::Clip& clip) { return 0.5 * clip.skeleton.contact_threshold / clip.motion.frame_time; }
+
+MotionQuality motion_quality(const io::Clip& clip, double jerk_p99, const Eigen::MatrixXd* labels) {
+  MotionQuality q;
+  const io::Skeleton& sk = clip.skeleton;
+  const io::FkResult fk = io::forward_kinematics(sk, clip.motion);
+  const int T = fk.frames;
+  q.frame_time = clip.motion.frame_time;
+  q.frames = T;
+  const model::SpeedCurves c = model::speed_curves(fk, model::l2_joints(sk, model::L2Joints::blend_code));
+  auto row_mean = [](const Eigen::MatrixXd& m) {
+    std::vector<double> v(static_cast<size_t>(m.cols()), 0.0);
+    for (Eigen::Index t = 0; t < m.cols(); ++t) v[static_cast<size_t>(t)] = m.rows() ? m.col(t).mean() : 0.0;
+    return v;
+  };
+  q.velocity = row_mean(c.velocity);
+  q.acceleration = row_mean(c.acceleration);
+  for (int t = 0; t + 3 < T; ++t) {
+    q.jerk.push_back(model::peak_jerk(fk, {t, t + 1}));
+    if (std::isfinite(jerk_p99) && q.jerk.back() > jerk_p99) q.jerk_marks.push_back(t);
+  }
+  const Eigen::MatrixXd fk_labels = labels ? Eigen::MatrixXd() : io::contact_labels(sk, fk);
+  const Eigen::MatrixXd& l = labels ? *labels : fk_labels;
+  const double slide = slide_speed(clip);
+  for (int k = 0; k < sk.num_contacts(); ++k) {
+    MotionQuality::Foot f;
+    const int j = sk.contacts[k];
+    f.joint = sk.names[j];
+    for (int t = 1; t < T; ++t) {
+      if (!(l(k, t) > 0.5)) continue;
+      // Frame 0 is never labelled (SPEC §2), so a contact held from the start does not land at frame 1.
+      if (t >= 2 && !(l(k, t - 1) > 0.5)) f.contact_starts.push_back(t);
+      const Eigen::Vector3d d = fk.pos(t, j) - fk.pos(t - 1, j);
+      if (std::hypot(d.x(), d.z()) / q.frame_time > slide) f.slide_marks.push_back(t);
+    }
+    q.feet.push_back(std::move(f));
+  }
+  return q;
+}
+
+double source_jerk_p99(const std::vector<const io::Clip*>& sources) {
+  std::vector<double> all;
+  for (const io::Clip* c : sources) {
+    const io::FkResult fk = io::forward_kinematics(c->skeleton, c->motion);
+    const std::vector<double> j = model::jerk_values(fk, {0, fk.frames});
+    all.insert(all.end(), j.begin(), j.end());
+  }
+  return model::quantile(std::move(all), 0.99);
+}
+
+std::pair<int, int> parse_png_size(const std::string& text) {
+  std::smatch m;
+  if (!std::regex_match(text, m, std::regex("([0-9]{1,5})x([0-9]{1,5})")))
+    throw UsageError(fmt::format("[view] --png-size expects WIDTHxHEIGHT in pixels (e.g. 1600x900), got '{}'", text));
+  const int w = std::stoi(m[1]), h = std::stoi(m[2]);
+  if (w < 320 || w > 8192 || h < 240 || h > 8192)
+    throw UsageError(
+        fmt::format("[view] --png-size {}: the width must be in 320..8192 and the height in 240..8192", text));
+  return {w, h};
 }
 
 std::string view_page_path(const std::string& bvh_path) {
@@ -512,8 +690,9 @@ ContactSheet render_contact_sheet(const std::string& verb, const std::string& ht
         "10 s per MiB, or SKELBLEND_CHROMIUM_TIMEOUT); it was stopped and nothing was written",
         verb, *exe, what, page_name, limit, static_cast<double>(html.size()) / (1024.0 * 1024.0));
   };
-  const std::string url =
+  std::string url =
       file_url(page) + fmt::format("#sheet={}x{}&cell={}x{}", l.columns, l.rows, l.cell_width, l.cell_height);
+  if (l.width > 0) url += fmt::format("&size={}x{}", l.width, l.height);
   // First the DOM: the page's status and the sheet's size; then the screenshot at exactly that size.
   const std::string budget = "--virtual-time-budget=20000";
   BrowserRun dom =
@@ -534,7 +713,8 @@ ContactSheet render_contact_sheet(const std::string& verb, const std::string& ht
   SB_CHECK(run.rc == 0 && is_file(shot), "[{}] headless Chromium ({}) wrote no screenshot of {} (exit {})", verb, *exe,
            page_name, run.rc);
   const std::vector<uint8_t> png = io::read_file_bytes(shot, verb.c_str());
-  return {std::string(png.begin(), png.end()), body_attribute(dom.out, "data-frame")};
+  return {std::string(png.begin(), png.end()), body_attribute(dom.out, "data-frame"), size,
+          body_attribute(dom.out, "data-cell"), body_attribute(dom.out, "data-feet")};
 }
 
 }  // namespace sb::cli
