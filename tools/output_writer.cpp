@@ -143,6 +143,7 @@ void write_outputs(const api::OpenedModel& om, const api::Inference& inf, const 
     src.sidecar = side_text;
     src.contacts_path = files.csv;
     src.contacts = csv;
+    if (!files.raw.empty()) src.raw = view_motion(files.raw, raw_text);
     set.stage(files.view, build_view_page(verb, src, viewer_dir(verb)));
   }
   set.commit();

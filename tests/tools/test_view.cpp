@@ -11,12 +11,22 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <regex>
+#include <sstream>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "io/clip.h"
+#include "io/contacts.h"
+#include "io/fk.h"
+#include "io/json.h"
 #include "model/model_file.h"
+#include "model/motion_metrics.h"
 #include "model/trainer.h"
 #include "model/training_set.h"
 #include "support/cli.h"
@@ -114,6 +124,82 @@ void check_png(const std::string& path, uint32_t width, uint32_t height, size_t 
   CHECK(png.size() > min_bytes);
 }
 
+// One motion's projected box in one sheet cell (data-cells): its viewport in the cell and the screen box
+// of its moving joints in that viewport (pixels, y down).
+struct CellBox {
+  int motion = 0;
+  double vx = 0, vy = 0, vw = 0, vh = 0, x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+std::vector<std::vector<CellBox>> cell_boxes(const Page& p) {
+  std::vector<std::vector<CellBox>> cells;
+  const std::string s = p.attr("data-cells");
+  const std::regex box("m(\\d+)@(\\d+),(\\d+),(\\d+),(\\d+):([-0-9.e]+),([-0-9.e]+),([-0-9.e]+),([-0-9.e]+)");
+  size_t at = 0;
+  while (at <= s.size() && !s.empty()) {
+    const size_t end = std::min(s.find(';', at), s.size());
+    const std::string cell = s.substr(at, end - at);
+    std::vector<CellBox> bs;
+    for (auto it = std::sregex_iterator(cell.begin(), cell.end(), box); it != std::sregex_iterator(); ++it) {
+      const std::smatch& m = *it;
+      bs.push_back({std::stoi(m[1]), std::stod(m[2]), std::stod(m[3]), std::stod(m[4]), std::stod(m[5]),
+                    std::stod(m[6]), std::stod(m[7]), std::stod(m[8]), std::stod(m[9])});
+    }
+    cells.push_back(bs);
+    at = end + 1;
+  }
+  return cells;
+}
+
+// Pixels of motion k's colour in each sheet cell (data-cell-pixels).
+std::vector<long> cell_pixels(const Page& p, int k) {
+  std::vector<long> out;
+  const std::string s = p.attr("data-cell-pixels");
+  const std::regex re("(^|;|,)m" + std::to_string(k) + ":(\\d+)");
+  for (auto it = std::sregex_iterator(s.begin(), s.end(), re); it != std::sregex_iterator(); ++it)
+    out.push_back(std::stol((*it)[2]));
+  return out;
+}
+
+// The list after "KEY=" up to the next ':' or ';' in a data-quality entry of motion `name`.
+std::string quality_list(const Page& p, const std::string& name, const std::string& key) {
+  std::smatch m;
+  const std::string s = p.attr("data-quality");
+  if (!std::regex_search(s, m, std::regex("(^|;)" + name + ":jerk=([0-9,]*):slide=([0-9,]*)"))) return "?";
+  return key == "jerk" ? m[2].str() : m[3].str();
+}
+
+std::string join_ints(const std::vector<int>& v) {
+  std::string s;
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v[i]);
+  return s;
+}
+
+// A copy of a BVH whose first frame-line value at `column` (a position channel) changes by `delta(t)`.
+void write_shifted(const std::string& from, const std::string& to, int column,
+                   const std::function<double(int, int)>& delta) {
+  const std::string text = slurp(from);
+  const size_t ft = text.find("Frame Time:");
+  REQUIRE(ft != std::string::npos);
+  size_t p = text.find('\n', ft) + 1;
+  std::string out = text.substr(0, p);
+  const int frames = std::stoi(text.substr(text.find("Frames:") + 7));
+  for (int t = 0; t < frames; ++t) {
+    const size_t e = text.find('\n', p);
+    std::istringstream line(text.substr(p, e - p));
+    std::string v;
+    for (int c = 0; line >> v; ++c)
+      out += (c ? " " : "") + (c == column ? fmt::format("{}", std::stod(v) + delta(t, frames)) : v);
+    out += "\n";
+    p = e + 1;
+  }
+  io::write_file_atomic(to, out);
+}
+
+std::string bandai_clip(const std::string& data, const std::string& name) {
+  const std::string p = data + "/bandai-namco-1/" + name;
+  return io::path_exists(p) ? p : "";
+}
+
 std::string motions_entry(const std::string& name, const std::string& bvh_path) {
   const io::BvhData b = io::read_bvh(bvh_path);
   return name + ":" + std::to_string(b.skeleton.joints.size()) + ":" + std::to_string(b.frames);
@@ -197,8 +283,23 @@ TEST_CASE("viewer: view --png writes the contact sheet the page draws", "[viewer
                    "/s.png --columns 3 --rows 2 --cell-width 200 "
                    "--cell-height 150");
   REQUIRE(r.rc == 0);
-  CHECK_THAT(r.out, Catch::Contains("contact sheet, 3 x 2 frames") && Catch::Contains("(0,72,144,215,287,359)"));
-  check_png(d + "/s.png", 600, 300, 10000);
+  CHECK_THAT(r.out, Catch::Contains("contact sheet of 600x450 px, 3 x 2 frames of 200x150 px") &&
+                        Catch::Contains("(0,72,144,215,287,359), feet at contact frames"));
+  check_png(d + "/s.png", 600, 450, 10000);  // the cells and a row of the feet's close-ups
+  // --png-size sets the whole sheet; the cells fill it.
+  r = run_cli("view " + a + " -o " + d + "/z.html --png " + d + "/z.png --png-size 900x500");
+  REQUIRE(r.rc == 0);
+  CHECK_THAT(r.out, Catch::Contains("contact sheet of 900x500 px, 4 x 2 frames of 225x166 px"));
+  check_png(d + "/z.png", 900, 500, 10000);
+  for (const char* bad : {"900", "900x", "x500", "-900x500", "900x500x2", "100x500", "900x99999"}) {
+    r = run_cli("view " + a + " -o " + d + "/y.html --png " + d + "/y.png --png-size " + bad);
+    CHECK(r.rc == 2);
+    CHECK_THAT(r.err, Catch::Contains("[view] --png-size"));
+  }
+  r = run_cli("view " + a + " -o " + d + "/y.html --png " + d + "/y.png --png-size 900x500 --cell-width 100");
+  CHECK(r.rc == 2);
+  CHECK_THAT(r.err, Catch::Contains("cannot be combined with --cell-width"));
+  CHECK_FALSE(io::path_exists(d + "/y.html"));
   // Never overwritten without --force (neither the page nor the sheet), and the message says so.
   r = run_cli("view " + a + " -o " + d + "/s.html --png " + d + "/t.png");
   CHECK(r.rc == 1);
@@ -245,7 +346,7 @@ TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the
   model::save_model(d + "/m.skb", tr);
 
   const std::string blend =
-      "blend " + d + "/m.skb --map 0:20,ramp:10,1:20 -o " + d + "/b.bvh --view --set foot_fix_iters=5";
+      "blend " + d + "/m.skb --map 0:20,ramp:10,1:20 -o " + d + "/b.bvh --view --keep-raw --set foot_fix_iters=5";
   auto r = run_cli(blend);
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out,
@@ -260,11 +361,20 @@ TEST_CASE("viewer: blend --view writes a page with the id map's timeline and the
   std::string header = csv.substr(6, csv.find('\n') - 6);
   CHECK(p.attr("data-contacts") == header);
   CHECK(p.pixels("m0") > 20);
+  // The quality curves of the output (no sources given: no jerk threshold), and the raw output beside it
+  // on request.
+  CHECK(p.attr("data-quality-p99") == "none");
+  CHECK(quality_list(p, "b", "jerk").empty());
+  const Page raw = open_page(d + "/b.html", "#frame=25&raw=1");
+  REQUIRE(raw.attr("data-status") == "ready");
+  CHECK(raw.attr("data-motions") == motions_entry("b", d + "/b.bvh") + ";" + motions_entry("b.raw", d + "/b.raw.bvh"));
+  CHECK(quality_list(raw, "b.raw", "slide") != "?");
 
   // --view is an output like the others: never overwritten without --force (and nothing else is written).
   std::remove((d + "/b.bvh").c_str());
   std::remove((d + "/b.json").c_str());
   std::remove((d + "/b.contacts.csv").c_str());
+  std::remove((d + "/b.raw.bvh").c_str());
   r = run_cli(blend);
   CHECK(r.rc == 1);
   CHECK_THAT(r.err, Catch::Contains(d + "/b.html exists; pass --force"));
@@ -319,4 +429,149 @@ TEST_CASE("viewer: braces in a file name or a CSV header reach the error message
   CHECK(r.rc == 1);
   CHECK(r.err == "[view] " + d + "/x.contacts.csv:2: column 2 '{}' is not a number\n");
   CHECK_FALSE(io::path_exists(d + "/x.html"));
+}
+
+TEST_CASE("viewer: a Bandai figure fills at least a third of every sheet cell, uncut, without its static root",
+          "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
+  if (walk.empty()) {
+    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
+    return;
+  }
+  const std::string d = temp_dir();
+  REQUIRE(run_cli("view " + walk + " -o " + d + "/w.html").rc == 0);
+  // The page leaves out the joints skelblend's loader collapses above the moving root (joint_Root).
+  const io::BvhData bvh = io::read_bvh(walk);
+  const io::SourceAnalysis an = io::analyse_source(bvh, Eigen::Matrix3d::Identity());
+  REQUIRE(an.collapsed.size() == 1);
+  const Page p = open_page(d + "/w.html", "#sheet=4x2&cell=320x240");
+  INFO(p.dom.substr(0, 600));
+  REQUIRE(p.attr("data-status") == "ready");
+  CHECK(p.attr("data-static-roots") == "dataset-1_walk_normal_001:" + bvh.skeleton.joints[an.collapsed[0]].name);
+  const auto cells = cell_boxes(p);
+  REQUIRE(cells.size() == 8);
+  const auto pixels = cell_pixels(p, 0);
+  REQUIRE(pixels.size() == 8);
+  for (size_t i = 0; i < cells.size(); ++i) {
+    INFO("cell " << i << ": " << p.attr("data-cells"));
+    REQUIRE(cells[i].size() == 1);
+    const CellBox& b = cells[i][0];
+    CHECK(b.vw == 320);
+    CHECK(b.vh == 240);
+    CHECK(b.y1 - b.y0 >= b.vh / 3);  // the projected moving joints span a third of the cell's height
+    CHECK(b.x0 >= 0);                // and none is outside it
+    CHECK(b.y0 >= 0);
+    CHECK(b.x1 <= b.vw);
+    CHECK(b.y1 <= b.vh);
+    CHECK(pixels[i] > 100);  // the figure is drawn there, in its colour
+  }
+  // A close-up of the feet at landing frames: a row under the cells.
+  CHECK_FALSE(p.attr("data-feet").empty());
+  CHECK(p.attr("data-sheet") == "1280x720");
+}
+
+TEST_CASE("viewer: two motions that end 20 m apart are both visible in every sheet cell", "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
+  if (walk.empty()) {
+    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
+    return;
+  }
+  const std::string d = temp_dir();
+  // The same walk with its hips sliding sideways to 20 m (2000 cm; Hips Xposition is value 6 of a frame).
+  write_shifted(walk, d + "/apart.bvh", 6, [](int t, int frames) { return 2000.0 * t / (frames - 1); });
+  REQUIRE(run_cli("view " + walk + " " + d + "/apart.bvh -o " + d + "/a.html").rc == 0);
+  for (const char* layout : {"", "&layout=row"}) {
+    const Page p = open_page(d + "/a.html", std::string("#sheet=4x2&cell=320x240") + layout);
+    INFO(layout << ": " << p.dom.substr(0, 600));
+    REQUIRE(p.attr("data-status") == "ready");
+    // They drift apart, so each gets its own viewport (unless one view of both is asked for).
+    CHECK(p.attr("data-layout") == (*layout ? "row" : "split"));
+    CHECK(std::stod(p.attr("data-drift")) > 10);
+    const auto cells = cell_boxes(p);
+    REQUIRE(cells.size() == 8);
+    for (int k = 0; k < 2; ++k) {
+      const auto px = cell_pixels(p, k);
+      REQUIRE(px.size() == 8);
+      for (size_t i = 0; i < 8; ++i) {
+        INFO("cell " << i << " motion " << k << ": " << p.attr("data-cells"));
+        // One view of both: they are far apart and small, but inside it (their projected boxes).
+        if (!*layout) CHECK(px[i] > 100);
+        const auto it = std::find_if(cells[i].begin(), cells[i].end(), [&](const CellBox& b) { return b.motion == k; });
+        REQUIRE(it != cells[i].end());
+        CHECK(it->x0 >= 0);
+        CHECK(it->y0 >= 0);
+        CHECK(it->x1 <= it->vw);
+        CHECK(it->y1 <= it->vh);
+        if (!*layout) CHECK(it->y1 - it->y0 >= it->vh / 3);
+      }
+    }
+  }
+}
+
+TEST_CASE("viewer: the quality plot marks the frames whose jerk exceeds the sources' 99th percentile",
+          "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
+  if (walk.empty()) {
+    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
+    return;
+  }
+  const std::string d = temp_dir();
+  // A pop: the hips 6 cm up at frame 100 only (Hips Yposition is value 7), beside a one-segment sidecar.
+  write_shifted(walk, d + "/pop.bvh", 7, [](int t, int) { return t == 100 ? 6.0 : 0.0; });
+  const io::Clip out = io::load_clip(d + "/pop.bvh"), src = io::load_clip(walk);
+  const int T = out.motion.frames;
+  io::write_file_atomic(d + "/pop.json",
+                        fmt::format("{{\"skelblend\": \"0.1.0\", \"model\": {{\"motions\": [\"walk\"]}}, "
+                                    "\"map\": {{\"segments\": [{{\"motion\": 0, \"frames\": {}}}]}}, "
+                                    "\"frames\": {}}}\n",
+                                    T, T));
+  REQUIRE(run_cli("view " + d + "/pop.bvh " + walk + " -o " + d + "/p.html").rc == 0);
+  const Page p = open_page(d + "/p.html", "#frame=100");
+  INFO(p.dom.substr(0, 1500));
+  REQUIRE(p.attr("data-status") == "ready");
+
+  // The eval's scale of the sources' jerk: `eval --motion` reports it.
+  REQUIRE(run_cli("eval --motion " + d + "/pop.bvh --against " + walk + " --json " + d + "/e.json").rc == 0);
+  const double eval_p99 = io::json::parse(slurp(d + "/e.json")).at("peak_jerk").at("source_p99").as_number();
+  const io::FkResult fk_src = io::forward_kinematics(src.skeleton, src.motion);
+  const double p99 = model::quantile(model::jerk_values(fk_src, {0, fk_src.frames}), 0.99);
+  CHECK(p99 == Approx(eval_p99).epsilon(1e-12));
+  CHECK(std::stod(p.attr("data-quality-p99")) == Approx(eval_p99).epsilon(1e-12));
+  // The frames t whose third difference (frames t..t+3) of some joint exceeds it, and the frames a foot
+  // labelled in contact (FK labels) moves faster than half the label's threshold horizontally.
+  auto expected = [&](const io::Clip& c, std::string* slides) {
+    const io::FkResult fk = io::forward_kinematics(c.skeleton, c.motion);
+    std::vector<int> jerk, slide;
+    for (int t = 0; t + 3 < fk.frames; ++t)
+      if (model::peak_jerk(fk, {t, t + 1}) > p99) jerk.push_back(t);
+    const Eigen::MatrixXd labels = io::contact_labels(c.skeleton, fk);
+    for (int t = 1; t < fk.frames; ++t)
+      for (int k = 0; k < c.skeleton.num_contacts(); ++k) {
+        const Eigen::Vector3d dp = fk.pos(t, c.skeleton.contacts[k]) - fk.pos(t - 1, c.skeleton.contacts[k]);
+        const double ft = c.motion.frame_time;
+        if (labels(k, t) > 0.5 && std::hypot(dp.x(), dp.z()) / ft > 0.5 * c.skeleton.contact_threshold / ft) {
+          slide.push_back(t);
+          break;
+        }
+      }
+    *slides = join_ints(slide);
+    return join_ints(jerk);
+  };
+  std::string slide_out, slide_src;
+  const std::string jerk_out = expected(out, &slide_out), jerk_src = expected(src, &slide_src);
+  CHECK(quality_list(p, "pop", "jerk") == jerk_out);
+  CHECK(quality_list(p, "pop", "slide") == slide_out);
+  CHECK(quality_list(p, "dataset-1_walk_normal_001", "jerk") == jerk_src);
+  CHECK(quality_list(p, "dataset-1_walk_normal_001", "slide") == slide_src);
+  // The pop is marked on the output and not on the source.
+  for (const char* t : {",97,", ",98,", ",99,", ",100,"}) {
+    CHECK_THAT("," + jerk_out + ",", Catch::Contains(t));
+    CHECK_THAT("," + jerk_src + ",", !Catch::Contains(t));
+  }
 }
