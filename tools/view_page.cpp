@@ -475,13 +475,18 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
   std::vector<const ViewMotion*> shown;
   for (const auto& m : src.motions) shown.push_back(&m);
   if (src.raw) shown.push_back(&*src.raw);
+  // The clips are loaded for the first motion (its landing frames) and, beside a sidecar, for all.
+  const bool quality = !src.sidecar_path.empty();
   std::vector<std::optional<io::Clip>> clips;
   std::vector<int> statics;
   for (const ViewMotion* m : shown) {
     try {
       io::BvhData b = io::parse_bvh(m->text, m->file);
       statics.push_back(static_cast<int>(io::analyse_source(b, Eigen::Matrix3d::Identity()).collapsed.size()));
-      clips.emplace_back(io::clip_from_bvh(std::move(b)));
+      if (quality || clips.empty())
+        clips.emplace_back(io::clip_from_bvh(std::move(b)));
+      else
+        clips.emplace_back(std::nullopt);
     } catch (const sb::Error&) {
       if (statics.size() < clips.size() + 1) statics.push_back(0);
       clips.emplace_back(std::nullopt);
@@ -489,7 +494,6 @@ std::string build_view_page(const std::string& verb, const ViewSource& src, cons
   }
   // The quality curves beside a blend's sidecar: the sources are the other motions given with the
   // output's skeleton; the contact CSV labels the output (and its raw version), FK labels the rest.
-  const bool quality = !src.sidecar_path.empty();
   double p99 = std::nan("");
   Value qsources = Value::array();
   if (quality && clips[0]) {

@@ -102,6 +102,7 @@ std::map<std::string, VerbCase> table(const std::string& d) {
                 {"rows", "17"},
                 {"cell-width", "1"},
                 {"cell-height", "x"},
+                {"png-size", "12x"},
                 {"force", "=1"}}};
   t["options"] = {"", {}, {{"preset", "nosuch"}, {"set", "bogus=1"}, {"json", "=1"}, {"markdown", "=1"}}};
   t["selfcheck"] = {"", {}, {}};
