@@ -34,6 +34,18 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
+# Model files, maps and sidecars are read with nlohmann-json (io/json.cpp); FBX, glTF 2.0 and Collada clips
+# with Assimp (io/scene_reader.cpp). Both are Debian packages that scripts/setup.sh installs (README.md).
+find_package(nlohmann_json 3.10 QUIET)
+if(NOT nlohmann_json_FOUND)
+  message(FATAL_ERROR "skelblend reads JSON with nlohmann-json, which was not found: "
+                      "install Debian's nlohmann-json3-dev (bash scripts/setup.sh)")
+endif()
+find_package(assimp 5.2 QUIET)
+if(NOT assimp_FOUND)
+  message(FATAL_ERROR "skelblend reads FBX, glTF and Collada with Assimp, which was not found: "
+                      "install Debian's libassimp-dev (bash scripts/setup.sh)")
+endif()
 find_package(Threads REQUIRED)
 if(SKELBLEND_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -145,7 +157,7 @@ endif()
 skelblend_library(skelblend_engine engine)
 target_link_libraries(skelblend_engine PUBLIC skelblend_kernels)
 skelblend_library(skelblend_io io)
-target_link_libraries(skelblend_io PUBLIC skelblend_engine)
+target_link_libraries(skelblend_io PUBLIC skelblend_engine PRIVATE nlohmann_json::nlohmann_json assimp::assimp)
 skelblend_library(skelblend_model model)
 target_link_libraries(skelblend_model PUBLIC skelblend_io skelblend_engine)
 

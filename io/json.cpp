@@ -1,13 +1,20 @@
-// The strict JSON reader and the writer (io/json.h). The reader is a recursive-descent parser over
-// bytes with an explicit depth limit (so a hostile "[[[[..." cannot overflow the stack) and line/column
-// tracking (columns count UTF-8 characters, not bytes). Numbers are validated against the JSON grammar
-// first and only then converted with std::from_chars, which is locale-independent, unlike strtod.
-// Checked by tests/io/test_json.cpp (including a fuzz test).
+// The JSON reader and writer (io/json.h). Reading is nlohmann-json's SAX parser (Debian's
+// nlohmann-json3-dev): it does the grammar, the escapes and the UTF-8 validation, without recursion, so a
+// hostile "[[[[..." cannot overflow the stack. This file builds Values from its events and adds what the
+// library does not do: the depth limit, duplicate keys refused, the position of every value, a NUL byte
+// or a byte-order mark refused (the library takes the first for the end of input and skips the second),
+// and the "[json] line L, column C: ..." errors (columns count UTF-8 characters, not bytes), worded as they
+// were before the library. Numbers keep their source text and are converted with std::from_chars
+// (locale-independent, exact integers read from the text). Writing is this file's own: the sidecars' and
+// model files' layout (flat number rows, shortest round-trip numbers) stays byte for byte.
+// Checked by tests/io/test_json.cpp (including a fuzz test) and the model-file fuzz and crafted-file tests.
 #include "io/json.h"
 
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <limits>
 #include <unordered_set>
 
 #include "kernels/check.h"
@@ -201,349 +208,320 @@ bool Value::operator==(const Value& o) const {
 
 // ---- reader ------------------------------------------------------------------------------------------
 
+namespace {
+bool is_ws(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+bool starts_with(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+bool ends_with(const std::string& s, const std::string& p) {
+  return s.size() >= p.size() && s.compare(s.size() - p.size(), p.size(), p) == 0;
+}
+}  // namespace
+
+// nlohmann-json's SAX handler (the member names are its interface). Values are built on a stack of the
+// open containers; each event's token is found again in the text after the previous one (skipping
+// whitespace and the ',' or ':' the library consumed without an event), which gives its position.
 class Parser {
  public:
   explicit Parser(const std::string& text) : s_(text) {}
 
   Value document() {
-    skip_ws();
-    SB_CHECK(pos_ < s_.size(), "[json] line {}, column {}: empty document", line_, col_);
-    Value v = value(0);
-    skip_ws();
-    if (pos_ < s_.size()) fail("unexpected {} after the document's value", describe_here());
-    return v;
+    const size_t first = skip_ws(0);
+    if (first == s_.size()) fail(first, "empty document");
+    if (static_cast<unsigned char>(s_[0]) == 0xEF) fail(0, "expected a value, got byte 0xef");  // a UTF-8 BOM
+    nlohmann::json::sax_parse(s_.begin(), s_.end(), this, nlohmann::json::input_format_t::json, /*strict=*/true,
+                              /*ignore_comments=*/false);
+    // The library stops at a NUL byte as at the end of the input: whatever is left is still an error.
+    const size_t rest = skip_ws(end_);
+    if (rest < s_.size()) fail(rest, "unexpected {} after the document's value", describe(rest));
+    return std::move(root_);
   }
+
+  bool null() { return scalar(Value(), 4); }
+  bool boolean(bool b) { return scalar(Value(b), b ? 4 : 5); }
+  bool number_integer(nlohmann::json::number_integer_t) { return number(); }
+  bool number_unsigned(nlohmann::json::number_unsigned_t) { return number(); }
+  bool number_float(nlohmann::json::number_float_t, const std::string&) { return number(); }
+  bool string(std::string& s) {
+    Value v;
+    v.type_ = Type::string;
+    v.str_ = std::move(s);
+    const size_t t = token_start();
+    end_ = string_end(t);
+    place(std::move(v), t);
+    return true;
+  }
+  bool binary(nlohmann::json::binary_t&) { return false; }  // CBOR/MessagePack only; never from JSON text
+  bool start_object(size_t) { return open(Value::object()); }
+  bool start_array(size_t) { return open(Value::array()); }
+  bool end_object() { return close(); }
+  bool end_array() { return close(); }
+  bool key(std::string& k) {
+    const size_t t = token_start();
+    end_ = string_end(t);
+    if (!keys_.back().insert(k).second) fail(t, "duplicate key {}", quote(k));
+    key_ = std::move(k);
+    last_ = Last::key;
+    last_number_ = false;
+    return true;
+  }
+  bool parse_error(size_t position, const std::string&, const nlohmann::json::exception& e);
 
  private:
   static constexpr int kMaxDepth = 256;
+  enum class Last { none, open, key, value };  // the previous event
   const std::string& s_;
-  size_t pos_ = 0;
+  size_t end_ = 0;  // byte after the previous event's token
+  Last last_ = Last::none;
+  bool last_number_ = false;
+  Value root_;
+  std::vector<Value*> stack_;  // open containers; each is the last element of the one below
+  std::vector<std::unordered_set<std::string>> keys_;
+  std::string key_;
+  size_t at_ = 0;  // position cursor: values arrive in text order
   int line_ = 1, col_ = 1;
 
   template <class... A>
-  [[noreturn]] void fail(const char* fmt_str, A&&... args) const {
-    SB_FAIL("[json] line {}, column {}: {}", line_, col_, fmt::format(fmt::runtime(fmt_str), std::forward<A>(args)...));
+  [[noreturn]] void fail(size_t at, const char* fmt_str, A&&... args) {
+    int line = 1, col = 1;
+    locate(at, line, col);
+    SB_FAIL("[json] line {}, column {}: {}", line, col, fmt::format(fmt::runtime(fmt_str), std::forward<A>(args)...));
   }
-
-  int peek() const { return pos_ < s_.size() ? static_cast<unsigned char>(s_[pos_]) : -1; }
-  void advance() {
-    const unsigned char c = static_cast<unsigned char>(s_[pos_++]);
-    if (c == '\n') {
-      ++line_;
-      col_ = 1;
-    } else if ((c & 0xC0) != 0x80) {  // UTF-8 continuation bytes do not start a new column
-      ++col_;
+  // Line and column of byte i (i >= the previous call's, except for errors, which start over).
+  void locate(size_t i, int& line, int& col) {
+    if (i < at_) at_ = 0, line_ = 1, col_ = 1;
+    for (; at_ < i && at_ < s_.size(); ++at_) {
+      const unsigned char c = static_cast<unsigned char>(s_[at_]);
+      if (c == '\n') {
+        ++line_;
+        col_ = 1;
+      } else if ((c & 0xC0) != 0x80) {  // UTF-8 continuation bytes do not start a new column
+        ++col_;
+      }
     }
+    line = line_;
+    col = col_;
   }
-  std::string describe_here() const {
-    const int c = peek();
-    if (c < 0) return "end of input";
+  std::string describe(size_t i) const {
+    if (i >= s_.size()) return "end of input";
+    const unsigned char c = static_cast<unsigned char>(s_[i]);
     if (c < 0x20 || c >= 0x7F) return fmt::format("byte 0x{:02x}", c);
     return fmt::format("'{}'", static_cast<char>(c));
   }
-  void skip_ws() {
-    for (int c = peek(); c == ' ' || c == '\t' || c == '\n' || c == '\r'; c = peek()) advance();
+  unsigned byte(size_t i) const { return i < s_.size() ? static_cast<unsigned char>(s_[i]) : 0u; }
+  size_t skip_ws(size_t i) const {
+    while (i < s_.size() && is_ws(s_[i])) ++i;
+    return i;
   }
-  void expect_word(const char* w) {
-    for (const char* p = w; *p; ++p) {
-      if (peek() != static_cast<unsigned char>(*p)) fail("invalid literal (expected '{}')", w);
-      advance();
-    }
+  // Where the token of the current event starts (valid text: a value or key never starts with ',' or ':').
+  size_t token_start() const {
+    size_t i = skip_ws(end_);
+    if (i < s_.size() && (s_[i] == ',' || s_[i] == ':')) i = skip_ws(i + 1);
+    return i;
   }
-
-  Value value(int depth) {
-    if (depth >= kMaxDepth) fail("nesting deeper than {}", kMaxDepth);
-    const int line = line_, col = col_;
-    Value v;
-    switch (peek()) {
-      case '{':
-        v = object(depth);
-        break;
-      case '[':
-        v = array(depth);
-        break;
-      case '"':
-        v.type_ = Type::string;
-        v.str_ = string();
-        break;
-      case 't':
-        expect_word("true");
-        v = Value(true);
-        break;
-      case 'f':
-        expect_word("false");
-        v = Value(false);
-        break;
-      case 'n':
-        expect_word("null");
-        break;
-      default:
-        if (peek() == '-' || (peek() >= '0' && peek() <= '9')) {
-          v = number();
-          break;
-        }
-        fail("expected a value, got {}", describe_here());
-    }
-    v.line_ = line;
-    v.column_ = col;
-    return v;
+  // The byte after a string token the library accepted (escapes are a backslash and one more byte here).
+  size_t string_end(size_t t) const {
+    size_t i = t + 1;
+    while (i < s_.size() && s_[i] != '"') i += s_[i] == '\\' ? 2 : 1;
+    return i + 1;
   }
-
-  Value object(int depth) {
-    Value v = Value::object();
-    std::unordered_set<std::string> keys;
-    advance();  // '{'
-    skip_ws();
-    if (peek() == '}') {
-      advance();
-      return v;
+  // The byte after a number token the library accepted: -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?
+  // (it ends "01" after the "0", as the grammar does).
+  size_t number_end(size_t i) const {
+    const auto digits = [&] {
+      while (i < s_.size() && s_[i] >= '0' && s_[i] <= '9') ++i;
+    };
+    if (i < s_.size() && s_[i] == '-') ++i;
+    if (i < s_.size() && s_[i] == '0')
+      ++i;
+    else
+      digits();
+    if (i < s_.size() && s_[i] == '.') ++i, digits();
+    if (i < s_.size() && (s_[i] == 'e' || s_[i] == 'E')) {
+      ++i;
+      if (i < s_.size() && (s_[i] == '+' || s_[i] == '-')) ++i;
+      digits();
     }
-    for (;;) {
-      skip_ws();
-      if (peek() != '"') fail("expected a string key, got {}", describe_here());
-      const int kl = line_, kc = col_;
-      std::string key = string();
-      if (!keys.insert(key).second) SB_FAIL("[json] line {}, column {}: duplicate key {}", kl, kc, quote(key));
-      skip_ws();
-      if (peek() != ':') fail("expected ':' after a key, got {}", describe_here());
-      advance();
-      skip_ws();
-      v.obj_.emplace_back(std::move(key), value(depth + 1));
-      skip_ws();
-      if (peek() == ',') {
-        advance();
-        skip_ws();
-        if (peek() == '}') fail("trailing comma before '}}'");
-        continue;
-      }
-      if (peek() == '}') {
-        advance();
-        return v;
-      }
-      fail("expected ',' or '}}' in an object, got {}", describe_here());
-    }
+    return i;
   }
-
-  Value array(int depth) {
-    Value v = Value::array();
-    advance();  // '['
-    skip_ws();
-    if (peek() == ']') {
-      advance();
-      return v;
-    }
-    for (;;) {
-      skip_ws();
-      v.arr_.push_back(value(depth + 1));
-      skip_ws();
-      if (peek() == ',') {
-        advance();
-        skip_ws();
-        if (peek() == ']') fail("trailing comma before ']'");
-        continue;
-      }
-      if (peek() == ']') {
-        advance();
-        return v;
-      }
-      fail("expected ',' or ']' in an array, got {}", describe_here());
-    }
-  }
-
-  unsigned hex4() {
+  // The 4 hex digits at i as a number (0 when they are not there: only for messages).
+  unsigned hex_at(size_t i) const {
     unsigned u = 0;
-    for (int i = 0; i < 4; ++i) {
-      const int c = peek();
-      unsigned d;
-      if (c >= '0' && c <= '9')
-        d = c - '0';
-      else if (c >= 'a' && c <= 'f')
-        d = c - 'a' + 10;
-      else if (c >= 'A' && c <= 'F')
-        d = c - 'A' + 10;
-      else
-        fail("expected 4 hex digits after \\u");
-      u = u * 16 + d;
-      advance();
-    }
+    if (i + 4 > s_.size()) return 0;
+    std::from_chars(s_.data() + i, s_.data() + i + 4, u, 16);
     return u;
   }
 
-  static void put_utf8(std::string& out, unsigned cp) {
-    if (cp < 0x80) {
-      out += static_cast<char>(cp);
-    } else if (cp < 0x800) {
-      out += static_cast<char>(0xC0 | (cp >> 6));
-      out += static_cast<char>(0x80 | (cp & 0x3F));
-    } else if (cp < 0x10000) {
-      out += static_cast<char>(0xE0 | (cp >> 12));
-      out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
-      out += static_cast<char>(0x80 | (cp & 0x3F));
-    } else {
-      out += static_cast<char>(0xF0 | (cp >> 18));
-      out += static_cast<char>(0x80 | ((cp >> 12) & 0x3F));
-      out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
-      out += static_cast<char>(0x80 | (cp & 0x3F));
+  Value& place(Value v, size_t t) {
+    if (stack_.size() >= static_cast<size_t>(kMaxDepth)) fail(t, "nesting deeper than {}", kMaxDepth);
+    locate(t, v.line_, v.column_);
+    last_ = Last::value;
+    last_number_ = false;
+    if (stack_.empty()) {
+      root_ = std::move(v);
+      return root_;
     }
+    Value& parent = *stack_.back();
+    if (parent.type_ == Type::array) {
+      parent.arr_.push_back(std::move(v));
+      return parent.arr_.back();
+    }
+    parent.obj_.emplace_back(std::move(key_), std::move(v));
+    return parent.obj_.back().second;
   }
-
-  // One raw UTF-8 character (first byte >= 0x80), validated: no overlong forms, no surrogates, <= U+10FFFF.
-  void utf8_char(std::string& out) {
-    const unsigned char b0 = static_cast<unsigned char>(s_[pos_]);
-    int n;
-    unsigned cp, min;
-    if (b0 >= 0xC2 && b0 <= 0xDF)
-      n = 1, cp = b0 & 0x1F, min = 0x80;
-    else if (b0 >= 0xE0 && b0 <= 0xEF)
-      n = 2, cp = b0 & 0x0F, min = 0x800;
-    else if (b0 >= 0xF0 && b0 <= 0xF4)
-      n = 3, cp = b0 & 0x07, min = 0x10000;
-    else
-      fail("invalid UTF-8 byte 0x{:02x} in a string", b0);
-    if (pos_ + n >= s_.size()) fail("truncated UTF-8 character in a string");
-    for (int i = 1; i <= n; ++i) {
-      const unsigned char b = static_cast<unsigned char>(s_[pos_ + i]);
-      if ((b & 0xC0) != 0x80) fail("invalid UTF-8 continuation byte 0x{:02x} in a string", b);
-      cp = (cp << 6) | (b & 0x3F);
-    }
-    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) fail("invalid UTF-8 character in a string");
-    for (int i = 0; i <= n; ++i) {
-      out += s_[pos_];
-      advance();
-    }
+  bool scalar(Value v, size_t length) {
+    const size_t t = token_start();
+    end_ = t + length;
+    place(std::move(v), t);
+    return true;
   }
-
-  std::string string() {
-    std::string out;
-    advance();  // opening quote
-    for (;;) {
-      const int c = peek();
-      if (c < 0) fail("unterminated string");
-      if (c == '"') {
-        advance();
-        return out;
-      }
-      if (c < 0x20) fail("unescaped control character 0x{:02x} in a string", c);
-      if (c >= 0x80) {
-        utf8_char(out);
-        continue;
-      }
-      if (c != '\\') {
-        out += static_cast<char>(c);
-        advance();
-        continue;
-      }
-      advance();  // backslash
-      const int e = peek();
-      switch (e) {
-        case '"':
-          out += '"';
-          break;
-        case '\\':
-          out += '\\';
-          break;
-        case '/':
-          out += '/';
-          break;
-        case 'b':
-          out += '\b';
-          break;
-        case 'f':
-          out += '\f';
-          break;
-        case 'n':
-          out += '\n';
-          break;
-        case 'r':
-          out += '\r';
-          break;
-        case 't':
-          out += '\t';
-          break;
-        case 'u': {
-          advance();
-          unsigned cp = hex4();
-          if (cp >= 0xDC00 && cp <= 0xDFFF) fail("lone low surrogate \\u{:04x}", cp);
-          if (cp >= 0xD800 && cp <= 0xDBFF) {
-            if (peek() != '\\') fail("high surrogate \\u{:04x} not followed by a low one", cp);
-            advance();
-            if (peek() != 'u') fail("high surrogate \\u{:04x} not followed by a low one", cp);
-            advance();
-            const unsigned lo = hex4();
-            if (lo < 0xDC00 || lo > 0xDFFF) fail("high surrogate \\u{:04x} followed by \\u{:04x}", cp, lo);
-            cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
-          }
-          put_utf8(out, cp);
-          continue;  // hex4 already advanced
-        }
-        default:
-          fail("invalid escape: backslash followed by {}", describe_here());
-      }
-      advance();
-    }
+  bool open(Value v) {
+    const size_t t = token_start();
+    end_ = t + 1;
+    const bool object = v.type_ == Type::object;
+    stack_.push_back(&place(std::move(v), t));
+    if (object) keys_.emplace_back();
+    last_ = Last::open;
+    return true;
   }
-
-  Value number() {
-    const size_t start = pos_;
-    auto digits = [&] {
-      size_t n = 0;
-      while (peek() >= '0' && peek() <= '9') advance(), ++n;
-      return n;
-    };
-    if (peek() == '-') advance();
-    if (peek() == '0') {
-      advance();
-      if (peek() >= '0' && peek() <= '9') fail("leading zeros are not allowed in numbers");
-    } else if (digits() == 0) {
-      fail("expected a digit, got {}", describe_here());
-    }
-    if (peek() == '.') {
-      advance();
-      if (digits() == 0) fail("expected a digit after '.', got {}", describe_here());
-    }
-    if (peek() == 'e' || peek() == 'E') {
-      advance();
-      if (peek() == '+' || peek() == '-') advance();
-      if (digits() == 0) fail("expected a digit in the exponent, got {}", describe_here());
-    }
+  bool close() {
+    end_ = skip_ws(end_) + 1;
+    if (stack_.back()->type_ == Type::object) keys_.pop_back();
+    stack_.pop_back();
+    last_ = Last::value;
+    last_number_ = false;
+    return true;
+  }
+  bool number() {
+    const size_t t = token_start();
+    const size_t e = number_end(t);
+    end_ = e;
     Value v;
     v.type_ = Type::number;
-    v.str_ = s_.substr(start, pos_ - start);
+    v.str_ = s_.substr(t, e - t);
     const char* b = v.str_.data();
-    const char* e = b + v.str_.size();
-    auto r = std::from_chars(b, e, v.num_);
+    const char* z = b + v.str_.size();
+    const auto r = std::from_chars(b, z, v.num_);
+    // The library has refused overflow already: out of range is underflow (1e-400), a signed zero.
     if (r.ec == std::errc::result_out_of_range) {
-      // Overflow is an error; underflow (1e-400) is just a tiny number and reads as a signed zero.
-      if (magnitude_exponent(v.str_) >= 0) fail("number {} is out of range", v.str_);
       v.num_ = v.str_[0] == '-' ? -0.0 : 0.0;
-    } else if (r.ec != std::errc() || r.ptr != e) {
-      fail("cannot read number {}", v.str_);
+    } else if (r.ec != std::errc() || r.ptr != z) {
+      fail(e, "cannot read number {}", v.str_);
     }
-    if (!std::isfinite(v.num_)) fail("number {} is out of range", v.str_);
-    return v;
+    if (!std::isfinite(v.num_)) fail(e, "number {} is out of range", v.str_);
+    place(std::move(v), t);
+    last_number_ = true;
+    return true;
   }
 
-  // Decimal exponent of the leading significant digit of a grammar-valid number (saturating).
-  static int64_t magnitude_exponent(const std::string& t) {
-    size_t i = t[0] == '-' ? 1 : 0;
-    int64_t int_len = 0, first_nz = -1, idx = 0;
-    for (; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i, ++idx, ++int_len)
-      if (first_nz < 0 && t[i] != '0') first_nz = idx;
-    if (i < t.size() && t[i] == '.')
-      for (++i; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i, ++idx)
-        if (first_nz < 0 && t[i] != '0') first_nz = idx;
-    if (first_nz < 0) return std::numeric_limits<int64_t>::min();  // zero
-    int64_t ex = 0;
-    if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
-      ++i;
-      const bool neg = t[i] == '-';
-      if (t[i] == '+' || t[i] == '-') ++i;
-      for (; i < t.size(); ++i) ex = std::min<int64_t>(ex * 10 + (t[i] - '0'), int64_t(1) << 40);
-      if (neg) ex = -ex;
+  [[noreturn]] void lexer_error(const std::string& why, size_t f);
+
+  // The library stops at the byte f that breaks a UTF-8 character; the message names the character's
+  // first byte, as a byte-wise check would: a bad first byte, a truncated character, a bad continuation
+  // byte, or an overlong form, surrogate or code point beyond U+10FFFF.
+  [[noreturn]] void utf8_error(size_t f) {
+    const auto length = [](unsigned b0) { return b0 <= 0xDF ? 1 : b0 <= 0xEF ? 2 : 3; };
+    const auto is_lead = [](unsigned b) { return b >= 0xC2 && b <= 0xF4; };
+    size_t lead = f;
+    if (f > 0) {  // the first byte of the character f is part of, if any
+      size_t l = f - 1;
+      while (l > 0 && f - l < 3 && (byte(l) & 0xC0) == 0x80) --l;
+      if (is_lead(byte(l)) && l + length(byte(l)) >= f) lead = l;
     }
-    return int_len - first_nz - 1 + ex;
+    if (lead == f && f < s_.size() && !is_lead(byte(f))) fail(f, "invalid UTF-8 byte 0x{:02x} in a string", byte(f));
+    const size_t n = static_cast<size_t>(length(byte(lead)));
+    if (lead + n >= s_.size()) fail(lead, "truncated UTF-8 character in a string");
+    for (size_t i = 1; i <= n; ++i)
+      if ((byte(lead + i) & 0xC0) != 0x80)
+        fail(lead, "invalid UTF-8 continuation byte 0x{:02x} in a string", byte(lead + i));
+    fail(lead, "invalid UTF-8 character in a string");
   }
 };
+
+// The library's error, reworded: its message names the parser's state ("while parsing array") and, for
+// a token it could not read, the lexer's reason; `position` counts the bytes read, the failing one included.
+bool Parser::parse_error(size_t position, const std::string&, const nlohmann::json::exception& e) {
+  const std::string what = e.what();
+  // Where the offending token starts: after the previous token and, where the parser consumed one, the
+  // ',' or ':' before it.
+  const auto token_at = [&](bool separated) {
+    const size_t i = skip_ws(end_);
+    return separated && (last_ == Last::key || last_ == Last::value) ? skip_ws(i + 1) : i;
+  };
+  if (e.id == 406) {  // "number overflow parsing '1e400'", a value: position is the end of the number
+    const size_t t = std::min(token_at(true), position);
+    fail(position, "number {} is out of range", s_.substr(t, position - t));
+  }
+  static const char* const kContexts[] = {"object separator", "object key", "object", "array", "value"};
+  std::string context, why;
+  for (const char* c : kContexts) {
+    const std::string mark = std::string("syntax error while parsing ") + c + " - ";
+    const size_t at = what.find(mark);
+    if (at != std::string::npos) {
+      context = c;
+      why = what.substr(at + mark.size());
+      break;
+    }
+  }
+  const size_t f = position > 0 ? position - 1 : 0;  // the byte the lexer stopped at
+  if (context.empty()) fail(f, "cannot read the document: {}", what);
+  const bool lexer = !starts_with(why, "unexpected ");  // a token the lexer could not read
+  const bool document_end = ends_with(what, "; expected end of input");
+  const bool separated = (context == "value" && !document_end) || context == "object key";
+  const size_t t = token_at(separated);
+  const bool comma = separated && last_ == Last::value && byte(skip_ws(end_)) == ',';
+  // "0" followed by a digit: the library reads "01" as two numbers.
+  if (last_number_ && t == end_ && t < s_.size() && s_[t] >= '0' && s_[t] <= '9' && !separated)
+    fail(t, "leading zeros are not allowed in numbers");
+  if (document_end) fail(t, "unexpected {} after the document's value", describe(t));
+  if (context == "object separator") fail(t, "expected ':' after a key, got {}", describe(t));
+  if (context == "array") fail(t, "expected ',' or ']' in an array, got {}", describe(t));
+  if (context == "object") fail(t, "expected ',' or '}}' in an object, got {}", describe(t));
+  if (context == "object key") {
+    if (lexer && byte(t) == '"') lexer_error(why, f);
+    if (comma && byte(t) == '}') fail(t, "trailing comma before '}}'");
+    fail(t, "expected a string key, got {}", describe(t));
+  }
+  // A value was expected.
+  if (!lexer) {
+    if (comma && byte(t) == ']') fail(t, "trailing comma before ']'");
+    fail(t, "expected a value, got {}", describe(t));
+  }
+  if (starts_with(why, "invalid literal")) {
+    const unsigned c = byte(t);
+    if (c == 't') fail(f, "invalid literal (expected 'true')");
+    if (c == 'f') fail(f, "invalid literal (expected 'false')");
+    if (c == 'n') fail(f, "invalid literal (expected 'null')");
+    fail(t, "expected a value, got {}", describe(t));
+  }
+  lexer_error(why, f);
+}
+
+// A string or number the lexer refused at byte f.
+void Parser::lexer_error(const std::string& why, size_t f) {
+  if (starts_with(why, "invalid string: missing closing quote")) fail(f, "unterminated string");
+  if (starts_with(why, "invalid string: control character"))
+    fail(f, "unescaped control character 0x{:02x} in a string", byte(f));
+  if (starts_with(why, "invalid string: ill-formed UTF-8")) utf8_error(f);
+  if (starts_with(why, "invalid string: forbidden character after backslash"))
+    fail(f, "invalid escape: backslash followed by {}", describe(f));
+  if (starts_with(why, "invalid string: '\\u' must be followed by 4 hex digits"))
+    fail(f, "expected 4 hex digits after \\u");
+  // f is the last hex digit of the low surrogate's escape.
+  if (starts_with(why, "invalid string: surrogate U+DC00..U+DFFF"))
+    fail(f + 1, "lone low surrogate \\u{:04x}", f >= 3 ? hex_at(f - 3) : 0u);
+  if (starts_with(why, "invalid string: surrogate U+D800..U+DBFF")) {
+    // f: the byte after "\uD8xx" that is not '\', the one after that '\' that is not 'u', or the last hex
+    // digit of a second escape that is no low surrogate.
+    if (f >= 6 && byte(f - 1) == '\\') fail(f, "high surrogate \\u{:04x} not followed by a low one", hex_at(f - 5));
+    if (f >= 11 && byte(f - 5) == '\\' && byte(f - 4) == 'u')
+      fail(f + 1, "high surrogate \\u{:04x} followed by \\u{:04x}", hex_at(f - 9), hex_at(f - 3));
+    fail(f, "high surrogate \\u{:04x} not followed by a low one", f >= 4 ? hex_at(f - 4) : 0u);
+  }
+  if (starts_with(why, "invalid number; expected digit after '-'")) fail(f, "expected a digit, got {}", describe(f));
+  if (starts_with(why, "invalid number; expected digit after '.'"))
+    fail(f, "expected a digit after '.', got {}", describe(f));
+  if (starts_with(why, "invalid number")) fail(f, "expected a digit in the exponent, got {}", describe(f));
+  fail(f, "cannot read the document: {}", why);
+}
 
 Value parse(const std::string& text) { return Parser(text).document(); }
 

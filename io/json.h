@@ -1,10 +1,11 @@
-// A small, strict JSON reader and writer (RFC 8259) for id-map files, sidecars and option dumps; the
-// project takes no JSON library dependency. Reading: exactly one value, no comments, no trailing commas,
-// no duplicate keys, no NaN/Infinity, numbers that overflow double are errors, strings must be valid
-// UTF-8 with \uXXXX escapes (surrogate pairs joined), nesting at most 256 deep. Every error says
-// "[json] line L, column C: ..." and every parsed value remembers where it started, so callers can point
-// at a bad field. Writing: compact or indented text, object keys in insertion order, numbers in the
-// shortest form that reads back to the same double. Checked by tests/io/test_json.cpp.
+// A strict JSON reader and writer (RFC 8259) for id-map files, sidecars, option dumps and model entries.
+// Reading goes through nlohmann-json (Debian's nlohmann-json3-dev; io/json.cpp says what is added to it):
+// exactly one value, no comments, no trailing commas, no duplicate keys, no NaN/Infinity, numbers that
+// overflow double are errors, strings must be valid UTF-8 with \uXXXX escapes (surrogate pairs joined),
+// nesting at most 256 deep. Every error says "[json] line L, column C: ..." and every parsed value
+// remembers where it started, so callers can point at a bad field. Writing: compact or indented text,
+// object keys in insertion order, numbers in the shortest form that reads back to the same double.
+// Checked by tests/io/test_json.cpp.
 #pragma once
 #include <cstdint>
 #include <string>

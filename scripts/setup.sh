@@ -3,8 +3,10 @@
 # otherwise it prints the exact command to run. Extra package names may be passed as arguments
 # (the demo adds assimp-testmodels for its default CMU clips).
 set -euo pipefail
+# nlohmann-json3-dev reads JSON (model files, maps); libassimp-dev reads FBX, glTF and Collada clips.
 # nodejs/npm install the viewer's pinned three.js (npm ci, below); chromium runs the viewer tests headless.
-packages=(build-essential cmake ninja-build libeigen3-dev libfmt-dev catch2 nodejs npm chromium "$@")
+packages=(build-essential cmake ninja-build libeigen3-dev libfmt-dev nlohmann-json3-dev libassimp-dev catch2 nodejs
+  npm chromium "$@")
 # The viewer's three.js modules (docs/viewer.md), from the committed lockfile, once npm is there.
 viewer_modules() {
   local dir
