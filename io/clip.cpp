@@ -249,7 +249,23 @@ Clip clip_from(const BvhData& full, BvhData* owned, const LoadOptions& opt) {
 
 }  // namespace
 
-Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
+Clip load_clip(const std::string& path, const LoadOptions& opt) {
+  if (is_scene_path(path)) return clip_from_scene(read_scene(path, opt.scene), opt);
+  return clip_from_bvh(read_bvh(path, opt.read), opt);
+}
+
+Clip clip_from_scene(BvhData&& bvh, const LoadOptions& opt) {
+  if (opt.unit_scale != "auto") return clip_from_bvh(std::move(bvh), opt);
+  Eigen::Matrix3d up = Eigen::Matrix3d::Identity();
+  if (opt.up_axis == 'z') up = axis_rotation(0, -3.14159265358979323846 / 2);
+  const double hip = analyse_source(bvh, up).h_file_units;  // metres
+  if (!(hip >= 0.3 && hip <= 3.0)) return clip_from_bvh(std::move(bvh), opt);
+  LoadOptions metres = opt;
+  metres.unit_scale = "1";
+  Clip c = clip_from_bvh(std::move(bvh), metres);
+  c.unit_rule = fmt::format("the file's unit, metres (hip height {:.3f} m is plausible)", hip);
+  return c;
+}
 
 Clip clip_from_bvh(BvhData&& b, const LoadOptions& opt) { return clip_from(b, &b, opt); }
 

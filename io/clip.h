@@ -1,5 +1,5 @@
-// Loading a BVH file into the model's motion representation (SPEC §2): trim, collapse a static extra root,
-// choose the skeleton family and kept joints, decide units, convert the frame rate. Every option of the
+// Loading a BVH (or FBX, glTF, Collada) file into the model's motion representation (SPEC §2): trim, collapse a static
+// extra root, choose the skeleton family and kept joints, decide units, convert the frame rate. Every option of the
 // SPEC's list that affects loading lives in LoadOptions. Checked by tests/io/test_bvh_files.cpp (per-file
 // family, kept joints, scale and frame count).
 #pragma once
@@ -9,6 +9,7 @@
 #include "io/bvh.h"
 #include "io/frame_rate.h"
 #include "io/motion.h"
+#include "io/scene_reader.h"
 #include "io/skeleton_family.h"
 
 namespace sb::io {
@@ -20,9 +21,16 @@ struct LoadOptions {
   FpsMode fps_mode = FpsMode::automatic;
   std::optional<double> from_s, to_s;  // trimming by time (seconds of the source clip)
   char up_axis = 'y';                  // 'y' | 'z' (z-up files are turned to +Y up)
+  SceneChoice scene;                   // FBX / glTF / Collada: which skeleton and take (--skeleton, --take)
 };
 
+// A BVH file, or by its extension an FBX, glTF 2.0 or Collada file (io/scene_reader.h).
 Clip load_clip(const std::string& path, const LoadOptions& opt = {});
+// A scene file's motion (read_scene's BvhData) as a clip: clip_from_bvh, except that with unit_scale =
+// auto the file's own unit (metres) is kept when it gives a plausible hip height (0.3-3 m); otherwise the
+// BVH rule decides, as for a BVH of the same numbers (a BVH imported into Blender keeps its numbers as
+// metres).
+Clip clip_from_scene(BvhData&& bvh, const LoadOptions& opt = {});
 Clip clip_from_bvh(const BvhData& bvh, const LoadOptions& opt = {});
 // The same, consuming `bvh` (its frames are trimmed in place and released once the motion is built: no
 // second copy of the numbers; load_clip reads this way).

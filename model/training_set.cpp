@@ -56,6 +56,7 @@ std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& cli
     io::LoadOptions lo = load_options(st, lenient);
     lo.from_s = c.from_s;
     lo.to_s = c.to_s;
+    lo.scene = c.scene;
     MotionData m;
     m.name = c.name;
     m.clip = io::load_clip(c.path, lo);

@@ -19,6 +19,7 @@ namespace sb::model {
 struct ClipSource {
   std::string path, name;  // name: the file's stem (what maps and messages call it)
   std::optional<double> from_s, to_s;
+  io::SceneChoice scene;  // FBX / glTF / Collada: which skeleton and take
 };
 
 io::LoadOptions load_options(const Settings& settings, bool lenient);

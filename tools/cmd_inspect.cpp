@@ -1,4 +1,5 @@
-// `skelblend inspect FILE...`: what skelblend makes of each file. A BVH: skeleton tree, channels and
+// `skelblend inspect FILE...`: what skelblend makes of each file. A BVH (or an FBX, glTF or Collada file,
+// with the skeletons and takes it holds and which were read): skeleton tree, channels and
 // orders, frames and rate, units and scale, family, kept joints, contacts and their ratio, warnings. A
 // skelblend model file (recognised by the checkpoint magic, whatever its name): the clips it was trained
 // on, S, the level lengths and noise amplitudes per motion, the options changed from the preset, training
@@ -55,18 +56,21 @@ struct Report {
   io::BvhData bvh;
   io::Clip clip;
   Eigen::MatrixXd contacts;
+  bool scene = false;  // an FBX / glTF / Collada file
+  io::SceneInfo scene_info;
 };
 
 Report analyse(const std::string& path, const io::LoadOptions& opt) {
   Report r;
-  io::BvhData b = io::read_bvh(path, opt.read);
+  r.scene = io::is_scene_path(path);
+  io::BvhData b = r.scene ? io::read_scene(path, opt.scene, &r.scene_info) : io::read_bvh(path, opt.read);
   // The report needs the hierarchy and the counts, not the numbers: the clip consumes those.
   r.bvh.path = b.path;
   r.bvh.skeleton = b.skeleton;
   r.bvh.frames = b.frames;
   r.bvh.header_frames = b.header_frames;
   r.bvh.frame_time = b.frame_time;
-  r.clip = io::clip_from_bvh(std::move(b), opt);
+  r.clip = r.scene ? io::clip_from_scene(std::move(b), opt) : io::clip_from_bvh(std::move(b), opt);
   r.contacts = io::contact_labels(r.clip.skeleton, r.clip.motion);
   return r;
 }
@@ -76,6 +80,14 @@ void print_text(const Report& r) {
   const auto& c = r.clip;
   const auto& sk = c.skeleton;
   std::printf("%s\n", b.path.c_str());
+  if (r.scene) {
+    const auto& s = r.scene_info;
+    std::printf("  scene       %s; positions in %s, %s\n", s.format.c_str(), s.units.c_str(), s.axes.c_str());
+    std::printf("  skeletons   %zu: read %s (--skeleton)\n", s.skeletons.size(), s.skeleton.c_str());
+    for (const auto& k : s.skeletons) std::printf("                %s\n", k.c_str());
+    std::printf("  takes       %zu: read %s (--take)\n", s.takes.size(), s.take.c_str());
+    for (const auto& k : s.takes) std::printf("                %s\n", k.c_str());
+  }
   std::printf("  frames      %d (header %d), frame time %.7g s (%.4g fps), %.3f s\n", b.frames, b.header_frames,
               b.frame_time, 1.0 / b.frame_time, (b.frames - 1) * b.frame_time);
   std::printf("  hierarchy   %zu joints, %d channels per frame\n", b.skeleton.joints.size(), b.skeleton.num_channels);
@@ -110,6 +122,18 @@ std::string to_json(const Report& r) {
   const auto& sk = c.skeleton;
   std::string o = "{";
   o += "\"file\":" + json_str(b.path) + ",\"ok\":true";
+  if (r.scene) {
+    const auto& s = r.scene_info;
+    const auto list = [&](const std::vector<std::string>& v) {
+      std::string l = "[";
+      for (size_t k = 0; k < v.size(); ++k) l += (k ? "," : "") + json_str(v[k]);
+      return l + "]";
+    };
+    o += ",\"scene\":{\"format\":" + json_str(s.format) + ",\"units\":" + json_str(s.units) +
+         ",\"axes\":" + json_str(s.axes) + ",\"skeletons\":" + list(s.skeletons) +
+         ",\"skeleton\":" + json_str(s.skeleton) + ",\"takes\":" + list(s.takes) + ",\"take\":" + json_str(s.take) +
+         "}";
+  }
   o += fmt::format(",\"frames\":{},\"header_frames\":{},\"frame_time\":{},\"fps\":{}", b.frames, b.header_frames,
                    json_num(b.frame_time), json_num(1.0 / b.frame_time));
   o += ",\"hierarchy\":[";
@@ -314,13 +338,15 @@ int run_inspect(const std::vector<std::string>& argv) {
 
 const std::string kHelp =
     std::string(
-        "usage: skelblend inspect FILE... [--json] [options]   (FILE: a BVH or a model file)\n\n"
+        "usage: skelblend inspect FILE... [--json] [options]   (FILE: a BVH, FBX, glTF (.gltf/.glb),\n"
+        "       Collada (.dae) or model file)\n\n"
         "Shows how skelblend reads each BVH file: hierarchy, channels and rotation orders, frames and\n"
         "frame rate, unit scale and why, skeleton family and kept joints (*), contact joints and the\n"
         "share of frames each is in contact, warnings. For a model file: its clips (frames, family,\n"
         "joints, contacts), S, level lengths and noise amplitudes per motion, the preset and the\n"
         "options changed from it, iterations done, the model id. Exit 0 if every file loads, 1\n"
-        "otherwise.\n\n"
+        "otherwise. For FBX, glTF and Collada files also the skeletons and takes (animations) it holds\n"
+        "and which were read (--skeleton, --take), its unit and axes.\n\n"
         "  --json                  one JSON object {\"files\": [...]} on stdout\n") +
     cli::MotionFlags::help;
 

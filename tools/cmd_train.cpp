@@ -60,7 +60,7 @@ const char* kHelp =
     "  --quiet              no progress output\n"
     "  --checkpoint-minutes M   save MODEL every M minutes too (default 5; 0: only after each group)\n"
     "  motion flags: --lenient --family --joints --contacts --contact-threshold --contact-order --scale\n"
-    "                --fps --up-axis (as for inspect)\n"
+    "                --fps --up-axis --skeleton --take (as for inspect)\n"
     "\n"
     "Writes MODEL and MODEL.log.jsonl (one JSON object per logged iteration). Ctrl-C, SIGTERM or SIGHUP\n"
     "stops after the current iteration, saves MODEL and exits with 128 + the signal's number (130 for\n"
@@ -144,7 +144,10 @@ int run(const std::vector<std::string>& argv) {
   if (checkpoint_minutes < 0) throw cli::UsageError("[train] --checkpoint-minutes must be >= 0");
 
   std::vector<ClipSource> clip_args;
-  for (auto& c : clips) clip_args.push_back(sb::cli::parse_clip_arg(c));
+  for (auto& c : clips) {
+    clip_args.push_back(sb::cli::parse_clip_arg(c));
+    clip_args.back().scene = {mf.skeleton, mf.take};
+  }
   // Ctrl-C, SIGTERM and SIGHUP from here on save a resumable model (during loading: as soon as training
   // starts), and the exit code is 128 + the first one's number. Later signals cannot stop that save (a
   // half-written model is worth nothing), they only say so (tools/signals.h). Checkpoints are kept whatever

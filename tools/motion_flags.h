@@ -1,6 +1,7 @@
-// Flags shared by every verb that reads BVH through io::load_clip (inspect, convert, later train):
-// --lenient, --family, --joints, --contacts, --contact-threshold, --contact-order, --scale, --fps,
-// --from/--to, --up-axis. One place so the verbs agree on names and meanings.
+// Flags shared by every verb that reads clips through io::load_clip (inspect, convert, train, crossfade,
+// eval): --lenient, --family, --joints, --contacts, --contact-threshold, --contact-order, --scale, --fps,
+// --from/--to, --up-axis, and for FBX/glTF/Collada files --skeleton and --take. One place so the verbs
+// agree on names and meanings.
 #pragma once
 #include <cmath>
 #include <cstdlib>
@@ -19,6 +20,7 @@ struct MotionFlags {
   std::string family = "auto";
   std::vector<std::string> joints, contacts;  // repeatable, each may be comma-separated
   std::optional<std::string> contact_threshold, scale, fps, from, to, up_axis, contact_order;
+  std::string skeleton, take;  // scene files: which skeleton and animation (empty: the default)
 
   void declare(Args& a) {
     a.flag("lenient", &lenient)
@@ -31,7 +33,9 @@ struct MotionFlags {
         .option("fps", &fps)
         .option("from", &from)
         .option("to", &to)
-        .option("up-axis", &up_axis);
+        .option("up-axis", &up_axis)
+        .option("skeleton", &skeleton)
+        .option("take", &take);
     // Each value checked as the option table checks train's (one rule, one message, before any file is read).
     a.check("family", option_value("skeleton_family"))
         .check("contact-threshold", option_value("contact_threshold"))
@@ -64,6 +68,7 @@ struct MotionFlags {
   io::LoadOptions options() const {
     io::LoadOptions o;
     o.read.strict = !lenient;
+    o.scene = {skeleton, take};
     o.select.family = family;
     o.select.joints = split(joints);
     o.select.contacts = split(contacts);
@@ -103,7 +108,9 @@ struct MotionFlags {
       "  --scale S               auto (default) | ganimator | metres per file unit\n"
       "  --fps MODE              30 = auto (default) | ganimator | native\n"
       "  --from S, --to S        trim the source clip to [S, S] seconds\n"
-      "  --up-axis A             y (default) | z\n";
+      "  --up-axis A             y (default) | z\n"
+      "  --skeleton NAME         FBX/glTF/Collada: the skeleton to read (default: the one with most joints)\n"
+      "  --take NAME             FBX/glTF/Collada: the animation to read (default: the first)\n";
 };
 
 }  // namespace sb::cli

@@ -1,0 +1,548 @@
+// The scene reader (io/scene_reader.h). Assimp runs with no post-processing step: none is needed to read
+// nodes and animations (the mesh steps would only cost time), and aiProcess_ValidateDataStructure refuses
+// armature-only files ("No materials remaining"). FBX pivots stay as Assimp's helper nodes
+// (AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, its default) and are folded here by composing every node's
+// transform per frame: the same code then handles helpers, an armature above the root, scale and
+// non-joint nodes between joints. Frames are sampled at the take's key spacing from its first key
+// (linear for translation and scale, shortest-arc slerp for rotation between keys).
+#include "io/scene_reader.h"
+
+#include <assimp/config.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <assimp/Importer.hpp>
+#include <cmath>
+#include <map>
+
+#include "io/input_file.h"
+#include "io/limits.h"
+#include "io/rotations.h"
+#include "kernels/check.h"
+
+namespace sb::io {
+
+namespace {
+
+constexpr const char* kHelperMark = "_$AssimpFbx$_";
+constexpr uint64_t kMaxSceneBytes = uint64_t{1} << 30;  // as a BVH file (io/input_file.h)
+constexpr uint64_t kMaxValueBytes = uint64_t{1} << 30;  // frames x channels x 8 bytes of one take
+
+std::string lower_extension(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  const auto dot = path.rfind('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  std::string e = path.substr(dot);
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+Eigen::Matrix4d to_eigen(const aiMatrix4x4& m) {
+  Eigen::Matrix4d r;
+  r << m.a1, m.a2, m.a3, m.a4, m.b1, m.b2, m.b3, m.b4, m.c1, m.c2, m.c3, m.c4, m.d1, m.d2, m.d3, m.d4;
+  return r;
+}
+
+// A BVH-safe joint name: no whitespace or braces (the BVH writer puts names on the JOINT line).
+std::string joint_name(const std::string& raw, size_t index) {
+  std::string s;
+  for (unsigned char c : raw) s += (c <= 0x20 || c == '{' || c == '}' || c == 0x7F) ? '_' : static_cast<char>(c);
+  if (s.empty()) s = "node" + std::to_string(index);
+  if (s.size() > limits::kMaxJointNameBytes) s.resize(limits::kMaxJointNameBytes);
+  return s;
+}
+
+std::string strip_namespace(const std::string& n) {
+  const auto p = n.rfind(':');
+  return p == std::string::npos ? n : n.substr(p + 1);
+}
+
+struct Node {
+  const aiNode* node = nullptr;
+  int parent = -1;
+  std::string name;
+  int owner = -1;  // the joint a pivot helper belongs to (itself for other nodes)
+  bool helper = false;
+  Eigen::Vector3d t, s;  // static transform, decomposed (for channels that lack a component)
+  Eigen::Quaterniond q;
+  Eigen::Matrix4d local;
+};
+
+// One channel's keys, sampled at a tick.
+template <class Key>
+size_t key_before(const Key* keys, unsigned n, double t) {
+  size_t lo = 0, hi = n;  // last key with mTime <= t
+  while (hi - lo > 1) {
+    const size_t mid = (lo + hi) / 2;
+    (keys[mid].mTime <= t ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t) {
+  const size_t i = key_before(keys, n, t);
+  const aiVector3D& a = keys[i].mValue;
+  if (i + 1 >= n || t <= keys[i].mTime) return {a.x, a.y, a.z};
+  const aiVector3D& b = keys[i + 1].mValue;
+  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
+  return Eigen::Vector3d(a.x, a.y, a.z) * (1 - w) + Eigen::Vector3d(b.x, b.y, b.z) * w;
+}
+
+Eigen::Quaterniond quat(const aiQuaternion& q) { return Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized(); }
+
+Eigen::Quaterniond quat_at(const aiQuatKey* keys, unsigned n, double t) {
+  const size_t i = key_before(keys, n, t);
+  if (i + 1 >= n || t <= keys[i].mTime) return quat(keys[i].mValue);
+  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
+  return quat(keys[i].mValue).slerp(w, quat(keys[i + 1].mValue));
+}
+
+Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, const Eigen::Vector3d& s) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.block<3, 3>(0, 0) = q.toRotationMatrix() * s.asDiagonal();
+  m.block<3, 1>(0, 3) = t;
+  return m;
+}
+
+bool finite_keys(const aiNodeAnim* ch) {
+  for (unsigned k = 0; k < ch->mNumPositionKeys; ++k) {
+    const auto& v = ch->mPositionKeys[k];
+    if (!std::isfinite(v.mTime) || !std::isfinite(v.mValue.x) || !std::isfinite(v.mValue.y) ||
+        !std::isfinite(v.mValue.z))
+      return false;
+  }
+  for (unsigned k = 0; k < ch->mNumRotationKeys; ++k) {
+    const auto& v = ch->mRotationKeys[k];
+    const double n2 = double(v.mValue.w) * v.mValue.w + double(v.mValue.x) * v.mValue.x +
+                      double(v.mValue.y) * v.mValue.y + double(v.mValue.z) * v.mValue.z;
+    if (!std::isfinite(v.mTime) || !std::isfinite(n2) || n2 < 1e-12) return false;
+  }
+  for (unsigned k = 0; k < ch->mNumScalingKeys; ++k) {
+    const auto& v = ch->mScalingKeys[k];
+    if (!std::isfinite(v.mTime) || !std::isfinite(v.mValue.x) || !std::isfinite(v.mValue.y) ||
+        !std::isfinite(v.mValue.z))
+      return false;
+  }
+  return true;
+}
+
+// Whether a channel's keys change over the take (tolerances far below anything visible).
+bool channel_varies(const aiNodeAnim* ch) {
+  for (unsigned k = 1; k < ch->mNumPositionKeys; ++k) {
+    const aiVector3D d = ch->mPositionKeys[k].mValue - ch->mPositionKeys[0].mValue;
+    if (d.Length() > 1e-5 * (1 + ch->mPositionKeys[0].mValue.Length())) return true;
+  }
+  for (unsigned k = 1; k < ch->mNumRotationKeys; ++k)
+    if (quat(ch->mRotationKeys[k].mValue).angularDistance(quat(ch->mRotationKeys[0].mValue)) > 1e-5) return true;
+  for (unsigned k = 1; k < ch->mNumScalingKeys; ++k) {
+    const aiVector3D d = ch->mScalingKeys[k].mValue - ch->mScalingKeys[0].mValue;
+    if (d.Length() > 1e-5 * (1 + ch->mScalingKeys[0].mValue.Length())) return true;
+  }
+  return false;
+}
+
+template <class T>
+bool metadata(const aiScene* sc, const char* key, T& out) {
+  return sc->mMetaData && sc->mMetaData->Get(key, out);
+}
+
+// FBX: the file's axis system (GlobalSettings, which Assimp leaves as metadata) -> +Y up, +Z front, +X
+// right; its unit (UnitScaleFactor: centimetres per unit) -> metres. Other formats: Assimp's scene is
+// already +Y up (glTF by definition; Collada's up axis and unit are applied to its root node).
+void fbx_frame(const aiScene* sc, const std::string& path, Eigen::Matrix3d& M, double& metres, SceneInfo& info) {
+  int up = 1, up_sign = 1, front = 2, front_sign = 1, coord = 0, coord_sign = 1;
+  if (!metadata(sc, "UpAxis", up)) return;
+  metadata(sc, "UpAxisSign", up_sign);
+  metadata(sc, "FrontAxis", front);
+  metadata(sc, "FrontAxisSign", front_sign);
+  metadata(sc, "CoordAxis", coord);
+  metadata(sc, "CoordAxisSign", coord_sign);
+  double unit = 1.0;
+  float unit_f = 1.0f;
+  if (sc->mMetaData->Get("UnitScaleFactor", unit_f))
+    unit = unit_f;
+  else
+    metadata(sc, "UnitScaleFactor", unit);
+  SB_CHECK(std::isfinite(unit) && unit > 0 && unit < 1e9, "[scene] {}: UnitScaleFactor {} is not a unit", path, unit);
+  metres = unit / 100.0;
+  info.units = fmt::format("{:g} cm per unit (FBX UnitScaleFactor): x{:g} to metres", unit, metres);
+  const auto axis_ok = [](int a) { return a >= 0 && a <= 2; };
+  if (!axis_ok(up) || !axis_ok(front) || !axis_ok(coord) || up == front || up == coord || front == coord) {
+    info.axes = "+Y up (the file's axis settings are inconsistent and were ignored)";
+    return;
+  }
+  // Columns: the file's right, up and front directions in its own coordinates; M maps them to x, y, z.
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  F(coord, 0) = coord_sign < 0 ? -1 : 1;
+  F(up, 1) = up_sign < 0 ? -1 : 1;
+  F(front, 2) = front_sign < 0 ? -1 : 1;
+  if (F.determinant() < 0) F.col(2) = -F.col(2);  // a left-handed declaration: keep the rotation part
+  M = F.transpose();
+  const char* names = "XYZ";
+  info.axes = M.isIdentity()
+                  ? std::string("+Y up (the file's axes)")
+                  : fmt::format("turned to +Y up from the file's {}{} up", up_sign < 0 ? '-' : '+', names[up]);
+}
+
+struct Skeleton {
+  int root = -1;
+  std::string name, above;  // root joint's name; the node above it (armature), if any
+  std::vector<int> joints;  // node indices, depth-first
+  std::vector<int> end_sites;
+};
+
+}  // namespace
+
+bool is_scene_path(const std::string& path) {
+  const std::string e = lower_extension(path);
+  return e == ".fbx" || e == ".gltf" || e == ".glb" || e == ".dae";
+}
+
+BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo* info_out) {
+  SceneInfo info;
+  // The input checks every clip gets (regular file, size bound, a FIFO refused), before Assimp opens it.
+  { InputFile check(path, kMaxSceneBytes, "scene", "a scene file"); }
+  Assimp::Importer importer;
+  // No post-processing (see the file comment). Dummy skeleton meshes are of no use here.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
+  const aiScene* sc = importer.ReadFile(path, 0);
+  if (!sc || !sc->mRootNode) {
+    std::string why = importer.GetErrorString();
+    if (why.empty()) why = "no scene";
+    SB_FAIL("[scene] {}: Assimp cannot read it: {}", path, why);
+  }
+  aiString fmt_name;
+  if (sc->mMetaData && sc->mMetaData->Get("SourceAsset_Format", fmt_name)) info.format = fmt_name.C_Str();
+  Eigen::Matrix3d M;
+  double metres = 1.0;
+  M.setIdentity();
+  info.units = "metres (the file's unit)";
+  info.axes = "+Y up (the file's axes)";
+  if (lower_extension(path) == ".fbx") fbx_frame(sc, path, M, metres, info);
+
+  // Nodes, depth first (children in file order), with parents.
+  std::vector<Node> nodes;
+  {
+    std::vector<std::pair<const aiNode*, int>> stack{{sc->mRootNode, -1}};
+    while (!stack.empty()) {
+      auto [n, parent] = stack.back();
+      stack.pop_back();
+      SB_CHECK(nodes.size() < static_cast<size_t>(limits::kMaxSourceJoints) * 4, "[scene] {}: more than {} nodes", path,
+               limits::kMaxSourceJoints * 4);
+      Node nd;
+      nd.node = n;
+      nd.parent = parent;
+      nd.name = n->mName.C_Str();
+      nd.local = to_eigen(n->mTransformation);
+      SB_CHECK(nd.local.allFinite(), "[scene] {}: node '{}' has a non-finite transform", path, nd.name);
+      aiVector3D s, t;
+      aiQuaternion q;
+      n->mTransformation.Decompose(s, q, t);
+      nd.t = {t.x, t.y, t.z};
+      nd.s = {s.x, s.y, s.z};
+      nd.q = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
+      nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
+      const int me = static_cast<int>(nodes.size());
+      nodes.push_back(nd);
+      for (unsigned c = n->mNumChildren; c-- > 0;) stack.push_back({n->mChildren[c], me});
+    }
+  }
+  const int N = static_cast<int>(nodes.size());
+  std::map<std::string, int> by_name;
+  for (int i = N; i-- > 0;) by_name[nodes[i].name] = i;  // the first node of a name wins
+  // Pivot helpers: "X_$AssimpFbx$_PreRotation" belongs to X, the first node of that name below it.
+  for (int i = 0; i < N; ++i) {
+    nodes[i].owner = i;
+    const auto at = nodes[i].name.find(kHelperMark);
+    if (at == std::string::npos) continue;
+    nodes[i].helper = true;
+    const auto it = by_name.find(nodes[i].name.substr(0, at));
+    if (it != by_name.end() && it->second > i) nodes[i].owner = it->second;
+  }
+  const auto below = [&](int a, int d) {  // d is a or below a
+    for (; d >= 0; d = nodes[d].parent)
+      if (d == a) return true;
+    return false;
+  };
+
+  // Takes: the animations with node channels.
+  std::vector<int> takes;
+  std::vector<std::string> take_names;
+  for (unsigned a = 0; a < sc->mNumAnimations; ++a) {
+    const aiAnimation* A = sc->mAnimations[a];
+    if (!A || A->mNumChannels == 0) continue;
+    takes.push_back(static_cast<int>(a));
+    std::string nm = A->mName.C_Str();
+    if (nm.empty()) nm = "take" + std::to_string(a);
+    take_names.push_back(nm);
+  }
+  SB_CHECK(sc->mNumAnimations > 0, "[scene] {}: holds no animation, so no motion to read", path);
+  SB_CHECK(!takes.empty(), "[scene] {}: its {} animation{} move no nodes (mesh or morph animation only), so no motion",
+           path, sc->mNumAnimations, sc->mNumAnimations == 1 ? "" : "s");
+  int ti = 0;
+  if (!choice.take.empty()) {
+    ti = -1;
+    for (size_t k = 0; k < takes.size() && ti < 0; ++k) {
+      const std::string& nm = take_names[k];
+      const auto bar = nm.rfind('|');
+      if (nm == choice.take || (bar != std::string::npos && nm.substr(bar + 1) == choice.take) ||
+          std::to_string(k) == choice.take)
+        ti = static_cast<int>(k);
+    }
+    std::string all;
+    for (const auto& nm : take_names) all += (all.empty() ? "'" : ", '") + nm + "'";
+    SB_CHECK(ti >= 0, "[scene] {}: no take '{}' (--take); the file has {}", path, choice.take, all);
+  }
+  const aiAnimation* anim = sc->mAnimations[takes[ti]];
+  std::vector<const aiNodeAnim*> channel(N, nullptr);
+  for (unsigned c = 0; c < anim->mNumChannels; ++c) {
+    const aiNodeAnim* ch = anim->mChannels[c];
+    if (!ch) continue;
+    const auto it = by_name.find(ch->mNodeName.C_Str());
+    if (it == by_name.end()) continue;  // a channel of no node: Assimp keeps such, nothing moves
+    SB_CHECK(finite_keys(ch), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path, take_names[ti],
+             ch->mNodeName.C_Str());
+    channel[it->second] = ch;
+  }
+
+  // Joint candidates: nodes the take moves (a helper's motion is its joint's) and bones of skinned meshes.
+  std::vector<char> cand(N, 0), bone(N, 0), varies(N, 0);
+  for (int i = 0; i < N; ++i)
+    if (channel[i]) {
+      cand[nodes[i].owner] = 1;
+      if (channel_varies(channel[i])) varies[nodes[i].owner] = 1;
+    }
+  for (unsigned m = 0; m < sc->mNumMeshes; ++m) {
+    const aiMesh* mesh = sc->mMeshes[m];
+    for (unsigned b = 0; mesh && b < mesh->mNumBones; ++b) {
+      const auto it = by_name.find(mesh->mBones[b]->mName.C_Str());
+      if (it != by_name.end()) cand[nodes[it->second].owner] = bone[nodes[it->second].owner] = 1;
+    }
+  }
+  for (int i = 0; i < N; ++i)
+    if (nodes[i].helper) cand[i] = 0;
+  // Skeletons: each top-most candidate with the candidates below it and the nodes between them.
+  std::vector<Skeleton> skeletons;
+  std::vector<int> top_of(N, -1);
+  for (int i = 0; i < N; ++i) {
+    if (!cand[i]) continue;
+    int top = i;
+    for (int a = nodes[i].parent; a >= 0; a = nodes[a].parent)
+      if (cand[a]) top = a;
+    top_of[i] = top;
+  }
+  for (int r = 0; r < N; ++r) {
+    if (top_of[r] != r) continue;
+    std::vector<char> in(N, 0);
+    for (int i = 0; i < N; ++i)
+      if (top_of[i] == r)
+        for (int a = i; a != r && a >= 0; a = nodes[a].parent) in[a] = !nodes[a].helper;
+    in[r] = 1;
+    int root = r;
+    std::string above;
+    // A static node with one branch of joints below it (the armature object) is part of the world frame.
+    for (;;) {
+      if (varies[root] || bone[root]) break;
+      int only = -1, count = 0;
+      for (int i = root + 1; i < N; ++i) {
+        if (!in[i] || !below(root, i)) continue;
+        int p = nodes[i].parent;
+        while (p != root && !in[p]) p = nodes[p].parent;
+        if (p == root) only = i, ++count;
+      }
+      if (count != 1) break;
+      above = nodes[root].name;
+      in[root] = 0;
+      root = only;
+    }
+    Skeleton s;
+    s.root = root;
+    s.name = nodes[root].name;
+    if (above.empty() && nodes[root].parent > 0) above = nodes[nodes[root].parent].name;  // not the scene root
+    s.above = above;
+    for (int i = root; i < N; ++i)
+      if (in[i] && below(root, i)) s.joints.push_back(i);
+    // Leaves without meshes below a joint are its End Sites (a BVH's joints end in those).
+    for (int i = root + 1; i < N; ++i) {
+      const aiNode* n = nodes[i].node;
+      if (in[i] || nodes[i].helper || n->mNumChildren || n->mNumMeshes || !below(root, i)) continue;
+      int p = nodes[i].parent;
+      while (p >= 0 && nodes[p].helper) p = nodes[p].parent;
+      if (p >= 0 && in[p]) s.end_sites.push_back(i);
+    }
+    skeletons.push_back(std::move(s));
+  }
+  SB_CHECK(!skeletons.empty(), "[scene] {}: take '{}' moves no node of the scene", path, take_names[ti]);
+  for (const auto& s : skeletons)
+    info.skeletons.push_back(
+        fmt::format("{} ({} joints{})", s.name, s.joints.size(), s.above.empty() ? "" : ", under '" + s.above + "'"));
+  size_t si = 0;
+  if (!choice.skeleton.empty()) {
+    si = skeletons.size();
+    for (size_t k = 0; k < skeletons.size() && si == skeletons.size(); ++k)
+      if (skeletons[k].name == choice.skeleton || strip_namespace(skeletons[k].name) == choice.skeleton ||
+          (!skeletons[k].above.empty() && skeletons[k].above == choice.skeleton))
+        si = k;
+    std::string all;
+    for (const auto& s : info.skeletons) all += (all.empty() ? "" : ", ") + s;
+    SB_CHECK(si < skeletons.size(), "[scene] {}: no skeleton '{}' (--skeleton) in take '{}'; the file has {}", path,
+             choice.skeleton, take_names[ti], all);
+  } else {
+    for (size_t k = 1; k < skeletons.size(); ++k)
+      if (skeletons[k].joints.size() > skeletons[si].joints.size()) si = k;
+  }
+  const Skeleton& sk = skeletons[si];
+  SB_CHECK(sk.joints.size() <= static_cast<size_t>(limits::kMaxSourceJoints), "[scene] {}: {} joints, at most {}", path,
+           sk.joints.size(), limits::kMaxSourceJoints);
+  info.skeleton = info.skeletons[si];
+
+  // Frame times: the spacing of the densest channel's keys (median), from the first key to the last.
+  std::vector<char> moves(N, 0);  // nodes whose transforms the skeleton's world transforms depend on
+  for (int j : sk.joints)
+    for (int a = j; a >= 0 && !moves[a]; a = nodes[a].parent) moves[a] = 1;
+  double t0 = INFINITY, t1 = -INFINITY, spacing = 0;
+  unsigned densest = 0;
+  for (int i = 0; i < N; ++i) {
+    const aiNodeAnim* ch = channel[i];
+    if (!ch || !moves[i]) continue;
+    const auto span = [&](const auto* keys, unsigned n) {
+      if (!n) return;
+      t0 = std::min(t0, keys[0].mTime);
+      t1 = std::max(t1, keys[n - 1].mTime);
+      if (n <= densest || n < 2) return;
+      std::vector<double> d;
+      for (unsigned k = 1; k < n; ++k) d.push_back(keys[k].mTime - keys[k - 1].mTime);
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      if (d[d.size() / 2] > 0) densest = n, spacing = d[d.size() / 2];
+    };
+    span(ch->mPositionKeys, ch->mNumPositionKeys);
+    span(ch->mRotationKeys, ch->mNumRotationKeys);
+    span(ch->mScalingKeys, ch->mNumScalingKeys);
+  }
+  const double tps = anim->mTicksPerSecond > 0 && std::isfinite(anim->mTicksPerSecond) ? anim->mTicksPerSecond : 25.0;
+  if (!std::isfinite(t0)) t0 = t1 = 0;  // no keys on the skeleton: its rest pose, one frame
+  // Sparse keys (a few poses seconds apart) are sampled at 30 fps, keys closer than 1 ms at 1000 fps.
+  double dt = spacing > 0 ? spacing / tps : 1.0 / 30;
+  if (dt > 1.0 / 24) dt = 1.0 / 30;
+  dt = std::max(dt, 1e-3);
+  // Key times stored as float milliseconds (glTF) put 120 fps at 120.00005: a whole rate within 1e-5 is meant.
+  if (std::abs(1 / dt - std::round(1 / dt)) < 1e-5 / dt) dt = 1 / std::round(1 / dt);
+  const double frames_d = std::floor((t1 - t0) / tps / dt + 0.5) + 1;
+  const int channels = 6 + 3 * static_cast<int>(sk.joints.size() - 1);
+  SB_CHECK(std::isfinite(frames_d) && frames_d * channels * 8 <= static_cast<double>(kMaxValueBytes),
+           "[scene] {}: take '{}' is {:.0f} frames of {} channels, more than a clip may hold", path, take_names[ti],
+           frames_d, channels);
+  const int F = static_cast<int>(frames_d);
+  info.take = fmt::format("{} ({} frames at {:.4g} fps)", take_names[ti], F, 1.0 / dt);
+  for (size_t k = 0; k < takes.size(); ++k) info.takes.push_back(take_names[k]);
+
+  // World transforms per frame of the nodes that matter, in metres and +Y up; rest pose from the nodes.
+  const int J = static_cast<int>(sk.joints.size());
+  std::vector<Eigen::Matrix4d> G(N);
+  std::vector<Eigen::Vector3d> P(J), rest_p(J);
+  std::vector<Eigen::Matrix3d> O(J), rest_o(J);
+  const auto world = [&](double tick, std::vector<Eigen::Vector3d>& pos, std::vector<Eigen::Matrix3d>& rot, bool rest) {
+    for (int i = 0; i < N; ++i) {
+      if (!moves[i]) continue;
+      Eigen::Matrix4d L = nodes[i].local;
+      const aiNodeAnim* ch = rest ? nullptr : channel[i];
+      if (ch) {
+        const Eigen::Vector3d t =
+            ch->mNumPositionKeys ? vec_at(ch->mPositionKeys, ch->mNumPositionKeys, tick) : nodes[i].t;
+        const Eigen::Quaterniond q =
+            ch->mNumRotationKeys ? quat_at(ch->mRotationKeys, ch->mNumRotationKeys, tick) : nodes[i].q;
+        const Eigen::Vector3d s =
+            ch->mNumScalingKeys ? vec_at(ch->mScalingKeys, ch->mNumScalingKeys, tick) : nodes[i].s;
+        L = compose(t, q, s);
+      }
+      G[i] = nodes[i].parent >= 0 ? Eigen::Matrix4d(G[nodes[i].parent] * L) : L;
+    }
+    for (int k = 0; k < J; ++k) {
+      const Eigen::Matrix4d& g = G[sk.joints[k]];
+      pos[k] = metres * (M * g.block<3, 1>(0, 3));
+      rot[k] = M * project_to_rotation(g.block<3, 3>(0, 0));
+    }
+  };
+  world(0, rest_p, rest_o, true);
+
+  BvhData b;
+  b.path = path;
+  std::vector<int> joint_of(N, -1);
+  for (int k = 0; k < J; ++k) joint_of[sk.joints[k]] = k;
+  for (int k = 0; k < J; ++k) {
+    const int n = sk.joints[k];
+    BvhJoint j;
+    j.raw_name = joint_name(nodes[n].name, n);
+    j.name = strip_namespace(j.raw_name);
+    if (k > 0) {
+      int p = nodes[n].parent;
+      while (joint_of[p] < 0) p = nodes[p].parent;
+      j.parent = joint_of[p];
+      j.offset = rest_p[k] - rest_p[j.parent];
+    } else {
+      j.offset = rest_p[0];
+      j.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
+    }
+    for (auto c : {ChannelType::Zrotation, ChannelType::Yrotation, ChannelType::Xrotation}) j.channels.push_back(c);
+    SB_CHECK(j.offset.allFinite() && j.offset.cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
+             "[scene] {}: joint '{}' has an offset beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
+    b.skeleton.joints.push_back(std::move(j));
+  }
+  // Names must tell joints apart (families and --joints match them): later duplicates get a suffix.
+  for (int k = 0; k < J; ++k)
+    for (int m = 0, n = 2; m < k; ++m)
+      if (b.skeleton.joints[m].name == b.skeleton.joints[k].name) {
+        b.skeleton.joints[k].raw_name += "_" + std::to_string(n++);
+        b.skeleton.joints[k].name = strip_namespace(b.skeleton.joints[k].raw_name);
+        m = -1;
+      }
+  for (int e : sk.end_sites) {
+    int p = nodes[e].parent;
+    while (joint_of[p] < 0) p = nodes[p].parent;
+    Eigen::Matrix4d ge = nodes[e].local;  // rest pose: G holds it here for the nodes that move
+    int a = nodes[e].parent;
+    for (; !moves[a]; a = nodes[a].parent) ge = nodes[a].local * ge;
+    ge = G[a] * ge;
+    const Eigen::Vector3d pe = metres * (M * ge.block<3, 1>(0, 3));
+    b.skeleton.joints[joint_of[p]].end_sites.push_back(pe - rest_p[joint_of[p]]);
+  }
+  b.skeleton.assign_columns();
+  b.frames = b.header_frames = F;
+  b.frame_time = dt;
+  b.values.assign(static_cast<size_t>(F) * b.skeleton.num_channels, 0.0);
+  const EulerOrder zyx{{2, 1, 0}};
+  std::vector<Eigen::Matrix3d> R(J);  // world rotation relative to the rest pose
+  double worst = 0;
+  int worst_joint = -1;
+  for (int t = 0; t < F; ++t) {
+    world(t0 + t * dt * tps, P, O, false);
+    double* f = b.frame(t);
+    for (int k = 0; k < J; ++k) {
+      R[k] = O[k] * rest_o[k].transpose();
+      const BvhJoint& j = b.skeleton.joints[k];
+      const Eigen::Matrix3d local = j.parent < 0 ? R[k] : Eigen::Matrix3d(R[j.parent].transpose() * R[k]);
+      const Eigen::Vector3d e = matrix_to_euler(local, zyx);
+      int c = j.first_channel;
+      if (j.parent < 0) {
+        SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
+                 "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
+        for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+      } else {
+        // The motion places joints by their rest offsets: say so when the file's translations stretch bones.
+        const double len = j.offset.norm();
+        const double err = (P[k] - P[j.parent] - R[j.parent] * j.offset).norm();
+        if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+          worst = err / std::max(len, 1e-9), worst_joint = k;
+      }
+      for (int a = 0; a < 3; ++a) f[c++] = e[a];
+    }
+  }
+  if (worst_joint >= 0)
+    b.warnings.push_back(fmt::format(
+        "[scene] joint '{}' moves up to {:.3g}% of its bone away from its rest offset (the motion keeps rest offsets)",
+        b.skeleton.joints[worst_joint].raw_name, 100 * worst));
+  if (info_out) *info_out = std::move(info);
+  return b;
+}
+
+}  // namespace sb::io

@@ -1,0 +1,38 @@
+// Reading FBX, glTF 2.0 (.gltf, .glb) and Collada (.dae) clips with Assimp (Debian's libassimp-dev) into the
+// BvhData the BVH reader makes, so every later step (trim, family, units, frame rate, export) is the BVH
+// path's (io/clip.h dispatches by file extension). A scene's node transforms become BVH semantics: each
+// joint's world rotation relative to its rest pose (the file's node transforms), Euler angles in ZYX order,
+// offsets from the rest pose in world directions (as a BVH's are), the root's world position as its
+// position channels, in metres (the file's declared unit) and +Y up (its declared axes). FBX pivot helper
+// nodes ("X_$AssimpFbx$_PreRotation", ...) are folded into the joint X they belong to; a static node above
+// the skeleton (the armature object) into the world frame. Checked by tests/io/test_scene_reader.cpp.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "io/bvh.h"
+
+namespace sb::io {
+
+// .fbx, .gltf, .glb or .dae (any case).
+bool is_scene_path(const std::string& path);
+
+// Which skeleton and which animation ("take") of a scene to read; empty: the skeleton with the most joints
+// and the file's first animation. A skeleton is named by its root joint (or the node above it, such as
+// the armature); a take by its name, the part after '|' (FBX "Armature|Walk"), or its index.
+struct SceneChoice {
+  std::string skeleton, take;
+};
+
+// What inspect says about a scene file.
+struct SceneInfo {
+  std::string format;                         // the importer Assimp used ("Autodesk FBX Importer", ...)
+  std::vector<std::string> skeletons, takes;  // every one found, as "NAME (details)"
+  std::string skeleton, take;                 // the ones read
+  std::string units, axes;                    // how positions became metres and +Y up
+};
+
+// Throws sb::Error "[scene] PATH: problem" (Assimp's own message when it cannot read the file).
+BvhData read_scene(const std::string& path, const SceneChoice& choice = {}, SceneInfo* info = nullptr);
+
+}  // namespace sb::io
