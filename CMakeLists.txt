@@ -247,4 +247,5 @@ if(SKELBLEND_BUILD_TESTS)
 endif()
 if(SKELBLEND_BUILD_BENCH)
   target_link_libraries(bench_api PRIVATE skelblend_api)  # bench/bench_api.cpp: the embedding API's speed
+  target_link_libraries(bench_bvh_parse PRIVATE assimp::assimp)  # writes the scene files it times
 endif()

@@ -1,6 +1,9 @@
 // BVH parse speed: median over repetitions of thread CPU time of parse_bvh on the file already in memory (the tokenizer
 // and number parsing alone), read_bvh from disk, and clip_from_bvh (family, units, 30 fps, rest poses) per shared file.
-// Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints a markdown table (numbers recorded in
+// Then the scene formats against the BVH of the same motion: read_scene and load_clip of the Xia FBX and GLB that
+// Blender exported (DATA_DIR/../blender-exports/xia), and of the 1,295-frame 66-joint Salsa clip written as GLB, FBX
+// by Assimp's own exporter into a temporary directory (no such file is shared).
+// Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints markdown tables (numbers recorded in
 // docs/motion-representation.md).
 #include <algorithm>
 #include <chrono>
@@ -12,8 +15,17 @@
 #include <string>
 #include <vector>
 
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <unistd.h>
+
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
+
 #include "io/bvh.h"
 #include "io/clip.h"
+#include "io/scene_reader.h"
+#include "kernels/check.h"
 
 using namespace sb::io;
 
@@ -92,5 +104,60 @@ int main(int argc, char** argv) {
     std::printf("| %s | %.2f | %d x %d | %.2f | %.0f | %.2f | %.2f | %.2f |\n", f, mb, b.frames,
                 b.skeleton.num_channels, parse, mb / (parse / 1e3), wall, read, load);
   }
+
+  // Scene formats: the same motion as a BVH and as FBX / GLB / Collada.
+  char tmpl[] = "/tmp/sb_bench_scene_XXXXXX";
+  const std::string tmp = mkdtemp(tmpl) ? tmpl : "/tmp";
+  struct Pair {
+    std::string bvh, scene, label;
+  };
+  std::vector<Pair> pairs;
+  for (const char* c : {"normal", "proud"})
+    for (const char* e : {".fbx", ".glb"})
+      pairs.push_back({dir + "/ganimator/Xia/" + c + ".bvh", dir + "/../blender-exports/xia/" + c + e,
+                       std::string("Xia/") + c + e + " (Blender)"});
+  {
+    const std::string salsa = dir + "/ganimator/Joe/Salsa-Dancing-6.bvh";
+    Assimp::Importer imp;
+    const aiScene* sc = imp.ReadFile(salsa, 0);
+    Assimp::Exporter ex;
+    // (Assimp 5.2's FBX and Collada writers make files its own readers refuse here: "block offset is out of
+    // range", "Unable to resolve library reference"; its GLB reads back.)
+    for (const auto& [id, ext] : {std::pair<const char*, const char*>{"glb2", ".glb"}}) {
+      const std::string out = tmp + "/Salsa-Dancing-6" + ext;
+      if (sc && ex.Export(sc, id, out) == AI_SUCCESS)
+        pairs.push_back({salsa, out, std::string("Salsa-Dancing-6") + ext + " (Assimp export)"});
+      else
+        std::fprintf(stderr, "[bench] Assimp could not write %s: %s\n", out.c_str(), ex.GetErrorString());
+    }
+  }
+  std::printf(
+      "\n| file | MB | frames x joints | read_bvh CPU ms (BVH) | read_scene CPU ms | ratio | load_clip CPU ms |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const auto& p : pairs) {
+    std::ifstream in(p.scene, std::ios::binary | std::ios::ate);
+    if (!in) {
+      std::fprintf(stderr, "[bench] cannot open %s\n", p.scene.c_str());
+      continue;
+    }
+    const double mb = static_cast<double>(in.tellg()) / 1e6;
+    BvhData b = read_bvh(p.bvh), s;
+    try {
+      s = read_scene(p.scene);
+    } catch (const sb::Error& e) {
+      std::printf("| %s | %.2f | refused: %s |||||\n", p.label.c_str(), mb, e.message().c_str());
+      continue;
+    }
+    const double bvh_ms = time_ms(reps, [&] { b = read_bvh(p.bvh); });
+    const double scene_ms = time_ms(reps, [&] { s = read_scene(p.scene); });
+    const double load = time_ms(std::max(3, reps / 3), [&] {
+      volatile int n = load_clip(p.scene).motion.frames;
+      (void)n;
+    });
+    std::printf("| %s | %.2f | %d x %zu | %.2f | %.2f | %.2f | %.2f |\n", p.label.c_str(), mb, s.frames,
+                s.skeleton.joints.size(), bvh_ms, scene_ms, scene_ms / bvh_ms, load);
+    std::remove(p.scene.rfind(tmp, 0) == 0 ? p.scene.c_str() : "");
+  }
+  rmdir(tmp.c_str());
   return 0;
 }

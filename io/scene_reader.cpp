@@ -79,12 +79,20 @@ size_t key_before(const Key* keys, unsigned n, double t) {
   return lo;
 }
 
+// The weight of key i + 1 at t, 0 on a key (frames sampled at the key spacing land on keys up to rounding).
+template <class Key>
+double key_weight(const Key* keys, unsigned n, size_t i, double t) {
+  if (i + 1 >= n || t <= keys[i].mTime) return 0;
+  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
+  return w < 1e-9 ? 0 : w > 1 - 1e-9 ? 1 : w;
+}
+
 Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t) {
   const size_t i = key_before(keys, n, t);
-  const aiVector3D& a = keys[i].mValue;
-  if (i + 1 >= n || t <= keys[i].mTime) return {a.x, a.y, a.z};
+  const double w = key_weight(keys, n, i, t);
+  const aiVector3D& a = keys[w == 1 ? i + 1 : i].mValue;
+  if (w == 0 || w == 1) return {a.x, a.y, a.z};
   const aiVector3D& b = keys[i + 1].mValue;
-  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
   return Eigen::Vector3d(a.x, a.y, a.z) * (1 - w) + Eigen::Vector3d(b.x, b.y, b.z) * w;
 }
 
@@ -92,9 +100,19 @@ Eigen::Quaterniond quat(const aiQuaternion& q) { return Eigen::Quaterniond(q.w, 
 
 Eigen::Quaterniond quat_at(const aiQuatKey* keys, unsigned n, double t) {
   const size_t i = key_before(keys, n, t);
-  if (i + 1 >= n || t <= keys[i].mTime) return quat(keys[i].mValue);
-  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
+  const double w = key_weight(keys, n, i, t);
+  if (w == 0 || w == 1) return quat(keys[w == 1 ? i + 1 : i].mValue);
   return quat(keys[i].mValue).slerp(w, quat(keys[i + 1].mValue));
+}
+
+// The rotation of a node's world transform: exact division when its scale is uniform (nearly always),
+// the SVD projection otherwise (a non-uniform scale or shear along the chain).
+Eigen::Matrix3d rotation_part(const Eigen::Matrix3d& A) {
+  const Eigen::Matrix3d AtA = A.transpose() * A;
+  const double s2 = AtA.trace() / 3;
+  if (s2 > 0 && (AtA - s2 * Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 * s2 && A.determinant() > 0)
+    return A / std::sqrt(s2);
+  return project_to_rotation(A);
 }
 
 Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, const Eigen::Vector3d& s) {
@@ -242,6 +260,8 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
       nd.s = {s.x, s.y, s.z};
       nd.q = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
       nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
+      // In double from its parts (a float matrix's rotation is orthonormal only to ~1e-7), as animated nodes are.
+      if (nd.s.allFinite() && nd.s.minCoeff() > 0) nd.local = compose(nd.t, nd.q, nd.s);
       const int me = static_cast<int>(nodes.size());
       nodes.push_back(nd);
       for (unsigned c = n->mNumChildren; c-- > 0;) stack.push_back({n->mChildren[c], me});
@@ -460,7 +480,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
     for (int k = 0; k < J; ++k) {
       const Eigen::Matrix4d& g = G[sk.joints[k]];
       pos[k] = metres * (M * g.block<3, 1>(0, 3));
-      rot[k] = M * project_to_rotation(g.block<3, 3>(0, 0));
+      rot[k] = M * rotation_part(g.block<3, 3>(0, 0));
     }
   };
   world(0, rest_p, rest_o, true);

@@ -278,7 +278,7 @@ TEST_CASE("scene: several skeletons and takes are chosen by --skeleton / --take 
              Catch::Contains("no skeleton 'Tail'") && Catch::Contains("Prop (1 joints)"));
 }
 
-TEST_CASE("scene: bad scene files are [scene] errors naming the file", "[io]") {
+TEST_CASE("scene: bad scene files are scene errors naming the file", "[io]") {
   const std::string d = test::temp_dir();
   CHECK_THAT(error_of([&] { io::read_scene(d + "/none.fbx"); }),
              Catch::StartsWith("[scene] " + d + "/none.fbx: cannot open"));
@@ -352,7 +352,7 @@ TEST_CASE("scene: Xia FBX and GLB from Blender give the BVH's joints and world p
   }
 }
 
-TEST_CASE("scene: Assimp's test models load or fail with a [scene] message, never a crash", "[io][slow]") {
+TEST_CASE("scene: Assimp's test models load or fail with a scene message naming them, never a crash", "[io][slow]") {
   const std::string root = "/usr/share/assimp/models";
   if (!test::is_directory(root)) {
     WARN("skipped: " << root << " is missing (Debian's assimp-testmodels)");
