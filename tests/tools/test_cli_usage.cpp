@@ -24,9 +24,10 @@ struct VerbCase {
 
 // The motion-loading flags of inspect, convert, crossfade and eval (tools/motion_flags.h).
 const std::map<std::string, std::string> kMotionFlags = {
-    {"lenient", "=yes"}, {"family", "nosuch"},          {"joints", ""},  {"contacts", ""},
-    {"scale", "-1"},     {"contact-threshold", "-1"},   {"fps", "25"},   {"from", "-1"},
-    {"to", "x"},         {"contact-order", "backward"}, {"up-axis", "x"}};
+    {"lenient", "=yes"}, {"family", "nosuch"},          {"joints", ""},   {"contacts", ""},
+    {"scale", "-1"},     {"contact-threshold", "-1"},   {"fps", "25"},    {"from", "-1"},
+    {"to", "x"},         {"contact-order", "backward"}, {"up-axis", "x"}, {"skeleton", ""},
+    {"take", ""}};
 // The flags of generate, blend and reconstruct (tools/output_writer.h).
 const std::map<std::string, std::string> kInferenceFlags = {{"output", ""},     {"force", "=1"}, {"no-foot-fix", "=1"},
                                                             {"keep-raw", "=1"}, {"view", "=1"},  {"set", "bogus=1"},
