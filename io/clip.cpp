@@ -277,12 +277,6 @@ void StreamedClip::release() {
   released_ = true;
 }
 
-StreamedClip stream_clip(const std::string& path, const LoadOptions& opt) {
-  return stream_clip(read_bvh(path, opt.read), opt);
-}
-
-StreamedClip stream_clip(BvhData&& b, const LoadOptions& opt) { return StreamedClipBuilder::build(b, &b, opt); }
-
 namespace {
 
 Clip whole(StreamedClip&& sc) {
@@ -293,9 +287,41 @@ Clip whole(StreamedClip&& sc) {
   return c;
 }
 
+// A scene file's numbers are metres (read_scene): with unit_scale = auto they are kept when they give a
+// plausible hip height (0.3-3 m); otherwise the BVH rule decides. Returns the options to build with and
+// sets `rule` to the unit rule's words when the file's metres are kept.
+LoadOptions scene_options(const BvhData& bvh, const LoadOptions& opt, std::string* rule) {
+  if (opt.unit_scale != "auto") return opt;
+  Eigen::Matrix3d up = Eigen::Matrix3d::Identity();
+  if (opt.up_axis == 'z') up = axis_rotation(0, -3.14159265358979323846 / 2);
+  const double hip = analyse_source(bvh, up).h_file_units;  // metres
+  if (!(hip >= 0.3 && hip <= 3.0)) return opt;
+  LoadOptions metres = opt;
+  metres.unit_scale = "1";
+  *rule = fmt::format("the file's unit, metres (hip height {:.3f} m is plausible)", hip);
+  return metres;
+}
+
+StreamedClip stream_scene(BvhData&& bvh, const LoadOptions& opt) {
+  std::string rule;
+  const LoadOptions o = scene_options(bvh, opt, &rule);
+  StreamedClip sc = StreamedClipBuilder::build(bvh, &bvh, o);
+  if (!rule.empty()) sc.clip.unit_rule = rule;
+  return sc;
+}
+
 }  // namespace
 
-Clip load_clip(const std::string& path, const LoadOptions& opt) { return clip_from_bvh(read_bvh(path, opt.read), opt); }
+StreamedClip stream_clip(const std::string& path, const LoadOptions& opt) {
+  if (is_scene_path(path)) return stream_scene(read_scene(path, opt.scene), opt);
+  return stream_clip(read_bvh(path, opt.read), opt);
+}
+
+StreamedClip stream_clip(BvhData&& b, const LoadOptions& opt) { return StreamedClipBuilder::build(b, &b, opt); }
+
+Clip load_clip(const std::string& path, const LoadOptions& opt) { return whole(stream_clip(path, opt)); }
+
+Clip clip_from_scene(BvhData&& bvh, const LoadOptions& opt) { return whole(stream_scene(std::move(bvh), opt)); }
 
 Clip clip_from_bvh(BvhData&& b, const LoadOptions& opt) { return whole(StreamedClipBuilder::build(b, &b, opt)); }
 
