@@ -14,16 +14,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 io::json::Value num(double v) { return std::isfinite(v) ? io::json::Value(v) : io::json::Value(); }
 
-// Channel 0 of each contact block: the labels a feature matrix carries.
-Eigen::MatrixXd contact_rows(const io::Skeleton& sk, const Eigen::MatrixXd& f) {
-  const int J = sk.num_joints(), nc = sk.num_contacts();
-  SB_CHECK(f.rows() == sk.num_channels(), "[eval] features have {} channels, the skeleton needs {}", f.rows(),
-           sk.num_channels());
-  Eigen::MatrixXd l(nc, f.cols());
-  for (int c = 0; c < nc; ++c) l.row(c) = f.row(6 * (J + c));
-  return l;
-}
-
 double ratio(double a, double b) { return (std::isfinite(a) && std::isfinite(b) && b > 0) ? a / b : kNaN; }
 
 std::string cell(double v, int prec = 3) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, prec) : "-"; }
@@ -110,7 +100,7 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
     if (!involved[i]) continue;
     const EvalSource& s = sources_[i];
     const io::FkResult fk = io::forward_kinematics(s.skeleton, s.motion);
-    const auto sk = foot_skating(s.skeleton, fk, contact_rows(s.skeleton, s.features), plan_.frame_time);
+    const auto sk = foot_skating(s.skeleton, fk, contact_label_rows(s.skeleton, s.features), plan_.frame_time);
     for (size_t c = 0; c < sk.size() && c < acc_.skate_source.size(); ++c) {
       acc_.skate_source[c].speed_sum += sk[c].speed_sum;
       acc_.skate_source[c].frames += sk[c].frames;
@@ -212,7 +202,8 @@ void Evaluator::add(const std::vector<EvalOutput>& outs) {
     acc_.joint_velocity_frames += c.velocity.cols();
     acc_.joint_acceleration_frames += c.acceleration.cols();
     for (EvalAccum::Window& w : acc_.windows) w.jerk_sum += peak_jerk(fk, w.jerk);
-    const auto sk = foot_skating(plan_.skeleton, fk, contact_rows(plan_.skeleton, out.features), plan_.frame_time);
+    const auto sk =
+        foot_skating(plan_.skeleton, fk, contact_label_rows(plan_.skeleton, out.features), plan_.frame_time);
     for (size_t i = 0; i < sk.size(); ++i) {
       acc_.skate_output[i].speed_sum += sk[i].speed_sum;
       acc_.skate_output[i].frames += sk[i].frames;
@@ -321,6 +312,25 @@ Headline headline(const EvalAccum& a) {
 
 }  // namespace
 
+Eigen::MatrixXd contact_label_rows(const io::Skeleton& sk, const Eigen::MatrixXd& f) {
+  const int J = sk.num_joints(), nc = sk.num_contacts();
+  SB_CHECK(f.rows() == sk.num_channels(), "[eval] features have {} channels, the skeleton needs {}", f.rows(),
+           sk.num_channels());
+  Eigen::MatrixXd l(nc, f.cols());
+  for (int c = 0; c < nc; ++c) l.row(c) = f.row(6 * (J + c));
+  return l;
+}
+
+double feature_skating(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& features) {
+  SkateSum all;
+  for (const SkateSum& c :
+       foot_skating(sk, io::forward_kinematics(sk, motion), contact_label_rows(sk, features), motion.frame_time)) {
+    all.speed_sum += c.speed_sum;
+    all.frames += c.frames;
+  }
+  return all.mean();
+}
+
 io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
   const Headline h = headline(a);
   using io::json::Value;
@@ -349,6 +359,19 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
     Value re = Value::object();
     for (const auto& [name, v] : hd.reconstruction_error) re.set(name, num(v));
     r.set("reconstruction_error", re);
+  }
+  if (hd.reconstruction_skating.empty()) {
+    r.set("reconstruction_skating", Value());
+  } else {
+    Value rs = Value::object();
+    for (const auto& e : hd.reconstruction_skating) {
+      Value o = Value::object();
+      o.set("output", num(e.output));
+      o.set("source", num(e.source));
+      o.set("ratio", num(ratio(e.output, e.source)));
+      rs.set(e.motion, o);
+    }
+    r.set("reconstruction_skating", rs);
   }
   auto l2 = [&](bool vel) {
     Value o = Value::object();
@@ -446,6 +469,9 @@ std::string report_table(const EvalAccum& a, const EvalHeader& hd) {
   row("pose coverage (%)",
       cell(h.pose_cov, 1) + fmt::format(" (clip frames within {} body heights)", kPoseCoverageThreshold));
   for (const auto& [name, v] : hd.reconstruction_error) row("reconstruction x1e5 " + name, cell(v));
+  for (const auto& e : hd.reconstruction_skating)
+    row("reconstruction skating " + e.motion,
+        cell(e.output) + " m/s (clip " + cell(e.source) + ", ratio " + cell(ratio(e.output, e.source), 2) + ")");
   for (const auto& w : a.windows) {
     const std::string where =
         w.sw.from < 0 ? "centre of " + w.from : fmt::format("{}->{} at {:.1f}", w.from, w.to, w.sw.at);

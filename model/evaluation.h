@@ -125,10 +125,22 @@ struct EvalHeader {
   int64_t samples = 0;
   uint64_t seed = 0;
   std::vector<std::pair<std::string, double>> reconstruction_error;  // per motion (empty: null)
+  // Foot skating (m/s over the contact joints' labelled frames) of each motion's z* reconstruction against
+  // its own contact channel, beside the clip's against its labels: how well the model can plant a foot
+  // at all, before any sampling noise (empty: null; NaN: no labelled frame).
+  struct RecSkating {
+    std::string motion;
+    double output = 0, source = 0;
+  };
+  std::vector<RecSkating> reconstruction_skating;
   double seconds = 0;
 };
 
 io::json::Value report_json(const EvalAccum& a, const EvalHeader& h);
+// The contact labels a feature matrix carries (channel 0 of each contact block), n_c x T.
+Eigen::MatrixXd contact_label_rows(const io::Skeleton& sk, const Eigen::MatrixXd& features);
+// Foot skating of `motion` (on `sk`) against the labels `features` carry, over all its contacts together.
+double feature_skating(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& features);
 // A readable table of the headline numbers.
 std::string report_table(const EvalAccum& a, const EvalHeader& h);
 

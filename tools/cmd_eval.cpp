@@ -283,6 +283,17 @@ int run_eval(const std::vector<std::string>& argv) {
                "[eval] reconstruction of {} has {}x{} values, the motion {}x{}", m.motions[k].name, r.features.rows(),
                r.features.cols(), M.rows(), M.cols());
       hd.reconstruction_error.push_back({m.motions[k].name, (r.features - M).array().square().mean() * 1e5});
+      if (m.motions[k].skeleton.num_contacts() > 0) {
+        // Both decoded as an output is (decode_output), on the skeleton that decoding picks.
+        auto skating = [&](const Eigen::MatrixXd& f) {
+          model::SampleResult s;
+          s.features = f;
+          s.dominant = k;
+          const model::DecodedOutput d = model::decode_output(m, s);
+          return model::feature_skating(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, f);
+        };
+        hd.reconstruction_skating.push_back({m.motions[k].name, skating(r.features), skating(M)});
+      }
     }
     hd.model = file_name(model_path);
     hd.preset = m.options.preset_name();

@@ -1,6 +1,7 @@
 // One evaluation (model/evaluation.h) on a hand-built skeleton: the parts and switches of a map (a ramp's
 // frames belong to no part), an output equal to its source scores 100 % coverage and zero diversity with
-// its own foot skating, batches of any split give the same report, and bad outputs are refused.
+// its own foot skating, batches of any split give the same report, and bad outputs are refused; the
+// skating of a motion against the labels its features carry (feature_skating).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -83,4 +84,32 @@ TEST_CASE("evaluation: an output equal to its source, in any batch split", "[met
   bad = same;
   bad.features.conservativeResize(Eigen::NoChange, 70);
   CHECK_THROWS_WITH(one.add({bad}), Catch::Contains("output has 70 frames"));
+}
+
+TEST_CASE("evaluation: feature_skating is the mean horizontal contact speed over the labelled frames", "[metrics]") {
+  EvalSource s = walker("w", 60, 0.3);
+  const io::Skeleton& sk = s.skeleton;
+  const io::FkResult fk = io::forward_kinematics(sk, s.motion);
+  const int J = sk.num_joints(), foot = sk.contacts[0];
+  auto speed = [&](int t) {
+    const Eigen::Vector3d d = fk.pos(t, foot) - fk.pos(t - 1, foot);
+    return std::hypot(d.x(), d.z()) / s.motion.frame_time;
+  };
+  // Every frame labelled: the mean over frames 1..T-1.
+  Eigen::MatrixXd f = s.features;
+  f.row(6 * J).setOnes();
+  double mean = 0;
+  for (int t = 1; t < 60; ++t) mean += speed(t) / 59.0;
+  CHECK(std::abs(feature_skating(sk, s.motion, f) - mean) < 1e-12);
+  // Only frames 10..19 labelled (0.5 itself is not a contact).
+  f.row(6 * J).setZero();
+  f.row(6 * J).segment(10, 10).setOnes();
+  f(6 * J, 20) = 0.5;
+  mean = 0;
+  for (int t = 10; t < 20; ++t) mean += speed(t) / 10.0;
+  CHECK(std::abs(feature_skating(sk, s.motion, f) - mean) < 1e-12);
+  // No labelled frame: NaN; features of another skeleton: refused.
+  f.row(6 * J).setZero();
+  CHECK(std::isnan(feature_skating(sk, s.motion, f)));
+  CHECK_THROWS_WITH(feature_skating(sk, s.motion, f.topRows(6)), Catch::Contains("[eval] features have 6 channels"));
 }

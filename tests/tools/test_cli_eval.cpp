@@ -37,6 +37,18 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   CHECK(v.at("map").is_null());
   CHECK(v.at("preset").as_string() == "quick");
   CHECK(v.at("reconstruction_error").at("proud").as_number() >= 0);
+  // The reconstruction's skating beside the clip's: the clip's is its own labels' (a few cm/s on Xia).
+  for (const char* k : {"normal", "proud"}) {
+    const json::Value& rs = v.at("reconstruction_skating").at(k);
+    INFO(k);
+    CHECK(rs.at("source").as_number() > 0.005);
+    CHECK(rs.at("source").as_number() < 0.1);
+    if (!rs.at("output").is_null()) {
+      CHECK(rs.at("output").as_number() >= 0);
+      CHECK(std::abs(rs.at("ratio").as_number() - rs.at("output").as_number() / rs.at("source").as_number()) < 1e-9);
+    }
+  }
+  CHECK_THAT(r.out, Catch::Contains("reconstruction skating normal"));
   CHECK(v.at("l2_velocity").at("switches").size() == 2);  // one centre window per motion
   CHECK(v.at("parts").size() == 2);
   CHECK(v.at("parts")[0].at("frames").as_int() == 80);  // 2·T_k frames
@@ -129,6 +141,7 @@ TEST_CASE("cli crossfade and eval --motion --against", "[tools][slow]") {
   CHECK(v.at("samples").as_int() == 1);
   CHECK(v.at("model").is_null());
   CHECK(v.at("reconstruction_error").is_null());
+  CHECK(v.at("reconstruction_skating").is_null());
   // The first part is A itself (up to export rounding): fully covered, near-zero diversity.
   CHECK(v.at("parts")[0].at("coverage_gen2gt").as_number() == 100.0);
   CHECK(v.at("parts")[0].at("global_diversity").as_number() < 1e-3);
