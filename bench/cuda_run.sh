@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One GPU session's work in one call (docs/cuda.md records what each call showed). Runs on the device
+# A whole GPU measurement in one call (docs/cuda.md has today's numbers). Runs on the device
 # machine inside the carry folder that bench/cuda_pack.sh filled (this script is copied there):
 #   cd .devcarry && bash cuda_run.sh
 # Parts, chosen by STEPS (default "parity sanitize train demo bench"):
