@@ -18,20 +18,22 @@
 #include "kernels/check.h"
 #include "support/cli.h"
 #include "support/data.h"
+#include "support/files.h"
 
 using namespace sb;
 using io::json::Value;
 
-namespace {
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const sb::Error& e) {
-    return e.message();
+// The Blender exports beside the shared BVH folder (../shared/data/blender-exports/xia): the test
+// returns with a warning when they are missing, and fails under CI=true.
+#define SB_REQUIRE_BLENDER_EXPORTS(dir, data)                        \
+  const std::string dir = (data) + "/../blender-exports/xia";        \
+  if (!test::is_directory(dir)) {                                    \
+    if (test::in_ci()) FAIL("CI=true but " << dir << " is missing"); \
+    WARN("skipped: " << dir << " is missing");                       \
+    return;                                                          \
   }
-  return "no error";
-}
+
+namespace {
 
 // Largest distance between the two files' joints over all frames (file units of the BVH).
 double max_world_gap(const io::BvhData& a, const io::BvhData& b) {
@@ -268,11 +270,11 @@ TEST_CASE("scene: several skeletons and takes are chosen by --skeleton / --take 
   b = io::read_scene(p, {"", "1"}, &info);  // by index
   CHECK_THAT(info.take, Catch::StartsWith("run"));
   CHECK(b.frames == 5);
-  CHECK_THAT(error_of([&] {
+  CHECK_THAT(test::error_of([&] {
                io::read_scene(p, {"", "jump"});
              }),
              Catch::Contains("[scene] " + p + ": no take 'jump'") && Catch::Contains("'Armature|walk', 'run'"));
-  CHECK_THAT(error_of([&] {
+  CHECK_THAT(test::error_of([&] {
                io::read_scene(p, {"Tail", ""});
              }),
              Catch::Contains("no skeleton 'Tail'") && Catch::Contains("Prop (1 joints)"));
@@ -280,14 +282,15 @@ TEST_CASE("scene: several skeletons and takes are chosen by --skeleton / --take 
 
 TEST_CASE("scene: bad scene files are scene errors naming the file", "[io]") {
   const std::string d = test::temp_dir();
-  CHECK_THAT(error_of([&] { io::read_scene(d + "/none.fbx"); }),
+  CHECK_THAT(test::error_of([&] { io::read_scene(d + "/none.fbx"); }),
              Catch::StartsWith("[scene] " + d + "/none.fbx: cannot open"));
   std::ofstream(d + "/junk.fbx") << "this is not an FBX file\n";
-  CHECK_THAT(error_of([&] { io::read_scene(d + "/junk.fbx"); }),
+  CHECK_THAT(test::error_of([&] { io::read_scene(d + "/junk.fbx"); }),
              Catch::StartsWith("[scene] " + d + "/junk.fbx: Assimp cannot read it"));
   std::ofstream(d + "/empty.glb");
-  CHECK_THAT(error_of([&] { io::read_scene(d + "/empty.glb"); }), Catch::StartsWith("[scene] " + d + "/empty.glb: "));
-  CHECK_THAT(error_of([&] { io::load_clip(d + "/junk.fbx"); }), Catch::StartsWith("[scene] "));  // dispatch
+  CHECK_THAT(test::error_of([&] { io::read_scene(d + "/empty.glb"); }),
+             Catch::StartsWith("[scene] " + d + "/empty.glb: "));
+  CHECK_THAT(test::error_of([&] { io::load_clip(d + "/junk.fbx"); }), Catch::StartsWith("[scene] "));  // dispatch
   CHECK(io::is_scene_path("a/Walk.FBX"));
   CHECK(io::is_scene_path("x.glb"));
   CHECK(io::is_scene_path("x.gltf"));
@@ -298,12 +301,7 @@ TEST_CASE("scene: bad scene files are scene errors naming the file", "[io]") {
 
 TEST_CASE("scene: Xia FBX and GLB from Blender give the BVH's joints and world positions", "[io]") {
   SB_REQUIRE_DATA(data);
-  const std::string dir = data + "/../blender-exports/xia";
-  if (!test::is_directory(dir)) {
-    if (test::in_ci()) FAIL("CI=true but " << dir << " is missing");
-    WARN("skipped: " << dir << " is missing");
-    return;
-  }
+  SB_REQUIRE_BLENDER_EXPORTS(dir, data);
   for (const char* clip : {"normal", "proud"}) {
     const io::BvhData bvh = io::read_bvh(data + "/ganimator/Xia/" + clip + ".bvh");
     for (const char* ext : {".fbx", ".glb"}) {
@@ -387,12 +385,7 @@ TEST_CASE("scene: Assimp's test models load or fail with a scene message naming 
 
 TEST_CASE("cli scene: inspect an FBX, train a tiny model on the Xia FBX pair and blend", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
-  const std::string dir = data + "/../blender-exports/xia";
-  if (!test::is_directory(dir)) {
-    if (test::in_ci()) FAIL("CI=true but " << dir << " is missing");
-    WARN("skipped: " << dir << " is missing");
-    return;
-  }
+  SB_REQUIRE_BLENDER_EXPORTS(dir, data);
   auto r = test::run_cli("inspect " + dir + "/normal.fbx");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("takes       1: read normal|normal (360 frames at 120 fps)") &&

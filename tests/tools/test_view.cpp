@@ -200,6 +200,14 @@ std::string bandai_clip(const std::string& data, const std::string& name) {
   return io::path_exists(p) ? p : "";
 }
 
+// The shared Bandai walk, or the test returns with a warning.
+#define SB_REQUIRE_BANDAI_WALK(walk, data)                                             \
+  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");         \
+  if (walk.empty()) {                                                                  \
+    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << (data)); \
+    return;                                                                            \
+  }
+
 std::string motions_entry(const std::string& name, const std::string& bvh_path) {
   const io::BvhData b = io::read_bvh(bvh_path);
   return name + ":" + std::to_string(b.skeleton.joints.size()) + ":" + std::to_string(b.frames);
@@ -435,11 +443,7 @@ TEST_CASE("viewer: a Bandai figure fills at least a third of every sheet cell, u
           "[viewer][slow]") {
   SB_REQUIRE_DATA(data);
   SB_REQUIRE_VIEWER();
-  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
-  if (walk.empty()) {
-    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
-    return;
-  }
+  SB_REQUIRE_BANDAI_WALK(walk, data);
   const std::string d = temp_dir();
   REQUIRE(run_cli("view " + walk + " -o " + d + "/w.html").rc == 0);
   // The page leaves out the joints skelblend's loader collapses above the moving root (joint_Root).
@@ -475,11 +479,7 @@ TEST_CASE("viewer: a Bandai figure fills at least a third of every sheet cell, u
 TEST_CASE("viewer: two motions that end 20 m apart are both visible in every sheet cell", "[viewer][slow]") {
   SB_REQUIRE_DATA(data);
   SB_REQUIRE_VIEWER();
-  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
-  if (walk.empty()) {
-    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
-    return;
-  }
+  SB_REQUIRE_BANDAI_WALK(walk, data);
   const std::string d = temp_dir();
   // The same walk with its hips sliding sideways to 20 m (2000 cm; Hips Xposition is value 6 of a frame).
   write_shifted(walk, d + "/apart.bvh", 6, [](int t, int frames) { return 2000.0 * t / (frames - 1); });
@@ -516,11 +516,7 @@ TEST_CASE("viewer: the quality plot marks the frames whose jerk exceeds the sour
           "[viewer][slow]") {
   SB_REQUIRE_DATA(data);
   SB_REQUIRE_VIEWER();
-  const std::string walk = bandai_clip(data, "dataset-1_walk_normal_001.bvh");
-  if (walk.empty()) {
-    WARN("skipped: no bandai-namco-1/dataset-1_walk_normal_001.bvh under " << data);
-    return;
-  }
+  SB_REQUIRE_BANDAI_WALK(walk, data);
   const std::string d = temp_dir();
   // A pop: the hips 6 cm up at frame 100 only (Hips Yposition is value 7), beside a one-segment sidecar.
   write_shifted(walk, d + "/pop.bvh", 7, [](int t, int) { return t == 100 ? 6.0 : 0.0; });
