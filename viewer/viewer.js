@@ -438,10 +438,11 @@ function qualityMarks(m) {
 
 // The eval's curves of each motion with quality data (model/motion_metrics.h, computed by skelblend and
 // embedded), in the motions' colours over the page's frame axis; under them one row of marks per motion.
-function drawQuality(ctx, x0, y0, w, shown, frames, meta, cursor) {
+function drawQuality(ctx, x0, y0, w, shown, frames, frameTime, meta, cursor) {
   const rows = [['L2 velocity, mm/frame', 'velocity'], ['L2 acceleration, mm/frame', 'acceleration'],
     ['peak jerk, mm/frame\u00b3 (dashed: sources\u2019 99th percentile)', 'jerk']];
-  const xOf = (m, i) => x0 + ((i * m.quality.frame_time) / m.frameTime + 0.5) / frames * w;
+  // A curve's sample i is at time i x its frame time; the axis is the page's frames (frameTime each).
+  const xOf = (m, i) => x0 + ((i * m.quality.frame_time) / frameTime + 0.5) / frames * w;
   ctx.fillStyle = '#20242c';
   ctx.fillRect(x0, y0, w, qualityHeight(shown.length));
   rows.forEach(([label, key], r) => {
@@ -578,9 +579,13 @@ function main() {
   if (blend) body.dataset.blend = `${blend.frames}:${blend.motions}:${blend.switches.map((s) => s.at).join(',')}`;
   if (contacts) body.dataset.contacts = motions[0].contactMeshes.map((c) => c.bone.name).join(',');
 
-  const frames = Math.max(...motions.map((m) => m.frames));
+  // One clock: the page's frames are the first motion's (the output, whose timeline and marks they index);
+  // every other motion shows its frame nearest the same time, so a clip of another rate (a 120 fps source
+  // beside a 30 fps blend) plays at its own speed, and a shorter motion holds its last frame.
   const frameTime = motions[0].frameTime;
-  const poseAll = (f) => motions.forEach((m) => { m.pose(f); m.place(f); });
+  const ownFrame = (m, f) => Math.round((f * frameTime) / m.frameTime);
+  const frames = Math.max(...motions.map((m) => Math.round(((m.frames - 1) * m.frameTime) / frameTime) + 1));
+  const poseAll = (f) => motions.forEach((m) => { const g = ownFrame(m, f); m.pose(g); m.place(g); });
   // Where the motions go: the roots over sampled frames (a shorter motion holds its last frame). They
   // drift apart when two roots' offset changes by more than a body height from the start's.
   const samples = Array.from({ length: Math.min(frames, 120) }, (_, k) =>
@@ -764,7 +769,7 @@ function main() {
       drawTimeline(ctx, 0, y, SW, blend, contacts, colorOf, null, picks);
       y += timelineH;
     }
-    if (shownQuality.length) drawQuality(ctx, 0, y, SW, shownQuality, frames, data.quality, null);
+    if (shownQuality.length) drawQuality(ctx, 0, y, SW, shownQuality, frames, frameTime, data.quality, null);
     body.dataset.frame = picks.join(',');
     body.dataset.feet = feetPicks.map((p) => p.frame).join(',');
     body.dataset.layout = modeName(mode);
@@ -864,7 +869,7 @@ function main() {
     scrub.value = String(f);
     frameLabel.textContent = `frame ${f} / ${frames - 1}`;
     if (tlCtx) drawTimeline(tlCtx, 0, 0, tl.width, blend, contacts, colorOf, f, []);
-    if (qCtx) drawQuality(qCtx, 0, 0, qc.width, shownQuality, frames, data.quality, f);
+    if (qCtx) drawQuality(qCtx, 0, 0, qc.width, shownQuality, frames, frameTime, data.quality, f);
     return f;
   };
   const seek = (f) => { current = Math.max(0, Math.min(frames - 1, f)); render(); };
