@@ -1,5 +1,6 @@
 // Decoding, foot fix, export and the sidecar of one inference output, in memory (api/output.h).
 #include "api/output.h"
+#include "base/text.h"
 
 #include <cmath>
 
@@ -27,10 +28,7 @@ std::string fixed6(double v) {
 
 }  // namespace
 
-std::string base_name(const std::string& p) {
-  const auto slash = p.find_last_of('/');
-  return slash == std::string::npos ? p : p.substr(slash + 1);
-}
+using text::base_name;
 
 double training_jerk_p99(const model::Model& m) {
   const model::Settings st(m.options);

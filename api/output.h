@@ -59,7 +59,4 @@ struct SidecarFiles {
 std::string sidecar_json(const model::Model& m, const model::SampleResult& r, const BuiltOutput& b,
                          const OutputRecord& rec, const SidecarFiles& files);
 
-// The file of a path without its directories.
-std::string base_name(const std::string& p);
-
 }  // namespace sb::api

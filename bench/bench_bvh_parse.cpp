@@ -25,7 +25,7 @@
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/scene_reader.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 using namespace sb::io;
 

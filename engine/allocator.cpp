@@ -13,7 +13,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #if defined(__SANITIZE_ADDRESS__)
 #include <sanitizer/asan_interface.h>
 #define SB_POISON(p, n) ASAN_POISON_MEMORY_REGION(p, n)

@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "engine/allocator.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb {
 

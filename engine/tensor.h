@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "engine/dtype.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb {
 

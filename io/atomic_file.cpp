@@ -3,6 +3,7 @@
 // and commit survives, a failing member leaves none of its set, non-regular targets are refused, stale
 // temps of dead processes are removed and others kept) and tests/io/test_checkpoint.cpp.
 #include "io/atomic_file.h"
+#include "base/text.h"
 
 #include <dirent.h>
 #include <fcntl.h>
@@ -18,9 +19,9 @@
 #include <cstring>
 #include <set>
 
+#include "base/check.h"
 #include "io/input_file.h"
 #include "io/run_journal.h"
-#include "kernels/check.h"
 
 namespace sb::io {
 namespace {
@@ -35,10 +36,7 @@ std::string parent_dir(const std::string& path) {
   return path.substr(0, slash);
 }
 
-std::string base_name(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? path : path.substr(slash + 1);
-}
+using text::base_name;
 
 void fsync_dir(const std::string& path) {
   // Persists the directory entries. Some file systems refuse fsync on a directory (EINVAL): the files are

@@ -19,7 +19,7 @@
 #include "io/bvh.h"
 #include "io/input_file.h"
 #include "io/limits.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

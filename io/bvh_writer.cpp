@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "io/bvh.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

@@ -9,7 +9,7 @@
 
 #include "io/limits.h"
 #include "io/units.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

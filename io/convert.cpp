@@ -7,7 +7,7 @@
 
 #include "io/contacts.h"
 #include "io/features.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

@@ -2,7 +2,7 @@
 // Checked by tests/io/test_features.cpp.
 #include "io/features.h"
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

@@ -2,7 +2,7 @@
 // Checked by tests/io/test_fk_contacts.cpp.
 #include "io/fk.h"
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

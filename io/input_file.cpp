@@ -12,7 +12,7 @@
 #include <cstring>
 
 #include "io/run_journal.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 namespace {

@@ -17,7 +17,7 @@
 #include <cmath>
 #include <unordered_set>
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io::json {
 

@@ -1,7 +1,7 @@
 // The shared limits' checks (io/limits.h).
 #include "io/limits.h"
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io::limits {
 

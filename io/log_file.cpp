@@ -11,7 +11,7 @@
 #include "io/atomic_file.h"
 #include "io/input_file.h"
 #include "io/run_journal.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 namespace {

@@ -18,7 +18,7 @@
 #include "io/input_file.h"
 #include "io/limits.h"
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 

@@ -2,12 +2,13 @@
 // rules (1)-(4)). Checked by tests/io/test_families.cpp: mixamo24's parents list, the family, kept-joint
 // count and contacts of every shared file, explicit-family errors.
 #include "io/skeleton_family.h"
+#include "base/text.h"
 
 #include <algorithm>
 #include <cctype>
 #include <numeric>
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::io {
 
@@ -26,10 +27,7 @@ std::vector<std::string> cat(std::initializer_list<std::vector<std::string>> lis
   return out;
 }
 
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
+using text::lower;
 
 bool ends_with(const std::string& s, const std::string& suf) {
   return s.size() >= suf.size() && s.compare(s.size() - suf.size(), suf.size(), suf) == 0;

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::model {
 

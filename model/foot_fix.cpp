@@ -15,7 +15,7 @@
 #include "engine/ops.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/kinematics.h"
 
 namespace sb::model {

@@ -17,7 +17,7 @@
 #include <numeric>
 
 #include "io/fk.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/foot_fix.h"
 #include "model/motion_metrics.h"
 #include "model/pose_distance.h"

@@ -4,6 +4,7 @@
 // Weights are computed in double and rounded to float only in the encoded buffer. Checked by
 // tests/model/test_idmap.cpp.
 #include "model/idmap.h"
+#include "base/text.h"
 
 #include <algorithm>
 #include <charconv>
@@ -13,8 +14,8 @@
 #include <functional>
 #include <sstream>
 
+#include "base/check.h"
 #include "io/input_file.h"
-#include "kernels/check.h"
 
 namespace sb::model {
 
@@ -54,19 +55,8 @@ struct Item {
   std::string label;
 };
 
-std::string trim(const std::string& s) {
-  const char* ws = " \t\r\n";
-  const size_t a = s.find_first_not_of(ws);
-  if (a == std::string::npos) return "";
-  const size_t b = s.find_last_not_of(ws);
-  return s.substr(a, b - a + 1);
-}
-
-std::string lower(std::string s) {
-  for (char& c : s)
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  return s;
-}
+using text::lower;
+using text::trim;
 
 bool all_digits(const std::string& s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::model {
 

@@ -11,7 +11,7 @@
 #include "io/json.h"
 #include "io/limits.h"
 #include "io/motion.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/gan.h"
 #include "model/options.h"
 

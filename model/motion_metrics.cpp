@@ -1,22 +1,20 @@
 // Kinematic metrics of SPEC §10 (model/motion_metrics.h).
 #include "model/motion_metrics.h"
+#include "base/text.h"
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <limits>
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::model {
 
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
+using text::lower;
 bool is_ancestor(const io::Skeleton& sk, int a, int j) {
   for (int p = sk.parents[j]; p >= 0; p = sk.parents[p])
     if (p == a) return true;

@@ -3,6 +3,7 @@
 // settings compare and store equal; what a spec allows, as text; "did you mean" suggestions.
 // Checked by tests/model/test_options.cpp.
 #include "model/option_values.h"
+#include "base/text.h"
 
 #include <algorithm>
 #include <cctype>
@@ -13,7 +14,7 @@
 #include <limits>
 #include <set>
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::model {
 
@@ -72,10 +73,7 @@ bool parse_real(const std::string& s, double* out) {
   return true;
 }
 
-std::string trim(const std::string& s) {
-  size_t b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
-  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
-}
+std::string trim(const std::string& s) { return text::trim(s, " \t"); }
 
 std::vector<std::string> split_commas(const std::string& s) {
   std::vector<std::string> out;

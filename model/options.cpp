@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <map>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/option_values.h"
 
 namespace sb::model {

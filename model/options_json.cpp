@@ -2,7 +2,7 @@
 // values; reading is as strict as --set. Checked by tests/model/test_options.cpp.
 #include <string>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/option_values.h"
 #include "model/options.h"
 

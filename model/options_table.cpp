@@ -7,7 +7,7 @@
 
 #include "io/limits.h"
 #include "io/skeleton_family.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/option_values.h"
 #include "model/options.h"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/crossfade.h"
 
 namespace sb::model {

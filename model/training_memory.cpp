@@ -10,7 +10,7 @@
 
 #include "engine/cuda_graph.h"
 #include "io/pyramid.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/network_config.h"
 #include "model/topology.h"
 

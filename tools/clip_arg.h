@@ -10,7 +10,7 @@
 #include <string>
 
 #include "io/clip.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/training_set.h"
 
 namespace sb::cli {

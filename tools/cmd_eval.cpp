@@ -13,6 +13,7 @@
 
 #include "api/output.h"
 #include "api/session.h"
+#include "base/text.h"
 #include "io/atomic_file.h"
 #include "io/contacts.h"
 #include "io/features.h"
@@ -43,10 +44,7 @@ size_t batch_size(int64_t frames, const std::vector<model::EvalSource>& sources)
   return static_cast<size_t>(std::clamp(kTableBytes / per_sample, 1.0, static_cast<double>(kBatch)));
 }
 
-std::string file_name(const std::string& p) {
-  const size_t s = p.find_last_of('/');
-  return s == std::string::npos ? p : p.substr(s + 1);
-}
+using text::base_name;
 
 // A loaded BVH as an evaluation source: FK contact labels in its contact blocks.
 model::EvalSource source_from_clip(const io::Clip& c, const std::string& name) {
@@ -186,7 +184,7 @@ int run_eval(const std::vector<std::string>& argv) {
     ev.add({model::EvalOutput{self.features, out.motion}});
     acc = ev.finish();
     hd.samples = 1;
-    title = file_name(*motion) + " against " + fmt::format("{}", fmt::join(names, ", "));
+    title = base_name(*motion) + " against " + fmt::format("{}", fmt::join(names, ", "));
   } else {
     // ---- a model's raw generator output --------------------------------------------------------
     if (pos.size() != 1)
@@ -295,11 +293,11 @@ int run_eval(const std::vector<std::string>& argv) {
         hd.reconstruction_skating.push_back({m.motions[k].name, skating(r.features), skating(M)});
       }
     }
-    hd.model = file_name(model_path);
+    hd.model = base_name(model_path);
     hd.preset = m.options.preset_name();
     hd.samples = n;
     hd.seed = sd;
-    title = file_name(model_path) + (map_arg ? " blend " + hd.map : std::string(" variations of ") + m.motions[0].name);
+    title = base_name(model_path) + (map_arg ? " blend " + hd.map : std::string(" variations of ") + m.motions[0].name);
   }
   hd.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   io::json::Value report = model::report_json(acc, hd);

@@ -1,5 +1,6 @@
 // The viewer page builder and the headless Chromium runner (tools/view_page.h, docs/viewer.md).
 #include "tools/view_page.h"
+#include "base/text.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -17,6 +18,7 @@
 #include <filesystem>
 #include <regex>
 
+#include "base/check.h"
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/clip.h"
@@ -24,7 +26,6 @@
 #include "io/fk.h"
 #include "io/json.h"
 #include "io/run_journal.h"
-#include "kernels/check.h"
 #include "model/idmap.h"
 #include "model/motion_metrics.h"
 #include "tools/cli.h"
@@ -47,10 +48,7 @@ std::string read_text(const std::string& path, const char* who) {
   return std::string(b.begin(), b.end());
 }
 
-std::string base_name(const std::string& p) {
-  const auto slash = p.find_last_of('/');
-  return slash == std::string::npos ? p : p.substr(slash + 1);
-}
+using text::base_name;
 
 std::string stem_of(const std::string& p) {
   std::string b = base_name(p);

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cpu/tiles.h"
 
 namespace sb::kern {

@@ -5,7 +5,7 @@
 #include <Eigen/Dense>
 #include <cstring>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/index_linalg.h"
 #include "kernels/parallel.h"
 

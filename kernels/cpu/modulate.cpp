@@ -12,7 +12,7 @@
 
 #include <cmath>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {

@@ -4,7 +4,7 @@
 // Checked by tests/kernels/test_pad.cpp (naive loops, naive scatter, dot-product identity).
 #include "kernels/pad.h"
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/parallel.h"
 
 namespace sb::kern {

@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/parallel.h"
 #include "kernels/philox_core.h"
 

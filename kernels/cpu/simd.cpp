@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::kern::cpu {
 

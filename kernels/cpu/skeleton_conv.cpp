@@ -29,7 +29,7 @@
 #include <cstring>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cpu/tiles.h"
 #include "kernels/parallel.h"
 #if defined(__x86_64__) || defined(__i386__)

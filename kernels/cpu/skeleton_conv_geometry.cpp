@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/skeleton_conv.h"
 
 namespace sb::kern {

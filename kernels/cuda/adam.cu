@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "kernels/adam.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/common.cuh"
 
 namespace sb::kern::gpu {

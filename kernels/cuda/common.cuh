@@ -10,7 +10,7 @@
 
 #include <cstdint>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/profile.h"
 #include "kernels/segments.h"
 

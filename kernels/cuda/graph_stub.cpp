@@ -1,6 +1,6 @@
 // Linked in CPU-only builds in place of kernels/cuda/graph.cu: capture and replay throw
 // "[cuda_graph] has no CUDA build"; nothing is ever being captured.
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/graph.h"
 
 namespace sb::cuda {

@@ -6,7 +6,7 @@
 #include <mutex>
 #include <utility>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/graph.h"
 #include "kernels/cuda/profile.h"
 

@@ -1,7 +1,7 @@
 // Linked in CPU-only builds in place of kernels/cuda/profile.cu: there are no kernels to time, so
 // start() throws "[profile] has no CUDA build"; phase scopes still nest (the trainer names its steps
 // either way).
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/profile.h"
 
 namespace sb::cuda::profile {

@@ -2,7 +2,7 @@
 // Kernel families live beside it (one .cu per family, each next to the name of its CPU reference).
 #include <cuda_runtime.h>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/cuda/graph.h"
 #include "kernels/cuda_backend.h"
 

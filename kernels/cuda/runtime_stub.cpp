@@ -2,7 +2,7 @@
 // "[op] has no CUDA build" so a CUDA tensor fails loudly, never silently.
 #include "kernels/cuda_backend.h"
 
-#include "kernels/check.h"
+#include "base/check.h"
 
 namespace sb::cuda {
 

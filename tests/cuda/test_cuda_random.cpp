@@ -13,7 +13,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/random.h"
 
 #include "support/parity.h"

@@ -17,7 +17,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 

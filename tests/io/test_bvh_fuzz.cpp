@@ -13,7 +13,7 @@
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/features.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "support/data.h"
 
 using namespace sb::io;

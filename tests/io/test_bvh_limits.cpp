@@ -14,7 +14,7 @@
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/limits.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "support/cli.h"
 #include "support/files.h"
 

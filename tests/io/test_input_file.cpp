@@ -11,7 +11,7 @@
 #include "io/bvh.h"
 #include "io/checkpoint.h"
 #include "io/input_file.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/idmap.h"
 #include "support/cli.h"
 #include "support/data.h"

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "io/json.h"
-#include "kernels/check.h"
+#include "base/check.h"
 
 using namespace sb;
 

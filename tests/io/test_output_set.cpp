@@ -13,7 +13,7 @@
 #include <functional>
 
 #include "io/atomic_file.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "support/cli.h"
 #include "support/files.h"
 

@@ -15,7 +15,7 @@
 #include "io/fk.h"
 #include "io/json.h"
 #include "io/scene_reader.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "support/cli.h"
 #include "support/data.h"
 #include "support/files.h"

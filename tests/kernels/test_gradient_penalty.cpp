@@ -8,7 +8,7 @@
 #include <cmath>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/gradient_penalty.h"
 
 #include "support/kernel_test.h"

@@ -10,7 +10,7 @@
 #include <limits>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/index_linalg.h"
 
 #include "support/kernel_test.h"

@@ -16,7 +16,7 @@
 #include <omp.h>
 #endif
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
 #include "support/kernel_test.h"

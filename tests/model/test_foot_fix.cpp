@@ -15,7 +15,7 @@
 #include "io/contacts.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/foot_fix.h"
 #include "tests/support/data.h"
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/idmap.h"
 
 using namespace sb::model;

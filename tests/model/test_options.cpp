@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/options.h"
 #include "model/settings.h"
 

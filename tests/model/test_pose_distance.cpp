@@ -10,7 +10,7 @@
 
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/pose_distance.h"
 
 using namespace sb;

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/check.h"
+#include "base/check.h"
 #include "model/topology.h"
 
 using namespace sb::model;

@@ -1,6 +1,6 @@
 // The one error type of skelblend: every layer throws sb::Error, whose message starts with
 // "[op_or_module]" so the user sees who complained; the source file and line of the throw travel with
-// it. Thrown through SB_CHECK / SB_FAIL (kernels/check.h). Checked by every test that expects an error
+// it. Thrown through SB_CHECK / SB_FAIL (base/check.h). Checked by every test that expects an error
 // message (CHECK_THROWS_WITH ... "[op]").
 #pragma once
 #include <stdexcept>

@@ -1,10 +1,10 @@
 // The check macros of skelblend: SB_CHECK(cond, "[op] expected {}, got {}", a, b) and SB_FAIL(...) throw
-// sb::Error (kernels/error.h) with a fmt-formatted message and the source file and line; message()
+// sb::Error (base/error.h) with a fmt-formatted message and the source file and line; message()
 // keeps the user-facing one-liner.
 #pragma once
 #include <fmt/format.h>
 
-#include "kernels/error.h"
+#include "base/error.h"
 
 // SB_CHECK(cond, "[op] expected {}, got {}", a, b): throws sb::Error carrying file and line.
 #define SB_CHECK(cond, ...)                                                         \

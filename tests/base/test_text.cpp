@@ -1,0 +1,28 @@
+// The shared text helpers (base/text.h): ASCII-only lower case, trimming with the default and a given
+// set of characters, and a path's last component.
+#include <catch2/catch.hpp>
+
+#include "base/text.h"
+
+using namespace sb;
+
+TEST_CASE("text: lower changes A-Z only", "[base]") {
+  CHECK(text::lower("LeftToeBase_01") == "lefttoebase_01");
+  CHECK(text::lower("") == "");
+  CHECK(text::lower("\xC3\x84rm") == "\xC3\x84rm");  // UTF-8 bytes untouched
+}
+
+TEST_CASE("text: trim strips the given characters at both ends only", "[base]") {
+  CHECK(text::trim("  a b \t\r\n") == "a b");
+  CHECK(text::trim(" \t\n ") == "");
+  CHECK(text::trim("") == "");
+  CHECK(text::trim(" x\n", " \t") == "x\n");  // option values trim space and tab only
+  CHECK(text::trim("x") == "x");
+}
+
+TEST_CASE("text: base_name is the last path component", "[base]") {
+  CHECK(text::base_name("dir/sub/a.bvh") == "a.bvh");
+  CHECK(text::base_name("a.bvh") == "a.bvh");
+  CHECK(text::base_name("dir/") == "");
+  CHECK(text::base_name("/a") == "a");
+}
