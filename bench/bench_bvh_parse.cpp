@@ -22,10 +22,10 @@
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 
+#include "base/check.h"
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/scene_reader.h"
-#include "base/check.h"
 
 using namespace sb::io;
 

@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "engine/allocator.h"
 #include "base/check.h"
+#include "engine/allocator.h"
 
 namespace sb {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/dtype.h"
 #include "base/check.h"
+#include "engine/dtype.h"
 
 namespace sb {
 

@@ -16,10 +16,10 @@
 #include <cstdio>
 #include <functional>
 
+#include "base/check.h"
 #include "io/bvh.h"
 #include "io/input_file.h"
 #include "io/limits.h"
-#include "base/check.h"
 
 namespace sb::io {
 

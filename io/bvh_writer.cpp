@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "io/bvh.h"
 #include "base/check.h"
+#include "io/bvh.h"
 
 namespace sb::io {
 

@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/check.h"
 #include "io/limits.h"
 #include "io/units.h"
-#include "base/check.h"
 
 namespace sb::io {
 
@@ -89,8 +89,6 @@ SourceAnalysis analyse_source(const BvhData& b, const Eigen::Matrix3d& up) {
   for (int k = 0; k < n; ++k) v.median_height.push_back(median(heights[k]));
   return a;
 }
-
-namespace {}  // namespace
 
 // stream_clip on `full`; with `owned` (== &full) the frames are trimmed in place instead of copied (no
 // second copy of the file's numbers is ever held).

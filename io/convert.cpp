@@ -5,9 +5,9 @@
 
 #include <algorithm>
 
+#include "base/check.h"
 #include "io/contacts.h"
 #include "io/features.h"
-#include "base/check.h"
 
 namespace sb::io {
 

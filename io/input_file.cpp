@@ -11,8 +11,8 @@
 #include <cerrno>
 #include <cstring>
 
-#include "io/run_journal.h"
 #include "base/check.h"
+#include "io/run_journal.h"
 
 namespace sb::io {
 namespace {

@@ -8,10 +8,10 @@
 #include <cerrno>
 #include <cstring>
 
+#include "base/check.h"
 #include "io/atomic_file.h"
 #include "io/input_file.h"
 #include "io/run_journal.h"
-#include "base/check.h"
 
 namespace sb::io {
 namespace {

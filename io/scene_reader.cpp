@@ -15,10 +15,10 @@
 #include <cmath>
 #include <map>
 
+#include "base/check.h"
 #include "io/input_file.h"
 #include "io/limits.h"
 #include "io/rotations.h"
-#include "base/check.h"
 
 namespace sb::io {
 

@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "io/rotations.h"
 #include "base/check.h"
+#include "io/rotations.h"
 
 namespace sb::model {
 

@@ -10,12 +10,12 @@
 #include <omp.h>
 #endif
 
+#include "base/check.h"
 #include "engine/adam.h"
 #include "engine/autograd.h"
 #include "engine/ops.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "base/check.h"
 #include "model/kinematics.h"
 
 namespace sb::model {

@@ -16,8 +16,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "io/fk.h"
 #include "base/check.h"
+#include "io/fk.h"
 #include "model/foot_fix.h"
 #include "model/motion_metrics.h"
 #include "model/pose_distance.h"

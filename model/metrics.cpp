@@ -5,8 +5,8 @@
 #include <cmath>
 #include <limits>
 
-#include "io/rotations.h"
 #include "base/check.h"
+#include "io/rotations.h"
 
 namespace sb::model {
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <utility>
 
+#include "base/check.h"
 #include "io/json.h"
 #include "io/limits.h"
 #include "io/motion.h"
-#include "base/check.h"
 #include "model/gan.h"
 #include "model/options.h"
 
@@ -25,7 +25,7 @@ inline constexpr int kMaxSourceJoints = io::limits::kMaxSourceJoints;  // joints
 inline constexpr int kMaxContacts = io::limits::kMaxContacts;          // n_c
 inline constexpr int kMaxMotions = io::limits::kMaxMotions;            // K
 inline constexpr int kMaxStages = 64;                                  // S
-inline constexpr int64_t kMaxDenseWeights = int64_t(1) << 28;  // floats the networks may hold (1 GiB)
+inline constexpr int64_t kMaxDenseWeights = int64_t(1) << 28;          // floats the networks may hold (1 GiB)
 
 // One entry of one file, for messages.
 struct Where {

@@ -5,9 +5,9 @@
 #include <limits>
 #include <map>
 
+#include "base/check.h"
 #include "io/limits.h"
 #include "io/skeleton_family.h"
-#include "base/check.h"
 #include "model/option_values.h"
 #include "model/options.h"
 

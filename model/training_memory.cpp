@@ -8,9 +8,9 @@
 #include <limits>
 #include <sstream>
 
+#include "base/check.h"
 #include "engine/cuda_graph.h"
 #include "io/pyramid.h"
-#include "base/check.h"
 #include "model/network_config.h"
 #include "model/topology.h"
 

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <string>
 
-#include "io/clip.h"
 #include "base/check.h"
+#include "io/clip.h"
 #include "model/training_set.h"
 
 namespace sb::cli {

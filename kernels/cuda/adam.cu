@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdint>
 
-#include "kernels/adam.h"
 #include "base/check.h"
+#include "kernels/adam.h"
 #include "kernels/cuda/common.cuh"
 
 namespace sb::kern::gpu {

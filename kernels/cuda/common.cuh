@@ -22,9 +22,9 @@
   } while (0)
 // After a <<<...>>> launch: a bad configuration or an earlier asynchronous fault surfaces here; while the
 // kernel profile is on (kernels/cuda/profile.h), the launch is also timed.
-#define SB_CUDA_LAUNCH(op)                                                      \
-  do {                                                                          \
-    SB_CUDA_CHECK(op, cudaGetLastError());                                      \
+#define SB_CUDA_LAUNCH(op)                                                       \
+  do {                                                                           \
+    SB_CUDA_CHECK(op, cudaGetLastError());                                       \
     if (::sb::cuda::profile::g_on) ::sb::cuda::profile::on_launch(__FILE__, op); \
   } while (0)
 

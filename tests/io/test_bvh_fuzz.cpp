@@ -9,11 +9,11 @@
 #include <random>
 #include <sstream>
 
+#include "base/check.h"
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/features.h"
-#include "base/check.h"
 #include "support/data.h"
 
 using namespace sb::io;

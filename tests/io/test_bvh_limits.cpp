@@ -11,10 +11,10 @@
 #include <fstream>
 #include <string>
 
+#include "base/check.h"
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/limits.h"
-#include "base/check.h"
 #include "support/cli.h"
 #include "support/files.h"
 

@@ -7,11 +7,11 @@
 #include <catch2/catch.hpp>
 #include <functional>
 
+#include "base/check.h"
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/checkpoint.h"
 #include "io/input_file.h"
-#include "base/check.h"
 #include "model/idmap.h"
 #include "support/cli.h"
 #include "support/data.h"

@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
-#include "io/json.h"
 #include "base/check.h"
+#include "io/json.h"
 
 using namespace sb;
 

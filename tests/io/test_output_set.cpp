@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <functional>
 
-#include "io/atomic_file.h"
 #include "base/check.h"
+#include "io/atomic_file.h"
 #include "support/cli.h"
 #include "support/files.h"
 

@@ -10,12 +10,12 @@
 #include <fstream>
 #include <functional>
 
+#include "base/check.h"
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/fk.h"
 #include "io/json.h"
 #include "io/scene_reader.h"
-#include "base/check.h"
 #include "support/cli.h"
 #include "support/data.h"
 #include "support/files.h"

@@ -9,13 +9,13 @@
 #include <cmath>
 #include <vector>
 
+#include "base/check.h"
 #include "engine/autograd.h"
 #include "engine/ops.h"
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "base/check.h"
 #include "model/foot_fix.h"
 #include "tests/support/data.h"
 

@@ -9,11 +9,11 @@
 #include <cmath>
 #include <vector>
 
+#include "base/check.h"
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "base/check.h"
 #include "model/foot_fix.h"
 #include "model/motion_metrics.h"
 #include "tests/support/data.h"

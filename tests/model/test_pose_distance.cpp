@@ -8,9 +8,9 @@
 #include <omp.h>
 #endif
 
+#include "base/check.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "base/check.h"
 #include "model/pose_distance.h"
 
 using namespace sb;
