@@ -17,60 +17,30 @@
 #include "io/atomic_file.h"
 #include "io/json.h"
 #include "model/training_set.h"
+#include "support/child.h"
 #include "support/cli.h"
 #include "support/data.h"
 #include "support/files.h"
 #include "tools/clip_arg.h"
 
 using namespace sb;
+using sb::test::exit_code;
 using sb::test::kTinyTrain;
 using sb::test::listing;
 using sb::test::put_file;
 using sb::test::run_cli;
 using sb::test::slurp;
+using sb::test::spawn;
 using sb::test::tiny_xia_clips;
 using sb::test::tiny_xia_model;
+using sb::test::wait_until;
 
 namespace {
 
-// `skelblend train ...` as a child process of our own (its pid is what signals go to), stdout to
-// /dev/null and stderr to `err`.
-pid_t spawn_train(const std::vector<std::string>& args, const std::string& err) {
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int null = ::open("/dev/null", O_RDWR), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(null, 0);
-    ::dup2(null, 1);
-    ::dup2(e, 2);
-    std::vector<char*> argv{const_cast<char*>(SKELBLEND_BINARY), const_cast<char*>("train")};
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(SKELBLEND_BINARY, argv.data());
-    ::_exit(127);
-  }
-  return pid;
+// Training runs (and its SIGINT handler is long installed) once the log has a line.
+auto has_a_line(const std::string& log) {
+  return [log] { return slurp(log).find('\n') != std::string::npos; };
 }
-
-// Waits until `log` has a line (training runs, and the SIGINT handler is long installed); kills the
-// child if that never happens, so that no orphan trains on.
-void wait_for_training(const std::string& log, pid_t pid) {
-  const auto t0 = std::chrono::steady_clock::now();
-  while (slurp(log).find('\n') == std::string::npos) {
-    int st = 0;
-    const bool running = ::waitpid(pid, &st, WNOHANG) == 0;
-    const bool late = std::chrono::steady_clock::now() - t0 > std::chrono::minutes(3);
-    if (running && late) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &st, 0);
-    }
-    REQUIRE(running);
-    REQUIRE_FALSE(late);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-}
-
-int exit_code(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st); }
 
 }  // namespace
 
@@ -208,13 +178,13 @@ TEST_CASE("cli outputs: a second Ctrl-C waits for the save, and stale temps of k
   put_file(stale, std::string(tiny.begin(), tiny.begin() + 100));
   put_file(model + ".tmp." + std::to_string(dead) + ".1", "my own file");
 
-  std::vector<std::string> args;
+  std::vector<std::string> args{"train"};
   for (const std::string a : {"@0:40", "@0:36"})
     args.push_back(data + "/ganimator/Xia/" + (a == "@0:40" ? "normal" : "proud") + ".bvh" + a);
   for (const std::string a : {"-o", model.c_str(), "--iters", "100000", "--set", "stages=2", "--quiet"})
     args.push_back(a);
-  const pid_t pid = spawn_train(args, err);
-  wait_for_training(model + ".log.jsonl", pid);
+  const pid_t pid = spawn(args, err);
+  wait_until(pid, has_a_line(model + ".log.jsonl"));
   // Ctrl-C, then Ctrl-C again and again while it saves, until it exits.
   int rc = 0;
   while (true) {
@@ -240,9 +210,10 @@ TEST_CASE("cli outputs: a model file created during training is never replaced",
   SB_REQUIRE_DATA(data);
   const std::string d = sb::test::temp_dir(), model = d + "/m.skb", err = d + "/err.txt";
   std::vector<std::string> args{
-      data + "/ganimator/Xia/normal.bvh@0:40", "-o", model, "--iters", "100000", "--set", "stages=2", "--quiet"};
-  const pid_t pid = spawn_train(args, err);
-  wait_for_training(model + ".log.jsonl", pid);
+      "train",  data + "/ganimator/Xia/normal.bvh@0:40", "-o", model, "--iters", "100000", "--set", "stages=2",
+      "--quiet"};
+  const pid_t pid = spawn(args, err);
+  wait_until(pid, has_a_line(model + ".log.jsonl"));
   put_file(model, "someone else's file");  // appears while it trains
   ::kill(pid, SIGINT);
   int st = 0;

@@ -20,77 +20,25 @@
 #include <thread>
 
 #include "io/atomic_file.h"
+#include "support/child.h"
 #include "support/cli.h"
 #include "support/data.h"
 #include "support/files.h"
 
 using namespace sb;
+using sb::test::exit_code;
 using sb::test::kTinyTrain;
 using sb::test::listing;
 using sb::test::put_file;
 using sb::test::run_cli;
 using sb::test::slurp;
+using sb::test::spawn;
 using sb::test::tiny_xia_clips;
 using sb::test::tiny_xia_model;
+using sb::test::wait_exit;
+using sb::test::wait_until;
 
 namespace {
-
-// `skelblend ARGS...` as a child of ours, stdout to `out` (or /dev/null), stderr to `err`, with extra
-// environment variables NAME=VALUE.
-pid_t spawn(const std::vector<std::string>& args, const std::string& err, const std::vector<std::string>& env = {},
-            const std::string& out = "/dev/null") {
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int null = ::open("/dev/null", O_RDWR), o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644),
-              e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(null, 0);
-    ::dup2(o, 1);
-    ::dup2(e, 2);
-    for (const auto& v : env) ::putenv(const_cast<char*>(v.c_str()));
-    std::vector<char*> argv{const_cast<char*>(SKELBLEND_BINARY)};
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(SKELBLEND_BINARY, argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int exit_code(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st); }
-
-// Waits for the child (killing it after `limit`); its exit code, or -signo.
-int wait_exit(pid_t pid, std::chrono::seconds limit = std::chrono::seconds(120)) {
-  const auto t0 = std::chrono::steady_clock::now();
-  int st = 0;
-  while (::waitpid(pid, &st, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() - t0 > limit) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &st, 0);
-      FAIL("the child did not exit in time");
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return exit_code(st);
-}
-
-// Waits until `pred` holds while the child runs; kills it and fails if it exits or takes minutes.
-template <class Pred>
-void wait_until(pid_t pid, Pred pred) {
-  const auto t0 = std::chrono::steady_clock::now();
-  while (!pred()) {
-    int st = 0;
-    const bool running = ::waitpid(pid, &st, WNOHANG) == 0;
-    const bool late = std::chrono::steady_clock::now() - t0 > std::chrono::minutes(3);
-    if (running && late) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &st, 0);
-    }
-    REQUIRE(running);
-    REQUIRE_FALSE(late);
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-}
 
 std::vector<std::string> temps_in(const std::string& dir) {
   std::vector<std::string> t;
