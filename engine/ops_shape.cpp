@@ -152,6 +152,26 @@ Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end, int64_t 
 Tensor slice_scatter(const Tensor& x, const Shape& shape, int64_t axis, int64_t start, int64_t step) {
   const int64_t ax = norm_axis("slice_scatter", axis, x.dim());
   const int64_t n = x.size(ax);
+  if (step == 1) {
+    // A contiguous range: zeros, then one block copy (two kernels, linear in the output). Through
+    // index_add every output element would scan the whole index list, quadratic in the axis length, and
+    // the backward of every time-axis slice of a long clip went that way.
+    SB_CHECK(static_cast<int64_t>(shape.size()) == x.dim() && start >= 0 && start + n <= shape[ax],
+             "[slice_scatter] {} does not fit {} at {} along axis {}", x.describe(), shape_str(shape), start, ax);
+    for (int64_t d = 0; d < x.dim(); ++d)
+      SB_CHECK(d == ax || shape[d] == x.size(d), "[slice_scatter] {} does not fit {} off axis {}", x.describe(),
+               shape_str(shape), ax);
+    Tensor out = zeros(shape, x.dtype(), x.device());
+    int64_t outer, n_src, inner;
+    split_axis(x.shape(), ax, outer, n_src, inner);
+    Tensor xc = x.detach().contiguous();
+    dispatch_float("slice_scatter", x.dtype(), [&](auto tag) {
+      using T = decltype(tag);
+      SB_KERNEL(out.device(), copy_into_axis<T>)(outer, n_src, inner, xc.data<T>(), shape[ax], start, out.data<T>());
+    });
+    return record("slice_scatter", out, {x},
+                  [ax, start, n](const Tensor& g) -> std::vector<Tensor> { return {slice(g, ax, start, start + n)}; });
+  }
   auto make_index = [&] {
     std::vector<int64_t> idx(static_cast<size_t>(n));
     for (size_t j = 0; j < idx.size(); ++j) idx[j] = start + static_cast<int64_t>(j) * step;

@@ -59,8 +59,15 @@ TEST_CASE("index_add", "[gradcheck]") {
   check_gradients([](auto& x) { return ops::index_add(x[0], 0, from_indices({2, 0, 2}), 4); }, {R({3, 2}, 1)});
 }
 
-TEST_CASE("slice_scatter", "[gradcheck]") {
+TEST_CASE("slice_scatter", "[gradcheck][gradgrad]") {
   check_gradients([](auto& x) { return ops::slice_scatter(x[0], {2, 7}, 1, 1, 3); }, {R({2, 2}, 1)});
+  // step 1 is a block copy into zeros, not an index_add: same values, and its backward is a slice.
+  Tensor a = from_vector({1, 2, 3, 4, 5, 6}, {2, 3}, DType::F64);
+  CHECK_THAT(ops::slice_scatter(a, {2, 5}, 1, 1, 1).to_vector(), AllClose({0, 1, 2, 3, 0, 0, 4, 5, 6, 0}));
+  CHECK_THAT(ops::slice_scatter(a, {4, 3}, 0, 2, 1).to_vector(), AllClose({0, 0, 0, 0, 0, 0, 1, 2, 3, 4, 5, 6}));
+  check_gradients([](auto& x) { return ops::slice_scatter(x[0], {3, 8, 2}, 1, 2, 1); }, {R({3, 5, 2}, 1)});
+  check_second_order([](auto& x) { return ops::square(ops::slice_scatter(x[0], {6}, 0, 1, 1)); }, {R({4}, 2)});
+  CHECK_THROWS_WITH(ops::slice_scatter(a, {2, 3}, 1, 1, 1), Catch::Contains("does not fit"));
 }
 
 TEST_CASE("cumsum", "[gradcheck][gradgrad]") {
