@@ -7,8 +7,8 @@
 #include "io/features.h"
 #include "io/fk.h"
 #include "io/json.h"
-#include "model/motion_metrics.h"
-#include "model/settings.h"
+#include "model/config/settings.h"
+#include "model/eval/kinematic_metrics.h"
 
 namespace sb::api {
 

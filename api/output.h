@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "io/bvh.h"
-#include "model/foot_fix.h"
-#include "model/idmap.h"
-#include "model/model_file.h"
-#include "model/sampler.h"
+#include "model/file/model_file.h"
+#include "model/infer/foot_fix.h"
+#include "model/infer/idmap.h"
+#include "model/infer/sampler.h"
 
 namespace sb::api {
 

@@ -2,8 +2,8 @@
 #include "api/session.h"
 
 #include "kernels/cuda_backend.h"
-#include "model/options.h"
-#include "model/settings.h"
+#include "model/config/options.h"
+#include "model/config/settings.h"
 
 namespace sb::api {
 

@@ -10,7 +10,7 @@
 // Philox keyed by the request's seed with its own offset tensor, and the pooled allocator is locked. So
 // requests on one OpenedModel from several threads give the bytes of serial requests
 // (tests/api/test_api_threads.cpp). On CUDA the model's device data is uploaded and waited for at open,
-// and the sampling of concurrent requests takes turns on the GPU (model/sampler.h says why); decoding,
+// and the sampling of concurrent requests takes turns on the GPU (model/infer/sampler.h says why); decoding,
 // the foot fix and the outputs still run in parallel on the CPU (tests/cuda/test_cuda_api.cpp).
 #pragma once
 #include <cstdint>

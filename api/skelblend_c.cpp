@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "model/idmap.h"
+#include "model/infer/idmap.h"
 #include "skelblend/skelblend.hpp"
 
 struct sb_model {

@@ -11,7 +11,7 @@
 #include <random>
 #include <vector>
 
-#include "model/metrics.h"
+#include "model/eval/patch_metrics.h"
 
 #ifdef _OPENMP
 #include <omp.h>

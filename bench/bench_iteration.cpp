@@ -1,5 +1,5 @@
 // Whole-iteration benchmark (issue 10): one training iteration of each stage group (critic_steps critic
-// steps with the gradient penalty, 1 generator step, 1 reconstruction step, model/trainer.cpp) on the
+// steps with the gradient penalty, 1 generator step, 1 reconstruction step, model/train/trainer.cpp) on the
 // given clips, timed on the CPU and, in a CUDA build with a device, on the GPU. Every group starts from a
 // fresh Trainer (the seed's initial weights, earlier stages frozen at those weights), runs --warmup
 // iterations, then --iters timed ones (wall clock; iterate() ends with one loss read, so each timed
@@ -42,8 +42,8 @@
 #include "kernels/cpu/simd.h"
 #include "kernels/cuda/profile.h"
 #include "kernels/cuda_backend.h"
-#include "model/kinematics.h"
-#include "model/trainer.h"
+#include "model/net/kinematics.h"
+#include "model/train/trainer.h"
 #include "tools/clip_arg.h"
 
 using namespace sb;

@@ -1,11 +1,11 @@
 // The Mixamo skeleton's entity neighbourhoods (SPEC §3: 24 joints at tree distance <= 2, 4 contact
 // entities copying their joint's list, the root entity), as CSR lists: the shapes both skeleton-conv
-// benchmarks (CPU and CUDA) time. The lists come from model/topology.h, the one owner of that rule.
+// benchmarks (CPU and CUDA) time. The lists come from model/net/topology.h, the one owner of that rule.
 #pragma once
 #include <cstdint>
 #include <vector>
 
-#include "model/topology.h"
+#include "model/net/topology.h"
 
 namespace sb::bench {
 
@@ -18,7 +18,7 @@ inline Topology mixamo_topology() {
   const std::vector<int> parents = {-1, 0,  1,  2,  3,  4,  0,  6,  7,  8,  9,  0,
                                     11, 12, 13, 14, 13, 16, 17, 18, 13, 20, 21, 22};
   const std::vector<int> contact_joints = {5, 10, 4, 9};  // LeftToe_End, RightToe_End, LeftToeBase, RightToeBase
-  // The lists the network itself uses (model/topology.h owns the SPEC §3 rule), as CSR.
+  // The lists the network itself uses (model/net/topology.h owns the SPEC §3 rule), as CSR.
   const std::vector<std::vector<int>> N = model::neighbour_lists(parents, contact_joints);
   Topology t;
   t.entities = static_cast<int64_t>(N.size());

@@ -1,6 +1,6 @@
 // The limits of what a motion may hold, defined once: the BVH reader (io/bvh_reader.cpp), the clip loader
-// (io/clip.cpp), the training set (model/training_set.cpp) and the model-file reader
-// (model/model_file_checks.cpp) all use these, so a clip that reads and trains is a model that loads, and
+// (io/clip.cpp), the training set (model/train/training_set.cpp) and the model-file reader
+// (model/file/model_file_checks.cpp) all use these, so a clip that reads and trains is a model that loads, and
 // a model that loads exports a BVH that reads back. Far above any real rig (tens of joints, names of a
 // few dozen bytes, offsets of centimetres to metres), far below what would exhaust memory or overflow FK.
 // docs/outputs.md "Inputs" lists them. Checked by tests/io/test_bvh_limits.cpp.

@@ -6,7 +6,7 @@
 #include <cstdlib>
 
 #include "io/limits.h"
-#include "model/options.h"
+#include "model/config/options.h"
 
 namespace sb::cli {
 

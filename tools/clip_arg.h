@@ -11,7 +11,7 @@
 
 #include "base/check.h"
 #include "io/clip.h"
-#include "model/training_set.h"
+#include "model/train/training_set.h"
 
 namespace sb::cli {
 

@@ -1,4 +1,4 @@
-// `skelblend crossfade A.bvh B.bvh --at S --over S -o OUT.bvh`: the crossfade baseline (model/crossfade.h)
+// `skelblend crossfade A.bvh B.bvh --at S --over S -o OUT.bvh`: the crossfade baseline (model/infer/crossfade.h)
 // between two clips of one skeleton, written on A's full source rig. `--map SPEC` takes the window, ramp
 // shape and output length from the id map it is compared with (0:60,smooth:15,1:60 -> at 60, over 15,
 // smoothstep, 135 frames). Checked by tests/tools/test_cli_eval.cpp.
@@ -8,7 +8,7 @@
 #include "io/atomic_file.h"
 #include "io/clip.h"
 #include "io/export.h"
-#include "model/crossfade.h"
+#include "model/infer/crossfade.h"
 #include "tools/cli.h"
 #include "tools/clip_arg.h"
 #include "tools/motion_flags.h"

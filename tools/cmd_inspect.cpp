@@ -16,8 +16,8 @@
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/json.h"
-#include "model/model_file.h"
-#include "model/settings.h"
+#include "model/config/settings.h"
+#include "model/file/model_file.h"
 #include "tools/cli.h"
 #include "tools/motion_flags.h"
 

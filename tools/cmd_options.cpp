@@ -1,5 +1,5 @@
 // `skelblend options [NAME...] [--preset NAME] [--set name=value]... [--json | --markdown]`: every option of
-// SPEC.md (model/options.h) grouped by SPEC section with its value, default, allowed values and meaning,
+// SPEC.md (model/config/options.h) grouped by SPEC section with its value, default, allowed values and meaning,
 // plus the presets. --set here only validates and shows the result, so a user can check a --set before a
 // long training run. --markdown writes the table docs/options.md holds (regenerate it with this verb).
 // Checked by tests/model/test_options.cpp (the registry) and by running the verb.
@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <string>
 
-#include "model/options.h"
+#include "model/config/options.h"
 #include "tools/cli.h"
 
 namespace {

@@ -1,9 +1,9 @@
-// `skelblend selfcheck`: runs the engine's self-check (model/selfcheck.h) and prints one line per check.
+// `skelblend selfcheck`: runs the engine's self-check (model/net/selfcheck.h) and prints one line per check.
 #include <cstdio>
 
 #include "kernels/cuda_backend.h"
 #include "kernels/parallel.h"
-#include "model/selfcheck.h"
+#include "model/net/selfcheck.h"
 #include "tools/cli.h"
 
 namespace {

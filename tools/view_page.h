@@ -41,7 +41,7 @@ struct ViewSource {
 ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths);
 
 // What the page gets per motion besides its text, from skelblend's own loader and metrics
-// (model/motion_metrics.h): the number of static roots above the moving root (io::analyse_source; the page
+// (model/eval/kinematic_metrics.h): the number of static roots above the moving root (io::analyse_source; the page
 // neither draws nor frames them), the frames where a foot contact starts (FK labels, io/contacts.h; the
 // sheet's close-ups of the feet) and, with a blend's sidecar, the eval's per-frame curves: L2 velocity and
 // acceleration (mean over the L2 joints), peak jerk per frame t (the largest third difference over frames

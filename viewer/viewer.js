@@ -436,7 +436,7 @@ function qualityMarks(m) {
   return { jerk: m.quality.jerk_marks, slide: [...slide].sort((a, b) => a - b) };
 }
 
-// The eval's curves of each motion with quality data (model/motion_metrics.h, computed by skelblend and
+// The eval's curves of each motion with quality data (model/eval/kinematic_metrics.h, computed by skelblend and
 // embedded), in the motions' colours over the page's frame axis; under them one row of marks per motion.
 function drawQuality(ctx, x0, y0, w, shown, frames, frameTime, meta, cursor) {
   const rows = [['L2 velocity, mm/frame', 'velocity'], ['L2 acceleration, mm/frame', 'acceleration'],

@@ -7,7 +7,7 @@
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/rotations.h"
-#include "model/idmap.h"
+#include "model/infer/idmap.h"
 #include "skelblend/skelblend.h"
 #include "skelblend/skelblend.hpp"
 #include "support/data.h"

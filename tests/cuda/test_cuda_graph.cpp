@@ -9,7 +9,7 @@
 #include "engine/allocator.h"
 #include "engine/cuda_graph.h"
 #include "engine/ops.h"
-#include "model/trainer.h"
+#include "model/train/trainer.h"
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"

@@ -8,9 +8,9 @@
 #include <iterator>
 
 #include "engine/ops.h"
-#include "model/model_file.h"
-#include "model/topology.h"
-#include "model/trainer.h"
+#include "model/file/model_file.h"
+#include "model/net/topology.h"
+#include "model/train/trainer.h"
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"

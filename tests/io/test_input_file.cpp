@@ -12,7 +12,7 @@
 #include "io/bvh.h"
 #include "io/checkpoint.h"
 #include "io/input_file.h"
-#include "model/idmap.h"
+#include "model/infer/idmap.h"
 #include "support/cli.h"
 #include "support/data.h"
 #include "support/files.h"

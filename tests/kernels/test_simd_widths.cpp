@@ -13,7 +13,7 @@
 
 #include "kernels/cpu/simd.h"
 #include "kernels/skeleton_conv.h"
-#include "model/trainer.h"
+#include "model/train/trainer.h"
 #include "support/data.h"
 #include "support/kernel_test.h"
 #include "tools/clip_arg.h"

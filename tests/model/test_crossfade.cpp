@@ -1,4 +1,4 @@
-// The crossfade baseline (model/crossfade.h): a crossfade of a clip with itself is the clip; the root
+// The crossfade baseline (model/infer/crossfade.h): a crossfade of a clip with itself is the clip; the root
 // path has no jump at the window (its steps stay within the clips' own); a copy of A turned about +Y and
 // moved is aligned back onto A (heading and ground position); the spec taken from a map; clear errors.
 #include <catch2/catch.hpp>
@@ -7,7 +7,7 @@
 
 #include "io/clip.h"
 #include "io/rotations.h"
-#include "model/crossfade.h"
+#include "model/infer/crossfade.h"
 #include "tests/support/data.h"
 
 using namespace sb;

@@ -1,4 +1,4 @@
-// One evaluation (model/evaluation.h) on a hand-built skeleton: the parts and switches of a map (a ramp's
+// One evaluation (model/eval/evaluation_report.h) on a hand-built skeleton: the parts and switches of a map (a ramp's
 // frames belong to no part), an output equal to its source scores 100 % coverage and zero diversity with
 // its own foot skating, batches of any split give the same report, and bad outputs are refused; the
 // skating of a motion against the labels its features carry (feature_skating).
@@ -8,7 +8,7 @@
 
 #include "io/contacts.h"
 #include "io/features.h"
-#include "model/evaluation.h"
+#include "model/eval/evaluation_report.h"
 
 using namespace sb;
 using namespace sb::model;

@@ -1,8 +1,8 @@
-// GANimator's foot-contact fix (model/foot_fix.h, SPEC §9, `foot_fix = ganimator`): the step-2 blend weights on a
-// hand-made contact pattern (left-only, right-only, both, none) written out from the SPEC's formulas; the engine-op FK
-// against io's FK; the IK's hand-written gradient against autograd through the engine ops; a synthetic
-// leg whose foot slides during labelled contact (the slide must drop >= 10x, frames far from contacts
-// must barely move); a real clip with a synthetic slide ([slow]).
+// GANimator's foot-contact fix (model/infer/foot_fix.h, SPEC §9, `foot_fix = ganimator`): the step-2 blend weights
+// on a hand-made contact pattern (left-only, right-only, both, none) written out from the SPEC's formulas; the
+// engine-op FK against io's FK; the IK's hand-written gradient against autograd through the engine ops; a synthetic
+// leg whose foot slides during labelled contact (the slide must drop >= 10x, frames far from contacts must barely
+// move); a real clip with a synthetic slide ([slow]).
 #include <catch2/catch.hpp>
 
 #include <chrono>
@@ -16,7 +16,7 @@
 #include "io/contacts.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "model/foot_fix.h"
+#include "model/infer/foot_fix.h"
 #include "tests/support/data.h"
 
 using namespace sb;

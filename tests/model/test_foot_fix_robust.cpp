@@ -1,4 +1,4 @@
-// The robust foot fix (model/foot_fix.h, `foot_fix = robust`, the default): which frames it pins (label
+// The robust foot fix (model/infer/foot_fix.h, `foot_fix = robust`, the default): which frames it pins (label
 // AND a slow foot, hysteresis, short runs, re-planting a drifting foot), the eased displacement (exact on
 // fixed frames, third differences minimal, zero far away), the leg chains of the families' leg shapes,
 // and the whole fix on a synthetic walk: slides removed, root and upper body untouched to the bit, no
@@ -14,8 +14,8 @@
 #include "io/contacts.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "model/foot_fix.h"
-#include "model/motion_metrics.h"
+#include "model/eval/kinematic_metrics.h"
+#include "model/infer/foot_fix.h"
 #include "tests/support/data.h"
 
 using namespace sb;

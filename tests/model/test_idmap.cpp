@@ -1,4 +1,4 @@
-// Id maps (model/idmap.h): the grammar's frame counts, seconds and names, ramp and smooth weights at frames
+// Id maps (model/infer/idmap.h): the grammar's frame counts, seconds and names, ramp and smooth weights at frames
 // computed by hand from SPEC §6, switch points, both encodings, the JSON forms (segments, weights, files),
 // every error with the offending token in its message, clip-name rules, and a fuzz test: random and
 // mutated maps and JSON texts give a valid map or an sb::Error, never a crash, a hang or a NaN.
@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "base/check.h"
-#include "model/idmap.h"
+#include "model/infer/idmap.h"
 
 using namespace sb::model;
 using Catch::Contains;

@@ -1,9 +1,9 @@
-// The differentiable feature decoding and FK (model/kinematics.h) against io's double-precision FK on a
+// The differentiable feature decoding and FK (model/net/kinematics.h) against io's double-precision FK on a
 // real clip, the 6D decoding in both layouts, and gradchecks of FK and the contact loss.
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "model/kinematics.h"
-#include "model/training_set.h"
+#include "model/net/kinematics.h"
+#include "model/train/training_set.h"
 #include "support/data.h"
 #include "support/gradcheck.h"
 #include "tools/clip_arg.h"

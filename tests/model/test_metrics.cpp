@@ -1,4 +1,4 @@
-// The SPEC §10 metrics (model/metrics.h, model/motion_metrics.h) on hand-built sequences with known
+// The SPEC §10 metrics (model/eval/patch_metrics.h, model/eval/kinematic_metrics.h) on hand-built sequences with known
 // answers: coverage of a motion against itself, of a shifted sub-clip (both directions, threshold edge),
 // the diagonal-trick DP against a brute-force recursion on toy cost matrices, thread-count independence,
 // L2 velocity/acceleration and peak jerk on analytic trajectories, window clipping at both ends, foot
@@ -12,8 +12,8 @@
 
 #include "io/clip.h"
 #include "io/fk.h"
-#include "model/metrics.h"
-#include "model/motion_metrics.h"
+#include "model/eval/kinematic_metrics.h"
+#include "model/eval/patch_metrics.h"
 #include "tests/support/data.h"
 
 #ifdef _OPENMP

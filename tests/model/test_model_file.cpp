@@ -5,8 +5,8 @@
 #include <random>
 
 #include "io/atomic_file.h"
-#include "model/model_file.h"
-#include "model/sampler.h"
+#include "model/file/model_file.h"
+#include "model/infer/sampler.h"
 #include "support/data.h"
 #include "support/matchers.h"
 #include "tools/clip_arg.h"

@@ -4,7 +4,7 @@
 // share holds the same bytes.
 #include <catch2/catch.hpp>
 
-#include "model/network_config.h"
+#include "model/net/network_config.h"
 #include "support/model_edit.h"
 
 using namespace sb;

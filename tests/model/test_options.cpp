@@ -1,4 +1,4 @@
-// The options registry (model/options.h): every SPEC option is present with a valid canonical default,
+// The options registry (model/config/options.h): every SPEC option is present with a valid canonical default,
 // the presets of SPEC §8 set their distinctive values, set()/assign() validate and canonicalise with precise
 // messages (unknown names with a suggestion, bad choices, out-of-range numbers, malformed assignments),
 // typed reads and the resolved views, and the JSON form round-trips exactly and rejects unknown keys.
@@ -12,8 +12,8 @@
 #include <string>
 
 #include "base/check.h"
-#include "model/options.h"
-#include "model/settings.h"
+#include "model/config/options.h"
+#include "model/config/settings.h"
 
 using namespace sb::model;
 

@@ -1,4 +1,4 @@
-// Pose distance in body heights (model/pose_distance.h): the rest-pose height, frames that do not change
+// Pose distance in body heights (model/eval/pose_distance.h): the rest-pose height, frames that do not change
 // when the whole motion is turned about +Y or moved, the distance of a known offset, nearest poses
 // against brute force and independent of the thread count.
 #include <catch2/catch.hpp>
@@ -11,7 +11,7 @@
 #include "base/check.h"
 #include "io/fk.h"
 #include "io/rotations.h"
-#include "model/pose_distance.h"
+#include "model/eval/pose_distance.h"
 
 using namespace sb;
 using namespace sb::model;

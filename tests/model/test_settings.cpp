@@ -1,12 +1,12 @@
-// Typed settings (model/settings.h): every value the option table allows for a choice option parses into
-// Settings (a choice added to the table without a meaning in model/settings.cpp fails here), each choice
+// Typed settings (model/config/settings.h): every value the option table allows for a choice option parses into
+// Settings (a choice added to the table without a meaning in model/config/settings.cpp fails here), each choice
 // reaches its own enum value, numbers and lists arrive as numbers and lists, and the resolved views
 // (conditioned stages, id encoding) follow the options.
 #include <catch2/catch.hpp>
 
 #include <set>
 
-#include "model/settings.h"
+#include "model/config/settings.h"
 
 using namespace sb::model;
 

@@ -1,4 +1,4 @@
-// Skeleton topology (model/topology.h): SPEC §3's Mixamo neighbour sets and block count, small skeletons
+// Skeleton topology (model/net/topology.h): SPEC §3's Mixamo neighbour sets and block count, small skeletons
 // worked out by hand (distance 1, contacts, the enforce_contact switch, two contacts on one joint), the
 // engine geometry built from the lists, SPEC §4's widths and SPEC §11's weight counts, and bad input.
 #include <catch2/catch.hpp>
@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "base/check.h"
-#include "model/topology.h"
+#include "model/net/topology.h"
 
 using namespace sb::model;
 using V = std::vector<int>;

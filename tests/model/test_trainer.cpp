@@ -1,6 +1,6 @@
 // The trainer on real clips: per-motion ragged batching (Xia normal + proud at their own lengths),
 // a tiny stage overfitting the reconstruction, determinism of two runs, the GP paths agreeing.
-#include "model/trainer.h"
+#include "model/train/trainer.h"
 #include "support/data.h"
 #include "support/matchers.h"
 #include "tools/clip_arg.h"

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "model/trainer.h"
+#include "model/train/trainer.h"
 #include "support/data.h"
 #include "tools/clip_arg.h"
 

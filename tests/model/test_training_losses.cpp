@@ -2,8 +2,8 @@
 // reconstruction of a short real clip; the full critic loss of a tiny float64 stage has weight gradients
 // matching finite differences (fused and composite GP); clips with different skeletons are refused,
 // naming both files and the first differing joint.
-#include "model/topology.h"
-#include "model/trainer.h"
+#include "model/net/topology.h"
+#include "model/train/trainer.h"
 #include "support/data.h"
 #include "support/gradcheck.h"
 #include "tools/clip_arg.h"

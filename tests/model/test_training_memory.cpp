@@ -1,4 +1,4 @@
-// The GPU training memory estimate (model/training_memory.h) without a GPU: its parameter count is the one
+// The GPU training memory estimate (model/train/training_memory.h) without a GPU: its parameter count is the one
 // Gan(config) really allocates (every SPADE/FiLM and conditioning variant), its weight bytes are that count x 4
 // x (1 + 2 Adam moments), its activations grow with frames and joints, it covers the caching pool's footprint
 // of the same run on the CPU (the CUDA pool takes the same blocks for the same steps) without being loose by
@@ -8,9 +8,9 @@
 
 #include "engine/allocator.h"
 #include "kernels/cuda_backend.h"
-#include "model/network_config.h"
-#include "model/trainer.h"
-#include "model/training_memory.h"
+#include "model/net/network_config.h"
+#include "model/train/trainer.h"
+#include "model/train/training_memory.h"
 #include "support/data.h"
 #include "tools/clip_arg.h"
 

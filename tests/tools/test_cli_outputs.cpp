@@ -16,7 +16,7 @@
 
 #include "io/atomic_file.h"
 #include "io/json.h"
-#include "model/training_set.h"
+#include "model/train/training_set.h"
 #include "support/child.h"
 #include "support/cli.h"
 #include "support/data.h"

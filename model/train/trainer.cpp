@@ -1,0 +1,487 @@
+// The SPEC §8 training loop (model/train/trainer.h).
+#include "model/train/trainer.h"
+
+#include <cmath>
+
+#include "kernels/cuda/profile.h"
+#include "model/infer/idmap.h"
+#include "model/net/network_config.h"
+
+namespace sb::model {
+
+using namespace sb::ops;
+
+namespace {
+constexpr uint64_t kStreamNoise = 1, kStreamAlpha = 2, kStreamZstar = 3, kStreamPool = 4;
+
+// Crops (crop_common) or loops (loop_common) every motion to a common length before the pyramid.
+void apply_common_length(std::vector<MotionData>& m, Batching mode) {
+  if (mode != Batching::crop_common && mode != Batching::loop_common) return;
+  int T = m[0].frames();
+  for (auto& x : m) T = mode == Batching::crop_common ? std::min(T, x.frames()) : std::max(T, x.frames());
+  for (auto& x : m) {
+    Eigen::MatrixXd f(x.features.rows(), T);
+    for (int t = 0; t < T; ++t) f.col(t) = x.features.col(t % x.frames());
+    x.features = f;
+  }
+}
+
+Tensor flat_concat(const std::vector<Tensor>& parts) {
+  std::vector<Tensor> flat;
+  for (auto& p : parts) flat.push_back(reshape(p, {-1}));
+  return flat.size() == 1 ? flat[0] : concat(flat, 0);
+}
+
+}  // namespace
+
+bool StepLosses::finite() const {
+  return std::isfinite(critic) && std::isfinite(gp) && std::isfinite(adversarial) && std::isfinite(contact) &&
+         std::isfinite(reconstruction);
+}
+
+Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device)
+    : opt_(std::move(options)), set_(opt_), device_(device), motions_(std::move(motions)) {
+  apply_common_length(motions_, set_.batching);
+  pyr_ = build_pyramid(motions_, set_);
+  seed_ = set_.seed;
+  const int K = pyr_.K, S = pyr_.S;
+  const auto& sk = motions_[0].clip.skeleton;
+  const int64_t E = sk.num_entities(), C = sk.num_channels();
+  const GanConfig cfg = network_config(sk, set_, K, S);
+  const IdEncoding enc = set_.id_encoding_for(K);
+  gan_ = Gan(cfg, seed_);  // initialised on the CPU (Philox, the same weights on every device), then moved
+  gan_.to(device_);
+  offset_ = offset_.to(device_);
+  // Stage groups.
+  const int gs = set_.group_size;
+  for (int s = 0; s < S; s += gs) {
+    std::vector<int> g;
+    for (int t = s; t < std::min(S, s + gs); ++t) g.push_back(t);
+    groups_.push_back(g);
+  }
+  for (auto& m : motions_) {
+    kin_.push_back(kinematic_skeleton(m.clip.skeleton));
+    kin_.back().offsets = kin_.back().offsets.to(device_);
+  }
+  // Training maps m_{k,s}: motion k's constant map at the stage's length.
+  maps_.assign(S, std::vector<Tensor>(K));
+  bool any_cond = false;
+  for (bool c : cfg.conditioned) any_cond = any_cond || c;
+  if (any_cond)
+    for (int s = 0; s < S; ++s)
+      for (int k = 0; k < K; ++k) {
+        const int64_t L = pyr_.lengths[s][k];
+        EncodedMap em = encode_map(constant_map(k, L, K), enc, E, C);
+        std::vector<double> v(em.data.begin(), em.data.end());
+        maps_[s][k] = from_vector(v, {em.channels, L});
+      }
+  // z*_k, drawn once (its own counter range, independent of the training draws).
+  Tensor zoff = zeros({1}, DType::I64);
+  for (int k = 0; k < K; ++k) {
+    Shape sh{C, pyr_.lengths[0][k]};
+    Tensor z = set_.zstar == ZstarDraw::uniform ? random_uniform(sh, seed_, kStreamZstar, zoff)
+                                                : random_normal(sh, seed_, kStreamZstar, zoff);
+    advance_offset(zoff, z.numel());
+    zstar_.push_back(z.to(device_));
+  }
+  // Batching: which motions share an optimizer step.
+  if (set_.batching == Batching::sequential_steps) {
+    for (int k = 0; k < K; ++k) subsets_.push_back({k});
+  } else {
+    std::vector<int> all;
+    for (int k = 0; k < K; ++k) all.push_back(k);
+    subsets_.push_back(all);
+  }
+  for (auto& sub : subsets_) batches_.push_back(make_batch(sub));
+  pools_.assign(batches_.size() * S, {});
+  begin_group();
+}
+
+Batch Trainer::make_batch(const std::vector<int>& motions) const {
+  NoGradGuard ng;
+  Batch b;
+  b.motions = motions;
+  const int S = pyr_.S;
+  const double n = static_cast<double>(motions.size());
+  const int64_t C = pyr_.C;
+  for (int s = 0; s < S; ++s) {
+    std::vector<int64_t> len;
+    std::vector<Tensor> real, map, amp, fw, ew;
+    for (int k : motions) {
+      const int64_t L = pyr_.lengths[s][k];
+      len.push_back(L);
+      real.push_back(pyr_.real[s][k]);
+      if (maps_[s][k].defined()) map.push_back(maps_[s][k]);
+      amp.push_back(full({C * L}, pyr_.amplitude[s][k]));
+      fw.push_back(full({L}, 1.0 / (n * static_cast<double>(L))));
+      ew.push_back(full({C * L}, 1.0 / (n * static_cast<double>(C * L))));
+    }
+    b.segs.push_back(make_segments(len));
+    b.real.push_back(flat_concat(real).to(device_));
+    b.map.push_back(map.empty() ? Tensor() : flat_concat(map).to(device_));
+    b.amp.push_back(flat_concat(amp).to(device_));
+    b.frame_w.push_back(flat_concat(fw).to(device_));
+    b.elem_w.push_back(flat_concat(ew).to(device_));
+  }
+  std::vector<Tensor> zs;
+  for (int k : motions) zs.push_back(zstar_[k]);  // already on device_
+  b.zstar = flat_concat(zs);
+  return b;
+}
+
+void Trainer::begin_group() {
+  // Fresh optimizer states (and, after a checkpoint, fresh tensors): capture again. The old graph's loss
+  // tensors go first, back to its pool, which the graph then gives back whole (outside any capture).
+  graph_pending_.clear();
+  graph_.reset();
+  graph_group_ = -1;
+  if (state_.group >= static_cast<int>(groups_.size())) {
+    gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
+    dopt_ = Adam();
+    return;
+  }
+  AdamOptions h{set_.lr, set_.beta1, set_.beta2, set_.adam_eps};
+  std::vector<Tensor> gp, dp;
+  for (int s : groups_[state_.group]) {
+    for (auto& p : gan_.stage(s).generator_parameters()) gp.push_back(p);
+    for (auto& p : gan_.stage(s).critic_parameters()) dp.push_back(p);
+  }
+  gopt_ = Adam(gp, h);
+  dopt_ = Adam(dp, h);
+  // Conv weights are stored dense but masked: the CPU update skips the masked entries (same bits).
+  for (const auto& n : gan_.named_tensors())
+    if (n.topo) {
+      gopt_.set_mask(n.tensor, *n.topo);
+      dopt_.set_mask(n.tensor, *n.topo);
+    }
+}
+
+Tensor Trainer::draw_noise(const Batch& b, int s) {
+  NoGradGuard ng;
+  const int64_t C = pyr_.C, F = b.frames(s);
+  Tensor n;
+  if (set_.noise == TrainingNoise::broadcast) {
+    // GANimator's single noise row per motion, shared by every channel.
+    Tensor row = random_normal({F}, seed_, kStreamNoise, offset_);
+    advance_offset(offset_, F);
+    std::vector<Tensor> parts;
+    for (int64_t k = 0; k < b.segs[s]->count(); ++k) {
+      const int64_t L = b.segs[s]->len[k], st = b.segs[s]->start[k];
+      parts.push_back(expand(reshape(slice(row, 0, st, st + L), {1, L}), {C, L}).contiguous());
+    }
+    n = flat_concat(parts);
+  } else {
+    n = random_normal({C * F}, seed_, kStreamNoise, offset_);
+    advance_offset(offset_, C * F);
+  }
+  Tensor z = mul(n, b.amp[s]);
+  tap("noise", z);
+  return z;
+}
+
+Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
+                      std::vector<Tensor>* outs) {
+  Tensor x = zeros({pyr_.C * b.frames(0)}, DType::F32, device_);
+  Tensor out;
+  for (int s = 0; s <= last; ++s) {
+    const bool frozen = s < first_trained;
+    Tensor z = reconstruction ? (s == 0 ? b.zstar : Tensor()) : draw_noise(b, s);
+    {
+      GradModeGuard g(record && !frozen);
+      out = gan_.stage_forward(s, x, z, b.map[s], b.segs[s], /*training=*/!frozen);
+    }
+    if (!frozen && outs) outs->push_back(out);
+    if (s < last) {
+      NoGradGuard ng;  // stage inputs are detached (SPEC §4: resampling is never back-propagated)
+      x = resample_linear(out.detach(), b.segs[s], b.segs[s + 1]);
+    }
+  }
+  return out;
+}
+
+void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
+  const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
+  std::vector<Tensor> fakes;
+  {
+    ProfilePhase ph("critic.fakes");
+    chain(b, grp.back(), grp.front(), false, false, &fakes);
+  }
+  ProfilePhase ph("critic.forward");
+  const bool ganimator = set_.critic == CriticLoss::ganimator;
+  const double lgp = set_.lambda_gp;
+  const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
+  Tensor loss;
+  for (size_t i = 0; i < grp.size(); ++i) {
+    const int s = grp[i];
+    Tensor fake = fakes[i].detach(), fake_d = fake;
+    if (ganimator) {
+      // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
+      auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
+      const int64_t cap = set_.pool_size;
+      if (cap > 0) {
+        if (static_cast<int64_t>(pool.size()) < cap) {
+          pool.push_back(fake);
+        } else {
+          Tensor u = random_uniform({2}, seed_, kStreamPool, offset_, DType::F64);
+          advance_offset(offset_, 2);
+          auto uv = u.to_vector();
+          if (uv[0] < 0.5) {
+            const int64_t j = std::min<int64_t>(cap - 1, static_cast<int64_t>(uv[1] * static_cast<double>(cap)));
+            fake_d = pool[j];
+            pool[j] = fake;
+          }
+        }
+      }
+    }
+    Tensor w = b.frame_w[s];
+    Tensor d_real = sum(mul(gan_.critic(s, b.real[s], b.segs[s]), w));
+    Tensor d_fake = sum(mul(gan_.critic(s, fake_d, b.segs[s]), w));
+    Tensor wass = sub(d_fake, d_real);
+    if (ganimator) wass = mul(wass, 0.5);
+    // Interpolates with alpha per batch element (or one per step).
+    Tensor alpha_field;
+    {
+      NoGradGuard ng;
+      const bool per_step = set_.gp_alpha == GpAlpha::per_step;
+      Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
+      advance_offset(offset_, u.numel());
+      tap("alpha", u);
+      Tensor un = per_step ? expand(u, {n}) : u;
+      alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
+                                              b.real[s].shape());
+    }
+    Tensor xt;
+    {
+      NoGradGuard ng;
+      xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+    }
+    std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
+    auto critic = gan_.stage(s).D.as_critic();
+    Tensor gp;
+    {
+      ProfilePhase gph("critic.gradient_penalty");
+      gp = set_.gp_path == GpPath::composite
+               ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
+               : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
+    }
+    Tensor ls = add(wass, gp);
+    loss = loss.defined() ? add(loss, ls) : ls;
+    tap("gp", gp);
+    if (reported) report(LossField::Gp, gp);
+  }
+  tap("critic_loss", loss);
+  dopt_.zero_grad();
+  {
+    ProfilePhase bph("critic.backward");
+    loss.backward();
+  }
+  ProfilePhase aph("critic.adam");
+  dopt_.step();
+  dopt_.zero_grad();
+  if (reported) report(LossField::Critic, loss);
+}
+
+void Trainer::generator_step(const Batch& b) {
+  const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;
+  std::vector<Tensor> outs;
+  {
+    ProfilePhase ph("generator.forward");
+    chain(b, grp.back(), grp.front(), false, true, &outs);
+  }
+  ProfilePhase ph("generator.losses");
+  const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
+  const bool paper = set_.contact_loss == ContactLoss::paper;
+  const int64_t C = pyr_.C, n = static_cast<int64_t>(b.motions.size());
+  Tensor loss;
+  for (size_t i = 0; i < grp.size(); ++i) {
+    const int s = grp[i];
+    Tensor F = outs[i];
+    Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
+    Tensor ls = mul(adv, ladv);
+    report(LossField::Adversarial, adv);
+    tap("adversarial", adv);
+    const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
+    if (with_contact) {
+      Tensor con;
+      for (int64_t j = 0; j < n; ++j) {
+        const int k = b.motions[j];
+        const int64_t Lk = b.segs[s]->len[j], st = b.segs[s]->start[j];
+        Tensor Fk = reshape(slice(F, 0, C * st, C * (st + Lk)), {C, Lk});
+        Tensor ck = mul(contact_loss(Fk, kin_[k], motions_[k].begin.x(), motions_[k].begin.y(), paper,
+                                     set_.rot6d != io::Rot6d::columns),
+                        1.0 / static_cast<double>(n));
+        con = con.defined() ? add(con, ck) : ck;
+      }
+      report(LossField::Contact, con);
+      tap("contact", con);
+      ls = add(ls, mul(con, lcon));
+    }
+    loss = loss.defined() ? add(loss, ls) : ls;
+  }
+  tap("generator_loss", loss);
+  std::vector<Tensor> params = gopt_.groups()[0].params;
+  {
+    ProfilePhase bph("generator.backward");
+    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  }
+  ProfilePhase aph("generator.adam");
+  gopt_.step();
+  gopt_.zero_grad();
+}
+
+void Trainer::reconstruction_step(const Batch& b) {
+  const auto& grp = groups_[state_.group];
+  using cuda::profile::ProfilePhase;
+  ProfilePhase ph("reconstruction.forward");
+  std::vector<Tensor> outs;
+  chain(b, grp.back(), grp.front(), true, true, &outs);
+  const double lrec = set_.lambda_rec;
+  Tensor loss;
+  for (size_t i = 0; i < grp.size(); ++i) {
+    const int s = grp[i];
+    Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
+    report(LossField::Reconstruction, rec);
+    tap("reconstruction", rec);
+    Tensor ls = mul(rec, lrec);
+    loss = loss.defined() ? add(loss, ls) : ls;
+  }
+  std::vector<Tensor> params = gopt_.groups()[0].params;
+  {
+    ProfilePhase bph("reconstruction.backward");
+    auto grads = grad({loss}, params, {}, false, true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+  }
+  ProfilePhase aph("reconstruction.adam");
+  gopt_.step();
+  gopt_.zero_grad();
+}
+
+void Trainer::run_steps() {
+  const int64_t critic_steps = set_.critic_steps;
+  for (size_t bi = 0; bi < batches_.size(); ++bi) {
+    const Batch& b = batches_[bi];
+    // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
+    // over the batches.
+    for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
+    generator_step(b);
+    reconstruction_step(b);
+  }
+}
+
+void Trainer::set_cuda_graphs(bool on) {
+  graphs_ = on;
+  graph_pending_.clear();
+  graph_.reset();
+  graph_group_ = -1;
+}
+
+bool Trainer::cuda_graphs() const {
+  return graphs_ && device_ == Device::CUDA && set_.critic != CriticLoss::ganimator && !tap_;
+}
+
+StepLosses Trainer::iterate() {
+  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+  if (cuda_graphs()) return iterate_graph();
+  pending_.clear();
+  run_steps();
+  ++state_.iteration;
+  return read_reported();
+}
+
+StepLosses Trainer::iterate_graph() {
+  if (graph_group_ != state_.group) {
+    graph_pending_.clear();
+    graph_.reset();
+    graph_group_ = state_.group;
+    graph_warm_ = false;
+  }
+  pending_.clear();
+  if (!graph_warm_) {
+    run_steps();
+    graph_warm_ = true;
+  } else {
+    if (!graph_) {
+      auto g = std::make_unique<StepGraph>();
+      g->capture([this] { run_steps(); });
+      graph_ = std::move(g);
+      graph_pending_ = pending_;  // tensors the graph writes on every replay
+    }
+    graph_->replay();
+    pending_ = graph_pending_;
+  }
+  ++state_.iteration;
+  return read_reported();
+}
+
+StepLosses Trainer::read_reported() {
+  StepLosses total;
+  if (pending_.empty()) return total;
+  std::vector<Tensor> flat;
+  for (auto& p : pending_) flat.push_back(reshape(p.second, {1}));
+  const std::vector<double> v = (flat.size() == 1 ? flat[0] : concat(flat, 0)).to_vector();  // one transfer
+  for (size_t i = 0; i < pending_.size(); ++i) {
+    switch (pending_[i].first) {
+      case LossField::Critic:
+        total.critic += v[i];
+        break;
+      case LossField::Gp:
+        total.gp += v[i];
+        break;
+      case LossField::Adversarial:
+        total.adversarial += v[i];
+        break;
+      case LossField::Contact:
+        total.contact += v[i];
+        break;
+      case LossField::Reconstruction:
+        total.reconstruction += v[i];
+        break;
+    }
+  }
+  pending_.clear();
+  return total;
+}
+
+void Trainer::train(const std::function<void(const Progress&)>& on_iter, const std::function<void()>& on_group_end,
+                    const std::function<bool()>& stop) {
+  const int64_t iters = iterations_per_group();
+  while (state_.group < static_cast<int>(groups_.size())) {
+    while (state_.iteration < iters) {
+      StepLosses l = iterate();
+      std::vector<int> stages;
+      for (int s : groups_[state_.group]) stages.push_back(s + 1);
+      if (!l.finite())
+        SB_FAIL(
+            "[train] a loss became NaN/Inf at stages {} iteration {} (critic {}, gp {}, adversarial {}, contact {}, "
+            "reconstruction {}); the last saved model is kept",
+            fmt::join(stages, ","), state_.iteration, l.critic, l.gp, l.adversarial, l.contact, l.reconstruction);
+      if (on_iter) on_iter({state_.group, static_cast<int>(groups_.size()), state_.iteration, iters, stages, l});
+      if (stop && stop()) return;
+    }
+    ++state_.group;
+    state_.iteration = 0;
+    if (state_.group >= static_cast<int>(groups_.size())) state_.finished = true;
+    begin_group();
+    if (on_group_end) on_group_end();
+    if (stop && stop()) return;
+  }
+}
+
+std::vector<Tensor> Trainer::reconstruct() {
+  NoGradGuard ng;
+  std::vector<Tensor> res;
+  for (size_t i = 0; i < batches_.size(); ++i) {
+    const Batch& b = batches_[i];
+    Tensor out = chain(b, pyr_.S - 1, pyr_.S, true, false, nullptr);
+    const int64_t C = pyr_.C;
+    const Segs& sg = b.segs[pyr_.S - 1];
+    for (int64_t j = 0; j < sg->count(); ++j)
+      res.push_back(reshape(slice(out, 0, C * sg->start[j], C * (sg->start[j] + sg->len[j])), {C, sg->len[j]}));
+  }
+  return res;
+}
+
+}  // namespace sb::model

@@ -1,0 +1,154 @@
+// The training loop of SPEC §8: stage groups trained in order (earlier groups frozen), each iteration
+// 5 critic steps (WGAN-GP), 1 generator step (adversarial + contact) and 1 reconstruction step, with
+// fresh Adam states per group, per-motion ragged batches (or the other batching modes), Philox noise
+// whose counter offset is part of the state — so a run resumed from a checkpoint reaches the same bits.
+// Checked by tests/model/test_trainer.cpp (overfitting a tiny stage, determinism, resume, losses).
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/adam.h"
+#include "engine/cuda_graph.h"
+#include "model/net/gan.h"
+#include "model/config/options.h"
+#include "model/config/settings.h"
+#include "model/train/training_set.h"
+
+namespace sb::model {
+
+struct StepLosses {
+  double critic = 0, gp = 0, adversarial = 0, contact = 0, reconstruction = 0;
+  bool finite() const;
+};
+
+struct Progress {
+  int group = 0, groups = 0;              // 0-based group index, group count
+  int64_t iteration = 0, iterations = 0;  // within the group (done, total)
+  std::vector<int> stages;                // 1-based stages of the group
+  StepLosses losses;
+};
+
+// Everything a checkpoint must restore to continue bit-exactly.
+struct TrainerState {
+  int group = 0;
+  int64_t iteration = 0;  // iterations done in `group`
+  bool finished = false;
+};
+
+// A subset of the motions as one ragged batch, at every stage (flat ragged tensors, segments.h).
+struct Batch {
+  std::vector<int> motions;
+  std::vector<Segs> segs;       // [s]
+  std::vector<Tensor> real;     // [s]: M_s, C channels
+  std::vector<Tensor> map;      // [s]: training id map, C_m channels (undefined when nothing is conditioned)
+  std::vector<Tensor> amp;      // [s]: a_{k,s} at every element of motion k
+  std::vector<Tensor> frame_w;  // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
+  std::vector<Tensor> elem_w;   // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  Tensor zstar;                 // stage 1, C channels
+  int64_t frames(int s) const { return segs[s]->total; }
+};
+
+class Trainer {
+ public:
+  // `device`: where the networks, the data and the optimizer state live (the model file is the same
+  // format either way; results are deterministic per device, and differ between devices by rounding).
+  Trainer(std::vector<MotionData> motions, Options options, Device device = Device::CPU);
+  Device device() const { return device_; }
+
+  // Runs until every group is done or stop() returns true (checked after each iteration). `on_iter`
+  // is called after each iteration; `on_group_end` after each group (the CLI saves the model there).
+  void train(const std::function<void(const Progress&)>& on_iter, const std::function<void()>& on_group_end,
+             const std::function<bool()>& stop);
+  // One iteration of the current group (exposed for tests).
+  StepLosses iterate();
+  // CUDA graphs (engine/cuda_graph.h): on a CUDA trainer, each group's first iteration runs eagerly (it
+  // fills the caches a step reads: device tables, constants), the second is captured as one graph and
+  // replayed, and every later one replays it — the same kernels on the same addresses, so the same bits
+  // as eager. Off by default (SKELBLEND_CUDA_GRAPHS=1 turns it on); ignored on the CPU, and for the
+  // ganimator critic, whose fake pool branches on a random draw on the host every step.
+  void set_cuda_graphs(bool on);
+  bool cuda_graphs() const;
+  // The captured iteration's launch counts (kernels, copies, memsets), once the current group has one.
+  const StepGraph* iteration_graph() const { return graph_.get(); }
+
+  const Options& options() const { return opt_; }    // as given (text: what the model file records)
+  const Settings& settings() const { return set_; }  // the same, parsed once (what the steps read)
+  const std::vector<MotionData>& motions() const { return motions_; }
+  const TrainingPyramid& pyramid() const { return pyr_; }
+  Gan& gan() { return gan_; }
+  const Gan& gan() const { return gan_; }
+  const TrainerState& state() const { return state_; }
+  TrainerState& state() { return state_; }
+  const Tensor& rng_offset() const { return offset_; }
+  const std::vector<Tensor>& zstar() const { return zstar_; }  // [k]: (C, L_{k,1})
+  std::vector<std::vector<int>> groups() const { return groups_; }
+  int64_t iterations_per_group() const { return set_.iterations; }
+  // The current group's optimizers (created fresh at a group's start).
+  Adam& generator_optimizer() { return gopt_; }
+  Adam& critic_optimizer() { return dopt_; }
+  void begin_group();  // fresh Adam states for state().group (also used after loading a checkpoint)
+  // ganimator critic's pools, one per (batch, stage): [batch_index * S + stage][entry] (a batch's fakes have
+  // that batch's lengths, so batches never share a pool).
+  std::vector<std::vector<Tensor>>& fake_pools() { return pools_; }
+  // The ragged batches one iteration steps over (one per motion subset of the batching mode).
+  const std::vector<Batch>& batches() const { return batches_; }
+
+  // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
+  std::vector<Tensor> reconstruct();
+
+  // An observer of the values a step draws and computes, in the order it draws them: "noise" (each
+  // stage's z_s, amplitude applied), "alpha" (each penalty's interpolation weights), "critic_loss",
+  // "gp", "adversarial", "contact", "generator_loss", "reconstruction". bench/bench_iteration.cpp
+  // exports them so a peer in another framework can replay the same step; unset (the default), the
+  // steps do nothing extra.
+  using Tap = std::function<void(const char* name, const Tensor& value)>;
+  void set_tap(Tap tap) { tap_ = std::move(tap); }
+
+ private:
+  Batch make_batch(const std::vector<int>& motions) const;
+  Tensor draw_noise(const Batch& b, int s);
+  Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
+               std::vector<Tensor>* outs);
+  // The steps queue their loss values (scalar tensors) with report(); iterate() reads them all with one
+  // transfer at its end, so a GPU step never waits for the device to drain in mid-iteration.
+  void run_steps();  // every batch's critic, generator and reconstruction steps
+  StepLosses iterate_graph();
+  void critic_step(const Batch& b, size_t batch_index, bool reported);
+  void generator_step(const Batch& b);
+  void reconstruction_step(const Batch& b);
+  enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
+  void report(LossField f, const Tensor& value) { pending_.emplace_back(f, value.detach()); }
+  StepLosses read_reported();
+
+  Options opt_;
+  Settings set_;
+  Device device_ = Device::CPU;
+  std::vector<MotionData> motions_;
+  TrainingPyramid pyr_;
+  Gan gan_;
+  std::vector<std::vector<int>> groups_;  // 0-based stage indices
+  std::vector<KinematicSkeleton> kin_;
+  std::vector<Tensor> zstar_;
+  std::vector<std::vector<Tensor>> maps_;  // [s][k]: the training map of motion k at stage s
+  Tensor offset_ = zeros({1}, DType::I64);
+  uint64_t seed_ = 1337;
+  TrainerState state_;
+  Adam gopt_, dopt_;
+  std::vector<std::vector<Tensor>> pools_;
+  std::vector<std::vector<int>> subsets_;              // the motion subsets one iteration steps over (batching)
+  std::vector<Batch> batches_;                         // one per subset
+  std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
+  Tap tap_;
+  bool graphs_ = cuda_graphs_requested();
+  std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
+  int graph_group_ = -1;
+  bool graph_warm_ = false;                                  // the group's eager warm-up iteration has run
+  std::vector<std::pair<LossField, Tensor>> graph_pending_;  // the captured iteration's loss tensors
+  void tap(const char* name, const Tensor& v) {
+    if (tap_) tap_(name, v.detach());
+  }
+};
+
+}  // namespace sb::model
