@@ -22,6 +22,9 @@
 #             the table lands in $OUT/results/results.md (docs/results.md takes it)
 #   api       the embedding API on the GPU: a paper-preset Xia model (2 iterations), bench_api on the CPU
 #             (2 threads) and with --device cuda on the same machine (the <10 ms blend goal), a CLI blend on cuda
+#   concurrency several trainings sharing the one GPU: CONC_JOBS ("1 4 8") runs of train --preset quick with
+#             CONC_ITERS (60) iterations per group on the Joe pair started at once; wall time and aggregate
+#             iterations per second for each count
 #   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
 # Logs go to $OUT (or out/).
 set -uo pipefail
@@ -160,6 +163,25 @@ if has api; then
   $C/bin/skelblend blend /tmp/api-bench.skb --map 0:150,smooth:30,1:120 -o "$OUT/api-cuda-blend.bvh" --force --device cuda 2>&1 | tail -2
   e=$(date +%s.%N)
   echo "CLI blend --device cuda (300 frames, whole process): $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
+fi
+if has concurrency; then
+  echo "== trainings sharing one GPU: ${CONC_JOBS:-1 4 8} at once, ${CONC_ITERS:-60} iterations per group =="
+  for n in ${CONC_JOBS:-1 4 8}; do
+    s=$(date +%s.%N)
+    pids=()
+    for j in $(seq 1 "$n"); do
+      OMP_NUM_THREADS=1 timeout 400 $C/bin/skelblend train "${joe[@]}" -o /tmp/conc-$n-$j.skb --preset quick \
+        --iters ${CONC_ITERS:-60} --seed "$j" --device cuda --force --quiet > "$OUT/conc-$n-$j.log" 2>&1 &
+      pids+=($!)
+    done
+    fails=0
+    for p in "${pids[@]}"; do wait "$p" || fails=$((fails + 1)); done
+    e=$(date +%s.%N)
+    w=$(secs $s $e)
+    its=$(awk -v n="$n" -v i="${CONC_ITERS:-60}" -v w="$w" 'BEGIN { printf "%.1f", n * 4 * i / w }')
+    echo "concurrency $n: $w s wall for $n trainings x 4 groups x ${CONC_ITERS:-60} iterations = $its iterations/s in all ($fails failed)" | tee -a "$OUT/speed.txt"
+    [ "$fails" -eq 0 ] || { status=1; tail -3 "$OUT"/conc-$n-*.log; }
+  done
 fi
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then

@@ -69,17 +69,6 @@ struct StridePack {
   int64_t stride[kMaxDims];
 };
 
-inline StridePack make_pack(const char* op, int ndim, const int64_t* shape, const int64_t* strides) {
-  SB_CHECK(ndim >= 0 && ndim <= kMaxDims, "[{}] CUDA kernels take at most {} dimensions, got {}", op, kMaxDims, ndim);
-  StridePack p;
-  p.ndim = ndim;
-  for (int i = 0; i < ndim; ++i) {
-    p.shape[i] = shape[i];
-    p.stride[i] = strides ? strides[i] : 0;
-  }
-  return p;
-}
-
 // Element offset of linear (row-major) index i of `shape` under `stride`.
 __device__ inline int64_t strided_offset(const StridePack& p, int64_t i) {
   int64_t off = 0;
@@ -89,6 +78,63 @@ __device__ inline int64_t strided_offset(const StridePack& p, int64_t i) {
     off += q * p.stride[d];
   }
   return off;
+}
+
+// The same with 32-bit index arithmetic (i and every extent below 2^31): a 64-bit division costs several
+// times a 32-bit one, and the small elementwise kernels spend most of their time on the index.
+__device__ inline int64_t strided_offset_narrow(const StridePack& p, uint32_t i) {
+  int64_t off = 0;
+  for (int d = p.ndim - 1; d >= 0; --d) {
+    const uint32_t e = static_cast<uint32_t>(p.shape[d]);
+    const uint32_t q = i % e;
+    i /= e;
+    off += static_cast<int64_t>(q) * p.stride[d];
+  }
+  return off;
+}
+
+// N operands of one elementwise launch over a shared shape, with dimensions merged where that changes no
+// element's offset: size-1 dimensions dropped, and neighbours d, d+1 merged where every operand has
+// stride[d] == stride[d+1] * shape[d+1]. Row-major order is kept, so linear index i still names the same
+// element of each operand; two contiguous operands of one shape become one dimension.
+template <int N>
+struct Coalesced {
+  int ndim = 0;
+  int64_t shape[kMaxDims];
+  int64_t stride[N][kMaxDims];
+  StridePack pack(int k) const {
+    StridePack p;
+    p.ndim = ndim;
+    for (int d = 0; d < ndim; ++d) {
+      p.shape[d] = shape[d];
+      p.stride[d] = stride[k][d];
+    }
+    return p;
+  }
+};
+
+template <int N>
+inline Coalesced<N> coalesce(const char* op, int ndim, const int64_t* shape, const int64_t* const (&strides)[N]) {
+  SB_CHECK(ndim >= 0 && ndim <= kMaxDims, "[{}] CUDA kernels take at most {} dimensions, got {}", op, kMaxDims, ndim);
+  Coalesced<N> c;
+  for (int d = 0; d < ndim; ++d) {
+    if (shape[d] == 1) continue;
+    const int j = c.ndim;
+    bool merge = j > 0;
+    for (int k = 0; k < N && merge; ++k) {
+      const int64_t s = strides[k] ? strides[k][d] : 0;
+      merge = c.stride[k][j - 1] == s * shape[d];
+    }
+    if (merge) {
+      c.shape[j - 1] *= shape[d];
+      for (int k = 0; k < N; ++k) c.stride[k][j - 1] = strides[k] ? strides[k][d] : 0;
+      continue;
+    }
+    c.shape[j] = shape[d];
+    for (int k = 0; k < N; ++k) c.stride[k][j] = strides[k] ? strides[k][d] : 0;
+    ++c.ndim;
+  }
+  return c;
 }
 
 // ---- ragged segments ----------------------------------------------------------------------------------

@@ -33,24 +33,58 @@ __global__ void unary_kernel(UnaryOp op, int64_t n, const T* x, T* y, T p) {
   for (int64_t i = first_index(); i < n; i += grid_step()) y[i] = apply_unary(op, x[i], p);
 }
 
-// out[i] (contiguous) = op(a at its strided offset of i, b likewise); pa/pb share the shape.
-template <class T>
-__global__ void binary_kernel(BinaryOp op, int64_t n, StridePack pa, const T* a, StridePack pb, const T* b, T* out) {
-  for (int64_t i = first_index(); i < n; i += grid_step())
-    out[i] = apply_binary(op, a[strided_offset(pa, i)], b[strided_offset(pb, i)]);
+// The strided kernels below take their operands' packs after coalesce() and an index mode: kLinear
+// (at most one dimension left: offset = i * stride, no division), kNarrow (32-bit index arithmetic, n <
+// 2^31) or kWide. The element each thread computes, and so every result bit, is the same in all modes.
+enum IndexMode { kLinear, kNarrow, kWide };
+
+template <int M>
+__device__ inline int64_t offset_of(const StridePack& p, int64_t i) {
+  if (M == kLinear) return p.ndim == 0 ? 0 : i * p.stride[0];
+  if (M == kNarrow) return strided_offset_narrow(p, static_cast<uint32_t>(i));
+  return strided_offset(p, i);
 }
 
-template <class T>
+// out[i] (contiguous) = op(a at its strided offset of i, b likewise); pa/pb share the shape.
+template <class T, int M>
+__global__ void binary_kernel(BinaryOp op, int64_t n, StridePack pa, const T* a, StridePack pb, const T* b, T* out) {
+  for (int64_t i = first_index(); i < n; i += grid_step())
+    out[i] = apply_binary(op, a[offset_of<M>(pa, i)], b[offset_of<M>(pb, i)]);
+}
+
+template <class T, int M>
 __global__ void where_kernel(int64_t n, StridePack pm, const T* mask, StridePack pa, const T* a, StridePack pb,
                              const T* b, T* out) {
   for (int64_t i = first_index(); i < n; i += grid_step())
-    out[i] = mask[strided_offset(pm, i)] != T(0) ? a[strided_offset(pa, i)] : b[strided_offset(pb, i)];
+    out[i] = mask[offset_of<M>(pm, i)] != T(0) ? a[offset_of<M>(pa, i)] : b[offset_of<M>(pb, i)];
 }
 
-template <class T>
+template <class T, int M>
 __global__ void copy_strided_kernel(int64_t n, StridePack ps, const T* src, T* dst) {
-  for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = src[strided_offset(ps, i)];
+  for (int64_t i = first_index(); i < n; i += grid_step()) dst[i] = src[offset_of<M>(ps, i)];
 }
+
+// The index mode of n elements whose coalesced packs have `ndim` dimensions.
+int index_mode(int ndim, int64_t n) {
+  if (ndim <= 1) return kLinear;
+  return n < (int64_t(1) << 31) ? kNarrow : kWide;
+}
+
+// Launches kernel<M> for the mode chosen at run time.
+#define SB_LAUNCH_BY_MODE(mode, KERNEL, T, GRID, ...)        \
+  do {                                                       \
+    switch (mode) {                                          \
+      case kLinear:                                          \
+        KERNEL<T, kLinear><<<GRID, kThreads>>>(__VA_ARGS__); \
+        break;                                               \
+      case kNarrow:                                          \
+        KERNEL<T, kNarrow><<<GRID, kThreads>>>(__VA_ARGS__); \
+        break;                                               \
+      default:                                               \
+        KERNEL<T, kWide><<<GRID, kThreads>>>(__VA_ARGS__);   \
+        break;                                               \
+    }                                                        \
+  } while (0)
 
 // t runs over the source block (outer, n_src, inner): o = t / (n_src inner), r = t % (n_src inner);
 // the destination row of o starts at (o n_dst + dst_off) inner.
@@ -124,32 +158,32 @@ void unary(UnaryOp op, int64_t n, const T* x, T* y, double p) {
 template <class T>
 void binary(BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b, const int64_t* sb,
             T* out) {
-  const StridePack pa = make_pack("binary", ndim, shape, sa);
-  const StridePack pb = make_pack("binary", ndim, shape, sb);
   const int64_t n = numel_of(ndim, shape);
   if (n <= 0) return;
-  binary_kernel<T><<<blocks_for(n), kThreads>>>(op, n, pa, a, pb, b, out);
+  const auto c = coalesce<2>("binary", ndim, shape, {sa, sb});
+  const StridePack pa = c.pack(0), pb = c.pack(1);
+  SB_LAUNCH_BY_MODE(index_mode(c.ndim, n), binary_kernel, T, blocks_for(n), op, n, pa, a, pb, b, out);
   SB_CUDA_LAUNCH("binary");
 }
 
 template <class T>
 void where(int ndim, const int64_t* shape, const T* mask, const int64_t* sm, const T* a, const int64_t* sa, const T* b,
            const int64_t* sb, T* out) {
-  const StridePack pm = make_pack("where", ndim, shape, sm);
-  const StridePack pa = make_pack("where", ndim, shape, sa);
-  const StridePack pb = make_pack("where", ndim, shape, sb);
   const int64_t n = numel_of(ndim, shape);
   if (n <= 0) return;
-  where_kernel<T><<<blocks_for(n), kThreads>>>(n, pm, mask, pa, a, pb, b, out);
+  const auto c = coalesce<3>("where", ndim, shape, {sm, sa, sb});
+  const StridePack pm = c.pack(0), pa = c.pack(1), pb = c.pack(2);
+  SB_LAUNCH_BY_MODE(index_mode(c.ndim, n), where_kernel, T, blocks_for(n), n, pm, mask, pa, a, pb, b, out);
   SB_CUDA_LAUNCH("where");
 }
 
 template <class T>
 void copy_strided(int ndim, const int64_t* shape, const T* src, const int64_t* ss, T* dst) {
-  const StridePack ps = make_pack("copy_strided", ndim, shape, ss);
   const int64_t n = numel_of(ndim, shape);
   if (n <= 0) return;
-  copy_strided_kernel<T><<<blocks_for(n), kThreads>>>(n, ps, src, dst);
+  const auto c = coalesce<1>("copy_strided", ndim, shape, {ss});
+  const StridePack ps = c.pack(0);
+  SB_LAUNCH_BY_MODE(index_mode(c.ndim, n), copy_strided_kernel, T, blocks_for(n), n, ps, src, dst);
   SB_CUDA_LAUNCH("copy_strided");
 }
 
@@ -192,6 +226,8 @@ int64_t count_nonfinite(int64_t n, const T* x) {
   SB_CUDA_CHECK("count_nonfinite", cudaMemcpy(&bad, partial + nb, sizeof(int64_t), cudaMemcpyDeviceToHost));
   return bad;
 }
+
+#undef SB_LAUNCH_BY_MODE
 
 SB_INSTANTIATE_GPU_KERNELS(SB_ELEMENTWISE_KERNELS)
 

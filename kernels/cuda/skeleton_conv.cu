@@ -8,18 +8,21 @@
 // Design. Every kernel body is a __host__ __device__ function of its (block, thread) indices, so the
 // index logic can be run on a host against the CPU kernel; the __global__ wrappers only add shared
 // memory and barriers.
-// - forward: one thread per (output channel o, frame); blockIdx.y = o, so a block stages the masked
-//   weights of row o (neighbours ascending, channels, taps) in shared memory and every read of them is a
-//   broadcast. Each output is accumulated in the CPU's order: bias, neighbours ascending, channels
-//   ascending, taps ascending. The epilogue is identity, leaky_relu, or phi'(u) (double backward).
+// - forward: one thread per (R output channels o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where
+//   the channels per entity allow (each input value loaded once for the R rows), else 1; blockIdx.y is the
+//   row group, so a block stages the masked weights of its rows (neighbours ascending, channels, taps) in
+//   shared memory and every read of them is a broadcast. Each output is accumulated in the CPU's order:
+//   bias, neighbours ascending, channels ascending, taps ascending, whatever R is. The epilogue is
+//   identity, leaky_relu, or phi'(u) (double backward).
 // - backward_data: a gather, one thread per (input channel i, frame s); blockIdx.y = i stages the
 //   weights of column i over the output entities that read entity(i) (d_rev_ptr/d_rev_idx, ascending).
 //   gx[i,s] = z(s) + z(-s) (1 <= s <= pad) + z(2L-2-s) (L-1-pad <= s <= L-2), with
 //   z(q) = sum_{o reads entity(i)} sum_m w[o,i,m] gy[o, q+pad-m] on the padded frame grid, i.e. the
 //   padded positions whose reflect source is s (the CPU's order: readers, channels, flipped taps).
-// - backward_weight: one block per masked pair (o, i) (blocks enumerate nbr_idx entries x cout_per x
-//   cin_per), kWThreads threads each summing frames tid, tid + kWThreads, ... of every segment in order,
-//   then a fixed-shape tree in shared memory, for taps in groups of up to 5; extra blocks compute gb.
+// - backward_weight: one warp per masked pair (o, i) (units enumerate nbr_idx entries x cout_per x
+//   cin_per), its 32 lanes each summing frames lane, lane + 32, ... of every segment in order, then a
+//   fixed shuffle tree, for taps in groups of up to 5; extra units compute gb. (A block per pair with a
+//   128-wide shared-memory tree spent most of its time in barriers: a pair sums only a few hundred frames.)
 //   A second, elementwise kernel writes the exact zeros outside the mask. No atomics: each gw/gb entry
 //   has exactly one writer and a fixed summation order, so a call repeats its bits.
 // - double_backward: the weight kernel in accumulate mode (no zero pass, no gb), then the forward kernel
@@ -46,7 +49,8 @@ namespace {
 #endif
 
 constexpr int kConvThreads = 128;  // frames per block of the forward and data-gradient kernels
-constexpr int kWThreads = 128;     // threads of a weight/bias-gradient block (a power of two)
+constexpr int kWThreads = 128;     // threads of a weight/bias-gradient block (whole warps)
+constexpr int kWarp = 32;          // lanes of one weight/bias-gradient unit
 constexpr int kTapGroup = 5;       // taps per weight-gradient pass for a generic ksize
 constexpr int64_t kMaxGridY = 65535;
 constexpr size_t kMaxStageBytes = 48 * 1024;  // staged weights above this are read from global memory
@@ -123,8 +127,8 @@ struct WeightArgs {
   T* gw;
   T* gb;  // null: no bias blocks
   bool accumulate;
-  int64_t npairs;   // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
-  int64_t nblocks;  // npairs + (gb ? Cout : 0)
+  int64_t npairs;  // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
+  int64_t nunits;  // npairs + (gb ? Cout : 0)
 };
 
 // ---- forward --------------------------------------------------------------------------------------------
@@ -178,6 +182,51 @@ SC_HD void fwd_point(const ConvArgs<T>& a, int64_t o, int64_t f, const T* sw) {
   else if (a.epi == kLeakyDerivative)
     v = a.u[out] > T(0) ? acc : a.slope * acc;
   a.dst[out] = v;
+}
+
+// R consecutive output rows o0 .. o0 + R - 1 of one entity at frame f (KS > 0): they read the same
+// inputs, so each x value is loaded once for all R. Every row still accumulates bias, neighbours
+// ascending, channels ascending, taps ascending, so its bits are fwd_point's. sw: R staged rows, `a.stage`
+// elements apart, or null.
+template <class T, int KS, int R>
+SC_HD void fwd_points(const ConvArgs<T>& a, int64_t o0, int64_t f, const T* sw) {
+  static_assert(KS > 0, "the multi-row forward takes a fixed tap count");
+  const Geo& g = a.g;
+  const int64_t k = segment_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], t = f - st;
+  const int64_t per = g.cpi * KS;
+  int64_t src[KS];
+  SC_UNROLL
+  for (int m = 0; m < KS; ++m) src[m] = reflect_index(t + m - g.pad, L);
+  const int64_t e = o0 / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1];
+  const T* xs = a.src + g.cin * st;
+  T acc[R];
+  SC_UNROLL
+  for (int r = 0; r < R; ++r) acc[r] = a.b ? a.b[o0 + r] : T(0);
+  for (int64_t n = n0; n < n1; ++n) {
+    const int64_t j = g.nbr_idx[n];
+    for (int64_t c = 0; c < g.cpi; ++c) {
+      const T* xr = xs + (j * g.cpi + c) * L;
+      T xv[KS];
+      SC_UNROLL
+      for (int m = 0; m < KS; ++m) xv[m] = xr[src[m]];
+      SC_UNROLL
+      for (int r = 0; r < R; ++r) {
+        const T* wc = (sw ? sw + r * a.stage + (n - n0) * per : a.w + (o0 + r) * g.cin * KS + j * per) + c * KS;
+        SC_UNROLL
+        for (int m = 0; m < KS; ++m) acc[r] = acc[r] + wc[m] * xv[m];
+      }
+    }
+  }
+  SC_UNROLL
+  for (int r = 0; r < R; ++r) {
+    const int64_t out = g.cout * st + (o0 + r) * L + t;
+    T v = acc[r];
+    if (a.epi == kLeaky)
+      v = acc[r] > T(0) ? acc[r] : a.slope * acc[r];
+    else if (a.epi == kLeakyDerivative)
+      v = a.u[out] > T(0) ? acc[r] : a.slope * acc[r];
+    a.dst[out] = v;
+  }
 }
 
 // ---- data gradient ----------------------------------------------------------------------------------
@@ -283,13 +332,6 @@ SC_HD T bias_partial(const WeightArgs<T>& a, int64_t o, int64_t tid, int64_t nth
   return acc;
 }
 
-// One level of the fixed tree: red[r * nth + tid] += red[r * nth + tid + half] for rows r < nrows.
-template <class T>
-SC_HD void tree_level(T* red, int nrows, int64_t nth, int64_t tid, int64_t half) {
-  if (tid < half)
-    for (int r = 0; r < nrows; ++r) red[r * nth + tid] = red[r * nth + tid] + red[r * nth + tid + half];
-}
-
 template <class T>
 SC_HD void weight_store(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m, T v) {
   T& dst = a.gw[(o * a.g.cin + i) * a.g.K + m];
@@ -306,19 +348,24 @@ SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
 
 // ---- __global__ wrappers -----------------------------------------------------------------------------
 
-template <class T, int KS>
+// blockIdx.y walks groups of R rows (R divides cpo, so a group never spans two entities).
+template <class T, int KS, int R>
 __global__ void fwd_kernel(ConvArgs<T> a) {
   extern __shared__ __align__(16) unsigned char sc_smem[];
   T* sw = reinterpret_cast<T*>(sc_smem);
-  for (int64_t o = blockIdx.y; o < a.rows; o += gridDim.y) {
+  for (int64_t o0 = static_cast<int64_t>(blockIdx.y) * R; o0 < a.rows; o0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
-      __syncthreads();  // the previous row's readers are done
-      fwd_stage(a, o, sw, threadIdx.x, blockDim.x);
+      __syncthreads();  // the previous group's readers are done
+      for (int r = 0; r < R; ++r) fwd_stage(a, o0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
     for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
-         f += static_cast<int64_t>(gridDim.x) * blockDim.x)
-      fwd_point<T, KS>(a, o, f, a.stage ? sw : nullptr);
+         f += static_cast<int64_t>(gridDim.x) * blockDim.x) {
+      if constexpr (R == 1)
+        fwd_point<T, KS>(a, o0, f, a.stage ? sw : nullptr);
+      else
+        fwd_points<T, KS, R>(a, o0, f, a.stage ? sw : nullptr);
+    }
   }
 }
 
@@ -338,39 +385,34 @@ __global__ void bwd_kernel(ConvArgs<T> a) {
   }
 }
 
-// Blocks of kWThreads threads; G taps per pass (G = ksize for 1, 3, 5; kTapGroup otherwise).
+// One warp per unit: unit u < npairs is the masked pair of weight_pair, u >= npairs the bias row u - npairs;
+// kWThreads / 32 units per block. Each lane sums frames lane, lane + 32, ... of every segment in order, then
+// a fixed shuffle tree (offsets 16, 8, 4, 2, 1) gives lane 0 the total: no shared memory, no barrier, and
+// the same bits on every call. G taps per pass (G = ksize for 1, 3, 5; kTapGroup otherwise).
 template <class T, int G>
 __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
-  __shared__ T red[G * kWThreads];
-  const int64_t tid = threadIdx.x;
-  for (int64_t bid = blockIdx.x; bid < a.nblocks; bid += gridDim.x) {
-    if (bid < a.npairs) {
+  const int lane = threadIdx.x % kWarp;
+  const int64_t warps_per_block = kWThreads / kWarp;
+  const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
+  for (int64_t u = first; u < a.nunits; u += static_cast<int64_t>(gridDim.x) * warps_per_block) {
+    if (u < a.npairs) {
       int64_t o = 0, i = 0;
-      weight_pair(a.g, bid, &o, &i);
+      weight_pair(a.g, u, &o, &i);
       for (int64_t m0 = 0; m0 < a.g.K; m0 += G) {
         const int nm = static_cast<int>(a.g.K - m0 < G ? a.g.K - m0 : G);
         T acc[G];
-        weight_partial<T, G>(a, o, i, m0, nm, tid, kWThreads, acc);
+        weight_partial<T, G>(a, o, i, m0, nm, lane, kWarp, acc);
         SC_UNROLL
-        for (int mm = 0; mm < G; ++mm) red[mm * kWThreads + tid] = acc[mm];
-        __syncthreads();
-        for (int64_t half = kWThreads / 2; half > 0; half /= 2) {
-          tree_level(red, G, kWThreads, tid, half);
-          __syncthreads();
-        }
-        if (tid < nm) weight_store(a, o, i, m0 + tid, red[tid * kWThreads]);
-        __syncthreads();  // red is reused
+        for (int mm = 0; mm < G; ++mm)
+          for (int off = kWarp / 2; off > 0; off /= 2) acc[mm] = acc[mm] + __shfl_down_sync(0xffffffffu, acc[mm], off);
+        if (lane == 0)
+          for (int mm = 0; mm < nm; ++mm) weight_store(a, o, i, m0 + mm, acc[mm]);
       }
     } else {
-      const int64_t o = bid - a.npairs;
-      red[tid] = bias_partial(a, o, tid, kWThreads);
-      __syncthreads();
-      for (int64_t half = kWThreads / 2; half > 0; half /= 2) {
-        tree_level(red, 1, kWThreads, tid, half);
-        __syncthreads();
-      }
-      if (tid == 0) a.gb[o] = red[0];
-      __syncthreads();
+      const int64_t o = u - a.npairs;
+      T v = bias_partial(a, o, lane, kWarp);
+      for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
+      if (lane == 0) a.gb[o] = v;
     }
   }
 }
@@ -421,17 +463,31 @@ int64_t stage_elems(const SkelConvGeom& g, bool forward) {
 }
 
 // Forward-like launch: rows x frames, dispatched on the tap count.
+// Output rows per forward thread: 4 or 2 where cpo allows and the staged rows fit shared memory, else 1.
+template <class T>
+int forward_rows_per_thread(const ConvArgs<T>& a) {
+  if (a.g.K != 1 && a.g.K != 3 && a.g.K != 5) return 1;
+  for (int r : {4, 2})
+    if (a.g.cpo % r == 0 && static_cast<size_t>(r * a.stage) * sizeof(T) <= kMaxStageBytes) return r;
+  return 1;
+}
+
 template <class T>
 void launch_conv(const ConvArgs<T>& a, bool forward) {
+  const int R = forward ? forward_rows_per_thread(a) : 1;
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
-                  static_cast<unsigned>(std::min<int64_t>(a.rows, kMaxGridY)));
-  const size_t smem = static_cast<size_t>(a.stage) * sizeof(T);
-#define SC_LAUNCH_CONV(KS)                                \
-  do {                                                    \
-    if (forward)                                          \
-      fwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a); \
-    else                                                  \
-      bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a); \
+                  static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
+  const size_t smem = static_cast<size_t>(R * a.stage) * sizeof(T);
+#define SC_LAUNCH_CONV(KS)                                   \
+  do {                                                       \
+    if (!forward)                                            \
+      bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);    \
+    else if (R == 4)                                         \
+      fwd_kernel<T, KS, 4><<<grid, kConvThreads, smem>>>(a); \
+    else if (R == 2)                                         \
+      fwd_kernel<T, KS, 2><<<grid, kConvThreads, smem>>>(a); \
+    else                                                     \
+      fwd_kernel<T, KS, 1><<<grid, kConvThreads, smem>>>(a); \
   } while (0)
   switch (a.g.K) {
     case 1:
@@ -444,11 +500,18 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
       SC_LAUNCH_CONV(5);
       break;
     default:
-      SC_LAUNCH_CONV(0);
+      if (forward)
+        fwd_kernel<T, 0, 1><<<grid, kConvThreads, smem>>>(a);
+      else
+        bwd_kernel<T, 0><<<grid, kConvThreads, smem>>>(a);
       break;
   }
 #undef SC_LAUNCH_CONV
-  SB_CUDA_LAUNCH("skeleton_conv");
+  // Named apart so the kernel profile (kernels/cuda/profile.h) tells the three conv kernels apart.
+  if (forward)
+    SB_CUDA_LAUNCH("skeleton_conv_forward");
+  else
+    SB_CUDA_LAUNCH("skeleton_conv_backward_data");
 }
 
 template <class T>
@@ -473,8 +536,10 @@ WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, 
 // The pair (and bias) blocks, then, unless accumulating, the zeros outside the mask.
 template <class T>
 void launch_weight(const WeightArgs<T>& a) {
-  if (a.nblocks > 0) {
-    const unsigned grid = static_cast<unsigned>(std::min<int64_t>(a.nblocks, kMaxGridX));
+  if (a.nunits > 0) {
+    const int64_t units_per_block = kWThreads / kWarp;
+    const unsigned grid =
+        static_cast<unsigned>(std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX));
     switch (a.g.K) {
       case 1:
         weight_kernel<T, 1><<<grid, kWThreads>>>(a);
@@ -489,12 +554,12 @@ void launch_weight(const WeightArgs<T>& a) {
         weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a);
         break;
     }
-    SB_CUDA_LAUNCH("skeleton_conv");
+    SB_CUDA_LAUNCH("skeleton_conv_backward_weight");
   }
   if (!a.accumulate) {
     const int64_t n = a.g.cout * a.g.cin * a.g.K;
     weight_zero_kernel<T><<<blocks_for(n), kThreads>>>(a, n);
-    SB_CUDA_LAUNCH("skeleton_conv");
+    SB_CUDA_LAUNCH("skeleton_conv_weight_zero");
   }
 }
 
