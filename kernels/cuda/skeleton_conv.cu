@@ -14,8 +14,9 @@
 //   shared memory and every read of them is a broadcast. Each output is accumulated in the CPU's order:
 //   bias, neighbours ascending, channels ascending, taps ascending, whatever R is. The epilogue is
 //   identity, leaky_relu, or phi'(u) (double backward).
-// - backward_data: a gather, one thread per (input channel i, frame s); blockIdx.y = i stages the
-//   weights of column i over the output entities that read entity(i) (d_rev_ptr/d_rev_idx, ascending).
+// - backward_data: a gather, one thread per (input channels i0 .. i0 + R - 1 of one entity, frame s), R as
+//   in the forward; blockIdx.y is the row group, staging the weights of its columns over the output entities
+//   that read the entity (d_rev_ptr/d_rev_idx, ascending).
 //   gx[i,s] = z(s) + z(-s) (1 <= s <= pad) + z(2L-2-s) (L-1-pad <= s <= L-2), with
 //   z(q) = sum_{o reads entity(i)} sum_m w[o,i,m] gy[o, q+pad-m] on the padded frame grid, i.e. the
 //   padded positions whose reflect source is s (the CPU's order: readers, channels, flipped taps).
@@ -288,6 +289,59 @@ SC_HD void bwd_point(const ConvArgs<T>& a, int64_t i, int64_t f, const T* sw) {
   a.dst[g.cin * st + i * L + s] = v;
 }
 
+// bwd_z for R consecutive input rows i0 .. i0 + R - 1 of one entity (KS > 0): the rows have the same
+// readers, so each gy value is loaded once for all R; row rr adds its terms in bwd_z's order into z[rr].
+template <class T, int KS, int R>
+SC_HD void bwd_z_rows(const ConvArgs<T>& a, int64_t i0, const T* gyk, int64_t L, int64_t q, const T* sw, T* z) {
+  const Geo& g = a.g;
+  const int64_t j = i0 / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1];
+  const int64_t t0 = q - g.pad;
+  SC_UNROLL
+  for (int rr = 0; rr < R; ++rr) z[rr] = T(0);
+  bool valid[KS];
+  SC_UNROLL
+  for (int m = 0; m < KS; ++m) valid[m] = t0 + m >= 0 && t0 + m < L;
+  for (int64_t rl = r0; rl < r1; ++rl) {
+    const int64_t e = g.rev_idx[rl];
+    for (int64_t r = 0; r < g.cpo; ++r) {
+      const T* gr = gyk + (e * g.cpo + r) * L;
+      T gv[KS];
+      SC_UNROLL
+      for (int m = 0; m < KS; ++m) gv[m] = valid[m] ? gr[t0 + m] : T(0);
+      SC_UNROLL
+      for (int rr = 0; rr < R; ++rr) {
+        const T* wr = sw ? sw + rr * a.stage + ((rl - r0) * g.cpo + r) * KS
+                         : a.w + (e * g.cpo * g.cin + i0 + rr) * KS + r * g.cin * KS;
+        SC_UNROLL
+        for (int m = 0; m < KS; ++m)
+          if (valid[m]) z[rr] = z[rr] + wr[KS - 1 - m] * gv[m];
+      }
+    }
+  }
+}
+
+// bwd_point for R rows (KS > 0), the same sums in the same order.
+template <class T, int KS, int R>
+SC_HD void bwd_points(const ConvArgs<T>& a, int64_t i0, int64_t f, const T* sw) {
+  const Geo& g = a.g;
+  const int64_t k = segment_of(a.s.start, a.s.count, f), st = a.s.start[k], L = a.s.len[k], s = f - st;
+  const T* gyk = a.src + g.cout * st;
+  T v[R], z[R];
+  bwd_z_rows<T, KS, R>(a, i0, gyk, L, s, sw, v);
+  if (s >= 1 && s <= g.pad) {
+    bwd_z_rows<T, KS, R>(a, i0, gyk, L, -s, sw, z);
+    SC_UNROLL
+    for (int rr = 0; rr < R; ++rr) v[rr] = v[rr] + z[rr];
+  }
+  if (s >= L - 1 - g.pad && s <= L - 2) {
+    bwd_z_rows<T, KS, R>(a, i0, gyk, L, 2 * L - 2 - s, sw, z);
+    SC_UNROLL
+    for (int rr = 0; rr < R; ++rr) v[rr] = v[rr] + z[rr];
+  }
+  SC_UNROLL
+  for (int rr = 0; rr < R; ++rr) a.dst[g.cin * st + (i0 + rr) * L + s] = v[rr];
+}
+
 // ---- weight gradient --------------------------------------------------------------------------------
 
 // Block bid < npairs: the masked pair (o, i) of nbr_idx entry n = bid / (cpo * cpi), then output row
@@ -369,19 +423,24 @@ __global__ void fwd_kernel(ConvArgs<T> a) {
   }
 }
 
-template <class T, int KS>
+// blockIdx.y walks groups of R input rows (R divides cpi: a group is one entity's channels).
+template <class T, int KS, int R>
 __global__ void bwd_kernel(ConvArgs<T> a) {
   extern __shared__ __align__(16) unsigned char sc_smem[];
   T* sw = reinterpret_cast<T*>(sc_smem);
-  for (int64_t i = blockIdx.y; i < a.rows; i += gridDim.y) {
+  for (int64_t i0 = static_cast<int64_t>(blockIdx.y) * R; i0 < a.rows; i0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
       __syncthreads();
-      bwd_stage(a, i, sw, threadIdx.x, blockDim.x);
+      for (int r = 0; r < R; ++r) bwd_stage(a, i0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
     for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
-         f += static_cast<int64_t>(gridDim.x) * blockDim.x)
-      bwd_point<T, KS>(a, i, f, a.stage ? sw : nullptr);
+         f += static_cast<int64_t>(gridDim.x) * blockDim.x) {
+      if constexpr (R == 1)
+        bwd_point<T, KS>(a, i0, f, a.stage ? sw : nullptr);
+      else
+        bwd_points<T, KS, R>(a, i0, f, a.stage ? sw : nullptr);
+    }
   }
 }
 
@@ -463,31 +522,37 @@ int64_t stage_elems(const SkelConvGeom& g, bool forward) {
 }
 
 // Forward-like launch: rows x frames, dispatched on the tap count.
-// Output rows per forward thread: 4 or 2 where cpo allows and the staged rows fit shared memory, else 1.
+// Rows per thread: 4 or 2 where the channels per entity (cpo forward, cpi data gradient) allow and the
+// staged rows fit shared memory, else 1.
 template <class T>
-int forward_rows_per_thread(const ConvArgs<T>& a) {
+int rows_per_thread(const ConvArgs<T>& a, bool forward) {
   if (a.g.K != 1 && a.g.K != 3 && a.g.K != 5) return 1;
+  const int64_t per = forward ? a.g.cpo : a.g.cpi;
   for (int r : {4, 2})
-    if (a.g.cpo % r == 0 && static_cast<size_t>(r * a.stage) * sizeof(T) <= kMaxStageBytes) return r;
+    if (per % r == 0 && static_cast<size_t>(r * a.stage) * sizeof(T) <= kMaxStageBytes) return r;
   return 1;
 }
 
 template <class T>
 void launch_conv(const ConvArgs<T>& a, bool forward) {
-  const int R = forward ? forward_rows_per_thread(a) : 1;
+  const int R = rows_per_thread(a, forward);
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
   const size_t smem = static_cast<size_t>(R * a.stage) * sizeof(T);
 #define SC_LAUNCH_CONV(KS)                                   \
   do {                                                       \
-    if (!forward)                                            \
-      bwd_kernel<T, KS><<<grid, kConvThreads, smem>>>(a);    \
-    else if (R == 4)                                         \
+    if (forward && R == 4)                                   \
       fwd_kernel<T, KS, 4><<<grid, kConvThreads, smem>>>(a); \
-    else if (R == 2)                                         \
+    else if (forward && R == 2)                              \
       fwd_kernel<T, KS, 2><<<grid, kConvThreads, smem>>>(a); \
-    else                                                     \
+    else if (forward)                                        \
       fwd_kernel<T, KS, 1><<<grid, kConvThreads, smem>>>(a); \
+    else if (R == 4)                                         \
+      bwd_kernel<T, KS, 4><<<grid, kConvThreads, smem>>>(a); \
+    else if (R == 2)                                         \
+      bwd_kernel<T, KS, 2><<<grid, kConvThreads, smem>>>(a); \
+    else                                                     \
+      bwd_kernel<T, KS, 1><<<grid, kConvThreads, smem>>>(a); \
   } while (0)
   switch (a.g.K) {
     case 1:
@@ -503,7 +568,7 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
       if (forward)
         fwd_kernel<T, 0, 1><<<grid, kConvThreads, smem>>>(a);
       else
-        bwd_kernel<T, 0><<<grid, kConvThreads, smem>>>(a);
+        bwd_kernel<T, 0, 1><<<grid, kConvThreads, smem>>>(a);
       break;
   }
 #undef SC_LAUNCH_CONV
