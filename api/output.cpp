@@ -48,9 +48,9 @@ BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
   b.final_motion = b.decoded.decoded.motion;
   // The foot fix works on the decoded motion of the kept joints; export then adds the dropped ones.
   const model::Settings st(m.options);
-  b.foot_fixed = st.foot_fix;
+  b.foot_fixed = st.foot_fix.has_value();
   if (b.foot_fixed) {
-    model::FootFixOptions fo = st.foot_fix_with;
+    model::FootFixOptions fo = st.foot_fix_options();
     fo.jerk_floor = 0.5 * training_jerk_p99(m);
     model::FootFixResult res =
         model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);

@@ -9,8 +9,6 @@ namespace sb::api {
 
 namespace {
 
-const char* kInferenceSection = "§9 inference and export";
-
 // "[options] unknown option 'x'" -> "unknown option 'x'": the verb's own tag goes in front instead.
 std::string untagged(const std::string& msg) {
   if (!msg.empty() && msg[0] == '[') {
@@ -20,12 +18,17 @@ std::string untagged(const std::string& msg) {
   return msg;
 }
 
-// The options a setting may change: the §9 ones (what training does not depend on).
+// The options a setting may change: the §9 ones (what training does not depend on), and their section's title.
 std::string inference_option_names() {
   std::string s;
   for (const auto& spec : model::option_specs())
-    if (spec.section == kInferenceSection) (s += s.empty() ? "" : ", ") += spec.name;
+    if (spec.section_id == model::OptionSection::inference) (s += s.empty() ? "" : ", ") += spec.name;
   return s;
+}
+std::string inference_section() {
+  for (const auto& spec : model::option_specs())
+    if (spec.section_id == model::OptionSection::inference) return spec.section;
+  return "";
 }
 
 std::shared_ptr<const OpenedModel> finish_open(const std::string& verb, model::Model m, const std::string& path,
@@ -82,11 +85,11 @@ void check_settings(const std::string& verb, const std::vector<std::string>& set
     const std::string name = s.substr(0, eq);
     try {
       const model::OptionSpec& spec = model::option_spec(name);
-      if (spec.section != kInferenceSection)
+      if (spec.section_id != model::OptionSection::inference)
         throw SettingError(
             fmt::format("[{}] --set {}: '{}' is a training option ({}), fixed in the model; {} accepts "
-                        "only the §9 inference and export options: {}",
-                        verb, s, name, spec.section, verb, inference_option_names()));
+                        "only the {} options: {}",
+                        verb, s, name, spec.section, verb, inference_section(), inference_option_names()));
       probe.assign(s);
     } catch (const SettingError&) {
       throw;

@@ -21,26 +21,30 @@
 
 #include "engine/tensor.h"
 #include "io/motion.h"
+#include "model/option_defaults.h"
 
 namespace sb::model {
 
 enum class FootFixMethod { robust, ganimator };
 
+// The fields that are options (foot_fix, foot_fix_*) take the option table's defaults (model/option_list.h;
+// Settings::foot_fix_options() fills them from a run's settings); the others are the method's constants.
 struct FootFixOptions {
-  FootFixMethod method = FootFixMethod::robust;
+  FootFixMethod method = FootFixMethod::robust;  // foot_fix's default (tests/model/test_settings.cpp)
 
   // ---- robust (lengths in metres, speeds in metres per frame at the motion's rate)
   // A frame labelled in contact is pinnable only while the foot moves slower than gate x the skeleton's
   // contact threshold (the speed below which the training labels say contact); a pinned run starts and
   // ends at frames slower than enter x threshold (hysteresis) and lasts min_run frames. A foot that drifts
   // more than max_drift x threshold from where its run began is re-planted there (a new run).
-  double gate = 2.0, enter = 1.0, max_drift = 8.0;
-  int min_run = 3;
+  double gate = option_default::foot_fix_gate, enter = option_default::foot_fix_enter,
+         max_drift = option_default::foot_fix_max_drift;
+  int min_run = option_default::foot_fix_min_run;
   // The displacement that moves a foot onto its pin eases in before the run and out after it over a window
   // sized so that it adds at most about ease_speed x threshold of foot speed and ease_jerk x threshold
   // (per frame^2) of jerk, within [min_window, max_window]; a re-planted foot glides as long between pins.
   double ease_speed = 0.5, ease_jerk = 0.1;
-  int min_window = 4, max_window = 30;
+  int min_window = 4, max_window = option_default::foot_fix_max_window;
   // Targets stay within reach x the chain's straight length from the top of the leg chain.
   double reach = 0.98;
   // The final check, per pinned run over its eased neighbourhood: the run is dropped (its stretch left raw)
@@ -55,9 +59,9 @@ struct FootFixOptions {
   double jerk_floor = 0;
 
   // ---- ganimator
-  int iterations = 500;  // Adam steps of the IK (SPEC §9: 500)
-  double lr = 1e-3;      // Adam learning rate (betas 0.9 / 0.999, eps 1e-8)
-  int window = 5;        // L: frames on each side of a run blended towards its pin
+  int iterations = option_default::foot_fix_iters;  // Adam steps of the IK (SPEC §9)
+  double lr = option_default::foot_fix_lr;          // Adam learning rate (betas 0.9 / 0.999, eps 1e-8)
+  int window = option_default::foot_fix_window;     // L: frames on each side of a run blended towards its pin
   // Metres per length unit of the IK's positions. The reference ran on BVH file units (centimetres on the
   // Mixamo data it was tuned on), and its lr 1e-3 and rotation weight 0.1 assume that scale: in metres
   // the root's Adam steps are 100x coarser relative to the motion and the rotation prior 10^4x stronger

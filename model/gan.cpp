@@ -50,7 +50,7 @@ void Gan::build(InitStreams* init) {
   const int64_t E = cfg_.entities, C = cfg_.channels;
   const auto gt = stack_topologies(nb, generator_widths(E, C));
   const auto dt = stack_topologies(nb, critic_widths(E, C));
-  const int64_t mod_k = cfg_.cond_type == Modulation::film ? 1 : 5;
+  const int64_t mod_k = cfg_.settings.cond_type == Modulation::film ? 1 : 5;
   const auto mt = stack_topologies(nb, modulation_widths(E, cfg_.map_channels, C), mod_k);
   // Construction order is the Philox stream order (InitStreams): G, D, Gamma, B per stage.
   auto stack = [&](const std::vector<Topology>& t) { return init ? ConvStack(t, *init, cfg_.dtype) : unallocated(t); };
@@ -62,7 +62,7 @@ void Gan::build(InitStreams* init) {
     if (st.conditioned) {
       st.gamma = stack(mt);
       st.beta = stack(mt);
-      if (cfg_.cond_norm == kern::NormKind::Batch && init) {
+      if (cfg_.settings.cond_norm == kern::NormKind::Batch && init) {
         st.running_mean = zeros({C}, cfg_.dtype);
         st.running_var = ones({C}, cfg_.dtype);
       }
@@ -76,8 +76,8 @@ Tensor Gan::modulation(int s, const Tensor& h, const Tensor& map, const Segs& se
   SB_CHECK(map.defined(), "[model] stage {} is conditioned but no id map was given", s + 1);
   Tensor gamma = st.gamma.forward(map, segs), beta = st.beta.forward(map, segs);
   ops::ModulateOptions o;
-  o.one_plus = cfg_.cond_type == Modulation::spade;
-  o.norm = cfg_.cond_norm;
+  o.one_plus = cfg_.settings.cond_type == Modulation::spade;
+  o.norm = cfg_.settings.cond_norm;
   if (o.norm == kern::NormKind::Batch) {
     if (training) {
       // Running statistics as PyTorch keeps them: momentum 0.1, unbiased variance.
@@ -99,7 +99,7 @@ Tensor Gan::modulation(int s, const Tensor& h, const Tensor& map, const Segs& se
 Tensor Gan::stage_forward(int s, const Tensor& x, const Tensor& z, const Tensor& map, const Segs& segs, bool training) {
   Stage& st = stage(s);
   Tensor in = z.defined() ? ops::add(x, z) : x;
-  const bool before = st.conditioned && cfg_.cond_position == ModulationPosition::before_block;
+  const bool before = st.conditioned && cfg_.settings.cond_position == ModulationPosition::before_block;
   if (before) in = modulation(s, in, map, segs, training);
   Tensor h = ops::add(st.G.forward(in, segs), x);
   if (st.conditioned && !before) h = modulation(s, h, map, segs, training);
@@ -129,7 +129,7 @@ std::vector<Gan::Slot> Gan::slots() {
     if (st.conditioned) {
       add_stack(p + ".gamma", st.gamma, false);
       add_stack(p + ".beta", st.beta, false);
-      if (cfg_.cond_norm == kern::NormKind::Batch) {
+      if (cfg_.settings.cond_norm == kern::NormKind::Batch) {
         out.push_back({p + ".running_mean", {cfg_.channels}, nullptr, &st.running_mean, false});
         out.push_back({p + ".running_var", {cfg_.channels}, nullptr, &st.running_var, false});
       }

@@ -12,20 +12,18 @@
 
 #include "kernels/modulate.h"
 #include "model/layers.h"
+#include "model/settings.h"
 
 namespace sb::model {
 
-enum class Modulation { spade, film };                           // cond_type
-enum class ModulationPosition { after_residual, before_block };  // cond_position
-
+// The shape of the networks and the settings they read (cond_type, cond_norm, cond_position), derived by
+// model/network_config.h.
 struct GanConfig {
   int64_t entities = 0, channels = 0, map_channels = 0;  // E, C = 6E, C_m
   int stages = 7;
   std::vector<std::vector<int>> neighbours;  // SPEC §3 lists over the E entities
   std::vector<bool> conditioned;             // per stage (size stages)
-  Modulation cond_type = Modulation::spade;
-  kern::NormKind cond_norm = kern::NormKind::None;
-  ModulationPosition cond_position = ModulationPosition::after_residual;
+  Settings settings;
   DType dtype = DType::F32;
 };
 

@@ -326,8 +326,8 @@ void check_network_size(const GanConfig& cfg, uint64_t stored_elements, const Wh
   within(w, [&] {
     add(generator_widths(cfg.entities, cfg.channels), 5, cfg.stages);
     add(critic_widths(cfg.entities, cfg.channels), 5, cfg.stages);
-    add(modulation_widths(cfg.entities, cfg.map_channels, cfg.channels), cfg.cond_type == Modulation::film ? 1 : 5,
-        2 * conditioned);
+    add(modulation_widths(cfg.entities, cfg.map_channels, cfg.channels),
+        cfg.settings.cond_type == Modulation::film ? 1 : 5, 2 * conditioned);
   });
   w.check(dense <= kMaxDenseWeights, "the networks would hold {} dense weights, at most {}", dense, kMaxDenseWeights);
   w.check(static_cast<uint64_t>(masked) <= stored_elements,

@@ -1,11 +1,12 @@
-// The options registry: every option SPEC.md names (`name = default | alt…`), its section, default,
-// allowed values and a one-line meaning; the presets of SPEC §8 (paper, quick, ganimator); and Options,
-// the validated, canonical set of values a run uses and records in its model file. Values are kept as
-// canonical strings so that what is printed, stored and compared is exactly what was validated; the
-// model reads them parsed once into enums and numbers (model/settings.h). The table and presets are
-// model/options_table.cpp, value text and suggestions model/option_values.cpp, the JSON form
-// model/options_json.cpp. Checked by tests/model/test_options.cpp; `skelblend options`
-// (tools/cmd_options.cpp) prints the table that docs/options.md reproduces.
+// The text layer of the options: OptionSpec, each option of the table (model/option_list.h, the one place
+// an option's default and allowed values are written) as text, its section, default, allowed values and a
+// one-line meaning; the presets of SPEC §8; and Options, the validated, canonical set of values a run uses
+// and records in its model file. Values are kept as canonical strings so that what is printed, stored and
+// compared is exactly what was validated; the model reads them converted once into enums and numbers
+// (model/settings.h). The specs and presets are built in model/options_table.cpp, value text and
+// suggestions model/option_values.cpp, the JSON form model/options_json.cpp, docs/options.md
+// model/options_doc.cpp. Checked by tests/model/test_options.cpp; `skelblend options`
+// (tools/cmd_options.cpp) prints the table.
 #pragma once
 #include <cstdint>
 #include <limits>
@@ -29,13 +30,20 @@ enum class OptionKind {
   ChoiceOrName,  // one of `choices` or one of `names()` (skeleton_family = auto | generic | <family>)
 };
 
+// The sections of the table, in SPEC order (motion = §2, ..., inference = §9, ...).
+enum class OptionSection {
+#define SB_SECTION(id, title) id,
+#include "model/option_list.h"
+};
+
 struct OptionSpec {
   std::string name;
-  std::string section;        // "§2 motion", ... (SPEC order)
+  OptionSection section_id = OptionSection::motion;
+  std::string section;        // its title: "§2 motion", ...
   std::string default_value;  // canonical form
   std::string help;           // one line
   OptionKind kind = OptionKind::Choice;
-  std::vector<std::string> choices;  // Choice*, first = default for pure choices
+  std::vector<std::string> choices;  // Choice*: the choice texts, in the order they are listed
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
   bool min_open = false, max_open = false;  // (0, 1] style bounds for reals
@@ -54,6 +62,10 @@ std::string allowed_text(const OptionSpec& spec);
 const std::vector<std::string>& preset_names();
 // The values a preset sets on top of the defaults (SPEC §8); unknown presets are an error listing them.
 const std::vector<std::pair<std::string, std::string>>& preset_overrides(const std::string& preset);
+// "the defaults", or what a preset sets: "iterations=300" (model/options_doc.cpp).
+std::string preset_summary(const std::string& preset);
+// The whole of docs/options.md: what `skelblend options --markdown` prints (model/options_doc.cpp).
+std::string options_markdown();
 // Closest candidate by edit distance (or containment), "" when nothing is close: for "did you mean".
 std::string nearest_name(const std::string& word, const std::vector<std::string>& candidates);
 

@@ -1,10 +1,13 @@
-// The options a run uses, parsed once into enums and numbers (issue 11: typed options at the model
-// boundary). Options (model/options.h) is the text layer: the table, validation, canonical values, what
-// is printed and stored. Settings is what the model reads: the trainer, the training set, the sampler and
-// the model-file reader take a Settings (an Options converts to one where they are called with it), so no
-// code in model/ compares option text and a misspelt value name is a compile error, not a silent `false`.
-// The one place that maps option text to these enums is model/settings.cpp. Checked by
-// tests/model/test_settings.cpp (every choice of every option reaches its enum).
+// The options a run uses as the model reads them: Settings has one typed field per option of the table
+// (model/option_list.h), named like the option, of the type and with the default the table gives it, so a
+// misspelt value name is a compile error, not a silent `false`, and no code in model/ compares option text.
+// Options (model/options.h) is the text layer: validation, canonical values, what is printed and stored;
+// `Settings(options)` converts it, explicitly, once where a run or a request starts (model/settings.cpp,
+// generated from the table too). Structs the model hands to one part (the topology's and the foot fix's
+// options, the network configuration of model/network_config.h) are views of these fields, not copies
+// with defaults of their own. Checked by tests/model/test_settings.cpp (every choice of every option
+// reaches its value, default Settings equal the converted default Options, the views equal their structs'
+// defaults).
 #pragma once
 #include <cstdint>
 #include <optional>
@@ -16,8 +19,8 @@
 #include "io/pyramid.h"
 #include "io/rotations.h"
 #include "io/skeleton_family.h"
+#include "kernels/modulate.h"
 #include "model/foot_fix.h"
-#include "model/gan.h"
 #include "model/idmap.h"
 #include "model/motion_metrics.h"
 #include "model/options.h"
@@ -25,10 +28,12 @@
 
 namespace sb::model {
 
+// The enums of the choice options that no lower layer defines (the table maps each choice to one).
 enum class TrainingNoise { per_channel, broadcast };                             // noise
 enum class ZstarDraw { normal, uniform };                                        // zstar
 enum class IdMapResample { direct, cascade };                                    // idmap_resample
-enum class CondStages { group1, all, none, list };                               // cond_stages
+enum class Modulation { spade, film };                                           // cond_type
+enum class ModulationPosition { after_residual, before_block };                  // cond_position
 enum class GpAlpha { per_element, per_step };                                    // gp_alpha
 enum class CriticLoss { blend_code, ganimator };                                 // critic
 enum class ContactLoss { every_stage, paper };                                   // contact_loss
@@ -36,74 +41,39 @@ enum class GpPath { fused, composite };                                         
 enum class Batching { per_motion, crop_common, loop_common, sequential_steps };  // batching
 enum class InferNoise { stage1, all_stages };                                    // infer_noise
 enum class RootStart { dominant, origin };                                       // root_start
+enum class EvalFeatures { raw, orthonormalised };                                // eval_feats
+enum class CoverageDirection { gt2gen, gen2gt };                                 // coverage
+
+// cond_stages: group1 | all | none, or a list of 1-based stages (ascending).
+enum class CondStages { group1, all, none, list };
+struct StageSelection {
+  StageSelection(CondStages k, std::vector<int64_t> l = {}) : kind(k), list(std::move(l)) {}  // NOLINT
+  CondStages kind;
+  std::vector<int64_t> list;  // kind = list
+  bool operator==(const StageSelection& o) const { return kind == o.kind && list == o.list; }
+  bool operator!=(const StageSelection& o) const { return !(*this == o); }
+};
 
 struct Settings {
-  Settings() : Settings(Options()) {}
-  // Not explicit on purpose: a function that takes Settings may be called with an Options, which is
-  // then parsed once for that call (the canonical text always parses; see model/settings.cpp).
-  Settings(const Options& o);  // NOLINT(google-explicit-constructor)
+  Settings() = default;                 // the table's defaults
+  explicit Settings(const Options& o);  // the canonical text always converts (model/settings.cpp)
 
-  // §2 motion
-  bool bvh_strict = true;
-  char up_axis = 'y';
-  std::string skeleton_family;  // a name io resolves (auto | generic | <family>)
-  std::vector<std::string> joints, contacts;
-  std::optional<double> contact_threshold;  // none: auto (the family's)
-  io::ContactOrder contact_order = io::ContactOrder::ganimator;
-  std::string unit_scale;  // io's own syntax: auto | ganimator | <factor>
-  io::FpsMode fps_mode = io::FpsMode::automatic;
-  io::Rot6d rot6d = io::Rot6d::rows;
-  // §3 topology
-  TopologyOptions topology;
-  // §5 pyramid and noise
-  int stages = 7;
-  io::PyramidRate pyramid = io::PyramidRate::ganimator;
-  TrainingNoise noise = TrainingNoise::per_channel;
-  ZstarDraw zstar = ZstarDraw::normal;
-  int group_size = 2;
-  // §6 conditioning
-  IdMapResample idmap_resample = IdMapResample::direct;
-  IdEncoding id_encoding = IdEncoding::automatic;
-  Modulation cond_type = Modulation::spade;
-  CondStages cond_stages = CondStages::group1;
-  std::vector<int64_t> cond_stage_list;  // cond_stages = list: 1-based, ascending
-  kern::NormKind cond_norm = kern::NormKind::None;
-  ModulationPosition cond_position = ModulationPosition::after_residual;
-  // §7 losses
-  GpAlpha gp_alpha = GpAlpha::per_element;
-  CriticLoss critic = CriticLoss::blend_code;
-  int64_t pool_size = 50;
-  ContactLoss contact_loss = ContactLoss::every_stage;
-  double lambda_adv = 1, lambda_rec = 50, lambda_con = 5, lambda_gp = 1;
-  GpPath gp_path = GpPath::fused;
-  // §8 training
-  Batching batching = Batching::per_motion;
-  int64_t iterations = 15000, critic_steps = 5;
-  double lr = 1e-4, beta1 = 0.9, beta2 = 0.999, adam_eps = 1e-8;
-  uint64_t seed = 1337;
-  // §9 inference and export
-  InferNoise infer_noise = InferNoise::stage1;
-  RootStart root_start = RootStart::dominant;
-  io::ExportRig export_rig = io::ExportRig::full;
-  io::DroppedPose dropped_pose = io::DroppedPose::mean;
-  std::optional<int> skeleton_from;  // none: the motion dominant at frame 0
-  io::ExportUnits export_units = io::ExportUnits::source;
-  bool foot_fix = true;          // foot_fix != off
-  FootFixOptions foot_fix_with;  // foot_fix's method and the foot_fix_* numbers
-  // §10 evaluation
-  bool eval_orthonormalised = false;  // eval_feats
-  bool coverage_gen2gt = false;       // coverage
-  L2Joints l2_joints = L2Joints::blend_code;
-  int64_t eval_samples = 200;
-  uint64_t eval_seed = 0;
-  // §11 compute
-  bool tf32 = false;
+#define SB_OPTION(name, kind, Type, def, choices, range, help) Type name = def;
+#include "model/option_list.h"
+
+  bool operator==(const Settings& o) const;
+  bool operator!=(const Settings& o) const { return !(*this == o); }
 
   // Resolved views (SPEC §5, §6). The conditioned stages (1-based, ascending) for S stages: group1 = the
   // first group_size stages, all = 1..S, none = {}, a list = itself (an entry > S is an error naming it).
   std::vector<int64_t> conditioned_stages(int64_t S) const;
   // id_encoding with auto resolved for K motions: scalar for K <= 2, else onehot.
   IdEncoding id_encoding_for(int64_t K) const;
+  // The topology's options (neighbour_dist, enforce_contact).
+  TopologyOptions topology() const;
+  // The foot fix's options: foot_fix's method (the default method when foot_fix = off) and the foot_fix_*
+  // numbers; the rest of FootFixOptions keeps its own constants.
+  FootFixOptions foot_fix_options() const;
 };
 
 }  // namespace sb::model

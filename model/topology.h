@@ -8,12 +8,15 @@
 #include <vector>
 
 #include "engine/conv_topology.h"
+#include "model/option_defaults.h"
 
 namespace sb::model {
 
+// The options neighbour_dist and enforce_contact (defaults from model/option_list.h; Settings::topology()).
 struct TopologyOptions {
-  int neighbour_dist = 2;       // joints within this tree distance read each other (x itself included)
-  bool enforce_contact = true;  // the root entity also reads (and is read by) every contact entity
+  int neighbour_dist = option_default::neighbour_dist;     // joints within this tree distance read each other
+  bool enforce_contact = option_default::enforce_contact;  // the root entity also reads (and is read by) every
+                                                           // contact entity
 };
 
 // Entity ids: joints 0..J-1, contacts J..J+n_c-1 (in contact order), the root entity E-1 (E = J + n_c + 1).

@@ -84,7 +84,7 @@ MemoryEstimate estimate_training_memory(const std::vector<MotionData>& motions, 
   const GanConfig cfg = network_config(motions[0].clip.skeleton, st, K, S);
   const StackWidths g = generator_widths(cfg.entities, cfg.channels), d = critic_widths(cfg.entities, cfg.channels),
                     mod = modulation_widths(cfg.entities, cfg.map_channels, cfg.channels);
-  const int64_t mod_k = cfg.cond_type == Modulation::film ? 1 : 5;
+  const int64_t mod_k = cfg.settings.cond_type == Modulation::film ? 1 : 5;
   double weights = 0, activations = 0, data = 0;
   std::vector<int64_t> level_sum(static_cast<size_t>(S), 0);
   for (int k = 0; k < K; ++k) {
@@ -116,7 +116,7 @@ int64_t stack_parameters(const StackWidths& w, int64_t k) {
 int64_t parameter_count(const GanConfig& cfg) {
   const StackWidths g = generator_widths(cfg.entities, cfg.channels), d = critic_widths(cfg.entities, cfg.channels),
                     mod = modulation_widths(cfg.entities, cfg.map_channels, cfg.channels);
-  const int64_t mod_k = cfg.cond_type == Modulation::film ? 1 : 5;
+  const int64_t mod_k = cfg.settings.cond_type == Modulation::film ? 1 : 5;
   int64_t n = 0;
   for (int s = 0; s < cfg.stages; ++s)
     n += stack_parameters(g, 5) + stack_parameters(d, 5) +
@@ -154,7 +154,7 @@ GpuMemoryEstimate estimate_gpu_training_memory(const TrainingShape& sh) {
            "[train] memory estimate: {} stages of level lengths for {} stages", sh.lengths.size(), S);
   const StackWidths g = generator_widths(cfg.entities, cfg.channels), d = critic_widths(cfg.entities, cfg.channels),
                     mod = modulation_widths(cfg.entities, cfg.map_channels, cfg.channels);
-  const int64_t mod_k = cfg.cond_type == Modulation::film ? 1 : 5;
+  const int64_t mod_k = cfg.settings.cond_type == Modulation::film ? 1 : 5;
   GpuMemoryEstimate e;
   e.parameters = parameter_count(cfg);
   e.weights = static_cast<uint64_t>(e.parameters) * 4 * 3;

@@ -36,6 +36,11 @@ struct MotionData {
 // naming both files and the first differing joint; clip names usable in id maps.
 std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Settings& settings,
                                               bool lenient);
+// The same for a run's options as given (the text a model file records), converted once here.
+inline std::vector<MotionData> load_training_motions(const std::vector<ClipSource>& clips, const Options& options,
+                                                     bool lenient) {
+  return load_training_motions(clips, Settings(options), lenient);
+}
 // The skeleton check on its own (also used when resuming).
 void check_same_skeleton(const std::vector<MotionData>& motions);
 

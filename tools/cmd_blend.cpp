@@ -56,7 +56,7 @@ const std::string kHelp =
         "                          weights (docs/id-map.md)\n"
         "  --seed N                noise seed, 0..18446744073709551615 (default 0); the same seed gives\n"
         "                          the same bytes\n") +
-    cli::InferenceFlags::help;
+    cli::InferenceFlags::help();
 
 static cli::VerbRegistrar reg{
     {"blend", "blend trained motions along an id map (BVH + sidecar + contacts)", kHelp, run_blend}};

@@ -201,8 +201,8 @@ int run_eval(const std::vector<std::string>& argv) {
     }
     model::Model m = om->model;
     const model::Settings st(m.options);
-    delivered = st.foot_fix;
-    fix_method = st.foot_fix_with.method == model::FootFixMethod::robust ? "robust" : "ganimator";
+    delivered = st.foot_fix.has_value();
+    fix_method = st.foot_fix_options().method == model::FootFixMethod::robust ? "robust" : "ganimator";
     const int64_t n = samples > 0 ? samples : st.eval_samples;
     const uint64_t sd = seed >= 0 ? static_cast<uint64_t>(seed) : st.eval_seed;
     for (int k = 0; k < m.K(); ++k) {
@@ -231,7 +231,7 @@ int run_eval(const std::vector<std::string>& argv) {
       plan.skeleton = m.motions[skel].skeleton;
       plan.frame_time = m.motions[skel].frame_time;
       plan.l2_rule = l2_rule ? model::parse_l2_joints(*l2_rule) : st.l2_joints;
-      plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_orthonormalised;
+      plan.orthonormalise = feats ? *feats == "orthonormalised" : st.eval_feats == model::EvalFeatures::orthonormalised;
       model::Evaluator ev(plan, sources);
       std::optional<model::Evaluator> ev_fixed;
       if (delivered) ev_fixed.emplace(plan, sources);
@@ -240,7 +240,7 @@ int run_eval(const std::vector<std::string>& argv) {
         std::vector<model::EvalOutput> raw(batch.size()), fixed(delivered ? batch.size() : 0);
         // The foot fix of each sample as `blend` applies it; the robust method keeps no shared state, so
         // the samples are fixed in parallel (GANimator's Adam IK sets the thread count itself: serial).
-        const bool parallel = st.foot_fix_with.method == model::FootFixMethod::robust;
+        const bool parallel = st.foot_fix_options().method == model::FootFixMethod::robust;
         std::vector<std::exception_ptr> failed(batch.size());
 #pragma omp parallel for schedule(static) if (parallel)
         for (int64_t i = 0; i < static_cast<int64_t>(batch.size()); ++i) try {

@@ -81,7 +81,7 @@ const std::string kHelp =
         "                          .contacts.csv), seeds SEED, SEED+1, ...; N = 1 (default) writes OUT.bvh\n"
         "  --seed N                noise seed, 0..18446744073709551615 (default 0); the same seed gives\n"
         "                          the same bytes\n") +
-    cli::InferenceFlags::help;
+    cli::InferenceFlags::help();
 
 static cli::VerbRegistrar reg{
     {"generate", "new variations of one trained motion (BVH + sidecar + contacts)", kHelp, run_generate}};

@@ -1,7 +1,7 @@
 // `skelblend options [NAME...] [--preset NAME] [--set name=value]... [--json | --markdown]`: every option of
 // SPEC.md (model/options.h) grouped by SPEC section with its value, default, allowed values and meaning,
 // plus the presets. --set here only validates and shows the result, so a user can check a --set before a
-// long training run. --markdown writes the table docs/options.md holds (regenerate it with this verb).
+// long training run. --markdown prints docs/options.md (model/options_doc.cpp; regenerate it with this verb).
 // Checked by tests/model/test_options.cpp (the registry) and by running the verb.
 #include <algorithm>
 #include <cmath>
@@ -29,17 +29,9 @@ const char* kHelp =
     "  --preset NAME    show the values of that preset (default: paper)\n"
     "  --set name=value apply an assignment first (validated exactly as train does)\n"
     "  --json           machine-readable output\n"
-    "  --markdown       the table of docs/options.md\n";
+    "  --markdown       the whole of docs/options.md (generated from the option table)\n";
 
 std::string shown(const std::string& v) { return v.empty() ? "(none)" : v; }
-
-std::string preset_summary(const std::string& p) {
-  const auto& over = sb::model::preset_overrides(p);
-  if (over.empty()) return "the defaults";
-  std::string s;
-  for (const auto& [k, v] : over) s += (s.empty() ? "" : ", ") + k + "=" + v;
-  return s;
-}
 
 const char* kind_name(OptionKind k) {
   switch (k) {
@@ -87,7 +79,8 @@ void print_text(const Options& o, const std::vector<const OptionSpec*>& specs, b
   }
   if (!all) return;
   std::printf("\npresets (--preset NAME, SPEC §8)\n");
-  for (const auto& p : sb::model::preset_names()) std::printf("  %-10s %s\n", p.c_str(), preset_summary(p).c_str());
+  for (const auto& p : sb::model::preset_names())
+    std::printf("  %-10s %s\n", p.c_str(), sb::model::preset_summary(p).c_str());
 }
 
 void print_json(const Options& o, const std::vector<const OptionSpec*>& specs) {
@@ -126,32 +119,6 @@ void print_json(const Options& o, const std::vector<const OptionSpec*>& specs) {
   std::printf("%s\n", json::dump(doc, 2).c_str());
 }
 
-std::string md_escape(const std::string& s) {
-  std::string r;
-  for (char c : s) {
-    if (c == '|')
-      r += "\\|";
-    else
-      r += c;
-  }
-  return r;
-}
-
-void print_markdown(const std::vector<const OptionSpec*>& specs) {
-  std::string section;
-  for (const OptionSpec* s : specs) {
-    if (s->section != section) {
-      section = s->section;
-      std::printf("\n### %s\n\n| name | default | allowed | meaning |\n|---|---|---|---|\n", section.c_str());
-    }
-    const std::string def = s->default_value.empty() ? "*(none)*" : "`" + s->default_value + "`";
-    std::printf("| `%s` | %s | %s | %s |\n", s->name.c_str(), def.c_str(),
-                md_escape(sb::model::allowed_text(*s)).c_str(), md_escape(s->help).c_str());
-  }
-  std::printf("\n### Presets (SPEC §8)\n\n| preset | sets |\n|---|---|\n");
-  for (const auto& p : sb::model::preset_names()) std::printf("| `%s` | %s |\n", p.c_str(), preset_summary(p).c_str());
-}
-
 int run(const std::vector<std::string>& argv) {
   sb::cli::Args args("options");
   std::string preset = "paper";
@@ -165,6 +132,8 @@ int run(const std::vector<std::string>& argv) {
     return 0;
   }
   if (as_json && as_md) throw sb::cli::UsageError("[options] --json and --markdown exclude each other");
+  if (as_md && !names.empty())
+    throw sb::cli::UsageError("[options] --markdown prints the whole of docs/options.md; drop the option names");
   // A bad preset, name or assignment is the user's typing: a usage error (exit 2) with the registry's text.
   Options o;
   std::vector<const OptionSpec*> specs;
@@ -186,7 +155,7 @@ int run(const std::vector<std::string>& argv) {
   if (as_json)
     print_json(o, specs);
   else if (as_md)
-    print_markdown(specs);
+    std::printf("%s", sb::model::options_markdown().c_str());
   else
     print_text(o, specs, all);
   return 0;

@@ -45,7 +45,7 @@ const std::string kHelp =
         "quality check, the closer to the clip the better. Exit 0 on success, 1 on an error, 2 on a\n"
         "usage error.\n\n"
         "  --motion K              the motion: its index (0, 1, ...) or its clip name\n") +
-    cli::InferenceFlags::help;
+    cli::InferenceFlags::help();
 
 static cli::VerbRegistrar reg{
     {"reconstruct", "the z* reconstruction of a trained motion (a quality check)", kHelp, run_reconstruct}};

@@ -8,6 +8,7 @@
 #include "io/bvh.h"
 #include "io/run_journal.h"
 #include "kernels/cuda_backend.h"
+#include "model/options.h"
 #include "tools/view_page.h"
 
 namespace sb::cli {
@@ -23,21 +24,40 @@ bool ends_with_bvh(const std::string& s) {
 
 }  // namespace
 
-const char* InferenceFlags::help =
-    "  -o, --output OUT.bvh    the output; also writes OUT.json (sidecar: map, seed, model id, options, switch\n"
-    "                          points, foot-fix report) and OUT.contacts.csv (frame, one column per contact)\n"
-    "  --force                 overwrite existing outputs (without it nothing is written if any exists)\n"
-    "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off; foot_fix=ganimator is\n"
-    "                          GANimator's method, the default robust one never adds jerk: docs/foot-fix.md)\n"
-    "  --keep-raw              also write OUT.raw.bvh, the motion before the foot fix\n"
-    "  --view                  also write OUT.html, a self-contained page that plays OUT.bvh with the id\n"
-    "                          map's timeline and the foot contacts (skelblend view --help)\n"
-    "  --set NAME=VALUE        an inference/export option (repeatable): infer_noise, root_start, export_rig,\n"
-    "                          dropped_pose, skeleton_from, export_units, foot_fix, foot_fix_gate,\n"
-    "                          foot_fix_enter, foot_fix_max_drift, foot_fix_min_run, foot_fix_max_window,\n"
-    "                          foot_fix_iters, foot_fix_lr, foot_fix_window (skelblend options lists them)\n"
-    "  --device D              cpu (default) | cuda | auto (cuda when this build and machine have it): where\n"
-    "                          the generator runs; cuda output differs from cpu by float rounding only\n";
+std::string InferenceFlags::help() {
+  // The --set list: every inference/export option of the table, wrapped as the lines above it are.
+  const std::string indent(26, ' ');
+  std::string set = "  --set NAME=VALUE        an inference/export option (repeatable):";
+  std::vector<std::string> words;
+  for (const auto& spec : model::option_specs())
+    if (spec.section_id == model::OptionSection::inference) words.push_back(spec.name + ",");
+  if (!words.empty()) words.back().pop_back();
+  for (const char* w : {"(skelblend", "options", "lists", "them)"}) words.push_back(w);
+  size_t width = set.size();
+  for (const auto& w : words) {
+    if (width + 1 + w.size() > 106) {
+      set += "\n" + indent + w;
+      width = indent.size() + w.size();
+    } else {
+      set += " " + w;
+      width += 1 + w.size();
+    }
+  }
+  return std::string(
+             "  -o, --output OUT.bvh    the output; also writes OUT.json (sidecar: map, seed, model id, options, "
+             "switch\n"
+             "                          points, foot-fix report) and OUT.contacts.csv (frame, one column per contact)\n"
+             "  --force                 overwrite existing outputs (without it nothing is written if any exists)\n"
+             "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off; foot_fix=ganimator is\n"
+             "                          GANimator's method, the default robust one never adds jerk: "
+             "docs/foot-fix.md)\n"
+             "  --keep-raw              also write OUT.raw.bvh, the motion before the foot fix\n"
+             "  --view                  also write OUT.html, a self-contained page that plays OUT.bvh with the id\n"
+             "                          map's timeline and the foot contacts (skelblend view --help)\n") +
+         set + "\n" +
+         "  --device D              cpu (default) | cuda | auto (cuda when this build and machine have it): where\n"
+         "                          the generator runs; cuda output differs from cpu by float rounding only\n";
+}
 
 void InferenceFlags::declare(Args& a) {
   a.option("output", &out)

@@ -32,7 +32,7 @@ struct InferenceFlags {
   void require_output(const std::string& verb) const;
   // output_files(out, keep_raw, index, count) plus the viewer page with --view.
   OutputFiles files(int index = -1, int count = 1) const;
-  static const char* help;
+  static std::string help();  // the flags' help; the --set list is the table's §9 options
 };
 
 // The files of one output. OUT.bvh names them all: OUT.json, OUT.contacts.csv, OUT.raw.bvh (a name

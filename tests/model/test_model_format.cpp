@@ -55,7 +55,7 @@ TEST_CASE("model format: format 2 drops only the network entry, and format 1 sti
   CHECK(ca.neighbours == cb.neighbours);
   CHECK(ca.conditioned == cb.conditioned);
   CHECK(ca.map_channels == cb.map_channels);
-  CHECK(ca.cond_type == cb.cond_type);
+  CHECK(ca.settings == cb.settings);
   const auto ta = a.gan.named_tensors(), tb = b.gan.named_tensors();
   REQUIRE(ta.size() == tb.size());
   for (size_t i = 0; i < ta.size(); ++i) {

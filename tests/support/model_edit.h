@@ -223,7 +223,7 @@ inline void write_and_reread(model::Model& m, const model::SampleResult& r, cons
   const model::Settings st(m.options);
   if (st.foot_fix)
     motion = model::fix_foot_contacts(m.motions[d.skeleton_motion].skeleton, d.decoded.motion, d.decoded.contacts,
-                                      st.foot_fix_with)
+                                      st.foot_fix_options())
                  .motion;
   const std::string text = io::format_bvh(model::export_output(m, d, motion, out));
   const io::BvhData back = io::parse_bvh(text, out);

@@ -2,7 +2,7 @@
 // that starts with the verb's or module's tag and names the flag, found before any file is read (the
 // inputs here do not exist, so a check that ran after reading one would exit 1). The table holds every
 // flag of every verb: each verb's --help is read back and a flag it lists without a row here fails the
-// test. Single-valued flags given twice are usage errors too.
+// test. Single-valued flags given twice are usage errors too; `options --markdown` prints docs/options.md.
 #include <catch2/catch.hpp>
 #include <map>
 #include <regex>
@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "model/options.h"
 #include "support/cli.h"
 
 using sb::test::run_cli;
@@ -171,4 +172,13 @@ TEST_CASE("cli usage: a single-valued flag given twice is a usage error", "[tool
   // Repeatable flags stay repeatable.
   const sb::test::CliRun r = run_cli("options --set iterations=5 --set seed=3 iterations seed");
   CHECK(r.rc == 0);
+}
+
+TEST_CASE("cli: options --markdown prints the generated docs/options.md", "[cli][options]") {
+  const sb::test::CliRun r = run_cli("options --markdown");
+  CHECK(r.rc == 0);
+  CHECK(r.out == sb::model::options_markdown());
+  const sb::test::CliRun named = run_cli("options --markdown lr");
+  CHECK(named.rc == 2);
+  CHECK_THAT(named.err, Catch::Contains("--markdown prints the whole of docs/options.md"));
 }
