@@ -1,6 +1,6 @@
 // Options (model/options.h): the validated, canonical option values of one run, looked up by name.
-// The table is model/options_table.cpp, value text model/option_values.cpp, the JSON form
-// model/options_json.cpp. Checked by tests/model/test_options.cpp.
+// The specs are model/options_table.cpp (built from the table, model/option_list.h), value text
+// model/option_values.cpp, the JSON form model/options_json.cpp. Checked by tests/model/test_options.cpp.
 #include "model/options.h"
 
 #include <algorithm>
