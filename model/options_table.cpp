@@ -40,6 +40,15 @@ std::enable_if_t<std::is_integral_v<T> && !std::is_same_v<T, bool> && !std::is_s
 }
 std::string text_of(double v) { return format_real(v); }
 std::string text_of(const std::vector<std::string>& v) { return join(v, ","); }
+std::string text_of(const std::string& v) { return v; }
+std::string text_of(const std::optional<double>& v) {
+  SB_CHECK(v.has_value(), "[options] model/option_list.h: an empty default that is none of its option's choices");
+  return format_real(*v);
+}
+std::string text_of(const std::optional<int>& v) {
+  SB_CHECK(v.has_value(), "[options] model/option_list.h: an empty default that is none of its option's choices");
+  return std::to_string(*v);
+}
 // Anything else must be a choice (a typed default that no choice maps to has no text).
 template <class T>
 std::enable_if_t<!std::is_arithmetic_v<T> || std::is_same_v<T, char>, std::string> text_of(const T&) {
