@@ -1,6 +1,6 @@
 // Options (model/config/options.h): the validated, canonical option values of one run, looked up by name.
-// The table is model/config/options_table.cpp, value text model/config/option_values.cpp, the JSON form
-// model/config/options_json.cpp. Checked by tests/model/test_options.cpp.
+// The specs are model/config/options_table.cpp (built from the table, model/config/option_list.h), value text
+// model/config/option_values.cpp, the JSON form model/config/options_json.cpp. Checked by tests/model/test_options.cpp.
 #include "model/config/options.h"
 
 #include <algorithm>
