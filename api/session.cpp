@@ -192,4 +192,56 @@ std::string sidecar_of(const OpenedModel& om, const Inference& inf, const Sideca
   return sidecar_json(om.model, inf.sample, inf.built, inf.record, files);
 }
 
+model::ClipSource training_clip(const std::string& arg) {
+  try {
+    return model::parse_clip_source(arg);
+  } catch (const sb::Error& e) {
+    throw ArgumentError(e.message());
+  }
+}
+
+model::Options training_options(const std::string& verb, const std::string& preset,
+                                const std::vector<std::string>& sets) {
+  model::Options o;
+  try {
+    o = model::Options::preset(preset);
+  } catch (const sb::Error& e) {
+    throw SettingError(fmt::format("[{}] preset {}: {}", verb, preset, untagged(e.message())));
+  }
+  for (const auto& s : sets) {
+    try {
+      o.assign(s);
+    } catch (const sb::Error& e) {
+      throw SettingError(fmt::format("[{}] setting {}: {}", verb, s, untagged(e.message())));
+    }
+  }
+  return o;
+}
+
+std::unique_ptr<model::TrainingRun> prepare_training(const std::string& verb, const TrainRequest& request,
+                                                     model::TrainingRun::NoteFn note) {
+  // Arguments first, in the CLI's order (before anything is read): clips, output, options, device.
+  if (request.clips.empty()) throw ArgumentError(fmt::format("[{}] expected at least one clip", verb));
+  if (request.output.empty()) throw ArgumentError(fmt::format("[{}] no model file given to write", verb));
+  if (!(request.checkpoint_minutes >= 0 && request.checkpoint_minutes <= 1e9))
+    throw ArgumentError(
+        fmt::format("[{}] checkpoint minutes must be 0..1e9, got {}", verb, request.checkpoint_minutes));
+  model::TrainingRunSpec spec;
+  for (const auto& c : request.clips) spec.clips.push_back(training_clip(c));
+  if (request.resume) {
+    if (!request.sets.empty() || request.preset != "paper")
+      throw ArgumentError(fmt::format(
+          "[{}] resume continues with the options stored in the model; give no settings and no preset", verb));
+  } else {
+    spec.options = training_options(verb, request.preset, request.sets);
+  }
+  check_device(verb, request.device);
+  spec.output = request.output;
+  spec.resume = request.resume;
+  spec.force = request.force;
+  spec.device = request.device;
+  spec.checkpoint_minutes = request.checkpoint_minutes;
+  return std::make_unique<model::TrainingRun>(std::move(spec), std::move(note));
+}
+
 }  // namespace sb::api

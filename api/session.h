@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "api/output.h"
+#include "model/training_run.h"
 
 namespace sb::api {
 
@@ -88,5 +89,28 @@ std::unique_ptr<Inference> reconstruct(const OpenedModel& om, int motion);
 
 // The sidecar of an inference written as `files`.
 std::string sidecar_of(const OpenedModel& om, const Inference& inf, const SidecarFiles& files);
+
+// ---- training (model/training_run.h: the object `skelblend train` trains through) ----------------------
+struct TrainRequest {
+  std::vector<std::string> clips;  // PATH or PATH@FROM:TO, the CLI's cut syntax (frames at 30 fps or "2s")
+  std::string output;              // the model file (and output + ".log.jsonl")
+  std::string preset = "paper";    // as --preset
+  std::vector<std::string> sets;   // "NAME=VALUE" as --set (iterations=N and seed=N too), after the preset
+  Device device = Device::CPU;
+  bool resume = false, force = false;  // as --resume, --force
+  double checkpoint_minutes = 5;       // as --checkpoint-minutes
+};
+
+// The request checked and the run prepared (outputs checked, clips loaded, trial save, log opened), ready
+// for run(). A bad clip argument, preset, setting, checkpoint interval, or settings given with resume is
+// an ArgumentError (SettingError for a setting: "[verb] setting NAME=VALUE: why"), an unavailable device
+// a DeviceError; the run's own refusals are sb::Error ("[train] ...").
+// One clip argument (its "[clip] ARG: ..." errors as ArgumentError) and the options of a preset and
+// settings (SettingError), as prepare_training checks them: for callers that check as arguments come.
+model::ClipSource training_clip(const std::string& arg);
+model::Options training_options(const std::string& verb, const std::string& preset,
+                                const std::vector<std::string>& sets);
+std::unique_ptr<model::TrainingRun> prepare_training(const std::string& verb, const TrainRequest& request,
+                                                     model::TrainingRun::NoteFn note = {});
 
 }  // namespace sb::api

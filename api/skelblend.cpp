@@ -3,6 +3,7 @@
 // decoded motions.
 #include "skelblend/skelblend.hpp"
 
+#include <atomic>
 #include <new>
 
 #include "api/session.h"
@@ -15,6 +16,16 @@ namespace detail {
 
 struct ModelImpl {
   std::shared_ptr<const sb::api::OpenedModel> om;
+};
+
+struct TrainingImpl {
+  std::vector<std::string> clips;
+  std::string output;
+  TrainOptions options;
+  std::atomic<bool> cancelled{false};
+  bool ran = false;
+  int group = 0;
+  int64_t iteration = 0;
 };
 
 struct ResultImpl {
@@ -256,6 +267,92 @@ void Result::write_bvh(const std::string& path, Pose pose) const { write_text(pa
 
 void Result::write_text(const std::string& path, const std::string& text) const {
   guarded(Status::io, [&] { sb::io::write_file_atomic(path, text, "skelblend"); });
+}
+
+// ---- Training ---------------------------------------------------------------------------------------
+
+Training::Training(std::vector<std::string> clips, std::string output, TrainOptions options)
+    : impl_(std::make_unique<detail::TrainingImpl>()) {
+  impl_->clips = std::move(clips);
+  impl_->output = std::move(output);
+  impl_->options = std::move(options);
+}
+
+Training::~Training() = default;
+Training::Training(Training&&) noexcept = default;
+Training& Training::operator=(Training&&) noexcept = default;
+
+void Training::cancel() {
+  if (impl_) impl_->cancelled.store(true);
+}
+
+int Training::group() const { return impl_ ? impl_->group : 0; }
+int64_t Training::iteration() const { return impl_ ? impl_->iteration : 0; }
+
+TrainOutcome Training::run() {
+  if (!impl_) throw Error(Status::invalid_argument, "[train] the training is empty (moved from)");
+  detail::TrainingImpl& t = *impl_;
+  if (t.ran) throw Error(Status::invalid_argument, "[train] " + t.output + ": this training has already run");
+  t.ran = true;
+  const TrainOptions& o = t.options;
+  sb::api::TrainRequest req;
+  req.clips = t.clips;
+  req.output = t.output;
+  req.preset = o.preset;
+  req.sets = o.settings;
+  req.device = engine_device(o.device);
+  req.resume = o.resume;
+  req.force = o.force;
+  req.checkpoint_minutes = o.checkpoint_minutes;
+  return guarded(Status::io, [&] {
+    using sb::model::TrainingRun;
+    TrainingRun::NoteFn note;
+    if (o.message)
+      note = [&](TrainingRun::Note kind, const std::string& text) {
+        o.message(text, kind == TrainingRun::Note::warning);
+      };
+    std::unique_ptr<TrainingRun> run = sb::api::prepare_training("train", req, note);
+    const auto position = [&] {
+      t.group = run->trainer().state().group + 1;
+      t.iteration = run->trainer().state().iteration;
+    };
+    position();
+    const TrainingRun::Outcome out = run->run(
+        [&](const sb::model::RunProgress& rp) {
+          if (!o.progress) return;
+          TrainProgress p;
+          p.group = rp.step.group + 1;
+          p.groups = rp.step.groups;
+          p.stages = rp.step.stages;
+          p.iteration = rp.step.iteration;
+          p.iterations = rp.step.iterations;
+          p.done = rp.done;
+          p.fraction = rp.fraction;
+          p.eta_seconds = rp.eta_s;
+          p.iterations_per_second = rp.iterations_per_s;
+          p.critic = rp.step.losses.critic;
+          p.gp = rp.step.losses.gp;
+          p.adversarial = rp.step.losses.adversarial;
+          p.contact = rp.step.losses.contact;
+          p.reconstruction = rp.step.losses.reconstruction;
+          o.progress(p);
+        },
+        [&] { return t.cancelled.load(); });
+    position();
+    switch (out) {
+      case TrainingRun::Outcome::interrupted:
+        return TrainOutcome::cancelled;
+      case TrainingRun::Outcome::already_trained:
+        return TrainOutcome::already_trained;
+      case TrainingRun::Outcome::trained:
+        break;
+    }
+    return TrainOutcome::trained;
+  });
+}
+
+TrainOutcome train(const std::vector<std::string>& clips, const std::string& output, const TrainOptions& options) {
+  return Training(clips, output, options).run();
 }
 
 }  // namespace skelblend

@@ -3,11 +3,13 @@
 // strings point to.
 #include "skelblend/skelblend.h"
 
+#include <atomic>
 #include <cstring>
 #include <new>
 #include <string>
 #include <vector>
 
+#include "api/session.h"
 #include "model/idmap.h"
 #include "skelblend/skelblend.hpp"
 
@@ -19,6 +21,20 @@ struct sb_model {
 
 struct sb_result {
   skelblend::Result result;
+};
+
+struct sb_training {
+  std::string output;
+  std::vector<std::string> clips, settings;
+  skelblend::TrainOptions options;
+  sb_train_progress_fn progress = nullptr;
+  void* progress_user = nullptr;
+  sb_train_message_fn message = nullptr;
+  void* message_user = nullptr;
+  std::atomic<bool> cancelled{false};
+  bool ran = false;
+  int group = 0;
+  int64_t iteration = 0;
 };
 
 namespace {
@@ -110,6 +126,16 @@ sb_status request(sb_result** out, const char* fn, F&& f) {
     *out = nullptr;
     *out = new sb_result{f()};
   });
+}
+
+// The C++ API's errors for arguments checked as they come (what sb::api throws for them is invalid_argument).
+template <class F>
+void as_argument(F&& f) {
+  try {
+    f();
+  } catch (const sb::Error& e) {
+    throw skelblend::Error(skelblend::Status::invalid_argument, e.message());
+  }
 }
 
 }  // namespace
@@ -381,6 +407,166 @@ sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const ch
     need(bvh_file, "sb_result_write_sidecar", "bvh_file");
     need(contacts_file, "sb_result_write_sidecar", "contacts_file");
     r->result.write_text(path, r->result.sidecar(bvh_file, contacts_file, raw_file ? raw_file : ""));
+  });
+}
+
+sb_status sb_training_create(const char* output, sb_training** out) {
+  return call([&] {
+    need(out, "sb_training_create", "out");
+    *out = nullptr;
+    need(output, "sb_training_create", "output");
+    if (!*output)
+      throw skelblend::Error(skelblend::Status::invalid_argument, "[sb_training_create] output is an empty path");
+    auto* t = new sb_training;
+    t->output = output;
+    *out = t;
+  });
+}
+
+void sb_training_free(sb_training* training) { delete training; }
+
+sb_status sb_training_add_clip(sb_training* training, const char* clip) {
+  return call([&] {
+    need(training, "sb_training_add_clip", "training");
+    need(clip, "sb_training_add_clip", "clip");
+    as_argument([&] { (void)sb::api::training_clip(clip); });
+    training->clips.emplace_back(clip);
+  });
+}
+
+sb_status sb_training_set(sb_training* training, const char* setting) {
+  return call([&] {
+    need(training, "sb_training_set", "training");
+    need(setting, "sb_training_set", "setting");
+    as_argument([&] { (void)sb::api::training_options("train", "paper", {setting}); });
+    training->settings.emplace_back(setting);
+  });
+}
+
+sb_status sb_training_set_preset(sb_training* training, const char* preset) {
+  return call([&] {
+    need(training, "sb_training_set_preset", "training");
+    need(preset, "sb_training_set_preset", "preset");
+    as_argument([&] { (void)sb::api::training_options("train", preset, {}); });
+    training->options.preset = preset;
+  });
+}
+
+sb_status sb_training_set_device(sb_training* training, sb_device device) {
+  return call([&] {
+    need(training, "sb_training_set_device", "training");
+    training->options.device = options_of(device, nullptr, 0, nullptr, "sb_training_set_device").device;
+  });
+}
+
+sb_status sb_training_set_flags(sb_training* training, unsigned flags) {
+  return call([&] {
+    need(training, "sb_training_set_flags", "training");
+    if (flags & ~(SB_TRAIN_FORCE | SB_TRAIN_RESUME))
+      throw skelblend::Error(skelblend::Status::invalid_argument,
+                             "[sb_training_set_flags] unknown flags " + std::to_string(flags));
+    training->options.force = (flags & SB_TRAIN_FORCE) != 0;
+    training->options.resume = (flags & SB_TRAIN_RESUME) != 0;
+  });
+}
+
+sb_status sb_training_set_checkpoint_minutes(sb_training* training, double minutes) {
+  return call([&] {
+    need(training, "sb_training_set_checkpoint_minutes", "training");
+    if (!(minutes >= 0 && minutes <= 1e9))
+      throw skelblend::Error(
+          skelblend::Status::invalid_argument,
+          "[sb_training_set_checkpoint_minutes] minutes must be 0..1e9, got " + std::to_string(minutes));
+    training->options.checkpoint_minutes = minutes;
+  });
+}
+
+sb_status sb_training_set_progress(sb_training* training, sb_train_progress_fn fn, void* user) {
+  return call([&] {
+    need(training, "sb_training_set_progress", "training");
+    training->progress = fn;
+    training->progress_user = user;
+  });
+}
+
+sb_status sb_training_set_message(sb_training* training, sb_train_message_fn fn, void* user) {
+  return call([&] {
+    need(training, "sb_training_set_message", "training");
+    training->message = fn;
+    training->message_user = user;
+  });
+}
+
+sb_status sb_training_run(sb_training* training) {
+  skelblend::TrainOutcome outcome = skelblend::TrainOutcome::trained;
+  const sb_status st = call([&] {
+    need(training, "sb_training_run", "training");
+    if (training->ran)
+      throw skelblend::Error(skelblend::Status::invalid_argument,
+                             "[sb_training_run] " + training->output + ": this training has already run");
+    training->ran = true;
+    sb_training& t = *training;
+    skelblend::TrainOptions o = t.options;
+    o.settings = t.settings;
+    skelblend::Training* self = nullptr;
+    // Every iteration: the caller's callback (non-zero cancels), then the flag sb_training_cancel sets.
+    o.progress = [&](const skelblend::TrainProgress& p) {
+      if (t.progress) {
+        sb_train_progress c{};
+        c.group = p.group;
+        c.groups = p.groups;
+        c.first_stage = p.stages.empty() ? 0 : p.stages.front();
+        c.last_stage = p.stages.empty() ? 0 : p.stages.back();
+        c.iteration = p.iteration;
+        c.iterations = p.iterations;
+        c.done = p.done;
+        c.fraction = p.fraction;
+        c.eta_seconds = p.eta_seconds;
+        c.iterations_per_second = p.iterations_per_second;
+        c.critic = p.critic;
+        c.gp = p.gp;
+        c.adversarial = p.adversarial;
+        c.contact = p.contact;
+        c.reconstruction = p.reconstruction;
+        if (t.progress(&c, t.progress_user) != 0) t.cancelled.store(true);
+      }
+      if (t.cancelled.load()) self->cancel();
+    };
+    if (t.message)
+      o.message = [&](const std::string& text, bool warning) {
+        t.message(text.c_str(), warning ? 1 : 0, t.message_user);
+      };
+    skelblend::Training run(t.clips, t.output, std::move(o));
+    self = &run;
+    if (t.cancelled.load()) run.cancel();
+    try {
+      outcome = run.run();
+    } catch (...) {
+      t.group = run.group();
+      t.iteration = run.iteration();
+      throw;
+    }
+    t.group = run.group();
+    t.iteration = run.iteration();
+  });
+  if (st != SB_OK || outcome != skelblend::TrainOutcome::cancelled) return st;
+  return fail(SB_CANCELLED, "[train] cancelled: saved " + training->output + " at group " +
+                                std::to_string(training->group) + " iteration " + std::to_string(training->iteration) +
+                                "; continue with SB_TRAIN_RESUME");
+}
+
+sb_status sb_training_cancel(sb_training* training) {
+  return call([&] {
+    need(training, "sb_training_cancel", "training");
+    training->cancelled.store(true);
+  });
+}
+
+sb_status sb_training_position(const sb_training* training, int* group, int64_t* iteration) {
+  return call([&] {
+    need(training, "sb_training_position", "training");
+    if (group) *group = training->group;
+    if (iteration) *iteration = training->iteration;
   });
 }
 

@@ -1,14 +1,15 @@
 /* skelblend's C API (a stable C ABI for game engines and other languages: opaque handles, plain types).
  * Open a trained model once, then ask it for blends, variations and reconstructions and read back local
  * rotations, root positions, contacts, BVH and sidecar text. The same bytes as the skelblend CLI for the
- * same model, map and seed.
+ * same model, map and seed. Train a model on clips too (sb_training_*), as `skelblend train` does: the
+ * same model bytes for the same seed and settings, with a progress callback and cancellation.
  *
  * Errors: every function returns an sb_status; on failure sb_last_error() gives the message of the last
  * failed call on the calling thread (thread-local, valid until that thread's next failing call). No C++
  * exception ever leaves a function of this API. A model handle may be used by several threads at once
  * (results equal serial ones); a result handle is immutable. Versioning and ABI: docs/api.md.
- * Checked by tests/api/test_api.cpp, tests/api/test_api_errors.cpp and tools/examples/
- * (tests/api/test_api_install.cpp). */
+ * Checked by tests/api/test_api.cpp, tests/api/test_api_errors.cpp, tests/api/test_api_train.cpp and
+ * tools/examples/ (tests/api/test_api_install.cpp). */
 #ifndef SKELBLEND_H
 #define SKELBLEND_H
 
@@ -29,7 +30,8 @@ typedef enum sb_status {
   SB_ERR_MAP = 4,      /* a map that does not parse or names no trained motion */
   SB_ERR_MOTION = 5,   /* a motion index or name the model does not hold */
   SB_ERR_DEVICE = 6,   /* the device is not available */
-  SB_ERR_INTERNAL = 7
+  SB_ERR_INTERNAL = 7,
+  SB_CANCELLED = 8 /* sb_training_run only: cancelled; the model is saved and resumable (not a failure) */
 } sb_status;
 
 /* The *_MAX_ENUM values are never valid arguments: they make every int a value of the enum's type in C++
@@ -110,6 +112,56 @@ sb_status sb_result_write_bvh(const sb_result* r, sb_pose pose, const char* path
 sb_status sb_result_write_contacts(const sb_result* r, const char* path);
 sb_status sb_result_write_sidecar(const sb_result* r, const char* path, const char* bvh_file, const char* contacts_file,
                                   const char* raw_file);
+
+/* ---- training ------------------------------------------------------------------------------------ */
+/* One run of `skelblend train CLIPS -o OUTPUT`: create it for the model file to write, add clips and
+ * settings, optionally a progress callback, then run it (on the calling thread). The outputs are OUTPUT
+ * and OUTPUT.log.jsonl, checked before any work as the CLI checks them (an existing one is SB_ERR_IO
+ * unless SB_TRAIN_FORCE or SB_TRAIN_RESUME); checkpoints are written atomically. */
+typedef struct sb_training sb_training;
+
+/* After every iteration. Pointers in it are valid during the call only. */
+typedef struct sb_train_progress {
+  int group, groups;             /* 1-based stage group, group count */
+  int first_stage, last_stage;   /* the group's 1-based stages */
+  int64_t iteration, iterations; /* iterations done in the group, per group */
+  int64_t done;                  /* iterations done by this run (since its start or resume) */
+  double fraction;               /* of the whole training done (by cost) */
+  double eta_seconds;            /* estimated time left (< 0: not known yet) */
+  double iterations_per_second;
+  double critic, gp, adversarial, contact, reconstruction; /* the iteration's losses */
+} sb_train_progress;
+/* Return non-zero to cancel: the run stops after this iteration and saves a resumable model. */
+typedef int (*sb_train_progress_fn)(const sb_train_progress* progress, void* user);
+/* What the CLI prints on stderr: clip warnings (warning = 1), the memory estimate, the run's summary. */
+typedef void (*sb_train_message_fn)(const char* text, int warning, void* user);
+
+#define SB_TRAIN_FORCE 1u  /* replace OUTPUT and OUTPUT.log.jsonl (--force) */
+#define SB_TRAIN_RESUME 2u /* continue the interrupted training stored in OUTPUT (--resume; no settings) */
+
+sb_status sb_training_create(const char* output, sb_training** out);
+void sb_training_free(sb_training* training); /* NULL is ignored; not while sb_training_run runs */
+/* A clip: a path with the CLI's cut syntax, "walk.bvh@2s:8s" or "walk.bvh@60:240" (frames at 30 fps, the
+ * end exclusive). Checked when added (SB_ERR_ARGUMENT); read by sb_training_run. */
+sb_status sb_training_add_clip(sb_training* training, const char* clip);
+/* "NAME=VALUE" as `--set` (iterations=300, seed=7, stages=2, ...; docs/options.md), applied in order after
+ * the preset; checked when given (SB_ERR_ARGUMENT). */
+sb_status sb_training_set(sb_training* training, const char* setting);
+sb_status sb_training_set_preset(sb_training* training, const char* preset); /* paper (default) | quick | ganimator */
+sb_status sb_training_set_device(sb_training* training, sb_device device);   /* default SB_DEVICE_CPU */
+sb_status sb_training_set_flags(sb_training* training, unsigned flags);      /* SB_TRAIN_* or 0 */
+/* A checkpoint every `minutes` too (default 5; 0: only after each stage group). */
+sb_status sb_training_set_checkpoint_minutes(sb_training* training, double minutes);
+sb_status sb_training_set_progress(sb_training* training, sb_train_progress_fn fn, void* user);
+sb_status sb_training_set_message(sb_training* training, sb_train_message_fn fn, void* user);
+/* Trains: SB_OK when every group is trained (or resume found the model finished), SB_CANCELLED when a
+ * progress callback or sb_training_cancel stopped it (the model is saved, resumable with SB_TRAIN_RESUME;
+ * sb_last_error() says where), or the error. Once per handle. */
+sb_status sb_training_run(sb_training* training);
+/* From any thread, before or during sb_training_run: stop after the iteration under way. */
+sb_status sb_training_cancel(sb_training* training);
+/* Where the saved model stands: 1-based group and iterations done in it (groups + 1 and 0 when finished). */
+sb_status sb_training_position(const sb_training* training, int* group, int64_t* iteration);
 
 #ifdef __cplusplus
 }

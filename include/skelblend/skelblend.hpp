@@ -3,14 +3,17 @@
 // motion and a seed) and reconstructions, and read the result back as local rotations (quaternions, or
 // Euler angles in each joint's source order), root positions, contacts and BVH / sidecar text, the foot-
 // fixed or the raw motion. The bytes are those of `skelblend blend|generate|reconstruct` for the same
-// model, map and seed: the CLI runs on the same code (api/session.h). Errors are skelblend::Error with a
-// Status and the message the CLI would print. A Model is safe to use from several threads at once;
-// each request's result equals the serial one. Versioning and ABI: docs/api.md. Checked by
-// tests/api/test_api.cpp.
+// model, map and seed: the CLI runs on the same code (api/session.h). Training too: a Training trains a
+// model on clips into a file, with the settings, checkpoints, log and resume of `skelblend train` (the
+// same model bytes for the same seed and settings), a progress callback and cancellation. Errors are
+// skelblend::Error with a Status and the message the CLI would print. A Model is safe to use from several
+// threads at once; each request's result equals the serial one. Versioning and ABI: docs/api.md. Checked
+// by tests/api/test_api.cpp and tests/api/test_api_train.cpp.
 #pragma once
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -28,6 +31,7 @@ enum class Status : int {
   unknown_motion = 5,    // a motion index or name the model does not hold
   device = 6,            // the device asked for is not available in this build / on this machine
   internal = 7,          // anything else (a bug: please report it with the message)
+  cancelled = 8,         // a training run was cancelled (its model is saved, resumable); C API only
 };
 
 class Error : public std::runtime_error {
@@ -72,6 +76,7 @@ struct OpenOptions {
 namespace detail {
 struct ModelImpl;
 struct ResultImpl;
+struct TrainingImpl;
 }  // namespace detail
 
 // One finished request. Cheap to copy (shared, immutable).
@@ -136,5 +141,66 @@ class Model {
   explicit Model(std::shared_ptr<const detail::ModelImpl> impl) : impl_(std::move(impl)) {}
   std::shared_ptr<const detail::ModelImpl> impl_;
 };
+
+// ---- training -----------------------------------------------------------------------------------
+
+// After every training iteration.
+struct TrainProgress {
+  int group = 0, groups = 0;              // 1-based stage group, group count
+  std::vector<int> stages;                // the group's 1-based stages
+  int64_t iteration = 0, iterations = 0;  // iterations done in the group, per group
+  int64_t done = 0;                       // iterations done by this run (since its start or resume)
+  double fraction = 0;                    // of the whole training done (by cost)
+  double eta_seconds = -1;                // estimated time left (< 0: not known yet)
+  double iterations_per_second = 0;
+  double critic = 0, gp = 0, adversarial = 0, contact = 0, reconstruction = 0;  // the iteration's losses
+};
+
+struct TrainOptions {
+  std::string preset = "paper";       // paper | quick | ganimator (`skelblend train --preset`)
+  std::vector<std::string> settings;  // "NAME=VALUE" as `--set`, applied in order after the preset:
+                                      // iterations=300, seed=7, stages=2, ... (docs/options.md)
+  Device device = Device::cpu;
+  bool force = false;             // replace the model file and its log (else an existing one is an error)
+  bool resume = false;            // continue the interrupted training stored in the model file (no settings then)
+  double checkpoint_minutes = 5;  // a checkpoint every this many minutes too (0: only after each group)
+  std::function<void(const TrainProgress&)> progress;  // on the training thread; may call cancel()
+  // What the CLI prints on stderr (clip warnings, the memory estimate, the run's summary).
+  std::function<void(const std::string& text, bool warning)> message;
+};
+
+enum class TrainOutcome {
+  trained,          // every group is trained and the model saved
+  cancelled,        // cancel() stopped it after an iteration; the model is saved, resume continues it
+  already_trained,  // resume found the model finished and left it alone
+};
+
+// One training run of `skelblend train CLIPS -o OUTPUT`: clips are paths with the CLI's cut syntax
+// (walk.bvh@2s:8s, walk.bvh@60:240: frames at 30 fps, end exclusive). The outputs are OUTPUT and
+// OUTPUT.log.jsonl, checked before any work as the CLI checks them; checkpoints are atomic. Errors
+// (from run()): invalid_argument (a bad clip argument, preset or setting), device, io (a clip that cannot
+// be read, an output that exists or cannot be written, a run that does not fit in memory), internal.
+class Training {
+ public:
+  Training(std::vector<std::string> clips, std::string output, TrainOptions options = {});
+  ~Training();
+  Training(Training&&) noexcept;
+  Training& operator=(Training&&) noexcept;
+  // Checks, loads and trains (on the calling thread); once per Training.
+  TrainOutcome run();
+  // From any thread, before or during run(): stop after the iteration under way and save the model
+  // resumable (before run(), that is after its first iteration), as Ctrl-C does to `skelblend train`.
+  void cancel();
+  // Where the saved model stands after run(): the 1-based group and the iterations done in it (groups + 1
+  // and 0 once every group is trained).
+  int group() const;
+  int64_t iteration() const;
+
+ private:
+  std::unique_ptr<detail::TrainingImpl> impl_;
+};
+
+// Training(clips, output, options).run().
+TrainOutcome train(const std::vector<std::string>& clips, const std::string& output, const TrainOptions& options = {});
 
 }  // namespace skelblend
