@@ -56,7 +56,7 @@ int64_t parameter_count(const GanConfig& config);
 GpuMemoryEstimate estimate_gpu_training_memory(const TrainingShape& shape);
 
 // Throws the `[train]` refusal when `need` exceeds `free_bytes`, the free memory of `device` (a name for
-// the message; cmd_train passes cuda::memory_info's answer, tests any number).
+// the message; the training run passes cuda::memory_info's answer, tests any number).
 void check_gpu_memory(const GpuMemoryEstimate& need, uint64_t free_bytes, const std::string& device,
                       const std::string& output);
 

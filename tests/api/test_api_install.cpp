@@ -1,12 +1,14 @@
 // The installed package end to end: `cmake --install` of this build into a temp prefix, the standalone
 // project tools/examples configured with find_package(skelblend) and built, its C blend_example run
-// against the CLI (same bytes for the same model and map with the default seed), pkg-config reading the
+// against the CLI (same bytes for the same model and map with the default seed), its C train_example
+// training the API tests' tiny model (the CLI's model bytes) and blending with it, pkg-config reading the
 // installed skelblend.pc, the library exporting only the API, and the Python ctypes example printing the
 // first frame's root position as the C++ API reads it (when python3 exists).
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <fstream>
 
+#include "io/atomic_file.h"
 #include "skelblend/skelblend.hpp"
 #include "support/data.h"
 #include "tiny_model.h"
@@ -48,6 +50,19 @@ TEST_CASE("api install: find_package(skelblend), the C example = the CLI, pkg-co
   CHECK(sh("'" + d + "/ex/blend_example' '" + model + "' walk:10 '" + d + "/bad.bvh'", log) == 1);
   CHECK_THAT(slurp(log), Catch::Contains("unknown motion 'walk'"));
 
+  // train_example trains the tiny model's settings on its clips: the CLI's model bytes, and the blend above.
+  const std::string clips = data + "/ganimator/Xia/normal.bvh@0:40 " + data + "/ganimator/Xia/proud.bvh@0:36";
+  REQUIRE(sh("'" + d + "/ex/train_example' '" + d + "/t.skb' " + map + " '" + d + "/t.bvh' " + clips, log) == 0);
+  CHECK_THAT(slurp(log), Catch::Contains("group 2/2 it 2/2: 100%") && Catch::Contains("in 4 iterations") &&
+                             Catch::Contains("50 frames"));
+  CHECK(slurp(d + "/t.skb") == slurp(model));
+  CHECK(slurp(d + "/t.bvh") == ex);
+  // A clip that is not there: exit 1 with the library's message, no model.
+  CHECK(sh("'" + d + "/ex/train_example' '" + d + "/u.skb' " + map + " '" + d + "/u.bvh' '" + d + "/none.bvh'", log) ==
+        1);
+  CHECK_THAT(slurp(log), Catch::Contains("none.bvh"));
+  CHECK(!sb::io::path_exists(d + "/u.skb"));
+
   // The installed tree: headers, the versioned library, the package config and pkg-config file.
   const std::string lib = prefix + "/lib/libskelblend.so";
   CHECK(sb::test::slurp(prefix + "/include/skelblend/skelblend.h").find("sb_blend") != std::string::npos);
@@ -72,7 +87,8 @@ TEST_CASE("api install: find_package(skelblend), the C example = the CLI, pkg-co
   if (sh("command -v nm", log) == 0) {
     REQUIRE(sh("nm -D -C --defined-only '" + lib + "'", log) == 0);
     const std::string syms = slurp(log);
-    CHECK_THAT(syms, Catch::Contains("sb_blend") && Catch::Contains("skelblend::Model::open"));
+    CHECK_THAT(syms, Catch::Contains("sb_blend") && Catch::Contains("skelblend::Model::open") &&
+                         Catch::Contains("sb_training_run") && Catch::Contains("skelblend::Training::run"));
     CHECK(syms.find("sb::") == std::string::npos);
     CHECK(syms.find("fmt::") == std::string::npos);
   }
