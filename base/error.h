@@ -1,6 +1,6 @@
 // The one error type of skelblend: every layer throws sb::Error, whose message starts with
-// "[op_or_module]" so the user sees who complained; the source file and line of the throw travel with
-// it. Thrown through SB_CHECK / SB_FAIL (base/check.h). Checked by every test that expects an error
+// "[op_or_module]" so the user sees who complained (the message names the file, line or value at fault
+// itself). Thrown through SB_CHECK / SB_FAIL (base/check.h). Checked by every test that expects an error
 // message (CHECK_THROWS_WITH ... "[op]").
 #pragma once
 #include <stdexcept>
@@ -10,20 +10,14 @@ namespace sb {
 
 class Error : public std::runtime_error {
  public:
-  Error(std::string message, const char* file = nullptr, int line = 0)
-      : std::runtime_error(message), message_(std::move(message)), file_(file ? file : ""), line_(line) {}
+  explicit Error(std::string message) : std::runtime_error(message), message_(std::move(message)) {}
   // The user-facing text ("[module] what went wrong").
   const std::string& message() const { return message_; }
-  const std::string& source_file() const { return file_; }
-  int source_line() const { return line_; }
 
  private:
-  std::string message_, file_;
-  int line_;
+  std::string message_;
 };
 
-[[noreturn]] inline void throw_error(const char* file, int line, std::string msg) {
-  throw Error(std::move(msg), file, line);
-}
+[[noreturn]] inline void throw_error(std::string msg) { throw Error(std::move(msg)); }
 
 }  // namespace sb

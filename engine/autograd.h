@@ -18,7 +18,6 @@ using BackwardFn = std::function<std::vector<Tensor>(const Tensor& grad_output)>
 struct Edge {
   std::shared_ptr<Node> node;      // the producing op of a non-leaf input
   std::weak_ptr<TensorImpl> leaf;  // a leaf input that requires grad (weak: the graph never keeps leaves alive)
-  bool is_node() const { return node != nullptr; }
   bool is_leaf() const { return !node && !leaf.expired(); }
 };
 

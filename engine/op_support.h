@@ -15,11 +15,6 @@ decltype(auto) dispatch_float(const char* op, DType d, F&& f) {
   SB_FAIL("[{}] expected a float32 or float64 tensor, got int64", op);
 }
 
-// For code paths that have no CUDA version: a CUDA tensor there is an error naming the op.
-inline void require_cpu(const char* op, const Tensor& t) {
-  if (t.defined() && t.device() == Device::CUDA) cuda::no_cuda_build(op);
-}
-
 // The kernel of `name` for `device`: the CPU kernel or its CUDA twin of the same signature, both
 // declared in kernels/<family>.h from the family's list (kernels/kernel_list.h), e.g.
 // SB_KERNEL(x.device(), unary<T>)(op, n, x, y, p).

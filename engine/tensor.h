@@ -106,7 +106,6 @@ Tensor from_vector(const std::vector<double>& values, const Shape& shape, DType 
 Tensor from_indices(const std::vector<int64_t>& values, const Shape& shape = {});
 Tensor scalar_tensor(double v, DType dtype = DType::F32);
 Tensor zeros_like(const Tensor& t);
-Tensor ones_like(const Tensor& t);
 
 int64_t shape_numel(const Shape& s);
 Shape contiguous_strides(const Shape& s);
