@@ -92,9 +92,6 @@ endif()
 # Each library globs its own folder, so adding a file needs no edit here.
 function(skelblend_library name dir)
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
-  if(NOT srcs)  # a room that has no code yet still links (CMake refuses empty static libraries)
-    set(srcs ${CMAKE_CURRENT_SOURCE_DIR}/kernels/empty_unit.cpp)
-  endif()
   add_library(${name} STATIC ${srcs} ${ARGN})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(${name} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${SKELBLEND_CXX_FLAGS}>)
@@ -110,10 +107,9 @@ file(GLOB_RECURSE SKELBLEND_CPU_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 if(SKELBLEND_HAS_CUDA)
   file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*.cu)
 else()
-  # no_cuda.cpp defines every kernel family's CUDA twin (from the family's list) and the *_stub.cpp files
-  # the other CUDA entry points (runtime_stub.cpp: memory, copies), each throwing "[op] has no CUDA build".
-  file(GLOB_RECURSE SKELBLEND_CUDA_KERNELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/*_stub.cpp)
-  list(APPEND SKELBLEND_CUDA_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/no_cuda.cpp)
+  # no_cuda.cpp defines every CUDA entry point (kernel twins and runtime, graph and profile entry points)
+  # from the lists that declare them (kernels/kernel_list.h), throwing "[op] has no CUDA build".
+  set(SKELBLEND_CUDA_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/cuda/no_cuda.cpp)
 endif()
 # SIMD width chosen at run time (kernels/cpu/simd.h): the files listed here are compiled twice more, with
 # -DSB_SIMD_ISA=1 (AVX2) and 2 (AVX-512F), each variant in its own namespace (kernels/cpu/simd_target.h

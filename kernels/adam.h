@@ -3,7 +3,7 @@
 //   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
 // The step count is read through a pointer (a tensor's data), never passed by value, so a captured CUDA graph
 // can replay the update. Checked by tests/kernels/test_adam.cpp, tests/engine/test_training_step.cpp against
-// hand-computed steps and on the GPU by tests/cuda/test_cuda_adam.cpp; the run form by
+// hand-computed steps and on the GPU by tests/parity/parity_table.cpp; the run form by
 // tests/engine/test_adam_masked.cpp.
 #pragma once
 #include <cstdint>

@@ -1,29 +1,41 @@
 // The CUDA backend's host-side entry points that do not belong to one kernel family: device memory,
-// copies, synchronisation. Implemented in kernels/cuda/runtime.cu, or by kernels/cuda/runtime_stub.cpp
-// (which throws "[op] has no CUDA build") when skelblend is built without nvcc.
+// copies, synchronisation. Listed once (SB_CUDA_RUNTIME_ENTRIES, the list form of kernels/kernel_list.h):
+// implemented in kernels/cuda/runtime.cu, or, when skelblend is built without nvcc, defined from the
+// list by kernels/cuda/no_cuda.cpp (the queries answer "no device", the rest throws
+// "[op] has no CUDA build"). Checked by tests/kernels/test_no_cuda.cpp.
 #pragma once
 #include <cstddef>
 #include <memory>
 #include <string>
 
+#include "kernels/kernel_list.h"
+
 namespace sb::cuda {
 
 enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
 
-bool compiled();            // this build has the CUDA backend
-bool available();           // ... and a usable device is present
-std::string device_name();  // "NVIDIA H100 80GB HBM3 (cuda:0)", or "" without a device
-int device_count();
-// Free and total memory of the current device in bytes (cudaMemGetInfo: what this process may still
-// allocate there, the CUDA context already counted). The stub throws "[cuda] ... has no CUDA build".
-void memory_info(size_t* free_bytes, size_t* total_bytes);
-void* device_malloc(size_t bytes);
-void device_free(void* p);
-void copy(void* dst, const void* src, size_t bytes, CopyKind kind);
-void synchronize();
-// A device copy of `bytes` host bytes, freed when the last owner lets go (tables kept beside host data).
-std::shared_ptr<void> upload(const void* host, size_t bytes);
-// Throws "[op] has no CUDA build" (stub) or "[op] has no CUDA kernel yet" (CUDA build).
+// compiled: this build has the CUDA backend; available: ... and a usable device is present.
+// device_name: "NVIDIA H100 80GB HBM3 (cuda:0)", or "" without a device.
+// memory_info: free and total memory of the current device in bytes (cudaMemGetInfo: what this process
+//   may still allocate there, the CUDA context already counted).
+// upload: a device copy of `bytes` host bytes, freed when the last owner lets go (tables kept beside
+//   host data).
+#define SB_CUDA_RUNTIME_ENTRIES(X)                                                           \
+  X(RETURNS, bool, compiled, "compiled", (), false)                                          \
+  X(RETURNS, bool, available, "available", (), false)                                        \
+  X(RETURNS, std::string, device_name, "device_name", (), std::string())                     \
+  X(RETURNS, int, device_count, "device_count", (), 0)                                       \
+  X(THROWS, void, memory_info, "memory_info", (size_t * free_bytes, size_t * total_bytes), ) \
+  X(THROWS, void*, device_malloc, "device_malloc", (size_t bytes), )                         \
+  X(RETURNS, void, device_free, "device_free", (void* p), )                                  \
+  X(THROWS, void, copy, "copy", (void* dst, const void* src, size_t bytes, CopyKind kind), ) \
+  X(RETURNS, void, synchronize, "synchronize", (), )                                         \
+  X(THROWS, std::shared_ptr<void>, upload, "upload", (const void* host, size_t bytes), )
+
+SB_DECLARE_CUDA_ENTRIES(SB_CUDA_RUNTIME_ENTRIES)
+
+// The throw of every CPU-only stand-in: "[op] has no CUDA build" (CPU-only build, kernels/cuda/no_cuda.cpp)
+// or "[op] has no CUDA kernel yet" (CUDA build, kernels/cuda/runtime.cu).
 [[noreturn]] void no_cuda_build(const char* op);
 
 }  // namespace sb::cuda

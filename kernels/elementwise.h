@@ -4,7 +4,7 @@
 // kernels/cpu/elementwise.cpp, CUDA twins (gpu::) in kernels/cuda/elementwise.cu. Checked directly by
 // tests/kernels/test_elementwise.cpp (known answers, naive loops, 1/2/3 threads), through the engine ops'
 // forward tests and finite-difference gradchecks (tests/engine/test_ops_*.cpp) and on the GPU by
-// tests/cuda/test_cuda_elementwise.cpp.
+// tests/parity/parity_table.cpp.
 #pragma once
 #include <cstdint>
 #include <type_traits>

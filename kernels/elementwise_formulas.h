@@ -2,7 +2,7 @@
 // under nvcc, for the device: kernels/cpu/elementwise.cpp and kernels/cuda/elementwise.cu both map with
 // these, so the backends compute every element by the same expression (std:: math resolves to the
 // device's functions of the operand's precision under nvcc). Checked by the engine's elementwise tests and
-// tests/cuda/test_cuda_elementwise.cpp.
+// tests/parity/parity_table.cpp.
 #pragma once
 #include <cmath>
 

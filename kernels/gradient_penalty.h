@@ -2,7 +2,7 @@
 // penalty per segment and the seed of the double backward. The layer-by-layer double backward itself is
 // skeleton_conv_double_backward (kernels/skeleton_conv.h). Checked by
 // tests/kernels/test_gradient_penalty.cpp against naive per-frame norms and by the engine's
-// critic_gradient_penalty tests (tests/engine/test_ops_penalty.cpp).
+// critic_gradient_penalty tests (tests/engine/test_ops_gradient_penalty.cpp).
 #pragma once
 #include <cstdint>
 

@@ -1,7 +1,7 @@
 // Gathers, scatter-adds, the cross product and batched GEMM (CPU kernels in kernels/cpu/index_linalg.cpp).
 // Checked directly by tests/kernels/test_index_linalg.cpp, through the engine's indexing and linear-algebra
-// ops (tests/engine/test_ops_linalg.cpp, tests/engine/test_ops_shape.cpp) and on the GPU by
-// tests/cuda/test_cuda_index_linalg.cpp.
+// ops (tests/engine/test_ops_index_linalg.cpp, tests/engine/test_ops_shape.cpp) and on the GPU by
+// tests/parity/parity_table.cpp.
 #pragma once
 #include <cstdint>
 

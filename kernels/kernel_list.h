@@ -7,6 +7,9 @@
 //     of kernels/cuda/<family>.cu (SB_INSTANTIATE_GPU_KERNELS);
 //   - in CPU-only builds, kernels/cuda/no_cuda.cpp's definitions of every twin as a throw
 //     "[op] has no CUDA build" (SB_DEFINE_NO_CUDA_KERNELS), so a CUDA tensor fails loudly, not at link time.
+// The host-side CUDA entry points that belong to no family (memory and copies in kernels/cuda_backend.h,
+// graphs in kernels/cuda/graph.h, the profile in kernels/cuda/profile.h) are listed the same way, at the
+// end of this file: one list per header declares them and gives no_cuda.cpp their CPU-only stand-ins.
 // TYPES says where a kernel exists and for which element types T:
 //   FLOATS     CPU and CUDA, float and double
 //   ALL        CPU and CUDA, float, double and int64_t
@@ -25,9 +28,10 @@
 // - All work goes to the default stream in order; nothing synchronises except functions returning a
 //   host value (count_nonfinite). Errors of a launch are checked right after it (SB_CUDA_LAUNCH).
 // - Deterministic: no floating-point atomics; every sum has a fixed order, so a run repeats its bits.
-// Parity with the CPU kernels: tests/cuda/test_cuda_<family>.cpp (tag [cuda]; they skip without a GPU).
-// The list machinery itself is checked by the CPU-only link of the suite (every twin defined) and by
-// tests/kernels/test_no_cuda.cpp.
+// Parity with the CPU kernels: the table of tests/parity/parity_table.cpp, one entry per kernel (tag
+// [cuda] against the GPU; its host/device formulas also run on the host without a card).
+// The list machinery itself is checked by the CPU-only link of the suite (every twin and entry point
+// defined) and by tests/kernels/test_no_cuda.cpp (every entry of every list, generated from the lists).
 #pragma once
 
 // Where an entry exists (CPU side; every entry has a CUDA twin).
@@ -76,3 +80,22 @@
   LIST(SB_KERNEL_INSTANTIATE_GPU, double) LIST(SB_KERNEL_INSTANTIATE_GPU, int64_t)
 // In namespace sb::kern::gpu of a CPU-only build (needs kernels/cuda_backend.h).
 #define SB_DEFINE_NO_CUDA_KERNELS(LIST) LIST(SB_KERNEL_DEFINE_NO_CUDA, T) SB_INSTANTIATE_GPU_KERNELS(LIST)
+
+// ---- host-side CUDA entry points ------------------------------------------------------------------
+// A header lists its entry points as
+//   #define SB_<GROUP>_ENTRIES(X) X(HOW, return type, name, "op", (parameters), fallback) ...
+// SB_DECLARE_CUDA_ENTRIES(LIST) declares them (the .cu files define them); in a CPU-only build
+// SB_DEFINE_NO_CUDA_ENTRIES(LIST) (kernels/cuda/no_cuda.cpp) defines each as HOW says:
+//   THROWS   throws "[op] has no CUDA build" (fallback empty)
+//   RETURNS  returns the fallback (empty for void): the answers of a build without a device, such as
+//            available() = false, or the no-ops of cleanup calls (device_free, graph_destroy)
+#define SB_CUDA_ENTRY_DECLARE(how, ret, name, op, params, ...) ret name params;
+#define SB_CUDA_ENTRY_STUB_THROWS(ret, name, op, params, ...) \
+  ret name params { ::sb::cuda::no_cuda_build(op); }
+#define SB_CUDA_ENTRY_STUB_RETURNS(ret, name, op, params, ...) \
+  ret name params { return __VA_ARGS__; }
+#define SB_CUDA_ENTRY_DEFINE_NO_CUDA(how, ret, name, op, params, ...) \
+  SB_CUDA_ENTRY_STUB_##how(ret, name, op, params, __VA_ARGS__)
+#define SB_DECLARE_CUDA_ENTRIES(LIST) LIST(SB_CUDA_ENTRY_DECLARE)
+// In the list's namespace, in a CPU-only build (needs kernels/cuda_backend.h).
+#define SB_DEFINE_NO_CUDA_ENTRIES(LIST) LIST(SB_CUDA_ENTRY_DEFINE_NO_CUDA)

@@ -2,7 +2,7 @@
 // and, under nvcc, for the device: Random123's Philox4x32-10 rounds, the key and counter layout, and the
 // uniform / Box-Muller transforms. kernels/cpu/random.cpp and kernels/cuda/random.cu both draw
 // through these, so the two backends cannot drift apart; the Random123 known-answer test
-// (tests/kernels/test_random.cpp) and the GPU parity test (tests/cuda/test_cuda_random.cpp) pin them.
+// (tests/kernels/test_random.cpp) and the GPU parity test (tests/parity/parity_table.cpp) pin them.
 #pragma once
 #include <cmath>
 #include <cstdint>

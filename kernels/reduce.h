@@ -2,7 +2,7 @@
 // axis of a contiguous matrix, cumulative sums along a middle axis. Sums use fixed chunks combined in chunk
 // order, so the result does not depend on the thread count. Checked directly by tests/kernels/test_reduce.cpp,
 // through the engine's reduction ops (tests/engine/test_ops_reduce.cpp) and on the GPU by
-// tests/cuda/test_cuda_reduce.cpp.
+// tests/parity/parity_table.cpp.
 #pragma once
 #include <cstdint>
 

@@ -1,7 +1,7 @@
 // Per-channel sums over the frames of ragged segments, and the adjoint broadcast (used for biases' gradients,
 // instance/batch statistics in composites, per-motion means). Deterministic: each output is summed by one
-// thread in frame order. Checked by tests/kernels/test_segment_reduce.cpp, tests/engine/test_ops_ragged.cpp
-// and on the GPU by tests/cuda/test_cuda_segment_reduce.cpp.
+// thread in frame order. Checked by tests/kernels/test_segment_reduce.cpp, tests/engine/test_ops_segment_reduce.cpp
+// and on the GPU by tests/parity/parity_table.cpp.
 #pragma once
 #include <cstdint>
 

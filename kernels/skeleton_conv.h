@@ -14,7 +14,7 @@
 //
 // CPU kernels in kernels/cpu/skeleton_conv.cpp, CUDA twins (gpu::) in kernels/cuda/skeleton_conv.cu.
 // Checked by tests/kernels/test_skeleton_conv.cpp against dense naive loops, by the engine's gradchecks
-// through the skeleton_conv op, and on the GPU by tests/cuda/test_cuda_skeleton_conv.cpp.
+// through the skeleton_conv op, and on the GPU by tests/parity/parity_table.cpp.
 #pragma once
 #include <cstdint>
 #include <vector>

@@ -1,7 +1,7 @@
 // CPU kernels for gathers along an axis, their scatter-add adjoint, the 3-vector cross product and
 // batched GEMM (kernels/index_linalg.h). index_add sums each output in ascending source order, so it is
 // deterministic; GEMM uses Eigen single-threaded per batch item (EIGEN_DONT_PARALLELIZE), batches in
-// parallel. Checked by tests/engine/test_ops_shape.cpp and test_ops_linalg.cpp.
+// parallel. Checked by tests/engine/test_ops_shape.cpp and test_ops_index_linalg.cpp.
 #include <Eigen/Dense>
 #include <cstring>
 

@@ -1,7 +1,7 @@
 // CUDA twin of the Adam update (kernels/adam.h; CPU reference kernels/cpu/adam.cpp), with increment_step.
 // Adam reads the step from device memory and follows kernels/cpu/adam.cpp operation for operation in the
 // same precisions; only pow (bias corrections) comes from the device's libm. One thread per element,
-// grid-stride; no reductions. Checked by tests/cuda/test_cuda_adam.cpp.
+// grid-stride; no reductions. Checked by tests/parity/parity_table.cpp.
 #include <cmath>
 #include <cstdint>
 

@@ -3,8 +3,8 @@
 // shape/stride packs for strided kernels, the device segment table with its host-side check, and the
 // segment lookup (segment_of, segment_element) and reflect index that match the CPU kernels'
 // definitions (kernels/segments.h, kernels/pad.h). The index helpers are __host__ __device__ so a host
-// program can drive a kernel's index logic. Checked through every family's CPU parity test
-// (tests/cuda/test_cuda_<family>.cpp).
+// program can drive a kernel's index logic. Checked through every family's cases of the parity table
+// (tests/parity/parity_table.cpp).
 #pragma once
 #include <cuda_runtime.h>
 

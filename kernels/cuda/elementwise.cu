@@ -3,7 +3,7 @@
 // One thread per output element in grid-stride loops; each element is computed once with the CPU's
 // formula (no fused multiply-add: built with --fmad=false), so only the device's exp/log/tanh/pow may
 // round differently from the host's. count_nonfinite sums integer per-block partials in block order.
-// Checked against the CPU kernels by tests/cuda/test_cuda_elementwise.cpp (tag [cuda]).
+// Checked against the CPU kernels by tests/parity/parity_table.cpp (tag [cuda]).
 #include <cuda_runtime.h>
 
 #include <algorithm>

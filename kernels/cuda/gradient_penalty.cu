@@ -2,7 +2,7 @@
 // kernels/cpu/gradient_penalty.cpp): one block per segment; a thread per frame (strided) computes the
 // norm over C channels ascending, writes the seed column, and keeps its (||g_t|| - 1)^2 sum; a fixed
 // tree in shared memory gives the segment's penalty (no atomics, so a call repeats its bits). Checked
-// against the CPU kernel by tests/cuda/test_cuda_gradient_penalty.cpp (tag [cuda]).
+// against the CPU kernel by tests/parity/parity_table.cpp (tag [cuda]).
 #include <cuda_runtime.h>
 
 #include <algorithm>

@@ -2,7 +2,7 @@
 // reference kernels/cpu/index_linalg.cpp). Determinism without atomics: index_add has each output
 // element gather its sources in ascending j; matmul accumulates each output in ascending k through
 // shared-memory tiles. Built with --fmad=false.
-// Checked against the CPU kernels by tests/cuda/test_cuda_index_linalg.cpp (tag [cuda]).
+// Checked against the CPU kernels by tests/parity/parity_table.cpp (tag [cuda]).
 #include <cuda_runtime.h>
 #include <math_constants.h>
 

@@ -8,7 +8,7 @@
 //   e = tid, tid + kGroupThreads, ...; its double partial sums are combined by a fixed shared-memory tree,
 //   so the bits repeat run to run (they may differ from the CPU's sequential sum in the last place).
 // - Without a norm, modulation is elementwise (one thread per element, grid-stride).
-// No floating-point atomics. Checked by tests/cuda/test_cuda_modulate.cpp (parity with the CPU).
+// No floating-point atomics. Checked by tests/parity/parity_table.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
 

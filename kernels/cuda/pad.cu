@@ -2,7 +2,7 @@
 // per output element (launch_map_index of kernels/cuda/common.cuh), finding its segment by binary search;
 // the adjoint gathers in the CPU's order (left mirror, the frame itself, right mirror), so both are
 // bit-identical to the CPU.
-// Checked by tests/cuda/test_cuda_pad.cpp (parity with the CPU).
+// Checked by tests/parity/parity_table.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
 

@@ -12,11 +12,7 @@
 
 namespace sb::cuda::profile {
 
-bool g_on = false;
-
 namespace {
-
-thread_local const char* t_phase = "other";
 
 struct Mark {
   cudaEvent_t event;
@@ -76,7 +72,7 @@ void stop() { g_on = false; }
 
 void on_launch(const char* file, const char* op) {
   if (graph_capturing()) return;
-  record(t_phase, file, op);
+  record(current_phase(), file, op);
 }
 
 std::vector<Row> collect() {
@@ -100,9 +96,5 @@ std::vector<Row> collect() {
   }
   return rows;
 }
-
-ProfilePhase::ProfilePhase(const char* name) : outer_(t_phase) { t_phase = name; }
-ProfilePhase::~ProfilePhase() { t_phase = outer_; }
-const char* current_phase() { return t_phase; }
 
 }  // namespace sb::cuda::profile

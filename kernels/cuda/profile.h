@@ -6,47 +6,60 @@
 // run time; time the GPU waits for the host to launch is charged to the kernel that follows, so a family
 // of tiny kernels shows what it costs the iteration, not only its arithmetic. Copies and memsets between
 // two kernels are charged to the second. Off by default and skipped during CUDA-graph capture (an event
-// recorded there would become a graph node). Implemented in kernels/cuda/profile.cu, or by
-// profile_stub.cpp without nvcc (start() throws "[profile] has no CUDA build"; phases are no-ops).
-// Checked by tests/cuda/test_cuda_profile.cpp (counts and tags of known launches; skips without a GPU).
+// recorded there would become a graph node). Listed once (SB_CUDA_PROFILE_ENTRIES, kernels/kernel_list.h):
+// implemented in kernels/cuda/profile.cu, or without nvcc defined from the list by kernels/cuda/no_cuda.cpp
+// (start() throws "[profile] has no CUDA build"; nothing is recorded). The phase scopes are plain C++ here,
+// the same in every build. Checked by tests/cuda/test_cuda_profile.cpp (counts and tags of known
+// launches; skips without a GPU) and tests/kernels/test_no_cuda.cpp.
 #pragma once
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "kernels/kernel_list.h"
+
 namespace sb::cuda::profile {
 
 // Read by the launch macro on every launch: one load when off.
-extern bool g_on;
-
-// Clears what was recorded, synchronises and records the first event; launches are recorded from now.
-void start();
-// Stops recording (what was recorded stays for collect()).
-void stop();
+inline bool g_on = false;
 
 struct Row {
   std::string phase, family, op;
   int64_t kernels = 0;
   double ms = 0;  // summed event-to-event time
 };
-// Synchronises and sums the recorded launches per (phase, family, op), in first-seen order.
-std::vector<Row> collect();
 
-// Called by SB_CUDA_LAUNCH after a launch while g_on: `file` is the launching source file (__FILE__).
-void on_launch(const char* file, const char* op);
+// start: clears what was recorded, synchronises and records the first event; launches are recorded from
+//   now. stop: stops recording (what was recorded stays for collect()).
+// collect: synchronises and sums the recorded launches per (phase, family, op), in first-seen order.
+// on_launch: called by SB_CUDA_LAUNCH after a launch while g_on; `file` is the launching source file
+//   (__FILE__).
+#define SB_CUDA_PROFILE_ENTRIES(X)                                         \
+  X(THROWS, void, start, "profile", (), )                                  \
+  X(RETURNS, void, stop, "profile", (), )                                  \
+  X(RETURNS, std::vector<Row>, collect, "profile", (), std::vector<Row>()) \
+  X(RETURNS, void, on_launch, "profile", (const char* file, const char* op), )
+
+SB_DECLARE_CUDA_ENTRIES(SB_CUDA_PROFILE_ENTRIES)
+
+// The calling thread's current phase, "other" outside every scope.
+inline const char*& phase_slot() {
+  static thread_local const char* phase = "other";
+  return phase;
+}
 
 // The calling thread's phase for the launches inside the scope (a string literal, kept by pointer);
 // scopes nest, the innermost names the phase. Costs a pointer swap whether profiling is on or not.
 class ProfilePhase {
  public:
-  explicit ProfilePhase(const char* name);
-  ~ProfilePhase();
+  explicit ProfilePhase(const char* name) : outer_(phase_slot()) { phase_slot() = name; }
+  ~ProfilePhase() { phase_slot() = outer_; }
   ProfilePhase(const ProfilePhase&) = delete;
   ProfilePhase& operator=(const ProfilePhase&) = delete;
 
  private:
   const char* outer_;
 };
-const char* current_phase();
+inline const char* current_phase() { return phase_slot(); }
 
 }  // namespace sb::cuda::profile

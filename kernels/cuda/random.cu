@@ -4,7 +4,7 @@
 // kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in double
 // and differs only by the device's log/sin/cos rounding (a few ulp of double) before rounding to T.
 // One thread per element (normal_at: its block's pair, one lane), grid-stride; add_to_counter advances a
-// draw offset on the device. Checked by tests/cuda/test_cuda_random.cpp.
+// draw offset on the device. Checked by tests/parity/parity_table.cpp.
 #include <cmath>
 #include <cstdint>
 

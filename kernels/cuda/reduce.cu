@@ -4,7 +4,7 @@
 // for short rows, one block per row for long ones); max_rows picks the first NaN, else the first
 // maximum (a total order on (value, index), so any reduction tree agrees); cumsum scans sequentially per
 // (outer, inner) column. Built with --fmad=false.
-// Checked against the CPU kernels by tests/cuda/test_cuda_reduce.cpp (tag [cuda]).
+// Checked against the CPU kernels by tests/parity/parity_table.cpp (tag [cuda]).
 #include <cuda_runtime.h>
 #include <math_constants.h>
 

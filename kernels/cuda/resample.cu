@@ -2,7 +2,7 @@
 // the forward and its gather adjoint, one thread per output element (launch_map_index of
 // kernels/cuda/common.cuh), finding its segment by binary search. The adjoint gathers in the CPU's order
 // (ascending j), so both are bit-identical to the CPU. No atomics. Checked by
-// tests/cuda/test_cuda_resample.cpp (parity with the CPU).
+// tests/parity/parity_table.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
 

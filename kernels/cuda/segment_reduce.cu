@@ -1,7 +1,7 @@
 // CUDA twins of the per-channel segment sums and their broadcast (kernels/segment_reduce.h; CPU reference
 // kernels/cpu/segment_reduce.cpp): one thread per output, summing in T in the CPU's exact order (frames,
 // then segments), so the sums are bit-identical; the broadcast is a copy. Checked by
-// tests/cuda/test_cuda_segment_reduce.cpp (parity with the CPU).
+// tests/parity/parity_table.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
 

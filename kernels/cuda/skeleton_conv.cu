@@ -2,7 +2,7 @@
 // kernels/skeleton_conv.h, kernels/cpu/skeleton_conv.cpp): forward with fused bias + leaky_relu, data
 // gradient with the reflect-pad adjoint folded in, weight/bias gradient, the gradient-penalty double
 // backward of one layer (the penalty seed is kernels/cuda/gradient_penalty.cu). Checked against the CPU kernels by
-// tests/cuda/test_cuda_skeleton_conv.cpp (tag [cuda]: float64 1e-12, float32 1e-5 relative, exact zeros
+// tests/parity/parity_table.cpp (tag [cuda]: float64 1e-12, float32 1e-5 relative, exact zeros
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
 // Design. Every kernel body is a __host__ __device__ function of its (block, thread) indices, so the

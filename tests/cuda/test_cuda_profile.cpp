@@ -1,7 +1,7 @@
-// The kernel profile (kernels/cuda/profile.h): phase scopes nest on any build; in a CPU-only build
-// starting it throws "[profile] has no CUDA build"; on a GPU every launch of known kernels is counted once
+// The kernel profile (kernels/cuda/profile.h) on a GPU: every launch of known kernels is counted once
 // under the phase, family and op it ran in, with a finite non-negative time, and nothing is recorded when
-// the profile is off. Tag [cuda] for the GPU part; it skips without a GPU (SB_REQUIRE_CUDA).
+// the profile is off. Tag [cuda]; it skips without a GPU (SB_REQUIRE_CUDA). The phase scopes and the
+// CPU-only build's "[profile] has no CUDA build" are tests/kernels/test_no_cuda.cpp.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -18,21 +18,6 @@
 using namespace sb::kern;
 using sb::test::DeviceBuffer;
 namespace prof = sb::cuda::profile;
-
-TEST_CASE("profile: phase scopes nest and restore the outer phase", "[kernels]") {
-  const std::string outer = prof::current_phase();
-  {
-    prof::ProfilePhase a("test.outer");
-    CHECK(std::string(prof::current_phase()) == "test.outer");
-    {
-      prof::ProfilePhase b("test.inner");
-      CHECK(std::string(prof::current_phase()) == "test.inner");
-    }
-    CHECK(std::string(prof::current_phase()) == "test.outer");
-  }
-  CHECK(prof::current_phase() == outer);
-  if (!sb::cuda::compiled()) CHECK_THROWS_WITH(prof::start(), Catch::Equals("[profile] has no CUDA build"));
-}
 
 TEST_CASE("cuda profile: each launch is counted once under its phase, family and op", "[cuda]") {
   SB_REQUIRE_CUDA();

@@ -1,12 +1,19 @@
-// The CPU-only stand-ins of the CUDA twins (kernels/cuda/no_cuda.cpp, generated from each family's list in
-// kernels/kernel_list.h): in a build without nvcc every family's gpu:: kernel throws "[op] has no CUDA
-// build" naming its op, before touching any pointer (they are null here). In a CUDA build the twins are
-// real kernels and this test has nothing to check (tests/cuda/ covers them).
+// The CPU-only stand-ins of every CUDA entry point (kernels/cuda/no_cuda.cpp, defined from the lists of
+// kernels/kernel_list.h): in a build without nvcc every kernel family's gpu:: twin and every runtime, graph
+// and profile entry point marked THROWS throws exactly "[op] has no CUDA build", before touching any
+// pointer (they are all null here); the RETURNS entries answer "no device" without throwing. The checks
+// are generated from the same lists, so an entry added to a list is checked without editing this file,
+// and the counts below prove the lists were walked. In a CUDA build the entry points are real (their
+// parity: tests/parity/parity_table.cpp) and this test has nothing to check.
 #include <catch2/catch.hpp>
 
 #include <cstdint>
+#include <string>
+#include <type_traits>
 
 #include "kernels/adam.h"
+#include "kernels/cuda/graph.h"
+#include "kernels/cuda/profile.h"
 #include "kernels/cuda_backend.h"
 #include "kernels/elementwise.h"
 #include "kernels/gradient_penalty.h"
@@ -19,36 +26,87 @@
 #include "kernels/segment_reduce.h"
 #include "kernels/skeleton_conv.h"
 
-using namespace sb::kern;
+namespace {
 
-TEST_CASE("no_cuda: every kernel family's CUDA twin throws 'has no CUDA build', naming its op, in a CPU-only build",
+template <class A>
+using Value = std::remove_cv_t<std::remove_reference_t<A>>;
+
+// Calls f with a value-initialised argument of every parameter type (null pointers, zero sizes, empty
+// tables) and requires the throw naming `op`.
+template <class R, class... A>
+void expect_no_build(const char* name, const char* op, R (*f)(A...)) {
+  INFO("entry " << name);
+  CHECK_THROWS_WITH(f(Value<A>{}...), Catch::Equals(std::string("[") + op + "] has no CUDA build"));
+}
+
+// Calls f likewise and requires it not to throw (a query or a cleanup call of a build without a device).
+template <class R, class... A>
+void expect_answer(const char* name, R (*f)(A...)) {
+  INFO("entry " << name);
+  CHECK_NOTHROW(f(Value<A>{}...));
+}
+
+int g_kernels = 0, g_entries = 0;
+
+}  // namespace
+
+#define SB_TEST_KERNEL(T, types, ret, name, op, params) \
+  SB_KERNEL_TYPE_##types##_##T(++g_kernels; expect_no_build(#name "<" #T ">", op, &::sb::kern::gpu::name<T>);)
+#define SB_TEST_KERNELS(LIST) LIST(SB_TEST_KERNEL, float) LIST(SB_TEST_KERNEL, double) LIST(SB_TEST_KERNEL, int64_t)
+#define SB_TEST_ENTRY_THROWS(ns, name, op) expect_no_build(#name, op, &ns::name)
+#define SB_TEST_ENTRY_RETURNS(ns, name, op) expect_answer(#name, &ns::name)
+#define SB_TEST_ENTRY(ns, how, ret, name, op, params, ...) \
+  ++g_entries;                                             \
+  SB_TEST_ENTRY_##how(ns, name, op);
+#define SB_TEST_RUNTIME_ENTRY(...) SB_TEST_ENTRY(::sb::cuda, __VA_ARGS__)
+#define SB_TEST_PROFILE_ENTRY(...) SB_TEST_ENTRY(::sb::cuda::profile, __VA_ARGS__)
+
+TEST_CASE("no_cuda: every CUDA twin and entry point throws 'has no CUDA build' naming its op, in a CPU-only build",
           "[kernels]") {
   if (sb::cuda::compiled()) {
-    SUCCEED("CUDA build: the twins are real kernels (tests/cuda)");
+    SUCCEED("CUDA build: the entry points are real (tests/parity/parity_table.cpp)");
     return;
   }
-  const Segments s{};
-  const SkelConvGeom g{};
-  const ModulateDesc d{};
-  float* f = nullptr;
-  int64_t* i = nullptr;
-  const auto no_build = [](const char* op) { return Catch::Equals(std::string("[") + op + "] has no CUDA build"); };
-  CHECK_THROWS_WITH(gpu::adam_update<float>(1, f, f, f, f, i, AdamHyper{}), no_build("adam_update"));
-  CHECK_THROWS_WITH(gpu::increment_step(i), no_build("increment_step"));
-  CHECK_THROWS_WITH(gpu::unary<double>(UnaryOp::Exp, 1, nullptr, nullptr, 0.0), no_build("unary"));
-  CHECK_THROWS_WITH(gpu::copy_strided<int64_t>(1, i, i, i, i), no_build("copy_strided"));
-  CHECK_THROWS_WITH(gpu::convert<float>(1, f, static_cast<double*>(nullptr)), no_build("convert"));
-  CHECK_THROWS_WITH(gpu::count_nonfinite<float>(1, f), no_build("count_nonfinite"));
-  CHECK_THROWS_WITH(gpu::fill<int64_t>(1, i, 0.0), no_build("fill"));
-  CHECK_THROWS_WITH(gpu::gradient_penalty_seed<float>(1, s, f, f, f, f), no_build("skeleton_conv"));
-  CHECK_THROWS_WITH(gpu::matmul<double>(1, 1, 1, 1, nullptr, nullptr, nullptr), no_build("matmul"));
-  CHECK_THROWS_WITH(gpu::modulate_backward<float>(d, s, f, f, f, f, f, f, f, f), no_build("modulate_backward"));
-  CHECK_THROWS_WITH(gpu::reflect_pad_adjoint<float>(1, s, 1, f, f), no_build("reflect_pad_adjoint"));
-  CHECK_THROWS_WITH(gpu::random_normal<double>(nullptr, 1, 0, 0, i), no_build("random_normal"));
-  CHECK_THROWS_WITH(gpu::add_to_counter(i, 1), no_build("add_to_counter"));
-  CHECK_THROWS_WITH(gpu::max_rows<float>(1, 1, f, f, i), no_build("max_rows"));
-  CHECK_THROWS_WITH(gpu::resample_linear_forward<float>(1, s, s, f, f), no_build("resample_linear"));
-  CHECK_THROWS_WITH(gpu::segment_channel_broadcast<double>(1, s, true, nullptr, nullptr),
-                    no_build("segment_channel_broadcast"));
-  CHECK_THROWS_WITH(gpu::skeleton_conv_double_backward<float>(g, s, f, f, f, f, 0.2f, f, f), no_build("skeleton_conv"));
+  g_kernels = g_entries = 0;
+  SB_TEST_KERNELS(SB_ADAM_KERNELS)
+  SB_TEST_KERNELS(SB_ELEMENTWISE_KERNELS)
+  SB_TEST_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
+  SB_TEST_KERNELS(SB_INDEX_LINALG_KERNELS)
+  SB_TEST_KERNELS(SB_MODULATE_KERNELS)
+  SB_TEST_KERNELS(SB_PAD_KERNELS)
+  SB_TEST_KERNELS(SB_RANDOM_KERNELS)
+  SB_TEST_KERNELS(SB_REDUCE_KERNELS)
+  SB_TEST_KERNELS(SB_RESAMPLE_KERNELS)
+  SB_TEST_KERNELS(SB_SEGMENT_REDUCE_KERNELS)
+  SB_TEST_KERNELS(SB_SKELETON_CONV_KERNELS)
+  SB_CUDA_RUNTIME_ENTRIES(SB_TEST_RUNTIME_ENTRY)
+  SB_CUDA_GRAPH_ENTRIES(SB_TEST_RUNTIME_ENTRY)
+  SB_CUDA_PROFILE_ENTRIES(SB_TEST_PROFILE_ENTRY)
+  // 34 kernels in 69 instantiations (float and double; int64 for ALL, GPU_ALL and GPU_INT64 entries, which
+  // GPU_INT64 has alone) and 20 entry points: a list that stops expanding shows here.
+  CHECK(g_kernels == 69);
+  CHECK(g_entries == 20);
+  // The answers of a build without a device.
+  CHECK_FALSE(sb::cuda::compiled());
+  CHECK_FALSE(sb::cuda::available());
+  CHECK(sb::cuda::device_name().empty());
+  CHECK(sb::cuda::device_count() == 0);
+  CHECK_FALSE(sb::cuda::graph_capturing());
+  CHECK(sb::cuda::profile::collect().empty());
+  CHECK_FALSE(sb::cuda::profile::g_on);
+}
+
+TEST_CASE("no_cuda: profile phase scopes nest and restore the outer phase in every build", "[kernels]") {
+  namespace prof = sb::cuda::profile;
+  const std::string outer = prof::current_phase();
+  {
+    prof::ProfilePhase a("test.outer");
+    CHECK(std::string(prof::current_phase()) == "test.outer");
+    {
+      prof::ProfilePhase b("test.inner");
+      CHECK(std::string(prof::current_phase()) == "test.inner");
+    }
+    CHECK(std::string(prof::current_phase()) == "test.outer");
+  }
+  CHECK(prof::current_phase() == outer);
 }
