@@ -13,6 +13,7 @@
 #include "model/trainer.h"
 #include "support/cuda.h"
 #include "support/data.h"
+#include "support/gradcheck.h"
 #include "support/kernel_test.h"
 #include "tools/clip_arg.h"
 
@@ -21,12 +22,9 @@ using namespace sb::ops;
 
 namespace {
 
-Tensor rand_tensor(const Shape& s, unsigned seed, DType dt) {
-  auto v = test::random_vec<double>(static_cast<size_t>(shape_numel(s)), seed, -1.0, 1.0);
-  for (auto& x : v)
-    if (std::abs(x) < 0.05) x += 0.1;  // non-zero, away from kinks
-  return from_vector(v, s, dt);
-}
+// The engine tests' generator (tests/support/gradcheck.h): magnitudes in [0.05, 1] with random signs,
+// away from 0 and the kinks, in dtype dt.
+Tensor rand_tensor(const Shape& s, unsigned seed, DType dt) { return test::random_tensor(s, seed, 0.05, 1.0).to(dt); }
 
 // A leaf on `d` holding t's values.
 Tensor leaf_on(const Tensor& t, Device d) {

@@ -1,7 +1,7 @@
-// Helpers for the CUDA parity tests (tests/cuda, tag [cuda]): a skip when there is no GPU (CPU-only
-// builds and GPU-less machines such as CI), device buffers, and the relative error used by the stated
-// tolerances. On the GPU machine bench/cuda_run.sh sets SKELBLEND_REQUIRE_GPU=1, which turns the
-// skip into a failure, so a parity run can never pass by skipping.
+// Helpers for the GPU tests (the parity table tests/parity/parity_table.cpp and tests/cuda, tag [cuda]):
+// a skip when there is no GPU (CPU-only builds and GPU-less machines such as CI), device buffers, and the
+// relative error used by the stated tolerances. On the GPU machine bench/cuda_run.sh sets SKELBLEND_REQUIRE_GPU=1,
+// which turns the skip into a failure, so a parity run can never pass by skipping.
 #pragma once
 #include <catch2/catch.hpp>
 
@@ -101,25 +101,11 @@ template <class T>
 constexpr double parity_tol() {
   return std::is_same<T, double>::value ? 1e-12 : 1e-5;
 }
-template <class T>
-const char* type_name() {
-  return std::is_same<T, double>::value ? "float64" : "float32";
-}
 inline int64_t total_of(const std::vector<int64_t>& len) {
   int64_t t = 0;
   for (auto v : len) t += v;
   return t;
 }
-
-// A poisoned device output of n elements (null when n == 0): an element the GPU fails to write fails
-// the parity bound.
-template <class T>
-struct PoisonedOut {
-  DeviceBuffer<T> buf;
-  explicit PoisonedOut(size_t n) : buf(n) { buf.poison(); }
-  T* get() const { return buf.get(); }
-  std::vector<T> host() const { return buf.download(); }
-};
 
 // ||a - b|| / max(||b||, tiny), NaN-propagating (a NaN anywhere gives NaN, which fails every bound).
 template <class A, class B>

@@ -1,0 +1,57 @@
+// Host twins of the CUDA kernels whose element function is host/device (kernels/host_device.h): the loop
+// of kernels/cuda/elementwise.cu and kernels/cuda/random.cu written for the host, one output element at a
+// time with the same function (apply_unary, apply_binary from kernels/elementwise_formulas.h; uniform_at,
+// normal_at from kernels/philox_core.h) and the same index arithmetic (a flat output index unravelled
+// into strided operand offsets; normal draws one lane of a Philox block each, where the CPU kernel draws
+// whole blocks). Run by the parity table (tests/parity/parity_table.h, Impl::Host) against the CPU
+// kernels, so the formulas the card evaluates are checked by every CPU build.
+#pragma once
+#include <cstdint>
+
+#include "kernels/elementwise.h"
+#include "kernels/elementwise_formulas.h"
+#include "kernels/philox_core.h"
+
+namespace sb::test::parity::host {
+
+// The element offset of flat output index i in an operand of element strides st (row-major shape).
+inline int64_t strided_offset(int ndim, const int64_t* shape, const int64_t* st, int64_t i) {
+  int64_t off = 0;
+  for (int d = ndim - 1; d >= 0; --d) {
+    const int64_t q = i / shape[d];
+    off += (i - q * shape[d]) * st[d];
+    i = q;
+  }
+  return off;
+}
+
+template <class T>
+void unary(kern::UnaryOp op, int64_t n, const T* x, T* y, double p) {
+  const T pp = static_cast<T>(p);
+  for (int64_t i = 0; i < n; ++i) y[i] = kern::apply_unary(op, x[i], pp);
+}
+
+template <class T>
+void binary(kern::BinaryOp op, int ndim, const int64_t* shape, const T* a, const int64_t* sa, const T* b,
+            const int64_t* sb, T* out) {
+  int64_t n = 1;
+  for (int d = 0; d < ndim; ++d) n *= shape[d];
+  for (int64_t i = 0; i < n; ++i)
+    out[i] = kern::apply_binary(op, a[strided_offset(ndim, shape, sa, i)], b[strided_offset(ndim, shape, sb, i)]);
+}
+
+template <class T>
+void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  const kern::philox::Key2 k = kern::philox::make_key(seed, stream);
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = 0; i < n; ++i) out[i] = kern::philox::uniform_at<T>(base + static_cast<uint64_t>(i), k);
+}
+
+template <class T>
+void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int64_t* offset) {
+  const kern::philox::Key2 k = kern::philox::make_key(seed, stream);
+  const uint64_t base = static_cast<uint64_t>(*offset);
+  for (int64_t i = 0; i < n; ++i) out[i] = kern::philox::normal_at<T>(base + static_cast<uint64_t>(i), k);
+}
+
+}  // namespace sb::test::parity::host
