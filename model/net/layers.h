@@ -42,7 +42,6 @@ struct ConvStack {
   std::vector<Tensor> parameters() const;  // w0, b0, w1, b1, ...
   std::vector<ops::CriticLayer> as_critic() const;
   int64_t out_channels() const { return layers.back().topo->cout(); }
-  int64_t in_channels() const { return layers.front().topo->cin(); }
 };
 
 }  // namespace sb::model
