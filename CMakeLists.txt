@@ -185,6 +185,17 @@ if(SKELBLEND_BUILD_TESTS)
   add_dependencies(skelblend_tests skelblend)
   include(Catch)
   catch_discover_tests(skelblend_tests PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+  # tests/blender: the Blender add-on in `blender -b` (docs/blender.md). Without Blender the test reports
+  # a skip with the reason (exit 77), or fails under CI=true; a Blender installed after configuring is
+  # found at test time.
+  find_program(SKELBLEND_BLENDER blender)
+  if(NOT SKELBLEND_BLENDER)
+    set(SKELBLEND_BLENDER "")
+    message(STATUS "skelblend: blender not found; the blender_addon test will skip (apt-get install blender)")
+  endif()
+  add_test(NAME blender_addon COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/blender/run_test.sh
+                                      $<TARGET_FILE:skelblend> "${SKELBLEND_BLENDER}")
+  set_tests_properties(blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=2")
 endif()
 
 if(SKELBLEND_BUILD_BENCH)

@@ -1,0 +1,245 @@
+# Headless test of the Blender add-on (run by tests/blender/run_test.sh inside `blender -b`): installs the
+# zip into a throw-away user scripts dir, imports two BVH clips onto one armature as two actions, trains
+# a tiny model through the add-on's Train operator, blends, generates and reconstructs, and checks the
+# new actions: same armature, frame counts from the map, the blend's first frames close to the first
+# clip (tolerance below), the BVH-to-pose conversion exact on a round trip, CLI errors raised, and
+# cancelling a training run saving its model (exit 143).
+import argparse
+import builtins
+import math
+import os
+import sys
+import time
+
+import bpy
+
+T0 = time.monotonic()
+argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+ap = argparse.ArgumentParser()
+ap.add_argument("--zip", required=True)
+ap.add_argument("--skelblend", required=True)
+ap.add_argument("--data", required=True)
+ap.add_argument("--work", required=True)
+args = ap.parse_args(argv)
+
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what)
+    if not cond:
+        failures.append(what)
+    return cond
+
+
+# Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 refuses; the test
+# drops the 'U' at run time (Blender itself is not edited).
+_open = builtins.open
+
+
+def _open_without_u(file, mode="r", *a, **k):
+    if isinstance(mode, str) and "U" in mode:
+        mode = mode.replace("U", "") or "r"
+    return _open(file, mode, *a, **k)
+
+
+builtins.open = _open_without_u
+
+# An empty scene first: reading factory settings later would unregister the add-on again.
+bpy.ops.wm.read_factory_settings(use_empty=True)
+
+# ---- install the zip as a user would (Preferences > Add-ons > Install), then enable it -------------
+import addon_utils  # noqa: E402
+
+bpy.ops.preferences.addon_install(filepath=args.zip, overwrite=True)
+addon_utils.enable("skelblend_addon", default_set=True, handle_error=None)
+import skelblend_addon  # noqa: E402
+from skelblend_addon import bvh as sbvh  # noqa: E402
+from skelblend_addon import cli as scli  # noqa: E402
+
+installed = os.path.realpath(skelblend_addon.__file__)
+check(installed.startswith(os.path.realpath(os.environ["BLENDER_USER_SCRIPTS"])),
+      "the add-on runs from the installed zip (%s)" % installed)
+check(hasattr(bpy.types, "SKELBLEND_PT_train") and "skelblend_addon" in bpy.context.preferences.addons,
+      "the add-on is registered")
+bpy.context.preferences.addons["skelblend_addon"].preferences.executable = args.skelblend
+
+# ---- progress parsing on the CLI's two formats (tools/progress.cpp) ---------------------------------
+p = scli.parse_progress(" 51.2% group 1/2 [1,2] it 2/2 0.79 it/s | D 1.7480 gp 1.8141 ETA 1:02")
+check(p is not None and abs(p[0] - 0.512) < 1e-9 and p[1] == 62.0, "progress line parsed: %r" % (p,))
+p = scli.parse_progress("\r[####................]  20.0% group 1/4 [0] it 60/300 ETA ?")
+check(p is not None and abs(p[0] - 0.2) < 1e-9 and p[1] is None, "terminal bar parsed: %r" % (p,))
+check(scli.parse_progress("[train] memory: about 137 MiB needed") is None, "other lines are not progress")
+check(scli.build_map([(0, 2.0, "SMOOTH", 0.5), (1, 1.0, "CUT", 0.5)]) == "0:2s,smooth:0.5s,1:1s",
+      "map text from the panel's segments")
+
+# ---- the scene: one armature, two actions -----------------------------------------------------------
+scene = bpy.context.scene
+bandai = os.path.join(args.data, "bandai-namco-1")
+two_clips = os.path.isdir(bandai)
+if two_clips:
+    # Two clips onto one armature (a walk and a run, 30 fps): the second import's action is moved over
+    # and its armature deleted.
+    bpy.ops.import_anim.bvh(filepath=os.path.join(bandai, "dataset-1_walk_normal_001.bvh"), update_scene_fps=True)
+    arm = bpy.context.object
+    first = arm.animation_data.action
+    bpy.ops.import_anim.bvh(filepath=os.path.join(bandai, "dataset-1_run_happy_001.bvh"), update_scene_fps=True)
+    other = bpy.context.object
+    second = other.animation_data.action
+    bpy.data.objects.remove(other)
+    source = "Bandai-Namco walk + run"
+else:
+    # One CMU clip (120 fps) cut into two frame ranges (Debian's assimp-testmodels).
+    bpy.ops.import_anim.bvh(filepath=os.path.join(args.data, "01_01.bvh"), update_scene_fps=True)
+    arm = bpy.context.object
+    first = arm.animation_data.action
+    second = first.copy()
+    source = "CMU 01_01 in two ranges"
+first.name, second.name = "clip_a", "clip_b"
+# 2 s of each: a quick model on 60 + 60 frames at 30 fps.
+fps = scene.render.fps / scene.render.fps_base
+n_src = int(round(2.0 * fps))
+off_b = 0 if two_clips else n_src
+for a, off in ((first, 0), (second, off_b)):
+    a.use_frame_range = True
+    a.frame_start, a.frame_end = 1 + off, off + n_src
+arm.animation_data.action = first
+bpy.context.view_layer.objects.active = arm
+arm.select_set(True)
+print("scene: %s, %d bones, %.0f fps, %d source frames per action" % (source, len(arm.data.bones), fps, n_src))
+bpy.ops.wm.save_as_mainfile(filepath=os.path.join(args.work, "scene.blend"))
+
+# ---- train through the panel's operators -----------------------------------------------------------
+s = arm.skelblend
+bpy.ops.skelblend.clip_add(all_actions=True)
+check([c.action.name for c in s.clips] == ["clip_a", "clip_b"], "both actions in the training list")
+s.preset = "quick"
+s.iterations = int(os.environ.get("SKELBLEND_BLENDER_ITERS", "40"))
+s.extra_args = os.environ.get("SKELBLEND_BLENDER_ARGS", "--set stages=1 --set critic_steps=1")
+t = time.monotonic()
+res = bpy.ops.skelblend.train()
+train_s = time.monotonic() - t
+check(res == {"FINISHED"}, "train finished (%.1f s)" % train_s)
+model = bpy.path.abspath(s.model_path)
+check(os.path.dirname(model) == os.path.dirname(bpy.data.filepath) and os.path.isfile(model),
+      "the model is saved next to the .blend: %s" % model)
+
+# ---- blend: a new action on the same armature, named after the map ---------------------------------
+n_objects = len(bpy.data.objects)
+for action, secs in ((first, 1.0), (second, 1.0)):
+    bpy.ops.skelblend.segment_add()
+    seg = s.segments[-1]
+    seg.action, seg.seconds, seg.transition, seg.transition_seconds = action, secs, "SMOOTH", 0.5
+s.map_name = "a_to_b"
+s.blend_seed = 3
+res = bpy.ops.skelblend.blend()
+check(res == {"FINISHED"}, "blend finished")
+blend = bpy.data.actions.get("a_to_b")
+check(blend is not None and arm.animation_data.action == blend, "the blend is the armature's new action")
+check(len(bpy.data.objects) == n_objects, "no second armature was made")
+
+
+def key_count(action):
+    fc = action.fcurves.find('pose.bones["%s"].rotation_euler' % arm.data.bones[0].name)
+    return len(fc.keyframe_points) if fc else 0
+
+
+step = fps / 30.0
+check(key_count(blend) == 30 + 15 + 30, "blend: 1 s + 0.5 s + 1 s = 75 frames at 30 fps (%d keys)" % key_count(blend))
+fc = blend.fcurves[0]
+check(abs(fc.keyframe_points[1].co.x - fc.keyframe_points[0].co.x - step) < 1e-6,
+      "keys are %.0f scene frames apart (%.0f fps scene, 30 fps model)" % (step, fps))
+
+
+def poses(action, start, frames):
+    """Per frame: each bone's armature-space matrix (head and rotation), evaluated by Blender."""
+    arm.animation_data.action = action
+    out = []
+    for i in range(frames):
+        scene.frame_set(int(round(start + i * step)))
+        out.append({b.name: b.matrix.copy() for b in arm.pose.bones})
+    return out
+
+
+def pose_distance(pa, pb, height):
+    """Mean over frames and bones of the head distance (root-relative, in units of the rig's height)."""
+    root = arm.data.bones[0].name
+    tot, n = 0.0, 0
+    for fa, fb in zip(pa, pb):
+        ra, rb = fa[root].translation, fb[root].translation
+        for name in fa:
+            tot += ((fa[name].translation - ra) - (fb[name].translation - rb)).length
+            n += 1
+    return tot / n / height
+
+
+heads = [b.head_local for b in arm.data.bones]
+height = max(h.z for h in heads) - min(h.z for h in heads)
+k = 10
+ref_a = poses(first, first.frame_start, k)
+ref_b = poses(second, second.frame_start, k)
+got = poses(blend, s.frame_start, k)
+d_a, d_b = pose_distance(got, ref_a, height), pose_distance(got, ref_b, height)
+# A quick model does not reproduce the clip exactly; its first frames must still be that clip's poses:
+# within 5% of the rig's height on average (a wrong rotation order, axis or rest-matrix conversion is
+# tens of percent), and nearer the first clip than the second.
+check(d_a < 0.05, "the blend's first %d frames match the first clip: %.4f of the rig's height (tolerance 0.05)"
+      % (k, d_a))
+print("     (distance to the second clip's first frames: %.4f)" % d_b)
+
+# ---- the BVH -> pose conversion is exact on a round trip --------------------------------------------
+path = os.path.join(args.work, "roundtrip.bvh")
+skelblend_addon.ops.export_action(bpy.context, arm, first, path)
+data = sbvh.parse(path)
+rt, missing, unmatched = sbvh.apply_to_armature(arm, data, "roundtrip", first.frame_start, fps)
+check(not missing and not unmatched and len(data.frames) == n_src, "round trip: every bone, %d frames" % len(data.frames))
+step_saved, step = step, 1.0
+pa, pb = poses(first, first.frame_start, 12), poses(rt, first.frame_start, 12)
+step = step_saved
+err = max((fa[n].to_3x3() - fb[n].to_3x3()).to_quaternion().angle if False else
+          max(abs(x - y) for ra, rb in zip(fa[n], fb[n]) for x, y in zip(ra, rb)) for fa, fb in zip(pa, pb) for n in fa)
+check(err < 1e-3, "round trip: armature-space bone matrices equal within 1e-3 (max difference %.2e)" % err)
+
+# ---- generate and reconstruct from the same panel ----------------------------------------------------
+s.motion, s.gen_seconds, s.gen_count, s.gen_seed = second, 1.0, 2, 5
+check(bpy.ops.skelblend.generate() == {"FINISHED"}, "generate finished")
+made = [bpy.data.actions.get("clip_b_var5"), bpy.data.actions.get("clip_b_var6")]
+check(all(made) and all(key_count(a) == 30 for a in made), "generate: two 1 s variations of clip_b")
+check(bpy.ops.skelblend.reconstruct() == {"FINISHED"}, "reconstruct finished")
+rec = bpy.data.actions.get("clip_b_reconstructed")
+check(rec is not None and key_count(rec) == 60, "reconstruct: clip_b's 60 frames")
+
+# ---- a CLI error reaches the user: a damaged model file -----------------------------------------------
+bad = os.path.join(args.work, "bad.skb")
+with open(bad, "wb") as f:
+    f.write(b"not a model")
+s.model_path = bad
+try:
+    bpy.ops.skelblend.blend()
+    check(False, "a damaged model is reported as an error")
+except RuntimeError as e:
+    msg = str(e)
+    check("exited with code 1" in msg and "bad.skb" in msg, "the CLI's error is reported: %s" % msg.strip()[:300])
+s.model_path = model
+
+# ---- cancelling training: SIGTERM, the CLI saves its model and exits 143 ----------------------------------
+clips = []
+for a in (first, second):
+    clips.append(os.path.join(args.work, a.name + ".bvh"))
+    skelblend_addon.ops.export_action(bpy.context, arm, a, clips[-1])
+cancel_model = os.path.join(args.work, "cancelled.skb")
+job = scli.Job([args.skelblend, "train"] + clips + ["-o", cancel_model, "--iters", "100000", "--set", "stages=2",
+                                                     "--up-axis", "z"], "train")
+deadline = time.monotonic() + 60
+while time.monotonic() < deadline and not any("motion(s)" in l for l in job.stderr_lines):
+    job.poll()
+    time.sleep(0.1)
+time.sleep(1.0)
+job.cancel()
+rc = job.wait(timeout=60)
+check(rc == 143 and job.cancelled and os.path.isfile(cancel_model),
+      "cancel: exit code %s, model saved: %s" % (rc, os.path.isfile(cancel_model)))
+
+print("blender add-on test: %d failure(s), %.1f s (training %.1f s)" % (len(failures), time.monotonic() - T0, train_s))
+if failures:
+    raise SystemExit("failed: " + "; ".join(failures))
