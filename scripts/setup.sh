@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what skelblend needs from Debian packages, only what is missing. As root it runs apt-get;
 # otherwise it prints the exact command to run. Extra package names may be passed as arguments
-# (the demo adds assimp-testmodels for its default CMU clips).
+# (the demo adds assimp-testmodels for its default CMU clips; .ci/run adds blender for the add-on's
+# headless test, docs/blender.md).
 set -euo pipefail
 # nlohmann-json3-dev reads JSON (model files, maps); libassimp-dev reads FBX, glTF and Collada clips.
 # nodejs/npm install the viewer's pinned three.js (npm ci, below); chromium runs the viewer tests headless.
@@ -18,8 +19,9 @@ viewer_modules() {
 }
 missing=()
 for p in "${packages[@]}"; do
-  # node, npm or chromium installed some other way (nodesource, npm's own upgrade) count as present
-  case "$p" in nodejs) cmd=node ;; npm | chromium) cmd=$p ;; *) cmd= ;; esac
+  # node, npm, chromium or blender installed some other way (nodesource, npm's own upgrade, blender.org's
+  # tarball on PATH) count as present
+  case "$p" in nodejs) cmd=node ;; npm | chromium | blender) cmd=$p ;; *) cmd= ;; esac
   [ -n "$cmd" ] && command -v "$cmd" >/dev/null 2>&1 && continue
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done

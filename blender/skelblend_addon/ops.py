@@ -165,6 +165,7 @@ class _CliOperator:
         if event.type == "ESC" and event.value == "PRESS":
             job.cancel()
             context.window_manager.skelblend_status = "cancelling: the CLI stops after the current iteration"
+            return {"RUNNING_MODAL"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         done = job.poll()
@@ -183,6 +184,19 @@ class _CliOperator:
         wm.skelblend_status = ""
         wm.skelblend_progress = 0.0
         return self._finish(context)
+
+    def cancel(self, context):
+        # Blender ends the modal operator (a new file is loaded, Blender quits): stop the CLI too, which
+        # for training still saves its model.
+        job = self._job
+        job.cancel()
+        try:
+            job.wait(timeout=60)
+        except cli.CliError:
+            job.kill()
+        _running["job"] = None
+        context.workspace.status_text_set(None)
+        self.cleanup()
 
     def _finish(self, context):
         job = self._job

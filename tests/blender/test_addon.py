@@ -114,7 +114,7 @@ s = arm.skelblend
 bpy.ops.skelblend.clip_add(all_actions=True)
 check([c.action.name for c in s.clips] == ["clip_a", "clip_b"], "both actions in the training list")
 s.preset = "quick"
-s.iterations = int(os.environ.get("SKELBLEND_BLENDER_ITERS", "40"))
+s.iterations = int(os.environ.get("SKELBLEND_BLENDER_ITERS", "60"))
 s.extra_args = os.environ.get("SKELBLEND_BLENDER_ARGS", "--set stages=1 --set critic_steps=1")
 t = time.monotonic()
 res = bpy.ops.skelblend.train()
@@ -161,31 +161,50 @@ def poses(action, start, frames):
     return out
 
 
-def pose_distance(pa, pb, height):
-    """Mean over frames and bones of the head distance (root-relative, in units of the rig's height)."""
-    root = arm.data.bones[0].name
-    tot, n = 0.0, 0
-    for fa, fb in zip(pa, pb):
-        ra, rb = fa[root].translation, fb[root].translation
-        for name in fa:
-            tot += ((fa[name].translation - ra) - (fb[name].translation - rb)).length
-            n += 1
-    return tot / n / height
+# The pose, free of where the rig stands and which way it faces: every joint's rotation against its
+# parent, except the roots and the bone that carries the travel (its location moves in the clip).
+def moving(action):
+    names = set()
+    for fc in action.fcurves:
+        if fc.data_path.endswith(".location"):
+            vals = [k.co.y for k in fc.keyframe_points]
+            if vals and max(vals) - min(vals) > 1e-6:
+                names.add(fc.data_path.split('"')[1])
+    return names
 
 
-heads = [b.head_local for b in arm.data.bones]
-height = max(h.z for h in heads) - min(h.z for h in heads)
+skip = moving(first) | {b.name for b in arm.data.bones if b.parent is None}
+posed = [b.name for b in arm.data.bones if b.name not in skip]
+
+
+def local_rotations(action, start, frames):
+    arm.animation_data.action = action
+    out = []
+    for i in range(frames):
+        scene.frame_set(int(round(start + i * step)))
+        out.append({n: arm.pose.bones[n].matrix_basis.to_quaternion() for n in posed})
+    return out
+
+
+def mean_angle(pa, pb):
+    """Mean geodesic angle between two pose sequences' joint rotations, in degrees."""
+    tot = [math.degrees(fa[n].rotation_difference(fb[n]).angle) for fa, fb in zip(pa, pb) for n in fa]
+    return sum(tot) / len(tot)
+
+
 k = 10
-ref_a = poses(first, first.frame_start, k)
-ref_b = poses(second, second.frame_start, k)
-got = poses(blend, s.frame_start, k)
-d_a, d_b = pose_distance(got, ref_a, height), pose_distance(got, ref_b, height)
-# A quick model does not reproduce the clip exactly; its first frames must still be that clip's poses:
-# within 5% of the rig's height on average (a wrong rotation order, axis or rest-matrix conversion is
-# tens of percent), and nearer the first clip than the second.
-check(d_a < 0.05, "the blend's first %d frames match the first clip: %.4f of the rig's height (tolerance 0.05)"
-      % (k, d_a))
-print("     (distance to the second clip's first frames: %.4f)" % d_b)
+ref_a = local_rotations(first, first.frame_start, k)
+ref_b = local_rotations(second, second.frame_start, k)
+got = local_rotations(blend, s.frame_start, k)
+d_a, d_b, d_ab = mean_angle(got, ref_a), mean_angle(got, ref_b), mean_angle(ref_a, ref_b)
+# A model trained for seconds plays the first clip's style, not its exact frames (the blend draws fresh
+# noise): its first frames must be nearer the first clip's poses than the second's, and within
+# TOLERANCE degrees of them on average (the two clips are D_AB apart; a wrong rotation order, axis or
+# rest-matrix conversion is far more).
+TOLERANCE = float(os.environ.get("SKELBLEND_BLENDER_TOLERANCE", "25"))
+check(d_a < TOLERANCE and d_a < d_b,
+      "the blend's first %d frames match the first clip: %.1f deg mean joint rotation difference (tolerance %.0f; "
+      "%.1f to the second clip; the clips are %.1f apart) over %d joints" % (k, d_a, TOLERANCE, d_b, d_ab, len(posed)))
 
 # ---- the BVH -> pose conversion is exact on a round trip --------------------------------------------
 path = os.path.join(args.work, "roundtrip.bvh")
@@ -193,11 +212,10 @@ skelblend_addon.ops.export_action(bpy.context, arm, first, path)
 data = sbvh.parse(path)
 rt, missing, unmatched = sbvh.apply_to_armature(arm, data, "roundtrip", first.frame_start, fps)
 check(not missing and not unmatched and len(data.frames) == n_src, "round trip: every bone, %d frames" % len(data.frames))
-step_saved, step = step, 1.0
+step_saved, step = step, 1.0  # the exported clip keeps the scene's frame rate
 pa, pb = poses(first, first.frame_start, 12), poses(rt, first.frame_start, 12)
 step = step_saved
-err = max((fa[n].to_3x3() - fb[n].to_3x3()).to_quaternion().angle if False else
-          max(abs(x - y) for ra, rb in zip(fa[n], fb[n]) for x, y in zip(ra, rb)) for fa, fb in zip(pa, pb) for n in fa)
+err = max(abs(x - y) for fa, fb in zip(pa, pb) for n in fa for ra, rb in zip(fa[n], fb[n]) for x, y in zip(ra, rb))
 check(err < 1e-3, "round trip: armature-space bone matrices equal within 1e-3 (max difference %.2e)" % err)
 
 # ---- generate and reconstruct from the same panel ----------------------------------------------------
@@ -240,6 +258,10 @@ rc = job.wait(timeout=60)
 check(rc == 143 and job.cancelled and os.path.isfile(cancel_model),
       "cancel: exit code %s, model saved: %s" % (rc, os.path.isfile(cancel_model)))
 
+# The scene with its new actions, for a look or a picture (blender/render_strip.py), when asked for.
+if os.environ.get("SKELBLEND_BLENDER_SAVE"):
+    arm.animation_data.action = blend
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(os.environ["SKELBLEND_BLENDER_SAVE"]), copy=True)
 print("blender add-on test: %d failure(s), %.1f s (training %.1f s)" % (len(failures), time.monotonic() - T0, train_s))
 if failures:
     raise SystemExit("failed: " + "; ".join(failures))

@@ -1,0 +1,121 @@
+# Renders a motion strip of an armature's action headless (Workbench engine, `blender -b`): the posed
+# rig as bone-shaped meshes at evenly spaced frames, side by side in one image, coloured from blue
+# (first frame) to red (last). Used for the picture in docs/blender.md:
+#   blender -b SCENE.blend --python blender/render_strip.py -- --action NAME --out strip.png [--count 9]
+import argparse
+import math
+import sys
+
+import bpy
+from mathutils import Vector
+
+argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+ap = argparse.ArgumentParser()
+ap.add_argument("--action", required=True)
+ap.add_argument("--out", required=True)
+ap.add_argument("--count", type=int, default=9)
+ap.add_argument("--width", type=int, default=1600)
+ap.add_argument("--height", type=int, default=500)
+ap.add_argument("--spread", type=float, default=0.0, help="extra sideways spacing per pose, in rig heights")
+args = ap.parse_args(argv)
+
+scene = bpy.context.scene
+action = bpy.data.actions[args.action]
+arms = [o for o in scene.objects if o.type == "ARMATURE"]
+arm = next((o for o in arms if o.animation_data and o.animation_data.action == action), arms[0])
+arm.animation_data.action = action
+start, end = action.frame_range
+
+
+def bone_mesh():
+    """One mesh: an octahedron per bone (Blender's bone shape), each weighted fully to its bone."""
+    me = bpy.data.meshes.new("bones")
+    verts, faces, groups = [], [], []
+    for b in arm.data.bones:
+        h, t = b.head_local, b.tail_local
+        axis = t - h
+        length = axis.length
+        if length < 1e-6:
+            continue
+        m = b.matrix_local.to_3x3()
+        w = 0.1 * length
+        x, z = m.col[0].normalized() * w, m.col[2].normalized() * w
+        mid = h + axis * 0.2
+        base = len(verts)
+        verts += [h, mid + x, mid + z, mid - x, mid - z, t]
+        faces += [(base, base + 1, base + 2), (base, base + 2, base + 3), (base, base + 3, base + 4),
+                  (base, base + 4, base + 1), (base + 5, base + 2, base + 1), (base + 5, base + 3, base + 2),
+                  (base + 5, base + 4, base + 3), (base + 5, base + 1, base + 4)]
+        groups.append((b.name, range(base, base + 6)))
+    me.from_pydata([tuple(v) for v in verts], [], faces)
+    ob = bpy.data.objects.new("bones", me)
+    scene.collection.objects.link(ob)
+    ob.matrix_world = arm.matrix_world
+    for name, idx in groups:
+        vg = ob.vertex_groups.new(name=name)
+        vg.add(list(idx), 1.0, "REPLACE")
+    mod = ob.modifiers.new("armature", "ARMATURE")
+    mod.object = arm
+    return ob
+
+
+skin = bone_mesh()
+heights = [(arm.matrix_world @ b.head_local).z for b in arm.data.bones]
+rig_h = max(heights) - min(heights)
+frames = [int(round(start + (end - start) * i / max(1, args.count - 1))) for i in range(args.count)]
+# The root's path decides the view: the camera looks across the direction of travel.
+root = arm.pose.bones[0]
+path = []
+for f in frames:
+    scene.frame_set(f)
+    path.append(arm.matrix_world @ root.head)
+travel = (path[-1] - path[0]).to_2d()
+side = Vector((-travel.y, travel.x)).normalized() if travel.length > 0.5 * rig_h else Vector((0.0, -1.0))
+along = Vector((side.y, -side.x))
+deps = bpy.context.evaluated_depsgraph_get()
+snaps = []
+for i, f in enumerate(frames):
+    scene.frame_set(f)
+    ev = skin.evaluated_get(deps)
+    me = bpy.data.meshes.new_from_object(ev)
+    ob = bpy.data.objects.new("pose_%d" % f, me)
+    scene.collection.objects.link(ob)
+    ob.matrix_world = skin.matrix_world
+    ob.location += (along * (args.spread * rig_h * i)).to_3d()
+    u = i / max(1, args.count - 1)
+    ob.color = (0.15 + 0.8 * u, 0.35 * (1 - abs(2 * u - 1)) + 0.2, 0.95 - 0.8 * u, 1.0)
+    snaps.append(ob)
+skin.hide_render = True
+arm.hide_render = True
+# Orthographic camera framing every snapshot.
+pts = [ob.matrix_world @ Vector(c) for ob in snaps for c in ob.bound_box]
+lo = Vector((min(p[i] for p in pts) for i in range(3)))
+hi = Vector((max(p[i] for p in pts) for i in range(3)))
+centre = (lo + hi) / 2
+cam_data = bpy.data.cameras.new("cam")
+cam_data.type = "ORTHO"
+extent_along = max(abs((p - centre).to_2d().dot(along)) for p in pts) * 2
+extent_up = hi.z - lo.z
+aspect = args.width / args.height
+cam_data.ortho_scale = 1.1 * max(extent_along, extent_up * aspect)
+cam = bpy.data.objects.new("cam", cam_data)
+scene.collection.objects.link(cam)
+dist = 10 * rig_h + (hi - lo).length
+cam.location = centre + side.to_3d() * dist
+cam.rotation_euler = (-side.to_3d()).to_track_quat("-Z", "Y").to_euler()
+cam_data.clip_end = 4 * dist
+scene.camera = cam
+r = scene.render
+r.engine = "BLENDER_WORKBENCH"
+r.resolution_x, r.resolution_y, r.resolution_percentage = args.width, args.height, 100
+r.film_transparent = False
+shading = scene.display.shading
+shading.light = "STUDIO"
+shading.color_type = "OBJECT"
+shading.show_shadows = False
+scene.world = scene.world or bpy.data.worlds.new("world")
+scene.world.color = (1.0, 1.0, 1.0)
+r.filepath = args.out
+r.image_settings.file_format = "PNG"
+bpy.ops.render.render(write_still=True)
+print("rendered %s: action %r, frames %s" % (args.out, action.name, frames))
