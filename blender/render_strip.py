@@ -1,6 +1,7 @@
 # Renders a motion strip of an armature's action headless (Workbench engine, `blender -b`): the posed
-# rig as bone-shaped meshes at evenly spaced frames, side by side in one image, coloured from blue
-# (first frame) to red (last). Used for the picture in docs/blender.md:
+# rig as bone-shaped meshes at evenly spaced frames, seen from the side and laid out one after the
+# other (--spread rig heights apart, the body's own travel taken out), coloured from blue (first
+# frame) to red (last). Used for the picture in docs/blender.md:
 #   blender -b SCENE.blend --python blender/render_strip.py -- --action NAME --out strip.png [--count 9]
 import argparse
 import math
@@ -16,7 +17,7 @@ ap.add_argument("--out", required=True)
 ap.add_argument("--count", type=int, default=9)
 ap.add_argument("--width", type=int, default=1600)
 ap.add_argument("--height", type=int, default=500)
-ap.add_argument("--spread", type=float, default=0.0, help="extra sideways spacing per pose, in rig heights")
+ap.add_argument("--spread", type=float, default=0.5, help="extra sideways spacing per pose, in rig heights")
 args = ap.parse_args(argv)
 
 scene = bpy.context.scene
@@ -32,6 +33,8 @@ def bone_mesh():
     me = bpy.data.meshes.new("bones")
     verts, faces, groups = [], [], []
     for b in arm.data.bones:
+        if b.parent is None:
+            continue  # an importer's root bone spans from the origin to the first joint: no body part
         h, t = b.head_local, b.tail_local
         axis = t - h
         length = axis.length
@@ -63,15 +66,29 @@ skin = bone_mesh()
 heights = [(arm.matrix_world @ b.head_local).z for b in arm.data.bones]
 rig_h = max(heights) - min(heights)
 frames = [int(round(start + (end - start) * i / max(1, args.count - 1))) for i in range(args.count)]
-# The root's path decides the view: the camera looks across the direction of travel.
-root = arm.pose.bones[0]
-path = []
-for f in frames:
-    scene.frame_set(f)
-    path.append(arm.matrix_world @ root.head)
-travel = (path[-1] - path[0]).to_2d()
-side = Vector((-travel.y, travel.x)).normalized() if travel.length > 0.5 * rig_h else Vector((0.0, -1.0))
-along = Vector((side.y, -side.x))
+# A side view: the camera looks along the rig's left-right axis (its Left*/Right* joints at rest),
+# and the poses are laid out along its forward axis.
+def sided(word, letter):
+    def test(name):
+        n = name.lower()
+        return n.startswith((word, letter + "_")) or n.endswith(("_" + letter, "." + letter, word))
+    return [arm.matrix_world @ b.head_local for b in arm.data.bones if test(b.name)]
+
+
+left, right = sided("left", "l"), sided("right", "r")
+if left and right:
+    lr = (sum(right, Vector()) / len(right) - sum(left, Vector()) / len(left)).to_2d()
+    side = lr.normalized() if lr.length > 1e-6 else Vector((0.0, -1.0))
+else:
+    side = Vector((0.0, -1.0))
+# Poses go left to right in the picture: along the camera's right, which looks along -side.
+along = (-side.to_3d()).cross(Vector((0.0, 0.0, 1.0))).to_2d().normalized()
+def centroid():
+    return arm.matrix_world @ (sum((b.head for b in arm.pose.bones), Vector()) / len(arm.pose.bones))
+
+
+scene.frame_set(frames[0])
+root0 = centroid()
 deps = bpy.context.evaluated_depsgraph_get()
 snaps = []
 for i, f in enumerate(frames):
@@ -81,7 +98,10 @@ for i, f in enumerate(frames):
     ob = bpy.data.objects.new("pose_%d" % f, me)
     scene.collection.objects.link(ob)
     ob.matrix_world = skin.matrix_world
-    ob.location += (along * (args.spread * rig_h * i)).to_3d()
+    # The body's own horizontal travel is taken out, so the poses are evenly spaced whatever the motion.
+    scene.frame_set(f)
+    travel = (centroid() - root0).to_2d()
+    ob.location += (along * (args.spread * rig_h * i) - travel).to_3d()
     u = i / max(1, args.count - 1)
     ob.color = (0.15 + 0.8 * u, 0.35 * (1 - abs(2 * u - 1)) + 0.2, 0.95 - 0.8 * u, 1.0)
     snaps.append(ob)
