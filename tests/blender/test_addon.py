@@ -3,13 +3,15 @@
 # a tiny model through the add-on's Train operator, blends, generates and reconstructs, and checks the
 # new actions: same armature, frame counts from the map, the blend's first frames close to the first
 # clip (tolerance below), the BVH-to-pose conversion exact on a round trip, CLI errors raised, and
-# cancelling a training run saving its model (exit 143).
+# the modal operator's progress in the status bar and Esc stopping the CLI, which saves its model (143).
 import argparse
 import builtins
 import math
 import os
+import re
 import sys
 import time
+import types
 
 import bpy
 
@@ -240,23 +242,88 @@ except RuntimeError as e:
     check("exited with code 1" in msg and "bad.skb" in msg, "the CLI's error is reported: %s" % msg.strip()[:300])
 s.model_path = model
 
-# ---- cancelling training: SIGTERM, the CLI saves its model and exits 143 ----------------------------------
+# ---- the panels draw: every property and operator they name exists (a layout that checks the names) ----
+from skelblend_addon import ui as sui  # noqa: E402
+
+bad_names = []
+op_ids = {c.bl_idname for c in skelblend_addon.ops._classes}
+
+
+class CheckingLayout:
+    def __getattr__(self, name):  # row, column, box, label, separator, ... and their attributes
+        return lambda *a, **k: CheckingLayout()
+
+    def __setattr__(self, name, value):
+        pass
+
+    def prop(self, data, name, **k):
+        if name not in data.bl_rna.properties:
+            bad_names.append("%s.%s" % (type(data).__name__, name))
+
+    def operator(self, idname, **k):
+        if idname not in op_ids:
+            bad_names.append(idname)
+        return CheckingLayout()
+
+    def template_list(self, listtype, list_id, data, propname, active_data, active_propname, **k):
+        for n in (propname, active_propname):
+            if n not in data.bl_rna.properties:
+                bad_names.append(n)
+        if not hasattr(bpy.types, listtype):
+            bad_names.append(listtype)
+
+
+for panel in (sui.SKELBLEND_PT_train, sui.SKELBLEND_PT_blend, sui.SKELBLEND_PT_variations):
+    panel.draw(types.SimpleNamespace(layout=CheckingLayout()), bpy.context)
+for i, item in enumerate(s.segments):
+    sui.SKELBLEND_UL_segments.draw_item(None, bpy.context, CheckingLayout(), s, item, 0, s, "segment_index", i)
+for i, item in enumerate(s.clips):
+    sui.SKELBLEND_UL_clips.draw_item(None, bpy.context, CheckingLayout(), s, item, 0, s, "clip_index", i)
+check(not bad_names, "the panels name only existing properties and operators %s" % bad_names)
+
+# ---- the modal path (a window's event loop, which blender -b has not): progress into the status bar,
+# then Esc. The operator's own modal() is driven with timer events and a stand-in context; Esc must send
+# SIGTERM, and the CLI then saves its model and exits 143. Five one-stage groups of 3 iterations: the end
+# of the first prints a progress line at once, the others keep the CLI busy for Esc.
+
 clips = []
 for a in (first, second):
     clips.append(os.path.join(args.work, a.name + ".bvh"))
     skelblend_addon.ops.export_action(bpy.context, arm, a, clips[-1])
 cancel_model = os.path.join(args.work, "cancelled.skb")
-job = scli.Job([args.skelblend, "train"] + clips + ["-o", cancel_model, "--iters", "100000", "--set", "stages=2",
-                                                     "--up-axis", "z"], "train")
-deadline = time.monotonic() + 60
-while time.monotonic() < deadline and not any("motion(s)" in l for l in job.stderr_lines):
-    job.poll()
+
+
+class ModalTrain(skelblend_addon.ops._CliOperator):
+    cancelled_message = skelblend_addon.ops.SKELBLEND_OT_train.__dict__["cancelled_message"]
+
+
+reports, texts = [], []
+op = ModalTrain()
+op.report = lambda level, msg: reports.append((set(level), msg))
+op._model, op._tmp = cancel_model, None
+op._job = scli.Job([args.skelblend, "train"] + clips + ["-o", cancel_model, "--iters", "3", "--set", "stages=5",
+                                                       "--set", "group_size=1", "--up-axis", "z"], "train")
+op._timer = None
+wm = types.SimpleNamespace(skelblend_progress=0.0, skelblend_status="", event_timer_remove=lambda t: None)
+ctx = types.SimpleNamespace(window_manager=wm, workspace=types.SimpleNamespace(status_text_set=texts.append), screen=None)
+timer = types.SimpleNamespace(type="TIMER", value="NOTHING")
+skelblend_addon.ops._running["job"] = op._job
+deadline, result = time.monotonic() + 120, None
+while time.monotonic() < deadline and not any(t and "group 1/" in t for t in texts):
+    result = op.modal(ctx, timer)
     time.sleep(0.1)
-time.sleep(1.0)
-job.cancel()
-rc = job.wait(timeout=60)
-check(rc == 143 and job.cancelled and os.path.isfile(cancel_model),
-      "cancel: exit code %s, model saved: %s" % (rc, os.path.isfile(cancel_model)))
+check(any(t and t.startswith("skelblend train:") and re.search(r"\d% group 1/\d it \d/3, ETA", t) for t in texts),
+      "modal: the status bar shows the CLI's progress: %r" % [t for t in texts if t][-1:])
+check(op.modal(ctx, types.SimpleNamespace(type="ESC", value="PRESS")) == {"RUNNING_MODAL"} and op._job.cancelled,
+      "modal: Esc cancels")
+while time.monotonic() < deadline and result != {"CANCELLED"} and result != {"FINISHED"}:
+    result = op.modal(ctx, timer)
+    time.sleep(0.1)
+rc = op._job.returncode
+check(result == {"CANCELLED"} and rc == 143 and os.path.isfile(cancel_model) and texts[-1] is None,
+      "modal: the CLI stopped (exit code %s), saved its model (%s), the status bar is restored" %
+      (rc, os.path.isfile(cancel_model)))
+check(any("WARNING" in lv and "cancelled" in msg for lv, msg in reports), "modal: reported: %r" % reports)
 
 # The scene with its new actions, for a look or a picture (blender/render_strip.py), when asked for.
 if os.environ.get("SKELBLEND_BLENDER_SAVE"):
