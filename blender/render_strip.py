@@ -3,8 +3,8 @@
 # other (--spread rig heights apart, the body's own travel taken out), coloured from blue (first
 # frame) to red (last). Used for the picture in docs/blender.md:
 #   blender -b SCENE.blend --python blender/render_strip.py -- --action NAME --out strip.png [--count 9]
+# Not run by the tests: its check is the picture itself (docs/blender-strip.png, made by this script).
 import argparse
-import math
 import sys
 
 import bpy

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the installable Blender add-on zip from blender/skelblend_addon/ (Blender: Edit > Preferences >
 # Add-ons > Install..., docs/blender.md). Usage: scripts/blender_addon.sh [OUT_DIR] (default
-# build/blender); prints the zip's path. The zip is a build output: never committed.
+# build/blender); prints the zip's path. The zip is a build output: never committed. tests/blender/run_test.sh
+# builds it this way and installs it in Blender.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out_dir="${1:-$root/build/blender}"

@@ -19,7 +19,7 @@ if "bpy" in locals():  # Reload Scripts (F8): pick up edited modules
 else:
     from . import cli, bvh, prefs, props, ops, ui  # noqa: F401
 
-import bpy  # noqa: E402
+import bpy  # noqa: E402,F401 (its presence in this namespace is how a reload is told from a first load)
 
 _modules = (prefs, props, ops, ui)
 

@@ -189,7 +189,8 @@ def apply_to_armature(obj, bvh, action_name, frame_start, scene_fps, replace_exi
                 locs.append(tuple(rest_inv @ (Vector(p) - Vector(joint.offset))))
         group = joint.name
         if rots:
-            path = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler")
+            path = {"QUATERNION": "rotation_quaternion",
+                    "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler")
             _write_curves(action, 'pose.bones["%s"].%s' % (_escape(joint.name), path), rots, times, group)
         if locs:
             _write_curves(action, 'pose.bones["%s"].location' % _escape(joint.name), locs, times, group)

@@ -91,8 +91,8 @@ class Job:
         kwargs = {}
         if os.name == "posix":
             kwargs["start_new_session"] = True  # Ctrl-C in Blender's terminal must not reach the CLI twice
-        self.proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
-                                     cwd=cwd, **kwargs)
+        self.proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     stdin=subprocess.DEVNULL, cwd=cwd, **kwargs)
         self._err_thread = threading.Thread(target=self._read_err, daemon=True)
         self._out_thread = threading.Thread(target=self._read_out, daemon=True)
         self._err_thread.start()

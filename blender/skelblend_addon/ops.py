@@ -284,7 +284,8 @@ def _motion_index(names, action, what):
     if action is None:
         raise cli.CliError("%s: choose a trained action" % what)
     if action.name not in names:
-        raise cli.CliError("%s: action %r is not one the model was trained on (%s)" % (what, action.name, ", ".join(names)))
+        raise cli.CliError("%s: action %r is not one the model was trained on (%s)" %
+                           (what, action.name, ", ".join(names)))
     return names.index(action.name)
 
 

@@ -1,4 +1,5 @@
 # The add-on's preferences: where the skelblend executable is (empty: $SKELBLEND_EXE, then PATH).
+# Checked by tests/blender/test_addon.py, which points it at the binary under test.
 import bpy
 
 from . import cli

@@ -1,6 +1,6 @@
 # What the add-on keeps per armature object (Object.skelblend): the actions to train on, the model, the
 # map's segments and the generate/reconstruct settings; and the running job's progress on the window
-# manager (shown in the panel next to the status-bar text).
+# manager (shown in the panel next to the status-bar text). Checked by tests/blender/test_addon.py.
 import json
 
 import bpy

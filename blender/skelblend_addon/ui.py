@@ -1,5 +1,6 @@
 # The add-on's panels in the 3D Viewport's sidebar (N > skelblend): Train (actions, preset, progress,
 # cancel), Blend (the map's segments and transitions, seed) and Variations (generate, reconstruct).
+# Checked by tests/blender/test_addon.py (drawn with a layout that checks every name they use).
 import bpy
 
 from . import ops, props

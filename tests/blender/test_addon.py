@@ -213,7 +213,8 @@ path = os.path.join(args.work, "roundtrip.bvh")
 skelblend_addon.ops.export_action(bpy.context, arm, first, path)
 data = sbvh.parse(path)
 rt, missing, unmatched = sbvh.apply_to_armature(arm, data, "roundtrip", first.frame_start, fps)
-check(not missing and not unmatched and len(data.frames) == n_src, "round trip: every bone, %d frames" % len(data.frames))
+check(not missing and not unmatched and len(data.frames) == n_src,
+      "round trip: every bone, %d frames" % len(data.frames))
 step_saved, step = step, 1.0  # the exported clip keeps the scene's frame rate
 pa, pb = poses(first, first.frame_start, 12), poses(rt, first.frame_start, 12)
 step = step_saved
@@ -305,7 +306,8 @@ op._job = scli.Job([args.skelblend, "train"] + clips + ["-o", cancel_model, "--i
                                                        "--set", "group_size=1", "--up-axis", "z"], "train")
 op._timer = None
 wm = types.SimpleNamespace(skelblend_progress=0.0, skelblend_status="", event_timer_remove=lambda t: None)
-ctx = types.SimpleNamespace(window_manager=wm, workspace=types.SimpleNamespace(status_text_set=texts.append), screen=None)
+ctx = types.SimpleNamespace(window_manager=wm, workspace=types.SimpleNamespace(status_text_set=texts.append),
+                            screen=None)
 timer = types.SimpleNamespace(type="TIMER", value="NOTHING")
 skelblend_addon.ops._running["job"] = op._job
 deadline, result = time.monotonic() + 120, None
