@@ -2,7 +2,7 @@
 # Prepares one GPU run (see docs/cuda.md): builds skelblend with the CUDA backend here (nvcc 13, sm_90,
 # Release, tests and benches on) into $BUILD_DIR (default build-cuda), and gathers what the GPU machine
 # needs into $DEST (default .devcarry; ignored by git, never committed): the binaries (stripped), libfmt
-# (the device image has no Debian fmt), BVH clips in the SKELBLEND_DATA layout (the tests' Xia pair, the
+# (the device image has no Debian fmt, Assimp or its draco and minizip), BVH clips in the SKELBLEND_DATA layout (the tests' Xia pair, the
 # whole-iteration bench's Joe pair, bench/results.sh's pairs), the Python peers and results.sh and bench/cuda_run.sh itself, and, when
 # GANIMATOR_SRC names a checkout of the public GANimator code, its Python files and one Joe clip (to time it
 # on the device; copied to the carry folder only, never into this repository). Then, on the device machine,
@@ -22,6 +22,8 @@ cp "$BUILD/skelblend" "$BUILD/skelblend_tests" "$DEST/bin/"
 for b in "$BUILD"/bench/*; do [ -f "$b" ] && [ -x "$b" ] && cp "$b" "$DEST/bin/"; done
 strip "$DEST"/bin/* 2>/dev/null || true
 cp -L /usr/lib/x86_64-linux-gnu/libfmt.so.9 "$DEST/lib/"
+# Assimp (FBX / glTF / Collada reading) and the two libraries it needs that the device image lacks.
+for l in libassimp.so.5 libdraco.so.7 libminizip.so.1; do cp -L "/usr/lib/x86_64-linux-gnu/$l" "$DEST/lib/"; done
 DATA=${SKELBLEND_DATA:-../shared/data/bvh}
 [ -d "$DATA" ] || DATA=/work/shared/data/bvh
 cp "$DATA/ganimator/Xia/normal.bvh" "$DATA/ganimator/Xia/proud.bvh" "$DEST/data/ganimator/Xia/"

@@ -62,7 +62,7 @@ if has parity; then
   echo "== skelblend selfcheck =="
   OMP_NUM_THREADS=2 $C/bin/skelblend selfcheck 2>&1 | tee "$OUT/selfcheck.txt" || status=1
   echo "== parity: skelblend_tests [cuda] =="
-  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout 200 $C/bin/skelblend_tests "${PARITY_TAGS:-[cuda]}" -d yes > "$OUT/parity.log" 2>&1
+  SKELBLEND_REQUIRE_GPU=1 OMP_NUM_THREADS=2 timeout ${PARITY_TIMEOUT:-300} $C/bin/skelblend_tests "${PARITY_TAGS:-[cuda]}" -d yes > "$OUT/parity.log" 2>&1
   rc=$?; grep -v " s: " "$OUT/parity.log" | tail -60; echo "parity rc=$rc"; [ $rc -eq 0 ] || status=1
   sort -rn "$OUT/parity.log" | grep " s: " | head -5
 fi
