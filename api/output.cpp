@@ -6,6 +6,7 @@
 
 #include "io/features.h"
 #include "io/fk.h"
+#include "io/gltf_writer.h"
 #include "io/json.h"
 #include "model/motion_metrics.h"
 #include "model/settings.h"
@@ -156,7 +157,7 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
   }
   side.set("foot_fix", ff);
   Value fl = Value::object();
-  fl.set("bvh", base_name(files.bvh));
+  fl.set(io::is_glb_path(files.bvh) ? "glb" : "bvh", base_name(files.bvh));
   fl.set("contacts", base_name(files.csv));
   fl.set("raw", files.raw.empty() ? Value() : Value(base_name(files.raw)));
   side.set("files", fl);

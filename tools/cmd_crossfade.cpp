@@ -5,13 +5,17 @@
 #include <cmath>
 #include <cstdio>
 
+#include "base/text.h"
 #include "io/atomic_file.h"
 #include "io/clip.h"
 #include "io/export.h"
+#include "io/gltf_writer.h"
+#include "io/json.h"
 #include "model/crossfade.h"
 #include "tools/cli.h"
 #include "tools/clip_arg.h"
 #include "tools/motion_flags.h"
+#include "tools/output_writer.h"
 
 namespace {
 
@@ -26,7 +30,7 @@ int64_t frames_of(const std::string& flag, double seconds, double frame_time) {
 int run_crossfade(const std::vector<std::string>& argv) {
   cli::Args a("crossfade");
   cli::MotionFlags mf;
-  std::string out, ramp = "linear";
+  std::string out, ramp = "linear", format;
   std::optional<std::string> map_arg, at_s, over_s, b_start_s, length_s;
   bool force = false;
   mf.declare(a);
@@ -38,8 +42,10 @@ int run_crossfade(const std::vector<std::string>& argv) {
       .option("length", &length_s)
       .option("output", &out)
       .short_alias('o', "output")
+      .option("format", &format)
       .flag("force", &force)
-      .check("ramp", cli::one_of({"linear", "smooth"}));
+      .check("ramp", cli::one_of({"linear", "smooth"}))
+      .check("format", cli::one_of({"bvh", "glb"}));
   for (const char* t : {"at", "over", "b-start", "length"}) a.check(t, cli::number_in(0, 1e9));
   const auto pos = a.parse(argv);
   if (a.help_requested) {
@@ -48,6 +54,7 @@ int run_crossfade(const std::vector<std::string>& argv) {
   }
   if (pos.size() != 2) throw cli::UsageError("[crossfade] expects two clips A.bvh B.bvh");
   if (out.empty()) throw cli::UsageError("[crossfade] needs -o OUT.bvh");
+  const bool glb = cli::wants_glb("crossfade", out, format);
   if (map_arg && (at_s || over_s || length_s))
     throw cli::UsageError("[crossfade] --map gives the window and length; drop --at/--over/--length");
   if (!map_arg && !at_s) throw cli::UsageError("[crossfade] needs --at S [--over S] or --map SPEC");
@@ -87,7 +94,28 @@ int run_crossfade(const std::vector<std::string>& argv) {
   if (b_start_s) spec.b_start = frames_of("b-start", cli::MotionFlags::number("b-start", *b_start_s), ft);
   const io::Motion m = model::crossfade(A.motion, B.motion, A.skeleton.num_joints(), spec);
   const io::BvhData bvh = io::export_bvh(A.skeleton, A.rig, m, io::ExportOptions{}, out);
-  io::write_file_atomic(out, io::format_bvh(bvh), "crossfade", mode);
+  if (glb) {
+    // glTF is in metres and +Y up: the rig's unit and up turn; the window in asset.extras.
+    io::GltfOptions g;
+    g.metres_per_unit = A.rig.unit_scale;
+    g.up = A.rig.up;
+    g.animation = "crossfade";
+    io::json::Value ex = io::json::Value::object();
+    ex.set("skelblend", SKELBLEND_VERSION);
+    ex.set("verb", "crossfade");
+    ex.set("a", text::base_name(cli::parse_clip_arg(pos[0]).path));
+    ex.set("b", text::base_name(cli::parse_clip_arg(pos[1]).path));
+    ex.set("at", spec.at);
+    ex.set("over", spec.over);
+    ex.set("b_start", spec.b_start < 0 ? spec.at : spec.b_start);
+    ex.set("ramp", model::transition_name(spec.ramp));
+    ex.set("frames", m.frames);
+    ex.set("frame_time", m.frame_time);
+    g.asset_extras = ex;
+    io::write_file_atomic(out, io::format_glb(bvh, g), "crossfade", mode);
+  } else {
+    io::write_file_atomic(out, io::format_bvh(bvh), "crossfade", mode);
+  }
   std::printf("[crossfade] wrote %s: %d frames, window [%lld, %lld) %s\n", out.c_str(), m.frames,
               static_cast<long long>(spec.at), static_cast<long long>(spec.at + spec.over),
               model::transition_name(spec.ramp));
@@ -97,7 +125,7 @@ int run_crossfade(const std::vector<std::string>& argv) {
 const std::string kHelp =
     std::string(
         "usage: skelblend crossfade A.bvh B.bvh (--at S [--over S] [--ramp linear|smooth] [--length S] | --map SPEC)\n"
-        "                           -o OUT.bvh [--b-start S] [--force]\n\n"
+        "                           -o OUT.bvh|OUT.glb [--format bvh|glb] [--b-start S] [--force]\n\n"
         "The crossfade baseline: B's root position and heading aligned to A's at the window start, local\n"
         "rotations slerped over the window with the ramp shape, the blended root velocity integrated.\n"
         "B plays on the output's clock (B's frame t at output frame t) unless --b-start says which of B's\n"
@@ -108,6 +136,8 @@ const std::string kHelp =
         "  --map SPEC              take window, shape and length from a two-segment map (0:60,smooth:15,1:60)\n"
         "  --b-start S             B's time at the window start (default: --at)\n"
         "  -o OUT.bvh              the output, on A's full source rig\n"
+        "  --format F              bvh (default) | glb: binary glTF 2.0 (docs/gltf-output.md); -o OUT.glb\n"
+        "                          chooses glb too\n"
         "  (A and B may be cut as for train: CLIP.bvh@FROM:TO)\n") +
     cli::MotionFlags::help;
 

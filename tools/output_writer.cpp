@@ -1,11 +1,16 @@
 // The shared output path of generate, blend and reconstruct (tools/output_writer.h).
 #include "tools/output_writer.h"
 
+#include <cmath>
 #include <cstdio>
 #include <set>
 
+#include "base/text.h"
 #include "io/atomic_file.h"
 #include "io/bvh.h"
+#include "io/export.h"
+#include "io/gltf_writer.h"
+#include "io/json.h"
 #include "io/run_journal.h"
 #include "kernels/cuda_backend.h"
 #include "tools/view_page.h"
@@ -21,11 +26,34 @@ bool ends_with_bvh(const std::string& s) {
   return e == ".bvh";
 }
 
+// The GLB of one output motion: in metres (the BVH's unit: the source's unless export_units = metres), +Y up,
+// the contacts as the CSV has them (6 decimals), the sidecar's facts in asset.extras.
+std::string glb_of(const io::BvhData& bvh, const model::Model& m, const api::BuiltOutput& built,
+                   const std::string& side_text) {
+  const model::TrainedMotion& tm = built.motion_of(m);
+  const io::Skeleton& sk = tm.skeleton;
+  io::GltfOptions g;
+  g.metres_per_unit =
+      io::parse_export_units(m.options.str("export_units")) == io::ExportUnits::metres ? 1.0 : tm.rig.unit_scale;
+  g.up = tm.rig.up;
+  const std::string name = text::base_name(bvh.path);
+  g.animation = io::is_glb_path(name) ? name.substr(0, name.size() - 4) : name;
+  g.asset_extras = io::json::parse(side_text);
+  const Eigen::MatrixXd& c = built.decoded.decoded.contacts;
+  for (int k = 0; k < sk.num_contacts(); ++k) g.contact_names.push_back(sk.names[sk.contacts[k]]);
+  for (int t = 0; t < bvh.frames; ++t)
+    for (int k = 0; k < sk.num_contacts(); ++k)
+      g.contacts.push_back(t < c.cols() ? std::round(c(k, t) * 1e6) / 1e6 : 0.0);
+  return io::format_glb(bvh, g);
+}
+
 }  // namespace
 
 const char* InferenceFlags::help =
     "  -o, --output OUT.bvh    the output; also writes OUT.json (sidecar: map, seed, model id, options, switch\n"
     "                          points, foot-fix report) and OUT.contacts.csv (frame, one column per contact)\n"
+    "  --format F              bvh (default) | glb: binary glTF 2.0 with the rig, the animation, the contacts\n"
+    "                          and the sidecar's facts (docs/gltf-output.md); -o OUT.glb chooses glb too\n"
     "  --force                 overwrite existing outputs (without it nothing is written if any exists)\n"
     "  --no-foot-fix           skip the foot-contact fix (same as --set foot_fix=off; foot_fix=ganimator is\n"
     "                          GANimator's method, the default robust one never adds jerk: docs/foot-fix.md)\n"
@@ -42,6 +70,8 @@ const char* InferenceFlags::help =
 void InferenceFlags::declare(Args& a) {
   a.option("output", &out)
       .short_alias('o', "output")
+      .option("format", &format)
+      .check("format", one_of({"bvh", "glb"}))
       .flag("force", &force)
       .flag("no-foot-fix", &no_foot_fix)
       .flag("keep-raw", &keep_raw)
@@ -52,10 +82,21 @@ void InferenceFlags::declare(Args& a) {
 
 void InferenceFlags::require_output(const std::string& verb) const {
   if (out.empty()) throw UsageError(fmt::format("[{}] needs -o OUT.bvh", verb));
+  (void)wants_glb(verb, out, format);
+}
+
+bool wants_glb(const std::string& verb, const std::string& out, const std::string& format) {
+  if (!format.empty() && format != "bvh" && format != "glb")
+    throw UsageError(fmt::format("[{}] --format must be bvh or glb, got '{}'", verb, format));
+  if (format == "glb" && ends_with_bvh(out))
+    throw UsageError(fmt::format("[{}] --format glb contradicts {}: name the output OUT.glb", verb, out));
+  if (format == "bvh" && io::is_glb_path(out))
+    throw UsageError(fmt::format("[{}] --format bvh contradicts {}: name the output OUT.bvh", verb, out));
+  return format == "glb" || (format.empty() && io::is_glb_path(out));
 }
 
 OutputFiles InferenceFlags::files(int index, int count) const {
-  OutputFiles f = output_files(out, keep_raw, index, count);
+  OutputFiles f = output_files(out, keep_raw, index, count, wants_glb("output", out, format));
   if (view) f.view = view_page_path(f.bvh);
   return f;
 }
@@ -67,10 +108,11 @@ std::vector<std::string> OutputFiles::all() const {
   return v;
 }
 
-OutputFiles output_files(const std::string& out, bool keep_raw, int index, int count) {
-  const bool bvh = ends_with_bvh(out);
-  std::string stem = bvh ? out.substr(0, out.size() - 4) : out;
-  const std::string ext = bvh ? out.substr(out.size() - 4) : "";
+OutputFiles output_files(const std::string& out, bool keep_raw, int index, int count, bool glb) {
+  glb = glb || io::is_glb_path(out);
+  const bool known = ends_with_bvh(out) || io::is_glb_path(out);
+  std::string stem = known ? out.substr(0, out.size() - 4) : out;
+  const std::string ext = known ? out.substr(out.size() - 4) : "";
   if (index >= 0) {
     const int width = std::max<int>(3, static_cast<int>(std::to_string(std::max(count - 1, 0)).size()));
     stem += fmt::format("_{:0{}d}", index, width);
@@ -79,7 +121,8 @@ OutputFiles output_files(const std::string& out, bool keep_raw, int index, int c
   f.bvh = stem + ext;
   f.json = stem + ".json";
   f.csv = stem + ".contacts.csv";
-  if (keep_raw) f.raw = stem + ".raw.bvh";
+  f.glb = glb;
+  if (keep_raw) f.raw = stem + (glb ? ".raw.glb" : ".raw.bvh");
   return f;
 }
 
@@ -123,18 +166,24 @@ void write_outputs(const api::OpenedModel& om, const api::Inference& inf, const 
   const model::FootFixReport& report = inf.built.report;
   const io::BvhData bvh = api::output_bvh(m, inf.built, /*raw=*/false, files.bvh);
   const std::string bvh_text = io::format_bvh(bvh);
-  std::string raw_text;
-  if (!files.raw.empty()) raw_text = io::format_bvh(api::output_bvh(m, inf.built, /*raw=*/true, files.raw));
   const std::string csv = api::contacts_csv(m, inf.built);
   const std::string side_text = api::sidecar_of(om, inf, {files.bvh, files.csv, files.raw});
+  std::string raw_text, raw_glb;
+  if (!files.raw.empty()) {
+    const io::BvhData raw = api::output_bvh(m, inf.built, /*raw=*/true, files.raw);
+    raw_text = io::format_bvh(raw);
+    if (files.glb) raw_glb = glb_of(raw, m, inf.built, side_text);
+  }
+  // With glb the motion files are binary glTF; the page still gets the BVH text of the same motion.
+  const std::string motion_bytes = files.glb ? glb_of(bvh, m, inf.built, side_text) : bvh_text;
 
   // Everything is computed: now the writes, as one set: all four files land, or none does (a rerun
   // then finds no half of an output in its way).
   io::OutputSet set(verb.c_str(), force ? io::Replace::regular : io::Replace::never);
-  set.stage(files.bvh, bvh_text);
+  set.stage(files.bvh, motion_bytes);
   set.stage(files.json, side_text);
   set.stage(files.csv, csv);
-  if (!files.raw.empty()) set.stage(files.raw, raw_text);
+  if (!files.raw.empty()) set.stage(files.raw, files.glb ? raw_glb : raw_text);
   if (!files.view.empty()) {
     // The page is built from the texts being written (not re-read from disk), so it joins the set.
     ViewSource src;

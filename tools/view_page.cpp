@@ -432,11 +432,18 @@ ViewMotion view_motion(const std::string& path, std::string text) {
   return {stem_of(path), base_name(path), std::move(text)};
 }
 
+// A motion file's BVH text: a BVH as read; an FBX, glTF or Collada file read by io/scene_reader and
+// written as the BVH of the same skeleton and motion (the page plays every format through one parser).
+static std::string motion_text(const std::string& path, const std::string& verb) {
+  if (!io::is_scene_path(path)) return read_text(path, verb.c_str());
+  return io::format_bvh(io::read_scene(path));
+}
+
 ViewSource read_view_source(const std::string& verb, const std::vector<std::string>& bvh_paths) {
   SB_CHECK(!bvh_paths.empty(), "[{}] no motion to show", verb);
   ViewSource src;
   for (const auto& p : bvh_paths) {
-    ViewMotion m = view_motion(p, read_text(p, verb.c_str()));
+    ViewMotion m = view_motion(p, motion_text(p, verb));
     try {
       (void)io::parse_bvh(m.text, p);
     } catch (const sb::Error& e) {
@@ -459,7 +466,7 @@ ViewSource read_view_source(const std::string& verb, const std::vector<std::stri
     src.contacts = read_text(f.csv, verb.c_str());
   }
   const std::string raw = output_files(bvh_paths[0], true).raw;
-  if (!src.sidecar_path.empty() && is_file(raw)) src.raw = view_motion(raw, read_text(raw, verb.c_str()));
+  if (!src.sidecar_path.empty() && is_file(raw)) src.raw = view_motion(raw, motion_text(raw, verb));
   return src;
 }
 

@@ -24,6 +24,7 @@
 #include "io/clip.h"
 #include "io/contacts.h"
 #include "io/fk.h"
+#include "io/gltf_writer.h"
 #include "io/json.h"
 #include "model/model_file.h"
 #include "model/motion_metrics.h"
@@ -570,4 +571,147 @@ TEST_CASE("viewer: the quality plot marks the frames whose jerk exceeds the sour
     CHECK_THAT("," + jerk_out + ",", Catch::Contains(t));
     CHECK_THAT("," + jerk_src + ",", !Catch::Contains(t));
   }
+}
+
+namespace {
+
+std::string base64_of(const std::string& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < in.size(); i += 3) {
+    uint32_t v = static_cast<unsigned char>(in[i]) << 16;
+    if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
+    if (i + 2 < in.size()) v |= static_cast<unsigned char>(in[i + 2]);
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
+    out += i + 2 < in.size() ? k[v & 63] : '=';
+  }
+  return out;
+}
+
+// A page that loads `glb` with three.js's own GLTFLoader (the pinned npm module, inlined as data: URLs as
+// the viewer's are; its relative imports of ../utils/ become bare specifiers) and reports on <body>: the
+// scene's objects made from glTF nodes, the first animation's track count, key count and duration, and
+// the world positions of nodes 0..joints-1 after AnimationMixer.setTime(seconds).
+std::string gltf_loader_page(const std::string& glb, int joints, double seconds) {
+  const std::string three = viewer_dir() + "/node_modules/three/";
+  const std::pair<const char*, const char*> mods[] = {
+      {"three", "build/three.module.js"},
+      {"three/core", "build/three.core.js"},
+      {"three/addons/loaders/GLTFLoader.js", "examples/jsm/loaders/GLTFLoader.js"},
+      {"three/addons/utils/BufferGeometryUtils.js", "examples/jsm/utils/BufferGeometryUtils.js"},
+      {"three/addons/utils/SkeletonUtils.js", "examples/jsm/utils/SkeletonUtils.js"}};
+  io::json::Value imports = io::json::Value::object();
+  for (const auto& [spec, file] : mods) {
+    std::string text = slurp(three + file);
+    REQUIRE(!text.empty());
+    for (const auto& [from, to] : {std::pair<std::string, std::string>{"from './three.core.js'", "from 'three/core'"},
+                                   {"from '../utils/", "from 'three/addons/utils/"}})
+      for (size_t p = text.find(from); p != std::string::npos; p = text.find(from, p + to.size()))
+        text.replace(p, from.size(), to);
+    imports.set(spec, "data:text/javascript;base64," + base64_of(text));
+  }
+  io::json::Value map = io::json::Value::object();
+  map.set("imports", imports);
+  return "<!doctype html><html><head><meta charset=\"utf-8\"><script type=\"importmap\">" + io::json::dump(map) +
+         "</script></head><body data-status=\"loading\"><script type=\"module\">\n"
+         "import * as THREE from 'three';\n"
+         "import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';\n"
+         "const body = document.body;\n"
+         "const bytes = Uint8Array.from(atob('" +
+         base64_of(glb) +
+         "'), (c) => c.charCodeAt(0));\n"
+         "new GLTFLoader().parse(bytes.buffer, '', (gltf) => {\n"
+         "  const node = (o) => gltf.parser.associations.get(o)?.nodes;\n"
+         "  let nodes = 0;\n"
+         "  gltf.scene.traverse((o) => { if (node(o) !== undefined) nodes++; });\n"
+         "  const clip = gltf.animations[0];\n"
+         "  body.dataset.nodes = nodes;\n"
+         "  body.dataset.tracks = clip.tracks.length;\n"
+         "  body.dataset.keys = clip.tracks[0].times.length;\n"
+         "  body.dataset.duration = clip.duration.toFixed(6);\n"
+         "  const mixer = new THREE.AnimationMixer(gltf.scene);\n"
+         "  mixer.clipAction(clip).play();\n"
+         "  mixer.setTime(" +
+         fmt::format("{:.9g}", seconds) +
+         ");\n"
+         "  gltf.scene.updateMatrixWorld(true);\n"
+         "  const pos = [];\n"
+         "  gltf.scene.traverse((o) => {\n"
+         "    const n = node(o);\n"
+         "    if (n !== undefined && n < " +
+         std::to_string(joints) +
+         ") pos[n] = o.getWorldPosition(new THREE.Vector3()).toArray().map((x) => x.toFixed(6)).join(',');\n"
+         "  });\n"
+         "  body.dataset.positions = pos.join(';');\n"
+         "  body.dataset.status = 'ready';\n"
+         "}, (e) => { body.dataset.status = 'error: ' + e.message; });\n"
+         "</script></body></html>\n";
+}
+
+}  // namespace
+
+TEST_CASE("viewer: three.js GLTFLoader loads a skelblend GLB with its node and frame counts and poses",
+          "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string d = temp_dir();
+  // Mixamo Joe: 65 joints with ':' in their names, 60 fps; 90 frames of it in metres (file unit cm).
+  io::BvhData bvh = io::read_bvh(data + "/ganimator/Joe/Walk-In-Circle.bvh");
+  bvh.frames = bvh.header_frames = 90;
+  bvh.values.resize(static_cast<size_t>(bvh.frames) * bvh.skeleton.num_channels);
+  io::GltfOptions g;
+  g.metres_per_unit = 0.01;
+  const std::string glb = io::format_glb(bvh, g);
+  const int J = static_cast<int>(bvh.skeleton.joints.size());
+  size_t ends = 0;
+  for (const auto& j : bvh.skeleton.joints) ends += j.end_sites.size();
+  const int frame = 47;
+  io::write_file_atomic(d + "/gltf.html", gltf_loader_page(glb, J, frame * bvh.frame_time));
+  const Page p = open_page(d + "/gltf.html", "");
+  INFO(p.dom.substr(0, 600));
+  REQUIRE(p.attr("data-status") == "ready");
+  CHECK(p.attr("data-nodes") == std::to_string(J + ends));
+  CHECK(p.attr("data-tracks") == std::to_string(J + 1));  // a rotation per joint, the root's translation
+  CHECK(p.attr("data-keys") == std::to_string(bvh.frames));
+  CHECK(std::stod(p.attr("data-duration")) == Approx((bvh.frames - 1) * bvh.frame_time).margin(1e-5));
+  // The pose three.js plays at frame 47 is the BVH's (FK by skelblend's reader), within 0.1 mm.
+  const auto world = io::bvh_world_positions(bvh);
+  std::istringstream all(p.attr("data-positions"));
+  std::string joint;
+  double gap = 0;
+  int j = 0;
+  for (; std::getline(all, joint, ';'); ++j) {
+    Eigen::Vector3d v;
+    REQUIRE(std::sscanf(joint.c_str(), "%lf,%lf,%lf", &v[0], &v[1], &v[2]) == 3);
+    gap = std::max(gap, (v - 0.01 * world[static_cast<size_t>(frame) * J + j]).norm());
+  }
+  CHECK(j == J);
+  INFO("largest gap " << gap << " m");
+  CHECK(gap < 1e-4);
+}
+
+TEST_CASE("viewer: view plays a GLB output beside a BVH on one clock", "[viewer][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_VIEWER();
+  const std::string d = temp_dir();
+  const std::string a = data + "/ganimator/Xia/normal.bvh";  // 120 fps
+  REQUIRE(run_cli("crossfade " + a + "@0:200 " + data + "/ganimator/Xia/proud.bvh@0:200 --at 1 --over 0.5 -o " + d +
+                  "/c.glb")
+              .rc == 0);
+  REQUIRE(run_cli("crossfade " + a + "@0:200 " + data + "/ganimator/Xia/proud.bvh@0:200 --at 1 --over 0.5 -o " + d +
+                  "/cb.bvh")
+              .rc == 0);
+  const auto r = run_cli("view " + d + "/c.glb " + a + " -o " + d + "/v.html");
+  REQUIRE(r.rc == 0);
+  const Page p = open_page(d + "/v.html", "#frame=20");
+  INFO(p.dom.substr(0, 400));
+  REQUIRE(p.attr("data-status") == "ready");
+  // The GLB's joints and frames are those of the BVH the same crossfade writes; the 120 fps clip beside it.
+  const io::BvhData cb = io::read_bvh(d + "/cb.bvh");
+  CHECK(p.attr("data-motions") == "c:" + std::to_string(cb.skeleton.joints.size()) + ":" + std::to_string(cb.frames) +
+                                      ";" + motions_entry("normal", a));
+  CHECK(p.pixels("m0") > 40);
+  CHECK(p.pixels("m1") > 40);
 }
