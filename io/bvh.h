@@ -26,6 +26,9 @@ struct BvhJoint {
   std::vector<Eigen::Vector3d> end_sites;  // End Site offsets (kept: dropping them tilts hands and feet)
   int first_channel = 0;                   // column of its first channel in a frame line
   int line = 0;                            // line of its ROOT/JOINT keyword, for messages
+  // An FBX/glTF/Collada joint's world rest orientation in its file (io/scene_reader.h; identity for a BVH):
+  // not in BVH text, kept with the rig so a glTF output restores the file's rest pose (io/gltf_writer.h).
+  Eigen::Matrix3d scene_rest = Eigen::Matrix3d::Identity();
 
   bool has_position_channels() const;
   int rotation_channel_count() const;

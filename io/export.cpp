@@ -129,6 +129,7 @@ BvhExporter::BvhExporter(const Skeleton& sk, const SourceRig& rig, const ExportO
       BvhJoint o;
       o.raw_name = sj.raw_name;
       o.name = sj.name;
+      o.scene_rest = sj.scene_rest;
       o.parent = j == 0 ? -1 : out_of[sk.parents[j]];
       o.offset = j == 0 ? Eigen::Vector3d(upT * sk.offsets[0] * su) : Eigen::Vector3d(sk.offsets[j] * su);
       if (j == 0) o.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
@@ -151,6 +152,7 @@ BvhExporter::BvhExporter(const Skeleton& sk, const SourceRig& rig, const ExportO
     BvhJoint o;
     o.raw_name = sj.raw_name;
     o.name = sj.name;
+    o.scene_rest = sj.scene_rest;
     o.parent = sj.parent;
     const int mj = model_of_[i];
     o.offset = (mj > 0) ? Eigen::Vector3d(sk.offsets[mj] * su) : Eigen::Vector3d(sj.offset * fu);

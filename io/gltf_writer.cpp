@@ -73,6 +73,13 @@ Value vec_value(const Eigen::Vector3d& v) {
 
 }  // namespace
 
+double gltf_metres_per_unit(const SourceRig& rig, bool metres) {
+  if (metres) return 1.0;
+  for (const auto& j : rig.bvh.joints)
+    if (!j.scene_rest.isIdentity(0)) return 1.0;
+  return rig.unit_scale;
+}
+
 bool is_glb_path(const std::string& path) {
   if (path.size() < 4) return false;
   std::string e = path.substr(path.size() - 4);
@@ -98,6 +105,8 @@ std::string format_glb(const BvhData& bvh, const GltfOptions& opt) {
   const double bytes = 4.0 * F * (1 + 7.0 * J) + 1e6;
   SB_CHECK(bytes < 4.0e9, "[gltf] {}: {} frames of {} joints exceed a GLB's 4 GiB", bvh.path, F, J);
   const Eigen::Quaterniond up(opt.up);
+  bool scene_rest = false;  // rest orientations from an FBX/glTF/Collada source
+  for (const auto& j : joints) scene_rest = scene_rest || !j.scene_rest.isIdentity(0);
 
   Builder b;
   std::vector<float> times(F);
@@ -121,14 +130,19 @@ std::string format_glb(const BvhData& bvh, const GltfOptions& opt) {
       for (int c : kids[j]) k.push(c);
       n.set("children", k);
     }
-    Eigen::Vector3d offset = s * joints[j].offset;
-    if (j == 0) {
-      offset = opt.up * offset;
-      if (!opt.up.isIdentity()) {
-        Value q = Value::array();
-        for (double c : {up.x(), up.y(), up.z(), up.w()}) q.push(static_cast<double>(static_cast<float>(c)));
-        n.set("rotation", q);
-      }
+    // Rest: the BVH's offset and, for a scene source, the file's rest rotation, both in the parent's frame.
+    const int p = joints[j].parent;
+    const Eigen::Matrix3d Wp = p < 0 ? opt.up : Eigen::Matrix3d(joints[p].scene_rest);
+    const Eigen::Vector3d offset = (p < 0 ? opt.up : Wp.transpose()) * (s * joints[j].offset);
+    const Eigen::Matrix3d rest =
+        p < 0 ? Eigen::Matrix3d(opt.up * joints[j].scene_rest) : Eigen::Matrix3d(Wp.transpose() * joints[j].scene_rest);
+    if (!rest.isIdentity(0)) {
+      Eigen::Quaterniond q(rest);
+      q.normalize();
+      if (q.w() < 0) q.coeffs() = -q.coeffs();
+      Value qv = Value::array();
+      for (double c : {q.x(), q.y(), q.z(), q.w()}) qv.push(static_cast<double>(static_cast<float>(c)));
+      n.set("rotation", qv);
     }
     if (!offset.isZero(0)) n.set("translation", vec_value(offset));
     nodes.push(n);
@@ -137,7 +151,7 @@ std::string format_glb(const BvhData& bvh, const GltfOptions& opt) {
     for (size_t e = 0; e < joints[j].end_sites.size(); ++e) {
       Value n = Value::object();
       n.set("name", joints[j].raw_name + (e == 0 ? "_end" : "_end" + std::to_string(e + 1)));
-      n.set("translation", vec_value(s * joints[j].end_sites[e]));
+      n.set("translation", vec_value(joints[j].scene_rest.transpose() * (s * joints[j].end_sites[e])));
       nodes.push(n);
     }
 
@@ -158,27 +172,70 @@ std::string format_glb(const BvhData& bvh, const GltfOptions& opt) {
     channels.push(ch);
   };
   std::vector<float> rot(static_cast<size_t>(F) * 4), pos(static_cast<size_t>(F) * 3);
-  for (int j = 0; j < J; ++j) {
-    const BvhJoint& jt = joints[j];
-    Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
-    for (int t = 0; t < F; ++t) {
-      Eigen::Quaterniond q(joint_local_rotation(jt, bvh.frame(t)));
-      if (j == 0) q = up * q;
-      q.normalize();
-      if (q.dot(prev) < 0) q.coeffs() = -q.coeffs();
-      prev = q;
-      float* r = &rot[static_cast<size_t>(t) * 4];
-      r[0] = static_cast<float>(q.x()), r[1] = static_cast<float>(q.y());
-      r[2] = static_cast<float>(q.z()), r[3] = static_cast<float>(q.w());
+  const auto store = [](float* r, Eigen::Quaterniond q, Eigen::Quaterniond& prev) {
+    q.normalize();
+    if (q.dot(prev) < 0) q.coeffs() = -q.coeffs();
+    prev = q;
+    r[0] = static_cast<float>(q.x()), r[1] = static_cast<float>(q.y());
+    r[2] = static_cast<float>(q.z()), r[3] = static_cast<float>(q.w());
+  };
+  if (!scene_rest) {
+    for (int j = 0; j < J; ++j) {
+      const BvhJoint& jt = joints[j];
+      Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
+      for (int t = 0; t < F; ++t) {
+        const Eigen::Quaterniond q(joint_local_rotation(jt, bvh.frame(t)));
+        store(&rot[static_cast<size_t>(t) * 4], j == 0 ? up * q : q, prev);
+      }
+      channel(j, "rotation", b.add(rot, 4, "VEC4"));
+      if (!jt.has_position_channels()) continue;
+      for (int t = 0; t < F; ++t) {
+        Eigen::Vector3d p = s * joint_local_translation(jt, bvh.frame(t));
+        if (j == 0) p = opt.up * p;
+        for (int c = 0; c < 3; ++c) pos[static_cast<size_t>(t) * 3 + c] = static_cast<float>(p[c]);
+      }
+      channel(j, "translation", b.add(pos, 3, "VEC3"));
     }
-    channel(j, "rotation", b.add(rot, 4, "VEC4"));
-    if (!jt.has_position_channels()) continue;
+  } else {
+    // The file's rest orientations W: a node's rotation is O_p^T O with O = G W (G the BVH's world
+    // rotation, FK over the joints), its translation O_p^T (p - p_p), which is W_p^T times the BVH's
+    // offset for joints without position channels (their channels are then constant and left out).
+    std::vector<Eigen::Matrix3d> O(static_cast<size_t>(F) * J), G(J);
+    std::vector<Eigen::Vector3d> P(static_cast<size_t>(F) * J);
     for (int t = 0; t < F; ++t) {
-      Eigen::Vector3d p = s * joint_local_translation(jt, bvh.frame(t));
-      if (j == 0) p = opt.up * p;
-      for (int c = 0; c < 3; ++c) pos[static_cast<size_t>(t) * 3 + c] = static_cast<float>(p[c]);
+      const double* f = bvh.frame(t);
+      for (int j = 0; j < J; ++j) {
+        const BvhJoint& jt = joints[j];
+        const Eigen::Matrix3d R = joint_local_rotation(jt, f);
+        const Eigen::Vector3d tr = s * joint_local_translation(jt, f);
+        const size_t i = static_cast<size_t>(t) * J + j;
+        if (jt.parent < 0) {
+          G[j] = opt.up * R;
+          P[i] = opt.up * tr;
+        } else {
+          P[i] = P[static_cast<size_t>(t) * J + jt.parent] + G[jt.parent] * tr;
+          G[j] = G[jt.parent] * R;
+        }
+        O[i] = G[j] * jt.scene_rest;
+      }
     }
-    channel(j, "translation", b.add(pos, 3, "VEC3"));
+    for (int j = 0; j < J; ++j) {
+      const BvhJoint& jt = joints[j];
+      Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
+      for (int t = 0; t < F; ++t) {
+        const size_t i = static_cast<size_t>(t) * J + j, ip = static_cast<size_t>(t) * J + jt.parent;
+        const Eigen::Matrix3d L = jt.parent < 0 ? O[i] : Eigen::Matrix3d(O[ip].transpose() * O[i]);
+        store(&rot[static_cast<size_t>(t) * 4], Eigen::Quaterniond(L), prev);
+      }
+      channel(j, "rotation", b.add(rot, 4, "VEC4"));
+      if (!jt.has_position_channels()) continue;
+      for (int t = 0; t < F; ++t) {
+        const size_t i = static_cast<size_t>(t) * J + j, ip = static_cast<size_t>(t) * J + jt.parent;
+        const Eigen::Vector3d p = jt.parent < 0 ? P[i] : Eigen::Vector3d(O[ip].transpose() * (P[i] - P[ip]));
+        for (int c = 0; c < 3; ++c) pos[static_cast<size_t>(t) * 3 + c] = static_cast<float>(p[c]);
+      }
+      channel(j, "translation", b.add(pos, 3, "VEC3"));
+    }
   }
   Value anim = Value::object();
   anim.set("name", opt.animation);

@@ -14,6 +14,7 @@
 
 #include "io/bvh.h"
 #include "io/json.h"
+#include "io/motion.h"
 
 namespace sb::io {
 
@@ -30,6 +31,12 @@ struct GltfOptions {
 // The .glb bytes. Throws sb::Error "[gltf] PATH: problem" (PATH is bvh.path) for a motion glTF cannot hold
 // (no frames, a non-positive frame time, more than 4 GiB).
 std::string format_glb(const BvhData& bvh, const GltfOptions& opt = {});
+
+// GltfOptions::metres_per_unit for a BVH exported from `rig` (io/export.h) in source units (metres = false)
+// or metres: a BVH source's unit in metres (its unit scale); for an FBX/glTF/Collada source (a joint with a
+// scene_rest) 1, its numbers being the file's own metres as io/scene_reader.h read them, so the output
+// lands on the file's rig at its size even where the unit rule scaled the clip for the model.
+double gltf_metres_per_unit(const SourceRig& rig, bool metres);
 
 // Whether a path ends in ".glb" (any case).
 bool is_glb_path(const std::string& path);

@@ -504,6 +504,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
       j.channels = {ChannelType::Xposition, ChannelType::Yposition, ChannelType::Zposition};
     }
     for (auto c : {ChannelType::Zrotation, ChannelType::Yrotation, ChannelType::Xrotation}) j.channels.push_back(c);
+    j.scene_rest = Eigen::Quaterniond(rest_o[k]).normalized().toRotationMatrix();
     SB_CHECK(j.offset.allFinite() && j.offset.cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
              "[scene] {}: joint '{}' has an offset beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
     b.skeleton.joints.push_back(std::move(j));

@@ -63,6 +63,8 @@ Value rig_json(const io::SourceRig& r) {
     for (auto& e : j.end_sites) es.push(vec3(e));
     jo.set("end_sites", es);
     jo.set("first_channel", static_cast<int64_t>(j.first_channel));
+    // Scene sources only (a BVH rig's identity is left out, so its entry is unchanged).
+    if (!j.scene_rest.isIdentity(0)) jo.set("scene_rest", mat3(j.scene_rest));
     joints.push(jo);
   }
   o.set("joints", joints);

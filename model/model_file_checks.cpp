@@ -151,7 +151,8 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
   for (size_t i = 0; i < joints.size(); ++i) {
     const Value& jo = joints[i];
     const std::string f = fmt::format("joints[{}]", i);
-    only_keys(jo, {"raw_name", "name", "parent", "offset", "channels", "end_sites", "first_channel"}, f, w);
+    only_keys(jo, {"raw_name", "name", "parent", "offset", "channels", "end_sites", "first_channel", "scene_rest"}, f,
+              w);
     io::BvhJoint j;
     j.raw_name = text(member(jo, "raw_name", w), f + ".raw_name", w);
     check_bvh_name(j.raw_name, f + ".raw_name", w);
@@ -170,6 +171,7 @@ io::SourceRig read_rig(const Value& o, const Where& w) {
     w.check(depth.back() <= io::limits::kMaxDepth, "{} is nested {} joints deep, at most {}", f, depth.back(),
             io::limits::kMaxDepth);
     j.offset = vec3(member(jo, "offset", w), f + ".offset", w);
+    if (const Value* sr = jo.find("scene_rest")) j.scene_rest = rotation(*sr, f + ".scene_rest", w);
     int seen = 0;
     const auto& ch = array(member(jo, "channels", w), f + ".channels", w, 6);
     for (size_t c = 0; c < ch.size(); ++c) {

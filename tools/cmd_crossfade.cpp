@@ -97,7 +97,7 @@ int run_crossfade(const std::vector<std::string>& argv) {
   if (glb) {
     // glTF is in metres and +Y up: the rig's unit and up turn; the window in asset.extras.
     io::GltfOptions g;
-    g.metres_per_unit = A.rig.unit_scale;
+    g.metres_per_unit = io::gltf_metres_per_unit(A.rig, false);
     g.up = A.rig.up;
     g.animation = "crossfade";
     io::json::Value ex = io::json::Value::object();

@@ -26,15 +26,15 @@ bool ends_with_bvh(const std::string& s) {
   return e == ".bvh";
 }
 
-// The GLB of one output motion: in metres (the BVH's unit: the source's unless export_units = metres), +Y up,
+// The GLB of one output motion: in metres (io::gltf_metres_per_unit of the BVH's unit), +Y up,
 // the contacts as the CSV has them (6 decimals), the sidecar's facts in asset.extras.
 std::string glb_of(const io::BvhData& bvh, const model::Model& m, const api::BuiltOutput& built,
                    const std::string& side_text) {
   const model::TrainedMotion& tm = built.motion_of(m);
   const io::Skeleton& sk = tm.skeleton;
   io::GltfOptions g;
-  g.metres_per_unit =
-      io::parse_export_units(m.options.str("export_units")) == io::ExportUnits::metres ? 1.0 : tm.rig.unit_scale;
+  g.metres_per_unit = io::gltf_metres_per_unit(
+      tm.rig, io::parse_export_units(m.options.str("export_units")) == io::ExportUnits::metres);
   g.up = tm.rig.up;
   const std::string name = text::base_name(bvh.path);
   g.animation = io::is_glb_path(name) ? name.substr(0, name.size() - 4) : name;

@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <map>
 
 #include "base/check.h"
 #include "io/atomic_file.h"
@@ -133,4 +134,57 @@ TEST_CASE("gltf: a motion glTF cannot hold is an error naming it", "[io]") {
   CHECK_THROWS_WITH(io::format_glb(b), Catch::Contains("[gltf] empty.bvh:"));
   CHECK(io::is_glb_path("x/B.GLB"));
   CHECK_FALSE(io::is_glb_path("x.glb.bvh"));
+}
+
+TEST_CASE("gltf: a glTF source's rest pose comes back: node names, rest rotations and world positions", "[io]") {
+  SB_REQUIRE_DATA(data);
+  const std::string in = data + "/../blender-exports/xia/normal.glb";
+  if (!test::is_directory(data + "/../blender-exports/xia")) {
+    if (test::in_ci()) FAIL("CI=true but " << in << " is missing");
+    WARN("skipped: " << in << " is missing");
+    return;
+  }
+  // Blender's GLB: bones with rest rotations (bone rolls), read by Assimp.
+  io::BvhData src = first_frames(io::read_scene(in), 60);
+  const std::string out = test::temp_dir() + "/back.glb";
+  const std::string glb = io::format_glb(src);
+  CHECK(test::check_glb(glb).problems.empty());
+  io::write_file_atomic(out, glb, "test", io::Replace::regular);
+  const io::BvhData back = io::read_scene(out);
+  CHECK(names_of(back) == names_of(src));
+  CHECK(world_gap(src, 1.0, Eigen::Matrix3d::Identity(), back) < 2e-5);
+  double worst = 0;
+  int rotated = 0;
+  for (size_t j = 0; j < src.skeleton.joints.size(); ++j) {
+    worst = std::max(worst, (back.skeleton.joints[j].scene_rest - src.skeleton.joints[j].scene_rest).norm());
+    rotated += !src.skeleton.joints[j].scene_rest.isIdentity(1e-3);
+  }
+  CHECK(worst < 1e-5);
+  CHECK(rotated > 0);  // the file has rest rotations, so the check above could fail
+  // The nodes' own rest rotations are the input file's, joint by joint (below the root, whose parent in
+  // Blender's file is the armature node).
+  const test::Glb a = test::check_glb(test::slurp(in)), b = test::check_glb(glb);
+  std::map<std::string, Eigen::Quaterniond> input;
+  for (size_t n = 0; n < a.doc.at("nodes").size(); ++n) {
+    const Value& nd = a.doc.at("nodes")[n];
+    if (!nd.find("name")) continue;
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    if (const Value* r = nd.find("rotation"))
+      q = Eigen::Quaterniond(r->operator[](3).as_number(), (*r)[0].as_number(), (*r)[1].as_number(),
+                             (*r)[2].as_number());
+    input[nd.at("name").as_string()] = q;
+  }
+  int compared = 0;
+  for (size_t j = 1; j < src.skeleton.joints.size(); ++j) {
+    const Value& nd = b.doc.at("nodes")[j];
+    const auto it = input.find(nd.at("name").as_string());
+    if (it == input.end()) continue;
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    if (const Value* r = nd.find("rotation"))
+      q = Eigen::Quaterniond((*r)[3].as_number(), (*r)[0].as_number(), (*r)[1].as_number(), (*r)[2].as_number());
+    INFO(nd.at("name").as_string());
+    CHECK(q.angularDistance(it->second) < 1e-4);
+    ++compared;
+  }
+  CHECK(compared + 1 == static_cast<int>(src.skeleton.joints.size()));
 }

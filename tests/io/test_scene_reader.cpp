@@ -2,7 +2,8 @@
 // to the joints and, after FK, the world positions of the BVH they came from; pivot helper nodes fold into
 // their joint (a glTF written here with and without one gives the same motion), Mixamo names are stripped,
 // several skeletons and takes are chosen by name; every animated Assimp test model loads and every other
-// one fails with a [scene] message naming it; the CLI inspects, trains on and blends from FBX files.
+// one fails with a [scene] message naming it; the CLI inspects, trains on and blends from FBX files, and a
+// blend written as glTF keeps the FBX's node names and rest orientations.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -409,6 +410,21 @@ TEST_CASE("cli scene: inspect an FBX, train a tiny model on the Xia FBX pair and
   const io::BvhData out = io::read_bvh(d + "/b.bvh");
   CHECK(out.skeleton.joints.size() == 31);
   CHECK(out.frames == 70);
+  // Written back as glTF, the blend drops onto the FBX's rig: its node names, rest orientations and size
+  // (the file's numbers, though the unit rule scaled them for the model), and the BVH's world positions
+  // (float32 storage of coordinates up to ~200 file units: within 1e-4 of them; measured 3.3e-5).
+  const std::string seeded = "blend " + d + "/m.skb --map normal:30,ramp:10,proud:30 --seed 5 -o " + d;
+  REQUIRE(test::run_cli(seeded + "/s.bvh").rc == 0);
+  REQUIRE(test::run_cli(seeded + "/g.glb").rc == 0);
+  const io::BvhData rig = io::read_scene(dir + "/normal.fbx"), glb = io::read_scene(d + "/g.glb");
+  REQUIRE(glb.skeleton.joints.size() == rig.skeleton.joints.size());
+  double rest_gap = 0;
+  for (size_t j = 0; j < rig.skeleton.joints.size(); ++j) {
+    CHECK(glb.skeleton.joints[j].raw_name == rig.skeleton.joints[j].raw_name);
+    rest_gap = std::max(rest_gap, (glb.skeleton.joints[j].scene_rest - rig.skeleton.joints[j].scene_rest).norm());
+  }
+  CHECK(rest_gap < 1e-5);
+  CHECK(max_world_gap(io::read_bvh(d + "/s.bvh"), glb) < 1e-4);
   // A bad scene file: exit 1 naming it, nothing written.
   std::ofstream(d + "/bad.glb") << "glTF?";
   r = test::run_cli("train " + d + "/bad.glb " + dir + "/proud.fbx -o " + d + "/bad.skb" + test::kTinyTrain);

@@ -35,7 +35,9 @@ inline uint32_t le32(const std::string& s, size_t at) {
 inline std::vector<float> glb_floats(const Glb& g, size_t a) {
   const auto& acc = g.doc.at("accessors")[a];
   const auto& view = g.doc.at("bufferViews")[acc.at("bufferView").as_int()];
-  const size_t comps = std::string("SCALAR VEC2 VEC3 VEC4").find(acc.at("type").as_string()) / 5 + 1;
+  const std::string type = acc.at("type").as_string();
+  const size_t comps = type == "SCALAR" ? 1 : type == "VEC2" ? 2 : type == "VEC3" ? 3 : type == "VEC4" ? 4 : 0;
+  if (!comps || acc.at("componentType").as_int() != 5126) return {};
   const size_t start = (view.find("byteOffset") ? view.at("byteOffset").as_int() : 0) +
                        (acc.find("byteOffset") ? acc.at("byteOffset").as_int() : 0);
   const size_t n = static_cast<size_t>(acc.at("count").as_int()) * comps;
