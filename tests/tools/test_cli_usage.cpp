@@ -29,9 +29,9 @@ const std::map<std::string, std::string> kMotionFlags = {
     {"to", "x"},         {"contact-order", "backward"}, {"up-axis", "x"}, {"skeleton", ""},
     {"take", ""}};
 // The flags of generate, blend and reconstruct (tools/output_writer.h).
-const std::map<std::string, std::string> kInferenceFlags = {{"output", ""},     {"force", "=1"}, {"no-foot-fix", "=1"},
-                                                            {"keep-raw", "=1"}, {"view", "=1"},  {"set", "bogus=1"},
-                                                            {"device", "gpu"}};
+const std::map<std::string, std::string> kInferenceFlags = {{"output", ""},     {"force", "=1"},  {"no-foot-fix", "=1"},
+                                                            {"keep-raw", "=1"}, {"view", "=1"},   {"set", "bogus=1"},
+                                                            {"device", "gpu"},  {"format", "obj"}};
 
 std::map<std::string, std::string> with(std::map<std::string, std::string> a,
                                         const std::map<std::string, std::string>& b) {
@@ -87,6 +87,7 @@ std::map<std::string, VerbCase> table(const std::string& d) {
                           {"b-start", "-1"},
                           {"length", "x"},
                           {"output", ""},
+                          {"format", "obj"},
                           {"force", "=1"}},
                          kMotionFlags)};
   t["convert"] = {
