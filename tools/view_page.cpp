@@ -72,28 +72,6 @@ const Module kModules[] = {
     {"three/addons/controls/OrbitControls.js", "examples/jsm/controls/OrbitControls.js"},
 };
 
-std::string base64(const std::string& in) {
-  static const char* tab = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((in.size() + 2) / 3 * 4);
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8) |
-                       static_cast<unsigned char>(in[i + 2]);
-    for (int s = 18; s >= 0; s -= 6) out += tab[(v >> s) & 63];
-  }
-  if (i < in.size()) {
-    const bool two = i + 1 < in.size();
-    const unsigned v =
-        (static_cast<unsigned char>(in[i]) << 16) | (two ? static_cast<unsigned char>(in[i + 1]) << 8 : 0);
-    out += tab[(v >> 18) & 63];
-    out += tab[(v >> 12) & 63];
-    out += two ? tab[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-
 std::string replace_all(std::string s, const std::string& from, const std::string& to) {
   for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
   return s;
@@ -130,7 +108,7 @@ std::string import_map(const std::string& dir, const std::string& verb) {
                "[{}] {} imports a relative path ({}...) that the page cannot inline; the viewer is "
                "written for three {}: run npm ci --prefix {}",
                verb, path, rel, pinned_three_version(dir, verb), dir);
-    imports.set(mod.specifier, "data:text/javascript;base64," + base64(text));
+    imports.set(mod.specifier, "data:text/javascript;base64," + text::base64(text));
   }
   Value map = Value::object();
   map.set("imports", imports);

@@ -26,3 +26,14 @@ TEST_CASE("text: base_name is the last path component", "[base]") {
   CHECK(text::base_name("dir/") == "");
   CHECK(text::base_name("/a") == "a");
 }
+
+TEST_CASE("text::base64 gives RFC 4648's test vectors, padding and all bytes included", "[text]") {
+  CHECK(sb::text::base64("") == "");
+  CHECK(sb::text::base64("f") == "Zg==");
+  CHECK(sb::text::base64("fo") == "Zm8=");
+  CHECK(sb::text::base64("foo") == "Zm9v");
+  CHECK(sb::text::base64("foob") == "Zm9vYg==");
+  CHECK(sb::text::base64("fooba") == "Zm9vYmE=");
+  CHECK(sb::text::base64("foobar") == "Zm9vYmFy");
+  CHECK(sb::text::base64(std::string("\xff\xfe\x00", 3)) == "//4A");
+}

@@ -12,6 +12,7 @@
 #include <functional>
 
 #include "base/check.h"
+#include "base/text.h"
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/fk.h"
@@ -46,21 +47,6 @@ double max_world_gap(const io::BvhData& a, const io::BvhData& b) {
 }
 
 // ---- a glTF written here: nodes, animations as float32 accessors in one base64 buffer ----------------
-
-std::string base64(const std::string& in) {
-  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (size_t i = 0; i < in.size(); i += 3) {
-    uint32_t v = static_cast<unsigned char>(in[i]) << 16;
-    if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
-    if (i + 2 < in.size()) v |= static_cast<unsigned char>(in[i + 2]);
-    out += k[(v >> 18) & 63];
-    out += k[(v >> 12) & 63];
-    out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
-    out += i + 2 < in.size() ? k[v & 63] : '=';
-  }
-  return out;
-}
 
 struct Gltf {
   std::vector<Value> nodes;
@@ -164,7 +150,7 @@ struct Gltf {
     }
     doc.set("nodes", ns);
     buffer.set("byteLength", static_cast<int64_t>(bin.size()));
-    buffer.set("uri", "data:application/octet-stream;base64," + base64(bin));
+    buffer.set("uri", "data:application/octet-stream;base64," + sb::text::base64(bin));
     doc.set("buffers", Value::array({buffer}));
     doc.set("bufferViews", views);
     doc.set("accessors", accessors);

@@ -19,6 +19,7 @@
 
 #include <fmt/format.h>
 
+#include "base/text.h"
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/clip.h"
@@ -575,21 +576,6 @@ TEST_CASE("viewer: the quality plot marks the frames whose jerk exceeds the sour
 
 namespace {
 
-std::string base64_of(const std::string& in) {
-  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (size_t i = 0; i < in.size(); i += 3) {
-    uint32_t v = static_cast<unsigned char>(in[i]) << 16;
-    if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
-    if (i + 2 < in.size()) v |= static_cast<unsigned char>(in[i + 2]);
-    out += k[(v >> 18) & 63];
-    out += k[(v >> 12) & 63];
-    out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
-    out += i + 2 < in.size() ? k[v & 63] : '=';
-  }
-  return out;
-}
-
 // A page that loads `glb` with three.js's own GLTFLoader (the pinned npm module, inlined as data: URLs as
 // the viewer's are; its relative imports of ../utils/ become bare specifiers) and reports on <body>: the
 // scene's objects made from glTF nodes, the first animation's track count, key count and duration, and
@@ -610,7 +596,7 @@ std::string gltf_loader_page(const std::string& glb, int joints, double seconds)
                                    {"from '../utils/", "from 'three/addons/utils/"}})
       for (size_t p = text.find(from); p != std::string::npos; p = text.find(from, p + to.size()))
         text.replace(p, from.size(), to);
-    imports.set(spec, "data:text/javascript;base64," + base64_of(text));
+    imports.set(spec, "data:text/javascript;base64," + sb::text::base64(text));
   }
   io::json::Value map = io::json::Value::object();
   map.set("imports", imports);
@@ -620,7 +606,7 @@ std::string gltf_loader_page(const std::string& glb, int joints, double seconds)
          "import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';\n"
          "const body = document.body;\n"
          "const bytes = Uint8Array.from(atob('" +
-         base64_of(glb) +
+         sb::text::base64(glb) +
          "'), (c) => c.charCodeAt(0));\n"
          "new GLTFLoader().parse(bytes.buffer, '', (gltf) => {\n"
          "  const node = (o) => gltf.parser.associations.get(o)?.nodes;\n"
