@@ -4,13 +4,15 @@
 // (AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, its default) and are folded here by composing every node's
 // transform per frame: the same code then handles helpers, an armature above the root, scale and
 // non-joint nodes between joints. Frames are sampled at the take's key spacing from its first key
-// (linear for translation and scale, shortest-arc slerp for rotation between keys).
+// (linear for translation and scale, shortest-arc slerp for rotation between keys). Speed and what it is
+// spent on: docs/motion-representation.md "Parse speed" (bench/bench_bvh_parse.cpp).
 #include "io/scene_reader.h"
 
 #include <assimp/config.h>
 #include <assimp/scene.h>
 
 #include <algorithm>
+#include <array>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <map>
@@ -68,15 +70,37 @@ struct Node {
   Eigen::Matrix4d local;
 };
 
-// One channel's keys, sampled at a tick.
+// One channel's keys, sampled at a tick: the last key with mTime <= t (key 0 before the first). Frames are
+// sampled at increasing ticks, so a cursor per channel moves forward a key or so a frame instead of a
+// binary search; keys out of order (no reader writes them) keep the search, which gives the same key
+// on sorted keys.
 template <class Key>
 size_t key_before(const Key* keys, unsigned n, double t) {
-  size_t lo = 0, hi = n;  // last key with mTime <= t
+  size_t lo = 0, hi = n;
   while (hi - lo > 1) {
     const size_t mid = (lo + hi) / 2;
     (keys[mid].mTime <= t ? lo : hi) = mid;
   }
   return lo;
+}
+
+template <class Key>
+bool keys_sorted(const Key* keys, unsigned n) {
+  for (unsigned k = 1; k < n; ++k)
+    if (!(keys[k - 1].mTime <= keys[k].mTime)) return false;
+  return true;
+}
+
+struct Cursor {
+  size_t at = 0;
+  bool sorted = false;
+};
+
+template <class Key>
+size_t key_before(const Key* keys, unsigned n, double t, Cursor& c) {
+  if (!c.sorted || c.at >= n || (c.at > 0 && keys[c.at].mTime > t)) return c.at = key_before(keys, n, t);
+  while (c.at + 1 < n && keys[c.at + 1].mTime <= t) ++c.at;
+  return c.at;
 }
 
 // The weight of key i + 1 at t, 0 on a key (frames sampled at the key spacing land on keys up to rounding).
@@ -87,8 +111,8 @@ double key_weight(const Key* keys, unsigned n, size_t i, double t) {
   return w < 1e-9 ? 0 : w > 1 - 1e-9 ? 1 : w;
 }
 
-Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t) {
-  const size_t i = key_before(keys, n, t);
+Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t, Cursor& c) {
+  const size_t i = key_before(keys, n, t, c);
   const double w = key_weight(keys, n, i, t);
   const aiVector3D& a = keys[w == 1 ? i + 1 : i].mValue;
   if (w == 0 || w == 1) return {a.x, a.y, a.z};
@@ -98,8 +122,8 @@ Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t) {
 
 Eigen::Quaterniond quat(const aiQuaternion& q) { return Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized(); }
 
-Eigen::Quaterniond quat_at(const aiQuatKey* keys, unsigned n, double t) {
-  const size_t i = key_before(keys, n, t);
+Eigen::Quaterniond quat_at(const aiQuatKey* keys, unsigned n, double t, Cursor& c) {
+  const size_t i = key_before(keys, n, t, c);
   const double w = key_weight(keys, n, i, t);
   if (w == 0 || w == 1) return quat(keys[w == 1 ? i + 1 : i].mValue);
   return quat(keys[i].mValue).slerp(w, quat(keys[i + 1].mValue));
@@ -150,8 +174,11 @@ bool channel_varies(const aiNodeAnim* ch) {
     const aiVector3D d = ch->mPositionKeys[k].mValue - ch->mPositionKeys[0].mValue;
     if (d.Length() > 1e-5 * (1 + ch->mPositionKeys[0].mValue.Length())) return true;
   }
+  // A key equal to the first is no change (the common case of a still joint), without the angle's atan2.
   for (unsigned k = 1; k < ch->mNumRotationKeys; ++k)
-    if (quat(ch->mRotationKeys[k].mValue).angularDistance(quat(ch->mRotationKeys[0].mValue)) > 1e-5) return true;
+    if (!(ch->mRotationKeys[k].mValue == ch->mRotationKeys[0].mValue) &&
+        quat(ch->mRotationKeys[k].mValue).angularDistance(quat(ch->mRotationKeys[0].mValue)) > 1e-5)
+      return true;
   for (unsigned k = 1; k < ch->mNumScalingKeys; ++k) {
     const aiVector3D d = ch->mScalingKeys[k].mValue - ch->mScalingKeys[0].mValue;
     if (d.Length() > 1e-5 * (1 + ch->mScalingKeys[0].mValue.Length())) return true;
@@ -219,11 +246,28 @@ bool is_scene_path(const std::string& path) {
 BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo* info_out) {
   SceneInfo info;
   // The input checks every clip gets (regular file, size bound, a FIFO refused), before Assimp opens it.
-  { InputFile check(path, kMaxSceneBytes, "scene", "a scene file"); }
+  // FBX and GLB are single files: read once here and handed to Assimp from memory (a .gltf or .dae may
+  // name other files beside it, so Assimp opens those itself; so it does an empty file, for its message).
+  const std::string ext = lower_extension(path);
+  std::string bytes;
+  if (ext == ".fbx" || ext == ".glb") {
+    bytes = read_input_file(path, kMaxSceneBytes, "scene", "a scene file");
+  } else {
+    InputFile check(path, kMaxSceneBytes, "scene", "a scene file");
+  }
+  const bool in_memory = !bytes.empty();
   Assimp::Importer importer;
-  // No post-processing (see the file comment). Dummy skeleton meshes are of no use here.
+  // No post-processing (see the file comment). Dummy skeleton meshes are of no use here, nor FBX
+  // materials, textures, lights, cameras and extra geometry layers (their nodes stay in the hierarchy;
+  // skin weights stay: mesh bones are joint candidates).
   importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
-  const aiScene* sc = importer.ReadFile(path, 0);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_MATERIALS, false);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_ALL_GEOMETRY_LAYERS, false);
+  const aiScene* sc = in_memory ? importer.ReadFileFromMemory(bytes.data(), bytes.size(), 0, ext.c_str() + 1)
+                                : importer.ReadFile(path, 0);
   if (!sc || !sc->mRootNode) {
     std::string why = importer.GetErrorString();
     if (why.empty()) why = "no scene";
@@ -236,7 +280,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
   M.setIdentity();
   info.units = "metres (the file's unit)";
   info.axes = "+Y up (the file's axes)";
-  if (lower_extension(path) == ".fbx") fbx_frame(sc, path, M, metres, info);
+  if (ext == ".fbx") fbx_frame(sc, path, M, metres, info);
 
   // Nodes, depth first (children in file order), with parents.
   std::vector<Node> nodes;
@@ -461,6 +505,13 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
   std::vector<Eigen::Matrix4d> G(N);
   std::vector<Eigen::Vector3d> P(J), rest_p(J);
   std::vector<Eigen::Matrix3d> O(J), rest_o(J);
+  std::vector<std::array<Cursor, 3>> cursor(N);  // position, rotation, scale keys
+  for (int i = 0; i < N; ++i)
+    if (const aiNodeAnim* ch = channel[i]) {
+      cursor[i][0].sorted = keys_sorted(ch->mPositionKeys, ch->mNumPositionKeys);
+      cursor[i][1].sorted = keys_sorted(ch->mRotationKeys, ch->mNumRotationKeys);
+      cursor[i][2].sorted = keys_sorted(ch->mScalingKeys, ch->mNumScalingKeys);
+    }
   const auto world = [&](double tick, std::vector<Eigen::Vector3d>& pos, std::vector<Eigen::Matrix3d>& rot, bool rest) {
     for (int i = 0; i < N; ++i) {
       if (!moves[i]) continue;
@@ -468,11 +519,11 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
       const aiNodeAnim* ch = rest ? nullptr : channel[i];
       if (ch) {
         const Eigen::Vector3d t =
-            ch->mNumPositionKeys ? vec_at(ch->mPositionKeys, ch->mNumPositionKeys, tick) : nodes[i].t;
+            ch->mNumPositionKeys ? vec_at(ch->mPositionKeys, ch->mNumPositionKeys, tick, cursor[i][0]) : nodes[i].t;
         const Eigen::Quaterniond q =
-            ch->mNumRotationKeys ? quat_at(ch->mRotationKeys, ch->mNumRotationKeys, tick) : nodes[i].q;
+            ch->mNumRotationKeys ? quat_at(ch->mRotationKeys, ch->mNumRotationKeys, tick, cursor[i][1]) : nodes[i].q;
         const Eigen::Vector3d s =
-            ch->mNumScalingKeys ? vec_at(ch->mScalingKeys, ch->mNumScalingKeys, tick) : nodes[i].s;
+            ch->mNumScalingKeys ? vec_at(ch->mScalingKeys, ch->mNumScalingKeys, tick, cursor[i][2]) : nodes[i].s;
         L = compose(t, q, s);
       }
       G[i] = nodes[i].parent >= 0 ? Eigen::Matrix4d(G[nodes[i].parent] * L) : L;
