@@ -16,9 +16,15 @@
 #include "engine/ops.h"
 #include "io/fk.h"
 #include "io/rotations.h"
+#include "model/config/settings.h"
 #include "model/net/kinematics.h"
 
 namespace sb::model {
+
+FootFixMethod default_foot_fix_method() {
+  static const FootFixMethod m = Settings().foot_fix.value_or(FootFixMethod{});
+  return m;
+}
 
 using namespace sb::ops;
 

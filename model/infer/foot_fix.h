@@ -27,10 +27,14 @@ namespace sb::model {
 
 enum class FootFixMethod { robust, ganimator };
 
+// foot_fix's default method, read from the option table (the enum sits below the table's includes, so the
+// table's value is taken from a default Settings at run time rather than named as a constant).
+FootFixMethod default_foot_fix_method();
+
 // The fields that are options (foot_fix, foot_fix_*) take the option table's defaults (model/config/option_list.h;
 // Settings::foot_fix_options() fills them from a run's settings); the others are the method's constants.
 struct FootFixOptions {
-  FootFixMethod method = FootFixMethod::robust;  // foot_fix's default (tests/model/test_settings.cpp)
+  FootFixMethod method = default_foot_fix_method();
 
   // ---- robust (lengths in metres, speeds in metres per frame at the motion's rate)
   // A frame labelled in contact is pinnable only while the foot moves slower than gate x the skeleton's
