@@ -1,9 +1,9 @@
 # Renders a motion strip of an armature's action headless (Workbench engine, `blender -b`): the posed
 # rig as bone-shaped meshes at evenly spaced frames, seen from the side and laid out one after the
 # other (--spread rig heights apart, the body's own travel taken out), coloured from blue (first
-# frame) to red (last). Used for the picture in docs/blender.md:
+# frame) to red (last), for looking at a result without a display (docs/blender.md):
 #   blender -b SCENE.blend --python blender/render_strip.py -- --action NAME --out strip.png [--count 9]
-# Not run by the tests: its check is the picture itself (docs/blender-strip.png, made by this script).
+# Not run by the tests: what it shows is checked by eye.
 import argparse
 import sys
 
