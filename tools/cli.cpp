@@ -18,31 +18,31 @@ VerbRegistrar::VerbRegistrar(Verb v) { registry()[v.name] = std::move(v); }
 const std::map<std::string, Verb>& verbs() { return registry(); }
 
 Args& Args::flag(const std::string& n, bool* o) {
-  specs_[n] = {Spec::Flag, o};
+  specs_[n] = {Spec::Flag, o, {}};
   return *this;
 }
 Args& Args::option(const std::string& n, std::string* o) {
-  specs_[n] = {Spec::Str, o};
+  specs_[n] = {Spec::Str, o, {}};
   return *this;
 }
 Args& Args::option(const std::string& n, std::optional<std::string>* o) {
-  specs_[n] = {Spec::OptStr, o};
+  specs_[n] = {Spec::OptStr, o, {}};
   return *this;
 }
 Args& Args::option(const std::string& n, double* o) {
-  specs_[n] = {Spec::Real, o};
+  specs_[n] = {Spec::Real, o, {}};
   return *this;
 }
 Args& Args::option(const std::string& n, int64_t* o) {
-  specs_[n] = {Spec::Int, o};
+  specs_[n] = {Spec::Int, o, {}};
   return *this;
 }
 Args& Args::option(const std::string& n, uint64_t* o) {
-  specs_[n] = {Spec::UInt, o};
+  specs_[n] = {Spec::UInt, o, {}};
   return *this;
 }
 Args& Args::repeated(const std::string& n, std::vector<std::string>* o) {
-  specs_[n] = {Spec::Rep, o};
+  specs_[n] = {Spec::Rep, o, {}};
   return *this;
 }
 Args& Args::short_alias(char c, const std::string& n) {

@@ -53,7 +53,7 @@ TEST_CASE("gltf: a BVH written as GLB passes the validator rules and reads back 
   SB_REQUIRE_DATA(data);
   const std::string d = test::temp_dir();
   // CMU-style Xia (31 joints, End Sites, centimetre-scale units) and Mixamo Joe (65 joints, ':' names).
-  for (const std::string& name : {"/ganimator/Xia/normal.bvh", "/ganimator/Joe/Walk-In-Circle.bvh"}) {
+  for (const char* name : {"/ganimator/Xia/normal.bvh", "/ganimator/Joe/Walk-In-Circle.bvh"}) {
     const io::BvhData bvh = first_frames(io::read_bvh(data + name), 90);
     const double s = 0.01;
     io::GltfOptions g;

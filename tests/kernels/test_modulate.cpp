@@ -95,23 +95,6 @@ Fwd run_forward(const ModulateDesc& d, const Seg& s, const std::vector<double>& 
   return f;
 }
 
-std::vector<ModulateDesc> all_descs(int64_t C) {
-  std::vector<ModulateDesc> v;
-  for (NormKind n : {NormKind::None, NormKind::Instance, NormKind::Batch})
-    for (bool one_plus : {true, false})
-      for (bool given : {false, true}) {
-        if (given && n == NormKind::None) continue;
-        ModulateDesc d;
-        d.channels = C;
-        d.norm = n;
-        d.one_plus = one_plus;
-        d.use_given_stats = given;
-        d.eps = 1e-5;
-        v.push_back(d);
-      }
-  return v;
-}
-
 std::string describe(const ModulateDesc& d) {
   return std::string("norm ") + norm_name(d.norm) + (d.one_plus ? " SPADE" : " FiLM") +
          (d.use_given_stats ? " given-stats" : "");
@@ -125,7 +108,7 @@ TEST_CASE("modulate_forward: matches the naive loop and its statistics, ragged s
   // Per-channel offsets and scales make the statistics differ from group to group.
   auto h = random_vec<double>(n, 1, -2.0, 3.0);
   const auto g = random_vec<double>(n, 2), b = random_vec<double>(n, 3);
-  for (const auto& d : all_descs(C)) {
+  for (const auto& d : sb::test::modulate_descs(C)) {
     INFO(describe(d));
     const int64_t ns = stats_size(d.norm, s, C);
     const auto gm = random_vec<double>(ns, 4), gr = random_vec<double>(ns, 5, 0.5, 2.0);
@@ -191,7 +174,7 @@ TEST_CASE("modulate_backward: full Jacobians match central finite differences in
   const auto h0 = random_vec<double>(n, 21, -1.5, 2.0);
   const auto g0 = random_vec<double>(n, 22), b0 = random_vec<double>(n, 23);
   const double step = 1e-6;
-  for (const auto& d : all_descs(C)) {
+  for (const auto& d : sb::test::modulate_descs(C)) {
     INFO(describe(d));
     const int64_t ns = stats_size(d.norm, s, C);
     const auto gm = random_vec<double>(ns, 24), gr = random_vec<double>(ns, 25, 0.5, 2.0);
@@ -234,7 +217,7 @@ TEST_CASE("modulate_backward: random-direction check at a larger ragged shape, a
   const auto h = random_vec<double>(n, 31, -1.0, 2.0), g = random_vec<double>(n, 32), b = random_vec<double>(n, 33);
   const auto go = random_vec<double>(n, 34);
   const auto vh = random_vec<double>(n, 35), vg = random_vec<double>(n, 36), vb = random_vec<double>(n, 37);
-  for (const auto& d : all_descs(C)) {
+  for (const auto& d : sb::test::modulate_descs(C)) {
     INFO(describe(d));
     const int64_t ns = stats_size(d.norm, s, C);
     const auto gm = random_vec<double>(ns, 38), gr = random_vec<double>(ns, 39, 0.5, 2.0);
@@ -340,7 +323,7 @@ TEST_CASE("modulate: bit-identical for 1, 2 and 3 threads", "[kernels]") {
   const int64_t C = 58, n = C * s.total();
   const auto h = random_vec<float>(n, 51, -1.0, 3.0), g = random_vec<float>(n, 52), b = random_vec<float>(n, 53);
   const auto go = random_vec<float>(n, 54);
-  for (const auto& d0 : all_descs(C)) {
+  for (const auto& d0 : sb::test::modulate_descs(C)) {
     if (d0.use_given_stats) continue;  // covered: the given-stats paths are elementwise
     INFO(describe(d0));
     const int64_t ns = stats_size(d0.norm, s, C);

@@ -414,22 +414,6 @@ void index_linalg_cases(Table& t) {
 
 // ---- modulate ---------------------------------------------------------------------------------------
 
-std::vector<ModulateDesc> all_descs(int64_t C) {
-  std::vector<ModulateDesc> v;
-  for (NormKind n : {NormKind::None, NormKind::Instance, NormKind::Batch})
-    for (bool one_plus : {true, false})
-      for (bool given : {false, true}) {
-        if (given && n == NormKind::None) continue;
-        ModulateDesc d;
-        d.channels = C;
-        d.norm = n;
-        d.one_plus = one_plus;
-        d.use_given_stats = given;
-        d.eps = 1e-5;
-        v.push_back(d);
-      }
-  return v;
-}
 std::string describe(const ModulateDesc& d) {
   const char* norm = d.norm == NormKind::None ? "None" : d.norm == NormKind::Instance ? "Instance" : "Batch";
   return std::string("norm ") + norm + (d.one_plus ? " SPADE" : " FiLM") +
@@ -515,11 +499,11 @@ template <class T>
 void modulate_cases(Table& t) {
   unsigned seed = std::is_same<T, double>::value ? 100 : 300;
   for (const auto& len : kModulateTables) {
-    for (const ModulateDesc& d : all_descs(6)) modulate_forward_case<T>(t, len, 6, d, seed++, true);
-    for (const ModulateDesc& d : all_descs(5)) modulate_backward_case<T>(t, len, 5, d, seed++);
+    for (const ModulateDesc& d : sb::test::modulate_descs(6)) modulate_forward_case<T>(t, len, 6, d, seed++, true);
+    for (const ModulateDesc& d : sb::test::modulate_descs(5)) modulate_backward_case<T>(t, len, 5, d, seed++);
   }
-  for (const ModulateDesc& d : all_descs(1)) modulate_forward_case<T>(t, {2, 1, 9}, 1, d, seed++, true);
-  for (const ModulateDesc& d : all_descs(4))
+  for (const ModulateDesc& d : sb::test::modulate_descs(1)) modulate_forward_case<T>(t, {2, 1, 9}, 1, d, seed++, true);
+  for (const ModulateDesc& d : sb::test::modulate_descs(4))
     if (d.norm != NormKind::None && !d.use_given_stats)
       modulate_forward_case<T>(t, {3, 17, 64, 1}, 4, d, seed++, false);
 }

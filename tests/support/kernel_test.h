@@ -1,5 +1,5 @@
 // Helpers for the kernel-level tests (tests/kernels): thread-count control for determinism checks, a
-// ragged segment table that owns its arrays, random vectors, bitwise comparison.
+// ragged segment table that owns its arrays, random vectors, bitwise comparison, the modulation variants.
 #pragma once
 #include <catch2/catch.hpp>
 
@@ -12,6 +12,7 @@
 #include <omp.h>
 #endif
 
+#include "kernels/modulate.h"
 #include "kernels/segments.h"
 #include "kernels/skeleton_conv.h"
 
@@ -103,6 +104,25 @@ void check_same_bits_for_1_2_3_threads(F&& run) {
       CHECK(same_bits(got[k], one[k]));
     }
   }
+}
+
+// Every modulation variant over C channels: each norm (none, instance, batch) x SPADE (1 + gamma) or FiLM
+// x computed or given statistics (given only with a norm), eps 1e-5.
+inline std::vector<kern::ModulateDesc> modulate_descs(int64_t C) {
+  std::vector<kern::ModulateDesc> v;
+  for (kern::NormKind n : {kern::NormKind::None, kern::NormKind::Instance, kern::NormKind::Batch})
+    for (bool one_plus : {true, false})
+      for (bool given : {false, true}) {
+        if (given && n == kern::NormKind::None) continue;
+        kern::ModulateDesc d;
+        d.channels = C;
+        d.norm = n;
+        d.one_plus = one_plus;
+        d.use_given_stats = given;
+        d.eps = 1e-5;
+        v.push_back(d);
+      }
+  return v;
 }
 
 }  // namespace sb::test
