@@ -344,10 +344,12 @@ void bench_layer(const LayerGeom& L, int64_t B, const Options& o, std::vector<Ro
           call = [&] { gpu::skeleton_conv_forward<float>(g, s, x.get(), w.get(), bias.get(), y.get(), true, kSlope); };
           break;
         case 1:
-          call = [&] { gpu::skeleton_conv_backward_data<float>(g, s, gy.get(), w.get(), gx.get()); };
+          call = [&] { gpu::skeleton_conv_backward_data<float>(g, s, gy.get(), nullptr, 0.f, w.get(), gx.get()); };
           break;
         case 2:
-          call = [&] { gpu::skeleton_conv_backward_weight<float>(g, s, x.get(), gy.get(), gw.get(), gb.get()); };
+          call = [&] {
+            gpu::skeleton_conv_backward_weight<float>(g, s, x.get(), gy.get(), nullptr, 0.f, gw.get(), gb.get());
+          };
           break;
         default:
           call = [&] {
@@ -367,10 +369,10 @@ void bench_layer(const LayerGeom& L, int64_t B, const Options& o, std::vector<Ro
           skeleton_conv_forward<float>(g, s, hx.data(), hw.data(), hb.data(), cy.data(), true, kSlope);
           r.err = rel_err(y.download(), cy);
         } else if (which == 1) {
-          skeleton_conv_backward_data<float>(g, s, hgy.data(), hw.data(), cgx.data());
+          skeleton_conv_backward_data<float>(g, s, hgy.data(), nullptr, 0.f, hw.data(), cgx.data());
           r.err = rel_err(gx.download(), cgx);
         } else if (which == 2) {
-          skeleton_conv_backward_weight<float>(g, s, hx.data(), hgy.data(), cgw.data(), cgb.data());
+          skeleton_conv_backward_weight<float>(g, s, hx.data(), hgy.data(), nullptr, 0.f, cgw.data(), cgb.data());
           r.err = std::max(rel_err(gw.download(), cgw), rel_err(gb.download(), cgb));
         } else {
           skeleton_conv_double_backward<float>(g, s, hx.data(), hgy.data(), hw.data(), hu.data(), kSlope, cgw.data(),

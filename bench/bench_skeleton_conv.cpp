@@ -189,9 +189,11 @@ std::vector<Row> bench_layer(const Layer& ly, const Topology& topo, int64_t T, i
       case 0:
         return [&, g] { skeleton_conv_forward<float>(g, s, x.data(), w.data(), bias.data(), y.data(), true, 0.2f); };
       case 1:
-        return [&, g] { skeleton_conv_backward_data<float>(g, s, gy.data(), w.data(), gx.data()); };
+        return [&, g] { skeleton_conv_backward_data<float>(g, s, gy.data(), nullptr, 0.f, w.data(), gx.data()); };
       case 2:
-        return [&, g] { skeleton_conv_backward_weight<float>(g, s, x.data(), gy.data(), gw.data(), gb.data()); };
+        return [&, g] {
+          skeleton_conv_backward_weight<float>(g, s, x.data(), gy.data(), nullptr, 0.f, gw.data(), gb.data());
+        };
       default:
         return [&, g] {
           skeleton_conv_double_backward<float>(g, s, x.data(), gy.data(), w.data(), u.data(), 0.2f, gw.data(),

@@ -103,10 +103,22 @@ Tensor skeleton_conv(const Tensor& x, const Tensor& w, const Tensor& b, const To
 // The same function from basic ops (reflect_pad, slice, matmul, mul by the mask): the oracle.
 Tensor skeleton_conv_composite(const Tensor& x, const Tensor& w, const Tensor& b, const Topology& topo,
                                const Segs& segs, std::optional<double> leaky_slope = std::nullopt);
-// The conv's adjoints as ops (used by its backward; each differentiable again).
+// The conv's adjoints as ops (used by its backward; each differentiable again). A ConvAct with y defined
+// makes them read gy as gy (.) leaky_mask(y, slope): the derivative of the forward's leaky epilogue, read
+// from the forward's output (piecewise constant, so y is a constant of every order).
+struct ConvAct {
+  Tensor y;  // undefined: gy as is
+  double slope = 0.0;
+  Tensor through(const Tensor& g) const;  // g (.) leaky_mask(y, slope), or g
+};
 Tensor skeleton_conv_backward_data(const Tensor& gy, const Tensor& w, const Topology& topo, const Segs& segs,
-                                   const Shape& x_shape);
-Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs);
+                                   const Shape& x_shape, const ConvAct& act = {});
+Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs,
+                                     const ConvAct& act = {});
+// The weight gradient (Cout*Cin*k, row-major) followed by the bias gradient (Cout) in one flat tensor: one
+// kernel for both.
+Tensor skeleton_conv_backward_params(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs,
+                                     const ConvAct& act = {});
 
 // ---- fused modulation (SPEC §6) ---------------------------------------------------------------------
 // out = N(h) (.) (1 + gamma) + beta (one_plus) or N(h) (.) gamma + beta (FiLM); N per desc.norm.

@@ -1,7 +1,9 @@
-// The fused skeleton convolution op and its two adjoint ops (engine/ops.h, kernels/skeleton_conv.h).
-// The three are closed under differentiation — conv' = {backward_data, backward_weight},
-// backward_data' = {conv, backward_weight}, backward_weight' = {backward_data, conv} — so gradients of
-// any order stay on the block-sparse kernels. skeleton_conv_composite is the oracle from basic ops.
+// The fused skeleton convolution op and its adjoint ops (engine/ops.h, kernels/skeleton_conv.h). They are
+// closed under differentiation — conv' = {backward_data, backward_params}, backward_data' = {conv,
+// backward_weight}, backward_weight' and backward_params' = {backward_data, conv} — so gradients of any
+// order stay on the block-sparse kernels; the adjoints read the incoming gradient through the forward's
+// leaky_relu derivative (ConvAct) and the weight kernel also sums the bias gradient, so a conv's backward
+// is three launches. skeleton_conv_composite is the oracle from basic ops.
 #include "engine/op_support.h"
 #include "kernels/skeleton_conv.h"
 
@@ -47,63 +49,103 @@ Tensor skeleton_conv(const Tensor& x, const Tensor& w, const Tensor& b, const To
      leaky_slope.has_value(), static_cast<T>(leaky_slope.value_or(1.0)));
   });
   // leaky_relu's derivative is read from the output's sign (same as the pre-activation's for slope > 0);
-  // it is piecewise constant, so a detached copy is exact for every order.
-  Tensor y_const = leaky_slope ? out.detach() : Tensor();
-  return record("skeleton_conv", out, {x, w, b},
-                [x, w, b, topo, segs, leaky_slope, y_const](const Tensor& g) -> std::vector<Tensor> {
-                  Tensor gu = leaky_slope ? mul(g, leaky_mask(y_const, *leaky_slope)) : g;
-                  Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gu, w, topo, segs, x.shape()) : Tensor();
-                  Tensor gw = w.requires_grad() ? skeleton_conv_backward_weight(x, gu, topo, segs) : Tensor();
-                  Tensor gb = b.defined() && b.requires_grad()
-                                  ? reshape(segment_channel_sum(gu, segs, false), b.shape())
-                                  : Tensor();
-                  return {gx, gw, gb};
-                });
+  // it is piecewise constant, so a detached copy is exact for every order. The adjoints read the incoming
+  // gradient through it (ConvAct), and the weight and bias gradients come from one kernel.
+  const ConvAct act = leaky_slope ? ConvAct{out.detach(), *leaky_slope} : ConvAct{};
+  return record("skeleton_conv", out, {x, w, b}, [x, w, b, topo, segs, act](const Tensor& g) -> std::vector<Tensor> {
+    Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(g, w, topo, segs, x.shape(), act) : Tensor();
+    const bool want_w = w.requires_grad(), want_b = b.defined() && b.requires_grad();
+    Tensor gw, gb;
+    if (want_w && want_b) {
+      Tensor both = skeleton_conv_backward_params(x, g, topo, segs, act);
+      const int64_t nw = w.numel();
+      gw = reshape(slice(both, 0, 0, nw), w.shape());
+      gb = reshape(slice(both, 0, nw, nw + topo->cout()), b.shape());
+    } else if (want_w) {
+      gw = skeleton_conv_backward_weight(x, g, topo, segs, act);
+    } else if (want_b) {
+      gb = reshape(segment_channel_sum(act.through(g), segs, false), b.shape());
+    }
+    return {gx, gw, gb};
+  });
 }
 
+Tensor ConvAct::through(const Tensor& g) const { return y.defined() ? mul(g, leaky_mask(y, slope)) : g; }
+
 Tensor skeleton_conv_backward_data(const Tensor& gy, const Tensor& w, const Topology& topo, const Segs& segs,
-                                   const Shape& x_shape) {
+                                   const Shape& x_shape, const ConvAct& act) {
   check_conv("skeleton_conv_backward_data", gy, w, Tensor(), topo, segs, topo ? topo->cout() : 0);
   SB_CHECK(shape_numel(x_shape) == topo->cin() * segs->total,
            "[skeleton_conv_backward_data] expected {} input elements, got {}", topo->cin() * segs->total,
            shape_str(x_shape));
+  if (act.y.defined())
+    SB_CHECK(act.y.numel() == gy.numel() && act.y.device() == gy.device() && act.y.dtype() == gy.dtype(),
+             "[skeleton_conv_backward_data] expected the activation like the gradient {}, got {}", gy.describe(),
+             act.y.describe());
   Tensor gc = gy.detach().contiguous(), wc = w.detach().contiguous();
+  Tensor ac = act.y.defined() ? act.y.detach().contiguous() : Tensor();
   Tensor out = empty(x_shape, gy.dtype(), gy.device());
   const kern::SkelConvGeom geom = topo->geom(out.device());
   dispatch_float("skeleton_conv_backward_data", gy.dtype(), [&](auto t) {
     using T = decltype(t);
     SB_KERNEL(out.device(), skeleton_conv_backward_data<T>)
-    (geom, segs->view(out.device()), gc.data<T>(), wc.data<T>(), out.data<T>());
+    (geom, segs->view(out.device()), gc.data<T>(), ac.defined() ? ac.data<T>() : nullptr, static_cast<T>(act.slope),
+     wc.data<T>(), out.data<T>());
   });
   return record("skeleton_conv_backward_data", out, {gy, w},
-                [gy, w, topo, segs](const Tensor& v) -> std::vector<Tensor> {
-                  Tensor ggy = gy.requires_grad() ? skeleton_conv(v, w, Tensor(), topo, segs) : Tensor();
-                  Tensor gw = w.requires_grad() ? skeleton_conv_backward_weight(v, gy, topo, segs) : Tensor();
+                [gy, w, topo, segs, act](const Tensor& v) -> std::vector<Tensor> {
+                  Tensor ggy = gy.requires_grad() ? act.through(skeleton_conv(v, w, Tensor(), topo, segs)) : Tensor();
+                  Tensor gw = w.requires_grad() ? skeleton_conv_backward_weight(v, gy, topo, segs, act) : Tensor();
                   return {ggy, gw};
                 });
 }
 
-Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs) {
-  SB_CHECK(topo != nullptr, "[skeleton_conv_backward_weight] expected a topology");
-  detail::check_same("skeleton_conv_backward_weight", x, gy);
-  SB_CHECK(ragged_channels("skeleton_conv_backward_weight", x, segs) == topo->cin() &&
-               ragged_channels("skeleton_conv_backward_weight", gy, segs) == topo->cout(),
-           "[skeleton_conv_backward_weight] expected {} input and {} output channels, got {} and {}", topo->cin(),
-           topo->cout(), x.describe(), gy.describe());
+namespace {
+
+// The weight gradient, and with with_bias the bias gradient after it in one flat tensor (one kernel).
+Tensor conv_param_grads(const char* op, const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs,
+                        const ConvAct& act, bool with_bias) {
+  SB_CHECK(topo != nullptr, "[{}] expected a topology", op);
+  detail::check_same(op, x, gy);
+  SB_CHECK(ragged_channels(op, x, segs) == topo->cin() && ragged_channels(op, gy, segs) == topo->cout(),
+           "[{}] expected {} input and {} output channels, got {} and {}", op, topo->cin(), topo->cout(), x.describe(),
+           gy.describe());
+  if (act.y.defined())
+    SB_CHECK(act.y.numel() == gy.numel() && act.y.device() == gy.device() && act.y.dtype() == gy.dtype(),
+             "[{}] expected the activation like the gradient {}, got {}", op, gy.describe(), act.y.describe());
   Tensor xc = x.detach().contiguous(), gc = gy.detach().contiguous();
-  Tensor out = empty({topo->cout(), topo->cin(), topo->ksize}, x.dtype(), x.device());
+  Tensor ac = act.y.defined() ? act.y.detach().contiguous() : Tensor();
+  const int64_t nw = topo->cout() * topo->cin() * topo->ksize;
+  Tensor out = with_bias ? empty({nw + topo->cout()}, x.dtype(), x.device())
+                         : empty({topo->cout(), topo->cin(), topo->ksize}, x.dtype(), x.device());
   const kern::SkelConvGeom geom = topo->geom(out.device());
-  dispatch_float("skeleton_conv_backward_weight", x.dtype(), [&](auto t) {
+  dispatch_float(op, x.dtype(), [&](auto t) {
     using T = decltype(t);
     SB_KERNEL(out.device(), skeleton_conv_backward_weight<T>)
-    (geom, segs->view(out.device()), xc.data<T>(), gc.data<T>(), out.data<T>(), nullptr);
+    (geom, segs->view(out.device()), xc.data<T>(), gc.data<T>(), ac.defined() ? ac.data<T>() : nullptr,
+     static_cast<T>(act.slope), out.data<T>(), with_bias ? out.data<T>() + nw : nullptr);
   });
-  return record("skeleton_conv_backward_weight", out, {x, gy},
-                [x, gy, topo, segs](const Tensor& V) -> std::vector<Tensor> {
-                  Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gy, V, topo, segs, x.shape()) : Tensor();
-                  Tensor ggy = gy.requires_grad() ? skeleton_conv(x, V, Tensor(), topo, segs) : Tensor();
-                  return {gx, ggy};
-                });
+  const Shape wshape{topo->cout(), topo->cin(), topo->ksize};
+  return record(
+      op, out, {x, gy}, [x, gy, topo, segs, act, with_bias, nw, wshape](const Tensor& V) -> std::vector<Tensor> {
+        Tensor Vw = with_bias ? reshape(slice(V, 0, 0, nw), wshape) : V;
+        Tensor Vb = with_bias ? slice(V, 0, nw, nw + topo->cout()) : Tensor();
+        Tensor gx = x.requires_grad() ? skeleton_conv_backward_data(gy, Vw, topo, segs, x.shape(), act) : Tensor();
+        Tensor ggy = gy.requires_grad() ? act.through(skeleton_conv(x, Vw, Vb, topo, segs)) : Tensor();
+        return {gx, ggy};
+      });
+}
+
+}  // namespace
+
+Tensor skeleton_conv_backward_weight(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs,
+                                     const ConvAct& act) {
+  return conv_param_grads("skeleton_conv_backward_weight", x, gy, topo, segs, act, false);
+}
+
+Tensor skeleton_conv_backward_params(const Tensor& x, const Tensor& gy, const Topology& topo, const Segs& segs,
+                                     const ConvAct& act) {
+  return conv_param_grads("skeleton_conv_backward_params", x, gy, topo, segs, act, true);
 }
 
 Tensor skeleton_conv_composite(const Tensor& x, const Tensor& w, const Tensor& b, const Topology& topo,

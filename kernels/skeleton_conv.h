@@ -59,6 +59,10 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
 // skeleton_conv_backward_weight: gw[o,i,k] = sum_t gy[o,t] * P(x)[i,t+k] inside the mask, exact 0 outside
 //   (overwrites gw); gb[o] = sum_t gy[o,t] when gb is non-null (overwrites gb). Deterministic
 //   tile-ordered sums over time.
+// In both, a non-null `act` makes the kernel read gy as gy (.) phi'(act), phi'(a) = 1 if a > 0 else
+//   act_slope: the leaky_relu derivative of the forward's fused epilogue, read from its output (same
+//   sign as the pre-activation for a positive slope). The product is rounded once, as mul(gy,
+//   leaky_mask(act)) would be, so the fused and the composite backward agree bit for bit.
 // skeleton_conv_double_backward: one layer of the gradient-penalty double backward (SPEC §7 step 3) in
 //   one pass:
 //     gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked)
@@ -70,9 +74,9 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
     (const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y, bool apply_act,               \
      T leaky_slope))                                                                                                   \
   X(T, FLOATS, void, skeleton_conv_backward_data, "skeleton_conv",                                                     \
-    (const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx))                                        \
+    (const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope, const T* w, T* gx))             \
   X(T, FLOATS, void, skeleton_conv_backward_weight, "skeleton_conv",                                                   \
-    (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb))                                 \
+    (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope, T* gw, T* gb))      \
   X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                                   \
     (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* w, const T* u, T leaky_slope, \
      T* gw, T* eps_out))

@@ -99,6 +99,18 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
   return dst;
 }
 
+// gy read through the fused epilogue's derivative (kernels/skeleton_conv.h): gy (.) phi'(act) into the
+// caller thread's scratch slot 3 (the passes use slots 0 to 2), or gy itself when act is null. One
+// rounding per element, the same as mul(gy, leaky_mask(act)).
+template <class T>
+const T* masked_gradient(int64_t n, const T* gy, const T* act, T slope) {
+  if (act == nullptr) return gy;
+  T* dst = scratch<T>(3, static_cast<size_t>(n));
+  parallel_for(
+      n, [&](int64_t i) { dst[i] = gy[i] * (act[i] > T(0) ? T(1) : slope); }, 4096);
+  return dst;
+}
+
 // A padded source buffer of a conv-like pass.
 template <class T>
 struct RowSource {
@@ -200,7 +212,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(1)
       SB_CONV_REST(2)
       SB_CONV_REST(3)
-      SB_CONV_REST(4) SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(4)
+      SB_CONV_REST(5) SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
@@ -633,10 +646,12 @@ void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x,
 }
 
 template <class T>
-void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
+void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope,
+                                 const T* w, T* gx) {
   check_skeleton_conv_geometry(g, s);
   if (s.total == 0) return;
   SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
+  gy = masked_gradient(g.cout() * s.total, gy, act, act_slope);
   const int64_t pad = (g.ksize - 1) / 2;
   const RowSource<T> gp{make_padded(0, g.cout(), s, 2 * pad, g.ksize, gy, false), g.cout(), 2 * pad};
   Readers rd{g.rev_ptr, g.rev_idx};
@@ -654,7 +669,8 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
 }
 
 template <class T>
-void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb) {
+void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act,
+                                   T act_slope, T* gw, T* gb) {
   check_skeleton_conv_geometry(g, s);
   SB_CHECK(gw != nullptr, "[skeleton_conv] backward_weight expected gw, got null");
   if (s.total == 0) {
@@ -663,6 +679,7 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
     return;
   }
   SB_CHECK(x && gy, "[skeleton_conv] backward_weight expected x and gy, got a null pointer");
+  gy = masked_gradient(g.cout() * s.total, gy, act, act_slope);
   const int64_t pad = (g.ksize - 1) / 2;
   const RowSource<T> xp{make_padded(0, g.cin(), s, pad, g.ksize, x, true), g.cin(), pad};
   weight_pass(g, s, xp, gy, false, gw, gb);

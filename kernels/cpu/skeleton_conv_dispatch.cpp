@@ -24,13 +24,15 @@ void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x,
 }
 
 template <class T>
-void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
-  SB_SIMD_DISPATCH(skeleton_conv_backward_data<T>(g, s, gy, w, gx));
+void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope,
+                                 const T* w, T* gx) {
+  SB_SIMD_DISPATCH(skeleton_conv_backward_data<T>(g, s, gy, act, act_slope, w, gx));
 }
 
 template <class T>
-void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb) {
-  SB_SIMD_DISPATCH(skeleton_conv_backward_weight<T>(g, s, x, gy, gw, gb));
+void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act,
+                                   T act_slope, T* gw, T* gb) {
+  SB_SIMD_DISPATCH(skeleton_conv_backward_weight<T>(g, s, x, gy, act, act_slope, gw, gb));
 }
 
 template <class T>

@@ -5,28 +5,38 @@
 // tests/parity/parity_table.cpp (tag [cuda]: float64 1e-12, float32 1e-5 relative, exact zeros
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
-// Design. Every kernel body is a __host__ __device__ function of its (block, thread) indices, so the
-// index logic can be run on a host against the CPU kernel; the __global__ wrappers only add shared
-// memory and barriers.
-// - forward: one thread per (R output channels o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where
-//   the channels per entity allow (each input value loaded once for the R rows), else 1; blockIdx.y is the
-//   row group, so a block stages the masked weights of its rows (neighbours ascending, channels, taps) in
-//   shared memory and every read of them is a broadcast. Each output is accumulated in the CPU's order:
-//   bias, neighbours ascending, channels ascending, taps ascending, whatever R is. The epilogue is
-//   identity, leaky_relu, or phi'(u) (double backward).
-// - backward_data: a gather, one thread per (input channels i0 .. i0 + R - 1 of one entity, frame s), R as
-//   in the forward; blockIdx.y is the row group, staging the weights of its columns over the output entities
-//   that read the entity (d_rev_ptr/d_rev_idx, ascending).
+// Design.
+// - forward and backward_data, tiled (entities of at most 32 rows, taps 1, 3 or 5: every layer of the
+//   model): a block computes one entity's rows for 32 consecutive frames (lane = frame, 4 warps taking
+//   rows rg, rg + 4, ...). The reduction runs over q rows (forward: neighbours x their channels; data
+//   gradient: readers x their output channels, both ascending) in chunks of 16: a chunk stages its source
+//   values at every tap of the tile's frames (reflected for the forward; zero outside the segment for the
+//   data gradient, whose reflect fold terms z(-s), z(2L-2-s) boundary lanes add from global memory) and
+//   the matching weights in shared memory, so the inner loop reads shared memory only, the weights as a
+//   broadcast. Entities of 1-3 rows split q over the warps of a row and add the partials in warp order;
+//   otherwise every output sums in the CPU's order (bias, q ascending, taps ascending).
+// - forward and backward_data, by rows (the rest): every kernel body is a __host__ __device__ function of
+//   its (block, thread) indices, so its index logic can run on a host. One thread per (R output channels
+//   o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where the channels per entity allow (each input
+//   value loaded once for the R rows), else 1; blockIdx.y is the row group, so a block stages the masked
+//   weights of its rows (neighbours ascending, channels, taps) in shared memory and every read of them is
+//   a broadcast. Each output is accumulated in the CPU's order: bias, neighbours ascending, channels
+//   ascending, taps ascending, whatever R is. The epilogue is identity, leaky_relu, or phi'(u) (double
+//   backward). The data gradient is a gather, one thread per (input channels i0 .. i0 + R - 1 of one
+//   entity, frame s), R as in the forward, staging the weights of its columns over the output entities
+//   that read the entity (d_rev_ptr/d_rev_idx, ascending):
 //   gx[i,s] = z(s) + z(-s) (1 <= s <= pad) + z(2L-2-s) (L-1-pad <= s <= L-2), with
 //   z(q) = sum_{o reads entity(i)} sum_m w[o,i,m] gy[o, q+pad-m] on the padded frame grid, i.e. the
 //   padded positions whose reflect source is s (the CPU's order: readers, channels, flipped taps).
+// - The adjoints read gy through the forward's leaky derivative when given `act` (one rounding, as the
+//   composite product), so a layer's backward needs no mask or product kernels.
 // - backward_weight: one warp per masked pair (o, i) (units enumerate nbr_idx entries x cout_per x
 //   cin_per), its 32 lanes each summing frames lane, lane + 32, ... of every segment in order, then a
 //   fixed shuffle tree, for taps in groups of up to 5; extra units compute gb. (A block per pair with a
 //   128-wide shared-memory tree spent most of its time in barriers: a pair sums only a few hundred frames.)
-//   A second, elementwise kernel writes the exact zeros outside the mask. No atomics: each gw/gb entry
-//   has exactly one writer and a fixed summation order, so a call repeats its bits.
-// - double_backward: the weight kernel in accumulate mode (no zero pass, no gb), then the forward kernel
+//   The blocks after the units write the exact zeros outside the mask, in the same launch. No atomics:
+//   each gw/gb entry has exactly one writer and a fixed summation order, so a call repeats its bits.
+// - double_backward: the weight kernel in accumulate mode (no zeros, no gb), then the forward kernel
 //   without bias and with the phi'(u) epilogue for eps_out.
 // Host-side checks: the CPU kernels' check_skeleton_conv_geometry (host arrays) plus the device copies.
 #include <cuda_runtime.h>
@@ -34,6 +44,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 
 #include "base/check.h"
 #include "kernels/cuda/common.cuh"
@@ -117,6 +128,8 @@ struct ConvArgs {
   T slope;
   int64_t rows;   // output rows: Cout (forward) or Cin (data gradient)
   int64_t stage;  // weights staged per row in shared memory (0: read from global memory)
+  const T* act;   // data gradient: gy is read as gy (.) phi'(act) when non-null (kernels/skeleton_conv.h)
+  T act_slope;
 };
 
 template <class T>
@@ -130,7 +143,17 @@ struct WeightArgs {
   bool accumulate;
   int64_t npairs;  // masked (o, i) pairs = nbr_ptr[eo] * cpo * cpi
   int64_t nunits;  // npairs + (gb ? Cout : 0)
+  const T* act;    // gy is read as gy (.) phi'(act) when non-null
+  T act_slope;
+  int64_t unit_blocks;  // blocks of the pair/bias units; the blocks after them write the zeros outside the mask
 };
+
+// Element k of a gradient read through the fused epilogue's derivative: g[k] (.) phi'(act[k]) when act is
+// non-null (one rounding, as mul(g, leaky_mask(act))), else g[k].
+template <class T>
+SC_HD T masked_at(const T* g, const T* act, int64_t k, T slope) {
+  return act ? g[k] * (act[k] > T(0) ? T(1) : slope) : g[k];
+}
 
 // ---- forward --------------------------------------------------------------------------------------------
 
@@ -261,17 +284,18 @@ SC_HD T bwd_z(const ConvArgs<T>& a, int64_t i, const T* gyk, int64_t L, int64_t 
     for (int64_t r = 0; r < g.cpo; ++r) {
       const T* wr = we + r * rstride;
       const T* gr = gyk + (e * g.cpo + r) * L;
+      const T* ar = a.act ? a.act + (gr - a.src) : nullptr;
       bool done = false;
       if constexpr (KS > 0) {
         if (inside) {
           SC_UNROLL
-          for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * gr[t0 + m];
+          for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * masked_at(gr, ar, t0 + m, a.act_slope);
           done = true;
         }
       }
       if (!done)
         for (int64_t m = 0; m < K; ++m)
-          if (t0 + m >= 0 && t0 + m < L) acc = acc + wr[K - 1 - m] * gr[t0 + m];
+          if (t0 + m >= 0 && t0 + m < L) acc = acc + wr[K - 1 - m] * masked_at(gr, ar, t0 + m, a.act_slope);
     }
   }
   return acc;
@@ -305,9 +329,10 @@ SC_HD void bwd_z_rows(const ConvArgs<T>& a, int64_t i0, const T* gyk, int64_t L,
     const int64_t e = g.rev_idx[rl];
     for (int64_t r = 0; r < g.cpo; ++r) {
       const T* gr = gyk + (e * g.cpo + r) * L;
+      const T* ar = a.act ? a.act + (gr - a.src) : nullptr;
       T gv[KS];
       SC_UNROLL
-      for (int m = 0; m < KS; ++m) gv[m] = valid[m] ? gr[t0 + m] : T(0);
+      for (int m = 0; m < KS; ++m) gv[m] = valid[m] ? masked_at(gr, ar, t0 + m, a.act_slope) : T(0);
       SC_UNROLL
       for (int rr = 0; rr < R; ++rr) {
         const T* wr = sw ? sw + rr * a.stage + ((rl - r0) * g.cpo + r) * KS
@@ -364,9 +389,10 @@ SC_HD void weight_partial(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t 
   for (int64_t k = 0; k < a.s.count; ++k) {
     const int64_t L = a.s.len[k], st = a.s.start[k];
     const T* gr = a.gy + g.cout * st + o * L;
+    const T* ar = a.act ? a.act + g.cout * st + o * L : nullptr;
     const T* xr = a.x + g.cin * st + i * L;
     for (int64_t t = tid; t < L; t += nth) {
-      const T gv = gr[t];
+      const T gv = masked_at(gr, ar, t, a.act_slope);
       SC_UNROLL
       for (int mm = 0; mm < G; ++mm)
         if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect_index(t + m0 + mm - g.pad, L)];
@@ -381,7 +407,8 @@ SC_HD T bias_partial(const WeightArgs<T>& a, int64_t o, int64_t tid, int64_t nth
   for (int64_t k = 0; k < a.s.count; ++k) {
     const int64_t L = a.s.len[k];
     const T* gr = a.gy + a.g.cout * a.s.start[k] + o * L;
-    for (int64_t t = tid; t < L; t += nth) acc = acc + gr[t];
+    const T* ar = a.act ? a.act + a.g.cout * a.s.start[k] + o * L : nullptr;
+    for (int64_t t = tid; t < L; t += nth) acc = acc + masked_at(gr, ar, t, a.act_slope);
   }
   return acc;
 }
@@ -398,6 +425,191 @@ SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
   const Geo& g = a.g;
   const int64_t oi = idx / g.K, o = oi / g.cin, i = oi % g.cin;
   if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
+}
+
+// ---- tiled forward and data gradient ---------------------------------------------------------------
+
+// The tiled kernels: a block computes one entity's rows (cpo output channels, forward; cpi input channels,
+// data gradient) for a tile of kTileFrames consecutive frames of the flat frame axis. The reduction runs
+// over "q rows" (forward: the entity's neighbours x their channels, ascending; data gradient: its readers
+// x their output channels, ascending) in chunks of kChunkRows: each chunk stages the source values of its
+// q rows at every tap of the tile's frames (reflected, forward; zero outside the segment, data gradient)
+// and the matching weights in shared memory, so the inner loop reads shared memory only (a broadcast for
+// the weights) with 32-bit indices. Lane = frame; warp rg of the block takes rows rg, rg + 4, ... (up to
+// kTileRows each). Where an entity has fewer than 4 rows, the warps of one row split the q rows
+// (q % ways) and add their partials in way order at the end; with one way (4 or more rows) each output
+// sums bias, q ascending, taps ascending: the CPU's order.
+constexpr int kTileFrames = 32;  // frames per tile: one warp's lanes
+constexpr int kTileWarps = 4;    // warps (row groups) per block
+constexpr int kTileRows = 8;     // rows per thread at most: the tiled kernels take entities of <= 32 rows
+constexpr int kChunkRows = 16;   // q rows staged per pass (a multiple of every `ways`)
+
+struct TilePlan {
+  int rows;  // rows of one entity (cpo forward, cpi data gradient)
+  int ways;  // warps sharing one row's reduction: 4 / rows for rows < 4, else 1
+  int sets;  // row sets: kTileWarps / ways
+};
+
+SC_HD TilePlan tile_plan(int64_t rows) {
+  TilePlan p;
+  p.rows = static_cast<int>(rows);
+  p.ways = rows >= kTileWarps ? 1 : kTileWarps / static_cast<int>(rows);
+  p.sets = kTileWarps / p.ways;
+  return p;
+}
+
+// Shared memory of one tiled block: staged sources, staged weights (rows x chunk x taps), partials.
+template <class T>
+size_t tiled_smem_bytes(int64_t rows, int64_t K) {
+  return sizeof(T) *
+         static_cast<size_t>(kChunkRows * K * kTileFrames + rows * kChunkRows * K + kTileWarps * kTileFrames);
+}
+
+// forward = true: y rows of output entity e; false: gx rows of input entity e.
+template <class T, int KS, bool Fwd>
+__global__ void __launch_bounds__(kTileWarps* kTileFrames) conv_tiled_kernel(ConvArgs<T> a) {
+  extern __shared__ __align__(16) unsigned char sc_smem[];
+  const Geo& g = a.g;
+  const TilePlan plan = tile_plan(Fwd ? g.cpo : g.cpi);
+  T* xs = reinterpret_cast<T*>(sc_smem);       // [kChunkRows][KS][kTileFrames]
+  T* ws = xs + kChunkRows * KS * kTileFrames;  // [rows][kChunkRows][KS]
+  T* part = ws + plan.rows * kChunkRows * KS;  // [kTileWarps][kTileFrames]
+  const int lane = threadIdx.x % kTileFrames, rg = threadIdx.x / kTileFrames;
+  const int way = rg % plan.ways, set = rg / plan.ways;
+  const int64_t per_q = Fwd ? g.cpi : g.cpo;  // channels of one neighbour (reader) entity
+  const int64_t ntiles = (a.s.total + kTileFrames - 1) / kTileFrames;
+  const int64_t nent = Fwd ? g.eo : g.ei;
+  for (int64_t e = blockIdx.y; e < nent; e += gridDim.y) {
+    const int32_t* lst = Fwd ? g.nbr_idx : g.rev_idx;
+    const int64_t l0 = Fwd ? g.nbr_ptr[e] : g.rev_ptr[e], l1 = Fwd ? g.nbr_ptr[e + 1] : g.rev_ptr[e + 1];
+    const int64_t nq = (l1 - l0) * per_q;
+    for (int64_t tile = blockIdx.x; tile < ntiles; tile += gridDim.x) {
+      // This lane's frame and its segment.
+      const int64_t f = tile * kTileFrames + lane;
+      const bool live = f < a.s.total;
+      int64_t st = 0, L = 1, t = 0;
+      if (live) {
+        const int64_t k = segment_of(a.s.start, a.s.count, f);
+        st = a.s.start[k];
+        L = a.s.len[k];
+        t = f - st;
+      }
+      int32_t src[KS];  // forward: reflected source frame of each tap; data gradient: frame or -1 outside
+      SC_UNROLL
+      for (int m = 0; m < KS; ++m) {
+        const int64_t q = t + m - g.pad;
+        src[m] = Fwd ? static_cast<int32_t>(reflect_index(q, L)) : (q >= 0 && q < L ? static_cast<int32_t>(q) : -1);
+      }
+      T acc[kTileRows], fold1[kTileRows], fold2[kTileRows];
+      SC_UNROLL
+      for (int r = 0; r < kTileRows; ++r) {
+        acc[r] = T(0);
+        fold1[r] = T(0);
+        fold2[r] = T(0);
+        const int64_t row = set + static_cast<int64_t>(r) * plan.sets;
+        if (Fwd && a.b && way == 0 && row < plan.rows) acc[r] = a.b[e * g.cpo + row];
+      }
+      // Data gradient: the padded positions -t and 2L-2-t whose reflect source is t (SPEC's adjoint).
+      const bool has_fold1 = !Fwd && live && t >= 1 && t <= g.pad;
+      const bool has_fold2 = !Fwd && live && t >= L - 1 - g.pad && t <= L - 2;
+      const T* src_base = a.src + (Fwd ? g.cin : g.cout) * st;
+      for (int64_t q0 = 0; q0 < nq; q0 += kChunkRows) {
+        const int nc = static_cast<int>(nq - q0 < kChunkRows ? nq - q0 : kChunkRows);
+        __syncthreads();  // the previous chunk's readers are done
+        for (int ql = rg; ql < nc; ql += kTileWarps) {
+          const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
+          const T* sr = src_base + srow * L;
+          const T* ar = !Fwd && a.act ? a.act + (sr - a.src) : nullptr;
+          SC_UNROLL
+          for (int m = 0; m < KS; ++m)
+            xs[(ql * KS + m) * kTileFrames + lane] =
+                live && src[m] >= 0 ? masked_at(sr, ar, src[m], a.act_slope) : T(0);
+        }
+        for (int idx = threadIdx.x; idx < plan.rows * nc * KS; idx += kTileWarps * kTileFrames) {
+          const int row = idx / (nc * KS), rem = idx % (nc * KS), ql = rem / KS, m = rem % KS;
+          const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
+          // forward: w[o, srow, m]; data gradient: w[srow (an output row), i, K-1-m] (the flipped taps).
+          ws[(row * kChunkRows + ql) * KS + m] = Fwd ? a.w[((e * g.cpo + row) * g.cin + srow) * KS + m]
+                                                     : a.w[(srow * g.cin + e * g.cpi + row) * KS + KS - 1 - m];
+        }
+        __syncthreads();
+        for (int ql = way; ql < nc; ql += plan.ways) {
+          T xv[KS];
+          SC_UNROLL
+          for (int m = 0; m < KS; ++m) xv[m] = xs[(ql * KS + m) * kTileFrames + lane];
+          SC_UNROLL
+          for (int r = 0; r < kTileRows; ++r) {
+            const int row = set + r * plan.sets;
+            if (row < plan.rows) {
+              const T* wr = ws + (row * kChunkRows + ql) * KS;
+              SC_UNROLL
+              for (int m = 0; m < KS; ++m)
+                if (Fwd || src[m] >= 0) acc[r] = acc[r] + wr[m] * xv[m];
+            }
+          }
+          if (has_fold1 || has_fold2) {  // boundary frames of the data gradient: read gy directly
+            const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
+            const T* gr = src_base + srow * L;
+            const T* ar = a.act ? a.act + (gr - a.src) : nullptr;
+            SC_UNROLL
+            for (int r = 0; r < kTileRows; ++r) {
+              const int row = set + r * plan.sets;
+              if (row < plan.rows) {
+                const T* wr = ws + (row * kChunkRows + ql) * KS;
+                SC_UNROLL
+                for (int m = 0; m < KS; ++m) {
+                  const int64_t p1 = -t - g.pad + m, p2 = 2 * L - 2 - t - g.pad + m;
+                  if (has_fold1 && p1 >= 0 && p1 < L) fold1[r] = fold1[r] + wr[m] * masked_at(gr, ar, p1, a.act_slope);
+                  if (has_fold2 && p2 >= 0 && p2 < L) fold2[r] = fold2[r] + wr[m] * masked_at(gr, ar, p2, a.act_slope);
+                }
+              }
+            }
+          }
+        }
+      }
+      // The data gradient's value: z(t) + z(-t) + z(2L-2-t), in bwd_point's order.
+      if (!Fwd) {
+        SC_UNROLL
+        for (int r = 0; r < kTileRows; ++r) {
+          if (has_fold1) acc[r] = acc[r] + fold1[r];
+          if (has_fold2) acc[r] = acc[r] + fold2[r];
+        }
+      }
+      // Ways > 1 (entities of 1-3 rows: one row per thread): add the other ways' partials in way order.
+      if (plan.ways > 1) {
+        __syncthreads();
+        part[rg * kTileFrames + lane] = acc[0];
+        __syncthreads();
+        if (way == 0)
+          for (int w2 = 1; w2 < plan.ways; ++w2) acc[0] = acc[0] + part[(rg + w2) * kTileFrames + lane];
+      }
+      if (live && way == 0) {
+        SC_UNROLL
+        for (int r = 0; r < kTileRows; ++r) {
+          const int64_t row = set + static_cast<int64_t>(r) * plan.sets;
+          if (row < plan.rows) {
+            const int64_t out = (Fwd ? g.cout : g.cin) * st + (e * plan.rows + row) * L + t;
+            T v = acc[r];
+            if (a.epi == kLeaky)
+              v = v > T(0) ? v : a.slope * v;
+            else if (a.epi == kLeakyDerivative)
+              v = a.u[out] > T(0) ? v : a.slope * v;
+            a.dst[out] = v;
+          }
+        }
+      }
+    }
+  }
+}
+
+// Whether the tiled kernels take this launch: taps 1, 3 or 5 and at most 32 rows per entity (SKELBLEND_CONV_TILED=0
+// forces the row kernels below, for A/B timing in bench/).
+inline bool use_tiled(int64_t K, int64_t rows_per_entity) {
+  static const bool off = [] {
+    const char* v = std::getenv("SKELBLEND_CONV_TILED");
+    return v && v[0] == '0';
+  }();
+  return !off && (K == 1 || K == 3 || K == 5) && rows_per_entity >= 1 && rows_per_entity <= kTileWarps * kTileRows;
 }
 
 // ---- __global__ wrappers -----------------------------------------------------------------------------
@@ -450,10 +662,18 @@ __global__ void bwd_kernel(ConvArgs<T> a) {
 // the same bits on every call. G taps per pass (G = ksize for 1, 3, 5; kTapGroup otherwise).
 template <class T, int G>
 __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
+  if (static_cast<int64_t>(blockIdx.x) >= a.unit_blocks) {
+    // The blocks after the units: +0 outside the mask (unless accumulating), one launch for the whole gradient.
+    const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
+    for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
+         idx += nb * blockDim.x)
+      weight_zero_point(a, idx);
+    return;
+  }
   const int lane = threadIdx.x % kWarp;
   const int64_t warps_per_block = kWThreads / kWarp;
   const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
-  for (int64_t u = first; u < a.nunits; u += static_cast<int64_t>(gridDim.x) * warps_per_block) {
+  for (int64_t u = first; u < a.nunits; u += a.unit_blocks * warps_per_block) {
     if (u < a.npairs) {
       int64_t o = 0, i = 0;
       weight_pair(a.g, u, &o, &i);
@@ -474,13 +694,6 @@ __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
       if (lane == 0) a.gb[o] = v;
     }
   }
-}
-
-template <class T>
-__global__ void weight_zero_kernel(WeightArgs<T> a, int64_t n) {
-  for (int64_t idx = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; idx < n;
-       idx += static_cast<int64_t>(gridDim.x) * blockDim.x)
-    weight_zero_point(a, idx);
 }
 
 // ---- host side: checks, arguments, launches ----------------------------------------------------------
@@ -533,8 +746,30 @@ int rows_per_thread(const ConvArgs<T>& a, bool forward) {
   return 1;
 }
 
+template <class T, int KS>
+void launch_tiled(const ConvArgs<T>& a, bool forward) {
+  const int64_t rows = forward ? a.g.cpo : a.g.cpi, nent = forward ? a.g.eo : a.g.ei;
+  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kTileFrames - 1) / kTileFrames, kMaxGridX)),
+                  static_cast<unsigned>(std::min<int64_t>(nent, kMaxGridY)));
+  const size_t smem = tiled_smem_bytes<T>(rows, KS);
+  if (forward)
+    conv_tiled_kernel<T, KS, true><<<grid, kTileWarps * kTileFrames, smem>>>(a);
+  else
+    conv_tiled_kernel<T, KS, false><<<grid, kTileWarps * kTileFrames, smem>>>(a);
+}
+
 template <class T>
 void launch_conv(const ConvArgs<T>& a, bool forward) {
+  if (use_tiled(a.g.K, forward ? a.g.cpo : a.g.cpi) && (forward ? a.g.eo : a.g.ei) > 0) {
+    if (a.g.K == 1)
+      launch_tiled<T, 1>(a, forward);
+    else if (a.g.K == 3)
+      launch_tiled<T, 3>(a, forward);
+    else
+      launch_tiled<T, 5>(a, forward);
+    SB_CUDA_LAUNCH(forward ? "skeleton_conv_forward" : "skeleton_conv_backward_data");
+    return;
+  }
   const int R = rows_per_thread(a, forward);
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
@@ -582,50 +817,50 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
 template <class T>
 ConvArgs<T> forward_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, const T* u, T* y,
                          int epi, T slope) {
-  return ConvArgs<T>{device_geo(g), device_seg(s), x, w, b, u, y, epi, slope, g.cout(), stage_elems<T>(g, true)};
+  return ConvArgs<T>{device_geo(g), device_seg(s),           x,       w,   b, u, y, epi, slope,
+                     g.cout(),      stage_elems<T>(g, true), nullptr, T(0)};
 }
 
 template <class T>
-ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
-  return ConvArgs<T>{device_geo(g), device_seg(s),           gy, w, nullptr, nullptr, gx, kIdentity, T(0),
-                     g.cin(),       stage_elems<T>(g, false)};
+ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope, const T* w,
+                      T* gx) {
+  return ConvArgs<T>{
+      device_geo(g), device_seg(s), gy, w, nullptr, nullptr, gx, kIdentity, T(0), g.cin(), stage_elems<T>(g, false),
+      act,           act_slope};
 }
 
 template <class T>
-WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb,
-                          bool accumulate) {
+WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope,
+                          T* gw, T* gb, bool accumulate) {
   const int64_t npairs = static_cast<int64_t>(g.nbr_ptr[g.entities_out]) * g.cout_per * g.cin_per;
-  return WeightArgs<T>{device_geo(g), device_seg(s), x, gy, gw, gb, accumulate, npairs, npairs + (gb ? g.cout() : 0)};
+  return WeightArgs<T>{device_geo(g), device_seg(s), x, gy, gw, gb, accumulate, npairs, npairs + (gb ? g.cout() : 0),
+                       act,           act_slope,     0};
 }
 
-// The pair (and bias) blocks, then, unless accumulating, the zeros outside the mask.
+// One launch: the pair (and bias) blocks, then, unless accumulating, the blocks of zeros outside the mask.
 template <class T>
-void launch_weight(const WeightArgs<T>& a) {
-  if (a.nunits > 0) {
-    const int64_t units_per_block = kWThreads / kWarp;
-    const unsigned grid =
-        static_cast<unsigned>(std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX));
-    switch (a.g.K) {
-      case 1:
-        weight_kernel<T, 1><<<grid, kWThreads>>>(a);
-        break;
-      case 3:
-        weight_kernel<T, 3><<<grid, kWThreads>>>(a);
-        break;
-      case 5:
-        weight_kernel<T, 5><<<grid, kWThreads>>>(a);
-        break;
-      default:
-        weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a);
-        break;
-    }
-    SB_CUDA_LAUNCH("skeleton_conv_backward_weight");
+void launch_weight(WeightArgs<T> a) {
+  const int64_t units_per_block = kWThreads / kWarp;
+  a.unit_blocks = std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX / 2);
+  const int64_t zero_blocks =
+      a.accumulate ? 0 : std::min<int64_t>((a.g.cout * a.g.cin * a.g.K + kWThreads - 1) / kWThreads, kMaxGridX / 2);
+  const unsigned grid = static_cast<unsigned>(a.unit_blocks + zero_blocks);
+  if (grid == 0) return;
+  switch (a.g.K) {
+    case 1:
+      weight_kernel<T, 1><<<grid, kWThreads>>>(a);
+      break;
+    case 3:
+      weight_kernel<T, 3><<<grid, kWThreads>>>(a);
+      break;
+    case 5:
+      weight_kernel<T, 5><<<grid, kWThreads>>>(a);
+      break;
+    default:
+      weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a);
+      break;
   }
-  if (!a.accumulate) {
-    const int64_t n = a.g.cout * a.g.cin * a.g.K;
-    weight_zero_kernel<T><<<blocks_for(n), kThreads>>>(a, n);
-    SB_CUDA_LAUNCH("skeleton_conv_weight_zero");
-  }
+  SB_CUDA_LAUNCH("skeleton_conv_backward_weight");
 }
 
 }  // namespace
@@ -642,20 +877,22 @@ void skeleton_conv_forward(const SkelConvGeom& g, const Segments& s, const T* x,
 }
 
 template <class T>
-void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* w, T* gx) {
+void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope,
+                                 const T* w, T* gx) {
   check_geometry(g, s, true);
   if (s.total == 0) return;
   SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
-  launch_conv(data_args<T>(g, s, gy, w, gx), false);
+  launch_conv(data_args<T>(g, s, gy, act, act_slope, w, gx), false);
 }
 
 template <class T>
-void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, T* gw, T* gb) {
+void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act,
+                                   T act_slope, T* gw, T* gb) {
   check_geometry(g, s, false);
   SB_CHECK(gw != nullptr, "[skeleton_conv] backward_weight expected gw, got null");
   SB_CHECK(s.total == 0 || (x && gy), "[skeleton_conv] backward_weight expected x and gy, got a null pointer");
   // With no frames the pair and bias blocks sum nothing and write zeros, as the CPU kernel does.
-  launch_weight(weight_args<T>(g, s, x, gy, gw, gb, false));
+  launch_weight(weight_args<T>(g, s, x, gy, act, act_slope, gw, gb, false));
 }
 
 template <class T>
@@ -665,7 +902,8 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   if (s.total == 0) return;
   SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
-  launch_weight(weight_args<T>(g, s, eps_in, delta, gw, static_cast<T*>(nullptr), true));
+  launch_weight(
+      weight_args<T>(g, s, eps_in, delta, static_cast<const T*>(nullptr), T(0), gw, static_cast<T*>(nullptr), true));
   if (eps_out) launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 

@@ -80,7 +80,7 @@ TEST_CASE("cuda skeleton_conv: host-side checks reject missing device lists, a b
   auto message_of = [&](const SkelConvGeom& g, const Segments& s, bool data) {
     try {
       if (data)
-        gpu::skeleton_conv_backward_data<double>(g, s, y.get(), w.get(), x.get());
+        gpu::skeleton_conv_backward_data<double>(g, s, y.get(), nullptr, 0.0, w.get(), x.get());
       else
         gpu::skeleton_conv_forward<double>(g, s, x.get(), w.get(), nullptr, y.get(), false, 0.2);
     } catch (const sb::Error& e) {

@@ -120,3 +120,50 @@ TEST_CASE("skeleton_conv: second order of the critic's final dense conv", "[grad
   };
   check_second_order(f, {conv_input(head, s, 1), conv_weight(head, 2), random_tensor({1}, 3)});
 }
+
+TEST_CASE("skeleton_conv adjoints through the leaky derivative: same bits as the composite product", "[ops]") {
+  Topology t = tiny_topology(3, 2);
+  Segs s = make_segments({3, 9, 4});
+  Shape xs{t->cin() * s->total};
+  Tensor g = random_tensor({t->cout() * s->total}, 1), w = conv_weight(t, 2), x = conv_input(t, s, 3);
+  Tensor y = random_tensor({t->cout() * s->total}, 4);
+  y.data<double>()[5] = 0.0;  // phi'(0) is the slope
+  const ops::ConvAct act{y, 0.2};
+  Tensor gm = ops::mul(g, ops::leaky_mask(y, 0.2));
+  CHECK(same_bits(ops::skeleton_conv_backward_data(g, w, t, s, xs, act),
+                  ops::skeleton_conv_backward_data(gm, w, t, s, xs)));
+  CHECK(
+      same_bits(ops::skeleton_conv_backward_weight(x, g, t, s, act), ops::skeleton_conv_backward_weight(x, gm, t, s)));
+  // backward_params: the weight gradient, then the bias gradient (the per-channel sums of gy through phi').
+  Tensor both = ops::skeleton_conv_backward_params(x, g, t, s, act);
+  const int64_t nw = t->cout() * t->cin() * t->ksize;
+  REQUIRE(both.numel() == nw + t->cout());
+  CHECK(same_bits(ops::reshape(ops::slice(both, 0, 0, nw), {t->cout(), t->cin(), t->ksize}),
+                  ops::skeleton_conv_backward_weight(x, gm, t, s)));
+  CHECK_THAT(ops::slice(both, 0, nw, nw + t->cout()).to_vector(),
+             AllClose(ops::segment_channel_sum(gm, s, false), 1e-13, 1e-13));
+}
+
+TEST_CASE("skeleton_conv adjoints through the leaky derivative and backward_params: gradchecks", "[gradcheck]") {
+  Topology t = tiny_topology(2, 1);
+  Segs s = make_segments({3, 6});
+  Shape xs{t->cin() * s->total};
+  Tensor y = random_tensor({t->cout() * s->total}, 7);
+  const ops::ConvAct act{y, 0.2};
+  check_gradients([t, s, xs, act](auto& v) { return ops::skeleton_conv_backward_data(v[0], v[1], t, s, xs, act); },
+                  {random_tensor({t->cout() * s->total}, 1), conv_weight(t, 2)});
+  for (const ops::ConvAct& a : {ops::ConvAct{}, act}) {
+    check_gradients([t, s, a](auto& v) { return ops::skeleton_conv_backward_weight(v[0], v[1], t, s, a); },
+                    {conv_input(t, s, 3), random_tensor({t->cout() * s->total}, 4)});
+    check_gradients([t, s, a](auto& v) { return ops::skeleton_conv_backward_params(v[0], v[1], t, s, a); },
+                    {conv_input(t, s, 5), random_tensor({t->cout() * s->total}, 6)});
+  }
+}
+
+TEST_CASE("skeleton_conv: second order with bias and the leaky epilogue (backward_params differentiated)",
+          "[gradgrad]") {
+  Topology t = tiny_topology(1, 2);
+  Segs s = make_segments({3, 4});
+  auto f = [t, s](auto& v) { return ops::square(ops::skeleton_conv(v[0], v[1], v[2], t, s, 0.2)); };
+  check_second_order(f, {conv_input(t, s, 1), conv_weight(t, 2), random_tensor({t->cout()}, 3)});
+}

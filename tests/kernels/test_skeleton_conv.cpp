@@ -274,7 +274,7 @@ void check_backward_data(const Problem& p) {
   const auto ref = conv_data_grad_naive(p, gy, w);
   const auto gyt = cast<T>(gy), wt = cast<T>(w);
   std::vector<T> gx(ref.size(), T(123));  // overwritten, not accumulated
-  skeleton_conv_backward_data<T>(p.geom(), p.segs(), gyt.data(), wt.data(), gx.data());
+  skeleton_conv_backward_data<T>(p.geom(), p.segs(), gyt.data(), nullptr, T(0), wt.data(), gx.data());
   CHECK(rel_error(gx, ref) < tolerance<T>());
 }
 
@@ -286,12 +286,12 @@ void check_backward_weight(const Problem& p) {
   conv_weight_grad_naive(p, x, gy, &rgw, &rgb);
   const auto xt = cast<T>(x), gyt = cast<T>(gy);
   std::vector<T> gw(rgw.size(), T(-5)), gb(rgb.size(), T(9));  // garbage: both are overwritten
-  skeleton_conv_backward_weight<T>(p.geom(), p.segs(), xt.data(), gyt.data(), gw.data(), gb.data());
+  skeleton_conv_backward_weight<T>(p.geom(), p.segs(), xt.data(), gyt.data(), nullptr, T(0), gw.data(), gb.data());
   CHECK(rel_error(gw, rgw) < tolerance<T>());
   CHECK(rel_error(gb, rgb) < tolerance<T>());
   CHECK(masked_entries_zero(p, gw));
   std::vector<T> gw2(rgw.size(), T(-5));
-  skeleton_conv_backward_weight<T>(p.geom(), p.segs(), xt.data(), gyt.data(), gw2.data(), nullptr);
+  skeleton_conv_backward_weight<T>(p.geom(), p.segs(), xt.data(), gyt.data(), nullptr, T(0), gw2.data(), nullptr);
   CHECK(same_bits(gw, gw2));
 }
 
@@ -382,7 +382,7 @@ TEST_CASE("skeleton_conv_backward_data: length-3 segments fold both pads onto th
     gy[t] = 1.0;
     const auto ref = conv_data_grad_naive(p, gy, w);
     std::vector<double> gx(3, -1.0);
-    skeleton_conv_backward_data<double>(p.geom(), p.segs(), gy.data(), w.data(), gx.data());
+    skeleton_conv_backward_data<double>(p.geom(), p.segs(), gy.data(), nullptr, 0.0, w.data(), gx.data());
     INFO("one-hot at frame " << t);
     for (int n = 0; n < 3; ++n) CHECK(gx[n] == ref[n]);
   }
@@ -410,8 +410,9 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
           std::vector<float>(p.len.size()),
           std::vector<float>(ny)};
     skeleton_conv_forward<float>(p.geom(), p.segs(), x.data(), w.data(), b.data(), o.y.data(), true, 0.2f);
-    skeleton_conv_backward_data<float>(p.geom(), p.segs(), gy.data(), w.data(), o.gx.data());
-    skeleton_conv_backward_weight<float>(p.geom(), p.segs(), x.data(), gy.data(), o.gw.data(), o.gb.data());
+    skeleton_conv_backward_data<float>(p.geom(), p.segs(), gy.data(), nullptr, 0.f, w.data(), o.gx.data());
+    skeleton_conv_backward_weight<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, 0.f, o.gw.data(),
+                                         o.gb.data());
     skeleton_conv_double_backward<float>(p.geom(), p.segs(), x.data(), gy.data(), w.data(), u.data(), 0.2f,
                                          o.gw2.data(), o.eps.data());
     gradient_penalty_seed<float>(p.cout(), p.segs(), gy.data(), coef.data(), o.pen.data(), o.seed.data());

@@ -726,7 +726,21 @@ std::vector<Topology> conv_topologies() {
       make_topology("dense 1x1 k5", 1, 6, 13, 5, {{0}}),
       make_topology("critic head 261 to 1", 1, 1, 261, 5, {{0}}),
       make_topology("mixamo29 9x9 k5", 29, 9, 9, 5, mixamo29()),
+      // Rows per entity 2 and 3 (the tiled kernels' split reductions), and 33 (past the tiled kernels: the
+      // row kernels) in one direction with 2 in the other.
+      make_topology("sparse7 2x3 k5", 8, 2, 3, 5, sparse7()),
+      make_topology("sparse7 3x2 k3", 8, 3, 2, 3, sparse7()),
+      make_topology("dense 33x2 k5", 1, 33, 2, 5, {{0}}),
   };
+}
+
+// A leaky layer's output for the adjoints' act argument: non-zero values of both signs with every 7th an
+// exact 0 (phi'(0) is the slope: only a positive value is active).
+template <class T>
+std::vector<T> activation(size_t n, unsigned seed) {
+  std::vector<T> a = nonzero<T>(n, seed);
+  for (size_t k = 0; k < a.size(); k += 7) a[k] = T(0);
+  return a;
 }
 
 // The weight-gradient entries outside the mask (+0 exactly on every backend).
@@ -765,29 +779,38 @@ void skeleton_conv_cases(Table& t) {
               return Outputs{b.result("y", y, ny, sum_tol<T>())};
             });
       }
-      t.add("skeleton_conv", {"skeleton_conv_backward_data"}, "backward data (reflect-adjoint gather) " + tname<T>(),
-            shape, false, [topo, lens, nx, ny, nw](Backend& b) {
-              const kern::SkelConvGeom g = b.geometry(topo);
-              const kern::Segments s = b.segments(lens);
-              T* gx = b.out<T>(nx);
-              SB_ON(b, skeleton_conv_backward_data<T>(g, s, b.in(nonzero<T>(ny, 4)), b.in(nonzero<T>(nw, 5)), gx));
-              return Outputs{b.result("gx", gx, nx, sum_tol<T>())};
-            });
-      t.add("skeleton_conv", {"skeleton_conv_backward_weight"}, "backward weight and bias " + tname<T>(), shape, false,
-            [topo, lens, nx, ny, nw](Backend& b) {
-              const kern::SkelConvGeom g = b.geometry(topo);
-              const kern::Segments s = b.segments(lens);
-              const T *x = b.in(nonzero<T>(nx, 6)), *gy = b.in(nonzero<T>(ny, 7));
-              T *gw = b.out<T>(nw), *gb = b.out<T>(topo.cout()), *gw2 = b.out<T>(nw);
-              SB_ON(b, skeleton_conv_backward_weight<T>(g, s, x, gy, gw, gb));
-              // Without gb the weight part is the same bits.
-              SB_ON(b, skeleton_conv_backward_weight<T>(g, s, x, gy, gw2, static_cast<T*>(nullptr)));
-              const std::vector<T> gwh = b.read(gw, nw);
-              return Outputs{Backend::result_of("gw", gwh, sum_tol<T>()),
-                             Backend::result_of("gw outside the mask (+0 exactly)", outside_mask(topo, gwh), 0.0),
-                             b.result("gb", gb, topo.cout(), sum_tol<T>()),
-                             same_as(b.result("gw without gb", gw2, nw, sum_tol<T>()), "gw")};
-            });
+      // The adjoints plain and reading gy through the leaky epilogue's derivative (act: some zeros, which
+      // take the slope).
+      for (const bool masked : {false, true}) {
+        const std::string through = masked ? " through the leaky derivative " : " ";
+        t.add("skeleton_conv", {"skeleton_conv_backward_data"},
+              "backward data (reflect-adjoint gather)" + through + tname<T>(), shape, false,
+              [topo, lens, nx, ny, nw, masked](Backend& b) {
+                const kern::SkelConvGeom g = b.geometry(topo);
+                const kern::Segments s = b.segments(lens);
+                T* gx = b.out<T>(nx);
+                const T* act = masked ? b.in(activation<T>(ny, 13)) : nullptr;
+                SB_ON(b, skeleton_conv_backward_data<T>(g, s, b.in(nonzero<T>(ny, 4)), act, T(kSlope),
+                                                        b.in(nonzero<T>(nw, 5)), gx));
+                return Outputs{b.result("gx", gx, nx, sum_tol<T>())};
+              });
+        t.add("skeleton_conv", {"skeleton_conv_backward_weight"}, "backward weight and bias" + through + tname<T>(),
+              shape, false, [topo, lens, nx, ny, nw, masked](Backend& b) {
+                const kern::SkelConvGeom g = b.geometry(topo);
+                const kern::Segments s = b.segments(lens);
+                const T *x = b.in(nonzero<T>(nx, 6)), *gy = b.in(nonzero<T>(ny, 7));
+                const T* act = masked ? b.in(activation<T>(ny, 14)) : nullptr;
+                T *gw = b.out<T>(nw), *gb = b.out<T>(topo.cout()), *gw2 = b.out<T>(nw);
+                SB_ON(b, skeleton_conv_backward_weight<T>(g, s, x, gy, act, T(kSlope), gw, gb));
+                // Without gb the weight part is the same bits.
+                SB_ON(b, skeleton_conv_backward_weight<T>(g, s, x, gy, act, T(kSlope), gw2, static_cast<T*>(nullptr)));
+                const std::vector<T> gwh = b.read(gw, nw);
+                return Outputs{Backend::result_of("gw", gwh, sum_tol<T>()),
+                               Backend::result_of("gw outside the mask (+0 exactly)", outside_mask(topo, gwh), 0.0),
+                               b.result("gb", gb, topo.cout(), sum_tol<T>()),
+                               same_as(b.result("gw without gb", gw2, nw, sum_tol<T>()), "gw")};
+              });
+      }
       t.add("skeleton_conv", {"skeleton_conv_double_backward"},
             "double backward (accumulated gw, eps_out) " + tname<T>(), shape, false,
             [topo, lens, nx, ny, nw](Backend& b) {
