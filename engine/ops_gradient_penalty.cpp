@@ -97,18 +97,22 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
     }
   }
   // Backward for g: delta_n = 1; eps_{l-1} = P^T(W_l^T * delta_l); delta_{l-1} = phi'(u_{l-1}) eps_{l-1}.
+  // delta[l] holds eps_l (delta_n: ones) and the kernels read it through phi'(acts[l]) (l < n), so no
+  // product is formed: eps_{l-1} = backward_data(eps_l through phi'(acts[l])), and the double backward
+  // reads delta_{l+1} through the same acts[l+1] it takes as u.
   std::vector<Tensor> delta(n + 1);
   Tensor eps0;
   {
     NoGradGuard ng;
     delta[n] = ones(acts[n].shape(), dt, dev);
     for (size_t l = n; l >= 1; --l) {
+      const ConvAct act = l == n ? ConvAct{} : ConvAct{acts[l], slope};
       Tensor eps = skeleton_conv_backward_data(delta[l], layers[l - 1].w.detach(), layers[l - 1].topo, segs,
-                                               acts[l - 1].shape());
+                                               acts[l - 1].shape(), act);
       if (l == 1)
         eps0 = eps;
       else
-        delta[l - 1] = mul(eps, leaky_mask(acts[l - 1], slope));
+        delta[l - 1] = eps;
     }
   }
   // Penalty per segment and the seed eps_bar_0 (coefficients folded in).
@@ -156,9 +160,9 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
                     dispatch_float("gradient_penalty", dt, [&](auto t) {
                       using T = decltype(t);
                       SB_KERNEL(dev, skeleton_conv_double_backward<T>)
-                      (geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(), wc.data<T>(),
-                       last ? nullptr : acts[l + 1].data<T>(), static_cast<T>(slope), gw.data<T>(),
-                       last ? nullptr : next.data<T>());
+                      (geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(),
+                       last ? nullptr : acts[l + 1].data<T>(), wc.data<T>(), last ? nullptr : acts[l + 1].data<T>(),
+                       static_cast<T>(slope), gw.data<T>(), last ? nullptr : next.data<T>());
                     });
                     // The upstream gradient is a scalar tensor: scale without reading it on the host.
                     res[2 * l] = L.w.requires_grad() ? mul(gw, gout) : Tensor();

@@ -65,21 +65,22 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
 //   leaky_mask(act)) would be, so the fused and the composite backward agree bit for bit.
 // skeleton_conv_double_backward: one layer of the gradient-penalty double backward (SPEC §7 step 3) in
 //   one pass:
-//     gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked)
+//     gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked; delta read through
+//                                                          phi'(delta_act) when delta_act is non-null)
 //     eps_out = phi'(u) (.) (W (*) P(eps_in))             (no bias; skipped when eps_out is null)
 //   where phi'(u) = 1 if u > 0 else leaky_slope, read from the layer's saved pre-activation u (u may be
 //   null when eps_out is null, i.e. for the last layer). The penalty seed is kernels/gradient_penalty.h.
-#define SB_SKELETON_CONV_KERNELS(X, T)                                                                                 \
-  X(T, FLOATS, void, skeleton_conv_forward, "skeleton_conv",                                                           \
-    (const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y, bool apply_act,               \
-     T leaky_slope))                                                                                                   \
-  X(T, FLOATS, void, skeleton_conv_backward_data, "skeleton_conv",                                                     \
-    (const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope, const T* w, T* gx))             \
-  X(T, FLOATS, void, skeleton_conv_backward_weight, "skeleton_conv",                                                   \
-    (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope, T* gw, T* gb))      \
-  X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                                   \
-    (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* w, const T* u, T leaky_slope, \
-     T* gw, T* eps_out))
+#define SB_SKELETON_CONV_KERNELS(X, T)                                                                            \
+  X(T, FLOATS, void, skeleton_conv_forward, "skeleton_conv",                                                      \
+    (const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y, bool apply_act,          \
+     T leaky_slope))                                                                                              \
+  X(T, FLOATS, void, skeleton_conv_backward_data, "skeleton_conv",                                                \
+    (const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope, const T* w, T* gx))        \
+  X(T, FLOATS, void, skeleton_conv_backward_weight, "skeleton_conv",                                              \
+    (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope, T* gw, T* gb)) \
+  X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                              \
+    (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* delta_act, const T* w,   \
+     const T* u, T leaky_slope, T* gw, T* eps_out))
 
 SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 namespace gpu {

@@ -897,13 +897,12 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
-                                   const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
+                                   const T* delta_act, const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
   check_geometry(g, s, false);
   if (s.total == 0) return;
   SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
-  launch_weight(
-      weight_args<T>(g, s, eps_in, delta, static_cast<const T*>(nullptr), T(0), gw, static_cast<T*>(nullptr), true));
+  launch_weight(weight_args<T>(g, s, eps_in, delta, delta_act, leaky_slope, gw, static_cast<T*>(nullptr), true));
   if (eps_out) launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 

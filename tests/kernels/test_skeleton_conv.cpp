@@ -318,16 +318,24 @@ void check_double_backward(const Problem& p) {
 
   const auto et = cast<T>(eps), dt = cast<T>(delta), wt = cast<T>(w), ut = cast<T>(u);
   std::vector<T> gw = cast<T>(gw0), eps_out(ny, T(77));
-  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), wt.data(), ut.data(), T(kSlope), gw.data(),
-                                   eps_out.data());
+  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), nullptr, wt.data(), ut.data(), T(kSlope),
+                                   gw.data(), eps_out.data());
   CHECK(rel_error(gw, ref_gw) < tolerance<T>());
   CHECK(rel_error(eps_out, ref_eps) < tolerance<T>());
   CHECK(masked_entries_zero(p, gw));
   // The last layer: no eps_out, no u; the weight part must be the same bits.
   std::vector<T> gw_last = cast<T>(gw0);
-  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), wt.data(), nullptr, T(kSlope),
+  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), nullptr, wt.data(), nullptr, T(kSlope),
                                    gw_last.data(), nullptr);
   CHECK(same_bits(gw, gw_last));
+  // delta read through phi'(u): the same bits as delta multiplied first.
+  std::vector<T> dm(dt.size()), gw_act = cast<T>(gw0), gw_mul = cast<T>(gw0);
+  for (size_t n = 0; n < dm.size(); ++n) dm[n] = dt[n] * (ut[n] > T(0) ? T(1) : T(kSlope));
+  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), ut.data(), wt.data(), nullptr, T(kSlope),
+                                   gw_act.data(), nullptr);
+  skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dm.data(), nullptr, wt.data(), nullptr, T(kSlope),
+                                   gw_mul.data(), nullptr);
+  CHECK(same_bits(gw_act, gw_mul));
 }
 
 template <class T>
@@ -413,7 +421,7 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
     skeleton_conv_backward_data<float>(p.geom(), p.segs(), gy.data(), nullptr, 0.f, w.data(), o.gx.data());
     skeleton_conv_backward_weight<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, 0.f, o.gw.data(),
                                          o.gb.data());
-    skeleton_conv_double_backward<float>(p.geom(), p.segs(), x.data(), gy.data(), w.data(), u.data(), 0.2f,
+    skeleton_conv_double_backward<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, w.data(), u.data(), 0.2f,
                                          o.gw2.data(), o.eps.data());
     gradient_penalty_seed<float>(p.cout(), p.segs(), gy.data(), coef.data(), o.pen.data(), o.seed.data());
     return o;

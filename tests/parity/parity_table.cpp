@@ -811,22 +811,28 @@ void skeleton_conv_cases(Table& t) {
                                same_as(b.result("gw without gb", gw2, nw, sum_tol<T>()), "gw")};
               });
       }
-      t.add("skeleton_conv", {"skeleton_conv_double_backward"},
-            "double backward (accumulated gw, eps_out) " + tname<T>(), shape, false,
-            [topo, lens, nx, ny, nw](Backend& b) {
-              const kern::SkelConvGeom g = b.geometry(topo);
-              const kern::Segments s = b.segments(lens);
-              const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
-              auto u = nonzero<T>(ny, 11);
-              for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
-              const auto gw0 = nonzero<T>(nw, 12);  // accumulated into: the same start on every backend
-              T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
-              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, w, b.in(u), T(kSlope), gw, eps_out));
-              // The last layer: no eps_out, no u; the weight part is the same bits.
-              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, w, nullptr, T(kSlope), gw_last, nullptr));
-              return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
-                             same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw")};
-            });
+      t.add(
+          "skeleton_conv", {"skeleton_conv_double_backward"}, "double backward (accumulated gw, eps_out) " + tname<T>(),
+          shape, false, [topo, lens, nx, ny, nw](Backend& b) {
+            const kern::SkelConvGeom g = b.geometry(topo);
+            const kern::Segments s = b.segments(lens);
+            const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
+            auto u = nonzero<T>(ny, 11);
+            for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
+            const auto gw0 = nonzero<T>(nw, 12);                   // accumulated into: the same start on every backend
+            T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
+            SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, b.in(u), T(kSlope), gw, eps_out));
+            // The last layer: no eps_out, no u; the weight part is the same bits.
+            SB_ON(b,
+                  skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, nullptr, T(kSlope), gw_last, nullptr));
+            // delta read through phi'(u), as the penalty's forward leaves it.
+            T* gw_act = b.in(gw0);
+            SB_ON(b,
+                  skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), gw_act, nullptr));
+            return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
+                           same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw"),
+                           b.result("gw with delta through phi'(u)", gw_act, nw, sum_tol<T>())};
+          });
     }
   }
 }
