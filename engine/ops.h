@@ -1,9 +1,10 @@
 // The engine's differentiable ops. Each op checks its inputs ("[op] expected ..., got ..."), runs the
 // kernel for the tensors' device (kernels/cpu or kernels/cuda), and records a backward written with
 // these same ops, so every gradient can be differentiated again (create_graph). Fused ops (skeleton
-// conv, modulation, gradient penalty) keep a composite version built from basic ops: the test oracle,
+// conv, modulation, gradient penalty, contact loss) keep a composite version built from basic ops: the test oracle,
 // and the fallback for derivatives of higher order than the fused kernels provide.
 #pragma once
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -141,6 +142,23 @@ Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<Crit
 // The critic's forward as the GP's composite sees it (used by the composite and by tests).
 Tensor critic_forward(const Tensor& x, const std::vector<CriticLayer>& layers, double slope, const Segs& segs,
                       bool fused = true);
+
+// ---- fused contact loss (SPEC §7) ------------------------------------------------------------------
+// For features F (C = 6 (J + nc + 1) channels, ragged over segs: motion k = segment k) of skeletons that
+// share one tree (parents, parents[i] < i; contacts: the contact joints in contact order) with their own
+// offsets ((count, J, 3), segment k's), returns the scalar
+//   scale * sum_k contact_loss_k,  contact_loss_k as model::contact_loss (model/net/kinematics.h) computes it
+// in one forward kernel and, for the gradient with respect to F, one backward kernel (kernels/contact_loss.h).
+// The root's begin position cancels in every velocity and takes no part. `composite` evaluates the same
+// scalar from basic ops; a backward that is itself recorded (create_graph) differentiates it instead, so
+// the loss stays differentiable to every order.
+struct ContactLossSpec {
+  std::vector<int> parents, contacts;
+  bool paper_form = false;
+  bool rows_layout = true;
+};
+Tensor fused_contact_loss(const Tensor& features, const Segs& segs, const Tensor& offsets, const ContactLossSpec& spec,
+                          double scale, std::function<Tensor(const Tensor& features)> composite);
 
 }  // namespace sb::ops
 

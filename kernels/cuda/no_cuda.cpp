@@ -6,6 +6,7 @@
 // suite and by tests/kernels/test_no_cuda.cpp (every entry of every list, generated from the lists).
 #include "base/check.h"
 #include "kernels/adam.h"
+#include "kernels/contact_loss.h"
 #include "kernels/cuda/graph.h"
 #include "kernels/cuda/profile.h"
 #include "kernels/cuda_backend.h"
@@ -36,6 +37,7 @@ SB_DEFINE_NO_CUDA_ENTRIES(SB_CUDA_PROFILE_ENTRIES)
 namespace sb::kern::gpu {
 
 SB_DEFINE_NO_CUDA_KERNELS(SB_ADAM_KERNELS)
+SB_DEFINE_NO_CUDA_KERNELS(SB_CONTACT_LOSS_KERNELS)
 SB_DEFINE_NO_CUDA_KERNELS(SB_ELEMENTWISE_KERNELS)
 SB_DEFINE_NO_CUDA_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
 SB_DEFINE_NO_CUDA_KERNELS(SB_INDEX_LINALG_KERNELS)

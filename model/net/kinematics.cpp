@@ -115,4 +115,53 @@ Tensor contact_loss(const Tensor& f, const KinematicSkeleton& sk, double begin_x
   return mul(total, 1.0 / static_cast<double>(L * nc));
 }
 
+ContactBatch contact_batch(std::vector<KinematicSkeleton> skeletons, std::vector<double> begin_x,
+                           std::vector<double> begin_z) {
+  SB_CHECK(!skeletons.empty(), "[contact_loss] expected at least one motion");
+  SB_CHECK(begin_x.size() == skeletons.size() && begin_z.size() == skeletons.size(),
+           "[contact_loss] expected {} begin positions, got {} and {}", skeletons.size(), begin_x.size(),
+           begin_z.size());
+  std::vector<Tensor> offs;
+  for (size_t j = 0; j < skeletons.size(); ++j) {
+    const KinematicSkeleton& sk = skeletons[j];
+    SB_CHECK(sk.parents == skeletons[0].parents && sk.contacts == skeletons[0].contacts,
+             "[contact_loss] motion {} has another joint tree or other contacts than motion 0", j);
+    SB_CHECK(sk.offsets.defined() && sk.offsets.shape() == Shape({sk.joints(), 3}),
+             "[contact_loss] motion {}: expected offsets ({}, 3)", j, sk.joints());
+    offs.push_back(unsqueeze(sk.offsets.detach(), 0));
+  }
+  ContactBatch b;
+  {
+    NoGradGuard ng;
+    b.offsets = (offs.size() == 1 ? offs[0] : concat(offs, 0)).contiguous();
+  }
+  b.skeletons = std::move(skeletons);
+  b.begin_x = std::move(begin_x);
+  b.begin_z = std::move(begin_z);
+  return b;
+}
+
+Tensor contact_loss_batch(const Tensor& F, const Segs& segs, const ContactBatch& batch, double scale, bool paper_form,
+                          bool rows_layout, bool fused) {
+  const int64_t n = segs->count();
+  SB_CHECK(static_cast<int64_t>(batch.skeletons.size()) == n, "[contact_loss] expected {} motions, got {}", n,
+           batch.skeletons.size());
+  auto composite = [segs, batch, scale, paper_form, rows_layout](const Tensor& f) {
+    const int64_t C = ragged_channels("contact_loss", f, segs);
+    Tensor flat = reshape(f, {-1}), total;
+    for (int64_t j = 0; j < segs->count(); ++j) {
+      const int64_t L = segs->len[j], st = segs->start[j];
+      Tensor fj = reshape(slice(flat, 0, C * st, C * (st + L)), {C, L});
+      Tensor cj =
+          mul(contact_loss(fj, batch.skeletons[j], batch.begin_x[j], batch.begin_z[j], paper_form, rows_layout), scale);
+      total = total.defined() ? add(total, cj) : cj;
+    }
+    return total;
+  };
+  if (!fused) return composite(F);
+  const KinematicSkeleton& sk0 = batch.skeletons[0];
+  ContactLossSpec spec{sk0.parents, sk0.contacts, paper_form, rows_layout};
+  return fused_contact_loss(F, segs, batch.offsets, spec, scale, composite);
+}
+
 }  // namespace sb::model

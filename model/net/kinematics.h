@@ -2,7 +2,9 @@
 // (rows or columns layout, Gram-Schmidt with eps 1e-8), the root trajectory integrated from its begin
 // position by a cumulative sum, and forward kinematics G_i = G_p R_i, p_i = p_p + G_p o_i — the same
 // recursion and joint order as io/fk.h, so the contact loss and the foot-contact fix see the positions
-// the exporter writes. Checked by tests/model/test_kinematics.cpp (against io's double FK, gradchecks).
+// the exporter writes. The batch form evaluates every motion of a ragged batch at once with the fused
+// kernels (engine/ops.h: fused_contact_loss). Checked by tests/model/test_kinematics.cpp (against io's
+// double FK, gradchecks) and tests/model/test_contact_loss_fused.cpp (fused against composite).
 #pragma once
 #include <memory>
 #include <vector>
@@ -45,5 +47,22 @@ Tensor joint_positions(const Tensor& features, const KinematicSkeleton& sk, doub
 // paper form (Eq. 3): (1/(L|F|)) sum_j sum_t ||v_{j,t}||^2 sigmoid(c_{j,t}).
 Tensor contact_loss(const Tensor& features, const KinematicSkeleton& sk, double begin_x, double begin_z,
                     bool paper_form = false, bool rows_layout = true);
+
+// The motions of a ragged batch as the contact loss sees them: motion j is segment j, with its skeleton
+// (one tree for all, each with its own offsets) and begin position.
+struct ContactBatch {
+  std::vector<KinematicSkeleton> skeletons;  // [j]
+  std::vector<double> begin_x, begin_z;      // [j]
+  Tensor offsets;                            // (n, J, 3): the skeletons' offsets stacked (the fused kernels read it)
+};
+// Checks that the skeletons share one tree and contacts, and stacks their offsets (on their device).
+ContactBatch contact_batch(std::vector<KinematicSkeleton> skeletons, std::vector<double> begin_x,
+                           std::vector<double> begin_z);
+
+// scale * sum_j contact_loss(F_j, skeleton j, begin j), F_j motion j's (C x L_j) block of the flat ragged F
+// over segs. fused: one forward and one backward kernel for the whole batch (ops::fused_contact_loss), with
+// the per-motion composite as its higher-order fallback; else that composite (the oracle).
+Tensor contact_loss_batch(const Tensor& F, const Segs& segs, const ContactBatch& batch, double scale,
+                          bool paper_form = false, bool rows_layout = true, bool fused = true);
 
 }  // namespace sb::model

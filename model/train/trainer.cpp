@@ -126,6 +126,14 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
   std::vector<Tensor> zs;
   for (int k : motions) zs.push_back(zstar_[k]);  // already on device_
   b.zstar = flat_concat(zs);
+  std::vector<KinematicSkeleton> sk;
+  std::vector<double> bx, bz;
+  for (int k : motions) {
+    sk.push_back(kin_[k]);
+    bx.push_back(motions_[k].begin.x());
+    bz.push_back(motions_[k].begin.y());
+  }
+  b.contact = contact_batch(std::move(sk), std::move(bx), std::move(bz));
   return b;
 }
 
@@ -293,7 +301,7 @@ void Trainer::generator_step(const Batch& b) {
   ProfilePhase ph("generator.losses");
   const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
   const bool paper = set_.contact_loss == ContactLoss::paper;
-  const int64_t C = pyr_.C, n = static_cast<int64_t>(b.motions.size());
+  const int64_t n = static_cast<int64_t>(b.motions.size());
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
@@ -304,16 +312,9 @@ void Trainer::generator_step(const Batch& b) {
     tap("adversarial", adv);
     const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
     if (with_contact) {
-      Tensor con;
-      for (int64_t j = 0; j < n; ++j) {
-        const int k = b.motions[j];
-        const int64_t Lk = b.segs[s]->len[j], st = b.segs[s]->start[j];
-        Tensor Fk = reshape(slice(F, 0, C * st, C * (st + Lk)), {C, Lk});
-        Tensor ck = mul(contact_loss(Fk, kin_[k], motions_[k].begin.x(), motions_[k].begin.y(), paper,
-                                     set_.rot6d != io::Rot6d::columns),
-                        1.0 / static_cast<double>(n));
-        con = con.defined() ? add(con, ck) : ck;
-      }
+      // Every motion of the batch at once: (1/n) sum_j contact_loss_j.
+      Tensor con = contact_loss_batch(F, b.segs[s], b.contact, 1.0 / static_cast<double>(n), paper,
+                                      set_.rot6d != io::Rot6d::columns, fused_contact_);
       report(LossField::Contact, con);
       tap("contact", con);
       ls = add(ls, mul(con, lcon));

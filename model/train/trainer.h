@@ -11,9 +11,9 @@
 
 #include "engine/adam.h"
 #include "engine/cuda_graph.h"
-#include "model/net/gan.h"
 #include "model/config/options.h"
 #include "model/config/settings.h"
+#include "model/net/gan.h"
 #include "model/train/training_set.h"
 
 namespace sb::model {
@@ -47,6 +47,7 @@ struct Batch {
   std::vector<Tensor> frame_w;  // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
   std::vector<Tensor> elem_w;   // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
   Tensor zstar;                 // stage 1, C channels
+  ContactBatch contact;         // the motions' skeletons and begins for the contact loss (all stages)
   int64_t frames(int s) const { return segs[s]->total; }
 };
 
@@ -105,6 +106,10 @@ class Trainer {
   // steps do nothing extra.
   using Tap = std::function<void(const char* name, const Tensor& value)>;
   void set_tap(Tap tap) { tap_ = std::move(tap); }
+  // The generator's contact loss: the fused kernels (one forward and one backward launch per stage for all
+  // motions, the default) or the per-motion composite of model/net/kinematics.h (the oracle; tests compare
+  // the two on a training iteration).
+  void set_fused_contact_loss(bool on) { fused_contact_ = on; }
 
  private:
   Batch make_batch(const std::vector<int>& motions) const;
@@ -141,6 +146,7 @@ class Trainer {
   std::vector<Batch> batches_;                         // one per subset
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
+  bool fused_contact_ = true;
   bool graphs_ = cuda_graphs_requested();
   std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
   int graph_group_ = -1;

@@ -12,6 +12,7 @@
 #include <type_traits>
 
 #include "kernels/adam.h"
+#include "kernels/contact_loss.h"
 #include "kernels/cuda/graph.h"
 #include "kernels/cuda/profile.h"
 #include "kernels/cuda_backend.h"
@@ -69,6 +70,7 @@ TEST_CASE("no_cuda: every CUDA twin and entry point throws 'has no CUDA build' n
   }
   g_kernels = g_entries = 0;
   SB_TEST_KERNELS(SB_ADAM_KERNELS)
+  SB_TEST_KERNELS(SB_CONTACT_LOSS_KERNELS)
   SB_TEST_KERNELS(SB_ELEMENTWISE_KERNELS)
   SB_TEST_KERNELS(SB_GRADIENT_PENALTY_KERNELS)
   SB_TEST_KERNELS(SB_INDEX_LINALG_KERNELS)
@@ -82,9 +84,9 @@ TEST_CASE("no_cuda: every CUDA twin and entry point throws 'has no CUDA build' n
   SB_CUDA_RUNTIME_ENTRIES(SB_TEST_RUNTIME_ENTRY)
   SB_CUDA_GRAPH_ENTRIES(SB_TEST_RUNTIME_ENTRY)
   SB_CUDA_PROFILE_ENTRIES(SB_TEST_PROFILE_ENTRY)
-  // 34 kernels in 69 instantiations (float and double; int64 for ALL, GPU_ALL and GPU_INT64 entries, which
+  // 36 kernels in 73 instantiations (float and double; int64 for ALL, GPU_ALL and GPU_INT64 entries, which
   // GPU_INT64 has alone) and 20 entry points: a list that stops expanding shows here.
-  CHECK(g_kernels == 69);
+  CHECK(g_kernels == 73);
   CHECK(g_entries == 20);
   // The answers of a build without a device.
   CHECK_FALSE(sb::cuda::compiled());

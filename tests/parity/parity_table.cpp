@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "kernels/adam.h"
+#include "kernels/contact_loss.h"
 #include "kernels/elementwise.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/index_linalg.h"
@@ -127,6 +128,56 @@ void adam_cases(Table& t) {
             return out;
           });
   }
+}
+
+// ---- contact_loss -----------------------------------------------------------------------------------
+
+// The chains of a tree's contacts (root first), as the engine builds them.
+kern::ContactChains contact_chains(const std::vector<int>& parents, const std::vector<int>& contacts, bool paper,
+                                   bool rows) {
+  kern::ContactChains g;
+  g.joints = static_cast<int64_t>(parents.size());
+  g.contacts = static_cast<int>(contacts.size());
+  g.paper_form = paper;
+  g.rows_layout = rows;
+  for (size_t c = 0; c < contacts.size(); ++c) {
+    std::vector<int> up;
+    for (int j = contacts[c]; j >= 0; j = parents[static_cast<size_t>(j)]) up.push_back(j);
+    g.path_len[c] = static_cast<int>(up.size());
+    for (size_t i = 0; i < up.size(); ++i) g.path[c][i] = up[up.size() - 1 - i];
+  }
+  return g;
+}
+
+template <class T>
+void contact_loss_cases(Table& t) {
+  // A 17-joint humanoid with four foot contacts; the same tree with a contact on the root (an empty chain).
+  const std::vector<int> parents = {-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 10, 13, 10, 15};
+  const std::vector<std::vector<int>> contact_sets = {{3, 4, 7, 8}, {0, 4}};
+  for (const auto& contacts : contact_sets)
+    for (const std::vector<int64_t>& lens : std::vector<std::vector<int64_t>>{{1, 2, 7, 600, 33}, {1}, {1025}})
+      for (bool paper : {false, true})
+        for (bool rows : {true, false}) {
+          if (contacts.size() == 2 && lens.size() != 5) continue;  // the root contact once per form and layout
+          const kern::ContactChains g = contact_chains(parents, contacts, paper, rows);
+          t.add("contact_loss", {"contact_loss_forward", "contact_loss_backward"},
+                std::string(paper ? "paper " : "every_stage ") + (rows ? "rows " : "columns ") + tname<T>(),
+                "contacts " + std::to_string(contacts.size()) + " lengths " + join(lens), false, [g, lens](Backend& b) {
+                  const int64_t count = static_cast<int64_t>(lens.size()), total = total_of(lens);
+                  const size_t n = static_cast<size_t>(g.channels() * total),
+                               nl = static_cast<size_t>(total * g.contacts * 3);
+                  const kern::Segments s = b.segments(lens);
+                  const T* f = b.in(nonzero<T>(n, 40));
+                  const T* off = b.in(nonzero<T>(static_cast<size_t>(count * g.joints * 3), 41, -0.4, 0.4));
+                  T *local = b.out<T>(nl), *seg = b.out<T>(static_cast<size_t>(count)), *out = b.out<T>(1);
+                  T* gf = b.out<T>(n);
+                  SB_ON(b, contact_loss_forward<T>(g, s, f, off, T(0.5), local, seg, out));
+                  SB_ON(b, contact_loss_backward<T>(g, s, f, off, local, b.in(std::vector<T>{T(1.5)}), T(0.5), gf));
+                  return Outputs{b.result("local", local, nl, sum_tol<T>()),
+                                 b.result("segment losses", seg, static_cast<size_t>(count), sum_tol<T>()),
+                                 b.result("loss", out, 1, sum_tol<T>()), b.result("gradient", gf, n, sum_tol<T>())};
+                });
+        }
 }
 
 // ---- elementwise ------------------------------------------------------------------------------------
@@ -814,6 +865,8 @@ std::vector<Case> parity_table() {
   Table t;
   adam_cases<double>(t);
   adam_cases<float>(t);
+  contact_loss_cases<double>(t);
+  contact_loss_cases<float>(t);
   elementwise_cases<double>(t);
   elementwise_cases<float>(t);
   elementwise_all_type_cases<double>(t);
@@ -850,6 +903,7 @@ std::vector<std::string> listed_kernels() {
   std::vector<std::string> v;
   std::string family;
   SB_PARITY_FAMILY("adam", SB_ADAM_KERNELS)
+  SB_PARITY_FAMILY("contact_loss", SB_CONTACT_LOSS_KERNELS)
   SB_PARITY_FAMILY("elementwise", SB_ELEMENTWISE_KERNELS)
   SB_PARITY_FAMILY("gradient_penalty", SB_GRADIENT_PENALTY_KERNELS)
   SB_PARITY_FAMILY("index_linalg", SB_INDEX_LINALG_KERNELS)

@@ -157,6 +157,7 @@ void run_family(const std::string& family, Impl other) {
   }
 
 SB_PARITY_CUDA("adam")
+SB_PARITY_CUDA("contact_loss")
 SB_PARITY_CUDA("elementwise")
 SB_PARITY_CUDA("gradient_penalty")
 SB_PARITY_CUDA("index_linalg")
@@ -187,7 +188,7 @@ TEST_CASE("parity table: every kernel of every family list has a case, and cases
     CHECK(c.run != nullptr);
   }
   const std::vector<std::string> listed = listed_kernels();
-  CHECK(listed.size() == 34);
+  CHECK(listed.size() == 36);
   for (const std::string& k : listed) {
     INFO("kernel " << k << " (kernels/kernel_list.h) has no case in tests/parity/parity_table.cpp");
     CHECK(covered.count(k) == 1);
@@ -196,7 +197,7 @@ TEST_CASE("parity table: every kernel of every family list has a case, and cases
     INFO("case names kernel " << k << ", which no family list has");
     CHECK(std::find(listed.begin(), listed.end(), k) != listed.end());
   }
-  CHECK(families.size() == 11);
+  CHECK(families.size() == 12);
   // The per-family counts the runner reports.
   for (const std::string& f : families) {
     int64_t n = 0, host = 0;
