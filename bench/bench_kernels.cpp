@@ -2,8 +2,9 @@
 // bench/bench_skeleton_conv.cpp): SPADE/FiLM modulation forward and backward (kernels/modulate.h), linear
 // resampling between the pyramid's stages and its adjoint (kernels/resample.h), the gradient-penalty seed
 // (kernels/gradient_penalty.h), reflect padding and its adjoint (kernels/pad.h) and the per-channel segment
-// sums and broadcast (kernels/segment_reduce.h). Shapes of SPEC §11: Mixamo C = 174 (the layer widths
-// 145 / 261 for padding and bias sums), batch 2 as two ragged segments, T = 360 and the stage lengths
+// sums and broadcast (kernels/segment_reduce.h), the fused contact loss forward and backward
+// (kernels/contact_loss.h, a Mixamo-like 24-joint tree with four foot contacts). Shapes of SPEC §11: Mixamo C = 174
+// (the layer widths 145 / 261 for padding and bias sums), batch 2 as two ragged segments, T = 360 and the stage lengths
 // 72, 96, 128, 170, 226, 301, 360; float32 as training runs.
 // Prints, per kernel, shape and thread count, the fastest and the median wall time of --reps repetitions
 // (after two warm-up calls) and the memory traffic at the fastest one: GB/s = (bytes the kernel must read
@@ -22,6 +23,7 @@
 #endif
 
 #include "bench/timing.h"
+#include "kernels/contact_loss.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/modulate.h"
 #include "kernels/pad.h"
@@ -185,6 +187,38 @@ void bench_segment_reduce(const Options& o) {
   }
 }
 
+// The generator's contact loss for both motions of a stage: a Mixamo-like tree of 24 joints (hips, spine,
+// neck, head, arms, legs with toes and toe ends) whose 29 entities give C = 174, contacts on the feet and toes.
+void bench_contact_loss(const Options& o) {
+  const std::vector<int> parents = {-1, 0, 1, 2, 3, 4, 3, 6, 7, 8, 3, 10, 11, 12, 0, 14, 15, 16, 17, 0, 19, 20, 21, 22};
+  const std::vector<int> contacts = {16, 17, 21, 22};
+  ContactChains g;
+  g.joints = static_cast<int64_t>(parents.size());
+  g.contacts = static_cast<int>(contacts.size());
+  for (size_t c = 0; c < contacts.size(); ++c) {
+    std::vector<int> up;
+    for (int j = contacts[c]; j >= 0; j = parents[static_cast<size_t>(j)]) up.push_back(j);
+    g.path_len[c] = static_cast<int>(up.size());
+    for (size_t i = 0; i < up.size(); ++i) g.path[c][i] = up[up.size() - 1 - i];
+  }
+  const int64_t C = g.channels();
+  for (int64_t L : {kStages.front(), kStages.back()}) {
+    const Batch b(L);
+    const int64_t n = C * b.frames(), nl = b.frames() * g.contacts * 3;
+    auto f = random_vec(n, 20), off = random_vec(kBatch * g.joints * 3, 21, -0.3f, 0.3f);
+    std::vector<float> local(static_cast<size_t>(nl)), seg(kBatch), out(1), gf(static_cast<size_t>(n));
+    const float gout = 1.f;
+    run_entry(o, {"contact_loss_forward", shape_of(C, L), static_cast<double>(n + nl) * sizeof(float), [&] {
+                    contact_loss_forward<float>(g, b.view(), f.data(), off.data(), 0.5f, local.data(), seg.data(),
+                                                out.data());
+                  }});
+    run_entry(o, {"contact_loss_backward", shape_of(C, L), static_cast<double>(2 * n + nl) * sizeof(float), [&] {
+                    contact_loss_backward<float>(g, b.view(), f.data(), off.data(), local.data(), &gout, 0.5f,
+                                                 gf.data());
+                  }});
+  }
+}
+
 std::vector<int> parse_list(const std::string& s) {
   std::vector<int> v;
   std::stringstream in(s);
@@ -216,5 +250,6 @@ int main(int argc, char** argv) {
   bench_gradient_penalty(o);
   bench_pad(o);
   bench_segment_reduce(o);
+  bench_contact_loss(o);
   return 0;
 }
