@@ -1,5 +1,5 @@
 // The CUDA backend end to end, through the engine's ops and the trainer: the same expressions and
-// their gradients on CPU and GPU tensors, the fused conv / modulation / gradient-penalty ops, a training
+// their gradients on CPU and GPU tensors, the fused conv / modulation / gradient-penalty / contact-loss ops, a training
 // run on real clips (CPU vs GPU within float32 rounding growth, GPU vs GPU bit for bit), and a GPU model
 // file that resumes to the same bytes. Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 on the
 // GPU machine makes that a failure). Tolerances: single ops 1e-5 relative (float32), 1e-12 (float64).
@@ -9,6 +9,7 @@
 
 #include "engine/ops.h"
 #include "model/file/model_file.h"
+#include "model/net/kinematics.h"
 #include "model/net/topology.h"
 #include "model/train/trainer.h"
 #include "support/cuda.h"
@@ -132,6 +133,44 @@ TEST_CASE("cuda engine: skeleton conv, modulation and the fused gradient penalty
     for (size_t i = 0; i < c.size(); ++i) {
       INFO("output " << i << " dtype " << dtype_name(dt));
       SB_REQUIRE_PARITY(u[i], c[i], tol);
+    }
+  }
+}
+
+TEST_CASE("cuda engine: the fused contact loss, its gradient and its second order match the CPU", "[cuda]") {
+  SB_REQUIRE_CUDA();
+  // A 9-joint tree (root, two legs of hip, knee, ankle, toe) with contacts on the ankles and toes.
+  const std::vector<int> parents = {-1, 0, 1, 2, 3, 0, 5, 6, 7};
+  const std::vector<int> contacts = {3, 4, 7, 8};
+  const int64_t C = 6 * (9 + 4 + 1);
+  Segs segs = make_segments({1, 2, 37, 600});
+  for (DType dt : {DType::F64, DType::F32}) {
+    const double tol = dt == DType::F64 ? 1e-11 : 2e-5;
+    Tensor f0 = rand_tensor({C * segs->total}, 21, dt);
+    for (bool paper : {false, true}) {
+      auto run = [&](Device d) {
+        std::vector<model::KinematicSkeleton> sk;
+        for (int k = 0; k < 4; ++k) {
+          model::KinematicSkeleton s;
+          s.parents = parents;
+          s.contacts = contacts;
+          s.offsets = mul(rand_tensor({9, 3}, 30 + k, dt), 0.3).to(d);
+          sk.push_back(s);
+        }
+        const model::ContactBatch b = model::contact_batch(sk, {0.1, 0.2, 0.3, 0.4}, {-0.1, -0.2, -0.3, -0.4});
+        Tensor x = leaf_on(f0, d);
+        Tensor loss = model::contact_loss_batch(x, segs, b, 0.5, paper, true);
+        Tensor g = grad({loss}, {x})[0];
+        // A recorded backward differentiates the composite on the same device.
+        Tensor gc = grad({loss}, {x}, {}, true)[0];
+        Tensor gg = grad({sum(mul(gc, gc))}, {x})[0];
+        return std::vector<std::vector<double>>{loss.to_vector(), g.to_vector(), gg.to_vector()};
+      };
+      auto c = run(Device::CPU), u = run(Device::CUDA);
+      for (size_t i = 0; i < c.size(); ++i) {
+        INFO("output " << i << " dtype " << dtype_name(dt) << (paper ? " paper" : " every_stage"));
+        SB_REQUIRE_PARITY(u[i], c[i], tol);
+      }
     }
   }
 }
