@@ -34,6 +34,30 @@ Tensor flat_concat(const std::vector<Tensor>& parts) {
 
 }  // namespace
 
+Segs critic_pair_segments(const Segs& segs) {
+  std::vector<int64_t> len(segs->len);
+  len.insert(len.end(), segs->len.begin(), segs->len.end());
+  return make_segments(std::move(len));
+}
+
+Tensor critic_pair_weights(const Tensor& frame_w) {
+  NoGradGuard ng;
+  return concat({neg(frame_w), frame_w}, 0);
+}
+
+Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& fake, const Segs& segs, const Tensor& w,
+                         const Segs& pair_segs, const Tensor& pair_w) {
+  if (!pair_segs) return sub(sum(mul(D.forward(fake, segs), w)), sum(mul(D.forward(real, segs), w)));
+  const int64_t F = segs->total;
+  SB_CHECK(pair_segs->total == 2 * F && pair_w.numel() == 2 * F,
+           "[train] the critic's pair table has {} frames and {} weights, expected 2 x {}", pair_segs->total,
+           pair_w.numel(), F);
+  Tensor d = D.forward(concat({reshape(real, {-1}), reshape(fake, {-1})}, 0), pair_segs);
+  // Row 0 is -(sum of the real half's weighted scores), exactly (negation commutes with rounding), row 1
+  // the fake half's; the sum of the two is one rounding of their difference, as sub would make it.
+  return sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
+}
+
 bool StepLosses::finite() const {
   return std::isfinite(critic) && std::isfinite(gp) && std::isfinite(adversarial) && std::isfinite(contact) &&
          std::isfinite(reconstruction);
@@ -122,6 +146,10 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
     b.amp.push_back(flat_concat(amp).to(device_));
     b.frame_w.push_back(flat_concat(fw).to(device_));
     b.elem_w.push_back(flat_concat(ew).to(device_));
+    // Built once per batch: the table's device copy is cached with it, so a captured step reads the
+    // same one on every replay.
+    b.pair_segs.push_back(critic_pair_segments(b.segs.back()));
+    b.pair_w.push_back(critic_pair_weights(b.frame_w.back()));
   }
   std::vector<Tensor> zs;
   for (int k : motions) zs.push_back(zstar_[k]);  // already on device_
@@ -199,7 +227,29 @@ Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstr
   return out;
 }
 
+Tensor Trainer::critic_step_loss(size_t batch) {
+  SB_CHECK(state_.group < static_cast<int>(groups_.size()), "[train] training is already finished");
+  SB_CHECK(batch < batches_.size(), "[train] critic_step_loss: batch {} does not exist ({} batches)", batch,
+           batches_.size());
+  return critic_loss(batches_[batch], batch, false);
+}
+
 void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
+  using cuda::profile::ProfilePhase;
+  Tensor loss = critic_loss(b, batch_index, reported);
+  tap("critic_loss", loss);
+  dopt_.zero_grad();
+  {
+    ProfilePhase bph("critic.backward");
+    loss.backward();
+  }
+  ProfilePhase aph("critic.adam");
+  dopt_.step();
+  dopt_.zero_grad();
+  if (reported) report(LossField::Critic, loss);
+}
+
+Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported) {
   const auto& grp = groups_[state_.group];
   using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
   std::vector<Tensor> fakes;
@@ -234,10 +284,10 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
         }
       }
     }
-    Tensor w = b.frame_w[s];
-    Tensor d_real = sum(mul(gan_.critic(s, b.real[s], b.segs[s]), w));
-    Tensor d_fake = sum(mul(gan_.critic(s, fake_d, b.segs[s]), w));
-    Tensor wass = sub(d_fake, d_real);
+    SB_CHECK(gan_.has_critics(), "[train] stage {}: this network was built for inference and has no critic", s + 1);
+    Tensor wass = critic_two_pass_ ? critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s])
+                                   : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
+                                                       b.pair_segs[s], b.pair_w[s]);
     if (ganimator) wass = mul(wass, 0.5);
     // Interpolates with alpha per batch element (or one per step).
     Tensor alpha_field;
@@ -270,16 +320,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
     tap("gp", gp);
     if (reported) report(LossField::Gp, gp);
   }
-  tap("critic_loss", loss);
-  dopt_.zero_grad();
-  {
-    ProfilePhase bph("critic.backward");
-    loss.backward();
-  }
-  ProfilePhase aph("critic.adam");
-  dopt_.step();
-  dopt_.zero_grad();
-  if (reported) report(LossField::Critic, loss);
+  return loss;
 }
 
 void Trainer::generator_step(const Batch& b) {

@@ -11,9 +11,9 @@
 
 #include "engine/adam.h"
 #include "engine/cuda_graph.h"
-#include "model/net/gan.h"
 #include "model/config/options.h"
 #include "model/config/settings.h"
+#include "model/net/gan.h"
 #include "model/train/training_set.h"
 
 namespace sb::model {
@@ -46,9 +46,25 @@ struct Batch {
   std::vector<Tensor> amp;      // [s]: a_{k,s} at every element of motion k
   std::vector<Tensor> frame_w;  // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
   std::vector<Tensor> elem_w;   // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  std::vector<Segs> pair_segs;  // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
+  std::vector<Tensor> pair_w;   // [s]: [-frame_w; frame_w], the signed weights of that pass
   Tensor zstar;                 // stage 1, C channels
   int64_t frames(int s) const { return segs[s]->total; }
 };
+
+// The critic's Wasserstein term of one stage over the n motions of `segs` with frame weights `w`:
+//   sum_t w_t D(fake)_t - sum_t w_t D(real)_t.
+// With `pair_segs` (the training default) D runs once over the concatenation [real; fake] with that
+// table of 2n segments (critic_pair_segments): the conv kernels are ragged per segment (reflect padding
+// inside each), so each half gets the per-frame scores its own pass would give; the signed weights
+// `pair_w` = [-w; w] (critic_pair_weights) make the two halves two rows of one row sum, which add in
+// the same order as the two passes' sums, and the difference is their sum. Without (null) it is two
+// passes, the reference tests/model/test_critic_pair.cpp compares it with. real and fake: contiguous,
+// C channels over segs.
+Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& fake, const Segs& segs, const Tensor& w,
+                         const Segs& pair_segs = nullptr, const Tensor& pair_w = Tensor());
+Segs critic_pair_segments(const Segs& segs);
+Tensor critic_pair_weights(const Tensor& frame_w);
 
 class Trainer {
  public:
@@ -94,6 +110,12 @@ class Trainer {
   std::vector<std::vector<Tensor>>& fake_pools() { return pools_; }
   // The ragged batches one iteration steps over (one per motion subset of the batching mode).
   const std::vector<Batch>& batches() const { return batches_; }
+  // The loss of one critic step on batches()[batch] (recorded; it draws the step's noise and alphas and
+  // feeds the fake pool like a step, but updates nothing): what the critic step back-propagates.
+  Tensor critic_step_loss(size_t batch);
+  // The critic's passes over the real and the fake motions: one pass over both (false, the default) or
+  // two (true, the reference tests compare the one pass with; critic_difference).
+  void set_critic_two_pass(bool on) { critic_two_pass_ = on; }
 
   // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
   std::vector<Tensor> reconstruct();
@@ -116,6 +138,7 @@ class Trainer {
   void run_steps();  // every batch's critic, generator and reconstruction steps
   StepLosses iterate_graph();
   void critic_step(const Batch& b, size_t batch_index, bool reported);
+  Tensor critic_loss(const Batch& b, size_t batch_index, bool reported);
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b);
   enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
@@ -141,6 +164,7 @@ class Trainer {
   std::vector<Batch> batches_;                         // one per subset
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
+  bool critic_two_pass_ = false;
   bool graphs_ = cuda_graphs_requested();
   std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
   int graph_group_ = -1;
