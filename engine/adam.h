@@ -1,6 +1,11 @@
 // Adam optimizer with parameter groups (lr, betas, eps per group). State (first and second moments,
 // step count) lives in tensors, so it can be checkpointed bit-exactly and updated by a captured graph.
+// A step updates each group with one multi-tensor kernel (kernels/adam.h adam_update_multi: one launch
+// on the GPU) over a table of the group's tensors built at the group's first step and kept while its
+// parameters and moments stay the same tensors; checked against per-tensor steps, bit for bit, by
+// tests/engine/test_adam_masked.cpp.
 #pragma once
+#include <memory>
 #include <vector>
 
 #include "engine/tensor.h"
@@ -9,6 +14,7 @@
 namespace sb {
 
 struct ConvTopology;
+struct AdamTables;  // engine/adam.cpp: a group's multi-tensor tables
 
 using AdamOptions = kern::AdamHyper;
 
@@ -21,6 +27,10 @@ class Adam {
     // zero; empty = every element. Set by set_mask.
     std::vector<std::vector<int64_t>> runs;
     AdamOptions options;
+    // The multi-tensor table (kernels/adam.h AdamTable) with the tensors it was built from; rebuilt by
+    // step() when any of them changes (outside a CUDA-graph capture: one there falls back to per-tensor
+    // updates, the same bits, since an upload cannot be captured).
+    std::shared_ptr<AdamTables> table;
   };
 
   Adam() = default;
@@ -29,6 +39,9 @@ class Adam {
 
   // One update of every parameter that has a gradient (others are left untouched, moments included).
   void step();
+  // The same update through one adam_update launch per parameter (true), or the multi-tensor kernel per
+  // group (false, the default): the reference the tests compare the multi-tensor update with.
+  void set_per_tensor(bool on) { per_tensor_ = on; }
   // Declares `param` (one of this optimizer's parameters; others are ignored) a conv weight of `topo`,
   // shape (cout, cin, ksize), whose gradient is exactly zero outside the neighbour mask (the skeleton-conv
   // weight gradients write exact zeros there). The CPU update then visits the masked-in entries only
@@ -44,8 +57,11 @@ class Adam {
   const Tensor& step_count() const { return step_; }
 
  private:
+  bool step_multi(Group& grp);
+  void step_per_tensor(Group& grp);
   std::vector<Group> groups_;
   Tensor step_ = zeros({1}, DType::I64);
+  bool per_tensor_ = false;
 };
 
 }  // namespace sb

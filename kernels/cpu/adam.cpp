@@ -1,6 +1,6 @@
-// CPU Adam update (kernels/adam.h), dense and over element runs. Elementwise, so thread-count
-// independent, and both forms evaluate the same per-element expression (adam_element), so an entry gets
-// the same bits whichever form updates it.
+// CPU Adam update (kernels/adam.h): dense, over element runs, and over every tensor of a group at once.
+// Elementwise, so thread-count independent, and every form evaluates the same per-element expression
+// (adam_element, kernels/adam_formula.h), so an entry gets the same bits whichever form updates it.
 #include "kernels/adam.h"
 
 #include <algorithm>
@@ -14,33 +14,13 @@ namespace sb::kern {
 
 namespace {
 
-template <class T>
-struct AdamCoef {
-  T step_size, bc2_sqrt, b1, b2, eps;
-  AdamCoef(const int64_t* step, const AdamHyper& h) {
-    const double t = static_cast<double>(*step);
-    const T bc1 = static_cast<T>(1.0 - std::pow(h.beta1, t));
-    bc2_sqrt = static_cast<T>(std::sqrt(1.0 - std::pow(h.beta2, t)));
-    b1 = static_cast<T>(h.beta1);
-    b2 = static_cast<T>(h.beta2);
-    eps = static_cast<T>(h.eps);
-    step_size = static_cast<T>(h.lr) / bc1;
-  }
-};
-
-// Elements [b, e): the one update formula of both kernels.
+// Elements [b, e): the one update formula of every form (kernels/adam_formula.h).
 template <class T>
 inline void adam_range(int64_t b, int64_t e, T* p, const T* g, T* m, T* v, const AdamCoef<T>& c) {
   // The four arrays never overlap (distinct tensors), so the loop is vectorised; sqrt and division are
   // correctly rounded in every lane, so the bits equal the scalar loop's.
 #pragma omp simd
-  for (int64_t i = b; i < e; ++i) {
-    const T gi = g[i];
-    m[i] = c.b1 * m[i] + (T(1) - c.b1) * gi;
-    v[i] = c.b2 * v[i] + (T(1) - c.b2) * gi * gi;
-    const T denom = std::sqrt(v[i]) / c.bc2_sqrt + c.eps;
-    p[i] = p[i] - c.step_size * (m[i] / denom);
-  }
+  for (int64_t i = b; i < e; ++i) adam_element(p[i], m[i], v[i], g[i], c);
 }
 
 constexpr int64_t kGrain = 1 << 14;  // elements per parallel chunk
@@ -49,32 +29,86 @@ constexpr int64_t kGrain = 1 << 14;  // elements per parallel chunk
 
 template <class T>
 void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h) {
-  const AdamCoef<T> c(step, h);
+  const AdamCoef<T> c = adam_coef<T>(*step, h);
   parallel_for((n + kGrain - 1) / kGrain,
                [&](int64_t k) { adam_range(k * kGrain, std::min(n, (k + 1) * kGrain), p, g, m, v, c); });
 }
 
-template <class T>
-void adam_update_runs(int64_t nruns, const int64_t* runs, T* p, const T* g, T* m, T* v, const int64_t* step,
-                      const AdamHyper& h) {
-  const AdamCoef<T> c(step, h);
-  // Chunks of whole runs of about kGrain elements each, so small runs do not cost a task each.
-  static thread_local std::vector<int64_t> cut_tls;
-  std::vector<int64_t>& cut = cut_tls;
-  cut.assign(1, 0);
+namespace {
+// Appends to `cuts` the ends of chunks of whole runs of about kGrain elements each (so small runs do
+// not cost a task each), checking every run.
+void run_cuts(int64_t nruns, const int64_t* runs, std::vector<int64_t>& cuts) {
   int64_t acc = 0;
   for (int64_t r = 0; r < nruns; ++r) {
     SB_CHECK(runs[2 * r] <= runs[2 * r + 1], "[adam] expected runs [begin, end) with begin <= end, got [{}, {})",
              runs[2 * r], runs[2 * r + 1]);
     acc += runs[2 * r + 1] - runs[2 * r];
     if (acc >= kGrain || r + 1 == nruns) {
-      cut.push_back(r + 1);
+      cuts.push_back(r + 1);
       acc = 0;
     }
   }
+}
+}  // namespace
+
+template <class T>
+void adam_update_runs(int64_t nruns, const int64_t* runs, T* p, const T* g, T* m, T* v, const int64_t* step,
+                      const AdamHyper& h) {
+  const AdamCoef<T> c = adam_coef<T>(*step, h);
+  static thread_local std::vector<int64_t> cut_tls;
+  std::vector<int64_t>& cut = cut_tls;
+  cut.assign(1, 0);
+  run_cuts(nruns, runs, cut);
   const std::vector<int64_t>& cuts = cut;  // bound by reference, not named as a thread_local in the lambda
   parallel_for(static_cast<int64_t>(cuts.size()) - 1, [&](int64_t k) {
     for (int64_t r = cuts[k]; r < cuts[k + 1]; ++r) adam_range(runs[2 * r], runs[2 * r + 1], p, g, m, v, c);
+  });
+}
+
+namespace {
+// One task of adam_update_multi: tensor `tensor`'s elements [begin, end), or with runs its runs [begin, end).
+struct MultiItem {
+  int64_t tensor, begin, end;
+};
+}  // namespace
+
+template <class T>
+void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* step, const AdamHyper& h) {
+  SB_CHECK(t.count >= 0 && (t.count == 0 || (t.slots != nullptr && g != nullptr)) && step != nullptr,
+           "[adam_update_multi] expected {} slots, gradient pointers and a step pointer, got null", t.count);
+  const AdamCoef<T> c = adam_coef<T>(*step, h);
+  // Every tensor's chunks (dense: kGrain elements; runs: whole runs of about kGrain) as one task list, so
+  // the whole group costs one parallel region.
+  static thread_local std::vector<MultiItem> items_tls;
+  static thread_local std::vector<int64_t> cut_tls;
+  std::vector<MultiItem>& items = items_tls;
+  items.clear();
+  for (int64_t i = 0; i < t.count; ++i) {
+    const AdamSlot<T>& s = t.slots[i];
+    if (g[i] == nullptr) continue;
+    SB_CHECK(s.n >= 0 && (s.n == 0 || (s.p != nullptr && s.m != nullptr && s.v != nullptr)),
+             "[adam_update_multi] tensor {}: expected parameter and moment pointers for {} elements", i, s.n);
+    if (s.nruns == 0) {
+      for (int64_t b = 0; b < s.n; b += kGrain) items.push_back({i, b, std::min(s.n, b + kGrain)});
+    } else {
+      SB_CHECK(s.nruns > 0 && s.runs != nullptr, "[adam_update_multi] tensor {}: {} runs without a run list", i,
+               s.nruns);
+      std::vector<int64_t>& cut = cut_tls;
+      cut.assign(1, 0);
+      run_cuts(s.nruns, s.runs, cut);
+      for (size_t k = 0; k + 1 < cut.size(); ++k) items.push_back({i, cut[k], cut[k + 1]});
+    }
+  }
+  const std::vector<MultiItem>& work = items;  // bound by reference, not named as a thread_local in the lambda
+  parallel_for(static_cast<int64_t>(work.size()), [&](int64_t k) {
+    const MultiItem& it = work[k];
+    const AdamSlot<T>& s = t.slots[it.tensor];
+    const T* gi = g[it.tensor];
+    if (s.nruns == 0) {
+      adam_range(it.begin, it.end, s.p, gi, s.m, s.v, c);
+    } else {
+      for (int64_t r = it.begin; r < it.end; ++r) adam_range(s.runs[2 * r], s.runs[2 * r + 1], s.p, gi, s.m, s.v, c);
+    }
   });
 }
 

@@ -1,7 +1,12 @@
-// CUDA twin of the Adam update (kernels/adam.h; CPU reference kernels/cpu/adam.cpp), with increment_step.
-// Adam reads the step from device memory and follows kernels/cpu/adam.cpp operation for operation in the
-// same precisions; only pow (bias corrections) comes from the device's libm. One thread per element,
-// grid-stride; no reductions. Checked by tests/parity/parity_table.cpp.
+// CUDA twins of the Adam updates (kernels/adam.h; CPU reference kernels/cpu/adam.cpp), with increment_step.
+// Both updates read the step from device memory and evaluate kernels/adam_formula.h, the CPU's formula,
+// in the same precisions; only pow (bias corrections) comes from the device's libm. adam_update: one
+// thread per element, grid-stride. adam_update_multi: one launch per window of up to kAdamWindow
+// tensors, one block per kAdamChunk elements of a tensor (the table's chunk_start, on the device, says
+// which tensor a block serves: adam_chunk_owner), the window's gradient pointers in the launch parameters — so the
+// device table stays the same while the gradients move, and a captured step copies nothing. No
+// reductions. Checked by tests/parity/parity_table.cpp.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -12,45 +17,35 @@
 namespace sb::kern::gpu {
 namespace {
 
-__host__ __device__ inline float sqrt_t(float x) { return sqrtf(x); }
-__host__ __device__ inline double sqrt_t(double x) { return sqrt(x); }
-
-// The hyperparameters rounded to T on the host (static_cast<T>, as the CPU); beta1/beta2 also in double
-// for the bias corrections, which need the step and so are computed on the device.
 template <class T>
-struct AdamArgs {
-  double beta1, beta2;
-  T lr, b1, b2, eps;
+struct GradWindow {
+  const T* g[kAdamWindow];
+  int64_t first;  // the table index of g[0]
+  int count;      // tensors in the window
 };
 
-// One element of kernels/cpu/adam.cpp's loop, same expressions in the same order.
 template <class T>
-__host__ __device__ inline void adam_at(int64_t i, T* p, const T* g, T* m, T* v, T step_size, T bc2_sqrt,
-                                        const AdamArgs<T>& a) {
-  const T gi = g[i];
-  m[i] = a.b1 * m[i] + (T(1) - a.b1) * gi;
-  v[i] = a.b2 * v[i] + (T(1) - a.b2) * gi * gi;
-  const T denom = sqrt_t(v[i]) / bc2_sqrt + a.eps;
-  p[i] = p[i] - step_size * (m[i] / denom);
+__global__ void adam_kernel(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, AdamHyper h) {
+  const AdamCoef<T> c = adam_coef<T>(*step, h);  // every thread computes the same values
+  for (int64_t i = first_index(); i < n; i += grid_step()) adam_element(p[i], m[i], v[i], g[i], c);
 }
 
-// The CPU's per-update scalars from the step count: bias corrections in double, rounded to T.
+// Block b serves chunk chunk0 + b (grid-stride over `chunks`): the window's tensor whose chunks hold it,
+// elements [k kAdamChunk, min(n, (k+1) kAdamChunk)) of that tensor for its k-th chunk.
 template <class T>
-struct AdamScalars {
-  T step_size, bc2_sqrt;
-};
-template <class T>
-__host__ __device__ inline AdamScalars<T> adam_scalars(int64_t step, const AdamArgs<T>& a) {
-  const double t = static_cast<double>(step);
-  const T bc1 = static_cast<T>(1.0 - pow(a.beta1, t));
-  const T bc2_sqrt = static_cast<T>(sqrt(1.0 - pow(a.beta2, t)));
-  return {a.lr / bc1, bc2_sqrt};
-}
-
-template <class T>
-__global__ void adam_kernel(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, AdamArgs<T> a) {
-  const AdamScalars<T> sc = adam_scalars(*step, a);  // every thread computes the same values
-  for (int64_t i = first_index(); i < n; i += grid_step()) adam_at(i, p, g, m, v, sc.step_size, sc.bc2_sqrt, a);
+__global__ void adam_multi_kernel(const AdamSlot<T>* slots, const int64_t* chunk_start, GradWindow<T> w, int64_t chunk0,
+                                  int64_t chunks, const int64_t* step, AdamHyper h) {
+  const AdamCoef<T> c = adam_coef<T>(*step, h);
+  for (int64_t b = blockIdx.x; b < chunks; b += gridDim.x) {
+    const int64_t chunk = chunk0 + b;
+    const int lo = adam_chunk_owner(chunk_start, w.first, w.count, chunk);
+    const T* g = w.g[lo];
+    if (g == nullptr) continue;  // no gradient: the tensor is left untouched
+    const AdamSlot<T> s = slots[w.first + lo];
+    const int64_t begin = (chunk - chunk_start[w.first + lo]) * kAdamChunk;
+    const int64_t end = s.n < begin + kAdamChunk ? s.n : begin + kAdamChunk;
+    for (int64_t i = begin + threadIdx.x; i < end; i += blockDim.x) adam_element(s.p[i], s.m[i], s.v[i], g[i], c);
+  }
 }
 
 template <class T>
@@ -66,15 +61,42 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
   if (n == 0) return;
   SB_CHECK(p != nullptr && g != nullptr && m != nullptr && v != nullptr && step != nullptr,
            "[adam_update] expected parameter, gradient, moment and step pointers, got null");
-  AdamArgs<T> a;
-  a.beta1 = h.beta1;
-  a.beta2 = h.beta2;
-  a.lr = static_cast<T>(h.lr);
-  a.b1 = static_cast<T>(h.beta1);
-  a.b2 = static_cast<T>(h.beta2);
-  a.eps = static_cast<T>(h.eps);
-  adam_kernel<T><<<blocks_for(n), kThreads>>>(n, p, g, m, v, step, a);
+  adam_kernel<T><<<blocks_for(n), kThreads>>>(n, p, g, m, v, step, h);
   SB_CUDA_LAUNCH("adam_update");
+}
+
+template <class T>
+void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* step, const AdamHyper& h) {
+  SB_CHECK(t.count >= 0, "[adam_update_multi] expected a non-negative tensor count, got {}", t.count);
+  if (t.count == 0) return;
+  SB_CHECK(t.slots != nullptr && t.chunk_start != nullptr && t.d_slots != nullptr && t.d_chunk_start != nullptr &&
+               g != nullptr && step != nullptr,
+           "[adam_update_multi] expected host and device tables, gradient pointers and a step pointer, got null");
+  for (int64_t i = 0; i < t.count; ++i) {
+    const AdamSlot<T>& s = t.slots[i];
+    SB_CHECK(s.nruns == 0, "[adam_update_multi] tensor {}: element runs are a CPU form, the GPU updates every element",
+             i);
+    SB_CHECK(s.n >= 0 && t.chunk_start[i + 1] - t.chunk_start[i] == (s.n + kAdamChunk - 1) / kAdamChunk,
+             "[adam_update_multi] tensor {}: chunk_start does not cover its {} elements", i, s.n);
+    SB_CHECK(g[i] == nullptr || s.n == 0 || (s.p != nullptr && s.m != nullptr && s.v != nullptr),
+             "[adam_update_multi] tensor {}: expected parameter and moment pointers for {} elements", i, s.n);
+  }
+  for (int64_t first = 0; first < t.count; first += kAdamWindow) {
+    GradWindow<T> w;
+    w.first = first;
+    w.count = static_cast<int>(std::min<int64_t>(kAdamWindow, t.count - first));
+    bool any = false;
+    for (int k = 0; k < w.count; ++k) {
+      w.g[k] = g[first + k];
+      any = any || (w.g[k] != nullptr && t.slots[first + k].n > 0);
+    }
+    for (int k = w.count; k < kAdamWindow; ++k) w.g[k] = nullptr;
+    const int64_t chunk0 = t.chunk_start[first], chunks = t.chunk_start[first + w.count] - chunk0;
+    if (!any || chunks == 0) continue;
+    const unsigned grid = static_cast<unsigned>(std::min<int64_t>(chunks, kMaxGridX));
+    adam_multi_kernel<T><<<grid, kThreads>>>(t.d_slots, t.d_chunk_start, w, chunk0, chunks, step, h);
+    SB_CUDA_LAUNCH("adam_update_multi");
+  }
 }
 
 template <class T>

@@ -120,3 +120,106 @@ TEST_CASE("adam: identical bits for 1, 2 and 3 threads", "[kernels]") {
   };
   check_same_bits_for_1_2_3_threads(run);
 }
+
+namespace {
+
+// A group of tensors of ragged sizes (empty, one element, odd, across work items), one of them updated
+// over element runs, stepped three times by adam_update_multi and, separately, tensor by tensor by
+// adam_update / adam_update_runs. The tensor at `skip` has no gradient.
+template <class T>
+struct MultiGroup {
+  std::vector<int64_t> sizes{1, 7, 0, 2 * 16384 + 3, 4099, 2048, 2049, 1};
+  size_t skip = 4, with_runs = 3;
+  std::vector<int64_t> runs{0, 5, 9, 9, 100, 16390, 20000, 2 * 16384 + 3};
+  std::vector<std::vector<T>> p, m, v;
+  explicit MultiGroup(unsigned seed) {
+    for (size_t i = 0; i < sizes.size(); ++i) {
+      const size_t n = static_cast<size_t>(sizes[i]);
+      p.push_back(random_vec<T>(n, seed + 3 * static_cast<unsigned>(i)));
+      m.push_back(random_vec<T>(n, seed + 3 * static_cast<unsigned>(i) + 1, -0.1, 0.1));
+      v.push_back(random_vec<T>(n, seed + 3 * static_cast<unsigned>(i) + 2, 0.0, 0.01));
+    }
+  }
+  std::vector<std::vector<T>> grads(unsigned step) const {
+    std::vector<std::vector<T>> g;
+    for (size_t i = 0; i < sizes.size(); ++i)
+      g.push_back(random_vec<T>(static_cast<size_t>(sizes[i]), 900 + 17 * step + static_cast<unsigned>(i), -2.0, 2.0));
+    return g;
+  }
+  void step_multi(const std::vector<std::vector<T>>& g, const int64_t* step, const AdamHyper& h) {
+    std::vector<AdamSlot<T>> slots(sizes.size());
+    std::vector<const T*> gp(sizes.size());
+    for (size_t i = 0; i < sizes.size(); ++i) {
+      slots[i].p = p[i].data();
+      slots[i].m = m[i].data();
+      slots[i].v = v[i].data();
+      slots[i].n = sizes[i];
+      if (i == with_runs) {
+        slots[i].nruns = static_cast<int64_t>(runs.size() / 2);
+        slots[i].runs = runs.data();
+      }
+      gp[i] = i == skip ? nullptr : g[i].data();
+    }
+    std::vector<int64_t> cs(sizes.size() + 1);
+    adam_chunk_starts<T>(static_cast<int64_t>(slots.size()), slots.data(), cs.data());
+    AdamTable<T> t;
+    t.count = static_cast<int64_t>(slots.size());
+    t.slots = slots.data();
+    t.chunk_start = cs.data();
+    adam_update_multi<T>(t, gp.data(), step, h);
+  }
+  void step_each(const std::vector<std::vector<T>>& g, const int64_t* step, const AdamHyper& h) {
+    for (size_t i = 0; i < sizes.size(); ++i) {
+      if (i == skip) continue;
+      if (i == with_runs)
+        adam_update_runs<T>(static_cast<int64_t>(runs.size() / 2), runs.data(), p[i].data(), g[i].data(), m[i].data(),
+                            v[i].data(), step, h);
+      else
+        adam_update<T>(sizes[i], p[i].data(), g[i].data(), m[i].data(), v[i].data(), step, h);
+    }
+  }
+};
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("adam multi-tensor: every tensor of a group gets the per-tensor update's bits", "[kernels]", float,
+                   double) {
+  AdamHyper h;
+  h.lr = 1e-3;
+  MultiGroup<TestType> multi(500), each(500);
+  const auto skipped = multi.p[multi.skip];
+  for (int64_t step = 1; step <= 3; ++step) {
+    const auto g = multi.grads(static_cast<unsigned>(step));
+    multi.step_multi(g, &step, h);
+    each.step_each(g, &step, h);
+  }
+  for (size_t i = 0; i < multi.sizes.size(); ++i) {
+    INFO("tensor " << i << " of " << multi.sizes[i] << " elements");
+    CHECK(same_bits(multi.p[i], each.p[i]));
+    CHECK(same_bits(multi.m[i], each.m[i]));
+    CHECK(same_bits(multi.v[i], each.v[i]));
+  }
+  // The tensor without a gradient is untouched; the run-form tensor moved only inside its runs.
+  CHECK(same_bits(multi.p[multi.skip], skipped));
+  const MultiGroup<TestType> start(500);
+  const auto& pr = multi.p[multi.with_runs];
+  CHECK(pr[5] == start.p[multi.with_runs][5]);
+  CHECK(pr[4] != start.p[multi.with_runs][4]);
+  CHECK(pr[16390] == start.p[multi.with_runs][16390]);
+}
+
+TEST_CASE("adam multi-tensor: identical bits for 1, 2 and 3 threads, and refuses a missing table", "[kernels]") {
+  AdamHyper h;
+  auto run = [&] {
+    MultiGroup<float> s(520);
+    for (int64_t step = 1; step <= 2; ++step) s.step_multi(s.grads(static_cast<unsigned>(step)), &step, h);
+    std::vector<std::vector<float>> out;
+    for (size_t i = 0; i < s.sizes.size(); ++i) out.insert(out.end(), {s.p[i], s.m[i], s.v[i]});
+    return out;
+  };
+  check_same_bits_for_1_2_3_threads(run);
+  AdamTable<float> t;
+  t.count = 2;
+  const int64_t one = 1;
+  CHECK_THROWS_WITH(adam_update_multi<float>(t, nullptr, &one, h), Catch::Contains("[adam_update_multi]"));
+}

@@ -101,7 +101,7 @@ template <class T>
 void adam_cases(Table& t) {
   for (int64_t n : {int64_t(0), int64_t(1), int64_t(4099), int64_t(1000003)}) {
     const unsigned seed = std::is_same<T, double>::value ? 600 : 700;
-    t.add("adam", {"adam_update", "increment_step"}, "three steps " + tname<T>(), "n " + std::to_string(n), false,
+    t.add("adam", {"adam_update", "increment_step"}, "three steps " + tname<T>(), "n " + std::to_string(n), true,
           [n, seed](Backend& b) {
             AdamHyper h;
             h.lr = 1e-3;
@@ -117,13 +117,89 @@ void adam_cases(Table& t) {
                 gpu::increment_step(step);
               else
                 *step += 1;  // the CPU increments its step tensor in place
-              SB_ON(b, adam_update<T>(n, p, g, m, v, step, h));
+              SB_ON_HD(b, adam_update<T>(n, p, g, m, v, step, h));
               const std::string at = " after step " + std::to_string(s);
               out.push_back(b.result("m" + at, m, n, sum_tol<T>()));
               out.push_back(b.result("v" + at, v, n, sum_tol<T>()));
               out.push_back(b.result("p" + at, p, n, sum_tol<T>()));
               out.push_back(b.result("step" + at, step, 1, 0.0));
             }
+            return out;
+          });
+  }
+}
+
+// adam_update_multi: a group of tensors of ragged sizes (empty, one element, odd, one chunk and one
+// element past it, several chunks), one without a gradient, three steps; on each backend the same bits
+// as adam_update applied tensor by tensor (the gradient-less tensor's copy is never stepped, so its
+// state must come back as it went in). The second group has more tensors than one launch window of
+// kernels/cuda/adam.cu holds.
+template <class T>
+void adam_multi_cases(Table& t) {
+  const std::vector<std::vector<int64_t>> groups = {{1, 7, 0, 2048, 2049, 4099, 1, 70001, 3},
+                                                    std::vector<int64_t>(300, 0)};
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    std::vector<int64_t> sizes = groups[gi];
+    if (gi == 1)
+      for (size_t i = 0; i < sizes.size(); ++i) sizes[i] = static_cast<int64_t>(1 + (i * 37) % 11);
+    const size_t skip = gi == 0 ? 5 : 130;  // the tensor without a gradient
+    const unsigned seed = (std::is_same<T, double>::value ? 800 : 900) + 50 * static_cast<unsigned>(gi);
+    t.add("adam", {"adam_update_multi", "adam_update", "increment_step"}, "multi-tensor, three steps " + tname<T>(),
+          std::to_string(sizes.size()) + " tensors", true, [sizes, skip, seed](Backend& b) {
+            AdamHyper h;
+            h.lr = 1e-3;
+            const size_t k = sizes.size();
+            // Two copies of every state: one stepped by adam_update_multi, one tensor by tensor.
+            std::vector<AdamSlot<T>> multi(k), each(k);
+            for (size_t i = 0; i < k; ++i) {
+              const size_t n = static_cast<size_t>(sizes[i]);
+              const unsigned s = seed + 3 * static_cast<unsigned>(i);
+              for (auto* slot : {&multi[i], &each[i]}) {
+                slot->p = b.in(random_vec<T>(n, s));
+                slot->m = b.in(random_vec<T>(n, s + 1, -0.1, 0.1));
+                slot->v = b.in(random_vec<T>(n, s + 2, 0.0, 0.01));
+                slot->n = sizes[i];
+              }
+            }
+            std::vector<int64_t> cs(k + 1);
+            adam_chunk_starts<T>(static_cast<int64_t>(k), multi.data(), cs.data());
+            AdamTable<T> table;
+            table.count = static_cast<int64_t>(k);
+            table.slots = multi.data();
+            table.chunk_start = cs.data();
+            if (b.cuda()) {
+              table.d_slots = b.in(multi);
+              table.d_chunk_start = b.in(cs);
+            }
+            int64_t* step = b.in(std::vector<int64_t>{0});
+            Outputs out;
+            for (int st = 1; st <= 3; ++st) {
+              std::vector<const T*> g(k, nullptr);
+              for (size_t i = 0; i < k; ++i)
+                if (i != skip)
+                  g[i] = b.in(random_vec<T>(static_cast<size_t>(sizes[i]), seed + 1000 + 7 * st + 3 * i, -2.0, 2.0));
+              if (b.cuda())
+                gpu::increment_step(step);
+              else
+                *step += 1;
+              SB_ON_HD(b, adam_update_multi<T>(table, g.data(), step, h));
+              for (size_t i = 0; i < k; ++i)
+                if (g[i]) SB_ON_HD(b, adam_update<T>(sizes[i], each[i].p, g[i], each[i].m, each[i].v, step, h));
+            }
+            // Every tensor's final state (the gradient-less one included: it must equal its start).
+            for (size_t i = 0; i < k; ++i) {
+              const size_t n = static_cast<size_t>(sizes[i]);
+              const std::string at = " of tensor " + std::to_string(i);
+              for (int f = 0; f < 3; ++f) {
+                const char* name = f == 0 ? "p" : f == 1 ? "m" : "v";
+                T* mp = f == 0 ? multi[i].p : f == 1 ? multi[i].m : multi[i].v;
+                T* ep = f == 0 ? each[i].p : f == 1 ? each[i].m : each[i].v;
+                out.push_back(b.result(std::string(name) + at, mp, n, sum_tol<T>()));
+                out.push_back(same_as(b.result(std::string(name) + at + " per tensor", ep, n, sum_tol<T>()),
+                                      std::string(name) + at));
+              }
+            }
+            out.push_back(b.result("step", step, 1, 0.0));
             return out;
           });
   }
@@ -814,6 +890,8 @@ std::vector<Case> parity_table() {
   Table t;
   adam_cases<double>(t);
   adam_cases<float>(t);
+  adam_multi_cases<double>(t);
+  adam_multi_cases<float>(t);
   elementwise_cases<double>(t);
   elementwise_cases<float>(t);
   elementwise_all_type_cases<double>(t);

@@ -4,8 +4,9 @@
 // its outputs; tests/parity/test_parity.cpp runs each case on the CPU kernels (the reference) and on
 //   - the CUDA twins (tag [cuda]; a GPU machine), twice, for parity and for identical bits on a repeat;
 //   - for the kernels whose element function is host/device (kernels/elementwise_formulas.h,
-//     kernels/philox_core.h), that function mapped one element at a time on the host exactly as the CUDA
-//     kernel maps it (Impl::Host, untagged: every CPU build checks most of the formulas the card runs).
+//     kernels/philox_core.h, kernels/adam_formula.h), that function mapped one element at a time on the
+//     host exactly as the CUDA kernel maps it (Impl::Host, untagged: every CPU build checks most of the
+//     formulas the card runs).
 // The table itself is tests/parity/parity_table.cpp; its generators are tests/parity/generators.h.
 #pragma once
 #include <algorithm>

@@ -168,6 +168,11 @@ SB_PARITY_CUDA("resample")
 SB_PARITY_CUDA("segment_reduce")
 SB_PARITY_CUDA("skeleton_conv")
 
+TEST_CASE("parity adam: host twins of the per-tensor and multi-tensor updates equal the CPU kernels bit for bit",
+          "[parity]") {
+  run_family("adam", Impl::Host);
+}
+
 TEST_CASE("parity elementwise: host twins of the host/device formulas equal the CPU kernels bit for bit", "[parity]") {
   run_family("elementwise", Impl::Host);
 }
@@ -187,7 +192,7 @@ TEST_CASE("parity table: every kernel of every family list has a case, and cases
     CHECK(c.run != nullptr);
   }
   const std::vector<std::string> listed = listed_kernels();
-  CHECK(listed.size() == 34);
+  CHECK(listed.size() == 35);
   for (const std::string& k : listed) {
     INFO("kernel " << k << " (kernels/kernel_list.h) has no case in tests/parity/parity_table.cpp");
     CHECK(covered.count(k) == 1);
