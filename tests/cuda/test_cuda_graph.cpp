@@ -1,11 +1,13 @@
 // Captured training steps (engine/cuda_graph.h, Trainer::set_cuda_graphs) against eager ones on the same
 // GPU: the same losses every iteration and the same weights, bit for bit, through group changes; the graph
 // holds the iteration's launches; the private pool keeps its blocks away from ordinary allocations; a
-// host copy inside a capture is refused. Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 fails).
+// host copy inside a capture is refused; Adam's multi-tensor step replays as one launch with per-tensor
+// bits. Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 fails).
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "engine/adam.h"
 #include "engine/allocator.h"
 #include "engine/cuda_graph.h"
 #include "engine/ops.h"
@@ -111,4 +113,53 @@ TEST_CASE("cuda graph: a step is captured once, replays without host work, and m
   CHECK(!bad.captured());
   // Work after a refused capture runs normally.
   CHECK(ops::add(x, 1.0).to_vector()[0] == 16.0);
+}
+
+TEST_CASE("cuda graph: Adam's multi-tensor step replays in two kernels, with per-tensor bits", "[cuda]") {
+  SB_REQUIRE_CUDA();
+  // Parameters of ragged sizes (one of several blocks), stepped with fixed gradients: the reference per
+  // tensor and eager, the multi-tensor optimizer eager once (its table is built there) and then captured
+  // and replayed; a fresh optimizer captured at its first step falls back to per-tensor launches.
+  const std::vector<Shape> shapes{{1}, {3, 7}, {5000}, {2049}};
+  auto params = [&] {
+    std::vector<Tensor> ps;
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      int64_t n = 1;
+      for (auto d : shapes[i]) n *= d;
+      ps.push_back(from_vector(test::random_vec<double>(static_cast<size_t>(n), 40 + static_cast<unsigned>(i)),
+                               shapes[i], DType::F32)
+                       .to(Device::CUDA)
+                       .set_requires_grad(true));
+    }
+    return ps;
+  };
+  std::vector<Tensor> pe = params(), pm = params(), pf = params();
+  for (auto* ps : {&pe, &pm, &pf})
+    for (size_t i = 0; i < ps->size(); ++i)
+      (*ps)[i].set_grad(from_vector(test::random_vec<double>(static_cast<size_t>((*ps)[i].numel()),
+                                                             60 + static_cast<unsigned>(i), -2, 2),
+                                    (*ps)[i].shape(), DType::F32)
+                            .to(Device::CUDA));
+  const AdamOptions h{1e-2, 0.9, 0.999, 1e-8};
+  Adam each(pe, h), multi(pm, h), fresh(pf, h);
+  each.set_per_tensor(true);
+  for (int k = 0; k < 3; ++k) each.step();
+  multi.step();
+  StepGraph g, gf;
+  g.capture([&] { multi.step(); });
+  CHECK(g.counts().kernels == 2);  // increment_step and one adam_update_multi
+  g.replay();
+  g.replay();
+  gf.capture([&] { fresh.step(); });
+  CHECK(gf.counts().kernels == 1 + shapes.size());
+  gf.replay();
+  gf.replay();
+  gf.replay();
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    INFO("parameter " << i);
+    CHECK(test::same_bits(pm[i].to_vector(), pe[i].to_vector()));
+    CHECK(test::same_bits(multi.groups()[0].m[i].to_vector(), each.groups()[0].m[i].to_vector()));
+    CHECK(test::same_bits(multi.groups()[0].v[i].to_vector(), each.groups()[0].v[i].to_vector()));
+    CHECK(test::same_bits(pf[i].to_vector(), pe[i].to_vector()));
+  }
 }

@@ -1,7 +1,8 @@
 // The host-side checks of the CUDA twins, which the parity table (tests/parity/parity_table.cpp) cannot
 // see because the CPU kernels take host tables and no device copies: a twin given a table or geometry
 // without its device copies, a bad transposed list, segments too short for the padding, missing given
-// statistics, a negative count or a null offset is refused before any launch, with a message naming its
+// statistics, a negative count, a null offset, or (Adam's multi-tensor update) element runs and a chunk
+// table that does not fit is refused before any launch, with a message naming its
 // op. Tag [cuda]: skipped without a GPU, a failure under SKELBLEND_REQUIRE_GPU=1.
 #include <catch2/catch.hpp>
 
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "base/check.h"
+#include "kernels/adam.h"
 #include "kernels/modulate.h"
 #include "kernels/pad.h"
 #include "kernels/random.h"
@@ -113,4 +115,44 @@ TEST_CASE("cuda skeleton_conv: host-side checks reject missing device lists, a b
   const std::string short_msg = message_of(dev, short_segs.view(), false);
   CHECK(short_msg.rfind("[skeleton_conv] expected segments of at least 3 frames", 0) == 0);
   CHECK(short_msg.find("got 2 frames in segment 1") != std::string::npos);
+}
+
+TEST_CASE("cuda adam_update_multi: host-side checks refuse element runs, missing device tables and bad chunks",
+          "[cuda]") {
+  SB_REQUIRE_CUDA();
+  DeviceBuffer<float> p(5), m(5), v(5), g(5);
+  DeviceBuffer<int64_t> step(std::vector<int64_t>{1});
+  AdamSlot<float> s;
+  s.p = p.get();
+  s.m = m.get();
+  s.v = v.get();
+  s.n = 5;
+  std::vector<AdamSlot<float>> slots{s};
+  std::vector<int64_t> cs(2);
+  adam_chunk_starts<float>(1, slots.data(), cs.data());
+  DeviceBuffer<AdamSlot<float>> d_slots(slots);
+  DeviceBuffer<int64_t> d_cs(cs);
+  AdamTable<float> t;
+  t.count = 1;
+  t.slots = slots.data();
+  t.chunk_start = cs.data();
+  t.d_slots = d_slots.get();
+  t.d_chunk_start = d_cs.get();
+  const float* grads[1] = {g.get()};
+  const AdamHyper h;
+  CHECK_NOTHROW(gpu::adam_update_multi<float>(t, grads, step.get(), h));
+  AdamTable<float> no_dev = t;
+  no_dev.d_slots = nullptr;
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(no_dev, grads, step.get(), h),
+                    Catch::StartsWith("[adam_update_multi] expected host and device tables"));
+  const std::vector<int64_t> runs{0, 2};
+  slots[0].nruns = 1;
+  slots[0].runs = runs.data();
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, step.get(), h),
+                    Catch::Contains("element runs are a CPU form"));
+  slots[0].nruns = 0;
+  slots[0].runs = nullptr;
+  cs[1] = 2;  // claims two chunks for five elements
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, step.get(), h),
+                    Catch::Contains("chunk_start does not cover"));
 }
