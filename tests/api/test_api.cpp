@@ -4,6 +4,8 @@
 // root position, the skeleton); per-frame weights = the map they come from.
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include "io/atomic_file.h"
 #include "io/bvh.h"
 #include "io/rotations.h"
@@ -115,8 +117,13 @@ TEST_CASE("api: a result reads back: skeleton, quaternions = Euler angles, the B
       CHECK((from_q - from_e).norm() < 1e-9);
       CHECK(q[qi] >= 0);
     }
-  // The BVH's root channels are the root position in file units (Xia: the cmu31 scale).
-  const double scale = root[1] / bvh.frame(0)[1];
+  // The BVH's root channels are the root position in file units (Xia: the cmu31 scale), written with
+  // %.6f: the scale is read off the largest coordinate, where that rounding weighs least (a height near
+  // zero would leave it few digits).
+  int k = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(bvh.frame(0)[i]) > std::abs(bvh.frame(0)[k])) k = i;
+  const double scale = root[k] / bvh.frame(0)[k];
   CHECK(scale > 0);
   for (int i = 0; i < 3; ++i) CHECK(bvh.frame(0)[i] * scale == Approx(root[i]).margin(1e-5));
   // The raw pose is the generator's own: different from the fixed one only where the fix moved it.
