@@ -178,6 +178,7 @@ void contact_loss_cases(Table& t) {
                                  b.result("loss", out, 1, sum_tol<T>()), b.result("gradient", gf, n, sum_tol<T>())};
                 });
         }
+}
 
 // adam_update_multi: a group of tensors of ragged sizes (empty, one element, odd, one chunk and one
 // element past it, several chunks), one without a gradient, three steps; on each backend the same bits
