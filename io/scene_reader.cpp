@@ -8,17 +8,20 @@
 // spent on: docs/motion-representation.md "Parse speed" (bench/bench_bvh_parse.cpp).
 #include "io/scene_reader.h"
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/config.h>
 #include <assimp/scene.h>
 
 #include <algorithm>
 #include <array>
 #include <assimp/Importer.hpp>
+#include <cctype>
 #include <cmath>
 #include <map>
 
 #include "base/check.h"
 #include "io/input_file.h"
+#include "io/json.h"
 #include "io/limits.h"
 #include "io/rotations.h"
 
@@ -236,6 +239,92 @@ struct Skeleton {
   std::vector<int> end_sites;
 };
 
+// Relative references are percent-encoded (RFC 3986): "my%20clip.bin" is "my clip.bin".
+std::string percent_decoded(const std::string& u) {
+  std::string name;
+  const auto hex = [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; };
+  for (size_t k = 0; k < u.size(); ++k) {
+    if (u[k] == '%' && k + 2 < u.size() && hex(u[k + 1]) && hex(u[k + 2])) {
+      name += static_cast<char>(std::stoi(u.substr(k + 1, 2), nullptr, 16));
+      k += 2;
+    } else {
+      name += u[k];
+    }
+  }
+  return name;
+}
+
+// The files a scene read from memory names (a glTF's buffer files) are opened next to the scene file,
+// not in the working directory, and by their percent-decoded name when the name as written is not there.
+class BesideIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit BesideIOSystem(std::string dir) : dir_(std::move(dir)) {}
+  bool Exists(const char* file) const override {
+    return DefaultIOSystem::Exists(resolve(file).c_str()) ||
+           DefaultIOSystem::Exists(resolve(percent_decoded(file)).c_str());
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+    Assimp::IOStream* s = DefaultIOSystem::Open(resolve(file).c_str(), mode);
+    return s ? s : DefaultIOSystem::Open(resolve(percent_decoded(file)).c_str(), mode);
+  }
+
+ private:
+  std::string resolve(const std::string& f) const { return f.empty() || f[0] == '/' ? f : dir_ + f; }
+  std::string dir_;
+};
+
+// The buffer files a glTF's JSON names (buffers with a URI that is not a data: URI), next to the file:
+// each must open, or the error names the glTF, the buffer and the file (Assimp would say "could not open
+// referenced file" without the directory it looked in, or for a GLB read from memory, "buffer view out of
+// range"). JSON that the strict reader refuses is left to Assimp and its message. Returns whether any
+// buffer is external (a GLB is then read by path, so that Assimp resolves them).
+bool check_gltf_buffers(const std::string& path, const std::string& json_text) {
+  if (json_text.find("\"uri\"") == std::string::npos) return false;  // Blender's GLBs: no URI at all
+  json::Value doc;
+  try {
+    doc = json::parse(json_text);
+  } catch (const sb::Error&) {
+    return false;
+  }
+  const json::Value* buffers = doc.is_object() ? doc.find("buffers") : nullptr;
+  if (!buffers || !buffers->is_array()) return false;
+  const auto slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? std::string() : path.substr(0, slash + 1);
+  bool external = false;
+  for (size_t i = 0; i < buffers->size(); ++i) {
+    const json::Value* uri = (*buffers)[i].is_object() ? (*buffers)[i].find("uri") : nullptr;
+    if (!uri || !uri->is_string()) continue;
+    const std::string& u = uri->as_string();
+    if (u.rfind("data:", 0) == 0 || u.find("://") != std::string::npos) continue;
+    external = true;
+    const std::string name = percent_decoded(u);
+    const std::string file = !name.empty() && name[0] == '/' ? name : dir + name;
+    try {
+      InputFile check(file, kMaxSceneBytes, "scene", "a glTF buffer");
+    } catch (const sb::Error& e) {
+      std::string why = e.message();  // "[scene] FILE: cannot open: No such file or directory"
+      if (why.rfind("[scene] ", 0) == 0) why = why.substr(8);
+      SB_FAIL("[scene] {}: buffer {} is the file '{}', which cannot be read: {}", path, i, u, why);
+    }
+  }
+  return external;
+}
+
+// The JSON chunk of a GLB (the first chunk; empty when the header is not a GLB's), and whether a BIN
+// chunk follows it.
+std::string glb_json(const std::string& bytes, bool& has_bin) {
+  const auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(bytes[at + k]);
+    return v;
+  };
+  has_bin = false;
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || u32(16) != 0x4E4F534Au) return {};
+  const uint64_t n = u32(12);
+  if (n > bytes.size() - 20) return {};
+  has_bin = bytes.size() - 20 - n >= 8 && u32(20 + n + 4) == 0x004E4942u;
+  return bytes.substr(20, n);
+}
 }  // namespace
 
 bool is_scene_path(const std::string& path) {
@@ -246,17 +335,28 @@ bool is_scene_path(const std::string& path) {
 BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo* info_out) {
   SceneInfo info;
   // The input checks every clip gets (regular file, size bound, a FIFO refused), before Assimp opens it.
-  // FBX and GLB are single files: read once here and handed to Assimp from memory (a .gltf or .dae may
-  // name other files beside it, so Assimp opens those itself; so it does an empty file, for its message).
+  // FBX, GLB and .gltf files are read once here and handed to Assimp from memory; the files a glTF names
+  // (buffers, checked first by check_gltf_buffers) are opened next to it by BesideIOSystem. A .dae may
+  // name files too and is opened by Assimp itself, as is an empty file, for Assimp's message.
   const std::string ext = lower_extension(path);
-  std::string bytes;
+  std::string bytes, hint = ext.empty() ? std::string() : ext.substr(1);
   if (ext == ".fbx" || ext == ".glb") {
     bytes = read_input_file(path, kMaxSceneBytes, "scene", "a scene file");
+    bool has_bin = false;
+    std::string json_chunk = ext == ".glb" ? glb_json(bytes, has_bin) : std::string();
+    // Assimp 5.2 takes a GLB's buffer 0 for its BIN chunk even when it names a file: a GLB without a BIN
+    // chunk is its JSON, a .gltf, to Assimp.
+    if (check_gltf_buffers(path, json_chunk) && !has_bin) bytes = std::move(json_chunk), hint = "gltf";
+  } else if (ext == ".gltf") {
+    bytes = read_input_file(path, kMaxSceneBytes, "scene", "a scene file");
+    check_gltf_buffers(path, bytes);
   } else {
     InputFile check(path, kMaxSceneBytes, "scene", "a scene file");
   }
   const bool in_memory = !bytes.empty();
   Assimp::Importer importer;
+  const auto slash = path.find_last_of('/');
+  if (in_memory) importer.SetIOHandler(new BesideIOSystem(slash == std::string::npos ? "" : path.substr(0, slash + 1)));
   // No post-processing (see the file comment). Dummy skeleton meshes are of no use here, nor FBX
   // materials, textures, lights, cameras and extra geometry layers (their nodes stay in the hierarchy;
   // skin weights stay: mesh bones are joint candidates).
@@ -266,8 +366,8 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_ALL_GEOMETRY_LAYERS, false);
-  const aiScene* sc = in_memory ? importer.ReadFileFromMemory(bytes.data(), bytes.size(), 0, ext.c_str() + 1)
-                                : importer.ReadFile(path, 0);
+  const aiScene* sc =
+      in_memory ? importer.ReadFileFromMemory(bytes.data(), bytes.size(), 0, hint.c_str()) : importer.ReadFile(path, 0);
   if (!sc || !sc->mRootNode) {
     std::string why = importer.GetErrorString();
     if (why.empty()) why = "no scene";

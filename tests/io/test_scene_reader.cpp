@@ -129,7 +129,8 @@ struct Gltf {
     a.set("samplers", samplers);
     anims.push(a);
   }
-  std::string write(const std::string& path) const {
+  // The document with its buffer at `uri` (empty: no URI, a GLB's BIN chunk).
+  Value document(const std::string& uri) const {
     Value doc = Value::object(), asset = Value::object(), scene = Value::object(), buffer = Value::object();
     asset.set("version", "2.0");
     doc.set("asset", asset);
@@ -150,12 +151,41 @@ struct Gltf {
     }
     doc.set("nodes", ns);
     buffer.set("byteLength", static_cast<int64_t>(bin.size()));
-    buffer.set("uri", "data:application/octet-stream;base64," + sb::text::base64(bin));
+    if (!uri.empty()) buffer.set("uri", uri);
     doc.set("buffers", Value::array({buffer}));
     doc.set("bufferViews", views);
     doc.set("accessors", accessors);
     doc.set("animations", anims);
-    std::ofstream(path) << io::json::dump(doc, 1);
+    return doc;
+  }
+  // A .gltf with the buffer embedded as a data: URI, or in the file `bin_file` beside it, named by `uri`.
+  std::string write(const std::string& path, const std::string& bin_file = "", const std::string& uri = "") const {
+    if (bin_file.empty()) {
+      std::ofstream(path) << io::json::dump(document("data:application/octet-stream;base64," + text::base64(bin)), 1);
+    } else {
+      std::ofstream(path.substr(0, path.find_last_of('/') + 1) + bin_file, std::ios::binary) << bin;
+      std::ofstream(path) << io::json::dump(document(uri.empty() ? bin_file : uri), 1);
+    }
+    return path;
+  }
+  // A GLB: the buffer as its BIN chunk, or (with `bin_file`) in that file beside it and no BIN chunk.
+  std::string write_glb(const std::string& path, const std::string& bin_file = "") const {
+    if (!bin_file.empty())
+      std::ofstream(path.substr(0, path.find_last_of('/') + 1) + bin_file, std::ios::binary) << bin;
+    std::string json = io::json::dump(document(bin_file));
+    json.append((4 - json.size() % 4) % 4, ' ');
+    std::string body = bin;
+    body.append((4 - body.size() % 4) % 4, '\0');
+    const auto u32 = [](uint32_t v) {
+      std::string b(4, '\0');
+      for (int k = 0; k < 4; ++k) b[static_cast<size_t>(k)] = static_cast<char>((v >> (8 * k)) & 0xFF);
+      return b;
+    };
+    std::string glb = "glTF" + u32(2);
+    const size_t total = 12 + 8 + json.size() + (bin_file.empty() ? 8 + body.size() : 0);
+    glb += u32(static_cast<uint32_t>(total)) + u32(static_cast<uint32_t>(json.size())) + "JSON" + json;
+    if (bin_file.empty()) glb += u32(static_cast<uint32_t>(body.size())) + std::string("BIN\0", 4) + body;
+    std::ofstream(path, std::ios::binary) << glb;
     return path;
   }
 };
@@ -284,6 +314,41 @@ TEST_CASE("scene: bad scene files are scene errors naming the file", "[io]") {
   CHECK(io::is_scene_path("x.dae"));
   CHECK_FALSE(io::is_scene_path("x.bvh"));
   CHECK_FALSE(io::is_scene_path("dir.fbx/x"));
+}
+
+TEST_CASE("scene: a glTF and a GLB whose buffer is a .bin file beside them load; a missing one is named", "[io]") {
+  // The same take with its buffer embedded (data: URI, or the GLB's BIN chunk) and in a file next to the
+  // scene: equal values. The files are read with the working directory elsewhere (the build tree), so a
+  // name resolved against it instead of the scene's directory fails.
+  const std::string d = test::temp_dir();
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
+  g.child(hips, spine);
+  Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
+  for (int k = 0; k < kFrames; ++k) {
+    th.t.push_back({0.1 * k, 1 + 0.01 * k, 0});
+    th.r.push_back(about(1, 0.05 * k));
+    ts.r.push_back(about(0, 0.1 * k));
+  }
+  g.animation("walk", {th, ts});
+  const io::BvhData ref = io::read_scene(g.write(d + "/embedded.gltf"));
+  REQUIRE(ref.frames == kFrames);
+  CHECK(io::read_scene(g.write_glb(d + "/embedded.glb")).values == ref.values);
+  CHECK(io::read_scene(g.write(d + "/ext.gltf", "ext.bin")).values == ref.values);
+  CHECK(io::read_scene(g.write_glb(d + "/ext_glb.glb", "ext_glb.bin")).values == ref.values);
+  // A percent-encoded URI names the file by its decoded name (RFC 3986).
+  CHECK(io::read_scene(g.write(d + "/spaced.gltf", "my clip.bin", "my%20clip.bin")).values == ref.values);
+  std::filesystem::remove(d + "/ext.bin");
+  std::filesystem::remove(d + "/ext_glb.bin");
+  CHECK_THAT(test::error_of([&] { io::read_scene(d + "/ext.gltf"); }),
+             Catch::StartsWith("[scene] " + d + "/ext.gltf: buffer 0 is the file 'ext.bin', which cannot be read: " +
+                               d + "/ext.bin: cannot open"));
+  CHECK_THAT(test::error_of([&] { io::read_scene(d + "/ext_glb.glb"); }),
+             Catch::StartsWith("[scene] " + d +
+                               "/ext_glb.glb: buffer 0 is the file 'ext_glb.bin', which cannot be "
+                               "read: " +
+                               d + "/ext_glb.bin: cannot open"));
 }
 
 TEST_CASE("scene: Xia FBX and GLB from Blender give the BVH's joints and world positions", "[io]") {
