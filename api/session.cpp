@@ -230,7 +230,10 @@ std::unique_ptr<model::TrainingRun> prepare_training(const std::string& verb, co
     throw ArgumentError(
         fmt::format("[{}] checkpoint minutes must be 0..1e9, got {}", verb, request.checkpoint_minutes));
   model::TrainingRunSpec spec;
-  for (const auto& c : request.clips) spec.clips.push_back(training_clip(c));
+  for (const auto& c : request.clips) {
+    spec.clips.push_back(training_clip(c));
+    spec.clips.back().scene = {request.skeleton, request.take};
+  }
   if (request.resume) {
     if (!request.sets.empty() || request.preset != "paper")
       throw ArgumentError(fmt::format(
@@ -242,6 +245,7 @@ std::unique_ptr<model::TrainingRun> prepare_training(const std::string& verb, co
   spec.output = request.output;
   spec.resume = request.resume;
   spec.force = request.force;
+  spec.lenient = request.lenient;
   spec.device = request.device;
   spec.checkpoint_minutes = request.checkpoint_minutes;
   return std::make_unique<model::TrainingRun>(std::move(spec), std::move(note));

@@ -99,6 +99,8 @@ struct TrainRequest {
   Device device = Device::CPU;
   bool resume = false, force = false;  // as --resume, --force
   double checkpoint_minutes = 5;       // as --checkpoint-minutes
+  bool lenient = false;                // as --lenient (clip reading)
+  std::string skeleton, take;          // as --skeleton, --take: scene files' skeleton and take, every clip
 };
 
 // The request checked and the run prepared (outputs checked, clips loaded, trial save, log opened), ready

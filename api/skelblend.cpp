@@ -304,6 +304,9 @@ TrainOutcome Training::run() {
   req.resume = o.resume;
   req.force = o.force;
   req.checkpoint_minutes = o.checkpoint_minutes;
+  req.lenient = o.lenient;
+  req.skeleton = o.skeleton;
+  req.take = o.take;
   return guarded(Status::io, [&] {
     using sb::model::TrainingRun;
     TrainingRun::NoteFn note;

@@ -481,6 +481,21 @@ sb_status sb_training_set_checkpoint_minutes(sb_training* training, double minut
   });
 }
 
+sb_status sb_training_set_lenient(sb_training* training, int lenient) {
+  return call([&] {
+    need(training, "sb_training_set_lenient", "training");
+    training->options.lenient = lenient != 0;
+  });
+}
+
+sb_status sb_training_set_scene(sb_training* training, const char* skeleton, const char* take) {
+  return call([&] {
+    need(training, "sb_training_set_scene", "training");
+    training->options.skeleton = skeleton ? skeleton : "";
+    training->options.take = take ? take : "";
+  });
+}
+
 sb_status sb_training_set_progress(sb_training* training, sb_train_progress_fn fn, void* user) {
   return call([&] {
     need(training, "sb_training_set_progress", "training");

@@ -152,6 +152,12 @@ sb_status sb_training_set_device(sb_training* training, sb_device device);   /* 
 sb_status sb_training_set_flags(sb_training* training, unsigned flags);      /* SB_TRAIN_* or 0 */
 /* A checkpoint every `minutes` too (default 5; 0: only after each stage group). */
 sb_status sb_training_set_checkpoint_minutes(sb_training* training, double minutes);
+/* Read clips leniently (non-zero; `--lenient`: a short last frame, a wrong Frames: count, with a warning). */
+sb_status sb_training_set_lenient(sb_training* training, int lenient);
+/* FBX / glTF / Collada clips: the skeleton and the take read from each (`--skeleton`, `--take`: a name as
+ * `skelblend inspect` lists it, or a take's index); NULL or "" for the default (the largest skeleton, the
+ * first take). A name no clip has is an error of sb_training_run (SB_ERR_IO, naming what the file has). */
+sb_status sb_training_set_scene(sb_training* training, const char* skeleton, const char* take);
 sb_status sb_training_set_progress(sb_training* training, sb_train_progress_fn fn, void* user);
 sb_status sb_training_set_message(sb_training* training, sb_train_message_fn fn, void* user);
 /* Trains: SB_OK when every group is trained (or resume found the model finished), SB_CANCELLED when a

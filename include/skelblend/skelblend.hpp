@@ -164,6 +164,10 @@ struct TrainOptions {
   bool force = false;             // replace the model file and its log (else an existing one is an error)
   bool resume = false;            // continue the interrupted training stored in the model file (no settings then)
   double checkpoint_minutes = 5;  // a checkpoint every this many minutes too (0: only after each group)
+  bool lenient = false;           // read clips leniently (`--lenient`: a short last frame, a wrong Frames: count)
+  // FBX / glTF / Collada clips: the skeleton and the take to read from each (`--skeleton`, `--take`: a
+  // name as `skelblend inspect` lists it, or a take's index); empty: the largest skeleton, the first take.
+  std::string skeleton, take;
   std::function<void(const TrainProgress&)> progress;  // on the training thread; may call cancel()
   // What the CLI prints on stderr (clip warnings, the memory estimate, the run's summary).
   std::function<void(const std::string& text, bool warning)> message;

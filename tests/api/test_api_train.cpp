@@ -5,16 +5,19 @@
 // sb_training_cancel or Training::cancel from another thread) stops within one iteration and leaves a
 // resumable model and its log, nothing else, which the CLI's --resume and the API's resume finish to the
 // uninterrupted run's bytes; bad arguments and refused outputs give their status and a "[module]" message
-// and touch no file.
+// and touch no file; a scene file's skeleton and take (by name or index) and lenient reading give the CLI's
+// --skeleton / --take / --lenient model bytes, and names the file lacks are the reader's errors.
 #include <sys/stat.h>
 
 #include <algorithm>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
 #include <thread>
 
 #include "io/atomic_file.h"
+#include "io/json.h"
 #include "kernels/cuda_backend.h"
 #include "skelblend/skelblend.h"
 #include "skelblend/skelblend.hpp"
@@ -332,4 +335,139 @@ TEST_CASE("api train: bad arguments and refused outputs", "[api]") {
     }
   }
   CHECK(slurp(out) == "someone else's file");
+}
+
+namespace {
+
+// Xia's normal.glb (Blender's export) with a second take, "hips_only": the first take's channels of the
+// Hips node alone (the other joints stay at their rest pose), so which take was read shows in the model.
+std::string two_take_glb(const std::string& src, const std::string& out) {
+  const std::string glb = slurp(src);
+  const auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(glb[at + static_cast<size_t>(k)]);
+    return v;
+  };
+  REQUIRE(glb.size() > 20);
+  REQUIRE(glb.compare(0, 4, "glTF") == 0);
+  const size_t json_len = u32(12);
+  sb::io::json::Value doc = sb::io::json::parse(glb.substr(20, json_len));
+  const std::string bin_chunk = glb.substr(20 + json_len);  // length, "BIN\0", the buffer
+  const auto& nodes = doc.at("nodes").as_array();
+  sb::io::json::Value take = doc.at("animations")[0];
+  sb::io::json::Value chans = sb::io::json::Value::array();
+  for (const auto& c : take.at("channels").as_array())
+    if (nodes[static_cast<size_t>(c.at("target").at("node").as_int())].at("name").as_string() == "Hips") chans.push(c);
+  REQUIRE(chans.size() > 0);
+  take.set("name", "hips_only");
+  take.set("channels", chans);
+  sb::io::json::Value anims = doc.at("animations");
+  anims.push(take);
+  doc.set("animations", anims);
+  std::string json = sb::io::json::dump(doc);
+  json.append((4 - json.size() % 4) % 4, ' ');
+  const auto le = [](size_t v) {
+    std::string b(4, '\0');
+    for (int k = 0; k < 4; ++k) b[static_cast<size_t>(k)] = static_cast<char>((v >> (8 * k)) & 0xFF);
+    return b;
+  };
+  sb::test::put_file(
+      out, "glTF" + le(2) + le(12 + 8 + json.size() + bin_chunk.size()) + le(json.size()) + "JSON" + json + bin_chunk);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("api train: --skeleton, --take and --lenient as the CLI takes them", "[api][slow]") {
+  SB_REQUIRE_DATA(data);
+  const std::string exports = data + "/../blender-exports/xia";
+  if (!sb::test::is_directory(exports)) {
+    if (sb::test::in_ci()) FAIL("CI=true but " << exports << " is missing");
+    WARN("skipped: " << exports << " is missing");
+    return;
+  }
+  const std::string d = sb::test::temp_dir();
+  const std::string glb = two_take_glb(exports + "/normal.glb", d + "/two_takes.glb");
+  const std::string clip = glb + "@0:40";
+  // The CLI's model of the second take of the one skeleton, named as inspect lists them.
+  REQUIRE(run_cli("train " + clip + " -o " + d + "/cli.skb --skeleton Hips --take hips_only" + cli_flags(2)).rc == 0);
+  skelblend::TrainOptions o;
+  o.preset = "quick";
+  o.settings = api_settings(2);
+  o.skeleton = "Hips";
+  o.take = "hips_only";
+  REQUIRE(skelblend::train({clip}, d + "/cpp.skb", o) == skelblend::TrainOutcome::trained);
+  CHECK(slurp(d + "/cpp.skb") == slurp(d + "/cli.skb"));
+  // C: by the take's index, the skeleton left to the default.
+  {
+    sb_training* t = nullptr;
+    REQUIRE(sb_training_create((d + "/c.skb").c_str(), &t) == SB_OK);
+    REQUIRE(sb_training_add_clip(t, clip.c_str()) == SB_OK);
+    REQUIRE(sb_training_set_preset(t, "quick") == SB_OK);
+    for (const auto& s : api_settings(2)) REQUIRE(sb_training_set(t, s.c_str()) == SB_OK);
+    REQUIRE(sb_training_set_scene(t, nullptr, "1") == SB_OK);
+    CHECK(sb_training_run(t) == SB_OK);
+    sb_training_free(t);
+  }
+  CHECK(slurp(d + "/c.skb") == slurp(d + "/cli.skb"));
+  // The default take (the first) is another motion, so another model.
+  o.skeleton = o.take = "";
+  REQUIRE(skelblend::train({clip}, d + "/default.skb", o) == skelblend::TrainOutcome::trained);
+  CHECK(slurp(d + "/default.skb") != slurp(d + "/cli.skb"));
+  // Names the file lacks: the reader's error, naming what it has, and no model.
+  const auto error_with = [&](const std::string& skeleton, const std::string& take) {
+    skelblend::TrainOptions bad = o;
+    bad.skeleton = skeleton;
+    bad.take = take;
+    try {
+      skelblend::train({clip}, d + "/bad.skb", bad);
+    } catch (const skelblend::Error& e) {
+      CHECK(e.status() == skelblend::Status::io);
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  CHECK_THAT(error_with("", "jump"), Catch::Contains("[scene] " + glb + ": no take 'jump' (--take)") &&
+                                         Catch::Contains("'normal', 'hips_only'"));
+  CHECK_THAT(error_with("Tail", ""),
+             Catch::Contains("no skeleton 'Tail' (--skeleton)") && Catch::Contains("Hips (31 joints)"));
+  CHECK_FALSE(std::filesystem::exists(d + "/bad.skb"));
+
+  // --lenient: a BVH whose Frames: line says 5 more frames than it has.
+  std::string bvh = slurp(data + "/ganimator/Xia/normal.bvh");
+  const size_t at = bvh.find("Frames:");
+  REQUIRE(at != std::string::npos);
+  const size_t eol = bvh.find('\n', at);
+  const int frames = std::stoi(bvh.substr(at + 7, eol - at - 7));
+  bvh.replace(at, eol - at, "Frames: " + std::to_string(frames + 5));
+  sb::test::put_file(d + "/short.bvh", bvh);
+  const std::string bvh_clip = d + "/short.bvh@0:40";
+  REQUIRE(run_cli("train " + bvh_clip + " -o " + d + "/lenient_cli.skb --lenient" + cli_flags(2)).rc == 0);
+  o.lenient = false;
+  try {
+    skelblend::train({bvh_clip}, d + "/strict.skb", o);
+    FAIL("a wrong Frames: count trains without lenient");
+  } catch (const skelblend::Error& e) {
+    CHECK(e.status() == skelblend::Status::io);
+    CHECK_THAT(e.what(), Catch::StartsWith("[bvh] " + d + "/short.bvh") && Catch::Contains("Frames:"));
+  }
+  o.lenient = true;
+  std::vector<std::string> warnings;
+  o.message = [&](const std::string& text, bool warning) {
+    if (warning) warnings.push_back(text);
+  };
+  REQUIRE(skelblend::train({bvh_clip}, d + "/lenient.skb", o) == skelblend::TrainOutcome::trained);
+  CHECK(slurp(d + "/lenient.skb") == slurp(d + "/lenient_cli.skb"));
+  std::string all_warnings;
+  for (const auto& w : warnings) all_warnings += w + "\n";
+  CHECK_THAT(all_warnings, Catch::Contains("Frames:"));
+  sb_training* t = nullptr;
+  REQUIRE(sb_training_create((d + "/lenient_c.skb").c_str(), &t) == SB_OK);
+  REQUIRE(sb_training_add_clip(t, bvh_clip.c_str()) == SB_OK);
+  REQUIRE(sb_training_set_preset(t, "quick") == SB_OK);
+  for (const auto& s : api_settings(2)) REQUIRE(sb_training_set(t, s.c_str()) == SB_OK);
+  REQUIRE(sb_training_set_lenient(t, 1) == SB_OK);
+  CHECK(sb_training_run(t) == SB_OK);
+  sb_training_free(t);
+  CHECK(slurp(d + "/lenient_c.skb") == slurp(d + "/lenient_cli.skb"));
 }
