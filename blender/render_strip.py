@@ -29,34 +29,45 @@ start, end = action.frame_range
 
 
 def bone_mesh():
-    """One mesh: an octahedron per bone (Blender's bone shape), each weighted fully to its bone."""
+    """One mesh: an octahedron (Blender's bone shape) from each joint to each of its child joints, weighted
+    fully to the joint, and from each leaf joint to its bone's tail (the End Site). Not Blender's own bones:
+    a joint with several children gets a tail at their mean (Blender's BVH importer), so Bandai's Hips bone
+    spans 4 cm between the spine above and the legs below and nothing would be drawn from the hips to the
+    spine or to the upper legs (the body looked cut at the waist)."""
     me = bpy.data.meshes.new("bones")
-    verts, faces, groups = [], [], []
+    verts, faces, groups = [], [], {}
     for b in arm.data.bones:
         if b.parent is None:
             continue  # an importer's root bone spans from the origin to the first joint: no body part
-        h, t = b.head_local, b.tail_local
-        axis = t - h
-        length = axis.length
-        if length < 1e-6:
-            continue
         m = b.matrix_local.to_3x3()
-        w = 0.1 * length
-        x, z = m.col[0].normalized() * w, m.col[2].normalized() * w
-        mid = h + axis * 0.2
-        base = len(verts)
-        verts += [h, mid + x, mid + z, mid - x, mid - z, t]
-        faces += [(base, base + 1, base + 2), (base, base + 2, base + 3), (base, base + 3, base + 4),
-                  (base, base + 4, base + 1), (base + 5, base + 2, base + 1), (base + 5, base + 3, base + 2),
-                  (base + 5, base + 4, base + 3), (base + 5, base + 1, base + 4)]
-        groups.append((b.name, range(base, base + 6)))
+        ends = [c.head_local for c in b.children] or [b.tail_local]
+        for t in ends:
+            h = b.head_local
+            axis = t - h
+            length = axis.length
+            if length < 1e-6:
+                continue
+            # The octahedron's waist across the segment, from the bone's own axes.
+            x = m.col[0].normalized()
+            x = (x - axis.normalized() * x.dot(axis.normalized()))
+            if x.length < 1e-3:
+                x = m.col[2].normalized() - axis.normalized() * m.col[2].normalized().dot(axis.normalized())
+            x = x.normalized() * 0.1 * length
+            z = axis.normalized().cross(x)
+            mid = h + axis * 0.2
+            base = len(verts)
+            verts += [h, mid + x, mid + z, mid - x, mid - z, t]
+            faces += [(base, base + 1, base + 2), (base, base + 2, base + 3), (base, base + 3, base + 4),
+                      (base, base + 4, base + 1), (base + 5, base + 2, base + 1), (base + 5, base + 3, base + 2),
+                      (base + 5, base + 4, base + 3), (base + 5, base + 1, base + 4)]
+            groups.setdefault(b.name, []).extend(range(base, base + 6))
     me.from_pydata([tuple(v) for v in verts], [], faces)
     ob = bpy.data.objects.new("bones", me)
     scene.collection.objects.link(ob)
     ob.matrix_world = arm.matrix_world
-    for name, idx in groups:
+    for name, idx in groups.items():
         vg = ob.vertex_groups.new(name=name)
-        vg.add(list(idx), 1.0, "REPLACE")
+        vg.add(idx, 1.0, "REPLACE")
     mod = ob.modifiers.new("armature", "ARMATURE")
     mod.object = arm
     return ob

@@ -2,13 +2,15 @@
 # zip into a throw-away user scripts dir, imports two BVH clips onto one armature as two actions, trains
 # a tiny model through the add-on's Train operator, blends, generates and reconstructs, and checks the
 # new actions: same armature, frame counts from the map, the blend's first frames close to the first
-# clip (tolerance below), the BVH-to-pose conversion exact on a round trip, CLI errors raised, and
+# clip (tolerance below), every frame of the blend placing the bones where FK of the CLI's BVH puts its
+# joints, the BVH-to-pose conversion exact on a round trip, CLI errors raised, and
 # the modal operator's progress in the status bar and Esc stopping the CLI, which saves its model (143).
 import argparse
 import builtins
 import math
 import os
 import re
+import subprocess
 import sys
 import time
 import types
@@ -207,6 +209,92 @@ TOLERANCE = float(os.environ.get("SKELBLEND_BLENDER_TOLERANCE", "25"))
 check(d_a < TOLERANCE and d_a < d_b,
       "the blend's first %d frames match the first clip: %.1f deg mean joint rotation difference (tolerance %.0f; "
       "%.1f to the second clip; the clips are %.1f apart) over %d joints" % (k, d_a, TOLERANCE, d_b, d_ab, len(posed)))
+
+# ---- every frame of the blend is the CLI's motion: bone heads against FK of the BVH it wrote ---------
+# The same command again (its output is a function of model, map and seed) into a file the test keeps; an
+# FK written here, not the add-on's parser, places each joint: p = p_parent + G_parent offset (or its
+# position channels), G = G_parent R(channels in order). Blender's pose-bone heads (armature space, the
+# BVH's space) at every key must agree within POS_TOL of the rig's height: a wrong rotation order, rest
+# matrix or location on any frame moves joints by centimetres on a rig in cm.
+
+
+def read_bvh_fk(path):
+    """Per frame {joint: world position} of a BVH, by its own hierarchy and channels."""
+    with open(path) as f:
+        tok = f.read().split()
+    joints, stack, order, i, pending = [], [], [], 0, None
+    while tok[i].upper() != "MOTION":
+        t = tok[i].upper()
+        if t in ("ROOT", "JOINT"):
+            pending = {"name": tok[i + 1], "parent": stack[-1] if stack else None, "channels": []}
+            joints.append(pending)
+            i += 2
+        elif t == "END":
+            pending = "end"
+            i += 2
+        elif t == "{":
+            stack.append(pending)
+            i += 1
+        elif t == "}":
+            stack.pop()
+            i += 1
+        elif t == "OFFSET":
+            if stack[-1] != "end":
+                stack[-1]["offset"] = [float(v) for v in tok[i + 1:i + 4]]
+            i += 4
+        elif t == "CHANNELS":
+            n = int(tok[i + 1])
+            stack[-1]["channels"] = tok[i + 2:i + 2 + n]
+            i += 2 + n
+        else:
+            i += 1
+    n_frames, i = int(tok[i + 2]), i + 6  # MOTION Frames: N Frame Time: T
+    width = sum(len(j["channels"]) for j in joints)
+    values = [float(v) for v in tok[i:i + n_frames * width]]
+    from mathutils import Matrix, Vector
+
+    out = []
+    for f in range(n_frames):
+        row, c, world = values[f * width:(f + 1) * width], 0, {}
+        for j in joints:
+            pos, rot = Vector(j["offset"]), Matrix.Identity(3)
+            for ch in j["channels"]:
+                v = row[c]
+                c += 1
+                if ch.lower().endswith("position"):
+                    pos["XYZ".index(ch[0].upper())] = v
+                else:
+                    rot = rot @ Matrix.Rotation(math.radians(v), 3, ch[0].upper())
+            if j["parent"] is None:
+                world[j["name"]] = (pos, rot)
+            else:
+                pp, pr = world[j["parent"]["name"]]
+                world[j["name"]] = (pp + pr @ pos, pr @ rot)
+        out.append({n: p for n, (p, _) in world.items()})
+    return out
+
+
+cli_bvh = os.path.join(args.work, "blend_cli.bvh")
+subprocess.run([args.skelblend, "blend", model, "--map", blend["skelblend_map"], "-o", cli_bvh, "--seed", "3",
+                "--force"], check=True, stdout=subprocess.DEVNULL)
+fk = read_bvh_fk(cli_bvh)
+arm.animation_data.action = blend
+# The rig's size: the largest distance between two joints below the root in the first frame (its rest
+# pose may lie flat, and a static root such as Bandai's joint_Root stays at the origin).
+body = list(fk[0].values())[1:]
+rig_h = max((p - q).length for p in body for q in body)
+POS_TOL = 1e-4
+worst, worst_at = 0.0, None
+for f, frame in enumerate(fk):
+    t = s.frame_start + f * step
+    scene.frame_set(int(math.floor(t)), subframe=t - math.floor(t))
+    for name, p in frame.items():
+        d = (arm.pose.bones[name].head - p).length
+        if d > worst:
+            worst, worst_at = d, (f, name)
+check(len(fk) == key_count(blend) and worst < POS_TOL * rig_h,
+      "all %d frames of the blend: bone heads = FK of the CLI's BVH within %.0e of the rig's size %.1f "
+      "(max difference %.2e at frame %s)" % (len(fk), POS_TOL, rig_h, worst, worst_at))
 
 # ---- the BVH -> pose conversion is exact on a round trip --------------------------------------------
 path = os.path.join(args.work, "roundtrip.bvh")
