@@ -316,7 +316,7 @@ TEST_CASE("scene: bad scene files are scene errors naming the file", "[io]") {
   CHECK_FALSE(io::is_scene_path("dir.fbx/x"));
 }
 
-TEST_CASE("scene: a glTF and a GLB whose buffer is a .bin file beside them load; a missing one is named", "[io]") {
+TEST_CASE("scene: a glTF and a GLB whose buffer is a .bin file beside them load, a missing one is named", "[io]") {
   // The same take with its buffer embedded (data: URI, or the GLB's BIN chunk) and in a file next to the
   // scene: equal values. The files are read with the working directory elsewhere (the build tree), so a
   // name resolved against it instead of the scene's directory fails.
