@@ -148,5 +148,8 @@ scene.world = scene.world or bpy.data.worlds.new("world")
 scene.world.color = (1.0, 1.0, 1.0)
 r.filepath = args.out
 r.image_settings.file_format = "PNG"
+r.image_settings.color_mode = "RGB"  # no alpha: the background is opaque
+r.image_settings.color_depth = "8"
+r.image_settings.compression = 100
 bpy.ops.render.render(write_still=True)
 print("rendered %s: action %r, frames %s" % (args.out, action.name, frames))
