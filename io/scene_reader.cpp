@@ -277,7 +277,7 @@ class BesideIOSystem : public Assimp::DefaultIOSystem {
 // each must open, or the error names the glTF, the buffer and the file (Assimp would say "could not open
 // referenced file" without the directory it looked in, or for a GLB read from memory, "buffer view out of
 // range"). JSON that the strict reader refuses is left to Assimp and its message. Returns whether any
-// buffer is external (a GLB is then read by path, so that Assimp resolves them).
+// buffer is external (a GLB without a BIN chunk then goes to Assimp as its JSON).
 bool check_gltf_buffers(const std::string& path, const std::string& json_text) {
   if (json_text.find("\"uri\"") == std::string::npos) return false;  // Blender's GLBs: no URI at all
   json::Value doc;
