@@ -313,10 +313,10 @@ int main(int argc, char** argv) {
         meta_static = fmt::format(
             "  \"K\": {}, \"S\": {}, \"C\": {}, \"leaky\": {},\n  \"lengths\": [{}],\n  \"amplitude\": [{}],\n"
             "  \"conditioned\": [{}],\n  \"groups\": [{}],\n  \"parents\": {},\n  \"contacts\": {},\n  \"begin\": {},\n"
-            "  \"options\": {{{}\"preset\": {}}},\n  \"export_device\": {},\n",
+            "  \"options\": {{{}\"preset\": {}}},\n  \"export_device\": {},\n  \"batched_fakes\": {},\n",
             p.K, p.S, p.C, kLeakySlope, fmt::join(lengths, ", "), fmt::join(amp_rows, ", "), fmt::join(cond, ", "),
             fmt::join(grp, ", "), json_list(ks0.parents), json_list(ks0.contacts), json_list(begins), opts,
-            json_str(a.preset), json_str(device_name(export_dev)));
+            json_str(a.preset), json_str(device_name(export_dev)), probe.batched_fakes() ? "true" : "false");
       }
       for (size_t g = 0; g < G; ++g) {
         if (!a.groups.empty() && std::find(a.groups.begin(), a.groups.end(), static_cast<int>(g)) == a.groups.end())

@@ -9,7 +9,8 @@ Adam — from the initial weights, data and noise that `bench_iteration --export
    eager mode on the export device, and compares every value the trainer's tap saw (per-stage penalties,
    critic losses, adversarial and contact losses, reconstruction losses, in order) with skelblend's.
    Tolerance: |peer - skelblend| <= 2e-3 |skelblend| + 1e-5 (float32, other summation orders, 5 Adam
-   steps of the critic in between); the largest relative difference is printed.
+   steps of the critic in between), for the generator's total at the size of its weighted terms (they can
+   nearly cancel); the largest relative difference is printed.
 2. Timing: per group, iterations with fresh noise drawn by torch (the same counts and shapes), eager on
    the GPU, the whole iteration captured as one CUDA graph on the GPU (Adam capturable), and eager on the
    CPU with --cpu-threads threads; median of --iters after --warmup. torch.compile is not timed: the
@@ -71,13 +72,14 @@ class Stack:
             out += [w, b]
         return out
 
-    def __call__(self, x):
+    def __call__(self, x, head_bias=True):
+        """head_bias=False: the last layer without its bias (the critic's one pass adds it separately)."""
         n = len(self.w)
         for i in range(n):
             k = self.w[i].shape[2]
             p = (k - 1) // 2
             xp = F.pad(x, (p, p), mode="reflect") if p > 0 else x
-            x = F.conv1d(xp, self.w[i] * self.m[i], self.b[i])
+            x = F.conv1d(xp, self.w[i] * self.m[i], self.b[i] if head_bias or i + 1 < n else None)
             if i + 1 < n:
                 x = F.leaky_relu(x, self.slope)
         return x
@@ -147,19 +149,21 @@ class Peer:
                 at += 1
         self.lv_order = torch.tensor(order, device=dev)
         self.noise_source = None  # None: torch.randn; else an iterator over exported noise / alpha
+        self.batched_fakes = bool(meta.get("batched_fakes", False))
 
     # -- one recursion step and the chain --
-    def stage_forward(self, s, x, z):
+    def stage_forward(self, s, x, z, reps=1):
         inp = x + z if z is not None else x
         h = self.G[s](inp) + x
         if self.gamma[s] is not None:
-            h = h * (1 + self.gamma[s](self.map[s])) + self.beta[s](self.map[s])
+            m = self.map[s].repeat(reps, 1, 1) if reps > 1 else self.map[s]
+            h = h * (1 + self.gamma[s](m)) + self.beta[s](m)
         return h
 
-    def draw_noise(self, s):
+    def draw_noise(self, s, reps=1):
         if self.noise_source is not None:
-            return self.noise_source("noise").view(self.K, self.C, self.L[s])
-        return torch.randn(self.K, self.C, self.L[s], device=self.dev) * self.amp[s]
+            return self.noise_source("noise").view(reps * self.K, self.C, self.L[s])
+        return torch.randn(reps * self.K, self.C, self.L[s], device=self.dev) * self.amp[s].repeat(reps, 1, 1)
 
     def draw_alpha(self):
         if self.noise_source is not None:
@@ -167,15 +171,16 @@ class Peer:
         n = 1 if self.o["gp_alpha"] == "per_step" else self.K
         return torch.rand(n, device=self.dev)
 
-    def chain(self, grp, reconstruction, record):
+    def chain(self, grp, reconstruction, record, reps=1):
+        """reps > 1: the batch repeated reps times (the critic steps' fakes in one chain, as skelblend)."""
         first, last = grp[0], grp[-1]
-        x = torch.zeros(self.K, self.C, self.L[0], device=self.dev)
+        x = torch.zeros(reps * self.K, self.C, self.L[0], device=self.dev)
         outs = []
         for s in range(last + 1):
             frozen = s < first
-            z = (self.zstar if s == 0 else None) if reconstruction else self.draw_noise(s)
+            z = (self.zstar if s == 0 else None) if reconstruction else self.draw_noise(s, reps)
             with torch.set_grad_enabled(record and not frozen):
-                out = self.stage_forward(s, x, z)
+                out = self.stage_forward(s, x, z, reps)
             if not frozen:
                 outs.append(out)
             if s < last:
@@ -220,14 +225,19 @@ class Peer:
         return (total / (L * nc)).mean()
 
     # -- the three steps; `tap(name, value)` sees what skelblend's tap sees, in the same order --
-    def critic_step(self, grp, dopt, tap):
-        fakes = self.chain(grp, False, False)
+    def critic_step(self, grp, dopt, tap, fakes=None):
+        if fakes is None:
+            fakes = self.chain(grp, False, False)
         lgp = self.o["lambda_gp"]
         loss = 0
+        K = self.K
         for i, s in enumerate(grp):
             fake = fakes[i].detach()
             D = self.D[s]
-            wass = D(fake).mean() - D(self.real[s]).mean()
+            # One pass over the real and the fake motions, as skelblend; the head's bias, whose terms cancel,
+            # enters as b * (1 - 1) so its gradient is exactly 0 (skelblend's critic_difference does the same).
+            both = D(torch.cat([self.real[s], fake]), head_bias=False)
+            wass = both[K:].mean() - both[:K].mean() + D.b[-1].sum() * (torch.ones((), device=fake.device) - 1)
             u = self.draw_alpha()
             alpha = u.expand(self.K).view(self.K, 1, 1)
             xt = (self.real[s] * alpha + fake * (1 - alpha)).requires_grad_(True)
@@ -292,8 +302,17 @@ class Peer:
         return torch.optim.Adam(self.gen_params(grp), **kw), torch.optim.Adam(dparams, **kw)
 
     def iterate(self, grp, gopt, dopt, tap=lambda n, v: None):
-        for _ in range(self.o["critic_steps"]):
-            self.critic_step(grp, dopt, tap)
+        steps = self.o["critic_steps"]
+        if self.batched_fakes:
+            # Every critic step's fakes from one chain over the batch repeated once per step (skelblend's
+            # batched fakes: the generator does not change during the critic steps).
+            outs = self.chain(grp, False, False, reps=steps)
+            K = self.K
+            for i in range(steps):
+                self.critic_step(grp, dopt, tap, [o[i * K:(i + 1) * K] for o in outs])
+        else:
+            for _ in range(steps):
+                self.critic_step(grp, dopt, tap)
         self.generator_step(grp, gopt, tap)
         self.reconstruction_step(grp, gopt, tap)
 
@@ -325,10 +344,19 @@ def check_group(meta, arrays, g, dev):
     peer.iterate(grp, gopt, dopt, tap)
     assert counter["i"] == len(names), f"the peer used {counter['i']} of skelblend's {len(names)} taps"
     worst, ok = 0.0, True
+    # A step's total is compared at the size of its weighted terms: the generator's adversarial and contact
+    # terms can nearly cancel, and then the total's own size says nothing of the rounding it carries.
+    weight = {"adversarial": meta["options"]["lambda_adv"], "contact": meta["options"]["lambda_con"]}
+    terms = 0.0
     for i, name, ref, got in rows:
         d = abs(got - ref)
-        worst = max(worst, d / max(abs(ref), 1e-12))
-        if d > 2e-3 * abs(ref) + 1e-5:
+        scale = abs(ref)
+        if name in weight:
+            terms += abs(ref) * weight[name]
+        elif name == "generator_loss":
+            scale, terms = max(scale, terms), 0.0
+        worst = max(worst, d / max(scale, 1e-12))
+        if d > 2e-3 * scale + 1e-5:
             ok = False
             print(f"  group {g} tap {i} {name}: skelblend {ref:.7g} peer {got:.7g} (rel {d / max(abs(ref), 1e-12):.2e})")
     print(f"check group {g} (stages {[s + 1 for s in grp]}) on {dev}: {len(rows)} losses, largest relative "

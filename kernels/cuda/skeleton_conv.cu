@@ -6,8 +6,8 @@
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
 // Design.
-// - forward and backward_data, tiled (entities of at most 32 rows, taps 1, 3 or 5: every layer of the
-//   model): a block computes one entity's rows for 32 consecutive frames (lane = frame, 4 warps taking
+// - forward and backward_data, tiled (opt-in with SKELBLEND_CONV_TILED=1; entities of at most 32 rows,
+//   taps 1, 3 or 5): a block computes one entity's rows for 32 consecutive frames (lane = frame, 4 warps taking
 //   rows rg, rg + 4, ...). The reduction runs over q rows (forward: neighbours x their channels; data
 //   gradient: readers x their output channels, both ascending) in chunks of 16: a chunk stages its source
 //   values at every tap of the tile's frames (reflected for the forward; zero outside the segment for the
@@ -15,7 +15,7 @@
 //   the matching weights in shared memory, so the inner loop reads shared memory only, the weights as a
 //   broadcast. Entities of 1-3 rows split q over the warps of a row and add the partials in warp order;
 //   otherwise every output sums in the CPU's order (bias, q ascending, taps ascending).
-// - forward and backward_data, by rows (the rest): every kernel body is a __host__ __device__ function of
+// - forward and backward_data, by rows (the default): every kernel body is a __host__ __device__ function of
 //   its (block, thread) indices, so its index logic can run on a host. One thread per (R output channels
 //   o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where the channels per entity allow (each input
 //   value loaded once for the R rows), else 1; blockIdx.y is the row group, so a block stages the masked
@@ -602,14 +602,15 @@ __global__ void __launch_bounds__(kTileWarps* kTileFrames) conv_tiled_kernel(Con
   }
 }
 
-// Whether the tiled kernels take this launch: taps 1, 3 or 5 and at most 32 rows per entity (SKELBLEND_CONV_TILED=0
-// forces the row kernels below, for A/B timing in bench/).
+// Whether the tiled kernels take this launch: only when SKELBLEND_CONV_TILED=1 asks for them (taps 1, 3 or
+// 5, at most 32 rows per entity). They are the opt-in variant: on the paper preset's whole iteration they
+// measured 10-20 % slower than the row kernels (docs/cuda.md), whose launches have more threads.
 inline bool use_tiled(int64_t K, int64_t rows_per_entity) {
-  static const bool off = [] {
+  static const bool on = [] {
     const char* v = std::getenv("SKELBLEND_CONV_TILED");
-    return v && v[0] == '0';
+    return v && v[0] == '1';
   }();
-  return !off && (K == 1 || K == 3 || K == 5) && rows_per_entity >= 1 && rows_per_entity <= kTileWarps * kTileRows;
+  return on && (K == 1 || K == 3 || K == 5) && rows_per_entity >= 1 && rows_per_entity <= kTileWarps * kTileRows;
 }
 
 // ---- __global__ wrappers -----------------------------------------------------------------------------

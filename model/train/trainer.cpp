@@ -52,10 +52,20 @@ Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& f
   SB_CHECK(pair_segs->total == 2 * F && pair_w.numel() == 2 * F,
            "[train] the critic's pair table has {} frames and {} weights, expected 2 x {}", pair_segs->total,
            pair_w.numel(), F);
-  Tensor d = D.forward(concat({reshape(real, {-1}), reshape(fake, {-1})}, 0), pair_segs);
+  // The head's bias adds b * (sum of the fake weights - sum of the real weights) = 0: kept out of the pass
+  // and added as b times the two weight rows' sum, which is exactly 0 (the rows are exact negatives), so
+  // its gradient is exactly 0 as with two passes. Inside the pass it would collect the rounding of 2F
+  // signed terms, which Adam (dividing by its own running size) turns into a drift of lr per step.
+  ConvStack Dn = D;
+  Tensor head_b = Dn.layers.back().b;
+  Dn.layers.back().b = Tensor();
+  Tensor d = Dn.forward(concat({reshape(real, {-1}), reshape(fake, {-1})}, 0), pair_segs);
   // Row 0 is -(sum of the real half's weighted scores), exactly (negation commutes with rounding), row 1
   // the fake half's; the sum of the two is one rounding of their difference, as sub would make it.
-  return sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
+  Tensor out = sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
+  if (!head_b.defined()) return out;
+  Tensor zero = sum(sum(reshape(pair_w, {2, F}), {1}));  // -S + S
+  return add(out, mul(sum(head_b), zero));
 }
 
 bool StepLosses::finite() const {
@@ -116,7 +126,14 @@ Trainer::Trainer(std::vector<MotionData> motions, Options options, Device device
     for (int k = 0; k < K; ++k) all.push_back(k);
     subsets_.push_back(all);
   }
-  for (auto& sub : subsets_) batches_.push_back(make_batch(sub));
+  for (auto& sub : subsets_) {
+    batches_.push_back(make_batch(sub));
+    // The critic steps' fakes in one chain: the subset repeated once per step, built once so its segment
+    // tables (and their device copies) stay the same for every iteration and a captured graph.
+    std::vector<int> rep;
+    for (int64_t i = 0; i < set_.critic_steps; ++i) rep.insert(rep.end(), sub.begin(), sub.end());
+    steps_batches_.push_back(make_batch(rep));
+  }
   pools_.assign(batches_.size() * S, {});
   begin_group();
 }
@@ -242,9 +259,34 @@ Tensor Trainer::critic_step_loss(size_t batch) {
   return critic_loss(batches_[batch], batch, false);
 }
 
-void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
+bool Trainer::batched_fakes() const {
+  return batched_fakes_ && set_.critic_steps > 1 && set_.cond_norm != kern::NormKind::Batch;
+}
+
+std::vector<std::vector<Tensor>> Trainer::critic_fakes(size_t bi) {
+  const auto& grp = groups_[state_.group];
+  const Batch& sb = steps_batches_[bi];
+  const size_t n = batches_[bi].motions.size();
+  const int64_t C = pyr_.C;
+  std::vector<Tensor> outs;
+  {
+    cuda::profile::ProfilePhase ph("critic.fakes");
+    chain(sb, grp.back(), grp.front(), false, false, &outs);
+  }
+  // Step i's fakes are segments [i n, (i + 1) n) of each stage: one contiguous range of the flat tensor.
+  std::vector<std::vector<Tensor>> fakes(static_cast<size_t>(set_.critic_steps));
+  for (size_t i = 0; i < fakes.size(); ++i)
+    for (size_t j = 0; j < grp.size(); ++j) {
+      const Segs& sg = sb.segs[grp[j]];
+      const int64_t a = sg->start[i * n], e = i + 1 < fakes.size() ? sg->start[(i + 1) * n] : sg->total;
+      fakes[i].push_back(slice(outs[j].detach(), 0, C * a, C * e));
+    }
+  return fakes;
+}
+
+void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes) {
   using cuda::profile::ProfilePhase;
-  Tensor loss = critic_loss(b, batch_index, reported);
+  Tensor loss = critic_loss(b, batch_index, reported, fakes);
   tap("critic_loss", loss);
   dopt_.zero_grad();
   {
@@ -257,11 +299,13 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported) {
   if (reported) report(LossField::Critic, loss);
 }
 
-Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported) {
+Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* given) {
   const auto& grp = groups_[state_.group];
   using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
   std::vector<Tensor> fakes;
-  {
+  if (given) {
+    fakes = *given;
+  } else {
     ProfilePhase ph("critic.fakes");
     chain(b, grp.back(), grp.front(), false, false, &fakes);
   }
@@ -407,7 +451,13 @@ void Trainer::run_steps() {
     const Batch& b = batches_[bi];
     // The losses shown are the last critic step's, the generator's and the reconstruction's, summed
     // over the batches.
-    for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
+    if (batched_fakes()) {
+      const auto fakes = critic_fakes(bi);
+      for (int64_t i = 0; i < critic_steps; ++i)
+        critic_step(b, bi, /*reported=*/i + 1 == critic_steps, &fakes[static_cast<size_t>(i)]);
+    } else {
+      for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
+    }
     generator_step(b);
     reconstruction_step(b);
   }

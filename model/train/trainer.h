@@ -117,6 +117,14 @@ class Trainer {
   // The critic's passes over the real and the fake motions: one pass over both (false, the default) or
   // two (true, the reference tests compare the one pass with; critic_difference).
   void set_critic_two_pass(bool on) { critic_two_pass_ = on; }
+  // The fakes of an iteration's critic steps: drawn in one chain over the batch repeated once per step
+  // (true, the default where it computes the same function: the generator does not change during the
+  // critic steps, and no batch norm mixes the steps' statistics), or one chain per step (false).
+  void set_batched_fakes(bool on) { batched_fakes_ = on; }
+  bool batched_fakes() const;
+  // Every critic step's fakes of batches()[bi] from one chain over the batch repeated once per step (it
+  // draws the noise like the steps, "noise" taps included): [step][stage of the current group].
+  std::vector<std::vector<Tensor>> critic_fakes(size_t bi);
 
   // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
   std::vector<Tensor> reconstruct();
@@ -142,8 +150,9 @@ class Trainer {
   // transfer at its end, so a GPU step never waits for the device to drain in mid-iteration.
   void run_steps();  // every batch's critic, generator and reconstruction steps
   StepLosses iterate_graph();
-  void critic_step(const Batch& b, size_t batch_index, bool reported);
-  Tensor critic_loss(const Batch& b, size_t batch_index, bool reported);
+  // `fakes`: the step's fakes per stage of the group (batched_fakes), or null to draw them.
+  void critic_step(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes = nullptr);
+  Tensor critic_loss(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes = nullptr);
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b);
   enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
@@ -171,6 +180,8 @@ class Trainer {
   Tap tap_;
   bool fused_contact_ = true;
   bool critic_two_pass_ = false;
+  bool batched_fakes_ = true;
+  std::vector<Batch> steps_batches_;  // [bi]: batches_[bi]'s motions repeated critic_steps times (batched fakes)
   bool graphs_ = cuda_graphs_requested();
   std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
   int graph_group_ = -1;

@@ -132,3 +132,29 @@ TEST_CASE("critic pair: a trainer's critic step, one pass against two, loss and 
     CHECK(one.rng_offset().to_vector() == two.rng_offset().to_vector());
   }
 }
+
+TEST_CASE("critic pair: the heads' biases get an exactly zero gradient, as with two passes", "[model][critic]") {
+  // The Wasserstein term does not depend on the head's bias (the fake and real weights have equal sums);
+  // a rounding residue there would move the bias by lr every Adam step.
+  SB_REQUIRE_DATA(dir);
+  Options o = Options::preset("quick");
+  o.set("stages", "2");
+  o.set("group_size", "2");
+  for (bool two : {false, true}) {
+    INFO("two passes " << two);
+    Trainer tr(xia_pair(dir, o), o);
+    tr.set_critic_two_pass(two);
+    const auto grps = tr.groups();
+    for (int s : grps[0]) {
+      const auto& D = tr.gan().stage(s).D;
+      REQUIRE(D.layers.back().b.numel() == 1);
+    }
+    std::vector<Tensor> heads;
+    for (int s : grps[0]) heads.push_back(tr.gan().stage(s).D.layers.back().b);
+    tr.critic_step_loss(0).backward();
+    for (const auto& b : heads) {
+      REQUIRE(b.grad().defined());
+      CHECK(b.grad().to_vector()[0] == 0.0);
+    }
+  }
+}

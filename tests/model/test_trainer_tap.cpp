@@ -44,28 +44,35 @@ TEST_CASE("trainer tap: every draw and loss of an iteration, in order, and the r
     values.push_back(v.clone());
   });
   const StepLosses l = tr.iterate();
-  // Two stages trained together: each critic step draws both stages' noise, then per stage the penalty's
-  // alpha and the penalty; the generator step draws noise and adds adversarial + contact per stage; the
+  // Two stages trained together: the two critic steps' fakes come from one chain (batched fakes: each
+  // stage's noise drawn once for both steps), then each step draws per stage the penalty's alpha and
+  // computes the penalty; the generator step draws noise and adds adversarial + contact per stage; the
   // reconstruction step draws nothing.
-  std::vector<std::string> expected;
+  REQUIRE(tr.batched_fakes());
+  std::vector<std::string> expected = {"noise", "noise"};
   for (int c = 0; c < 2; ++c)
-    for (const char* n : {"noise", "noise", "alpha", "gp", "alpha", "gp", "critic_loss"}) expected.push_back(n);
+    for (const char* n : {"alpha", "gp", "alpha", "gp", "critic_loss"}) expected.push_back(n);
   for (const char* n : {"noise", "noise", "adversarial", "contact", "adversarial", "contact", "generator_loss",
                         "reconstruction", "reconstruction"})
     expected.push_back(n);
   REQUIRE(names == expected);
   const auto& p = tr.pyramid();
-  CHECK(values[0].numel() == p.C * (p.lengths[0][0] + p.lengths[0][1]));  // stage 1 noise over both motions
-  CHECK(values[1].numel() == p.C * (p.lengths[1][0] + p.lengths[1][1]));
+  // Stage 1's and 2's noise over both motions, once per critic step.
+  CHECK(values[0].numel() == 2 * p.C * (p.lengths[0][0] + p.lengths[0][1]));
+  CHECK(values[1].numel() == 2 * p.C * (p.lengths[1][0] + p.lengths[1][1]));
   CHECK(values[2].numel() == 2);  // per-element alpha: one per motion
   // The iteration reports the last critic step's loss and penalties, the generator's and reconstruction's.
-  CHECK(values[13].item() == l.critic);
-  CHECK(values[10].item() + values[12].item() == l.gp);
-  CHECK(values[16].item() + values[18].item() == l.adversarial);
-  CHECK(values[17].item() + values[19].item() == l.contact);
-  CHECK(values[21].item() + values[22].item() == l.reconstruction);
-  // The two critic steps drew different noise (the counter moved on).
-  CHECK(values[0].to_vector() != values[7].to_vector());
+  CHECK(values[11].item() == l.critic);
+  CHECK(values[8].item() + values[10].item() == l.gp);
+  CHECK(values[14].item() + values[16].item() == l.adversarial);
+  CHECK(values[15].item() + values[17].item() == l.contact);
+  CHECK(values[19].item() + values[20].item() == l.reconstruction);
+  // The two critic steps drew different noise: the halves of stage 1's draw differ.
+  {
+    const auto v = values[0].to_vector();
+    const size_t h = v.size() / 2;
+    CHECK(std::vector<double>(v.begin(), v.begin() + h) != std::vector<double>(v.begin() + h, v.end()));
+  }
 
   // Without a tap: the same losses, bit for bit.
   Trainer plain(xia_pair(dir, o), o);
