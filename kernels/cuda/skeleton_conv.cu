@@ -6,16 +6,7 @@
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
 // Design.
-// - forward and backward_data, tiled (opt-in with SKELBLEND_CONV_TILED=1; entities of at most 32 rows,
-//   taps 1, 3 or 5): a block computes one entity's rows for 32 consecutive frames (lane = frame, 4 warps taking
-//   rows rg, rg + 4, ...). The reduction runs over q rows (forward: neighbours x their channels; data
-//   gradient: readers x their output channels, both ascending) in chunks of 16: a chunk stages its source
-//   values at every tap of the tile's frames (reflected for the forward; zero outside the segment for the
-//   data gradient, whose reflect fold terms z(-s), z(2L-2-s) boundary lanes add from global memory) and
-//   the matching weights in shared memory, so the inner loop reads shared memory only, the weights as a
-//   broadcast. Entities of 1-3 rows split q over the warps of a row and add the partials in warp order;
-//   otherwise every output sums in the CPU's order (bias, q ascending, taps ascending).
-// - forward and backward_data, by rows (the default): every kernel body is a __host__ __device__ function of
+// - forward and backward_data: every kernel body is a __host__ __device__ function of
 //   its (block, thread) indices, so its index logic can run on a host. One thread per (R output channels
 //   o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where the channels per entity allow (each input
 //   value loaded once for the R rows), else 1; blockIdx.y is the row group, so a block stages the masked
@@ -44,7 +35,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 
 #include "base/check.h"
 #include "kernels/cuda/common.cuh"
@@ -427,192 +417,6 @@ SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
   if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
 }
 
-// ---- tiled forward and data gradient ---------------------------------------------------------------
-
-// The tiled kernels: a block computes one entity's rows (cpo output channels, forward; cpi input channels,
-// data gradient) for a tile of kTileFrames consecutive frames of the flat frame axis. The reduction runs
-// over "q rows" (forward: the entity's neighbours x their channels, ascending; data gradient: its readers
-// x their output channels, ascending) in chunks of kChunkRows: each chunk stages the source values of its
-// q rows at every tap of the tile's frames (reflected, forward; zero outside the segment, data gradient)
-// and the matching weights in shared memory, so the inner loop reads shared memory only (a broadcast for
-// the weights) with 32-bit indices. Lane = frame; warp rg of the block takes rows rg, rg + 4, ... (up to
-// kTileRows each). Where an entity has fewer than 4 rows, the warps of one row split the q rows
-// (q % ways) and add their partials in way order at the end; with one way (4 or more rows) each output
-// sums bias, q ascending, taps ascending: the CPU's order.
-constexpr int kTileFrames = 32;  // frames per tile: one warp's lanes
-constexpr int kTileWarps = 4;    // warps (row groups) per block
-constexpr int kTileRows = 8;     // rows per thread at most: the tiled kernels take entities of <= 32 rows
-constexpr int kChunkRows = 16;   // q rows staged per pass (a multiple of every `ways`)
-
-struct TilePlan {
-  int rows;  // rows of one entity (cpo forward, cpi data gradient)
-  int ways;  // warps sharing one row's reduction: 4 / rows for rows < 4, else 1
-  int sets;  // row sets: kTileWarps / ways
-};
-
-SC_HD TilePlan tile_plan(int64_t rows) {
-  TilePlan p;
-  p.rows = static_cast<int>(rows);
-  p.ways = rows >= kTileWarps ? 1 : kTileWarps / static_cast<int>(rows);
-  p.sets = kTileWarps / p.ways;
-  return p;
-}
-
-// Shared memory of one tiled block: staged sources, staged weights (rows x chunk x taps), partials.
-template <class T>
-size_t tiled_smem_bytes(int64_t rows, int64_t K) {
-  return sizeof(T) *
-         static_cast<size_t>(kChunkRows * K * kTileFrames + rows * kChunkRows * K + kTileWarps * kTileFrames);
-}
-
-// forward = true: y rows of output entity e; false: gx rows of input entity e.
-template <class T, int KS, bool Fwd>
-__global__ void __launch_bounds__(kTileWarps* kTileFrames) conv_tiled_kernel(ConvArgs<T> a) {
-  extern __shared__ __align__(16) unsigned char sc_smem[];
-  const Geo& g = a.g;
-  const TilePlan plan = tile_plan(Fwd ? g.cpo : g.cpi);
-  T* xs = reinterpret_cast<T*>(sc_smem);       // [kChunkRows][KS][kTileFrames]
-  T* ws = xs + kChunkRows * KS * kTileFrames;  // [rows][kChunkRows][KS]
-  T* part = ws + plan.rows * kChunkRows * KS;  // [kTileWarps][kTileFrames]
-  const int lane = threadIdx.x % kTileFrames, rg = threadIdx.x / kTileFrames;
-  const int way = rg % plan.ways, set = rg / plan.ways;
-  const int64_t per_q = Fwd ? g.cpi : g.cpo;  // channels of one neighbour (reader) entity
-  const int64_t ntiles = (a.s.total + kTileFrames - 1) / kTileFrames;
-  const int64_t nent = Fwd ? g.eo : g.ei;
-  for (int64_t e = blockIdx.y; e < nent; e += gridDim.y) {
-    const int32_t* lst = Fwd ? g.nbr_idx : g.rev_idx;
-    const int64_t l0 = Fwd ? g.nbr_ptr[e] : g.rev_ptr[e], l1 = Fwd ? g.nbr_ptr[e + 1] : g.rev_ptr[e + 1];
-    const int64_t nq = (l1 - l0) * per_q;
-    for (int64_t tile = blockIdx.x; tile < ntiles; tile += gridDim.x) {
-      // This lane's frame and its segment.
-      const int64_t f = tile * kTileFrames + lane;
-      const bool live = f < a.s.total;
-      int64_t st = 0, L = 1, t = 0;
-      if (live) {
-        const int64_t k = segment_of(a.s.start, a.s.count, f);
-        st = a.s.start[k];
-        L = a.s.len[k];
-        t = f - st;
-      }
-      int32_t src[KS];  // forward: reflected source frame of each tap; data gradient: frame or -1 outside
-      SC_UNROLL
-      for (int m = 0; m < KS; ++m) {
-        const int64_t q = t + m - g.pad;
-        src[m] = Fwd ? static_cast<int32_t>(reflect_index(q, L)) : (q >= 0 && q < L ? static_cast<int32_t>(q) : -1);
-      }
-      T acc[kTileRows], fold1[kTileRows], fold2[kTileRows];
-      SC_UNROLL
-      for (int r = 0; r < kTileRows; ++r) {
-        acc[r] = T(0);
-        fold1[r] = T(0);
-        fold2[r] = T(0);
-        const int64_t row = set + static_cast<int64_t>(r) * plan.sets;
-        if (Fwd && a.b && way == 0 && row < plan.rows) acc[r] = a.b[e * g.cpo + row];
-      }
-      // Data gradient: the padded positions -t and 2L-2-t whose reflect source is t (SPEC's adjoint).
-      const bool has_fold1 = !Fwd && live && t >= 1 && t <= g.pad;
-      const bool has_fold2 = !Fwd && live && t >= L - 1 - g.pad && t <= L - 2;
-      const T* src_base = a.src + (Fwd ? g.cin : g.cout) * st;
-      for (int64_t q0 = 0; q0 < nq; q0 += kChunkRows) {
-        const int nc = static_cast<int>(nq - q0 < kChunkRows ? nq - q0 : kChunkRows);
-        __syncthreads();  // the previous chunk's readers are done
-        for (int ql = rg; ql < nc; ql += kTileWarps) {
-          const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
-          const T* sr = src_base + srow * L;
-          const T* ar = !Fwd && a.act ? a.act + (sr - a.src) : nullptr;
-          SC_UNROLL
-          for (int m = 0; m < KS; ++m)
-            xs[(ql * KS + m) * kTileFrames + lane] =
-                live && src[m] >= 0 ? masked_at(sr, ar, src[m], a.act_slope) : T(0);
-        }
-        for (int idx = threadIdx.x; idx < plan.rows * nc * KS; idx += kTileWarps * kTileFrames) {
-          const int row = idx / (nc * KS), rem = idx % (nc * KS), ql = rem / KS, m = rem % KS;
-          const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
-          // forward: w[o, srow, m]; data gradient: w[srow (an output row), i, K-1-m] (the flipped taps).
-          ws[(row * kChunkRows + ql) * KS + m] = Fwd ? a.w[((e * g.cpo + row) * g.cin + srow) * KS + m]
-                                                     : a.w[(srow * g.cin + e * g.cpi + row) * KS + KS - 1 - m];
-        }
-        __syncthreads();
-        for (int ql = way; ql < nc; ql += plan.ways) {
-          T xv[KS];
-          SC_UNROLL
-          for (int m = 0; m < KS; ++m) xv[m] = xs[(ql * KS + m) * kTileFrames + lane];
-          SC_UNROLL
-          for (int r = 0; r < kTileRows; ++r) {
-            const int row = set + r * plan.sets;
-            if (row < plan.rows) {
-              const T* wr = ws + (row * kChunkRows + ql) * KS;
-              SC_UNROLL
-              for (int m = 0; m < KS; ++m)
-                if (Fwd || src[m] >= 0) acc[r] = acc[r] + wr[m] * xv[m];
-            }
-          }
-          if (has_fold1 || has_fold2) {  // boundary frames of the data gradient: read gy directly
-            const int64_t q = q0 + ql, srow = static_cast<int64_t>(lst[l0 + q / per_q]) * per_q + q % per_q;
-            const T* gr = src_base + srow * L;
-            const T* ar = a.act ? a.act + (gr - a.src) : nullptr;
-            SC_UNROLL
-            for (int r = 0; r < kTileRows; ++r) {
-              const int row = set + r * plan.sets;
-              if (row < plan.rows) {
-                const T* wr = ws + (row * kChunkRows + ql) * KS;
-                SC_UNROLL
-                for (int m = 0; m < KS; ++m) {
-                  const int64_t p1 = -t - g.pad + m, p2 = 2 * L - 2 - t - g.pad + m;
-                  if (has_fold1 && p1 >= 0 && p1 < L) fold1[r] = fold1[r] + wr[m] * masked_at(gr, ar, p1, a.act_slope);
-                  if (has_fold2 && p2 >= 0 && p2 < L) fold2[r] = fold2[r] + wr[m] * masked_at(gr, ar, p2, a.act_slope);
-                }
-              }
-            }
-          }
-        }
-      }
-      // The data gradient's value: z(t) + z(-t) + z(2L-2-t), in bwd_point's order.
-      if (!Fwd) {
-        SC_UNROLL
-        for (int r = 0; r < kTileRows; ++r) {
-          if (has_fold1) acc[r] = acc[r] + fold1[r];
-          if (has_fold2) acc[r] = acc[r] + fold2[r];
-        }
-      }
-      // Ways > 1 (entities of 1-3 rows: one row per thread): add the other ways' partials in way order.
-      if (plan.ways > 1) {
-        __syncthreads();
-        part[rg * kTileFrames + lane] = acc[0];
-        __syncthreads();
-        if (way == 0)
-          for (int w2 = 1; w2 < plan.ways; ++w2) acc[0] = acc[0] + part[(rg + w2) * kTileFrames + lane];
-      }
-      if (live && way == 0) {
-        SC_UNROLL
-        for (int r = 0; r < kTileRows; ++r) {
-          const int64_t row = set + static_cast<int64_t>(r) * plan.sets;
-          if (row < plan.rows) {
-            const int64_t out = (Fwd ? g.cout : g.cin) * st + (e * plan.rows + row) * L + t;
-            T v = acc[r];
-            if (a.epi == kLeaky)
-              v = v > T(0) ? v : a.slope * v;
-            else if (a.epi == kLeakyDerivative)
-              v = a.u[out] > T(0) ? v : a.slope * v;
-            a.dst[out] = v;
-          }
-        }
-      }
-    }
-  }
-}
-
-// Whether the tiled kernels take this launch: only when SKELBLEND_CONV_TILED=1 asks for them (taps 1, 3 or
-// 5, at most 32 rows per entity). They are the opt-in variant: on the paper preset's whole iteration they
-// measured 10-20 % slower than the row kernels (docs/cuda.md), whose launches have more threads.
-inline bool use_tiled(int64_t K, int64_t rows_per_entity) {
-  static const bool on = [] {
-    const char* v = std::getenv("SKELBLEND_CONV_TILED");
-    return v && v[0] == '1';
-  }();
-  return on && (K == 1 || K == 3 || K == 5) && rows_per_entity >= 1 && rows_per_entity <= kTileWarps * kTileRows;
-}
-
 // ---- __global__ wrappers -----------------------------------------------------------------------------
 
 // blockIdx.y walks groups of R rows (R divides cpo, so a group never spans two entities).
@@ -747,30 +551,8 @@ int rows_per_thread(const ConvArgs<T>& a, bool forward) {
   return 1;
 }
 
-template <class T, int KS>
-void launch_tiled(const ConvArgs<T>& a, bool forward) {
-  const int64_t rows = forward ? a.g.cpo : a.g.cpi, nent = forward ? a.g.eo : a.g.ei;
-  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kTileFrames - 1) / kTileFrames, kMaxGridX)),
-                  static_cast<unsigned>(std::min<int64_t>(nent, kMaxGridY)));
-  const size_t smem = tiled_smem_bytes<T>(rows, KS);
-  if (forward)
-    conv_tiled_kernel<T, KS, true><<<grid, kTileWarps * kTileFrames, smem>>>(a);
-  else
-    conv_tiled_kernel<T, KS, false><<<grid, kTileWarps * kTileFrames, smem>>>(a);
-}
-
 template <class T>
 void launch_conv(const ConvArgs<T>& a, bool forward) {
-  if (use_tiled(a.g.K, forward ? a.g.cpo : a.g.cpi) && (forward ? a.g.eo : a.g.ei) > 0) {
-    if (a.g.K == 1)
-      launch_tiled<T, 1>(a, forward);
-    else if (a.g.K == 3)
-      launch_tiled<T, 3>(a, forward);
-    else
-      launch_tiled<T, 5>(a, forward);
-    SB_CUDA_LAUNCH(forward ? "skeleton_conv_forward" : "skeleton_conv_backward_data");
-    return;
-  }
   const int R = rows_per_thread(a, forward);
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));

@@ -853,8 +853,8 @@ std::vector<Topology> conv_topologies() {
       make_topology("dense 1x1 k5", 1, 6, 13, 5, {{0}}),
       make_topology("critic head 261 to 1", 1, 1, 261, 5, {{0}}),
       make_topology("mixamo29 9x9 k5", 29, 9, 9, 5, mixamo29()),
-      // Rows per entity 2 and 3 (the tiled kernels' split reductions), and 33 (past the tiled kernels: the
-      // row kernels) in one direction with 2 in the other.
+      // Few channels per entity (2 and 3: one row per thread) and many (33) in one direction with 2 in the
+      // other.
       make_topology("sparse7 2x3 k5", 8, 2, 3, 5, sparse7()),
       make_topology("sparse7 3x2 k3", 8, 3, 2, 3, sparse7()),
       make_topology("dense 33x2 k5", 1, 33, 2, 5, {{0}}),
