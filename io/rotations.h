@@ -4,6 +4,7 @@
 #pragma once
 #include <Eigen/Dense>
 #include <array>
+#include <cmath>
 #include <string>
 
 namespace sb::io {
@@ -25,6 +26,37 @@ Eigen::Matrix3d axis_rotation(int axis, double radians);
 Eigen::Matrix3d euler_to_matrix(const Eigen::Vector3d& degrees, const EulerOrder& order);
 // The SPEC §9 decomposition (gimbal-lock branch included); degrees, in the order's channel order.
 Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& R, const EulerOrder& order);
+
+// matrix_to_euler(R, ZYX) written into out[0..2] with the same arithmetic on the five entries it reads (the
+// scene reader's per-frame path: no EulerOrder dispatch, no Vector3d); the relative form is the angles of
+// P^T R, computing only those entries of the product. Bit-identical to matrix_to_euler(R, ZYX) and to
+// matrix_to_euler(P^T R, ZYX) up to the product's rounding (tests/io/test_rotations.cpp).
+namespace detail {
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+template <class E>
+inline void zyx_from(const E& e, double* out) {
+  const double r21 = e(2, 1), r22 = e(2, 2);
+  const double cb = std::sqrt(r22 * r22 + r21 * r21);
+  const double tb = std::atan2(-e(2, 0), cb);
+  double ta, tc;
+  if (cb > 1e-6) {
+    ta = std::atan2(e(1, 0), e(0, 0));
+    tc = std::atan2(r21, r22);
+  } else {  // gimbal lock: the X angle is folded into Z
+    tc = 0.0;
+    ta = std::atan2(-e(0, 1), e(1, 1));
+  }
+  out[0] = ta / kDegree;
+  out[1] = tb / kDegree;
+  out[2] = tc / kDegree;
+}
+}  // namespace detail
+inline void zyx_euler_of(const Eigen::Matrix3d& R, double* out) {
+  detail::zyx_from([&](int r, int c) { return R(r, c); }, out);
+}
+inline void zyx_euler_of_relative(const Eigen::Matrix3d& P, const Eigen::Matrix3d& R, double* out) {
+  detail::zyx_from([&](int r, int c) { return P.col(r).dot(R.col(c)); }, out);
+}
 
 enum class Rot6d { rows, columns };
 // rows: [R00 R01 R02 R10 R11 R12]; columns: [R00 R01 R10 R11 R20 R21].

@@ -18,8 +18,10 @@
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <type_traits>
 
 #include "base/check.h"
+#include "io/gltf_reader.h"
 #include "io/input_file.h"
 #include "io/json.h"
 #include "io/limits.h"
@@ -70,67 +72,119 @@ struct Node {
   bool helper = false;
   Eigen::Vector3d t, s;  // static transform, decomposed (for channels that lack a component)
   Eigen::Quaterniond q;
+  bool unit_scale = false;  // s is exactly (1, 1, 1)
   Eigen::Matrix4d local;
 };
 
-// One channel's keys, sampled at a tick: the last key with mTime <= t (key 0 before the first). Frames are
-// sampled at increasing ticks, so a cursor per channel moves forward a key or so a frame instead of a
-// binary search; keys out of order (no reader writes them) keep the search, which gives the same key
-// on sorted keys.
-template <class Key>
-size_t key_before(const Key* keys, unsigned n, double t) {
-  size_t lo = 0, hi = n;
-  while (hi - lo > 1) {
-    const size_t mid = (lo + hi) / 2;
-    (keys[mid].mTime <= t ? lo : hi) = mid;
-  }
-  return lo;
-}
-
-template <class Key>
-bool keys_sorted(const Key* keys, unsigned n) {
-  for (unsigned k = 1; k < n; ++k)
-    if (!(keys[k - 1].mTime <= keys[k].mTime)) return false;
-  return true;
-}
-
-struct Cursor {
+// One channel component's keys (position, rotation or scale) as doubles, sampled at ticks: the last key
+// with time <= t (key 0 before the first), and between keys by the glTF interpolation (Assimp's scenes:
+// linear, shortest-arc slerp for rotations). Frames are sampled at increasing ticks, so a cursor moves
+// forward a key or so a frame instead of a binary search; keys out of order (no reader writes them) keep
+// the search, which gives the same key on sorted keys.
+struct Track {
+  const aiVectorKey* vk = nullptr;  // position or scale keys
+  const aiQuatKey* qk = nullptr;    // rotation keys
+  size_t n = 0;
+  const std::vector<double>* tangents = nullptr;  // cubic splines: per key, in then out (3 or 4 values each)
+  char interpolation = 'L';
+  bool unit = false;  // scale keys all exactly 1
+  bool sorted = true;
   size_t at = 0;
-  bool sorted = false;
+
+  bool empty() const { return n == 0; }
+  double time(size_t k) const { return vk ? vk[k].mTime : qk[k].mTime; }
+  template <class Key>
+  void set(const Key* keys, unsigned count, const GltfScene::Channel* gc, int component) {
+    n = count;
+    if constexpr (std::is_same_v<Key, aiQuatKey>)
+      qk = keys;
+    else
+      vk = keys;
+    unit = n > 0;
+    for (size_t k = 0; k < n; ++k) {
+      if (k > 0 && !(keys[k - 1].mTime <= keys[k].mTime)) sorted = false;
+      if constexpr (!std::is_same_v<Key, aiQuatKey>) {
+        const aiVector3D& x = keys[k].mValue;
+        unit = unit && x.x == 1 && x.y == 1 && x.z == 1;
+      }
+    }
+    if (gc) interpolation = gc->interpolation[component];
+    if (interpolation == 'C' && gc && gc->tangents[component].size() == n * (component == 1 ? 8 : 6))
+      tangents = &gc->tangents[component];
+    else if (interpolation == 'C')
+      interpolation = 'L';
+  }
+  size_t before(double t) {
+    if (!sorted || at >= n || (at > 0 && time(at) > t)) {
+      size_t lo = 0, hi = n;
+      while (hi - lo > 1) {
+        const size_t mid = (lo + hi) / 2;
+        (time(mid) <= t ? lo : hi) = mid;
+      }
+      return at = lo;
+    }
+    while (at + 1 < n && time(at + 1) <= t) ++at;
+    return at;
+  }
+  // The weight of key i + 1 at t, 0 on a key. Frames sampled at the key spacing land on keys up to the
+  // rounding of the key times: glTF stores them as float seconds (Assimp's ticks: float milliseconds), so
+  // a frame within 4 float ulps of a key is that key (not a slerp 1e-7 of the way to the next one).
+  double weight(size_t i, double t) const {
+    if (i + 1 >= n || t <= time(i)) return 0;
+    const double snap = 4.8e-7 * std::max(std::abs(t), 1.0);  // 4 * 2^-23 relative
+    if (t - time(i) <= snap) return 0;
+    if (time(i + 1) - t <= snap) return 1;
+    const double w = (t - time(i)) / (time(i + 1) - time(i));
+    return w < 1e-9 ? 0 : w > 1 - 1e-9 ? 1 : w;
+  }
+  Eigen::Vector4d raw(size_t k) const {
+    if (qk) return {qk[k].mValue.x, qk[k].mValue.y, qk[k].mValue.z, qk[k].mValue.w};
+    return {vk[k].mValue.x, vk[k].mValue.y, vk[k].mValue.z, 0};
+  }
+  // glTF 2.0 Appendix C: p(s) = (2s^3 - 3s^2 + 1) v_i + (s^3 - 2s^2 + s) d b_i + (-2s^3 + 3s^2) v_i+1
+  // + (s^3 - s^2) d a_i+1, with d the key interval in seconds, b the out and a the in tangents.
+  Eigen::Vector4d hermite(size_t i, double w) const {
+    const size_t m = qk ? 4 : 3;
+    const double d = (time(i + 1) - time(i)) / 1000.0;  // ticks are milliseconds (glTF)
+    const double s2 = w * w, s3 = s2 * w;
+    Eigen::Vector4d b = Eigen::Vector4d::Zero(), a = Eigen::Vector4d::Zero();
+    for (size_t x = 0; x < m; ++x) {
+      b[static_cast<int>(x)] = (*tangents)[(2 * i + 1) * m + x];
+      a[static_cast<int>(x)] = (*tangents)[(2 * i + 2) * m + x];
+    }
+    return (2 * s3 - 3 * s2 + 1) * raw(i) + (s3 - 2 * s2 + w) * d * b + (-2 * s3 + 3 * s2) * raw(i + 1) +
+           (s3 - s2) * d * a;
+  }
+  Eigen::Vector3d vec(double t) {
+    const size_t i = before(t);
+    const double w = weight(i, t);
+    const auto v = [&](size_t k) { return Eigen::Vector3d(vk[k].mValue.x, vk[k].mValue.y, vk[k].mValue.z); };
+    if (w == 0 || w == 1 || interpolation == 'S') return v(w == 1 ? i + 1 : i);
+    if (interpolation == 'C') return hermite(i, w).head<3>();
+    return v(i) * (1 - w) + v(i + 1) * w;
+  }
+  Eigen::Quaterniond quat(double t) {
+    const size_t i = before(t);
+    const double w = weight(i, t);
+    const auto q = [&](size_t k) {
+      const aiQuaternion& r = qk[k].mValue;
+      return Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized();
+    };
+    if (w == 0 || w == 1 || interpolation == 'S') return q(w == 1 ? i + 1 : i);
+    if (interpolation == 'C') {
+      const Eigen::Vector4d h = hermite(i, w);
+      return h.norm() > 1e-12 ? Eigen::Quaterniond(h).normalized() : q(i);
+    }
+    return q(i).slerp(w, q(i + 1));
+  }
 };
 
-template <class Key>
-size_t key_before(const Key* keys, unsigned n, double t, Cursor& c) {
-  if (!c.sorted || c.at >= n || (c.at > 0 && keys[c.at].mTime > t)) return c.at = key_before(keys, n, t);
-  while (c.at + 1 < n && keys[c.at + 1].mTime <= t) ++c.at;
-  return c.at;
-}
-
-// The weight of key i + 1 at t, 0 on a key (frames sampled at the key spacing land on keys up to rounding).
-template <class Key>
-double key_weight(const Key* keys, unsigned n, size_t i, double t) {
-  if (i + 1 >= n || t <= keys[i].mTime) return 0;
-  const double w = (t - keys[i].mTime) / (keys[i + 1].mTime - keys[i].mTime);
-  return w < 1e-9 ? 0 : w > 1 - 1e-9 ? 1 : w;
-}
-
-Eigen::Vector3d vec_at(const aiVectorKey* keys, unsigned n, double t, Cursor& c) {
-  const size_t i = key_before(keys, n, t, c);
-  const double w = key_weight(keys, n, i, t);
-  const aiVector3D& a = keys[w == 1 ? i + 1 : i].mValue;
-  if (w == 0 || w == 1) return {a.x, a.y, a.z};
-  const aiVector3D& b = keys[i + 1].mValue;
-  return Eigen::Vector3d(a.x, a.y, a.z) * (1 - w) + Eigen::Vector3d(b.x, b.y, b.z) * w;
-}
+struct Affine {
+  Eigen::Matrix3d A;
+  Eigen::Vector3d t;
+};
 
 Eigen::Quaterniond quat(const aiQuaternion& q) { return Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized(); }
-
-Eigen::Quaterniond quat_at(const aiQuatKey* keys, unsigned n, double t, Cursor& c) {
-  const size_t i = key_before(keys, n, t, c);
-  const double w = key_weight(keys, n, i, t);
-  if (w == 0 || w == 1) return quat(keys[w == 1 ? i + 1 : i].mValue);
-  return quat(keys[i].mValue).slerp(w, quat(keys[i + 1].mValue));
-}
 
 // The rotation of a node's world transform: exact division when its scale is uniform (nearly always),
 // the SVD projection otherwise (a non-uniform scale or shear along the chain).
@@ -325,20 +379,13 @@ std::string glb_json(const std::string& bytes, bool& has_bin) {
   has_bin = bytes.size() - 20 - n >= 8 && u32(20 + n + 4) == 0x004E4942u;
   return bytes.substr(20, n);
 }
-}  // namespace
 
-bool is_scene_path(const std::string& path) {
-  const std::string e = lower_extension(path);
-  return e == ".fbx" || e == ".gltf" || e == ".glb" || e == ".dae";
-}
-
-BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo* info_out) {
-  SceneInfo info;
+// The scene through Assimp: `importer` owns it.
+const aiScene* assimp_scene(const std::string& path, const std::string& ext, Assimp::Importer& importer) {
   // The input checks every clip gets (regular file, size bound, a FIFO refused), before Assimp opens it.
   // FBX, GLB and .gltf files are read once here and handed to Assimp from memory; the files a glTF names
   // (buffers, checked first by check_gltf_buffers) are opened next to it by BesideIOSystem. A .dae may
   // name files too and is opened by Assimp itself, as is an empty file, for Assimp's message.
-  const std::string ext = lower_extension(path);
   std::string bytes, hint = ext.empty() ? std::string() : ext.substr(1);
   if (ext == ".fbx" || ext == ".glb") {
     bytes = read_input_file(path, kMaxSceneBytes, "scene", "a scene file");
@@ -354,7 +401,6 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
     InputFile check(path, kMaxSceneBytes, "scene", "a scene file");
   }
   const bool in_memory = !bytes.empty();
-  Assimp::Importer importer;
   const auto slash = path.find_last_of('/');
   if (in_memory) importer.SetIOHandler(new BesideIOSystem(slash == std::string::npos ? "" : path.substr(0, slash + 1)));
   // No post-processing (see the file comment). Dummy skeleton meshes are of no use here, nor FBX
@@ -373,8 +419,53 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
     if (why.empty()) why = "no scene";
     SB_FAIL("[scene] {}: Assimp cannot read it: {}", path, why);
   }
-  aiString fmt_name;
-  if (sc->mMetaData && sc->mMetaData->Get("SourceAsset_Format", fmt_name)) info.format = fmt_name.C_Str();
+  return sc;
+}
+
+BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string& path, const std::string& ext,
+                     const SceneChoice& choice, SceneInfo& info);
+
+}  // namespace
+
+bool is_scene_path(const std::string& path) {
+  const std::string e = lower_extension(path);
+  return e == ".fbx" || e == ".gltf" || e == ".glb" || e == ".dae";
+}
+
+BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo* info_out) {
+  SceneInfo info;
+  const std::string ext = lower_extension(path);
+  BvhData b;
+  bool done = false;
+  std::string why;
+  if ((ext == ".glb" || ext == ".gltf") && choice.reader != SceneReader::assimp) {
+    const std::string bytes = read_input_file(path, kMaxSceneBytes, "scene", "a scene file");
+    const GltfScene g = read_gltf_scene(path, bytes, ext == ".glb", &why);
+    if (g.scene) {
+      info.format = ext.substr(1) + " (skelblend's glTF 2.0 reader)";
+      b = scene_to_bvh(g.scene.get(), &g, path, ext, choice, info);
+      done = true;
+    } else {
+      SB_CHECK(choice.reader != SceneReader::native, "[scene] {}: {}, which the glTF reader leaves to Assimp", path,
+               why);
+    }
+  }
+  if (!done) {
+    Assimp::Importer importer;
+    const aiScene* sc = assimp_scene(path, ext, importer);
+    aiString fmt_name;
+    if (sc->mMetaData && sc->mMetaData->Get("SourceAsset_Format", fmt_name)) info.format = fmt_name.C_Str();
+    if (!why.empty()) info.format += " (read by Assimp: " + why + ")";
+    b = scene_to_bvh(sc, nullptr, path, ext, choice, info);
+  }
+  if (info_out) *info_out = std::move(info);
+  return b;
+}
+
+namespace {
+
+BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string& path, const std::string& ext,
+                     const SceneChoice& choice, SceneInfo& info) {
   Eigen::Matrix3d M;
   double metres = 1.0;
   M.setIdentity();
@@ -404,6 +495,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
       nd.s = {s.x, s.y, s.z};
       nd.q = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
       nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
+      nd.unit_scale = nd.s == Eigen::Vector3d::Ones();
       // In double from its parts (a float matrix's rotation is orthonormal only to ~1e-7), as animated nodes are.
       if (nd.s.allFinite() && nd.s.minCoeff() > 0) nd.local = compose(nd.t, nd.q, nd.s);
       const int me = static_cast<int>(nodes.size());
@@ -459,6 +551,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
   }
   const aiAnimation* anim = sc->mAnimations[takes[ti]];
   std::vector<const aiNodeAnim*> channel(N, nullptr);
+  std::vector<const GltfScene::Channel*> gltf_channel(N, nullptr);  // interpolation and tangents (glTF)
   for (unsigned c = 0; c < anim->mNumChannels; ++c) {
     const aiNodeAnim* ch = anim->mChannels[c];
     if (!ch) continue;
@@ -467,6 +560,7 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
     SB_CHECK(finite_keys(ch), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path, take_names[ti],
              ch->mNodeName.C_Str());
     channel[it->second] = ch;
+    gltf_channel[it->second] = gltf ? &gltf->channels[static_cast<size_t>(takes[ti])][c] : nullptr;
   }
 
   // Joint candidates: nodes the take moves (a helper's motion is its joint's) and bones of skinned meshes.
@@ -601,37 +695,65 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
   for (size_t k = 0; k < takes.size(); ++k) info.takes.push_back(take_names[k]);
 
   // World transforms per frame of the nodes that matter, in metres and +Y up; rest pose from the nodes.
+  // Each animated node's keys become doubles once (rotations normalised once, not per frame), static
+  // nodes keep their composed local transform, and transforms compose as 3x3 + translation (a 4x4
+  // product's last row is constant).
   const int J = static_cast<int>(sk.joints.size());
-  std::vector<Eigen::Matrix4d> G(N);
+  std::vector<Affine> G(N), local(N);
   std::vector<Eigen::Vector3d> P(J), rest_p(J);
   std::vector<Eigen::Matrix3d> O(J), rest_o(J);
-  std::vector<std::array<Cursor, 3>> cursor(N);  // position, rotation, scale keys
-  for (int i = 0; i < N; ++i)
+  std::vector<std::array<Track, 3>> track(N);  // position, rotation, scale
+  for (int i = 0; i < N; ++i) {
+    local[i] = {nodes[i].local.block<3, 3>(0, 0), nodes[i].local.block<3, 1>(0, 3)};
     if (const aiNodeAnim* ch = channel[i]) {
-      cursor[i][0].sorted = keys_sorted(ch->mPositionKeys, ch->mNumPositionKeys);
-      cursor[i][1].sorted = keys_sorted(ch->mRotationKeys, ch->mNumRotationKeys);
-      cursor[i][2].sorted = keys_sorted(ch->mScalingKeys, ch->mNumScalingKeys);
+      if (!moves[i]) continue;
+      const GltfScene::Channel* gc = gltf_channel[i];
+      track[i][0].set(ch->mPositionKeys, ch->mNumPositionKeys, gc, 0);
+      track[i][1].set(ch->mRotationKeys, ch->mNumRotationKeys, gc, 1);
+      track[i][2].set(ch->mScalingKeys, ch->mNumScalingKeys, gc, 2);
     }
+  }
+  const bool frame_identity = M.isIdentity() && metres == 1.0;
+  // A node whose chain up to the scene root has unit scales only has a rotation (from normalised
+  // quaternions) as its world 3x3, which rotation_part would only divide by 1 +- 1e-16.
+  std::vector<char> rigid(N, 0);
   const auto world = [&](double tick, std::vector<Eigen::Vector3d>& pos, std::vector<Eigen::Matrix3d>& rot, bool rest) {
     for (int i = 0; i < N; ++i) {
       if (!moves[i]) continue;
-      Eigen::Matrix4d L = nodes[i].local;
-      const aiNodeAnim* ch = rest ? nullptr : channel[i];
-      if (ch) {
-        const Eigen::Vector3d t =
-            ch->mNumPositionKeys ? vec_at(ch->mPositionKeys, ch->mNumPositionKeys, tick, cursor[i][0]) : nodes[i].t;
-        const Eigen::Quaterniond q =
-            ch->mNumRotationKeys ? quat_at(ch->mRotationKeys, ch->mNumRotationKeys, tick, cursor[i][1]) : nodes[i].q;
-        const Eigen::Vector3d s =
-            ch->mNumScalingKeys ? vec_at(ch->mScalingKeys, ch->mNumScalingKeys, tick, cursor[i][2]) : nodes[i].s;
-        L = compose(t, q, s);
+      const Affine* L = &local[i];
+      Affine animated;
+      const int p = nodes[i].parent;
+      const bool animated_node = !rest && channel[i];
+      rigid[i] =
+          (animated_node && !track[i][2].empty() ? track[i][2].unit : nodes[i].unit_scale) && (p < 0 || rigid[p]);
+      if (animated_node) {
+        const Eigen::Vector3d t = track[i][0].empty() ? nodes[i].t : track[i][0].vec(tick);
+        const Eigen::Quaterniond q = track[i][1].empty() ? nodes[i].q : track[i][1].quat(tick);
+        if (track[i][2].empty() ? nodes[i].unit_scale : track[i][2].unit)
+          animated.A = q.toRotationMatrix();
+        else
+          animated.A = q.toRotationMatrix() * (track[i][2].empty() ? nodes[i].s : track[i][2].vec(tick)).asDiagonal();
+        animated.t = t;
+        L = &animated;
       }
-      G[i] = nodes[i].parent >= 0 ? Eigen::Matrix4d(G[nodes[i].parent] * L) : L;
+      if (p >= 0) {
+        G[i].A.noalias() = G[p].A * L->A;
+        G[i].t.noalias() = G[p].A * L->t;
+        G[i].t += G[p].t;
+      } else {
+        G[i] = *L;
+      }
     }
     for (int k = 0; k < J; ++k) {
-      const Eigen::Matrix4d& g = G[sk.joints[k]];
-      pos[k] = metres * (M * g.block<3, 1>(0, 3));
-      rot[k] = M * rotation_part(g.block<3, 3>(0, 0));
+      const Affine& g = G[sk.joints[k]];
+      const bool r = rigid[sk.joints[k]];
+      if (frame_identity) {
+        pos[k] = g.t;
+        rot[k] = r ? g.A : rotation_part(g.A);
+      } else {
+        pos[k] = metres * (M * g.t);
+        rot[k] = M * (r ? g.A : rotation_part(g.A));
+      }
     }
   };
   world(0, rest_p, rest_o, true);
@@ -674,47 +796,50 @@ BvhData read_scene(const std::string& path, const SceneChoice& choice, SceneInfo
     Eigen::Matrix4d ge = nodes[e].local;  // rest pose: G holds it here for the nodes that move
     int a = nodes[e].parent;
     for (; !moves[a]; a = nodes[a].parent) ge = nodes[a].local * ge;
-    ge = G[a] * ge;
-    const Eigen::Vector3d pe = metres * (M * ge.block<3, 1>(0, 3));
+    const Eigen::Vector3d ga = G[a].A * ge.block<3, 1>(0, 3) + G[a].t * ge(3, 3);
+    const Eigen::Vector3d pe = metres * (M * ga);
     b.skeleton.joints[joint_of[p]].end_sites.push_back(pe - rest_p[joint_of[p]]);
   }
   b.skeleton.assign_columns();
   b.frames = b.header_frames = F;
   b.frame_time = dt;
   b.values.assign(static_cast<size_t>(F) * b.skeleton.num_channels, 0.0);
-  const EulerOrder zyx{{2, 1, 0}};
   std::vector<Eigen::Matrix3d> R(J);  // world rotation relative to the rest pose
+  std::vector<Eigen::Matrix3d> rest_t(J);
+  std::vector<double> offset_len(J);
+  for (int k = 0; k < J; ++k) rest_t[k] = rest_o[k].transpose(), offset_len[k] = b.skeleton.joints[k].offset.norm();
   double worst = 0;
   int worst_joint = -1;
   for (int t = 0; t < F; ++t) {
     world(t0 + t * dt * tps, P, O, false);
     double* f = b.frame(t);
     for (int k = 0; k < J; ++k) {
-      R[k] = O[k] * rest_o[k].transpose();
+      R[k].noalias() = O[k] * rest_t[k];
       const BvhJoint& j = b.skeleton.joints[k];
-      const Eigen::Matrix3d local = j.parent < 0 ? R[k] : Eigen::Matrix3d(R[j.parent].transpose() * R[k]);
-      const Eigen::Vector3d e = matrix_to_euler(local, zyx);
       int c = j.first_channel;
       if (j.parent < 0) {
         SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
                  "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
         for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+        zyx_euler_of(R[k], f + c);
       } else {
+        // Only the entries of R[p]^T R[k] that the ZYX angles read.
+        zyx_euler_of_relative(R[j.parent], R[k], f + c);
         // The motion places joints by their rest offsets: say so when the file's translations stretch bones.
-        const double len = j.offset.norm();
+        const double len = offset_len[k];
         const double err = (P[k] - P[j.parent] - R[j.parent] * j.offset).norm();
         if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
           worst = err / std::max(len, 1e-9), worst_joint = k;
       }
-      for (int a = 0; a < 3; ++a) f[c++] = e[a];
     }
   }
   if (worst_joint >= 0)
     b.warnings.push_back(fmt::format(
         "[scene] joint '{}' moves up to {:.3g}% of its bone away from its rest offset (the motion keeps rest offsets)",
         b.skeleton.joints[worst_joint].raw_name, 100 * worst));
-  if (info_out) *info_out = std::move(info);
   return b;
 }
+
+}  // namespace
 
 }  // namespace sb::io

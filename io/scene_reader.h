@@ -20,13 +20,18 @@ bool is_scene_path(const std::string& path);
 // Which skeleton and which animation ("take") of a scene to read; empty: the skeleton with the most joints
 // and the file's first animation. A skeleton is named by its root joint (or the node above it, such as
 // the armature); a take by its name, the part after '|' (FBX "Armature|Walk"), or its index.
+// The reader of a .glb / .gltf: skelblend's own (io/gltf_reader.h), falling back to Assimp for what it leaves
+// to Assimp (automatic), or only one of them. FBX and Collada always go through Assimp.
+enum class SceneReader { automatic, native, assimp };
+
 struct SceneChoice {
   std::string skeleton, take;
+  SceneReader reader = SceneReader::automatic;
 };
 
 // What inspect says about a scene file.
 struct SceneInfo {
-  std::string format;                         // the importer Assimp used ("Autodesk FBX Importer", ...)
+  std::string format;                         // the reader: Assimp's importer ("fbx", ...) or skelblend's glTF reader
   std::vector<std::string> skeletons, takes;  // every one found, as "NAME (details)"
   std::string skeleton, take;                 // the ones read
   std::string units, axes;                    // how positions became metres and +Y up

@@ -97,3 +97,29 @@ TEST_CASE("io rotations: unknown Euler order is an error", "[io]") {
   CHECK_THROWS_WITH(EulerOrder::parse("XXY"), Catch::Contains("unknown Euler order"));
   CHECK(EulerOrder::parse("zxy").name() == "ZXY");
 }
+
+TEST_CASE("io rotations: the ZYX fast path is matrix_to_euler's ZYX, gimbal lock included", "[io]") {
+  // zyx_euler_of must give matrix_to_euler(R, ZYX) bit for bit; the relative form the angles of P^T R
+  // within 1e-9 degrees (it forms only the entries read, in another summation order: measured 1e-13).
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-180, 180);
+  const EulerOrder zyx = EulerOrder::parse("ZYX");
+  double worst = 0;
+  for (int i = 0; i < 20000; ++i) {
+    Eigen::Vector3d a(u(rng), u(rng) / 2, u(rng)), b(u(rng), u(rng) / 2, u(rng));
+    if (i % 10 == 0) a[1] = i % 20 == 0 ? 90 : -90;  // gimbal lock
+    const Eigen::Matrix3d R = euler_to_matrix(a, zyx), P = euler_to_matrix(b, zyx);
+    double out[3];
+    zyx_euler_of(R, out);
+    const Eigen::Vector3d ref = matrix_to_euler(R, zyx);
+    for (int k = 0; k < 3; ++k) REQUIRE(out[k] == ref[k]);
+    zyx_euler_of_relative(P, R, out);
+    const Eigen::Vector3d rel = matrix_to_euler(P.transpose() * R, zyx);
+    const Eigen::Matrix3d back = euler_to_matrix(Eigen::Vector3d(out[0], out[1], out[2]), zyx);
+    // Compared as rotations (near gimbal lock Z and X trade off), and as angles away from it.
+    worst = std::max(worst, rotation_angle_deg(back, P.transpose() * R));
+    if (std::abs(rel[1]) < 80)
+      for (int k = 0; k < 3; ++k) CHECK(std::abs(out[k] - rel[k]) < 1e-9);
+  }
+  CHECK(worst < 1e-5);  // acos of a cosine near 1: the angle measure itself resolves only ~1e-6 deg
+}

@@ -10,6 +10,12 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <random>
+
+#include <assimp/scene.h>
+
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 
 #include "base/check.h"
 #include "base/text.h"
@@ -129,6 +135,37 @@ struct Gltf {
     a.set("samplers", samplers);
     anims.push(a);
   }
+  // One animation of tracks with their own key times (s), interpolation and values (3 or 4 per key; for
+  // CUBICSPLINE in-tangent, value, out-tangent per key).
+  struct RawTrack {
+    int node;
+    std::string path;
+    std::vector<float> times, values;
+    std::string interpolation;
+  };
+  void raw_animation(const std::string& name, const std::vector<RawTrack>& tracks) {
+    Value chans = Value::array(), samplers = Value::array();
+    for (const auto& tr : tracks) {
+      const int n = static_cast<int>(tr.times.size());
+      const bool rot = tr.path == "rotation";
+      Value s = Value::object();
+      s.set("input", accessor(tr.times, "SCALAR", n));
+      s.set("output", accessor(tr.values, rot ? "VEC4" : "VEC3", static_cast<int>(tr.values.size()) / (rot ? 4 : 3)));
+      s.set("interpolation", tr.interpolation);
+      samplers.push(s);
+      Value c = Value::object(), target = Value::object();
+      c.set("sampler", static_cast<int64_t>(samplers.size() - 1));
+      target.set("node", tr.node);
+      target.set("path", tr.path);
+      c.set("target", target);
+      chans.push(c);
+    }
+    Value a = Value::object();
+    a.set("name", name);
+    a.set("channels", chans);
+    a.set("samplers", samplers);
+    anims.push(a);
+  }
   // The document with its buffer at `uri` (empty: no URI, a GLB's BIN chunk).
   Value document(const std::string& uri) const {
     Value doc = Value::object(), asset = Value::object(), scene = Value::object(), buffer = Value::object();
@@ -172,7 +209,12 @@ struct Gltf {
   std::string write_glb(const std::string& path, const std::string& bin_file = "") const {
     if (!bin_file.empty())
       std::ofstream(path.substr(0, path.find_last_of('/') + 1) + bin_file, std::ios::binary) << bin;
-    std::string json = io::json::dump(document(bin_file));
+    return write_glb_doc(path, document(bin_file), !bin_file.empty());
+  }
+  // A GLB of `doc` (edited by a test) and the buffer as its BIN chunk unless `no_bin`.
+  std::string write_glb_doc(const std::string& path, const Value& doc, bool no_bin = false) const {
+    const std::string bin_file = no_bin ? "x" : "";
+    std::string json = io::json::dump(doc);
     json.append((4 - json.size() % 4) % 4, ' ');
     std::string body = bin;
     body.append((4 - body.size() % 4) % 4, '\0');
@@ -225,6 +267,63 @@ std::string spine_gltf(const std::string& dir, bool helper, const std::string& p
   return g.write(dir + (helper ? "/helper.gltf" : "/folded.gltf"));
 }
 
+// The two glTF readers must give the same BvhData, value for value (the native reader builds the scene
+// Assimp's glTF2 importer builds, and both then go through the same code).
+void require_same(const io::BvhData& a, const io::BvhData& b) {
+  REQUIRE(a.skeleton.joints.size() == b.skeleton.joints.size());
+  for (size_t j = 0; j < a.skeleton.joints.size(); ++j) {
+    const io::BvhJoint &x = a.skeleton.joints[j], &y = b.skeleton.joints[j];
+    INFO("joint " << j << " " << x.raw_name);
+    CHECK(x.raw_name == y.raw_name);
+    CHECK(x.parent == y.parent);
+    CHECK(x.offset == y.offset);
+    CHECK(x.channels == y.channels);
+    CHECK(x.end_sites == y.end_sites);
+    CHECK(x.scene_rest == y.scene_rest);
+  }
+  CHECK(a.frames == b.frames);
+  CHECK(a.frame_time == b.frame_time);
+  CHECK(a.warnings == b.warnings);
+  size_t differ = 0;
+  for (size_t i = 0; i < std::min(a.values.size(), b.values.size()); ++i) differ += a.values[i] != b.values[i];
+  CHECK(a.values.size() == b.values.size());
+  CHECK(differ == 0);
+}
+
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+io::SceneChoice by(io::SceneReader r) {
+  io::SceneChoice c;
+  c.reader = r;
+  return c;
+}
+
+// Both readers on one file: the same BvhData when Assimp reads it; when Assimp refuses it, the native reader
+// refuses it too or reads it (it does not decode meshes, where most of Assimp's refusals are). Returns
+// whether Assimp read it.
+bool same_through_both(const std::string& p) {
+  INFO(p);
+  io::BvhData a;
+  try {
+    a = io::read_scene(p, by(io::SceneReader::assimp));
+  } catch (const sb::Error& e) {
+    CHECK_THAT(e.message(), Catch::StartsWith("[scene] " + p + ": "));
+    try {
+      io::read_scene(p, by(io::SceneReader::native));
+    } catch (const sb::Error& e2) {
+      CHECK_THAT(e2.message(), Catch::StartsWith("[scene] " + p + ": "));
+    }
+    return false;
+  }
+  io::SceneInfo info;
+  const io::BvhData n = io::read_scene(p, by(io::SceneReader::native), &info);
+  CHECK_THAT(info.format, Catch::Contains("skelblend's glTF 2.0 reader"));
+  require_same(n, a);
+  return true;
+}
 }  // namespace
 
 TEST_CASE("scene: FBX pivot helper nodes fold into their joint, mixamorig: names are stripped", "[io]") {
@@ -435,6 +534,318 @@ TEST_CASE("scene: Assimp's test models load or fail with a scene message naming 
   CHECK(hues.frames == 40);
 }
 
+TEST_CASE("scene: the glTF reader gives the Assimp path's BvhData on written glTF and GLB files", "[io]") {
+  const std::string d = test::temp_dir();
+  CHECK(same_through_both(spine_gltf(d, true, "mixamorig:")));
+  CHECK(same_through_both(spine_gltf(d, false, "")));
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, about(2, 0.3), hips);
+  g.child(hips, spine);
+  Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
+  for (int k = 0; k < kFrames; ++k) {
+    th.t.push_back({0.1 * k, 1 + 0.01 * k, 0});
+    ts.r.push_back(about(0, 0.1 * k) * about(1, 0.05 * k));
+  }
+  g.animation("walk", {th, ts});
+  CHECK(same_through_both(g.write(d + "/embedded.gltf")));
+  CHECK(same_through_both(g.write_glb(d + "/embedded.glb")));
+  CHECK(same_through_both(g.write(d + "/ext.gltf", "ext.bin")));
+  CHECK(same_through_both(g.write_glb(d + "/ext_glb.glb", "ext_glb.bin")));
+  CHECK(same_through_both(g.write(d + "/spaced.gltf", "my clip.bin", "my%20clip.bin")));
+}
+
+TEST_CASE("scene: the glTF reader gives the Assimp path's BvhData on the Xia GLBs and a Salsa GLB", "[io][slow]") {
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_BLENDER_EXPORTS(dir, data);
+  for (const char* clip : {"normal", "proud"}) CHECK(same_through_both(dir + "/" + clip + ".glb"));
+  // The 1,295-frame Salsa clip as Assimp's own glTF exporter writes it (bench/bench_bvh_parse.cpp times it).
+  Assimp::Importer imp;
+  const aiScene* sc = imp.ReadFile(data + "/ganimator/Joe/Salsa-Dancing-6.bvh", 0);
+  REQUIRE(sc);
+  const std::string out = test::temp_dir() + "/salsa.glb";
+  Assimp::Exporter ex;
+  REQUIRE(ex.Export(sc, "glb2", out) == AI_SUCCESS);
+  CHECK(same_through_both(out));
+  CHECK(io::read_scene(out).frames == 1295);
+}
+
+TEST_CASE("scene: the glTF reader gives the Assimp path's BvhData on Assimp's glTF2 samples", "[io][slow]") {
+  const std::string root = "/usr/share/assimp/models/glTF2";
+  if (!test::is_directory(root)) {
+    WARN("skipped: " << root << " is missing (Debian's assimp-testmodels)");
+    return;
+  }
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root))
+    if (e.is_regular_file() && io::is_scene_path(e.path().string())) names.push_back(e.path().string());
+  std::sort(names.begin(), names.end());
+  int both = 0;
+  for (const auto& p : names) both += same_through_both(p);
+  CHECK(both >= 1);  // simple_skin: the one animated sample
+  const io::BvhData skin = io::read_scene(root + "/simple_skin/simple_skin.gltf");
+  CHECK(skin.skeleton.joints.size() == 2);
+}
+
+TEST_CASE("scene: glTF STEP and CUBICSPLINE samplers are sampled as glTF defines them", "[io]") {
+  // Hips' translation is a cubic spline over two keys (0 s and 0.4 s); Spine's rotation steps at 0.2 s;
+  // Head's dense LINEAR keys (k / 30 s) set the frame spacing. Assimp reads every sampler as linear between
+  // key values, so its frames between keys differ: the native reader's are the glTF ones.
+  const std::string d = test::temp_dir();
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
+  g.child(hips, spine);
+  const int head = g.node("Head", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), spine);
+  g.child(spine, head);
+  std::vector<float> dense_t, dense_r;
+  for (int k = 0; k <= 12; ++k) {
+    dense_t.push_back(static_cast<float>(k / 30.0));
+    const Eigen::Quaterniond q = about(1, 0.02 * k);
+    dense_r.insert(dense_r.end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
+  }
+  const Eigen::Quaterniond s0 = about(0, 0.0), s1 = about(0, 0.5), s2 = about(0, 1.0);
+  std::vector<float> step_r;
+  for (const auto& q : {s0, s1, s2})
+    step_r.insert(step_r.end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
+  // in-tangent, value, out-tangent per key: out of key 0 is (1, 0, 0.5) m/s, into key 1 (0, -1, 0).
+  const std::vector<float> cubic = {0, 0, 0, 0, 1, 0, 1, 0, 0.5f, 0, -1, 0, 0.4f, 1, 0, 0, 0, 0};
+  g.raw_animation("moves", {{hips, "translation", {0.0f, 0.4f}, cubic, "CUBICSPLINE"},
+                            {spine, "rotation", {0.0f, 0.2f, 0.4f}, step_r, "STEP"},
+                            {head, "rotation", dense_t, dense_r, "LINEAR"}});
+  const std::string p = g.write_glb(d + "/interp.glb");
+  const io::BvhData b = io::read_scene(p, by(io::SceneReader::native));
+  REQUIRE(b.frames == 13);
+  const auto pos = io::bvh_world_positions(b);
+  for (int t = 0; t <= 12; ++t) {
+    INFO("frame " << t);
+    const double s = t / 12.0, dt = 0.4, s2 = s * s, s3 = s2 * s;
+    const Eigen::Vector3d v0(0, 1, 0), v1(0.4, 1, 0), out0(1, 0, 0.5), in1(0, -1, 0);
+    const Eigen::Vector3d want =
+        (2 * s3 - 3 * s2 + 1) * v0 + (s3 - 2 * s2 + s) * dt * out0 + (-2 * s3 + 3 * s2) * v1 + (s3 - s2) * dt * in1;
+    CHECK((pos[static_cast<size_t>(t) * 3] - want).norm() < 1e-6);
+    // Spine holds each key until the next: X angle 0 deg before 0.2 s (frame 6), 28.65 deg from there on.
+    const io::BvhJoint& sj = b.skeleton.joints[1];
+    const double x = b.frame(t)[sj.first_channel + 2];
+    CHECK(x == Approx(t < 6 ? 0.0 : t < 12 ? 28.6478897565 : 57.2957795131).margin(1e-4));
+  }
+  // Through Assimp the same file is linear between key values: frame 3's Spine angle is halfway to key 1.
+  const io::BvhData a = io::read_scene(p, by(io::SceneReader::assimp));
+  CHECK(a.frame(3)[a.skeleton.joints[1].first_channel + 2] == Approx(14.3239448783).margin(1e-4));
+  CHECK(a.frame(6)[0] == Approx(0.2).margin(1e-6));   // linear between 0 and 0.4
+  CHECK(b.frame(6)[0] == Approx(0.25).margin(1e-6));  // 0.2 + (1/8 - 1/2 + 1/2) * 0.4 s * 1 m/s
+}
+
+TEST_CASE("scene: crafted glTF files are scene errors naming the file and the problem", "[io]") {
+  const std::string d = test::temp_dir();
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
+  g.child(hips, spine);
+  Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
+  for (int k = 0; k < 6; ++k) {
+    th.t.push_back({0.1 * k, 1, 0});
+    ts.r.push_back(about(0, 0.1 * k));
+  }
+  g.animation("walk", {th, ts});
+  const Value doc = g.document("");
+  REQUIRE(io::read_scene(g.write_glb_doc(d + "/ok.glb", doc), by(io::SceneReader::native)).frames == 6);
+  int n = 0;
+  const auto refused = [&](const std::function<void(Value&)>& edit, const std::string& what) {
+    Value e = doc;
+    edit(e);
+    const std::string p = g.write_glb_doc(d + "/bad" + std::to_string(n++) + ".glb", e);
+    INFO(what);
+    const std::string err = test::error_of([&] { io::read_scene(p, by(io::SceneReader::native)); });
+    CHECK_THAT(err, Catch::StartsWith("[scene] " + p + ": ") && Catch::Contains(what));
+  };
+  const auto set = [](Value& v, const std::string& key, Value x) { v.set(key, std::move(x)); };
+  const auto edit_array = [](Value& doc, const char* key, size_t i, const std::function<void(Value&)>& f) {
+    Value a = doc.at(key);
+    Value item = a[i];
+    f(item);
+    Value out = Value::array();
+    for (size_t k = 0; k < a.size(); ++k) out.push(k == i ? item : a[k]);
+    doc.set(key, out);
+  };
+  refused([&](Value& e) { edit_array(e, "accessors", 0, [&](Value& a) { set(a, "count", 100000); }); },
+          "runs past its bufferView");
+  refused([&](Value& e) { edit_array(e, "bufferViews", 0, [&](Value& v) { set(v, "byteOffset", 1 << 20); }); },
+          "lies beyond buffer 0");
+  refused([&](Value& e) { edit_array(e, "bufferViews", 1, [&](Value& v) { set(v, "byteStride", 4); }); },
+          "byteStride 4 is less than an element");
+  refused([&](Value& e) { edit_array(e, "accessors", 1, [&](Value& a) { set(a, "bufferView", 99); }); },
+          "bufferView is 99, not an index below");
+  refused([&](Value& e) { edit_array(e, "accessors", 1, [&](Value& a) { set(a, "componentType", 5125); }); },
+          "componentType 5125");
+  refused(
+      [&](Value& e) { edit_array(e, "nodes", 0, [&](Value& nd) { set(nd, "children", Value::array({Value(7)})); }); },
+      "child is 7, not an index below 2");
+  refused(
+      [&](Value& e) { edit_array(e, "nodes", 1, [&](Value& nd) { set(nd, "children", Value::array({Value(0)})); }); },
+      "appears twice in the scene's node tree");
+  refused(
+      [&](Value& e) { edit_array(e, "nodes", 0, [&](Value& nd) { set(nd, "rotation", Value::array({Value(1)})); }); },
+      "'rotation' is not an array of 4 numbers");
+  refused(
+      [&](Value& e) {
+        edit_array(e, "animations", 0, [&](Value& an) {
+          Value c = an.at("channels");
+          Value c0 = c[0];
+          c0.set("sampler", 40);
+          Value out = Value::array({c0});
+          an.set("channels", out);
+        });
+      },
+      "sampler is 40, not an index below");
+  refused(
+      [&](Value& e) {
+        edit_array(e, "animations", 0, [&](Value& an) {
+          Value smp = an.at("samplers");
+          Value s0 = smp[0];
+          s0.set("interpolation", "SMOOTH");
+          Value out = Value::array();
+          for (size_t k = 0; k < smp.size(); ++k) out.push(k == 0 ? s0 : smp[k]);
+          an.set("samplers", out);
+        });
+      },
+      "interpolation 'SMOOTH'");
+  refused(
+      [&](Value& e) {
+        edit_array(e, "animations", 0, [&](Value& an) {
+          Value smp = an.at("samplers");
+          Value s0 = smp[0];
+          s0.set("interpolation", "CUBICSPLINE");
+          Value out = Value::array();
+          for (size_t k = 0; k < smp.size(); ++k) out.push(k == 0 ? s0 : smp[k]);
+          an.set("samplers", out);
+        });
+      },
+      "6 key times but 6 values (18 needed)");
+  refused([&](Value& e) { set(e, "scene", 3); }, "'scene' is 3, not an index below 1");
+  refused([&](Value& e) { set(e, "asset", Value::object()); }, "no asset.version");
+  refused(
+      [&](Value& e) {
+        edit_array(e, "buffers", 0, [&](Value& b) { set(b, "uri", "data:application/octet-stream;base64,@@"); });
+      },
+      "not base64 data");
+  refused([&](Value& e) { edit_array(e, "buffers", 0, [&](Value& b) { set(b, "byteLength", 1 << 24); }); },
+          "fewer than its byteLength");
+  // A sparse accessor: Hips' translations with element 2 replaced by (5, 6, 7) through sparse indices and
+  // values appended to the buffer.
+  Gltf gs = g;
+  const size_t at = gs.bin.size();
+  const uint16_t idx = 2;
+  const float val[3] = {5, 6, 7};
+  gs.bin.append(reinterpret_cast<const char*>(&idx), 2);
+  gs.bin.append(2, '\0');
+  gs.bin.append(reinterpret_cast<const char*>(val), 12);
+  Value sparse = gs.document("");
+  Value views = sparse.at("bufferViews");
+  for (size_t off : {at, at + 4}) {
+    Value v = Value::object();
+    v.set("buffer", 0);
+    v.set("byteOffset", static_cast<int64_t>(off));
+    v.set("byteLength", off == at ? 2 : 12);
+    views.push(v);
+  }
+  sparse.set("bufferViews", views);
+  edit_array(sparse, "accessors", 1, [&](Value& a) {
+    Value sp = Value::object(), ix = Value::object(), vs = Value::object();
+    ix.set("bufferView", static_cast<int64_t>(views.size() - 2));
+    ix.set("componentType", 5123);
+    vs.set("bufferView", static_cast<int64_t>(views.size() - 1));
+    sp.set("count", 1);
+    sp.set("indices", ix);
+    sp.set("values", vs);
+    a.set("sparse", sp);
+  });
+  const io::BvhData sb = io::read_scene(gs.write_glb_doc(d + "/sparse.glb", sparse), by(io::SceneReader::native));
+  REQUIRE(sb.frames == 6);
+  CHECK(Eigen::Vector3d(sb.frame(2)[0], sb.frame(2)[1], sb.frame(2)[2]) == Eigen::Vector3d(5, 6, 7));
+  CHECK(Eigen::Vector3d(sb.frame(3)[0], sb.frame(3)[1], sb.frame(3)[2]).isApprox(Eigen::Vector3d(0.3, 1, 0), 1e-6));
+  // A required extension the reader does not know goes to Assimp in the automatic choice (and says so);
+  // the native reader alone refuses it.
+  Value ext = doc;
+  ext.set("extensionsRequired", Value::array({Value("EXT_unknown_motion")}));
+  ext.set("extensionsUsed", Value::array({Value("EXT_unknown_motion")}));
+  const std::string ep = g.write_glb_doc(d + "/ext.glb", ext);
+  CHECK_THAT(test::error_of([&] { io::read_scene(ep, by(io::SceneReader::native)); }),
+             Catch::Contains("it requires the extension EXT_unknown_motion, which the glTF reader leaves to Assimp"));
+  io::SceneInfo info;
+  try {
+    io::read_scene(ep, {}, &info);
+    CHECK_THAT(info.format, Catch::Contains("read by Assimp: it requires the extension EXT_unknown_motion"));
+  } catch (const sb::Error& e) {
+    CHECK_THAT(e.message(), Catch::StartsWith("[scene] " + ep + ": Assimp"));
+  }
+  refused(
+      [&](Value& e) {
+        edit_array(e, "accessors", 1, [&](Value& a) {
+          Value sp = Value::object();
+          sp.set("count", 1);
+          a.set("sparse", sp);
+        });
+      },
+      "sparse lacks a count, its indices or its values");
+  // GLB container damage.
+  const std::string ok = slurp(d + "/ok.glb");
+  const auto glb_refused = [&](std::string bytes, const std::string& what) {
+    const std::string p = d + "/bad" + std::to_string(n++) + ".glb";
+    std::ofstream(p, std::ios::binary) << bytes;
+    INFO(what);
+    CHECK_THAT(test::error_of([&] { io::read_scene(p); }),
+               Catch::StartsWith("[scene] " + p + ": ") && Catch::Contains(what));
+  };
+  glb_refused("glTF", "does not start with the 'glTF' header");
+  glb_refused(ok.substr(0, ok.size() / 2), "the GLB header says");
+  std::string chunk = ok;
+  chunk[12] = '\xff';
+  chunk[13] = '\xff';
+  glb_refused(chunk, "past the end of the file");
+}
+
+TEST_CASE("scene: corrupted copies of a GLB load or fail with a scene message, never a crash", "[io]") {
+  // Truncations and random byte changes of a small GLB, through the native reader: every outcome is a clip
+  // or an sb::Error naming the file.
+  const std::string d = test::temp_dir();
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
+  g.child(hips, spine);
+  Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
+  for (int k = 0; k < 8; ++k) {
+    th.t.push_back({0.1 * k, 1, 0});
+    ts.r.push_back(about(0, 0.1 * k));
+  }
+  g.animation("walk", {th, ts});
+  const std::string ok = slurp(g.write_glb(d + "/ok.glb"));
+  std::mt19937 rng(21);
+  int loaded = 0, refused = 0;
+  const std::string p = d + "/fuzz.glb";
+  for (int trial = 0; trial < 400; ++trial) {
+    std::string bytes = ok;
+    if (trial < 100) {
+      bytes.resize(static_cast<size_t>(rng() % ok.size()));
+    } else {
+      const int flips = 1 + static_cast<int>(rng() % 4);
+      for (int f = 0; f < flips; ++f) bytes[rng() % bytes.size()] = static_cast<char>(rng() & 0xFF);
+    }
+    std::ofstream(p, std::ios::binary | std::ios::trunc) << bytes;
+    try {
+      const io::BvhData b = io::read_scene(p, by(io::SceneReader::native));
+      for (double v : b.values) REQUIRE(std::isfinite(v));
+      ++loaded;
+    } catch (const sb::Error& e) {
+      INFO("trial " << trial);
+      REQUIRE_THAT(e.message(), Catch::StartsWith("[scene] " + p + ": "));
+      ++refused;
+    }
+  }
+  CHECK(loaded > 0);
+  CHECK(refused > 100);
+}
+
 TEST_CASE("cli scene: inspect an FBX, train a tiny model on the Xia FBX pair and blend", "[tools][slow]") {
   SB_REQUIRE_DATA(data);
   SB_REQUIRE_BLENDER_EXPORTS(dir, data);
@@ -476,6 +887,7 @@ TEST_CASE("cli scene: inspect an FBX, train a tiny model on the Xia FBX pair and
   }
   CHECK(rest_gap < 1e-5);
   CHECK(max_world_gap(io::read_bvh(d + "/s.bvh"), glb) < 1e-4);
+  CHECK(same_through_both(d + "/g.glb"));  // skelblend's own GLB: both glTF readers agree
   // A bad scene file: exit 1 naming it, nothing written.
   std::ofstream(d + "/bad.glb") << "glTF?";
   r = test::run_cli("train " + d + "/bad.glb " + dir + "/proud.fbx -o " + d + "/bad.skb" + test::kTinyTrain);
