@@ -2,7 +2,8 @@
 // and number parsing alone), read_bvh from disk, and clip_from_bvh (family, units, 30 fps, rest poses) per shared file.
 // Then the scene formats against the BVH of the same motion: read_scene and load_clip of the Xia FBX and GLB that
 // Blender exported (DATA_DIR/../blender-exports/xia), and of the 1,295-frame 66-joint Salsa clip written as GLB, FBX
-// by Assimp's own exporter into a temporary directory (no such file is shared).
+// by Assimp's own exporter into a temporary directory (no such file is shared). A GLB is read by skelblend's glTF
+// reader (io/gltf_reader.h); the column "via Assimp" times the same file through Assimp's importer.
 // Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints markdown tables (numbers recorded in
 // docs/motion-representation.md).
 #include <algorithm>
@@ -132,8 +133,9 @@ int main(int argc, char** argv) {
     }
   }
   std::printf(
-      "\n| file | MB | frames x joints | read_bvh CPU ms (BVH) | read_scene CPU ms | ratio | load_clip CPU ms |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+      "\n| file | MB | frames x joints | read_bvh CPU ms (BVH) | read_scene CPU ms | ratio | via Assimp CPU ms | "
+      "load_clip CPU ms |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& p : pairs) {
     std::ifstream in(p.scene, std::ios::binary | std::ios::ate);
     if (!in) {
@@ -145,17 +147,21 @@ int main(int argc, char** argv) {
     try {
       s = read_scene(p.scene);
     } catch (const sb::Error& e) {
-      std::printf("| %s | %.2f | refused: %s |||||\n", p.label.c_str(), mb, e.message().c_str());
+      std::printf("| %s | %.2f | refused: %s ||||||\n", p.label.c_str(), mb, e.message().c_str());
       continue;
     }
     const double bvh_ms = time_ms(reps, [&] { b = read_bvh(p.bvh); });
     const double scene_ms = time_ms(reps, [&] { s = read_scene(p.scene); });
+    const bool gltf = p.scene.size() > 4 && p.scene.compare(p.scene.size() - 4, 4, ".glb") == 0;
+    SceneChoice assimp;
+    assimp.reader = SceneReader::assimp;
+    const double assimp_ms = gltf ? time_ms(reps, [&] { s = read_scene(p.scene, assimp); }) : scene_ms;
     const double load = time_ms(std::max(3, reps / 3), [&] {
       volatile int n = load_clip(p.scene).motion.frames;
       (void)n;
     });
-    std::printf("| %s | %.2f | %d x %zu | %.2f | %.2f | %.2f | %.2f |\n", p.label.c_str(), mb, s.frames,
-                s.skeleton.joints.size(), bvh_ms, scene_ms, scene_ms / bvh_ms, load);
+    std::printf("| %s | %.2f | %d x %zu | %.2f | %.2f | %.2f | %.2f | %.2f |\n", p.label.c_str(), mb, s.frames,
+                s.skeleton.joints.size(), bvh_ms, scene_ms, scene_ms / bvh_ms, assimp_ms, load);
     std::remove(p.scene.rfind(tmp, 0) == 0 ? p.scene.c_str() : "");
   }
   rmdir(tmp.c_str());

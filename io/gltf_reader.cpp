@@ -168,6 +168,15 @@ class Reader {
     const char* p = nullptr;  // null: an accessor without a buffer view (zeros)
     size_t stride = 0, n = 0;
     int64_t type = 5126;
+    // As float (Assimp's keys): float data as stored, normalized integers rounded to float.
+    float f(size_t i, size_t k) const {
+      if (type == 5126 && p) {
+        float x;
+        std::memcpy(&x, p + i * stride + 4 * k, 4);
+        return x;
+      }
+      return static_cast<float>(at(i, k));
+    }
     double at(size_t i, size_t k) const {
       if (!p) return 0;
       const char* q = p + i * stride;
@@ -618,14 +627,13 @@ void Reader::animations(GltfScene& out) {
         const size_t nt = times.n, nv = vals.n;
         if (nv < nt * (cubic ? 3 : 1))
           fail(fmt::format("{} has {} key times but {} values ({} needed)", sw, nt, nv, nt * (cubic ? 3 : 1)));
-        for (size_t i = 0; i < nt; ++i)
-          if (!std::isfinite(times.at(i, 0)) || (i > 0 && !(times.at(i, 0) > times.at(i - 1, 0))))
-            fail(fmt::format("{}: key times do not increase (key {} at {} s after {} s)", sw, i, times.at(i, 0),
-                             i > 0 ? times.at(i - 1, 0) : 0.0));
-        const auto ms = [&](size_t i) { return static_cast<double>(static_cast<float>(times.at(i, 0)) * 1000.f); };
-        const auto v = [&](size_t i, int x) {
-          return static_cast<float>(vals.at(cubic ? 3 * i + 1 : i, static_cast<size_t>(x)));
-        };
+        for (size_t i = 0; i < nt; ++i) {
+          const float ti = times.f(i, 0), before = i > 0 ? times.f(i - 1, 0) : -INFINITY;
+          if (!std::isfinite(ti) || !(ti > before))
+            fail(fmt::format("{}: key times do not increase (key {} at {} s after {} s)", sw, i, ti, before));
+        }
+        const auto ms = [&](size_t i) { return static_cast<double>(times.f(i, 0) * 1000.f); };
+        const auto v = [&](size_t i, int x) { return vals.f(cubic ? 3 * i + 1 : i, static_cast<size_t>(x)); };
         if (cubic) {
           const size_t m = static_cast<size_t>(comps);
           info.tangents[k].resize(nt * 2 * m);

@@ -257,7 +257,18 @@ class Parser {
   bool key(std::string& k) {
     const size_t t = token_start();
     end_ = string_end(t);
-    if (!keys_.back().insert(k).second) fail(t, "duplicate key {}", quote(k));
+    // Small objects (nearly all) are scanned; a set is built once an object has 16 members.
+    const Value::Object& members = stack_.back()->obj_;
+    auto& seen = keys_.back();
+    bool duplicate = false;
+    if (members.size() < 16) {
+      for (const auto& m : members) duplicate = duplicate || m.first == k;
+    } else {
+      if (seen.empty())
+        for (const auto& m : members) seen.insert(m.first);
+      duplicate = !seen.insert(k).second;
+    }
+    if (duplicate) fail(t, "duplicate key {}", quote(k));
     key_ = std::move(k);
     last_ = Last::key;
     last_number_ = false;
@@ -273,8 +284,8 @@ class Parser {
   Last last_ = Last::none;
   bool last_number_ = false;
   Value root_;
-  std::vector<Value*> stack_;  // open containers; each is the last element of the one below
-  std::vector<std::unordered_set<std::string>> keys_;
+  std::vector<Value*> stack_;                          // open containers; each is the last element of the one below
+  std::vector<std::unordered_set<std::string>> keys_;  // per open object, once it is large
   std::string key_;
   size_t at_ = 0;  // position cursor: values arrive in text order
   int line_ = 1, col_ = 1;

@@ -1,11 +1,13 @@
-// Reading FBX, glTF 2.0 (.gltf, .glb) and Collada (.dae) clips with Assimp (Debian's libassimp-dev) into the
-// BvhData the BVH reader makes, so every later step (trim, family, units, frame rate, export) is the BVH
-// path's (io/clip.h dispatches by file extension). A scene's node transforms become BVH semantics: each
-// joint's world rotation relative to its rest pose (the file's node transforms), Euler angles in ZYX order,
-// offsets from the rest pose in world directions (as a BVH's are), the root's world position as its
-// position channels, in metres (the file's declared unit) and +Y up (its declared axes). FBX pivot helper
-// nodes ("X_$AssimpFbx$_PreRotation", ...) are folded into the joint X they belong to; a static node above
-// the skeleton (the armature object) into the world frame. Checked by tests/io/test_scene_reader.cpp.
+// Reading FBX, glTF 2.0 (.gltf, .glb) and Collada (.dae) clips into the BvhData the BVH reader makes, so every
+// later step (trim, family, units, frame rate, export) is the BVH path's (io/clip.h dispatches by file
+// extension). FBX and Collada go through Assimp (Debian's libassimp-dev); glTF through skelblend's own reader
+// (io/gltf_reader.h), which builds the scene Assimp's glTF2 importer would and falls back to Assimp for what it
+// leaves to it (SceneReader chooses). A scene's node transforms become BVH semantics: each joint's world
+// rotation relative to its rest pose (the file's node transforms), Euler angles in ZYX order, offsets from the
+// rest pose in world directions (as a BVH's are), the root's world position as its position channels, in
+// metres (the file's declared unit) and +Y up (its declared axes). FBX pivot helper nodes
+// ("X_$AssimpFbx$_PreRotation", ...) are folded into the joint X they belong to; a static node above the
+// skeleton (the armature object) into the world frame. Checked by tests/io/test_scene_reader.cpp.
 #pragma once
 #include <string>
 #include <vector>
@@ -37,7 +39,8 @@ struct SceneInfo {
   std::string units, axes;                    // how positions became metres and +Y up
 };
 
-// Throws sb::Error "[scene] PATH: problem" (Assimp's own message when it cannot read the file).
+// Throws sb::Error "[scene] PATH: problem" (Assimp's own message when it cannot read the file; with
+// SceneReader::native, a glTF that needs what the native reader leaves to Assimp says so).
 BvhData read_scene(const std::string& path, const SceneChoice& choice = {}, SceneInfo* info = nullptr);
 
 }  // namespace sb::io
