@@ -40,6 +40,7 @@ using json::Value;
 constexpr uint64_t kMaxBufferBytes = uint64_t{1} << 30;  // as the scene file itself
 constexpr uint64_t kMaxZeroBytes = uint64_t{1} << 24;    // an accessor without data (zeros)
 constexpr size_t kMaxNodes = static_cast<size_t>(limits::kMaxSourceJoints) * 4;
+constexpr int kMaxTreeDepth = 4 * limits::kMaxDepth;  // nodes nested in nodes (helpers and armature included)
 
 // Extensions that change nothing this reader reads (materials, textures, lights, compressed or quantized
 // mesh attributes): a file that requires them still has plain nodes, skins and animations.
@@ -452,7 +453,8 @@ aiNode* Reader::nodes() {
     if (placed[i]) fail(who + " appears twice in the scene's node tree (a node has one parent)");
     placed[i] = 1;
     if (++made > kMaxNodes) fail(fmt::format("more than {} nodes", kMaxNodes));
-    auto* an = new aiNode(names_[i]);
+    std::unique_ptr<aiNode> holder(new aiNode(names_[i]));  // freed if a check below fails
+    aiNode* an = holder.get();
     an->mParent = parent;
     float m[16];
     NodeTrs& trs = trs_[i];
@@ -504,12 +506,13 @@ aiNode* Reader::nodes() {
       an->mNumChildren = static_cast<unsigned>(kids->size());
       an->mChildren = new aiNode*[an->mNumChildren]();
     }
-    return an;
+    return holder.release();
   };
   struct Item {
     size_t node;
     aiNode* parent;
     aiNode** slot;
+    int depth;
   };
   aiNode* root = nullptr;
   std::vector<Item> stack;
@@ -524,15 +527,18 @@ aiNode* Reader::nodes() {
   try {
     for (size_t r = nr; r-- > 0;)
       stack.push_back({index((*roots)[r], ns.size(), fmt::format("scene {} node", si)), root,
-                       nr == 1 ? &root : &root->mChildren[r]});
+                       nr == 1 ? &root : &root->mChildren[r], 1});
     while (!stack.empty()) {
       const Item it = stack.back();
       stack.pop_back();
+      // Deeper trees are no rig, and aiNode's destructor recurses once per level.
+      if (it.depth > kMaxTreeDepth) fail(fmt::format("its node tree is deeper than {} nodes", kMaxTreeDepth));
       aiNode* an = make(it.node, it.parent);
       *it.slot = an;
       const Value* kids = member(ns[it.node], "children");
       for (size_t c = an->mNumChildren; c-- > 0;)
-        stack.push_back({index((*kids)[c], ns.size(), fmt::format("node {} child", it.node)), an, &an->mChildren[c]});
+        stack.push_back(
+            {index((*kids)[c], ns.size(), fmt::format("node {} child", it.node)), an, &an->mChildren[c], it.depth + 1});
     }
   } catch (...) {
     // Children not yet made are null; aiNode's destructor skips them.

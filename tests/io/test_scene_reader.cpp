@@ -788,6 +788,18 @@ TEST_CASE("scene: crafted glTF files are scene errors naming the file and the pr
         });
       },
       "sparse lacks a count, its indices or its values");
+  // A chain of 1,100 nodes: deeper than any rig, refused before anything recurses over it.
+  Gltf deep;
+  int prev = deep.node("n0", {0, 0.1, 0}, Eigen::Quaterniond::Identity());
+  for (int k = 1; k < 1100; ++k) {
+    const int nk = deep.node("n" + std::to_string(k), {0, 0.1, 0}, Eigen::Quaterniond::Identity(), prev);
+    deep.child(prev, nk);
+    prev = nk;
+  }
+  deep.animation("a", {{0, {{0, 0, 0}, {0, 1, 0}}, {}}});
+  const std::string dp = deep.write_glb(d + "/deep.glb");
+  CHECK_THAT(test::error_of([&] { io::read_scene(dp); }),
+             Catch::StartsWith("[scene] " + dp + ": its node tree is deeper than 1024 nodes"));
   // GLB container damage.
   const std::string ok = slurp(d + "/ok.glb");
   const auto glb_refused = [&](std::string bytes, const std::string& what) {
