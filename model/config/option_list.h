@@ -193,7 +193,7 @@ SB_OPTION(eval_seed, Int, uint64_t, 0, (), (0), "seed of the evaluation samples"
 
 SB_SECTION(compute, "§11 compute")
 SB_OPTION(tf32, Choice, bool, false, ({"off", false}, {"on", true}), (),
-          "allow TF32 tensor-core math on the GPU (FP32 otherwise)")
+          "allow TF32 tensor-core math on the GPU (no kernel has a TF32 path yet: on and off both compute in FP32)")
 
 // SPEC §8: paper is the defaults (15000 iterations per group is the default of `iterations`).
 SB_PRESET(paper)
