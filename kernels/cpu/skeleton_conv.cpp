@@ -77,9 +77,12 @@ int64_t padded_size(int64_t C, const Segments& s, int64_t pad) { return C * (s.t
 // discarded) plus the taps; the slack is zeroed so nothing uninitialised is ever read.
 int64_t slack(int64_t ksize) { return kLanes + ksize; }
 
-// dst = reflect-pad(src) (reflect = true: x[-m] = x[m], x[L-1+m] = x[L-1-m]) or zero-pad, per row.
+// dst = reflect-pad(src) (reflect = true: x[-m] = x[m], x[L-1+m] = x[L-1-m]) or zero-pad, per row. With
+// `act` (zero padding only) the rows are src read through the fused epilogue's derivative, src (.) phi'(act),
+// rounded once as masked_gradient rounds it: the data gradient's one pass over gy.
 template <class T>
-T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksize, const T* src, bool reflect) {
+T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksize, const T* src, bool reflect,
+               const T* act = nullptr, T slope = T(0)) {
   const int64_t n = padded_size(C, s, pad);
   T* dst = scratch<T>(slot, static_cast<size_t>(n + slack(ksize)));
   std::fill(dst + n, dst + n + slack(ksize), T(0));
@@ -89,7 +92,12 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
         const int64_t k = kc / C, c = kc % C, L = s.len[k];
         const T* x = src + C * s.start[k] + c * L;
         T* d = dst + padded_row(C, s, pad, k, c);
-        std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
+        if (act) {
+          const T* a = act + C * s.start[k] + c * L;
+          for (int64_t t = 0; t < L; ++t) d[pad + t] = x[t] * (a[t] > T(0) ? T(1) : slope);
+        } else {
+          std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
+        }
         for (int64_t m = 1; m <= pad; ++m) {
           d[pad - m] = reflect ? x[m] : T(0);
           d[pad + L - 1 + m] = reflect ? x[L - 1 - m] : T(0);
@@ -214,7 +222,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(3)
       SB_CONV_REST(4)
       SB_CONV_REST(5)
-      SB_CONV_REST(6) SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(6)
+      SB_CONV_REST(7) SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
@@ -652,9 +661,8 @@ void skeleton_conv_backward_data(const SkelConvGeom& g, const Segments& s, const
   check_skeleton_conv_geometry(g, s);
   if (s.total == 0) return;
   SB_CHECK(gy && w && gx, "[skeleton_conv] backward_data expected gy, w and gx, got a null pointer");
-  gy = masked_gradient(g.cout() * s.total, gy, act, act_slope);
   const int64_t pad = (g.ksize - 1) / 2;
-  const RowSource<T> gp{make_padded(0, g.cout(), s, 2 * pad, g.ksize, gy, false), g.cout(), 2 * pad};
+  const RowSource<T> gp{make_padded(0, g.cout(), s, 2 * pad, g.ksize, gy, false, act, act_slope), g.cout(), 2 * pad};
   Readers rd{g.rev_ptr, g.rev_idx};
   if (rd.ptr == nullptr) {
     // A lambda names a thread_local directly (no capture), so workers would see their own copy: the
