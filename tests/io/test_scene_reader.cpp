@@ -636,18 +636,28 @@ TEST_CASE("scene: glTF STEP and CUBICSPLINE samplers are sampled as glTF defines
   CHECK(b.frame(6)[0] == Approx(0.25).margin(1e-6));  // 0.2 + (1/8 - 1/2 + 1/2) * 0.4 s * 1 m/s
 }
 
-TEST_CASE("scene: crafted glTF files are scene errors naming the file and the problem", "[io]") {
-  const std::string d = test::temp_dir();
+namespace {
+
+// Hips and Spine, `frames` keys: Hips moving along x, Spine turning about x.
+Gltf two_joint_walk(int frames) {
   Gltf g;
   const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
   const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
   g.child(hips, spine);
   Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
-  for (int k = 0; k < 6; ++k) {
+  for (int k = 0; k < frames; ++k) {
     th.t.push_back({0.1 * k, 1, 0});
     ts.r.push_back(about(0, 0.1 * k));
   }
   g.animation("walk", {th, ts});
+  return g;
+}
+
+}  // namespace
+
+TEST_CASE("scene: crafted glTF files are scene errors naming the file and the problem", "[io]") {
+  const std::string d = test::temp_dir();
+  Gltf g = two_joint_walk(6);
   const Value doc = g.document("");
   REQUIRE(io::read_scene(g.write_glb_doc(d + "/ok.glb", doc), by(io::SceneReader::native)).frames == 6);
   int n = 0;
@@ -687,6 +697,19 @@ TEST_CASE("scene: crafted glTF files are scene errors naming the file and the pr
   refused(
       [&](Value& e) { edit_array(e, "nodes", 0, [&](Value& nd) { set(nd, "rotation", Value::array({Value(1)})); }); },
       "'rotation' is not an array of 4 numbers");
+  // The first animation's first sampler with another interpolation.
+  const auto first_sampler_interpolation = [&](const char* kind) {
+    return [&, kind](Value& e) {
+      edit_array(e, "animations", 0, [&](Value& an) {
+        Value smp = an.at("samplers");
+        Value s0 = smp[0];
+        s0.set("interpolation", kind);
+        Value out = Value::array();
+        for (size_t k = 0; k < smp.size(); ++k) out.push(k == 0 ? s0 : smp[k]);
+        an.set("samplers", out);
+      });
+    };
+  };
   refused(
       [&](Value& e) {
         edit_array(e, "animations", 0, [&](Value& an) {
@@ -698,30 +721,8 @@ TEST_CASE("scene: crafted glTF files are scene errors naming the file and the pr
         });
       },
       "sampler is 40, not an index below");
-  refused(
-      [&](Value& e) {
-        edit_array(e, "animations", 0, [&](Value& an) {
-          Value smp = an.at("samplers");
-          Value s0 = smp[0];
-          s0.set("interpolation", "SMOOTH");
-          Value out = Value::array();
-          for (size_t k = 0; k < smp.size(); ++k) out.push(k == 0 ? s0 : smp[k]);
-          an.set("samplers", out);
-        });
-      },
-      "interpolation 'SMOOTH'");
-  refused(
-      [&](Value& e) {
-        edit_array(e, "animations", 0, [&](Value& an) {
-          Value smp = an.at("samplers");
-          Value s0 = smp[0];
-          s0.set("interpolation", "CUBICSPLINE");
-          Value out = Value::array();
-          for (size_t k = 0; k < smp.size(); ++k) out.push(k == 0 ? s0 : smp[k]);
-          an.set("samplers", out);
-        });
-      },
-      "6 key times but 6 values (18 needed)");
+  refused(first_sampler_interpolation("SMOOTH"), "interpolation 'SMOOTH'");
+  refused(first_sampler_interpolation("CUBICSPLINE"), "6 key times but 6 values (18 needed)");
   refused([&](Value& e) { set(e, "scene", 3); }, "'scene' is 3, not an index below 1");
   refused([&](Value& e) { set(e, "asset", Value::object()); }, "no asset.version");
   refused(
@@ -821,16 +822,7 @@ TEST_CASE("scene: corrupted copies of a GLB load or fail with a scene message, n
   // Truncations and random byte changes of a small GLB, through the native reader: every outcome is a clip
   // or an sb::Error naming the file.
   const std::string d = test::temp_dir();
-  Gltf g;
-  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
-  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
-  g.child(hips, spine);
-  Gltf::Track th{hips, {}, {}}, ts{spine, {}, {}};
-  for (int k = 0; k < 8; ++k) {
-    th.t.push_back({0.1 * k, 1, 0});
-    ts.r.push_back(about(0, 0.1 * k));
-  }
-  g.animation("walk", {th, ts});
+  Gltf g = two_joint_walk(8);
   const std::string ok = slurp(g.write_glb(d + "/ok.glb"));
   std::mt19937 rng(21);
   int loaded = 0, refused = 0;
