@@ -1,4 +1,5 @@
-// Small text helpers every layer uses, one copy each: ASCII lower case, trimming, a path's last component, base64.
+// Small text helpers every layer uses, one copy each: ASCII lower case, trimming, a path's last component, base64
+// both ways, percent-decoding.
 // Locale-independent on purpose: names, flags and map tokens are ASCII, and the user's locale must not change what a
 // file or a flag means. Checked by tests/base/test_text.cpp.
 #pragma once
@@ -48,6 +49,63 @@ inline std::string base64(const std::string& in) {
     out += '=';
   }
   return out;
+}
+
+// RFC 4648 base64 of in[from..] (padding optional) into out; false on any other character (a glTF's data: URIs).
+inline bool base64_decode(const std::string& in, size_t from, std::string& out) {
+  out.clear();
+  out.reserve((in.size() - from) / 4 * 3);
+  unsigned v = 0;
+  int bits = 0;
+  for (size_t k = from; k < in.size(); ++k) {
+    const char c = in[k];
+    int d;
+    if (c >= 'A' && c <= 'Z')
+      d = c - 'A';
+    else if (c >= 'a' && c <= 'z')
+      d = c - 'a' + 26;
+    else if (c >= '0' && c <= '9')
+      d = c - '0' + 52;
+    else if (c == '+')
+      d = 62;
+    else if (c == '/')
+      d = 63;
+    else if (c == '=') {
+      for (size_t r = k; r < in.size(); ++r)
+        if (in[r] != '=') return false;
+      break;
+    } else {
+      return false;
+    }
+    v = (v << 6) | static_cast<unsigned>(d);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += static_cast<char>((v >> bits) & 0xFF);
+    }
+  }
+  return true;
+}
+
+// RFC 3986 percent-decoding of a relative reference: "my%20clip.bin" is "my clip.bin"; a '%' not followed by
+// two hex digits stays as it is.
+inline std::string percent_decoded(const std::string& u) {
+  const auto hex = [](char c) -> int {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  std::string name;
+  for (size_t k = 0; k < u.size(); ++k) {
+    if (u[k] == '%' && k + 2 < u.size() && hex(u[k + 1]) >= 0 && hex(u[k + 2]) >= 0) {
+      name += static_cast<char>(hex(u[k + 1]) * 16 + hex(u[k + 2]));
+      k += 2;
+    } else {
+      name += u[k];
+    }
+  }
+  return name;
 }
 
 }  // namespace sb::text

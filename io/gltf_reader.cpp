@@ -22,6 +22,7 @@
 #include <tuple>
 
 #include "base/check.h"
+#include "base/text.h"
 #include "io/input_file.h"
 #include "io/json.h"
 #include "io/limits.h"
@@ -48,62 +49,6 @@ bool harmless_extension(const std::string& e) {
   return e.rfind("KHR_materials_", 0) == 0 || e.rfind("KHR_texture_", 0) == 0 || e == "KHR_draco_mesh_compression" ||
          e == "KHR_mesh_quantization" || e == "KHR_lights_punctual" || e == "EXT_texture_webp" ||
          e == "EXT_meshopt_compression_mesh_only" || e == "EXT_mesh_gpu_instancing";
-}
-
-// "my%20clip.bin" is "my clip.bin" (RFC 3986).
-std::string percent_decoded(const std::string& u) {
-  std::string name;
-  const auto hex = [](char c) -> int {
-    if (c >= '0' && c <= '9') return c - '0';
-    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-    return -1;
-  };
-  for (size_t k = 0; k < u.size(); ++k) {
-    if (u[k] == '%' && k + 2 < u.size() && hex(u[k + 1]) >= 0 && hex(u[k + 2]) >= 0) {
-      name += static_cast<char>(hex(u[k + 1]) * 16 + hex(u[k + 2]));
-      k += 2;
-    } else {
-      name += u[k];
-    }
-  }
-  return name;
-}
-
-// RFC 4648 base64 (padding optional); false on any other character.
-bool base64_decode(const std::string& in, size_t from, std::string& out) {
-  out.clear();
-  out.reserve((in.size() - from) / 4 * 3);
-  unsigned v = 0;
-  int bits = 0;
-  for (size_t k = from; k < in.size(); ++k) {
-    const char c = in[k];
-    int d;
-    if (c >= 'A' && c <= 'Z')
-      d = c - 'A';
-    else if (c >= 'a' && c <= 'z')
-      d = c - 'a' + 26;
-    else if (c >= '0' && c <= '9')
-      d = c - '0' + 52;
-    else if (c == '+')
-      d = 62;
-    else if (c == '/')
-      d = 63;
-    else if (c == '=') {
-      for (size_t r = k; r < in.size(); ++r)
-        if (in[r] != '=') return false;
-      break;
-    } else {
-      return false;
-    }
-    v = (v << 6) | static_cast<unsigned>(d);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>((v >> bits) & 0xFF);
-    }
-  }
-  return true;
 }
 
 uint32_t le32(const std::string& b, size_t at) {
@@ -292,7 +237,7 @@ std::string_view Reader::buffer(size_t b) {
     if (u.rfind("data:", 0) == 0) {
       const size_t comma = u.find(',');
       if (comma == std::string::npos || u.rfind(";base64", comma) == std::string::npos ||
-          u.rfind(";base64", comma) + 7 != comma || !base64_decode(u, comma + 1, data))
+          u.rfind(";base64", comma) + 7 != comma || !text::base64_decode(u, comma + 1, data))
         fail(who + ": its data: URI is not base64 data");
     } else if (u.find("://") != std::string::npos) {
       fail(fmt::format("{} is at '{}', which is not a file beside it", who, u));
@@ -300,7 +245,7 @@ std::string_view Reader::buffer(size_t b) {
       const auto slash = path_.find_last_of('/');
       const std::string dir = slash == std::string::npos ? std::string() : path_.substr(0, slash + 1);
       std::string file = !u.empty() && u[0] == '/' ? u : dir + u;
-      const std::string decoded = percent_decoded(u);
+      const std::string decoded = text::percent_decoded(u);
       if (decoded != u) {
         const std::string alt = !decoded.empty() && decoded[0] == '/' ? decoded : dir + decoded;
         try {

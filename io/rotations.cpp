@@ -58,20 +58,9 @@ Eigen::Matrix3d euler_to_matrix(const Eigen::Vector3d& deg, const EulerOrder& o)
 }
 
 Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& R, const EulerOrder& o) {
-  const int a = o.axes[0], b = o.axes[1], c = o.axes[2];
-  // Cyclic orders (xyz, yzx, zxy) have sign +1, the others -1 (SPEC §9).
-  const double sg = ((b - a + 3) % 3 == 1) ? 1.0 : -1.0;
-  const double cb = std::sqrt(R(a, a) * R(a, a) + R(a, b) * R(a, b));
-  double ta, tb, tc;
-  tb = std::atan2(sg * R(a, c), cb);
-  if (cb > 1e-6) {
-    ta = std::atan2(-sg * R(b, c), R(c, c));
-    tc = std::atan2(-sg * R(a, b), R(a, a));
-  } else {
-    tc = 0.0;
-    ta = std::atan2(sg * R(c, b), R(b, b));
-  }
-  return Eigen::Vector3d(ta, tb, tc) / kDeg;
+  Eigen::Vector3d out;
+  detail::euler_from([&](int r, int c) { return R(r, c); }, o.axes[0], o.axes[1], o.axes[2], out.data());
+  return out;
 }
 
 Eigen::Matrix<double, 6, 1> matrix_to_6d(const Eigen::Matrix3d& R, Rot6d layout) {

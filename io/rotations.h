@@ -27,24 +27,27 @@ Eigen::Matrix3d euler_to_matrix(const Eigen::Vector3d& degrees, const EulerOrder
 // The SPEC §9 decomposition (gimbal-lock branch included); degrees, in the order's channel order.
 Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& R, const EulerOrder& order);
 
-// matrix_to_euler(R, ZYX) written into out[0..2] with the same arithmetic on the five entries it reads (the
-// scene reader's per-frame path: no EulerOrder dispatch, no Vector3d); the relative form is the angles of
-// P^T R, computing only those entries of the product. Bit-identical to matrix_to_euler(R, ZYX) and to
-// matrix_to_euler(P^T R, ZYX) up to the product's rounding (tests/io/test_rotations.cpp).
+// The SPEC §9 decomposition of the matrix whose entry (r, c) is e(r, c), for axes (a, b, c), into out[0..2]
+// (degrees): matrix_to_euler's one formula. The scene reader's per-frame path calls it with ZYX fixed (the
+// indices fold at compile time) and, in the relative form, with e the entries of P^T R, computing only the five
+// it reads. zyx_euler_of is bit-identical to matrix_to_euler(R, ZYX), the relative form to matrix_to_euler(P^T
+// R, ZYX) up to the product's rounding (tests/io/test_rotations.cpp).
 namespace detail {
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 template <class E>
-inline void zyx_from(const E& e, double* out) {
-  const double r21 = e(2, 1), r22 = e(2, 2);
-  const double cb = std::sqrt(r22 * r22 + r21 * r21);
-  const double tb = std::atan2(-e(2, 0), cb);
+inline void euler_from(const E& e, int a, int b, int c, double* out) {
+  // Cyclic orders (xyz, yzx, zxy) have sign +1, the others -1.
+  const double sg = ((b - a + 3) % 3 == 1) ? 1.0 : -1.0;
+  const double raa = e(a, a), rab = e(a, b);
+  const double cb = std::sqrt(raa * raa + rab * rab);
+  const double tb = std::atan2(sg * e(a, c), cb);
   double ta, tc;
   if (cb > 1e-6) {
-    ta = std::atan2(e(1, 0), e(0, 0));
-    tc = std::atan2(r21, r22);
-  } else {  // gimbal lock: the X angle is folded into Z
+    ta = std::atan2(-sg * e(b, c), e(c, c));
+    tc = std::atan2(-sg * rab, raa);
+  } else {  // gimbal lock: the third angle is folded into the first
     tc = 0.0;
-    ta = std::atan2(-e(0, 1), e(1, 1));
+    ta = std::atan2(sg * e(c, b), e(b, b));
   }
   out[0] = ta / kDegree;
   out[1] = tb / kDegree;
@@ -52,10 +55,10 @@ inline void zyx_from(const E& e, double* out) {
 }
 }  // namespace detail
 inline void zyx_euler_of(const Eigen::Matrix3d& R, double* out) {
-  detail::zyx_from([&](int r, int c) { return R(r, c); }, out);
+  detail::euler_from([&](int r, int c) { return R(r, c); }, 2, 1, 0, out);
 }
 inline void zyx_euler_of_relative(const Eigen::Matrix3d& P, const Eigen::Matrix3d& R, double* out) {
-  detail::zyx_from([&](int r, int c) { return P.col(r).dot(R.col(c)); }, out);
+  detail::euler_from([&](int r, int c) { return P.col(r).dot(R.col(c)); }, 2, 1, 0, out);
 }
 
 enum class Rot6d { rows, columns };

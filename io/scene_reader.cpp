@@ -24,6 +24,7 @@
 #include <type_traits>
 
 #include "base/check.h"
+#include "base/text.h"
 #include "io/gltf_reader.h"
 #include "io/input_file.h"
 #include "io/json.h"
@@ -296,21 +297,6 @@ struct Skeleton {
   std::vector<int> end_sites;
 };
 
-// Relative references are percent-encoded (RFC 3986): "my%20clip.bin" is "my clip.bin".
-std::string percent_decoded(const std::string& u) {
-  std::string name;
-  const auto hex = [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; };
-  for (size_t k = 0; k < u.size(); ++k) {
-    if (u[k] == '%' && k + 2 < u.size() && hex(u[k + 1]) && hex(u[k + 2])) {
-      name += static_cast<char>(std::stoi(u.substr(k + 1, 2), nullptr, 16));
-      k += 2;
-    } else {
-      name += u[k];
-    }
-  }
-  return name;
-}
-
 // The files a scene read from memory names (a glTF's buffer files) are opened next to the scene file,
 // not in the working directory, and by their percent-decoded name when the name as written is not there.
 class BesideIOSystem : public Assimp::DefaultIOSystem {
@@ -318,11 +304,11 @@ class BesideIOSystem : public Assimp::DefaultIOSystem {
   explicit BesideIOSystem(std::string dir) : dir_(std::move(dir)) {}
   bool Exists(const char* file) const override {
     return DefaultIOSystem::Exists(resolve(file).c_str()) ||
-           DefaultIOSystem::Exists(resolve(percent_decoded(file)).c_str());
+           DefaultIOSystem::Exists(resolve(text::percent_decoded(file)).c_str());
   }
   Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
     Assimp::IOStream* s = DefaultIOSystem::Open(resolve(file).c_str(), mode);
-    return s ? s : DefaultIOSystem::Open(resolve(percent_decoded(file)).c_str(), mode);
+    return s ? s : DefaultIOSystem::Open(resolve(text::percent_decoded(file)).c_str(), mode);
   }
 
  private:
@@ -354,7 +340,7 @@ bool check_gltf_buffers(const std::string& path, const std::string& json_text) {
     const std::string& u = uri->as_string();
     if (u.rfind("data:", 0) == 0 || u.find("://") != std::string::npos) continue;
     external = true;
-    const std::string name = percent_decoded(u);
+    const std::string name = text::percent_decoded(u);
     const std::string file = !name.empty() && name[0] == '/' ? name : dir + name;
     try {
       InputFile check(file, kMaxSceneBytes, "scene", "a glTF buffer");

@@ -37,3 +37,23 @@ TEST_CASE("text::base64 gives RFC 4648's test vectors, padding and all bytes inc
   CHECK(sb::text::base64("foobar") == "Zm9vYmFy");
   CHECK(sb::text::base64(std::string("\xff\xfe\x00", 3)) == "//4A");
 }
+
+TEST_CASE("text::base64_decode inverts text::base64 and refuses other characters", "[text]") {
+  std::string out;
+  for (const std::string& in :
+       {std::string(""), std::string("f"), std::string("fo"), std::string("foobar"), std::string("\xff\xfe\x00", 3)}) {
+    REQUIRE(sb::text::base64_decode(sb::text::base64(in), 0, out));
+    CHECK(out == in);
+  }
+  REQUIRE(sb::text::base64_decode("xx,Zm9vYg", 3, out));  // from an offset, padding left out
+  CHECK(out == "foob");
+  CHECK_FALSE(sb::text::base64_decode("Zm9v@", 0, out));
+  CHECK_FALSE(sb::text::base64_decode("Zg==Zg", 0, out));
+}
+
+TEST_CASE("text::percent_decoded decodes %XX and keeps a lone percent", "[text]") {
+  CHECK(sb::text::percent_decoded("my%20clip.bin") == "my clip.bin");
+  CHECK(sb::text::percent_decoded("a%2fb%2Fc") == "a/b/c");
+  CHECK(sb::text::percent_decoded("100%") == "100%");
+  CHECK(sb::text::percent_decoded("%zz%4") == "%zz%4");
+}
