@@ -6,7 +6,12 @@
 // outside the mask, repeat-bit determinism); timed by bench/.
 //
 // Design.
-// - forward and backward_data: every kernel body is a __host__ __device__ function of
+// - Tap counts 5 and 1 (the networks' convs, FiLM's linear stacks): the register-tiled bodies of
+//   kernels/skeleton_conv_tiles.h (R channels x 4 frames per thread for the forward and the data gradient,
+//   3 x 3 channel pairs per warp for the weight gradient), mapped here by fwd_tile_kernel, bwd_tile_kernel
+//   and weight_tile_kernel; their host twins are tests/kernels/test_skeleton_conv_tiles.cpp. Other tap
+//   counts use the per-value kernels below.
+// - forward and backward_data (per value): every kernel body is a __host__ __device__ function of
 //   its (block, thread) indices, so its index logic can run on a host. One thread per (R output channels
 //   o0 .. o0 + R - 1 of one entity, frame), R = 4 or 2 where the channels per entity allow (each input
 //   value loaded once for the R rows), else 1; blockIdx.y is the row group, so a block stages the masked
@@ -21,7 +26,7 @@
 //   padded positions whose reflect source is s (the CPU's order: readers, channels, flipped taps).
 // - The adjoints read gy through the forward's leaky derivative when given `act` (one rounding, as the
 //   composite product), so a layer's backward needs no mask or product kernels.
-// - backward_weight: one warp per masked pair (o, i) (units enumerate nbr_idx entries x cout_per x
+// - backward_weight (per pair): one warp per masked pair (o, i) (units enumerate nbr_idx entries x cout_per x
 //   cin_per), its 32 lanes each summing frames lane, lane + 32, ... of every segment in order, then a
 //   fixed shuffle tree, for taps in groups of up to 5; extra units compute gb. (A block per pair with a
 //   128-wide shared-memory tree spent most of its time in barriers: a pair sums only a few hundred frames.)
@@ -39,6 +44,7 @@
 #include "base/check.h"
 #include "kernels/cuda/common.cuh"
 #include "kernels/skeleton_conv.h"
+#include "kernels/skeleton_conv_tiles.h"
 
 namespace sb::kern::gpu {
 namespace {
@@ -501,6 +507,81 @@ __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
   }
 }
 
+// The register-tiled kernels (kernels/skeleton_conv_tiles.h): blockIdx.y walks groups of R rows (R divides
+// the channels per entity), the threads walk frame tiles.
+template <class T, int KS, int R>
+__global__ void __launch_bounds__(kConvThreads) fwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles) {
+  extern __shared__ __align__(16) unsigned char sc_smem[];
+  T* sw = reinterpret_cast<T*>(sc_smem);
+  for (int64_t o0 = static_cast<int64_t>(blockIdx.y) * R; o0 < rows; o0 += static_cast<int64_t>(gridDim.y) * R) {
+    if (a.stage) {
+      __syncthreads();  // the previous group's readers are done
+      for (int r = 0; r < R; ++r) tiles::tile_fwd_stage(a, o0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
+      __syncthreads();
+    }
+    for (int64_t tau = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; tau < ntiles;
+         tau += static_cast<int64_t>(gridDim.x) * blockDim.x)
+      tiles::tile_fwd<T, KS, R, tiles::kFrames>(a, o0, tau, a.stage ? sw : nullptr);
+  }
+}
+
+template <class T, int KS, int R>
+__global__ void __launch_bounds__(kConvThreads) bwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles) {
+  extern __shared__ __align__(16) unsigned char sc_smem[];
+  T* sw = reinterpret_cast<T*>(sc_smem);
+  for (int64_t i0 = static_cast<int64_t>(blockIdx.y) * R; i0 < rows; i0 += static_cast<int64_t>(gridDim.y) * R) {
+    if (a.stage) {
+      __syncthreads();
+      for (int r = 0; r < R; ++r) tiles::tile_bwd_stage(a, i0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
+      __syncthreads();
+    }
+    for (int64_t tau = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; tau < ntiles;
+         tau += static_cast<int64_t>(gridDim.x) * blockDim.x)
+      tiles::tile_bwd<T, KS, R, tiles::kFrames>(a, i0, tau, a.stage ? sw : nullptr);
+  }
+}
+
+// One warp per unit: unit u < a.npairs is the RO x RI channel block of tiles::tile_weight_unit (all taps),
+// u >= a.npairs the bias row u - a.npairs; the blocks after a.unit_blocks write the zeros outside the mask.
+template <class T, int KS, int RO, int RI>
+__global__ void __launch_bounds__(kWThreads) weight_tile_kernel(WeightArgs<T> a, tiles::TileWeight<T> t) {
+  if (static_cast<int64_t>(blockIdx.x) >= a.unit_blocks) {
+    const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
+    for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
+         idx += nb * blockDim.x)
+      weight_zero_point(a, idx);
+    return;
+  }
+  const int lane = threadIdx.x % kWarp;
+  const int64_t warps_per_block = kWThreads / kWarp;
+  const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
+  for (int64_t u = first; u < a.nunits; u += a.unit_blocks * warps_per_block) {
+    if (u < a.npairs) {
+      int64_t o0 = 0, i0 = 0;
+      tiles::tile_weight_unit<RO, RI>(t.g, u, &o0, &i0);
+      T acc[RO][RI][KS];
+      tiles::tile_weight_partial<T, KS, RO, RI, tiles::kFrames>(t, o0, i0, lane, kWarp, acc);
+      SC_UNROLL
+      for (int ro = 0; ro < RO; ++ro) {
+        SC_UNROLL
+        for (int ri = 0; ri < RI; ++ri) {
+          SC_UNROLL
+          for (int m = 0; m < KS; ++m) {
+            T v = acc[ro][ri][m];
+            for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
+            if (lane == 0) tiles::tile_weight_store(t, o0 + ro, i0 + ri, m, v);
+          }
+        }
+      }
+    } else {
+      const int64_t o = u - a.npairs;
+      T v = bias_partial(a, o, lane, kWarp);
+      for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
+      if (lane == 0) a.gb[o] = v;
+    }
+  }
+}
+
 // ---- host side: checks, arguments, launches ----------------------------------------------------------
 
 // The CPU kernel's checks on the host arrays, plus the device copies the kernels read.
@@ -551,8 +632,69 @@ int rows_per_thread(const ConvArgs<T>& a, bool forward) {
   return 1;
 }
 
+tiles::TileGeo tile_geo(const Geo& g, const Seg& s) {
+  return tiles::TileGeo{g.eo,      g.ei,      g.cpo,     g.cpi,     g.K,     g.pad, g.cout,  g.cin,
+                        g.nbr_ptr, g.nbr_idx, g.rev_ptr, g.rev_idx, s.start, s.len, s.count, s.total};
+}
+
+// Rows per thread of a tiled launch: 5, 3 or 2 where they divide the channels per entity and their staged
+// weights fit shared memory, else 1.
+template <class T>
+int tile_rows(int64_t per, int64_t stage) {
+  for (int r : {5, 3, 2})
+    if (per % r == 0 && static_cast<size_t>(r * stage) * sizeof(T) <= kMaxStageBytes) return r;
+  return 1;
+}
+
+// The tiled forward or data gradient for the tap counts the networks use (5, and 1 for FiLM stacks);
+// false: not tiled, the per-value kernels run.
+template <class T>
+bool launch_conv_tiled(const ConvArgs<T>& a, bool forward) {
+  if (a.g.K != 1 && a.g.K != 5) return false;
+  const tiles::TileConv<T> t{tile_geo(a.g, a.s), a.src,  a.w, a.b, a.u, a.dst, a.epi, a.slope, a.act,
+                             a.act_slope,        a.stage};
+  const int R = tile_rows<T>(forward ? a.g.cpo : a.g.cpi, a.stage);
+  const int64_t ntiles = tiles::tile_count(a.s.total, a.s.count, tiles::kFrames);
+  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((ntiles + kConvThreads - 1) / kConvThreads, kMaxGridX)),
+                  static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
+  const size_t smem = static_cast<size_t>(R * a.stage) * sizeof(T);
+#define SC_TILE(KS, RR)                                                            \
+  do {                                                                             \
+    if (forward)                                                                   \
+      fwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles); \
+    else                                                                           \
+      bwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles); \
+  } while (0)
+#define SC_TILE_R(KS) \
+  do {                \
+    if (R == 5)       \
+      SC_TILE(KS, 5); \
+    else if (R == 3)  \
+      SC_TILE(KS, 3); \
+    else if (R == 2)  \
+      SC_TILE(KS, 2); \
+    else              \
+      SC_TILE(KS, 1); \
+  } while (0)
+  if (a.g.K == 5)
+    SC_TILE_R(5);
+  else
+    SC_TILE_R(1);
+#undef SC_TILE_R
+#undef SC_TILE
+  return true;
+}
+
 template <class T>
 void launch_conv(const ConvArgs<T>& a, bool forward) {
+  if (launch_conv_tiled(a, forward)) {
+    // Named apart so the kernel profile (kernels/cuda/profile.h) tells the three conv kernels apart.
+    if (forward)
+      SB_CUDA_LAUNCH("skeleton_conv_forward");
+    else
+      SB_CUDA_LAUNCH("skeleton_conv_backward_data");
+    return;
+  }
   const int R = rows_per_thread(a, forward);
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
@@ -620,9 +762,49 @@ WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, 
                        act,           act_slope,     0};
 }
 
+// Channels per weight-gradient unit in one direction: 3 where they divide the channels per entity, else 1.
+inline int tile_block(int64_t per) { return per % 3 == 0 ? 3 : 1; }
+
+// The tiled weight gradient (tap counts 5 and 1): units of RO x RI channel pairs, then the bias rows, then the
+// zeros; false: not tiled.
+template <class T>
+bool launch_weight_tiled(WeightArgs<T> a) {
+  if (a.g.K != 1 && a.g.K != 5) return false;
+  const int RO = tile_block(a.g.cpo), RI = tile_block(a.g.cpi);
+  const int64_t nnz = a.npairs / (a.g.cpo * a.g.cpi);
+  a.npairs = nnz * (a.g.cpo / RO) * (a.g.cpi / RI);
+  a.nunits = a.npairs + (a.gb ? a.g.cout : 0);
+  const int64_t units_per_block = kWThreads / kWarp;
+  a.unit_blocks = std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX / 2);
+  const int64_t zero_blocks =
+      a.accumulate ? 0 : std::min<int64_t>((a.g.cout * a.g.cin * a.g.K + kWThreads - 1) / kWThreads, kMaxGridX / 2);
+  const unsigned grid = static_cast<unsigned>(a.unit_blocks + zero_blocks);
+  if (grid == 0) return true;
+  const tiles::TileWeight<T> t{tile_geo(a.g, a.s), a.x, a.gy, a.act, a.act_slope, a.gw, a.accumulate};
+#define SC_WTILE(KS)                                              \
+  do {                                                            \
+    if (RO == 3 && RI == 3)                                       \
+      weight_tile_kernel<T, KS, 3, 3><<<grid, kWThreads>>>(a, t); \
+    else if (RO == 3)                                             \
+      weight_tile_kernel<T, KS, 3, 1><<<grid, kWThreads>>>(a, t); \
+    else if (RI == 3)                                             \
+      weight_tile_kernel<T, KS, 1, 3><<<grid, kWThreads>>>(a, t); \
+    else                                                          \
+      weight_tile_kernel<T, KS, 1, 1><<<grid, kWThreads>>>(a, t); \
+  } while (0)
+  if (a.g.K == 5)
+    SC_WTILE(5);
+  else
+    SC_WTILE(1);
+#undef SC_WTILE
+  SB_CUDA_LAUNCH("skeleton_conv_backward_weight");
+  return true;
+}
+
 // One launch: the pair (and bias) blocks, then, unless accumulating, the blocks of zeros outside the mask.
 template <class T>
 void launch_weight(WeightArgs<T> a) {
+  if (launch_weight_tiled(a)) return;
   const int64_t units_per_block = kWThreads / kWarp;
   a.unit_blocks = std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX / 2);
   const int64_t zero_blocks =
