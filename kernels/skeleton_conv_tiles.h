@@ -130,13 +130,22 @@ SB_HOST_DEVICE void tile_fwd_stage(const TileConv<T>& a, int64_t o, T* sw, int64
   }
 }
 
+// The share of a reduction of length n that split s of S sums: [s n / S, (s + 1) n / S).
+SB_HOST_DEVICE inline int64_t split_begin(int64_t n, int s, int S) { return n * s / S; }
+
+// Split s of S of tile tau's sums for rows o0 .. o0 + R - 1: acc = (s == 0 ? bias : 0) plus the terms of
+// the flattened (neighbour, channel) pairs u = (n - n0) cpi + c in split s's share, in the order of the
+// whole sum (neighbours, channels, taps ascending). Splitting the sum over S threads shortens each
+// thread's chain of dependent loads S times where a launch has too few tiles to fill the card; S = 1 is
+// the whole sum, the CPU's order and bits. False for a spare tile (nothing to do).
 // sw: R staged rows `a.stage` elements apart, or null to read w.
 template <class T, int KS, int R, int F>
-SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, const T* sw) {
+SB_HOST_DEVICE bool tile_fwd_part(const TileConv<T>& a, int64_t o0, int64_t tau, const T* sw, int s, int S,
+                                  T (&acc)[R][F]) {
   constexpr int W = F + KS - 1;
   const TileGeo& g = a.g;
   const TilePos p = tile_pos(g, tau, F);
-  if (p.t0 >= p.L) return;
+  if (p.t0 >= p.L) return false;
   const int64_t L = p.L, t0 = p.t0, pad = (KS - 1) / 2;
   int32_t srcw[W];  // reflected source frame of each window position (clamped past the segment's end)
   SB_TILE_UNROLL
@@ -146,32 +155,53 @@ SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, cons
   }
   const int64_t e = o0 / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1], per = g.cpi * KS;
   const T* xs = a.src + g.cin * p.st;
-  T acc[R][F];
   SB_TILE_UNROLL
   for (int r = 0; r < R; ++r) {
-    const T b0 = a.b ? a.b[o0 + r] : T(0);
+    const T b0 = s == 0 && a.b ? a.b[o0 + r] : T(0);
     SB_TILE_UNROLL
     for (int q = 0; q < F; ++q) acc[r][q] = b0;
   }
-  for (int64_t n = n0; n < n1; ++n) {
+  const int64_t nu = (n1 - n0) * g.cpi, u0 = split_begin(nu, s, S), u1 = split_begin(nu, s + 1, S);
+  int64_t n = n0 + (g.cpi > 0 ? u0 / g.cpi : 0), c = g.cpi > 0 ? u0 % g.cpi : 0;
+  for (int64_t u = u0; u < u1; ++u) {
     const int64_t j = g.nbr_idx[n];
-    for (int64_t c = 0; c < g.cpi; ++c) {
-      const T* xr = xs + (j * g.cpi + c) * L;
-      T xv[W];
+    const T* xr = xs + (j * g.cpi + c) * L;
+    T xv[W];
+    SB_TILE_UNROLL
+    for (int w = 0; w < W; ++w) xv[w] = xr[srcw[w]];
+    SB_TILE_UNROLL
+    for (int r = 0; r < R; ++r) {
+      const T* wc = (sw ? sw + r * a.stage + (n - n0) * per : a.w + (o0 + r) * g.cin * KS + j * per) + c * KS;
       SB_TILE_UNROLL
-      for (int w = 0; w < W; ++w) xv[w] = xr[srcw[w]];
-      SB_TILE_UNROLL
-      for (int r = 0; r < R; ++r) {
-        const T* wc = (sw ? sw + r * a.stage + (n - n0) * per : a.w + (o0 + r) * g.cin * KS + j * per) + c * KS;
+      for (int m = 0; m < KS; ++m) {
+        const T wm = wc[m];
         SB_TILE_UNROLL
-        for (int m = 0; m < KS; ++m) {
-          const T wm = wc[m];
-          SB_TILE_UNROLL
-          for (int q = 0; q < F; ++q) acc[r][q] = acc[r][q] + wm * xv[q + m];
-        }
+        for (int q = 0; q < F; ++q) acc[r][q] = acc[r][q] + wm * xv[q + m];
       }
     }
+    if (++c == g.cpi) {
+      c = 0;
+      ++n;
+    }
   }
+  return true;
+}
+
+// acc += the partials of splits 1 .. S-1, in that order: split s's value (r, q) at part[s * stride + r F + q].
+template <class T, int N>
+SB_HOST_DEVICE void tile_add_parts(T* acc, const T* part, int S, int64_t stride) {
+  for (int s = 1; s < S; ++s) {
+    SB_TILE_UNROLL
+    for (int k = 0; k < N; ++k) acc[k] = acc[k] + part[s * stride + k];
+  }
+}
+
+// Writes tile tau's finished sums through the epilogue.
+template <class T, int R, int F>
+SB_HOST_DEVICE void tile_fwd_store(const TileConv<T>& a, int64_t o0, int64_t tau, const T (&acc)[R][F]) {
+  const TileGeo& g = a.g;
+  const TilePos p = tile_pos(g, tau, F);
+  const int64_t L = p.L, t0 = p.t0;
   SB_TILE_UNROLL
   for (int r = 0; r < R; ++r) {
     SB_TILE_UNROLL
@@ -187,6 +217,13 @@ SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, cons
       a.dst[out] = y;
     }
   }
+}
+
+// The whole tile in one thread (S = 1).
+template <class T, int KS, int R, int F>
+SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, const T* sw) {
+  T acc[R][F];
+  if (tile_fwd_part<T, KS, R, F>(a, o0, tau, sw, 0, 1, acc)) tile_fwd_store<T, R, F>(a, o0, tau, acc);
 }
 
 // ---- data gradient: R input rows i0 .. i0 + R - 1 of one entity x F frames --------------------------------
@@ -208,94 +245,127 @@ SB_HOST_DEVICE void tile_bwd_stage(const TileConv<T>& a, int64_t i, T* sw, int64
 // gy at t0 - pad .. t0 + F - 1 + pad (0 outside the segment: a finite weight times +0 leaves a sum's bits
 // alone). The mirrored sums are short (positions 0 .. pad-1 and L-pad .. L-1 only): ml[s] for s = 1 .. pad
 // and mr[d] for s = L-1-d, d = 1 .. pad, kept apart and added to their frame last.
+//
+// A thread's sums live in one flat array of BwdTile<KS, R, F>::kSize values: z[r][q] at r F + q, ml[r][d]
+// at R F + r NM + d, mr[r][d] at R F + R NM + r NM + d (one layout for registers and the split partials).
+template <int KS, int R, int F>
+struct BwdTile {
+  static constexpr int kPad = (KS - 1) / 2, kNM = kPad > 0 ? kPad : 1;
+  static constexpr int kZ = 0, kML = R * F, kMR = R * F + R * kNM, kSize = R * F + 2 * R * kNM;
+};
+
+// Split s of S of tile tau's sums for input rows i0 .. i0 + R - 1 over the flattened (reader, channel)
+// pairs u = (rl - r0) cpo + oc in split s's share (the order of the whole sum; S = 1: the CPU's bits).
+// False for a spare tile.
 template <class T, int KS, int R, int F>
-SB_HOST_DEVICE void tile_bwd(const TileConv<T>& a, int64_t i0, int64_t tau, const T* sw) {
-  constexpr int W = F + KS - 1, PAD = (KS - 1) / 2, NM = PAD > 0 ? PAD : 1;
+SB_HOST_DEVICE bool tile_bwd_part(const TileConv<T>& a, int64_t i0, int64_t tau, const T* sw, int s, int S,
+                                  T (&acc)[BwdTile<KS, R, F>::kSize]) {
+  using BT = BwdTile<KS, R, F>;
+  constexpr int W = F + KS - 1, PAD = BT::kPad, NM = BT::kNM;
   const TileGeo& g = a.g;
   const TilePos p = tile_pos(g, tau, F);
-  if (p.t0 >= p.L) return;
+  if (p.t0 >= p.L) return false;
   const int64_t L = p.L, t0 = p.t0;
   const bool left = PAD > 0 && t0 <= PAD && t0 + F - 1 >= 1;               // holds some s in [1, pad]
   const bool right = PAD > 0 && t0 + F - 1 >= L - 1 - PAD && t0 <= L - 2;  // holds some s in [L-1-pad, L-2]
   const int64_t j = i0 / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1];
   const T* gyk = a.src + g.cout * p.st;
   const T* ak = a.act ? a.act + g.cout * p.st : nullptr;
-  T z[R][F], ml[R][NM], mr[R][NM];
   SB_TILE_UNROLL
-  for (int r = 0; r < R; ++r) {
-    SB_TILE_UNROLL
-    for (int q = 0; q < F; ++q) z[r][q] = T(0);
-    SB_TILE_UNROLL
-    for (int d = 0; d < NM; ++d) ml[r][d] = mr[r][d] = T(0);
-  }
-  for (int64_t rl = r0; rl < r1; ++rl) {
+  for (int k = 0; k < BT::kSize; ++k) acc[k] = T(0);
+  const int64_t nu = (r1 - r0) * g.cpo, u0 = split_begin(nu, s, S), u1 = split_begin(nu, s + 1, S);
+  int64_t rl = r0 + (g.cpo > 0 ? u0 / g.cpo : 0), oc = g.cpo > 0 ? u0 % g.cpo : 0;
+  for (int64_t u = u0; u < u1; ++u) {
     const int64_t e = g.rev_idx[rl];
-    for (int64_t oc = 0; oc < g.cpo; ++oc) {
-      const int64_t row = (e * g.cpo + oc) * L;
-      const T* gr = gyk + row;
-      const T* ar = ak ? ak + row : nullptr;
-      T gv[W];
+    const int64_t row = (e * g.cpo + oc) * L;
+    const T* gr = gyk + row;
+    const T* ar = ak ? ak + row : nullptr;
+    T gv[W];
+    SB_TILE_UNROLL
+    for (int w = 0; w < W; ++w) {
+      const int64_t q = t0 - PAD + w;
+      gv[w] = q >= 0 && q < L ? tile_masked(gr, ar, q, a.act_slope) : T(0);
+    }
+    T gl[NM] = {}, grt[NM] = {};
+    if (left) {
       SB_TILE_UNROLL
-      for (int w = 0; w < W; ++w) {
-        const int64_t q = t0 - PAD + w;
-        gv[w] = q >= 0 && q < L ? tile_masked(gr, ar, q, a.act_slope) : T(0);
-      }
-      T gl[NM] = {}, grt[NM] = {};
-      if (left) {
+      for (int d = 0; d < PAD; ++d) gl[d] = tile_masked(gr, ar, d, a.act_slope);
+    }
+    if (right) {
+      SB_TILE_UNROLL
+      for (int d = 0; d < PAD; ++d) grt[d] = tile_masked(gr, ar, L - PAD + d, a.act_slope);
+    }
+    SB_TILE_UNROLL
+    for (int r = 0; r < R; ++r) {
+      const T* wr = sw ? sw + r * a.stage + ((rl - r0) * g.cpo + oc) * KS
+                       : a.w + (e * g.cpo * g.cin + i0 + r) * KS + oc * g.cin * KS;
+      T wv[KS];
+      SB_TILE_UNROLL
+      for (int m = 0; m < KS; ++m) wv[m] = wr[KS - 1 - m];
+      SB_TILE_UNROLL
+      for (int m = 0; m < KS; ++m) {
         SB_TILE_UNROLL
-        for (int d = 0; d < PAD; ++d) gl[d] = tile_masked(gr, ar, d, a.act_slope);
+        for (int q = 0; q < F; ++q) acc[BT::kZ + r * F + q] = acc[BT::kZ + r * F + q] + wv[m] * gv[q + m];
+      }
+      if (left) {
+        // z(-s), s = 1 .. pad: taps m >= s + pad read gy[m - s - pad].
+        SB_TILE_UNROLL
+        for (int sl = 1; sl <= PAD; ++sl) {
+          T& v = acc[BT::kML + r * NM + sl - 1];
+          SB_TILE_UNROLL
+          for (int m = sl + PAD; m < KS; ++m) v = v + wv[m] * gl[m - sl - PAD];
+        }
       }
       if (right) {
+        // z(2L-2-s), s = L-1-d: taps m <= pad - d read gy[L-1+d-pad+m] = grt[d-1+m].
         SB_TILE_UNROLL
-        for (int d = 0; d < PAD; ++d) grt[d] = tile_masked(gr, ar, L - PAD + d, a.act_slope);
-      }
-      SB_TILE_UNROLL
-      for (int r = 0; r < R; ++r) {
-        const T* wr = sw ? sw + r * a.stage + ((rl - r0) * g.cpo + oc) * KS
-                         : a.w + (e * g.cpo * g.cin + i0 + r) * KS + oc * g.cin * KS;
-        T wv[KS];
-        SB_TILE_UNROLL
-        for (int m = 0; m < KS; ++m) wv[m] = wr[KS - 1 - m];
-        SB_TILE_UNROLL
-        for (int m = 0; m < KS; ++m) {
+        for (int d = 1; d <= PAD; ++d) {
+          T& v = acc[BT::kMR + r * NM + d - 1];
           SB_TILE_UNROLL
-          for (int q = 0; q < F; ++q) z[r][q] = z[r][q] + wv[m] * gv[q + m];
-        }
-        if (left) {
-          // z(-s), s = 1 .. pad: taps m >= s + pad read gy[m - s - pad].
-          SB_TILE_UNROLL
-          for (int s = 1; s <= PAD; ++s) {
-            SB_TILE_UNROLL
-            for (int m = s + PAD; m < KS; ++m) ml[r][s - 1] = ml[r][s - 1] + wv[m] * gl[m - s - PAD];
-          }
-        }
-        if (right) {
-          // z(2L-2-s), s = L-1-d: taps m <= pad - d read gy[L-1+d-pad+m] = grt[d-1+m].
-          SB_TILE_UNROLL
-          for (int d = 1; d <= PAD; ++d) {
-            SB_TILE_UNROLL
-            for (int m = 0; m <= PAD - d; ++m) mr[r][d - 1] = mr[r][d - 1] + wv[m] * grt[d - 1 + m];
-          }
+          for (int m = 0; m <= PAD - d; ++m) v = v + wv[m] * grt[d - 1 + m];
         }
       }
     }
+    if (++oc == g.cpo) {
+      oc = 0;
+      ++rl;
+    }
   }
+  return true;
+}
+
+// Writes tile tau's finished sums: each frame's z plus its mirrored sums.
+template <class T, int KS, int R, int F>
+SB_HOST_DEVICE void tile_bwd_store(const TileConv<T>& a, int64_t i0, int64_t tau,
+                                   const T (&acc)[BwdTile<KS, R, F>::kSize]) {
+  using BT = BwdTile<KS, R, F>;
+  constexpr int PAD = BT::kPad, NM = BT::kNM;
+  const TileGeo& g = a.g;
+  const TilePos p = tile_pos(g, tau, F);
+  const int64_t L = p.L, t0 = p.t0;
   SB_TILE_UNROLL
   for (int r = 0; r < R; ++r) {
     SB_TILE_UNROLL
     for (int q = 0; q < F; ++q) {
       const int64_t s = t0 + q;
       if (s >= L) continue;
-      T v = z[r][q];
+      T v = acc[BT::kZ + r * F + q];
       SB_TILE_UNROLL
       for (int d = 1; d <= PAD; ++d)
-        if (s == d) v = v + ml[r][d - 1];
+        if (s == d) v = v + acc[BT::kML + r * NM + d - 1];
       SB_TILE_UNROLL
       for (int d = 1; d <= PAD; ++d)
-        if (s == L - 1 - d) v = v + mr[r][d - 1];
+        if (s == L - 1 - d) v = v + acc[BT::kMR + r * NM + d - 1];
       a.dst[g.cin * p.st + (i0 + r) * L + s] = v;
     }
   }
+}
+
+// The whole tile in one thread (S = 1).
+template <class T, int KS, int R, int F>
+SB_HOST_DEVICE void tile_bwd(const TileConv<T>& a, int64_t i0, int64_t tau, const T* sw) {
+  T acc[BwdTile<KS, R, F>::kSize];
+  if (tile_bwd_part<T, KS, R, F>(a, i0, tau, sw, 0, 1, acc)) tile_bwd_store<T, KS, R, F>(a, i0, tau, acc);
 }
 
 // ---- weight gradient: RO output rows x RI input channels of one masked entity pair, all taps ----------------

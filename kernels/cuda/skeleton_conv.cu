@@ -40,6 +40,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 
 #include "base/check.h"
 #include "kernels/cuda/common.cuh"
@@ -126,6 +127,7 @@ struct ConvArgs {
   int64_t stage;  // weights staged per row in shared memory (0: read from global memory)
   const T* act;   // data gradient: gy is read as gy (.) phi'(act) when non-null (kernels/skeleton_conv.h)
   T act_slope;
+  int64_t chain;  // (neighbour or reader, channel) pairs of the longest row's sum
 };
 
 template <class T>
@@ -508,36 +510,76 @@ __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
 }
 
 // The register-tiled kernels (kernels/skeleton_conv_tiles.h): blockIdx.y walks groups of R rows (R divides
-// the channels per entity), the threads walk frame tiles.
+// the channels per entity), a block's threads walk frame tiles. With S > 1 splits the block's blockDim / S
+// tiles are each summed by S threads (thread t: tile t % TB, split t / TB, so a warp's lanes read
+// neighbouring tiles); splits 1 .. S-1 leave their partials in shared memory after the staged weights and
+// split 0 adds them in split order (a fixed order: the same bits on every call) and stores.
 template <class T, int KS, int R>
-__global__ void __launch_bounds__(kConvThreads) fwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles) {
+__global__ void __launch_bounds__(kConvThreads)
+    fwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles, int S) {
   extern __shared__ __align__(16) unsigned char sc_smem[];
+  constexpr int F = tiles::kFrames, N = R * F;
   T* sw = reinterpret_cast<T*>(sc_smem);
+  T* part = sw + R * a.stage;
+  const int TB = blockDim.x / S, split = threadIdx.x / TB, tl = threadIdx.x % TB;
   for (int64_t o0 = static_cast<int64_t>(blockIdx.y) * R; o0 < rows; o0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
       __syncthreads();  // the previous group's readers are done
       for (int r = 0; r < R; ++r) tiles::tile_fwd_stage(a, o0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
-    for (int64_t tau = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; tau < ntiles;
-         tau += static_cast<int64_t>(gridDim.x) * blockDim.x)
-      tiles::tile_fwd<T, KS, R, tiles::kFrames>(a, o0, tau, a.stage ? sw : nullptr);
+    // Every thread of the block takes the same number of steps (the barriers below).
+    for (int64_t tb0 = static_cast<int64_t>(blockIdx.x) * TB; tb0 < ntiles;
+         tb0 += static_cast<int64_t>(gridDim.x) * TB) {
+      const int64_t tau = tb0 + tl;
+      T acc[R][F];
+      const bool live =
+          tau < ntiles && tiles::tile_fwd_part<T, KS, R, F>(a, o0, tau, a.stage ? sw : nullptr, split, S, acc);
+      if (S > 1) {
+        if (live && split > 0) {
+          SC_UNROLL
+          for (int k = 0; k < N; ++k) part[(static_cast<int64_t>(split) * TB + tl) * N + k] = (&acc[0][0])[k];
+        }
+        __syncthreads();
+        if (live && split == 0) tiles::tile_add_parts<T, N>(&acc[0][0], part + tl * N, S, static_cast<int64_t>(TB) * N);
+        __syncthreads();  // the partials are read before the next step writes them
+      }
+      if (live && split == 0) tiles::tile_fwd_store<T, R, F>(a, o0, tau, acc);
+    }
   }
 }
 
 template <class T, int KS, int R>
-__global__ void __launch_bounds__(kConvThreads) bwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles) {
+__global__ void __launch_bounds__(kConvThreads)
+    bwd_tile_kernel(tiles::TileConv<T> a, int64_t rows, int64_t ntiles, int S) {
   extern __shared__ __align__(16) unsigned char sc_smem[];
+  constexpr int F = tiles::kFrames, N = tiles::BwdTile<KS, R, F>::kSize;
   T* sw = reinterpret_cast<T*>(sc_smem);
+  T* part = sw + R * a.stage;
+  const int TB = blockDim.x / S, split = threadIdx.x / TB, tl = threadIdx.x % TB;
   for (int64_t i0 = static_cast<int64_t>(blockIdx.y) * R; i0 < rows; i0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
       __syncthreads();
       for (int r = 0; r < R; ++r) tiles::tile_bwd_stage(a, i0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
-    for (int64_t tau = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; tau < ntiles;
-         tau += static_cast<int64_t>(gridDim.x) * blockDim.x)
-      tiles::tile_bwd<T, KS, R, tiles::kFrames>(a, i0, tau, a.stage ? sw : nullptr);
+    for (int64_t tb0 = static_cast<int64_t>(blockIdx.x) * TB; tb0 < ntiles;
+         tb0 += static_cast<int64_t>(gridDim.x) * TB) {
+      const int64_t tau = tb0 + tl;
+      T acc[N];
+      const bool live =
+          tau < ntiles && tiles::tile_bwd_part<T, KS, R, F>(a, i0, tau, a.stage ? sw : nullptr, split, S, acc);
+      if (S > 1) {
+        if (live && split > 0) {
+          SC_UNROLL
+          for (int k = 0; k < N; ++k) part[(static_cast<int64_t>(split) * TB + tl) * N + k] = acc[k];
+        }
+        __syncthreads();
+        if (live && split == 0) tiles::tile_add_parts<T, N>(acc, part + tl * N, S, static_cast<int64_t>(TB) * N);
+        __syncthreads();
+      }
+      if (live && split == 0) tiles::tile_bwd_store<T, KS, R, F>(a, i0, tau, acc);
+    }
   }
 }
 
@@ -620,6 +662,16 @@ int64_t stage_elems(const SkelConvGeom& g, bool forward) {
   return n > 0 && static_cast<size_t>(n) * sizeof(T) <= kMaxStageBytes ? n : 0;
 }
 
+// The (neighbour, channel) pairs of the longest forward row, or (reader, channel) pairs of the longest
+// data-gradient row: the length of a thread's chain of loads when a tile's sum is not split.
+int64_t longest_pairs(const SkelConvGeom& g, bool forward) {
+  const int32_t* ptr = forward ? g.nbr_ptr : g.rev_ptr;
+  const int64_t rows = forward ? g.entities_out : g.entities_in;
+  int64_t longest = 0;
+  for (int64_t e = 0; e < rows; ++e) longest = std::max<int64_t>(longest, ptr[e + 1] - ptr[e]);
+  return longest * (forward ? g.cin_per : g.cout_per);
+}
+
 // Forward-like launch: rows x frames, dispatched on the tap count.
 // Rows per thread: 4 or 2 where the channels per entity (cpo forward, cpi data gradient) allow and the
 // staged rows fit shared memory, else 1.
@@ -646,24 +698,58 @@ int tile_rows(int64_t per, int64_t stage) {
   return 1;
 }
 
+// Splits per tile (kernels/skeleton_conv_tiles.h): the fewest, a power of two up to 32 and at most the
+// longest row's chain, that give the launch's tiles x row groups x splits at least `target` busy threads;
+// 1 (the whole sum per thread, the CPU's bits) once the launch has that many tiles by itself. The target
+// is tunable for measurement through SKELBLEND_CONV_SPLIT_THREADS (0: never split).
+constexpr int64_t kSplitThreads = 65536;
+constexpr int kMaxSplits = 32;
+
+int64_t split_target() {
+  static const int64_t target = [] {
+    const char* e = std::getenv("SKELBLEND_CONV_SPLIT_THREADS");
+    return e && *e ? std::max<int64_t>(0, std::atoll(e)) : kSplitThreads;
+  }();
+  return target;
+}
+
+int tile_splits(int64_t groups, int64_t ntiles, int64_t chain) {
+  const int64_t target = split_target();
+  int S = 1;
+  while (S < kMaxSplits && 2 * S <= chain && groups * ntiles * S < target) S *= 2;
+  return S;
+}
+
 // The tiled forward or data gradient for the tap counts the networks use (5, and 1 for FiLM stacks);
 // false: not tiled, the per-value kernels run.
 template <class T>
 bool launch_conv_tiled(const ConvArgs<T>& a, bool forward) {
   if (a.g.K != 1 && a.g.K != 5) return false;
-  const tiles::TileConv<T> t{tile_geo(a.g, a.s), a.src,  a.w, a.b, a.u, a.dst, a.epi, a.slope, a.act,
-                             a.act_slope,        a.stage};
   const int R = tile_rows<T>(forward ? a.g.cpo : a.g.cpi, a.stage);
   const int64_t ntiles = tiles::tile_count(a.s.total, a.s.count, tiles::kFrames);
-  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((ntiles + kConvThreads - 1) / kConvThreads, kMaxGridX)),
+  const int S = tile_splits(a.rows / R, ntiles, a.chain), TB = kConvThreads / S;
+  // Split partials sit after the staged weights. The weights are read from global memory (cached) when
+  // both would not fit the block's shared memory, and from 8 splits on, where a block covers 16 tiles or
+  // fewer and staging would cost more than it saves.
+  const int64_t nm = a.g.K == 5 ? 2 : 1;  // mirrored sums per row of a data-gradient tile (BwdTile::kNM)
+  static_assert(tiles::BwdTile<5, 1, tiles::kFrames>::kSize == tiles::kFrames + 4 &&
+                    tiles::BwdTile<1, 1, tiles::kFrames>::kSize == tiles::kFrames + 2,
+                "the data-gradient partial size below must match BwdTile");
+  const int64_t per_tile = forward ? R * tiles::kFrames : R * (tiles::kFrames + 2 * nm);
+  const size_t part_bytes = S > 1 ? static_cast<size_t>(kConvThreads * per_tile) * sizeof(T) : 0;
+  const bool fits = static_cast<size_t>(R * a.stage) * sizeof(T) + part_bytes <= kMaxStageBytes;
+  const int64_t stage = fits && S < 8 ? a.stage : 0;
+  const tiles::TileConv<T> t{tile_geo(a.g, a.s), a.src, a.w, a.b, a.u, a.dst, a.epi, a.slope, a.act,
+                             a.act_slope,        stage};
+  const dim3 grid(static_cast<unsigned>(std::min<int64_t>((ntiles + TB - 1) / TB, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
-  const size_t smem = static_cast<size_t>(R * a.stage) * sizeof(T);
-#define SC_TILE(KS, RR)                                                            \
-  do {                                                                             \
-    if (forward)                                                                   \
-      fwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles); \
-    else                                                                           \
-      bwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles); \
+  const size_t smem = static_cast<size_t>(R * stage) * sizeof(T) + part_bytes;
+#define SC_TILE(KS, RR)                                                               \
+  do {                                                                                \
+    if (forward)                                                                      \
+      fwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles, S); \
+    else                                                                              \
+      bwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles, S); \
   } while (0)
 #define SC_TILE_R(KS) \
   do {                \
@@ -742,16 +828,28 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
 template <class T>
 ConvArgs<T> forward_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, const T* u, T* y,
                          int epi, T slope) {
-  return ConvArgs<T>{device_geo(g), device_seg(s),           x,       w,   b, u, y, epi, slope,
-                     g.cout(),      stage_elems<T>(g, true), nullptr, T(0)};
+  return ConvArgs<T>{
+      device_geo(g), device_seg(s),         x, w, b, u, y, epi, slope, g.cout(), stage_elems<T>(g, true), nullptr,
+      T(0),          longest_pairs(g, true)};
 }
 
 template <class T>
 ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, const T* act, T act_slope, const T* w,
                       T* gx) {
-  return ConvArgs<T>{
-      device_geo(g), device_seg(s), gy, w, nullptr, nullptr, gx, kIdentity, T(0), g.cin(), stage_elems<T>(g, false),
-      act,           act_slope};
+  return ConvArgs<T>{device_geo(g),
+                     device_seg(s),
+                     gy,
+                     w,
+                     nullptr,
+                     nullptr,
+                     gx,
+                     kIdentity,
+                     T(0),
+                     g.cin(),
+                     stage_elems<T>(g, false),
+                     act,
+                     act_slope,
+                     longest_pairs(g, false)};
 }
 
 template <class T>

@@ -3,7 +3,8 @@
 // them, weights staged per block or read directly, frame tiles over ragged segments with spare tiles, the
 // warp's lane tree of the weight gradient), against the CPU kernels (kernels/cpu/skeleton_conv.cpp): the
 // forward and the data gradient add in the CPU's order, so they must give its bits (float64 and float32);
-// the weight gradient sums in its own fixed order (1e-12 / 1e-5 relative norm, and accumulating onto a start).
+// the weight gradient, and the forward and data gradient with their sums split over several threads, add
+// in their own fixed orders (1e-12 / 1e-5 relative norm; the weight gradient also accumulating onto a start).
 // Shapes: sparse and Mixamo-like topologies, 5/3/2/1 channels per entity, taps 5 and 1, segments from the
 // shortest the padding allows (3) to 700 frames, lengths that leave every tile remainder. The card's
 // runs are the parity table's (tests/parity/parity_table.cpp).
@@ -48,11 +49,14 @@ int rows_for(int64_t per) {
 }
 
 // One forward-like launch on the host: row groups of R, then every tile of the group (threads of a block
-// all see the staged rows).
+// all see the staged rows), its sum split S ways as the card splits it: each split's partial, then split
+// 0's value plus the others' in split order.
 template <class T, int KS, int R>
-void run_conv(const tiles::TileConv<T>& a, bool forward, int64_t rows) {
+void run_conv(const tiles::TileConv<T>& a, bool forward, int64_t rows, int S) {
+  constexpr int NF = R * F, NB = tiles::BwdTile<KS, R, F>::kSize;
   const int64_t ntiles = tiles::tile_count(a.g.total, a.g.count, F);
   std::vector<T> sw(static_cast<size_t>(std::max<int64_t>(1, R * a.stage)));
+  std::vector<T> part(static_cast<size_t>(S * std::max(NF, NB)));
   for (int64_t r0 = 0; r0 < rows; r0 += R) {
     for (int r = 0; r < R && a.stage; ++r) {
       if (forward)
@@ -60,25 +64,43 @@ void run_conv(const tiles::TileConv<T>& a, bool forward, int64_t rows) {
       else
         tiles::tile_bwd_stage(a, r0 + r, sw.data() + r * a.stage, 0, 1);
     }
+    const T* swp = a.stage ? sw.data() : nullptr;
     for (int64_t tau = 0; tau < ntiles; ++tau) {
-      if (forward)
-        tiles::tile_fwd<T, KS, R, F>(a, r0, tau, a.stage ? sw.data() : nullptr);
-      else
-        tiles::tile_bwd<T, KS, R, F>(a, r0, tau, a.stage ? sw.data() : nullptr);
+      if (forward) {
+        T acc[R][F];
+        bool live = false;
+        for (int sp = S - 1; sp >= 0; --sp) {
+          live = tiles::tile_fwd_part<T, KS, R, F>(a, r0, tau, swp, sp, S, acc);
+          if (sp > 0) std::copy(&acc[0][0], &acc[0][0] + NF, part.data() + sp * NF);
+        }
+        if (!live) continue;
+        tiles::tile_add_parts<T, NF>(&acc[0][0], part.data(), S, NF);
+        tiles::tile_fwd_store<T, R, F>(a, r0, tau, acc);
+      } else {
+        T acc[NB];
+        bool live = false;
+        for (int sp = S - 1; sp >= 0; --sp) {
+          live = tiles::tile_bwd_part<T, KS, R, F>(a, r0, tau, swp, sp, S, acc);
+          if (sp > 0) std::copy(acc, acc + NB, part.data() + sp * NB);
+        }
+        if (!live) continue;
+        tiles::tile_add_parts<T, NB>(acc, part.data(), S, NB);
+        tiles::tile_bwd_store<T, KS, R, F>(a, r0, tau, acc);
+      }
     }
   }
 }
 
 template <class T, int KS>
-void run_conv_rows(const tiles::TileConv<T>& a, bool forward, int64_t rows, int R) {
+void run_conv_rows(const tiles::TileConv<T>& a, bool forward, int64_t rows, int R, int S) {
   if (R == 5)
-    run_conv<T, KS, 5>(a, forward, rows);
+    run_conv<T, KS, 5>(a, forward, rows, S);
   else if (R == 3)
-    run_conv<T, KS, 3>(a, forward, rows);
+    run_conv<T, KS, 3>(a, forward, rows, S);
   else if (R == 2)
-    run_conv<T, KS, 2>(a, forward, rows);
+    run_conv<T, KS, 2>(a, forward, rows, S);
   else
-    run_conv<T, KS, 1>(a, forward, rows);
+    run_conv<T, KS, 1>(a, forward, rows, S);
 }
 
 // The weight gradient's units on the host: 32 lanes' partials, the lane tree, lane 0's store.
@@ -154,47 +176,56 @@ void check_topology(const parity::Topology& topo, const std::vector<int64_t>& le
   const tiles::TileGeo tg = tile_geo(topo, seg);
   INFO(topo.name << " lengths " << parity::join(lens));
 
-  for (const bool staged : {true, false}) {
-    INFO((staged ? "staged weights" : "weights read directly"));
-    // Forward with bias and the leaky epilogue.
-    std::vector<T> y_ref(ny), y(ny, T(NAN));
-    skeleton_conv_forward<T>(g, s, x.data(), w.data(), b.data(), y_ref.data(), true, slope);
-    const tiles::TileConv<T> fa{tg,
-                                x.data(),
-                                w.data(),
-                                b.data(),
-                                nullptr,
-                                y.data(),
-                                tiles::kTileLeaky,
-                                slope,
-                                nullptr,
-                                T(0),
-                                staged ? stage_elems(topo, true) : 0};
-    run_conv_rows<T, KS>(fa, true, topo.cout(), rows_for(topo.cpo));
-    CHECK(all_finite(y));
-    CHECK(test::same_bits(y, y_ref));
-
-    // Data gradient, plain and through the leaky derivative.
-    for (const bool through : {false, true}) {
-      INFO((through ? "gy through phi'(act)" : "plain gy"));
-      std::vector<T> gx_ref(nx), gx(nx, T(NAN));
-      skeleton_conv_backward_data<T>(g, s, gy.data(), through ? act.data() : nullptr, slope, w.data(), gx_ref.data());
-      const tiles::TileConv<T> da{tg,
-                                  gy.data(),
+  // S = 1: the whole sum in one thread, the CPU's order and bits; S > 1: split sums (power-of-two counts
+  // the launch picks, 32 beyond the critic head's 27-pair chain so some splits are empty), float rounding.
+  for (const int S : {1, 2, 8, 32})
+    for (const bool staged : {true, false}) {
+      INFO((staged ? "staged weights" : "weights read directly") << ", " << S << " splits");
+      // Forward with bias and the leaky epilogue.
+      std::vector<T> y_ref(ny), y(ny, T(NAN));
+      skeleton_conv_forward<T>(g, s, x.data(), w.data(), b.data(), y_ref.data(), true, slope);
+      const tiles::TileConv<T> fa{tg,
+                                  x.data(),
                                   w.data(),
+                                  b.data(),
                                   nullptr,
-                                  nullptr,
-                                  gx.data(),
-                                  tiles::kTileIdentity,
-                                  T(0),
-                                  through ? act.data() : nullptr,
+                                  y.data(),
+                                  tiles::kTileLeaky,
                                   slope,
-                                  staged ? stage_elems(topo, false) : 0};
-      run_conv_rows<T, KS>(da, false, topo.cin(), rows_for(topo.cpi));
-      CHECK(all_finite(gx));
-      CHECK(test::same_bits(gx, gx_ref));
+                                  nullptr,
+                                  T(0),
+                                  staged ? stage_elems(topo, true) : 0};
+      run_conv_rows<T, KS>(fa, true, topo.cout(), rows_for(topo.cpo), S);
+      CHECK(all_finite(y));
+      if (S == 1)
+        CHECK(test::same_bits(y, y_ref));
+      else
+        CHECK(rel_err(widen(y), widen(y_ref)) <= tol);
+
+      // Data gradient, plain and through the leaky derivative.
+      for (const bool through : {false, true}) {
+        INFO((through ? "gy through phi'(act)" : "plain gy"));
+        std::vector<T> gx_ref(nx), gx(nx, T(NAN));
+        skeleton_conv_backward_data<T>(g, s, gy.data(), through ? act.data() : nullptr, slope, w.data(), gx_ref.data());
+        const tiles::TileConv<T> da{tg,
+                                    gy.data(),
+                                    w.data(),
+                                    nullptr,
+                                    nullptr,
+                                    gx.data(),
+                                    tiles::kTileIdentity,
+                                    T(0),
+                                    through ? act.data() : nullptr,
+                                    slope,
+                                    staged ? stage_elems(topo, false) : 0};
+        run_conv_rows<T, KS>(da, false, topo.cin(), rows_for(topo.cpi), S);
+        CHECK(all_finite(gx));
+        if (S == 1)
+          CHECK(test::same_bits(gx, gx_ref));
+        else
+          CHECK(rel_err(widen(gx), widen(gx_ref)) <= tol);
+      }
     }
-  }
 
   // Weight gradient: overwriting inside the mask (the zeros outside are the launch's other blocks), and
   // accumulating onto a start.
