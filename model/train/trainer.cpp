@@ -45,8 +45,13 @@ Tensor critic_pair_weights(const Tensor& frame_w) {
   return concat({neg(frame_w), frame_w}, 0);
 }
 
+Tensor critic_pair_zero(const Tensor& pair_w) {
+  NoGradGuard ng;
+  return sum(sum(reshape(pair_w, {2, pair_w.numel() / 2}), {1}));
+}
+
 Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& fake, const Segs& segs, const Tensor& w,
-                         const Segs& pair_segs, const Tensor& pair_w) {
+                         const Segs& pair_segs, const Tensor& pair_w, const Tensor& pair_zero) {
   if (!pair_segs) return sub(sum(mul(D.forward(fake, segs), w)), sum(mul(D.forward(real, segs), w)));
   const int64_t F = segs->total;
   SB_CHECK(pair_segs->total == 2 * F && pair_w.numel() == 2 * F,
@@ -64,7 +69,7 @@ Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& f
   // the fake half's; the sum of the two is one rounding of their difference, as sub would make it.
   Tensor out = sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
   if (!head_b.defined()) return out;
-  Tensor zero = sum(sum(reshape(pair_w, {2, F}), {1}));  // -S + S
+  const Tensor zero = pair_zero.defined() ? pair_zero : critic_pair_zero(pair_w);  // -S + S
   return add(out, mul(sum(head_b), zero));
 }
 
@@ -167,6 +172,7 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
     // same one on every replay.
     b.pair_segs.push_back(critic_pair_segments(b.segs.back()));
     b.pair_w.push_back(critic_pair_weights(b.frame_w.back()));
+    b.pair_zero.push_back(critic_pair_zero(b.pair_w.back()));
   }
   std::vector<Tensor> zs;
   for (int k : motions) zs.push_back(zstar_[k]);  // already on device_
@@ -288,10 +294,14 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
   using cuda::profile::ProfilePhase;
   Tensor loss = critic_loss(b, batch_index, reported, fakes);
   tap("critic_loss", loss);
-  dopt_.zero_grad();
   {
     ProfilePhase bph("critic.backward");
-    loss.backward();
+    // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
+    // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
+    std::vector<Tensor> params;
+    for (const auto& g : dopt_.groups()) params.insert(params.end(), g.params.begin(), g.params.end());
+    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
   }
   ProfilePhase aph("critic.adam");
   dopt_.step();
@@ -339,7 +349,7 @@ Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, c
     SB_CHECK(gan_.has_critics(), "[train] stage {}: this network was built for inference and has no critic", s + 1);
     Tensor wass = critic_two_pass_ ? critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s])
                                    : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
-                                                       b.pair_segs[s], b.pair_w[s]);
+                                                       b.pair_segs[s], b.pair_w[s], b.pair_zero[s]);
     if (ganimator) wass = mul(wass, 0.5);
     // Interpolates with alpha per batch element (or one per step).
     Tensor alpha_field;

@@ -40,16 +40,17 @@ struct TrainerState {
 // A subset of the motions as one ragged batch, at every stage (flat ragged tensors, segments.h).
 struct Batch {
   std::vector<int> motions;
-  std::vector<Segs> segs;       // [s]
-  std::vector<Tensor> real;     // [s]: M_s, C channels
-  std::vector<Tensor> map;      // [s]: training id map, C_m channels (undefined when nothing is conditioned)
-  std::vector<Tensor> amp;      // [s]: a_{k,s} at every element of motion k
-  std::vector<Tensor> frame_w;  // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
-  std::vector<Tensor> elem_w;   // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
-  std::vector<Segs> pair_segs;  // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
-  std::vector<Tensor> pair_w;   // [s]: [-frame_w; frame_w], the signed weights of that pass
-  Tensor zstar;                 // stage 1, C channels
-  ContactBatch contact;         // the motions' skeletons and begins for the contact loss (all stages)
+  std::vector<Segs> segs;         // [s]
+  std::vector<Tensor> real;       // [s]: M_s, C channels
+  std::vector<Tensor> map;        // [s]: training id map, C_m channels (undefined when nothing is conditioned)
+  std::vector<Tensor> amp;        // [s]: a_{k,s} at every element of motion k
+  std::vector<Tensor> frame_w;    // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
+  std::vector<Tensor> elem_w;     // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  std::vector<Segs> pair_segs;    // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
+  std::vector<Tensor> pair_w;     // [s]: [-frame_w; frame_w], the signed weights of that pass
+  std::vector<Tensor> pair_zero;  // [s]: critic_pair_zero(pair_w[s]), exactly 0 (the head bias's factor)
+  Tensor zstar;                   // stage 1, C channels
+  ContactBatch contact;           // the motions' skeletons and begins for the contact loss (all stages)
   int64_t frames(int s) const { return segs[s]->total; }
 };
 
@@ -61,11 +62,15 @@ struct Batch {
 // `pair_w` = [-w; w] (critic_pair_weights) make the two halves two rows of one row sum, which add in
 // the same order as the two passes' sums, and the difference is their sum. Without (null) it is two
 // passes, the reference tests/model/test_critic_pair.cpp compares it with. real and fake: contiguous,
-// C channels over segs.
+// C channels over segs. `pair_zero` (critic_pair_zero of pair_w, built once per batch) saves its two
+// row sums each step; undefined: computed here.
 Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& fake, const Segs& segs, const Tensor& w,
-                         const Segs& pair_segs = nullptr, const Tensor& pair_w = Tensor());
+                         const Segs& pair_segs = nullptr, const Tensor& pair_w = Tensor(),
+                         const Tensor& pair_zero = Tensor());
 Segs critic_pair_segments(const Segs& segs);
 Tensor critic_pair_weights(const Tensor& frame_w);
+// The sum of the pair weights' two rows, -S + S: exactly 0, the factor of the critic head's bias.
+Tensor critic_pair_zero(const Tensor& pair_w);
 
 class Trainer {
  public:

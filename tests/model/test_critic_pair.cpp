@@ -13,6 +13,7 @@
 #include "model/train/trainer.h"
 #include "support/data.h"
 #include "support/gradcheck.h"
+#include "support/matchers.h"
 #include "tools/clip_arg.h"
 
 using namespace sb;
@@ -93,6 +94,14 @@ TEMPLATE_TEST_CASE("critic pair: one pass over real and fake equals two passes, 
     INFO("parameter " << i << " " << params[i].describe());
     CHECK(rel_norm(g1[i], g2[i], 1.0) <= tol);  // the frame weights sum to about 2
   }
+  // The head bias's factor, built once per batch, is exactly 0 and gives the same bits as the one the
+  // pass computes itself, gradients included.
+  const Tensor pz = critic_pair_zero(pw);
+  CHECK(pz.item() == 0.0);
+  Tensor cached = critic_difference(D, real, fake, segs, w, pair, pw, pz);
+  CHECK(cached.item() == one.item());
+  const auto gc = gradients(cached, params);
+  for (size_t i = 0; i < params.size(); ++i) CHECK(test::same_bits(gc[i], g1[i]));
   // The pass is a function of both halves: swapping them negates the term.
   Tensor swapped = critic_difference(D, fake, real, segs, w, pair, pw);
   CHECK(std::abs(swapped.item() + one.item()) <= tol * std::abs(one.item()));
