@@ -387,8 +387,9 @@ SB_HOST_DEVICE void tile_weight_unit(const TileGeo& g, int64_t u, int64_t* o0, i
   *i0 = static_cast<int64_t>(g.nbr_idx[n]) * g.cpi + (rem % bi) * RI;
 }
 
-// Lane `lane`'s partial sums acc[ro][ri][m] of gw[o0 + ro, i0 + ri, m]: its frame tiles lane, lane + nlanes, ...
-// of every segment in order, frames ascending inside a tile (gy is +0 past the segment's end).
+// Lane `lane`'s partial sums acc[ro][ri][m] of gw[o0 + ro, i0 + ri, m]: the frame tiles lane, lane + nlanes,
+// ... of the whole launch (tile_count / tile_pos over every segment, so lanes stay busy however short the
+// segments), frames ascending inside a tile (gy is +0 past the segment's end).
 template <class T, int KS, int RO, int RI, int F>
 SB_HOST_DEVICE void tile_weight_partial(const TileWeight<T>& a, int64_t o0, int64_t i0, int64_t lane, int64_t nlanes,
                                         T (&acc)[RO][RI][KS]) {
@@ -402,39 +403,40 @@ SB_HOST_DEVICE void tile_weight_partial(const TileWeight<T>& a, int64_t o0, int6
       for (int m = 0; m < KS; ++m) acc[ro][ri][m] = T(0);
     }
   }
-  for (int64_t k = 0; k < g.count; ++k) {
-    const int64_t L = g.len[k], st = g.start[k];
+  const int64_t ntiles = tile_count(g.total, g.count, F);
+  for (int64_t tau = lane; tau < ntiles; tau += nlanes) {
+    const TilePos p = tile_pos(g, tau, F);
+    const int64_t L = p.L, st = p.st, t0 = p.t0;
+    if (t0 >= L) continue;
     const T* gk = a.gy + g.cout * st + o0 * L;
     const T* ak = a.act ? a.act + g.cout * st + o0 * L : nullptr;
     const T* xk = a.x + g.cin * st + i0 * L;
-    for (int64_t t0 = lane * F; t0 < L; t0 += nlanes * F) {
-      T gv[RO][F];
+    T gv[RO][F];
+    SB_TILE_UNROLL
+    for (int ro = 0; ro < RO; ++ro) {
+      SB_TILE_UNROLL
+      for (int q = 0; q < F; ++q)
+        gv[ro][q] = t0 + q < L ? tile_masked(gk + ro * L, ak ? ak + ro * L : nullptr, t0 + q, a.act_slope) : T(0);
+    }
+    int32_t srcw[W];
+    SB_TILE_UNROLL
+    for (int w = 0; w < W; ++w) {
+      const int64_t q = t0 - PAD + w;
+      srcw[w] = static_cast<int32_t>(tile_reflect(q < L - 1 + PAD ? q : L - 1 + PAD, L));
+    }
+    SB_TILE_UNROLL
+    for (int ri = 0; ri < RI; ++ri) {
+      T xv[W];
+      SB_TILE_UNROLL
+      for (int w = 0; w < W; ++w) xv[w] = xk[ri * L + srcw[w]];
       SB_TILE_UNROLL
       for (int ro = 0; ro < RO; ++ro) {
         SB_TILE_UNROLL
-        for (int q = 0; q < F; ++q)
-          gv[ro][q] = t0 + q < L ? tile_masked(gk + ro * L, ak ? ak + ro * L : nullptr, t0 + q, a.act_slope) : T(0);
-      }
-      int32_t srcw[W];
-      SB_TILE_UNROLL
-      for (int w = 0; w < W; ++w) {
-        const int64_t q = t0 - PAD + w;
-        srcw[w] = static_cast<int32_t>(tile_reflect(q < L - 1 + PAD ? q : L - 1 + PAD, L));
-      }
-      SB_TILE_UNROLL
-      for (int ri = 0; ri < RI; ++ri) {
-        T xv[W];
-        SB_TILE_UNROLL
-        for (int w = 0; w < W; ++w) xv[w] = xk[ri * L + srcw[w]];
-        SB_TILE_UNROLL
-        for (int ro = 0; ro < RO; ++ro) {
+        for (int m = 0; m < KS; ++m) {
+          T s = acc[ro][ri][m];
           SB_TILE_UNROLL
-          for (int m = 0; m < KS; ++m) {
-            T s = acc[ro][ri][m];
-            SB_TILE_UNROLL
-            for (int q = 0; q < F; ++q) s = s + gv[ro][q] * xv[q + m];
-            acc[ro][ri][m] = s;
-          }
+          for (int q = 0; q < F; ++q) s = s + gv[ro][q] * xv[q + m];
+          acc[ro][ri][m] = s;
         }
       }
     }
