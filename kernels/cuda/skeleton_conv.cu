@@ -583,13 +583,13 @@ __global__ void __launch_bounds__(kConvThreads)
   }
 }
 
-// WS warps per unit (1, 2 or 4; a block of kWThreads holds 4 / WS units at a time): unit u < a.npairs is
-// the RO x RI channel block of tiles::tile_weight_unit (all taps), u >= a.npairs the bias row u - a.npairs;
-// the unit's 32 WS lanes walk the launch's frame tiles, each warp folds its lanes with a fixed shuffle
-// tree, and warps 1 .. WS-1 leave their sums in shared memory for warp 0 to add in warp order (the same
-// bits on every call). The blocks after a.unit_blocks write the zeros outside the mask.
+// One warp per unit: unit u < a.npairs is the RO x RI channel block of tiles::tile_weight_unit (all taps),
+// u >= a.npairs the bias row u - a.npairs; the unit's lanes walk the launch's frame tiles and a fixed
+// shuffle tree folds them (the same bits on every call). The blocks after a.unit_blocks write the zeros
+// outside the mask. (Two or four warps per unit, adding in warp order through shared memory, measured
+// 0-8 % slower on the whole iteration, H200, 2026-12-24.)
 template <class T, int KS, int RO, int RI>
-__global__ void __launch_bounds__(kWThreads) weight_tile_kernel(WeightArgs<T> a, tiles::TileWeight<T> t, int WS) {
+__global__ void __launch_bounds__(kWThreads) weight_tile_kernel(WeightArgs<T> a, tiles::TileWeight<T> t) {
   if (static_cast<int64_t>(blockIdx.x) >= a.unit_blocks) {
     const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
     for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
@@ -597,62 +597,32 @@ __global__ void __launch_bounds__(kWThreads) weight_tile_kernel(WeightArgs<T> a,
       weight_zero_point(a, idx);
     return;
   }
-  constexpr int N = RO * RI * KS, kWarps = kWThreads / kWarp;
-  __shared__ T part[kWarps][N];
-  const int lane = threadIdx.x % kWarp, warp = threadIdx.x / kWarp, slot = warp / WS, sub = warp % WS;
-  const int64_t per_block = kWarps / WS, lane_u = static_cast<int64_t>(sub) * kWarp + lane,
-                nlanes = static_cast<int64_t>(WS) * kWarp;
-  // Every thread of the block takes the same number of steps (the barriers below).
-  for (int64_t ub = static_cast<int64_t>(blockIdx.x) * per_block; ub < a.nunits; ub += a.unit_blocks * per_block) {
-    const int64_t u = ub + slot;
-    T acc[RO][RI][KS];
-    int64_t o0 = 0, i0 = 0;
-    const bool pair = u < a.npairs, bias = !pair && u < a.nunits;
-    if (pair) {
+  const int lane = threadIdx.x % kWarp;
+  const int64_t warps_per_block = kWThreads / kWarp;
+  const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
+  for (int64_t u = first; u < a.nunits; u += a.unit_blocks * warps_per_block) {
+    if (u < a.npairs) {
+      int64_t o0 = 0, i0 = 0;
       tiles::tile_weight_unit<RO, RI>(t.g, u, &o0, &i0);
-      tiles::tile_weight_partial<T, KS, RO, RI, tiles::kFrames>(t, o0, i0, lane_u, nlanes, acc);
-    } else {
-      acc[0][0][0] = bias ? bias_partial(a, u - a.npairs, lane_u, nlanes) : T(0);
-    }
-    T* flat = &acc[0][0][0];
-    const int nv = pair ? N : 1;
-    SC_UNROLL
-    for (int k = 0; k < N; ++k) {
-      if (k < nv) {
-        T v = flat[k];
-        for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
-        flat[k] = v;
-      }
-    }
-    if (WS > 1) {
-      if (lane == 0 && sub > 0 && (pair || bias)) {
+      T acc[RO][RI][KS];
+      tiles::tile_weight_partial<T, KS, RO, RI, tiles::kFrames>(t, o0, i0, lane, kWarp, acc);
+      SC_UNROLL
+      for (int ro = 0; ro < RO; ++ro) {
         SC_UNROLL
-        for (int k = 0; k < N; ++k)
-          if (k < nv) part[warp][k] = flat[k];
-      }
-      __syncthreads();
-      if (lane == 0 && sub == 0 && (pair || bias)) {
-        for (int w = 1; w < WS; ++w) {
+        for (int ri = 0; ri < RI; ++ri) {
           SC_UNROLL
-          for (int k = 0; k < N; ++k)
-            if (k < nv) flat[k] = flat[k] + part[warp + w][k];
-        }
-      }
-      __syncthreads();  // the partials are read before the next step writes them
-    }
-    if (lane == 0 && sub == 0) {
-      if (pair) {
-        SC_UNROLL
-        for (int ro = 0; ro < RO; ++ro) {
-          SC_UNROLL
-          for (int ri = 0; ri < RI; ++ri) {
-            SC_UNROLL
-            for (int m = 0; m < KS; ++m) tiles::tile_weight_store(t, o0 + ro, i0 + ri, m, acc[ro][ri][m]);
+          for (int m = 0; m < KS; ++m) {
+            T v = acc[ro][ri][m];
+            for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
+            if (lane == 0) tiles::tile_weight_store(t, o0 + ro, i0 + ri, m, v);
           }
         }
-      } else if (bias) {
-        a.gb[u - a.npairs] = acc[0][0][0];
       }
+    } else {
+      const int64_t o = u - a.npairs;
+      T v = bias_partial(a, o, lane, kWarp);
+      for (int off = kWarp / 2; off > 0; off /= 2) v = v + __shfl_down_sync(0xffffffffu, v, off);
+      if (lane == 0) a.gb[o] = v;
     }
   }
 }
@@ -742,18 +712,6 @@ int64_t split_target() {
   static const int64_t target = [] {
     const char* e = std::getenv("SKELBLEND_CONV_SPLIT_THREADS");
     return e && *e ? std::max<int64_t>(0, std::atoll(e)) : kSplitThreads;
-  }();
-  return target;
-}
-
-// Warps per weight-gradient unit are chosen for this many warps in a launch (the card's resident warps:
-// 132 SMs x 64); SKELBLEND_CONV_WEIGHT_WARPS overrides it for measurement (0: one warp per unit).
-constexpr int64_t kWeightWarps = 8192;
-
-int64_t weight_warp_target() {
-  static const int64_t target = [] {
-    const char* e = std::getenv("SKELBLEND_CONV_WEIGHT_WARPS");
-    return e && *e ? std::max<int64_t>(0, std::atoll(e)) : kWeightWarps;
   }();
   return target;
 }
@@ -917,27 +875,23 @@ bool launch_weight_tiled(WeightArgs<T> a) {
   const int64_t nnz = a.npairs / (a.g.cpo * a.g.cpi);
   a.npairs = nnz * (a.g.cpo / RO) * (a.g.cpi / RI);
   a.nunits = a.npairs + (a.gb ? a.g.cout : 0);
-  // Warps per unit: the fewest (1, 2 or 4) that give the launch kWeightWarps warps, so short launches
-  // (few pairs or few frames) still fill the card.
-  int WS = 1;
-  while (WS < 4 && a.nunits * WS < weight_warp_target()) WS *= 2;
-  const int64_t units_per_block = kWThreads / kWarp / WS;
+  const int64_t units_per_block = kWThreads / kWarp;
   a.unit_blocks = std::min<int64_t>((a.nunits + units_per_block - 1) / units_per_block, kMaxGridX / 2);
   const int64_t zero_blocks =
       a.accumulate ? 0 : std::min<int64_t>((a.g.cout * a.g.cin * a.g.K + kWThreads - 1) / kWThreads, kMaxGridX / 2);
   const unsigned grid = static_cast<unsigned>(a.unit_blocks + zero_blocks);
   if (grid == 0) return true;
   const tiles::TileWeight<T> t{tile_geo(a.g, a.s), a.x, a.gy, a.act, a.act_slope, a.gw, a.accumulate};
-#define SC_WTILE(KS)                                                  \
-  do {                                                                \
-    if (RO == 3 && RI == 3)                                           \
-      weight_tile_kernel<T, KS, 3, 3><<<grid, kWThreads>>>(a, t, WS); \
-    else if (RO == 3)                                                 \
-      weight_tile_kernel<T, KS, 3, 1><<<grid, kWThreads>>>(a, t, WS); \
-    else if (RI == 3)                                                 \
-      weight_tile_kernel<T, KS, 1, 3><<<grid, kWThreads>>>(a, t, WS); \
-    else                                                              \
-      weight_tile_kernel<T, KS, 1, 1><<<grid, kWThreads>>>(a, t, WS); \
+#define SC_WTILE(KS)                                              \
+  do {                                                            \
+    if (RO == 3 && RI == 3)                                       \
+      weight_tile_kernel<T, KS, 3, 3><<<grid, kWThreads>>>(a, t); \
+    else if (RO == 3)                                             \
+      weight_tile_kernel<T, KS, 3, 1><<<grid, kWThreads>>>(a, t); \
+    else if (RI == 3)                                             \
+      weight_tile_kernel<T, KS, 1, 3><<<grid, kWThreads>>>(a, t); \
+    else                                                          \
+      weight_tile_kernel<T, KS, 1, 1><<<grid, kWThreads>>>(a, t); \
   } while (0)
   if (a.g.K == 5)
     SC_WTILE(5);

@@ -103,13 +103,13 @@ void run_conv_rows(const tiles::TileConv<T>& a, bool forward, int64_t rows, int 
     run_conv<T, KS, 1>(a, forward, rows, S);
 }
 
-// The weight gradient's units on the host: WS warps of 32 lanes walk the launch's frame tiles, each
-// warp's lane tree, warp 0's value plus the others' in warp order, then the store.
+// The weight gradient's units on the host: 32 lanes walk the launch's frame tiles, the lane tree, lane 0's
+// store.
 template <class T, int KS, int RO, int RI>
-void run_weight(const tiles::TileWeight<T>& a, int WS) {
+void run_weight(const tiles::TileWeight<T>& a) {
   const tiles::TileGeo& g = a.g;
   const int64_t units = static_cast<int64_t>(g.nbr_ptr[g.eo]) * (g.cpo / RO) * (g.cpi / RI);
-  const int nlanes = tiles::kLanes * WS;
+  const int nlanes = tiles::kLanes;
   for (int64_t u = 0; u < units; ++u) {
     int64_t o0 = 0, i0 = 0;
     tiles::tile_weight_unit<RO, RI>(g, u, &o0, &i0);
@@ -127,24 +127,22 @@ void run_weight(const tiles::TileWeight<T>& a, int WS) {
     for (int ro = 0; ro < RO; ++ro)
       for (int ri = 0; ri < RI; ++ri)
         for (int m = 0; m < KS; ++m) {
-          T v = tiles::tile_lane_tree(lanes[ro][ri][m].data());
-          for (int w = 1; w < WS; ++w) v = v + tiles::tile_lane_tree(lanes[ro][ri][m].data() + w * tiles::kLanes);
-          tiles::tile_weight_store(a, o0 + ro, i0 + ri, m, v);
+          tiles::tile_weight_store(a, o0 + ro, i0 + ri, m, tiles::tile_lane_tree(lanes[ro][ri][m].data()));
         }
   }
 }
 
 template <class T, int KS>
-void run_weight_blocks(const tiles::TileWeight<T>& a, int WS) {
+void run_weight_blocks(const tiles::TileWeight<T>& a) {
   const int RO = a.g.cpo % 3 == 0 ? 3 : 1, RI = a.g.cpi % 3 == 0 ? 3 : 1;
   if (RO == 3 && RI == 3)
-    run_weight<T, KS, 3, 3>(a, WS);
+    run_weight<T, KS, 3, 3>(a);
   else if (RO == 3)
-    run_weight<T, KS, 3, 1>(a, WS);
+    run_weight<T, KS, 3, 1>(a);
   else if (RI == 3)
-    run_weight<T, KS, 1, 3>(a, WS);
+    run_weight<T, KS, 1, 3>(a);
   else
-    run_weight<T, KS, 1, 1>(a, WS);
+    run_weight<T, KS, 1, 1>(a);
 }
 
 double rel_err(const std::vector<double>& got, const std::vector<double>& ref) {
@@ -233,32 +231,31 @@ void check_topology(const parity::Topology& topo, const std::vector<int64_t>& le
     }
 
   // Weight gradient: overwriting inside the mask (the zeros outside are the launch's other blocks), and
-  // accumulating onto a start; one, two and four warps per unit.
-  for (const int WS : {1, 2, 4})
-    for (const bool through : {false, true}) {
-      INFO((through ? "gy through phi'(act)" : "plain gy") << ", " << WS << " warps per unit");
-      std::vector<T> gw_ref(nw), gb_ref(static_cast<size_t>(topo.cout()));
-      skeleton_conv_backward_weight<T>(g, s, x.data(), gy.data(), through ? act.data() : nullptr, slope, gw_ref.data(),
-                                       gb_ref.data());
-      std::vector<T> gw(nw, T(0));
-      run_weight_blocks<T, KS>(
-          tiles::TileWeight<T>{tg, x.data(), gy.data(), through ? act.data() : nullptr, slope, gw.data(), false}, WS);
-      CHECK(all_finite(gw));
-      CHECK(rel_err(widen(gw), widen(gw_ref)) <= tol);
-      const std::vector<T> start = test::random_vec<T>(nw, 6);
-      std::vector<T> acc = start;
-      run_weight_blocks<T, KS>(
-          tiles::TileWeight<T>{tg, x.data(), gy.data(), through ? act.data() : nullptr, slope, acc.data(), true}, WS);
-      std::vector<double> want = widen(start);
-      for (int64_t o = 0; o < topo.cout(); ++o)
-        for (int64_t i = 0; i < topo.cin(); ++i)
-          if (topo.in_mask(o, i))
-            for (int64_t m = 0; m < topo.ksize; ++m) {
-              const size_t k = static_cast<size_t>((o * topo.cin() + i) * topo.ksize + m);
-              want[k] += static_cast<double>(gw_ref[k]);
-            }
-      CHECK(rel_err(widen(acc), want) <= tol);
-    }
+  // accumulating onto a start.
+  for (const bool through : {false, true}) {
+    INFO((through ? "gy through phi'(act)" : "plain gy"));
+    std::vector<T> gw_ref(nw), gb_ref(static_cast<size_t>(topo.cout()));
+    skeleton_conv_backward_weight<T>(g, s, x.data(), gy.data(), through ? act.data() : nullptr, slope, gw_ref.data(),
+                                     gb_ref.data());
+    std::vector<T> gw(nw, T(0));
+    run_weight_blocks<T, KS>(
+        tiles::TileWeight<T>{tg, x.data(), gy.data(), through ? act.data() : nullptr, slope, gw.data(), false});
+    CHECK(all_finite(gw));
+    CHECK(rel_err(widen(gw), widen(gw_ref)) <= tol);
+    const std::vector<T> start = test::random_vec<T>(nw, 6);
+    std::vector<T> acc = start;
+    run_weight_blocks<T, KS>(
+        tiles::TileWeight<T>{tg, x.data(), gy.data(), through ? act.data() : nullptr, slope, acc.data(), true});
+    std::vector<double> want = widen(start);
+    for (int64_t o = 0; o < topo.cout(); ++o)
+      for (int64_t i = 0; i < topo.cin(); ++i)
+        if (topo.in_mask(o, i))
+          for (int64_t m = 0; m < topo.ksize; ++m) {
+            const size_t k = static_cast<size_t>((o * topo.cin() + i) * topo.ksize + m);
+            want[k] += static_cast<double>(gw_ref[k]);
+          }
+    CHECK(rel_err(widen(acc), want) <= tol);
+  }
 }
 
 template <class T>
