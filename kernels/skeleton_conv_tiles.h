@@ -111,6 +111,8 @@ SB_HOST_DEVICE inline TilePos tile_pos(const TileGeo& g, int64_t tau, int F) {
   return p;
 }
 
+// Element k of a gradient read through the fused epilogue's derivative: g[k] (.) phi'(act[k]) when act is
+// non-null (one rounding, as mul(g, leaky_mask(act))), else g[k].
 template <class T>
 SB_HOST_DEVICE inline T tile_masked(const T* g, const T* act, int64_t k, T slope) {
   return act ? g[k] * (act[k] > T(0) ? T(1) : slope) : g[k];
@@ -118,10 +120,12 @@ SB_HOST_DEVICE inline T tile_masked(const T* g, const T* act, int64_t k, T slope
 
 // ---- forward: R rows o0 .. o0 + R - 1 of one entity x F frames ------------------------------------------
 
-// Stages output row o's weights in the forward's read order: sw[(n - n0) * cpi * K + c * K + m].
-template <class T>
-SB_HOST_DEVICE void tile_fwd_stage(const TileConv<T>& a, int64_t o, T* sw, int64_t tid, int64_t nth) {
-  const TileGeo& g = a.g;
+// Stages output row o's weights in the forward's read order: sw[(n - n0) * cpi * K + c * K + m]. A: these
+// kernels' TileConv or the per-value kernels' arguments (kernels/cuda/skeleton_conv.cu), which name the
+// geometry and weights alike.
+template <class A, class T>
+SB_HOST_DEVICE void tile_fwd_stage(const A& a, int64_t o, T* sw, int64_t tid, int64_t nth) {
+  const auto& g = a.g;
   const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1], per = g.cpi * g.K;
   const T* wrow = a.w + o * g.cin * g.K;
   for (int64_t q = tid; q < (n1 - n0) * per; q += nth) {
@@ -229,9 +233,9 @@ SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, cons
 // ---- data gradient: R input rows i0 .. i0 + R - 1 of one entity x F frames --------------------------------
 
 // Stages input column i's weights over its readers: sw[(rl * cpo + r) * K + m] = w[e_rl * cpo + r, i, m].
-template <class T>
-SB_HOST_DEVICE void tile_bwd_stage(const TileConv<T>& a, int64_t i, T* sw, int64_t tid, int64_t nth) {
-  const TileGeo& g = a.g;
+template <class A, class T>
+SB_HOST_DEVICE void tile_bwd_stage(const A& a, int64_t i, T* sw, int64_t tid, int64_t nth) {
+  const auto& g = a.g;
   const int64_t j = i / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1], per = g.cpo * g.K;
   for (int64_t q = tid; q < (r1 - r0) * per; q += nth) {
     const int64_t rl = q / per, rem = q % per, r = rem / g.K, m = rem % g.K;

@@ -146,30 +146,10 @@ struct WeightArgs {
   int64_t unit_blocks;  // blocks of the pair/bias units; the blocks after them write the zeros outside the mask
 };
 
-// Element k of a gradient read through the fused epilogue's derivative: g[k] (.) phi'(act[k]) when act is
-// non-null (one rounding, as mul(g, leaky_mask(act))), else g[k].
-template <class T>
-SC_HD T masked_at(const T* g, const T* act, int64_t k, T slope) {
-  return act ? g[k] * (act[k] > T(0) ? T(1) : slope) : g[k];
-}
-
 // ---- forward --------------------------------------------------------------------------------------------
 
-// Stages the masked weights of output row o: sw[(n - n0) * cpi * K + c * K + m] = w[o, j_n * cpi + c, m]
-// for the neighbours n of entity(o), i.e. the forward's read order.
-template <class T>
-SC_HD void fwd_stage(const ConvArgs<T>& a, int64_t o, T* sw, int64_t tid, int64_t nth) {
-  const Geo& g = a.g;
-  const int64_t e = o / g.cpo, n0 = g.nbr_ptr[e], n1 = g.nbr_ptr[e + 1], per = g.cpi * g.K;
-  const T* wrow = a.w + o * g.cin * g.K;
-  for (int64_t q = tid; q < (n1 - n0) * per; q += nth) {
-    const int64_t nl = q / per, r = q % per;
-    sw[q] = wrow[static_cast<int64_t>(g.nbr_idx[n0 + nl]) * per + r];
-  }
-}
-
 // Output (o, frame f): acc = bias; acc += w * x over neighbours ascending, channels ascending, taps
-// ascending; then the epilogue. sw: the staged row (fwd_stage) or null to read w directly.
+// ascending; then the epilogue. sw: the staged row (tiles::tile_fwd_stage) or null to read w directly.
 template <class T, int KS>
 SC_HD void fwd_point(const ConvArgs<T>& a, int64_t o, int64_t f, const T* sw) {
   const Geo& g = a.g;
@@ -253,18 +233,6 @@ SC_HD void fwd_points(const ConvArgs<T>& a, int64_t o0, int64_t f, const T* sw) 
 
 // ---- data gradient ----------------------------------------------------------------------------------
 
-// Stages the weights of input column i over its readers: sw[(rl * cpo + r) * K + m] = w[e_rl * cpo + r, i, m].
-template <class T>
-SC_HD void bwd_stage(const ConvArgs<T>& a, int64_t i, T* sw, int64_t tid, int64_t nth) {
-  const Geo& g = a.g;
-  const int64_t j = i / g.cpi, r0 = g.rev_ptr[j], r1 = g.rev_ptr[j + 1], per = g.cpo * g.K;
-  for (int64_t q = tid; q < (r1 - r0) * per; q += nth) {
-    const int64_t rl = q / per, rem = q % per, r = rem / g.K, m = rem % g.K;
-    const int64_t o = static_cast<int64_t>(g.rev_idx[r0 + rl]) * g.cpo + r;
-    sw[q] = a.w[(o * g.cin + i) * g.K + m];
-  }
-}
-
 // z(q) = sum over readers e (ascending), their channels o (ascending), m ascending of
 // w[o, i, K-1-m] * gy[o, q - pad + m] for 0 <= q - pad + m < L, q a padded position of the segment
 // (rows gyk = gy of the segment).
@@ -287,13 +255,13 @@ SC_HD T bwd_z(const ConvArgs<T>& a, int64_t i, const T* gyk, int64_t L, int64_t 
       if constexpr (KS > 0) {
         if (inside) {
           SC_UNROLL
-          for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * masked_at(gr, ar, t0 + m, a.act_slope);
+          for (int m = 0; m < KS; ++m) acc = acc + wr[KS - 1 - m] * tiles::tile_masked(gr, ar, t0 + m, a.act_slope);
           done = true;
         }
       }
       if (!done)
         for (int64_t m = 0; m < K; ++m)
-          if (t0 + m >= 0 && t0 + m < L) acc = acc + wr[K - 1 - m] * masked_at(gr, ar, t0 + m, a.act_slope);
+          if (t0 + m >= 0 && t0 + m < L) acc = acc + wr[K - 1 - m] * tiles::tile_masked(gr, ar, t0 + m, a.act_slope);
     }
   }
   return acc;
@@ -330,7 +298,7 @@ SC_HD void bwd_z_rows(const ConvArgs<T>& a, int64_t i0, const T* gyk, int64_t L,
       const T* ar = a.act ? a.act + (gr - a.src) : nullptr;
       T gv[KS];
       SC_UNROLL
-      for (int m = 0; m < KS; ++m) gv[m] = valid[m] ? masked_at(gr, ar, t0 + m, a.act_slope) : T(0);
+      for (int m = 0; m < KS; ++m) gv[m] = valid[m] ? tiles::tile_masked(gr, ar, t0 + m, a.act_slope) : T(0);
       SC_UNROLL
       for (int rr = 0; rr < R; ++rr) {
         const T* wr = sw ? sw + rr * a.stage + ((rl - r0) * g.cpo + r) * KS
@@ -390,7 +358,7 @@ SC_HD void weight_partial(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t 
     const T* ar = a.act ? a.act + g.cout * st + o * L : nullptr;
     const T* xr = a.x + g.cin * st + i * L;
     for (int64_t t = tid; t < L; t += nth) {
-      const T gv = masked_at(gr, ar, t, a.act_slope);
+      const T gv = tiles::tile_masked(gr, ar, t, a.act_slope);
       SC_UNROLL
       for (int mm = 0; mm < G; ++mm)
         if (mm < nm) acc[mm] = acc[mm] + gv * xr[reflect_index(t + m0 + mm - g.pad, L)];
@@ -406,7 +374,7 @@ SC_HD T bias_partial(const WeightArgs<T>& a, int64_t o, int64_t tid, int64_t nth
     const int64_t L = a.s.len[k];
     const T* gr = a.gy + a.g.cout * a.s.start[k] + o * L;
     const T* ar = a.act ? a.act + a.g.cout * a.s.start[k] + o * L : nullptr;
-    for (int64_t t = tid; t < L; t += nth) acc = acc + masked_at(gr, ar, t, a.act_slope);
+    for (int64_t t = tid; t < L; t += nth) acc = acc + tiles::tile_masked(gr, ar, t, a.act_slope);
   }
   return acc;
 }
@@ -425,6 +393,18 @@ SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
   if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
 }
 
+// The blocks after a.unit_blocks write +0 outside the mask (unless accumulating), so one launch makes the
+// whole gradient: true on those blocks, which then have nothing else to do.
+template <class T>
+__device__ bool weight_zero_blocks(const WeightArgs<T>& a) {
+  if (static_cast<int64_t>(blockIdx.x) < a.unit_blocks) return false;
+  const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
+  for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
+       idx += nb * blockDim.x)
+    weight_zero_point(a, idx);
+  return true;
+}
+
 // ---- __global__ wrappers -----------------------------------------------------------------------------
 
 // blockIdx.y walks groups of R rows (R divides cpo, so a group never spans two entities).
@@ -435,7 +415,7 @@ __global__ void fwd_kernel(ConvArgs<T> a) {
   for (int64_t o0 = static_cast<int64_t>(blockIdx.y) * R; o0 < a.rows; o0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
       __syncthreads();  // the previous group's readers are done
-      for (int r = 0; r < R; ++r) fwd_stage(a, o0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
+      for (int r = 0; r < R; ++r) tiles::tile_fwd_stage(a, o0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
     for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
@@ -456,7 +436,7 @@ __global__ void bwd_kernel(ConvArgs<T> a) {
   for (int64_t i0 = static_cast<int64_t>(blockIdx.y) * R; i0 < a.rows; i0 += static_cast<int64_t>(gridDim.y) * R) {
     if (a.stage) {
       __syncthreads();
-      for (int r = 0; r < R; ++r) bwd_stage(a, i0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
+      for (int r = 0; r < R; ++r) tiles::tile_bwd_stage(a, i0 + r, sw + r * a.stage, threadIdx.x, blockDim.x);
       __syncthreads();
     }
     for (int64_t f = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x; f < a.s.total;
@@ -475,14 +455,7 @@ __global__ void bwd_kernel(ConvArgs<T> a) {
 // the same bits on every call. G taps per pass (G = ksize for 1, 3, 5; kTapGroup otherwise).
 template <class T, int G>
 __global__ void __launch_bounds__(kWThreads) weight_kernel(WeightArgs<T> a) {
-  if (static_cast<int64_t>(blockIdx.x) >= a.unit_blocks) {
-    // The blocks after the units: +0 outside the mask (unless accumulating), one launch for the whole gradient.
-    const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
-    for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
-         idx += nb * blockDim.x)
-      weight_zero_point(a, idx);
-    return;
-  }
+  if (weight_zero_blocks(a)) return;
   const int lane = threadIdx.x % kWarp;
   const int64_t warps_per_block = kWThreads / kWarp;
   const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
@@ -590,13 +563,7 @@ __global__ void __launch_bounds__(kConvThreads)
 // 0-8 % slower on the whole iteration, H200, 2026-12-24.)
 template <class T, int KS, int RO, int RI>
 __global__ void __launch_bounds__(kWThreads) weight_tile_kernel(WeightArgs<T> a, tiles::TileWeight<T> t) {
-  if (static_cast<int64_t>(blockIdx.x) >= a.unit_blocks) {
-    const int64_t n = a.g.cout * a.g.cin * a.g.K, nb = gridDim.x - a.unit_blocks;
-    for (int64_t idx = (blockIdx.x - a.unit_blocks) * static_cast<int64_t>(blockDim.x) + threadIdx.x; idx < n;
-         idx += nb * blockDim.x)
-      weight_zero_point(a, idx);
-    return;
-  }
+  if (weight_zero_blocks(a)) return;
   const int lane = threadIdx.x % kWarp;
   const int64_t warps_per_block = kWThreads / kWarp;
   const int64_t first = static_cast<int64_t>(blockIdx.x) * warps_per_block + threadIdx.x / kWarp;
