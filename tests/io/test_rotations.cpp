@@ -1,6 +1,9 @@
 // Rotation conventions (SPEC §2, §9): axis matrices as written, Euler <-> matrix for all six orders
 // (random and gimbal-locked angles), both 6D layouts, slerp.
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <cstdint>
+#include <cstring>
 #include <random>
 
 #include "io/rotations.h"
@@ -122,4 +125,72 @@ TEST_CASE("io rotations: the ZYX fast path is matrix_to_euler's ZYX, gimbal lock
       for (int k = 0; k < 3; ++k) CHECK(std::abs(out[k] - rel[k]) < 1e-9);
   }
   CHECK(worst < 1e-5);  // acos of a cosine near 1: the angle measure itself resolves only ~1e-6 deg
+}
+
+TEST_CASE("io rotations: atan2_fast is std::atan2 within 2 ulp, signed zeros and quadrants included", "[io]") {
+  // The Euler decomposition's atan2 (io/rotations.h): measured at most 2 ulp from glibc's over 6e7 random
+  // pairs; here 2e6 of them at scales from 2^-40 to 2^40, the boundaries of its three ranges, and the
+  // special values, which must match exactly (signed zeros, +-pi, infinities, NaN).
+  const auto ulps = [](double a, double b) {
+    int64_t i, j;
+    std::memcpy(&i, &a, 8);
+    std::memcpy(&j, &b, 8);
+    i = i < 0 ? INT64_MIN - i : i;
+    j = j < 0 ? INT64_MIN - j : j;
+    return i > j ? i - j : j - i;
+  };
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int64_t worst = 0;
+  for (int i = 0; i < 2000000; ++i) {
+    const double y = u(rng) * std::ldexp(1.0, static_cast<int>(rng() % 81) - 40), x = u(rng);
+    worst = std::max(worst, ulps(detail::atan2_fast(y, x), std::atan2(y, x)));
+  }
+  for (double r : {0.66, 2.41421356237309504880, 1.0})
+    for (double x : {1.0, -1.0, 3e-200, -7e150})
+      for (double d : {-1e-16, 0.0, 1e-16}) {
+        const double y = r * x * (1 + d);
+        worst = std::max({worst, ulps(detail::atan2_fast(y, x), std::atan2(y, x)),
+                          ulps(detail::atan2_fast(-y, x), std::atan2(-y, x))});
+      }
+  CHECK(worst <= 2);
+  const double inf = INFINITY, nan = NAN;
+  for (double y : {0.0, -0.0, 1.0, -1.0, 1e-310, inf, -inf})
+    for (double x : {0.0, -0.0, 1.0, -1.0, 1e-310, inf, -inf}) {
+      const double a = detail::atan2_fast(y, x), b = std::atan2(y, x);
+      CHECK(a == b);
+      CHECK(std::signbit(a) == std::signbit(b));
+    }
+  CHECK(std::isnan(detail::atan2_fast(nan, 1.0)));
+  CHECK(std::isnan(detail::atan2_fast(1.0, nan)));
+}
+
+TEST_CASE("io rotations: matrix_to_euler is the formula with std::atan2 within 1e-13 degrees", "[io]") {
+  // The one decomposition (detail::euler_from) with atan2_fast against the same SPEC §9 formula with
+  // std::atan2, for all six orders, random and gimbal-locked rotations: the tolerance every caller gets.
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> ang(-180, 180);
+  double worst = 0;
+  for (const char* name : kOrders) {
+    const EulerOrder o = EulerOrder::parse(name);
+    const int a = o.axes[0], b = o.axes[1], c = o.axes[2];
+    for (int i = 0; i < 20000; ++i) {
+      Eigen::Vector3d e(ang(rng), ang(rng) / 2, ang(rng));
+      if (i % 16 == 0) e[1] = i % 32 == 0 ? 90 : -90;
+      const Eigen::Matrix3d R = euler_to_matrix(e, o);
+      const double sg = ((b - a + 3) % 3 == 1) ? 1.0 : -1.0;
+      const double cb = std::sqrt(R(a, a) * R(a, a) + R(a, b) * R(a, b));
+      Eigen::Vector3d ref(0, std::atan2(sg * R(a, c), cb), 0);
+      if (cb > 1e-6) {
+        ref[0] = std::atan2(-sg * R(b, c), R(c, c));
+        ref[2] = std::atan2(-sg * R(a, b), R(a, a));
+      } else {
+        ref[0] = std::atan2(sg * R(c, b), R(b, b));
+      }
+      ref /= detail::kDegree;
+      worst = std::max(worst, (matrix_to_euler(R, o) - ref).cwiseAbs().maxCoeff());
+    }
+  }
+  CHECK(worst <= 1e-13);
+  CHECK(worst > 0);  // the approximation is not glibc's: some angle differs in its last bits
 }
