@@ -33,7 +33,7 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& R, const EulerOrder& orde
 // makes three calls per joint and frame, which were a third of a glTF clip's load time. Checked against
 // std::atan2 on random, scaled and special inputs by tests/io/test_rotations.cpp.
 namespace detail {
-inline double atan2_fast(double y, double x) {
+__attribute__((always_inline)) inline double atan2_fast(double y, double x) {
   const double ax = std::fabs(x), ay = std::fabs(y);
   constexpr double kMax = 1.7976931348623157e308;
   if (!(ax <= kMax && ay <= kMax) || !(ax > 0 || ay > 0)) return std::atan2(y, x);
@@ -79,7 +79,7 @@ inline double atan2_fast(double y, double x) {
 // R, ZYX) up to the product's rounding (tests/io/test_rotations.cpp). Its angles are atan2_fast's.
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 template <class E>
-inline void euler_from(const E& e, int a, int b, int c, double* out) {
+__attribute__((always_inline)) inline void euler_from(const E& e, int a, int b, int c, double* out) {
   // Cyclic orders (xyz, yzx, zxy) have sign +1, the others -1.
   const double sg = ((b - a + 3) % 3 == 1) ? 1.0 : -1.0;
   const double raa = e(a, a), rab = e(a, b);
@@ -93,16 +93,20 @@ inline void euler_from(const E& e, int a, int b, int c, double* out) {
     tc = 0.0;
     ta = atan2_fast(sg * e(c, b), e(b, b));
   }
-  out[0] = ta / kDegree;
-  out[1] = tb / kDegree;
-  out[2] = tc / kDegree;
+  // A product, not a division (three fewer divisions per call; one rounding either way).
+  constexpr double kToDegrees = 180.0 / 3.14159265358979323846;
+  out[0] = ta * kToDegrees;
+  out[1] = tb * kToDegrees;
+  out[2] = tc * kToDegrees;
 }
 }  // namespace detail
 inline void zyx_euler_of(const Eigen::Matrix3d& R, double* out) {
-  detail::euler_from([&](int r, int c) { return R(r, c); }, 2, 1, 0, out);
+  detail::euler_from(
+      [&](int r, int c) __attribute__((always_inline)) { return R(r, c); }, 2, 1, 0, out);
 }
 inline void zyx_euler_of_relative(const Eigen::Matrix3d& P, const Eigen::Matrix3d& R, double* out) {
-  detail::euler_from([&](int r, int c) { return P.col(r).dot(R.col(c)); }, 2, 1, 0, out);
+  detail::euler_from(
+      [&](int r, int c) __attribute__((always_inline)) { return P.col(r).dot(R.col(c)); }, 2, 1, 0, out);
 }
 
 enum class Rot6d { rows, columns };

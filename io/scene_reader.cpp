@@ -231,7 +231,9 @@ bool finite_keys(const aiNodeAnim* ch) {
 
 // Whether a channel's keys change over the take (tolerances far below anything visible).
 bool channel_varies(const aiNodeAnim* ch) {
+  // A key equal to the first is no change (a still joint's keys all are), without the lengths' square roots.
   for (unsigned k = 1; k < ch->mNumPositionKeys; ++k) {
+    if (ch->mPositionKeys[k].mValue == ch->mPositionKeys[0].mValue) continue;
     const aiVector3D d = ch->mPositionKeys[k].mValue - ch->mPositionKeys[0].mValue;
     if (d.Length() > 1e-5 * (1 + ch->mPositionKeys[0].mValue.Length())) return true;
   }
@@ -241,6 +243,7 @@ bool channel_varies(const aiNodeAnim* ch) {
         quat(ch->mRotationKeys[k].mValue).angularDistance(quat(ch->mRotationKeys[0].mValue)) > 1e-5)
       return true;
   for (unsigned k = 1; k < ch->mNumScalingKeys; ++k) {
+    if (ch->mScalingKeys[k].mValue == ch->mScalingKeys[0].mValue) continue;
     const aiVector3D d = ch->mScalingKeys[k].mValue - ch->mScalingKeys[0].mValue;
     if (d.Length() > 1e-5 * (1 + ch->mScalingKeys[0].mValue.Length())) return true;
   }
@@ -792,7 +795,10 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   b.skeleton.assign_columns();
   b.frames = b.header_frames = F;
   b.frame_time = dt;
-  b.values.assign(static_cast<size_t>(F) * b.skeleton.num_channels, 0.0);
+  // Each frame is made in a buffer and appended (every channel is written): the values are written once,
+  // not zero-filled first.
+  b.values.reserve(static_cast<size_t>(F) * b.skeleton.num_channels);
+  std::vector<double> frame(static_cast<size_t>(b.skeleton.num_channels));
   std::vector<Eigen::Matrix3d> R(J);  // world rotation relative to the rest pose
   std::vector<Eigen::Matrix3d> rest_t(J);
   std::vector<double> offset_len(J);
@@ -801,7 +807,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   int worst_joint = -1;
   for (int t = 0; t < F; ++t) {
     world(t0 + t * dt * tps, P, O, false);
-    double* f = b.frame(t);
+    double* f = frame.data();
     for (int k = 0; k < J; ++k) {
       R[k].noalias() = O[k] * rest_t[k];
       const BvhJoint& j = b.skeleton.joints[k];
@@ -815,12 +821,17 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
         // Only the entries of R[p]^T R[k] that the ZYX angles read.
         zyx_euler_of_relative(R[j.parent], R[k], f + c);
         // The motion places joints by their rest offsets: say so when the file's translations stretch bones.
+        // (norm() is the square root of squaredNorm(): below 1e-8 * (1 - 1e-4) it is below 1e-4, no root needed.)
         const double len = offset_len[k];
-        const double err = (P[k] - P[j.parent] - R[j.parent] * j.offset).norm();
-        if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
-          worst = err / std::max(len, 1e-9), worst_joint = k;
+        const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
+        if (err2 >= 0.9999e-8) {
+          const double err = std::sqrt(err2);
+          if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+            worst = err / std::max(len, 1e-9), worst_joint = k;
+        }
       }
     }
+    b.values.insert(b.values.end(), frame.begin(), frame.end());
   }
   if (worst_joint >= 0)
     b.warnings.push_back(fmt::format(
