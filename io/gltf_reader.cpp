@@ -29,6 +29,32 @@
 
 namespace sb::io {
 
+double GltfScene::Accessor::at(size_t i, size_t k) const {
+  if (!p) return 0;
+  const char* q = p + i * stride;
+  switch (type) {
+    case 5126: {
+      float f;
+      std::memcpy(&f, q + 4 * k, 4);
+      return f;
+    }
+    case 5120:
+      return std::max(static_cast<signed char>(q[k]) / 127.0, -1.0);
+    case 5121:
+      return static_cast<unsigned char>(q[k]) / 255.0;
+    case 5122: {
+      int16_t s;
+      std::memcpy(&s, q + 2 * k, 2);
+      return std::max(s / 32767.0, -1.0);
+    }
+    default: {
+      uint16_t s;
+      std::memcpy(&s, q + 2 * k, 2);
+      return s / 65535.0;
+    }
+  }
+}
+
 GltfScene::GltfScene() = default;
 GltfScene::~GltfScene() = default;
 GltfScene::GltfScene(GltfScene&&) noexcept = default;
@@ -110,45 +136,7 @@ class Reader {
   std::string_view buffer(size_t b);
   // An accessor's elements, checked to lie inside its buffer view and buffer; `rotation` allows the
   // normalized integer types glTF allows for rotation outputs.
-  struct Elements {
-    const char* p = nullptr;  // null: an accessor without a buffer view (zeros)
-    size_t stride = 0, n = 0;
-    int64_t type = 5126;
-    // As float (Assimp's keys): float data as stored, normalized integers rounded to float.
-    float f(size_t i, size_t k) const {
-      if (type == 5126 && p) {
-        float x;
-        std::memcpy(&x, p + i * stride + 4 * k, 4);
-        return x;
-      }
-      return static_cast<float>(at(i, k));
-    }
-    double at(size_t i, size_t k) const {
-      if (!p) return 0;
-      const char* q = p + i * stride;
-      switch (type) {
-        case 5126: {
-          float f;
-          std::memcpy(&f, q + 4 * k, 4);
-          return f;
-        }
-        case 5120:
-          return std::max(static_cast<signed char>(q[k]) / 127.0, -1.0);
-        case 5121:
-          return static_cast<unsigned char>(q[k]) / 255.0;
-        case 5122: {
-          int16_t s;
-          std::memcpy(&s, q + 2 * k, 2);
-          return std::max(s / 32767.0, -1.0);
-        }
-        default: {
-          uint16_t s;
-          std::memcpy(&s, q + 2 * k, 2);
-          return s / 65535.0;
-        }
-      }
-    }
-  };
+  using Elements = GltfScene::Accessor;
   Elements accessor(size_t a, const char* type, bool rotation, const std::string& who);
   std::pair<const char*, uint64_t> view_bytes(const Value& bv, uint64_t offset, uint64_t elem, uint64_t n, bool strided,
                                               const std::string& who);
@@ -584,7 +572,6 @@ void Reader::animations(GltfScene& out) {
             fail(fmt::format("{}: key times do not increase (key {} at {} s after {} s)", sw, i, ti, before));
         }
         const auto ms = [&](size_t i) { return static_cast<double>(times.f(i, 0) * 1000.f); };
-        const auto v = [&](size_t i, int x) { return vals.f(cubic ? 3 * i + 1 : i, static_cast<size_t>(x)); };
         if (cubic) {
           const size_t m = static_cast<size_t>(comps);
           info.tangents[k].resize(nt * 2 * m);
@@ -594,18 +581,10 @@ void Reader::animations(GltfScene& out) {
               info.tangents[k][(2 * i + 1) * m + x] = vals.at(3 * i + 2, x);
             }
         }
-        const unsigned n = static_cast<unsigned>(nt);
-        if (k == 1) {
-          ch->mNumRotationKeys = n;
-          ch->mRotationKeys = new aiQuatKey[n];
-          for (size_t i = 0; i < nt; ++i)
-            ch->mRotationKeys[i] = aiQuatKey(ms(i), aiQuaternion(v(i, 3), v(i, 0), v(i, 1), v(i, 2)));
-        } else {
-          aiVectorKey* keys = new aiVectorKey[n];
-          for (size_t i = 0; i < nt; ++i) keys[i] = aiVectorKey(ms(i), aiVector3D(v(i, 0), v(i, 1), v(i, 2)));
-          (k == 0 ? ch->mNumPositionKeys : ch->mNumScalingKeys) = n;
-          (k == 0 ? ch->mPositionKeys : ch->mScalingKeys) = keys;
-        }
+        // The keys stay in the accessors (the scene reader reads them there, GltfScene::Channel).
+        info.times[k] = times;
+        info.times[k].n = nt;
+        info.values[k] = vals;
         duration = std::max(duration, ms(nt - 1));
       }
     }
@@ -630,6 +609,7 @@ GltfScene Reader::read() {
     std::copy(meshes_.begin(), meshes_.end(), sc->mMeshes);
   }
   animations(out);
+  out.owned = std::move(owned_);  // (a deque's move keeps its strings, and the views into them, in place)
   return out;
 }
 

@@ -20,7 +20,10 @@
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <map>
+#include <tuple>
 #include <type_traits>
 
 #include "base/check.h"
@@ -80,37 +83,121 @@ struct Node {
   Eigen::Matrix4d local;
 };
 
+// One channel component's keys (0 position, 1 rotation, 2 scale): Assimp's key array, or those of the glTF
+// reader, which leaves them in the file's accessors (GltfScene::Channel) and reads them with the same float
+// values and times its keys would hold.
+struct Keys {
+  const aiVectorKey* vk = nullptr;  // position or scale keys
+  const aiQuatKey* qk = nullptr;    // rotation keys
+  const GltfScene::Accessor* in = nullptr;
+  const GltfScene::Accessor* out = nullptr;
+  bool cubic = false;  // glTF cubic spline: out holds in-tangent, value, out-tangent per key
+  size_t n = 0;
+
+  double time(size_t k) const {
+    if (in) return static_cast<double>(in->f(k, 0) * 1000.f);
+    return vk ? vk[k].mTime : qk[k].mTime;
+  }
+  aiVector3D vec(size_t k) const {
+    if (!out) return vk[k].mValue;
+    const size_t i = cubic ? 3 * k + 1 : k;
+    return aiVector3D(out->f(i, 0), out->f(i, 1), out->f(i, 2));
+  }
+  aiQuaternion quat(size_t k) const {
+    if (!out) return qk[k].mValue;
+    const size_t i = cubic ? 3 * k + 1 : k;
+    return aiQuaternion(out->f(i, 3), out->f(i, 0), out->f(i, 1), out->f(i, 2));
+  }
+};
+
+Keys keys_of(const aiNodeAnim* ch, const GltfScene::Channel* gc, int component) {
+  Keys k;
+  if (gc && gc->times[component].n) {
+    k.in = &gc->times[component];
+    k.out = &gc->values[component];
+    k.cubic = gc->interpolation[component] == 'C';
+    k.n = k.in->n;
+  } else if (component == 1) {
+    k.qk = ch->mRotationKeys;
+    k.n = ch->mNumRotationKeys;
+  } else {
+    k.vk = component == 0 ? ch->mPositionKeys : ch->mScalingKeys;
+    k.n = component == 0 ? ch->mNumPositionKeys : ch->mNumScalingKeys;
+  }
+  return k;
+}
+
 // One channel component's keys (position, rotation or scale) as doubles, sampled at ticks: the last key
 // with time <= t (key 0 before the first), and between keys by the glTF interpolation (Assimp's scenes:
 // linear, shortest-arc slerp for rotations). Frames are sampled at increasing ticks, so a cursor moves
 // forward a key or so a frame instead of a binary search; keys out of order (no reader writes them) keep
 // the search, which gives the same key on sorted keys.
 struct Track {
-  const aiVectorKey* vk = nullptr;  // position or scale keys
-  const aiQuatKey* qk = nullptr;    // rotation keys
+  // Key k's time is the double at tp + k * ts and its value the floats at vp + k * vs + off[x] (x, y, z, w):
+  // Assimp's key arrays and the glTF reader's float accessors are read in place, one way, without a branch
+  // per key; glTF key times are converted to doubles once per input accessor, normalized-integer rotations
+  // to floats once (`store`).
+  const char* tp = nullptr;
+  const char* vp = nullptr;
+  size_t ts = 0, vs = 0, off[4] = {0, 4, 8, 12};
+  std::vector<float> store;
   size_t n = 0;
   const std::vector<double>* tangents = nullptr;  // cubic splines: per key, in then out (3 or 4 values each)
   char interpolation = 'L';
   bool unit = false;  // scale keys all exactly 1
   bool sorted = true;
+  bool is_rotation = false;
   size_t at = 0;
 
   bool empty() const { return n == 0; }
-  double time(size_t k) const { return vk ? vk[k].mTime : qk[k].mTime; }
-  template <class Key>
-  void set(const Key* keys, unsigned count, const GltfScene::Channel* gc, int component) {
-    n = count;
-    if constexpr (std::is_same_v<Key, aiQuatKey>)
-      qk = keys;
-    else
-      vk = keys;
-    unit = n > 0;
-    for (size_t k = 0; k < n; ++k) {
-      if (k > 0 && !(keys[k - 1].mTime <= keys[k].mTime)) sorted = false;
-      if constexpr (!std::is_same_v<Key, aiQuatKey>) {
-        const aiVector3D& x = keys[k].mValue;
-        unit = unit && x.x == 1 && x.y == 1 && x.z == 1;
+  double time(size_t k) const {
+    double t;
+    std::memcpy(&t, tp + k * ts, 8);
+    return t;
+  }
+  float value(size_t k, int x) const {
+    float v;
+    std::memcpy(&v, vp + k * vs + off[x], 4);
+    return v;
+  }
+  // `time_cache`: ks's times as doubles (glTF keys), else null.
+  void set(const Keys& ks, const GltfScene::Channel* gc, int component, const double* time_cache) {
+    n = ks.n;
+    is_rotation = component == 1;
+    if (!n) return;
+    if (ks.in) {
+      tp = reinterpret_cast<const char*>(time_cache);
+      ts = 8;
+      const GltfScene::Accessor& o = *ks.out;
+      if (o.type == 5126 && o.p) {
+        vp = o.p + (ks.cubic ? o.stride : 0);
+        vs = o.stride * (ks.cubic ? 3 : 1);
+      } else {
+        const size_t m = is_rotation ? 4 : 3;
+        store.resize(n * m);
+        for (size_t k = 0; k < n; ++k)
+          for (size_t x = 0; x < m; ++x) store[k * m + x] = o.f(ks.cubic ? 3 * k + 1 : k, x);
+        vp = reinterpret_cast<const char*>(store.data());
+        vs = 4 * m;
       }
+    } else if (ks.qk) {
+      tp = reinterpret_cast<const char*>(&ks.qk[0].mTime);
+      ts = sizeof(aiQuatKey);
+      vp = reinterpret_cast<const char*>(&ks.qk[0].mValue);
+      vs = sizeof(aiQuatKey);
+      // aiQuaternion holds w, x, y, z
+      off[0] = offsetof(aiQuaternion, x), off[1] = offsetof(aiQuaternion, y), off[2] = offsetof(aiQuaternion, z);
+      off[3] = offsetof(aiQuaternion, w);
+    } else {
+      tp = reinterpret_cast<const char*>(&ks.vk[0].mTime);
+      ts = sizeof(aiVectorKey);
+      vp = reinterpret_cast<const char*>(&ks.vk[0].mValue);
+      vs = sizeof(aiVectorKey);
+    }
+    unit = true;
+    for (size_t k = 0; k < n; ++k) {
+      if (k > 0 && !(time(k - 1) <= time(k))) sorted = false;
+      if (component != 1) unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
     }
     if (gc) interpolation = gc->interpolation[component];
     if (interpolation == 'C' && gc && gc->tangents[component].size() == n * (component == 1 ? 8 : 6))
@@ -142,13 +229,12 @@ struct Track {
     return w < 1e-9 ? 0 : w > 1 - 1e-9 ? 1 : w;
   }
   Eigen::Vector4d raw(size_t k) const {
-    if (qk) return {qk[k].mValue.x, qk[k].mValue.y, qk[k].mValue.z, qk[k].mValue.w};
-    return {vk[k].mValue.x, vk[k].mValue.y, vk[k].mValue.z, 0};
+    return {value(k, 0), value(k, 1), value(k, 2), is_rotation ? value(k, 3) : 0.0};
   }
   // glTF 2.0 Appendix C: p(s) = (2s^3 - 3s^2 + 1) v_i + (s^3 - 2s^2 + s) d b_i + (-2s^3 + 3s^2) v_i+1
   // + (s^3 - s^2) d a_i+1, with d the key interval in seconds, b the out and a the in tangents.
   Eigen::Vector4d hermite(size_t i, double w) const {
-    const size_t m = qk ? 4 : 3;
+    const size_t m = is_rotation ? 4 : 3;
     const double d = (time(i + 1) - time(i)) / 1000.0;  // ticks are milliseconds (glTF)
     const double s2 = w * w, s3 = s2 * w;
     Eigen::Vector4d b = Eigen::Vector4d::Zero(), a = Eigen::Vector4d::Zero();
@@ -162,7 +248,7 @@ struct Track {
   Eigen::Vector3d vec(double t) {
     const size_t i = before(t);
     const double w = weight(i, t);
-    const auto v = [&](size_t k) { return Eigen::Vector3d(vk[k].mValue.x, vk[k].mValue.y, vk[k].mValue.z); };
+    const auto v = [&](size_t k) { return Eigen::Vector3d(value(k, 0), value(k, 1), value(k, 2)); };
     if (w == 0 || w == 1 || interpolation == 'S') return v(w == 1 ? i + 1 : i);
     if (interpolation == 'C') return hermite(i, w).head<3>();
     return v(i) * (1 - w) + v(i + 1) * w;
@@ -171,8 +257,7 @@ struct Track {
     const size_t i = before(t);
     const double w = weight(i, t);
     const auto q = [&](size_t k) {
-      const aiQuaternion& r = qk[k].mValue;
-      return Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized();
+      return Eigen::Quaterniond(value(k, 3), value(k, 0), value(k, 1), value(k, 2)).normalized();
     };
     if (w == 0 || w == 1 || interpolation == 'S') return q(w == 1 ? i + 1 : i);
     if (interpolation == 'C') {
@@ -207,45 +292,45 @@ Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, c
   return m;
 }
 
-bool finite_keys(const aiNodeAnim* ch) {
-  for (unsigned k = 0; k < ch->mNumPositionKeys; ++k) {
-    const auto& v = ch->mPositionKeys[k];
-    if (!std::isfinite(v.mTime) || !std::isfinite(v.mValue.x) || !std::isfinite(v.mValue.y) ||
-        !std::isfinite(v.mValue.z))
-      return false;
-  }
-  for (unsigned k = 0; k < ch->mNumRotationKeys; ++k) {
-    const auto& v = ch->mRotationKeys[k];
-    const double n2 = double(v.mValue.w) * v.mValue.w + double(v.mValue.x) * v.mValue.x +
-                      double(v.mValue.y) * v.mValue.y + double(v.mValue.z) * v.mValue.z;
-    if (!std::isfinite(v.mTime) || !std::isfinite(n2) || n2 < 1e-12) return false;
-  }
-  for (unsigned k = 0; k < ch->mNumScalingKeys; ++k) {
-    const auto& v = ch->mScalingKeys[k];
-    if (!std::isfinite(v.mTime) || !std::isfinite(v.mValue.x) || !std::isfinite(v.mValue.y) ||
-        !std::isfinite(v.mValue.z))
-      return false;
+bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
+  for (int c = 0; c < 3; ++c) {
+    const Keys ks = keys_of(ch, gc, c);
+    for (size_t k = 0; k < ks.n; ++k) {
+      if (!std::isfinite(ks.time(k))) return false;
+      if (c == 1) {
+        const aiQuaternion v = ks.quat(k);
+        const double n2 = double(v.w) * v.w + double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z;
+        if (!std::isfinite(n2) || n2 < 1e-12) return false;
+      } else {
+        const aiVector3D v = ks.vec(k);
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return false;
+      }
+    }
   }
   return true;
 }
 
-// Whether a channel's keys change over the take (tolerances far below anything visible).
-bool channel_varies(const aiNodeAnim* ch) {
-  // A key equal to the first is no change (a still joint's keys all are), without the lengths' square roots.
-  for (unsigned k = 1; k < ch->mNumPositionKeys; ++k) {
-    if (ch->mPositionKeys[k].mValue == ch->mPositionKeys[0].mValue) continue;
-    const aiVector3D d = ch->mPositionKeys[k].mValue - ch->mPositionKeys[0].mValue;
-    if (d.Length() > 1e-5 * (1 + ch->mPositionKeys[0].mValue.Length())) return true;
-  }
-  // A key equal to the first is no change (the common case of a still joint), without the angle's atan2.
-  for (unsigned k = 1; k < ch->mNumRotationKeys; ++k)
-    if (!(ch->mRotationKeys[k].mValue == ch->mRotationKeys[0].mValue) &&
-        quat(ch->mRotationKeys[k].mValue).angularDistance(quat(ch->mRotationKeys[0].mValue)) > 1e-5)
-      return true;
-  for (unsigned k = 1; k < ch->mNumScalingKeys; ++k) {
-    if (ch->mScalingKeys[k].mValue == ch->mScalingKeys[0].mValue) continue;
-    const aiVector3D d = ch->mScalingKeys[k].mValue - ch->mScalingKeys[0].mValue;
-    if (d.Length() > 1e-5 * (1 + ch->mScalingKeys[0].mValue.Length())) return true;
+// Whether a channel's keys change over the take (tolerances far below anything visible). A key equal to the
+// first is no change (a still joint's keys all are), without the lengths' square roots or the angle's atan2.
+bool channel_varies(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
+  for (int c = 0; c < 3; ++c) {
+    const Keys ks = keys_of(ch, gc, c);
+    if (ks.n < 2) continue;
+    if (c == 1) {
+      const aiQuaternion q0 = ks.quat(0);
+      for (size_t k = 1; k < ks.n; ++k) {
+        const aiQuaternion q = ks.quat(k);
+        if (!(q == q0) && quat(q).angularDistance(quat(q0)) > 1e-5) return true;
+      }
+    } else {
+      const aiVector3D v0 = ks.vec(0);
+      for (size_t k = 1; k < ks.n; ++k) {
+        const aiVector3D v = ks.vec(k);
+        if (v == v0) continue;
+        const aiVector3D d = v - v0;
+        if (d.Length() > 1e-5 * (1 + v0.Length())) return true;
+      }
+    }
   }
   return false;
 }
@@ -549,10 +634,11 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
     if (!ch) continue;
     const auto it = by_name.find(ch->mNodeName.C_Str());
     if (it == by_name.end()) continue;  // a channel of no node: Assimp keeps such, nothing moves
-    SB_CHECK(finite_keys(ch), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path, take_names[ti],
-             ch->mNodeName.C_Str());
+    const GltfScene::Channel* gc = gltf ? &gltf->channels[static_cast<size_t>(takes[ti])][c] : nullptr;
+    SB_CHECK(finite_keys(ch, gc), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path,
+             take_names[ti], ch->mNodeName.C_Str());
     channel[it->second] = ch;
-    gltf_channel[it->second] = gltf ? &gltf->channels[static_cast<size_t>(takes[ti])][c] : nullptr;
+    gltf_channel[it->second] = gc;
   }
 
   // Joint candidates: nodes the take moves (a helper's motion is its joint's) and bones of skinned meshes.
@@ -560,7 +646,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   for (int i = 0; i < N; ++i)
     if (channel[i]) {
       cand[nodes[i].owner] = 1;
-      if (channel_varies(channel[i])) varies[nodes[i].owner] = 1;
+      if (channel_varies(channel[i], gltf_channel[i])) varies[nodes[i].owner] = 1;
     }
   for (unsigned m = 0; m < sc->mNumMeshes; ++m) {
     const aiMesh* mesh = sc->mMeshes[m];
@@ -655,19 +741,18 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   for (int i = 0; i < N; ++i) {
     const aiNodeAnim* ch = channel[i];
     if (!ch || !moves[i]) continue;
-    const auto span = [&](const auto* keys, unsigned n) {
-      if (!n) return;
-      t0 = std::min(t0, keys[0].mTime);
-      t1 = std::max(t1, keys[n - 1].mTime);
-      if (n <= densest || n < 2) return;
+    for (int c = 0; c < 3; ++c) {
+      const Keys ks = keys_of(ch, gltf_channel[i], c);
+      const unsigned n = static_cast<unsigned>(ks.n);
+      if (!n) continue;
+      t0 = std::min(t0, ks.time(0));
+      t1 = std::max(t1, ks.time(n - 1));
+      if (n <= densest || n < 2) continue;
       std::vector<double> d;
-      for (unsigned k = 1; k < n; ++k) d.push_back(keys[k].mTime - keys[k - 1].mTime);
+      for (unsigned k = 1; k < n; ++k) d.push_back(ks.time(k) - ks.time(k - 1));
       std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
       if (d[d.size() / 2] > 0) densest = n, spacing = d[d.size() / 2];
-    };
-    span(ch->mPositionKeys, ch->mNumPositionKeys);
-    span(ch->mRotationKeys, ch->mNumRotationKeys);
-    span(ch->mScalingKeys, ch->mNumScalingKeys);
+    }
   }
   const double tps = anim->mTicksPerSecond > 0 && std::isfinite(anim->mTicksPerSecond) ? anim->mTicksPerSecond : 25.0;
   if (!std::isfinite(t0)) t0 = t1 = 0;  // no keys on the skeleton: its rest pose, one frame
@@ -695,14 +780,23 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   std::vector<Eigen::Vector3d> P(J), rest_p(J);
   std::vector<Eigen::Matrix3d> O(J), rest_o(J);
   std::vector<std::array<Track, 3>> track(N);  // position, rotation, scale
+  std::map<std::tuple<const char*, size_t, size_t>, std::vector<double>> time_cache;
   for (int i = 0; i < N; ++i) {
     local[i] = {nodes[i].local.block<3, 3>(0, 0), nodes[i].local.block<3, 1>(0, 3)};
     if (const aiNodeAnim* ch = channel[i]) {
       if (!moves[i]) continue;
       const GltfScene::Channel* gc = gltf_channel[i];
-      track[i][0].set(ch->mPositionKeys, ch->mNumPositionKeys, gc, 0);
-      track[i][1].set(ch->mRotationKeys, ch->mNumRotationKeys, gc, 1);
-      track[i][2].set(ch->mScalingKeys, ch->mNumScalingKeys, gc, 2);
+      for (int c = 0; c < 3; ++c) {
+        const Keys ks = keys_of(ch, gc, c);
+        const double* cache = nullptr;
+        if (ks.in) {  // samplers often share their input (Blender's: one per action)
+          std::vector<double>& v = time_cache[std::make_tuple(ks.in->p, ks.in->stride, ks.n)];
+          if (v.empty())
+            for (size_t k = 0; k < ks.n; ++k) v.push_back(ks.time(k));
+          cache = v.data();
+        }
+        track[i][static_cast<size_t>(c)].set(ks, gc, c, cache);
+      }
     }
   }
   const bool frame_identity = M.isIdentity() && metres == 1.0;
