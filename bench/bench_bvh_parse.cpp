@@ -3,9 +3,11 @@
 // Then the scene formats against the BVH of the same motion: read_scene and load_clip of the Xia FBX and GLB that
 // Blender exported (DATA_DIR/../blender-exports/xia), and of the 1,295-frame 66-joint Salsa clip written as GLB, FBX
 // by Assimp's own exporter into a temporary directory (no such file is shared). A GLB is read by skelblend's glTF
-// reader (io/gltf_reader.h); the column "via Assimp" times the same file through Assimp's importer.
-// Usage: bench_bvh_parse [DATA_DIR] [REPS]; prints markdown tables (numbers recorded in
-// docs/motion-representation.md).
+// reader (io/gltf_reader.h); the column "via Assimp" times the same file through Assimp's importer. EXPORTS_DIR,
+// when given, holds Salsa-Dancing-6.fbx and .glb made from the BVH by Blender (docs/performance.md, "Scene file
+// loading", says how): the Salsa-sized FBX, which Assimp cannot write.
+// Usage: bench_bvh_parse [DATA_DIR] [REPS] [EXPORTS_DIR]; prints markdown tables (numbers recorded in
+// docs/performance.md and docs/motion-representation.md).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -117,6 +119,10 @@ int main(int argc, char** argv) {
     for (const char* e : {".fbx", ".glb"})
       pairs.push_back({dir + "/ganimator/Xia/" + c + ".bvh", dir + "/../blender-exports/xia/" + c + e,
                        std::string("Xia/") + c + e + " (Blender)"});
+  if (argc > 3)
+    for (const char* e : {".fbx", ".glb"})
+      pairs.push_back({dir + "/ganimator/Joe/Salsa-Dancing-6.bvh", std::string(argv[3]) + "/Salsa-Dancing-6" + e,
+                       std::string("Salsa-Dancing-6") + e + " (Blender)"});
   {
     const std::string salsa = dir + "/ganimator/Joe/Salsa-Dancing-6.bvh";
     Assimp::Importer imp;
