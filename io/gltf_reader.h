@@ -1,7 +1,8 @@
 // The glTF 2.0 reader behind io/scene_reader.h for .glb and .gltf files: it builds the part of the scene that
 // Assimp's glTF2 importer (Debian's 5.2) builds and the scene reader reads, from the file's JSON and buffers
 // directly: the node tree of the scene (names, float transforms as that importer composes them, mesh counts),
-// the bone names of skinned meshes, and the node animations as keys (times in milliseconds, float values).
+// the bone names of skinned meshes, and the node animations, whose keys stay in the file's accessors (read in
+// place as Assimp's keys would hold them: times in milliseconds, float values; GltfScene::Channel).
 // Meshes, materials, textures and cameras are not decoded, which is where the time of a full import goes.
 // Every index, offset, length, count and stride is checked against what it points into. The scene reader
 // falls back to Assimp for what this reader leaves out (see read_gltf_scene). Checked by

@@ -1,5 +1,6 @@
 // The scene reader (io/scene_reader.h). A .glb / .gltf is read by io/gltf_reader.h into the aiScene Assimp's
-// glTF2 importer would make (nodes, bone names, node animations), so what follows is one code path for both;
+// glTF2 importer would make (nodes, bone names, node animations; the keys read in place from the file's accessors,
+// the same values), so what follows is one code path for both;
 // FBX, Collada and the glTF files that reader leaves to Assimp go through Assimp with no post-processing step:
 // none is needed to read nodes and animations (the mesh steps would only cost time), and
 // aiProcess_ValidateDataStructure refuses armature-only files ("No materials remaining"). FBX pivots stay as
@@ -8,7 +9,8 @@
 // non-joint nodes between joints. Frames are sampled at the take's key spacing from its first key (linear for
 // translation and scale, shortest-arc slerp for rotation between keys; glTF's STEP and CUBICSPLINE as glTF
 // defines them), a frame within float rounding of a key taking that key. Speed and what it is spent on:
-// docs/motion-representation.md "Parse speed" (bench/bench_bvh_parse.cpp).
+// docs/performance.md "Scene file loading" and docs/motion-representation.md "Parse speed"
+// (bench/bench_bvh_parse.cpp).
 #include "io/scene_reader.h"
 
 #include <assimp/DefaultIOSystem.h>

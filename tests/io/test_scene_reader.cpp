@@ -587,6 +587,56 @@ TEST_CASE("scene: the glTF reader gives the Assimp path's BvhData on Assimp's gl
   CHECK(skin.skeleton.joints.size() == 2);
 }
 
+TEST_CASE("scene: normalized-integer glTF rotations read as the floats they stand for", "[io]") {
+  // glTF allows rotation outputs as normalized integers (here SHORT: value / 32767). The scene reader reads
+  // float keys in place and decodes these once into floats (io/scene_reader.cpp, Track::set): the same
+  // BvhData, bit for bit, as a file holding those floats.
+  const std::string d = test::temp_dir();
+  std::vector<int16_t> shorts;
+  std::vector<float> times, rot, pos;
+  for (int k = 0; k <= 12; ++k) {
+    times.push_back(static_cast<float>(k / 30.0));
+    pos.insert(pos.end(), {0.01f * static_cast<float>(k), 1.0f, 0.0f});
+    const Eigen::Quaterniond q = about(2, 0.05 * k) * about(0, 0.03 * k);
+    for (double c : {q.x(), q.y(), q.z(), q.w()}) {
+      const auto v = static_cast<int16_t>(std::lround(c * 32767));
+      shorts.push_back(v);
+      rot.push_back(static_cast<float>(std::max(v / 32767.0, -1.0)));
+    }
+  }
+  Gltf g;
+  const int hips = g.node("Hips", {0, 1, 0}, Eigen::Quaterniond::Identity());
+  const int spine = g.node("Spine", {0, 0.2, 0}, Eigen::Quaterniond::Identity(), hips);
+  g.child(hips, spine);
+  g.raw_animation("turn", {{hips, "translation", times, pos, "LINEAR"}, {spine, "rotation", times, rot, "LINEAR"}});
+  const io::BvhData want = io::read_scene(g.write_glb(d + "/float.glb"), by(io::SceneReader::native));
+  // The same file with Spine's rotation output (accessor 3: input and output per track) as SHORTs.
+  Gltf gi = g;
+  Value view = Value::object();
+  view.set("buffer", 0);
+  view.set("byteOffset", static_cast<int64_t>(gi.bin.size()));
+  view.set("byteLength", static_cast<int64_t>(shorts.size() * 2));
+  gi.bin.append(reinterpret_cast<const char*>(shorts.data()), shorts.size() * 2);
+  gi.views.push(view);
+  Value accessors = Value::array();
+  for (size_t k = 0; k < g.accessors.size(); ++k) {
+    Value a = g.accessors[k];
+    if (k == 3) {
+      a.set("bufferView", static_cast<int64_t>(gi.views.size() - 1));
+      a.set("componentType", 5122);
+      a.set("normalized", true);
+    }
+    accessors.push(a);
+  }
+  gi.accessors = accessors;
+  const io::BvhData got = io::read_scene(gi.write_glb(d + "/short.glb"), by(io::SceneReader::native));
+  REQUIRE(got.frames == 13);
+  REQUIRE(got.skeleton.joints.size() == 2);
+  CHECK(got.values == want.values);
+  const int z = got.skeleton.joints[1].first_channel;  // Spine's Z angle turns 0.05 rad a frame
+  CHECK(got.frame(12)[z] == Approx(0.6 / (3.14159265358979323846 / 180)).margin(0.05));
+}
+
 TEST_CASE("scene: glTF STEP and CUBICSPLINE samplers are sampled as glTF defines them", "[io]") {
   // Hips' translation is a cubic spline over two keys (0 s and 0.4 s); Spine's rotation steps at 0.2 s;
   // Head's dense LINEAR keys (k / 30 s) set the frame spacing. Assimp reads every sampler as linear between
