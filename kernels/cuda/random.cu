@@ -1,8 +1,8 @@
 // CUDA twins of the counter-based random draws (kernels/random.h, SPEC §5; CPU reference
 // kernels/cpu/random.cpp). Philox4x32-10 and the draw transforms come from kernels/philox_core.h, shared
 // with the CPU kernels (__umulhi on the device); the counter offset is read from device memory inside the
-// kernel. A uniform draw equals the CPU's bit for bit; a normal draw runs the CPU's Box-Muller in double
-// and differs only by the device's log/sin/cos rounding (a few ulp of double) before rounding to T.
+// kernel. Both draws equal the CPU's bit for bit: the normals' ln and sin/cos are philox_core.h's own
+// polynomials, each double operation an explicit round-to-nearest intrinsic (no fused multiply-add).
 // One thread per element (normal_at: its block's pair, one lane), grid-stride; add_to_counter advances a
 // draw offset on the device. Checked by tests/parity/parity_table.cpp.
 #include <cmath>

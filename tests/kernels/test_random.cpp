@@ -1,11 +1,15 @@
 // Kernel-level tests of the Philox random numbers (kernels/random.h, SPEC §5): the Random123 known-answer
-// vectors, the documented uniform/normal transforms, size and thread independence, offsets.
+// vectors, the documented uniform/normal transforms, the accuracy of the normals' own ln and sin/cos over
+// every argument they can get (against long double and against the C library), size, thread and SIMD
+// width independence, offsets.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <vector>
 
+#include "kernels/cpu/simd.h"
 #include "kernels/philox_core.h"
 #include "kernels/random.h"
 
@@ -14,10 +18,30 @@
 using namespace sb::kern;
 
 namespace {
+using sb::kern::cpu::SimdWidth;
 using sb::test::random_vec;
 using sb::test::same_bits;
 using sb::test::Seg;
 using sb::test::with_threads;
+
+// One unit in the last place of a double of magnitude |r|.
+double ulp_of(long double r) { return std::ldexp(1.0, std::ilogb(static_cast<double>(std::fabs(r))) - 52); }
+
+// The reduction of sincos_turn24 written out again: theta = 2 pi k 2^-24 lies a = jj 2 pi 2^-24 (in
+// [0, pi/4]) from the nearest multiple of pi/2 on the side given by `mirror`, and sin/cos(theta) are
+// +-sin or +-cos of a. Applied to long double sinl/cosl of a (whose own argument is within 2^-63 relative),
+// this is the exact value to long double precision even where sin or cos is near zero.
+void sincos_reference(uint32_t k, long double& s, long double& c) {
+  const long double step = 6.283185307179586476925286766559005768L / 16777216.0L;
+  const uint32_t q = k >> 22, j = k & 0x3FFFFFu;
+  const bool mirror = j > 0x200000u;
+  const long double a = static_cast<long double>(mirror ? 0x400000u - j : j) * step;
+  const bool odd = mirror != ((q & 1u) != 0u);
+  s = odd ? std::cos(a) : std::sin(a);
+  c = odd ? std::sin(a) : std::cos(a);
+  if (q == 2 || q == 3) s = -s;
+  if (q == 1 || q == 2) c = -c;
+}
 
 }  // namespace
 
@@ -43,9 +67,10 @@ TEST_CASE("random_uniform: follows the documented counter, key and 24-bit transf
   }
 }
 
-TEST_CASE("random_normal: follows the documented Box-Muller in double", "[kernels]") {
+TEST_CASE("random_normal: follows the documented counters and Box-Muller pairs", "[kernels]") {
   const uint64_t seed = 42, stream = 3;
   const std::array<uint32_t, 2> key{42u, 3u};
+  double worst = 0;
   // Block counters past 2^32 (the counter's high word), and a draw that wraps around 2^64.
   for (const int64_t offset : {(int64_t(1) << 35) + 5, int64_t(-3)}) {
     const int64_t n = 129;
@@ -56,14 +81,74 @@ TEST_CASE("random_normal: follows the documented Box-Muller in double", "[kernel
       const uint64_t idx = static_cast<uint64_t>(offset + i), blk = idx >> 2;
       const auto r = philox4x32_10({static_cast<uint32_t>(blk), static_cast<uint32_t>(blk >> 32), 0, 0}, key);
       const unsigned lane = static_cast<unsigned>(idx & 3), p = 2 * (lane >> 1);
+      double zc, zs;
+      philox::box_muller(r[p], r[p + 1], zc, zs);
+      REQUIRE(z[i] == (lane & 1 ? zs : zc));
+      // The one-element form the GPU kernel draws with gives the same value as the CPU's whole blocks.
+      REQUIRE(z[i] == philox::normal_at<double>(idx, philox::make_key(seed, stream)));
+      // The documented formula through the C library, where 2 pi u2 is rounded to double first.
       const double u1 = std::ldexp(static_cast<double>((r[p] >> 8) + 1u), -24);
       const double u2 = std::ldexp(static_cast<double>(r[p + 1] >> 8), -24);
       const double rad = std::sqrt(-2.0 * std::log(u1)), theta = 6.283185307179586476925286766559 * u2;
-      REQUIRE(z[i] == (lane & 1 ? rad * std::sin(theta) : rad * std::cos(theta)));
-      // The one-element form the GPU kernel draws with gives the same value as the CPU's whole blocks.
-      REQUIRE(z[i] == philox::normal_at<double>(idx, philox::make_key(seed, stream)));
+      const double libm = lane & 1 ? rad * std::sin(theta) : rad * std::cos(theta);
+      worst = std::max(worst, std::abs(z[i] - libm) / std::max(rad, 1.0));
     }
   }
+  // Both within about an ulp of the true value; the rounding of theta alone is up to 2 pi 2^-53 ~ 7e-16.
+  CHECK(worst < 2e-15);
+}
+
+TEST_CASE("log_u24: ln u1 within 0.75 ulp over all 2^24 arguments, 1 ulp from std::log", "[kernels]") {
+  // Measured: 0.740 ulp against logl; 7 % of the values differ from glibc's log, by 1 ulp.
+  double worst = 0, worst_libm = 0;
+  int64_t differ = 0;
+  for (uint32_t m = 1; m <= (1u << 24); ++m) {
+    const uint32_t wa = ((m - 1u) << 8) | (m & 0xFFu);  // the low 8 bits of the word are ignored
+    const double got = philox::log_u24(wa);
+    if (m == (1u << 24)) {
+      CHECK(got == 0.0);  // u1 = 1
+      continue;
+    }
+    const long double ref = std::log(static_cast<long double>(m) / 16777216.0L);
+    worst = std::max(worst, static_cast<double>(std::fabs(got - ref)) / ulp_of(ref));
+    const double libm = std::log(std::ldexp(static_cast<double>(m), -24));
+    if (libm != got) {
+      ++differ;
+      worst_libm = std::max(worst_libm, std::abs(libm - got) / ulp_of(ref));
+    }
+  }
+  INFO("largest error " << worst << " ulp; " << differ << " of 2^24 differ from std::log by up to " << worst_libm
+                        << " ulp");
+  CHECK(worst <= 0.75);
+  CHECK(worst_libm <= 1.0);
+  CHECK(differ < (int64_t(1) << 24) / 8);
+}
+
+TEST_CASE("sincos_turn24: sin and cos of 2 pi k 2^-24 within 0.8 ulp over all 2^24 angles", "[kernels]") {
+  // Measured: 0.779 ulp for both against long double; against std::sin/std::cos of 2 pi u2 rounded to
+  // double, within 6.9e-16 absolute (that rounding of the angle, not the functions, makes the difference).
+  double worst_s = 0, worst_c = 0, worst_libm = 0;
+  int64_t bad = 0;
+  for (uint32_t k = 0; k < (1u << 24); ++k) {
+    double s, c;
+    philox::sincos_turn24((k << 8) | (k & 0xFFu), s, c);  // the low 8 bits of the word are ignored
+    long double rs, rc;
+    sincos_reference(k, rs, rc);
+    // Exactly 0 at multiples of pi/2, and a positive zero (0 - v, not -v); never a NaN or an infinity.
+    bad += (rs == 0) != (s == 0) || (rc == 0) != (c == 0) || std::signbit(s) != (s < 0) || std::signbit(c) != (c < 0) ||
+           !std::isfinite(s) || !std::isfinite(c);
+    if (rs != 0) worst_s = std::max(worst_s, static_cast<double>(std::fabs(s - rs)) / ulp_of(rs));
+    if (rc != 0) worst_c = std::max(worst_c, static_cast<double>(std::fabs(c - rc)) / ulp_of(rc));
+    if (k % 16 == 0) {
+      const double theta = 6.283185307179586476925286766559 * std::ldexp(static_cast<double>(k), -24);
+      worst_libm = std::max({worst_libm, std::abs(s - std::sin(theta)), std::abs(c - std::cos(theta))});
+    }
+  }
+  INFO("sin " << worst_s << " ulp, cos " << worst_c << " ulp, against the C library " << worst_libm);
+  CHECK(bad == 0);
+  CHECK(worst_s <= 0.8);
+  CHECK(worst_c <= 0.8);
+  CHECK(worst_libm < 7.5e-16);
 }
 
 TEST_CASE("random_uniform: values in 0 <= u < 1 with plausible moments over 1e5 draws", "[kernels]") {
@@ -145,25 +230,43 @@ TEST_CASE("random: element i does not depend on n, offset shifts the stream, key
   }
 }
 
-TEST_CASE("random: bit-identical for 1, 2 and 3 threads", "[kernels]") {
+TEST_CASE("random: bit-identical for 1, 2 and 3 threads and every SIMD width, equal to normal_at", "[kernels]") {
   const int64_t n = 50001, offset = 3;
   std::vector<float> ref_u(n), ref_z(n);
   std::vector<double> ref_zd(n);
+  const SimdWidth saved = cpu::simd_width();
+  cpu::set_simd_width(SimdWidth::SSE2);
   with_threads(1, [&] {
     random_uniform(ref_u.data(), n, 11, 1, &offset);
     random_normal(ref_z.data(), n, 11, 1, &offset);
     random_normal(ref_zd.data(), n, 11, 1, &offset);
   });
-  for (int t : {2, 3}) {
-    std::vector<float> u(n), z(n);
-    std::vector<double> zd(n);
-    with_threads(t, [&] {
-      random_uniform(u.data(), n, 11, 1, &offset);
-      random_normal(z.data(), n, 11, 1, &offset);
-      random_normal(zd.data(), n, 11, 1, &offset);
-    });
-    CHECK(same_bits(u, ref_u));
-    CHECK(same_bits(z, ref_z));
-    CHECK(same_bits(zd, ref_zd));
+  // The scalar one-element form (the GPU kernel's) gives the vector loops' bits.
+  const philox::Key2 key = philox::make_key(11, 1);
+  for (int64_t i = 0; i < n; ++i) {
+    REQUIRE(ref_zd[i] == philox::normal_at<double>(static_cast<uint64_t>(offset + i), key));
+    REQUIRE(ref_z[i] == philox::normal_at<float>(static_cast<uint64_t>(offset + i), key));
   }
+  for (int wi = 0; wi < cpu::kSimdWidths; ++wi) {
+    const auto w = static_cast<SimdWidth>(wi);
+    if (!cpu::simd_supported(w)) {
+      WARN("SIMD width " << cpu::simd_name(w) << " not supported by this CPU or build: not checked");
+      continue;
+    }
+    cpu::set_simd_width(w);
+    for (int t : {1, 2, 3}) {
+      std::vector<float> u(n), z(n);
+      std::vector<double> zd(n);
+      with_threads(t, [&] {
+        random_uniform(u.data(), n, 11, 1, &offset);
+        random_normal(z.data(), n, 11, 1, &offset);
+        random_normal(zd.data(), n, 11, 1, &offset);
+      });
+      INFO(cpu::simd_name(w) << ", " << t << " threads");
+      CHECK(same_bits(u, ref_u));
+      CHECK(same_bits(z, ref_z));
+      CHECK(same_bits(zd, ref_zd));
+    }
+  }
+  cpu::set_simd_width(saved);
 }
