@@ -1,13 +1,11 @@
 // The SIMD width of the CPU kernels, chosen at run time. The hot kernel files (kernels/cpu/skeleton_conv.cpp)
 // are compiled once per width into their own namespace (isa_sse2, isa_avx2, isa_avx512: see
 // kernels/cpu/simd_target.h and CMakeLists.txt), and the public kernels call the variant of the width in
-// use. The variants differ in how many independent lanes and rows one instruction covers, never in the
-// order of any sum; SSE2 and AVX2 round every product (same bits), AVX-512 fuses multiply-adds
-// (kernels/cpu/simd_target.h: its own bits, within the products' rounding). No width depends on the thread
-// count.
+// use. Every width gives the same bits: the variants differ only in how many independent lanes and rows
+// one instruction covers, never in the order of any sum, and FMA contraction is off everywhere.
 // The width is picked once, at the first kernel call: SKELBLEND_SIMD=sse2|avx2|avx512 if set (an error if
 // this CPU or build cannot run it), else the widest this CPU supports. Checked by
-// tests/kernels/test_simd_widths.cpp (every width against the baseline, 1/2/3 threads bit for bit).
+// tests/kernels/test_simd_widths.cpp (every width against every other, 1/2/3 threads, bit for bit).
 #pragma once
 
 namespace sb::kern::cpu {

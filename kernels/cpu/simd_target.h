@@ -9,12 +9,7 @@
 // whole program. Compiled with -mavx512f, that copy could carry AVX-512 instructions into the baseline
 // path and crash a CPU without them. Under the pragma only the functions defined below it (the variant's
 // own kernels, in its own namespace) use the wider ISA; the shared inline code stays baseline.
-// The AVX-512 variant also fuses multiply-adds: contraction of a * b + c into FMA instructions is
-// switched on by pragma for its functions (the project compiles with -ffp-contract=off, which every
-// other variant and all other code keep). On the 2-core VM's Zen 5 that makes the AVX-512 kernels 4-9 %
-// faster, while FMA on AVX2 gained nothing (docs/performance.md), so AVX2 keeps the baseline's bits and
-// AVX-512 has its own, within the rounding of the products (tests/kernels/test_simd_widths.cpp). Within
-// any one width the thread count never changes a result.
+// FMA contraction stays off (-ffp-contract=off for the whole project), so no width fuses a multiply-add.
 #pragma once
 
 #ifndef SB_SIMD_ISA
@@ -23,7 +18,6 @@
 
 #if SB_SIMD_ISA == 2
 #pragma GCC target("avx512f")
-#pragma GCC optimize("fp-contract=fast")
 #define SB_ISA_NS isa_avx512
 #define SB_SIMD_BYTES 64
 #elif SB_SIMD_ISA == 1

@@ -1,20 +1,14 @@
-// The run-time SIMD width of the CPU kernels (kernels/cpu/simd.h), for every skeleton-conv kernel
-// (forward with and without the fused activation, data gradient, weight + bias gradient, double backward),
-// float and double, on geometries whose rows per entity exercise every row-block remainder of every width:
-// each width gives the same bits on 1, 2 and 3 threads; AVX2 gives the SSE2 baseline's bits, AVX-512 (which
-// fuses multiply-adds where the compiler contracts them, kernels/cpu/simd_target.h) agrees with them to the
-// rounding of the products. A whole training iteration reports losses within 1e-4 of the baseline's at
-// every width. Widths the CPU lacks are reported and
-// skipped (the baseline always runs).
+// The run-time SIMD width of the CPU kernels (kernels/cpu/simd.h): every width this CPU and build support
+// gives the same bits as the SSE2 baseline on 1 thread, for every skeleton-conv kernel (forward with and
+// without the fused activation, data gradient, weight + bias gradient, double backward), on 1, 2 and 3
+// threads, float and double, on geometries whose rows per entity exercise every row-block remainder of
+// every width; and a whole training iteration reports bitwise equal losses at every width. Widths the
+// CPU lacks are reported and skipped (the baseline always runs).
 #include <catch2/catch.hpp>
 
-#include <algorithm>
-#include <cmath>
 #include <cstring>
 #include <random>
 #include <string>
-#include <type_traits>
-#include <utility>
 #include <vector>
 
 #include "kernels/cpu/simd.h"
@@ -105,49 +99,27 @@ Outputs<T> run_all(const Geometry& geo, const test::Seg& seg, unsigned seed) {
   return o;
 }
 
-// Largest |a - b| / (1 + |b|) over every output.
-template <class T>
-double max_rel_diff(const Outputs<T>& a, const Outputs<T>& b) {
-  double m = 0;
-  auto one = [&](const std::vector<T>& x, const std::vector<T>& y) {
-    REQUIRE(x.size() == y.size());
-    for (size_t i = 0; i < x.size(); ++i)
-      m = std::max(m, std::abs(static_cast<double>(x[i]) - static_cast<double>(y[i])) /
-                          (1.0 + std::abs(static_cast<double>(y[i]))));
-  };
-  one(a.y_act, b.y_act), one(a.y_lin, b.y_lin), one(a.gx, b.gx), one(a.gw, b.gw), one(a.gb, b.gb);
-  one(a.gw2, b.gw2), one(a.eps_out, b.eps_out);
-  return m;
-}
-
-// Each width on 2 and 3 threads against itself on 1 thread, bit for bit; AVX2 against the SSE2 baseline
-// bit for bit, AVX-512 within a few roundings of the precision.
 template <class T>
 void check_widths_agree(const Geometry& geo, const test::Seg& seg, unsigned seed) {
   WidthGuard guard;
   cpu::set_simd_width(SimdWidth::SSE2);
-  Outputs<T> base;
-  test::with_threads(1, [&] { base = run_all<T>(geo, seg, seed); });
-  const double tol = std::is_same_v<T, float> ? 1e-4 : 1e-12;
+  Outputs<T> ref;
+  test::with_threads(1, [&] { ref = run_all<T>(geo, seg, seed); });
   for (SimdWidth w : supported_widths()) {
     cpu::set_simd_width(w);
-    Outputs<T> one;
-    test::with_threads(1, [&] { one = run_all<T>(geo, seg, seed); });
-    INFO("width " << cpu::simd_name(w) << ", cout_per " << geo.cpo << ", ksize " << geo.ksize);
-    if (w != SimdWidth::AVX512) CHECK(one == base);  // only AVX-512 fuses multiply-adds
-    CHECK(max_rel_diff(one, base) < tol);
-    for (int threads : {2, 3}) {
+    for (int threads : {1, 2, 3}) {
       Outputs<T> got;
       test::with_threads(threads, [&] { got = run_all<T>(geo, seg, seed); });
-      INFO(threads << " threads");
-      CHECK(got == one);
+      INFO("width " << cpu::simd_name(w) << ", " << threads << " thread(s), cout_per " << geo.cpo << ", ksize "
+                    << geo.ksize);
+      CHECK(got == ref);
     }
   }
 }
 
 }  // namespace
 
-TEST_CASE("simd widths: the skeleton-conv kernels give one width's bits at every thread count, near the baseline",
+TEST_CASE("simd widths: the skeleton-conv kernels give the same bits at every width and thread count",
           "[kernels][simd]") {
   // Ragged segments: two tiles and a tail, one short tile, the shortest segment ksize 5 allows.
   const test::Seg seg({137, 61, 3});
@@ -179,7 +151,7 @@ TEST_CASE("simd widths: unknown SKELBLEND_SIMD values and unsupported widths are
 }
 
 // Slow (about 8 s per width on the 2-core VM): run it with "[simd]" after touching a SIMD variant.
-TEST_CASE("simd widths: a whole training iteration reports losses near the baseline's at every width",
+TEST_CASE("simd widths: a whole training iteration reports the same losses, bit for bit, at every width",
           "[model][simd][slow]") {
   SB_REQUIRE_DATA(dir);
   using namespace sb::model;
@@ -201,10 +173,10 @@ TEST_CASE("simd widths: a whole training iteration reports losses near the basel
     if (w == SimdWidth::SSE2) continue;
     const StepLosses l = losses(w);
     INFO("width " << cpu::simd_name(w));
-    // One iteration of float training: the fused products move the losses by far less than 1e-4.
-    for (const auto& [a, b] :
-         {std::pair{l.critic, ref.critic}, std::pair{l.gp, ref.gp}, std::pair{l.adversarial, ref.adversarial},
-          std::pair{l.contact, ref.contact}, std::pair{l.reconstruction, ref.reconstruction}})
-      CHECK(std::abs(a - b) <= 1e-4 * (1 + std::abs(b)));
+    CHECK(std::memcmp(&l.critic, &ref.critic, sizeof(double)) == 0);
+    CHECK(std::memcmp(&l.gp, &ref.gp, sizeof(double)) == 0);
+    CHECK(std::memcmp(&l.adversarial, &ref.adversarial, sizeof(double)) == 0);
+    CHECK(std::memcmp(&l.contact, &ref.contact, sizeof(double)) == 0);
+    CHECK(std::memcmp(&l.reconstruction, &ref.reconstruction, sizeof(double)) == 0);
   }
 }
