@@ -38,9 +38,7 @@ TEST_CASE("io cli: inspect reports, fails on the malformed file, accepts it with
 
 TEST_CASE("io cli: convert writes a 30 fps BVH and never overwrites without --force", "[io]") {
   SB_REQUIRE_DATA(dir);
-  char tmpl[] = "/tmp/sb_convert_XXXXXX";
-  REQUIRE(mkdtemp(tmpl) != nullptr);
-  const std::string out = std::string(tmpl) + "/out.bvh";
+  const std::string out = sb::test::temp_dir() + "/out.bvh";
   Run r = run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --rig kept --from 0.5 --to 1.5");
   CHECK(r.rc == 0);
   r = run("inspect --json " + out);
@@ -52,6 +50,4 @@ TEST_CASE("io cli: convert writes a 30 fps BVH and never overwrites without --fo
   CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --force").rc == 0);
   CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh -o " + out + " --force --rig sideways").rc == 2);
   CHECK(run("convert " + dir + "/ganimator/Xia/normal.bvh").rc == 2);
-  std::remove(out.c_str());
-  rmdir(tmpl);
 }

@@ -9,6 +9,7 @@
 #include "model/infer/sampler.h"
 #include "support/data.h"
 #include "support/matchers.h"
+#include "support/temp_dir.h"
 #include "tools/clip_arg.h"
 
 using namespace sb;
@@ -31,12 +32,7 @@ std::vector<MotionData> clips(const std::string& dir, const Options& o) {
                                o, false);
 }
 
-std::string temp_path(const std::string& name) {
-  char tmpl[] = "/tmp/skelblend-test-XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  REQUIRE(d != nullptr);
-  return std::string(d) + "/" + name;
-}
+std::string temp_path(const std::string& name) { return test::temp_dir() + "/" + name; }
 
 std::vector<uint8_t> bytes(const std::string& p) { return io::read_file_bytes(p); }
 

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "support/temp_dir.h"
+
 namespace sb::test {
 
 struct CliRun {
@@ -23,13 +25,6 @@ inline std::string slurp(const std::string& p) {
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
-}
-
-inline std::string temp_dir() {
-  char tmpl[] = "/tmp/sb_test_dir_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  REQUIRE(d != nullptr);
-  return d;
 }
 
 // Runs `skelblend ARGS` (ARGS is shell text) and returns what it did; the command and its output are
