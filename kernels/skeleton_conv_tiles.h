@@ -223,13 +223,6 @@ SB_HOST_DEVICE void tile_fwd_store(const TileConv<T>& a, int64_t o0, int64_t tau
   }
 }
 
-// The whole tile in one thread (S = 1).
-template <class T, int KS, int R, int F>
-SB_HOST_DEVICE void tile_fwd(const TileConv<T>& a, int64_t o0, int64_t tau, const T* sw) {
-  T acc[R][F];
-  if (tile_fwd_part<T, KS, R, F>(a, o0, tau, sw, 0, 1, acc)) tile_fwd_store<T, R, F>(a, o0, tau, acc);
-}
-
 // ---- data gradient: R input rows i0 .. i0 + R - 1 of one entity x F frames --------------------------------
 
 // Stages input column i's weights over its readers: sw[(rl * cpo + r) * K + m] = w[e_rl * cpo + r, i, m].
@@ -363,13 +356,6 @@ SB_HOST_DEVICE void tile_bwd_store(const TileConv<T>& a, int64_t i0, int64_t tau
       a.dst[g.cin * p.st + (i0 + r) * L + s] = v;
     }
   }
-}
-
-// The whole tile in one thread (S = 1).
-template <class T, int KS, int R, int F>
-SB_HOST_DEVICE void tile_bwd(const TileConv<T>& a, int64_t i0, int64_t tau, const T* sw) {
-  T acc[BwdTile<KS, R, F>::kSize];
-  if (tile_bwd_part<T, KS, R, F>(a, i0, tau, sw, 0, 1, acc)) tile_bwd_store<T, KS, R, F>(a, i0, tau, acc);
 }
 
 // ---- weight gradient: RO output rows x RI input channels of one masked entity pair, all taps ----------------
