@@ -24,7 +24,8 @@
 #             (2 threads) and with --device cuda on the same machine (the <10 ms blend goal), a CLI blend on cuda
 #   concurrency several trainings sharing the one GPU: CONC_JOBS ("1 4 8") runs of train --preset quick with
 #             CONC_ITERS (60) iterations per group on the Joe pair started at once; wall time and aggregate
-#             iterations per second for each count
+#             iterations per second for each count; CONC_MPS=1 runs them again under CUDA MPS (a user-space
+#             daemon in /tmp that lets the processes' kernels share the card instead of time-slicing it)
 #   ganimator the public GANimator code (if carried) for $GAN_ITERS iterations on Walk-In-Circle
 # Logs go to $OUT (or out/).
 set -uo pipefail
@@ -164,8 +165,24 @@ if has api; then
   e=$(date +%s.%N)
   echo "CLI blend --device cuda (300 frames, whole process): $(secs $s $e) s wall" | tee -a "$OUT/speed.txt"
 fi
+# MPS for the processes started after it: its own pipe and log folders (no root needed), stopped by mps_stop.
+mps_start() {
+  command -v nvidia-cuda-mps-control > /dev/null || { echo "no nvidia-cuda-mps-control"; return 1; }
+  export CUDA_MPS_PIPE_DIRECTORY=/tmp/sb-mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/sb-mps-log
+  mkdir -p "$CUDA_MPS_PIPE_DIRECTORY" "$CUDA_MPS_LOG_DIRECTORY"
+  nvidia-cuda-mps-control -d || { unset CUDA_MPS_PIPE_DIRECTORY CUDA_MPS_LOG_DIRECTORY; return 1; }
+}
+mps_stop() {
+  echo quit | nvidia-cuda-mps-control 2> /dev/null
+  unset CUDA_MPS_PIPE_DIRECTORY CUDA_MPS_LOG_DIRECTORY
+  sleep 1
+}
+conc_modes=plain
+[ "${CONC_MPS:-0}" = 1 ] && conc_modes="plain mps"
+for mode in $conc_modes; do
 if has concurrency; then
-  echo "== trainings sharing one GPU: ${CONC_JOBS:-1 4 8} at once, ${CONC_ITERS:-60} iterations per group =="
+  if [ "$mode" = mps ]; then mps_start || break; fi
+  echo "== trainings sharing one GPU ($mode): ${CONC_JOBS:-1 4 8} at once, ${CONC_ITERS:-60} iterations per group =="
   for n in ${CONC_JOBS:-1 4 8}; do
     s=$(date +%s.%N)
     pids=()
@@ -179,10 +196,12 @@ if has concurrency; then
     e=$(date +%s.%N)
     w=$(secs $s $e)
     its=$(awk -v n="$n" -v i="${CONC_ITERS:-60}" -v w="$w" 'BEGIN { printf "%.1f", n * 4 * i / w }')
-    echo "concurrency $n: $w s wall for $n trainings x 4 groups x ${CONC_ITERS:-60} iterations = $its iterations/s in all ($fails failed)" | tee -a "$OUT/speed.txt"
+    echo "concurrency $n ($mode): $w s wall for $n trainings x 4 groups x ${CONC_ITERS:-60} iterations = $its iterations/s in all ($fails failed)" | tee -a "$OUT/speed.txt"
     [ "$fails" -eq 0 ] || { status=1; tail -3 "$OUT"/conc-$n-*.log; }
   done
+  if [ "$mode" = mps ]; then mps_stop; fi
 fi
+done
 if has ganimator; then
   if [ -f "$C/ganimator/train.py" ]; then
     echo "== public GANimator code: ${GAN_ITERS:-100} iterations per group, Walk-In-Circle, cuda:0 =="
