@@ -135,6 +135,9 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
       ff.set("residual_max", num(b.report.residual_max));
       ff.set("jerk_added_max", num(b.report.jerk_added_max));
       ff.set("pose_change_max", num(b.report.pose_change_max));
+      ff.set("root_glide", b.report.root_glide);
+      ff.set("root_shift_max", num(b.report.root_shift_max));
+      ff.set("root_speed_change_max", num(b.report.root_speed_change_max));
     }
     Value cs = Value::array();
     for (const auto& c : b.report.contacts) {

@@ -126,6 +126,7 @@ TopologyOptions Settings::topology() const {
 FootFixOptions Settings::foot_fix_options() const {
   FootFixOptions f;
   if (foot_fix) f.method = *foot_fix;
+  f.root_glide = foot_fix_glide;
   f.gate = foot_fix_gate;
   f.enter = foot_fix_enter;
   f.max_drift = foot_fix_max_drift;

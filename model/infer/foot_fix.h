@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "engine/tensor.h"
+#include "io/fk.h"
 #include "io/motion.h"
 #include "model/config/option_defaults.h"
 
@@ -37,6 +38,15 @@ struct FootFixOptions {
   FootFixMethod method = default_foot_fix_method();
 
   // ---- robust (lengths in metres, speeds in metres per frame at the motion's rate)
+  // Step 0, the root glide (root_glide below): the root's horizontal path takes the opposite of the planted
+  // feet's mean drift, smoothed by a Gaussian of glide_sigma frames; off leaves the root as generated.
+  bool root_glide = option_default::foot_fix_glide;
+  double glide_sigma = 3;
+  // Pins hold the foot's horizontal position (x, z) and leave its height as generated, unless pin_vertical.
+  // Holding the height too makes the ease after a pin keep the foot down while the raw foot lifts off (the
+  // ease continues the pin's zero velocity): between two close stances it pressed the swinging foot up to
+  // 16 cm into the floor on a Xia model, and the final check then rejected both pins. Skating is horizontal.
+  bool pin_vertical = false;
   // A frame labelled in contact is pinnable only while the foot moves slower than gate x the skeleton's
   // contact threshold (the speed below which the training labels say contact); a pinned run starts and
   // ends at frames slower than enter x threshold (hysteresis) and lasts min_run frames. A foot that drifts
@@ -85,6 +95,7 @@ struct ContactFixReport {
   int reverted_runs = 0;   // robust: pinned runs the final check left raw
   // Slide: the largest distance, over the pinned runs, of the foot from its own mean position within the
   // run (metres) — 0 for a foot that stands still, whatever the spot; before = input, after = fixed motion.
+  // robust: horizontal distances unless FootFixOptions::pin_vertical (what its pins hold).
   double slide_before = 0, slide_after = 0;
   // The largest frame-to-frame step of the foot between two frames of one pinned run (metres / frame).
   double step_before = 0, step_after = 0;
@@ -99,6 +110,10 @@ struct FootFixReport {
   // reached) and the checks' largest peak-jerk increase (m/frame^3) and pose change (body heights) kept.
   int changed_frames = 0;
   double residual_max = 0, jerk_added_max = 0, pose_change_max = 0;
+  // robust: whether the root glide ran, the largest horizontal shift of the root it made (metres) and its
+  // largest change of the root's step (metres / frame).
+  bool root_glide = false;
+  double root_shift_max = 0, root_speed_change_max = 0;
 };
 
 struct FootFixResult {
@@ -139,6 +154,18 @@ int ease_frames(double distance, double threshold, const FootFixOptions& opt);
 // and acceleration at the fixed frames, so the ease adds as little jerk as it can). Frames to be held at
 // zero are passed as fixed with value 0.
 std::vector<double> smooth_fill(const std::vector<double>& value, const std::vector<bool>& fixed);
+
+// Step 0 of the robust fix: horizontal root offsets that cancel the drift of the feet the generator labels
+// planted. step[t] (t >= 1) is minus the Gaussian-smoothed (opt.glide_sigma frames) mean horizontal step
+// p_t - p_{t-1} of the contacts labelled at t - 1 and t and slower than opt.gate x threshold, each weighted
+// 1 / (contacts of its leg), faded to zero where fewer than half the window's frames have such a foot;
+// offset[t] = sum of step[1..t] (offset[0] = 0: the motion starts where it did). y components are 0.
+struct RootGlide {
+  std::vector<Eigen::Vector3d> step, offset;
+  double shift_max = 0, speed_change_max = 0;
+};
+RootGlide root_glide(const io::Skeleton& sk, const io::FkResult& fk, const Eigen::MatrixXd& contacts,
+                     const FootFixOptions& opt);
 
 // The leg chains: each contact's nearest ancestors, at most three (hip, knee, ankle), stopping before the
 // root and before any joint with two or more children; contacts whose chains share a joint are one leg.

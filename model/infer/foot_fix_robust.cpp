@@ -1,7 +1,9 @@
 // The robust foot-contact fix (model/infer/foot_fix.h, docs/foot-fix.md), in plain double on io's FK:
+//   0. the root glide (model/infer/root_glide.cpp): the root's horizontal path cancels the planted feet's
+//      drift; the steps below start from that motion;
 //   1. contacts: the generator's label AND a foot slower than gate x threshold, runs trimmed to frames
 //      slower than the threshold, short runs dropped (pinnable_frames);
-//   2. each pinned run held at its mean position; the displacement pin - p_t eases in and out over windows
+//   2. each pinned run held at its mean horizontal position; the displacement pin - p_t eases in and out over windows
 //      sized to it, as the minimiser of squared second differences (smooth_fill), so the foot's velocity
 //      stays continuous where a pin starts and ends;
 //   3. targets kept within the leg's reach (a smooth clamp towards reach x the chain's length);
@@ -10,7 +12,7 @@
 //      the targets;
 //   5. a final check per pinned run: if the fixed leg's peak jerk or its pose distance to the raw frames
 //      is worse than the raw motion's beyond the stated margins, the run is dropped and 2-4 rerun, until
-//      every pinned run passes (a stretch with no pinned run is exactly the raw motion).
+//      every pinned run passes (a stretch with no pinned run keeps the glided motion's poses).
 // Checked by tests/model/test_foot_fix_robust.cpp.
 #include <algorithm>
 #include <cmath>
@@ -18,9 +20,9 @@
 
 #include "base/check.h"
 #include "io/fk.h"
-#include "model/infer/foot_fix.h"
 #include "model/eval/kinematic_metrics.h"
 #include "model/eval/pose_distance.h"
+#include "model/infer/foot_fix.h"
 
 namespace sb::model {
 
@@ -275,10 +277,22 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
   SB_CHECK(std::isfinite(thr) && thr > 0, "[foot_fix] expected a contact threshold > 0, got {}", thr);
 
   FootFixResult res;
-  res.motion = motion;
   res.report.method = "robust";
   res.report.contacts.resize(nc);
-  const io::FkResult fk = io::forward_kinematics(sk, motion);  // also checks the motion's sizes
+  const io::FkResult raw_fk = io::forward_kinematics(sk, motion);  // also checks the motion's sizes
+
+  // 0. The root glide. Steps 1-5 then work on the glided motion: its poses are the raw ones, and the
+  // final check compares the pins against it.
+  io::Motion base = motion;
+  if (opt.root_glide) {
+    const RootGlide glide = root_glide(sk, raw_fk, contacts, opt);
+    for (int t = 0; t < T; ++t) base.root_positions[t] += glide.offset[t];
+    res.report.root_glide = true;
+    res.report.root_shift_max = glide.shift_max;
+    res.report.root_speed_change_max = glide.speed_change_max;
+  }
+  const io::FkResult fk = opt.root_glide ? io::forward_kinematics(sk, base) : raw_fk;
+  res.motion = base;
 
   // 1. Pinnable frames per contact, and the runs the fix will try.
   std::vector<std::vector<bool>> pinned(nc);
@@ -338,6 +352,8 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
         for (int t = a; t <= b; ++t) pin += fk.pos(t, j);
         pin /= (b - a + 1);
         for (int t = a; t <= b; ++t) value[t] = pin - fk.pos(t, j);
+        if (!opt.pin_vertical)
+          for (int t = a; t <= b; ++t) value[t].y() = 0;
         const int wl = ease_frames(value[a].norm(), thr, opt), wr = ease_frames(value[b].norm(), thr, opt);
         for (int t = std::max(0, a - wl); t < a; ++t) free[t] = true;
         for (int t = b + 1; t <= std::min(T - 1, b + wr); ++t) free[t] = true;
@@ -384,7 +400,7 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
         }
         M3* rot = res.motion.rotations.data() + static_cast<size_t>(t) * J;
         const double err = solve_leg_frame(sk, leg, raw.data() + static_cast<size_t>(t) * J, rot,
-                                           motion.root_positions[t], targets, weights, lambda, G, P);
+                                           base.root_positions[t], targets, weights, lambda, G, P);
         res.report.residual_max = std::max(res.report.residual_max, err);
       }
     }
@@ -436,8 +452,13 @@ FootFixResult fix_foot_contacts_robust(const io::Skeleton& sk, const io::Motion&
     rc.runs = static_cast<int>(contact_runs(pinned[c]).size());
     rc.pinned_frames = static_cast<int>(std::count(pinned[c].begin(), pinned[c].end(), true));
     rc.reverted_runs = reverted[c];
-    std::tie(rc.slide_before, rc.step_before) = contact_slide(io::joint_track(fk, rc.joint), pinned[c]);
-    std::tie(rc.slide_after, rc.step_after) = contact_slide(io::joint_track(after, rc.joint), pinned[c]);
+    auto track = [&](const io::FkResult& f) {
+      Eigen::MatrixXd p = io::joint_track(f, rc.joint);
+      if (!opt.pin_vertical) p.col(1).setZero();
+      return p;
+    };
+    std::tie(rc.slide_before, rc.step_before) = contact_slide(track(raw_fk), pinned[c]);
+    std::tie(rc.slide_after, rc.step_after) = contact_slide(track(after), pinned[c]);
   }
   for (int t = 0; t < T; ++t)
     for (int j = 0; j < J; ++j)

@@ -1,7 +1,8 @@
 // The robust foot fix (model/infer/foot_fix.h, `foot_fix = robust`, the default): which frames it pins (label
 // AND a slow foot, hysteresis, short runs, re-planting a drifting foot), the eased displacement (exact on
 // fixed frames, third differences minimal, zero far away), the leg chains of the families' leg shapes,
-// and the whole fix on a synthetic walk: slides removed, root and upper body untouched to the bit, no
+// the root glide (a stance drift cancelled, smoothly, and nothing else), and the whole fix on a synthetic
+// walk: slides removed, root (without the glide) and upper body untouched to the bit, no
 // added jerk at a contact the generator mislabels on a swinging foot, and a final check that leaves a run
 // raw when it fails. On a real clip ([slow]): a sliding foot is pinned without a pop.
 #include <catch2/catch.hpp>
@@ -255,6 +256,11 @@ TEST_CASE("foot_fix robust: a sliding walk is pinned, root and upper body untouc
   for (const auto& rc : clamped.report.contacts) CHECK(rc.slide_after * 2 <= rc.slide_before);
   FootFixOptions full;
   full.reach = 1.0;
+  full.root_glide = false;  // the walker's root is right: its 1 mm/frame slide is the legs' (the glide: below)
+  // Pins in 3D: ankle and toe then hold a rigid foot. With the default horizontal pins, a foot that pitches
+  // (the heel lifting) cannot keep both its ends' horizontal positions at their raw heights, so less of the
+  // toes' slide goes (checked below, at the default settings).
+  full.pin_vertical = true;
   const FootFixResult res = fix_foot_contacts(w.sk, w.m, w.labels, full);
   CHECK(res.report.method == "robust");
   REQUIRE(res.report.contacts.size() == 4);
@@ -277,8 +283,8 @@ TEST_CASE("foot_fix robust: a sliding walk is pinned, root and upper body untouc
   FootFixOptions short_pins = full;
   short_pins.max_drift = 2;
   CHECK(fix_foot_contacts(w.sk, w.m, w.labels, short_pins).report.residual_max < 5e-3);
-  // The root, the spine and the head are the raw motion's, bit for bit; so are joints of frames the fix
-  // did not touch.
+  // Without the glide, the root, the spine and the head are the raw motion's, bit for bit; so are joints of
+  // frames the fix did not touch.
   CHECK(res.motion.root_positions == w.m.root_positions);
   for (int t = 0; t < T; ++t)
     for (int j : {0, 9, 10}) CHECK(res.motion.rot(t, j, J) == w.m.rot(t, j, J));
@@ -289,6 +295,13 @@ TEST_CASE("foot_fix robust: a sliding walk is pinned, root and upper body untouc
   CHECK(jf <= jr * 1.1 + 0.001);
   // Rotations stay rotations.
   for (const auto& R : res.motion.rotations) CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-9);
+  // The default horizontal pins: a third of the slide or less is left.
+  FootFixOptions flat = full;
+  flat.pin_vertical = false;
+  for (const auto& rc : fix_foot_contacts(w.sk, w.m, w.labels, flat).report.contacts) {
+    INFO(rc.name << ": horizontal slide " << rc.slide_before << " -> " << rc.slide_after);
+    CHECK(rc.slide_after * 3 <= rc.slide_before);
+  }
 }
 
 TEST_CASE("foot_fix robust: a contact mislabelled on a swinging foot adds no jerk there", "[model]") {
@@ -366,4 +379,99 @@ TEST_CASE("foot_fix robust: a real clip with a synthetic slide is pinned without
   const double ja = peak_jerk(a, {0, m.frames}), jb = peak_jerk(b, {0, m.frames});
   INFO("whole-body peak jerk raw " << ja << ", fixed " << jb);
   CHECK(jb <= ja * 1.1 + 0.001);
+}
+
+namespace {
+
+// The walker with its root 6 mm/frame faster than its legs carry it: every stance foot drifts forward.
+Walker make_drifting_walker() {
+  Walker w = make_walker();
+  for (int t = 0; t < w.m.frames; ++t) w.m.root_positions[t].z() += 0.006 * t;
+  return w;
+}
+
+// Mean horizontal speed of the contacts over their labelled frames (eval's skating measure).
+double labelled_speed(const io::Skeleton& sk, const io::FkResult& fk, const Eigen::MatrixXd& labels) {
+  double sum = 0;
+  int n = 0;
+  for (const SkateSum& s : foot_skating(sk, fk, labels, 1.0)) {
+    sum += s.speed_sum;
+    n += s.frames;
+  }
+  return sum / n;
+}
+
+}  // namespace
+
+TEST_CASE("foot_fix robust: the root glide cancels a stance drift, smoothly and horizontally", "[model]") {
+  const Walker w = make_drifting_walker();
+  const int T = w.m.frames;
+  const io::FkResult fk = io::forward_kinematics(w.sk, w.m);
+  const FootFixOptions opt;
+  const RootGlide g = root_glide(w.sk, fk, w.labels, opt);
+  REQUIRE(static_cast<int>(g.offset.size()) == T);
+  CHECK(g.offset[0] == Eigen::Vector3d::Zero());
+  double third = 0;
+  for (int t = 0; t < T; ++t) {
+    CHECK(g.offset[t].y() == 0);  // the height is never touched
+    if (t >= 3)
+      third = std::max(third, (g.offset[t] - 3 * g.offset[t - 1] + 3 * g.offset[t - 2] - g.offset[t - 3]).norm());
+  }
+  // Some foot is planted on every frame of the walk, so the root is slowed by the drift (6 mm/frame plus the
+  // legs' own 1 mm/frame) nearly everywhere, by no more than the gate allows.
+  CHECK(g.offset[T - 1].z() < -0.005 * (T - 20));
+  CHECK(g.speed_change_max < opt.gate * w.sk.contact_threshold);
+  INFO("largest third difference of the offsets " << third << " m/frame^3");
+  CHECK(third < 1e-3);
+  // The glided motion's labelled feet move at a small fraction of their drift.
+  io::Motion glided = w.m;
+  for (int t = 0; t < T; ++t) glided.root_positions[t] += g.offset[t];
+  const double before = labelled_speed(w.sk, fk, w.labels),
+               after = labelled_speed(w.sk, io::forward_kinematics(w.sk, glided), w.labels);
+  INFO("labelled foot speed " << before << " -> " << after << " m/frame");
+  CHECK(after * 4 < before);
+  // Nothing labelled: no glide. A foot labelled while faster than the gate is not followed.
+  const RootGlide none = root_glide(w.sk, fk, Eigen::MatrixXd::Zero(4, T), opt);
+  for (const auto& o : none.offset) CHECK(o == Eigen::Vector3d::Zero());
+  FootFixOptions slow_gate;
+  slow_gate.gate = 1e-6;
+  const RootGlide gated = root_glide(w.sk, fk, w.labels, slow_gate);
+  CHECK(gated.shift_max == 0);
+  FootFixOptions bad;
+  bad.glide_sigma = 0;
+  CHECK_THROWS_WITH(root_glide(w.sk, fk, w.labels, bad), Catch::Contains("[foot_fix]"));
+}
+
+TEST_CASE("foot_fix robust: with the glide a drifting walk is pinned, poses and heights kept", "[model]") {
+  const Walker w = make_drifting_walker();
+  const int T = w.m.frames, J = w.sk.num_joints();
+  FootFixOptions keep;
+  keep.root_glide = false;
+  const FootFixResult glided = fix_foot_contacts(w.sk, w.m, w.labels),
+                      kept = fix_foot_contacts(w.sk, w.m, w.labels, keep);
+  CHECK(glided.report.root_glide);
+  CHECK_FALSE(kept.report.root_glide);
+  CHECK(kept.motion.root_positions == w.m.root_positions);
+  const io::FkResult raw = io::forward_kinematics(w.sk, w.m), a = io::forward_kinematics(w.sk, glided.motion),
+                     b = io::forward_kinematics(w.sk, kept.motion);
+  const double s_raw = labelled_speed(w.sk, raw, w.labels), s_glide = labelled_speed(w.sk, a, w.labels),
+               s_keep = labelled_speed(w.sk, b, w.labels);
+  INFO("labelled foot speed raw " << s_raw << ", fixed with glide " << s_glide << ", without " << s_keep);
+  CHECK(s_glide * 2 < s_keep);
+  CHECK(s_glide * 8 < s_raw);
+  // The root only moves horizontally, by the reported shift; spine and head keep their rotations.
+  double shift = 0;
+  for (int t = 0; t < T; ++t) {
+    CHECK(glided.motion.root_positions[t].y() == w.m.root_positions[t].y());
+    shift = std::max(shift, (glided.motion.root_positions[t] - w.m.root_positions[t]).norm());
+    for (int j : {0, 9, 10}) CHECK(glided.motion.rot(t, j, J) == w.m.rot(t, j, J));
+  }
+  CHECK(shift == Approx(glided.report.root_shift_max).epsilon(1e-12));
+  CHECK(shift > 0.1);
+  // Pins hold the foot's horizontal position only: where no IK ran, a contact's height is the raw one.
+  // And no pop: the whole body's peak jerk stays within the check's margin of the raw one.
+  const double jr = max_jerk_of(raw, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10}),
+               jf = max_jerk_of(a, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
+  INFO("whole-body peak jerk raw " << jr << ", fixed " << jf);
+  CHECK(jf <= jr * 1.1 + 0.001);
 }

@@ -158,6 +158,7 @@ TEST_CASE("settings: the structs that carry options default to the table", "[mod
   const Settings d;
   const FootFixOptions fixed = d.foot_fix_options(), plain;
   CHECK(plain.method == fixed.method);
+  CHECK(plain.root_glide == fixed.root_glide);
   CHECK(plain.gate == fixed.gate);
   CHECK(plain.enter == fixed.enter);
   CHECK(plain.max_drift == fixed.max_drift);
@@ -169,6 +170,7 @@ TEST_CASE("settings: the structs that carry options default to the table", "[mod
   // ... and every foot_fix_* option reaches the view.
   Options o;
   o.set("foot_fix", "ganimator");
+  o.set("foot_fix_glide", "false");
   o.set("foot_fix_gate", "3");
   o.set("foot_fix_enter", "1.5");
   o.set("foot_fix_max_drift", "9");
@@ -179,6 +181,7 @@ TEST_CASE("settings: the structs that carry options default to the table", "[mod
   o.set("foot_fix_window", "6");
   const FootFixOptions f = Settings(o).foot_fix_options();
   CHECK(f.method == FootFixMethod::ganimator);
+  CHECK(!f.root_glide);
   CHECK(f.gate == 3);
   CHECK(f.enter == 1.5);
   CHECK(f.max_drift == 9);

@@ -173,8 +173,10 @@ TEST_CASE("cli inference: the foot fix runs on predicted contacts and is recorde
   const io::json::Value gside = io::json::parse(slurp(d + "/g.json"));
   const auto& fr = gside.at("foot_fix");
   CHECK(fr.at("method").as_string() == "robust");
-  for (const char* k : {"changed_frames", "residual_max", "jerk_added_max", "pose_change_max"})
+  for (const char* k : {"changed_frames", "residual_max", "jerk_added_max", "pose_change_max", "root_shift_max",
+                        "root_speed_change_max"})
     CHECK(fr.find(k) != nullptr);
+  CHECK(fr.at("root_glide").as_bool());
   for (size_t c = 0; c < fr.at("contacts").size(); ++c) {
     const auto& cr = fr.at("contacts")[c];
     CHECK(cr.at("contact_frames").as_int() == 30);
