@@ -43,18 +43,29 @@ double training_jerk_p99(const model::Model& m) {
   return std::isfinite(q) ? q : 0.0;
 }
 
-BuiltOutput build_output(const model::Model& m, const model::SampleResult& r) {
+BuiltOutput build_output(const model::Model& m, const model::SampleResult& r, const std::vector<double>& switches) {
   BuiltOutput b;
   b.decoded = model::decode_output(m, r);
   b.final_motion = b.decoded.decoded.motion;
-  // The foot fix works on the decoded motion of the kept joints; export then adds the dropped ones.
+  // The smoothing and the foot fix work on the decoded motion of the kept joints; export then adds the
+  // dropped ones. Smoothing first: the fix then plants the feet of the smoothed legs.
   const model::Settings st(m.options);
+  const double p99 = (st.transition_smooth && !switches.empty()) || st.foot_fix ? training_jerk_p99(m) : 0.0;
+  b.smoothing_on = st.transition_smooth;
+  if (st.transition_smooth && !switches.empty()) {
+    model::TransitionSmoothOptions so;
+    so.target_jerk = p99;
+    b.smoothing_target = p99;
+    model::TransitionSmoothResult sr = model::smooth_transitions(b.motion_of(m).skeleton, b.final_motion, switches, so);
+    b.final_motion = std::move(sr.motion);
+    b.smoothing = std::move(sr.windows);
+  }
   b.foot_fixed = st.foot_fix.has_value();
   if (b.foot_fixed) {
     model::FootFixOptions fo = st.foot_fix_options();
-    fo.jerk_floor = 0.5 * training_jerk_p99(m);
+    fo.jerk_floor = 0.5 * p99;
     model::FootFixResult res =
-        model::fix_foot_contacts(b.motion_of(m).skeleton, b.decoded.decoded.motion, b.decoded.decoded.contacts, fo);
+        model::fix_foot_contacts(b.motion_of(m).skeleton, b.final_motion, b.decoded.decoded.contacts, fo);
     b.final_motion = std::move(res.motion);
     b.report = std::move(res.report);
   }
@@ -159,6 +170,23 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
     ff.set("contacts", cs);
   }
   side.set("foot_fix", ff);
+  Value ts = Value::object();
+  ts.set("applied", b.smoothing_on);
+  if (b.smoothing_on) {
+    ts.set("target_jerk", num(b.smoothing_target));
+    Value ws = Value::array();
+    for (const auto& w : b.smoothing) {
+      Value o = Value::object();
+      o.set("at", w.at);
+      o.set("smoothed", w.smoothed);
+      o.set("jerk_before", num(w.jerk_before));
+      o.set("jerk_after", num(w.jerk_after));
+      o.set("pose_change", num(w.pose_change));
+      ws.push(o);
+    }
+    ts.set("windows", ws);
+  }
+  side.set("transition_smooth", ts);
   Value fl = Value::object();
   fl.set(io::is_glb_path(files.bvh) ? "glb" : "bvh", base_name(files.bvh));
   fl.set("contacts", base_name(files.csv));

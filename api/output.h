@@ -17,6 +17,7 @@
 #include "model/infer/foot_fix.h"
 #include "model/infer/idmap.h"
 #include "model/infer/sampler.h"
+#include "model/infer/transition_smooth.h"
 
 namespace sb::api {
 
@@ -37,9 +38,14 @@ struct BuiltOutput {
   io::Motion final_motion;       // = decoded.decoded.motion unless the foot fix ran
   bool foot_fixed = false;
   model::FootFixReport report;
+  // The transition smoothing, run before the foot fix (empty when off or with no switch).
+  bool smoothing_on = false;
+  double smoothing_target = 0;  // m/frame^3
+  std::vector<model::TransitionSmoothWindow> smoothing;
   const model::TrainedMotion& motion_of(const model::Model& m) const { return m.motions[decoded.skeleton_motion]; }
 };
-BuiltOutput build_output(const model::Model& m, const model::SampleResult& r);
+// switches: the map's switch points (IdMap::switch_points), where the transition smoothing looks.
+BuiltOutput build_output(const model::Model& m, const model::SampleResult& r, const std::vector<double>& switches = {});
 // The 99th percentile of |third difference| (m/frame^3) over every frame and joint of the model's training
 // clips (eval's source_p99 of a blend of all of them): half of it is the jerk the foot fix always allows.
 double training_jerk_p99(const model::Model& m);

@@ -64,7 +64,8 @@ std::unique_ptr<Inference> run(const OpenedModel& om, std::unique_ptr<Inference>
   inf->record.inference_overrides = om.overrides;
   inf->sample = reconstruct_motion ? model::reconstruct(readable(om), *reconstruct_motion)
                                    : model::sample(readable(om), inf->map, *seed);
-  inf->built = build_output(om.model, inf->sample);
+  inf->built =
+      build_output(om.model, inf->sample, reconstruct_motion ? std::vector<double>{} : inf->map.switch_points());
   return inf;
 }
 

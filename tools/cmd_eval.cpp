@@ -58,7 +58,8 @@ model::EvalSource source_from_clip(const io::Clip& c, const std::string& name) {
 
 // The generator's features with the 6D of every (frame, joint) whose rotation the foot fix changed
 // re-encoded from the fixed rotation, so the patch metrics of raw and delivered differ only where the fix
-// did something (re-encoding every frame would also orthonormalise the generator's raw 6D).
+// did something (re-encoding every frame would also orthonormalise the generator's raw 6D). A root the fix
+// moved (the robust method's glide) changes the root-velocity rows by its change of step.
 Eigen::MatrixXd delivered_features(const Eigen::MatrixXd& raw, const io::Motion& before, const io::Motion& after,
                                    int joints, io::Rot6d layout) {
   Eigen::MatrixXd f = raw;
@@ -66,6 +67,17 @@ Eigen::MatrixXd delivered_features(const Eigen::MatrixXd& raw, const io::Motion&
     for (int j = 0; j < joints; ++j)
       if (after.rot(t, j, joints) != before.rot(t, j, joints))
         f.block<6, 1>(6 * j, t) = io::matrix_to_6d(after.rot(t, j, joints), layout);
+  const Eigen::Index r = f.rows() - 6;  // [dx, y, dz, 0, 0, 0]
+  for (int t = 0; t < after.frames; ++t) {
+    // dx_0 stands for dx_1 (io/features.h): it takes frame 1's change.
+    const int s = std::max(1, t);
+    if (s >= after.frames) break;
+    const Eigen::Vector3d change = (after.root_positions[s] - after.root_positions[s - 1]) -
+                                   (before.root_positions[s] - before.root_positions[s - 1]);
+    f(r, t) += change.x();
+    f(r + 1, t) += after.root_positions[t].y() - before.root_positions[t].y();
+    f(r + 2, t) += change.z();
+  }
   return f;
 }
 
@@ -236,6 +248,8 @@ int run_eval(const std::vector<std::string>& argv) {
       std::optional<model::Evaluator> ev_fixed;
       if (delivered) ev_fixed.emplace(plan, sources);
       std::vector<model::SampleResult> batch;
+      // As blend smooths them: the map's switches (none for variations).
+      const std::vector<double> switch_points = map_arg ? map.switch_points() : std::vector<double>{};
       auto score = [&] {
         std::vector<model::EvalOutput> raw(batch.size()), fixed(delivered ? batch.size() : 0);
         // The foot fix of each sample as `blend` applies it; the robust method keeps no shared state, so
@@ -244,7 +258,7 @@ int run_eval(const std::vector<std::string>& argv) {
         std::vector<std::exception_ptr> failed(batch.size());
 #pragma omp parallel for schedule(static) if (parallel)
         for (int64_t i = 0; i < static_cast<int64_t>(batch.size()); ++i) try {
-            api::BuiltOutput b = delivered ? api::build_output(m, batch[i]) : api::BuiltOutput{};
+            api::BuiltOutput b = delivered ? api::build_output(m, batch[i], switch_points) : api::BuiltOutput{};
             if (!delivered) b.decoded = model::decode_output(m, batch[i]);
             const io::Motion& before = b.decoded.decoded.motion;
             if (delivered)

@@ -165,6 +165,8 @@ SB_OPTION(foot_fix, Choice, std::optional<FootFixMethod>, FootFixMethod::robust,
            {"on", FootFixMethod::robust}), (),
           "foot-contact fix on the exported BVH: robust (leg-only IK, never adds jerk), GANimator's method, none; "
           "on = robust")
+SB_OPTION(transition_smooth, Bool, bool, true, (), (),
+          "smooth the frames around a switch whose peak jerk exceeds the training clips' 99th percentile")
 SB_OPTION(foot_fix_glide, Bool, bool, true, (), (),
           "robust: first move the root so that the feet labelled planted stop drifting (false: root as generated)")
 SB_OPTION(foot_fix_gate, Real, double, 2, (), (0, 100, true),

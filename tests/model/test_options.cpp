@@ -79,6 +79,7 @@ TEST_CASE("options: every SPEC option exists with a valid canonical default", "[
                                                "skeleton_from",
                                                "export_units",
                                                "foot_fix",
+                                               "transition_smooth",
                                                "foot_fix_glide",
                                                "foot_fix_gate",
                                                "foot_fix_enter",

@@ -1,0 +1,137 @@
+// Transition smoothing (model/infer/transition_smooth.h): a penalised least-squares smoother over the frames
+// around each switch, its strength chosen on a grid from weak to strong. Rotations are smoothed as
+// quaternions made sign-continuous along time and renormalised after, which for the small changes it makes
+// equals smoothing on the rotation group to first order. Checked by tests/model/test_transition_smooth.cpp.
+#include "model/infer/transition_smooth.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "base/check.h"
+#include "io/fk.h"
+#include "model/eval/pose_distance.h"
+
+namespace sb::model {
+
+namespace {
+
+// Frames [s, e] free, the others fixed at their values: the minimiser of the third differences' squares
+// that touch the free frames plus mu |x - raw|^2 on them, for every column of X (T x C) at once.
+void smooth_block(Eigen::MatrixXd& X, const Eigen::MatrixXd& raw, int s, int e, double mu) {
+  const int T = static_cast<int>(raw.rows()), n = e - s + 1;
+  const int t0 = std::max(0, s - 3), t1 = std::min(T - 4, e);
+  const double w[4] = {-1.0, 3.0, -3.0, 1.0};
+  Eigen::MatrixXd N = mu * Eigen::MatrixXd::Identity(n, n);
+  Eigen::MatrixXd rhs = mu * raw.middleRows(s, n);
+  for (int t = t0; t <= t1; ++t) {
+    // One term: sum_k w_k x_{t+k}; its free part a . x and its fixed part c (per column).
+    Eigen::VectorXd a = Eigen::VectorXd::Zero(n);
+    Eigen::RowVectorXd c = Eigen::RowVectorXd::Zero(raw.cols());
+    for (int k = 0; k < 4; ++k) {
+      const int i = t + k;
+      if (i >= s && i <= e)
+        a[i - s] += w[k];
+      else
+        c += w[k] * raw.row(i);
+    }
+    N += a * a.transpose();
+    rhs -= a * c;
+  }
+  X.middleRows(s, n) = N.ldlt().solve(rhs);
+}
+
+// Channels of a motion: per frame, 4 quaternion components per joint (sign-continuous in time), then the
+// root position.
+Eigen::MatrixXd channels(const io::Motion& m, int J) {
+  Eigen::MatrixXd X(m.frames, 4 * J + 3);
+  for (int j = 0; j < J; ++j) {
+    Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
+    for (int t = 0; t < m.frames; ++t) {
+      Eigen::Quaterniond q(m.rot(t, j, J));
+      if (t > 0 && q.dot(prev) < 0) q.coeffs() = -q.coeffs();
+      prev = q;
+      X.block<1, 4>(t, 4 * j) = q.coeffs().transpose();
+    }
+  }
+  for (int t = 0; t < m.frames; ++t) X.block<1, 3>(t, 4 * J) = m.root_positions[t].transpose();
+  return X;
+}
+
+void write_back(io::Motion& m, const Eigen::MatrixXd& X, int J, int s, int e) {
+  for (int t = s; t <= e; ++t) {
+    for (int j = 0; j < J; ++j) {
+      Eigen::Quaterniond q;
+      q.coeffs() = X.block<1, 4>(t, 4 * j).transpose();
+      m.rot(t, j, J) = q.normalized().toRotationMatrix();
+    }
+    m.root_positions[t] = X.block<1, 3>(t, 4 * J).transpose();
+  }
+}
+
+}  // namespace
+
+TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Motion& motion,
+                                          const std::vector<double>& switches, const TransitionSmoothOptions& opt) {
+  SB_CHECK(std::isfinite(opt.target_jerk) && opt.target_jerk >= 0,
+           "[transition_smooth] expected a target jerk >= 0, got {}", opt.target_jerk);
+  SB_CHECK(std::isfinite(opt.pose_margin) && opt.pose_margin >= 0,
+           "[transition_smooth] expected a pose margin >= 0, got {}", opt.pose_margin);
+  SB_CHECK(opt.pad >= 0, "[transition_smooth] expected a pad >= 0 frames, got {}", opt.pad);
+  const int J = sk.num_joints(), T = motion.frames;
+  TransitionSmoothResult res;
+  res.motion = motion;
+  const double height = body_height(sk);
+  for (double at : switches) {
+    TransitionSmoothWindow w;
+    w.at = at;
+    w.window = switch_window(at, T - 3);
+    const io::FkResult fk = io::forward_kinematics(sk, res.motion);
+    w.jerk_before = w.jerk_after = peak_jerk(fk, w.window);
+    // The free frames: the window's third differences touch frames [begin, end + 2]; three fixed frames
+    // must stay at each end of the motion for the smoother's boundary.
+    const int s = static_cast<int>(std::max<int64_t>(3, w.window.begin - opt.pad));
+    const int e = static_cast<int>(std::min<int64_t>(T - 4, w.window.end + 2 + opt.pad));
+    if (w.jerk_before <= opt.target_jerk || e - s < 3) {
+      res.windows.push_back(w);
+      continue;
+    }
+    const Eigen::MatrixXd raw = channels(res.motion, J);
+    io::Motion best = res.motion;
+    bool found = false;
+    // From weak (mu = 10^3: the data term dominates) to strong (10^-4); the first that reaches the target
+    // wins, else the strongest that keeps the pose within the margin and lowers the jerk.
+    for (int k = 0; k <= 28; ++k) {
+      const double strength = -3.0 + 0.25 * k;
+      Eigen::MatrixXd X = raw;
+      smooth_block(X, raw, s, e, std::pow(10.0, -strength));
+      io::Motion cand = res.motion;
+      write_back(cand, X, J, s, e);
+      const io::FkResult f2 = io::forward_kinematics(sk, cand);
+      double pose = 0;
+      for (int t = s; t <= e; ++t) {
+        double sum = 0;
+        for (int j = 0; j < J; ++j) sum += (f2.pos(t, j) - fk.pos(t, j)).norm();
+        pose += sum / J / height;
+      }
+      pose /= (e - s + 1);
+      if (pose > opt.pose_margin) break;  // stronger smoothing only moves the pose further
+      const double jerk = peak_jerk(f2, w.window);
+      if (jerk < w.jerk_after) {
+        best = std::move(cand);
+        w.jerk_after = jerk;
+        w.pose_change = pose;
+        w.strength = strength;
+        found = true;
+      }
+      if (jerk <= opt.target_jerk) break;
+    }
+    if (found) {
+      w.smoothed = true;
+      res.motion = std::move(best);
+    }
+    res.windows.push_back(w);
+  }
+  return res;
+}
+
+}  // namespace sb::model
