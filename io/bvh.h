@@ -52,10 +52,17 @@ struct BvhData {
   int header_frames = 0;  // what `Frames:` said
   double frame_time = 0;
   std::vector<double> values;  // frames x num_channels, row-major, in file units and degrees
+  // Empty for a BVH. A scene file read for loading (SceneChoice::euler_channels false, io/scene_reader.h):
+  // every joint's local rotation per frame, frames x joints, the scene reader's own matrices; its rotation
+  // channels in `values` are then NaN (the position channels hold their numbers), so that load_clip takes the
+  // matrices without an Euler round trip. fill_euler_channels() turns them into the channels.
+  std::vector<Eigen::Matrix3d> rotations;
   std::vector<std::string> warnings;
 
   const double* frame(int t) const { return values.data() + static_cast<size_t>(t) * skeleton.num_channels; }
   double* frame(int t) { return values.data() + static_cast<size_t>(t) * skeleton.num_channels; }
+  // Joint j's local rotation in frame t: the carried matrix, else its rotation channels (joint_local_rotation).
+  Eigen::Matrix3d local_rotation(int t, int j) const;
 };
 
 struct BvhReadOptions {
@@ -82,6 +89,11 @@ void write_bvh(const std::string& path, const BvhData& bvh);
 // writes them), else its OFFSET.
 Eigen::Matrix3d joint_local_rotation(const BvhJoint& j, const double* f);
 Eigen::Vector3d joint_local_translation(const BvhJoint& j, const double* f);
+
+// A BvhData carrying `rotations` as rotation channels: each joint's channels get the SPEC §9 decomposition of
+// its matrix in the joint's own order (matrix_to_euler), and `rotations` is emptied. Nothing changes without them.
+// The BVH and glTF writers call it on a copy when they are given carried rotations.
+void fill_euler_channels(BvhData& b);
 
 // World positions of every joint in every frame (frames x joints), file units, BVH semantics (position
 // channels replace offsets on any joint that has them). Used by round-trip checks and the unit rule.

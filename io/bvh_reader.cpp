@@ -66,6 +66,29 @@ Eigen::Matrix3d joint_local_rotation(const BvhJoint& j, const double* f) {
   return R;
 }
 
+Eigen::Matrix3d BvhData::local_rotation(int t, int j) const {
+  if (rotations.empty()) return joint_local_rotation(skeleton.joints[static_cast<size_t>(j)], frame(t));
+  return rotations[static_cast<size_t>(t) * skeleton.joints.size() + static_cast<size_t>(j)];
+}
+
+void fill_euler_channels(BvhData& b) {
+  if (b.rotations.empty()) return;
+  const auto& js = b.skeleton.joints;
+  SB_CHECK(b.rotations.size() == static_cast<size_t>(b.frames) * js.size(),
+           "[bvh] {}: {} rotations for {} frames of {} joints", b.path, b.rotations.size(), b.frames, js.size());
+  for (int t = 0; t < b.frames; ++t)
+    for (size_t j = 0; j < js.size(); ++j) {
+      const BvhJoint& J = js[j];
+      if (!J.rotation_channel_count()) continue;
+      const Eigen::Vector3d e = matrix_to_euler(b.rotations[t * js.size() + j], J.rotation_order());
+      double* f = b.frame(t) + J.first_channel;
+      int m = 0;
+      for (size_t k = 0; k < J.channels.size(); ++k)
+        if (is_rotation(J.channels[k])) f[k] = e[m++];
+    }
+  std::vector<Eigen::Matrix3d>().swap(b.rotations);
+}
+
 Eigen::Vector3d joint_local_translation(const BvhJoint& j, const double* f) {
   Eigen::Vector3d t = j.offset;
   for (size_t k = 0; k < j.channels.size(); ++k)
@@ -81,7 +104,7 @@ std::vector<Eigen::Vector3d> bvh_world_positions(const BvhData& b) {
   for (int t = 0; t < b.frames; ++t) {
     const double* f = b.frame(t);
     for (size_t i = 0; i < J; ++i) {
-      const Eigen::Matrix3d R = joint_local_rotation(js[i], f);
+      const Eigen::Matrix3d R = b.local_rotation(t, static_cast<int>(i));
       const Eigen::Vector3d tr = joint_local_translation(js[i], f);
       if (js[i].parent < 0) {
         G[i] = R;

@@ -83,6 +83,11 @@ void format_bvh_frames(std::string& o, const double* values, int frames, int cha
 }
 
 std::string format_bvh(const BvhData& b) {
+  if (!b.rotations.empty()) {  // a scene file read for loading: its rotations as channels
+    BvhData e = b;
+    fill_euler_channels(e);
+    return format_bvh(e);
+  }
   const auto& sk = b.skeleton;
   std::string o = format_bvh_header(b);
   SB_CHECK(b.values.size() == static_cast<size_t>(b.frames) * sk.num_channels,

@@ -18,11 +18,30 @@ namespace {
 bool channels_constant(const BvhData& b, int j, bool rotations_only, double tol) {
   const BvhJoint& J = b.skeleton.joints[j];
   const double* f0 = b.frame(0);
+  const bool carried = !b.rotations.empty();
   for (size_t k = 0; k < J.channels.size(); ++k) {
     if (rotations_only && !is_rotation(J.channels[k])) continue;
+    if (carried && is_rotation(J.channels[k])) continue;  // NaN in `values`: the matrices are compared below
     const int c = J.first_channel + static_cast<int>(k);
     for (int t = 1; t < b.frames; ++t)
       if (std::abs(b.frame(t)[c] - f0[c]) > tol * (rotations_only ? 1.0 : std::max(1.0, std::abs(f0[c])))) return false;
+  }
+  if (!carried || !J.rotation_channel_count()) return true;
+  // Carried rotations: the same test on the angles the channels would hold (fill_euler_channels'). A matrix
+  // within 1e-12 of frame 0's, entry by entry, moves no angle by 1e-9 degrees away from the gimbal lock, far
+  // below either tolerance, and costs no decomposition (a still joint's matrices differ from frame 0's by the
+  // rounding of its parents' products).
+  const size_t NJ = b.skeleton.joints.size();
+  const EulerOrder order = J.rotation_order();
+  const Eigen::Matrix3d& R0 = b.rotations[static_cast<size_t>(j)];
+  Eigen::Vector3d e0(NAN, NAN, NAN);
+  for (int t = 1; t < b.frames; ++t) {
+    const Eigen::Matrix3d& R = b.rotations[t * NJ + static_cast<size_t>(j)];
+    if ((R - R0).cwiseAbs().maxCoeff() <= 1e-12) continue;
+    if (std::isnan(e0[0])) e0 = matrix_to_euler(R0, order);
+    const Eigen::Vector3d e = matrix_to_euler(R, order);
+    for (int a = 0; a < J.rotation_channel_count(); ++a)
+      if (std::abs(e[a] - e0[a]) > tol * (rotations_only ? 1.0 : std::max(1.0, std::abs(e0[a])))) return false;
   }
   return true;
 }
@@ -38,7 +57,7 @@ RootFrame collapsed_frame(const BvhData& b, const std::vector<int>& collapsed) {
   for (int c : collapsed) {
     const BvhJoint& J = b.skeleton.joints[c];
     f.p = f.p + f.R * joint_local_translation(J, b.frame(0));
-    f.R = f.R * joint_local_rotation(J, b.frame(0));
+    f.R = f.R * b.local_rotation(0, c);
   }
   return f;
 }
@@ -73,12 +92,12 @@ SourceAnalysis analyse_source(const BvhData& b, const Eigen::Matrix3d& up) {
   std::vector<Eigen::Vector3d> P(n);
   for (int t = 0; t < b.frames; ++t) {
     const double* f = b.frame(t);
-    G[0] = up * rf.R * joint_local_rotation(js[r], f);
+    G[0] = up * rf.R * b.local_rotation(t, r);
     P[0] = up * (rf.p + rf.R * joint_local_translation(js[r], f));
     double lo = P[0].y();
     for (int k = 1; k < n; ++k) {
       const int p = v.parents[k];
-      G[k] = G[p] * joint_local_rotation(js[r + k], f);
+      G[k] = G[p] * b.local_rotation(t, r + k);
       P[k] = P[p] + G[p] * js[r + k].offset;
       lo = std::min(lo, P[k].y());
     }
@@ -113,16 +132,23 @@ StreamedClip StreamedClipBuilder::build(const BvhData& full, BvhData* owned, con
                     "clamped to its last frame",
                     full.path, *opt.to_s, full.frames, full.frames * full.frame_time));
   const size_t C = full.skeleton.num_channels;
+  // Carried rotations (a scene file's, io/bvh.h) are trimmed with the values.
+  const size_t NR = full.rotations.empty() ? 0 : full.skeleton.joints.size();
   BvhData& b = out.source_;
   if (owned) {
     b = std::move(*owned);  // `full` is gone from here on
     b.values.erase(b.values.begin() + static_cast<long>((fr.last + 1) * C), b.values.end());
     b.values.erase(b.values.begin(), b.values.begin() + static_cast<long>(fr.first * C));
+    if (NR) {
+      b.rotations.erase(b.rotations.begin() + static_cast<long>((fr.last + 1) * NR), b.rotations.end());
+      b.rotations.erase(b.rotations.begin(), b.rotations.begin() + static_cast<long>(fr.first * NR));
+    }
   } else {
     b.path = full.path;
     b.skeleton = full.skeleton;
     b.frame_time = full.frame_time;
     b.values.assign(full.values.begin() + fr.first * C, full.values.begin() + (fr.last + 1) * C);
+    if (NR) b.rotations.assign(full.rotations.begin() + fr.first * NR, full.rotations.begin() + (fr.last + 1) * NR);
   }
   b.frames = fr.last - fr.first + 1;
   b.header_frames = b.frames;
@@ -216,10 +242,11 @@ StreamedClip StreamedClipBuilder::build(const BvhData& full, BvhData* owned, con
   rig.rest_mean.resize(NJ);
   rig.rest_translation.resize(NJ);
   for (size_t j = 0; j < NJ; ++j) {
-    rig.rest_first[j] = joint_local_rotation(js[j], b.frame(0));
+    const int jj = static_cast<int>(j);
+    rig.rest_first[j] = b.local_rotation(0, jj);
     rig.rest_translation[j] = joint_local_translation(js[j], b.frame(0));
     Eigen::Matrix3d acc = Eigen::Matrix3d::Zero();
-    for (int t = 0; t < b.frames; ++t) acc += joint_local_rotation(js[j], b.frame(t));
+    for (int t = 0; t < b.frames; ++t) acc += b.local_rotation(t, jj);
     rig.rest_mean[j] = project_to_rotation(acc / b.frames);
   }
 
@@ -237,9 +264,9 @@ void StreamedClip::source_frame(int t, Eigen::Matrix3d* rot, Eigen::Vector3d* ro
   const auto& js = source_.skeleton.joints;
   const Skeleton& sk = clip.skeleton;
   const double* f = source_.frame(t);
-  rot[0] = up_ * root_rotation_ * joint_local_rotation(js[root_], f);
+  rot[0] = up_ * root_rotation_ * source_.local_rotation(t, root_);
   *root = scale_ * (up_ * (root_translation_ + root_rotation_ * joint_local_translation(js[root_], f)));
-  for (int m = 1; m < sk.num_joints(); ++m) rot[m] = joint_local_rotation(js[sk.source_index[m]], f);
+  for (int m = 1; m < sk.num_joints(); ++m) rot[m] = source_.local_rotation(t, sk.source_index[m]);
 }
 
 Motion StreamedClip::motion(int first, int count) const {
@@ -272,6 +299,7 @@ Motion StreamedClip::motion(int first, int count) const {
 
 void StreamedClip::release() {
   std::vector<double>().swap(source_.values);
+  std::vector<Eigen::Matrix3d>().swap(source_.rotations);
   released_ = true;
 }
 
@@ -311,7 +339,11 @@ StreamedClip stream_scene(BvhData&& bvh, const LoadOptions& opt) {
 }  // namespace
 
 StreamedClip stream_clip(const std::string& path, const LoadOptions& opt) {
-  if (is_scene_path(path)) return stream_scene(read_scene(path, opt.scene), opt);
+  if (is_scene_path(path)) {
+    SceneChoice rotations = opt.scene;  // the reader's matrices, not Euler channels (io/bvh.h)
+    rotations.euler_channels = false;
+    return stream_scene(read_scene(path, rotations), opt);
+  }
   return stream_clip(read_bvh(path, opt.read), opt);
 }
 

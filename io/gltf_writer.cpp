@@ -88,6 +88,11 @@ bool is_glb_path(const std::string& path) {
 }
 
 std::string format_glb(const BvhData& bvh, const GltfOptions& opt) {
+  if (!bvh.rotations.empty()) {  // a scene file read for loading: its rotations as channels
+    BvhData e = bvh;
+    fill_euler_channels(e);
+    return format_glb(e, opt);
+  }
   const auto& joints = bvh.skeleton.joints;
   const int J = static_cast<int>(joints.size()), F = bvh.frames;
   const double s = opt.metres_per_unit;

@@ -43,6 +43,9 @@ namespace {
 constexpr const char* kHelperMark = "_$AssimpFbx$_";
 constexpr uint64_t kMaxSceneBytes = uint64_t{1} << 30;  // as a BVH file (io/input_file.h)
 constexpr uint64_t kMaxValueBytes = uint64_t{1} << 30;  // frames x channels x 8 bytes of one take
+// A scale this close to 1 is no scale for the carried rotations' direct path (scene_to_bvh): Blender writes its
+// bones' unit scale as keys of 1 +- 3e-7, which would otherwise send every joint through the world transforms.
+constexpr double kNearUnit = 1e-6;
 
 std::string lower_extension(const std::string& path) {
   const auto slash = path.find_last_of('/');
@@ -82,6 +85,7 @@ struct Node {
   Eigen::Vector3d t, s;  // static transform, decomposed (for channels that lack a component)
   Eigen::Quaterniond q;
   bool unit_scale = false;  // s is exactly (1, 1, 1)
+  bool near_unit = false;   // s is (1, 1, 1) within kNearUnit
   Eigen::Matrix4d local;
 };
 
@@ -146,7 +150,8 @@ struct Track {
   size_t n = 0;
   const std::vector<double>* tangents = nullptr;  // cubic splines: per key, in then out (3 or 4 values each)
   char interpolation = 'L';
-  bool unit = false;  // scale keys all exactly 1
+  bool unit = false;       // scale keys all exactly 1
+  bool near_unit = false;  // scale keys all 1 within kNearUnit
   bool sorted = true;
   bool is_rotation = false;
   size_t at = 0;
@@ -196,10 +201,12 @@ struct Track {
       vp = reinterpret_cast<const char*>(&ks.vk[0].mValue);
       vs = sizeof(aiVectorKey);
     }
-    unit = true;
+    unit = near_unit = true;
     for (size_t k = 0; k < n; ++k) {
       if (k > 0 && !(time(k - 1) <= time(k))) sorted = false;
       if (component != 1) unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
+      if (component == 2)
+        for (int x = 0; x < 3; ++x) near_unit = near_unit && std::abs(value(k, x) - 1.0) <= kNearUnit;
     }
     if (gc) interpolation = gc->interpolation[component];
     if (interpolation == 'C' && gc && gc->tangents[component].size() == n * (component == 1 ? 8 : 6))
@@ -575,6 +582,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       nd.q = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
       nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
       nd.unit_scale = nd.s == Eigen::Vector3d::Ones();
+      nd.near_unit = (nd.s - Eigen::Vector3d::Ones()).cwiseAbs().maxCoeff() <= kNearUnit;
       // In double from its parts (a float matrix's rotation is orthonormal only to ~1e-7), as animated nodes are.
       if (nd.s.allFinite() && nd.s.minCoeff() > 0) nd.local = compose(nd.t, nd.q, nd.s);
       const int me = static_cast<int>(nodes.size());
@@ -805,9 +813,12 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   // A node whose chain up to the scene root has unit scales only has a rotation (from normalised
   // quaternions) as its world 3x3, which rotation_part would only divide by 1 +- 1e-16.
   std::vector<char> rigid(N, 0);
+  // `need`: the nodes whose world transforms are composed (every node that moves for the rest pose and the Euler
+  // channels; with carried rotations, only the chains that the direct path below does not cover).
+  std::vector<char> need = moves;
   const auto world = [&](double tick, std::vector<Eigen::Vector3d>& pos, std::vector<Eigen::Matrix3d>& rot, bool rest) {
     for (int i = 0; i < N; ++i) {
-      if (!moves[i]) continue;
+      if (!need[i]) continue;
       const Affine* L = &local[i];
       Affine animated;
       const int p = nodes[i].parent;
@@ -833,6 +844,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       }
     }
     for (int k = 0; k < J; ++k) {
+      if (!need[sk.joints[k]]) continue;
       const Affine& g = G[sk.joints[k]];
       const bool r = rigid[sk.joints[k]];
       if (frame_identity) {
@@ -891,6 +903,59 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   b.skeleton.assign_columns();
   b.frames = b.header_frames = F;
   b.frame_time = dt;
+  // Carried rotations (SceneChoice::euler_channels false: load_clip's path): each joint's local rotation
+  // R_p^T R_k as a matrix instead of its ZYX angles. A joint whose node hangs from its parent joint's node
+  // through static nodes only, with unit scales along its chain (in the rest pose and every frame), has
+  // R_p^T R_k = rest_p L rest_k^T: O_p^T O_k is the chain's local rotation L (the frame M is a signed
+  // permutation, M^T M = I), so its rotation is two quaternion products of its own key, with no world
+  // transform composed; and its bone stretch P_k - P_p - R_p offset_k is A_p S (t - t_rest), of length
+  // metres |t - t_rest| (A_p, S rotations). Scales within kNearUnit of 1 count as unit here (Blender's keys),
+  // so these rotations are the keys' own, where the Euler path decomposes matrices that are rotations only to
+  // 1e-6. The other joints (the root, helpers with motion, scaled chains) take the world transforms as the
+  // Euler path does. tests/io/test_scene_reader.cpp compares the two paths and both with the BVH.
+  const bool carry = !choice.euler_channels;
+  struct Direct {
+    bool on = false;
+    int node = -1;
+    Eigen::Quaterniond pre, post;  // rest_p * S and rest_k^T as quaternions
+    Eigen::Matrix3d chain;         // S: the static nodes between the parent joint and this one, composed
+    Eigen::Vector3d t_rest = Eigen::Vector3d::Zero();
+  };
+  std::vector<Direct> direct(J);
+  if (carry) {
+    std::vector<char> frame_rigid(N, 0), rest_rigid(N, 0);
+    for (int i = 0; i < N; ++i) {
+      const int p = nodes[i].parent;
+      const bool animated = channel[i] && moves[i];
+      frame_rigid[i] =
+          (animated && !track[i][2].empty() ? track[i][2].near_unit : nodes[i].near_unit) && (p < 0 || frame_rigid[p]);
+      rest_rigid[i] = nodes[i].near_unit && (p < 0 || rest_rigid[p]);
+    }
+    std::fill(need.begin(), need.end(), 0);
+    for (int k = 0; k < J; ++k) {
+      const int n = sk.joints[k];
+      Direct& d = direct[k];
+      d.node = n;
+      const int pj = b.skeleton.joints[k].parent;
+      if (pj >= 0 && frame_rigid[n] && rest_rigid[n]) {
+        d.on = true;
+        d.chain.setIdentity();
+        int a = nodes[n].parent;
+        for (; a != sk.joints[pj]; a = nodes[a].parent) {
+          if (channel[a] || !nodes[a].near_unit) d.on = false;
+          d.chain = nodes[a].q.toRotationMatrix() * d.chain;
+        }
+        if (d.on) {
+          d.pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
+          d.post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
+          d.t_rest = local[n].t;
+        }
+      }
+      if (!d.on)
+        for (int a = n; a >= 0 && !need[a]; a = nodes[a].parent) need[a] = 1;
+    }
+    b.rotations.reserve(static_cast<size_t>(F) * J);
+  }
   // Each frame is made in a buffer and appended (every channel is written): the values are written once,
   // not zero-filled first.
   b.values.reserve(static_cast<size_t>(F) * b.skeleton.num_channels);
@@ -902,12 +967,57 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   double worst = 0;
   int worst_joint = -1;
   for (int t = 0; t < F; ++t) {
-    world(t0 + t * dt * tps, P, O, false);
+    const double tick = t0 + t * dt * tps;
+    world(tick, P, O, false);
     double* f = frame.data();
     for (int k = 0; k < J; ++k) {
-      R[k].noalias() = O[k] * rest_t[k];
       const BvhJoint& j = b.skeleton.joints[k];
       int c = j.first_channel;
+      if (carry) {
+        const Direct& d = direct[k];
+        if (d.on) {
+          const int n = d.node;
+          const bool animated = channel[n] != nullptr;
+          const Eigen::Quaterniond q = animated && !track[n][1].empty() ? track[n][1].quat(tick) : nodes[n].q;
+          b.rotations.push_back((d.pre * q * d.post).toRotationMatrix());
+          if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
+          if (animated && !track[n][0].empty()) {
+            const double err2 = metres * metres * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
+            if (err2 >= 0.9999e-8) {
+              const double err = std::sqrt(err2), len = offset_len[k];
+              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+                worst = err / std::max(len, 1e-9), worst_joint = k;
+            }
+          }
+        } else {
+          R[k].noalias() = O[k] * rest_t[k];
+          // A scaled chain's matrices are rotations only to its scale's non-uniformity (rotation_part): the
+          // nearest quaternion's matrix is carried (the Euler angles were a rotation too).
+          const auto rotation = [](const Eigen::Matrix3d& m) {
+            return Eigen::Quaterniond(m).normalized().toRotationMatrix();
+          };
+          if (j.parent < 0) {
+            b.rotations.push_back(rotation(R[k]));
+          } else {
+            b.rotations.push_back(rotation(R[j.parent].transpose() * R[k]));
+            const double len = offset_len[k];
+            const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
+            if (err2 >= 0.9999e-8) {
+              const double err = std::sqrt(err2);
+              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+                worst = err / std::max(len, 1e-9), worst_joint = k;
+            }
+          }
+        }
+        if (j.parent < 0) {
+          SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
+                   "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
+          for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+        }
+        for (int a = 0; a < 3; ++a) f[c++] = NAN;
+        continue;
+      }
+      R[k].noalias() = O[k] * rest_t[k];
       if (j.parent < 0) {
         SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
                  "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);

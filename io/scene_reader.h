@@ -29,6 +29,10 @@ enum class SceneReader { automatic, native, assimp };
 struct SceneChoice {
   std::string skeleton, take;
   SceneReader reader = SceneReader::automatic;
+  // true: the rotations as BVH channels, ZYX degrees in `values` (what a BVH writer takes). false (load_clip,
+  // stream_clip, inspect): each joint's local rotation matrix in BvhData::rotations and NaN in its rotation
+  // channels, so neither the reader's Euler angles nor load_clip's matrices from them are computed.
+  bool euler_channels = true;
 };
 
 // What inspect says about a scene file.

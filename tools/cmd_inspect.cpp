@@ -65,7 +65,9 @@ struct Report {
 Report analyse(const std::string& path, const io::LoadOptions& opt) {
   Report r;
   r.scene = io::is_scene_path(path);
-  io::BvhData b = r.scene ? io::read_scene(path, opt.scene, &r.scene_info) : io::read_bvh(path, opt.read);
+  io::SceneChoice choice = opt.scene;  // a scene's rotations as load_clip reads them (matrices, io/bvh.h)
+  choice.euler_channels = false;
+  io::BvhData b = r.scene ? io::read_scene(path, choice, &r.scene_info) : io::read_bvh(path, opt.read);
   // The report needs the hierarchy and the counts, not the numbers: the clip consumes those.
   r.bvh.path = b.path;
   r.bvh.skeleton = b.skeleton;
