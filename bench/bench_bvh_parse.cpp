@@ -3,7 +3,9 @@
 // Then the scene formats against the BVH of the same motion: read_scene and load_clip of the Xia FBX and GLB that
 // Blender exported (DATA_DIR/../blender-exports/xia), and of the 1,295-frame 66-joint Salsa clip written as GLB, FBX
 // by Assimp's own exporter into a temporary directory (no such file is shared). A GLB is read by skelblend's glTF
-// reader (io/gltf_reader.h); the column "via Assimp" times the same file through Assimp's importer. EXPORTS_DIR,
+// reader (io/gltf_reader.h); the column "via Assimp" times the same file through Assimp's importer. read_scene is
+// timed as load_clip reads (the rotations as matrices, SceneChoice::euler_channels false) and with the Euler
+// channels a BVH writer takes; load_clip of the scene file against load_clip of its BVH. EXPORTS_DIR,
 // when given, holds Salsa-Dancing-6.fbx and .glb made from the BVH by Blender (docs/performance.md, "Scene file
 // loading", says how): the Salsa-sized FBX, which Assimp cannot write.
 // Usage: bench_bvh_parse [DATA_DIR] [REPS] [EXPORTS_DIR]; prints markdown tables (numbers recorded in
@@ -139,9 +141,9 @@ int main(int argc, char** argv) {
     }
   }
   std::printf(
-      "\n| file | MB | frames x joints | read_bvh CPU ms (BVH) | read_scene CPU ms | ratio | via Assimp CPU ms | "
-      "load_clip CPU ms |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+      "\n| file | MB | frames x joints | read_bvh CPU ms (BVH) | read_scene CPU ms | ratio | with Euler channels | "
+      "via Assimp CPU ms | load_clip CPU ms | load_clip CPU ms (BVH) |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& p : pairs) {
     std::ifstream in(p.scene, std::ios::binary | std::ios::ate);
     if (!in) {
@@ -150,24 +152,31 @@ int main(int argc, char** argv) {
     }
     const double mb = static_cast<double>(in.tellg()) / 1e6;
     BvhData b = read_bvh(p.bvh), s;
+    SceneChoice matrices;  // as load_clip reads
+    matrices.euler_channels = false;
     try {
-      s = read_scene(p.scene);
+      s = read_scene(p.scene, matrices);
     } catch (const sb::Error& e) {
-      std::printf("| %s | %.2f | refused: %s ||||||\n", p.label.c_str(), mb, e.message().c_str());
+      std::printf("| %s | %.2f | refused: %s ||||||||\n", p.label.c_str(), mb, e.message().c_str());
       continue;
     }
     const double bvh_ms = time_ms(reps, [&] { b = read_bvh(p.bvh); });
-    const double scene_ms = time_ms(reps, [&] { s = read_scene(p.scene); });
+    const double scene_ms = time_ms(reps, [&] { s = read_scene(p.scene, matrices); });
+    const double euler_ms = time_ms(reps, [&] { s = read_scene(p.scene); });
     const bool gltf = p.scene.size() > 4 && p.scene.compare(p.scene.size() - 4, 4, ".glb") == 0;
-    SceneChoice assimp;
+    SceneChoice assimp = matrices;
     assimp.reader = SceneReader::assimp;
     const double assimp_ms = gltf ? time_ms(reps, [&] { s = read_scene(p.scene, assimp); }) : scene_ms;
-    const double load = time_ms(std::max(3, reps / 3), [&] {
-      volatile int n = load_clip(p.scene).motion.frames;
-      (void)n;
-    });
-    std::printf("| %s | %.2f | %d x %zu | %.2f | %.2f | %.2f | %.2f | %.2f |\n", p.label.c_str(), mb, s.frames,
-                s.skeleton.joints.size(), bvh_ms, scene_ms, scene_ms / bvh_ms, assimp_ms, load);
+    const auto load_ms = [&](const std::string& f) {
+      return time_ms(std::max(3, reps / 3), [&] {
+        volatile int n = load_clip(f).motion.frames;
+        (void)n;
+      });
+    };
+    const double load = load_ms(p.scene), load_bvh = load_ms(p.bvh);
+    std::printf("| %s | %.2f | %d x %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", p.label.c_str(), mb,
+                s.frames, s.skeleton.joints.size(), bvh_ms, scene_ms, scene_ms / bvh_ms, euler_ms, assimp_ms, load,
+                load_bvh);
     std::remove(p.scene.rfind(tmp, 0) == 0 ? p.scene.c_str() : "");
   }
   rmdir(tmp.c_str());

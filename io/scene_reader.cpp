@@ -262,6 +262,14 @@ struct Track {
     if (interpolation == 'C') return hermite(i, w).head<3>();
     return v(i) * (1 - w) + v(i + 1) * w;
   }
+  // quat(t)'s coefficients (x, y, z, w), except that on a key they are the key's own, not normalised
+  // (rotation_of normalises).
+  Eigen::Vector4d quat_coeffs(double t) {
+    const size_t i = before(t);
+    const double w = weight(i, t);
+    if (w == 0 || w == 1 || interpolation == 'S') return raw(w == 1 ? i + 1 : i);
+    return quat(t).coeffs();
+  }
   Eigen::Quaterniond quat(double t) {
     const size_t i = before(t);
     const double w = weight(i, t);
@@ -276,6 +284,20 @@ struct Track {
     return q(i).slerp(w, q(i + 1));
   }
 };
+
+// The rotation matrix of the quaternion with coefficients v = (x, y, z, w) / |v| (v != 0): Eigen's
+// toRotationMatrix with 2 / |v|^2 for its 2, the normalisation folded into one division. Written in place (the
+// carried rotations' array is the frame loop's one large store).
+void rotation_of(const Eigen::Vector4d& v, Eigen::Matrix3d& r) {
+  const double s = 2.0 / v.squaredNorm();
+  const double x = v[0], y = v[1], z = v[2], w = v[3];
+  const double tx = s * x, ty = s * y, tz = s * z;
+  const double twx = tx * w, twy = ty * w, twz = tz * w, txx = tx * x, txy = ty * x, txz = tz * x, tyy = ty * y,
+               tyz = tz * y, tzz = tz * z;
+  r(0, 0) = 1 - (tyy + tzz), r(0, 1) = txy - twz, r(0, 2) = txz + twy;
+  r(1, 0) = txy + twz, r(1, 1) = 1 - (txx + tzz), r(1, 2) = tyz - twx;
+  r(2, 0) = txz - twy, r(2, 1) = tyz + twx, r(2, 2) = 1 - (txx + tyy);
+}
 
 struct Affine {
   Eigen::Matrix3d A;
@@ -304,6 +326,27 @@ Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, c
 bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
   for (int c = 0; c < 3; ++c) {
     const Keys ks = keys_of(ch, gc, c);
+    if (ks.in && ks.in->type == 5126 && ks.in->p && ks.out->type == 5126 && ks.out->p) {
+      // glTF float accessors (every exporter's): the same tests on the floats in place, without a branch per key.
+      const char* tp = ks.in->p;
+      const char* vp = ks.out->p + (ks.cubic ? ks.out->stride : 0);
+      const size_t ts = ks.in->stride, vs = ks.out->stride * (ks.cubic ? 3 : 1), m = c == 1 ? 4 : 3;
+      bool ok = true;
+      for (size_t k = 0; k < ks.n; ++k) {
+        float t, v[4];
+        std::memcpy(&t, tp + k * ts, 4);
+        std::memcpy(v, vp + k * vs, 4 * m);
+        ok &= std::isfinite(static_cast<double>(t * 1000.f));
+        if (c == 1) {
+          const double n2 = double(v[3]) * v[3] + double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
+          ok &= std::isfinite(n2) && n2 >= 1e-12;
+        } else {
+          ok &= std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+        }
+      }
+      if (!ok) return false;
+      continue;
+    }
     for (size_t k = 0; k < ks.n; ++k) {
       if (!std::isfinite(ks.time(k))) return false;
       if (c == 1) {
@@ -325,19 +368,34 @@ bool channel_varies(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
   for (int c = 0; c < 3; ++c) {
     const Keys ks = keys_of(ch, gc, c);
     if (ks.n < 2) continue;
+    // The exact tests (angularDistance's atan2, the float Length's root) only where a cheap one cannot tell:
+    // the angle from the normalised dot product (angle = 2 acos d: 1 - d above 2e-11 is an angle above 1.26e-5,
+    // below 5e-12 one below 6.4e-6), the length from its square (1e-5 relative margins, far beyond the float
+    // root's rounding).
     if (c == 1) {
       const aiQuaternion q0 = ks.quat(0);
+      const double n0 = double(q0.w) * q0.w + double(q0.x) * q0.x + double(q0.y) * q0.y + double(q0.z) * q0.z;
       for (size_t k = 1; k < ks.n; ++k) {
         const aiQuaternion q = ks.quat(k);
-        if (!(q == q0) && quat(q).angularDistance(quat(q0)) > 1e-5) return true;
+        if (q == q0) continue;
+        const double n = double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z;
+        const double d = std::abs(double(q.w) * q0.w + double(q.x) * q0.x + double(q.y) * q0.y + double(q.z) * q0.z) /
+                         std::sqrt(n * n0);
+        if (1 - d > 2e-11) return true;
+        if (1 - d < 5e-12) continue;
+        if (quat(q).angularDistance(quat(q0)) > 1e-5) return true;
       }
     } else {
       const aiVector3D v0 = ks.vec(0);
+      const double limit = 1e-5 * (1 + v0.Length()), limit2 = limit * limit;
       for (size_t k = 1; k < ks.n; ++k) {
         const aiVector3D v = ks.vec(k);
         if (v == v0) continue;
         const aiVector3D d = v - v0;
-        if (d.Length() > 1e-5 * (1 + v0.Length())) return true;
+        const double d2 = d.SquareLength();
+        if (d2 > limit2 * (1 + 1e-5)) return true;
+        if (d2 < limit2 * (1 - 1e-5)) continue;
+        if (d.Length() > limit) return true;
       }
     }
   }
@@ -917,8 +975,10 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   struct Direct {
     bool on = false;
     int node = -1;
-    Eigen::Quaterniond pre, post;  // rest_p * S and rest_k^T as quaternions
-    Eigen::Matrix3d chain;         // S: the static nodes between the parent joint and this one, composed
+    // q -> pre q post (pre = rest_p S, post = rest_k^T as quaternions) is linear in q's coefficients: one 4x4
+    // product per frame instead of two quaternion products.
+    Eigen::Matrix4d map;
+    Eigen::Matrix3d chain;  // S: the static nodes between the parent joint and this one, composed
     Eigen::Vector3d t_rest = Eigen::Vector3d::Zero();
   };
   std::vector<Direct> direct(J);
@@ -946,15 +1006,20 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
           d.chain = nodes[a].q.toRotationMatrix() * d.chain;
         }
         if (d.on) {
-          d.pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
-          d.post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
+          const Eigen::Quaterniond pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
+          const Eigen::Quaterniond post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
+          for (int c = 0; c < 4; ++c) {
+            Eigen::Quaterniond e;
+            e.coeffs() = Eigen::Vector4d::Unit(c);
+            d.map.col(c) = (pre * e * post).coeffs();
+          }
           d.t_rest = local[n].t;
         }
       }
       if (!d.on)
         for (int a = n; a >= 0 && !need[a]; a = nodes[a].parent) need[a] = 1;
     }
-    b.rotations.reserve(static_cast<size_t>(F) * J);
+    b.rotations.resize(static_cast<size_t>(F) * J);  // Eigen's matrices are not initialised: nothing is written
   }
   // Each frame is made in a buffer and appended (every channel is written): the values are written once,
   // not zero-filled first.
@@ -970,6 +1035,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
     const double tick = t0 + t * dt * tps;
     world(tick, P, O, false);
     double* f = frame.data();
+    Eigen::Matrix3d* rot = carry ? b.rotations.data() + static_cast<size_t>(t) * J : nullptr;
     for (int k = 0; k < J; ++k) {
       const BvhJoint& j = b.skeleton.joints[k];
       int c = j.first_channel;
@@ -978,8 +1044,9 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
         if (d.on) {
           const int n = d.node;
           const bool animated = channel[n] != nullptr;
-          const Eigen::Quaterniond q = animated && !track[n][1].empty() ? track[n][1].quat(tick) : nodes[n].q;
-          b.rotations.push_back((d.pre * q * d.post).toRotationMatrix());
+          const Eigen::Vector4d q =
+              animated && !track[n][1].empty() ? track[n][1].quat_coeffs(tick) : nodes[n].q.coeffs();
+          rotation_of(d.map * q, rot[k]);
           if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
           if (animated && !track[n][0].empty()) {
             const double err2 = metres * metres * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
@@ -997,9 +1064,9 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
             return Eigen::Quaterniond(m).normalized().toRotationMatrix();
           };
           if (j.parent < 0) {
-            b.rotations.push_back(rotation(R[k]));
+            rot[k] = rotation(R[k]);
           } else {
-            b.rotations.push_back(rotation(R[j.parent].transpose() * R[k]));
+            rot[k] = rotation(R[j.parent].transpose() * R[k]);
             const double len = offset_len[k];
             const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
             if (err2 >= 0.9999e-8) {
