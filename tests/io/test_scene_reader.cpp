@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <random>
 
 #include <assimp/scene.h>
@@ -497,6 +498,172 @@ TEST_CASE("scene: Xia FBX and GLB from Blender give the BVH's joints and world p
         clip_gap = std::max(clip_gap, (io::joint_track(fs, j) - io::joint_track(fb, j)).cwiseAbs().maxCoeff());
       INFO("largest clip coordinate gap " << clip_gap << " m");
       CHECK(clip_gap < (fbx ? 0.015 : 1e-4));
+    }
+  }
+}
+
+// What load_clip reads (SceneChoice::euler_channels false) against the Euler channels of the same file: the
+// largest entry difference of the joints' local rotations, and whether every carried matrix is a rotation.
+struct CarriedGap {
+  std::vector<double> per_joint;
+  double orthonormal = 0;
+};
+CarriedGap carried_gap(const io::BvhData& euler, const io::BvhData& carried) {
+  const size_t J = euler.skeleton.joints.size();
+  REQUIRE(carried.skeleton.joints.size() == J);
+  REQUIRE(carried.frames == euler.frames);
+  REQUIRE(carried.rotations.size() == static_cast<size_t>(carried.frames) * J);
+  CarriedGap g;
+  g.per_joint.assign(J, 0.0);
+  for (int t = 0; t < euler.frames; ++t)
+    for (size_t j = 0; j < J; ++j) {
+      const Eigen::Matrix3d R = carried.local_rotation(t, static_cast<int>(j));
+      g.per_joint[j] =
+          std::max(g.per_joint[j], (R - euler.local_rotation(t, static_cast<int>(j))).cwiseAbs().maxCoeff());
+      g.orthonormal = std::max(g.orthonormal, (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff());
+    }
+  return g;
+}
+
+TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' rotations", "[io]") {
+  // Armature (static, folded into the world frame) -> Hips (moves) -> Spine (rest rotation) -> Chest (no
+  // channel) -> Neck (its translation keys stretch the bone) -> Head (scale keys 1 +- 3e-7, as Blender writes);
+  // Hips -> Leg (scale 2: a scaled chain, through the world transforms) -> Foot. Every joint but the root and
+  // the scaled chain takes the direct path (io/scene_reader.cpp); the Euler channels go through the world
+  // transforms, whose matrices are rotations only to 1e-7 (Assimp's float decomposition of the static nodes
+  // gives scales of 1 +- 6e-8; Head's keys 3e-7): the two agree to that, and the direct path's rotations are
+  // the keys' own, rest_p L rest_k^T, to rounding.
+  const std::string d = test::temp_dir();
+  Gltf g;
+  const int arm = g.node("Armature", {0, 0, 0}, about(0, -1.5707963267948966));
+  const int hips = g.node("Hips", {0, 0.1, 1}, Eigen::Quaterniond::Identity(), arm);
+  const int spine = g.node("Spine", {0, 0.1, 0}, about(2, 0.5), hips);
+  const int chest = g.node("Chest", {0, 0.2, 0}, about(1, 0.3), spine);
+  const int neck = g.node("Neck", {0, 0.15, 0.02}, Eigen::Quaterniond::Identity(), chest);
+  const int head = g.node("Head", {0, 0.1, 0}, about(0, 0.2), neck);
+  const int leg = g.node("Leg", {0.1, -0.05, 0}, about(2, 3.0), hips);
+  const int foot = g.node("Foot", {0, -0.4, 0}, Eigen::Quaterniond::Identity(), leg);
+  g.nodes[static_cast<size_t>(leg)].set("scale", Value::array({Value(2.0), Value(2.0), Value(2.0)}));
+  for (auto [p, c] :
+       {std::pair{arm, hips}, {hips, spine}, {spine, chest}, {chest, neck}, {neck, head}, {hips, leg}, {leg, foot}})
+    g.child(p, c);
+  std::vector<float> times, hips_t, neck_t, head_s;
+  std::map<int, std::vector<float>> rot;
+  for (int k = 0; k < kFrames; ++k) {
+    times.push_back(static_cast<float>(k / 30.0));
+    hips_t.insert(hips_t.end(), {0.02f * k, 0.1f + 0.01f * k, 1.0f + 0.05f * k});
+    neck_t.insert(neck_t.end(), {0.0f, 0.15f + 0.01f * k, 0.02f});  // up to 0.11 off its 0.15 rest offset
+    head_s.insert(head_s.end(), {1.0f + 3e-7f, 1.0f - 2e-7f, 1.0f});
+    const std::pair<int, Eigen::Quaterniond> keys[] = {{hips, about(1, 0.05 * k)},
+                                                       {spine, about(2, 0.5) * about(0, 0.1 * k)},
+                                                       {neck, about(0, 0.9 - 0.2 * k) * about(1, 0.07 * k)},
+                                                       {head, about(0, 0.2) * about(2, 0.15 * k)},
+                                                       {leg, about(2, 3.0) * about(0, -0.08 * k)},
+                                                       {foot, about(1, 1.4 + 0.02 * k)}};  // near ZYX's gimbal lock
+    for (const auto& [n, q] : keys)
+      rot[n].insert(rot[n].end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
+  }
+  std::vector<Gltf::RawTrack> tracks{{hips, "translation", times, hips_t, "LINEAR"},
+                                     {neck, "translation", times, neck_t, "LINEAR"},
+                                     {head, "scale", times, head_s, "LINEAR"}};
+  for (const auto& [n, v] : rot) tracks.push_back({n, "rotation", times, v, "LINEAR"});
+  g.raw_animation("walk", tracks);
+  const std::string p = g.write_glb(d + "/rig.glb");
+  io::SceneChoice matrices;
+  matrices.euler_channels = false;
+  for (const io::SceneReader reader : {io::SceneReader::native, io::SceneReader::assimp}) {
+    INFO("reader " << static_cast<int>(reader));
+    const io::BvhData e = io::read_scene(p, by(reader));
+    io::SceneChoice m = matrices;
+    m.reader = reader;
+    const io::BvhData c = io::read_scene(p, m);
+    REQUIRE(e.skeleton.joints.size() == 7);
+    CHECK(e.skeleton.joints[0].name == "Hips");
+    CHECK(e.rotations.empty());
+    const CarriedGap gap = carried_gap(e, c);
+    for (size_t j = 0; j < gap.per_joint.size(); ++j) {
+      INFO(e.skeleton.joints[j].name << ": largest entry difference " << gap.per_joint[j]);
+      CHECK(gap.per_joint[j] < (e.skeleton.joints[j].name == "Head" ? 2e-6 : 1e-6));
+    }
+    CHECK(gap.orthonormal < 1e-13);
+    // The direct path against the keys: joint k's local rotation is rest_p L_k rest_k^T (scene_rest, the rest
+    // orientations read from the file), L_k its normalised float key.
+    const auto rest = [&](const char* name) { return c.skeleton.joints[c.skeleton.find(name)].scene_rest; };
+    for (const auto& [name, parent, n] :
+         {std::tuple{"Spine", "Hips", spine}, {"Neck", "Chest", neck}, {"Head", "Neck", head}}) {
+      double key_gap = 0;
+      for (int t = 0; t < c.frames; ++t) {
+        const float* v = &rot[n][static_cast<size_t>(4 * t)];
+        const Eigen::Matrix3d L = Eigen::Quaterniond(v[3], v[0], v[1], v[2]).normalized().toRotationMatrix();
+        const Eigen::Matrix3d want = rest(parent) * L * rest(name).transpose();
+        key_gap = std::max(key_gap, (c.local_rotation(t, c.skeleton.find(name)) - want).cwiseAbs().maxCoeff());
+      }
+      INFO(name << ": largest entry difference from rest_p L rest_k^T " << key_gap);
+      CHECK(key_gap < 1e-12);
+    }
+    // The root's position channels are the same numbers; the rotation channels are NaN until filled.
+    for (int t = 0; t < c.frames; ++t) {
+      for (int a = 0; a < 3; ++a) CHECK(c.frame(t)[a] == e.frame(t)[a]);
+      for (int k = 3; k < c.skeleton.num_channels; ++k) CHECK(std::isnan(c.frame(t)[k]));
+    }
+    // The stretched bone is found by either path, with the same words.
+    REQUIRE(e.warnings.size() == 1);
+    CHECK(e.warnings[0].find("'Neck'") != std::string::npos);
+    CHECK(c.warnings == e.warnings);
+    // Filled as channels (what the BVH and glTF writers do): the same angles, and as BVH text the same motion.
+    io::BvhData f = c;
+    io::fill_euler_channels(f);
+    CHECK(f.rotations.empty());
+    REQUIRE(f.values.size() == e.values.size());
+    double angle = 0;
+    for (size_t k = 0; k < f.values.size(); ++k) angle = std::max(angle, std::abs(f.values[k] - e.values[k]));
+    CHECK(angle < 1e-3);  // degrees: Head's 3e-7, nothing near the +-180 wrap here
+    CHECK(max_world_gap(io::parse_bvh(io::format_bvh(c), "c"), io::parse_bvh(io::format_bvh(e), "e")) < 1e-5);
+    // As clips: load_clip's (carried) against the Euler channels' path.
+    const io::Clip lc = io::load_clip(p, [&] {
+      io::LoadOptions o;
+      o.scene.reader = reader;
+      return o;
+    }());
+    const io::Clip ec = io::clip_from_scene(io::read_scene(p, by(reader)));
+    REQUIRE(lc.skeleton.names == ec.skeleton.names);
+    REQUIRE(lc.motion.frames == ec.motion.frames);
+    CHECK(lc.warnings == ec.warnings);
+    double clip_gap = 0;
+    for (size_t k = 0; k < lc.motion.rotations.size(); ++k)
+      clip_gap = std::max(clip_gap, (lc.motion.rotations[k] - ec.motion.rotations[k]).cwiseAbs().maxCoeff());
+    CHECK(clip_gap < 2e-6);
+    CHECK(lc.motion.root_positions == ec.motion.root_positions);
+    for (size_t j = 0; j < lc.rig.rest_mean.size(); ++j)
+      CHECK((lc.rig.rest_mean[j] - ec.rig.rest_mean[j]).cwiseAbs().maxCoeff() < 2e-6);
+  }
+}
+
+TEST_CASE("scene: Blender's Xia files load as matrices nearer the BVH than through Euler channels", "[io]") {
+  // Blender's GLB and FBX bones carry scale keys of 1 +- 3e-7, so the Euler path decomposes matrices that are
+  // rotations only to 1e-6, and near ZYX's gimbal lock that error grows (proud.glb: 9e-5); load_clip's matrices
+  // are the keys' own rotations. Measured (2026-12-24): carried against Euler channels at most 1.3e-6 (normal)
+  // and 9.2e-5 (proud); world positions 1.2e-5 BVH units from the BVH against 2.4e-5 through Euler channels.
+  SB_REQUIRE_DATA(data);
+  SB_REQUIRE_BLENDER_EXPORTS(dir, data);
+  io::SceneChoice matrices;
+  matrices.euler_channels = false;
+  for (const char* clip : {"normal", "proud"}) {
+    const io::BvhData bvh = io::read_bvh(data + "/ganimator/Xia/" + clip + ".bvh");
+    for (const char* ext : {".fbx", ".glb"}) {
+      const std::string p = dir + "/" + clip + ext;
+      INFO(p);
+      const bool fbx = std::string(ext) == ".fbx";
+      const io::BvhData e = io::read_scene(p), c = io::read_scene(p, matrices);
+      const CarriedGap gap = carried_gap(e, c);
+      CHECK(*std::max_element(gap.per_joint.begin(), gap.per_joint.end()) < 2e-4);
+      CHECK(gap.orthonormal < 1e-13);
+      const double ge = max_world_gap(e, bvh), gc = max_world_gap(c, bvh);
+      INFO("world gap to the BVH: Euler channels " << ge << ", carried " << gc);
+      CHECK(gc < (fbx ? 0.25 : 1e-4));
+      // The FBX's gap is its key reduction's (0.12-0.16 units either way).
+      const bool nearer = fbx ? std::abs(gc - ge) < 1e-4 : gc <= ge;
+      CHECK(nearer);
     }
   }
 }
