@@ -86,6 +86,7 @@ struct Node {
   Eigen::Quaterniond q;
   bool unit_scale = false;  // s is exactly (1, 1, 1)
   bool near_unit = false;   // s is (1, 1, 1) within kNearUnit
+  double uniform = 0;       // 1 when near_unit, else s's mean when its parts agree within kNearUnit, else 0
   Eigen::Matrix4d local;
 };
 
@@ -152,6 +153,7 @@ struct Track {
   char interpolation = 'L';
   bool unit = false;       // scale keys all exactly 1
   bool near_unit = false;  // scale keys all 1 within kNearUnit
+  double constant = 0;     // scale keys: 1 when near_unit, else one uniform scale (within kNearUnit) or 0
   bool sorted = true;
   bool is_rotation = false;
   size_t at = 0;
@@ -207,6 +209,13 @@ struct Track {
       if (component != 1) unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
       if (component == 2)
         for (int x = 0; x < 3; ++x) near_unit = near_unit && std::abs(value(k, x) - 1.0) <= kNearUnit;
+    }
+    if (component == 2) {
+      const double s0 = (value(0, 0) + value(0, 1) + value(0, 2)) / 3.0;
+      bool same = s0 > 0;
+      for (size_t k = 0; k < n && same; ++k)
+        for (int x = 0; x < 3; ++x) same = same && std::abs(value(k, x) - s0) <= kNearUnit * s0;
+      constant = near_unit ? 1.0 : same ? s0 : 0.0;
     }
     if (gc) interpolation = gc->interpolation[component];
     if (interpolation == 'C' && gc && gc->tangents[component].size() == n * (component == 1 ? 8 : 6))
@@ -641,6 +650,10 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
       nd.unit_scale = nd.s == Eigen::Vector3d::Ones();
       nd.near_unit = (nd.s - Eigen::Vector3d::Ones()).cwiseAbs().maxCoeff() <= kNearUnit;
+      const double mean = nd.s.sum() / 3;
+      nd.uniform = nd.near_unit                                                             ? 1.0
+                   : mean > 0 && (nd.s.array() - mean).abs().maxCoeff() <= kNearUnit * mean ? mean
+                                                                                            : 0.0;
       // In double from its parts (a float matrix's rotation is orthonormal only to ~1e-7), as animated nodes are.
       if (nd.s.allFinite() && nd.s.minCoeff() > 0) nd.local = compose(nd.t, nd.q, nd.s);
       const int me = static_cast<int>(nodes.size());
@@ -963,14 +976,16 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   b.frame_time = dt;
   // Carried rotations (SceneChoice::euler_channels false: load_clip's path): each joint's local rotation
   // R_p^T R_k as a matrix instead of its ZYX angles. A joint whose node hangs from its parent joint's node
-  // through static nodes only, with unit scales along its chain (in the rest pose and every frame), has
-  // R_p^T R_k = rest_p L rest_k^T: O_p^T O_k is the chain's local rotation L (the frame M is a signed
-  // permutation, M^T M = I), so its rotation is two quaternion products of its own key, with no world
-  // transform composed; and its bone stretch P_k - P_p - R_p offset_k is A_p S (t - t_rest), of length
-  // metres |t - t_rest| (A_p, S rotations). Scales within kNearUnit of 1 count as unit here (Blender's keys),
-  // so these rotations are the keys' own, where the Euler path decomposes matrices that are rotations only to
-  // 1e-6. The other joints (the root, helpers with motion, scaled chains) take the world transforms as the
-  // Euler path does. tests/io/test_scene_reader.cpp compares the two paths and both with the BVH.
+  // through static nodes only, with uniform scales along its chain from the scene root, each constant over the
+  // take, has R_p^T R_k = rest_p L rest_k^T: O_p^T O_k is the chain's local rotation L (uniform scales commute
+  // with rotations and rotation_part divides them out; the frame M is a signed permutation, M^T M = I), so its
+  // rotation is the 4x4 map of its own key, with no world transform composed. When the scale above it is
+  // the rest pose's (Blender's armature at x100 in its FBX keys and node alike), its bone stretch
+  // P_k - P_p - R_p offset_k is metres c A S (t - t_rest), of length metres c |t - t_rest| (c that scale, A, S
+  // rotations). Scales within kNearUnit of 1 count as 1 here (Blender's bone keys), so these rotations are the
+  // keys' own where the Euler path decomposes matrices that are rotations only to 1e-6. The other joints (the
+  // root, helpers with motion, non-uniform or animated scales) take the world transforms as the Euler path
+  // does. tests/io/test_scene_reader.cpp compares the two paths, with the keys and with the BVH.
   const bool carry = !choice.euler_channels;
   struct Direct {
     bool on = false;
@@ -980,16 +995,20 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
     Eigen::Matrix4d map;
     Eigen::Matrix3d chain;  // S: the static nodes between the parent joint and this one, composed
     Eigen::Vector3d t_rest = Eigen::Vector3d::Zero();
+    double stretch_scale = 1;  // metres c
   };
   std::vector<Direct> direct(J);
   if (carry) {
-    std::vector<char> frame_rigid(N, 0), rest_rigid(N, 0);
+    // The uniform scale of each node's world transform in the frames and in the rest pose (0: not uniform
+    // or not constant somewhere along its chain).
+    std::vector<double> frame_scale(N, 0), rest_scale(N, 0);
     for (int i = 0; i < N; ++i) {
       const int p = nodes[i].parent;
       const bool animated = channel[i] && moves[i];
-      frame_rigid[i] =
-          (animated && !track[i][2].empty() ? track[i][2].near_unit : nodes[i].near_unit) && (p < 0 || frame_rigid[p]);
-      rest_rigid[i] = nodes[i].near_unit && (p < 0 || rest_rigid[p]);
+      const double fs = animated && !track[i][2].empty() ? track[i][2].constant : nodes[i].uniform;
+      const double rs = nodes[i].uniform;
+      frame_scale[i] = p < 0 ? fs : fs * frame_scale[p];
+      rest_scale[i] = p < 0 ? rs : rs * rest_scale[p];
     }
     std::fill(need.begin(), need.end(), 0);
     for (int k = 0; k < J; ++k) {
@@ -997,14 +1016,16 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       Direct& d = direct[k];
       d.node = n;
       const int pj = b.skeleton.joints[k].parent;
-      if (pj >= 0 && frame_rigid[n] && rest_rigid[n]) {
+      const int np = nodes[n].parent;
+      if (pj >= 0 && frame_scale[n] > 0 && rest_scale[n] > 0 &&
+          std::abs(frame_scale[np] - rest_scale[np]) <= kNearUnit * rest_scale[np]) {
         d.on = true;
         d.chain.setIdentity();
-        int a = nodes[n].parent;
-        for (; a != sk.joints[pj]; a = nodes[a].parent) {
-          if (channel[a] || !nodes[a].near_unit) d.on = false;
+        for (int a = np; a != sk.joints[pj]; a = nodes[a].parent) {
+          if (channel[a]) d.on = false;
           d.chain = nodes[a].q.toRotationMatrix() * d.chain;
         }
+        d.stretch_scale = metres * frame_scale[np];
         if (d.on) {
           const Eigen::Quaterniond pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
           const Eigen::Quaterniond post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
@@ -1049,7 +1070,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
           rotation_of(d.map * q, rot[k]);
           if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
           if (animated && !track[n][0].empty()) {
-            const double err2 = metres * metres * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
+            const double err2 = d.stretch_scale * d.stretch_scale * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
             if (err2 >= 0.9999e-8) {
               const double err = std::sqrt(err2), len = offset_len[k];
               if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)

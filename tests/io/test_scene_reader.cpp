@@ -526,10 +526,11 @@ CarriedGap carried_gap(const io::BvhData& euler, const io::BvhData& carried) {
 }
 
 TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' rotations", "[io]") {
-  // Armature (static, folded into the world frame) -> Hips (moves) -> Spine (rest rotation) -> Chest (no
-  // channel) -> Neck (its translation keys stretch the bone) -> Head (scale keys 1 +- 3e-7, as Blender writes);
-  // Hips -> Leg (scale 2: a scaled chain, through the world transforms) -> Foot. Every joint but the root and
-  // the scaled chain takes the direct path (io/scene_reader.cpp); the Euler channels go through the world
+  // Armature (x100 in its node and in constant scale keys, as Blender's FBX armatures; folded into the world
+  // frame) -> Hips (moves) -> Spine (rest rotation) -> Chest (no channel) -> Neck (its translation keys stretch
+  // the bone) -> Head (scale keys 1 +- 3e-7, as Blender writes); Hips -> Leg (uniform scale 2) -> Foot; Hips ->
+  // Tail (scale 1, 1.5, 1) -> Tip. Every joint but the root and the non-uniformly scaled chain takes the
+  // direct path (io/scene_reader.cpp); the Euler channels go through the world
   // transforms, whose matrices are rotations only to 1e-7 (Assimp's float decomposition of the static nodes
   // gives scales of 1 +- 6e-8; Head's keys 3e-7): the two agree to that, and the direct path's rotations are
   // the keys' own, rest_p L rest_k^T, to rounding.
@@ -543,29 +544,46 @@ TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' 
   const int head = g.node("Head", {0, 0.1, 0}, about(0, 0.2), neck);
   const int leg = g.node("Leg", {0.1, -0.05, 0}, about(2, 3.0), hips);
   const int foot = g.node("Foot", {0, -0.4, 0}, Eigen::Quaterniond::Identity(), leg);
-  g.nodes[static_cast<size_t>(leg)].set("scale", Value::array({Value(2.0), Value(2.0), Value(2.0)}));
-  for (auto [p, c] :
-       {std::pair{arm, hips}, {hips, spine}, {spine, chest}, {chest, neck}, {neck, head}, {hips, leg}, {leg, foot}})
+  const int tail = g.node("Tail", {0, 0, -0.1}, about(0, 2.0), hips);
+  const int tip = g.node("Tip", {0, 0.3, 0}, Eigen::Quaterniond::Identity(), tail);
+  const auto scale = [&](int n, double x, double y, double z) {
+    g.nodes[static_cast<size_t>(n)].set("scale", Value::array({Value(x), Value(y), Value(z)}));
+  };
+  scale(arm, 100, 100, 100);
+  scale(leg, 2, 2, 2);
+  scale(tail, 1, 1.5, 1);
+  for (auto [p, c] : {std::pair{arm, hips},
+                      {hips, spine},
+                      {spine, chest},
+                      {chest, neck},
+                      {neck, head},
+                      {hips, leg},
+                      {leg, foot},
+                      {hips, tail},
+                      {tail, tip}})
     g.child(p, c);
-  std::vector<float> times, hips_t, neck_t, head_s;
+  std::vector<float> times, hips_t, neck_t, head_s, arm_s;
   std::map<int, std::vector<float>> rot;
   for (int k = 0; k < kFrames; ++k) {
     times.push_back(static_cast<float>(k / 30.0));
     hips_t.insert(hips_t.end(), {0.02f * k, 0.1f + 0.01f * k, 1.0f + 0.05f * k});
     neck_t.insert(neck_t.end(), {0.0f, 0.15f + 0.01f * k, 0.02f});  // up to 0.11 off its 0.15 rest offset
     head_s.insert(head_s.end(), {1.0f + 3e-7f, 1.0f - 2e-7f, 1.0f});
+    arm_s.insert(arm_s.end(), {100.0f, 100.0f, 100.0f});
     const std::pair<int, Eigen::Quaterniond> keys[] = {{hips, about(1, 0.05 * k)},
                                                        {spine, about(2, 0.5) * about(0, 0.1 * k)},
                                                        {neck, about(0, 0.9 - 0.2 * k) * about(1, 0.07 * k)},
                                                        {head, about(0, 0.2) * about(2, 0.15 * k)},
                                                        {leg, about(2, 3.0) * about(0, -0.08 * k)},
-                                                       {foot, about(1, 1.4 + 0.02 * k)}};  // near ZYX's gimbal lock
+                                                       {foot, about(1, 1.4 + 0.02 * k)},  // near ZYX's gimbal lock
+                                                       {tip, about(2, 0.1 * k) * about(0, 0.05 * k)}};
     for (const auto& [n, q] : keys)
       rot[n].insert(rot[n].end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
   }
   std::vector<Gltf::RawTrack> tracks{{hips, "translation", times, hips_t, "LINEAR"},
                                      {neck, "translation", times, neck_t, "LINEAR"},
-                                     {head, "scale", times, head_s, "LINEAR"}};
+                                     {head, "scale", times, head_s, "LINEAR"},
+                                     {arm, "scale", times, arm_s, "LINEAR"}};
   for (const auto& [n, v] : rot) tracks.push_back({n, "rotation", times, v, "LINEAR"});
   g.raw_animation("walk", tracks);
   const std::string p = g.write_glb(d + "/rig.glb");
@@ -577,7 +595,7 @@ TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' 
     io::SceneChoice m = matrices;
     m.reader = reader;
     const io::BvhData c = io::read_scene(p, m);
-    REQUIRE(e.skeleton.joints.size() == 7);
+    REQUIRE(e.skeleton.joints.size() == 9);
     CHECK(e.skeleton.joints[0].name == "Hips");
     CHECK(e.rotations.empty());
     const CarriedGap gap = carried_gap(e, c);
@@ -589,8 +607,11 @@ TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' 
     // The direct path against the keys: joint k's local rotation is rest_p L_k rest_k^T (scene_rest, the rest
     // orientations read from the file), L_k its normalised float key.
     const auto rest = [&](const char* name) { return c.skeleton.joints[c.skeleton.find(name)].scene_rest; };
-    for (const auto& [name, parent, n] :
-         {std::tuple{"Spine", "Hips", spine}, {"Neck", "Chest", neck}, {"Head", "Neck", head}}) {
+    for (const auto& [name, parent, n] : {std::tuple{"Spine", "Hips", spine},
+                                          {"Neck", "Chest", neck},
+                                          {"Head", "Neck", head},
+                                          {"Leg", "Hips", leg},
+                                          {"Foot", "Leg", foot}}) {
       double key_gap = 0;
       for (int t = 0; t < c.frames; ++t) {
         const float* v = &rot[n][static_cast<size_t>(4 * t)];
