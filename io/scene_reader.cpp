@@ -169,8 +169,9 @@ struct Track {
     std::memcpy(&v, vp + k * vs + off[x], 4);
     return v;
   }
-  // `time_cache`: ks's times as doubles (glTF keys), else null.
-  void set(const Keys& ks, const GltfScene::Channel* gc, int component, const double* time_cache) {
+  // `time_cache`: ks's times as doubles (glTF keys), else null; `cache_sorted`: whether they are in order
+  // (known once per shared input: -1 when not known).
+  void set(const Keys& ks, const GltfScene::Channel* gc, int component, const double* time_cache, int cache_sorted) {
     n = ks.n;
     is_rotation = component == 1;
     if (!n) return;
@@ -204,12 +205,17 @@ struct Track {
       vs = sizeof(aiVectorKey);
     }
     unit = near_unit = true;
-    for (size_t k = 0; k < n; ++k) {
-      if (k > 0 && !(time(k - 1) <= time(k))) sorted = false;
-      if (component != 1) unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
-      if (component == 2)
-        for (int x = 0; x < 3; ++x) near_unit = near_unit && std::abs(value(k, x) - 1.0) <= kNearUnit;
-    }
+    if (cache_sorted >= 0)
+      sorted = cache_sorted == 1;
+    else
+      for (size_t k = 1; k < n; ++k)
+        if (!(time(k - 1) <= time(k))) sorted = false;
+    if (component != 1)
+      for (size_t k = 0; k < n; ++k) {
+        unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
+        if (component == 2)
+          for (int x = 0; x < 3; ++x) near_unit = near_unit && std::abs(value(k, x) - 1.0) <= kNearUnit;
+      }
     if (component == 2) {
       const double s0 = (value(0, 0) + value(0, 1) + value(0, 2)) / 3.0;
       bool same = s0 > 0;
@@ -332,20 +338,34 @@ Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, c
   return m;
 }
 
-bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
+// The glTF input accessor whose key times finite_keys checked last: samplers share their input (Blender's
+// GLBs: one per action, for every channel), so its times are checked once.
+struct CheckedTimes {
+  const char* p = nullptr;
+  size_t stride = 0, n = 0;
+};
+
+bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc, CheckedTimes& checked) {
   for (int c = 0; c < 3; ++c) {
     const Keys ks = keys_of(ch, gc, c);
     if (ks.in && ks.in->type == 5126 && ks.in->p && ks.out->type == 5126 && ks.out->p) {
       // glTF float accessors (every exporter's): the same tests on the floats in place, without a branch per key.
+      const bool times_done = checked.p == ks.in->p && checked.stride == ks.in->stride && checked.n == ks.n;
       const char* tp = ks.in->p;
       const char* vp = ks.out->p + (ks.cubic ? ks.out->stride : 0);
       const size_t ts = ks.in->stride, vs = ks.out->stride * (ks.cubic ? 3 : 1), m = c == 1 ? 4 : 3;
       bool ok = true;
+      if (!times_done)
+        for (size_t k = 0; k < ks.n; ++k) {
+          float t;
+          std::memcpy(&t, tp + k * ts, 4);
+          ok &= std::isfinite(static_cast<double>(t * 1000.f));
+        }
+      if (!ok) return false;
+      checked = {ks.in->p, ks.in->stride, ks.n};
       for (size_t k = 0; k < ks.n; ++k) {
-        float t, v[4];
-        std::memcpy(&t, tp + k * ts, 4);
+        float v[4];
         std::memcpy(v, vp + k * vs, 4 * m);
-        ok &= std::isfinite(static_cast<double>(t * 1000.f));
         if (c == 1) {
           const double n2 = double(v[3]) * v[3] + double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
           ok &= std::isfinite(n2) && n2 >= 1e-12;
@@ -710,14 +730,15 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   const aiAnimation* anim = sc->mAnimations[takes[ti]];
   std::vector<const aiNodeAnim*> channel(N, nullptr);
   std::vector<const GltfScene::Channel*> gltf_channel(N, nullptr);  // interpolation and tangents (glTF)
+  CheckedTimes checked_times;
   for (unsigned c = 0; c < anim->mNumChannels; ++c) {
     const aiNodeAnim* ch = anim->mChannels[c];
     if (!ch) continue;
     const auto it = by_name.find(ch->mNodeName.C_Str());
     if (it == by_name.end()) continue;  // a channel of no node: Assimp keeps such, nothing moves
     const GltfScene::Channel* gc = gltf ? &gltf->channels[static_cast<size_t>(takes[ti])][c] : nullptr;
-    SB_CHECK(finite_keys(ch, gc), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path,
-             take_names[ti], ch->mNodeName.C_Str());
+    SB_CHECK(finite_keys(ch, gc, checked_times), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'",
+             path, take_names[ti], ch->mNodeName.C_Str());
     channel[it->second] = ch;
     gltf_channel[it->second] = gc;
   }
@@ -861,7 +882,11 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   std::vector<Eigen::Vector3d> P(J), rest_p(J);
   std::vector<Eigen::Matrix3d> O(J), rest_o(J);
   std::vector<std::array<Track, 3>> track(N);  // position, rotation, scale
-  std::map<std::tuple<const char*, size_t, size_t>, std::vector<double>> time_cache;
+  struct Times {
+    std::vector<double> t;
+    bool sorted = true;
+  };
+  std::map<std::tuple<const char*, size_t, size_t>, Times> time_cache;
   for (int i = 0; i < N; ++i) {
     local[i] = {nodes[i].local.block<3, 3>(0, 0), nodes[i].local.block<3, 1>(0, 3)};
     if (const aiNodeAnim* ch = channel[i]) {
@@ -870,13 +895,18 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       for (int c = 0; c < 3; ++c) {
         const Keys ks = keys_of(ch, gc, c);
         const double* cache = nullptr;
+        int cache_sorted = -1;
         if (ks.in) {  // samplers often share their input (Blender's: one per action)
-          std::vector<double>& v = time_cache[std::make_tuple(ks.in->p, ks.in->stride, ks.n)];
-          if (v.empty())
-            for (size_t k = 0; k < ks.n; ++k) v.push_back(ks.time(k));
-          cache = v.data();
+          Times& v = time_cache[std::make_tuple(ks.in->p, ks.in->stride, ks.n)];
+          if (v.t.empty()) {
+            for (size_t k = 0; k < ks.n; ++k) v.t.push_back(ks.time(k));
+            for (size_t k = 1; k < ks.n; ++k)
+              if (!(v.t[k - 1] <= v.t[k])) v.sorted = false;
+          }
+          cache = v.t.data();
+          cache_sorted = v.sorted ? 1 : 0;
         }
-        track[i][static_cast<size_t>(c)].set(ks, gc, c, cache);
+        track[i][static_cast<size_t>(c)].set(ks, gc, c, cache, cache_sorted);
       }
     }
   }
@@ -996,6 +1026,9 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
     Eigen::Matrix3d chain;  // S: the static nodes between the parent joint and this one, composed
     Eigen::Vector3d t_rest = Eigen::Vector3d::Zero();
     double stretch_scale = 1;  // metres c
+    // Whether a frame's translation can stretch the bone at all: a linear or step track stays within its
+    // keys' hull, so when no key is 1e-4 m off the rest (the check's floor) no frame is.
+    bool check_stretch = true;
   };
   std::vector<Direct> direct(J);
   if (carry) {
@@ -1026,6 +1059,13 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
           d.chain = nodes[a].q.toRotationMatrix() * d.chain;
         }
         d.stretch_scale = metres * frame_scale[np];
+        const Track& tt = track[n][0];
+        if (channel[n] && !tt.empty() && tt.interpolation != 'C') {
+          double worst_key = 0;
+          for (size_t q = 0; q < tt.n; ++q)
+            worst_key = std::max(worst_key, (tt.raw(q).head<3>() - local[n].t).squaredNorm());
+          d.check_stretch = d.stretch_scale * d.stretch_scale * worst_key >= 0.9999e-8;
+        }
         if (d.on) {
           const Eigen::Quaterniond pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
           const Eigen::Quaterniond post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
@@ -1069,7 +1109,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
               animated && !track[n][1].empty() ? track[n][1].quat_coeffs(tick) : nodes[n].q.coeffs();
           rotation_of(d.map * q, rot[k]);
           if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
-          if (animated && !track[n][0].empty()) {
+          if (animated && !track[n][0].empty() && d.check_stretch) {
             const double err2 = d.stretch_scale * d.stretch_scale * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
             if (err2 >= 0.9999e-8) {
               const double err = std::sqrt(err2), len = offset_len[k];
