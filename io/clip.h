@@ -44,7 +44,7 @@ class StreamedClip {
  private:
   friend struct StreamedClipBuilder;  // io/clip.cpp
   void source_frame(int t, Eigen::Matrix3d* rot, Eigen::Vector3d* root) const;
-  BvhData source_;  // trimmed, in file units and degrees
+  BvhData source_;  // trimmed, in file units and degrees (a scene file's rotations as carried matrices)
   FramePlan plan_;
   Eigen::Matrix3d up_ = Eigen::Matrix3d::Identity(), root_rotation_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();

@@ -3,7 +3,8 @@
 // extension). FBX and Collada go through Assimp (Debian's libassimp-dev); glTF through skelblend's own reader
 // (io/gltf_reader.h), which builds the scene Assimp's glTF2 importer would and falls back to Assimp for what it
 // leaves to it (SceneReader chooses). A scene's node transforms become BVH semantics: each joint's world
-// rotation relative to its rest pose (the file's node transforms), Euler angles in ZYX order, offsets from the
+// rotation relative to its rest pose (the file's node transforms), Euler angles in ZYX order (for load_clip, the
+// local rotation matrices instead: SceneChoice::euler_channels), offsets from the
 // rest pose in world directions (as a BVH's are), the root's world position as its position channels, in
 // metres (the file's declared unit) and +Y up (its declared axes). FBX pivot helper nodes
 // ("X_$AssimpFbx$_PreRotation", ...) are folded into the joint X they belong to; a static node above the
