@@ -23,6 +23,7 @@
 #include "io/bvh.h"
 #include "io/clip.h"
 #include "io/fk.h"
+#include "io/gltf_writer.h"
 #include "io/json.h"
 #include "io/scene_reader.h"
 #include "support/cli.h"
@@ -657,6 +658,21 @@ TEST_CASE("scene: load_clip's carried rotation matrices are the Euler channels' 
     CHECK(lc.motion.root_positions == ec.motion.root_positions);
     for (size_t j = 0; j < lc.rig.rest_mean.size(); ++j)
       CHECK((lc.rig.rest_mean[j] - ec.rig.rest_mean[j]).cwiseAbs().maxCoeff() < 2e-6);
+    // A cut: the carried matrices are trimmed with the values.
+    io::LoadOptions cut;
+    cut.scene.reader = reader;
+    cut.from_s = 0.1;
+    cut.to_s = 0.3;
+    const io::Clip lcut = io::load_clip(p, cut), ecut = io::clip_from_scene(io::read_scene(p, by(reader)), cut);
+    REQUIRE(lcut.motion.frames == ecut.motion.frames);
+    CHECK(lcut.motion.frames < lc.motion.frames);
+    double cut_gap = 0;
+    for (size_t k = 0; k < lcut.motion.rotations.size(); ++k)
+      cut_gap = std::max(cut_gap, (lcut.motion.rotations[k] - ecut.motion.rotations[k]).cwiseAbs().maxCoeff());
+    CHECK(cut_gap < 2e-6);
+    CHECK(lcut.motion.root_positions == ecut.motion.root_positions);
+    // The glTF writer takes carried rotations as their channels.
+    CHECK(io::format_glb(c) == io::format_glb(f));
   }
 }
 
