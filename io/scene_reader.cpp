@@ -43,6 +43,9 @@ namespace {
 constexpr const char* kHelperMark = "_$AssimpFbx$_";
 constexpr uint64_t kMaxSceneBytes = uint64_t{1} << 30;  // as a BVH file (io/input_file.h)
 constexpr uint64_t kMaxValueBytes = uint64_t{1} << 30;  // frames x channels x 8 bytes of one take
+// A scale this close to 1 is no scale for the carried rotations' direct path (scene_to_bvh): Blender writes its
+// bones' unit scale as keys of 1 +- 3e-7, which would otherwise send every joint through the world transforms.
+constexpr double kNearUnit = 1e-6;
 
 std::string lower_extension(const std::string& path) {
   const auto slash = path.find_last_of('/');
@@ -82,6 +85,8 @@ struct Node {
   Eigen::Vector3d t, s;  // static transform, decomposed (for channels that lack a component)
   Eigen::Quaterniond q;
   bool unit_scale = false;  // s is exactly (1, 1, 1)
+  bool near_unit = false;   // s is (1, 1, 1) within kNearUnit
+  double uniform = 0;       // 1 when near_unit, else s's mean when its parts agree within kNearUnit, else 0
   Eigen::Matrix4d local;
 };
 
@@ -146,7 +151,9 @@ struct Track {
   size_t n = 0;
   const std::vector<double>* tangents = nullptr;  // cubic splines: per key, in then out (3 or 4 values each)
   char interpolation = 'L';
-  bool unit = false;  // scale keys all exactly 1
+  bool unit = false;       // scale keys all exactly 1
+  bool near_unit = false;  // scale keys all 1 within kNearUnit
+  double constant = 0;     // scale keys: 1 when near_unit, else one uniform scale (within kNearUnit) or 0
   bool sorted = true;
   bool is_rotation = false;
   size_t at = 0;
@@ -162,8 +169,9 @@ struct Track {
     std::memcpy(&v, vp + k * vs + off[x], 4);
     return v;
   }
-  // `time_cache`: ks's times as doubles (glTF keys), else null.
-  void set(const Keys& ks, const GltfScene::Channel* gc, int component, const double* time_cache) {
+  // `time_cache`: ks's times as doubles (glTF keys), else null; `cache_sorted`: whether they are in order
+  // (known once per shared input: -1 when not known).
+  void set(const Keys& ks, const GltfScene::Channel* gc, int component, const double* time_cache, int cache_sorted) {
     n = ks.n;
     is_rotation = component == 1;
     if (!n) return;
@@ -196,10 +204,24 @@ struct Track {
       vp = reinterpret_cast<const char*>(&ks.vk[0].mValue);
       vs = sizeof(aiVectorKey);
     }
-    unit = true;
-    for (size_t k = 0; k < n; ++k) {
-      if (k > 0 && !(time(k - 1) <= time(k))) sorted = false;
-      if (component != 1) unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
+    unit = near_unit = true;
+    if (cache_sorted >= 0)
+      sorted = cache_sorted == 1;
+    else
+      for (size_t k = 1; k < n; ++k)
+        if (!(time(k - 1) <= time(k))) sorted = false;
+    if (component != 1)
+      for (size_t k = 0; k < n; ++k) {
+        unit = unit && value(k, 0) == 1 && value(k, 1) == 1 && value(k, 2) == 1;
+        if (component == 2)
+          for (int x = 0; x < 3; ++x) near_unit = near_unit && std::abs(value(k, x) - 1.0) <= kNearUnit;
+      }
+    if (component == 2) {
+      const double s0 = (value(0, 0) + value(0, 1) + value(0, 2)) / 3.0;
+      bool same = s0 > 0;
+      for (size_t k = 0; k < n && same; ++k)
+        for (int x = 0; x < 3; ++x) same = same && std::abs(value(k, x) - s0) <= kNearUnit * s0;
+      constant = near_unit ? 1.0 : same ? s0 : 0.0;
     }
     if (gc) interpolation = gc->interpolation[component];
     if (interpolation == 'C' && gc && gc->tangents[component].size() == n * (component == 1 ? 8 : 6))
@@ -255,6 +277,14 @@ struct Track {
     if (interpolation == 'C') return hermite(i, w).head<3>();
     return v(i) * (1 - w) + v(i + 1) * w;
   }
+  // quat(t)'s coefficients (x, y, z, w), except that on a key they are the key's own, not normalised
+  // (rotation_of normalises).
+  Eigen::Vector4d quat_coeffs(double t) {
+    const size_t i = before(t);
+    const double w = weight(i, t);
+    if (w == 0 || w == 1 || interpolation == 'S') return raw(w == 1 ? i + 1 : i);
+    return quat(t).coeffs();
+  }
   Eigen::Quaterniond quat(double t) {
     const size_t i = before(t);
     const double w = weight(i, t);
@@ -269,6 +299,20 @@ struct Track {
     return q(i).slerp(w, q(i + 1));
   }
 };
+
+// The rotation matrix of the quaternion with coefficients v = (x, y, z, w) / |v| (v != 0): Eigen's
+// toRotationMatrix with 2 / |v|^2 for its 2, the normalisation folded into one division. Written in place (the
+// carried rotations' array is the frame loop's one large store).
+void rotation_of(const Eigen::Vector4d& v, Eigen::Matrix3d& r) {
+  const double s = 2.0 / v.squaredNorm();
+  const double x = v[0], y = v[1], z = v[2], w = v[3];
+  const double tx = s * x, ty = s * y, tz = s * z;
+  const double twx = tx * w, twy = ty * w, twz = tz * w, txx = tx * x, txy = ty * x, txz = tz * x, tyy = ty * y,
+               tyz = tz * y, tzz = tz * z;
+  r(0, 0) = 1 - (tyy + tzz), r(0, 1) = txy - twz, r(0, 2) = txz + twy;
+  r(1, 0) = txy + twz, r(1, 1) = 1 - (txx + tzz), r(1, 2) = tyz - twx;
+  r(2, 0) = txz - twy, r(2, 1) = tyz + twx, r(2, 2) = 1 - (txx + tyy);
+}
 
 struct Affine {
   Eigen::Matrix3d A;
@@ -294,9 +338,44 @@ Eigen::Matrix4d compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, c
   return m;
 }
 
-bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
+// The glTF input accessor whose key times finite_keys checked last: samplers share their input (Blender's
+// GLBs: one per action, for every channel), so its times are checked once.
+struct CheckedTimes {
+  const char* p = nullptr;
+  size_t stride = 0, n = 0;
+};
+
+bool finite_keys(const aiNodeAnim* ch, const GltfScene::Channel* gc, CheckedTimes& checked) {
   for (int c = 0; c < 3; ++c) {
     const Keys ks = keys_of(ch, gc, c);
+    if (ks.in && ks.in->type == 5126 && ks.in->p && ks.out->type == 5126 && ks.out->p) {
+      // glTF float accessors (every exporter's): the same tests on the floats in place, without a branch per key.
+      const bool times_done = checked.p == ks.in->p && checked.stride == ks.in->stride && checked.n == ks.n;
+      const char* tp = ks.in->p;
+      const char* vp = ks.out->p + (ks.cubic ? ks.out->stride : 0);
+      const size_t ts = ks.in->stride, vs = ks.out->stride * (ks.cubic ? 3 : 1), m = c == 1 ? 4 : 3;
+      bool ok = true;
+      if (!times_done)
+        for (size_t k = 0; k < ks.n; ++k) {
+          float t;
+          std::memcpy(&t, tp + k * ts, 4);
+          ok &= std::isfinite(static_cast<double>(t * 1000.f));
+        }
+      if (!ok) return false;
+      checked = {ks.in->p, ks.in->stride, ks.n};
+      for (size_t k = 0; k < ks.n; ++k) {
+        float v[4];
+        std::memcpy(v, vp + k * vs, 4 * m);
+        if (c == 1) {
+          const double n2 = double(v[3]) * v[3] + double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
+          ok &= std::isfinite(n2) && n2 >= 1e-12;
+        } else {
+          ok &= std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+        }
+      }
+      if (!ok) return false;
+      continue;
+    }
     for (size_t k = 0; k < ks.n; ++k) {
       if (!std::isfinite(ks.time(k))) return false;
       if (c == 1) {
@@ -318,19 +397,34 @@ bool channel_varies(const aiNodeAnim* ch, const GltfScene::Channel* gc) {
   for (int c = 0; c < 3; ++c) {
     const Keys ks = keys_of(ch, gc, c);
     if (ks.n < 2) continue;
+    // The exact tests (angularDistance's atan2, the float Length's root) only where a cheap one cannot tell:
+    // the angle from the normalised dot product (angle = 2 acos d: 1 - d above 2e-11 is an angle above 1.26e-5,
+    // below 5e-12 one below 6.4e-6), the length from its square (1e-5 relative margins, far beyond the float
+    // root's rounding).
     if (c == 1) {
       const aiQuaternion q0 = ks.quat(0);
+      const double n0 = double(q0.w) * q0.w + double(q0.x) * q0.x + double(q0.y) * q0.y + double(q0.z) * q0.z;
       for (size_t k = 1; k < ks.n; ++k) {
         const aiQuaternion q = ks.quat(k);
-        if (!(q == q0) && quat(q).angularDistance(quat(q0)) > 1e-5) return true;
+        if (q == q0) continue;
+        const double n = double(q.w) * q.w + double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z;
+        const double d = std::abs(double(q.w) * q0.w + double(q.x) * q0.x + double(q.y) * q0.y + double(q.z) * q0.z) /
+                         std::sqrt(n * n0);
+        if (1 - d > 2e-11) return true;
+        if (1 - d < 5e-12) continue;
+        if (quat(q).angularDistance(quat(q0)) > 1e-5) return true;
       }
     } else {
       const aiVector3D v0 = ks.vec(0);
+      const double limit = 1e-5 * (1 + v0.Length()), limit2 = limit * limit;
       for (size_t k = 1; k < ks.n; ++k) {
         const aiVector3D v = ks.vec(k);
         if (v == v0) continue;
         const aiVector3D d = v - v0;
-        if (d.Length() > 1e-5 * (1 + v0.Length())) return true;
+        const double d2 = d.SquareLength();
+        if (d2 > limit2 * (1 + 1e-5)) return true;
+        if (d2 < limit2 * (1 - 1e-5)) continue;
+        if (d.Length() > limit) return true;
       }
     }
   }
@@ -575,6 +669,11 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       nd.q = Eigen::Quaterniond(q.w, q.x, q.y, q.z);
       nd.q = nd.q.norm() > 1e-12 ? nd.q.normalized() : Eigen::Quaterniond::Identity();
       nd.unit_scale = nd.s == Eigen::Vector3d::Ones();
+      nd.near_unit = (nd.s - Eigen::Vector3d::Ones()).cwiseAbs().maxCoeff() <= kNearUnit;
+      const double mean = nd.s.sum() / 3;
+      nd.uniform = nd.near_unit                                                             ? 1.0
+                   : mean > 0 && (nd.s.array() - mean).abs().maxCoeff() <= kNearUnit * mean ? mean
+                                                                                            : 0.0;
       // In double from its parts (a float matrix's rotation is orthonormal only to ~1e-7), as animated nodes are.
       if (nd.s.allFinite() && nd.s.minCoeff() > 0) nd.local = compose(nd.t, nd.q, nd.s);
       const int me = static_cast<int>(nodes.size());
@@ -631,14 +730,15 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   const aiAnimation* anim = sc->mAnimations[takes[ti]];
   std::vector<const aiNodeAnim*> channel(N, nullptr);
   std::vector<const GltfScene::Channel*> gltf_channel(N, nullptr);  // interpolation and tangents (glTF)
+  CheckedTimes checked_times;
   for (unsigned c = 0; c < anim->mNumChannels; ++c) {
     const aiNodeAnim* ch = anim->mChannels[c];
     if (!ch) continue;
     const auto it = by_name.find(ch->mNodeName.C_Str());
     if (it == by_name.end()) continue;  // a channel of no node: Assimp keeps such, nothing moves
     const GltfScene::Channel* gc = gltf ? &gltf->channels[static_cast<size_t>(takes[ti])][c] : nullptr;
-    SB_CHECK(finite_keys(ch, gc), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'", path,
-             take_names[ti], ch->mNodeName.C_Str());
+    SB_CHECK(finite_keys(ch, gc, checked_times), "[scene] {}: take '{}' has a non-finite or zero key for node '{}'",
+             path, take_names[ti], ch->mNodeName.C_Str());
     channel[it->second] = ch;
     gltf_channel[it->second] = gc;
   }
@@ -782,7 +882,11 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   std::vector<Eigen::Vector3d> P(J), rest_p(J);
   std::vector<Eigen::Matrix3d> O(J), rest_o(J);
   std::vector<std::array<Track, 3>> track(N);  // position, rotation, scale
-  std::map<std::tuple<const char*, size_t, size_t>, std::vector<double>> time_cache;
+  struct Times {
+    std::vector<double> t;
+    bool sorted = true;
+  };
+  std::map<std::tuple<const char*, size_t, size_t>, Times> time_cache;
   for (int i = 0; i < N; ++i) {
     local[i] = {nodes[i].local.block<3, 3>(0, 0), nodes[i].local.block<3, 1>(0, 3)};
     if (const aiNodeAnim* ch = channel[i]) {
@@ -791,13 +895,18 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       for (int c = 0; c < 3; ++c) {
         const Keys ks = keys_of(ch, gc, c);
         const double* cache = nullptr;
+        int cache_sorted = -1;
         if (ks.in) {  // samplers often share their input (Blender's: one per action)
-          std::vector<double>& v = time_cache[std::make_tuple(ks.in->p, ks.in->stride, ks.n)];
-          if (v.empty())
-            for (size_t k = 0; k < ks.n; ++k) v.push_back(ks.time(k));
-          cache = v.data();
+          Times& v = time_cache[std::make_tuple(ks.in->p, ks.in->stride, ks.n)];
+          if (v.t.empty()) {
+            for (size_t k = 0; k < ks.n; ++k) v.t.push_back(ks.time(k));
+            for (size_t k = 1; k < ks.n; ++k)
+              if (!(v.t[k - 1] <= v.t[k])) v.sorted = false;
+          }
+          cache = v.t.data();
+          cache_sorted = v.sorted ? 1 : 0;
         }
-        track[i][static_cast<size_t>(c)].set(ks, gc, c, cache);
+        track[i][static_cast<size_t>(c)].set(ks, gc, c, cache, cache_sorted);
       }
     }
   }
@@ -805,9 +914,12 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   // A node whose chain up to the scene root has unit scales only has a rotation (from normalised
   // quaternions) as its world 3x3, which rotation_part would only divide by 1 +- 1e-16.
   std::vector<char> rigid(N, 0);
+  // `need`: the nodes whose world transforms are composed (every node that moves for the rest pose and the Euler
+  // channels; with carried rotations, only the chains that the direct path below does not cover).
+  std::vector<char> need = moves;
   const auto world = [&](double tick, std::vector<Eigen::Vector3d>& pos, std::vector<Eigen::Matrix3d>& rot, bool rest) {
     for (int i = 0; i < N; ++i) {
-      if (!moves[i]) continue;
+      if (!need[i]) continue;
       const Affine* L = &local[i];
       Affine animated;
       const int p = nodes[i].parent;
@@ -833,6 +945,7 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
       }
     }
     for (int k = 0; k < J; ++k) {
+      if (!need[sk.joints[k]]) continue;
       const Affine& g = G[sk.joints[k]];
       const bool r = rigid[sk.joints[k]];
       if (frame_identity) {
@@ -891,6 +1004,84 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   b.skeleton.assign_columns();
   b.frames = b.header_frames = F;
   b.frame_time = dt;
+  // Carried rotations (SceneChoice::euler_channels false: load_clip's path): each joint's local rotation
+  // R_p^T R_k as a matrix instead of its ZYX angles. A joint whose node hangs from its parent joint's node
+  // through static nodes only, with uniform scales along its chain from the scene root, each constant over the
+  // take, has R_p^T R_k = rest_p L rest_k^T: O_p^T O_k is the chain's local rotation L (uniform scales commute
+  // with rotations and rotation_part divides them out; the frame M is a signed permutation, M^T M = I), so its
+  // rotation is the 4x4 map of its own key, with no world transform composed. When the scale above it is
+  // the rest pose's (Blender's armature at x100 in its FBX keys and node alike), its bone stretch
+  // P_k - P_p - R_p offset_k is metres c A S (t - t_rest), of length metres c |t - t_rest| (c that scale, A, S
+  // rotations). Scales within kNearUnit of 1 count as 1 here (Blender's bone keys), so these rotations are the
+  // keys' own where the Euler path decomposes matrices that are rotations only to 1e-6. The other joints (the
+  // root, helpers with motion, non-uniform or animated scales) take the world transforms as the Euler path
+  // does. tests/io/test_scene_reader.cpp compares the two paths, with the keys and with the BVH.
+  const bool carry = !choice.euler_channels;
+  struct Direct {
+    bool on = false;
+    int node = -1;
+    // q -> pre q post (pre = rest_p S, post = rest_k^T as quaternions) is linear in q's coefficients: one 4x4
+    // product per frame instead of two quaternion products.
+    Eigen::Matrix4d map;
+    Eigen::Matrix3d chain;  // S: the static nodes between the parent joint and this one, composed
+    Eigen::Vector3d t_rest = Eigen::Vector3d::Zero();
+    double stretch_scale = 1;  // metres c
+    // Whether a frame's translation can stretch the bone at all: a linear or step track stays within its
+    // keys' hull, so when no key is 1e-4 m off the rest (the check's floor) no frame is.
+    bool check_stretch = true;
+  };
+  std::vector<Direct> direct(J);
+  if (carry) {
+    // The uniform scale of each node's world transform in the frames and in the rest pose (0: not uniform
+    // or not constant somewhere along its chain).
+    std::vector<double> frame_scale(N, 0), rest_scale(N, 0);
+    for (int i = 0; i < N; ++i) {
+      const int p = nodes[i].parent;
+      const bool animated = channel[i] && moves[i];
+      const double fs = animated && !track[i][2].empty() ? track[i][2].constant : nodes[i].uniform;
+      const double rs = nodes[i].uniform;
+      frame_scale[i] = p < 0 ? fs : fs * frame_scale[p];
+      rest_scale[i] = p < 0 ? rs : rs * rest_scale[p];
+    }
+    std::fill(need.begin(), need.end(), 0);
+    for (int k = 0; k < J; ++k) {
+      const int n = sk.joints[k];
+      Direct& d = direct[k];
+      d.node = n;
+      const int pj = b.skeleton.joints[k].parent;
+      const int np = nodes[n].parent;
+      if (pj >= 0 && frame_scale[n] > 0 && rest_scale[n] > 0 &&
+          std::abs(frame_scale[np] - rest_scale[np]) <= kNearUnit * rest_scale[np]) {
+        d.on = true;
+        d.chain.setIdentity();
+        for (int a = np; a != sk.joints[pj]; a = nodes[a].parent) {
+          if (channel[a]) d.on = false;
+          d.chain = nodes[a].q.toRotationMatrix() * d.chain;
+        }
+        d.stretch_scale = metres * frame_scale[np];
+        const Track& tt = track[n][0];
+        if (channel[n] && !tt.empty() && tt.interpolation != 'C') {
+          double worst_key = 0;
+          for (size_t q = 0; q < tt.n; ++q)
+            worst_key = std::max(worst_key, (tt.raw(q).head<3>() - local[n].t).squaredNorm());
+          d.check_stretch = d.stretch_scale * d.stretch_scale * worst_key >= 0.9999e-8;
+        }
+        if (d.on) {
+          const Eigen::Quaterniond pre = Eigen::Quaterniond(rest_o[pj] * d.chain).normalized();
+          const Eigen::Quaterniond post = Eigen::Quaterniond(rest_o[k]).normalized().conjugate();
+          for (int c = 0; c < 4; ++c) {
+            Eigen::Quaterniond e;
+            e.coeffs() = Eigen::Vector4d::Unit(c);
+            d.map.col(c) = (pre * e * post).coeffs();
+          }
+          d.t_rest = local[n].t;
+        }
+      }
+      if (!d.on)
+        for (int a = n; a >= 0 && !need[a]; a = nodes[a].parent) need[a] = 1;
+    }
+    b.rotations.resize(static_cast<size_t>(F) * J);  // Eigen's matrices are not initialised: nothing is written
+  }
   // Each frame is made in a buffer and appended (every channel is written): the values are written once,
   // not zero-filled first.
   b.values.reserve(static_cast<size_t>(F) * b.skeleton.num_channels);
@@ -902,12 +1093,59 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   double worst = 0;
   int worst_joint = -1;
   for (int t = 0; t < F; ++t) {
-    world(t0 + t * dt * tps, P, O, false);
+    const double tick = t0 + t * dt * tps;
+    world(tick, P, O, false);
     double* f = frame.data();
+    Eigen::Matrix3d* rot = carry ? b.rotations.data() + static_cast<size_t>(t) * J : nullptr;
     for (int k = 0; k < J; ++k) {
-      R[k].noalias() = O[k] * rest_t[k];
       const BvhJoint& j = b.skeleton.joints[k];
       int c = j.first_channel;
+      if (carry) {
+        const Direct& d = direct[k];
+        if (d.on) {
+          const int n = d.node;
+          const bool animated = channel[n] != nullptr;
+          const Eigen::Vector4d q =
+              animated && !track[n][1].empty() ? track[n][1].quat_coeffs(tick) : nodes[n].q.coeffs();
+          rotation_of(d.map * q, rot[k]);
+          if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
+          if (animated && !track[n][0].empty() && d.check_stretch) {
+            const double err2 = d.stretch_scale * d.stretch_scale * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
+            if (err2 >= 0.9999e-8) {
+              const double err = std::sqrt(err2), len = offset_len[k];
+              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+                worst = err / std::max(len, 1e-9), worst_joint = k;
+            }
+          }
+        } else {
+          R[k].noalias() = O[k] * rest_t[k];
+          // A scaled chain's matrices are rotations only to its scale's non-uniformity (rotation_part): the
+          // nearest quaternion's matrix is carried (the Euler angles were a rotation too).
+          const auto rotation = [](const Eigen::Matrix3d& m) {
+            return Eigen::Quaterniond(m).normalized().toRotationMatrix();
+          };
+          if (j.parent < 0) {
+            rot[k] = rotation(R[k]);
+          } else {
+            rot[k] = rotation(R[j.parent].transpose() * R[k]);
+            const double len = offset_len[k];
+            const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
+            if (err2 >= 0.9999e-8) {
+              const double err = std::sqrt(err2);
+              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+                worst = err / std::max(len, 1e-9), worst_joint = k;
+            }
+          }
+        }
+        if (j.parent < 0) {
+          SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
+                   "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
+          for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+        }
+        for (int a = 0; a < 3; ++a) f[c++] = NAN;
+        continue;
+      }
+      R[k].noalias() = O[k] * rest_t[k];
       if (j.parent < 0) {
         SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
                  "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
