@@ -353,8 +353,8 @@ void bench_layer(const LayerGeom& L, int64_t B, const Options& o, std::vector<Ro
           break;
         default:
           call = [&] {
-            gpu::skeleton_conv_double_backward<float>(g, s, x.get(), gy.get(), nullptr, w.get(), u.get(), kSlope,
-                                                      gw.get(), eps.get());
+            gpu::skeleton_conv_double_backward<float>(g, s, x.get(), gy.get(), nullptr, w.get(), u.get(), kSlope, true,
+                                                      nullptr, gw.get(), eps.get());
           };
       }
       if (o.parity) {
@@ -375,8 +375,8 @@ void bench_layer(const LayerGeom& L, int64_t B, const Options& o, std::vector<Ro
           skeleton_conv_backward_weight<float>(g, s, hx.data(), hgy.data(), nullptr, 0.f, cgw.data(), cgb.data());
           r.err = std::max(rel_err(gw.download(), cgw), rel_err(gb.download(), cgb));
         } else {
-          skeleton_conv_double_backward<float>(g, s, hx.data(), hgy.data(), nullptr, hw.data(), hu.data(), kSlope,
-                                               cgw.data(), ceps.data());
+          skeleton_conv_double_backward<float>(g, s, hx.data(), hgy.data(), nullptr, hw.data(), hu.data(), kSlope, true,
+                                               nullptr, cgw.data(), ceps.data());
           r.err = std::max(rel_err(gw.download(), cgw), rel_err(eps.download(), ceps));
         }
       }

@@ -196,8 +196,8 @@ std::vector<Row> bench_layer(const Layer& ly, const Topology& topo, int64_t T, i
         };
       default:
         return [&, g] {
-          skeleton_conv_double_backward<float>(g, s, x.data(), gy.data(), nullptr, w.data(), u.data(), 0.2f, gw.data(),
-                                               eps.data());
+          skeleton_conv_double_backward<float>(g, s, x.data(), gy.data(), nullptr, w.data(), u.data(), 0.2f, true,
+                                               nullptr, gw.data(), eps.data());
         };
     }
   };

@@ -86,6 +86,11 @@ Tensor resample_linear_adjoint(const Tensor& g, const Segs& in, const Segs& out)
 Tensor segment_channel_sum(const Tensor& x, const Segs& segs, bool per_segment);
 // Its adjoint: broadcast (count, C) or (C) over the frames of each segment.
 Tensor segment_channel_broadcast(const Tensor& v, const Segs& segs, bool per_segment, const Shape& like_shape);
+// x alpha_k + y (1 - alpha_k) over each segment k of ragged x, y (alike): the critic's interpolates in one
+// kernel (engine/ops_segment_mix.cpp). alpha has one entry per segment, or one for all; the bits of
+// add(mul(x, a), mul(y, rsub(1, a))) with a = alpha broadcast over each segment's frames and channels.
+Tensor segment_mix(const Tensor& x, const Tensor& y, const Tensor& alpha, const Segs& segs);
+Tensor segment_mix_composite(const Tensor& x, const Tensor& y, const Tensor& alpha, const Segs& segs);  // its oracle
 
 // ---- random numbers (Philox, kernels/random.h) ----------------------------------------------------
 // `offset` is a one-element int64 tensor: the draw's counter offset. The caller advances it

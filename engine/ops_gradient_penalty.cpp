@@ -1,8 +1,11 @@
 // The critic's gradient penalty (SPEC §7) as one fused op, and its composite oracle (autograd of
 // autograd). Forward: the critic's forward with saved activations, the backward for g = dD/dx with saved
 // deltas, and the per-frame norm penalty with its seed. Backward (w.r.t. the weights): SPEC §7 step 3,
-// one skeleton_conv_double_backward pass per layer. If that backward is itself being recorded, the op
-// differentiates the composite instead, so the gradient of the penalty can be differentiated again.
+// one skeleton_conv_double_backward pass per layer, which overwrites the layer's weight gradient already
+// scaled by the upstream gradient (engine/fusion.h; SKELBLEND_FUSED=0: a zero fill, accumulate and mul
+// per layer, the same bits). If that backward is itself being recorded, the op differentiates the
+// composite instead, so the gradient of the penalty can be differentiated again.
+#include "engine/fusion.h"
 #include "engine/op_support.h"
 #include "kernels/gradient_penalty.h"
 #include "kernels/skeleton_conv.h"
@@ -56,6 +59,19 @@ Tensor coef_tensor_on(const std::vector<double>& coef, DType dtype, Device dev) 
   return cache.back().second;
 }
 
+// The critic head's seed delta_n = 1 on `dev`, kept per shape on the GPU when the fused paths run: a training
+// step asks for the same few shapes every time, so the fill runs once, not once per stage and critic step.
+// The tensor is only ever read (the kernels take it as a const input).
+Tensor head_ones_on(const Shape& shape, DType dtype, Device dev) {
+  if (dev == Device::CPU || !fused_paths()) return ones(shape, dtype, dev);
+  thread_local std::vector<std::pair<std::pair<Shape, DType>, Tensor>> cache;
+  for (auto& [key, t] : cache)
+    if (key.second == dtype && key.first == shape) return t;
+  if (cache.size() >= 64) cache.erase(cache.begin());
+  cache.push_back({{shape, dtype}, ones(shape, dtype, dev)});
+  return cache.back().second;
+}
+
 }  // namespace
 
 Tensor critic_gradient_penalty_composite(const Tensor& x, const std::vector<CriticLayer>& layers, double slope,
@@ -104,7 +120,7 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   Tensor eps0;
   {
     NoGradGuard ng;
-    delta[n] = ones(acts[n].shape(), dt, dev);
+    delta[n] = head_ones_on(acts[n].shape(), dt, dev);
     for (size_t l = n; l >= 1; --l) {
       const ConvAct act = l == n ? ConvAct{} : ConvAct{acts[l], slope};
       Tensor eps = skeleton_conv_backward_data(delta[l], layers[l - 1].w.detach(), layers[l - 1].topo, segs,
@@ -134,42 +150,50 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
     inputs.push_back(L.w);
     inputs.push_back(L.b);
   }
-  return record("gradient_penalty", out, inputs,
-                [x, layers, slope, segs, coef, acts, delta, seed, dt, dev](const Tensor& gout) -> std::vector<Tensor> {
-                  const size_t nl = layers.size();
-                  std::vector<Tensor> res(2 * nl);
-                  if (GradMode::enabled()) {
-                    // Higher order requested: differentiate the composite (exact, slower).
-                    Tensor p = critic_gradient_penalty_composite(x, layers, slope, segs, coef);
-                    std::vector<Tensor> ws;
-                    for (auto& L : layers) ws.push_back(L.w);
-                    auto gs = grad({p}, ws, {gout}, true, true);
-                    for (size_t l = 0; l < nl; ++l) res[2 * l] = gs[l];
-                    return res;
-                  }
-                  // SPEC §7 step 3: W_bar_l += weight-grad(P(eps_bar_{l-1}), delta_l);
-                  // eps_bar_l = phi'(u_l) (W_l * P(eps_bar_{l-1})).
-                  Tensor eps_bar = seed;
-                  for (size_t l = 0; l < nl; ++l) {
-                    const auto& L = layers[l];
-                    const bool last = l + 1 == nl;
-                    Tensor gw = zeros(L.w.shape(), dt, dev);
-                    Tensor next = last ? Tensor() : empty(acts[l + 1].shape(), dt, dev);
-                    Tensor wc = L.w.detach().contiguous();
-                    const kern::SkelConvGeom geom = L.topo->geom(dev);
-                    dispatch_float("gradient_penalty", dt, [&](auto t) {
-                      using T = decltype(t);
-                      SB_KERNEL(dev, skeleton_conv_double_backward<T>)
-                      (geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(),
-                       last ? nullptr : acts[l + 1].data<T>(), wc.data<T>(), last ? nullptr : acts[l + 1].data<T>(),
-                       static_cast<T>(slope), gw.data<T>(), last ? nullptr : next.data<T>());
-                    });
-                    // The upstream gradient is a scalar tensor: scale without reading it on the host.
-                    res[2 * l] = L.w.requires_grad() ? mul(gw, gout) : Tensor();
-                    eps_bar = next;
-                  }
-                  return res;
-                });
+  return record(
+      "gradient_penalty", out, inputs,
+      [x, layers, slope, segs, coef, acts, delta, seed, dt, dev](const Tensor& gout) -> std::vector<Tensor> {
+        const size_t nl = layers.size();
+        std::vector<Tensor> res(2 * nl);
+        if (GradMode::enabled()) {
+          // Higher order requested: differentiate the composite (exact, slower).
+          Tensor p = critic_gradient_penalty_composite(x, layers, slope, segs, coef);
+          std::vector<Tensor> ws;
+          for (auto& L : layers) ws.push_back(L.w);
+          auto gs = grad({p}, ws, {gout}, true, true);
+          for (size_t l = 0; l < nl; ++l) res[2 * l] = gs[l];
+          return res;
+        }
+        // SPEC §7 step 3: W_bar_l += weight-grad(P(eps_bar_{l-1}), delta_l);
+        // eps_bar_l = phi'(u_l) (W_l * P(eps_bar_{l-1})).
+        // Fused: each layer's kernel overwrites gw and scales it by the upstream gradient (a scalar
+        // tensor, read on the device), the bits of the composite's zeros + accumulate + mul
+        // (kernels/skeleton_conv.h) without its fill and product launches.
+        const bool fused = fused_paths();
+        Tensor scale = fused ? gout.detach().contiguous() : Tensor();
+        SB_CHECK(!fused || (scale.numel() == 1 && scale.dtype() == dt && scale.device() == dev),
+                 "[gradient_penalty] expected a scalar upstream gradient like the penalty, got {}", scale.describe());
+        Tensor eps_bar = seed;
+        for (size_t l = 0; l < nl; ++l) {
+          const auto& L = layers[l];
+          const bool last = l + 1 == nl;
+          Tensor gw = fused ? empty(L.w.shape(), dt, dev) : zeros(L.w.shape(), dt, dev);
+          Tensor next = last ? Tensor() : empty(acts[l + 1].shape(), dt, dev);
+          Tensor wc = L.w.detach().contiguous();
+          const kern::SkelConvGeom geom = L.topo->geom(dev);
+          dispatch_float("gradient_penalty", dt, [&](auto t) {
+            using T = decltype(t);
+            SB_KERNEL(dev, skeleton_conv_double_backward<T>)
+            (geom, segs->view(dev), eps_bar.data<T>(), delta[l + 1].data<T>(), last ? nullptr : acts[l + 1].data<T>(),
+             wc.data<T>(), last ? nullptr : acts[l + 1].data<T>(), static_cast<T>(slope), /*accumulate=*/!fused,
+             fused ? scale.data<T>() : nullptr, gw.data<T>(), last ? nullptr : next.data<T>());
+          });
+          // Composite: the upstream gradient is a scalar tensor, scaled without a host read.
+          res[2 * l] = !L.w.requires_grad() ? Tensor() : fused ? gw : mul(gw, gout);
+          eps_bar = next;
+        }
+        return res;
+      });
 }
 
 }  // namespace sb::ops

@@ -65,11 +65,17 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
 //   leaky_mask(act)) would be, so the fused and the composite backward agree bit for bit.
 // skeleton_conv_double_backward: one layer of the gradient-penalty double backward (SPEC §7 step 3) in
 //   one pass:
-//     gw  += weight-gradient of (P(eps_in), delta)        (accumulates into gw, masked; delta read through
-//                                                          phi'(delta_act) when delta_act is non-null)
+//     G   = weight-gradient of (P(eps_in), delta)         (masked; delta read through phi'(delta_act) when
+//                                                          delta_act is non-null)
+//     gw  = accumulate ? gw + G : G (.) scale              (overwrite: every entry written, exact zeros outside
+//                                                          the mask; scale = *gw_scale, 1 when null)
 //     eps_out = phi'(u) (.) (W (*) P(eps_in))             (no bias; skipped when eps_out is null)
 //   where phi'(u) = 1 if u > 0 else leaky_slope, read from the layer's saved pre-activation u (u may be
-//   null when eps_out is null, i.e. for the last layer). The penalty seed is kernels/gradient_penalty.h.
+//   null when eps_out is null, i.e. for the last layer). gw_scale is one element (a device pointer on the
+//   GPU: the penalty's upstream gradient, never read on the host) and needs accumulate = false. Overwriting
+//   with a scale gives the bits of zeros(gw), accumulate, then mul(gw, scale): every entry is G or +0,
+//   each multiplied once (G is never -0: its sums start at +0), so the GP backward needs no fill and no
+//   scaling launch per layer. The penalty seed is kernels/gradient_penalty.h.
 #define SB_SKELETON_CONV_KERNELS(X, T)                                                                            \
   X(T, FLOATS, void, skeleton_conv_forward, "skeleton_conv",                                                      \
     (const SkelConvGeom& g, const Segments& s, const T* x, const T* w, const T* b, T* y, bool apply_act,          \
@@ -80,7 +86,7 @@ void skeleton_conv_reverse_lists(const SkelConvGeom& g, std::vector<int32_t>* re
     (const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope, T* gw, T* gb)) \
   X(T, FLOATS, void, skeleton_conv_double_backward, "skeleton_conv",                                              \
     (const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta, const T* delta_act, const T* w,   \
-     const T* u, T leaky_slope, T* gw, T* eps_out))
+     const T* u, T leaky_slope, bool accumulate, const T* gw_scale, T* gw, T* eps_out))
 
 SB_DECLARE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)
 namespace gpu {

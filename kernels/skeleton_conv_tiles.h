@@ -74,6 +74,7 @@ struct TileWeight {
   T act_slope;
   T* gw;
   bool accumulate;
+  const T* scale = nullptr;  // overwrite only: gw = G (.) *scale (kernels/skeleton_conv.h, double backward)
 };
 
 SB_HOST_DEVICE inline int64_t tile_reflect(int64_t t, int64_t L) {
@@ -445,7 +446,7 @@ inline T tile_lane_tree(T* v) {
 template <class T>
 SB_HOST_DEVICE void tile_weight_store(const TileWeight<T>& a, int64_t o, int64_t i, int64_t m, T v) {
   T& dst = a.gw[(o * a.g.cin + i) * a.g.K + m];
-  dst = a.accumulate ? dst + v : v;
+  dst = a.accumulate ? dst + v : (a.scale ? v * *a.scale : v);
 }
 
 }  // namespace sb::kern::tiles

@@ -1,5 +1,6 @@
 // CPU kernels for per-channel sums over ragged segments and their broadcast adjoint
-// (kernels/segment_reduce.h). Each (segment, channel) row is summed left to right by one thread.
+// and the per-segment mix (kernels/segment_reduce.h). Each (segment, channel) row is summed left to right by
+// one thread.
 #include "kernels/segment_reduce.h"
 
 #include <cstddef>
@@ -42,6 +43,18 @@ void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, c
         T* p = x + C * s.start[k] + c * L;
         const T val = per_segment ? v[r] : v[c];
         for (int64_t t = 0; t < L; ++t) p[t] = val;
+      },
+      8);
+}
+
+template <class T>
+void segment_mix(int64_t C, const Segments& s, bool shared_alpha, const T* x, const T* y, const T* alpha, T* out) {
+  parallel_for(
+      s.count * C,
+      [&](int64_t r) {
+        const int64_t k = r / C, L = s.len[k], off = C * s.start[k] + (r % C) * L;
+        const T a = alpha[shared_alpha ? 0 : k], b = T(1) - a;  // rsub(1, a), once per row: the same value
+        for (int64_t t = off; t < off + L; ++t) out[t] = x[t] * a + y[t] * b;
       },
       8);
 }

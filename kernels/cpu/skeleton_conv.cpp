@@ -223,7 +223,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(4)
       SB_CONV_REST(5)
       SB_CONV_REST(6)
-      SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(7)
+      SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
@@ -696,16 +697,29 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
-                                   const T* delta_act, const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
+                                   const T* delta_act, const T* w, const T* u, T leaky_slope, bool accumulate,
+                                   const T* gw_scale, T* gw, T* eps_out) {
   check_skeleton_conv_geometry(g, s);
-  if (s.total == 0) return;
-  SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
+  SB_CHECK(!(accumulate && gw_scale), "[skeleton_conv] double_backward scales gw only when overwriting it");
+  SB_CHECK(gw != nullptr, "[skeleton_conv] double_backward expected gw, got null");
+  const int64_t nw = g.cout() * g.cin() * g.ksize;
+  if (s.total == 0) {
+    if (!accumulate) std::fill(gw, gw + nw, gw_scale ? T(0) * *gw_scale : T(0));
+    return;
+  }
+  SB_CHECK(eps_in && delta, "[skeleton_conv] double_backward expected eps_in and delta, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
   delta = masked_gradient(g.cout() * s.total, delta, delta_act, leaky_slope);
   const int64_t pad = (g.ksize - 1) / 2;
   // One padded copy of eps_in serves both the weight-gradient and the eps_out convolution.
   const RowSource<T> ep{make_padded(0, g.cin(), s, pad, g.ksize, eps_in, true), g.cin(), pad};
-  weight_pass(g, s, ep, delta, true, gw, static_cast<T*>(nullptr));
+  weight_pass(g, s, ep, delta, accumulate, gw, static_cast<T*>(nullptr));
+  if (gw_scale) {
+    // One product per entry after the sums, as mul(gw, scale) would round it (the outside zeros included).
+    const T sc = *gw_scale;
+    parallel_for(
+        nw, [&](int64_t i) { gw[i] = gw[i] * sc; }, 4096);
+  }
   if (eps_out)
     forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
 }

@@ -37,8 +37,10 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
-                                   const T* delta_act, const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
-  SB_SIMD_DISPATCH(skeleton_conv_double_backward<T>(g, s, eps_in, delta, delta_act, w, u, leaky_slope, gw, eps_out));
+                                   const T* delta_act, const T* w, const T* u, T leaky_slope, bool accumulate,
+                                   const T* gw_scale, T* gw, T* eps_out) {
+  SB_SIMD_DISPATCH(skeleton_conv_double_backward<T>(g, s, eps_in, delta, delta_act, w, u, leaky_slope, accumulate,
+                                                    gw_scale, gw, eps_out));
 }
 
 SB_INSTANTIATE_CPU_KERNELS(SB_SKELETON_CONV_KERNELS)

@@ -1,6 +1,7 @@
 // CUDA twins of the per-channel segment sums and their broadcast (kernels/segment_reduce.h; CPU reference
 // kernels/cpu/segment_reduce.cpp): one thread per output, summing in T in the CPU's exact order (frames,
-// then segments), so the sums are bit-identical; the broadcast is a copy. Checked by
+// then segments), so the sums are bit-identical; the broadcast is a copy; the mix is a thread per element with
+// the CPU's two products and sum (bit-identical too). Checked by
 // tests/parity/parity_table.cpp (parity with the CPU).
 #include <cmath>
 #include <cstdint>
@@ -45,6 +46,19 @@ __global__ void broadcast_kernel(int64_t n, int64_t C, SegArgs s, bool per_segme
   for (int64_t i = first_index(); i < n; i += grid_step()) x[i] = broadcast_at(i, C, s, per_segment, v);
 }
 
+// Element i of the mix: the same products and sum as the CPU's (no contraction: --fmad=false).
+template <class T>
+__host__ __device__ T mix_at(int64_t i, int64_t C, const SegArgs& s, bool shared_alpha, const T* x, const T* y,
+                             const T* alpha) {
+  const T a = alpha[shared_alpha ? 0 : segment_of(s.start, s.count, i / C)], b = T(1) - a;
+  return x[i] * a + y[i] * b;
+}
+template <class T>
+__global__ void mix_kernel(int64_t n, int64_t C, SegArgs s, bool shared_alpha, const T* x, const T* y, const T* alpha,
+                           T* out) {
+  for (int64_t i = first_index(); i < n; i += grid_step()) out[i] = mix_at(i, C, s, shared_alpha, x, y, alpha);
+}
+
 void check_reduce(const char* op, int64_t C, const Segments& s) {
   check_device_table(op, s);
   SB_CHECK(C >= 0, "[{}] expected a non-negative channel count, got {}", op, C);
@@ -70,6 +84,15 @@ void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, c
   if (n == 0) return;
   broadcast_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(s), per_segment, v, x);
   SB_CUDA_LAUNCH("segment_channel_broadcast");
+}
+
+template <class T>
+void segment_mix(int64_t C, const Segments& s, bool shared_alpha, const T* x, const T* y, const T* alpha, T* out) {
+  check_reduce("segment_mix", C, s);
+  const int64_t n = C * s.total;
+  if (n == 0) return;
+  mix_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(s), shared_alpha, x, y, alpha, out);
+  SB_CUDA_LAUNCH("segment_mix");
 }
 
 SB_INSTANTIATE_GPU_KERNELS(SB_SEGMENT_REDUCE_KERNELS)

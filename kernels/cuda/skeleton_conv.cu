@@ -32,7 +32,8 @@
 //   128-wide shared-memory tree spent most of its time in barriers: a pair sums only a few hundred frames.)
 //   The blocks after the units write the exact zeros outside the mask, in the same launch. No atomics:
 //   each gw/gb entry has exactly one writer and a fixed summation order, so a call repeats its bits.
-// - double_backward: the weight kernel in accumulate mode (no zeros, no gb), then the forward kernel
+// - double_backward: the weight kernel (no gb) accumulating, or overwriting with its zero blocks and the
+//   optional scale read on the device (one product per entry at the store), then the forward kernel
 //   without bias and with the phi'(u) epilogue for eps_out.
 // Host-side checks: the CPU kernels' check_skeleton_conv_geometry (host arrays) plus the device copies.
 #include <cuda_runtime.h>
@@ -144,6 +145,7 @@ struct WeightArgs {
   const T* act;    // gy is read as gy (.) phi'(act) when non-null
   T act_slope;
   int64_t unit_blocks;  // blocks of the pair/bias units; the blocks after them write the zeros outside the mask
+  const T* scale;       // overwrite only, or null: gw = G (.) *scale, the zeros outside the mask 0 (.) *scale
 };
 
 // ---- forward --------------------------------------------------------------------------------------------
@@ -382,15 +384,16 @@ SC_HD T bias_partial(const WeightArgs<T>& a, int64_t o, int64_t tid, int64_t nth
 template <class T>
 SC_HD void weight_store(const WeightArgs<T>& a, int64_t o, int64_t i, int64_t m, T v) {
   T& dst = a.gw[(o * a.g.cin + i) * a.g.K + m];
-  dst = a.accumulate ? dst + v : v;
+  dst = a.accumulate ? dst + v : (a.scale ? v * *a.scale : v);
 }
 
-// gw element idx: +0 outside the mask (the masked pairs are written by the pair blocks).
+// gw element idx: +0 outside the mask (the masked pairs are written by the pair blocks), times the scale
+// when given (the bits of zeros then mul).
 template <class T>
 SC_HD void weight_zero_point(const WeightArgs<T>& a, int64_t idx) {
   const Geo& g = a.g;
   const int64_t oi = idx / g.K, o = oi / g.cin, i = oi % g.cin;
-  if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = T(0);
+  if (!is_neighbour(g.nbr_ptr, g.nbr_idx, o / g.cpo, i / g.cpi)) a.gw[idx] = a.scale ? T(0) * *a.scale : T(0);
 }
 
 // The blocks after a.unit_blocks write +0 outside the mask (unless accumulating), so one launch makes the
@@ -824,10 +827,10 @@ ConvArgs<T> data_args(const SkelConvGeom& g, const Segments& s, const T* gy, con
 
 template <class T>
 WeightArgs<T> weight_args(const SkelConvGeom& g, const Segments& s, const T* x, const T* gy, const T* act, T act_slope,
-                          T* gw, T* gb, bool accumulate) {
+                          T* gw, T* gb, bool accumulate, const T* scale = nullptr) {
   const int64_t npairs = static_cast<int64_t>(g.nbr_ptr[g.entities_out]) * g.cout_per * g.cin_per;
-  return WeightArgs<T>{device_geo(g), device_seg(s), x, gy, gw, gb, accumulate, npairs, npairs + (gb ? g.cout() : 0),
-                       act,           act_slope,     0};
+  return WeightArgs<T>{device_geo(g), device_seg(s), x, gy,   gw, gb, accumulate, npairs, npairs + (gb ? g.cout() : 0),
+                       act,           act_slope,     0, scale};
 }
 
 // Channels per weight-gradient unit in one direction: 3 where they divide the channels per entity, else 1.
@@ -848,7 +851,7 @@ bool launch_weight_tiled(WeightArgs<T> a) {
       a.accumulate ? 0 : std::min<int64_t>((a.g.cout * a.g.cin * a.g.K + kWThreads - 1) / kWThreads, kMaxGridX / 2);
   const unsigned grid = static_cast<unsigned>(a.unit_blocks + zero_blocks);
   if (grid == 0) return true;
-  const tiles::TileWeight<T> t{tile_geo(a.g, a.s), a.x, a.gy, a.act, a.act_slope, a.gw, a.accumulate};
+  const tiles::TileWeight<T> t{tile_geo(a.g, a.s), a.x, a.gy, a.act, a.act_slope, a.gw, a.accumulate, a.scale};
 #define SC_WTILE(KS)                                              \
   do {                                                            \
     if (RO == 3 && RI == 3)                                       \
@@ -930,12 +933,20 @@ void skeleton_conv_backward_weight(const SkelConvGeom& g, const Segments& s, con
 
 template <class T>
 void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, const T* eps_in, const T* delta,
-                                   const T* delta_act, const T* w, const T* u, T leaky_slope, T* gw, T* eps_out) {
+                                   const T* delta_act, const T* w, const T* u, T leaky_slope, bool accumulate,
+                                   const T* gw_scale, T* gw, T* eps_out) {
   check_geometry(g, s, false);
-  if (s.total == 0) return;
-  SB_CHECK(eps_in && delta && gw, "[skeleton_conv] double_backward expected eps_in, delta and gw, got a null pointer");
+  SB_CHECK(!(accumulate && gw_scale), "[skeleton_conv] double_backward scales gw only when overwriting it");
+  SB_CHECK(gw != nullptr, "[skeleton_conv] double_backward expected gw, got null");
+  // With no frames an overwriting call still writes gw (zeros, scaled), as the CPU kernel does.
+  if (s.total == 0 && accumulate) return;
+  SB_CHECK(s.total == 0 || (eps_in && delta),
+           "[skeleton_conv] double_backward expected eps_in and delta, got a null pointer");
   SB_CHECK(!eps_out || (w && u), "[skeleton_conv] double_backward expected w and u when eps_out is requested");
-  launch_weight(weight_args<T>(g, s, eps_in, delta, delta_act, leaky_slope, gw, static_cast<T*>(nullptr), true));
+  // Overwriting: the weight launch's zero blocks write the entries outside the mask, so gw needs no fill.
+  launch_weight(
+      weight_args<T>(g, s, eps_in, delta, delta_act, leaky_slope, gw, static_cast<T*>(nullptr), accumulate, gw_scale));
+  if (s.total == 0) return;
   if (eps_out) launch_conv(forward_args<T>(g, s, eps_in, w, nullptr, u, eps_out, kLeakyDerivative, leaky_slope), true);
 }
 

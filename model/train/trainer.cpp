@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "engine/fusion.h"
 #include "kernels/cuda/profile.h"
 #include "model/infer/idmap.h"
 #include "model/net/network_config.h"
@@ -351,22 +352,23 @@ Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, c
                                    : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
                                                        b.pair_segs[s], b.pair_w[s], b.pair_zero[s]);
     if (ganimator) wass = mul(wass, 0.5);
-    // Interpolates with alpha per batch element (or one per step).
-    Tensor alpha_field;
+    // Interpolates with alpha per batch element (or one per step): one segment_mix kernel, or (SKELBLEND_FUSED=0)
+    // the composite's broadcast field and three elementwise ops, the same bits.
+    Tensor xt;
     {
       NoGradGuard ng;
       const bool per_step = set_.gp_alpha == GpAlpha::per_step;
       Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
       advance_offset(offset_, u.numel());
       tap("alpha", u);
-      Tensor un = per_step ? expand(u, {n}) : u;
-      alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
-                                              b.real[s].shape());
-    }
-    Tensor xt;
-    {
-      NoGradGuard ng;
-      xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+      if (fused_paths()) {
+        xt = segment_mix(b.real[s], fake, u, b.segs[s]);
+      } else {
+        Tensor un = per_step ? expand(u, {n}) : u;
+        Tensor alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s],
+                                                       true, b.real[s].shape());
+        xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+      }
     }
     std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
     auto critic = gan_.stage(s).D.as_critic();

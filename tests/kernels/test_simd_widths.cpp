@@ -94,8 +94,8 @@ Outputs<T> run_all(const Geometry& geo, const test::Seg& seg, unsigned seed) {
   skeleton_conv_forward<T>(g, s, x.data(), w.data(), nullptr, o.y_lin.data(), false, T(0.2));
   skeleton_conv_backward_data<T>(g, s, gy.data(), nullptr, T(0), w.data(), o.gx.data());
   skeleton_conv_backward_weight<T>(g, s, x.data(), gy.data(), nullptr, T(0), o.gw.data(), o.gb.data());
-  skeleton_conv_double_backward<T>(g, s, x.data(), gy.data(), nullptr, w.data(), u.data(), T(0.2), o.gw2.data(),
-                                   o.eps_out.data());
+  skeleton_conv_double_backward<T>(g, s, x.data(), gy.data(), nullptr, w.data(), u.data(), T(0.2), true, nullptr,
+                                   o.gw2.data(), o.eps_out.data());
   return o;
 }
 

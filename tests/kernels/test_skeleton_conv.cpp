@@ -319,23 +319,41 @@ void check_double_backward(const Problem& p) {
   const auto et = cast<T>(eps), dt = cast<T>(delta), wt = cast<T>(w), ut = cast<T>(u);
   std::vector<T> gw = cast<T>(gw0), eps_out(ny, T(77));
   skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), nullptr, wt.data(), ut.data(), T(kSlope),
-                                   gw.data(), eps_out.data());
+                                   true, nullptr, gw.data(), eps_out.data());
   CHECK(rel_error(gw, ref_gw) < tolerance<T>());
   CHECK(rel_error(eps_out, ref_eps) < tolerance<T>());
   CHECK(masked_entries_zero(p, gw));
   // The last layer: no eps_out, no u; the weight part must be the same bits.
   std::vector<T> gw_last = cast<T>(gw0);
   skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), nullptr, wt.data(), nullptr, T(kSlope),
-                                   gw_last.data(), nullptr);
+                                   true, nullptr, gw_last.data(), nullptr);
   CHECK(same_bits(gw, gw_last));
   // delta read through phi'(u): the same bits as delta multiplied first.
   std::vector<T> dm(dt.size()), gw_act = cast<T>(gw0), gw_mul = cast<T>(gw0);
   for (size_t n = 0; n < dm.size(); ++n) dm[n] = dt[n] * (ut[n] > T(0) ? T(1) : T(kSlope));
   skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), ut.data(), wt.data(), nullptr, T(kSlope),
-                                   gw_act.data(), nullptr);
+                                   true, nullptr, gw_act.data(), nullptr);
   skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dm.data(), nullptr, wt.data(), nullptr, T(kSlope),
-                                   gw_mul.data(), nullptr);
+                                   true, nullptr, gw_mul.data(), nullptr);
   CHECK(same_bits(gw_act, gw_mul));
+  // Overwriting with a scale (the penalty's fused backward): the bits of zeros, accumulate, then one
+  // product per entry, the masked entries included; without a scale the bits of accumulating into zeros.
+  for (const double sc : {1.0, -0.75, 3.0}) {
+    INFO("scale " << sc);
+    const std::vector<T> zero(gw0.size(), T(0)), scale{static_cast<T>(sc)};
+    std::vector<T> composite = zero, plain(gw0.size(), T(-9)), fused(gw0.size(), T(-9));
+    std::vector<T> fused_out(ny, T(77)), composite_out(ny, T(77));
+    skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), ut.data(), wt.data(), ut.data(),
+                                     T(kSlope), true, nullptr, composite.data(), composite_out.data());
+    skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), ut.data(), wt.data(), nullptr, T(kSlope),
+                                     false, nullptr, plain.data(), nullptr);
+    CHECK(same_bits(plain, composite));
+    for (T& v : composite) v = v * scale[0];
+    skeleton_conv_double_backward<T>(p.geom(), p.segs(), et.data(), dt.data(), ut.data(), wt.data(), ut.data(),
+                                     T(kSlope), false, scale.data(), fused.data(), fused_out.data());
+    CHECK(same_bits(fused, composite));
+    CHECK(same_bits(fused_out, composite_out));  // eps_out is not scaled
+  }
 }
 
 template <class T>
@@ -422,7 +440,7 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
     skeleton_conv_backward_weight<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, 0.f, o.gw.data(),
                                          o.gb.data());
     skeleton_conv_double_backward<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, w.data(), u.data(), 0.2f,
-                                         o.gw2.data(), o.eps.data());
+                                         true, nullptr, o.gw2.data(), o.eps.data());
     gradient_penalty_seed<float>(p.cout(), p.segs(), gy.data(), coef.data(), o.pen.data(), o.seed.data());
     return o;
   };

@@ -839,6 +839,19 @@ void segment_reduce_cases(Table& t) {
                 return Outputs{b.result("sum", y, ny, sum_tol<T>()), b.result("broadcast", xb, n, 0.0)};
               });
       }
+  // The mix: two products and a sum per element, uncontracted on both sides, so bit-identical (tol 0).
+  for (const auto& len : std::vector<std::vector<int64_t>>{{3, 17, 64, 1}, {40}, {300, 5, 513}, {4, 0, 6, 0}})
+    for (bool shared : {false, true})
+      t.add("segment_reduce", {"segment_mix"},
+            std::string(shared ? "mix, one alpha " : "mix, alpha per segment ") + tname<T>(),
+            "C 6 lengths " + join(len), false, [len, shared](Backend& b) {
+              const int64_t C = 6, count = static_cast<int64_t>(len.size()), n = C * total_of(len);
+              const kern::Segments s = b.segments(len);
+              T* out = b.out<T>(n);
+              SB_ON(b, segment_mix<T>(C, s, shared, b.in(nonzero<T>(n, 510)), b.in(nonzero<T>(n, 511)),
+                                      b.in(nonzero<T>(shared ? 1 : count, 512, 0.05, 0.95)), out));
+              return Outputs{b.result("mix", out, n, 0.0)};
+            });
 }
 
 // ---- skeleton_conv ----------------------------------------------------------------------------------
@@ -938,28 +951,51 @@ void skeleton_conv_cases(Table& t) {
                                same_as(b.result("gw without gb", gw2, nw, sum_tol<T>()), "gw")};
               });
       }
-      t.add(
-          "skeleton_conv", {"skeleton_conv_double_backward"}, "double backward (accumulated gw, eps_out) " + tname<T>(),
-          shape, false, [topo, lens, nx, ny, nw](Backend& b) {
-            const kern::SkelConvGeom g = b.geometry(topo);
-            const kern::Segments s = b.segments(lens);
-            const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
-            auto u = nonzero<T>(ny, 11);
-            for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
-            const auto gw0 = nonzero<T>(nw, 12);                   // accumulated into: the same start on every backend
-            T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
-            SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, b.in(u), T(kSlope), gw, eps_out));
-            // The last layer: no eps_out, no u; the weight part is the same bits.
-            SB_ON(b,
-                  skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, nullptr, T(kSlope), gw_last, nullptr));
-            // delta read through phi'(u), as the penalty's forward leaves it.
-            T* gw_act = b.in(gw0);
-            SB_ON(b,
-                  skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), gw_act, nullptr));
-            return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
-                           same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw"),
-                           b.result("gw with delta through phi'(u)", gw_act, nw, sum_tol<T>())};
-          });
+      t.add("skeleton_conv", {"skeleton_conv_double_backward"},
+            "double backward (accumulated gw, eps_out) " + tname<T>(), shape, false,
+            [topo, lens, nx, ny, nw](Backend& b) {
+              const kern::SkelConvGeom g = b.geometry(topo);
+              const kern::Segments s = b.segments(lens);
+              const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
+              auto u = nonzero<T>(ny, 11);
+              for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
+              const auto gw0 = nonzero<T>(nw, 12);  // accumulated into: the same start on every backend
+              T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, b.in(u), T(kSlope), true, nullptr,
+                                                        gw, eps_out));
+              // The last layer: no eps_out, no u; the weight part is the same bits.
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, nullptr, T(kSlope), true, nullptr,
+                                                        gw_last, nullptr));
+              // delta read through phi'(u), as the penalty's forward leaves it.
+              T* gw_act = b.in(gw0);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), true, nullptr,
+                                                        gw_act, nullptr));
+              return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
+                             same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw"),
+                             b.result("gw with delta through phi'(u)", gw_act, nw, sum_tol<T>())};
+            });
+      // The penalty's fused backward: gw overwritten (poisoned start, so every entry must be written) and
+      // scaled by a scalar read on the device; the entries outside the mask are 0 * scale exactly.
+      t.add("skeleton_conv", {"skeleton_conv_double_backward"},
+            "double backward (overwritten gw scaled on the device) " + tname<T>(), shape, false,
+            [topo, lens, nx, ny, nw](Backend& b) {
+              const kern::SkelConvGeom g = b.geometry(topo);
+              const kern::Segments s = b.segments(lens);
+              const T *eps = b.in(nonzero<T>(nx, 15)), *delta = b.in(nonzero<T>(ny, 16)), *w = b.in(nonzero<T>(nw, 17));
+              auto u = nonzero<T>(ny, 18);
+              for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);
+              const T* scale = b.in(std::vector<T>{T(-1.75)});
+              T *gw = b.out<T>(nw), *eps_out = b.out<T>(ny), *gw_plain = b.out<T>(nw);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), false, scale,
+                                                        gw, eps_out));
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, nullptr, T(kSlope), false,
+                                                        nullptr, gw_plain, nullptr));
+              const std::vector<T> gwh = b.read(gw, nw);
+              return Outputs{Backend::result_of("gw scaled", gwh, sum_tol<T>()),
+                             Backend::result_of("gw outside the mask (-0 exactly)", outside_mask(topo, gwh), 0.0),
+                             b.result("eps_out", eps_out, ny, sum_tol<T>()),
+                             b.result("gw unscaled", gw_plain, nw, sum_tol<T>())};
+            });
     }
   }
 }
