@@ -147,7 +147,8 @@ void bench_gradient_penalty(const Options& o) {
     auto g = random_vec(n, 7);
     std::vector<float> coef(kBatch, 0.5f), penalty(kBatch), seed(n);
     run_entry(o, {"gradient_penalty_seed", shape_of(kC, L), 2.0 * n * sizeof(float), [&] {
-                    gradient_penalty_seed<float>(kC, b.view(), g.data(), coef.data(), penalty.data(), seed.data());
+                    gradient_penalty_seed<float>(kC, b.view(), g.data(), coef.data(), false, penalty.data(),
+                                                 seed.data());
                   }});
   }
 }

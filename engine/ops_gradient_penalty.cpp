@@ -135,15 +135,17 @@ Tensor critic_gradient_penalty(const Tensor& x, const std::vector<CriticLayer>& 
   const int64_t C0 = layers[0].topo->cin();
   Tensor coefs = coef_tensor_on(coef, dt, dev);
   Tensor pen = empty({segs->count()}, dt, dev), seed = empty(eps0.shape(), dt, dev);
+  // Fused: the kernel writes the weighted penalties coef[k] * pen[k] (the bits of the composite's mul).
+  const bool fused = fused_paths();
   dispatch_float("gradient_penalty", dt, [&](auto t) {
     using T = decltype(t);
     SB_KERNEL(dev, gradient_penalty_seed<T>)
-    (C0, segs->view(dev), eps0.data<T>(), coefs.data<T>(), pen.data<T>(), seed.data<T>());
+    (C0, segs->view(dev), eps0.data<T>(), coefs.data<T>(), fused, pen.data<T>(), seed.data<T>());
   });
   Tensor out;
   {
     NoGradGuard ng;
-    out = sum(mul(pen, coefs));
+    out = fused ? sum(pen) : sum(mul(pen, coefs));
   }
   std::vector<Tensor> inputs;
   for (auto& L : layers) {

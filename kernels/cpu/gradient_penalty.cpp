@@ -22,7 +22,8 @@ using cpu::make_tiles;
 using cpu::scratch;
 using cpu::Tile;
 
-void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, const void* coef, const void* seed) {
+void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, const void* coef, bool weighted,
+                                 const void* seed) {
   SB_CHECK(C >= 1, "[skeleton_conv] gradient_penalty_seed expected C >= 1, got {}", C);
   SB_CHECK(s.count >= 0 && (s.count == 0 || (s.len && s.start)),
            "[skeleton_conv] gradient_penalty_seed expected segment lengths and starts");
@@ -33,11 +34,13 @@ void check_gradient_penalty_args(int64_t C, const Segments& s, const void* g, co
   if (s.count == 0) return;  // nothing is read
   SB_CHECK(g != nullptr, "[skeleton_conv] gradient_penalty_seed expected g, got null");
   SB_CHECK(!seed || coef, "[skeleton_conv] gradient_penalty_seed expected coef when seed is requested");
+  SB_CHECK(!weighted || coef, "[skeleton_conv] gradient_penalty_seed expected coef for a weighted penalty");
 }
 
 template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
-  check_gradient_penalty_args(C, s, g, coef, seed);
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, bool weighted, T* penalty,
+                           T* seed) {
+  check_gradient_penalty_args(C, s, g, coef, weighted, seed);
   if (s.count == 0) return;
   const std::vector<Tile>& tiles = make_tiles(s, kTile);
   const int64_t nt = static_cast<int64_t>(tiles.size());
@@ -77,7 +80,8 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
     const int64_t k = tiles[it].seg;
     T sum = 0;
     for (; it < nt && tiles[it].seg == k; ++it) sum += partial[it];
-    penalty[k] = sum / static_cast<T>(s.len[k]);
+    const T pk = sum / static_cast<T>(s.len[k]);
+    penalty[k] = weighted ? pk * coef[k] : pk;
   }
 }
 

@@ -26,6 +26,7 @@ struct PenaltyArgs {
   const T* coef;
   T* penalty;
   T* seed;
+  bool weighted;  // penalty[k] * coef[k]
 };
 
 // Frame t of segment k: writes the seed column (when requested) and returns (||g_t|| - 1)^2.
@@ -67,7 +68,10 @@ __global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
       if (tid < half) red[tid] = red[tid] + red[tid + half];
       __syncthreads();
     }
-    if (tid == 0 && a.penalty) a.penalty[k] = red[0] / static_cast<T>(a.s.len[k]);
+    if (tid == 0 && a.penalty) {
+      const T pk = red[0] / static_cast<T>(a.s.len[k]);
+      a.penalty[k] = a.weighted ? pk * a.coef[k] : pk;
+    }
     __syncthreads();
   }
 }
@@ -75,14 +79,15 @@ __global__ void __launch_bounds__(kGpThreads) penalty_kernel(PenaltyArgs<T> a) {
 }  // namespace
 
 template <class T>
-void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, T* penalty, T* seed) {
-  check_gradient_penalty_args(C, s, g, coef, seed);
+void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* coef, bool weighted, T* penalty,
+                           T* seed) {
+  check_gradient_penalty_args(C, s, g, coef, weighted, seed);
   if (s.count == 0) return;
   SB_CHECK(
       s.d_len != nullptr && s.d_start != nullptr,
       "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
   if (!penalty && !seed) return;
-  const PenaltyArgs<T> a{device_table(s), C, g, coef, penalty, seed};
+  const PenaltyArgs<T> a{device_table(s), C, g, coef, penalty, seed, weighted};
   penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);
   SB_CUDA_LAUNCH("skeleton_conv");
 }

@@ -1,7 +1,8 @@
 // The fused paths of the training step against the composite paths they replace (engine/fusion.h): the
-// gradient penalty's backward with the weight gradient overwritten and scaled in the conv kernel against
-// zeros + accumulate + mul, and segment_mix against its broadcast and three elementwise ops, bit for bit
-// in float32 and float64 (the order of every operation is the same); the SKELBLEND_FUSED override.
+// gradient penalty's value with the weighted penalties from the seed kernel against mul + sum, its backward
+// with the weight gradient overwritten and scaled in the conv kernel against zeros + accumulate + mul, and segment_mix
+// against its broadcast and three elementwise ops, bit for bit in float32 and float64 (the order of every operation is
+// the same); the SKELBLEND_FUSED override.
 #include "engine/fusion.h"
 #include "support/gradcheck.h"
 #include "support/matchers.h"
@@ -39,12 +40,25 @@ std::vector<Tensor> penalty_grads(bool fused, const std::vector<ops::CriticLayer
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("fused paths: the gradient penalty's weight gradients are the composite's bits", "[ops][gradgrad]",
-                   float, double) {
+TEMPLATE_TEST_CASE("fused paths: the gradient penalty's value and weight gradients are the composite's bits",
+                   "[ops][gradgrad]", float, double) {
   const DType dt = sizeof(TestType) == 8 ? DType::F64 : DType::F32;
   auto layers = critic(dt, 21);
   Segs s = make_segments({3, 8, 5});
   Tensor x = random_tensor({8 * s->total}, 22).to(dt);
+  {
+    // The value: the seed kernel's weighted penalties summed, against mul(penalty, coef) then the sum.
+    Tensor vf, vc;
+    {
+      ops::FusedOverride f(true);
+      vf = ops::critic_gradient_penalty(x, layers, 0.2, s, {0.5, 0.25, 0.25});
+    }
+    {
+      ops::FusedOverride f(false);
+      vc = ops::critic_gradient_penalty(x, layers, 0.2, s, {0.5, 0.25, 0.25});
+    }
+    CHECK(same_bits(vf, vc));
+  }
   for (double up : {1.0, -2.5, 0.0}) {
     INFO("upstream " << up);
     const auto gf = penalty_grads(true, layers, x, s, up), gc = penalty_grads(false, layers, x, s, up);

@@ -71,13 +71,19 @@ TEST_CASE("gradient_penalty_seed: penalty and seed match naive per-frame norms",
       using T = decltype(tag);
       const auto gt = cast<T>(g), ct = cast<T>(coef);
       std::vector<T> pen(lens.size(), T(-1)), seed(g.size(), T(-1));
-      gradient_penalty_seed<T>(C, p.view(), gt.data(), ct.data(), pen.data(), seed.data());
+      gradient_penalty_seed<T>(C, p.view(), gt.data(), ct.data(), false, pen.data(), seed.data());
       CHECK(rel_error(pen, ref_pen) < tolerance<T>());
       CHECK(rel_error(seed, ref_seed) < tolerance<T>());
       for (int64_t c = 0; c < C; ++c) CHECK(seed[c * lens[0]] == T(0));
       std::vector<T> pen2(lens.size(), T(-1));
-      gradient_penalty_seed<T>(C, p.view(), gt.data(), nullptr, pen2.data(), nullptr);  // penalty only
+      gradient_penalty_seed<T>(C, p.view(), gt.data(), nullptr, false, pen2.data(), nullptr);  // penalty only
       CHECK(same_bits(pen, pen2));
+      // Weighted: coef[k] * penalty[k], one product after the division, as mul(penalty, coef).
+      std::vector<T> pen_w(lens.size(), T(-1)), seed_w(g.size(), T(-1)), prod(lens.size());
+      gradient_penalty_seed<T>(C, p.view(), gt.data(), ct.data(), true, pen_w.data(), seed_w.data());
+      for (size_t k = 0; k < prod.size(); ++k) prod[k] = pen[k] * ct[k];
+      CHECK(same_bits(pen_w, prod));
+      CHECK(same_bits(seed_w, seed));
     };
     run(double{});
     run(float{});
@@ -87,12 +93,14 @@ TEST_CASE("gradient_penalty_seed: penalty and seed match naive per-frame norms",
 TEST_CASE("gradient_penalty_seed: rejects empty segments, C = 0 and a seed without coef", "[kernels]") {
   const Seg bad({3, 0}), ok({3});
   std::vector<double> g(6, 0.5), coef(2, 1.0), pen(2), seed(6);
-  CHECK_THROWS_WITH(gradient_penalty_seed<double>(2, bad.view(), g.data(), coef.data(), pen.data(), seed.data()),
+  CHECK_THROWS_WITH(gradient_penalty_seed<double>(2, bad.view(), g.data(), coef.data(), false, pen.data(), seed.data()),
                     Catch::Contains("[skeleton_conv] gradient_penalty_seed expected non-empty segments"));
-  CHECK_THROWS_WITH(gradient_penalty_seed<double>(0, ok.view(), g.data(), coef.data(), pen.data(), seed.data()),
+  CHECK_THROWS_WITH(gradient_penalty_seed<double>(0, ok.view(), g.data(), coef.data(), false, pen.data(), seed.data()),
                     Catch::Contains("expected C >= 1"));
-  CHECK_THROWS_WITH(gradient_penalty_seed<double>(2, ok.view(), g.data(), nullptr, pen.data(), seed.data()),
+  CHECK_THROWS_WITH(gradient_penalty_seed<double>(2, ok.view(), g.data(), nullptr, false, pen.data(), seed.data()),
                     Catch::Contains("expected coef when seed is requested"));
+  CHECK_THROWS_WITH(gradient_penalty_seed<double>(2, ok.view(), g.data(), nullptr, true, pen.data(), nullptr),
+                    Catch::Contains("expected coef for a weighted penalty"));
 }
 
 TEST_CASE("gradient_penalty_seed: bit-identical for 1, 2 and 3 threads", "[kernels]") {
@@ -102,8 +110,9 @@ TEST_CASE("gradient_penalty_seed: bit-identical for 1, 2 and 3 threads", "[kerne
   const auto coef = random_vec<float>(static_cast<size_t>(s.count()), 32, 0.5, 2.0);
   auto run = [&](int threads) {
     std::vector<float> pen(static_cast<size_t>(s.count())), seed(g.size());
-    with_threads(threads,
-                 [&] { gradient_penalty_seed<float>(C, s.view(), g.data(), coef.data(), pen.data(), seed.data()); });
+    with_threads(threads, [&] {
+      gradient_penalty_seed<float>(C, s.view(), g.data(), coef.data(), true, pen.data(), seed.data());
+    });
     pen.insert(pen.end(), seed.begin(), seed.end());
     return pen;
   };

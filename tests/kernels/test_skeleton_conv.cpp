@@ -441,7 +441,7 @@ TEST_CASE("skeleton_conv kernels: bit-identical results on 1, 2 and 3 threads", 
                                          o.gb.data());
     skeleton_conv_double_backward<float>(p.geom(), p.segs(), x.data(), gy.data(), nullptr, w.data(), u.data(), 0.2f,
                                          true, nullptr, o.gw2.data(), o.eps.data());
-    gradient_penalty_seed<float>(p.cout(), p.segs(), gy.data(), coef.data(), o.pen.data(), o.seed.data());
+    gradient_penalty_seed<float>(p.cout(), p.segs(), gy.data(), coef.data(), false, o.pen.data(), o.seed.data());
     return o;
   };
   Out ref, two, three;

@@ -460,18 +460,22 @@ void gradient_penalty_cases(Table& t) {
               for (int64_t c = 0; c < C; ++c) g[static_cast<size_t>(c * lens[0])] = T(0);  // a zero-norm frame
               const kern::Segments s = b.segments(lens);
               const T* dg = b.in(g);
-              T *pen = b.out<T>(count), *seed = b.out<T>(n), *pen_only = b.out<T>(count);
-              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, b.in(nonzero<T>(count, 14, 0.5, 2.0)), pen, seed));
+              T *pen = b.out<T>(count), *seed = b.out<T>(n), *pen_only = b.out<T>(count), *pen_w = b.out<T>(count);
+              const T* coef = b.in(nonzero<T>(count, 14, 0.5, 2.0));
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, coef, false, pen, seed));
               // The penalty alone (no coef, no seed): the same bits.
-              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, static_cast<const T*>(nullptr), pen_only,
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, static_cast<const T*>(nullptr), false, pen_only,
                                                 static_cast<T*>(nullptr)));
+              // Weighted by coef (the fused loss), penalty only.
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, coef, true, pen_w, static_cast<T*>(nullptr)));
               const std::vector<T> seed_h = b.read(seed, n);
               std::vector<T> zero_frame;
               for (int64_t c = 0; c < C; ++c) zero_frame.push_back(seed_h[static_cast<size_t>(c * lens[0])]);
               return Outputs{b.result("penalty", pen, count, sum_tol<T>()),
                              Backend::result_of("seed", seed_h, sum_tol<T>()),
                              Backend::result_of("seed at the zero-norm frame (0 exactly)", zero_frame, 0.0),
-                             same_as(b.result("penalty without seed", pen_only, count, sum_tol<T>()), "penalty")};
+                             same_as(b.result("penalty without seed", pen_only, count, sum_tol<T>()), "penalty"),
+                             b.result("weighted penalty", pen_w, count, sum_tol<T>())};
             });
 }
 
