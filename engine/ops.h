@@ -46,6 +46,11 @@ Tensor sign(const Tensor& x);
 // ---- reductions ----------------------------------------------------------------------------------
 Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim = false);
 Tensor sum(const Tensor& x);  // all elements -> scalar
+// The weighted sums of x and w (same element count) over `rows` equal rows of their flat elements: the bits
+// of sum(reshape(mul(x, w), {rows, -1}), {1}) in one kernel, shape (rows); weighted_sum is the scalar
+// sum(mul(x, w)) (rows = 1). Their backward is a broadcast product (no copy).
+Tensor weighted_row_sums(const Tensor& x, const Tensor& w, int64_t rows);
+Tensor weighted_sum(const Tensor& x, const Tensor& w);
 Tensor mean(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim = false);
 Tensor mean(const Tensor& x);
 Tensor max(const Tensor& x, int64_t axis, bool keepdim = false);  // gradient to the first maximum

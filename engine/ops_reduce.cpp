@@ -64,6 +64,29 @@ Tensor sum(const Tensor& x) {
   return sum(x, all, false);
 }
 
+Tensor weighted_row_sums(const Tensor& x, const Tensor& w, int64_t rows) {
+  detail::check_same("weighted_row_sums", x, w);
+  SB_CHECK(x.numel() == w.numel() && rows >= 1 && x.numel() % rows == 0,
+           "[weighted_row_sums] expected x and w of one size splitting into {} rows, got {} and {}", rows, x.describe(),
+           w.describe());
+  const int64_t n = x.numel() / rows;
+  Tensor xc = x.detach().contiguous(), wc = w.detach().contiguous();
+  Tensor out = empty({rows}, x.dtype(), x.device());
+  dispatch_float("weighted_row_sums", x.dtype(), [&](auto t) {
+    using T = decltype(t);
+    SB_KERNEL(x.device(), sum_rows_weighted<T>)(rows, n, xc.data<T>(), wc.data<T>(), out.data<T>());
+  });
+  return record("weighted_row_sums", out, {x, w}, [x, w, rows, n](const Tensor& g) -> std::vector<Tensor> {
+    // d/dx[r, i] = g[r] w[r, i]: g broadcast over the row by the product itself, so nothing is copied.
+    Tensor gr = reshape(g, {rows, 1});
+    Tensor gx = x.requires_grad() ? reshape(mul(gr, reshape(w, {rows, n})), x.shape()) : Tensor();
+    Tensor gw = w.requires_grad() ? reshape(mul(gr, reshape(x, {rows, n})), w.shape()) : Tensor();
+    return {gx, gw};
+  });
+}
+
+Tensor weighted_sum(const Tensor& x, const Tensor& w) { return reshape(weighted_row_sums(x, w, 1), {}); }
+
 Tensor mean(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim) {
   ReducePlan p = plan_reduce("mean", x, axes, keepdim);
   SB_CHECK(p.n > 0, "[mean] expected a non-empty reduction, got {}", x.describe());

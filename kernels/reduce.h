@@ -13,10 +13,13 @@ namespace sb::kern {
 // Reductions over the last axis of a contiguous (rows x n) matrix: sum_rows, max_rows (values and the
 // first maximum's index; on the GPU argmax is a device array and may be null), norm_rows (L2 norm, sqrt
 // of the chunked sum of squares). cumsum: along the middle axis of a contiguous (outer, n, inner) layout.
-#define SB_REDUCE_KERNELS(X, T)                                                                          \
-  X(T, FLOATS, void, sum_rows, "sum_rows", (int64_t rows, int64_t n, const T* x, T* y))                  \
-  X(T, FLOATS, void, max_rows, "max_rows", (int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax)) \
-  X(T, FLOATS, void, norm_rows, "norm_rows", (int64_t rows, int64_t n, const T* x, T* y))                \
+// sum_rows_weighted: y[r] = sum_i x[r,i] w[r,i], each product rounded, then added in sum_rows's order: the
+// bits of sum_rows over mul(x, w) in one pass (the losses' weighted sums).
+#define SB_REDUCE_KERNELS(X, T)                                                                              \
+  X(T, FLOATS, void, sum_rows, "sum_rows", (int64_t rows, int64_t n, const T* x, T* y))                      \
+  X(T, FLOATS, void, sum_rows_weighted, "sum_rows", (int64_t rows, int64_t n, const T* x, const T* w, T* y)) \
+  X(T, FLOATS, void, max_rows, "max_rows", (int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax))     \
+  X(T, FLOATS, void, norm_rows, "norm_rows", (int64_t rows, int64_t n, const T* x, T* y))                    \
   X(T, FLOATS, void, cumsum, "cumsum", (int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T* y))
 
 SB_DECLARE_CPU_KERNELS(SB_REDUCE_KERNELS)

@@ -60,6 +60,11 @@ void sum_rows(int64_t rows, int64_t n, const T* x, T* y) {
 }
 
 template <class T>
+void sum_rows_weighted(int64_t rows, int64_t n, const T* x, const T* w, T* y) {
+  reduce_rows<T>(rows, n, y, [&](int64_t r, int64_t i) { return x[r * n + i] * w[r * n + i]; });
+}
+
+template <class T>
 void norm_rows(int64_t rows, int64_t n, const T* x, T* y) {
   reduce_rows<T>(rows, n, y, [&](int64_t r, int64_t i) {
     T v = x[r * n + i];

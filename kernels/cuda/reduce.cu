@@ -1,5 +1,5 @@
 // CUDA twins of the row reductions and scans (kernels/reduce.h; CPU reference kernels/cpu/reduce.cpp).
-// Determinism without atomics: sum_rows/norm_rows add in the CPU's order (chunks of kChunk elements,
+// Determinism without atomics: sum_rows/sum_rows_weighted/norm_rows add in the CPU's order (chunks of kChunk elements,
 // four interleaved accumulators inside a chunk, chunk partials added in chunk order; one thread per row
 // for short rows, one block per row for long ones); max_rows picks the first NaN, else the first
 // maximum (a total order on (value, index), so any reduction tree agrees); cumsum scans sequentially per
@@ -33,24 +33,25 @@ __device__ inline bool d_isnan(double x) { return isnan(x); }
 
 // ---- sums: the CPU's chunked order ----------------------------------------------------------------
 
+// Term i of a sum: p[i], its square (Sq, norms) or, with weights q (sum_rows_weighted), p[i] * q[i].
 template <class T, bool Sq>
-__device__ inline T term(const T* p, int64_t i) {
+__device__ inline T term(const T* p, const T* q, int64_t i) {
   const T v = p[i];
-  return Sq ? v * v : v;
+  return Sq ? v * v : q ? v * q[i] : v;
 }
 
-// The sum of p[0..len) (len <= kChunk) as the CPU's chunked_sum sums one chunk.
+// The sum of the terms of p[0..len) (len <= kChunk) as the CPU's chunked_sum sums one chunk.
 template <class T, bool Sq>
-__device__ T chunk_sum(const T* p, int64_t len) {
+__device__ T chunk_sum(const T* p, const T* q, int64_t len) {
   T acc0 = T(0), acc1 = T(0), acc2 = T(0), acc3 = T(0);
   int64_t i = 0;
   for (; i + 4 <= len; i += 4) {
-    acc0 += term<T, Sq>(p, i);
-    acc1 += term<T, Sq>(p, i + 1);
-    acc2 += term<T, Sq>(p, i + 2);
-    acc3 += term<T, Sq>(p, i + 3);
+    acc0 += term<T, Sq>(p, q, i);
+    acc1 += term<T, Sq>(p, q, i + 1);
+    acc2 += term<T, Sq>(p, q, i + 2);
+    acc3 += term<T, Sq>(p, q, i + 3);
   }
-  for (; i < len; ++i) acc0 += term<T, Sq>(p, i);
+  for (; i < len; ++i) acc0 += term<T, Sq>(p, q, i);
   return (acc0 + acc1) + (acc2 + acc3);
 }
 
@@ -61,11 +62,12 @@ __device__ inline T finish(T total) {
 
 // Short rows: one thread per row, chunks in order.
 template <class T, bool Sq>
-__global__ void rows_sum_thread(int64_t rows, int64_t n, const T* x, T* y) {
+__global__ void rows_sum_thread(int64_t rows, int64_t n, const T* x, const T* w, T* y) {
   for (int64_t r = first_index(); r < rows; r += grid_step()) {
     const T* p = x + r * n;
+    const T* q = w ? w + r * n : nullptr;
     T total = T(0);
-    for (int64_t b = 0; b < n; b += kChunk) total += chunk_sum<T, Sq>(p + b, d_min(kChunk, n - b));
+    for (int64_t b = 0; b < n; b += kChunk) total += chunk_sum<T, Sq>(p + b, q ? q + b : nullptr, d_min(kChunk, n - b));
     y[r] = finish<T, Sq>(total);
   }
 }
@@ -73,16 +75,19 @@ __global__ void rows_sum_thread(int64_t rows, int64_t n, const T* x, T* y) {
 // Long rows: one block per row; thread t sums chunk g + t of each group of kThreads chunks, thread 0
 // adds the group's partials in chunk order. Launch with kThreads threads.
 template <class T, bool Sq>
-__global__ void rows_sum_block(int64_t rows, int64_t n, const T* x, T* y) {
+__global__ void rows_sum_block(int64_t rows, int64_t n, const T* x, const T* w, T* y) {
   __shared__ T part[kThreads];
   const int64_t nchunks = (n + kChunk - 1) / kChunk;
   const int tid = threadIdx.x;
   for (int64_t r = blockIdx.x; r < rows; r += gridDim.x) {
     const T* p = x + r * n;
+    const T* q = w ? w + r * n : nullptr;
     T total = T(0);  // meaningful in thread 0 only
     for (int64_t g = 0; g < nchunks; g += kThreads) {
       const int64_t c = g + tid;
-      part[tid] = c < nchunks ? chunk_sum<T, Sq>(p + c * kChunk, d_min(kChunk, n - c * kChunk)) : T(0);
+      part[tid] = c < nchunks
+                      ? chunk_sum<T, Sq>(p + c * kChunk, q ? q + c * kChunk : nullptr, d_min(kChunk, n - c * kChunk))
+                      : T(0);
       __syncthreads();
       if (tid == 0) {
         const int64_t m = d_min(kThreads, nchunks - g);
@@ -95,12 +100,12 @@ __global__ void rows_sum_block(int64_t rows, int64_t n, const T* x, T* y) {
 }
 
 template <class T, bool Sq>
-void rows_sum(const char* op, int64_t rows, int64_t n, const T* x, T* y) {
+void rows_sum(const char* op, int64_t rows, int64_t n, const T* x, const T* w, T* y) {
   if (rows <= 0) return;
   if (n <= kChunk) {
-    rows_sum_thread<T, Sq><<<blocks_for(rows), kThreads>>>(rows, n, x, y);
+    rows_sum_thread<T, Sq><<<blocks_for(rows), kThreads>>>(rows, n, x, w, y);
   } else {
-    rows_sum_block<T, Sq><<<grid_for_items(rows), kThreads>>>(rows, n, x, y);
+    rows_sum_block<T, Sq><<<grid_for_items(rows), kThreads>>>(rows, n, x, w, y);
   }
   SB_CUDA_LAUNCH(op);
 }
@@ -189,12 +194,17 @@ __global__ void cumsum_kernel(int64_t outer, int64_t n, int64_t inner, bool reve
 
 template <class T>
 void sum_rows(int64_t rows, int64_t n, const T* x, T* y) {
-  rows_sum<T, false>("sum_rows", rows, n, x, y);
+  rows_sum<T, false>("sum_rows", rows, n, x, static_cast<const T*>(nullptr), y);
+}
+
+template <class T>
+void sum_rows_weighted(int64_t rows, int64_t n, const T* x, const T* w, T* y) {
+  rows_sum<T, false>("sum_rows_weighted", rows, n, x, w, y);
 }
 
 template <class T>
 void norm_rows(int64_t rows, int64_t n, const T* x, T* y) {
-  rows_sum<T, true>("norm_rows", rows, n, x, y);
+  rows_sum<T, true>("norm_rows", rows, n, x, static_cast<const T*>(nullptr), y);
 }
 
 template <class T>

@@ -67,8 +67,9 @@ Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& f
   Dn.layers.back().b = Tensor();
   Tensor d = Dn.forward(concat({reshape(real, {-1}), reshape(fake, {-1})}, 0), pair_segs);
   // Row 0 is -(sum of the real half's weighted scores), exactly (negation commutes with rounding), row 1
-  // the fake half's; the sum of the two is one rounding of their difference, as sub would make it.
-  Tensor out = sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
+  // the fake half's; the sum of the two is one rounding of their difference, as sub would make it. The
+  // weighted row sums are one kernel (SKELBLEND_FUSED=0: the product, then the row sums; the same bits).
+  Tensor out = fused_paths() ? sum(weighted_row_sums(d, pair_w, 2)) : sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
   if (!head_b.defined()) return out;
   const Tensor zero = pair_zero.defined() ? pair_zero : critic_pair_zero(pair_w);  // -S + S
   return add(out, mul(sum(head_b), zero));
@@ -403,7 +404,8 @@ void Trainer::generator_step(const Batch& b) {
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
     Tensor F = outs[i];
-    Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
+    Tensor score = gan_.critic(s, F, b.segs[s]);
+    Tensor adv = neg(fused_paths() ? weighted_sum(score, b.frame_w[s]) : sum(mul(score, b.frame_w[s])));
     Tensor ls = mul(adv, ladv);
     report(LossField::Adversarial, adv);
     tap("adversarial", adv);
@@ -440,7 +442,8 @@ void Trainer::reconstruction_step(const Batch& b) {
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
-    Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
+    Tensor err = abs(sub(outs[i], b.real[s]));
+    Tensor rec = fused_paths() ? weighted_sum(err, b.elem_w[s]) : sum(mul(err, b.elem_w[s]));
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);

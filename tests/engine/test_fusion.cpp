@@ -1,8 +1,9 @@
 // The fused paths of the training step against the composite paths they replace (engine/fusion.h): the
-// gradient penalty's value with the weighted penalties from the seed kernel against mul + sum, its backward
-// with the weight gradient overwritten and scaled in the conv kernel against zeros + accumulate + mul, and segment_mix
-// against its broadcast and three elementwise ops, bit for bit in float32 and float64 (the order of every operation is
-// the same); the SKELBLEND_FUSED override.
+// gradient penalty's value (weighted penalties from the seed kernel against mul + sum) and its backward
+// (each weight gradient overwritten and scaled in the conv kernel against zeros + accumulate + mul),
+// segment_mix against its broadcast and three elementwise ops, and the weighted row sums against the
+// product and the row sums: bit for bit in float32 and float64, the order of every operation being the
+// same. Also the SKELBLEND_FUSED override.
 #include "engine/fusion.h"
 #include "support/gradcheck.h"
 #include "support/matchers.h"
@@ -79,6 +80,24 @@ TEMPLATE_TEST_CASE("fused paths: segment_mix is the composite interpolation's bi
     Tensor a = random_tensor({na}, 33, 0.0, 1.0, true).to(dt);
     INFO("alphas " << na);
     CHECK(same_bits(ops::segment_mix(x, y, a, s), ops::segment_mix_composite(x, y, a, s)));
+  }
+}
+
+TEMPLATE_TEST_CASE("fused paths: weighted row sums are the bits of the product and the row sums", "[ops]", float,
+                   double) {
+  const DType dt = sizeof(TestType) == 8 ? DType::F64 : DType::F32;
+  // Rows shorter and longer than a reduction chunk (1024), as the critic's two halves and the losses are.
+  for (const int64_t n : {int64_t(37), int64_t(2500)}) {
+    INFO("row length " << n);
+    Tensor x = random_tensor({2 * n}, 41, -1.0, 1.0).to(dt).set_requires_grad(true);
+    Tensor w = random_tensor({2 * n}, 42, 0.0, 1.0).to(dt);
+    Tensor f = ops::sum(ops::weighted_row_sums(x, w, 2));
+    Tensor c = ops::sum(ops::sum(ops::reshape(ops::mul(x, w), {2, n}), {1}));
+    CHECK(same_bits(f, c));
+    CHECK(same_bits(grad({f}, {x})[0], grad({c}, {x})[0]));
+    Tensor fs = ops::weighted_sum(x, w), cs = ops::sum(ops::mul(x, w));
+    CHECK(same_bits(fs, cs));
+    CHECK(same_bits(grad({fs}, {x})[0], grad({cs}, {x})[0]));
   }
 }
 

@@ -745,6 +745,12 @@ void reduce_cases(Table& t) {
       SB_ON(b, norm_rows<T>(c.rows, c.n, x, nr));
       return Outputs{b.result("sum", s, c.rows, sum_tol<T>()), b.result("norm", nr, c.rows, sum_tol<T>())};
     });
+    t.add("reduce", {"sum_rows_weighted"}, "sum_rows_weighted " + tname<T>(), shape, false, [c](Backend& b) {
+      const T *x = b.in(nonzero<T>(c.rows * c.n, 111 + c.n)), *w = b.in(nonzero<T>(c.rows * c.n, 121 + c.n));
+      T* s = b.out<T>(c.rows);
+      SB_ON(b, sum_rows_weighted<T>(c.rows, c.n, x, w, s));
+      return Outputs{b.result("weighted sum", s, c.rows, sum_tol<T>())};
+    });
     t.add("reduce", {"max_rows"}, "max_rows with ties, first maximum wins " + tname<T>(), shape, false,
           [c](Backend& b) {
             std::vector<T> x = random_vec<T>(c.rows * c.n, 201 + c.n);

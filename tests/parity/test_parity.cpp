@@ -193,7 +193,7 @@ TEST_CASE("parity table: every kernel of every family list has a case, and cases
     CHECK(c.run != nullptr);
   }
   const std::vector<std::string> listed = listed_kernels();
-  CHECK(listed.size() == 38);
+  CHECK(listed.size() == 39);
   for (const std::string& k : listed) {
     INFO("kernel " << k << " (kernels/kernel_list.h) has no case in tests/parity/parity_table.cpp");
     CHECK(covered.count(k) == 1);
