@@ -1,0 +1,87 @@
+// The fused paths of the training step on the GPU (engine/fusion.h) against the composite paths, on one
+// card: the same losses every iteration and the same weights, bit for bit (each fused kernel keeps its
+// composite's order), eager and replayed as a CUDA graph; and the captured iteration holds fewer kernels
+// with them (at least the penalty backward's fill and product per critic layer, stage and critic step).
+// Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 fails).
+#include <string>
+#include <vector>
+
+#include "engine/cuda_graph.h"
+#include "engine/fusion.h"
+#include "model/train/trainer.h"
+#include "support/cuda.h"
+#include "support/data.h"
+#include "support/kernel_test.h"
+#include "tools/clip_arg.h"
+
+using namespace sb;
+
+namespace {
+
+model::Options fused_options() {
+  model::Options o = model::Options::preset("quick");
+  o.set("iterations", "3");
+  o.set("stages", "2");
+  o.set("group_size", "2");
+  o.set("critic_steps", "2");
+  return o;
+}
+
+std::vector<model::MotionData> clips(const std::string& dir, const model::Options& o) {
+  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
+                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
+                                      o, false);
+}
+
+std::vector<double> weights(const model::Trainer& t) {
+  std::vector<double> v;
+  for (auto& n : t.gan().named_tensors()) {
+    auto x = n.tensor.to_vector();
+    v.insert(v.end(), x.begin(), x.end());
+  }
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("cuda fused: fused and composite paths train the same bits, eager and as graphs", "[cuda][slow]") {
+  SB_REQUIRE_CUDA();
+  SB_REQUIRE_DATA(dir);
+  const model::Options o = fused_options();
+  for (const bool graphs : {false, true}) {
+    INFO("cuda graphs " << graphs);
+    model::Trainer fused(clips(dir, o), o, Device::CUDA), composite(clips(dir, o), o, Device::CUDA);
+    fused.set_cuda_graphs(graphs);
+    composite.set_cuda_graphs(graphs);
+    size_t kf = 0, kc = 0;
+    for (int it = 0; it < 3; ++it) {
+      INFO("iteration " << it);
+      model::StepLosses lf, lc;
+      {
+        ops::FusedOverride on(true);
+        lf = fused.iterate();
+      }
+      {
+        ops::FusedOverride off(false);
+        lc = composite.iterate();
+      }
+      CHECK(lf.critic == lc.critic);
+      CHECK(lf.gp == lc.gp);
+      CHECK(lf.adversarial == lc.adversarial);
+      CHECK(lf.contact == lc.contact);
+      CHECK(lf.reconstruction == lc.reconstruction);
+      if (graphs && it >= 1) {
+        REQUIRE(fused.iteration_graph() != nullptr);
+        REQUIRE(composite.iteration_graph() != nullptr);
+        kf = fused.iteration_graph()->counts().kernels;
+        kc = composite.iteration_graph()->counts().kernels;
+      }
+    }
+    CHECK(test::same_bits(weights(fused), weights(composite)));
+    if (graphs) {
+      // 2 stages x 2 critic steps x 4 critic layers x (a fill and a product) at least.
+      INFO("kernels per iteration: fused " << kf << ", composite " << kc);
+      CHECK(kf + 32 <= kc);
+    }
+  }
+}
