@@ -223,8 +223,7 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(4)
       SB_CONV_REST(5)
       SB_CONV_REST(6)
-      SB_CONV_REST(7)
-      SB_CONV_REST(8)
+      SB_CONV_REST(7) SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
