@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "engine/fusion.h"
 #include "kernels/cuda/profile.h"
 #include "model/infer/idmap.h"
 #include "model/net/network_config.h"
@@ -66,8 +67,9 @@ Tensor critic_difference(const ConvStack& D, const Tensor& real, const Tensor& f
   Dn.layers.back().b = Tensor();
   Tensor d = Dn.forward(concat({reshape(real, {-1}), reshape(fake, {-1})}, 0), pair_segs);
   // Row 0 is -(sum of the real half's weighted scores), exactly (negation commutes with rounding), row 1
-  // the fake half's; the sum of the two is one rounding of their difference, as sub would make it.
-  Tensor out = sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
+  // the fake half's; the sum of the two is one rounding of their difference, as sub would make it. The
+  // weighted row sums are one kernel (SKELBLEND_FUSED=0: the product, then the row sums; the same bits).
+  Tensor out = fused_paths() ? sum(weighted_row_sums(d, pair_w, 2)) : sum(sum(reshape(mul(d, pair_w), {2, F}), {1}));
   if (!head_b.defined()) return out;
   const Tensor zero = pair_zero.defined() ? pair_zero : critic_pair_zero(pair_w);  // -S + S
   return add(out, mul(sum(head_b), zero));
@@ -351,22 +353,23 @@ Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, c
                                    : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
                                                        b.pair_segs[s], b.pair_w[s], b.pair_zero[s]);
     if (ganimator) wass = mul(wass, 0.5);
-    // Interpolates with alpha per batch element (or one per step).
-    Tensor alpha_field;
+    // Interpolates with alpha per batch element (or one per step): one segment_mix kernel, or (SKELBLEND_FUSED=0)
+    // the composite's broadcast field and three elementwise ops, the same bits.
+    Tensor xt;
     {
       NoGradGuard ng;
       const bool per_step = set_.gp_alpha == GpAlpha::per_step;
       Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
       advance_offset(offset_, u.numel());
       tap("alpha", u);
-      Tensor un = per_step ? expand(u, {n}) : u;
-      alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
-                                              b.real[s].shape());
-    }
-    Tensor xt;
-    {
-      NoGradGuard ng;
-      xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+      if (fused_paths()) {
+        xt = segment_mix(b.real[s], fake, u, b.segs[s]);
+      } else {
+        Tensor un = per_step ? expand(u, {n}) : u;
+        Tensor alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s],
+                                                       true, b.real[s].shape());
+        xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+      }
     }
     std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
     auto critic = gan_.stage(s).D.as_critic();
@@ -401,7 +404,8 @@ void Trainer::generator_step(const Batch& b) {
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
     Tensor F = outs[i];
-    Tensor adv = neg(sum(mul(gan_.critic(s, F, b.segs[s]), b.frame_w[s])));
+    Tensor score = gan_.critic(s, F, b.segs[s]);
+    Tensor adv = neg(fused_paths() ? weighted_sum(score, b.frame_w[s]) : sum(mul(score, b.frame_w[s])));
     Tensor ls = mul(adv, ladv);
     report(LossField::Adversarial, adv);
     tap("adversarial", adv);
@@ -438,7 +442,8 @@ void Trainer::reconstruction_step(const Batch& b) {
   Tensor loss;
   for (size_t i = 0; i < grp.size(); ++i) {
     const int s = grp[i];
-    Tensor rec = sum(mul(abs(sub(outs[i], b.real[s])), b.elem_w[s]));
+    Tensor err = abs(sub(outs[i], b.real[s]));
+    Tensor rec = fused_paths() ? weighted_sum(err, b.elem_w[s]) : sum(mul(err, b.elem_w[s]));
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);

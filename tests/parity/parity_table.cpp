@@ -460,18 +460,22 @@ void gradient_penalty_cases(Table& t) {
               for (int64_t c = 0; c < C; ++c) g[static_cast<size_t>(c * lens[0])] = T(0);  // a zero-norm frame
               const kern::Segments s = b.segments(lens);
               const T* dg = b.in(g);
-              T *pen = b.out<T>(count), *seed = b.out<T>(n), *pen_only = b.out<T>(count);
-              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, b.in(nonzero<T>(count, 14, 0.5, 2.0)), pen, seed));
+              T *pen = b.out<T>(count), *seed = b.out<T>(n), *pen_only = b.out<T>(count), *pen_w = b.out<T>(count);
+              const T* coef = b.in(nonzero<T>(count, 14, 0.5, 2.0));
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, coef, false, pen, seed));
               // The penalty alone (no coef, no seed): the same bits.
-              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, static_cast<const T*>(nullptr), pen_only,
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, static_cast<const T*>(nullptr), false, pen_only,
                                                 static_cast<T*>(nullptr)));
+              // Weighted by coef (the fused loss), penalty only.
+              SB_ON(b, gradient_penalty_seed<T>(C, s, dg, coef, true, pen_w, static_cast<T*>(nullptr)));
               const std::vector<T> seed_h = b.read(seed, n);
               std::vector<T> zero_frame;
               for (int64_t c = 0; c < C; ++c) zero_frame.push_back(seed_h[static_cast<size_t>(c * lens[0])]);
               return Outputs{b.result("penalty", pen, count, sum_tol<T>()),
                              Backend::result_of("seed", seed_h, sum_tol<T>()),
                              Backend::result_of("seed at the zero-norm frame (0 exactly)", zero_frame, 0.0),
-                             same_as(b.result("penalty without seed", pen_only, count, sum_tol<T>()), "penalty")};
+                             same_as(b.result("penalty without seed", pen_only, count, sum_tol<T>()), "penalty"),
+                             b.result("weighted penalty", pen_w, count, sum_tol<T>())};
             });
 }
 
@@ -741,6 +745,12 @@ void reduce_cases(Table& t) {
       SB_ON(b, norm_rows<T>(c.rows, c.n, x, nr));
       return Outputs{b.result("sum", s, c.rows, sum_tol<T>()), b.result("norm", nr, c.rows, sum_tol<T>())};
     });
+    t.add("reduce", {"sum_rows_weighted"}, "sum_rows_weighted " + tname<T>(), shape, false, [c](Backend& b) {
+      const T *x = b.in(nonzero<T>(c.rows * c.n, 111 + c.n)), *w = b.in(nonzero<T>(c.rows * c.n, 121 + c.n));
+      T* s = b.out<T>(c.rows);
+      SB_ON(b, sum_rows_weighted<T>(c.rows, c.n, x, w, s));
+      return Outputs{b.result("weighted sum", s, c.rows, sum_tol<T>())};
+    });
     t.add("reduce", {"max_rows"}, "max_rows with ties, first maximum wins " + tname<T>(), shape, false,
           [c](Backend& b) {
             std::vector<T> x = random_vec<T>(c.rows * c.n, 201 + c.n);
@@ -839,6 +849,19 @@ void segment_reduce_cases(Table& t) {
                 return Outputs{b.result("sum", y, ny, sum_tol<T>()), b.result("broadcast", xb, n, 0.0)};
               });
       }
+  // The mix: two products and a sum per element, uncontracted on both sides, so bit-identical (tol 0).
+  for (const auto& len : std::vector<std::vector<int64_t>>{{3, 17, 64, 1}, {40}, {300, 5, 513}, {4, 0, 6, 0}})
+    for (bool shared : {false, true})
+      t.add("segment_reduce", {"segment_mix"},
+            std::string(shared ? "mix, one alpha " : "mix, alpha per segment ") + tname<T>(),
+            "C 6 lengths " + join(len), false, [len, shared](Backend& b) {
+              const int64_t C = 6, count = static_cast<int64_t>(len.size()), n = C * total_of(len);
+              const kern::Segments s = b.segments(len);
+              T* out = b.out<T>(n);
+              SB_ON(b, segment_mix<T>(C, s, shared, b.in(nonzero<T>(n, 510)), b.in(nonzero<T>(n, 511)),
+                                      b.in(nonzero<T>(shared ? 1 : count, 512, 0.05, 0.95)), out));
+              return Outputs{b.result("mix", out, n, 0.0)};
+            });
 }
 
 // ---- skeleton_conv ----------------------------------------------------------------------------------
@@ -938,28 +961,51 @@ void skeleton_conv_cases(Table& t) {
                                same_as(b.result("gw without gb", gw2, nw, sum_tol<T>()), "gw")};
               });
       }
-      t.add(
-          "skeleton_conv", {"skeleton_conv_double_backward"}, "double backward (accumulated gw, eps_out) " + tname<T>(),
-          shape, false, [topo, lens, nx, ny, nw](Backend& b) {
-            const kern::SkelConvGeom g = b.geometry(topo);
-            const kern::Segments s = b.segments(lens);
-            const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
-            auto u = nonzero<T>(ny, 11);
-            for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
-            const auto gw0 = nonzero<T>(nw, 12);                   // accumulated into: the same start on every backend
-            T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
-            SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, b.in(u), T(kSlope), gw, eps_out));
-            // The last layer: no eps_out, no u; the weight part is the same bits.
-            SB_ON(b,
-                  skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, nullptr, T(kSlope), gw_last, nullptr));
-            // delta read through phi'(u), as the penalty's forward leaves it.
-            T* gw_act = b.in(gw0);
-            SB_ON(b,
-                  skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), gw_act, nullptr));
-            return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
-                           same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw"),
-                           b.result("gw with delta through phi'(u)", gw_act, nw, sum_tol<T>())};
-          });
+      t.add("skeleton_conv", {"skeleton_conv_double_backward"},
+            "double backward (accumulated gw, eps_out) " + tname<T>(), shape, false,
+            [topo, lens, nx, ny, nw](Backend& b) {
+              const kern::SkelConvGeom g = b.geometry(topo);
+              const kern::Segments s = b.segments(lens);
+              const T *eps = b.in(nonzero<T>(nx, 8)), *delta = b.in(nonzero<T>(ny, 9)), *w = b.in(nonzero<T>(nw, 10));
+              auto u = nonzero<T>(ny, 11);
+              for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);  // phi'(0) is the slope (u > 0 is active)
+              const auto gw0 = nonzero<T>(nw, 12);  // accumulated into: the same start on every backend
+              T *gw = b.in(gw0), *eps_out = b.out<T>(ny), *gw_last = b.in(gw0);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, b.in(u), T(kSlope), true, nullptr,
+                                                        gw, eps_out));
+              // The last layer: no eps_out, no u; the weight part is the same bits.
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, nullptr, w, nullptr, T(kSlope), true, nullptr,
+                                                        gw_last, nullptr));
+              // delta read through phi'(u), as the penalty's forward leaves it.
+              T* gw_act = b.in(gw0);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), true, nullptr,
+                                                        gw_act, nullptr));
+              return Outputs{b.result("gw", gw, nw, sum_tol<T>()), b.result("eps_out", eps_out, ny, sum_tol<T>()),
+                             same_as(b.result("gw of the last layer", gw_last, nw, sum_tol<T>()), "gw"),
+                             b.result("gw with delta through phi'(u)", gw_act, nw, sum_tol<T>())};
+            });
+      // The penalty's fused backward: gw overwritten (poisoned start, so every entry must be written) and
+      // scaled by a scalar read on the device; the entries outside the mask are 0 * scale exactly.
+      t.add("skeleton_conv", {"skeleton_conv_double_backward"},
+            "double backward (overwritten gw scaled on the device) " + tname<T>(), shape, false,
+            [topo, lens, nx, ny, nw](Backend& b) {
+              const kern::SkelConvGeom g = b.geometry(topo);
+              const kern::Segments s = b.segments(lens);
+              const T *eps = b.in(nonzero<T>(nx, 15)), *delta = b.in(nonzero<T>(ny, 16)), *w = b.in(nonzero<T>(nw, 17));
+              auto u = nonzero<T>(ny, 18);
+              for (size_t k = 0; k < u.size(); k += 7) u[k] = T(0);
+              const T* scale = b.in(std::vector<T>{T(-1.75)});
+              T *gw = b.out<T>(nw), *eps_out = b.out<T>(ny), *gw_plain = b.out<T>(nw);
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, b.in(u), T(kSlope), false, scale,
+                                                        gw, eps_out));
+              SB_ON(b, skeleton_conv_double_backward<T>(g, s, eps, delta, b.in(u), w, nullptr, T(kSlope), false,
+                                                        nullptr, gw_plain, nullptr));
+              const std::vector<T> gwh = b.read(gw, nw);
+              return Outputs{Backend::result_of("gw scaled", gwh, sum_tol<T>()),
+                             Backend::result_of("gw outside the mask (-0 exactly)", outside_mask(topo, gwh), 0.0),
+                             b.result("eps_out", eps_out, ny, sum_tol<T>()),
+                             b.result("gw unscaled", gw_plain, nw, sum_tol<T>())};
+            });
     }
   }
 }
