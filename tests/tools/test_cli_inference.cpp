@@ -115,6 +115,12 @@ TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are
   CHECK(side.at("frames").as_int() == 50);
   REQUIRE(side.at("switch_points").size() == 1);
   CHECK(side.at("switch_points")[0].as_number() == 25.0);  // s + r/2 = 20 + 5
+  // The transition smoothing looked at that switch (smoothing it or not) and says so.
+  const auto& ts = side.at("transition_smooth");
+  CHECK(ts.at("applied").as_bool());
+  REQUIRE(ts.at("windows").size() == 1);
+  CHECK(ts.at("windows")[0].at("at").as_number() == 25.0);
+  CHECK(ts.at("windows")[0].at("jerk_after").as_number() <= ts.at("windows")[0].at("jerk_before").as_number());
   CHECK(side.at("model").at("file").as_string() == "tiny.skb");
   CHECK(side.at("model").at("id").as_string() == model::load_model(tm.path).id);
   CHECK(side.at("foot_fix").at("applied").as_bool());
