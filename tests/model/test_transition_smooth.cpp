@@ -91,7 +91,7 @@ TEST_CASE("transition smooth: a sharp switch is smoothed towards the target, the
   CHECK(rn.motion.rotations == s.m.rotations);
 }
 
-TEST_CASE("transition smooth: a window already below the target is left alone; bad options are named", "[model]") {
+TEST_CASE("transition smooth: a window already below the target is left alone and bad options are named", "[model]") {
   const Swing s = make_swing();
   TransitionSmoothOptions opt;
   opt.target_jerk = 1e3;
