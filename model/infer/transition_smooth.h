@@ -15,7 +15,7 @@ struct TransitionSmoothOptions {
   // model's output (api/output.cpp); a window already at or below it is left as it is.
   double target_jerk = 0;
   // The largest mean change of the window's joint positions allowed, in body heights (as the foot fix's).
-  double pose_margin = 0.01;
+  double pose_margin = 0.02;
   // Frames smoothed beyond each side of the measured window, so the change can spread.
   int pad = 8;
 };
