@@ -1092,6 +1092,20 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
   for (int k = 0; k < J; ++k) rest_t[k] = rest_o[k].transpose(), offset_len[k] = b.skeleton.joints[k].offset.norm();
   double worst = 0;
   int worst_joint = -1;
+  // The motion places joints by their rest offsets: the worst stretch (squared error err2 of joint k) is
+  // reported. (norm() is the square root of squaredNorm(): below 1e-8 * (1 - 1e-4) it is below 1e-4, no
+  // root needed.)
+  const auto note_stretch = [&](double err2, int k) {
+    if (err2 < 0.9999e-8) return;
+    const double err = std::sqrt(err2), len = offset_len[k];
+    if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
+      worst = err / std::max(len, 1e-9), worst_joint = k;
+  };
+  const auto root_position = [&](const BvhJoint& j, double* out) {
+    SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
+             "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
+    for (int a = 0; a < 3; ++a) out[a] = P[0][a];
+  };
   for (int t = 0; t < F; ++t) {
     const double tick = t0 + t * dt * tps;
     world(tick, P, O, false);
@@ -1109,14 +1123,8 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
               animated && !track[n][1].empty() ? track[n][1].quat_coeffs(tick) : nodes[n].q.coeffs();
           rotation_of(d.map * q, rot[k]);
           if (need[n]) R[k].noalias() = O[k] * rest_t[k];  // a joint below it takes the world path
-          if (animated && !track[n][0].empty() && d.check_stretch) {
-            const double err2 = d.stretch_scale * d.stretch_scale * (track[n][0].vec(tick) - d.t_rest).squaredNorm();
-            if (err2 >= 0.9999e-8) {
-              const double err = std::sqrt(err2), len = offset_len[k];
-              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
-                worst = err / std::max(len, 1e-9), worst_joint = k;
-            }
-          }
+          if (animated && !track[n][0].empty() && d.check_stretch)
+            note_stretch(d.stretch_scale * d.stretch_scale * (track[n][0].vec(tick) - d.t_rest).squaredNorm(), k);
         } else {
           R[k].noalias() = O[k] * rest_t[k];
           // A scaled chain's matrices are rotations only to its scale's non-uniformity (rotation_part): the
@@ -1128,41 +1136,25 @@ BvhData scene_to_bvh(const aiScene* sc, const GltfScene* gltf, const std::string
             rot[k] = rotation(R[k]);
           } else {
             rot[k] = rotation(R[j.parent].transpose() * R[k]);
-            const double len = offset_len[k];
-            const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
-            if (err2 >= 0.9999e-8) {
-              const double err = std::sqrt(err2);
-              if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
-                worst = err / std::max(len, 1e-9), worst_joint = k;
-            }
+            note_stretch((P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm(), k);
           }
         }
         if (j.parent < 0) {
-          SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
-                   "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
-          for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+          root_position(j, f + c);
+          c += 3;
         }
         for (int a = 0; a < 3; ++a) f[c++] = NAN;
         continue;
       }
       R[k].noalias() = O[k] * rest_t[k];
       if (j.parent < 0) {
-        SB_CHECK(P[0].allFinite() && P[0].cwiseAbs().maxCoeff() <= limits::kMaxMagnitude,
-                 "[scene] {}: the root '{}' moves beyond {:g} m", path, j.raw_name, limits::kMaxMagnitude);
-        for (int a = 0; a < 3; ++a) f[c++] = P[0][a];
+        root_position(j, f + c);
+        c += 3;
         zyx_euler_of(R[k], f + c);
       } else {
         // Only the entries of R[p]^T R[k] that the ZYX angles read.
         zyx_euler_of_relative(R[j.parent], R[k], f + c);
-        // The motion places joints by their rest offsets: say so when the file's translations stretch bones.
-        // (norm() is the square root of squaredNorm(): below 1e-8 * (1 - 1e-4) it is below 1e-4, no root needed.)
-        const double len = offset_len[k];
-        const double err2 = (P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm();
-        if (err2 >= 0.9999e-8) {
-          const double err = std::sqrt(err2);
-          if (err > 1e-4 && err > 0.01 * len && err / std::max(len, 1e-9) > worst)
-            worst = err / std::max(len, 1e-9), worst_joint = k;
-        }
+        note_stretch((P[k] - P[j.parent] - R[j.parent] * j.offset).squaredNorm(), k);
       }
     }
     b.values.insert(b.values.end(), frame.begin(), frame.end());

@@ -12,7 +12,7 @@
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"
-#include "tools/clip_arg.h"
+#include "support/trainer_fixtures.h"
 
 using namespace sb;
 
@@ -27,21 +27,6 @@ model::Options fused_options() {
   return o;
 }
 
-std::vector<model::MotionData> clips(const std::string& dir, const model::Options& o) {
-  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
-                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
-                                      o, false);
-}
-
-std::vector<double> weights(const model::Trainer& t) {
-  std::vector<double> v;
-  for (auto& n : t.gan().named_tensors()) {
-    auto x = n.tensor.to_vector();
-    v.insert(v.end(), x.begin(), x.end());
-  }
-  return v;
-}
-
 }  // namespace
 
 TEST_CASE("cuda fused: fused and composite paths train the same bits, eager and as graphs", "[cuda][slow]") {
@@ -50,7 +35,8 @@ TEST_CASE("cuda fused: fused and composite paths train the same bits, eager and 
   const model::Options o = fused_options();
   for (const bool graphs : {false, true}) {
     INFO("cuda graphs " << graphs);
-    model::Trainer fused(clips(dir, o), o, Device::CUDA), composite(clips(dir, o), o, Device::CUDA);
+    model::Trainer fused(test::xia_pair(dir, o, 60, 52), o, Device::CUDA),
+        composite(test::xia_pair(dir, o, 60, 52), o, Device::CUDA);
     fused.set_cuda_graphs(graphs);
     composite.set_cuda_graphs(graphs);
     size_t kf = 0, kc = 0;
@@ -77,7 +63,7 @@ TEST_CASE("cuda fused: fused and composite paths train the same bits, eager and 
         kc = composite.iteration_graph()->counts().kernels;
       }
     }
-    CHECK(test::same_bits(weights(fused), weights(composite)));
+    CHECK(test::same_bits(test::trainer_weights(fused), test::trainer_weights(composite)));
     if (graphs) {
       // 2 stages x 2 critic steps x 4 critic layers x (a fill and a product) at least.
       INFO("kernels per iteration: fused " << kf << ", composite " << kc);

@@ -15,7 +15,7 @@
 #include "support/cuda.h"
 #include "support/data.h"
 #include "support/kernel_test.h"
-#include "tools/clip_arg.h"
+#include "support/trainer_fixtures.h"
 
 using namespace sb;
 
@@ -30,21 +30,6 @@ model::Options graph_options() {
   return o;
 }
 
-std::vector<model::MotionData> clips(const std::string& dir, const model::Options& o) {
-  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:60"),
-                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:52")},
-                                      o, false);
-}
-
-std::vector<double> weights(const model::Trainer& t) {
-  std::vector<double> v;
-  for (auto& n : t.gan().named_tensors()) {
-    auto x = n.tensor.to_vector();
-    v.insert(v.end(), x.begin(), x.end());
-  }
-  return v;
-}
-
 bool same(const model::StepLosses& a, const model::StepLosses& b) {
   return a.critic == b.critic && a.gp == b.gp && a.adversarial == b.adversarial && a.contact == b.contact &&
          a.reconstruction == b.reconstruction;
@@ -56,7 +41,8 @@ TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit
   SB_REQUIRE_CUDA();
   SB_REQUIRE_DATA(dir);
   const model::Options o = graph_options();
-  model::Trainer eager(clips(dir, o), o, Device::CUDA), graph(clips(dir, o), o, Device::CUDA);
+  model::Trainer eager(test::xia_pair(dir, o, 60, 52), o, Device::CUDA),
+      graph(test::xia_pair(dir, o, 60, 52), o, Device::CUDA);
   eager.set_cuda_graphs(false);
   graph.set_cuda_graphs(true);
   REQUIRE(graph.cuda_graphs());
@@ -85,7 +71,7 @@ TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit
     CHECK(lg[i].finite());
     CHECK(same(le[i], lg[i]));
   }
-  CHECK(test::same_bits(weights(eager), weights(graph)));
+  CHECK(test::same_bits(test::trainer_weights(eager), test::trainer_weights(graph)));
   CHECK(eager.rng_offset().to_vector() == graph.rng_offset().to_vector());
   REQUIRE(kernels.size() == 6);
   // Two critic steps, a generator and a reconstruction step over two stages: hundreds of launches.

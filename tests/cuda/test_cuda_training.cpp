@@ -16,7 +16,7 @@
 #include "support/data.h"
 #include "support/gradcheck.h"
 #include "support/kernel_test.h"
-#include "tools/clip_arg.h"
+#include "support/trainer_fixtures.h"
 
 using namespace sb;
 using namespace sb::ops;
@@ -186,30 +186,16 @@ model::Options small_options() {
   return o;
 }
 
-std::vector<model::MotionData> xia(const std::string& dir, const model::Options& o) {
-  return model::load_training_motions({cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
-                                       cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
-                                      o, false);
-}
-
-std::vector<double> all_weights(const model::Trainer& t) {
-  std::vector<double> v;
-  for (auto& n : t.gan().named_tensors()) {
-    auto x = n.tensor.to_vector();
-    v.insert(v.end(), x.begin(), x.end());
-  }
-  return v;
-}
-
 }  // namespace
 
 TEST_CASE("cuda trainer: training on the GPU follows the CPU and repeats bit for bit", "[cuda][slow]") {
   SB_REQUIRE_CUDA();
   SB_REQUIRE_DATA(dir);
   model::Options o = small_options();
-  model::Trainer cpu(xia(dir, o), o, Device::CPU), gpu(xia(dir, o), o, Device::CUDA),
-      gpu2(xia(dir, o), o, Device::CUDA);
-  CHECK(all_weights(cpu) == all_weights(gpu));  // the same initial weights (Philox on the CPU, then moved)
+  model::Trainer cpu(test::xia_pair(dir, o, 40, 36), o, Device::CPU),
+      gpu(test::xia_pair(dir, o, 40, 36), o, Device::CUDA), gpu2(test::xia_pair(dir, o, 40, 36), o, Device::CUDA);
+  CHECK(test::trainer_weights(cpu) ==
+        test::trainer_weights(gpu));  // the same initial weights (Philox on the CPU, then moved)
   for (int i = 0; i < 2; ++i) {
     model::StepLosses a = cpu.iterate(), b = gpu.iterate(), b2 = gpu2.iterate();
     INFO("iteration " << i << ": critic " << a.critic << " vs " << b.critic << ", rec " << a.reconstruction << " vs "
@@ -221,8 +207,8 @@ TEST_CASE("cuda trainer: training on the GPU follows the CPU and repeats bit for
     CHECK(b.critic == b2.critic);
     CHECK(b.reconstruction == b2.reconstruction);
   }
-  SB_REQUIRE_PARITY(all_weights(gpu), all_weights(cpu), 1e-3);
-  CHECK(test::same_bits(all_weights(gpu), all_weights(gpu2)));
+  SB_REQUIRE_PARITY(test::trainer_weights(gpu), test::trainer_weights(cpu), 1e-3);
+  CHECK(test::same_bits(test::trainer_weights(gpu), test::trainer_weights(gpu2)));
 }
 
 TEST_CASE("cuda trainer: a GPU model file resumes on the GPU to the same bytes", "[cuda][slow]") {
@@ -231,18 +217,18 @@ TEST_CASE("cuda trainer: a GPU model file resumes on the GPU to the same bytes",
   model::Options o = small_options();
   const std::string a = temp_path("a.skb"), c = temp_path("c.skb");
   {
-    model::Trainer t(xia(dir, o), o, Device::CUDA);
+    model::Trainer t(test::xia_pair(dir, o, 40, 36), o, Device::CUDA);
     t.train({}, {}, {});
     model::save_model(a, t);
   }
   {
-    model::Trainer t(xia(dir, o), o, Device::CUDA);
+    model::Trainer t(test::xia_pair(dir, o, 40, 36), o, Device::CUDA);
     int n = 0;
     t.train({}, {}, [&] { return ++n == 4; });  // stop in group 2 after one iteration
     model::save_model(c, t);
   }
   {
-    model::Trainer t(xia(dir, model::model_options(c)), model::model_options(c), Device::CUDA);
+    model::Trainer t(test::xia_pair(dir, model::model_options(c), 40, 36), model::model_options(c), Device::CUDA);
     model::restore_trainer(t, c);
     t.train({}, {}, {});
     model::save_model(c, t);

@@ -10,7 +10,7 @@
 #include "model/train/trainer.h"
 #include "support/data.h"
 #include "support/matchers.h"
-#include "tools/clip_arg.h"
+#include "support/trainer_fixtures.h"
 
 using namespace sb;
 using namespace sb::model;
@@ -25,12 +25,7 @@ TEST_CASE("fused step: fused and composite paths train the same bits", "[model][
     o.set("group_size", "2");
     o.set("critic_steps", "2");
     o.set("gp_alpha", alpha);
-    auto load = [&] {
-      return load_training_motions({sb::cli::parse_clip_arg(dir + "/ganimator/Xia/normal.bvh@0:40"),
-                                    sb::cli::parse_clip_arg(dir + "/ganimator/Xia/proud.bvh@0:36")},
-                                   o, false);
-    };
-    Trainer fused(load(), o), composite(load(), o);
+    Trainer fused(test::xia_pair(dir, o, 40, 36), o), composite(test::xia_pair(dir, o, 40, 36), o);
     for (int it = 0; it < 2; ++it) {
       INFO("iteration " << it);
       StepLosses lf, lc;
