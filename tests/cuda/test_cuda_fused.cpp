@@ -51,11 +51,7 @@ TEST_CASE("cuda fused: fused and composite paths train the same bits, eager and 
         ops::FusedOverride off(false);
         lc = composite.iterate();
       }
-      CHECK(lf.critic == lc.critic);
-      CHECK(lf.gp == lc.gp);
-      CHECK(lf.adversarial == lc.adversarial);
-      CHECK(lf.contact == lc.contact);
-      CHECK(lf.reconstruction == lc.reconstruction);
+      CHECK(test::same_losses(lf, lc));
       if (graphs && it >= 1) {
         REQUIRE(fused.iteration_graph() != nullptr);
         REQUIRE(composite.iteration_graph() != nullptr);

@@ -30,11 +30,6 @@ model::Options graph_options() {
   return o;
 }
 
-bool same(const model::StepLosses& a, const model::StepLosses& b) {
-  return a.critic == b.critic && a.gp == b.gp && a.adversarial == b.adversarial && a.contact == b.contact &&
-         a.reconstruction == b.reconstruction;
-}
-
 }  // namespace
 
 TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit", "[cuda][slow]") {
@@ -69,7 +64,7 @@ TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit
     INFO("iteration " << i << ": critic " << le[i].critic << " vs " << lg[i].critic << ", rec " << le[i].reconstruction
                       << " vs " << lg[i].reconstruction);
     CHECK(lg[i].finite());
-    CHECK(same(le[i], lg[i]));
+    CHECK(test::same_losses(le[i], lg[i]));
   }
   CHECK(test::same_bits(test::trainer_weights(eager), test::trainer_weights(graph)));
   CHECK(eager.rng_offset().to_vector() == graph.rng_offset().to_vector());

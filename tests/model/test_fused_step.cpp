@@ -37,10 +37,7 @@ TEST_CASE("fused step: fused and composite paths train the same bits", "[model][
         ops::FusedOverride off(false);
         lc = composite.iterate();
       }
-      CHECK(lf.critic == lc.critic);
-      CHECK(lf.gp == lc.gp);
-      CHECK(lf.adversarial == lc.adversarial);
-      CHECK(lf.reconstruction == lc.reconstruction);
+      CHECK(test::same_losses(lf, lc));
     }
     const auto tf = fused.gan().named_tensors(), tc = composite.gan().named_tensors();
     REQUIRE(tf.size() == tc.size());

@@ -1,5 +1,6 @@
 // Small trainings for the trainer tests (CPU and CUDA): the shared Xia pair cut short, and a trainer's
-// weights flattened in parameter order, so two trainings can be compared bit for bit.
+// weights flattened in parameter order and its step losses compared, so two trainings can be compared bit
+// for bit.
 #pragma once
 #include <string>
 #include <vector>
@@ -27,6 +28,12 @@ inline std::vector<double> trainer_weights(const model::Trainer& t) {
     v.insert(v.end(), x.begin(), x.end());
   }
   return v;
+}
+
+// Every loss of two steps equal, bit for bit.
+inline bool same_losses(const model::StepLosses& a, const model::StepLosses& b) {
+  return a.critic == b.critic && a.gp == b.gp && a.adversarial == b.adversarial && a.contact == b.contact &&
+         a.reconstruction == b.reconstruction;
 }
 
 }  // namespace sb::test
