@@ -12,16 +12,15 @@ class SKELBLEND_UL_clips(bpy.types.UIList):
 
 
 class SKELBLEND_UL_segments(bpy.types.UIList):
+    # One line per segment: action, duration and the transition into the next; the selected segment is
+    # edited below the list (editable fields in the row hide the action's name at the sidebar's default
+    # width).
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
-        row = layout.row(align=True)
-        row.label(text="%d" % (index + 1))
-        row.prop(item, "action", text="")
-        row.prop(item, "seconds", text="")
+        text = "%d  %s  %.3gs" % (index + 1, item.action.name if item.action else "(no action)", item.seconds)
         if index + 1 < len(data.segments):
-            row.prop(item, "transition", text="")
-            sub = row.row(align=True)
-            sub.enabled = item.transition != "CUT"
-            sub.prop(item, "transition_seconds", text="")
+            text += ", then cut" if item.transition == "CUT" else ", then %s %.3gs" % (item.transition.lower(),
+                                                                                      item.transition_seconds)
+        layout.label(text=text, icon="ACTION")
 
 
 class _Panel:
@@ -81,7 +80,7 @@ class SKELBLEND_PT_blend(_Panel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         s = context.active_object.skelblend
-        layout.label(text="Segments: action, duration, transition into the next:")
+        layout.label(text="Segments, in order:")
         row = layout.row()
         row.template_list("SKELBLEND_UL_segments", "", s, "segments", s, "segment_index", rows=3)
         col = row.column(align=True)
@@ -89,6 +88,18 @@ class SKELBLEND_PT_blend(_Panel, bpy.types.Panel):
         col.operator("skelblend.segment_remove", icon="REMOVE", text="")
         col.operator("skelblend.segment_move", icon="TRIA_UP", text="").direction = "UP"
         col.operator("skelblend.segment_move", icon="TRIA_DOWN", text="").direction = "DOWN"
+        if 0 <= s.segment_index < len(s.segments):
+            seg = s.segments[s.segment_index]
+            box = layout.box()
+            box.label(text="Segment %d" % (s.segment_index + 1))
+            box.prop(seg, "action")
+            box.prop(seg, "seconds")
+            if s.segment_index + 1 < len(s.segments):
+                row = box.row(align=True)
+                row.prop(seg, "transition", text="Into %d" % (s.segment_index + 2))
+                sub = row.row(align=True)
+                sub.enabled = seg.transition != "CUT"
+                sub.prop(seg, "transition_seconds", text="")
         col = layout.column(align=True)
         col.prop(s, "map_name")
         col.prop(s, "blend_seed")
