@@ -141,6 +141,9 @@ struct Simd {
   // Vectors per register-blocked row chunk: up to 4, and the chunk divides kLanes.
   static constexpr int64_t nv = std::min<int64_t>(4, std::max<int64_t>(1, kLanes / width));
   static constexpr int64_t chunk = nv * width;
+  // Vectors per chunk where a tile has two whole chunks left: 2 on AVX-512 float (32 frames), so each
+  // broadcast weight serves two products; it changes which instruction computes a frame, not its sum.
+  static constexpr int64_t wide_nv = kVecBytes == 64 && nv == 1 ? 2 : nv;
   // Rows accumulated together: as many as keep R * nv accumulators in registers (12 of the 16 SSE/AVX2
   // registers, 24 of the 32 AVX-512 ones), at most 9 (the widest skeleton layer's rows per entity).
   static constexpr int max_rows = static_cast<int>(std::min<int64_t>(9, (kVecBytes == 64 ? 24 : 12) / nv));
@@ -158,13 +161,13 @@ struct Simd {
 // accumulated one product at a time, i.e. exactly the naive order (channel, then tap), whatever R or the
 // vector width. The accumulators stay in registers across the whole channel/tap loop.
 // KS > 0 fixes the tap count at compile time (5 for skeleton convs, 1 for FiLM stacks); KS = 0 reads it.
-template <class T, int R, int KS>
+template <class T, int R, int KS, int64_t NV>
 inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src, const int64_t* c_off, int64_t nc,
                             const T* w, int64_t wr, int64_t ws, int64_t ksize_rt) {
   const int64_t ksize = KS > 0 ? KS : ksize_rt;
   using S = Simd<T>;
   using V = typename S::V;
-  constexpr int64_t NV = S::nv, W = S::width;
+  constexpr int64_t W = S::width;
   V a[R][NV];
 #pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
@@ -196,8 +199,12 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
 template <class T, int KS, int R>
 void conv_rows_block(T* acc, int64_t lda, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc, const T* w,
                      int64_t wr, int64_t ws, int64_t ksize) {
-  for (int64_t t = 0; t < n; t += Simd<T>::chunk)
-    conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+  using S = Simd<T>;
+  int64_t t = 0;
+  if constexpr (S::wide_nv > S::nv)
+    for (; t + S::wide_nv * S::width <= n; t += S::wide_nv * S::width)
+      conv_rows_chunk<T, R, KS, S::wide_nv>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+  for (; t < n; t += S::chunk) conv_rows_chunk<T, R, KS, S::nv>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
 }
 
 template <class T, int KS>
@@ -223,7 +230,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(4)
       SB_CONV_REST(5)
       SB_CONV_REST(6)
-      SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(7)
+      SB_CONV_REST(8)
 #undef SB_CONV_REST
           default : break;
   }
