@@ -94,7 +94,13 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
         T* d = dst + padded_row(C, s, pad, k, c);
         if (act) {
           const T* a = act + C * s.start[k] + c * L;
-          for (int64_t t = 0; t < L; ++t) d[pad + t] = x[t] * (a[t] > T(0) ? T(1) : slope);
+          T* dp = d + pad;
+          const T sv = slope;
+#pragma omp simd
+          for (int64_t t = 0; t < L; ++t) {  // both products, then a select (as masked_gradient)
+            const T sl = x[t] * sv;
+            dp[t] = a[t] > T(0) ? x[t] : sl;
+          }
         } else {
           std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
         }
@@ -107,6 +113,17 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
   return dst;
 }
 
+// Elementwise work over [0, n) in blocks of kBlock elements, the blocks spread over the threads and each
+// one a plain loop the caller vectorises (a per-element call through parallel_for stays scalar and was
+// ~6 % of an iteration in masked_gradient alone). Every element is computed alone, so the split changes
+// no value.
+constexpr int64_t kBlock = 4096;
+
+template <class F>
+void for_each_block(int64_t n, F&& f) {
+  parallel_for((n + kBlock - 1) / kBlock, [&](int64_t b) { f(b * kBlock, std::min(n, (b + 1) * kBlock)); });
+}
+
 // gy read through the fused epilogue's derivative (kernels/skeleton_conv.h): gy (.) phi'(act) into the
 // caller thread's scratch slot 3 (the passes use slots 0 to 2), or gy itself when act is null. One
 // rounding per element, the same as mul(gy, leaky_mask(act)).
@@ -114,8 +131,14 @@ template <class T>
 const T* masked_gradient(int64_t n, const T* gy, const T* act, T slope) {
   if (act == nullptr) return gy;
   T* dst = scratch<T>(3, static_cast<size_t>(n));
-  parallel_for(
-      n, [&](int64_t i) { dst[i] = gy[i] * (act[i] > T(0) ? T(1) : slope); }, 4096);
+  for_each_block(n, [=](int64_t i0, int64_t i1) {  // by value: no captured reference reloaded per element
+#pragma omp simd
+    for (int64_t i = i0; i < i1; ++i) {
+      // gy * 1 is gy: both products exist, so the select vectorises (a conditional multiply would not).
+      const T sl = gy[i] * slope;
+      dst[i] = act[i] > T(0) ? gy[i] : sl;
+    }
+  });
   return dst;
 }
 
@@ -233,7 +256,8 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(7)
       SB_CONV_REST(8)
 #undef SB_CONV_REST
-          default : break;
+    default:
+      break;
   }
 }
 
@@ -724,8 +748,10 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   if (gw_scale) {
     // One product per entry after the sums, as mul(gw, scale) would round it (the outside zeros included).
     const T sc = *gw_scale;
-    parallel_for(
-        nw, [&](int64_t i) { gw[i] = gw[i] * sc; }, 4096);
+    for_each_block(nw, [=](int64_t i0, int64_t i1) {
+#pragma omp simd
+      for (int64_t i = i0; i < i1; ++i) gw[i] = gw[i] * sc;
+    });
   }
   if (eps_out)
     forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
