@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <vector>
 
 #include "base/check.h"
 #include "kernels/parallel.h"
@@ -48,32 +47,20 @@ void check_resample_args(const char* op, int64_t C, const Segments& in, const Se
 template <class T>
 void resample_linear_forward(int64_t C, const Segments& in, const Segments& out, const T* x, T* y) {
   check_resample_args("resample_linear", C, in, out);
-  // The taps of every output frame, once per call rather than once per channel (tap() costs a floor and
-  // double arithmetic per frame): the same Tap and the same rounding of its weights, so the same bits.
-  static thread_local std::vector<int64_t> i0_tls, i1_tls;
-  static thread_local std::vector<T> w0_tls, w1_tls;
-  const size_t nt = static_cast<size_t>(out.total);
-  i0_tls.resize(nt), i1_tls.resize(nt), w0_tls.resize(nt), w1_tls.resize(nt);
-  // Plain pointers: a lambda naming a thread_local directly would see each worker's own (empty) copy.
-  int64_t *ti0 = i0_tls.data(), *ti1 = i1_tls.data();
-  T *tw0 = w0_tls.data(), *tw1 = w1_tls.data();
-  for (int64_t k = 0; k < out.count; ++k)
-    for (int64_t j = 0; j < out.len[k]; ++j) {
-      const Tap t = tap(j, in.len[k], out.len[k]);
-      const int64_t q = out.start[k] + j;
-      // Weights rounded to T once (as PyTorch does with its lambdas), then (1-w) x0 + w x1 in T.
-      ti0[q] = t.i0, ti1[q] = t.i1, tw1[q] = static_cast<T>(t.w), tw0[q] = T(1) - tw1[q];
-    }
   parallel_for(
       in.count * C,
       [&](int64_t r) {
         const int64_t k = r / C, c = r % C;
-        const int64_t Li = in.len[k], Lo = out.len[k], q0 = out.start[k];
+        const int64_t Li = in.len[k], Lo = out.len[k];
         const T* xr = x + C * in.start[k] + c * Li;
         T* yr = y + C * out.start[k] + c * Lo;
-        const int64_t *a0 = ti0 + q0, *a1 = ti1 + q0;
-        const T *b0 = tw0 + q0, *b1 = tw1 + q0;
-        for (int64_t j = 0; j < Lo; ++j) yr[j] = b0[j] * xr[a0[j]] + b1[j] * xr[a1[j]];
+        for (int64_t j = 0; j < Lo; ++j) {
+          const Tap t = tap(j, Li, Lo);
+          // Weights rounded to T once (as PyTorch does with its lambdas), then (1-w) x0 + w x1 in T.
+          const T w1 = static_cast<T>(t.w);
+          const T w0 = T(1) - w1;
+          yr[j] = w0 * xr[t.i0] + w1 * xr[t.i1];
+        }
       },
       kMinParallelRows);
 }
