@@ -94,7 +94,13 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
         T* d = dst + padded_row(C, s, pad, k, c);
         if (act) {
           const T* a = act + C * s.start[k] + c * L;
-          for (int64_t t = 0; t < L; ++t) d[pad + t] = x[t] * (a[t] > T(0) ? T(1) : slope);
+          T* dp = d + pad;
+          const T sv = slope;
+#pragma omp simd
+          for (int64_t t = 0; t < L; ++t) {  // both products, then a select (as masked_gradient)
+            const T sl = x[t] * sv;
+            dp[t] = a[t] > T(0) ? x[t] : sl;
+          }
         } else {
           std::memcpy(d + pad, x, static_cast<size_t>(L) * sizeof(T));
         }
@@ -107,6 +113,17 @@ T* make_padded(int slot, int64_t C, const Segments& s, int64_t pad, int64_t ksiz
   return dst;
 }
 
+// Elementwise work over [0, n) in blocks of kBlock elements, the blocks spread over the threads and each
+// one a plain loop the caller vectorises (a per-element call through parallel_for stays scalar and was
+// ~6 % of an iteration in masked_gradient alone). Every element is computed alone, so the split changes
+// no value.
+constexpr int64_t kBlock = 4096;
+
+template <class F>
+void for_each_block(int64_t n, F&& f) {
+  parallel_for((n + kBlock - 1) / kBlock, [&](int64_t b) { f(b * kBlock, std::min(n, (b + 1) * kBlock)); });
+}
+
 // gy read through the fused epilogue's derivative (kernels/skeleton_conv.h): gy (.) phi'(act) into the
 // caller thread's scratch slot 3 (the passes use slots 0 to 2), or gy itself when act is null. One
 // rounding per element, the same as mul(gy, leaky_mask(act)).
@@ -114,8 +131,14 @@ template <class T>
 const T* masked_gradient(int64_t n, const T* gy, const T* act, T slope) {
   if (act == nullptr) return gy;
   T* dst = scratch<T>(3, static_cast<size_t>(n));
-  parallel_for(
-      n, [&](int64_t i) { dst[i] = gy[i] * (act[i] > T(0) ? T(1) : slope); }, 4096);
+  for_each_block(n, [=](int64_t i0, int64_t i1) {  // by value: no captured reference reloaded per element
+#pragma omp simd
+    for (int64_t i = i0; i < i1; ++i) {
+      // gy * 1 is gy: both products exist, so the select vectorises (a conditional multiply would not).
+      const T sl = gy[i] * slope;
+      dst[i] = act[i] > T(0) ? gy[i] : sl;
+    }
+  });
   return dst;
 }
 
@@ -141,6 +164,9 @@ struct Simd {
   // Vectors per register-blocked row chunk: up to 4, and the chunk divides kLanes.
   static constexpr int64_t nv = std::min<int64_t>(4, std::max<int64_t>(1, kLanes / width));
   static constexpr int64_t chunk = nv * width;
+  // Vectors per chunk where a tile has two whole chunks left: 2 on AVX-512 float (32 frames), so each
+  // broadcast weight serves two products; it changes which instruction computes a frame, not its sum.
+  static constexpr int64_t wide_nv = kVecBytes == 64 && nv == 1 ? 2 : nv;
   // Rows accumulated together: as many as keep R * nv accumulators in registers (12 of the 16 SSE/AVX2
   // registers, 24 of the 32 AVX-512 ones), at most 9 (the widest skeleton layer's rows per entity).
   static constexpr int max_rows = static_cast<int>(std::min<int64_t>(9, (kVecBytes == 64 ? 24 : 12) / nv));
@@ -158,13 +184,13 @@ struct Simd {
 // accumulated one product at a time, i.e. exactly the naive order (channel, then tap), whatever R or the
 // vector width. The accumulators stay in registers across the whole channel/tap loop.
 // KS > 0 fixes the tap count at compile time (5 for skeleton convs, 1 for FiLM stacks); KS = 0 reads it.
-template <class T, int R, int KS>
+template <class T, int R, int KS, int64_t NV>
 inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src, const int64_t* c_off, int64_t nc,
                             const T* w, int64_t wr, int64_t ws, int64_t ksize_rt) {
   const int64_t ksize = KS > 0 ? KS : ksize_rt;
   using S = Simd<T>;
   using V = typename S::V;
-  constexpr int64_t NV = S::nv, W = S::width;
+  constexpr int64_t W = S::width;
   V a[R][NV];
 #pragma GCC unroll 16
   for (int r = 0; r < R; ++r)
@@ -196,8 +222,12 @@ inline void conv_rows_chunk(T* acc, int64_t lda, int64_t t, const T* const* src,
 template <class T, int KS, int R>
 void conv_rows_block(T* acc, int64_t lda, int64_t n, const T* const* rows, const int64_t* c_off, int64_t nc, const T* w,
                      int64_t wr, int64_t ws, int64_t ksize) {
-  for (int64_t t = 0; t < n; t += Simd<T>::chunk)
-    conv_rows_chunk<T, R, KS>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+  using S = Simd<T>;
+  int64_t t = 0;
+  if constexpr (S::wide_nv > S::nv)
+    for (; t + S::wide_nv * S::width <= n; t += S::wide_nv * S::width)
+      conv_rows_chunk<T, R, KS, S::wide_nv>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
+  for (; t < n; t += S::chunk) conv_rows_chunk<T, R, KS, S::nv>(acc, lda, t, rows, c_off, nc, w, wr, ws, ksize);
 }
 
 template <class T, int KS>
@@ -223,9 +253,11 @@ void conv_rows(T* acc, int64_t lda, int64_t nr, int64_t n, const T* const* rows,
       SB_CONV_REST(4)
       SB_CONV_REST(5)
       SB_CONV_REST(6)
-      SB_CONV_REST(7) SB_CONV_REST(8)
+      SB_CONV_REST(7)
+      SB_CONV_REST(8)
 #undef SB_CONV_REST
-          default : break;
+    default:
+      break;
   }
 }
 
@@ -716,8 +748,10 @@ void skeleton_conv_double_backward(const SkelConvGeom& g, const Segments& s, con
   if (gw_scale) {
     // One product per entry after the sums, as mul(gw, scale) would round it (the outside zeros included).
     const T sc = *gw_scale;
-    parallel_for(
-        nw, [&](int64_t i) { gw[i] = gw[i] * sc; }, 4096);
+    for_each_block(nw, [=](int64_t i0, int64_t i1) {
+#pragma omp simd
+      for (int64_t i = i0; i < i1; ++i) gw[i] = gw[i] * sc;
+    });
   }
   if (eps_out)
     forward_pass(g, s, ep, w, static_cast<const T*>(nullptr), Epilogue::LeakyDerivative, u, leaky_slope, eps_out);
