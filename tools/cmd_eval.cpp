@@ -141,7 +141,8 @@ int run_eval(const std::vector<std::string>& argv) {
   const auto t0 = std::chrono::steady_clock::now();
   model::EvalHeader hd;
   model::EvalAccum acc, acc_fixed;
-  bool delivered = false;  // a delivered (foot-fixed) report beside the raw one
+  bool delivered = false;  // a delivered (smoothed and foot-fixed) report beside the raw one
+  bool smoothed = false;   // the delivered output's switches smoothed (transition_smooth)
   std::string fix_method;  // its method
   std::vector<model::EvalSource> sources;
   std::string title;
@@ -213,8 +214,12 @@ int run_eval(const std::vector<std::string>& argv) {
     }
     model::Model m = om->model;
     const model::Settings st(m.options);
-    delivered = st.foot_fix.has_value();
-    fix_method = st.foot_fix_options().method == model::FootFixMethod::robust ? "robust" : "ganimator";
+    // What blend writes differs from the raw output when the fix or (for a blend) the smoothing runs.
+    delivered = st.foot_fix.has_value() || (st.transition_smooth && map_arg.has_value());
+    fix_method = !st.foot_fix                                                   ? "off"
+                 : st.foot_fix_options().method == model::FootFixMethod::robust ? "robust"
+                                                                                : "ganimator";
+    smoothed = st.transition_smooth && map_arg.has_value();
     const int64_t n = samples > 0 ? samples : st.eval_samples;
     const uint64_t sd = seed >= 0 ? static_cast<uint64_t>(seed) : st.eval_seed;
     for (int k = 0; k < m.K(); ++k) {
@@ -320,6 +325,7 @@ int run_eval(const std::vector<std::string>& argv) {
     io::json::Value d = model::report_json(acc_fixed, hd);
     io::json::Value o = io::json::Value::object();
     o.set("foot_fix", fix_method);
+    o.set("transition_smooth", smoothed);
     for (const char* k : {"coverage_gt2gen", "coverage_gen2gt", "global_diversity", "local_diversity", "pose_distance",
                           "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
       o.set(k, d.at(k));
@@ -334,7 +340,8 @@ int run_eval(const std::vector<std::string>& argv) {
   set.commit();
   if (delivered) {
     std::printf("raw generator output:\n%s", model::report_table(acc, hd).c_str());
-    std::printf("delivered (foot-fixed, as blend writes it):\n%s", model::report_table(acc_fixed, hd).c_str());
+    std::printf("delivered (smoothed and foot-fixed, as blend writes it):\n%s",
+                model::report_table(acc_fixed, hd).c_str());
   } else {
     std::printf("%s", model::report_table(acc, hd).c_str());
   }
@@ -365,7 +372,8 @@ const std::string kHelp =
         "  --l2-joints R           blend_code | anatomical (default: the model's l2_joints)\n"
         "  --eval-feats F          raw | orthonormalised (default: the model's eval_feats)\n"
         "  --foot-fix M            robust | ganimator | off: the fix of the delivered output (default: the\n"
-        "                          model's foot_fix; off scores the raw output only)\n"
+        "                          model's foot_fix; with off, a blend is still smoothed unless\n"
+        "                          --set transition_smooth=false)\n"
         "  --set NAME=VALUE        an inference/export option, as for blend (repeatable; foot_fix_gate, ...)\n"
         "  --force                 overwrite existing report or plot files\n"
         "  --motion OUT.bvh        score this BVH instead of a model; sources after --against\n"

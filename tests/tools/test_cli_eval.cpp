@@ -94,14 +94,24 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
     CHECK(pd.at("threshold").as_number() == 0.05);
     CHECK(rep->at("parts")[0].at("pose_other").as_number() >= 0);
   }
-  CHECK_THAT(r.out, Catch::Contains("delivered (foot-fixed") && Catch::Contains("pose distance own / other"));
-  // With the fix off there is nothing to deliver but the raw output: "delivered" is null, the rest equal.
-  r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 2 --seed 5 --foot-fix off --json " + d +
-              "/b3.json");
+  CHECK_THAT(r.out,
+             Catch::Contains("delivered (smoothed and foot-fixed") && Catch::Contains("pose distance own / other"));
+  CHECK(dv.at("transition_smooth").as_bool());
+  // With the fix and the smoothing off there is nothing to deliver but the raw output: "delivered" is null,
+  // the rest equal. With the fix off alone, blend still smooths the switch: that is delivered.
+  r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 2 --seed 5 --foot-fix off --set " +
+              "transition_smooth=false --json " + d + "/b3.json");
   REQUIRE(r.rc == 0);
   const json::Value b3 = json::parse(sb::test::slurp(d + "/b3.json"));
   CHECK(b3.at("delivered").is_null());
   CHECK(json::dump(b3.at("parts")) == json::dump(b.at("parts")));
+  r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 2 --seed 5 --foot-fix off --json " + d +
+              "/b3s.json");
+  REQUIRE(r.rc == 0);
+  const json::Value b3s = json::parse(sb::test::slurp(d + "/b3s.json"));
+  REQUIRE(!b3s.at("delivered").is_null());
+  CHECK(b3s.at("delivered").at("foot_fix").as_string() == "off");
+  CHECK(b3s.at("delivered").at("transition_smooth").as_bool());
   // --set reaches the fix as it reaches blend's; a name that is not an inference option is a usage error.
   r = run_cli("eval " + model + " --map normal:30,ramp:10,proud:30 --samples 1 --set foot_fix=ganimator --set " +
               "foot_fix_iters=5 --json " + d + "/b4.json");
