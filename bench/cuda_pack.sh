@@ -25,7 +25,6 @@ cp -L /usr/lib/x86_64-linux-gnu/libfmt.so.9 "$DEST/lib/"
 # Assimp (FBX / glTF / Collada reading) and the two libraries it needs that the device image lacks.
 for l in libassimp.so.5 libdraco.so.7 libminizip.so.1; do cp -L "/usr/lib/x86_64-linux-gnu/$l" "$DEST/lib/"; done
 DATA=${SKELBLEND_DATA:-../shared/data/bvh}
-[ -d "$DATA" ] || DATA=/work/shared/data/bvh
 cp "$DATA/ganimator/Xia/normal.bvh" "$DATA/ganimator/Xia/proud.bvh" "$DEST/data/ganimator/Xia/"
 cp "$DATA/ganimator/Joe/Salsa-Dancing-6.bvh" "$DATA/ganimator/Joe/Walk-In-Circle.bvh" "$DEST/data/ganimator/Joe/"
 cp /usr/share/assimp/models/BVH/01_01.bvh /usr/share/assimp/models/BVH/01_03.bvh "$DEST/clips/"
