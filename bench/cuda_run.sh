@@ -10,6 +10,8 @@
 #   bench     the kernel benchmarks with the PyTorch peer
 #   iteration (ITER_DEVICE=cuda: GPU only; PEER_MODES picks the peer's parts) whole-iteration bench on Joe's Salsa + Walk-In-Circle (12 s each, 360 frames): skelblend CPU
 #             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
+#   fused     the fused training-step kernels against their composite paths (SKELBLEND_FUSED=0/1), eager and
+#             with graphs, in turn, FUSED_ITERS (30) iterations; then the "cuda fused" and "cuda graph" tests
 #   profile   the kernel profile (bench_iteration --profile, GPU, paper preset, Joe pair, PROFILE_ITERS=20):
 #             kernels and GPU milliseconds per iteration by training phase, kernel family and op
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
@@ -110,6 +112,23 @@ if has iteration; then
   cp /tmp/sb-iter/meta.json "$OUT/iteration-meta.json" 2>/dev/null
   PYTHONUNBUFFERED=1 timeout ${PEER_TIMEOUT:-240} python3 $C/peer_torch_iteration.py /tmp/sb-iter --iters ${PEER_ITERS:-20} --warmup 3 \
     --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} --modes ${PEER_MODES:-check,gpu,graph,cpu} 2>&1 | tee "$OUT/peer-iteration.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+fi
+if has fused; then
+  # The fused training-step kernels against the composite paths they replace (engine/fusion.h), one binary,
+  # eager and under graphs, each twice in turn; then the fused paths' own [cuda] tests.
+  echo "== fused against composite paths: bench_iteration, paper preset, Joe pair, GPU =="
+  for graphs in 0 1; do
+    for round in 1 2; do
+      for fused in 0 1; do
+        echo "-- SKELBLEND_FUSED=$fused SKELBLEND_CUDA_GRAPHS=$graphs (round $round)"
+        SKELBLEND_FUSED=$fused SKELBLEND_CUDA_GRAPHS=$graphs OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_iteration \
+          "${joe[@]}" --preset paper --device cuda --iters ${FUSED_ITERS:-30} --warmup 2 2>&1 |
+          grep "ms/iteration" | grep -v min | tee -a "$OUT/fused.txt"
+      done
+    done
+  done
+  SKELBLEND_REQUIRE_GPU=1 timeout 300 $C/bin/skelblend_tests "cuda fused*,cuda graph*" 2>&1 | tail -3 | tee -a "$OUT/fused.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
 if has profile; then
