@@ -7,7 +7,7 @@
 #     --zip ZIP --skelblend build/skelblend --data ../shared/data/bvh --model MODEL.skb --work DIR --out PNG
 # MODEL is a model trained on the two clips (the panel lists its motions). Exits 1 if the shot is not written.
 import argparse
-import builtins
+import importlib.util
 import os
 import shutil
 import sys
@@ -21,18 +21,14 @@ for name in ("zip", "skelblend", "data", "model", "work", "out"):
 ap.add_argument("--tab-y", default="190")  # pixels from the sidebar's top to the add-on's tab
 args = ap.parse_args(argv)
 
-# Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 refuses (as in
-# tests/blender/test_addon.py): the 'U' is dropped at run time.
-_open = builtins.open
-
-
-def _open_without_u(file, mode="r", *a, **k):
-    if isinstance(mode, str) and "U" in mode:
-        mode = mode.replace("U", "") or "r"
-    return _open(file, mode, *a, **k)
-
-
-builtins.open = _open_without_u
+# Debian's Blender 3.4 BVH importer needs its 'rU' open mode fixed under Python 3.11 (blender/bvh_open_fix.py).
+# Loaded from its file, not through sys.path: the blender/ folder on the path would shadow the installed
+# add-on with the checkout's copy.
+_fix_dir = os.path.dirname(os.path.abspath(__file__))
+_spec = importlib.util.spec_from_file_location("bvh_open_fix", os.path.join(_fix_dir, "bvh_open_fix.py"))
+bvh_open_fix = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bvh_open_fix)
+bvh_open_fix.install()
 
 import addon_utils  # noqa: E402
 

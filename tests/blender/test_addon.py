@@ -6,7 +6,7 @@
 # joints, the BVH-to-pose conversion exact on a round trip, CLI errors raised, and
 # the modal operator's progress in the status bar and Esc stopping the CLI, which saves its model (143).
 import argparse
-import builtins
+import importlib.util
 import math
 import os
 import re
@@ -36,18 +36,14 @@ def check(cond, what):
     return cond
 
 
-# Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 refuses; the test
-# drops the 'U' at run time (Blender itself is not edited).
-_open = builtins.open
-
-
-def _open_without_u(file, mode="r", *a, **k):
-    if isinstance(mode, str) and "U" in mode:
-        mode = mode.replace("U", "") or "r"
-    return _open(file, mode, *a, **k)
-
-
-builtins.open = _open_without_u
+# Debian's Blender 3.4 BVH importer needs its 'rU' open mode fixed under Python 3.11 (blender/bvh_open_fix.py).
+# Loaded from its file, not through sys.path: the blender/ folder on the path would shadow the installed
+# add-on with the checkout's copy.
+_fix_dir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "blender")
+_spec = importlib.util.spec_from_file_location("bvh_open_fix", os.path.join(_fix_dir, "bvh_open_fix.py"))
+bvh_open_fix = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bvh_open_fix)
+bvh_open_fix.install()
 
 # An empty scene first: reading factory settings later would unregister the add-on again.
 bpy.ops.wm.read_factory_settings(use_empty=True)
