@@ -12,6 +12,9 @@
 #             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
 #   fused     the fused training-step kernels against their composite paths (SKELBLEND_FUSED=0/1), eager and
 #             with graphs, in turn, FUSED_ITERS (30) iterations; then the "cuda fused" and "cuda graph" tests
+#   streams   the critic step's two stages on two streams against in order (SKELBLEND_STAGE_STREAMS=1/0), eager
+#             and with graphs, in turn, FUSED_ITERS (30) iterations; then the "cuda stream fork" and "cuda stage
+#             streams" tests and compute-sanitizer memcheck over the first
 #   profile   the kernel profile (bench_iteration --profile, GPU, paper preset, Joe pair, PROFILE_ITERS=20):
 #             kernels and GPU milliseconds per iteration by training phase, kernel family and op
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
@@ -129,6 +132,25 @@ if has fused; then
     done
   done
   SKELBLEND_REQUIRE_GPU=1 timeout 300 $C/bin/skelblend_tests "cuda fused*,cuda graph*" 2>&1 | tail -3 | tee -a "$OUT/fused.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+fi
+if has streams; then
+  # engine/stream_fork.h: the same binary with the critic's stages forked onto two streams or in order.
+  echo "== stage streams against in order: bench_iteration, paper preset, Joe pair, GPU =="
+  for graphs in 0 1; do
+    for round in 1 2; do
+      for streams in 0 1; do
+        echo "-- SKELBLEND_STAGE_STREAMS=$streams SKELBLEND_CUDA_GRAPHS=$graphs (round $round)" | tee -a "$OUT/streams.txt"
+        SKELBLEND_STAGE_STREAMS=$streams SKELBLEND_CUDA_GRAPHS=$graphs OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_iteration \
+          "${joe[@]}" --preset paper --device cuda --iters ${FUSED_ITERS:-30} --warmup 2 2>&1 |
+          grep "ms/iteration" | grep -v min | tee -a "$OUT/streams.txt"
+      done
+    done
+  done
+  SKELBLEND_REQUIRE_GPU=1 timeout 300 $C/bin/skelblend_tests "cuda stream fork*,cuda stage streams*" 2>&1 | tail -3 | tee -a "$OUT/streams.txt"
+  [ ${PIPESTATUS[0]} -eq 0 ] || status=1
+  SKELBLEND_REQUIRE_GPU=1 timeout 200 compute-sanitizer --tool memcheck --error-exitcode 9 $C/bin/skelblend_tests \
+    "cuda stream fork*" 2>&1 | tail -2 | tee -a "$OUT/streams.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
 if has profile; then

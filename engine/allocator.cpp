@@ -57,6 +57,8 @@ struct Pool {
   std::unordered_map<uint64_t, Private> privates;
   std::unordered_map<void*, uint64_t> owner;  // block -> private pool (pools destroyed since: not in privates)
   uint64_t active = 0, next_id = 1;
+  int defer_depth = 0;
+  std::vector<std::pair<void*, size_t>> deferred;  // (block, requested bytes) freed while deferral was on
 };
 
 Pool& pool(Device d) {
@@ -126,11 +128,9 @@ void* pool_allocate(Device device, size_t bytes) {
   return system_alloc(device, cls);
 }
 
-void pool_release(Device device, void* ptr, size_t bytes) {
-  if (!ptr) return;
-  Pool& P = pool(device);
+namespace {
+void release_locked(Pool& P, Device device, void* ptr, size_t bytes) {
   const size_t cls = size_class(bytes);
-  std::lock_guard<std::mutex> lock(P.mu);
   P.stats.live_bytes -= cls;
   if (!P.owner.empty()) {
     auto o = P.owner.find(ptr);
@@ -153,6 +153,34 @@ void pool_release(Device device, void* ptr, size_t bytes) {
   if (device == Device::CPU) SB_POISON(ptr, cls);
   P.free_lists[cls].push_back(ptr);
   P.stats.cached_bytes += cls;
+}
+}  // namespace
+
+void pool_release(Device device, void* ptr, size_t bytes) {
+  if (!ptr) return;
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  if (P.defer_depth > 0) {
+    P.deferred.emplace_back(ptr, bytes);
+    return;
+  }
+  release_locked(P, device, ptr, bytes);
+}
+
+void begin_deferred_release(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  ++P.defer_depth;
+}
+
+void end_deferred_release(Device device) {
+  Pool& P = pool(device);
+  std::lock_guard<std::mutex> lock(P.mu);
+  SB_CHECK(P.defer_depth > 0, "[allocator] end_deferred_release without a begin");
+  if (--P.defer_depth > 0) return;
+  // In the order they were freed, so the free lists end as an undeferred run would leave them.
+  for (const auto& [p, bytes] : P.deferred) release_locked(P, device, p, bytes);
+  P.deferred.clear();
 }
 
 AllocatorStats allocator_stats(Device device) {

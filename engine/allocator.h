@@ -36,4 +36,10 @@ uint64_t active_private_pool(Device device);
 void destroy_private_pool(Device device, uint64_t id);
 size_t private_pool_blocks(Device device, uint64_t id);  // blocks it owns (held or free), for tests
 
+// Deferred release (engine/stream_fork.h): while deferral is on for a device (begin/end nest), blocks
+// freed there are held back and reach their free lists only when the outermost end_deferred_release runs,
+// so no block is handed to one branch of a stream fork while the other may still be using it.
+void begin_deferred_release(Device device);
+void end_deferred_release(Device device);
+
 }  // namespace sb

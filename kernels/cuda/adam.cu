@@ -61,7 +61,7 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
   if (n == 0) return;
   SB_CHECK(p != nullptr && g != nullptr && m != nullptr && v != nullptr && step != nullptr,
            "[adam_update] expected parameter, gradient, moment and step pointers, got null");
-  adam_kernel<T><<<blocks_for(n), kThreads>>>(n, p, g, m, v, step, h);
+  adam_kernel<T><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, p, g, m, v, step, h);
   SB_CUDA_LAUNCH("adam_update");
 }
 
@@ -94,7 +94,8 @@ void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* 
     const int64_t chunk0 = t.chunk_start[first], chunks = t.chunk_start[first + w.count] - chunk0;
     if (!any || chunks == 0) continue;
     const unsigned grid = static_cast<unsigned>(std::min<int64_t>(chunks, kMaxGridX));
-    adam_multi_kernel<T><<<grid, kThreads>>>(t.d_slots, t.d_chunk_start, w, chunk0, chunks, step, h);
+    adam_multi_kernel<T><<<grid, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(t.d_slots, t.d_chunk_start, w, chunk0,
+                                                                                  chunks, step, h);
     SB_CUDA_LAUNCH("adam_update_multi");
   }
 }
@@ -102,7 +103,7 @@ void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* 
 template <class T>
 void increment_step(T* step) {
   SB_CHECK(step != nullptr, "[increment_step] expected a step pointer, got null");
-  increment_step_kernel<T><<<1, 1>>>(step);
+  increment_step_kernel<T><<<1, 1, 0, ::sb::kern::gpu::launch_stream()>>>(step);
   SB_CUDA_LAUNCH("increment_step");
 }
 

@@ -30,6 +30,10 @@
 
 namespace sb::kern::gpu {
 
+// The stream every launch of this thread goes to: the per-thread default stream, or the side stream while
+// a StreamFork (engine/stream_fork.h) has put this thread on it (kernels/cuda/runtime.cu).
+cudaStream_t launch_stream();
+
 constexpr int kThreads = 256;
 constexpr int kMaxDims = 8;
 constexpr int64_t kMaxGridX = 65535LL * 16;  // blocks along x at most (kernels grid-stride past it)
@@ -58,7 +62,7 @@ __global__ void map_index_kernel(int64_t n, At at, T* out) {
 template <class T, class At>
 void launch_map_index(const char* op, int64_t n, const At& at, T* out) {
   if (n == 0) return;
-  map_index_kernel<T, At><<<blocks_for(n), kThreads>>>(n, at, out);
+  map_index_kernel<T, At><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, at, out);
   SB_CUDA_LAUNCH(op);
 }
 

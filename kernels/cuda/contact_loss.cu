@@ -75,7 +75,8 @@ void contact_loss_forward(const ContactChains& g, const Segments& s, const T* f,
                           T* seg_loss, T* out) {
   check_contact_loss_args(g, s);
   check_device_table("contact_loss", s);
-  contact_forward_kernel<T><<<1, kContactThreads>>>(g, device_table(s), f, offsets, scale, local, seg_loss, out);
+  contact_forward_kernel<T><<<1, kContactThreads, 0, ::sb::kern::gpu::launch_stream()>>>(g, device_table(s), f, offsets,
+                                                                                         scale, local, seg_loss, out);
   SB_CUDA_LAUNCH("contact_loss");
 }
 
@@ -85,7 +86,8 @@ void contact_loss_backward(const ContactChains& g, const Segments& s, const T* f
   check_contact_loss_args(g, s);
   check_device_table("contact_loss", s);
   if (s.total == 0) return;
-  contact_backward_kernel<T><<<blocks_for(s.total), kThreads>>>(g, device_table(s), f, offsets, local, gout, scale, gf);
+  contact_backward_kernel<T><<<blocks_for(s.total), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(
+      g, device_table(s), f, offsets, local, gout, scale, gf);
   SB_CUDA_LAUNCH("contact_loss");
 }
 

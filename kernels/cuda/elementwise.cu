@@ -71,19 +71,19 @@ int index_mode(int ndim, int64_t n) {
 }
 
 // Launches kernel<M> for the mode chosen at run time.
-#define SB_LAUNCH_BY_MODE(mode, KERNEL, T, GRID, ...)        \
-  do {                                                       \
-    switch (mode) {                                          \
-      case kLinear:                                          \
-        KERNEL<T, kLinear><<<GRID, kThreads>>>(__VA_ARGS__); \
-        break;                                               \
-      case kNarrow:                                          \
-        KERNEL<T, kNarrow><<<GRID, kThreads>>>(__VA_ARGS__); \
-        break;                                               \
-      default:                                               \
-        KERNEL<T, kWide><<<GRID, kThreads>>>(__VA_ARGS__);   \
-        break;                                               \
-    }                                                        \
+#define SB_LAUNCH_BY_MODE(mode, KERNEL, T, GRID, ...)                                             \
+  do {                                                                                            \
+    switch (mode) {                                                                               \
+      case kLinear:                                                                               \
+        KERNEL<T, kLinear><<<GRID, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(__VA_ARGS__); \
+        break;                                                                                    \
+      case kNarrow:                                                                               \
+        KERNEL<T, kNarrow><<<GRID, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(__VA_ARGS__); \
+        break;                                                                                    \
+      default:                                                                                    \
+        KERNEL<T, kWide><<<GRID, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(__VA_ARGS__);   \
+        break;                                                                                    \
+    }                                                                                             \
   } while (0)
 
 // t runs over the source block (outer, n_src, inner): o = t / (n_src inner), r = t % (n_src inner);
@@ -151,7 +151,7 @@ struct DeviceScratch {
 template <class T>
 void unary(UnaryOp op, int64_t n, const T* x, T* y, double p) {
   if (n <= 0) return;
-  unary_kernel<T><<<blocks_for(n), kThreads>>>(op, n, x, y, static_cast<T>(p));
+  unary_kernel<T><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(op, n, x, y, static_cast<T>(p));
   SB_CUDA_LAUNCH("unary");
 }
 
@@ -193,21 +193,22 @@ void copy_into_axis(int64_t outer, int64_t n_src, int64_t inner, const T* src, i
            dst_off + n_src, n_dst);
   const int64_t total = outer * n_src * inner;
   if (total <= 0) return;
-  copy_into_axis_kernel<T><<<blocks_for(total), kThreads>>>(total, n_src, inner, src, n_dst, dst_off, dst);
+  copy_into_axis_kernel<T><<<blocks_for(total), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(
+      total, n_src, inner, src, n_dst, dst_off, dst);
   SB_CUDA_LAUNCH("copy_into_axis");
 }
 
 template <class T>
 void convert(int64_t n, const T* src, other_float_t<T>* dst) {
   if (n <= 0) return;
-  convert_kernel<T, other_float_t<T>><<<blocks_for(n), kThreads>>>(n, src, dst);
+  convert_kernel<T, other_float_t<T>><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, src, dst);
   SB_CUDA_LAUNCH("convert");
 }
 
 template <class T>
 void fill(int64_t n, T* dst, double v) {
   if (n <= 0) return;
-  fill_kernel<T><<<blocks_for(n), kThreads>>>(n, dst, static_cast<T>(v));
+  fill_kernel<T><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, dst, static_cast<T>(v));
   SB_CUDA_LAUNCH("fill");
 }
 
@@ -218,12 +219,14 @@ int64_t count_nonfinite(int64_t n, const T* x) {
   DeviceScratch scratch;  // nb partials, then the total
   SB_CUDA_CHECK("count_nonfinite", cudaMalloc(&scratch.p, (nb + 1) * sizeof(int64_t)));
   int64_t* partial = static_cast<int64_t*>(scratch.p);
-  count_nonfinite_partial<T><<<nb, kThreads>>>(n, x, partial);
+  count_nonfinite_partial<T><<<nb, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, x, partial);
   SB_CUDA_LAUNCH("count_nonfinite");
-  count_nonfinite_total<<<1, kThreads>>>(nb, partial, partial + nb);
+  count_nonfinite_total<<<1, kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(nb, partial, partial + nb);
   SB_CUDA_LAUNCH("count_nonfinite");
   int64_t bad = 0;
-  SB_CUDA_CHECK("count_nonfinite", cudaMemcpy(&bad, partial + nb, sizeof(int64_t), cudaMemcpyDeviceToHost));
+  SB_CUDA_CHECK("count_nonfinite",
+                cudaMemcpyAsync(&bad, partial + nb, sizeof(int64_t), cudaMemcpyDeviceToHost, launch_stream()));
+  SB_CUDA_CHECK("count_nonfinite", cudaStreamSynchronize(launch_stream()));
   return bad;
 }
 

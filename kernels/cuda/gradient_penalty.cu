@@ -88,7 +88,8 @@ void gradient_penalty_seed(int64_t C, const Segments& s, const T* g, const T* co
       "[skeleton_conv] gradient_penalty_seed expected device copies of the segment table (d_len, d_start), got null");
   if (!penalty && !seed) return;
   const PenaltyArgs<T> a{device_table(s), C, g, coef, penalty, seed, weighted};
-  penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads>>>(a);
+  penalty_kernel<T><<<static_cast<unsigned>(std::min<int64_t>(s.count, kMaxGridX)), kGpThreads, 0,
+                      ::sb::kern::gpu::launch_stream()>>>(a);
   SB_CUDA_LAUNCH("skeleton_conv");
 }
 

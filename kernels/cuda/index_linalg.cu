@@ -111,7 +111,8 @@ template <class T>
 void index_select(int64_t outer, int64_t n_in, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y) {
   const int64_t total = outer * n_idx * inner;
   if (total <= 0) return;
-  index_select_kernel<T><<<blocks_for(total), kThreads>>>(outer, n_in, inner, idx, n_idx, x, y);
+  index_select_kernel<T>
+      <<<blocks_for(total), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(outer, n_in, inner, idx, n_idx, x, y);
   SB_CUDA_LAUNCH("index_select");
 }
 
@@ -119,14 +120,15 @@ template <class T>
 void index_add(int64_t outer, int64_t n_out, int64_t inner, const int64_t* idx, int64_t n_idx, const T* x, T* y) {
   const int64_t total = outer * n_out * inner;
   if (total <= 0) return;
-  index_add_kernel<T><<<blocks_for(total), kThreads>>>(outer, n_out, inner, idx, n_idx, x, y);
+  index_add_kernel<T>
+      <<<blocks_for(total), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(outer, n_out, inner, idx, n_idx, x, y);
   SB_CUDA_LAUNCH("index_add");
 }
 
 template <class T>
 void cross3(int64_t outer, int64_t inner, const T* a, const T* b, T* c) {
   if (outer * inner <= 0) return;
-  cross3_kernel<T><<<blocks_for(outer * inner), kThreads>>>(outer, inner, a, b, c);
+  cross3_kernel<T><<<blocks_for(outer * inner), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(outer, inner, a, b, c);
   SB_CUDA_LAUNCH("cross3");
 }
 
@@ -138,7 +140,7 @@ void matmul(int64_t batch, int64_t m, int64_t k, int64_t n, const T* a, const T*
                   static_cast<unsigned>(std::min<int64_t>(tiles_m, 65535)),
                   static_cast<unsigned>(std::min<int64_t>(batch, 65535)));
   const dim3 block(kTile, kTile);
-  matmul_kernel<T><<<grid, block>>>(batch, m, k, n, a, b, c);
+  matmul_kernel<T><<<grid, block, 0, ::sb::kern::gpu::launch_stream()>>>(batch, m, k, n, a, b, c);
   SB_CUDA_LAUNCH("matmul");
 }
 

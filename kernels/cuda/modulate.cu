@@ -235,13 +235,15 @@ void modulate_forward(const ModulateDesc& d, const Segments& s, const T* h, cons
   if (!normed) {
     const int64_t n = d.channels * s.total;
     if (n == 0) return;
-    modulate_plain_kernel<T><<<blocks_for(n), kThreads>>>(n, d.one_plus, h, gamma, beta, out);
+    modulate_plain_kernel<T>
+        <<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, d.one_plus, h, gamma, beta, out);
     SB_CUDA_LAUNCH("modulate");
     return;
   }
   const ModArgs a = mod_args(d, s);
   if (a.groups == 0) return;  // no segments or no channels: nothing is written (as on the CPU)
-  modulate_groups_kernel<T><<<blocks_for(a.groups, 1), kGroupThreads>>>(a, h, gamma, beta, out, mean, rstd);
+  modulate_groups_kernel<T><<<blocks_for(a.groups, 1), kGroupThreads, 0, ::sb::kern::gpu::launch_stream()>>>(
+      a, h, gamma, beta, out, mean, rstd);
   SB_CUDA_LAUNCH("modulate");
 }
 
@@ -257,14 +259,15 @@ void modulate_backward(const ModulateDesc& d, const Segments& s, const T* h, con
   if (!normed) {
     const int64_t n = d.channels * s.total;
     if (n == 0) return;
-    modulate_plain_backward_kernel<T><<<blocks_for(n), kThreads>>>(n, d.one_plus, h, gamma, gout, gh, ggamma, gbeta);
+    modulate_plain_backward_kernel<T><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(
+        n, d.one_plus, h, gamma, gout, gh, ggamma, gbeta);
     SB_CUDA_LAUNCH("modulate_backward");
     return;
   }
   const ModArgs a = mod_args(d, s);
   if (a.groups == 0) return;
-  modulate_backward_groups_kernel<T>
-      <<<blocks_for(a.groups, 1), kGroupThreads>>>(a, h, gamma, gout, mean, rstd, gh, ggamma, gbeta);
+  modulate_backward_groups_kernel<T><<<blocks_for(a.groups, 1), kGroupThreads, 0, ::sb::kern::gpu::launch_stream()>>>(
+      a, h, gamma, gout, mean, rstd, gh, ggamma, gbeta);
   SB_CUDA_LAUNCH("modulate_backward");
 }
 

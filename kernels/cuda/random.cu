@@ -46,7 +46,8 @@ void random_uniform(T* out, int64_t n, uint64_t seed, uint64_t stream, const int
   SB_CHECK(n >= 0, "[random_uniform] expected a non-negative element count, got {}", n);
   if (n == 0) return;
   SB_CHECK(out != nullptr && offset != nullptr, "[random_uniform] expected output and offset pointers, got null");
-  uniform_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  uniform_kernel<T>
+      <<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(out, n, make_key(seed, stream), offset);
   SB_CUDA_LAUNCH("random_uniform");
 }
 
@@ -55,13 +56,14 @@ void random_normal(T* out, int64_t n, uint64_t seed, uint64_t stream, const int6
   SB_CHECK(n >= 0, "[random_normal] expected a non-negative element count, got {}", n);
   if (n == 0) return;
   SB_CHECK(out != nullptr && offset != nullptr, "[random_normal] expected output and offset pointers, got null");
-  normal_kernel<T><<<blocks_for(n), kThreads>>>(out, n, make_key(seed, stream), offset);
+  normal_kernel<T>
+      <<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(out, n, make_key(seed, stream), offset);
   SB_CUDA_LAUNCH("random_normal");
 }
 
 template <class T>
 void add_to_counter(T* offset, int64_t n) {
-  add_to_counter_kernel<T><<<1, 1>>>(offset, n);
+  add_to_counter_kernel<T><<<1, 1, 0, ::sb::kern::gpu::launch_stream()>>>(offset, n);
   SB_CUDA_LAUNCH("add_to_counter");
 }
 

@@ -103,9 +103,9 @@ template <class T, bool Sq>
 void rows_sum(const char* op, int64_t rows, int64_t n, const T* x, const T* w, T* y) {
   if (rows <= 0) return;
   if (n <= kChunk) {
-    rows_sum_thread<T, Sq><<<blocks_for(rows), kThreads>>>(rows, n, x, w, y);
+    rows_sum_thread<T, Sq><<<blocks_for(rows), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(rows, n, x, w, y);
   } else {
-    rows_sum_block<T, Sq><<<grid_for_items(rows), kThreads>>>(rows, n, x, w, y);
+    rows_sum_block<T, Sq><<<grid_for_items(rows), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(rows, n, x, w, y);
   }
   SB_CUDA_LAUNCH(op);
 }
@@ -212,9 +212,9 @@ void max_rows(int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax) {
   if (rows <= 0) return;
   SB_CHECK(n > 0, "[max_rows] expected non-empty rows, got {} rows of 0", rows);
   if (n <= kChunk) {
-    max_rows_thread<T><<<blocks_for(rows), kThreads>>>(rows, n, x, y, argmax);
+    max_rows_thread<T><<<blocks_for(rows), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(rows, n, x, y, argmax);
   } else {
-    max_rows_block<T><<<grid_for_items(rows), kThreads>>>(rows, n, x, y, argmax);
+    max_rows_block<T><<<grid_for_items(rows), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(rows, n, x, y, argmax);
   }
   SB_CUDA_LAUNCH("max_rows");
 }
@@ -222,7 +222,8 @@ void max_rows(int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax) {
 template <class T>
 void cumsum(int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T* y) {
   if (outer * inner <= 0 || n <= 0) return;
-  cumsum_kernel<T><<<blocks_for(outer * inner), kThreads>>>(outer, n, inner, reverse, x, y);
+  cumsum_kernel<T>
+      <<<blocks_for(outer * inner), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(outer, n, inner, reverse, x, y);
   SB_CUDA_LAUNCH("cumsum");
 }
 

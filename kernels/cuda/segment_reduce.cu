@@ -73,7 +73,8 @@ void segment_channel_sum(int64_t C, const Segments& s, bool per_segment, const T
   check_reduce("segment_channel_sum", C, s);
   const int64_t n = per_segment ? s.count * C : C;
   if (n == 0) return;
-  segment_sum_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(s), per_segment, x, y);
+  segment_sum_kernel<T>
+      <<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, C, device_table(s), per_segment, x, y);
   SB_CUDA_LAUNCH("segment_channel_sum");
 }
 
@@ -82,7 +83,8 @@ void segment_channel_broadcast(int64_t C, const Segments& s, bool per_segment, c
   check_reduce("segment_channel_broadcast", C, s);
   const int64_t n = C * s.total;
   if (n == 0) return;
-  broadcast_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(s), per_segment, v, x);
+  broadcast_kernel<T>
+      <<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, C, device_table(s), per_segment, v, x);
   SB_CUDA_LAUNCH("segment_channel_broadcast");
 }
 
@@ -91,7 +93,8 @@ void segment_mix(int64_t C, const Segments& s, bool shared_alpha, const T* x, co
   check_reduce("segment_mix", C, s);
   const int64_t n = C * s.total;
   if (n == 0) return;
-  mix_kernel<T><<<blocks_for(n), kThreads>>>(n, C, device_table(s), shared_alpha, x, y, alpha, out);
+  mix_kernel<T><<<blocks_for(n), kThreads, 0, ::sb::kern::gpu::launch_stream()>>>(n, C, device_table(s), shared_alpha,
+                                                                                  x, y, alpha, out);
   SB_CUDA_LAUNCH("segment_mix");
 }
 

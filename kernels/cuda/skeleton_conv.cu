@@ -717,12 +717,14 @@ bool launch_conv_tiled(const ConvArgs<T>& a, bool forward) {
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((ntiles + TB - 1) / TB, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
   const size_t smem = static_cast<size_t>(R * stage) * sizeof(T) + part_bytes;
-#define SC_TILE(KS, RR)                                                               \
-  do {                                                                                \
-    if (forward)                                                                      \
-      fwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles, S); \
-    else                                                                              \
-      bwd_tile_kernel<T, KS, RR><<<grid, kConvThreads, smem>>>(t, a.rows, ntiles, S); \
+#define SC_TILE(KS, RR)                                                                           \
+  do {                                                                                            \
+    if (forward)                                                                                  \
+      fwd_tile_kernel<T, KS, RR>                                                                  \
+          <<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(t, a.rows, ntiles, S); \
+    else                                                                                          \
+      bwd_tile_kernel<T, KS, RR>                                                                  \
+          <<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(t, a.rows, ntiles, S); \
   } while (0)
 #define SC_TILE_R(KS) \
   do {                \
@@ -758,20 +760,20 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
   const dim3 grid(static_cast<unsigned>(std::min<int64_t>((a.s.total + kConvThreads - 1) / kConvThreads, kMaxGridX)),
                   static_cast<unsigned>(std::min<int64_t>(a.rows / R, kMaxGridY)));
   const size_t smem = static_cast<size_t>(R * a.stage) * sizeof(T);
-#define SC_LAUNCH_CONV(KS)                                   \
-  do {                                                       \
-    if (forward && R == 4)                                   \
-      fwd_kernel<T, KS, 4><<<grid, kConvThreads, smem>>>(a); \
-    else if (forward && R == 2)                              \
-      fwd_kernel<T, KS, 2><<<grid, kConvThreads, smem>>>(a); \
-    else if (forward)                                        \
-      fwd_kernel<T, KS, 1><<<grid, kConvThreads, smem>>>(a); \
-    else if (R == 4)                                         \
-      bwd_kernel<T, KS, 4><<<grid, kConvThreads, smem>>>(a); \
-    else if (R == 2)                                         \
-      bwd_kernel<T, KS, 2><<<grid, kConvThreads, smem>>>(a); \
-    else                                                     \
-      bwd_kernel<T, KS, 1><<<grid, kConvThreads, smem>>>(a); \
+#define SC_LAUNCH_CONV(KS)                                                                     \
+  do {                                                                                         \
+    if (forward && R == 4)                                                                     \
+      fwd_kernel<T, KS, 4><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
+    else if (forward && R == 2)                                                                \
+      fwd_kernel<T, KS, 2><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
+    else if (forward)                                                                          \
+      fwd_kernel<T, KS, 1><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
+    else if (R == 4)                                                                           \
+      bwd_kernel<T, KS, 4><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
+    else if (R == 2)                                                                           \
+      bwd_kernel<T, KS, 2><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
+    else                                                                                       \
+      bwd_kernel<T, KS, 1><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a); \
   } while (0)
   switch (a.g.K) {
     case 1:
@@ -785,9 +787,9 @@ void launch_conv(const ConvArgs<T>& a, bool forward) {
       break;
     default:
       if (forward)
-        fwd_kernel<T, 0, 1><<<grid, kConvThreads, smem>>>(a);
+        fwd_kernel<T, 0, 1><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a);
       else
-        bwd_kernel<T, 0, 1><<<grid, kConvThreads, smem>>>(a);
+        bwd_kernel<T, 0, 1><<<grid, kConvThreads, smem, ::sb::kern::gpu::launch_stream()>>>(a);
       break;
   }
 #undef SC_LAUNCH_CONV
@@ -852,16 +854,16 @@ bool launch_weight_tiled(WeightArgs<T> a) {
   const unsigned grid = static_cast<unsigned>(a.unit_blocks + zero_blocks);
   if (grid == 0) return true;
   const tiles::TileWeight<T> t{tile_geo(a.g, a.s), a.x, a.gy, a.act, a.act_slope, a.gw, a.accumulate, a.scale};
-#define SC_WTILE(KS)                                              \
-  do {                                                            \
-    if (RO == 3 && RI == 3)                                       \
-      weight_tile_kernel<T, KS, 3, 3><<<grid, kWThreads>>>(a, t); \
-    else if (RO == 3)                                             \
-      weight_tile_kernel<T, KS, 3, 1><<<grid, kWThreads>>>(a, t); \
-    else if (RI == 3)                                             \
-      weight_tile_kernel<T, KS, 1, 3><<<grid, kWThreads>>>(a, t); \
-    else                                                          \
-      weight_tile_kernel<T, KS, 1, 1><<<grid, kWThreads>>>(a, t); \
+#define SC_WTILE(KS)                                                                                   \
+  do {                                                                                                 \
+    if (RO == 3 && RI == 3)                                                                            \
+      weight_tile_kernel<T, KS, 3, 3><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a, t); \
+    else if (RO == 3)                                                                                  \
+      weight_tile_kernel<T, KS, 3, 1><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a, t); \
+    else if (RI == 3)                                                                                  \
+      weight_tile_kernel<T, KS, 1, 3><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a, t); \
+    else                                                                                               \
+      weight_tile_kernel<T, KS, 1, 1><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a, t); \
   } while (0)
   if (a.g.K == 5)
     SC_WTILE(5);
@@ -884,16 +886,16 @@ void launch_weight(WeightArgs<T> a) {
   if (grid == 0) return;
   switch (a.g.K) {
     case 1:
-      weight_kernel<T, 1><<<grid, kWThreads>>>(a);
+      weight_kernel<T, 1><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a);
       break;
     case 3:
-      weight_kernel<T, 3><<<grid, kWThreads>>>(a);
+      weight_kernel<T, 3><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a);
       break;
     case 5:
-      weight_kernel<T, 5><<<grid, kWThreads>>>(a);
+      weight_kernel<T, 5><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a);
       break;
     default:
-      weight_kernel<T, kTapGroup><<<grid, kWThreads>>>(a);
+      weight_kernel<T, kTapGroup><<<grid, kWThreads, 0, ::sb::kern::gpu::launch_stream()>>>(a);
       break;
   }
   SB_CUDA_LAUNCH("skeleton_conv_backward_weight");

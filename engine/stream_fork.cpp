@@ -1,0 +1,74 @@
+// Stream forks (engine/stream_fork.h): the CUDA side through kernels/cuda_backend.h, the held-back frees
+// through the allocator.
+#include "engine/stream_fork.h"
+
+#include <cstdlib>
+#include <cstring>
+
+#include "base/check.h"
+#include "engine/allocator.h"
+#include "kernels/cuda_backend.h"
+
+namespace sb {
+
+namespace {
+int& override_slot() {
+  static int v = -1;  // -1: none, else 0 / 1
+  return v;
+}
+}  // namespace
+
+bool stage_streams() {
+  if (override_slot() >= 0) return override_slot() == 1;
+  static const bool on = [] {
+    const char* e = std::getenv("SKELBLEND_STAGE_STREAMS");
+    return !(e && std::strcmp(e, "0") == 0);
+  }();
+  return on;
+}
+
+StageStreamsOverride::StageStreamsOverride(bool on) : previous_(override_slot()) { override_slot() = on ? 1 : 0; }
+StageStreamsOverride::~StageStreamsOverride() { override_slot() = previous_; }
+
+StreamFork::StreamFork(Device device) : device_(device) {
+  if (device_ != Device::CUDA) return;
+  begin_deferred_release(device_);
+  open_ = true;
+  try {
+    cuda::fork_begin();
+  } catch (...) {
+    end_deferred_release(device_);
+    open_ = false;
+    throw;
+  }
+}
+
+StreamFork::~StreamFork() {
+  try {
+    join();
+  } catch (...) {
+    // A failing join leaves the device in an error state that the next launch reports.
+  }
+}
+
+void StreamFork::side() {
+  if (!open_) return;
+  SB_CHECK(!on_side_, "[stream_fork] side() twice in one fork");
+  cuda::fork_side();
+  on_side_ = true;
+}
+
+void StreamFork::join() {
+  if (!open_) return;
+  open_ = false;
+  // The frees go back only after the main stream waits for the side: later work is ordered after both.
+  try {
+    cuda::fork_join();
+  } catch (...) {
+    end_deferred_release(device_);
+    throw;
+  }
+  end_deferred_release(device_);
+}
+
+}  // namespace sb

@@ -1,0 +1,85 @@
+// Stream forks (engine/stream_fork.h) on the CPU: the allocator's deferred release holds freed blocks back
+// until the fork's end and then returns them in order; a CPU fork does nothing; and the trainer's
+// per-stage critic step (the path the GPU runs on two streams) trains the bits of the summed step.
+// The CUDA fork on a card: tests/cuda/test_cuda_stream_fork.cpp.
+#include <catch2/catch.hpp>
+
+#include "engine/allocator.h"
+#include "engine/stream_fork.h"
+#include "support/data.h"
+#include "support/kernel_test.h"
+#include "support/trainer_fixtures.h"
+
+using namespace sb;
+
+TEST_CASE("deferred release: freed blocks wait for the outermost end, then return in order") {
+  const size_t bytes = 4096 + 64 * 7;  // a size class of its own in this test
+  void* a = pool_allocate(Device::CPU, bytes);
+  void* b = pool_allocate(Device::CPU, bytes);
+  begin_deferred_release(Device::CPU);
+  begin_deferred_release(Device::CPU);
+  pool_release(Device::CPU, a, bytes);
+  pool_release(Device::CPU, b, bytes);
+  void* c = pool_allocate(Device::CPU, bytes);  // neither held-back block may come back yet
+  CHECK(c != a);
+  CHECK(c != b);
+  end_deferred_release(Device::CPU);  // inner end: still held
+  void* d = pool_allocate(Device::CPU, bytes);
+  CHECK(d != a);
+  CHECK(d != b);
+  end_deferred_release(Device::CPU);
+  // Released a then b: the free list hands back b first, as an undeferred run would.
+  void* e = pool_allocate(Device::CPU, bytes);
+  void* f = pool_allocate(Device::CPU, bytes);
+  CHECK(e == b);
+  CHECK(f == a);
+  for (void* p : {c, d, e, f}) pool_release(Device::CPU, p, bytes);
+  CHECK_THROWS_WITH(end_deferred_release(Device::CPU), Catch::Contains("[allocator] end_deferred_release"));
+}
+
+TEST_CASE("stream fork: on the CPU a fork, its side branch and its join change nothing") {
+  const size_t bytes = 4096 + 64 * 9;
+  void* a = pool_allocate(Device::CPU, bytes);
+  {
+    StreamFork fork(Device::CPU);
+    fork.side();
+    pool_release(Device::CPU, a, bytes);  // not deferred: the CPU has one stream
+    void* b = pool_allocate(Device::CPU, bytes);
+    CHECK(b == a);
+    pool_release(Device::CPU, b, bytes);
+    fork.join();
+    fork.join();  // idempotent
+  }
+  StageStreamsOverride off(false);
+  CHECK_FALSE(stage_streams());
+  {
+    StageStreamsOverride on(true);
+    CHECK(stage_streams());
+  }
+  CHECK_FALSE(stage_streams());
+}
+
+TEST_CASE("stage streams: the per-stage critic step trains the bits of the summed step") {
+  SB_REQUIRE_DATA(dir);
+  model::Options o = model::Options::preset("quick");
+  o.set("iterations", "3");
+  o.set("stages", "2");
+  o.set("group_size", "2");
+  o.set("critic_steps", "3");
+  model::Trainer split(test::xia_pair(dir, o, 48, 40), o, Device::CPU),
+      summed(test::xia_pair(dir, o, 48, 40), o, Device::CPU);
+  for (int it = 0; it < 3; ++it) {
+    INFO("iteration " << it);
+    model::StepLosses ls, lm;
+    {
+      StageStreamsOverride on(true);
+      ls = split.iterate();
+    }
+    {
+      StageStreamsOverride off(false);
+      lm = summed.iterate();
+    }
+    CHECK(test::same_losses(ls, lm));
+  }
+  CHECK(test::same_bits(test::trainer_weights(split), test::trainer_weights(summed)));
+}
