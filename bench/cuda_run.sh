@@ -12,7 +12,7 @@
 #             (2 threads) and GPU with an export, then the PyTorch peer (check, eager GPU, CUDA graph, CPU 2T)
 #   fused     the fused training-step kernels against their composite paths (SKELBLEND_FUSED=0/1), eager and
 #             with graphs, in turn, FUSED_ITERS (30) iterations; then the "cuda fused" and "cuda graph" tests
-#   streams   the critic step's two stages on two streams against in order (SKELBLEND_STAGE_STREAMS=1/0), eager
+#   streams   the steps' two stages on two streams against in order (SKELBLEND_STAGE_STREAMS=1/0), eager
 #             and with graphs, in turn, FUSED_ITERS (30) iterations; then the "cuda stream fork" and "cuda stage
 #             streams" tests and compute-sanitizer memcheck over the first
 #   profile   the kernel profile (bench_iteration --profile, GPU, paper preset, Joe pair, PROFILE_ITERS=20):
@@ -117,36 +117,34 @@ if has iteration; then
     --cpu-threads 2 --cpu-iters ${ITER_CPU_ITERS:-1} --modes ${PEER_MODES:-check,gpu,graph,cpu} 2>&1 | tee "$OUT/peer-iteration.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
-if has fused; then
-  # The fused training-step kernels against the composite paths they replace (engine/fusion.h), one binary,
-  # eager and under graphs, each twice in turn; then the fused paths' own [cuda] tests.
-  echo "== fused against composite paths: bench_iteration, paper preset, Joe pair, GPU =="
+# One binary, a switch in the environment: bench_iteration with $1=0 and $1=1, eager and under graphs, each
+# twice in turn; the ms/iteration lines go to $OUT/$2.
+switch_ab() {
+  local var=$1 log="$OUT/$2" graphs round v
   for graphs in 0 1; do
     for round in 1 2; do
-      for fused in 0 1; do
-        echo "-- SKELBLEND_FUSED=$fused SKELBLEND_CUDA_GRAPHS=$graphs (round $round)"
-        SKELBLEND_FUSED=$fused SKELBLEND_CUDA_GRAPHS=$graphs OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_iteration \
+      for v in 0 1; do
+        echo "-- $var=$v SKELBLEND_CUDA_GRAPHS=$graphs (round $round)" | tee -a "$log"
+        env "$var=$v" SKELBLEND_CUDA_GRAPHS=$graphs OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_iteration \
           "${joe[@]}" --preset paper --device cuda --iters ${FUSED_ITERS:-30} --warmup 2 2>&1 |
-          grep "ms/iteration" | grep -v min | tee -a "$OUT/fused.txt"
+          grep "ms/iteration" | grep -v min | tee -a "$log"
       done
     done
   done
+}
+if has fused; then
+  # The fused training-step kernels against the composite paths they replace (engine/fusion.h); then the
+  # fused paths' own [cuda] tests.
+  echo "== fused against composite paths: bench_iteration, paper preset, Joe pair, GPU =="
+  switch_ab SKELBLEND_FUSED fused.txt
   SKELBLEND_REQUIRE_GPU=1 timeout 300 $C/bin/skelblend_tests "cuda fused*,cuda graph*" 2>&1 | tail -3 | tee -a "$OUT/fused.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
 fi
 if has streams; then
-  # engine/stream_fork.h: the same binary with the critic's stages forked onto two streams or in order.
+  # engine/stream_fork.h: the stages of a group forked onto two streams or in order; then the fork's tests
+  # and compute-sanitizer memcheck over the first.
   echo "== stage streams against in order: bench_iteration, paper preset, Joe pair, GPU =="
-  for graphs in 0 1; do
-    for round in 1 2; do
-      for streams in 0 1; do
-        echo "-- SKELBLEND_STAGE_STREAMS=$streams SKELBLEND_CUDA_GRAPHS=$graphs (round $round)" | tee -a "$OUT/streams.txt"
-        SKELBLEND_STAGE_STREAMS=$streams SKELBLEND_CUDA_GRAPHS=$graphs OMP_NUM_THREADS=2 timeout 120 $C/bin/bench_iteration \
-          "${joe[@]}" --preset paper --device cuda --iters ${FUSED_ITERS:-30} --warmup 2 2>&1 |
-          grep "ms/iteration" | grep -v min | tee -a "$OUT/streams.txt"
-      done
-    done
-  done
+  switch_ab SKELBLEND_STAGE_STREAMS streams.txt
   SKELBLEND_REQUIRE_GPU=1 timeout 300 $C/bin/skelblend_tests "cuda stream fork*,cuda stage streams*" 2>&1 | tail -3 | tee -a "$OUT/streams.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
   SKELBLEND_REQUIRE_GPU=1 timeout 200 compute-sanitizer --tool memcheck --error-exitcode 9 $C/bin/skelblend_tests \

@@ -123,6 +123,9 @@ SB_OPTION(lambda_adv, Real, double, 1, (), (0, 1e6), "weight of the generator's 
 SB_OPTION(lambda_rec, Real, double, 50, (), (0, 1e6), "weight of the L1 reconstruction loss")
 SB_OPTION(lambda_con, Real, double, 5, (), (0, 1e6), "weight of the foot-contact loss")
 SB_OPTION(lambda_gp, Real, double, 1, (), (0, 1e6), "weight of the gradient penalty")
+SB_OPTION(root_velocity_scale, Real, double, 1, (), (1e-3, 1e4),
+          "factor on the root's velocity rows (dx, dz) where the networks see them: the L1 loss and the critic weigh "
+          "root drift this much more; outputs divide it out")
 SB_OPTION(gp_path, Choice, GpPath, GpPath::fused, ({"fused", GpPath::fused}, {"composite", GpPath::composite}), (),
           "gradient penalty through the fused double backward, or the autograd composite (checking)")
 

@@ -151,7 +151,7 @@ SampleResult sample(Model& m, const IdMap& map, uint64_t seed) {
   Tensor out = run_chain(m, r.levels, maps, z1, [&](int s) {
     return all_stages ? mul(noise(o, C, r.levels[s], seed, offset), amplitude(s)) : Tensor();
   });
-  r.features = to_matrix(out);
+  r.features = physical_features(to_matrix(out), o.root_velocity_scale);
   return r;
 }
 
@@ -173,7 +173,7 @@ SampleResult reconstruct(Model& m, int k) {
       maps[s] = on(from_vector(std::vector<double>(em.data.begin(), em.data.end()), {em.channels, em.frames}), dev);
     }
   Tensor out = run_chain(m, r.levels, maps, m.zstar[k], [](int) { return Tensor(); });
-  r.features = to_matrix(out);
+  r.features = physical_features(to_matrix(out), Settings(m.options).root_velocity_scale);
   return r;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/fusion.h"
+#include "engine/stream_fork.h"
 #include "kernels/cuda/profile.h"
 #include "model/infer/idmap.h"
 #include "model/net/network_config.h"
@@ -170,6 +171,9 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
     b.amp.push_back(flat_concat(amp).to(device_));
     b.frame_w.push_back(flat_concat(fw).to(device_));
     b.elem_w.push_back(flat_concat(ew).to(device_));
+    b.root_unscale.push_back(set_.root_velocity_scale == 1 ? Tensor()
+                                                           : root_velocity_factors(b.real.back(), b.segs.back(), C,
+                                                                                   1.0 / set_.root_velocity_scale));
     // Built once per batch: the table's device copy is cached with it, so a captured step reads the
     // same one on every replay.
     b.pair_segs.push_back(critic_pair_segments(b.segs.back()));
@@ -196,6 +200,7 @@ void Trainer::begin_group() {
   graph_pending_.clear();
   graph_.reset();
   graph_group_ = -1;
+  iterations_in_group_ = 0;
   if (state_.group >= static_cast<int>(groups_.size())) {
     gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
     dopt_ = Adam();
@@ -292,43 +297,121 @@ std::vector<std::vector<Tensor>> Trainer::critic_fakes(size_t bi) {
   return fakes;
 }
 
-void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes) {
+void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* given) {
   using cuda::profile::ProfilePhase;
-  Tensor loss = critic_loss(b, batch_index, reported, fakes);
-  tap("critic_loss", loss);
-  {
-    ProfilePhase bph("critic.backward");
-    // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
-    // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
-    std::vector<Tensor> params;
-    for (const auto& g : dopt_.groups()) params.insert(params.end(), g.params.begin(), g.params.end());
-    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
-    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
-  }
+  const auto& grp = groups_[state_.group];
+  const std::vector<Tensor> fakes = critic_fakes_of(b, given);
+  std::vector<Tensor> params;
+  for (const auto& g : dopt_.groups()) params.insert(params.end(), g.params.begin(), g.params.end());
+  const bool may_fork = set_.critic != CriticLoss::ganimator;
+  // The RNG counter is one device tensor that every draw reads and advances: two branches drawing at once
+  // would race on it. So the stages' interpolation weights are drawn here, before any fork, in stage order
+  // (the same draws, at the same offsets, as drawing each at its stage: nothing else draws in between).
+  std::vector<Tensor> alphas;
+  if (may_fork && forked_stages(grp.size()))
+    for (size_t i = 0; i < grp.size(); ++i) alphas.push_back(draw_alpha(b));
+  Tensor loss = stage_gradients(
+      [&](size_t i) {
+        return critic_stage_loss(b, batch_index, reported, fakes[i], i, alphas.empty() ? nullptr : &alphas[i]);
+      },
+      [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss", "critic.backward",
+      may_fork);
   ProfilePhase aph("critic.adam");
   dopt_.step();
   dopt_.zero_grad();
   if (reported) report(LossField::Critic, loss);
 }
 
+Tensor Trainer::stage_gradients(const std::function<Tensor(size_t)>& stage_loss,
+                                const std::function<std::vector<Tensor>(size_t)>& stage_params,
+                                const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
+                                bool may_fork) {
+  using cuda::profile::ProfilePhase;
+  const size_t stages = groups_[state_.group].size();
+  Tensor loss;
+  // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
+  // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
+  if (!(may_fork && forked_stages(stages))) {
+    for (size_t i = 0; i < stages; ++i) {
+      Tensor ls = stage_loss(i);
+      loss = loss.defined() ? add(loss, ls) : ls;
+    }
+    if (tap_name) tap(tap_name, loss);
+    ProfilePhase bph(backward_phase);
+    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
+    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+    return loss;
+  }
+  // The stages of a group share no tensor in a step (each stage's input is detached, each has its own
+  // networks), so each stage's loss and gradients are computed on their own stream (engine/stream_fork.h):
+  // stage i > 0 on the side branch. A stage's gradients are the same whether the stage losses are summed
+  // first or not, and the sum below adds them in the same order: the same bits.
+  std::vector<Tensor> losses(stages);
+  std::vector<std::vector<Tensor>> sp(stages), grads(stages);
+  {
+    StreamFork fork(device_);
+    for (size_t i = 0; i < stages; ++i) {
+      if (i == 1) fork.side();
+      losses[i] = stage_loss(i);
+      sp[i] = stage_params(i);
+      ProfilePhase bph(backward_phase);
+      grads[i] = grad({losses[i]}, sp[i], {}, false, /*allow_unused=*/true);
+    }
+  }
+  for (size_t i = 0; i < stages; ++i) {
+    loss = loss.defined() ? add(loss, losses[i]) : losses[i];
+    for (size_t j = 0; j < sp[i].size(); ++j) sp[i][j].set_grad(grads[i][j]);
+  }
+  if (tap_name) tap(tap_name, loss);
+  return loss;
+}
+
+bool Trainer::forked_stages(size_t stages) const {
+  // After one iteration of the group in order (the lazily made tables and caches exist by then, so neither
+  // branch makes one the other reads); never while the kernel profile charges each launch to the one
+  // stream's clock. On the CPU the fork does nothing and the per-stage order gives the same bits, so the
+  // CPU runs (and its tests check) the same host path.
+  return stages > 1 && stage_streams() && iterations_in_group_ > 0 && !cuda::profile::g_on;
+}
+
+std::vector<Tensor> Trainer::critic_fakes_of(const Batch& b, const std::vector<Tensor>* given) {
+  if (given) return *given;
+  const auto& grp = groups_[state_.group];
+  cuda::profile::ProfilePhase ph("critic.fakes");
+  std::vector<Tensor> fakes;
+  chain(b, grp.back(), grp.front(), false, false, &fakes);
+  return fakes;
+}
+
 Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* given) {
   const auto& grp = groups_[state_.group];
-  using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
-  std::vector<Tensor> fakes;
-  if (given) {
-    fakes = *given;
-  } else {
-    ProfilePhase ph("critic.fakes");
-    chain(b, grp.back(), grp.front(), false, false, &fakes);
+  const std::vector<Tensor> fakes = critic_fakes_of(b, given);
+  Tensor loss;
+  for (size_t i = 0; i < grp.size(); ++i) {
+    Tensor ls = critic_stage_loss(b, batch_index, reported, fakes[i], i);
+    loss = loss.defined() ? add(loss, ls) : ls;
   }
+  return loss;
+}
+
+Tensor Trainer::draw_alpha(const Batch& b) {
+  NoGradGuard ng;
+  const int64_t n = set_.gp_alpha == GpAlpha::per_step ? 1 : static_cast<int64_t>(b.motions.size());
+  Tensor u = random_uniform({n}, seed_, kStreamAlpha, offset_);
+  advance_offset(offset_, u.numel());
+  return u;
+}
+
+Tensor Trainer::critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& stage_fake,
+                                  size_t i, const Tensor* alpha) {
+  using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
+  const int s = groups_[state_.group][i];
   ProfilePhase ph("critic.forward");
   const bool ganimator = set_.critic == CriticLoss::ganimator;
   const double lgp = set_.lambda_gp;
   const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
-  Tensor loss;
-  for (size_t i = 0; i < grp.size(); ++i) {
-    const int s = grp[i];
-    Tensor fake = fakes[i].detach(), fake_d = fake;
+  {
+    Tensor fake = stage_fake.detach(), fake_d = fake;
     if (ganimator) {
       // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
       auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
@@ -359,8 +442,7 @@ Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, c
     {
       NoGradGuard ng;
       const bool per_step = set_.gp_alpha == GpAlpha::per_step;
-      Tensor u = random_uniform({per_step ? 1 : n}, seed_, kStreamAlpha, offset_);
-      advance_offset(offset_, u.numel());
+      Tensor u = alpha ? *alpha : draw_alpha(b);
       tap("alpha", u);
       if (fused_paths()) {
         xt = segment_mix(b.real[s], fake, u, b.segs[s]);
@@ -381,11 +463,10 @@ Tensor Trainer::critic_loss(const Batch& b, size_t batch_index, bool reported, c
                : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
     }
     Tensor ls = add(wass, gp);
-    loss = loss.defined() ? add(loss, ls) : ls;
     tap("gp", gp);
     if (reported) report(LossField::Gp, gp);
+    return ls;
   }
-  return loss;
 }
 
 void Trainer::generator_step(const Batch& b) {
@@ -400,8 +481,7 @@ void Trainer::generator_step(const Batch& b) {
   const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
   const bool paper = set_.contact_loss == ContactLoss::paper;
   const int64_t n = static_cast<int64_t>(b.motions.size());
-  Tensor loss;
-  for (size_t i = 0; i < grp.size(); ++i) {
+  auto stage_loss = [&](size_t i) {
     const int s = grp[i];
     Tensor F = outs[i];
     Tensor score = gan_.critic(s, F, b.segs[s]);
@@ -412,21 +492,19 @@ void Trainer::generator_step(const Batch& b) {
     const bool with_contact = lcon > 0 && !kin_[0].contacts.empty() && (!paper || s == pyr_.S - 1);
     if (with_contact) {
       // Every motion of the batch at once: (1/n) sum_j contact_loss_j.
+      // The contact loss decodes physical features: the root's velocity rows back to m/frame.
+      if (b.root_unscale[s].defined()) F = mul(F, b.root_unscale[s]);
       Tensor con = contact_loss_batch(F, b.segs[s], b.contact, 1.0 / static_cast<double>(n), paper,
                                       set_.rot6d != io::Rot6d::columns, fused_contact_);
       report(LossField::Contact, con);
       tap("contact", con);
       ls = add(ls, mul(con, lcon));
     }
-    loss = loss.defined() ? add(loss, ls) : ls;
-  }
-  tap("generator_loss", loss);
-  std::vector<Tensor> params = gopt_.groups()[0].params;
-  {
-    ProfilePhase bph("generator.backward");
-    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
-    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
-  }
+    return ls;
+  };
+  stage_gradients(
+      stage_loss, [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
+      "generator_loss", "generator.backward", true);
   ProfilePhase aph("generator.adam");
   gopt_.step();
   gopt_.zero_grad();
@@ -439,22 +517,17 @@ void Trainer::reconstruction_step(const Batch& b) {
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), true, true, &outs);
   const double lrec = set_.lambda_rec;
-  Tensor loss;
-  for (size_t i = 0; i < grp.size(); ++i) {
+  auto stage_loss = [&](size_t i) {
     const int s = grp[i];
     Tensor err = abs(sub(outs[i], b.real[s]));
     Tensor rec = fused_paths() ? weighted_sum(err, b.elem_w[s]) : sum(mul(err, b.elem_w[s]));
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
-    Tensor ls = mul(rec, lrec);
-    loss = loss.defined() ? add(loss, ls) : ls;
-  }
-  std::vector<Tensor> params = gopt_.groups()[0].params;
-  {
-    ProfilePhase bph("reconstruction.backward");
-    auto grads = grad({loss}, params, {}, false, true);
-    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
-  }
+    return mul(rec, lrec);
+  };
+  stage_gradients(
+      stage_loss, [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
+      nullptr, "reconstruction.backward", true);
   ProfilePhase aph("reconstruction.adam");
   gopt_.step();
   gopt_.zero_grad();
@@ -476,6 +549,7 @@ void Trainer::run_steps() {
     generator_step(b);
     reconstruction_step(b);
   }
+  ++iterations_in_group_;
 }
 
 void Trainer::set_cuda_graphs(bool on) {
@@ -483,6 +557,7 @@ void Trainer::set_cuda_graphs(bool on) {
   graph_pending_.clear();
   graph_.reset();
   graph_group_ = -1;
+  iterations_in_group_ = 0;
 }
 
 bool Trainer::cuda_graphs() const {

@@ -40,17 +40,18 @@ struct TrainerState {
 // A subset of the motions as one ragged batch, at every stage (flat ragged tensors, segments.h).
 struct Batch {
   std::vector<int> motions;
-  std::vector<Segs> segs;         // [s]
-  std::vector<Tensor> real;       // [s]: M_s, C channels
-  std::vector<Tensor> map;        // [s]: training id map, C_m channels (undefined when nothing is conditioned)
-  std::vector<Tensor> amp;        // [s]: a_{k,s} at every element of motion k
-  std::vector<Tensor> frame_w;    // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
-  std::vector<Tensor> elem_w;     // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
-  std::vector<Segs> pair_segs;    // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
-  std::vector<Tensor> pair_w;     // [s]: [-frame_w; frame_w], the signed weights of that pass
-  std::vector<Tensor> pair_zero;  // [s]: critic_pair_zero(pair_w[s]), exactly 0 (the head bias's factor)
-  Tensor zstar;                   // stage 1, C channels
-  ContactBatch contact;           // the motions' skeletons and begins for the contact loss (all stages)
+  std::vector<Segs> segs;            // [s]
+  std::vector<Tensor> real;          // [s]: M_s, C channels
+  std::vector<Tensor> map;           // [s]: training id map, C_m channels (undefined when nothing is conditioned)
+  std::vector<Tensor> amp;           // [s]: a_{k,s} at every element of motion k
+  std::vector<Tensor> frame_w;       // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
+  std::vector<Tensor> elem_w;        // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  std::vector<Tensor> root_unscale;  // [s]: 1 / root_velocity_scale on the root's dx, dz rows, 1 elsewhere (or none)
+  std::vector<Segs> pair_segs;       // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
+  std::vector<Tensor> pair_w;        // [s]: [-frame_w; frame_w], the signed weights of that pass
+  std::vector<Tensor> pair_zero;     // [s]: critic_pair_zero(pair_w[s]), exactly 0 (the head bias's factor)
+  Tensor zstar;                      // stage 1, C channels
+  ContactBatch contact;              // the motions' skeletons and begins for the contact loss (all stages)
   int64_t frames(int s) const { return segs[s]->total; }
 };
 
@@ -158,6 +159,20 @@ class Trainer {
   // `fakes`: the step's fakes per stage of the group (batched_fakes), or null to draw them.
   void critic_step(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes = nullptr);
   Tensor critic_loss(const Batch& b, size_t batch_index, bool reported, const std::vector<Tensor>* fakes = nullptr);
+  // One stage's critic loss (Wasserstein terms and gradient penalty): stage grp[i] of the current group.
+  // `alpha`: the interpolation weights drawn beforehand (draw_alpha), or null to draw them here.
+  Tensor critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& fake, size_t i,
+                           const Tensor* alpha = nullptr);
+  Tensor draw_alpha(const Batch& b);  // the gradient penalty's U(0,1) weights: one per motion, or one per step
+  std::vector<Tensor> critic_fakes_of(const Batch& b, const std::vector<Tensor>* given);
+  // Each stage's loss stage_loss(i) and its gradients w.r.t. stage_params(i) (the .grad of those
+  // parameters), forked onto two streams where forked_stages() allows (and may_fork), else the summed loss's
+  // gradients w.r.t. params; returns the stage losses' sum in stage order (tapped as tap_name unless null).
+  Tensor stage_gradients(const std::function<Tensor(size_t)>& stage_loss,
+                         const std::function<std::vector<Tensor>(size_t)>& stage_params,
+                         const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
+                         bool may_fork);
+  bool forked_stages(size_t stages) const;
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b);
   enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
@@ -184,6 +199,7 @@ class Trainer {
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
   bool fused_contact_ = true;
+  int64_t iterations_in_group_ = 0;  // iterations since the group began (the first runs in order)
   bool critic_two_pass_ = false;
   bool batched_fakes_ = true;
   std::vector<Batch> steps_batches_;  // [bi]: batches_[bi]'s motions repeated critic_steps times (batched fakes)

@@ -115,6 +115,36 @@ Eigen::MatrixXd tensor_features(const Tensor& t) {
   return tensor_features(t, t.size(0));
 }
 
+namespace {
+void scale_root_velocity(Eigen::MatrixXd& f, double factor) {
+  SB_CHECK(f.rows() >= 6 && f.rows() % 6 == 0, "[features] expected 6E rows, got {}", f.rows());
+  if (factor == 1) return;
+  f.row(f.rows() - 6) *= factor;
+  f.row(f.rows() - 4) *= factor;
+}
+}  // namespace
+
+Eigen::MatrixXd network_features(Eigen::MatrixXd physical, double factor) {
+  scale_root_velocity(physical, factor);
+  return physical;
+}
+
+Eigen::MatrixXd physical_features(Eigen::MatrixXd network, double factor) {
+  scale_root_velocity(network, 1.0 / factor);
+  return network;
+}
+
+Tensor root_velocity_factors(const Tensor& like, const Segs& segs, int64_t C, double factor) {
+  SB_CHECK(C >= 6 && C % 6 == 0, "[features] expected 6E channels, got {}", C);
+  std::vector<double> v;
+  v.reserve(static_cast<size_t>(C * segs->total));
+  // Ragged layout: motion j's (C, L_j) block after the blocks before it (engine/segments.h).
+  for (int64_t j = 0; j < segs->count(); ++j)
+    for (int64_t c = 0; c < C; ++c)
+      v.insert(v.end(), static_cast<size_t>(segs->len[j]), c == C - 6 || c == C - 4 ? factor : 1.0);
+  return from_vector(v, like.shape(), like.dtype()).to(like.device());
+}
+
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype) {
   KinematicSkeleton k;
   k.parents = sk.parents;
@@ -145,7 +175,7 @@ TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Sett
   for (int s = 0; s < p.S; ++s) p.segs[s] = make_segments(p.lengths[s]);
   NoGradGuard ng;
   for (int k = 0; k < p.K; ++k) {
-    Tensor M = features_tensor(motions[k].features, DType::F64);
+    Tensor M = features_tensor(network_features(motions[k].features, st.root_velocity_scale), DType::F64);
     Tensor prev;
     for (int s = 0; s < p.S; ++s) {
       const int64_t L = p.lengths[s][k];

@@ -58,6 +58,14 @@ struct TrainingPyramid {
 // levels), M_{k,s} = resample(M_k, L_{k,s}) directly from full rate, and the amplitudes.
 TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Settings& settings);
 
+// The network's space (option root_velocity_scale): the root entity's velocity rows dx, dz (rows C-6 and C-4,
+// SPEC §2) times `factor`; everything else as the features are. `network_features` goes in, `physical_features`
+// comes back out (both exact for factor 1); `root_velocity_factors` is the per-element factor tensor shaped like a
+// ragged batch `like` of C channels over `segs` (1 everywhere but the two rows).
+Eigen::MatrixXd network_features(Eigen::MatrixXd physical, double factor);
+Eigen::MatrixXd physical_features(Eigen::MatrixXd network, double factor);
+Tensor root_velocity_factors(const Tensor& like, const Segs& segs, int64_t C, double factor);
+
 // The kinematic skeleton of motion k for the differentiable FK (its own offsets).
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype = DType::F32);
 

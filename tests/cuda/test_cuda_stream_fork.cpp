@@ -8,11 +8,9 @@
 
 #include "engine/ops.h"
 #include "engine/stream_fork.h"
-#include "model/train/trainer.h"
 #include "support/cuda.h"
 #include "support/data.h"
-#include "support/kernel_test.h"
-#include "support/trainer_fixtures.h"
+#include "support/stage_streams.h"
 
 using namespace sb;
 
@@ -46,33 +44,16 @@ TEST_CASE("cuda stream fork: each branch reads what came before it, the join see
   CHECK(off == 0);
 }
 
-TEST_CASE("cuda stage streams: forked critic steps train the in-order bits, eager and as graphs", "[cuda][slow]") {
+TEST_CASE("cuda stage streams: forked steps train the in-order bits, eager and as graphs", "[cuda][slow]") {
   SB_REQUIRE_CUDA();
   SB_REQUIRE_DATA(dir);
-  model::Options o = model::Options::preset("quick");
-  o.set("iterations", "3");
-  o.set("stages", "2");
-  o.set("group_size", "2");
-  o.set("critic_steps", "3");
+  const model::Options o = test::two_stage_options();
   for (const bool graphs : {false, true}) {
     INFO("cuda graphs " << graphs);
     model::Trainer forked(test::xia_pair(dir, o, 60, 52), o, Device::CUDA),
         ordered(test::xia_pair(dir, o, 60, 52), o, Device::CUDA);
     forked.set_cuda_graphs(graphs);
     ordered.set_cuda_graphs(graphs);
-    for (int it = 0; it < 3; ++it) {
-      INFO("iteration " << it);
-      model::StepLosses lf, lo;
-      {
-        StageStreamsOverride on(true);
-        lf = forked.iterate();
-      }
-      {
-        StageStreamsOverride off(false);
-        lo = ordered.iterate();
-      }
-      CHECK(test::same_losses(lf, lo));
-    }
-    CHECK(test::same_bits(test::trainer_weights(forked), test::trainer_weights(ordered)));
+    test::check_forked_equals_ordered(forked, ordered, 3);
   }
 }

@@ -1,14 +1,13 @@
 // Stream forks (engine/stream_fork.h) on the CPU: the allocator's deferred release holds freed blocks back
 // until the fork's end and then returns them in order; a CPU fork does nothing; and the trainer's
-// per-stage critic step (the path the GPU runs on two streams) trains the bits of the summed step.
+// per-stage steps (the path the GPU runs on two streams) train the bits of the summed ones.
 // The CUDA fork on a card: tests/cuda/test_cuda_stream_fork.cpp.
 #include <catch2/catch.hpp>
 
 #include "engine/allocator.h"
 #include "engine/stream_fork.h"
 #include "support/data.h"
-#include "support/kernel_test.h"
-#include "support/trainer_fixtures.h"
+#include "support/stage_streams.h"
 
 using namespace sb;
 
@@ -59,27 +58,10 @@ TEST_CASE("stream fork: on the CPU a fork, its side branch and its join change n
   CHECK_FALSE(stage_streams());
 }
 
-TEST_CASE("stage streams: the per-stage critic step trains the bits of the summed step") {
+TEST_CASE("stage streams: the per-stage steps train the bits of the summed ones") {
   SB_REQUIRE_DATA(dir);
-  model::Options o = model::Options::preset("quick");
-  o.set("iterations", "3");
-  o.set("stages", "2");
-  o.set("group_size", "2");
-  o.set("critic_steps", "3");
+  const model::Options o = test::two_stage_options();
   model::Trainer split(test::xia_pair(dir, o, 48, 40), o, Device::CPU),
       summed(test::xia_pair(dir, o, 48, 40), o, Device::CPU);
-  for (int it = 0; it < 3; ++it) {
-    INFO("iteration " << it);
-    model::StepLosses ls, lm;
-    {
-      StageStreamsOverride on(true);
-      ls = split.iterate();
-    }
-    {
-      StageStreamsOverride off(false);
-      lm = summed.iterate();
-    }
-    CHECK(test::same_losses(ls, lm));
-  }
-  CHECK(test::same_bits(test::trainer_weights(split), test::trainer_weights(summed)));
+  test::check_forked_equals_ordered(split, summed, 3);
 }

@@ -1,0 +1,42 @@
+// The stage-streams comparison both backends run (tests/engine/test_stream_fork.cpp on the CPU,
+// tests/cuda/test_cuda_stream_fork.cpp on a card): two trainings of the same options, one with the stages
+// of a group forked onto two streams, one in order, compared step by step and weight by weight, bit for bit.
+#pragma once
+#include <catch2/catch.hpp>
+
+#include "engine/stream_fork.h"
+#include "support/kernel_test.h"
+#include "support/trainer_fixtures.h"
+
+namespace sb::test {
+
+// Two stages in one group, three critic steps: the smallest training with a fork in every step.
+inline model::Options two_stage_options() {
+  model::Options o = model::Options::preset("quick");
+  o.set("iterations", "3");
+  o.set("stages", "2");
+  o.set("group_size", "2");
+  o.set("critic_steps", "3");
+  return o;
+}
+
+// `iterations` iterations of each (the first of a group runs in order either way): the same losses each
+// time and the same weights after.
+inline void check_forked_equals_ordered(model::Trainer& forked, model::Trainer& ordered, int iterations) {
+  for (int it = 0; it < iterations; ++it) {
+    INFO("iteration " << it);
+    model::StepLosses lf, lo;
+    {
+      StageStreamsOverride on(true);
+      lf = forked.iterate();
+    }
+    {
+      StageStreamsOverride off(false);
+      lo = ordered.iterate();
+    }
+    CHECK(same_losses(lf, lo));
+  }
+  CHECK(same_bits(trainer_weights(forked), trainer_weights(ordered)));
+}
+
+}  // namespace sb::test
