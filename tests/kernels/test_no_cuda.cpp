@@ -85,9 +85,9 @@ TEST_CASE("no_cuda: every CUDA twin and entry point throws 'has no CUDA build' n
   SB_CUDA_GRAPH_ENTRIES(SB_TEST_RUNTIME_ENTRY)
   SB_CUDA_PROFILE_ENTRIES(SB_TEST_PROFILE_ENTRY)
   // 39 kernels in 79 instantiations (float and double; int64 for ALL, GPU_ALL and GPU_INT64 entries, which
-  // GPU_INT64 has alone) and 20 entry points: a list that stops expanding shows here.
+  // GPU_INT64 has alone) and 23 entry points: a list that stops expanding shows here.
   CHECK(g_kernels == 79);
-  CHECK(g_entries == 20);
+  CHECK(g_entries == 23);
   // The answers of a build without a device.
   CHECK_FALSE(sb::cuda::compiled());
   CHECK_FALSE(sb::cuda::available());
