@@ -306,9 +306,10 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
   const bool may_fork = set_.critic != CriticLoss::ganimator;
   // The RNG counter is one device tensor that every draw reads and advances: two branches drawing at once
   // would race on it. So the stages' interpolation weights are drawn here, before any fork, in stage order
-  // (the same draws, at the same offsets, as drawing each at its stage: nothing else draws in between).
+  // (the same draws, at the same offsets, as drawing each at its stage: without the ganimator pool's coin
+  // flips nothing else draws in between).
   std::vector<Tensor> alphas;
-  if (may_fork && forked_stages(grp.size()))
+  if (may_fork)
     for (size_t i = 0; i < grp.size(); ++i) alphas.push_back(draw_alpha(b));
   Tensor loss = stage_gradients(
       [&](size_t i) {
