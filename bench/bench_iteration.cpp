@@ -6,7 +6,7 @@
 // iteration includes the device's work). Prints ms per iteration and iterations per second per group, and
 // the first iteration's losses (rounded, then exactly as hex floats), the fastest iteration and the process
 // CPU time per iteration. SKELBLEND_SIMD picks the CPU kernels' SIMD width (kernels/cpu/simd.h);
-// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). With SKELBLEND_CUDA_GRAPHS=1 the GPU
+// SKELBLEND_PERF_CTL profiles the timed iterations only (see perf_control). Unless SKELBLEND_CUDA_GRAPHS=0 the GPU
 // trainer replays each group's iteration as one CUDA graph after its warm-up (Trainer::set_cuda_graphs); the bench then
 // also prints the graph's node counts, i.e. the kernel launches one eager iteration makes.
 //

@@ -19,9 +19,11 @@
 #             kernels and GPU milliseconds per iteration by training phase, kernel family and op
 #   paper     the paper preset's GPU time extrapolated from the iteration step's GPU rows (or $PAPER_ITERS
 #             iterations per group of its own)
-#   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair
-#   graphs    CUDA-graph capture: its [cuda] parity tests, the iteration bench and the quick train+blend
-#             with SKELBLEND_CUDA_GRAPHS=1 (launches per iteration from the captured graph)
+#   quick     time to first blend: train --preset quick then blend, wall time, on the Joe pair, QUICK_RUNS (1)
+#             times, with the CLI's defaults (CUDA graphs on) and its time report
+#   graphs    CUDA-graph capture: its [cuda] parity tests, the iteration bench with SKELBLEND_CUDA_GRAPHS=1
+#             (launches per iteration from the captured graph), and the quick train+blend eagerly
+#             (SKELBLEND_CUDA_GRAPHS=0) against the quick step's model file
 #   results   bench/results.sh's table on the GPU: RES_PRESET (quick) with RES_ITERS (300) iterations per group,
 #             RES_JOBS (8) trainings at once, RES_SAMPLES (50) eval samples, TRAIN_TIMEOUT (240 s) per training;
 #             the table lands in $OUT/results/results.md (docs/results.md takes it)
@@ -54,7 +56,7 @@ time_to_blend() {
   local s m e
   s=$(date +%s.%N)
   timeout 300 $C/bin/skelblend train "${joe[@]}" -o "/tmp/$1.skb" --preset quick --device cuda --force 2>&1 \
-    | tr '\r' '\n' | grep -v "^$" | tail -3 | tee "$OUT/$1.log"
+    | tr '\r' '\n' | grep -v "^$" | tail -4 | tee "$OUT/$1.log"
   m=$(date +%s.%N)
   $C/bin/skelblend blend "/tmp/$1.skb" --map "0:180,smooth:60,1:180" -o "$OUT/$1-blend.bvh" --force 2>&1 | tail -2
   e=$(date +%s.%N)
@@ -168,7 +170,9 @@ if has paper; then
 fi
 if has quick; then
   echo "== time to first blend: train --preset quick, then blend (Joe pair, GPU) =="
-  time_to_blend quick
+  for r in $(seq 1 ${QUICK_RUNS:-1}); do
+    time_to_blend quick
+  done
 fi
 if has graphs; then
   echo "== CUDA graphs: parity (replayed vs eager, bit for bit), then timings with capture on =="
@@ -178,8 +182,8 @@ if has graphs; then
     --iters ${ITER_ITERS:-200} --warmup 3 2>&1 | tee "$OUT/iteration-graphs.txt"
   [ ${PIPESTATUS[0]} -eq 0 ] || status=1
   extrapolate "$OUT/iteration-graphs.txt" " with CUDA graphs"
-  SKELBLEND_CUDA_GRAPHS=1 time_to_blend quick-graphs
-  [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-graphs.skb && echo "quick model files eager vs graphs: identical" || echo "quick model files eager vs graphs: DIFFER"; } | tee -a "$OUT/speed.txt"
+  SKELBLEND_CUDA_GRAPHS=0 time_to_blend quick-eager
+  [ -f /tmp/quick.skb ] && { cmp -s /tmp/quick.skb /tmp/quick-eager.skb && echo "quick model files graphs vs eager: identical" || echo "quick model files graphs vs eager: DIFFER"; } | tee -a "$OUT/speed.txt"
 fi
 if has results; then
   echo "== results table (bench/results.sh) on the GPU: ${RES_PRESET:-quick}, ${RES_ITERS:-300} iterations per group =="

@@ -40,7 +40,7 @@ void StepGraph::replay() const {
 
 bool cuda_graphs_requested() {
   const char* v = std::getenv("SKELBLEND_CUDA_GRAPHS");
-  return v && std::strcmp(v, "1") == 0;
+  return !(v && std::strcmp(v, "0") == 0);
 }
 
 }  // namespace sb

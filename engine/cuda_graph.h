@@ -6,7 +6,7 @@
 // device and be updated by kernels (the RNG counter, Adam's step, the parameters in place); a step whose
 // host code would branch on device values cannot be captured (the trainer keeps those eager).
 // Eager execution stays the reference: tests/cuda/test_cuda_graph.cpp compares replayed training with
-// eager training bit for bit. SKELBLEND_CUDA_GRAPHS=1 turns capture on in the trainer.
+// eager training bit for bit. A CUDA trainer captures its steps unless SKELBLEND_CUDA_GRAPHS=0.
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -36,7 +36,8 @@ class StepGraph {
   cuda::GraphCounts counts_;
 };
 
-// SKELBLEND_CUDA_GRAPHS: "1" captures training steps, anything else (or unset) keeps them eager.
+// SKELBLEND_CUDA_GRAPHS: "0" keeps training steps eager (for A/B timing and as the reference); unset or
+// anything else captures them (the default: the same bits, fewer host launches).
 bool cuda_graphs_requested();
 
 }  // namespace sb

@@ -10,6 +10,7 @@
 // SIGTERM and SIGHUP save a resumable model; a second signal while saving only says that the save goes on.
 // The log is never written through a link (io/log_file.h). Checked by tests/tools/test_cli_train.cpp,
 // tests/tools/test_cli_outputs.cpp and tests/tools/test_cli_signals.cpp.
+#include <chrono>
 #include <cstdio>
 #include <limits>
 #include <optional>
@@ -67,6 +68,7 @@ void apply_motion_flags(const cli::MotionFlags& f, Options& o) {
 }
 
 int run(const std::vector<std::string>& argv) {
+  const auto verb_start = std::chrono::steady_clock::now();
   std::string output, preset = "paper", device = "auto";
   std::optional<std::string> iters;
   std::optional<uint64_t> seed;
@@ -155,6 +157,7 @@ int run(const std::vector<std::string>& argv) {
   spec.lenient = mf.lenient;
   spec.device = dev;
   spec.checkpoint_minutes = checkpoint_minutes;
+  const double start_up = std::chrono::duration<double>(std::chrono::steady_clock::now() - verb_start).count();
   TrainingRun training(std::move(spec), [&](TrainingRun::Note kind, const std::string& text) {
     if (kind == TrainingRun::Note::warning || !quiet) std::fprintf(stderr, "%s\n", text.c_str());
   });
@@ -184,6 +187,19 @@ int run(const std::vector<std::string>& argv) {
     return cli::exit_code_for_signal(stop.signal());
   }
   bar.finish("trained");
+  if (!quiet) {
+    // Where the wall time went: what a user timing the first blend sees beside the iterations.
+    const sb::model::RunTimes& t = training.times();
+    const double its = t.training - t.captures - t.saving;
+    std::string graphs =
+        t.graphs ? fmt::format(", {} CUDA graph capture{} {:.2f} s", t.graphs, t.graphs == 1 ? "" : "s", t.captures)
+                 : std::string();
+    std::fprintf(stderr,
+                 "[train] time: %.2f s = start-up %.2f s (arguments, device), set-up %.2f s (clips, checks), "
+                 "iterations %.2f s%s, %d save%s %.2f s\n",
+                 start_up + t.setup + t.training, start_up, t.setup, its, graphs.c_str(), t.saves,
+                 t.saves == 1 ? "" : "s", t.saving);
+  }
   std::printf("model: %s\nlog:   %s\n", output.c_str(), training.log_path().c_str());
   return 0;
 }

@@ -1,40 +1,63 @@
 // Skeleton-conv layers and stacks (model/net/layers.h).
 #include "model/net/layers.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "kernels/parallel.h"
+#include "kernels/philox_core.h"
 
 namespace sb::model {
 
 namespace {
 
-// U(-1,1) * bound per output row, rows of entity e scaled by 1/sqrt(f_e); masked entries zeroed.
+// U(-1,1) * bound per output row, rows of entity e scaled by 1/sqrt(f_e); masked entries zeroed. Entry i
+// of the dense (cout, cin, k) storage takes the stream's Philox uniform number i (what ops::random_uniform
+// draws from offset 0), computed in double and rounded once, for the entries the mask keeps only: a
+// paper-preset model's dense storage is tens of millions of entries, most of them masked, and the start of
+// every training waited on drawing them all. (The model file stores the kept entries alone, and no kernel
+// reads the others.) Rows in parallel: each value depends on its own index only.
+template <class T>
+void fill_masked_weights(const ConvTopology& t, const kern::philox::Key2& key, T* w) {
+  const int64_t cin = t.cin(), K = t.ksize, row = cin * K;
+  kern::parallel_for(
+      t.cout(),
+      [&](int64_t o) {
+        const int64_t e = o / t.cout_per;
+        const int64_t nb = t.nbr_ptr[e + 1] - t.nbr_ptr[e];
+        const double bound = 1.0 / std::sqrt(static_cast<double>(nb * t.cin_per * K));
+        T* wo = w + o * row;
+        std::fill(wo, wo + row, T(0));
+        for (int32_t p = t.nbr_ptr[e]; p < t.nbr_ptr[e + 1]; ++p)
+          for (int64_t i = t.nbr_idx[p] * t.cin_per * K, end = i + t.cin_per * K; i < end; ++i) {
+            const double u = kern::philox::uniform_at<double>(static_cast<uint64_t>(o * row + i), key);
+            wo[i] = static_cast<T>((2.0 * u - 1.0) * bound);
+          }
+      },
+      16);
+}
+
 Tensor init_weight(const ConvTopology& t, InitStreams& init, DType dtype) {
-  const int64_t cout = t.cout(), cin = t.cin(), K = t.ksize;
-  Tensor off = from_indices({0});
-  std::vector<double> u = ops::random_uniform({cout * cin * K}, init.seed, init.take(), off, DType::F64).to_vector();
-  Tensor mask = t.mask(DType::F64);
-  std::vector<double> m = mask.to_vector();
-  std::vector<double> w(u.size());
-  for (int64_t e = 0; e < t.entities_out; ++e) {
-    const int64_t nb = t.nbr_ptr[e + 1] - t.nbr_ptr[e];
-    const double bound = 1.0 / std::sqrt(static_cast<double>(nb * t.cin_per * K));
-    for (int64_t o = e * t.cout_per; o < (e + 1) * t.cout_per; ++o)
-      for (int64_t i = 0; i < cin * K; ++i) {
-        const size_t idx = static_cast<size_t>(o * cin * K + i);
-        w[idx] = m[idx] * (2.0 * u[idx] - 1.0) * bound;
-      }
+  const kern::philox::Key2 key = kern::philox::make_key(init.seed, init.take());
+  Tensor w = empty({t.cout(), t.cin(), t.ksize}, dtype);
+  if (dtype == DType::F64) {
+    fill_masked_weights(t, key, w.data<double>());
+  } else {
+    SB_CHECK(dtype == DType::F32, "[layers] weights are float32 or float64, got {}", dtype_name(dtype));
+    fill_masked_weights(t, key, w.data<float>());
   }
-  return from_vector(w, {cout, cin, K}, dtype);
+  return w;
 }
 
 Tensor init_bias(const ConvTopology& t, InitStreams& init, DType dtype) {
-  Tensor off = from_indices({0});
-  std::vector<double> u = ops::random_uniform({t.cout()}, init.seed, init.take(), off, DType::F64).to_vector();
-  std::vector<double> b(u.size());
-  for (int64_t e = 0; e < t.entities_out; ++e) {
+  const kern::philox::Key2 key = kern::philox::make_key(init.seed, init.take());
+  std::vector<double> b(static_cast<size_t>(t.cout()));
+  for (int64_t o = 0; o < t.cout(); ++o) {
+    const int64_t e = o / t.cout_per;
     const int64_t nb = t.nbr_ptr[e + 1] - t.nbr_ptr[e];
     const double bound = 1.0 / std::sqrt(static_cast<double>(nb * t.cin_per * t.ksize));
-    for (int64_t o = e * t.cout_per; o < (e + 1) * t.cout_per; ++o) b[o] = (2.0 * u[o] - 1.0) * bound;
+    b[o] = (2.0 * kern::philox::uniform_at<double>(static_cast<uint64_t>(o), key) - 1.0) * bound;
   }
   return from_vector(b, {t.cout()}, dtype);
 }

@@ -1,6 +1,7 @@
 // The SPEC §8 training loop (model/train/trainer.h).
 #include "model/train/trainer.h"
 
+#include <chrono>
 #include <cmath>
 
 #include "engine/fusion.h"
@@ -403,8 +404,8 @@ Tensor Trainer::draw_alpha(const Batch& b) {
   return u;
 }
 
-Tensor Trainer::critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& stage_fake,
-                                  size_t i, const Tensor* alpha) {
+Tensor Trainer::critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& stage_fake, size_t i,
+                                  const Tensor* alpha) {
   using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
   const int s = groups_[state_.group][i];
   ProfilePhase ph("critic.forward");
@@ -562,7 +563,7 @@ void Trainer::set_cuda_graphs(bool on) {
 }
 
 bool Trainer::cuda_graphs() const {
-  return graphs_ && device_ == Device::CUDA && set_.critic != CriticLoss::ganimator && !tap_;
+  return graphs_ && device_ == Device::CUDA && set_.critic != CriticLoss::ganimator && !tap_ && !cuda::profile::g_on;
 }
 
 StepLosses Trainer::iterate() {
@@ -587,9 +588,12 @@ StepLosses Trainer::iterate_graph() {
     graph_warm_ = true;
   } else {
     if (!graph_) {
+      const auto t0 = std::chrono::steady_clock::now();
       auto g = std::make_unique<StepGraph>();
       g->capture([this] { run_steps(); });
       graph_ = std::move(g);
+      capture_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++captures_;
       graph_pending_ = pending_;  // tensors the graph writes on every replay
     }
     graph_->replay();

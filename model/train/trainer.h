@@ -89,12 +89,16 @@ class Trainer {
   // CUDA graphs (engine/cuda_graph.h): on a CUDA trainer, each group's first iteration runs eagerly (it
   // fills the caches a step reads: device tables, constants), the second is captured as one graph and
   // replayed, and every later one replays it — the same kernels on the same addresses, so the same bits
-  // as eager. Off by default (SKELBLEND_CUDA_GRAPHS=1 turns it on); ignored on the CPU, and for the
-  // ganimator critic, whose fake pool branches on a random draw on the host every step.
+  // as eager. On by default (SKELBLEND_CUDA_GRAPHS=0 turns it off); ignored on the CPU, for the
+  // ganimator critic, whose fake pool branches on a random draw on the host every step, while a tap
+  // reads the step's values and while the kernel profile records an event per launch.
   void set_cuda_graphs(bool on);
   bool cuda_graphs() const;
   // The captured iteration's launch counts (kernels, copies, memsets), once the current group has one.
   const StepGraph* iteration_graph() const { return graph_.get(); }
+  // Host time spent recording CUDA graphs so far (capture and instantiation; the replays are iterations).
+  double capture_seconds() const { return capture_s_; }
+  int captures() const { return captures_; }
 
   const Options& options() const { return opt_; }    // as given (text: what the model file records)
   const Settings& settings() const { return set_; }  // the same, parsed once (what the steps read)
@@ -206,6 +210,8 @@ class Trainer {
   bool graphs_ = cuda_graphs_requested();
   std::unique_ptr<StepGraph> graph_;  // the current group's captured iteration
   int graph_group_ = -1;
+  double capture_s_ = 0;
+  int captures_ = 0;
   bool graph_warm_ = false;                                  // the group's eager warm-up iteration has run
   std::vector<std::pair<LossField, Tensor>> graph_pending_;  // the captured iteration's loss tensors
   void tap(const char* name, const Tensor& v) {

@@ -37,7 +37,7 @@ struct GpuMemoryEstimate {
                              // grad, the critic on real and fake and its double-backward gradient penalty
   uint64_t data = 0;         // level data, noise amplitudes, id maps, loss weights and z*, every stage
   uint64_t caching = 0;      // the pool's size-class rounding and cached blocks, device tables and scratch
-                             // (and, with SKELBLEND_CUDA_GRAPHS=1, the captured step's private pool)
+                             // (and, with CUDA graphs, the captured step's private pool)
   uint64_t total() const { return weights + gradients + activations + data + caching; }
 };
 
@@ -47,7 +47,7 @@ struct TrainingShape {
   std::vector<std::vector<int64_t>> lengths;  // [stage][motion] level lengths
   int group_size = 2;                         // stages trained together
   bool per_step_motion = false;               // batching = sequential_steps: one motion per optimizer step
-  bool cuda_graphs = false;                   // steps captured as CUDA graphs (SKELBLEND_CUDA_GRAPHS=1)
+  bool cuda_graphs = false;                   // steps captured as CUDA graphs (unless SKELBLEND_CUDA_GRAPHS=0)
 };
 TrainingShape training_shape(const std::vector<MotionData>& motions, const Settings& settings);
 // Exactly the parameters Gan(config) allocates: per layer cout x cin x k weights (dense, masked) and cout

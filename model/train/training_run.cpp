@@ -114,9 +114,23 @@ TrainingRun::TrainingRun(TrainingRunSpec spec, NoteFn on_note)
              "clips, or fewer stages",
              output, mib(need.total()), mib(need.weights), mib(need.activations), mib(need.data), mib(avail), bound);
     if (spec_.device == Device::CUDA) {
-      const GpuMemoryEstimate gpu = estimate_gpu_training_memory(training_shape(motions, Settings(opt_)));
+      TrainingShape shape = training_shape(motions, Settings(opt_));
+      GpuMemoryEstimate gpu = estimate_gpu_training_memory(shape);
       size_t free_bytes = 0, total_bytes = 0;
       cuda::memory_info(&free_bytes, &total_bytes);
+      if (shape.cuda_graphs && gpu.total() > free_bytes) {
+        // A captured step keeps its own pool: where that does not fit but eager steps do, train eagerly
+        // (the same bits, more host launches) rather than refuse.
+        shape.cuda_graphs = false;
+        const GpuMemoryEstimate eager = estimate_gpu_training_memory(shape);
+        if (eager.total() <= free_bytes) {
+          note(Note::info, fmt::format("[train] CUDA graphs off: with them the run needs about {} MiB of GPU memory, "
+                                       "{} MiB are free; the steps run eagerly (the same results)",
+                                       mib(gpu.total()), mib(free_bytes)));
+          gpu = eager;
+          graphs_fit_ = false;
+        }
+      }
       note(Note::info,
            fmt::format("[train] GPU memory: about {} MiB needed (estimate: {} weights and Adam state, {} gradients, "
                        "{} activations, {} data, {} caching), {} of {} MiB free on {}",
@@ -127,6 +141,7 @@ TrainingRun::TrainingRun(TrainingRunSpec spec, NoteFn on_note)
   }
   trainer_ = std::make_unique<Trainer>(std::move(motions), opt_, spec_.device);
   Trainer& trainer = *trainer_;
+  if (!graphs_fit_) trainer.set_cuda_graphs(false);
   if (resume) {
     restore_trainer(trainer, output);
     io::forget_input(output);  // the one input this run replaces: the model it resumes, by its checkpoints
@@ -199,6 +214,7 @@ TrainingRun::~TrainingRun() {
 // cannot take its place keeps the model under MODEL.unsaved.PID instead of losing it.
 void TrainingRun::save() {
   const std::string& output = spec_.output;
+  const auto t0 = std::chrono::steady_clock::now();
   const std::string tmp = io::temp_name(output);
   save_model(tmp, *trainer_);
   remove_log_.reset();  // a model of this run exists from here on (as MODEL, or kept beside it)
@@ -218,6 +234,9 @@ void TrainingRun::save() {
   }
   ours_ = file_id(output);
   last_save_ = std::chrono::steady_clock::now();
+  unsaved_ = false;
+  times_.saving += std::chrono::duration<double>(last_save_ - t0).count();
+  ++times_.saves;
 }
 
 void TrainingRun::log_iteration(const Progress& p) {
@@ -248,6 +267,7 @@ TrainingRun::Outcome TrainingRun::run(const std::function<void(const RunProgress
   double total_cost = 0;
   for (double c : cost) total_cost += c * static_cast<double>(per_group);
   const auto t0 = std::chrono::steady_clock::now();
+  times_.setup = std::chrono::duration<double>(t0 - created_).count();
   last_save_ = t0;
   double cost_done_start = 0;
   for (int g = 0; g < trainer.state().group; ++g) cost_done_start += cost[g] * static_cast<double>(per_group);
@@ -261,6 +281,7 @@ TrainingRun::Outcome TrainingRun::run(const std::function<void(const RunProgress
         [&](const Progress& p) {
           cost_done += cost[p.group];
           ++its_done;
+          unsaved_ = true;
           const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           const double rate = (cost_done - cost_done_start) / std::max(el, 1e-9);
           RunProgress rp;
@@ -289,7 +310,11 @@ TrainingRun::Outcome TrainingRun::run(const std::function<void(const RunProgress
   if (std::ferror(log_))
     note(Note::warning, fmt::format("[train] warning: the training log {} could not be written completely", log_path_));
   const bool interrupted = stopping();
-  save();
+  // The last group's end has saved the finished model already; an interruption inside a group has not.
+  if (unsaved_ || times_.saves == 0) save();
+  times_.training = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  times_.captures = trainer.capture_seconds();
+  times_.graphs = trainer.captures();
   return interrupted ? Outcome::interrupted : Outcome::trained;
 }
 

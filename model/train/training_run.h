@@ -56,6 +56,16 @@ struct RunProgress {
   double iterations_per_s = 0;  // this run's iterations per second of wall time
 };
 
+// Where a run's wall time went (the CLI prints it after training), in seconds.
+struct RunTimes {
+  double setup = 0;     // from the run's creation to its first iteration: output checks, loading, memory checks,
+                        // the trial save, the device's start-up
+  double training = 0;  // run(): the iterations, the graph captures and the saves among them
+  double captures = 0;  // of `training`: host time recording CUDA graphs (Trainer::capture_seconds)
+  double saving = 0;    // of `training`: writing the model (after each group, at checkpoints and at the end)
+  int graphs = 0, saves = 0;
+};
+
 class TrainingRun {
  public:
   enum class Note { warning, info };  // info: what the CLI's --quiet hides; warnings are always shown
@@ -84,6 +94,7 @@ class TrainingRun {
   const Options& options() const { return opt_; }
   const std::string& output() const { return spec_.output; }
   const std::string& log_path() const { return log_path_; }
+  const RunTimes& times() const { return times_; }
 
  private:
   void save();
@@ -98,11 +109,15 @@ class TrainingRun {
   std::string log_path_;
   std::unique_ptr<Trainer> trainer_;
   bool already_trained_ = false, ran_ = false;
+  bool graphs_fit_ = true;  // false: the GPU estimate fits only without CUDA graphs
   std::atomic<bool> stop_flag_{false};
   std::FILE* log_ = nullptr;
   std::optional<std::pair<dev_t, ino_t>> remove_log_;  // the log this run created, while no model is saved
   std::optional<std::pair<dev_t, ino_t>> ours_;        // the model file this run wrote (or resumed)
   std::chrono::steady_clock::time_point last_save_;
+  std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
+  bool unsaved_ = false;  // iterations ran since the last save
+  RunTimes times_;
 };
 
 }  // namespace sb::model

@@ -3,6 +3,7 @@
 // holds the iteration's launches; the private pool keeps its blocks away from ordinary allocations; a
 // host copy inside a capture is refused; Adam's multi-tensor step replays as one launch with per-tensor
 // bits. Tag [cuda]: skipped without a GPU (SKELBLEND_REQUIRE_GPU=1 fails).
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -38,6 +39,7 @@ TEST_CASE("cuda graph: replayed training iterations equal eager ones bit for bit
   const model::Options o = graph_options();
   model::Trainer eager(test::xia_pair(dir, o, 60, 52), o, Device::CUDA),
       graph(test::xia_pair(dir, o, 60, 52), o, Device::CUDA);
+  CHECK(graph.cuda_graphs() == cuda_graphs_requested());  // the default: on unless SKELBLEND_CUDA_GRAPHS=0
   eager.set_cuda_graphs(false);
   graph.set_cuda_graphs(true);
   REQUIRE(graph.cuda_graphs());
@@ -143,4 +145,23 @@ TEST_CASE("cuda graph: Adam's multi-tensor step replays in two kernels, with per
     CHECK(test::same_bits(multi.groups()[0].v[i].to_vector(), each.groups()[0].v[i].to_vector()));
     CHECK(test::same_bits(pf[i].to_vector(), pe[i].to_vector()));
   }
+}
+
+// The switch itself needs no GPU: capture is the default, SKELBLEND_CUDA_GRAPHS=0 turns it off, and a
+// CPU trainer never captures whatever it says.
+TEST_CASE("cuda graph: on unless SKELBLEND_CUDA_GRAPHS=0, never on the CPU", "[cuda_graph]") {
+  const char* was = std::getenv("SKELBLEND_CUDA_GRAPHS");
+  const std::string saved = was ? was : "";
+  ::unsetenv("SKELBLEND_CUDA_GRAPHS");
+  CHECK(cuda_graphs_requested());
+  ::setenv("SKELBLEND_CUDA_GRAPHS", "1", 1);
+  CHECK(cuda_graphs_requested());
+  ::setenv("SKELBLEND_CUDA_GRAPHS", "0", 1);
+  CHECK_FALSE(cuda_graphs_requested());
+  ::unsetenv("SKELBLEND_CUDA_GRAPHS");
+  SB_REQUIRE_DATA(dir);
+  const model::Options o = graph_options();
+  model::Trainer cpu(test::xia_pair(dir, o, 24, 20), o, Device::CPU);
+  CHECK_FALSE(cpu.cuda_graphs());
+  if (was) ::setenv("SKELBLEND_CUDA_GRAPHS", saved.c_str(), 1);
 }

@@ -1,5 +1,6 @@
 // `skelblend train` end to end on real shared clips (--iters 2): train -> blend -> inspect; the model
-// file is never overwritten without --force; --resume of a finished model; bad clips and options.
+// file is never overwritten without --force; --resume of a finished model; bad clips and options; the
+// time report after training.
 #include "io/atomic_file.h"
 #include "support/cli.h"
 #include "support/data.h"
@@ -13,6 +14,10 @@ TEST_CASE("cli train: train -> blend -> inspect on real clips", "[tools][slow]")
   auto r = run_cli("train " + clips + " -o " + model + " --preset quick --iters 2 --set stages=3 --set critic_steps=1");
   REQUIRE(r.rc == 0);
   CHECK_THAT(r.out, Catch::Contains("model: " + model));
+  // Where the time went; two groups (stages 1-2, 3): a save after each, none repeated at the end; a CPU
+  // run captures no CUDA graph.
+  CHECK_THAT(r.err, Catch::Contains("[train] time: ") && Catch::Contains("set-up ") && Catch::Contains(", 2 saves "));
+  CHECK_THAT(r.err, !Catch::Contains("CUDA graph"));
   CHECK(sb::io::path_exists(model + ".log.jsonl"));
   CHECK_THAT(sb::test::slurp(model + ".log.jsonl"), Catch::Contains("\"reconstruction\""));
   r = run_cli("blend " + model + " --map normal:20,ramp:10,proud:20 -o " + d + "/b.bvh");
