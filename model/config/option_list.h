@@ -172,7 +172,7 @@ SB_OPTION(transition_smooth, Bool, bool, true, (), (),
           "smooth the frames around a switch whose peak jerk exceeds the training clips' 99th percentile")
 SB_OPTION(foot_fix_glide, Bool, bool, true, (), (),
           "robust: first move the root so that the feet labelled planted stop drifting (false: root as generated)")
-SB_OPTION(foot_fix_gate, Real, double, 2, (), (0, 100, true),
+SB_OPTION(foot_fix_gate, Real, double, 3, (), (0, 100, true),
           "robust: a labelled contact is pinned only while the foot moves slower than this x threshold")
 SB_OPTION(foot_fix_enter, Real, double, 1, (), (0, 100, true),
           "robust: a pinned run starts and ends where the foot moves slower than this x threshold")

@@ -100,7 +100,7 @@ double max_jerk_of(const io::FkResult& fk, const std::vector<int>& joints) {
 
 TEST_CASE("foot_fix robust: pinnable frames need the label and a slow foot", "[model]") {
   const double thr = 0.018;
-  FootFixOptions opt;  // the mechanism at stated settings (the defaults are gate 2, enter 1, drift 8)
+  FootFixOptions opt;  // the mechanism at stated settings (the defaults are gate 3, enter 1, drift 8)
   opt.gate = 1;
   opt.enter = 0.5;
   opt.min_run = 3;
