@@ -51,11 +51,13 @@ StreamFork::~StreamFork() {
   }
 }
 
-void StreamFork::side() {
+void StreamFork::side(int branch) {
+  // Checked on every device, so the CPU runs (and tests) the order rules the GPU needs.
+  SB_CHECK(branch > branch_ && branch < kMaxBranches,
+           "[stream_fork] side({}) after side({}): branches 1..{}, increasing", branch, branch_, kMaxBranches - 1);
+  branch_ = branch;
   if (!open_) return;
-  SB_CHECK(!on_side_, "[stream_fork] side() twice in one fork");
-  cuda::fork_side();
-  on_side_ = true;
+  cuda::fork_side(branch);
 }
 
 void StreamFork::join() {

@@ -1,9 +1,10 @@
-// Two branches of work on one CUDA device (docs/cuda.md, "Two stages at once"): the trainer's critic step
-// computes each stage's loss and critic gradients on its own stream, since the stages of a group share no
-// tensor there. A StreamFork marks the point both branches start from; work queued before side() is the
-// main branch, work after it (up to join()) the side branch, which waits only for the fork point; join()
-// makes later work wait for both. Inside a CUDA graph capture the two branches become parallel paths of
-// the graph. On the CPU a fork does nothing.
+// Up to four branches of work on one CUDA device (docs/cuda.md, "Two stages at once"): the trainer's steps
+// compute each stage's loss and gradients on its own stream, since the stages of a group share no tensor
+// there, and the critic step splits each stage once more, into its Wasserstein term and its gradient
+// penalty. A StreamFork marks the point every branch starts from; work queued before the first side() is
+// the main branch, work after side(b) (up to the next side() or join()) side branch b, which waits only
+// for the fork point; join() makes later work wait for all of them. Inside a CUDA graph capture the
+// branches become parallel paths of the graph. On the CPU a fork does nothing.
 //
 // What a caller keeps to: each branch reads only tensors made before the fork or in its own branch; no
 // host read of the other branch's results before join(). While the fork is open, freed blocks are held
@@ -35,14 +36,17 @@ class StreamFork {
  public:
   explicit StreamFork(Device device);
   ~StreamFork();
-  void side();  // this thread's later work goes to the side branch (once per fork)
+  static constexpr int kMaxBranches = 4;  // the main branch and side branches 1..3
+  // This thread's later work goes to side branch `branch` (1..3, each at most once, in increasing order).
+  void side(int branch = 1);
   void join();  // later work waits for both branches; also done by the destructor
   StreamFork(const StreamFork&) = delete;
   StreamFork& operator=(const StreamFork&) = delete;
 
  private:
   Device device_;
-  bool open_ = false, on_side_ = false;
+  bool open_ = false;
+  int branch_ = 0;  // the side branch this thread is on (0: the main one)
 };
 
 }  // namespace sb

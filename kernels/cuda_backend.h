@@ -20,11 +20,12 @@ enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
 //   may still allocate there, the CUDA context already counted).
 // upload: a device copy of `bytes` host bytes, freed when the last owner lets go (tables kept beside
 //   host data).
-// fork_begin / fork_side / fork_join: two branches of work on one device (engine/stream_fork.h holds the
-//   rules). fork_begin marks the point both branches start from on this thread's stream; fork_side moves
-//   this thread's launches and copies to a side stream that waits for that point; fork_join makes the
-//   main stream wait for everything queued on the side and moves the thread back. Inside a graph capture
-//   the side stream joins the capture, so the graph holds the two branches side by side.
+// fork_begin / fork_side / fork_join: up to four branches of work on one device (engine/stream_fork.h
+//   holds the rules). fork_begin marks the point every branch starts from on this thread's stream;
+//   fork_side(b), b = 1..3 in increasing order, moves this thread's launches and copies to side stream b,
+//   which waits for that point; fork_join makes the main stream wait for everything queued on the sides
+//   and moves the thread back. Inside a graph capture the side streams join the capture, so the graph
+//   holds the branches side by side.
 #define SB_CUDA_RUNTIME_ENTRIES(X)                                                           \
   X(RETURNS, bool, compiled, "compiled", (), false)                                          \
   X(RETURNS, bool, available, "available", (), false)                                        \
@@ -37,7 +38,7 @@ enum class CopyKind { HostToDevice, DeviceToHost, DeviceToDevice };
   X(RETURNS, void, synchronize, "synchronize", (), )                                         \
   X(THROWS, std::shared_ptr<void>, upload, "upload", (const void* host, size_t bytes), )     \
   X(THROWS, void, fork_begin, "stream_fork", (), )                                           \
-  X(THROWS, void, fork_side, "stream_fork", (), )                                            \
+  X(THROWS, void, fork_side, "stream_fork", (int branch), )                                  \
   X(THROWS, void, fork_join, "stream_fork", (), )
 
 SB_DECLARE_CUDA_ENTRIES(SB_CUDA_RUNTIME_ENTRIES)

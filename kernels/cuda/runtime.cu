@@ -15,11 +15,15 @@ static void check(cudaError_t e, const char* what) {
 
 namespace {
 // This thread's streams: launches go to `current`, the per-thread default stream unless a fork put the
-// thread on its side stream. The side stream and the two events are made on first use and kept.
+// thread on one of its side streams. The side streams and the events are made on first use and kept.
+constexpr int kSides = 3;
 struct ThreadStreams {
   cudaStream_t current = cudaStreamPerThread;
-  cudaStream_t side = nullptr;
-  cudaEvent_t forked = nullptr, joined = nullptr;
+  cudaStream_t side[kSides] = {};
+  cudaEvent_t forked = nullptr, joined[kSides] = {};
+  bool open = false;
+  int last = 0;         // the highest side branch entered in the open fork (0: none)
+  unsigned entered = 0;  // bit b - 1: side branch b was entered
 };
 ThreadStreams& streams() {
   static thread_local ThreadStreams t;
@@ -87,26 +91,44 @@ std::shared_ptr<void> upload(const void* host, size_t bytes) {
 }
 void fork_begin() {
   ThreadStreams& t = streams();
-  SB_CHECK(t.current == cudaStreamPerThread, "[stream_fork] a fork is already open on this thread");
-  if (!t.side) {
-    check(cudaStreamCreateWithFlags(&t.side, cudaStreamNonBlocking), "cudaStreamCreateWithFlags");
+  SB_CHECK(!t.open, "[stream_fork] a fork is already open on this thread");
+  if (!t.forked) {
     check(cudaEventCreateWithFlags(&t.forked, cudaEventDisableTiming), "cudaEventCreateWithFlags");
-    check(cudaEventCreateWithFlags(&t.joined, cudaEventDisableTiming), "cudaEventCreateWithFlags");
+    for (int i = 0; i < kSides; ++i) {
+      check(cudaStreamCreateWithFlags(&t.side[i], cudaStreamNonBlocking), "cudaStreamCreateWithFlags");
+      check(cudaEventCreateWithFlags(&t.joined[i], cudaEventDisableTiming), "cudaEventCreateWithFlags");
+    }
   }
   check(cudaEventRecord(t.forked, cudaStreamPerThread), "cudaEventRecord");
+  t.open = true;
+  t.last = 0;
+  t.entered = 0;
 }
-void fork_side() {
+void fork_side(int branch) {
   ThreadStreams& t = streams();
-  SB_CHECK(t.side && t.current == cudaStreamPerThread, "[stream_fork] fork_side without an open fork");
-  check(cudaStreamWaitEvent(t.side, t.forked, 0), "cudaStreamWaitEvent");
-  t.current = t.side;
+  SB_CHECK(t.open, "[stream_fork] fork_side without an open fork");
+  SB_CHECK(branch > t.last && branch <= kSides, "[stream_fork] side branch {} after branch {} (1..{}, increasing)",
+           branch, t.last, kSides);
+  cudaStream_t s = t.side[branch - 1];
+  check(cudaStreamWaitEvent(s, t.forked, 0), "cudaStreamWaitEvent");
+  t.current = s;
+  t.last = branch;
+  t.entered |= 1u << (branch - 1);
 }
 void fork_join() {
   ThreadStreams& t = streams();
-  if (t.current != t.side || !t.side) return;  // the side branch was never entered: nothing to wait for
-  check(cudaEventRecord(t.joined, t.side), "cudaEventRecord");
-  check(cudaStreamWaitEvent(cudaStreamPerThread, t.joined, 0), "cudaStreamWaitEvent");
+  if (!t.open) return;
+  t.open = false;
   t.current = cudaStreamPerThread;
+  // Every side branch entered since fork_begin joins (only those: under capture a stream that never
+  // waited on the fork point is not part of the graph).
+  for (int i = 0; i < kSides; ++i)
+    if (t.entered & (1u << i)) {
+      check(cudaEventRecord(t.joined[i], t.side[i]), "cudaEventRecord");
+      check(cudaStreamWaitEvent(cudaStreamPerThread, t.joined[i], 0), "cudaStreamWaitEvent");
+    }
+  t.last = 0;
+  t.entered = 0;
 }
 
 [[noreturn]] void no_cuda_build(const char* op) { SB_FAIL("[{}] has no CUDA kernel yet", op); }

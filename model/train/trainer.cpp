@@ -312,68 +312,106 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
   std::vector<Tensor> alphas;
   if (may_fork)
     for (size_t i = 0; i < grp.size(); ++i) alphas.push_back(draw_alpha(b));
-  Tensor loss = stage_gradients(
-      [&](size_t i) {
-        return critic_stage_loss(b, batch_index, reported, fakes[i], i, alphas.empty() ? nullptr : &alphas[i]);
-      },
-      [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss", "critic.backward",
-      may_fork);
+  // Ganimator's critic keeps one loss per stage (its pool draws on the host inside the step); the others
+  // split each stage into its Wasserstein term and its gradient penalty, two branches of their own.
+  const bool want_loss = reported || tap_;
+  Tensor loss =
+      may_fork
+          ? stage_gradients(
+                [&](size_t i, size_t part) {
+                  return part == 0 ? critic_stage_wasserstein(b, batch_index, fakes[i], i)
+                                   : critic_stage_penalty(b, reported, fakes[i], i, &alphas[i]);
+                },
+                2, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
+                "critic.backward", true, want_loss)
+          : stage_gradients([&](size_t i, size_t) { return critic_stage_loss(b, batch_index, reported, fakes[i], i); },
+                            1, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
+                            "critic.backward", false);
   ProfilePhase aph("critic.adam");
   dopt_.step();
   dopt_.zero_grad();
   if (reported) report(LossField::Critic, loss);
 }
 
-Tensor Trainer::stage_gradients(const std::function<Tensor(size_t)>& stage_loss,
+Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& stage_loss, size_t parts,
                                 const std::function<std::vector<Tensor>(size_t)>& stage_params,
                                 const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
-                                bool may_fork) {
+                                bool may_fork, bool want_loss) {
   using cuda::profile::ProfilePhase;
   const size_t stages = groups_[state_.group].size();
-  Tensor loss;
+  const auto sum_in_order = [](Tensor acc, const Tensor& t) { return acc.defined() ? add(acc, t) : t; };
+  // A parameter's gradient from its terms' gradients, in term order (an unused term gives none).
+  const auto add_terms = [](const std::vector<std::vector<Tensor>>& g, size_t j) {
+    Tensor acc;
+    for (const auto& gp : g)
+      if (gp[j].defined()) acc = acc.defined() ? add(acc, gp[j]) : gp[j];
+    return acc;
+  };
   // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
   // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
-  if (!(may_fork && forked_stages(stages))) {
-    for (size_t i = 0; i < stages; ++i) {
-      Tensor ls = stage_loss(i);
-      loss = loss.defined() ? add(loss, ls) : ls;
+  std::vector<std::vector<Tensor>> terms(stages, std::vector<Tensor>(parts));
+  if (!(may_fork && forked_stages(stages * parts))) {
+    for (size_t i = 0; i < stages; ++i)
+      for (size_t p = 0; p < parts; ++p) terms[i][p] = stage_loss(i, p);
+    // Term p summed over the stages: a stage's share of its gradient is the same bits as its own term's.
+    std::vector<Tensor> sums(parts);
+    for (size_t p = 0; p < parts; ++p)
+      for (size_t i = 0; i < stages; ++i) sums[p] = sum_in_order(sums[p], terms[i][p]);
+    Tensor loss;
+    if (parts == 1) {
+      loss = sums[0];
+    } else if (want_loss) {
+      for (size_t i = 0; i < stages; ++i) {
+        Tensor ls;
+        for (size_t p = 0; p < parts; ++p) ls = sum_in_order(ls, terms[i][p]);
+        loss = sum_in_order(loss, ls);
+      }
     }
-    if (tap_name) tap(tap_name, loss);
+    if (tap_name && loss.defined()) tap(tap_name, loss);
     ProfilePhase bph(backward_phase);
-    auto grads = grad({loss}, params, {}, false, /*allow_unused=*/true);
-    for (size_t i = 0; i < params.size(); ++i) params[i].set_grad(grads[i]);
+    std::vector<std::vector<Tensor>> grads(parts);
+    for (size_t p = 0; p < parts; ++p) grads[p] = grad({sums[p]}, params, {}, false, /*allow_unused=*/true);
+    for (size_t j = 0; j < params.size(); ++j) params[j].set_grad(parts == 1 ? grads[0][j] : add_terms(grads, j));
     return loss;
   }
   // The stages of a group share no tensor in a step (each stage's input is detached, each has its own
-  // networks), so each stage's loss and gradients are computed on their own stream (engine/stream_fork.h):
-  // stage i > 0 on the side branch. A stage's gradients are the same whether the stage losses are summed
-  // first or not, and the sum below adds them in the same order: the same bits.
-  std::vector<Tensor> losses(stages);
-  std::vector<std::vector<Tensor>> sp(stages), grads(stages);
+  // networks), and a stage's terms read only tensors made before the fork: so each (stage, term) is
+  // computed with its gradients on its own stream (engine/stream_fork.h), in the order of the path above.
+  std::vector<std::vector<Tensor>> sp(stages);
+  std::vector<std::vector<std::vector<Tensor>>> grads(stages, std::vector<std::vector<Tensor>>(parts));
   {
     StreamFork fork(device_);
     for (size_t i = 0; i < stages; ++i) {
-      if (i == 1) fork.side();
-      losses[i] = stage_loss(i);
       sp[i] = stage_params(i);
-      ProfilePhase bph(backward_phase);
-      grads[i] = grad({losses[i]}, sp[i], {}, false, /*allow_unused=*/true);
+      for (size_t p = 0; p < parts; ++p) {
+        const size_t branch = i * parts + p;
+        if (branch > 0) fork.side(static_cast<int>(branch));
+        terms[i][p] = stage_loss(i, p);
+        ProfilePhase bph(backward_phase);
+        grads[i][p] = grad({terms[i][p]}, sp[i], {}, false, /*allow_unused=*/true);
+      }
     }
   }
+  Tensor loss;
   for (size_t i = 0; i < stages; ++i) {
-    loss = loss.defined() ? add(loss, losses[i]) : losses[i];
-    for (size_t j = 0; j < sp[i].size(); ++j) sp[i][j].set_grad(grads[i][j]);
+    if (parts == 1 || want_loss) {
+      Tensor ls;
+      for (size_t p = 0; p < parts; ++p) ls = sum_in_order(ls, terms[i][p]);
+      loss = sum_in_order(loss, ls);
+    }
+    for (size_t j = 0; j < sp[i].size(); ++j) sp[i][j].set_grad(parts == 1 ? grads[i][0][j] : add_terms(grads[i], j));
   }
-  if (tap_name) tap(tap_name, loss);
+  if (tap_name && loss.defined()) tap(tap_name, loss);
   return loss;
 }
 
-bool Trainer::forked_stages(size_t stages) const {
+bool Trainer::forked_stages(size_t branches) const {
   // After one iteration of the group in order (the lazily made tables and caches exist by then, so neither
   // branch makes one the other reads); never while the kernel profile charges each launch to the one
   // stream's clock. On the CPU the fork does nothing and the per-stage order gives the same bits, so the
   // CPU runs (and its tests check) the same host path.
-  return stages > 1 && stage_streams() && iterations_in_group_ > 0 && !cuda::profile::g_on;
+  return branches > 1 && branches <= StreamFork::kMaxBranches && stage_streams() && iterations_in_group_ > 0 &&
+         !cuda::profile::g_on;
 }
 
 std::vector<Tensor> Trainer::critic_fakes_of(const Batch& b, const std::vector<Tensor>* given) {
@@ -406,69 +444,79 @@ Tensor Trainer::draw_alpha(const Batch& b) {
 
 Tensor Trainer::critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& stage_fake, size_t i,
                                   const Tensor* alpha) {
+  Tensor wass = critic_stage_wasserstein(b, batch_index, stage_fake, i);
+  return add(wass, critic_stage_penalty(b, reported, stage_fake, i, alpha));
+}
+
+Tensor Trainer::critic_stage_wasserstein(const Batch& b, size_t batch_index, const Tensor& stage_fake, size_t i) {
   using cuda::profile::ProfilePhase;  // the steps' parts, named for bench_iteration --profile
   const int s = groups_[state_.group][i];
   ProfilePhase ph("critic.forward");
   const bool ganimator = set_.critic == CriticLoss::ganimator;
-  const double lgp = set_.lambda_gp;
-  const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
-  {
-    Tensor fake = stage_fake.detach(), fake_d = fake;
-    if (ganimator) {
-      // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
-      auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
-      const int64_t cap = set_.pool_size;
-      if (cap > 0) {
-        if (static_cast<int64_t>(pool.size()) < cap) {
-          pool.push_back(fake);
-        } else {
-          Tensor u = random_uniform({2}, seed_, kStreamPool, offset_, DType::F64);
-          advance_offset(offset_, 2);
-          auto uv = u.to_vector();
-          if (uv[0] < 0.5) {
-            const int64_t j = std::min<int64_t>(cap - 1, static_cast<int64_t>(uv[1] * static_cast<double>(cap)));
-            fake_d = pool[j];
-            pool[j] = fake;
-          }
+  Tensor fake = stage_fake.detach(), fake_d = fake;
+  if (ganimator) {
+    // GANimator's fake pool: store until full, then with p = 0.5 swap the current fake for a stored one.
+    auto& pool = pools_[batch_index * static_cast<size_t>(pyr_.S) + s];
+    const int64_t cap = set_.pool_size;
+    if (cap > 0) {
+      if (static_cast<int64_t>(pool.size()) < cap) {
+        pool.push_back(fake);
+      } else {
+        Tensor u = random_uniform({2}, seed_, kStreamPool, offset_, DType::F64);
+        advance_offset(offset_, 2);
+        auto uv = u.to_vector();
+        if (uv[0] < 0.5) {
+          const int64_t j = std::min<int64_t>(cap - 1, static_cast<int64_t>(uv[1] * static_cast<double>(cap)));
+          fake_d = pool[j];
+          pool[j] = fake;
         }
       }
     }
-    SB_CHECK(gan_.has_critics(), "[train] stage {}: this network was built for inference and has no critic", s + 1);
-    Tensor wass = critic_two_pass_ ? critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s])
-                                   : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
-                                                       b.pair_segs[s], b.pair_w[s], b.pair_zero[s]);
-    if (ganimator) wass = mul(wass, 0.5);
-    // Interpolates with alpha per batch element (or one per step): one segment_mix kernel, or (SKELBLEND_FUSED=0)
-    // the composite's broadcast field and three elementwise ops, the same bits.
-    Tensor xt;
-    {
-      NoGradGuard ng;
-      const bool per_step = set_.gp_alpha == GpAlpha::per_step;
-      Tensor u = alpha ? *alpha : draw_alpha(b);
-      tap("alpha", u);
-      if (fused_paths()) {
-        xt = segment_mix(b.real[s], fake, u, b.segs[s]);
-      } else {
-        Tensor un = per_step ? expand(u, {n}) : u;
-        Tensor alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s],
-                                                       true, b.real[s].shape());
-        xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
-      }
-    }
-    std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
-    auto critic = gan_.stage(s).D.as_critic();
-    Tensor gp;
-    {
-      ProfilePhase gph("critic.gradient_penalty");
-      gp = set_.gp_path == GpPath::composite
-               ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
-               : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
-    }
-    Tensor ls = add(wass, gp);
-    tap("gp", gp);
-    if (reported) report(LossField::Gp, gp);
-    return ls;
   }
+  SB_CHECK(gan_.has_critics(), "[train] stage {}: this network was built for inference and has no critic", s + 1);
+  Tensor wass = critic_two_pass_ ? critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s])
+                                 : critic_difference(gan_.stage(s).D, b.real[s], fake_d, b.segs[s], b.frame_w[s],
+                                                     b.pair_segs[s], b.pair_w[s], b.pair_zero[s]);
+  if (ganimator) wass = mul(wass, 0.5);
+  return wass;
+}
+
+Tensor Trainer::critic_stage_penalty(const Batch& b, bool reported, const Tensor& stage_fake, size_t i,
+                                     const Tensor* alpha) {
+  using cuda::profile::ProfilePhase;
+  const int s = groups_[state_.group][i];
+  ProfilePhase ph("critic.forward");
+  const double lgp = set_.lambda_gp;
+  const int64_t n = static_cast<int64_t>(b.motions.size()), C = pyr_.C;
+  const Tensor fake = stage_fake.detach();  // the current fake, never the pool's
+  // Interpolates with alpha per batch element (or one per step): one segment_mix kernel, or (SKELBLEND_FUSED=0)
+  // the composite's broadcast field and three elementwise ops, the same bits.
+  Tensor xt;
+  {
+    NoGradGuard ng;
+    const bool per_step = set_.gp_alpha == GpAlpha::per_step;
+    Tensor u = alpha ? *alpha : draw_alpha(b);
+    tap("alpha", u);
+    if (fused_paths()) {
+      xt = segment_mix(b.real[s], fake, u, b.segs[s]);
+    } else {
+      Tensor un = per_step ? expand(u, {n}) : u;
+      Tensor alpha_field = segment_channel_broadcast(expand(reshape(un, {n, 1}), {n, C}).contiguous(), b.segs[s], true,
+                                                     b.real[s].shape());
+      xt = add(mul(b.real[s], alpha_field), mul(fake, rsub(1.0, alpha_field)));
+    }
+  }
+  std::vector<double> coef(static_cast<size_t>(n), lgp / static_cast<double>(n));
+  auto critic = gan_.stage(s).D.as_critic();
+  Tensor gp;
+  {
+    ProfilePhase gph("critic.gradient_penalty");
+    gp = set_.gp_path == GpPath::composite ? critic_gradient_penalty_composite(xt, critic, kLeakySlope, b.segs[s], coef)
+                                           : critic_gradient_penalty(xt, critic, kLeakySlope, b.segs[s], coef);
+  }
+  tap("gp", gp);
+  if (reported) report(LossField::Gp, gp);
+  return gp;
 }
 
 void Trainer::generator_step(const Batch& b) {
@@ -504,9 +552,9 @@ void Trainer::generator_step(const Batch& b) {
     }
     return ls;
   };
-  stage_gradients(
-      stage_loss, [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
-      "generator_loss", "generator.backward", true);
+  stage_gradients([&](size_t i, size_t) { return stage_loss(i); }, 1,
+                  [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
+                  "generator_loss", "generator.backward", true);
   ProfilePhase aph("generator.adam");
   gopt_.step();
   gopt_.zero_grad();
@@ -527,9 +575,9 @@ void Trainer::reconstruction_step(const Batch& b) {
     tap("reconstruction", rec);
     return mul(rec, lrec);
   };
-  stage_gradients(
-      stage_loss, [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
-      nullptr, "reconstruction.backward", true);
+  stage_gradients([&](size_t i, size_t) { return stage_loss(i); }, 1,
+                  [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,
+                  nullptr, "reconstruction.backward", true);
   ProfilePhase aph("reconstruction.adam");
   gopt_.step();
   gopt_.zero_grad();

@@ -167,16 +167,22 @@ class Trainer {
   // `alpha`: the interpolation weights drawn beforehand (draw_alpha), or null to draw them here.
   Tensor critic_stage_loss(const Batch& b, size_t batch_index, bool reported, const Tensor& fake, size_t i,
                            const Tensor* alpha = nullptr);
+  // Its two terms, in this order (the ganimator pool's draw comes with the first).
+  Tensor critic_stage_wasserstein(const Batch& b, size_t batch_index, const Tensor& fake, size_t i);
+  Tensor critic_stage_penalty(const Batch& b, bool reported, const Tensor& fake, size_t i, const Tensor* alpha);
   Tensor draw_alpha(const Batch& b);  // the gradient penalty's U(0,1) weights: one per motion, or one per step
   std::vector<Tensor> critic_fakes_of(const Batch& b, const std::vector<Tensor>* given);
-  // Each stage's loss stage_loss(i) and its gradients w.r.t. stage_params(i) (the .grad of those
-  // parameters), forked onto two streams where forked_stages() allows (and may_fork), else the summed loss's
-  // gradients w.r.t. params; returns the stage losses' sum in stage order (tapped as tap_name unless null).
-  Tensor stage_gradients(const std::function<Tensor(size_t)>& stage_loss,
+  // Each stage's loss, the sum of its `parts` terms stage_loss(i, p), and its gradients w.r.t.
+  // stage_params(i) (the .grad of those parameters). Where forked_stages() allows (and may_fork), every
+  // (stage, term) is a branch of its own (engine/stream_fork.h: stage i's term p is branch i * parts + p);
+  // else the terms are summed over the stages first, term by term. Either way a parameter's gradient is its
+  // terms' gradients added in term order: the same bits. Returns the stage losses' sum in stage order, each
+  // stage's terms added first (tapped as tap_name unless null); with parts > 1 only when `want_loss`.
+  Tensor stage_gradients(const std::function<Tensor(size_t, size_t)>& stage_loss, size_t parts,
                          const std::function<std::vector<Tensor>(size_t)>& stage_params,
                          const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
-                         bool may_fork);
-  bool forked_stages(size_t stages) const;
+                         bool may_fork, bool want_loss = true);
+  bool forked_stages(size_t branches) const;
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b);
   enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };

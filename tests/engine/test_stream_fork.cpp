@@ -1,6 +1,7 @@
 // Stream forks (engine/stream_fork.h) on the CPU: the allocator's deferred release holds freed blocks back
-// until the fork's end and then returns them in order; a CPU fork does nothing; and the trainer's
-// per-stage steps (the path the GPU runs on two streams) train the bits of the summed ones.
+// until the fork's end and then returns them in order; a CPU fork does nothing but keeps the branch order
+// rules; and the trainer's per-stage, per-term steps (the path the GPU runs on up to four streams) train
+// the bits of the summed ones.
 // The CUDA fork on a card: tests/cuda/test_cuda_stream_fork.cpp.
 #include <catch2/catch.hpp>
 
@@ -58,10 +59,23 @@ TEST_CASE("stream fork: on the CPU a fork, its side branch and its join change n
   CHECK_FALSE(stage_streams());
 }
 
+TEST_CASE("stream fork: side branches come in increasing order, 1 to 3") {
+  StreamFork fork(Device::CPU);
+  fork.side(1);
+  fork.side(3);
+  CHECK_THROWS_WITH(fork.side(2), Catch::Contains("[stream_fork] side(2) after side(3)"));
+  StreamFork other(Device::CPU);
+  CHECK_THROWS_WITH(other.side(4), Catch::Contains("branches 1..3"));
+  CHECK_THROWS_WITH(other.side(0), Catch::Contains("branches 1..3"));
+}
+
 TEST_CASE("stage streams: the per-stage steps train the bits of the summed ones") {
   SB_REQUIRE_DATA(dir);
-  const model::Options o = test::two_stage_options();
-  model::Trainer split(test::xia_pair(dir, o, 48, 40), o, Device::CPU),
-      summed(test::xia_pair(dir, o, 48, 40), o, Device::CPU);
-  test::check_forked_equals_ordered(split, summed, 3);
+  // Two stages (the critic's four branches) and one (its two terms).
+  for (const model::Options& o : {test::two_stage_options(), test::one_stage_options()}) {
+    INFO("stages " << o.str("stages"));
+    model::Trainer split(test::xia_pair(dir, o, 48, 40), o, Device::CPU),
+        summed(test::xia_pair(dir, o, 48, 40), o, Device::CPU);
+    test::check_forked_equals_ordered(split, summed, 3);
+  }
 }

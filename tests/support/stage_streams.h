@@ -10,13 +10,21 @@
 
 namespace sb::test {
 
-// Two stages in one group, three critic steps: the smallest training with a fork in every step.
+// Two stages in one group, three critic steps: the smallest training with a fork in every step (four
+// branches in a critic step: each stage's Wasserstein term and penalty).
 inline model::Options two_stage_options() {
   model::Options o = model::Options::preset("quick");
   o.set("iterations", "3");
   o.set("stages", "2");
   o.set("group_size", "2");
   o.set("critic_steps", "3");
+  return o;
+}
+
+// One stage: only the critic step forks, into its two terms.
+inline model::Options one_stage_options() {
+  model::Options o = two_stage_options();
+  o.set("stages", "1");
   return o;
 }
 
