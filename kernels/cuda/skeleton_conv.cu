@@ -675,7 +675,7 @@ int tile_rows(int64_t per, int64_t stage) {
 // longest row's chain, that give the launch's tiles x row groups x splits at least `target` busy threads;
 // 1 (the whole sum per thread, the CPU's bits) once the launch has that many tiles by itself. The target
 // is tunable for measurement through SKELBLEND_CONV_SPLIT_THREADS (0: never split).
-constexpr int64_t kSplitThreads = 65536;
+constexpr int64_t kSplitThreads = 40960;
 constexpr int kMaxSplits = 32;
 
 int64_t split_target() {
