@@ -7,7 +7,7 @@
 // branches become parallel paths of the graph. On the CPU a fork does nothing.
 //
 // What a caller keeps to: each branch reads only tensors made before the fork or in its own branch; no
-// host read of the other branch's results before join(). While the fork is open, freed blocks are held
+// host read of another branch's results before join(). While the fork is open, freed blocks are held
 // back (engine/allocator.h: deferred release), so the allocator never hands one branch a block the other
 // may still be using. The results are the same bits as the same work done in order: the kernels and
 // their arguments do not change, only which stream runs them. Checked by tests/engine/test_stream_fork.cpp
@@ -39,7 +39,7 @@ class StreamFork {
   static constexpr int kMaxBranches = 4;  // the main branch and side branches 1..3
   // This thread's later work goes to side branch `branch` (1..3, each at most once, in increasing order).
   void side(int branch = 1);
-  void join();  // later work waits for both branches; also done by the destructor
+  void join();  // later work waits for every branch; also done by the destructor
   StreamFork(const StreamFork&) = delete;
   StreamFork& operator=(const StreamFork&) = delete;
 

@@ -30,8 +30,8 @@
 
 namespace sb::kern::gpu {
 
-// The stream every launch of this thread goes to: the per-thread default stream, or the side stream while
-// a StreamFork (engine/stream_fork.h) has put this thread on it (kernels/cuda/runtime.cu).
+// The stream every launch of this thread goes to: the per-thread default stream, or a side stream while a
+// StreamFork (engine/stream_fork.h) has put this thread on one (kernels/cuda/runtime.cu).
 cudaStream_t launch_stream();
 
 constexpr int kThreads = 256;

@@ -22,8 +22,7 @@ struct ThreadStreams {
   cudaStream_t side[kSides] = {};
   cudaEvent_t forked = nullptr, joined[kSides] = {};
   bool open = false;
-  int last = 0;         // the highest side branch entered in the open fork (0: none)
-  unsigned entered = 0;  // bit b - 1: side branch b was entered
+  unsigned entered = 0;  // bit b - 1: side branch b was entered in the open fork
 };
 ThreadStreams& streams() {
   static thread_local ThreadStreams t;
@@ -101,18 +100,17 @@ void fork_begin() {
   }
   check(cudaEventRecord(t.forked, cudaStreamPerThread), "cudaEventRecord");
   t.open = true;
-  t.last = 0;
   t.entered = 0;
 }
 void fork_side(int branch) {
   ThreadStreams& t = streams();
   SB_CHECK(t.open, "[stream_fork] fork_side without an open fork");
-  SB_CHECK(branch > t.last && branch <= kSides, "[stream_fork] side branch {} after branch {} (1..{}, increasing)",
-           branch, t.last, kSides);
+  // (StreamFork::side keeps the branches in increasing order; here only what would corrupt the join.)
+  SB_CHECK(branch >= 1 && branch <= kSides && !(t.entered & (1u << (branch - 1))),
+           "[stream_fork] side branch {}: not 1..{} or entered twice", branch, kSides);
   cudaStream_t s = t.side[branch - 1];
   check(cudaStreamWaitEvent(s, t.forked, 0), "cudaStreamWaitEvent");
   t.current = s;
-  t.last = branch;
   t.entered |= 1u << (branch - 1);
 }
 void fork_join() {
@@ -127,7 +125,6 @@ void fork_join() {
       check(cudaEventRecord(t.joined[i], t.side[i]), "cudaEventRecord");
       check(cudaStreamWaitEvent(cudaStreamPerThread, t.joined[i], 0), "cudaStreamWaitEvent");
     }
-  t.last = 0;
   t.entered = 0;
 }
 

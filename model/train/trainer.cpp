@@ -314,19 +314,14 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
     for (size_t i = 0; i < grp.size(); ++i) alphas.push_back(draw_alpha(b));
   // Ganimator's critic keeps one loss per stage (its pool draws on the host inside the step); the others
   // split each stage into its Wasserstein term and its gradient penalty, two branches of their own.
-  const bool want_loss = reported || tap_;
-  Tensor loss =
-      may_fork
-          ? stage_gradients(
-                [&](size_t i, size_t part) {
-                  return part == 0 ? critic_stage_wasserstein(b, batch_index, fakes[i], i)
-                                   : critic_stage_penalty(b, reported, fakes[i], i, &alphas[i]);
-                },
-                2, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
-                "critic.backward", true, want_loss)
-          : stage_gradients([&](size_t i, size_t) { return critic_stage_loss(b, batch_index, reported, fakes[i], i); },
-                            1, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
-                            "critic.backward", false);
+  Tensor loss = stage_gradients(
+      [&](size_t i, size_t part) {
+        if (!may_fork) return critic_stage_loss(b, batch_index, reported, fakes[i], i);
+        return part == 0 ? critic_stage_wasserstein(b, batch_index, fakes[i], i)
+                         : critic_stage_penalty(b, reported, fakes[i], i, &alphas[i]);
+      },
+      may_fork ? 2 : 1, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
+      "critic.backward", may_fork, /*want_loss=*/reported || tap_);
   ProfilePhase aph("critic.adam");
   dopt_.step();
   dopt_.zero_grad();
@@ -340,6 +335,17 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
   using cuda::profile::ProfilePhase;
   const size_t stages = groups_[state_.group].size();
   const auto sum_in_order = [](Tensor acc, const Tensor& t) { return acc.defined() ? add(acc, t) : t; };
+  std::vector<std::vector<Tensor>> terms(stages, std::vector<Tensor>(parts));
+  // The stage losses' sum in stage order, each stage's terms added first.
+  const auto total_loss = [&] {
+    Tensor loss;
+    for (size_t i = 0; i < stages; ++i) {
+      Tensor ls;
+      for (size_t p = 0; p < parts; ++p) ls = sum_in_order(ls, terms[i][p]);
+      loss = sum_in_order(loss, ls);
+    }
+    return loss;
+  };
   // A parameter's gradient from its terms' gradients, in term order (an unused term gives none).
   const auto add_terms = [](const std::vector<std::vector<Tensor>>& g, size_t j) {
     Tensor acc;
@@ -349,7 +355,6 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
   };
   // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
   // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
-  std::vector<std::vector<Tensor>> terms(stages, std::vector<Tensor>(parts));
   if (!(may_fork && forked_stages(stages * parts))) {
     for (size_t i = 0; i < stages; ++i)
       for (size_t p = 0; p < parts; ++p) terms[i][p] = stage_loss(i, p);
@@ -357,16 +362,7 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
     std::vector<Tensor> sums(parts);
     for (size_t p = 0; p < parts; ++p)
       for (size_t i = 0; i < stages; ++i) sums[p] = sum_in_order(sums[p], terms[i][p]);
-    Tensor loss;
-    if (parts == 1) {
-      loss = sums[0];
-    } else if (want_loss) {
-      for (size_t i = 0; i < stages; ++i) {
-        Tensor ls;
-        for (size_t p = 0; p < parts; ++p) ls = sum_in_order(ls, terms[i][p]);
-        loss = sum_in_order(loss, ls);
-      }
-    }
+    const Tensor loss = parts == 1 ? sums[0] : want_loss ? total_loss() : Tensor();
     if (tap_name && loss.defined()) tap(tap_name, loss);
     ProfilePhase bph(backward_phase);
     std::vector<std::vector<Tensor>> grads(parts);
@@ -392,15 +388,9 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
       }
     }
   }
-  Tensor loss;
-  for (size_t i = 0; i < stages; ++i) {
-    if (parts == 1 || want_loss) {
-      Tensor ls;
-      for (size_t p = 0; p < parts; ++p) ls = sum_in_order(ls, terms[i][p]);
-      loss = sum_in_order(loss, ls);
-    }
+  const Tensor loss = parts == 1 || want_loss ? total_loss() : Tensor();
+  for (size_t i = 0; i < stages; ++i)
     for (size_t j = 0; j < sp[i].size(); ++j) sp[i][j].set_grad(parts == 1 ? grads[i][0][j] : add_terms(grads[i], j));
-  }
   if (tap_name && loss.defined()) tap(tap_name, loss);
   return loss;
 }
