@@ -122,7 +122,12 @@ SB_OPTION(contact_loss, Choice, ContactLoss, ContactLoss::every_stage,
 SB_OPTION(lambda_adv, Real, double, 1, (), (0, 1e6), "weight of the generator's adversarial loss")
 SB_OPTION(lambda_rec, Real, double, 50, (), (0, 1e6), "weight of the L1 reconstruction loss")
 SB_OPTION(lambda_con, Real, double, 5, (), (0, 1e6), "weight of the foot-contact loss")
+SB_OPTION(lambda_con_rec, Real, double, 0, (), (0, 1e6),
+          "weight of the foot-contact loss on the reconstruction, weighted by the clip's own contact labels")
 SB_OPTION(lambda_gp, Real, double, 1, (), (0, 1e6), "weight of the gradient penalty")
+SB_OPTION(rec_root_weight, Real, double, 1, (), (0, 1e4),
+          "weight of the root's velocity rows (dx, dz) in the L1 reconstruction loss, relative to every other entry "
+          "(the critic sees the rows as they are)")
 SB_OPTION(root_velocity_scale, Real, double, 1, (), (1e-3, 1e4),
           "factor on the root's velocity rows (dx, dz) where the networks see them: the L1 loss and the critic weigh "
           "root drift this much more; outputs divide it out")

@@ -101,10 +101,7 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
     const EvalSource& s = sources_[i];
     const io::FkResult fk = io::forward_kinematics(s.skeleton, s.motion);
     const auto sk = foot_skating(s.skeleton, fk, contact_label_rows(s.skeleton, s.features), plan_.frame_time);
-    for (size_t c = 0; c < sk.size() && c < acc_.skate_source.size(); ++c) {
-      acc_.skate_source[c].speed_sum += sk[c].speed_sum;
-      acc_.skate_source[c].frames += sk[c].frames;
-    }
+    for (size_t c = 0; c < sk.size() && c < acc_.skate_source.size(); ++c) acc_.skate_source[c] += sk[c];
     const auto j = jerk_values(fk, {0, fk.frames});
     acc_.source_jerk.insert(acc_.source_jerk.end(), j.begin(), j.end());
   }
@@ -204,10 +201,7 @@ void Evaluator::add(const std::vector<EvalOutput>& outs) {
     for (EvalAccum::Window& w : acc_.windows) w.jerk_sum += peak_jerk(fk, w.jerk);
     const auto sk =
         foot_skating(plan_.skeleton, fk, contact_label_rows(plan_.skeleton, out.features), plan_.frame_time);
-    for (size_t i = 0; i < sk.size(); ++i) {
-      acc_.skate_output[i].speed_sum += sk[i].speed_sum;
-      acc_.skate_output[i].frames += sk[i].frames;
-    }
+    for (size_t i = 0; i < sk.size(); ++i) acc_.skate_output[i] += sk[i];
     acc_.samples += 1;
   }
 }
@@ -239,10 +233,8 @@ void EvalAccum::merge(const EvalAccum& o) {
   joint_velocity_frames += o.joint_velocity_frames;
   joint_acceleration_frames += o.joint_acceleration_frames;
   for (size_t c = 0; c < skate_output.size(); ++c) {
-    skate_output[c].speed_sum += o.skate_output[c].speed_sum;
-    skate_output[c].frames += o.skate_output[c].frames;
-    skate_source[c].speed_sum += o.skate_source[c].speed_sum;
-    skate_source[c].frames += o.skate_source[c].frames;
+    skate_output[c] += o.skate_output[c];
+    skate_source[c] += o.skate_source[c];
   }
   source_jerk.insert(source_jerk.end(), o.source_jerk.begin(), o.source_jerk.end());
 }
@@ -251,7 +243,8 @@ namespace {
 
 struct Headline {
   double gt2gen = kNaN, gen2gt = kNaN, global = kNaN, local = kNaN, vel = kNaN, acc = kNaN, jerk = kNaN,
-         jerk_p99 = kNaN, skate_out = kNaN, skate_src = kNaN, pose_own = kNaN, pose_other = kNaN, pose_cov = kNaN;
+         jerk_p99 = kNaN, skate_out = kNaN, skate_src = kNaN, skate_moving_share = kNaN, pose_own = kNaN,
+         pose_other = kNaN, pose_cov = kNaN;
 };
 
 Headline headline(const EvalAccum& a) {
@@ -300,12 +293,11 @@ Headline headline(const EvalAccum& a) {
   h.jerk_p99 = quantile(a.source_jerk, 0.99);
   SkateSum so, ss;
   for (size_t c = 0; c < a.skate_output.size(); ++c) {
-    so.speed_sum += a.skate_output[c].speed_sum;
-    so.frames += a.skate_output[c].frames;
-    ss.speed_sum += a.skate_source[c].speed_sum;
-    ss.frames += a.skate_source[c].frames;
+    so += a.skate_output[c];
+    ss += a.skate_source[c];
   }
   h.skate_out = so.mean();
+  h.skate_moving_share = so.moving_share();
   h.skate_src = ss.mean();
   return h;
 }
@@ -424,12 +416,16 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
       e.set("output", num(a.skate_output[c].mean()));
       e.set("source", num(a.skate_source[c].mean()));
       e.set("ratio", num(ratio(a.skate_output[c].mean(), a.skate_source[c].mean())));
+      e.set("moving_share", num(a.skate_output[c].moving_share()));
+      e.set("labelled_share", num(a.skate_output[c].labelled_share()));
+      e.set("source_labelled_share", num(a.skate_source[c].labelled_share()));
       js.push(e);
     }
     o.set("joints", js);
     o.set("output", num(h.skate_out));
     o.set("source", num(h.skate_src));
     o.set("ratio", num(ratio(h.skate_out, h.skate_src)));
+    o.set("moving_share", num(h.skate_moving_share));
     r.set("foot_skating", o);
   }
   Value parts = Value::array();
@@ -483,7 +479,10 @@ std::string report_table(const EvalAccum& a, const EvalHeader& hd) {
   for (size_t c = 0; c < a.contact_names.size(); ++c)
     row("foot skating " + a.contact_names[c],
         cell(a.skate_output[c].mean()) + " m/s (source " + cell(a.skate_source[c].mean()) + ", ratio " +
-            cell(ratio(a.skate_output[c].mean(), a.skate_source[c].mean()), 2) + ")");
+            cell(ratio(a.skate_output[c].mean(), a.skate_source[c].mean()), 2) + ", " +
+            cell(100 * a.skate_output[c].moving_share(), 0) + " % of it on frames faster than the contact threshold; " +
+            cell(100 * a.skate_output[c].labelled_share(), 0) + " % of frames labelled, source " +
+            cell(100 * a.skate_source[c].labelled_share(), 0) + " %)");
   row("seconds", cell(hd.seconds, 1));
   return s;
 }

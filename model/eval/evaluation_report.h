@@ -14,10 +14,10 @@
 #include "io/fk.h"
 #include "io/json.h"
 #include "io/motion.h"
-#include "model/infer/idmap.h"
-#include "model/eval/patch_metrics.h"
 #include "model/eval/kinematic_metrics.h"
+#include "model/eval/patch_metrics.h"
 #include "model/eval/pose_distance.h"
+#include "model/infer/idmap.h"
 
 namespace sb::model {
 

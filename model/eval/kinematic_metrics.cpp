@@ -134,6 +134,18 @@ double quantile(std::vector<double> v, double q) {
 }
 
 double SkateSum::mean() const { return frames > 0 ? speed_sum / static_cast<double>(frames) : kNaN; }
+double SkateSum::moving_share() const { return frames > 0 && speed_sum > 0 ? moving_speed_sum / speed_sum : kNaN; }
+double SkateSum::labelled_share() const {
+  return seen > 0 ? static_cast<double>(frames) / static_cast<double>(seen) : kNaN;
+}
+SkateSum& SkateSum::operator+=(const SkateSum& o) {
+  seen += o.seen;
+  speed_sum += o.speed_sum;
+  frames += o.frames;
+  moving_speed_sum += o.moving_speed_sum;
+  moving_frames += o.moving_frames;
+  return *this;
+}
 
 std::vector<SkateSum> foot_skating(const io::Skeleton& sk, const io::FkResult& fk, const Eigen::MatrixXd& labels,
                                    double frame_time) {
@@ -145,10 +157,16 @@ std::vector<SkateSum> foot_skating(const io::Skeleton& sk, const io::FkResult& f
   for (int c = 0; c < sk.num_contacts(); ++c) {
     const int j = sk.contacts[c];
     for (int t = 1; t < fk.frames; ++t) {
+      out[c].seen += 1;
       if (!(labels(c, t) > 0.5)) continue;
       const Eigen::Vector3d d = fk.pos(t, j) - fk.pos(t - 1, j);
-      out[c].speed_sum += std::hypot(d.x(), d.z()) / frame_time;
+      const double speed = std::hypot(d.x(), d.z()) / frame_time;
+      out[c].speed_sum += speed;
       out[c].frames += 1;
+      if (d.norm() > sk.contact_threshold) {
+        out[c].moving_speed_sum += speed;
+        out[c].moving_frames += 1;
+      }
     }
   }
   return out;

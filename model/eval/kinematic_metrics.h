@@ -57,11 +57,20 @@ double peak_jerk(const io::FkResult& fk, FrameWindow w, const std::vector<int>& 
 double quantile(std::vector<double> v, double q);
 
 // Horizontal speed (m/s) summed over the frames t >= 1 in which contact c is labelled (labels(c, t) > 0.5),
-// and how many such frames there were, per contact in the skeleton's contact order.
+// and how many such frames there were, per contact in the skeleton's contact order; of those, the frames
+// whose step (3D, m/frame) exceeds the skeleton's contact threshold, which the sources' own labelling would
+// call moving: their share says how much of a skating ratio is a label on a swinging foot rather than a
+// planted foot's drift.
 struct SkateSum {
   double speed_sum = 0;
   int64_t frames = 0;
-  double mean() const;  // NaN without contact frames
+  double moving_speed_sum = 0;
+  int64_t moving_frames = 0;
+  int64_t seen = 0;               // frames t >= 1 looked at, labelled or not
+  double mean() const;            // NaN without contact frames
+  double labelled_share() const;  // frames / seen: how much of the motion the labels call planted
+  double moving_share() const;    // moving_speed_sum / speed_sum; NaN without contact frames
+  SkateSum& operator+=(const SkateSum& o);
 };
 std::vector<SkateSum> foot_skating(const io::Skeleton& sk, const io::FkResult& fk, const Eigen::MatrixXd& labels,
                                    double frame_time);

@@ -172,9 +172,23 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
     b.amp.push_back(flat_concat(amp).to(device_));
     b.frame_w.push_back(flat_concat(fw).to(device_));
     b.elem_w.push_back(flat_concat(ew).to(device_));
+    if (set_.rec_root_weight != 1) {
+      // A walk's root step (~0.04 m/frame) beside 6D entries of order 1: an L1 loss that weighs every entry
+      // alike leaves the root's speed the least precise row, and a stance foot slides by that error.
+      b.elem_w.back() =
+          mul(b.elem_w.back(), root_velocity_factors(b.elem_w.back(), b.segs.back(), C, set_.rec_root_weight))
+              .contiguous();
+    }
     b.root_unscale.push_back(set_.root_velocity_scale == 1 ? Tensor()
                                                            : root_velocity_factors(b.real.back(), b.segs.back(), C,
                                                                                    1.0 / set_.root_velocity_scale));
+    if (set_.lambda_con_rec > 0 && !kin_[motions[0]].contacts.empty()) {
+      const KinematicSkeleton& k0 = kin_[motions[0]];
+      Tensor rows =
+          contact_label_rows(b.real.back(), b.segs.back(), C, k0.joints(), static_cast<int>(k0.contacts.size()));
+      b.label_keep.push_back(rsub(1.0, rows).contiguous());
+      b.real_labels.push_back(mul(b.real.back(), rows).contiguous());
+    }
     // Built once per batch: the table's device copy is cached with it, so a captured step reads the
     // same one on every replay.
     b.pair_segs.push_back(critic_pair_segments(b.segs.back()));
@@ -556,14 +570,29 @@ void Trainer::reconstruction_step(const Batch& b) {
   ProfilePhase ph("reconstruction.forward");
   std::vector<Tensor> outs;
   chain(b, grp.back(), grp.front(), true, true, &outs);
-  const double lrec = set_.lambda_rec;
+  const double lrec = set_.lambda_rec, lcr = set_.lambda_con_rec;
+  const bool paper = set_.contact_loss == ContactLoss::paper;
+  const int64_t n = static_cast<int64_t>(b.motions.size());
   auto stage_loss = [&](size_t i) {
     const int s = grp[i];
     Tensor err = abs(sub(outs[i], b.real[s]));
     Tensor rec = fused_paths() ? weighted_sum(err, b.elem_w[s]) : sum(mul(err, b.elem_w[s]));
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
-    return mul(rec, lrec);
+    Tensor ls = mul(rec, lrec);
+    if (!b.label_keep.empty() && (!paper || s == pyr_.S - 1)) {
+      // The contact loss of the reconstruction, each frame weighted by the clip's own label (not the
+      // generator's channel, which this step cannot then lower to hide a sliding foot): a planted foot of
+      // the clip should stay planted where z* reproduces it.
+      Tensor F = outs[i];
+      if (b.root_unscale[s].defined()) F = mul(F, b.root_unscale[s]);
+      F = add(mul(F, b.label_keep[s]), b.real_labels[s]);
+      Tensor con = contact_loss_batch(F, b.segs[s], b.contact, 1.0 / static_cast<double>(n), paper,
+                                      set_.rot6d != io::Rot6d::columns, fused_contact_);
+      tap("reconstruction_contact", con);
+      ls = add(ls, mul(con, lcr));
+    }
+    return ls;
   };
   stage_gradients([&](size_t i, size_t) { return stage_loss(i); }, 1,
                   [&](size_t i) { return gan_.stage(grp[i]).generator_parameters(); }, gopt_.groups()[0].params,

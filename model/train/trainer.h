@@ -45,8 +45,10 @@ struct Batch {
   std::vector<Tensor> map;           // [s]: training id map, C_m channels (undefined when nothing is conditioned)
   std::vector<Tensor> amp;           // [s]: a_{k,s} at every element of motion k
   std::vector<Tensor> frame_w;       // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
-  std::vector<Tensor> elem_w;        // [s]: 1 / (n C L_k) per element: the per-motion mean over channels and frames
+  std::vector<Tensor> elem_w;        // [s]: 1 / (n C L_k) per element (x rec_root_weight on the root's dx, dz rows)
   std::vector<Tensor> root_unscale;  // [s]: 1 / root_velocity_scale on the root's dx, dz rows, 1 elsewhere (or none)
+  std::vector<Tensor> label_keep;    // [s]: 0 on the contact label rows, 1 elsewhere (only with lambda_con_rec)
+  std::vector<Tensor> real_labels;   // [s]: the clips' contact labels on those rows, 0 elsewhere (likewise)
   std::vector<Segs> pair_segs;       // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
   std::vector<Tensor> pair_w;        // [s]: [-frame_w; frame_w], the signed weights of that pass
   std::vector<Tensor> pair_zero;     // [s]: critic_pair_zero(pair_w[s]), exactly 0 (the head bias's factor)

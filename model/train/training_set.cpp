@@ -145,6 +145,17 @@ Tensor root_velocity_factors(const Tensor& like, const Segs& segs, int64_t C, do
   return from_vector(v, like.shape(), like.dtype()).to(like.device());
 }
 
+Tensor contact_label_rows(const Tensor& like, const Segs& segs, int64_t C, int J, int nc) {
+  SB_CHECK(nc >= 0 && 6 * (static_cast<int64_t>(J) + nc) < C,
+           "[features] {} joints and {} contacts do not fit {} channels", J, nc, C);
+  std::vector<double> v;
+  v.reserve(static_cast<size_t>(C * segs->total));
+  auto is_label = [&](int64_t c) { return c >= 6 * J && c < 6 * (J + nc) && c % 6 == 0; };
+  for (int64_t j = 0; j < segs->count(); ++j)
+    for (int64_t c = 0; c < C; ++c) v.insert(v.end(), static_cast<size_t>(segs->len[j]), is_label(c) ? 1.0 : 0.0);
+  return from_vector(v, like.shape(), like.dtype()).to(like.device());
+}
+
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype) {
   KinematicSkeleton k;
   k.parents = sk.parents;

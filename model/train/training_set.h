@@ -65,6 +65,10 @@ TrainingPyramid build_pyramid(const std::vector<MotionData>& motions, const Sett
 Eigen::MatrixXd network_features(Eigen::MatrixXd physical, double factor);
 Eigen::MatrixXd physical_features(Eigen::MatrixXd network, double factor);
 Tensor root_velocity_factors(const Tensor& like, const Segs& segs, int64_t C, double factor);
+// 1 on the contact label rows 6(J + c), c < nc (SPEC §2: channel 0 of each contact entity), 0 elsewhere, shaped
+// like a ragged batch `like` of C channels over `segs`: the rows the reconstruction's contact term takes from the
+// clip rather than from the generator (option lambda_con_rec).
+Tensor contact_label_rows(const Tensor& like, const Segs& segs, int64_t C, int J, int nc);
 
 // The kinematic skeleton of motion k for the differentiable FK (its own offsets).
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype = DType::F32);

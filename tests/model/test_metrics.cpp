@@ -249,6 +249,24 @@ TEST_CASE("metrics: foot skating of a synthetic sliding foot", "[metrics]") {
   CHECK(s[0].frames == 10);
   // Frame 10's step from frame 9 is already 1 cm (x advances by 0.01 from t = 10 on).
   CHECK(s[0].mean() == Approx(0.3));
+  // Moving frames: a labelled frame whose 3D step (the bob included) exceeds the contact threshold, as the
+  // sources' labelling would see it; here every labelled step is 1 cm along x, so the bob decides.
+  int moving = 0;
+  for (int t = 10; t < 20; ++t)
+    moving += std::hypot(0.01, 0.05 * (std::sin(t) - std::sin(t - 1))) > sk.contact_threshold;
+  REQUIRE(moving > 0);
+  REQUIRE(moving < 10);
+  CHECK(s[0].moving_frames == moving);
+  CHECK(s[0].moving_speed_sum == Approx(0.3 * moving));
+  CHECK(s[0].moving_share() == Approx(moving / 10.0));
+  CHECK(s[0].seen == T - 1);
+  CHECK(s[0].labelled_share() == Approx(10.0 / (T - 1)));
+  SkateSum sum = s[0];
+  sum += s[0];
+  CHECK(sum.frames == 20);
+  CHECK(sum.moving_frames == 2 * moving);
+  CHECK(sum.moving_share() == Approx(s[0].moving_share()));
+  CHECK(std::isnan(SkateSum{}.moving_share()));
   CHECK_THROWS_WITH(foot_skating(sk, io::forward_kinematics(sk, m), Eigen::MatrixXd::Zero(2, T), 1.0 / 30.0),
                     Catch::Contains("[eval] contact labels are 2x40"));
 }

@@ -54,6 +54,9 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   CHECK(v.at("parts")[0].at("frames").as_int() == 80);  // 2·T_k frames
   CHECK(v.at("peak_jerk").at("source_p99").as_number() > 0);
   CHECK(v.at("foot_skating").at("joints").size() == 2);
+  CHECK_NOTHROW(v.at("foot_skating").at("moving_share"));  // null where nothing is labelled
+  CHECK_NOTHROW(v.at("foot_skating").at("joints")[0].at("moving_share"));
+  CHECK(v.at("foot_skating").at("joints")[0].at("source_labelled_share").as_number() > 0);
   const std::string svg = sb::test::slurp(d + "/v.svg");
   CHECK(svg.rfind("<?xml", 0) == 0);
   CHECK(svg.find("</svg>") != std::string::npos);
