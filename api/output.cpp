@@ -182,6 +182,7 @@ std::string sidecar_json(const model::Model& m, const model::SampleResult& r, co
       o.set("jerk_before", num(w.jerk_before));
       o.set("jerk_after", num(w.jerk_after));
       o.set("pose_change", num(w.pose_change));
+      o.set("limbs", w.limbs);
       ws.push(o);
     }
     ts.set("windows", ws);

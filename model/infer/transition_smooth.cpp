@@ -68,6 +68,44 @@ void write_back(io::Motion& m, const Eigen::MatrixXd& X, int J, int s, int e) {
   }
 }
 
+// The joint whose position has the largest jerk in window w (eval's jerk_values, joint by joint).
+int peak_jerk_joint(const io::FkResult& fk, FrameWindow w) {
+  int best = 0;
+  double peak = -1;
+  for (int64_t t = std::max<int64_t>(0, w.begin); t < std::min<int64_t>(w.end, fk.frames - 3); ++t)
+    for (int j = 0; j < fk.joints; ++j) {
+      const double v = (fk.pos(t + 3, j) - 3.0 * fk.pos(t + 2, j) + 3.0 * fk.pos(t + 1, j) - fk.pos(t, j)).norm();
+      if (v > peak) peak = v, best = j;
+    }
+  return best;
+}
+
+// The rotations that place joint j, from its parent up the limb: up to and including the limb's first joint,
+// whose parent is a body hub with three or more children (the chest for an arm: neck and two shoulders; the
+// pelvis for a leg), never the root. A hand's fingers and thumb do not end the walk at the hand.
+std::vector<int> limb_of(const io::Skeleton& sk, int j) {
+  std::vector<int> children(sk.parents.size(), 0);
+  for (int p : sk.parents)
+    if (p >= 0) children[p] += 1;
+  std::vector<int> limb;
+  for (int a = sk.parents[j]; a > 0; a = sk.parents[a]) {
+    limb.push_back(a);
+    if (children[sk.parents[a]] > 2) break;
+  }
+  return limb;
+}
+
+// Mean joint displacement of frames [s, e] between two FK results, in body heights.
+double pose_change(const io::FkResult& a, const io::FkResult& b, int s, int e, double height) {
+  double pose = 0;
+  for (int t = s; t <= e; ++t) {
+    double sum = 0;
+    for (int j = 0; j < a.joints; ++j) sum += (b.pos(t, j) - a.pos(t, j)).norm();
+    pose += sum / a.joints / height;
+  }
+  return pose / (e - s + 1);
+}
+
 }  // namespace
 
 TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Motion& motion,
@@ -107,13 +145,7 @@ TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Moti
       io::Motion cand = res.motion;
       write_back(cand, X, J, s, e);
       const io::FkResult f2 = io::forward_kinematics(sk, cand);
-      double pose = 0;
-      for (int t = s; t <= e; ++t) {
-        double sum = 0;
-        for (int j = 0; j < J; ++j) sum += (f2.pos(t, j) - fk.pos(t, j)).norm();
-        pose += sum / J / height;
-      }
-      pose /= (e - s + 1);
+      const double pose = pose_change(fk, f2, s, e, height);
       if (pose > opt.pose_margin) break;  // stronger smoothing only moves the pose further
       const double jerk = peak_jerk(f2, w.window);
       if (jerk < w.jerk_after) {
@@ -124,6 +156,44 @@ TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Moti
         found = true;
       }
       if (jerk <= opt.target_jerk) break;
+    }
+    // Short of the target within the margin: the jerk left is usually one limb's (a hand's jitter at the
+    // switch), and smoothing every joint spends the pose margin on joints that were smooth already. So the
+    // limb that places the worst joint is smoothed further on its own, from the motion so far, while the
+    // pose (all joints, against the raw frames) stays within the margin; a few limbs at most.
+    for (int round = 0; round < opt.limb_rounds && w.jerk_after > opt.target_jerk; ++round) {
+      const io::Motion base = best;
+      const io::FkResult fb = io::forward_kinematics(sk, base);
+      const std::vector<int> limb = limb_of(sk, peak_jerk_joint(fb, w.window));
+      if (limb.empty()) break;
+      const Eigen::MatrixXd from = channels(base, J);
+      Eigen::MatrixXd sub(from.rows(), 4 * static_cast<int>(limb.size()));
+      for (size_t i = 0; i < limb.size(); ++i)
+        sub.middleCols(4 * static_cast<int>(i), 4) = from.middleCols(4 * limb[i], 4);
+      bool better = false;
+      for (int k = 0; k <= 28; ++k) {
+        const double strength = -3.0 + 0.25 * k;
+        Eigen::MatrixXd Y = sub;
+        smooth_block(Y, sub, s, e, std::pow(10.0, -strength));
+        Eigen::MatrixXd X = from;
+        for (size_t i = 0; i < limb.size(); ++i)
+          X.middleCols(4 * limb[i], 4) = Y.middleCols(4 * static_cast<int>(i), 4);
+        io::Motion cand = base;
+        write_back(cand, X, J, s, e);
+        const io::FkResult f2 = io::forward_kinematics(sk, cand);
+        const double pose = pose_change(fk, f2, s, e, height);
+        if (pose > opt.pose_margin) break;
+        const double jerk = peak_jerk(f2, w.window);
+        if (jerk < w.jerk_after) {
+          best = std::move(cand);
+          w.jerk_after = jerk;
+          w.pose_change = pose;
+          found = better = true;
+        }
+        if (jerk <= opt.target_jerk) break;
+      }
+      if (!better) break;
+      w.limbs += 1;
     }
     if (found) {
       w.smoothed = true;

@@ -18,6 +18,8 @@ struct TransitionSmoothOptions {
   double pose_margin = 0.02;
   // Frames smoothed beyond each side of the measured window, so the change can spread.
   int pad = 8;
+  // Limbs smoothed on their own after the whole-body pass when it stops short of the target (0: none).
+  int limb_rounds = 4;
 };
 
 struct TransitionSmoothWindow {
@@ -26,6 +28,7 @@ struct TransitionSmoothWindow {
   double jerk_before = 0, jerk_after = 0;  // peak jerk there, m/frame^3
   double pose_change = 0;                  // mean joint displacement over the smoothed frames, body heights
   double strength = 0;                     // 0: untouched; otherwise -log10 of the data weight of the solve
+  int limbs = 0;                           // limbs smoothed on their own after the whole-body pass
   bool smoothed = false;
 };
 
@@ -38,7 +41,9 @@ struct TransitionSmoothResult {
 // exceeds opt.target_jerk, every joint's rotation (as a sign-continuous quaternion) and the root position over
 // the window +- opt.pad frames are replaced by the minimiser of sum |third difference|^2 + mu sum |x - raw|^2
 // (frames outside fixed), with the largest mu (least change) whose peak jerk reaches the target, or the
-// smallest tried that keeps the pose change within the margin. Windows are processed in order.
+// smallest tried that keeps the pose change within the margin; then, while short of the target, the limb
+// that places the window's worst joint alone, the same way (opt.limb_rounds limbs at most, the pose change
+// always against the frames before smoothing). Windows are processed in order.
 TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Motion& motion,
                                           const std::vector<double>& switches, const TransitionSmoothOptions& opt);
 

@@ -108,3 +108,67 @@ TEST_CASE("transition smooth: a window already below the target is left alone an
   bad.pad = -1;
   CHECK_THROWS_AS(smooth_transitions(s.sk, s.m, {51}, bad), sb::Error);
 }
+
+namespace {
+
+// A body with hubs: Hips (spine and two legs) -> Spine -> Chest (neck and two arms); the right arm kinks at
+// frame 50 (as make_swing's), and every other joint jitters a little all along (as a generator's do), so
+// smoothing the whole body spends the pose margin on joints that were not the switch's problem.
+Swing make_body(int T = 100) {
+  Swing s;
+  s.sk.family = "custom";
+  s.sk.names = {"Hips", "Spine", "LLeg", "RLeg", "Chest", "Neck", "LArm", "RArm", "RFore", "RHand"};
+  s.sk.parents = {-1, 0, 0, 0, 1, 4, 4, 4, 7, 8};
+  s.sk.offsets = {Eigen::Vector3d(0, 1, 0),       Eigen::Vector3d(0, 0.3, 0),  Eigen::Vector3d(0.1, -0.9, 0),
+                  Eigen::Vector3d(-0.1, -0.9, 0), Eigen::Vector3d(0, 0.3, 0),  Eigen::Vector3d(0, 0.2, 0),
+                  Eigen::Vector3d(0.2, 0, 0),     Eigen::Vector3d(-0.2, 0, 0), Eigen::Vector3d(-0.3, 0, 0),
+                  Eigen::Vector3d(-0.3, 0, 0)};
+  const int J = 10;
+  s.sk.orders.assign(J, io::EulerOrder{});
+  s.sk.source_index = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+  s.m.frames = T;
+  s.m.rotations.assign(static_cast<size_t>(T) * J, Eigen::Matrix3d::Identity());
+  s.m.root_positions.resize(T);
+  for (int t = 0; t < T; ++t) {
+    s.m.root_positions[t] = Eigen::Vector3d(0, 1, 0.01 * t);
+    for (int j : {1, 2, 3, 5, 6}) s.m.rot(t, j, J) = io::axis_rotation(0, 0.004 * std::sin(1.3 * t + j));
+    const double angle = t < 50 ? 0.02 * t : 1.0 - 0.03 * (t - 50);
+    s.m.rot(t, 7, J) = io::axis_rotation(2, angle);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("transition smooth: short of the target, the worst joint's limb is smoothed on its own", "[model]") {
+  const Swing s = make_body();
+  const int J = 10;
+  const FrameWindow w = switch_window(51, s.m.frames - 3);
+  const double jerk = peak_jerk(io::forward_kinematics(s.sk, s.m), w);
+  TransitionSmoothOptions opt;
+  opt.target_jerk = 0.05 * jerk;
+  opt.limb_rounds = 0;
+  opt.pose_margin = 1.0;
+  const double needed = smooth_transitions(s.sk, s.m, {51}, opt).windows[0].pose_change;
+  opt.pose_margin = 0.5 * needed;  // the whole-body pass alone stops short
+  const TransitionSmoothResult body = smooth_transitions(s.sk, s.m, {51}, opt);
+  REQUIRE(body.windows[0].smoothed);
+  REQUIRE(body.windows[0].jerk_after > opt.target_jerk);
+  CHECK(body.windows[0].limbs == 0);
+  TransitionSmoothOptions with = opt;
+  with.limb_rounds = 4;
+  const TransitionSmoothResult limb = smooth_transitions(s.sk, s.m, {51}, with);
+  const TransitionSmoothWindow& lw = limb.windows[0];
+  INFO("peak jerk " << lw.jerk_before << ": whole body " << body.windows[0].jerk_after << ", then limbs "
+                    << lw.jerk_after << " (" << lw.limbs << "), pose change " << lw.pose_change);
+  CHECK(lw.limbs >= 1);
+  CHECK(lw.jerk_after < body.windows[0].jerk_after);
+  CHECK(lw.pose_change <= with.pose_margin);
+  CHECK(peak_jerk(io::forward_kinematics(s.sk, limb.motion), w) == lw.jerk_after);
+  // The first limb is the right arm's (RArm, RFore: what places the hand); a joint off every limb taken, the
+  // root and the hub's own rotation, keeps the whole-body pass's rotation.
+  for (int t = 0; t < s.m.frames; ++t) {
+    CHECK(limb.motion.root_positions[t] == body.motion.root_positions[t]);
+    for (int j : {0, 4}) CHECK(limb.motion.rot(t, j, J) == body.motion.rot(t, j, J));
+  }
+}

@@ -121,6 +121,7 @@ TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are
   REQUIRE(ts.at("windows").size() == 1);
   CHECK(ts.at("windows")[0].at("at").as_number() == 25.0);
   CHECK(ts.at("windows")[0].at("jerk_after").as_number() <= ts.at("windows")[0].at("jerk_before").as_number());
+  CHECK(ts.at("windows")[0].at("limbs").as_number() >= 0);
   CHECK(side.at("model").at("file").as_string() == "tiny.skb");
   CHECK(side.at("model").at("id").as_string() == model::load_model(tm.path).id);
   CHECK(side.at("foot_fix").at("applied").as_bool());
