@@ -133,66 +133,54 @@ TransitionSmoothResult smooth_transitions(const io::Skeleton& sk, const io::Moti
       res.windows.push_back(w);
       continue;
     }
-    const Eigen::MatrixXd raw = channels(res.motion, J);
     io::Motion best = res.motion;
     bool found = false;
-    // From weak (mu = 10^3: the data term dominates) to strong (10^-4); the first that reaches the target
-    // wins, else the strongest that keeps the pose within the margin and lowers the jerk.
-    for (int k = 0; k <= 28; ++k) {
-      const double strength = -3.0 + 0.25 * k;
-      Eigen::MatrixXd X = raw;
-      smooth_block(X, raw, s, e, std::pow(10.0, -strength));
-      io::Motion cand = res.motion;
-      write_back(cand, X, J, s, e);
-      const io::FkResult f2 = io::forward_kinematics(sk, cand);
-      const double pose = pose_change(fk, f2, s, e, height);
-      if (pose > opt.pose_margin) break;  // stronger smoothing only moves the pose further
-      const double jerk = peak_jerk(f2, w.window);
-      if (jerk < w.jerk_after) {
-        best = std::move(cand);
-        w.jerk_after = jerk;
-        w.pose_change = pose;
-        w.strength = strength;
-        found = true;
-      }
-      if (jerk <= opt.target_jerk) break;
-    }
-    // Short of the target within the margin: the jerk left is usually one limb's (a hand's jitter at the
-    // switch), and smoothing every joint spends the pose margin on joints that were smooth already. So the
-    // limb that places the worst joint is smoothed further on its own, from the motion so far, while the
-    // pose (all joints, against the raw frames) stays within the margin; a few limbs at most.
-    for (int round = 0; round < opt.limb_rounds && w.jerk_after > opt.target_jerk; ++round) {
-      const io::Motion base = best;
-      const io::FkResult fb = io::forward_kinematics(sk, base);
-      const std::vector<int> limb = limb_of(sk, peak_jerk_joint(fb, w.window));
-      if (limb.empty()) break;
+    // Smooths the channels `cols` of `base` (the others kept) from weak (mu = 10^3: the data term dominates)
+    // to strong (10^-4): the first strength that reaches the target wins, else the strongest that keeps the
+    // pose (all joints, against the frames before smoothing) within the margin and lowers the jerk. True when
+    // it lowered the jerk.
+    auto search = [&](const io::Motion& base, const std::vector<int>& cols, bool whole_body) {
       const Eigen::MatrixXd from = channels(base, J);
-      Eigen::MatrixXd sub(from.rows(), 4 * static_cast<int>(limb.size()));
-      for (size_t i = 0; i < limb.size(); ++i)
-        sub.middleCols(4 * static_cast<int>(i), 4) = from.middleCols(4 * limb[i], 4);
+      Eigen::MatrixXd sub(from.rows(), static_cast<Eigen::Index>(cols.size()));
+      for (size_t i = 0; i < cols.size(); ++i) sub.col(static_cast<Eigen::Index>(i)) = from.col(cols[i]);
       bool better = false;
       for (int k = 0; k <= 28; ++k) {
         const double strength = -3.0 + 0.25 * k;
         Eigen::MatrixXd Y = sub;
         smooth_block(Y, sub, s, e, std::pow(10.0, -strength));
         Eigen::MatrixXd X = from;
-        for (size_t i = 0; i < limb.size(); ++i)
-          X.middleCols(4 * limb[i], 4) = Y.middleCols(4 * static_cast<int>(i), 4);
+        for (size_t i = 0; i < cols.size(); ++i) X.col(cols[i]) = Y.col(static_cast<Eigen::Index>(i));
         io::Motion cand = base;
         write_back(cand, X, J, s, e);
         const io::FkResult f2 = io::forward_kinematics(sk, cand);
         const double pose = pose_change(fk, f2, s, e, height);
-        if (pose > opt.pose_margin) break;
+        if (pose > opt.pose_margin) break;  // stronger smoothing only moves the pose further
         const double jerk = peak_jerk(f2, w.window);
         if (jerk < w.jerk_after) {
           best = std::move(cand);
           w.jerk_after = jerk;
           w.pose_change = pose;
+          if (whole_body) w.strength = strength;
           found = better = true;
         }
         if (jerk <= opt.target_jerk) break;
       }
-      if (!better) break;
+      return better;
+    };
+    std::vector<int> all(static_cast<size_t>(4 * J + 3));
+    for (size_t c = 0; c < all.size(); ++c) all[c] = static_cast<int>(c);
+    search(res.motion, all, true);
+    // Short of the target within the margin: the jerk left is usually one limb's (a hand's jitter at the
+    // switch), and smoothing every joint spends the margin on joints that jitter a little everywhere. So the
+    // limb that places the worst joint is smoothed further on its own, from the motion so far; a few limbs
+    // at most.
+    for (int round = 0; round < opt.limb_rounds && w.jerk_after > opt.target_jerk; ++round) {
+      const io::Motion base = best;
+      const std::vector<int> limb = limb_of(sk, peak_jerk_joint(io::forward_kinematics(sk, base), w.window));
+      std::vector<int> cols;
+      for (int j : limb)
+        for (int q = 0; q < 4; ++q) cols.push_back(4 * j + q);
+      if (cols.empty() || !search(base, cols, false)) break;
       w.limbs += 1;
     }
     if (found) {
