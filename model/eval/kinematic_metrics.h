@@ -59,8 +59,8 @@ double quantile(std::vector<double> v, double q);
 // Horizontal speed (m/s) summed over the frames t >= 1 in which contact c is labelled (labels(c, t) > 0.5),
 // and how many such frames there were, per contact in the skeleton's contact order; of those, the frames
 // whose step (3D, m/frame) exceeds the skeleton's contact threshold, which the sources' own labelling would
-// call moving: their share says how much of a skating ratio is a label on a swinging foot rather than a
-// planted foot's drift.
+// call moving: their share says how much of a skating ratio comes from feet moving faster than a planted
+// foot ever does (a stance foot sliding fast, or a label on a swinging foot) rather than from a slow drift.
 struct SkateSum {
   double speed_sum = 0;
   int64_t frames = 0;
