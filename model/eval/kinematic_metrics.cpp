@@ -143,7 +143,6 @@ SkateSum& SkateSum::operator+=(const SkateSum& o) {
   speed_sum += o.speed_sum;
   frames += o.frames;
   moving_speed_sum += o.moving_speed_sum;
-  moving_frames += o.moving_frames;
   return *this;
 }
 
@@ -163,10 +162,7 @@ std::vector<SkateSum> foot_skating(const io::Skeleton& sk, const io::FkResult& f
       const double speed = std::hypot(d.x(), d.z()) / frame_time;
       out[c].speed_sum += speed;
       out[c].frames += 1;
-      if (d.norm() > sk.contact_threshold) {
-        out[c].moving_speed_sum += speed;
-        out[c].moving_frames += 1;
-      }
+      if (d.norm() > sk.contact_threshold) out[c].moving_speed_sum += speed;
     }
   }
   return out;

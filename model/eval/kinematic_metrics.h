@@ -64,8 +64,7 @@ double quantile(std::vector<double> v, double q);
 struct SkateSum {
   double speed_sum = 0;
   int64_t frames = 0;
-  double moving_speed_sum = 0;
-  int64_t moving_frames = 0;
+  double moving_speed_sum = 0;    // over the labelled frames whose step exceeds the contact threshold
   int64_t seen = 0;               // frames t >= 1 looked at, labelled or not
   double mean() const;            // NaN without contact frames
   double labelled_share() const;  // frames / seen: how much of the motion the labels call planted

@@ -68,15 +68,14 @@ void write_back(io::Motion& m, const Eigen::MatrixXd& X, int J, int s, int e) {
   }
 }
 
-// The joint whose position has the largest jerk in window w (eval's jerk_values, joint by joint).
+// The joint whose position has the largest jerk in window w (eval's peak_jerk, joint by joint).
 int peak_jerk_joint(const io::FkResult& fk, FrameWindow w) {
   int best = 0;
   double peak = -1;
-  for (int64_t t = std::max<int64_t>(0, w.begin); t < std::min<int64_t>(w.end, fk.frames - 3); ++t)
-    for (int j = 0; j < fk.joints; ++j) {
-      const double v = (fk.pos(t + 3, j) - 3.0 * fk.pos(t + 2, j) + 3.0 * fk.pos(t + 1, j) - fk.pos(t, j)).norm();
-      if (v > peak) peak = v, best = j;
-    }
+  for (int j = 0; j < fk.joints; ++j) {
+    const double v = peak_jerk(fk, w, {j});
+    if (v > peak) peak = v, best = j;
+  }
   return best;
 }
 

@@ -256,7 +256,6 @@ TEST_CASE("metrics: foot skating of a synthetic sliding foot", "[metrics]") {
     moving += std::hypot(0.01, 0.05 * (std::sin(t) - std::sin(t - 1))) > sk.contact_threshold;
   REQUIRE(moving > 0);
   REQUIRE(moving < 10);
-  CHECK(s[0].moving_frames == moving);
   CHECK(s[0].moving_speed_sum == Approx(0.3 * moving));
   CHECK(s[0].moving_share() == Approx(moving / 10.0));
   CHECK(s[0].seen == T - 1);
@@ -264,7 +263,7 @@ TEST_CASE("metrics: foot skating of a synthetic sliding foot", "[metrics]") {
   SkateSum sum = s[0];
   sum += s[0];
   CHECK(sum.frames == 20);
-  CHECK(sum.moving_frames == 2 * moving);
+  CHECK(sum.moving_speed_sum == Approx(2 * s[0].moving_speed_sum));
   CHECK(sum.moving_share() == Approx(s[0].moving_share()));
   CHECK(std::isnan(SkateSum{}.moving_share()));
   CHECK_THROWS_WITH(foot_skating(sk, io::forward_kinematics(sk, m), Eigen::MatrixXd::Zero(2, T), 1.0 / 30.0),
