@@ -122,6 +122,9 @@ SB_OPTION(contact_loss, Choice, ContactLoss, ContactLoss::every_stage,
 SB_OPTION(lambda_adv, Real, double, 1, (), (0, 1e6), "weight of the generator's adversarial loss")
 SB_OPTION(lambda_rec, Real, double, 50, (), (0, 1e6), "weight of the L1 reconstruction loss")
 SB_OPTION(lambda_con, Real, double, 5, (), (0, 1e6), "weight of the foot-contact loss")
+SB_OPTION(contact_label_grad, Bool, bool, true, (), (),
+          "the generator's foot-contact loss also pushes its contact channel (off: only the feet's motion, so the "
+          "generator cannot lower a label to hide a sliding foot; the critic alone keeps the labels realistic)")
 SB_OPTION(lambda_con_rec, Real, double, 0, (), (0, 1e6),
           "weight of the foot-contact loss on the reconstruction, weighted by the clip's own contact labels")
 SB_OPTION(lambda_gp, Real, double, 1, (), (0, 1e6), "weight of the gradient penalty")

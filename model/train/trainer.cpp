@@ -182,7 +182,7 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
     b.root_unscale.push_back(set_.root_velocity_scale == 1 ? Tensor()
                                                            : root_velocity_factors(b.real.back(), b.segs.back(), C,
                                                                                    1.0 / set_.root_velocity_scale));
-    if (set_.lambda_con_rec > 0 && !kin_[motions[0]].contacts.empty()) {
+    if ((set_.lambda_con_rec > 0 || !set_.contact_label_grad) && !kin_[motions[0]].contacts.empty()) {
       const KinematicSkeleton& k0 = kin_[motions[0]];
       Tensor rows =
           contact_label_rows(b.real.back(), b.segs.back(), C, k0.joints(), static_cast<int>(k0.contacts.size()));
@@ -216,6 +216,7 @@ void Trainer::begin_group() {
   graph_.reset();
   graph_group_ = -1;
   iterations_in_group_ = 0;
+  rec_input_.clear();  // another group freezes other stages (and a checkpoint brings other weights)
   if (state_.group >= static_cast<int>(groups_.size())) {
     gopt_ = Adam();  // finished: no optimizer state is carried (the file stays the same however it ended)
     dopt_ = Adam();
@@ -261,10 +262,12 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
 }
 
 Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
-                      std::vector<Tensor>* outs) {
-  Tensor x = zeros({pyr_.C * b.frames(0)}, DType::F32, device_);
+                      std::vector<Tensor>* outs, const Tensor* input) {
+  // `input`: stage first_trained's input, computed before (the frozen stages are then skipped).
+  const int first = input ? first_trained : 0;
+  Tensor x = input ? *input : zeros({pyr_.C * b.frames(0)}, DType::F32, device_);
   Tensor out;
-  for (int s = 0; s <= last; ++s) {
+  for (int s = first; s <= last; ++s) {
     const bool frozen = s < first_trained;
     Tensor z = reconstruction ? (s == 0 ? b.zstar : Tensor()) : draw_noise(b, s);
     {
@@ -548,6 +551,8 @@ void Trainer::generator_step(const Batch& b) {
       // Every motion of the batch at once: (1/n) sum_j contact_loss_j.
       // The contact loss decodes physical features: the root's velocity rows back to m/frame.
       if (b.root_unscale[s].defined()) F = mul(F, b.root_unscale[s]);
+      // Off: the loss can only still a foot the generator labels planted, not unlabel it.
+      if (!set_.contact_label_grad) F = without_label_gradient(F, b.label_keep[s]);
       Tensor con = contact_loss_batch(F, b.segs[s], b.contact, 1.0 / static_cast<double>(n), paper,
                                       set_.rot6d != io::Rot6d::columns, fused_contact_);
       report(LossField::Contact, con);
@@ -564,12 +569,28 @@ void Trainer::generator_step(const Batch& b) {
   gopt_.zero_grad();
 }
 
-void Trainer::reconstruction_step(const Batch& b) {
+const Tensor* Trainer::frozen_reconstruction_input(size_t bi) {
+  const int first = groups_[state_.group].front();
+  if (first == 0) return nullptr;
+  if (rec_input_.size() != batches_.size()) rec_input_.assign(batches_.size(), Tensor());
+  if (!rec_input_[bi].defined()) {
+    // z* and the frozen stages are fixed for the whole group (no noise is drawn in a reconstruction), so
+    // their output is too: computed once (in the group's first, eager iteration, never inside a capture),
+    // the reconstruction step then runs only the group's own stages.
+    NoGradGuard ng;
+    const Batch& b = batches_[bi];
+    Tensor out = chain(b, first - 1, first, true, false, nullptr);
+    rec_input_[bi] = resample_linear(out.detach(), b.segs[first - 1], b.segs[first]);
+  }
+  return &rec_input_[bi];
+}
+
+void Trainer::reconstruction_step(const Batch& b, size_t bi) {
   const auto& grp = groups_[state_.group];
   using cuda::profile::ProfilePhase;
   ProfilePhase ph("reconstruction.forward");
   std::vector<Tensor> outs;
-  chain(b, grp.back(), grp.front(), true, true, &outs);
+  chain(b, grp.back(), grp.front(), true, true, &outs, frozen_reconstruction_input(bi));
   const double lrec = set_.lambda_rec, lcr = set_.lambda_con_rec;
   const bool paper = set_.contact_loss == ContactLoss::paper;
   const int64_t n = static_cast<int64_t>(b.motions.size());
@@ -580,7 +601,7 @@ void Trainer::reconstruction_step(const Batch& b) {
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);
-    if (!b.label_keep.empty() && (!paper || s == pyr_.S - 1)) {
+    if (lcr > 0 && !b.label_keep.empty() && (!paper || s == pyr_.S - 1)) {
       // The contact loss of the reconstruction, each frame weighted by the clip's own label (not the
       // generator's channel, which this step cannot then lower to hide a sliding foot): a planted foot of
       // the clip should stay planted where z* reproduces it.
@@ -616,7 +637,7 @@ void Trainer::run_steps() {
       for (int64_t i = 0; i < critic_steps; ++i) critic_step(b, bi, /*reported=*/i + 1 == critic_steps);
     }
     generator_step(b);
-    reconstruction_step(b);
+    reconstruction_step(b, bi);
   }
   ++iterations_in_group_;
 }

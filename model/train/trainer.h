@@ -47,7 +47,7 @@ struct Batch {
   std::vector<Tensor> frame_w;       // [s]: 1 / (n L_k) per frame (1 channel): the per-motion mean over frames
   std::vector<Tensor> elem_w;        // [s]: 1 / (n C L_k) per element (x rec_root_weight on the root's dx, dz rows)
   std::vector<Tensor> root_unscale;  // [s]: 1 / root_velocity_scale on the root's dx, dz rows, 1 elsewhere (or none)
-  std::vector<Tensor> label_keep;    // [s]: 0 on the contact label rows, 1 elsewhere (only with lambda_con_rec)
+  std::vector<Tensor> label_keep;    // [s]: 0 on the contact label rows, 1 elsewhere (for the contact options)
   std::vector<Tensor> real_labels;   // [s]: the clips' contact labels on those rows, 0 elsewhere (likewise)
   std::vector<Segs> pair_segs;       // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
   std::vector<Tensor> pair_w;        // [s]: [-frame_w; frame_w], the signed weights of that pass
@@ -156,8 +156,11 @@ class Trainer {
  private:
   Batch make_batch(const std::vector<int>& motions) const;
   Tensor draw_noise(const Batch& b, int s);
-  Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
-               std::vector<Tensor>* outs);
+  Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record, std::vector<Tensor>* outs,
+               const Tensor* input = nullptr);
+  // The reconstruction's input to the group's first stage for batch bi (the frozen stages' output on z*,
+  // resampled), computed once per group; null where the group starts at stage 1.
+  const Tensor* frozen_reconstruction_input(size_t bi);
   // The steps queue their loss values (scalar tensors) with report(); iterate() reads them all with one
   // transfer at its end, so a GPU step never waits for the device to drain in mid-iteration.
   void run_steps();  // every batch's critic, generator and reconstruction steps
@@ -186,7 +189,7 @@ class Trainer {
                          bool may_fork, bool want_loss = true);
   bool forked_stages(size_t branches) const;
   void generator_step(const Batch& b);
-  void reconstruction_step(const Batch& b);
+  void reconstruction_step(const Batch& b, size_t batch_index);
   enum class LossField { Critic, Gp, Adversarial, Contact, Reconstruction };
   void report(LossField f, const Tensor& value) { pending_.emplace_back(f, value.detach()); }
   StepLosses read_reported();
@@ -208,6 +211,7 @@ class Trainer {
   std::vector<std::vector<Tensor>> pools_;
   std::vector<std::vector<int>> subsets_;              // the motion subsets one iteration steps over (batching)
   std::vector<Batch> batches_;                         // one per subset
+  std::vector<Tensor> rec_input_;                      // [bi]: frozen_reconstruction_input's (begin_group clears it)
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;
   bool fused_contact_ = true;

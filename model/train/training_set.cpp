@@ -156,6 +156,13 @@ Tensor contact_label_rows(const Tensor& like, const Segs& segs, int64_t C, int J
   return from_vector(v, like.shape(), like.dtype()).to(like.device());
 }
 
+Tensor without_label_gradient(const Tensor& F, const Tensor& keep) {
+  SB_CHECK(F.shape() == keep.shape(), "[features] the label mask has {} elements, the features {}", keep.numel(),
+           F.numel());
+  Tensor held = F.detach();
+  return ops::add(ops::mul(ops::sub(F, held), keep), held);
+}
+
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype) {
   KinematicSkeleton k;
   k.parents = sk.parents;

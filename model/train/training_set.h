@@ -69,6 +69,9 @@ Tensor root_velocity_factors(const Tensor& like, const Segs& segs, int64_t C, do
 // like a ragged batch `like` of C channels over `segs`: the rows the reconstruction's contact term takes from the
 // clip rather than from the generator (option lambda_con_rec).
 Tensor contact_label_rows(const Tensor& like, const Segs& segs, int64_t C, int J, int nc);
+// F's values with no gradient into the rows where `keep` (1 - contact_label_rows) is 0: a loss of the result
+// reaches F only through its other rows (option contact_label_grad off). Exact: x - x is 0 in floating point.
+Tensor without_label_gradient(const Tensor& F, const Tensor& keep);
 
 // The kinematic skeleton of motion k for the differentiable FK (its own offsets).
 KinematicSkeleton kinematic_skeleton(const io::Skeleton& sk, DType dtype = DType::F32);
