@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "engine/fusion.h"
 #include "engine/stream_fork.h"
@@ -238,14 +239,19 @@ void Trainer::begin_group() {
     }
 }
 
-Tensor Trainer::draw_noise(const Batch& b, int s) {
+int64_t Trainer::noise_draws(const Batch& b, int s) const {
+  return set_.noise == TrainingNoise::broadcast ? b.frames(s) : pyr_.C * b.frames(s);
+}
+
+Tensor Trainer::draw_noise(const Batch& b, int s, const Tensor* offset) {
   NoGradGuard ng;
+  const Tensor& off = offset ? *offset : offset_;
   const int64_t C = pyr_.C, F = b.frames(s);
   Tensor n;
   if (set_.noise == TrainingNoise::broadcast) {
     // GANimator's single noise row per motion, shared by every channel.
-    Tensor row = random_normal({F}, seed_, kStreamNoise, offset_);
-    advance_offset(offset_, F);
+    Tensor row = random_normal({F}, seed_, kStreamNoise, off);
+    advance_offset(off, F);
     std::vector<Tensor> parts;
     for (int64_t k = 0; k < b.segs[s]->count(); ++k) {
       const int64_t L = b.segs[s]->len[k], st = b.segs[s]->start[k];
@@ -253,8 +259,8 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
     }
     n = flat_concat(parts);
   } else {
-    n = random_normal({C * F}, seed_, kStreamNoise, offset_);
-    advance_offset(offset_, C * F);
+    n = random_normal({C * F}, seed_, kStreamNoise, off);
+    advance_offset(off, C * F);
   }
   Tensor z = mul(n, b.amp[s]);
   tap("noise", z);
@@ -262,14 +268,14 @@ Tensor Trainer::draw_noise(const Batch& b, int s) {
 }
 
 Tensor Trainer::chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record,
-                      std::vector<Tensor>* outs, const Tensor* input) {
+                      std::vector<Tensor>* outs, const Tensor* input, const Tensor* noise_offset) {
   // `input`: stage first_trained's input, computed before (the frozen stages are then skipped).
   const int first = input ? first_trained : 0;
   Tensor x = input ? *input : zeros({pyr_.C * b.frames(0)}, DType::F32, device_);
   Tensor out;
   for (int s = first; s <= last; ++s) {
     const bool frozen = s < first_trained;
-    Tensor z = reconstruction ? (s == 0 ? b.zstar : Tensor()) : draw_noise(b, s);
+    Tensor z = reconstruction ? (s == 0 ? b.zstar : Tensor()) : draw_noise(b, s, noise_offset);
     {
       GradModeGuard g(record && !frozen);
       out = gan_.stage_forward(s, x, z, b.map[s], b.segs[s], /*training=*/!frozen);
@@ -294,15 +300,48 @@ bool Trainer::batched_fakes() const {
   return batched_fakes_ && set_.critic_steps > 1 && set_.cond_norm != kern::NormKind::Batch;
 }
 
+bool Trainer::early_generator_prefix() const {
+  return early_prefix_ && batched_fakes() && set_.critic != CriticLoss::ganimator && !tap_ &&
+         groups_[state_.group].front() > 0;
+}
+
 std::vector<std::vector<Tensor>> Trainer::critic_fakes(size_t bi) {
   const auto& grp = groups_[state_.group];
   const Batch& sb = steps_batches_[bi];
-  const size_t n = batches_[bi].motions.size();
+  const Batch& b = batches_[bi];
+  const size_t n = b.motions.size();
   const int64_t C = pyr_.C;
   std::vector<Tensor> outs;
+  const bool early = early_generator_prefix();
+  Tensor gen_offset;
+  if (early) {
+    // Where the generator step's first draw will be: after this chain's noise and every critic step's
+    // penalty weights (one draw per stage and step, made before the step's fork).
+    int64_t ahead = 0;
+    for (int s = 0; s <= grp.back(); ++s) ahead += noise_draws(sb, s);
+    const int64_t alpha = set_.gp_alpha == GpAlpha::per_step ? 1 : static_cast<int64_t>(n);
+    ahead += set_.critic_steps * static_cast<int64_t>(grp.size()) * alpha;
+    NoGradGuard ng;
+    gen_offset = offset_.clone();
+    advance_offset(gen_offset, ahead);
+  }
   {
-    cuda::profile::ProfilePhase ph("critic.fakes");
-    chain(sb, grp.back(), grp.front(), false, false, &outs);
+    // The fakes' chain, and beside it (a branch of its own: the two share no tensor made after the fork) the
+    // generator step's frozen stages over the batch.
+    std::optional<StreamFork> fork;
+    if (early && forked_stages(2)) fork.emplace(device_);
+    {
+      cuda::profile::ProfilePhase ph("critic.fakes");
+      chain(sb, grp.back(), grp.front(), false, false, &outs);
+    }
+    if (early) {
+      if (fork) fork->side(1);
+      cuda::profile::ProfilePhase ph("generator.prefix");
+      NoGradGuard ng;
+      const int first = grp.front();
+      Tensor out = chain(b, first - 1, first, false, false, nullptr, nullptr, &gen_offset);
+      gen_input_ = resample_linear(out.detach(), b.segs[first - 1], b.segs[first]);
+    }
   }
   // Step i's fakes are segments [i n, (i + 1) n) of each stage: one contiguous range of the flat tensor.
   std::vector<std::vector<Tensor>> fakes(static_cast<size_t>(set_.critic_steps));
@@ -532,7 +571,18 @@ void Trainer::generator_step(const Batch& b) {
   std::vector<Tensor> outs;
   {
     ProfilePhase ph("generator.forward");
-    chain(b, grp.back(), grp.front(), false, true, &outs);
+    if (gen_input_.defined()) {
+      // The frozen stages ran beside the critic's fakes (critic_fakes), at the counter reached here: skip
+      // their draws.
+      int64_t skip = 0;
+      for (int s = 0; s < grp.front(); ++s) skip += noise_draws(b, s);
+      advance_offset(offset_, skip);
+      const Tensor input = gen_input_;
+      gen_input_ = Tensor();
+      chain(b, grp.back(), grp.front(), false, true, &outs, &input);
+    } else {
+      chain(b, grp.back(), grp.front(), false, true, &outs);
+    }
   }
   ProfilePhase ph("generator.losses");
   const double ladv = set_.lambda_adv, lcon = set_.lambda_con;
@@ -625,6 +675,7 @@ void Trainer::reconstruction_step(const Batch& b, size_t bi) {
 
 void Trainer::run_steps() {
   const int64_t critic_steps = set_.critic_steps;
+  gen_input_ = Tensor();
   for (size_t bi = 0; bi < batches_.size(); ++bi) {
     const Batch& b = batches_[bi];
     // The losses shown are the last critic step's, the generator's and the reconstruction's, summed

@@ -137,6 +137,12 @@ class Trainer {
   // Every critic step's fakes of batches()[bi] from one chain over the batch repeated once per step (it
   // draws the noise like the steps, "noise" taps included): [step][stage of the current group].
   std::vector<std::vector<Tensor>> critic_fakes(size_t bi);
+  // The generator step's frozen stages (those before the group's first), run beside the critic steps' fakes
+  // (true, the default where the critic steps' draws are known ahead: batched fakes, no ganimator pool, no
+  // tap) with its noise drawn at the counter the generator step would reach, so the same bits; or in the
+  // generator step (false).
+  void set_early_generator_prefix(bool on) { early_prefix_ = on; }
+  bool early_generator_prefix() const;
 
   // Reconstruction chain (z* at stage 1, zero noise after) for all motions: the stage-S outputs [k].
   std::vector<Tensor> reconstruct();
@@ -155,9 +161,10 @@ class Trainer {
 
  private:
   Batch make_batch(const std::vector<int>& motions) const;
-  Tensor draw_noise(const Batch& b, int s);
+  Tensor draw_noise(const Batch& b, int s, const Tensor* offset = nullptr);  // offset: else offset_
+  int64_t noise_draws(const Batch& b, int s) const;                          // the counter steps it takes
   Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record, std::vector<Tensor>* outs,
-               const Tensor* input = nullptr);
+               const Tensor* input = nullptr, const Tensor* noise_offset = nullptr);
   // The reconstruction's input to the group's first stage for batch bi (the frozen stages' output on z*,
   // resampled), computed once per group; null where the group starts at stage 1.
   const Tensor* frozen_reconstruction_input(size_t bi);
@@ -209,8 +216,10 @@ class Trainer {
   TrainerState state_;
   Adam gopt_, dopt_;
   std::vector<std::vector<Tensor>> pools_;
-  std::vector<std::vector<int>> subsets_;              // the motion subsets one iteration steps over (batching)
-  std::vector<Batch> batches_;                         // one per subset
+  std::vector<std::vector<int>> subsets_;  // the motion subsets one iteration steps over (batching)
+  std::vector<Batch> batches_;             // one per subset
+  bool early_prefix_ = true;
+  Tensor gen_input_;  // this iteration's generator input to the group's first stage (early_generator_prefix)
   std::vector<Tensor> rec_input_;                      // [bi]: frozen_reconstruction_input's (begin_group clears it)
   std::vector<std::pair<LossField, Tensor>> pending_;  // losses reported in this iteration
   Tap tap_;

@@ -60,3 +60,22 @@ TEST_CASE("cuda stage streams: forked steps train the in-order bits, eager and a
       test::check_forked_equals_ordered(forked, ordered, 3);
     }
 }
+
+TEST_CASE("cuda early generator prefix: beside the critic's fakes, the in-order bits, eager and as graphs",
+          "[cuda][slow]") {
+  SB_REQUIRE_CUDA();
+  SB_REQUIRE_DATA(dir);
+  const model::Options o = test::frozen_prefix_options();
+  for (const bool graphs : {false, true}) {
+    INFO("cuda graphs " << graphs);
+    model::Trainer forked(test::xia_pair(dir, o, 60, 52), o, Device::CUDA),
+        ordered(test::xia_pair(dir, o, 60, 52), o, Device::CUDA);
+    test::start_second_group(forked);
+    test::start_second_group(ordered);
+    REQUIRE(forked.early_generator_prefix());
+    ordered.set_early_generator_prefix(false);  // the generator's frozen stages in its own step
+    forked.set_cuda_graphs(graphs);
+    ordered.set_cuda_graphs(graphs);
+    test::check_forked_equals_ordered(forked, ordered, 3);
+  }
+}

@@ -28,6 +28,18 @@ inline model::Options one_stage_options() {
   return o;
 }
 
+// Three stages, the trainer put in the second group (stage 3 trained after the frozen 1 and 2): the generator
+// step's frozen stages run beside the critic's fakes (Trainer::early_generator_prefix).
+inline model::Options frozen_prefix_options() {
+  model::Options o = two_stage_options();
+  o.set("stages", "3");
+  return o;
+}
+inline void start_second_group(model::Trainer& t) {
+  t.state().group = 1;
+  t.begin_group();
+}
+
 // `iterations` iterations of each (the first of a group runs in order either way): the same losses each
 // time and the same weights after.
 inline void check_forked_equals_ordered(model::Trainer& forked, model::Trainer& ordered, int iterations) {

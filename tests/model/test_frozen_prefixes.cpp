@@ -1,8 +1,10 @@
-// The reconstruction step's frozen prefix (model/train/trainer.cpp, frozen_reconstruction_input): z* through
-// the stages before the group is the same in every iteration of the group, so it is computed once. Checked
-// against Trainer::reconstruct() (the whole chain, computed afresh) before the iteration that first fills the
-// cache, before one that reads it, and after begin_group() with a frozen weight changed (the cache must
-// follow it).
+// The stages before a group's first, as the steps run them ahead of time (model/train/trainer.cpp). The
+// reconstruction's (frozen_reconstruction_input): z* through them is the same in every iteration of the
+// group, so it is computed once; checked against Trainer::reconstruct() (the whole chain, computed afresh)
+// before the iteration that first fills the cache, before one that reads it, and after begin_group() with a
+// frozen weight changed (the cache must follow it). The generator step's (early_generator_prefix): run beside
+// the critic's fakes with its noise drawn where the step would draw it; a training with it and one without
+// are the same bits, for both noise forms and penalty weights.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -10,6 +12,8 @@
 #include <vector>
 
 #include "support/data.h"
+#include "support/kernel_test.h"
+#include "support/stage_streams.h"
 #include "support/trainer_fixtures.h"
 
 using namespace sb;
@@ -83,4 +87,32 @@ TEST_CASE("reconstruction prefix: computed once per group, the same as the whole
   const double want = l1_oracle(tr);
   REQUIRE(std::abs(want - before) > 1e-4 * before);  // the change reaches the last stage
   CHECK(tapped_l1(tr) == Approx(want).epsilon(1e-5));
+}
+
+TEST_CASE("early generator prefix: the same training as the generator step's own chain", "[model][slow]") {
+  SB_REQUIRE_DATA(dir);
+  for (const char* noise : {"per_channel", "broadcast"})
+    for (const char* alpha : {"per_element", "per_step"}) {
+      INFO("noise " << noise << ", gp_alpha " << alpha);
+      Options o = test::frozen_prefix_options();
+      o.set("noise", noise);
+      o.set("gp_alpha", alpha);
+      Trainer early(test::xia_pair(dir, o, 60, 52), o), late(test::xia_pair(dir, o, 60, 52), o);
+      test::start_second_group(early);
+      test::start_second_group(late);
+      REQUIRE(early.early_generator_prefix());
+      late.set_early_generator_prefix(false);
+      REQUIRE_FALSE(late.early_generator_prefix());
+      for (int it = 0; it < 3; ++it) CHECK(test::same_losses(early.iterate(), late.iterate()));
+      CHECK(test::same_bits(test::trainer_weights(early), test::trainer_weights(late)));
+    }
+  // Not where the critic steps draw on the host (ganimator's pool) or in group 0 (nothing is frozen).
+  Options g = test::frozen_prefix_options();
+  g.set("critic", "ganimator");
+  Trainer pool(test::xia_pair(dir, g, 60, 52), g);
+  test::start_second_group(pool);
+  CHECK_FALSE(pool.early_generator_prefix());
+  const Options o = test::frozen_prefix_options();
+  Trainer first(test::xia_pair(dir, o, 60, 52), o);
+  CHECK_FALSE(first.early_generator_prefix());
 }
