@@ -327,7 +327,7 @@ int run_eval(const std::vector<std::string>& argv) {
     o.set("foot_fix", fix_method);
     o.set("transition_smooth", smoothed);
     for (const char* k : {"coverage_gt2gen", "coverage_gen2gt", "global_diversity", "local_diversity", "pose_distance",
-                          "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
+                          "pace", "l2_velocity", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
       o.set(k, d.at(k));
     report.set("delivered", o);
   } else {

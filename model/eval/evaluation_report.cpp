@@ -40,6 +40,18 @@ void plan_from_map(EvalPlan& plan, const IdMap& map) {
   for (const MapSwitch& s : map.switches) plan.switches.push_back({s.at, s.from, s.to});
 }
 
+double mean_root_step(const io::Motion& m, int64_t begin, int64_t end) {
+  SB_CHECK(begin >= 0 && end <= m.frames && begin <= end, "[eval] frames [{}, {}) outside a motion of {}", begin, end,
+           m.frames);
+  if (end - begin < 2) return 0.0;
+  double path = 0;
+  for (int64_t t = begin + 1; t < end; ++t) {
+    const Eigen::Vector3d d = m.root_positions[static_cast<size_t>(t)] - m.root_positions[static_cast<size_t>(t - 1)];
+    path += std::hypot(d.x(), d.z());
+  }
+  return path / static_cast<double>(end - begin - 1);
+}
+
 Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
     : plan_(std::move(plan)), sources_(sources) {
   SB_CHECK(plan_.frames >= 4, "[eval] outputs of {} frames are too short to evaluate (need >= 4)", plan_.frames);
@@ -62,6 +74,7 @@ Evaluator::Evaluator(EvalPlan plan, const std::vector<EvalSource>& sources)
     ap.source = sources_[p.source].name;
     ap.start = p.start;
     ap.frames = p.frames;
+    ap.source_step = mean_root_step(sources_[p.source].motion, 0, sources_[p.source].motion.frames);
     acc_.parts.push_back(ap);
   }
   l2_ = l2_joints(plan_.skeleton, plan_.l2_rule);
@@ -183,6 +196,9 @@ void Evaluator::add(const std::vector<EvalOutput>& outs) {
         }
       }
       ap.pose_frames += plan_.parts[i].frames;
+      const int64_t st = plan_.parts[i].start, n = plan_.parts[i].frames;
+      ap.path_sum += mean_root_step(outs[o].motion, st, st + n) * static_cast<double>(n - 1);
+      ap.path_steps += n - 1;
       for (double d : mine.b_to_a) ap.pose_coverage.hits += d < kPoseCoverageThreshold;
       ap.pose_coverage.windows += static_cast<int64_t>(mine.b_to_a.size());
     }
@@ -244,7 +260,7 @@ namespace {
 struct Headline {
   double gt2gen = kNaN, gen2gt = kNaN, global = kNaN, local = kNaN, vel = kNaN, acc = kNaN, jerk = kNaN,
          jerk_p99 = kNaN, skate_out = kNaN, skate_src = kNaN, skate_moving_share = kNaN, pose_own = kNaN,
-         pose_other = kNaN, pose_cov = kNaN;
+         pose_other = kNaN, pose_cov = kNaN, pace = kNaN;
 };
 
 Headline headline(const EvalAccum& a) {
@@ -278,6 +294,12 @@ Headline headline(const EvalAccum& a) {
   h.pose_own = pf > 0 ? po / static_cast<double>(pf) : kNaN;
   h.pose_other = ptf > 0 ? pt / static_cast<double>(ptf) : kNaN;
   h.pose_cov = pc.percent();
+  double path = 0, expected = 0;
+  for (const auto& p : a.parts) {
+    path += p.path_sum;
+    expected += p.source_step * static_cast<double>(p.path_steps);
+  }
+  h.pace = expected > 0 ? path / expected : kNaN;
   h.local = lw > 0 ? ls / static_cast<double>(lw) : kNaN;
   h.global = df > 0 ? ds / static_cast<double>(df) : kNaN;
   double vs = 0, as = 0, js = 0;
@@ -345,6 +367,7 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
     o.set("threshold", kPoseCoverageThreshold);
     r.set("pose_distance", o);
   }
+  r.set("pace", num(h.pace));
   if (hd.reconstruction_error.empty()) {
     r.set("reconstruction_error", Value());
   } else {
@@ -442,6 +465,9 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& hd) {
     e.set("pose_other",
           num(p.pose_other_frames > 0 ? p.pose_other_sum / static_cast<double>(p.pose_other_frames) : kNaN));
     e.set("pose_coverage", num(p.pose_coverage.percent()));
+    const double pace = p.path_steps > 0 ? p.path_sum / static_cast<double>(p.path_steps) / a.frame_time : kNaN;
+    e.set("root_speed", num(pace));
+    e.set("source_root_speed", num(p.source_step / a.frame_time));
     parts.push(e);
   }
   r.set("parts", parts);
@@ -464,6 +490,7 @@ std::string report_table(const EvalAccum& a, const EvalHeader& hd) {
   row("pose distance own / other", cell(h.pose_own) + " / " + cell(h.pose_other) + " body heights");
   row("pose coverage (%)",
       cell(h.pose_cov, 1) + fmt::format(" (clip frames within {} body heights)", kPoseCoverageThreshold));
+  row("pace", cell(h.pace, 2) + " (the root's horizontal path per frame over the clips')");
   for (const auto& [name, v] : hd.reconstruction_error) row("reconstruction x1e5 " + name, cell(v));
   for (const auto& e : hd.reconstruction_skating)
     row("reconstruction skating " + e.motion,

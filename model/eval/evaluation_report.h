@@ -76,6 +76,10 @@ struct EvalAccum {
     double pose_own_sum = 0, pose_other_sum = 0;
     int64_t pose_frames = 0, pose_other_frames = 0;
     WindowCount pose_coverage;
+    // Pace: the root's horizontal path (metres) summed over the part's frame steps and samples, and the
+    // clip's mean path per frame step (the speed the part would keep if it travelled as its clip does).
+    double path_sum = 0, source_step = 0;
+    int64_t path_steps = 0;
   };
   struct Window {
     EvalSwitch sw;
@@ -141,6 +145,9 @@ io::json::Value report_json(const EvalAccum& a, const EvalHeader& h);
 Eigen::MatrixXd contact_label_rows(const io::Skeleton& sk, const Eigen::MatrixXd& features);
 // Foot skating of `motion` (on `sk`) against the labels `features` carry, over all its contacts together.
 double feature_skating(const io::Skeleton& sk, const io::Motion& motion, const Eigen::MatrixXd& features);
+// The root's mean horizontal step (metres per frame) over frames [begin, end) of `m`: how fast it travels,
+// turns and detours included (0 for fewer than two frames).
+double mean_root_step(const io::Motion& m, int64_t begin, int64_t end);
 // A readable table of the headline numbers.
 std::string report_table(const EvalAccum& a, const EvalHeader& h);
 

@@ -1,7 +1,7 @@
 // One evaluation (model/eval/evaluation_report.h) on a hand-built skeleton: the parts and switches of a map (a ramp's
 // frames belong to no part), an output equal to its source scores 100 % coverage and zero diversity with
-// its own foot skating, batches of any split give the same report, and bad outputs are refused; the
-// skating of a motion against the labels its features carry (feature_skating).
+// its own foot skating and pace (half its path, half the pace), batches of any split give the same report, and bad
+// outputs are refused; the skating of a motion against the labels its features carry (feature_skating).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -72,6 +72,18 @@ TEST_CASE("evaluation: an output equal to its source, in any batch split", "[met
   const io::json::Value& fs = r1.at("foot_skating");
   CHECK(fs.at("ratio").as_number() == Approx(1.0));
   CHECK(r1.at("l2_velocity").at("switches")[0].at("window")[0].as_int() == 24);  // the centre window of 80 frames
+  // It travels as its clip does: 0.005 m a frame, 0.15 m/s at 30 fps.
+  CHECK(r1.at("pace").as_number() == Approx(1.0));
+  CHECK(r1.at("parts")[0].at("root_speed").as_number() == Approx(0.15));
+  CHECK(r1.at("parts")[0].at("source_root_speed").as_number() == Approx(0.15));
+  {
+    // The same poses standing still for the first half: half the path.
+    EvalOutput slow = same;
+    for (int t = 0; t < 80; ++t) slow.motion.root_positions[static_cast<size_t>(t)].x() = 0.005 * std::max(0, t - 40);
+    Evaluator e(plan, src);
+    e.add({slow});
+    CHECK(report_json(e.finish(), hd).at("pace").as_number() == Approx(39.0 / 79.0));
+  }
   // Scored against the other clip instead, the same output covers less and costs more.
   plan.parts = {{1, 0, 80}};
   Evaluator other(plan, src);
@@ -112,4 +124,14 @@ TEST_CASE("evaluation: feature_skating is the mean horizontal contact speed over
   f.row(6 * J).setZero();
   CHECK(std::isnan(feature_skating(sk, s.motion, f)));
   CHECK_THROWS_WITH(feature_skating(sk, s.motion, f.topRows(6)), Catch::Contains("[eval] features have 6 channels"));
+}
+
+TEST_CASE("evaluation: mean_root_step is the mean horizontal root step over a range", "[metrics]") {
+  io::Motion m;
+  m.frames = 5;
+  for (int t = 0; t < 5; ++t) m.root_positions.push_back(Eigen::Vector3d(0.03 * t, 1.0 + 0.1 * t, -0.04 * t));
+  CHECK(mean_root_step(m, 0, 5) == Approx(0.05));  // the height does not count
+  CHECK(mean_root_step(m, 2, 4) == Approx(0.05));
+  CHECK(mean_root_step(m, 3, 4) == 0.0);  // one frame: no step
+  CHECK_THROWS_WITH(mean_root_step(m, 0, 6), Catch::StartsWith("[eval]"));
 }

@@ -2,6 +2,8 @@
 // as variations and as a blend (every key of docs/evaluation.md, the plot well formed, the same seed gives
 // the same metrics); a crossfade scored with --motion/--against; bad inputs (a map naming an unknown
 // motion, no --json, sources of another skeleton, crossfade of two skeletons).
+#include <cmath>
+
 #include "io/atomic_file.h"
 #include "io/json.h"
 #include "support/cli.h"
@@ -85,8 +87,8 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
   // the pose distances are in body heights, own and other per part, and pose coverage in percent.
   const json::Value& dv = b.at("delivered");
   REQUIRE(dv.is_object());
-  for (const char* k :
-       {"foot_fix", "coverage_gt2gen", "pose_distance", "l2_acceleration", "peak_jerk", "foot_skating", "parts"})
+  for (const char* k : {"foot_fix", "coverage_gt2gen", "pose_distance", "pace", "l2_acceleration", "peak_jerk",
+                        "foot_skating", "parts"})
     CHECK(dv.find(k) != nullptr);
   for (const json::Value* rep : {&b, &dv}) {
     const json::Value& pd = rep->at("pose_distance");
@@ -96,9 +98,13 @@ TEST_CASE("cli eval: a tiny model, variations and a blend", "[tools][slow]") {
     CHECK(pd.at("coverage").as_number() <= 100);
     CHECK(pd.at("threshold").as_number() == 0.05);
     CHECK(rep->at("parts")[0].at("pose_other").as_number() >= 0);
+    // The clips walk: a finite pace, each part's speed beside its clip's.
+    CHECK(std::isfinite(rep->at("pace").as_number()));
+    CHECK(rep->at("pace").as_number() > 0);
+    CHECK(rep->at("parts")[0].at("source_root_speed").as_number() > 0);
   }
-  CHECK_THAT(r.out,
-             Catch::Contains("delivered (smoothed and foot-fixed") && Catch::Contains("pose distance own / other"));
+  CHECK_THAT(r.out, Catch::Contains("delivered (smoothed and foot-fixed") &&
+                        Catch::Contains("pose distance own / other") && Catch::Contains("pace"));
   CHECK(dv.at("transition_smooth").as_bool());
   // With the fix and the smoothing off there is nothing to deliver but the raw output: "delivered" is null,
   // the rest equal. With the fix off alone, blend still smooths the switch: that is delivered.
