@@ -22,7 +22,7 @@ def row(label, r):
     return (f"| {label} | {fmt(worst, 1e3, 1)} ({fmt(pj['source_p99'], 1e3, 1)}) | "
             f"{fmt(r['l2_acceleration']['mean'], 1e3, 2)} | {fmt(fs['ratio'], 1, 2)} | "
             f"{fmt(pd.get('own'))} / {fmt(pd.get('other'))} | {fmt(pd.get('coverage'), 1, 1)} | "
-            f"{fmt(r['coverage_gt2gen'], 1, 1)} |")
+            f"{fmt(r['coverage_gt2gen'], 1, 1)} | {fmt(r.get('pace'), 1, 2)} |")
 
 
 def load(d, name):
@@ -109,8 +109,8 @@ def main():
         with open(os.path.join(d, "clips")) as f:
             print(f"### {pair} ({f.read().strip()})\n")
         print("| output | peak jerk in the window, mm/f³ (src p99) | L2 acc mm/f | skating ratio | "
-              "pose own / other (body h.) | pose cov % | cov gt2gen % |")
-        print("|---|---|---|---|---|---|---|")
+              "pose own / other (body h.) | pose cov % | cov gt2gen % | pace |")
+        print("|---|---|---|---|---|---|---|---|")
         if os.path.exists(os.path.join(d, "crossfade.json")):
             with open(os.path.join(d, "crossfade.json")) as f:
                 print(row("crossfade", json.load(f)))
