@@ -188,7 +188,7 @@ Batch Trainer::make_batch(const std::vector<int>& motions) const {
       Tensor rows =
           contact_label_rows(b.real.back(), b.segs.back(), C, k0.joints(), static_cast<int>(k0.contacts.size()));
       b.label_keep.push_back(rsub(1.0, rows).contiguous());
-      b.real_labels.push_back(mul(b.real.back(), rows).contiguous());
+      if (set_.lambda_con_rec > 0) b.real_labels.push_back(mul(b.real.back(), rows).contiguous());
     }
     // Built once per batch: the table's device copy is cached with it, so a captured step reads the
     // same one on every replay.
@@ -239,8 +239,16 @@ void Trainer::begin_group() {
     }
 }
 
-int64_t Trainer::noise_draws(const Batch& b, int s) const {
-  return set_.noise == TrainingNoise::broadcast ? b.frames(s) : pyr_.C * b.frames(s);
+int64_t Trainer::noise_draws(const Batch& b, int end) const {
+  int64_t n = 0;
+  for (int s = 0; s < end; ++s) n += set_.noise == TrainingNoise::broadcast ? b.frames(s) : pyr_.C * b.frames(s);
+  return n;
+}
+
+Tensor Trainer::frozen_input(const Batch& b, int first, bool reconstruction, const Tensor* noise_offset) {
+  NoGradGuard ng;
+  Tensor out = chain(b, first - 1, first, reconstruction, false, nullptr, nullptr, noise_offset);
+  return resample_linear(out.detach(), b.segs[first - 1], b.segs[first]);
 }
 
 Tensor Trainer::draw_noise(const Batch& b, int s, const Tensor* offset) {
@@ -317,8 +325,7 @@ std::vector<std::vector<Tensor>> Trainer::critic_fakes(size_t bi) {
   if (early) {
     // Where the generator step's first draw will be: after this chain's noise and every critic step's
     // penalty weights (one draw per stage and step, made before the step's fork).
-    int64_t ahead = 0;
-    for (int s = 0; s <= grp.back(); ++s) ahead += noise_draws(sb, s);
+    int64_t ahead = noise_draws(sb, grp.back() + 1);
     const int64_t alpha = set_.gp_alpha == GpAlpha::per_step ? 1 : static_cast<int64_t>(n);
     ahead += set_.critic_steps * static_cast<int64_t>(grp.size()) * alpha;
     NoGradGuard ng;
@@ -337,10 +344,7 @@ std::vector<std::vector<Tensor>> Trainer::critic_fakes(size_t bi) {
     if (early) {
       if (fork) fork->side(1);
       cuda::profile::ProfilePhase ph("generator.prefix");
-      NoGradGuard ng;
-      const int first = grp.front();
-      Tensor out = chain(b, first - 1, first, false, false, nullptr, nullptr, &gen_offset);
-      gen_input_ = resample_linear(out.detach(), b.segs[first - 1], b.segs[first]);
+      gen_input_ = frozen_input(b, grp.front(), false, &gen_offset);
     }
   }
   // Step i's fakes are segments [i n, (i + 1) n) of each stage: one contiguous range of the flat tensor.
@@ -574,9 +578,7 @@ void Trainer::generator_step(const Batch& b) {
     if (gen_input_.defined()) {
       // The frozen stages ran beside the critic's fakes (critic_fakes), at the counter reached here: skip
       // their draws.
-      int64_t skip = 0;
-      for (int s = 0; s < grp.front(); ++s) skip += noise_draws(b, s);
-      advance_offset(offset_, skip);
+      advance_offset(offset_, noise_draws(b, grp.front()));
       const Tensor input = gen_input_;
       gen_input_ = Tensor();
       chain(b, grp.back(), grp.front(), false, true, &outs, &input);
@@ -623,15 +625,10 @@ const Tensor* Trainer::frozen_reconstruction_input(size_t bi) {
   const int first = groups_[state_.group].front();
   if (first == 0) return nullptr;
   if (rec_input_.size() != batches_.size()) rec_input_.assign(batches_.size(), Tensor());
-  if (!rec_input_[bi].defined()) {
-    // z* and the frozen stages are fixed for the whole group (no noise is drawn in a reconstruction), so
-    // their output is too: computed once (in the group's first, eager iteration, never inside a capture),
-    // the reconstruction step then runs only the group's own stages.
-    NoGradGuard ng;
-    const Batch& b = batches_[bi];
-    Tensor out = chain(b, first - 1, first, true, false, nullptr);
-    rec_input_[bi] = resample_linear(out.detach(), b.segs[first - 1], b.segs[first]);
-  }
+  // z* and the frozen stages are fixed for the whole group (no noise is drawn in a reconstruction), so
+  // their output is too: computed once (in the group's first, eager iteration, never inside a capture),
+  // the reconstruction step then runs only the group's own stages.
+  if (!rec_input_[bi].defined()) rec_input_[bi] = frozen_input(batches_[bi], first, true);
   return &rec_input_[bi];
 }
 
@@ -651,7 +648,7 @@ void Trainer::reconstruction_step(const Batch& b, size_t bi) {
     report(LossField::Reconstruction, rec);
     tap("reconstruction", rec);
     Tensor ls = mul(rec, lrec);
-    if (lcr > 0 && !b.label_keep.empty() && (!paper || s == pyr_.S - 1)) {
+    if (!b.real_labels.empty() && (!paper || s == pyr_.S - 1)) {
       // The contact loss of the reconstruction, each frame weighted by the clip's own label (not the
       // generator's channel, which this step cannot then lower to hide a sliding foot): a planted foot of
       // the clip should stay planted where z* reproduces it.

@@ -48,7 +48,7 @@ struct Batch {
   std::vector<Tensor> elem_w;        // [s]: 1 / (n C L_k) per element (x rec_root_weight on the root's dx, dz rows)
   std::vector<Tensor> root_unscale;  // [s]: 1 / root_velocity_scale on the root's dx, dz rows, 1 elsewhere (or none)
   std::vector<Tensor> label_keep;    // [s]: 0 on the contact label rows, 1 elsewhere (for the contact options)
-  std::vector<Tensor> real_labels;   // [s]: the clips' contact labels on those rows, 0 elsewhere (likewise)
+  std::vector<Tensor> real_labels;   // [s]: the clips' contact labels on those rows, 0 elsewhere (lambda_con_rec)
   std::vector<Segs> pair_segs;       // [s]: the critic's one pass over [real; fake], 2n segments (critic_pair)
   std::vector<Tensor> pair_w;        // [s]: [-frame_w; frame_w], the signed weights of that pass
   std::vector<Tensor> pair_zero;     // [s]: critic_pair_zero(pair_w[s]), exactly 0 (the head bias's factor)
@@ -162,7 +162,9 @@ class Trainer {
  private:
   Batch make_batch(const std::vector<int>& motions) const;
   Tensor draw_noise(const Batch& b, int s, const Tensor* offset = nullptr);  // offset: else offset_
-  int64_t noise_draws(const Batch& b, int s) const;                          // the counter steps it takes
+  int64_t noise_draws(const Batch& b, int end) const;  // the counter steps draw_noise takes for stages [0, end)
+  // Stage `first`'s input from the stages before it (frozen, no gradient), resampled to its length.
+  Tensor frozen_input(const Batch& b, int first, bool reconstruction, const Tensor* noise_offset = nullptr);
   Tensor chain(const Batch& b, int last, int first_trained, bool reconstruction, bool record, std::vector<Tensor>* outs,
                const Tensor* input = nullptr, const Tensor* noise_offset = nullptr);
   // The reconstruction's input to the group's first stage for batch bi (the frozen stages' output on z*,
