@@ -43,6 +43,17 @@ Tensor rows_view(const Tensor& x, const ReducePlan& p) {
   return permute(x.detach(), perm).contiguous();
 }
 
+// The row sums' chunk partials (kernels/reduce.h), on x's device; undefined where none are needed.
+Tensor sum_workspace(int64_t rows, int64_t n, const Tensor& x) {
+  const int64_t k = kern::row_sum_work(rows, n);
+  return k > 0 ? empty({k}, x.dtype(), x.device()) : Tensor();
+}
+
+template <class T>
+T* work_data(Tensor& work) {
+  return work.defined() ? work.data<T>() : nullptr;
+}
+
 }  // namespace
 
 Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim) {
@@ -51,7 +62,8 @@ Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim) {
   Tensor out = empty(p.out_shape, x.dtype(), x.device());
   dispatch_float("sum", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(x.device(), sum_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>());
+    Tensor work = sum_workspace(p.rows, p.n, x);
+    SB_KERNEL(x.device(), sum_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>(), work_data<T>(work));
   });
   Shape xs = x.shape(), ks = p.keep_shape;
   return record("sum", out, {x},
@@ -74,7 +86,8 @@ Tensor weighted_row_sums(const Tensor& x, const Tensor& w, int64_t rows) {
   Tensor out = empty({rows}, x.dtype(), x.device());
   dispatch_float("weighted_row_sums", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(x.device(), sum_rows_weighted<T>)(rows, n, xc.data<T>(), wc.data<T>(), out.data<T>());
+    Tensor work = sum_workspace(rows, n, x);
+    SB_KERNEL(x.device(), sum_rows_weighted<T>)(rows, n, xc.data<T>(), wc.data<T>(), out.data<T>(), work_data<T>(work));
   });
   return record("weighted_row_sums", out, {x, w}, [x, w, rows, n](const Tensor& g) -> std::vector<Tensor> {
     // d/dx[r, i] = g[r] w[r, i]: g broadcast over the row by the product itself, so nothing is copied.
@@ -141,7 +154,8 @@ Tensor norm_over(const Tensor& x, int64_t axis, bool keepdim) {
   Tensor out = empty(p.out_shape, x.dtype(), x.device());
   dispatch_float("norm_over", x.dtype(), [&](auto t) {
     using T = decltype(t);
-    SB_KERNEL(x.device(), norm_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>());
+    Tensor work = sum_workspace(p.rows, p.n, x);
+    SB_KERNEL(x.device(), norm_rows<T>)(p.rows, p.n, xr.data<T>(), out.data<T>(), work_data<T>(work));
   });
   Shape xs = x.shape(), ks = p.keep_shape;
   return record("norm_over", out, {x}, [x, axis, xs, ks](const Tensor& g) -> std::vector<Tensor> {

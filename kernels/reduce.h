@@ -15,12 +15,24 @@ namespace sb::kern {
 // of the chunked sum of squares). cumsum: along the middle axis of a contiguous (outer, n, inner) layout.
 // sum_rows_weighted: y[r] = sum_i x[r,i] w[r,i], each product rounded, then added in sum_rows's order: the
 // bits of sum_rows over mul(x, w) in one pass (the losses' weighted sums).
-#define SB_REDUCE_KERNELS(X, T)                                                                              \
-  X(T, FLOATS, void, sum_rows, "sum_rows", (int64_t rows, int64_t n, const T* x, T* y))                      \
-  X(T, FLOATS, void, sum_rows_weighted, "sum_rows", (int64_t rows, int64_t n, const T* x, const T* w, T* y)) \
-  X(T, FLOATS, void, max_rows, "max_rows", (int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax))     \
-  X(T, FLOATS, void, norm_rows, "norm_rows", (int64_t rows, int64_t n, const T* x, T* y))                    \
+// The sums take a workspace `work` of row_sum_work(rows, n) elements (null where that is 0): one partial per
+// chunk of a row longer than a chunk, so the chunks of a few long rows are summed in parallel (on every
+// core, on every SM) and their partials still added in chunk order.
+#define SB_REDUCE_KERNELS(X, T)                                                                                       \
+  X(T, FLOATS, void, sum_rows, "sum_rows", (int64_t rows, int64_t n, const T* x, T* y, T* work))                      \
+  X(T, FLOATS, void, sum_rows_weighted, "sum_rows", (int64_t rows, int64_t n, const T* x, const T* w, T* y, T* work)) \
+  X(T, FLOATS, void, max_rows, "max_rows", (int64_t rows, int64_t n, const T* x, T* y, int64_t* argmax))              \
+  X(T, FLOATS, void, norm_rows, "norm_rows", (int64_t rows, int64_t n, const T* x, T* y, T* work))                    \
   X(T, FLOATS, void, cumsum, "cumsum", (int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T* y))
+
+// The sums' fixed chunk: a function of nothing, so the bits depend on n alone.
+constexpr int64_t kSumChunk = 1024;
+
+// Elements of workspace sum_rows, sum_rows_weighted and norm_rows need for a (rows x n) matrix: a partial
+// per chunk when a row spans more than one chunk, else none.
+inline int64_t row_sum_work(int64_t rows, int64_t n) {
+  return n > kSumChunk ? rows * ((n + kSumChunk - 1) / kSumChunk) : 0;
+}
 
 SB_DECLARE_CPU_KERNELS(SB_REDUCE_KERNELS)
 namespace gpu {

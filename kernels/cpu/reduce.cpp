@@ -1,17 +1,19 @@
 // CPU reduction kernels over the last axis of a (rows x n) matrix and scans (kernels/reduce.h).
 // Determinism: a row's sum is split into fixed chunks of kChunk elements (a function of n only), each
-// chunk summed left to right, and the partials combined in chunk order; rows are independent work items.
-// So the bits never depend on the thread count. Checked by tests/engine/test_ops_reduce.cpp.
+// chunk summed with four interleaved accumulators, and the partials combined in chunk order; rows are
+// independent work items. So the bits never depend on the thread count, and the GPU twins add the same
+// way. Checked by tests/kernels/test_reduce.cpp and tests/engine/test_ops_reduce.cpp.
+#include <algorithm>
 #include <cmath>
-#include <vector>
 
+#include "base/check.h"
 #include "kernels/parallel.h"
 #include "kernels/reduce.h"
 
 namespace sb::kern {
 
 namespace {
-constexpr int64_t kChunk = 1024;
+constexpr int64_t kChunk = kSumChunk;
 
 template <class T, class F>
 T chunked_sum(int64_t n, F&& term) {
@@ -33,16 +35,19 @@ T chunked_sum(int64_t n, F&& term) {
   return total;
 }
 
-// For few long rows, parallelise over the chunks of each row instead of over rows.
+// For few long rows, parallelise over the chunks of each row instead of over rows (the partials in work,
+// row_sum_work(rows, n) elements).
 template <class T, class F>
-void reduce_rows(int64_t rows, int64_t n, T* y, F&& term_of_row) {
+void reduce_rows(int64_t rows, int64_t n, T* y, T* work, F&& term_of_row) {
   if (rows >= max_threads() || n < 4 * kChunk) {
     parallel_for(rows, [&](int64_t r) { y[r] = chunked_sum<T>(n, [&](int64_t i) { return term_of_row(r, i); }); });
     return;
   }
+  SB_CHECK(work, "[sum_rows] {} rows of {}: expected a workspace of {} partials, got none", rows, n,
+           row_sum_work(rows, n));
   const int64_t nchunks = (n + kChunk - 1) / kChunk;
-  std::vector<T> partial(static_cast<size_t>(nchunks));
   for (int64_t r = 0; r < rows; ++r) {
+    T* partial = work + r * nchunks;
     parallel_for(nchunks, [&](int64_t c) {
       const int64_t b = c * kChunk, e = std::min(n, b + kChunk);
       partial[c] = chunked_sum<T>(e - b, [&](int64_t i) { return term_of_row(r, b + i); });
@@ -55,18 +60,18 @@ void reduce_rows(int64_t rows, int64_t n, T* y, F&& term_of_row) {
 }  // namespace
 
 template <class T>
-void sum_rows(int64_t rows, int64_t n, const T* x, T* y) {
-  reduce_rows<T>(rows, n, y, [&](int64_t r, int64_t i) { return x[r * n + i]; });
+void sum_rows(int64_t rows, int64_t n, const T* x, T* y, T* work) {
+  reduce_rows<T>(rows, n, y, work, [&](int64_t r, int64_t i) { return x[r * n + i]; });
 }
 
 template <class T>
-void sum_rows_weighted(int64_t rows, int64_t n, const T* x, const T* w, T* y) {
-  reduce_rows<T>(rows, n, y, [&](int64_t r, int64_t i) { return x[r * n + i] * w[r * n + i]; });
+void sum_rows_weighted(int64_t rows, int64_t n, const T* x, const T* w, T* y, T* work) {
+  reduce_rows<T>(rows, n, y, work, [&](int64_t r, int64_t i) { return x[r * n + i] * w[r * n + i]; });
 }
 
 template <class T>
-void norm_rows(int64_t rows, int64_t n, const T* x, T* y) {
-  reduce_rows<T>(rows, n, y, [&](int64_t r, int64_t i) {
+void norm_rows(int64_t rows, int64_t n, const T* x, T* y, T* work) {
+  reduce_rows<T>(rows, n, y, work, [&](int64_t r, int64_t i) {
     T v = x[r * n + i];
     return v * v;
   });

@@ -23,7 +23,7 @@ TEST_CASE("cuda profile: each launch is counted once under its phase, family and
   SB_REQUIRE_CUDA();
   const int64_t n = 1 << 16;
   std::vector<float> host(static_cast<size_t>(n), 0.5f);
-  DeviceBuffer<float> x(host), y(static_cast<size_t>(n)), r(4);
+  DeviceBuffer<float> x(host), y(static_cast<size_t>(n)), r(4), work(static_cast<size_t>(row_sum_work(4, n / 4)));
   gpu::unary<float>(UnaryOp::Exp, n, x.get(), y.get(), 0.0);  // before start(): not recorded
   prof::start();
   {
@@ -32,7 +32,7 @@ TEST_CASE("cuda profile: each launch is counted once under its phase, family and
   }
   {
     prof::ProfilePhase p("test.rows");
-    gpu::sum_rows<float>(4, n / 4, y.get(), r.get());
+    gpu::sum_rows<float>(4, n / 4, y.get(), r.get(), work.get());
   }
   prof::stop();
   gpu::unary<float>(UnaryOp::Exp, n, x.get(), y.get(), 0.0);  // after stop(): not recorded
@@ -44,7 +44,7 @@ TEST_CASE("cuda profile: each launch is counted once under its phase, family and
   CHECK(rows[0].kernels == 3);
   CHECK(rows[1].phase == "test.rows");
   CHECK(rows[1].family == "reduce");
-  CHECK(rows[1].kernels == 1);
+  CHECK(rows[1].kernels == 2);  // rows of 16 chunks: the chunks' partials, then their sum in chunk order
   for (const prof::Row& row : rows) CHECK((std::isfinite(row.ms) && row.ms >= 0));
   // A second start() clears the first record.
   prof::start();

@@ -21,9 +21,10 @@ using namespace sb::test;
 namespace {
 
 template <class T>
-std::vector<T> rows_of(void (*k)(int64_t, int64_t, const T*, T*), int64_t rows, int64_t n, const std::vector<T>& x) {
-  std::vector<T> y(static_cast<size_t>(rows), T(-7));
-  k(rows, n, x.data(), y.data());
+std::vector<T> rows_of(void (*k)(int64_t, int64_t, const T*, T*, T*), int64_t rows, int64_t n,
+                       const std::vector<T>& x) {
+  std::vector<T> y(static_cast<size_t>(rows), T(-7)), work(static_cast<size_t>(row_sum_work(rows, n)), T(-7));
+  k(rows, n, x.data(), y.data(), work.empty() ? nullptr : work.data());
   return y;
 }
 
@@ -64,12 +65,12 @@ TEMPLATE_TEST_CASE("reduce: max_rows takes the first NaN, and a single element",
 TEMPLATE_TEST_CASE("reduce: empty rows sum to 0 and no rows write nothing", "[kernels]", float, double) {
   const std::vector<TestType> none;
   std::vector<TestType> y = {TestType(-7), TestType(-7)};
-  sum_rows<TestType>(2, 0, none.data(), y.data());
+  sum_rows<TestType>(2, 0, none.data(), y.data(), nullptr);
   CHECK(y == std::vector<TestType>{0, 0});
-  norm_rows<TestType>(2, 0, none.data(), y.data());
+  norm_rows<TestType>(2, 0, none.data(), y.data(), nullptr);
   CHECK(y == std::vector<TestType>{0, 0});
   y = {TestType(-7)};
-  sum_rows<TestType>(0, 5, none.data(), y.data());
+  sum_rows<TestType>(0, 5, none.data(), y.data(), nullptr);
   CHECK(y[0] == TestType(-7));
 }
 

@@ -733,22 +733,25 @@ void reduce_cases(Table& t) {
   struct RowsCase {
     int64_t rows, n;
   };
-  // n = 1; short rows (one thread per row); exactly one chunk; just over one chunk (one block per row);
-  // long rows; 293 chunks, more than one group of 256 chunk partials; no rows.
-  const std::vector<RowsCase> rows_cases = {{7, 1}, {1000, 3}, {5, 1024}, {4, 1025}, {3, 5000}, {2, 300000}, {0, 5}};
+  // n = 1; short rows (one thread per row); one row of one chunk past the short rows (its tail not a
+  // multiple of 4) and many such rows; exactly one chunk; just over one chunk (partials, then their sum);
+  // long rows; many rows whose chunks share tiles across row ends; 293 chunks, more than one block's
+  // staging of partials; no rows.
+  const std::vector<RowsCase> rows_cases = {{7, 1},    {1000, 3}, {1, 33},    {1, 1021},   {700, 130}, {5, 1024},
+                                            {4, 1025}, {3, 5000}, {37, 2051}, {2, 300000}, {0, 5}};
   for (const RowsCase& c : rows_cases) {
     const std::string shape = "rows " + std::to_string(c.rows) + " x n " + std::to_string(c.n);
     t.add("reduce", {"sum_rows", "norm_rows"}, "sum_rows and norm_rows " + tname<T>(), shape, false, [c](Backend& b) {
       const T* x = b.in(random_vec<T>(c.rows * c.n, 101 + c.n));
-      T *s = b.out<T>(c.rows), *nr = b.out<T>(c.rows);
-      SB_ON(b, sum_rows<T>(c.rows, c.n, x, s));
-      SB_ON(b, norm_rows<T>(c.rows, c.n, x, nr));
+      T *s = b.out<T>(c.rows), *nr = b.out<T>(c.rows), *work = b.out<T>(static_cast<size_t>(row_sum_work(c.rows, c.n)));
+      SB_ON(b, sum_rows<T>(c.rows, c.n, x, s, work));
+      SB_ON(b, norm_rows<T>(c.rows, c.n, x, nr, work));
       return Outputs{b.result("sum", s, c.rows, sum_tol<T>()), b.result("norm", nr, c.rows, sum_tol<T>())};
     });
     t.add("reduce", {"sum_rows_weighted"}, "sum_rows_weighted " + tname<T>(), shape, false, [c](Backend& b) {
       const T *x = b.in(nonzero<T>(c.rows * c.n, 111 + c.n)), *w = b.in(nonzero<T>(c.rows * c.n, 121 + c.n));
-      T* s = b.out<T>(c.rows);
-      SB_ON(b, sum_rows_weighted<T>(c.rows, c.n, x, w, s));
+      T *s = b.out<T>(c.rows), *work = b.out<T>(static_cast<size_t>(row_sum_work(c.rows, c.n)));
+      SB_ON(b, sum_rows_weighted<T>(c.rows, c.n, x, w, s, work));
       return Outputs{b.result("weighted sum", s, c.rows, sum_tol<T>())};
     });
     t.add("reduce", {"max_rows"}, "max_rows with ties, first maximum wins " + tname<T>(), shape, false,
