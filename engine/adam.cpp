@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstring>
 #include <type_traits>
+#include <utility>
 
 #include "engine/conv_topology.h"
 #include "engine/op_support.h"
@@ -25,6 +26,7 @@ void Adam::add_param_group(std::vector<Tensor> params, AdamOptions options) {
     g.m.push_back(zeros(p.shape(), p.dtype(), p.device()));
     g.v.push_back(zeros(p.shape(), p.dtype(), p.device()));
     g.runs.emplace_back();
+    g.addends.emplace_back();
   }
   g.params = std::move(params);
   groups_.push_back(std::move(g));
@@ -95,15 +97,43 @@ void Adam::step() {
     kern::gpu::increment_step(step_.data<int64_t>());
   else
     *step_.data<int64_t>() += 1;
-  for (auto& grp : groups_)
+  for (auto& grp : groups_) {
     if (per_tensor_ || !step_multi(grp)) step_per_tensor(grp);
+    for (Tensor& a : grp.addends) a = Tensor();
+  }
 }
+
+void Adam::add_gradient_term(const Tensor& param, const Tensor& addend) {
+  for (auto& grp : groups_)
+    for (size_t i = 0; i < grp.params.size(); ++i)
+      if (grp.params[i].raw_data() == param.raw_data() && grp.params[i].numel() == param.numel()) {
+        SB_CHECK(addend.defined() && addend.shape() == param.shape() && addend.dtype() == param.dtype() &&
+                     addend.device() == param.device(),
+                 "[adam] a gradient term {} does not match parameter {}",
+                 addend.defined() ? addend.describe() : std::string("(undefined)"), param.describe());
+        SB_CHECK(!grp.addends[i].defined(), "[adam] parameter {} already has a second gradient term", param.describe());
+        grp.addends[i] = addend.detach();
+        return;
+      }
+  SB_FAIL("[adam] add_gradient_term: {} is not a parameter of this optimizer", param.describe());
+}
+
+namespace {
+// Parameter i's gradient terms for a step: its gradient and, if any, the second term (which is the
+// gradient where none was accumulated).
+std::pair<Tensor, Tensor> gradient_terms(const Adam::Group& grp, size_t i) {
+  Tensor g = grp.params[i].grad(), a = grp.addends[i];
+  if (!g.defined()) return {a, Tensor()};
+  return {g, a};
+}
+}  // namespace
 
 void Adam::step_per_tensor(Group& grp) {
   for (size_t i = 0; i < grp.params.size(); ++i) {
     Tensor& p = grp.params[i];
-    Tensor g = p.grad();
+    auto [g, a] = gradient_terms(grp, i);
     if (!g.defined()) continue;
+    if (a.defined()) g = ops::add(g.detach(), a);
     SB_CHECK(p.device() == step_.device(), "[adam] parameter {} is not on the optimizer's device ({})", p.describe(),
              device_name(step_.device()));
     Tensor gc = g.contiguous();
@@ -132,11 +162,11 @@ bool Adam::step_multi(Group& grp) {
     if (p.dtype() != dt) return false;
   const Device dev = step_.device();
   // The gradients, checked as the per-tensor update checks them; kept alive until the launch.
-  std::vector<Tensor> grads(grp.params.size());
-  bool any = false;
+  std::vector<Tensor> grads(grp.params.size()), seconds(grp.params.size());
+  bool any = false, any_second = false;
   for (size_t i = 0; i < grp.params.size(); ++i) {
     const Tensor& p = grp.params[i];
-    Tensor g = p.grad();
+    auto [g, a] = gradient_terms(grp, i);
     if (!g.defined()) continue;
     SB_CHECK(p.device() == dev, "[adam] parameter {} is not on the optimizer's device ({})", p.describe(),
              device_name(dev));
@@ -144,6 +174,10 @@ bool Adam::step_multi(Group& grp) {
     SB_CHECK(grads[i].shape() == p.shape() && grads[i].dtype() == p.dtype(),
              "[adam] gradient {} does not match parameter {}", grads[i].describe(), p.describe());
     any = true;
+    if (a.defined()) {
+      seconds[i] = a.contiguous();
+      any_second = true;
+    }
   }
   if (!any) return true;
   bool done = false;
@@ -186,10 +220,13 @@ bool Adam::step_multi(Group& grp) {
       }
     }
     if (!t->distinct) return;
-    std::vector<const T*> gp(grp.params.size(), nullptr);
-    for (size_t i = 0; i < grads.size(); ++i)
+    std::vector<const T*> gp(grp.params.size(), nullptr), gp2(grp.params.size(), nullptr);
+    for (size_t i = 0; i < grads.size(); ++i) {
       if (grads[i].defined()) gp[i] = grads[i].template data<T>();
-    SB_KERNEL(dev, adam_update_multi<T>)(t->view(), gp.data(), step_.data<int64_t>(), grp.options);
+      if (seconds[i].defined()) gp2[i] = seconds[i].template data<T>();
+    }
+    SB_KERNEL(dev, adam_update_multi<T>)
+    (t->view(), gp.data(), any_second ? gp2.data() : nullptr, step_.data<int64_t>(), grp.options);
     done = true;
   });
   return done;
@@ -220,8 +257,10 @@ void Adam::set_mask(const Tensor& param, const ConvTopology& topo) {
 }
 
 void Adam::zero_grad() {
-  for (auto& grp : groups_)
+  for (auto& grp : groups_) {
     for (auto& p : grp.params) p.zero_grad();
+    for (Tensor& a : grp.addends) a = Tensor();
+  }
 }
 
 }  // namespace sb

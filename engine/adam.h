@@ -26,6 +26,8 @@ class Adam {
     // Per parameter: the element runs [begin, end) (flattened pairs) outside which its gradient is always
     // zero; empty = every element. Set by set_mask.
     std::vector<std::vector<int64_t>> runs;
+    // Per parameter: a second term of its gradient for the next step (add_gradient_term), or undefined.
+    std::vector<Tensor> addends;
     AdamOptions options;
     // The multi-tensor table (kernels/adam.h AdamTable) with the tensors it was built from; rebuilt by
     // step() when any of them changes (outside a CUDA-graph capture: one there falls back to per-tensor
@@ -38,7 +40,13 @@ class Adam {
   void add_param_group(std::vector<Tensor> params, AdamOptions options = {});
 
   // One update of every parameter that has a gradient (others are left untouched, moments included).
+  // Clears the second gradient terms.
   void step();
+  // Makes `addend` a second term of `param`'s gradient (param: one of this optimizer's parameters) for
+  // the next step: it updates with grad + addend, the bits of setting the gradient to add(grad, addend),
+  // without an add kernel of its own (kernels/adam.h, adam_update_multi's g2). Without a gradient the
+  // addend is the gradient. Cleared by step() and zero_grad().
+  void add_gradient_term(const Tensor& param, const Tensor& addend);
   // The same update through one adam_update launch per parameter (true), or the multi-tensor kernel per
   // group (false, the default): the reference the tests compare the multi-tensor update with.
   void set_per_tensor(bool on) { per_tensor_ = on; }
@@ -48,7 +56,7 @@ class Adam {
   // (~20 % of a skeleton layer): the same bits as the dense update, which leaves masked entries
   // unchanged (m = v = 0, p - lr*0/eps = p). CUDA parameters keep the dense update.
   void set_mask(const Tensor& param, const ConvTopology& topo);
-  // Clears the parameters' gradients.
+  // Clears the parameters' gradients and the second terms.
   void zero_grad();
 
   const std::vector<Group>& groups() const { return groups_; }

@@ -49,13 +49,16 @@ struct AdamTable {
 // adam_update_multi: one step of every tensor of `t` whose gradient g[i] (a HOST array of count
 //   gradient pointers of the backend) is non-null; tensor i gets exactly adam_update's (or, with runs,
 //   adam_update_runs') bits, the others are left untouched, moments included. One launch on the GPU
-//   (the gradient pointers travel in its parameters, a window of tensors per launch).
+//   (the gradient pointers travel in its parameters, a window of tensors per launch). g2 (null, or a
+//   HOST array of count pointers, each null or n elements) is a second term of the gradient: tensor i's
+//   gradient is then g[i][k] + g2[i][k], rounded once as the engine's add rounds it, so a gradient of
+//   two terms (the critic's Wasserstein and penalty gradients) costs no add kernel of its own.
 // gpu::increment_step: *step += 1 on the device (the CPU increments its step tensor in place).
-#define SB_ADAM_KERNELS(X, T)                                                            \
-  X(T, FLOATS, void, adam_update, "adam_update",                                         \
-    (int64_t n, T * p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h)) \
-  X(T, FLOATS, void, adam_update_multi, "adam_update_multi",                             \
-    (const AdamTable<T>& t, const T* const* g, const int64_t* step, const AdamHyper& h)) \
+#define SB_ADAM_KERNELS(X, T)                                                                                \
+  X(T, FLOATS, void, adam_update, "adam_update",                                                             \
+    (int64_t n, T * p, const T* g, T* m, T* v, const int64_t* step, const AdamHyper& h))                     \
+  X(T, FLOATS, void, adam_update_multi, "adam_update_multi",                                                 \
+    (const AdamTable<T>& t, const T* const* g, const T* const* g2, const int64_t* step, const AdamHyper& h)) \
   X(T, GPU_INT64, void, increment_step, "increment_step", (T * step))
 
 SB_DECLARE_CPU_KERNELS(SB_ADAM_KERNELS)

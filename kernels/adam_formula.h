@@ -45,6 +45,12 @@ SB_HOST_DEVICE inline void adam_element(T& p, T& m, T& v, T g, const AdamCoef<T>
   p = p - c.step_size * (m / denom);
 }
 
+// Element i of a gradient of one or two terms (adam_update_multi's g2): one rounded add, the engine's.
+template <class T>
+SB_HOST_DEVICE inline T gradient_at(const T* g, const T* g2, int64_t i) {
+  return g2 ? g[i] + g2[i] : g[i];
+}
+
 // adam_update_multi's CUDA block layout (kernels/adam.h): tensor i of a table owns the blocks
 // [chunk_start[i], chunk_start[i+1]), one per kAdamChunk elements; a launch serves a window of tensors
 // [first, first + count). The window's tensor that owns block `chunk`: the last one starting at or

@@ -23,6 +23,14 @@ inline void adam_range(int64_t b, int64_t e, T* p, const T* g, T* m, T* v, const
   for (int64_t i = b; i < e; ++i) adam_element(p[i], m[i], v[i], g[i], c);
 }
 
+// The same with a gradient of two terms, g[i] + g2[i] (adam_update_multi's g2; null: adam_range).
+template <class T>
+inline void adam_range(int64_t b, int64_t e, T* p, const T* g, const T* g2, T* m, T* v, const AdamCoef<T>& c) {
+  if (g2 == nullptr) return adam_range(b, e, p, g, m, v, c);
+#pragma omp simd
+  for (int64_t i = b; i < e; ++i) adam_element(p[i], m[i], v[i], gradient_at(g, g2, i), c);
+}
+
 constexpr int64_t kGrain = 1 << 14;  // elements per parallel chunk
 
 }  // namespace
@@ -73,7 +81,8 @@ struct MultiItem {
 }  // namespace
 
 template <class T>
-void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* step, const AdamHyper& h) {
+void adam_update_multi(const AdamTable<T>& t, const T* const* g, const T* const* g2, const int64_t* step,
+                       const AdamHyper& h) {
   SB_CHECK(t.count >= 0 && (t.count == 0 || (t.slots != nullptr && g != nullptr)) && step != nullptr,
            "[adam_update_multi] expected {} slots, gradient pointers and a step pointer, got null", t.count);
   const AdamCoef<T> c = adam_coef<T>(*step, h);
@@ -104,10 +113,12 @@ void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* 
     const MultiItem& it = work[k];
     const AdamSlot<T>& s = t.slots[it.tensor];
     const T* gi = g[it.tensor];
+    const T* gj = g2 ? g2[it.tensor] : nullptr;
     if (s.nruns == 0) {
-      adam_range(it.begin, it.end, s.p, gi, s.m, s.v, c);
+      adam_range(it.begin, it.end, s.p, gi, gj, s.m, s.v, c);
     } else {
-      for (int64_t r = it.begin; r < it.end; ++r) adam_range(s.runs[2 * r], s.runs[2 * r + 1], s.p, gi, s.m, s.v, c);
+      for (int64_t r = it.begin; r < it.end; ++r)
+        adam_range(s.runs[2 * r], s.runs[2 * r + 1], s.p, gi, gj, s.m, s.v, c);
     }
   });
 }

@@ -3,9 +3,9 @@
 // in the same precisions; only pow (bias corrections) comes from the device's libm. adam_update: one
 // thread per element, grid-stride. adam_update_multi: one launch per window of up to kAdamWindow
 // tensors, one block per kAdamChunk elements of a tensor (the table's chunk_start, on the device, says
-// which tensor a block serves: adam_chunk_owner), the window's gradient pointers in the launch parameters — so the
-// device table stays the same while the gradients move, and a captured step copies nothing. No
-// reductions. Checked by tests/parity/parity_table.cpp.
+// which tensor a block serves: adam_chunk_owner), the window's gradient pointers (both terms') in the
+// launch parameters — so the device table stays the same while the gradients move, and a captured step
+// copies nothing. No reductions. Checked by tests/parity/parity_table.cpp.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -20,8 +20,9 @@ namespace {
 template <class T>
 struct GradWindow {
   const T* g[kAdamWindow];
-  int64_t first;  // the table index of g[0]
-  int count;      // tensors in the window
+  const T* g2[kAdamWindow];  // second gradient terms (null: none)
+  int64_t first;             // the table index of g[0]
+  int count;                 // tensors in the window
 };
 
 template <class T>
@@ -41,10 +42,12 @@ __global__ void adam_multi_kernel(const AdamSlot<T>* slots, const int64_t* chunk
     const int lo = adam_chunk_owner(chunk_start, w.first, w.count, chunk);
     const T* g = w.g[lo];
     if (g == nullptr) continue;  // no gradient: the tensor is left untouched
+    const T* g2 = w.g2[lo];
     const AdamSlot<T> s = slots[w.first + lo];
     const int64_t begin = (chunk - chunk_start[w.first + lo]) * kAdamChunk;
     const int64_t end = s.n < begin + kAdamChunk ? s.n : begin + kAdamChunk;
-    for (int64_t i = begin + threadIdx.x; i < end; i += blockDim.x) adam_element(s.p[i], s.m[i], s.v[i], g[i], c);
+    for (int64_t i = begin + threadIdx.x; i < end; i += blockDim.x)
+      adam_element(s.p[i], s.m[i], s.v[i], gradient_at(g, g2, i), c);
   }
 }
 
@@ -66,7 +69,8 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
 }
 
 template <class T>
-void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* step, const AdamHyper& h) {
+void adam_update_multi(const AdamTable<T>& t, const T* const* g, const T* const* g2, const int64_t* step,
+                       const AdamHyper& h) {
   SB_CHECK(t.count >= 0, "[adam_update_multi] expected a non-negative tensor count, got {}", t.count);
   if (t.count == 0) return;
   SB_CHECK(t.slots != nullptr && t.chunk_start != nullptr && t.d_slots != nullptr && t.d_chunk_start != nullptr &&
@@ -88,9 +92,10 @@ void adam_update_multi(const AdamTable<T>& t, const T* const* g, const int64_t* 
     bool any = false;
     for (int k = 0; k < w.count; ++k) {
       w.g[k] = g[first + k];
+      w.g2[k] = g2 ? g2[first + k] : nullptr;
       any = any || (w.g[k] != nullptr && t.slots[first + k].n > 0);
     }
-    for (int k = w.count; k < kAdamWindow; ++k) w.g[k] = nullptr;
+    for (int k = w.count; k < kAdamWindow; ++k) w.g[k] = w.g2[k] = nullptr;
     const int64_t chunk0 = t.chunk_start[first], chunks = t.chunk_start[first + w.count] - chunk0;
     if (!any || chunks == 0) continue;
     const unsigned grid = static_cast<unsigned>(std::min<int64_t>(chunks, kMaxGridX));

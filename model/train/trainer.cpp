@@ -381,7 +381,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
                          : critic_stage_penalty(b, reported, fakes[i], i, &alphas[i]);
       },
       may_fork ? 2 : 1, [&](size_t i) { return gan_.stage(grp[i]).critic_parameters(); }, params, "critic_loss",
-      "critic.backward", may_fork, /*want_loss=*/reported || tap_);
+      "critic.backward", may_fork, /*want_loss=*/reported || tap_, &dopt_);
   ProfilePhase aph("critic.adam");
   dopt_.step();
   dopt_.zero_grad();
@@ -391,7 +391,7 @@ void Trainer::critic_step(const Batch& b, size_t batch_index, bool reported, con
 Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& stage_loss, size_t parts,
                                 const std::function<std::vector<Tensor>(size_t)>& stage_params,
                                 const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
-                                bool may_fork, bool want_loss) {
+                                bool may_fork, bool want_loss, Adam* opt) {
   using cuda::profile::ProfilePhase;
   const size_t stages = groups_[state_.group].size();
   const auto sum_in_order = [](Tensor acc, const Tensor& t) { return acc.defined() ? add(acc, t) : t; };
@@ -406,12 +406,18 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
     }
     return loss;
   };
-  // A parameter's gradient from its terms' gradients, in term order (an unused term gives none).
-  const auto add_terms = [](const std::vector<std::vector<Tensor>>& g, size_t j) {
+  // A parameter's gradient from its terms' gradients, in term order (an unused term gives none); with
+  // `opt` and two terms, the second goes to the optimizer, which adds it in the update.
+  const auto set_terms = [opt](const Tensor& param, const std::vector<std::vector<Tensor>>& g, size_t j) {
+    if (opt && g.size() == 2 && g[0][j].defined() && g[1][j].defined()) {
+      param.set_grad(g[0][j]);
+      opt->add_gradient_term(param, g[1][j]);
+      return;
+    }
     Tensor acc;
     for (const auto& gp : g)
       if (gp[j].defined()) acc = acc.defined() ? add(acc, gp[j]) : gp[j];
-    return acc;
+    param.set_grad(acc);
   };
   // grad() rather than backward(): the sweep's gradients become the parameters' .grad as they are,
   // where backward() would copy each into a fresh leaf gradient (20 copies per step at group 0).
@@ -427,7 +433,7 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
     ProfilePhase bph(backward_phase);
     std::vector<std::vector<Tensor>> grads(parts);
     for (size_t p = 0; p < parts; ++p) grads[p] = grad({sums[p]}, params, {}, false, /*allow_unused=*/true);
-    for (size_t j = 0; j < params.size(); ++j) params[j].set_grad(parts == 1 ? grads[0][j] : add_terms(grads, j));
+    for (size_t j = 0; j < params.size(); ++j) set_terms(params[j], grads, j);
     return loss;
   }
   // The stages of a group share no tensor in a step (each stage's input is detached, each has its own
@@ -450,7 +456,7 @@ Tensor Trainer::stage_gradients(const std::function<Tensor(size_t, size_t)>& sta
   }
   const Tensor loss = parts == 1 || want_loss ? total_loss() : Tensor();
   for (size_t i = 0; i < stages; ++i)
-    for (size_t j = 0; j < sp[i].size(); ++j) sp[i][j].set_grad(parts == 1 ? grads[i][0][j] : add_terms(grads[i], j));
+    for (size_t j = 0; j < sp[i].size(); ++j) set_terms(sp[i][j], grads[i], j);
   if (tap_name && loss.defined()) tap(tap_name, loss);
   return loss;
 }

@@ -192,10 +192,12 @@ class Trainer {
   // else the terms are summed over the stages first, term by term. Either way a parameter's gradient is its
   // terms' gradients added in term order: the same bits. Returns the stage losses' sum in stage order, each
   // stage's terms added first (tapped as tap_name unless null); with parts > 1 only when `want_loss`.
+  // With `opt` (the parameters' optimizer) and two terms, a parameter's second term's gradient goes to
+  // opt->add_gradient_term instead of an add: its update adds the two (the same bits, no add kernels).
   Tensor stage_gradients(const std::function<Tensor(size_t, size_t)>& stage_loss, size_t parts,
                          const std::function<std::vector<Tensor>(size_t)>& stage_params,
                          const std::vector<Tensor>& params, const char* tap_name, const char* backward_phase,
-                         bool may_fork, bool want_loss = true);
+                         bool may_fork, bool want_loss = true, Adam* opt = nullptr);
   bool forked_stages(size_t branches) const;
   void generator_step(const Batch& b);
   void reconstruction_step(const Batch& b, size_t batch_index);

@@ -140,19 +140,19 @@ TEST_CASE("cuda adam_update_multi: host-side checks refuse element runs, missing
   t.d_chunk_start = d_cs.get();
   const float* grads[1] = {g.get()};
   const AdamHyper h;
-  CHECK_NOTHROW(gpu::adam_update_multi<float>(t, grads, step.get(), h));
+  CHECK_NOTHROW(gpu::adam_update_multi<float>(t, grads, nullptr, step.get(), h));
   AdamTable<float> no_dev = t;
   no_dev.d_slots = nullptr;
-  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(no_dev, grads, step.get(), h),
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(no_dev, grads, nullptr, step.get(), h),
                     Catch::StartsWith("[adam_update_multi] expected host and device tables"));
   const std::vector<int64_t> runs{0, 2};
   slots[0].nruns = 1;
   slots[0].runs = runs.data();
-  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, step.get(), h),
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, nullptr, step.get(), h),
                     Catch::Contains("element runs are a CPU form"));
   slots[0].nruns = 0;
   slots[0].runs = nullptr;
   cs[1] = 2;  // claims two chunks for five elements
-  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, step.get(), h),
+  CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, nullptr, step.get(), h),
                     Catch::Contains("chunk_start does not cover"));
 }

@@ -125,11 +125,13 @@ namespace {
 
 // A group of tensors of ragged sizes (empty, one element, odd, across work items), one of them updated
 // over element runs, stepped three times by adam_update_multi and, separately, tensor by tensor by
-// adam_update / adam_update_runs. The tensor at `skip` has no gradient.
+// adam_update / adam_update_runs. The tensor at `skip` has no gradient; the gradients of the tensors in
+// `two_terms` (the run-form one among them) come in two terms, which the per-tensor update gets added.
 template <class T>
 struct MultiGroup {
   std::vector<int64_t> sizes{1, 7, 0, 2 * 16384 + 3, 4099, 2048, 2049, 1};
   size_t skip = 4, with_runs = 3;
+  std::vector<size_t> two_terms{1, 3, 6};
   std::vector<int64_t> runs{0, 5, 9, 9, 100, 16390, 20000, 2 * 16384 + 3};
   std::vector<std::vector<T>> p, m, v;
   explicit MultiGroup(unsigned seed) {
@@ -146,9 +148,17 @@ struct MultiGroup {
       g.push_back(random_vec<T>(static_cast<size_t>(sizes[i]), 900 + 17 * step + static_cast<unsigned>(i), -2.0, 2.0));
     return g;
   }
-  void step_multi(const std::vector<std::vector<T>>& g, const int64_t* step, const AdamHyper& h) {
+  // The second terms: those of the tensors in two_terms, empty for the others.
+  std::vector<std::vector<T>> seconds(unsigned step) const {
+    std::vector<std::vector<T>> g(sizes.size());
+    for (size_t i : two_terms)
+      g[i] = random_vec<T>(static_cast<size_t>(sizes[i]), 700 + 13 * step + static_cast<unsigned>(i), -1.0, 1.0);
+    return g;
+  }
+  void step_multi(const std::vector<std::vector<T>>& g, const std::vector<std::vector<T>>& g2, const int64_t* step,
+                  const AdamHyper& h) {
     std::vector<AdamSlot<T>> slots(sizes.size());
-    std::vector<const T*> gp(sizes.size());
+    std::vector<const T*> gp(sizes.size()), gp2(sizes.size(), nullptr);
     for (size_t i = 0; i < sizes.size(); ++i) {
       slots[i].p = p[i].data();
       slots[i].m = m[i].data();
@@ -159,6 +169,7 @@ struct MultiGroup {
         slots[i].runs = runs.data();
       }
       gp[i] = i == skip ? nullptr : g[i].data();
+      if (!g2.empty() && !g2[i].empty()) gp2[i] = g2[i].data();
     }
     std::vector<int64_t> cs(sizes.size() + 1);
     adam_chunk_starts<T>(static_cast<int64_t>(slots.size()), slots.data(), cs.data());
@@ -166,32 +177,40 @@ struct MultiGroup {
     t.count = static_cast<int64_t>(slots.size());
     t.slots = slots.data();
     t.chunk_start = cs.data();
-    adam_update_multi<T>(t, gp.data(), step, h);
+    adam_update_multi<T>(t, gp.data(), g2.empty() ? nullptr : gp2.data(), step, h);
   }
-  void step_each(const std::vector<std::vector<T>>& g, const int64_t* step, const AdamHyper& h) {
+  void step_each(const std::vector<std::vector<T>>& g, const std::vector<std::vector<T>>& g2, const int64_t* step,
+                 const AdamHyper& h) {
     for (size_t i = 0; i < sizes.size(); ++i) {
       if (i == skip) continue;
+      std::vector<T> gi = g[i];
+      if (!g2.empty() && !g2[i].empty())
+        for (size_t k = 0; k < gi.size(); ++k) gi[k] = gi[k] + g2[i][k];  // the engine's add, one rounding
       if (i == with_runs)
-        adam_update_runs<T>(static_cast<int64_t>(runs.size() / 2), runs.data(), p[i].data(), g[i].data(), m[i].data(),
+        adam_update_runs<T>(static_cast<int64_t>(runs.size() / 2), runs.data(), p[i].data(), gi.data(), m[i].data(),
                             v[i].data(), step, h);
       else
-        adam_update<T>(sizes[i], p[i].data(), g[i].data(), m[i].data(), v[i].data(), step, h);
+        adam_update<T>(sizes[i], p[i].data(), gi.data(), m[i].data(), v[i].data(), step, h);
     }
   }
 };
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("adam multi-tensor: every tensor of a group gets the per-tensor update's bits", "[kernels]", float,
-                   double) {
+TEMPLATE_TEST_CASE(
+    "adam multi-tensor: every tensor of a group gets the per-tensor update's bits, a gradient of two "
+    "terms those of their sum",
+    "[kernels]", float, double) {
   AdamHyper h;
   h.lr = 1e-3;
   MultiGroup<TestType> multi(500), each(500);
   const auto skipped = multi.p[multi.skip];
   for (int64_t step = 1; step <= 3; ++step) {
+    // Steps 1 and 3 with second gradient terms, step 2 without (g2 null).
     const auto g = multi.grads(static_cast<unsigned>(step));
-    multi.step_multi(g, &step, h);
-    each.step_each(g, &step, h);
+    const auto g2 = step == 2 ? std::vector<std::vector<TestType>>() : multi.seconds(static_cast<unsigned>(step));
+    multi.step_multi(g, g2, &step, h);
+    each.step_each(g, g2, &step, h);
   }
   for (size_t i = 0; i < multi.sizes.size(); ++i) {
     INFO("tensor " << i << " of " << multi.sizes[i] << " elements");
@@ -212,7 +231,8 @@ TEST_CASE("adam multi-tensor: identical bits for 1, 2 and 3 threads, and refuses
   AdamHyper h;
   auto run = [&] {
     MultiGroup<float> s(520);
-    for (int64_t step = 1; step <= 2; ++step) s.step_multi(s.grads(static_cast<unsigned>(step)), &step, h);
+    for (int64_t step = 1; step <= 2; ++step)
+      s.step_multi(s.grads(static_cast<unsigned>(step)), s.seconds(static_cast<unsigned>(step)), &step, h);
     std::vector<std::vector<float>> out;
     for (size_t i = 0; i < s.sizes.size(); ++i) out.insert(out.end(), {s.p[i], s.m[i], s.v[i]});
     return out;
@@ -221,5 +241,5 @@ TEST_CASE("adam multi-tensor: identical bits for 1, 2 and 3 threads, and refuses
   AdamTable<float> t;
   t.count = 2;
   const int64_t one = 1;
-  CHECK_THROWS_WITH(adam_update_multi<float>(t, nullptr, &one, h), Catch::Contains("[adam_update_multi]"));
+  CHECK_THROWS_WITH(adam_update_multi<float>(t, nullptr, nullptr, &one, h), Catch::Contains("[adam_update_multi]"));
 }

@@ -25,7 +25,8 @@ void adam_update(int64_t n, T* p, const T* g, T* m, T* v, const int64_t* step, c
 }
 
 template <class T>
-void adam_update_multi(const kern::AdamTable<T>& t, const T* const* g, const int64_t* step, const kern::AdamHyper& h) {
+void adam_update_multi(const kern::AdamTable<T>& t, const T* const* g, const T* const* g2, const int64_t* step,
+                       const kern::AdamHyper& h) {
   const kern::AdamCoef<T> c = kern::adam_coef<T>(*step, h);
   for (int64_t first = 0; first < t.count; first += kern::kAdamWindow) {
     const int count = static_cast<int>(std::min<int64_t>(kern::kAdamWindow, t.count - first));
@@ -35,10 +36,12 @@ void adam_update_multi(const kern::AdamTable<T>& t, const T* const* g, const int
       const int k = kern::adam_chunk_owner(t.chunk_start, first, count, chunk);
       const T* gk = g[first + k];
       if (gk == nullptr) continue;
+      const T* gk2 = g2 ? g2[first + k] : nullptr;
       const kern::AdamSlot<T>& s = t.slots[first + k];
       const int64_t begin = (chunk - t.chunk_start[first + k]) * kern::kAdamChunk;
       const int64_t end = std::min(s.n, begin + kern::kAdamChunk);
-      for (int64_t i = begin; i < end; ++i) kern::adam_element(s.p[i], s.m[i], s.v[i], gk[i], c);
+      for (int64_t i = begin; i < end; ++i)
+        kern::adam_element(s.p[i], s.m[i], s.v[i], kern::gradient_at(gk, gk2, i), c);
     }
   }
 }

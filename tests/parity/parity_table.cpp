@@ -183,8 +183,9 @@ void contact_loss_cases(Table& t) {
 // adam_update_multi: a group of tensors of ragged sizes (empty, one element, odd, one chunk and one
 // element past it, several chunks), one without a gradient, three steps; on each backend the same bits
 // as adam_update applied tensor by tensor (the gradient-less tensor's copy is never stepped, so its
-// state must come back as it went in). The second group has more tensors than one launch window of
-// kernels/cuda/adam.cu holds.
+// state must come back as it went in). Every third tensor's gradient comes in two terms in steps 1 and 3
+// (the per-tensor copy gets their sum, added on the host). The second group has more tensors than one
+// launch window of kernels/cuda/adam.cu holds.
 template <class T>
 void adam_multi_cases(Table& t) {
   const std::vector<std::vector<int64_t>> groups = {{1, 7, 0, 2048, 2049, 4099, 1, 70001, 3},
@@ -225,17 +226,27 @@ void adam_multi_cases(Table& t) {
             int64_t* step = b.in(std::vector<int64_t>{0});
             Outputs out;
             for (int st = 1; st <= 3; ++st) {
-              std::vector<const T*> g(k, nullptr);
-              for (size_t i = 0; i < k; ++i)
-                if (i != skip)
-                  g[i] = b.in(random_vec<T>(static_cast<size_t>(sizes[i]), seed + 1000 + 7 * st + 3 * i, -2.0, 2.0));
+              std::vector<const T*> g(k, nullptr), g2(k, nullptr), sum(k, nullptr);
+              for (size_t i = 0; i < k; ++i) {
+                if (i == skip) continue;
+                const size_t n = static_cast<size_t>(sizes[i]);
+                const std::vector<T> gi = random_vec<T>(n, seed + 1000 + 7 * st + 3 * i, -2.0, 2.0);
+                g[i] = sum[i] = b.in(gi);
+                if (st != 2 && i % 3 == 0) {
+                  const std::vector<T> gj = random_vec<T>(n, seed + 2000 + 7 * st + 3 * i, -1.0, 1.0);
+                  std::vector<T> s(n);
+                  for (size_t e = 0; e < n; ++e) s[e] = gi[e] + gj[e];
+                  g2[i] = b.in(gj);
+                  sum[i] = b.in(s);
+                }
+              }
               if (b.cuda())
                 gpu::increment_step(step);
               else
                 *step += 1;
-              SB_ON_HD(b, adam_update_multi<T>(table, g.data(), step, h));
+              SB_ON_HD(b, adam_update_multi<T>(table, g.data(), st == 2 ? nullptr : g2.data(), step, h));
               for (size_t i = 0; i < k; ++i)
-                if (g[i]) SB_ON_HD(b, adam_update<T>(sizes[i], each[i].p, g[i], each[i].m, each[i].v, step, h));
+                if (g[i]) SB_ON_HD(b, adam_update<T>(sizes[i], each[i].p, sum[i], each[i].m, each[i].v, step, h));
             }
             // Every tensor's final state (the gradient-less one included: it must equal its start).
             for (size_t i = 0; i < k; ++i) {
