@@ -55,6 +55,7 @@ BuiltOutput build_output(const model::Model& m, const model::SampleResult& r, co
   if (st.transition_smooth && !switches.empty()) {
     model::TransitionSmoothOptions so;
     so.target_jerk = p99;
+    so.pose_margin = st.transition_margin;
     b.smoothing_target = p99;
     model::TransitionSmoothResult sr = model::smooth_transitions(b.motion_of(m).skeleton, b.final_motion, switches, so);
     b.final_motion = std::move(sr.motion);

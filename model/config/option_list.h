@@ -178,6 +178,8 @@ SB_OPTION(foot_fix, Choice, std::optional<FootFixMethod>, FootFixMethod::robust,
           "on = robust")
 SB_OPTION(transition_smooth, Bool, bool, true, (), (),
           "smooth the frames around a switch whose peak jerk exceeds the training clips' 99th percentile")
+SB_OPTION(transition_margin, Real, double, 0.02, (), (0, 1),
+          "the transition smoothing's largest mean change of the smoothed frames' joint positions, in body heights")
 SB_OPTION(foot_fix_glide, Bool, bool, true, (), (),
           "robust: first move the root so that the feet labelled planted stop drifting (false: root as generated)")
 SB_OPTION(foot_fix_gate, Real, double, 3, (), (0, 100, true),

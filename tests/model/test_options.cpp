@@ -80,6 +80,7 @@ TEST_CASE("options: every SPEC option exists with a valid canonical default", "[
                                                "export_units",
                                                "foot_fix",
                                                "transition_smooth",
+                                               "transition_margin",
                                                "foot_fix_glide",
                                                "foot_fix_gate",
                                                "foot_fix_enter",

@@ -139,6 +139,29 @@ TEST_CASE("cli inference: blend writes BVH, sidecar and contacts, and reruns are
           0);
   for (const char* f : {"/b.bvh", "/b.json", "/b.contacts.csv", "/b.raw.bvh"}) CHECK(slurp(d + f) == slurp(d2 + f));
 
+  // transition_margin bounds how far the smoothing may move the pose: at 0 the switch is left as it is, with
+  // a wider margin than the default's the smoothing goes further (this model's switch is far above its clips').
+  const auto window_with = [&](const std::string& margin) {
+    const std::string dm = temp_dir();
+    REQUIRE(run("blend " + tm.path + " --map 0:20,ramp:10,proud:20 --seed 3 --set transition_margin=" + margin +
+                " -o " + dm + "/b.bvh" + kFast)
+                .rc == 0);
+    const io::json::Value s = io::json::parse(slurp(dm + "/b.json"));
+    CHECK(s.at("inference_overrides").at("transition_margin").as_string() == margin);
+    return s.at("transition_smooth").at("windows")[0];
+  };
+  const io::json::Value& w = ts.at("windows")[0];
+  REQUIRE(w.at("smoothed").as_bool());
+  CHECK(w.at("pose_change").as_number() <= 0.02);
+  const io::json::Value none = window_with("0");
+  CHECK_FALSE(none.at("smoothed").as_bool());
+  CHECK(none.at("jerk_after").as_number() == none.at("jerk_before").as_number());
+  const io::json::Value wide = window_with("0.2");
+  CHECK(wide.at("smoothed").as_bool());
+  CHECK(wide.at("jerk_after").as_number() < w.at("jerk_after").as_number());
+  CHECK(wide.at("pose_change").as_number() > w.at("pose_change").as_number());
+  CHECK(wide.at("pose_change").as_number() <= 0.2);
+
   // A JSON map file of per-frame weights: a sidecar with the weights and no canonical text.
   io::write_file_atomic(d + "/map.json", std::string("{\"weights\": [[1,0],[1,0],[1,0],[1,0],[1,0],[1,0],[0.5,0.5],"
                                                      "[0,1],[0,1],[0,1],[0,1],[0,1],[0,1],[0,1],[0,1],[0,1]]}"));
