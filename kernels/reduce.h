@@ -25,7 +25,7 @@ namespace sb::kern {
   X(T, FLOATS, void, norm_rows, "norm_rows", (int64_t rows, int64_t n, const T* x, T* y, T* work))                    \
   X(T, FLOATS, void, cumsum, "cumsum", (int64_t outer, int64_t n, int64_t inner, bool reverse, const T* x, T* y))
 
-// The sums' fixed chunk: a function of nothing, so the bits depend on n alone.
+// The sums' chunk length, a constant: a sum's bits depend on n alone, not on the thread count or the device.
 constexpr int64_t kSumChunk = 1024;
 
 // Elements of workspace sum_rows, sum_rows_weighted and norm_rows need for a (rows x n) matrix: a partial

@@ -1,9 +1,9 @@
 // The host-side checks of the CUDA twins, which the parity table (tests/parity/parity_table.cpp) cannot
 // see because the CPU kernels take host tables and no device copies: a twin given a table or geometry
 // without its device copies, a bad transposed list, segments too short for the padding, missing given
-// statistics, a negative count, a null offset, or (Adam's multi-tensor update) element runs and a chunk
-// table that does not fit is refused before any launch, with a message naming its
-// op. Tag [cuda]: skipped without a GPU, a failure under SKELBLEND_REQUIRE_GPU=1.
+// statistics, a negative count, a null offset, (Adam's multi-tensor update) element runs and a chunk
+// table that does not fit, or a row sum over several chunks without its workspace is refused before any
+// launch, with a message naming its op. Tag [cuda]: skipped without a GPU, a failure under SKELBLEND_REQUIRE_GPU=1.
 #include <catch2/catch.hpp>
 
 #include <cstdint>
@@ -16,6 +16,7 @@
 #include "kernels/modulate.h"
 #include "kernels/pad.h"
 #include "kernels/random.h"
+#include "kernels/reduce.h"
 #include "kernels/resample.h"
 #include "kernels/skeleton_conv.h"
 #include "parity/generators.h"
@@ -155,4 +156,16 @@ TEST_CASE("cuda adam_update_multi: host-side checks refuse element runs, missing
   cs[1] = 2;  // claims two chunks for five elements
   CHECK_THROWS_WITH(gpu::adam_update_multi<float>(t, grads, nullptr, step.get(), h),
                     Catch::Contains("chunk_start does not cover"));
+}
+
+TEST_CASE("cuda row sums: rows longer than a chunk need their workspace", "[cuda]") {
+  SB_REQUIRE_CUDA();
+  const int64_t n = 3 * kSumChunk + 5;
+  DeviceBuffer<float> x(std::vector<float>(static_cast<size_t>(2 * n), 1.0f)), y(2),
+      work(static_cast<size_t>(row_sum_work(2, n)));
+  CHECK_THROWS_WITH(gpu::sum_rows<float>(2, n, x.get(), y.get(), nullptr),
+                    Catch::StartsWith("[sum_rows] 2 rows of 3077: expected a workspace of 8 partials"));
+  CHECK_THROWS_WITH(gpu::norm_rows<float>(2, n, x.get(), y.get(), nullptr), Catch::StartsWith("[norm_rows]"));
+  CHECK_NOTHROW(gpu::sum_rows<float>(2, n, x.get(), y.get(), work.get()));
+  CHECK_NOTHROW(gpu::sum_rows<float>(2, kSumChunk, x.get(), y.get(), nullptr));  // one chunk: no partials
 }

@@ -155,3 +155,16 @@ TEST_CASE("reduce: sums, norms, maxima and scans give identical bits for 1, 2 an
     check_same_bits_for_1_2_3_threads(run);
   }
 }
+
+TEST_CASE("reduce: few long rows split over the chunks need their workspace", "[kernels]") {
+  // Two threads and one row of 5000: the per-chunk split, whose partials go to the workspace.
+  const std::vector<float> x(5000, 1.0f);
+  float y = -7;
+  with_threads(2, [&] {
+    CHECK_THROWS_WITH(sum_rows<float>(1, 5000, x.data(), &y, nullptr),
+                      Catch::StartsWith("[sum_rows] 1 rows of 5000: expected a workspace of 5 partials"));
+    std::vector<float> work(static_cast<size_t>(row_sum_work(1, 5000)));
+    sum_rows<float>(1, 5000, x.data(), &y, work.data());
+  });
+  CHECK(y == 5000.0f);
+}
